@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.18)
+project(tcmpc_ibvs VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the QP and the control step are the hot path.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(TCMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(TCMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(TcmpcModule)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+# Only the ViSP components we use are installed (Debian splits them; the CMake
+# package config ships only with the all-components metapackage).
+find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot detection)
+
+if(TCMPC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(TCMPC_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# Order follows the dependency direction: core maths first, edges last.
+foreach(m common features qp control estimation metrics sim config pipeline)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${m}/CMakeLists.txt)
+    add_subdirectory(modules/${m})
+  endif()
+endforeach()
+add_subdirectory(app)
+if(TCMPC_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+  add_subdirectory(tests)
+endif()
+if(TCMPC_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

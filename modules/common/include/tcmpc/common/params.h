@@ -1,0 +1,156 @@
+// Settings reflection: every settings struct lists its fields once, with unit and rule,
+// in a `template <class V> void visit(V& v)` member. Loaders, writers and the validator
+// are visitors, so a field can never be loaded but not validated, or written but not read.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <initializer_list>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace tcmpc::common {
+
+/// The rule a field's value must satisfy. Vectors satisfy it element-wise.
+struct Rule {
+  enum class Kind { kAny, kGreater, kGreaterEq, kRange, kOneOf };
+  Kind kind{Kind::kAny};
+  double lo{0.0};
+  double hi{0.0};
+  std::vector<std::string> choices{};
+
+  static Rule any() { return {}; }
+  static Rule gt(double v) { return {Kind::kGreater, v, 0.0, {}}; }
+  static Rule ge(double v) { return {Kind::kGreaterEq, v, 0.0, {}}; }
+  static Rule range(double lo, double hi) { return {Kind::kRange, lo, hi, {}}; }
+  static Rule oneOf(std::initializer_list<const char*> c) {
+    Rule r{Kind::kOneOf, 0.0, 0.0, {}};
+    for (const char* s : c) r.choices.emplace_back(s);
+    return r;
+  }
+
+  /// Human-readable rule, e.g. "must be > 0", "must be in [1, 100]".
+  std::string describe() const {
+    std::ostringstream os;
+    switch (kind) {
+      case Kind::kAny: return "any value";
+      case Kind::kGreater: os << "must be > " << lo; break;
+      case Kind::kGreaterEq: os << "must be >= " << lo; break;
+      case Kind::kRange: os << "must be in [" << lo << ", " << hi << "]"; break;
+      case Kind::kOneOf:
+        os << "must be one of";
+        for (size_t i = 0; i < choices.size(); ++i) os << (i ? ", " : " ") << choices[i];
+        break;
+    }
+    return os.str();
+  }
+
+  bool holds(double v) const {
+    if (!std::isfinite(v)) return false;
+    switch (kind) {
+      case Kind::kAny: return true;
+      case Kind::kGreater: return v > lo;
+      case Kind::kGreaterEq: return v >= lo;
+      case Kind::kRange: return v >= lo && v <= hi;
+      case Kind::kOneOf: return false;
+    }
+    return false;
+  }
+  bool holds(const std::string& s) const {
+    if (kind != Kind::kOneOf) return true;
+    for (const auto& c : choices)
+      if (c == s) return true;
+    return false;
+  }
+};
+
+/// Describes one field for visitors: key, unit (for docs and written configs), rule.
+struct FieldInfo {
+  const char* key;
+  const char* unit;
+  Rule rule;
+};
+
+/// Validator visitor: collects "prefix.key = value: rule" messages for every field
+/// whose value breaks its rule. Nested settings are visited with `section()`.
+class Validator {
+ public:
+  explicit Validator(std::string prefix = {}) : prefix_(std::move(prefix)) {}
+
+  template <class T>
+  void operator()(const FieldInfo& f, const T& value) {
+    check(f, value);
+  }
+  template <class S>
+  void section(const char* key, S& sub) {
+    Validator v(join(key));
+    sub.visit(v);
+    for (auto& e : v.errors_) errors_.push_back(std::move(e));
+  }
+  /// A cross-field rule, stated inside `visit()`: every visitor has `require`, only the
+  /// validator records it (loaders and writers ignore it).
+  void require(bool ok, const char* key, const std::string& message) {
+    if (!ok) errors_.push_back(join(key) + ": " + message);
+  }
+  const std::vector<std::string>& errors() const { return errors_; }
+
+ private:
+  std::string join(const char* key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
+  template <class T>
+  static std::string str(const T& v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  }
+  void report(const FieldInfo& f, const std::string& value) {
+    errors_.push_back(join(f.key) + " = " + value + ": " + f.rule.describe());
+  }
+  void check(const FieldInfo& f, double v) {
+    if (!f.rule.holds(v)) report(f, str(v));
+  }
+  void check(const FieldInfo& f, int v) {
+    if (!f.rule.holds(static_cast<double>(v))) report(f, str(v));
+  }
+  void check(const FieldInfo&, bool) {}
+  void check(const FieldInfo& f, const std::string& v) {
+    if (!f.rule.holds(v)) report(f, "'" + v + "'");
+  }
+  template <int N>
+  void check(const FieldInfo& f, const Eigen::Matrix<double, N, 1>& v) {
+    for (int i = 0; i < v.size(); ++i)
+      if (!f.rule.holds(v[i])) {
+        std::ostringstream os;
+        os << "[";
+        for (int j = 0; j < v.size(); ++j) os << (j ? ", " : "") << v[j];
+        os << "]";
+        report(f, os.str());
+        return;
+      }
+  }
+  void check(const FieldInfo& f, const std::vector<double>& v) {
+    for (double x : v)
+      if (!f.rule.holds(x)) {
+        std::ostringstream os;
+        os << "[";
+        for (size_t j = 0; j < v.size(); ++j) os << (j ? ", " : "") << v[j];
+        os << "]";
+        report(f, os.str());
+        return;
+      }
+  }
+
+  std::string prefix_;
+  std::vector<std::string> errors_;
+};
+
+/// Runs the validator over a settings struct: every field rule and every `require`.
+template <class S>
+std::vector<std::string> validate(S& settings, const std::string& prefix = {}) {
+  Validator v(prefix);
+  settings.visit(v);
+  return v.errors();
+}
+
+}  // namespace tcmpc::common

@@ -1,0 +1,66 @@
+#include "tcmpc/common/params.h"
+
+#include <gtest/gtest.h>
+
+namespace tcmpc::common {
+namespace {
+
+struct Inner {
+  int horizon{10};
+  std::string mode{"a"};
+  template <class V>
+  void visit(V& v) {
+    v({"horizon", "steps", Rule::range(1, 100)}, horizon);
+    v({"mode", "", Rule::oneOf({"a", "b"})}, mode);
+  }
+};
+struct Outer {
+  double dt{0.01};
+  Eigen::Vector4d u_max{1, 1, 1, 1};
+  Eigen::Vector4d u_min{-1, -1, -1, -1};
+  Inner inner{};
+  template <class V>
+  void visit(V& v) {
+    v({"dt", "s", Rule::gt(0)}, dt);
+    v({"u_max", "m/s", Rule::any()}, u_max);
+    v({"u_min", "m/s", Rule::any()}, u_min);
+    v.section("inner", inner);
+    v.require((u_min.array() < u_max.array()).all(), "u_min", "must be below u_max element-wise");
+  }
+};
+
+TEST(Validator, DefaultsAreValid) {
+  Outer o;
+  EXPECT_TRUE(validate(o).empty());
+}
+
+TEST(Validator, MessageNamesKeyValueAndRule) {
+  Outer o;
+  o.dt = -1;
+  const auto errors = validate(o, "sim");
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0], "sim.dt = -1: must be > 0");
+}
+
+TEST(Validator, NestedSectionsAndChoices) {
+  Outer o;
+  o.inner.horizon = 0;
+  o.inner.mode = "zzz";
+  const auto errors = validate(o, "mpc");
+  ASSERT_EQ(errors.size(), 2u);
+  EXPECT_EQ(errors[0], "mpc.inner.horizon = 0: must be in [1, 100]");
+  EXPECT_EQ(errors[1], "mpc.inner.mode = 'zzz': must be one of a, b");
+}
+
+TEST(Validator, CrossFieldRequireAndNonFinite) {
+  Outer o;
+  o.u_min[2] = 5;
+  o.dt = std::nan("");
+  const auto errors = validate(o);
+  ASSERT_EQ(errors.size(), 2u);
+  EXPECT_EQ(errors[0], "dt = nan: must be > 0");
+  EXPECT_EQ(errors[1], "u_min: must be below u_max element-wise");
+}
+
+}  // namespace
+}  // namespace tcmpc::common
