@@ -1,0 +1,177 @@
+// Image-moment visual features of a planar target (paper Sec. 2.1, DESIGN sections 3-4).
+//
+// q = (x_n, y_n, a_n, theta):
+//   a_n = Z* sqrt(a*/a)            normalised area (a = m00 of the dense corner polygon), m
+//   x_n = a_n x_g, y_n = a_n y_g   normalised centroid, m
+//   theta                          forward camera: signed atan(1/rho) of the vanishing point
+//                                  of the tag's horizontal edges (yaw misalignment, rad);
+//                                  downward camera: in-plane orientation of the tag, rad.
+// Pure maths: no I/O, no clock, no globals. Uses ViSP core/visual_features only.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include "tcmpc/common/geometry.h"
+#include "tcmpc/common/params.h"
+
+namespace tcmpc::features {
+
+/// Four tag corners, (x, y) per corner, in pixels or normalised coordinates depending on
+/// context. Tag order: 0 top-left, 1 top-right, 2 bottom-right, 3 bottom-left, as seen
+/// from the front with the tag upright (tag frame: x right, y down, z into the tag, corner
+/// i at (-s/2,-s/2), (s/2,-s/2), (s/2,s/2), (-s/2,s/2)). Edges 0-1 and 3-2 are the
+/// "horizontal" edges.
+using Corners = std::array<Eigen::Vector2d, 4>;
+
+/// Pinhole intrinsics without distortion (ViSP vpCameraParameters "perspective projection
+/// without distortion"): u = u0 + px x, v = v0 + py y.
+struct CameraIntrinsics {
+  double px{615.0};   // px, > 0
+  double py{615.0};   // px, > 0
+  double u0{320.0};   // px
+  double v0{240.0};   // px
+  int width{640};     // px, > 0
+  int height{480};    // px, > 0
+
+  template <class V>
+  void visit(V& v) {
+    using common::Rule;
+    v({"px", "px", Rule::gt(0)}, px);
+    v({"py", "px", Rule::gt(0)}, py);
+    v({"u0", "px", Rule::any()}, u0);
+    v({"v0", "px", Rule::any()}, v0);
+    v({"width", "px", Rule::range(1, 100000)}, width);
+    v({"height", "px", Rule::range(1, 100000)}, height);
+  }
+};
+
+Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k);
+Corners toPixels(const Corners& normalized, const CameraIntrinsics& k);
+/// True when every corner lies inside the image (0 <= u < width, 0 <= v < height).
+bool insideImage(const Corners& pixels, const CameraIntrinsics& k);
+
+enum class MountKind { kForward, kDownward };
+enum class ModelKind { kVisp, kPaper };
+
+/// Rigid camera mount on the body (FRD). Forward: camera z = body x, x = body y,
+/// y = body z. Downward: camera z = body z, x = body y, y = -body x (image top = forward).
+struct CameraMount {
+  MountKind kind{MountKind::kForward};
+  Eigen::Matrix3d b_R_c{Eigen::Matrix3d::Identity()};  // camera axes in body frame
+  Eigen::Vector3d b_t_c{Eigen::Vector3d::Zero()};      // camera origin in body frame, m
+};
+
+/// Builds the mount from its kind ("forward" | "downward") and offset (body frame, m).
+/// @throws std::invalid_argument on an unknown kind.
+CameraMount makeMount(const std::string& kind, const Eigen::Vector3d& offset_m);
+
+/// cVe (6x6): maps the body twist (v; w) to the camera twist (ViSP convention).
+common::Matrix6d cameraFromBodyTwist(const CameraMount& mount);
+
+/// Plane of the target in camera coordinates: 1/Z = A x + B y + C (x, y normalised).
+struct Plane {
+  double A{0.0};  // 1/m
+  double B{0.0};  // 1/m
+  double C{1.0};  // 1/m, > 0 in front of the camera
+};
+
+/// Second-order shape of the corner polygon, kept with a measurement so that the
+/// interaction matrix can be evaluated again at a predicted q while coasting.
+struct Shape {
+  double n20{0.0};  // mu20 / a, normalised centred moment, dimensionless
+  double n02{0.0};
+  double n11{0.0};
+};
+
+/// One feature measurement from four corners.
+struct Measurement {
+  Eigen::Vector4d q{Eigen::Vector4d::Zero()};  // [x_n, y_n, a_n, theta] (m, m, m, rad)
+  Shape shape{};
+  double area{0.0};  // a = |m00| of the normalised polygon, dimensionless
+};
+
+/// Desired features q*, from the desired camera-to-tag geometry.
+struct Desired {
+  Eigen::Vector4d q_star{Eigen::Vector4d::Zero()};
+  double z_star{1.0};  // desired depth of the tag centre, m
+  double a_star{0.0};  // desired polygon area (normalised), dimensionless
+  Corners corners{};   // desired corners, normalised
+};
+
+/// Settings of the feature stage (config section `features`).
+struct FeatureSettings {
+  std::string model{"visp"};  // "visp": L_s from ViSP features, "paper": printed eq. 10
+  bool virtual_camera{true};  // de-rotate corners by roll and pitch before computing q
+
+  template <class V>
+  void visit(V& v) {
+    using common::Rule;
+    v({"model", "", Rule::oneOf({"visp", "paper"})}, model);
+    v({"virtual_camera", "", Rule::any()}, virtual_camera);
+  }
+};
+
+/// Projects a square tag of side `tag_size_m` whose centre sits at c_t_tag with
+/// orientation c_R_tag (tag frame as documented for Corners) into normalised coordinates.
+/// @throws std::invalid_argument if a corner is at or behind the camera (Z <= 0).
+Corners projectTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag,
+                   double tag_size_m);
+
+/// The tag plane in camera coordinates for that pose (1/Z = A x + B y + C).
+Plane planeOfTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag);
+
+/// Re-projects normalised corners seen by the real (tilted) camera into the level
+/// virtual camera: the camera the body would carry with zero roll and pitch and the same
+/// yaw. roll, pitch in rad (FRD body w.r.t. the level frame, Z-Y-X Euler).
+Corners levelCorners(const Corners& normalized, double roll, double pitch,
+                     const CameraMount& mount);
+
+/// Computes q and the interaction matrices. Constructed once per run.
+class FeatureModel {
+ public:
+  /// @param desired from makeDesired(). @throws std::invalid_argument on bad settings.
+  FeatureModel(const FeatureSettings& settings, const CameraMount& mount, const Desired& desired);
+
+  /// Desired q* for a desired tag pose in the camera (centre at c_t_tag, depth Z* = z).
+  static Desired makeDesired(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag,
+                             double tag_size_m, MountKind mount);
+
+  /// q from four normalised corners (either winding). std::nullopt if the polygon is
+  /// degenerate (area ~ 0) or any value is non-finite.
+  std::optional<Measurement> measure(const Corners& normalized) const;
+
+  /// e = q - q*, with theta wrapped to (-pi, pi].
+  Eigen::Vector4d error(const Eigen::Vector4d& q) const;
+
+  /// L_s (4x6): d q / dt = L_s (v_c; w_c) for the camera twist, from the ViSP moment
+  /// feature interaction matrices evaluated at the measured moments and the given plane.
+  Eigen::Matrix<double, 4, 6> featureInteraction(const Measurement& m, const Plane& plane) const;
+
+  /// L_u (4x4) for the body inputs u = (vx, vy, vz, wz): L_s cVe eJe with the plane
+  /// estimated from a_n (A = B = 0, C = 1 / a_n) when model = visp; the paper's printed
+  /// matrix mapped through the mount when model = paper.
+  Eigen::Matrix4d inputInteraction(const Measurement& m) const;
+
+  /// The same with an explicit plane (tests; a pose estimate).
+  Eigen::Matrix4d inputInteraction(const Measurement& m, const Plane& plane) const;
+
+  const Desired& desired() const { return desired_; }
+  const CameraMount& mount() const { return mount_; }
+
+ private:
+  FeatureSettings settings_;
+  ModelKind model_{ModelKind::kVisp};
+  CameraMount mount_;
+  Desired desired_;
+  common::Matrix6d cVe_{common::Matrix6d::Identity()};
+};
+
+/// The paper's printed interaction matrix (eq. 10) in its own convention, for camera
+/// inputs (vx, vy, vz, wz): [[1/Z,0,0,y_n],[0,1/Z,0,-x_n],[0,0,1/Z,0],[0,0,0,-1]].
+Eigen::Matrix4d paperInteraction(const Eigen::Vector4d& q, double depth_m);
+
+}  // namespace tcmpc::features
