@@ -92,6 +92,10 @@ struct Measurement {
   Eigen::Vector4d q{Eigen::Vector4d::Zero()};  // [x_n, y_n, a_n, theta] (m, m, m, rad)
   Shape shape{};
   double area{0.0};  // a = |m00| of the normalised polygon, dimensionless
+  /// Forward mount only: polar angle alpha of the oriented vanishing point of the
+  /// horizontal edges (atan2(v_y, v_x), see measure()), rad. It fixes the theta row of
+  /// L_s; 0 for a level camera in front of a vertical tag. Unused for the downward mount.
+  double vp_alpha{0.0};
 };
 
 /// Desired features q*, from the desired camera-to-tag geometry.

@@ -1,0 +1,162 @@
+// tcmpc-ibvs: the command-line front end. It parses, loads the configuration, wires the
+// modules and maps failures to the documented exit codes; nothing else.
+//
+// Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera),
+//             4 autopilot link, 130 interrupted (after commanding hover).
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/control/controller.h"
+#include "tcmpc/pipeline/simulate.h"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 2;
+constexpr int kExitInput = 3;
+
+struct SimulateArgs {
+  std::string config_file;
+  std::string controller;
+  std::optional<bool> kf;
+  std::optional<int> seed;
+  std::optional<double> duration;
+  std::string camera_mode;
+  std::vector<std::string> sets;
+  std::string out{"runs/simulate"};
+  std::string dump_qp;
+  bool no_timing{false};
+  bool quiet{false};
+};
+
+void printSummary(const nlohmann::json& s, const std::string& out) {
+  auto num = [&](const char* k, const char* fmt) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, fmt, s[k].get<double>());
+    return std::string(buf);
+  };
+  std::cout << "tcmpc-ibvs simulate: controller " << s["controller"].get<std::string>()
+            << ", kf " << (s["kf"].get<bool>() ? "on" : "off") << ", seed "
+            << s["seed"].get<int>() << ", " << num("duration_s", "%.1f") << " s ("
+            << s["frames"].get<int>() << " frames, " << s["detected_frames"].get<int>()
+            << " with the tag detected)\n";
+  if (s["convergence_time_s"].is_null()) {
+    std::cout << "  convergence time   never (|e| stayed >= 0.1)\n";
+  } else {
+    std::cout << "  convergence time   " << num("convergence_time_s", "%.3f") << " s (|e| < 0.1)\n";
+  }
+  std::cout << "  rmse_error         " << num("rmse_error", "%.4f") << "\n"
+            << "  rmse_joint         " << num("rmse_joint", "%.4f") << "\n"
+            << "  final |e|          " << num("final_error_norm", "%.4f") << "\n"
+            << "  max speed          " << num("max_speed", "%.3f") << " m/s\n"
+            << "  input violations   " << s["input_violations"].get<int>() << " steps\n"
+            << "  state violations   " << s["state_violations"].get<int>() << " steps\n";
+  if (s["qp_solves"].get<size_t>() > 0) {
+    std::cout << "  softened QPs       " << s["softened_steps"].get<int>() << " of "
+              << s["qp_solves"].get<size_t>() << "\n"
+              << "  QP solve           median " << num("qp_solve_us_median", "%.1f")
+              << " us, p99 " << num("qp_solve_us_p99", "%.1f") << " us\n";
+  }
+  if (!out.empty()) std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json}\n";
+}
+
+std::string exact(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
+int runSimulate(const SimulateArgs& a) {
+  std::vector<std::string> sets = a.sets;
+  // Flags are shorthands for config keys; they win over the file and over --set.
+  if (!a.controller.empty()) sets.push_back("control.controller=" + a.controller);
+  if (a.seed) sets.push_back("sim.seed=" + std::to_string(*a.seed));
+  if (a.duration) sets.push_back("sim.duration=" + exact(*a.duration));
+  if (!a.camera_mode.empty()) sets.push_back("sim.camera_mode=" + a.camera_mode);
+  tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
+  if (a.kf && *a.kf) {
+    std::cerr << "error: --kf: the Kalman filter is not available in this build\n";
+    return kExitUsage;
+  }
+  tcmpc::pipeline::RunOptions opt;
+  opt.out_dir = a.out;
+  opt.record_timing = !a.no_timing;
+  opt.dump_qp = a.dump_qp;
+  if (!a.quiet && cfg.sim.duration >= 30.0) {
+    opt.progress = [](double t, double total) {
+      std::fprintf(stderr, "\r  simulated %.0f / %.0f s", t, total);
+      if (t >= total) std::fputc('\n', stderr);
+    };
+  }
+  const nlohmann::json summary = tcmpc::pipeline::runSimulation(cfg, opt);
+  if (!a.quiet) printSummary(summary, a.out);
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "tcmpc-ibvs: image-moment visual servoing of a quadrotor with terminal-constraint MPC "
+      "and a Kalman filter for moment loss.\n"
+      "Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera), "
+      "4 autopilot link, 130 interrupted (after commanding hover)."};
+  app.require_subcommand(1);
+  app.set_help_all_flag("--help-all", "Show help for every subcommand");
+
+  SimulateArgs sa;
+  CLI::App* sim = app.add_subcommand(
+      "simulate",
+      "Fly the simulated quadrotor to the AprilTag and write config.yaml, steps.csv and "
+      "summary.json to --out.");
+  sim->add_option("--config", sa.config_file,
+                  "YAML config file layered over the built-in defaults (see config/)");
+  sim->add_option("--controller", sa.controller,
+                  "Control law: ibvs | mpc (no constraints) | mpc1 (input bounds) | mpc2 (input "
+                  "and state bounds) | tcmpc (mpc2 + terminal constraint and cost). "
+                  "Default: control.controller")
+      ->check(CLI::IsMember({"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"}));
+  sim->add_flag("--kf,!--no-kf", sa.kf,
+                "Run the Kalman filter on the features (coasts through lost frames) or not");
+  sim->add_option("--seed", sa.seed, "Seed of the simulator's random generator (integer >= 0)");
+  sim->add_option("--duration", sa.duration, "Simulated time, s (default sim.duration = 20)");
+  sim->add_option("--camera-mode", sa.camera_mode,
+                  "geometric: project the tag corners; render: draw images and detect the tag")
+      ->check(CLI::IsMember({"geometric", "render"}));
+  sim->add_option("--set", sa.sets,
+                  "Override one config key, e.g. --set control.mpc.horizon=20 or "
+                  "--set control.mpc.q=[10,10,10,10] (repeatable)");
+  sim->add_option("--out", sa.out, "Output folder, created if missing")->capture_default_str();
+  sim->add_option("--dump-qp", sa.dump_qp,
+                  "Write every QP solved as one JSON object per line to this file");
+  sim->add_flag("--no-timing", sa.no_timing,
+                "Write solve times as 0 so that repeated runs give byte-identical files");
+  sim->add_flag("--quiet,-q", sa.quiet, "Print nothing on success");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  }
+  try {
+    if (sim->parsed()) return runSimulate(sa);
+  } catch (const tcmpc::config::ConfigError& e) {
+    for (const auto& m : e.messages()) std::cerr << "config error: " << m << "\n";
+    return kExitUsage;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInput;
+  }
+  return kExitUsage;
+}

@@ -1,0 +1,155 @@
+#include "tcmpc/estimation/kalman_filter.h"
+
+#include <Eigen/Cholesky>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace tcmpc::estimation {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Summed frame periods (e.g. 15 x 1/30 s) land within rounding of max_coast_s.
+constexpr double kTimeTolerance = 1e-9;
+
+Eigen::Matrix4d diagSquared(const Eigen::Vector4d& std_dev) {
+  return std_dev.array().square().matrix().asDiagonal();
+}
+
+}  // namespace
+
+double wrapAngle(double a) {
+  if (!std::isfinite(a)) return a;
+  double w = std::fmod(a + kPi, 2.0 * kPi);  // in (-2pi, 2pi)
+  if (w < 0.0) w += 2.0 * kPi;               // in [0, 2pi)
+  w -= kPi;                                  // in [-pi, pi)
+  return w == -kPi ? kPi : w;
+}
+
+const char* toString(KfStatus s) {
+  switch (s) {
+    case KfStatus::kNoMeasurement: return "no_measurement";
+    case KfStatus::kAccepted: return "accepted";
+    case KfStatus::kRejected: return "rejected";
+    case KfStatus::kInitialized: return "initialized";
+    case KfStatus::kReinitialized: return "reinitialized";
+  }
+  return "unknown";
+}
+
+KalmanFilter::KalmanFilter(const KfSettings& settings) : settings_(settings) {
+  const auto errors = common::validate(settings_, "kf");
+  if (!errors.empty()) {
+    std::string msg = "invalid Kalman filter settings:";
+    for (const auto& e : errors) msg += "\n  " + e;
+    throw std::invalid_argument(msg);
+  }
+  input_model_ = settings_.model == "input";
+  R_ = diagSquared(settings_.measurement_noise_std);
+  P0_ = diagSquared(settings_.initial_std);
+  P_ = P0_;
+}
+
+Eigen::Matrix4d KalmanFilter::processNoise(const Eigen::Vector4d& u, double ts) const {
+  const double speed = u.head<3>().norm();
+  const double yaw_rate = std::abs(u[3]);
+  Eigen::Vector4d s = settings_.process_noise_std;
+  s.head<3>() *= 1.0 + settings_.speed_noise_gain * speed;
+  s[3] *= 1.0 + settings_.yaw_rate_noise_gain * yaw_rate;
+  return diagSquared(s) * ts;
+}
+
+bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev,
+                           double ts) {
+  if (!std::isfinite(ts) || ts <= 0.0) return false;
+  since_accept_s_ += ts;
+  if (!initialized_) return false;
+  const bool finite = u_prev.allFinite() && L_u_prev.allFinite();
+  const bool moved = input_model_ && finite;
+  if (moved) {
+    x_.noalias() += ts * (L_u_prev * u_prev);
+    x_[3] = wrapAngle(x_[3]);
+  }
+  P_ += processNoise(finite ? u_prev : Eigen::Vector4d::Zero(), ts);
+  return moved;
+}
+
+void KalmanFilter::initialize(const Eigen::Vector4d& z) {
+  x_ = z;
+  x_[3] = wrapAngle(x_[3]);
+  P_ = P0_;
+  initialized_ = true;
+  since_accept_s_ = 0.0;
+}
+
+bool KalmanFilter::lost() const {
+  if (!initialized_) return true;
+  return since_accept_s_ > 0.0 && since_accept_s_ + kTimeTolerance >= settings_.max_coast_s;
+}
+
+KfResult KalmanFilter::result(KfStatus status, double nis) const {
+  KfResult r;
+  r.status = status;
+  r.nis = nis;
+  r.trace_p = P_.trace();
+  r.estimate = x_;
+  r.coasting = coasting();
+  r.lost = lost();
+  return r;
+}
+
+KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const bool reacquisition = last_missing_;
+  last_missing_ = !z.has_value();
+  if (!z) return result(KfStatus::kNoMeasurement, kNaN);
+  if (!z->allFinite()) return result(KfStatus::kRejected, kNaN);
+  if (!initialized_) {
+    initialize(*z);
+    return result(KfStatus::kInitialized, kNaN);
+  }
+
+  Eigen::Vector4d r = *z - x_;
+  r[3] = wrapAngle(r[3]);
+  const Eigen::Matrix4d S = P_ + R_;
+  const Eigen::LLT<Eigen::Matrix4d> llt(S);
+  // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
+  if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
+  const double nis = r.dot(llt.solve(r));
+
+  if (lost()) {
+    initialize(*z);
+    return result(KfStatus::kInitialized, nis);
+  }
+  if (reacquisition && nis > settings_.reinit_nis) {
+    initialize(*z);
+    return result(KfStatus::kReinitialized, nis);
+  }
+  if (!(nis <= settings_.nis_gate)) return result(KfStatus::kRejected, nis);
+
+  // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
+  const Eigen::Matrix4d K = llt.solve(P_).transpose();
+  const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
+  x_.noalias() += K * r;
+  x_[3] = wrapAngle(x_[3]);
+  const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * R_ * K.transpose();
+  P_ = 0.5 * (P + P.transpose());
+  since_accept_s_ = 0.0;
+  return result(KfStatus::kAccepted, nis);
+}
+
+KfResult KalmanFilter::step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev,
+                            double ts, const std::optional<Eigen::Vector4d>& z) {
+  predict(u_prev, L_u_prev, ts);
+  return update(z);
+}
+
+void KalmanFilter::reset() {
+  x_.setZero();
+  P_ = P0_;
+  initialized_ = false;
+  last_missing_ = false;
+  since_accept_s_ = 0.0;
+}
+
+}  // namespace tcmpc::estimation

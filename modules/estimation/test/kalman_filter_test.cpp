@@ -1,0 +1,406 @@
+#include "tcmpc/estimation/kalman_filter.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <cmath>
+#include <random>
+
+namespace tcmpc::estimation {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+const Eigen::Vector4d kZeroU = Eigen::Vector4d::Zero();
+const Eigen::Matrix4d kI = Eigen::Matrix4d::Identity();
+
+KfSettings randomWalk() {
+  KfSettings s;
+  s.model = "random_walk";
+  return s;
+}
+
+// A level, centred view at ~2 m: the paper's L (DESIGN section 4), good enough for a model.
+Eigen::Matrix4d paperL(const Eigen::Vector4d& q, double Z) {
+  Eigen::Matrix4d L;
+  L << 1 / Z, 0, 0, q[1], 0, 1 / Z, 0, -q[0], 0, 0, 1 / Z, 0, 0, 0, 0, -1;
+  return L;
+}
+
+TEST(KfSettings, DefaultsAreValid) {
+  KfSettings s;
+  EXPECT_TRUE(common::validate(s, "kf").empty());
+  EXPECT_NO_THROW(KalmanFilter{s});
+}
+
+TEST(KfSettings, ErrorsNameKeyValueAndRule) {
+  KfSettings s;
+  s.nis_gate = -1;
+  s.model = "constant_velocity";
+  s.measurement_noise_std[2] = 0.0;
+  const auto errors = common::validate(s, "kf");
+  ASSERT_EQ(errors.size(), 3u);
+  EXPECT_EQ(errors[0], "kf.model = 'constant_velocity': must be one of input, random_walk");
+  EXPECT_EQ(errors[1], "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be > 0");
+  EXPECT_EQ(errors[2], "kf.nis_gate = -1: must be > 0");
+  EXPECT_THROW(KalmanFilter{s}, std::invalid_argument);
+
+  KfSettings t;
+  t.reinit_nis = 5.0;  // below the gate
+  const auto e2 = common::validate(t, "kf");
+  ASSERT_EQ(e2.size(), 1u);
+  EXPECT_EQ(e2[0], "kf.reinit_nis: must be >= nis_gate");
+}
+
+TEST(WrapAngle, MapsToHalfOpenInterval) {
+  EXPECT_DOUBLE_EQ(wrapAngle(0.0), 0.0);
+  EXPECT_DOUBLE_EQ(wrapAngle(kPi), kPi);
+  EXPECT_DOUBLE_EQ(wrapAngle(-kPi), kPi);
+  EXPECT_NEAR(wrapAngle(3 * kPi / 2), -kPi / 2, 1e-15);
+  EXPECT_NEAR(wrapAngle(-6.0), 2 * kPi - 6.0, 1e-15);
+}
+
+TEST(KalmanFilter, UninitialisedIsLostAndFirstMeasurementInitialises) {
+  KalmanFilter kf(randomWalk());
+  EXPECT_FALSE(kf.initialized());
+  EXPECT_TRUE(kf.lost());
+  EXPECT_FALSE(kf.coasting());
+  EXPECT_FALSE(kf.predict(kZeroU, kI, 0.1));  // no state to move yet
+  EXPECT_EQ(kf.update(std::nullopt).status, KfStatus::kNoMeasurement);
+  const Eigen::Vector4d z(0.1, -0.2, 2.0, 0.3);
+  const KfResult r = kf.update(z);
+  EXPECT_EQ(r.status, KfStatus::kInitialized);
+  EXPECT_TRUE(std::isnan(r.nis));
+  EXPECT_FALSE(r.lost);
+  EXPECT_EQ(kf.estimate(), z);
+  EXPECT_EQ(kf.covariance(), kf.settings().initial_std.array().square().matrix().asDiagonal()
+                                 .toDenseMatrix());
+}
+
+// With diagonal P0, Q and R every state is an independent scalar Kalman filter.
+// ts = 0.5 s, Q_i = s_i^2 ts, random walk, one predict + update from x0 = z0:
+//   i  P0    s    Q      R      P-     S      K       P+ = (1-K)^2 P- + K^2 R   r     x+
+//   0  1     2    2      1      3      4      3/4     3/16 + 9/16 = 3/4        1     3/4
+//   1  4     1    0.5    0.25   4.5    4.75   18/19   (1/19)^2 4.5 + (18/19)^2/4 = 4.5/19
+//                                                                              2     36/19
+//   2  0.25  0.5  0.125  0.25   0.375  0.625  3/5     (4/25) 3/8 + (9/25)/4 = 3/20
+//                                                                              -1    -3/5
+//   3  1     1    0.5    1      1.5    2.5    3/5     (4/25) 3/2 + 9/25 = 3/5
+//      theta: x0 = 3, z = -3: r = -6 + 2 pi = 0.2831853..., x+ = 3 + 0.6 r - 2 pi (wrapped)
+//   NIS = sum r_i^2 / S_i = 1/4 + 4/4.75 + 1/0.625 + r3^2/2.5.
+TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
+  KfSettings s = randomWalk();
+  s.initial_std << 1.0, 2.0, 0.5, 1.0;
+  s.process_noise_std << 2.0, 1.0, 0.5, 1.0;
+  s.measurement_noise_std << 1.0, 0.5, 0.5, 1.0;
+  KalmanFilter kf(s);
+  ASSERT_EQ(kf.update(Eigen::Vector4d(0.0, 0.0, 0.0, 3.0)).status, KfStatus::kInitialized);
+  kf.predict(kZeroU, kI, 0.5);
+  EXPECT_NEAR(kf.covariance()(0, 0), 3.0, 1e-12);
+  EXPECT_NEAR(kf.covariance()(1, 1), 4.5, 1e-12);
+  EXPECT_NEAR(kf.covariance()(2, 2), 0.375, 1e-12);
+  EXPECT_NEAR(kf.covariance()(3, 3), 1.5, 1e-12);
+
+  const KfResult r = kf.update(Eigen::Vector4d(1.0, 2.0, -1.0, -3.0));
+  ASSERT_EQ(r.status, KfStatus::kAccepted);
+  const double r3 = -6.0 + 2 * kPi;
+  const Eigen::Vector4d x_expected(0.75, 36.0 / 19.0, -0.6, 3.0 + 0.6 * r3 - 2 * kPi);
+  Eigen::Matrix4d P_expected = Eigen::Matrix4d::Zero();
+  P_expected.diagonal() << 0.75, 4.5 / 19.0, 0.15, 0.6;
+  EXPECT_LT((kf.estimate() - x_expected).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((kf.covariance() - P_expected).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(r.nis, 0.25 + 4.0 / 4.75 + 1.0 / 0.625 + r3 * r3 / 2.5, 1e-12);
+  EXPECT_NEAR(r.trace_p, P_expected.trace(), 1e-12);
+  EXPECT_EQ(r.estimate, kf.estimate());
+  EXPECT_FALSE(r.coasting);
+  EXPECT_FALSE(r.lost);
+}
+
+// Same decoupling over many steps with intermittent measurements, against an
+// independent scalar recursion x += K r, P = (1 - K) P.
+TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
+  KfSettings s;  // input model
+  s.initial_std << 0.1, 0.2, 0.3, 0.4;
+  s.process_noise_std << 0.3, 0.2, 0.1, 0.5;
+  s.measurement_noise_std << 0.05, 0.1, 0.2, 0.3;
+  s.nis_gate = 1e6;  // accept everything: this test is about the arithmetic
+  s.reinit_nis = 1e6;
+  KalmanFilter kf(s);
+  std::mt19937 gen(7);
+  std::normal_distribution<double> n(0.0, 0.1);
+  const double ts = 1.0 / 30.0;
+  const Eigen::Matrix4d L = Eigen::Vector4d(-0.5, -0.4, -1.0, -1.0).asDiagonal();
+  Eigen::Vector4d x(0.1, 0.2, 2.0, 0.1);
+  Eigen::Vector4d p = s.initial_std.array().square();
+  kf.update(x);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector4d u(n(gen), n(gen), n(gen), n(gen));
+    kf.predict(u, L, ts);
+    for (int i = 0; i < 4; ++i) {
+      x[i] += ts * L(i, i) * u[i];
+      p[i] += s.process_noise_std[i] * s.process_noise_std[i] * ts;
+    }
+    if (k % 3 == 2) {
+      kf.update(std::nullopt);
+      continue;
+    }
+    const Eigen::Vector4d z = x + Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen)) * 0.1;
+    ASSERT_EQ(kf.update(z).status, KfStatus::kAccepted) << "step " << k;
+    for (int i = 0; i < 4; ++i) {
+      const double r = s.measurement_noise_std[i] * s.measurement_noise_std[i];
+      const double K = p[i] / (p[i] + r);
+      x[i] += K * (z[i] - x[i]);
+      p[i] = (1.0 - K) * p[i];
+    }
+    ASSERT_LT((kf.estimate() - x).cwiseAbs().maxCoeff(), 1e-12) << "step " << k;
+    ASSERT_LT((kf.covariance().diagonal() - p).cwiseAbs().maxCoeff(), 1e-12) << "step " << k;
+    Eigen::Matrix4d off = kf.covariance();
+    off.diagonal().setZero();
+    ASSERT_EQ(off.cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
+TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
+  KfSettings s;
+  s.speed_noise_gain = 2.0;
+  s.yaw_rate_noise_gain = 1.0;
+  KalmanFilter kf(s);
+  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  // |v| = |(0.3, 0.4, 0)| = 0.5 -> std x (1 + 2 * 0.5) = 2 on x_n, y_n, a_n;
+  // |wz| = 0.5 -> std x 1.5 on theta. Q = diag(0.1^2, 0.1^2, 0.1^2, 0.075^2) ts.
+  const Eigen::Vector4d u(0.3, 0.4, 0.0, -0.5);
+  const double ts = 0.04;
+  const Eigen::Matrix4d Q = kf.processNoise(u, ts);
+  Eigen::Matrix4d Q_hand = Eigen::Matrix4d::Zero();
+  Q_hand.diagonal() << 0.01 * ts, 0.01 * ts, 0.01 * ts, 0.075 * 0.075 * ts;
+  EXPECT_LT((Q - Q_hand).cwiseAbs().maxCoeff(), 1e-15);
+
+  for (int k = 0; k < 10; ++k) {
+    const Eigen::Matrix4d before = kf.covariance();
+    kf.predict(u, paperL(kf.estimate(), 2.0), ts);
+    const KfResult r = kf.update(std::nullopt);
+    EXPECT_EQ(r.status, KfStatus::kNoMeasurement);
+    EXPECT_TRUE(r.coasting);
+    EXPECT_TRUE(std::isnan(r.nis));
+    const Eigen::Matrix4d expected = before + Q;
+    EXPECT_EQ(kf.covariance(), expected) << "step " << k;  // bit-exact
+    EXPECT_NEAR(r.trace_p, expected.trace(), 1e-15);
+  }
+}
+
+TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
+  const Eigen::Vector4d z(0.05, -0.1, 2.0, 0.2);
+  const Eigen::Vector4d u(0.5, -0.2, 0.1, 0.3);
+  const Eigen::Matrix4d L = paperL(z, 2.0);
+  const double ts = 0.1;
+  // L u = (0.25 - 0.03, -0.1 - 0.015, 0.05, -0.3) = (0.22, -0.115, 0.05, -0.3)
+  const Eigen::Vector4d moved = z + ts * Eigen::Vector4d(0.22, -0.115, 0.05, -0.3);
+
+  KalmanFilter input{KfSettings{}};
+  input.update(z);
+  EXPECT_TRUE(input.predict(u, L, ts));
+  EXPECT_LT((input.estimate() - moved).cwiseAbs().maxCoeff(), 1e-15);
+
+  KalmanFilter walk(randomWalk());
+  walk.update(z);
+  EXPECT_FALSE(walk.predict(u, L, ts));
+  EXPECT_EQ(walk.estimate(), z);
+  // Same process noise either way.
+  EXPECT_EQ(walk.covariance(), input.covariance());
+
+  // A non-finite interaction matrix (e.g. a_n = NaN) never poisons the state.
+  Eigen::Matrix4d bad = L;
+  bad(2, 2) = std::nan("");
+  const Eigen::Vector4d before = input.estimate();
+  EXPECT_FALSE(input.predict(u, bad, ts));
+  EXPECT_EQ(input.estimate(), before);
+  EXPECT_TRUE(input.covariance().allFinite());
+  // ts <= 0 does nothing at all.
+  const Eigen::Matrix4d P = input.covariance();
+  EXPECT_FALSE(input.predict(u, L, 0.0));
+  EXPECT_FALSE(input.predict(u, L, -0.1));
+  EXPECT_EQ(input.covariance(), P);
+}
+
+TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
+  KalmanFilter kf(randomWalk());
+  const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
+  const double ts = 1.0 / 30.0;
+  kf.update(q);
+  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);  // settle P
+  // One-sigma measurement: NIS ~ 1 per component at most.
+  const Eigen::Vector4d normal = q + kf.settings().measurement_noise_std;
+  const KfResult ok = kf.step(kZeroU, kI, ts, normal);
+  EXPECT_EQ(ok.status, KfStatus::kAccepted);
+  EXPECT_LT(ok.nis, kf.settings().nis_gate);
+
+  // One corner displaced: x_n off by 0.2 m, 20 sigma.
+  const Eigen::Vector4d before = kf.estimate();
+  const Eigen::Matrix4d P_pred = kf.covariance() + kf.processNoise(kZeroU, ts);
+  const KfResult bad = kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.2, 0.0, 0.0, 0.0));
+  EXPECT_EQ(bad.status, KfStatus::kRejected);
+  EXPECT_GT(bad.nis, kf.settings().reinit_nis);  // huge, but not after a dropout: no re-init
+  EXPECT_EQ(kf.estimate(), before);
+  EXPECT_EQ(kf.covariance(), P_pred);  // prediction kept, no update
+  EXPECT_TRUE(bad.coasting);
+  EXPECT_FALSE(bad.lost);
+
+  // The next good measurement is accepted again.
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q).status, KfStatus::kAccepted);
+}
+
+TEST(KalmanFilter, HugeInnovationAfterDropoutReinitialisesModerateOneIsRejected) {
+  KalmanFilter kf(randomWalk());
+  const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
+  const double ts = 1.0 / 30.0;
+  kf.update(q);
+  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
+  kf.step(kZeroU, kI, ts, std::nullopt);  // one frame without detection
+  const Eigen::Vector4d far = q + Eigen::Vector4d(0.3, 0.0, 0.0, 0.0);
+  const KfResult r = kf.step(kZeroU, kI, ts, far);
+  EXPECT_EQ(r.status, KfStatus::kReinitialized);
+  EXPECT_GT(r.nis, kf.settings().reinit_nis);
+  EXPECT_EQ(kf.estimate(), far);
+  EXPECT_FALSE(kf.coasting());
+
+  // Between the gate and reinit_nis after a dropout: rejected, keep coasting.
+  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, far);
+  kf.step(kZeroU, kI, ts, std::nullopt);
+  const double sigma = std::sqrt(kf.covariance()(0, 0) + kf.measurementNoise()(0, 0));
+  const KfResult mid = kf.step(kZeroU, kI, ts, far + Eigen::Vector4d(5.0 * sigma, 0, 0, 0));
+  EXPECT_NEAR(mid.nis, 25.0, 1e-9);
+  EXPECT_EQ(mid.status, KfStatus::kRejected);
+}
+
+TEST(KalmanFilter, LostAfterMaxCoastAndClearedByNextMeasurement) {
+  KalmanFilter kf{KfSettings{}};  // max_coast_s = 0.5
+  const double ts = 1.0 / 30.0;
+  const Eigen::Vector4d q(0.1, 0.0, 2.0, 0.0);
+  kf.update(q);
+  for (int k = 1; k <= 14; ++k) {
+    const KfResult r = kf.step(kZeroU, kI, ts, std::nullopt);
+    EXPECT_TRUE(r.coasting);
+    EXPECT_FALSE(r.lost) << "frame " << k;  // 14/30 s < 0.5 s
+  }
+  const KfResult r15 = kf.step(kZeroU, kI, ts, std::nullopt);  // 15/30 s = 0.5 s
+  EXPECT_TRUE(r15.lost);
+  EXPECT_TRUE(kf.lost());
+  EXPECT_NEAR(kf.timeSinceMeasurement(), 0.5, 1e-12);
+
+  // Far away on reacquisition: the gate is bypassed because the prior is stale.
+  const Eigen::Vector4d z = q + Eigen::Vector4d(0.5, 0.5, 0.5, 0.5);
+  const KfResult back = kf.step(kZeroU, kI, ts, z);
+  EXPECT_EQ(back.status, KfStatus::kInitialized);
+  EXPECT_FALSE(back.lost);
+  EXPECT_FALSE(back.coasting);
+  EXPECT_EQ(kf.estimate(), z);
+  EXPECT_EQ(kf.timeSinceMeasurement(), 0.0);
+}
+
+TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
+  KfSettings s = randomWalk();
+  s.max_coast_s = 0.2;
+  KalmanFilter kf(s);
+  const double ts = 0.05;
+  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  const Eigen::Vector4d outlier(0.4, 0.0, 2.0, 0.0);  // never passes the gate
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(kf.step(kZeroU, kI, ts, outlier).status, KfStatus::kRejected);
+    EXPECT_FALSE(kf.lost());
+  }
+  // 4 x 0.05 = 0.2 s without an accepted measurement: lost, so this one re-initialises.
+  const KfResult r = kf.step(kZeroU, kI, ts, outlier);
+  EXPECT_EQ(r.status, KfStatus::kInitialized);
+  EXPECT_EQ(kf.estimate(), outlier);
+}
+
+TEST(KalmanFilter, ZeroMaxCoastIsLostOnFirstMissedFrame) {
+  KfSettings s;
+  s.max_coast_s = 0.0;
+  KalmanFilter kf(s);
+  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  EXPECT_FALSE(kf.lost());
+  EXPECT_TRUE(kf.step(kZeroU, kI, 0.033, std::nullopt).lost);
+}
+
+TEST(KalmanFilter, NonFiniteMeasurementIsRejectedNeverInitialises) {
+  KalmanFilter kf{KfSettings{}};
+  const Eigen::Vector4d nan_z(0.0, std::nan(""), 2.0, 0.0);
+  EXPECT_EQ(kf.update(nan_z).status, KfStatus::kRejected);
+  EXPECT_FALSE(kf.initialized());
+  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.03, nan_z).status, KfStatus::kRejected);
+  EXPECT_TRUE(kf.estimate().allFinite());
+}
+
+TEST(KalmanFilter, ThetaInnovationWrapsAcrossPi) {
+  KalmanFilter kf(randomWalk());
+  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, kPi - 0.01));
+  // -pi + 0.01 is 0.02 rad away, not 2 pi - 0.02.
+  const KfResult r = kf.step(kZeroU, kI, 0.03, Eigen::Vector4d(0.0, 0.0, 2.0, -kPi + 0.01));
+  EXPECT_EQ(r.status, KfStatus::kAccepted);
+  EXPECT_LT(r.nis, 1.0);
+  EXPECT_GT(std::abs(kf.estimate()[3]), kPi - 0.02);
+}
+
+TEST(KalmanFilter, JosephFormKeepsCovarianceSymmetricPositiveDefinite) {
+  KfSettings s;
+  s.measurement_noise_std << 1e-4, 1e-4, 1e-4, 1e-4;  // tiny R: K ~ I, worst for (I-K)P
+  s.initial_std << 10.0, 10.0, 10.0, 10.0;
+  s.speed_noise_gain = 1.0;
+  s.nis_gate = 1e12;
+  s.reinit_nis = 1e12;
+  KalmanFilter kf(s);
+  std::mt19937 gen(42);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::bernoulli_distribution detect(0.7);
+  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  for (int k = 0; k < 5000; ++k) {
+    const Eigen::Vector4d u(0.5 * n(gen), 0.5 * n(gen), 0.5 * n(gen), 0.3 * n(gen));
+    Eigen::Matrix4d L;  // a full, non-symmetric interaction matrix
+    for (int i = 0; i < 16; ++i) L(i) = 0.5 * n(gen);
+    std::optional<Eigen::Vector4d> z;
+    if (detect(gen)) z = kf.estimate() + 1e-4 * Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen));
+    kf.step(u, L, 1.0 / 30.0, z);
+    const Eigen::Matrix4d& P = kf.covariance();
+    ASSERT_EQ((P - P.transpose()).cwiseAbs().maxCoeff(), 0.0) << "step " << k;
+    const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(P).eigenvalues()[0];
+    ASSERT_GT(min_eig, 0.0) << "step " << k;
+  }
+}
+
+// GIVEN the model the filter assumes (true q moves by ts L_u u), noisy detections and an
+// IBVS-like loop fed by the estimate, WHEN detections drop out for 0.3 s mid-approach,
+// THEN the filter coasts without being declared lost, the prediction stays close to the
+// truth, and the loop still converges.
+TEST(KalmanFilterClosedLoop, GivenDropoutShorterThanMaxCoastWhenServoingThenPredictionTracks) {
+  KalmanFilter kf{KfSettings{}};
+  std::mt19937 gen(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double ts = 1.0 / 30.0;
+  const Eigen::Vector4d q_star(0.0, 0.0, 1.0, 0.0);
+  Eigen::Vector4d q(0.3, -0.2, 2.5, 0.3);
+  const Eigen::Vector4d sd = kf.settings().measurement_noise_std;
+  Eigen::Vector4d u = Eigen::Vector4d::Zero();
+  Eigen::Matrix4d L = paperL(q, q[2]);
+  double worst_coast_error = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    q += ts * L * u;  // the world moves under last frame's command
+    const bool dropout = k >= 60 && k < 69;  // 9 frames = 0.3 s
+    std::optional<Eigen::Vector4d> z;
+    if (!dropout) z = q + sd.cwiseProduct(Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen)));
+    const KfResult r = kf.step(u, L, ts, z);
+    ASSERT_FALSE(r.lost) << "frame " << k;
+    if (dropout) {
+      EXPECT_TRUE(r.coasting);
+      worst_coast_error = std::max(worst_coast_error, (r.estimate - q).norm());
+    }
+    L = paperL(r.estimate, r.estimate[2]);
+    u = -0.8 * L.inverse() * (r.estimate - q_star);
+  }
+  EXPECT_LT(worst_coast_error, 0.05);
+  EXPECT_LT((q - q_star).norm(), 0.05);
+}
+
+}  // namespace
+}  // namespace tcmpc::estimation

@@ -1,0 +1,385 @@
+// Image-moment features q = (x_n, y_n, a_n, theta) and their interaction matrices
+// (paper Sec. 2.1, DESIGN sections 3-4). See features.h for the definitions.
+#include "tcmpc/features/features.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+
+#include <visp3/core/vpMomentAreaNormalized.h>
+#include <visp3/core/vpMomentCentered.h>
+#include <visp3/core/vpMomentDatabase.h>
+#include <visp3/core/vpMomentGravityCenter.h>
+#include <visp3/core/vpMomentGravityCenterNormalized.h>
+#include <visp3/core/vpMomentObject.h>
+#include <visp3/core/vpPoint.h>
+#include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
+#include <visp3/visual_features/vpFeatureMomentDatabase.h>
+#include <visp3/visual_features/vpFeatureMomentGravityCenter.h>
+#include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+namespace tcmpc::features {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// |m00| below this (normalised units, i.e. about 1e-5 px^2 at 615 px focal) is no polygon.
+constexpr double kMinArea = 1e-12;
+
+double wrapPi(double a) {
+  a = std::remainder(a, 2.0 * kPi);  // [-pi, pi]
+  return a <= -kPi ? a + 2.0 * kPi : a;
+}
+
+bool allFinite(const Corners& c) {
+  for (const auto& p : c)
+    if (!p.allFinite()) return false;
+  return true;
+}
+
+/// Twice the signed (shoelace) area; > 0 for the tag order 0 TL, 1 TR, 2 BR, 3 BL on
+/// screen (x right, y down), i.e. clockwise as the viewer sees it.
+double signedArea(const Corners& c) {
+  double s = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const auto& p = c[i];
+    const auto& q = c[(i + 1) % 4];
+    s += p.x() * q.y() - q.x() * p.y();
+  }
+  return 0.5 * s;
+}
+
+/// The same four corners in tag order: a counter-clockwise list (AprilTag's winding) is
+/// read as the tag order reversed around corner 0, i.e. input i holds corner (-i mod 4).
+Corners canonicalOrder(const Corners& c) {
+  if (signedArea(c) >= 0.0) return c;
+  return Corners{c[0], c[3], c[2], c[1]};
+}
+
+struct Theta {
+  double theta{0.0};
+  double alpha{0.0};  // forward mount: polar angle of the oriented vanishing point
+};
+
+/// Forward mount: signed atan(1/rho) of the vanishing point of edges 0-1 and 3-2.
+/// v = (p0 x p1) x (p3 x p2) is the homogeneous vanishing point, i.e. the direction D of
+/// the tag's x axis in the camera frame up to scale. Orienting v so that (v_x, v_y)
+/// points along the edges (0->1) makes the scale positive, and then
+///   theta = atan2(v_z, |(v_x, v_y)|) = asin(D_z / |D|),
+/// the angle between the tag's horizontal axis and the image plane. |theta| equals
+/// ViSP's atan(1/rho) (rho = |(v_x, v_y)| / |v_z|); the sign is that of v_z, which
+/// passes smoothly through 0 when the edges become parallel (v_z = 0, theta = 0).
+std::optional<Theta> forwardTheta(const Corners& c) {
+  auto h = [](const Eigen::Vector2d& p) { return Eigen::Vector3d(p.x(), p.y(), 1.0); };
+  const Eigen::Vector3d l1 = h(c[0]).cross(h(c[1]));
+  const Eigen::Vector3d l2 = h(c[3]).cross(h(c[2]));
+  Eigen::Vector3d v = l1.cross(l2);
+  const Eigen::Vector2d d = (c[1] - c[0]) + (c[2] - c[3]);
+  if (v.x() * d.x() + v.y() * d.y() < 0.0) v = -v;
+  const double r = std::hypot(v.x(), v.y());
+  if (!(r > 0.0)) return std::nullopt;
+  return Theta{std::atan2(v.z(), r), std::atan2(v.y(), v.x())};
+}
+
+/// Downward mount: orientation of the tag's horizontal direction (edges 0->1 and 3->2
+/// averaged) in the image, atan2(d_y, d_x), in (-pi, pi].
+std::optional<Theta> downwardTheta(const Corners& c) {
+  const Eigen::Vector2d d = (c[1] - c[0]) + (c[2] - c[3]);
+  if (!(d.norm() > 0.0)) return std::nullopt;
+  return Theta{wrapPi(std::atan2(d.y(), d.x())), 0.0};
+}
+
+/// A dense-polygon moment object whose raw moments up to order 2 are set directly, so
+/// that ViSP's feature interaction matrices can be evaluated at stored (or predicted)
+/// moments without the corners.
+class RawMomentObject : public vpMomentObject {
+ public:
+  RawMomentObject() : vpMomentObject(2) { setType(vpMomentObject::DENSE_POLYGON); }
+  using vpMomentObject::set;
+};
+
+/// The ViSP moment primitives needed by the normalised centroid and area, linked in one
+/// database, computed from `obj`.
+struct MomentSet {
+  vpMomentDatabase db;
+  vpMomentGravityCenter g;
+  vpMomentCentered mc;
+  vpMomentAreaNormalized an;
+  vpMomentGravityCenterNormalized gn;
+
+  MomentSet(vpMomentObject& obj, double a_star, double z_star) : an(a_star, z_star) {
+    g.linkTo(db);
+    mc.linkTo(db);
+    an.linkTo(db);
+    gn.linkTo(db);
+    db.updateAll(obj);
+    g.compute();
+    mc.compute();
+    an.compute();
+    gn.compute();
+  }
+};
+
+Measurement computeMeasurement(const Corners& ordered, double a_star, double z_star,
+                               const Theta& th) {
+  std::vector<vpPoint> pts(4);
+  for (int i = 0; i < 4; ++i) {
+    pts[i].set_x(ordered[i].x());
+    pts[i].set_y(ordered[i].y());
+  }
+  vpMomentObject obj(2);
+  obj.setType(vpMomentObject::DENSE_POLYGON);
+  obj.fromVector(pts);
+  MomentSet ms(obj, a_star, z_star);
+  Measurement m;
+  m.q << ms.gn.get()[0], ms.gn.get()[1], ms.an.get()[0], th.theta;
+  const double m00 = obj.get(0, 0);
+  m.area = std::abs(m00);
+  m.shape.n20 = ms.mc.get(2, 0) / m00;
+  m.shape.n02 = ms.mc.get(0, 2) / m00;
+  m.shape.n11 = ms.mc.get(1, 1) / m00;
+  m.vp_alpha = th.alpha;
+  return m;
+}
+
+std::optional<Theta> thetaFor(const Corners& ordered, MountKind kind) {
+  return kind == MountKind::kForward ? forwardTheta(ordered) : downwardTheta(ordered);
+}
+
+Eigen::Matrix<double, 1, 6> toRow(const vpMatrix& L) {
+  Eigen::Matrix<double, 1, 6> r;
+  for (int j = 0; j < 6; ++j) r(j) = L[0][j];
+  return r;
+}
+
+/// Theta row, downward mount: theta = angle of the edge direction d = (cos t, sin t) at
+/// the centroid (x, y). With the point velocity field (x', y') of a point on the plane
+/// 1/Z = A x + B y + C (quadratic in x, y), d' = J(x, y) d and theta' = d_x d_y' - d_y d_x'.
+/// Exact when the image of the tag is a parallelogram (plane parallel to the image),
+/// first order in the tag's angular size otherwise.
+Eigen::Matrix<double, 1, 6> downwardThetaRow(double theta, double x, double y,
+                                             const Plane& p) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  const double k = p.A * c + p.B * s;
+  Eigen::Matrix<double, 1, 6> r;
+  r << s * k, -c * k, k * (y * c - x * s), y * s * c - x * s * s, -y * c * c + x * s * c, -1.0;
+  return r;
+}
+
+/// Theta row, forward mount: theta = asin(D_z/|D|) for the tag's x direction D, and a
+/// direction only rotates, D' = D x w, so theta' = -sin(alpha) w_x + cos(alpha) w_y
+/// (ViSP's vpFeatureVanishingPoint atan(1/rho) row, alpha of the oriented point).
+Eigen::Matrix<double, 1, 6> forwardThetaRow(double alpha) {
+  Eigen::Matrix<double, 1, 6> r;
+  r << 0.0, 0.0, 0.0, -std::sin(alpha), std::cos(alpha), 0.0;
+  return r;
+}
+
+}  // namespace
+
+Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k) {
+  Corners out;
+  for (int i = 0; i < 4; ++i)
+    out[i] = {(pixels[i].x() - k.u0) / k.px, (pixels[i].y() - k.v0) / k.py};
+  return out;
+}
+
+Corners toPixels(const Corners& normalized, const CameraIntrinsics& k) {
+  Corners out;
+  for (int i = 0; i < 4; ++i)
+    out[i] = {k.u0 + k.px * normalized[i].x(), k.v0 + k.py * normalized[i].y()};
+  return out;
+}
+
+bool insideImage(const Corners& pixels, const CameraIntrinsics& k) {
+  for (const auto& p : pixels) {
+    if (!(p.x() >= 0.0 && p.x() < k.width && p.y() >= 0.0 && p.y() < k.height)) return false;
+  }
+  return true;
+}
+
+CameraMount makeMount(const std::string& kind, const Eigen::Vector3d& offset_m) {
+  CameraMount m;
+  m.b_t_c = offset_m;
+  if (kind == "forward") {
+    m.kind = MountKind::kForward;
+    // columns: camera x = body y, camera y = body z, camera z = body x
+    m.b_R_c << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  } else if (kind == "downward") {
+    m.kind = MountKind::kDownward;
+    // columns: camera x = body y, camera y = -body x, camera z = body z
+    m.b_R_c << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  } else {
+    throw std::invalid_argument("camera mount '" + kind + "': must be forward or downward");
+  }
+  return m;
+}
+
+common::Matrix6d cameraFromBodyTwist(const CameraMount& mount) {
+  const Eigen::Matrix3d c_R_b = mount.b_R_c.transpose();
+  return common::twistTransform(c_R_b, -c_R_b * mount.b_t_c);
+}
+
+Corners projectTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag,
+                   double tag_size_m) {
+  const double h = 0.5 * tag_size_m;
+  const Eigen::Vector3d local[4] = {{-h, -h, 0.0}, {h, -h, 0.0}, {h, h, 0.0}, {-h, h, 0.0}};
+  Corners out;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d P = c_R_tag * local[i] + c_t_tag;
+    if (!(P.z() > 0.0))
+      throw std::invalid_argument("projectTag: corner " + std::to_string(i) +
+                                  " is at or behind the camera (Z <= 0)");
+    out[i] = P.head<2>() / P.z();
+  }
+  return out;
+}
+
+Plane planeOfTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag) {
+  // n . P = d on the plane; with P = Z (x, y, 1): 1/Z = (n_x x + n_y y + n_z) / d.
+  const Eigen::Vector3d n = c_R_tag.col(2);
+  const double d = n.dot(c_t_tag);
+  if (d == 0.0) throw std::invalid_argument("planeOfTag: the tag plane contains the camera");
+  return Plane{n.x() / d, n.y() / d, n.z() / d};
+}
+
+Corners levelCorners(const Corners& normalized, double roll, double pitch,
+                     const CameraMount& mount) {
+  // Level body L (same yaw) to real body b: L_R_b = Ry(pitch) Rx(roll). Both cameras use
+  // the same mount, so v_R_c = b_R_c' L_R_b b_R_c, a pure rotation about the camera centre.
+  const Eigen::Matrix3d L_R_b = common::rotationFromRpy(roll, pitch, 0.0);
+  const Eigen::Matrix3d v_R_c = mount.b_R_c.transpose() * L_R_b * mount.b_R_c;
+  Corners out;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d r = v_R_c * Eigen::Vector3d(normalized[i].x(), normalized[i].y(), 1.0);
+    if (r.z() > 0.0) {
+      out[i] = r.head<2>() / r.z();
+    } else {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      out[i] = {nan, nan};  // behind the virtual camera: measure() rejects it
+    }
+  }
+  return out;
+}
+
+FeatureModel::FeatureModel(const FeatureSettings& settings, const CameraMount& mount,
+                           const Desired& desired)
+    : settings_(settings), mount_(mount), desired_(desired) {
+  if (settings.model == "visp") {
+    model_ = ModelKind::kVisp;
+  } else if (settings.model == "paper") {
+    model_ = ModelKind::kPaper;
+  } else {
+    throw std::invalid_argument("features.model = " + settings.model +
+                                ": must be one of visp, paper");
+  }
+  if (!(desired.z_star > 0.0) || !std::isfinite(desired.z_star))
+    throw std::invalid_argument("desired z_star = " + std::to_string(desired.z_star) +
+                                ": must be > 0 (use FeatureModel::makeDesired)");
+  if (!(desired.a_star > 0.0) || !std::isfinite(desired.a_star))
+    throw std::invalid_argument("desired a_star = " + std::to_string(desired.a_star) +
+                                ": must be > 0 (use FeatureModel::makeDesired)");
+  cVe_ = cameraFromBodyTwist(mount_);
+}
+
+Desired FeatureModel::makeDesired(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag,
+                                  double tag_size_m, MountKind mount) {
+  if (!(tag_size_m > 0.0))
+    throw std::invalid_argument("tag size = " + std::to_string(tag_size_m) + ": must be > 0");
+  Desired d;
+  d.corners = projectTag(c_R_tag, c_t_tag, tag_size_m);
+  d.z_star = c_t_tag.z();
+  const Corners ordered = canonicalOrder(d.corners);
+  d.a_star = std::abs(signedArea(ordered));
+  const auto th = thetaFor(ordered, mount);
+  if (!th || !(d.a_star > kMinArea))
+    throw std::invalid_argument("desired tag pose gives a degenerate image");
+  d.q_star = computeMeasurement(ordered, d.a_star, d.z_star, *th).q;
+  return d;
+}
+
+std::optional<Measurement> FeatureModel::measure(const Corners& normalized) const {
+  if (!allFinite(normalized)) return std::nullopt;
+  const Corners ordered = canonicalOrder(normalized);
+  if (!(std::abs(signedArea(ordered)) > kMinArea)) return std::nullopt;
+  const auto th = thetaFor(ordered, mount_.kind);
+  if (!th) return std::nullopt;
+  Measurement m = computeMeasurement(ordered, desired_.a_star, desired_.z_star, *th);
+  if (!m.q.allFinite() || !(m.q(2) > 0.0)) return std::nullopt;
+  return m;
+}
+
+Eigen::Vector4d FeatureModel::error(const Eigen::Vector4d& q) const {
+  Eigen::Vector4d e = q - desired_.q_star;
+  e(3) = wrapPi(e(3));
+  return e;
+}
+
+Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& m,
+                                                             const Plane& plane) const {
+  const double an = m.q(2);
+  if (!(an > 0.0) || !m.q.allFinite())
+    throw std::invalid_argument("featureInteraction: a_n must be finite and > 0");
+  const double xg = m.q(0) / an, yg = m.q(1) / an;
+  // The dense polygon with the measured centred moments, centred at (xg, yg), and the
+  // area that gives a_n = Z* sqrt(a*/a) exactly (= the measured area for a measurement).
+  const double a = desired_.a_star * (desired_.z_star / an) * (desired_.z_star / an);
+  RawMomentObject obj;
+  obj.set(0, 0, a);
+  obj.set(1, 0, a * xg);
+  obj.set(0, 1, a * yg);
+  obj.set(2, 0, a * (m.shape.n20 + xg * xg));
+  obj.set(0, 2, a * (m.shape.n02 + yg * yg));
+  obj.set(1, 1, a * (m.shape.n11 + xg * yg));
+  MomentSet ms(obj, desired_.a_star, desired_.z_star);
+
+  vpFeatureMomentDatabase fdb;
+  vpFeatureMomentGravityCenter fg(ms.db, plane.A, plane.B, plane.C);
+  vpFeatureMomentAreaNormalized fan(ms.db, plane.A, plane.B, plane.C);
+  vpFeatureMomentGravityCenterNormalized fgn(ms.db, plane.A, plane.B, plane.C);
+  fg.linkTo(fdb);
+  fan.linkTo(fdb);
+  fgn.linkTo(fdb);
+  fdb.updateAll(plane.A, plane.B, plane.C);
+
+  Eigen::Matrix<double, 4, 6> L;
+  L.row(0) = toRow(fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectXn()));
+  L.row(1) = toRow(fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectYn()));
+  L.row(2) = toRow(fan.interaction());
+  L.row(3) = mount_.kind == MountKind::kForward ? forwardThetaRow(m.vp_alpha)
+                                                : downwardThetaRow(m.q(3), xg, yg, plane);
+  return L;
+}
+
+Eigen::Matrix4d FeatureModel::inputInteraction(const Measurement& m) const {
+  const double an = m.q(2);
+  if (!(an > 0.0)) throw std::invalid_argument("inputInteraction: a_n must be > 0");
+  return inputInteraction(m, Plane{0.0, 0.0, 1.0 / an});
+}
+
+Eigen::Matrix4d FeatureModel::inputInteraction(const Measurement& m, const Plane& plane) const {
+  if (model_ == ModelKind::kVisp)
+    return featureInteraction(m, plane) * cVe_ * common::multirotorJacobian();
+  // Paper: printed L for camera (v, w_z), with v = c_R_b v_body and the 4th input the
+  // body yaw rate (rotation about the camera axis parallel to body z); no lever arm.
+  const double an = m.q(2);
+  if (!(an > 0.0)) throw std::invalid_argument("inputInteraction: a_n must be > 0");
+  const double inv_z = plane.A * m.q(0) / an + plane.B * m.q(1) / an + plane.C;
+  if (!(inv_z > 0.0)) throw std::invalid_argument("inputInteraction: plane behind camera");
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  M.topLeftCorner<3, 3>() = mount_.b_R_c.transpose();
+  M(3, 3) = 1.0;
+  return paperInteraction(m.q, 1.0 / inv_z) * M;
+}
+
+Eigen::Matrix4d paperInteraction(const Eigen::Vector4d& q, double depth_m) {
+  if (!(depth_m > 0.0)) throw std::invalid_argument("paperInteraction: depth must be > 0");
+  const double iz = 1.0 / depth_m;
+  Eigen::Matrix4d L;
+  L << iz, 0, 0, q(1), 0, iz, 0, -q(0), 0, 0, iz, 0, 0, 0, 0, -1;
+  return L;
+}
+
+}  // namespace tcmpc::features

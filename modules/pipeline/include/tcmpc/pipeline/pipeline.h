@@ -1,0 +1,74 @@
+// The one per-frame loop shared by `live`, `replay` and `simulate` (DESIGN section 1):
+//   corners -> features -> (estimator) -> controller -> limiter -> command.
+// Sources and sinks live outside; this class sees value types only.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <string>
+
+#include "tcmpc/control/controller.h"
+#include "tcmpc/control/limiter.h"
+#include "tcmpc/features/features.h"
+
+namespace tcmpc::pipeline {
+
+/// What a source delivers for one camera frame.
+struct Observation {
+  double t{0.0};                // capture time, s (monotonic, from the run start)
+  bool detected{false};         // the target's four corners were found
+  features::Corners pixels{};   // corners in tag order, px
+  bool have_attitude{false};    // roll and pitch are known (simulator, PX4 ATTITUDE)
+  double roll{0.0};             // rad
+  double pitch{0.0};            // rad
+};
+
+/// Everything decided at one frame (one row of steps.csv).
+struct StepRecord {
+  double t{0.0};    // s
+  int frame{0};
+  bool detected{false};    // a valid measurement of q was made this frame
+  bool predicted{false};   // the command came from the estimator's prediction
+  bool servoing{false};    // an error e was available and the controller ran
+  bool hover{false};       // the command is hover (zero) because there was no error
+  Eigen::Vector4d q{Eigen::Vector4d::Zero()};  // features used (m, m, m, rad)
+  Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // q - q*
+  double e_norm{0.0};
+  Eigen::Vector4d u_raw{Eigen::Vector4d::Zero()};  // controller output
+  Eigen::Vector4d u{Eigen::Vector4d::Zero()};      // sent after the limiter
+  control::ControlOutput control{};
+  bool limited{false};   // the limiter reduced the command
+  std::string fault{};   // non-empty when something went wrong this frame
+  double kf_trace{0.0};  // trace of the estimator covariance (0 without estimator)
+  double nis{0.0};       // normalised innovation squared of this frame's measurement
+};
+
+struct PipelineSettings {
+  features::FeatureSettings features{};
+  features::CameraIntrinsics intrinsics{};
+  features::CameraMount mount{};
+  features::Desired desired{};
+  control::ControlSettings control{};
+  control::LimiterSettings limiter{};
+};
+
+class Pipeline {
+ public:
+  /// @throws std::invalid_argument for an unknown controller or bad feature settings.
+  explicit Pipeline(const PipelineSettings& settings);
+
+  /// One frame: returns the command to send (record.u) and what led to it.
+  StepRecord step(const Observation& obs);
+
+  const features::FeatureModel& featureModel() const { return model_; }
+  const control::Controller& controller() const { return *controller_; }
+
+ private:
+  PipelineSettings settings_;
+  features::FeatureModel model_;
+  std::unique_ptr<control::Controller> controller_;
+  int frame_{0};
+};
+
+}  // namespace tcmpc::pipeline

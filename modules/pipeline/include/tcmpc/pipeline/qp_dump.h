@@ -1,0 +1,26 @@
+#pragma once
+
+#include <fstream>
+#include <string>
+
+#include "tcmpc/control/controller.h"
+
+namespace tcmpc::pipeline {
+
+/// `--dump-qp FILE`: one JSON object per line per QP solved,
+/// {"step":k,"H":[[..]],"f":[..],"G":[[..]],"w":[..],"x":[..],"status":"Solved",
+///  "objective":v} (dense, row-major; "A", "b" when equalities are used), so that anyone
+/// can re-solve them with another solver.
+class QpDumpWriter {
+ public:
+  /// @throws std::runtime_error naming the path when it cannot be created.
+  explicit QpDumpWriter(const std::string& path);
+  void write(int step, const control::QpRecord& qp);
+  void close();
+
+ private:
+  std::ofstream out_;
+  std::string path_;
+};
+
+}  // namespace tcmpc::pipeline

@@ -1,0 +1,40 @@
+// Run records (DESIGN section 10): steps.csv, one row per frame. Numbers are printed
+// with a fixed format, so the same run gives the same bytes.
+#pragma once
+
+#include <cstdio>
+#include <string>
+
+#include "tcmpc/pipeline/pipeline.h"
+
+namespace tcmpc::pipeline {
+
+/// Ground truth columns, written by the simulator front end only.
+struct TruthRow {
+  bool valid{false};
+  double x{0.0}, y{0.0}, z{0.0};  // body position, world NED, m
+  double yaw{0.0};                // rad
+  bool tag_in_fov{false};
+};
+
+class StepsCsvWriter {
+ public:
+  /// @throws std::runtime_error naming the path when it cannot be created.
+  explicit StepsCsvWriter(const std::string& path, bool record_timing);
+  ~StepsCsvWriter();
+  StepsCsvWriter(const StepsCsvWriter&) = delete;
+  StepsCsvWriter& operator=(const StepsCsvWriter&) = delete;
+
+  void write(const StepRecord& r, const TruthRow& truth);
+  /// Flushes and closes. @throws std::runtime_error on a write error (disk full).
+  void close();
+
+  static const char* header();
+
+ private:
+  std::FILE* f_{nullptr};
+  std::string path_;
+  bool timing_{true};
+};
+
+}  // namespace tcmpc::pipeline

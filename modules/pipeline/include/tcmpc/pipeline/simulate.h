@@ -1,0 +1,28 @@
+// The `simulate` front end: the simulator as source and sink around the one Pipeline,
+// writing config.yaml, steps.csv and summary.json (DESIGN section 10).
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <string>
+
+#include "tcmpc/config/config.h"
+
+namespace tcmpc::pipeline {
+
+struct RunOptions {
+  std::string out_dir{};         // created if missing; empty: write nothing
+  bool record_timing{true};      // false: qp_solve_us columns are written as 0, so the run's
+                                 // files are byte-identical for the same seed and config
+  std::string dump_qp{};         // JSON-lines file of every QP solved; empty: none
+  /// Called about once per simulated second with (t, duration), for progress output.
+  std::function<void(double, double)> progress{};
+};
+
+/// Runs one simulated flight. Returns the summary (also written as summary.json).
+/// @throws std::invalid_argument for settings the simulator cannot run,
+///         std::runtime_error when an output file cannot be written.
+nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options);
+
+}  // namespace tcmpc::pipeline

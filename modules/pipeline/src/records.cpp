@@ -1,0 +1,62 @@
+#include "tcmpc/pipeline/records.h"
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace tcmpc::pipeline {
+
+const char* StepsCsvWriter::header() {
+  return "t,frame,detected,predicted,servoing,hover,"
+         "q_xn,q_yn,q_an,q_theta,e_xn,e_yn,e_an,e_theta,e_norm,"
+         "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
+         "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,"
+         "true_x,true_y,true_z,true_yaw,tag_in_fov,fault\n";
+}
+
+StepsCsvWriter::StepsCsvWriter(const std::string& path, bool record_timing)
+    : path_(path), timing_(record_timing) {
+  f_ = std::fopen(path.c_str(), "w");
+  if (!f_) throw std::runtime_error(path + ": cannot create (" + std::strerror(errno) + ")");
+  std::fputs(header(), f_);
+}
+
+StepsCsvWriter::~StepsCsvWriter() {
+  if (f_) std::fclose(f_);
+}
+
+void StepsCsvWriter::write(const StepRecord& r, const TruthRow& truth) {
+  const auto& q = r.q;
+  const auto& e = r.e;
+  std::fprintf(f_, "%.6f,%d,%d,%d,%d,%d,", r.t, r.frame, r.detected, r.predicted, r.servoing,
+               r.hover);
+  std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", q[0], q[1], q[2], q[3], e[0],
+               e[1], e[2], e[3], r.e_norm);
+  std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,", r.u[0], r.u[1], r.u[2], r.u[3],
+               r.u_raw[0], r.u_raw[1], r.u_raw[2], r.u_raw[3], r.limited);
+  std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", r.control.qp_status.c_str(),
+               r.control.qp_iterations, timing_ ? r.control.qp_solve_us : 0.0, r.control.softened,
+               r.kf_trace, r.nis);
+  if (truth.valid) {
+    std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z, truth.yaw,
+                 truth.tag_in_fov);
+  } else {
+    std::fputs(",,,,,", f_);
+  }
+  // The fault text is ours (no commas or quotes), but quote it for any CSV reader.
+  if (r.fault.empty()) {
+    std::fputs("\n", f_);
+  } else {
+    std::fprintf(f_, "\"%s\"\n", r.fault.c_str());
+  }
+}
+
+void StepsCsvWriter::close() {
+  if (!f_) return;
+  const bool bad = std::ferror(f_) != 0;
+  const bool close_failed = std::fclose(f_) != 0;
+  f_ = nullptr;
+  if (bad || close_failed) throw std::runtime_error(path_ + ": write failed");
+}
+
+}  // namespace tcmpc::pipeline

@@ -1,0 +1,142 @@
+#include "tcmpc/pipeline/simulate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <vector>
+
+#include "tcmpc/metrics/metrics.h"
+#include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/pipeline/qp_dump.h"
+#include "tcmpc/pipeline/records.h"
+#include "tcmpc/sim/simulator.h"
+
+namespace tcmpc::pipeline {
+namespace {
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
+  return v[i];
+}
+
+void writeText(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  if (!out) throw std::runtime_error(path.string() + ": write failed");
+}
+
+}  // namespace
+
+nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) {
+  const features::CameraMount mount =
+      features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
+  sim::Simulator simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount);
+
+  PipelineSettings ps;
+  ps.features = cfg.features;
+  ps.intrinsics = cfg.camera.intrinsics;
+  ps.mount = mount;
+  ps.desired = features::desiredFor(cfg.target, mount.kind);
+  ps.control = cfg.control;
+  ps.limiter = cfg.limiter;
+  Pipeline pipeline(ps);
+
+  std::filesystem::path dir;
+  std::unique_ptr<StepsCsvWriter> steps;
+  if (!options.out_dir.empty()) {
+    dir = options.out_dir;
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw std::runtime_error(dir.string() + ": cannot create (" + ec.message() + ")");
+    writeText(dir / "config.yaml", config::toYaml(cfg));
+    steps = std::make_unique<StepsCsvWriter>((dir / "steps.csv").string(), options.record_timing);
+  }
+  std::unique_ptr<QpDumpWriter> dump;
+  if (!options.dump_qp.empty()) dump = std::make_unique<QpDumpWriter>(options.dump_qp);
+
+  const double ts = cfg.control.ts;
+  const int frames = static_cast<int>(std::lround(cfg.sim.duration / ts));
+  const control::MpcSettings& bounds = cfg.control.mpc;
+  std::vector<metrics::Sample> samples;
+  samples.reserve(frames);
+  std::vector<double> solve_us;
+  int detected = 0, input_violations = 0, state_violations = 0, softened = 0, faults = 0;
+  double next_progress = 1.0;
+  control::QpRecord qp;
+
+  for (int k = 0; k < frames; ++k) {
+    const sim::SimFrame f = simulator.capture();
+    Observation obs;
+    obs.t = f.t;
+    obs.detected = f.detected;
+    obs.pixels = f.pixels;
+    obs.have_attitude = true;
+    obs.roll = f.roll;
+    obs.pitch = f.pitch;
+    const StepRecord r = pipeline.step(obs);
+    simulator.apply(r.u, ts);
+
+    detected += r.detected;
+    softened += r.control.softened;
+    faults += !r.fault.empty();
+    constexpr double kTol = 1e-9;
+    if (r.servoing) {
+      if (((r.u_raw - bounds.u_max).array() > kTol).any() ||
+          ((bounds.u_min - r.u_raw).array() > kTol).any())
+        ++input_violations;
+      if (((r.e - bounds.e_max).array() > kTol).any() ||
+          ((bounds.e_min - r.e).array() > kTol).any())
+        ++state_violations;
+    }
+    if (r.control.has_qp) {
+      solve_us.push_back(r.control.qp_solve_us);
+      if (dump && pipeline.controller().lastQp(&qp)) dump->write(k, qp);
+    }
+    samples.push_back({r.t, r.e, r.u, r.servoing});
+    if (steps) {
+      TruthRow truth{true, f.truth.p.x(), f.truth.p.y(), f.truth.p.z(), f.truth.yaw,
+                     f.truth.tag_in_fov};
+      steps->write(r, truth);
+    }
+    if (options.progress && f.t + ts >= next_progress) {
+      options.progress(f.t + ts, cfg.sim.duration);
+      next_progress += 1.0;
+    }
+  }
+  if (steps) steps->close();
+  if (dump) dump->close();
+
+  const metrics::RunMetrics m = metrics::computeRunMetrics(samples);
+  nlohmann::json s;
+  s["controller"] = cfg.control.controller;
+  s["kf"] = false;
+  s["seed"] = cfg.sim.seed;
+  s["scenario"] = cfg.sim.scenario;
+  s["duration_s"] = frames * ts;
+  s["frames"] = frames;
+  s["detected_frames"] = detected;
+  s["convergence_time_s"] =
+      m.convergence_time_s ? nlohmann::json(*m.convergence_time_s) : nlohmann::json(nullptr);
+  s["rmse_error"] = m.rmse_error;
+  s["rmse_joint"] = m.rmse_joint;
+  s["max_speed"] = m.max_speed;
+  s["final_error_norm"] = samples.empty() ? 0.0 : samples.back().e.norm();
+  s["oscillation_hz"] = {m.oscillation_hz[0], m.oscillation_hz[1], m.oscillation_hz[2],
+                         m.oscillation_hz[3]};
+  s["input_violations"] = input_violations;
+  s["state_violations"] = state_violations;
+  s["softened_steps"] = softened;
+  s["qp_solves"] = solve_us.size();
+  s["qp_solve_us_median"] = options.record_timing ? percentile(solve_us, 0.5) : 0.0;
+  s["qp_solve_us_p99"] = options.record_timing ? percentile(solve_us, 0.99) : 0.0;
+  s["faults"] = faults;
+  s["target_lost"] = false;
+  if (!dir.empty()) writeText(dir / "summary.json", s.dump(2) + "\n");
+  return s;
+}
+
+}  // namespace tcmpc::pipeline

@@ -1,0 +1,239 @@
+// Dense strictly convex QP solver: the dual active-set method of Goldfarb and Idnani.
+//
+//   D. Goldfarb, A. Idnani, "A numerically stable dual method for solving strictly convex
+//   quadratic programs", Mathematical Programming 27 (1983) 1-33.
+//
+// Used by the MPC family (DESIGN section 6): 4N variables, up to ~20N inequalities, the
+// same structure re-solved every frame, so the solver is sized once and warm-started from
+// the previous active set.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+
+namespace tcmpc::qp {
+
+/// Outcome of QpSolver::solve(). Outcomes are values, never exceptions.
+enum class Status {
+  kSolved,         ///< KKT point found within the tolerances of Settings.
+  kInfeasible,     ///< The constraints have no common point (exact dual certificate).
+  kMaxIterations,  ///< Settings::max_iterations reached; x() is the last dual-feasible
+                   ///< iterate (optimal for the current active set, possibly infeasible).
+  kNonConvex,      ///< H is not (numerically) positive definite: Cholesky failed.
+  kInvalid,        ///< NaN or Inf in the data, or an internal numerical breakdown.
+};
+
+/// "Solved", "Infeasible", "MaxIterations", "NonConvex" or "Invalid".
+const char* toString(Status status);
+
+/// Solver options. Checked by validate() (called by the QpSolver constructor and
+/// setSettings()).
+struct Settings {
+  /// Maximum number of Goldfarb-Idnani steps (constraint additions plus drops) per solve.
+  /// Bounds the worst-case solve time. >= 1.
+  int max_iterations{1000};
+  /// Primal feasibility tolerance: row i is taken as satisfied when
+  /// (G_i x - w_i) / ||G_i||_2 <= primal_tol. > 0. The reported primal residual is the
+  /// unscaled max_i (G_i x - w_i)+, so rows of norm ~1 give residuals ~primal_tol at most.
+  double primal_tol{1e-9};
+  /// Linear-dependence tolerance: a constraint normal n is taken as lying in the span of the
+  /// active normals when ||J2' n|| <= dependence_tol * ||J' n|| (J = L^-T Q, see solve()).
+  /// In (0, 1).
+  double dependence_tol{1e-10};
+  /// Cholesky pivot threshold: H is declared non-convex when a pivot falls below
+  /// pd_tol * max_i H_ii. In (0, 1).
+  double pd_tol{1e-14};
+
+  /// @throws std::invalid_argument naming the field, e.g.
+  /// "qp.max_iterations = 0: must be >= 1".
+  void validate() const;
+};
+
+/// Diagnostics of the last solve. All residuals are evaluated on the returned x and
+/// multipliers with the data as passed (H in full).
+struct Info {
+  Status status{Status::kInvalid};
+  int iterations{0};            ///< Goldfarb-Idnani steps (adds + drops), warm-start set-up
+                                ///< excluded.
+  int active_constraints{0};    ///< Active inequalities at exit (equalities not counted).
+  double objective{0.0};        ///< 1/2 x'Hx + f'x.
+  double primal_residual{0.0};  ///< max(max_i (G_i x - w_i)+, max_j |A_j x - b_j|).
+  double dual_residual{0.0};    ///< ||H x + f + G' lambda + A' mu||_inf.
+  double complementarity{0.0};  ///< max_i |lambda_i (G_i x - w_i)|.
+  double solve_time_us{0.0};    ///< Wall time of solve(), std::chrono::steady_clock, us.
+  bool warm_started{false};     ///< A non-empty warm active set was used.
+  bool warm_start_rejected{false};  ///< The warm set was inconsistent (bad or repeated
+                                    ///< index, numerical breakdown): solved cold instead.
+};
+
+/// Owning copy of one QP, e.g. for benchmarks that re-solve recorded problems.
+/// Sizes as in QpSolver::solve(); A and b may be empty (0 x n, 0) when m_eq = 0.
+struct Problem {
+  Eigen::MatrixXd H{};
+  Eigen::VectorXd f{};
+  Eigen::MatrixXd G{};
+  Eigen::VectorXd w{};
+  Eigen::MatrixXd A{};
+  Eigen::VectorXd b{};
+};
+
+/// Dense strictly convex QP
+///
+///   minimise  1/2 x'Hx + f'x   subject to   G x <= w,   A x = b,
+///
+/// with x in R^n, G (m x n), A (m_eq x n) and H (n x n) symmetric positive definite.
+/// KKT conditions with the multipliers returned here:
+///   H x + f + G' lambda + A' mu = 0,  G x <= w,  A x = b,  lambda >= 0,
+///   lambda_i (G_i x - w_i) = 0.
+///
+/// Method (Goldfarb-Idnani): start from the unconstrained minimum -H^-1 f (or from the
+/// minimum on a warm active set), which is dual feasible; repeatedly pick the most violated
+/// inequality (scaled by its row norm) and move along the primal/dual path that makes it
+/// tight, dropping active constraints whose multiplier reaches zero. Needs no feasible start
+/// and detects primal infeasibility exactly (the violated row lies in the span of active
+/// rows and no multiplier can decrease). The active-set factorisation
+/// L^-1 N_A = Q [R; 0] (H = L L') is kept in the form J = L^-T Q and R, updated by Givens
+/// rotations; after every addition x and the multipliers are recomputed from J and R,
+/// which keeps the iterates free of accumulated drift. Cost per step O(m n + n^2); the
+/// Cholesky of H (n^3/3) is redone on every call because H changes every MPC step.
+///
+/// Sizes are fixed at construction and every workspace is allocated there: solve() does not
+/// touch the heap when its arguments are plain Eigen::MatrixXd / Eigen::VectorXd (or blocks
+/// of them with unit inner stride); other expressions make Eigen::Ref copy them.
+/// Degenerate (duplicated or dependent) rows are handled: a dependent row is never added to
+/// the factorisation. Not thread-safe; use one solver per thread.
+class QpSolver {
+ public:
+  /// @param n       number of variables, >= 1.
+  /// @param m_ineq  number of inequality rows (G, w), >= 0.
+  /// @param m_eq    number of equality rows (A, b), >= 0.
+  /// @throws std::invalid_argument on a negative or zero size, or invalid settings.
+  QpSolver(int n, int m_ineq, int m_eq = 0, const Settings& settings = {});
+
+  /// Solve with equality constraints. H: n x n (symmetric; its lower triangle is factorised),
+  /// f: n, G: m_ineq x n, w: m_ineq, A: m_eq x n, b: m_eq.
+  /// @param warm_start  start from the warm active set: the active set of the previous call,
+  ///   or the one given by setWarmStart() since then. Rows of the warm set that are dependent
+  ///   are skipped, rows with negative multipliers are dropped before the first step; an
+  ///   inconsistent set (out-of-range or repeated index, breakdown) falls back to a cold start
+  ///   (Info::warm_start_rejected). false: cold start from -H^-1 f.
+  /// @return the status (also in info().status). Never throws for data values.
+  /// @throws std::invalid_argument if an argument's size differs from the constructor's.
+  Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
+               const Eigen::Ref<const Eigen::VectorXd>& f,
+               const Eigen::Ref<const Eigen::MatrixXd>& G,
+               const Eigen::Ref<const Eigen::VectorXd>& w,
+               const Eigen::Ref<const Eigen::MatrixXd>& A,
+               const Eigen::Ref<const Eigen::VectorXd>& b, bool warm_start = false);
+
+  /// Solve without equality constraints (requires m_eq = 0).
+  /// @throws std::invalid_argument on size mismatch or if m_eq != 0.
+  Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
+               const Eigen::Ref<const Eigen::VectorXd>& f,
+               const Eigen::Ref<const Eigen::MatrixXd>& G,
+               const Eigen::Ref<const Eigen::VectorXd>& w, bool warm_start = false);
+
+  /// Solve a stored problem (empty A/b when m_eq = 0). @throws as the overloads above.
+  Status solve(const Problem& p, bool warm_start = false);
+
+  /// Set the warm active set used by the next solve(..., warm_start = true): indices into
+  /// the rows of G, e.g. the previous MPC active set shifted by one stage. At most n indices
+  /// are kept (the rest are ignored); validity is checked by solve(), not here.
+  void setWarmStart(const Eigen::Ref<const Eigen::VectorXi>& active_rows);
+  /// Forget the warm active set (the next warm solve is a cold one).
+  void resetWarmStart();
+
+  /// Solution of the last solve (n). Meaningful for kSolved; see Status otherwise.
+  const Eigen::VectorXd& x() const { return x_; }
+  /// Inequality multipliers lambda (m_ineq), >= 0, zero on inactive rows.
+  const Eigen::VectorXd& lambda() const { return lambda_; }
+  /// Equality multipliers mu (m_eq), any sign.
+  const Eigen::VectorXd& mu() const { return mu_; }
+  /// Indices of the active inequality rows at exit, in activation order.
+  Eigen::VectorBlock<const Eigen::VectorXi> activeSet() const {
+    return active_out_.head(num_active_out_);
+  }
+  /// True if inequality row i was active at exit. Requires 0 <= i < m_ineq.
+  bool isActive(int i) const { return active_flag_[i] != 0; }
+  const Info& info() const { return info_; }
+
+  int numVariables() const { return n_; }
+  int numInequalities() const { return m_; }
+  int numEqualities() const { return me_; }
+  const Settings& settings() const { return settings_; }
+  /// @throws std::invalid_argument if the settings are invalid.
+  void setSettings(const Settings& settings);
+
+ private:
+  Status solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                   const Eigen::Ref<const Eigen::VectorXd>& f,
+                   const Eigen::Ref<const Eigen::MatrixXd>& G,
+                   const Eigen::Ref<const Eigen::VectorXd>& w,
+                   const Eigen::Ref<const Eigen::MatrixXd>& A,
+                   const Eigen::Ref<const Eigen::VectorXd>& b, bool warm);
+  // One attempt from a given start set; returns kInvalid on breakdown.
+  Status run(const Eigen::Ref<const Eigen::MatrixXd>& G,
+             const Eigen::Ref<const Eigen::VectorXd>& w,
+             const Eigen::Ref<const Eigen::MatrixXd>& A,
+             const Eigen::Ref<const Eigen::VectorXd>& b,
+             const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected);
+  bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H);
+  void resetFactorization();
+  // Adds normal np_ (already in np_) to the factorisation; false if it is dependent.
+  bool addToFactorization();
+  void dropFromFactorization(int k);
+  // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
+  double computeStep();
+  // x_ and u_ from J, R for the current active set.
+  void recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
+                           const Eigen::Ref<const Eigen::VectorXd>& w,
+                           const Eigen::Ref<const Eigen::VectorXd>& b);
+  void clipMultipliers();
+  void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                  const Eigen::Ref<const Eigen::MatrixXd>& A, int code);
+  void finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
+              const Eigen::Ref<const Eigen::VectorXd>& f,
+              const Eigen::Ref<const Eigen::MatrixXd>& G,
+              const Eigen::Ref<const Eigen::VectorXd>& w,
+              const Eigen::Ref<const Eigen::MatrixXd>& A,
+              const Eigen::Ref<const Eigen::VectorXd>& b, Status status);
+
+  int n_{0};
+  int m_{0};
+  int me_{0};
+  Settings settings_{};
+
+  // Factorisation H = L L' (lower, in L_), J = L^-T Q (n x n), R upper (q x q in n x n).
+  Eigen::MatrixXd L_{};
+  Eigen::MatrixXd J_{};
+  Eigen::MatrixXd R_{};
+  int q_{0};                      // active constraints (equalities first, then inequalities)
+  Eigen::VectorXi active_{};      // code per active slot: j >= 0 inequality row,
+                                  // -1 - j equality row j
+  Eigen::VectorXd u_{};           // multipliers of the active slots (n)
+  Eigen::VectorXd np_{};          // normal of the constraint being added (n)
+  Eigen::VectorXd d_{};           // J' np (n)
+  Eigen::VectorXd z_{};           // primal step direction (n)
+  Eigen::VectorXd r_{};           // dual step direction (n)
+  Eigen::VectorXd tmp_{};         // scratch (n)
+  Eigen::VectorXd tmp2_{};        // scratch (n)
+  Eigen::VectorXd x_{};           // primal iterate (n)
+  Eigen::VectorXd s_{};           // slack w - G x (m)
+  Eigen::VectorXd row_norm_{};    // ||G_i||_2 (m)
+  Eigen::VectorXd lambda_{};      // (m)
+  Eigen::VectorXd mu_{};          // (m_eq)
+  Eigen::VectorXd res_n_{};       // residual scratch (n)
+  Eigen::VectorXd res_eq_{};      // residual scratch (m_eq)
+  Eigen::VectorXi active_flag_{};  // per inequality row: 1 if active (m)
+  Eigen::VectorXi warm_{};        // warm active set (n)
+  int num_warm_{0};
+  Eigen::MatrixXd empty_A_{};     // 0 x n, for solves without equalities
+  Eigen::VectorXd empty_b_{};
+  Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
+  int num_active_out_{0};
+  int iterations_{0};
+  Info info_{};
+};
+
+}  // namespace tcmpc::qp

@@ -1,0 +1,560 @@
+// Goldfarb-Idnani dual active-set method; see qp.h for the maths and the conventions.
+//
+// Internal convention (the paper's): constraint c has normal n_c and right-hand side
+// b_c, satisfied when n_c' x >= b_c. An inequality row i of G x <= w is n = -G_i',
+// b = -w_i; an equality row j of A x = b is n = -A_j', b = -b_j. Then the multipliers u of
+// H x + f = N u are exactly lambda (inequalities) and mu (equalities) of qp.h.
+#include "tcmpc/qp/qp.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace tcmpc::qp {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string sizeMessage(const char* what, Eigen::Index rows, Eigen::Index cols,
+                        Eigen::Index want_rows, Eigen::Index want_cols) {
+  std::ostringstream os;
+  os << "qp::QpSolver::solve: " << what << " is " << rows << "x" << cols << ", expected "
+     << want_rows << "x" << want_cols;
+  return os.str();
+}
+
+void checkSize(const char* what, Eigen::Index rows, Eigen::Index cols, Eigen::Index want_rows,
+               Eigen::Index want_cols) {
+  if (rows != want_rows || cols != want_cols) {
+    throw std::invalid_argument(sizeMessage(what, rows, cols, want_rows, want_cols));
+  }
+}
+
+// Givens rotation (c, s) with [c s; -s c] [a; b] = [h; 0]; returns h.
+inline double givens(double a, double b, double* c, double* s) {
+  const double h = std::hypot(a, b);
+  if (h == 0.0) {
+    *c = 1.0;
+    *s = 0.0;
+    return 0.0;
+  }
+  *c = a / h;
+  *s = b / h;
+  return h;
+}
+
+// (x, y) <- (c x + s y, -s x + c y) on two columns of a column-major matrix.
+inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s) {
+  double* x = m.col(i).data();
+  double* y = m.col(j).data();
+  const Eigen::Index rows = m.rows();
+  for (Eigen::Index k = 0; k < rows; ++k) {
+    const double xi = x[k];
+    const double yi = y[k];
+    x[k] = c * xi + s * yi;
+    y[k] = -s * xi + c * yi;
+  }
+}
+
+}  // namespace
+
+const char* toString(Status status) {
+  switch (status) {
+    case Status::kSolved: return "Solved";
+    case Status::kInfeasible: return "Infeasible";
+    case Status::kMaxIterations: return "MaxIterations";
+    case Status::kNonConvex: return "NonConvex";
+    case Status::kInvalid: return "Invalid";
+  }
+  return "Invalid";
+}
+
+void Settings::validate() const {
+  auto fail = [](const char* field, double value, const char* rule) {
+    std::ostringstream os;
+    os << "qp." << field << " = " << value << ": " << rule;
+    throw std::invalid_argument(os.str());
+  };
+  if (max_iterations < 1) fail("max_iterations", max_iterations, "must be >= 1");
+  if (!(primal_tol > 0.0) || !std::isfinite(primal_tol)) fail("primal_tol", primal_tol,
+                                                               "must be > 0");
+  if (!(dependence_tol > 0.0 && dependence_tol < 1.0)) {
+    fail("dependence_tol", dependence_tol, "must be in (0, 1)");
+  }
+  if (!(pd_tol > 0.0 && pd_tol < 1.0)) fail("pd_tol", pd_tol, "must be in (0, 1)");
+}
+
+QpSolver::QpSolver(int n, int m_ineq, int m_eq, const Settings& settings)
+    : n_(n), m_(m_ineq), me_(m_eq), settings_(settings) {
+  if (n < 1) {
+    throw std::invalid_argument("qp::QpSolver: n = " + std::to_string(n) + ": must be >= 1");
+  }
+  if (m_ineq < 0) {
+    throw std::invalid_argument("qp::QpSolver: m_ineq = " + std::to_string(m_ineq) +
+                                ": must be >= 0");
+  }
+  if (m_eq < 0) {
+    throw std::invalid_argument("qp::QpSolver: m_eq = " + std::to_string(m_eq) +
+                                ": must be >= 0");
+  }
+  settings_.validate();
+  L_.setZero(n, n);
+  J_.setZero(n, n);
+  R_.setZero(n, n);
+  active_.setZero(n);
+  u_.setZero(n);
+  np_.setZero(n);
+  d_.setZero(n);
+  z_.setZero(n);
+  r_.setZero(n);
+  tmp_.setZero(n);
+  tmp2_.setZero(n);
+  x_.setZero(n);
+  s_.setZero(m_ineq);
+  row_norm_.setZero(m_ineq);
+  lambda_.setZero(m_ineq);
+  mu_.setZero(m_eq);
+  res_n_.setZero(n);
+  res_eq_.setZero(m_eq);
+  active_flag_.setZero(m_ineq);
+  warm_.setZero(n);
+  active_out_.setZero(n);
+  empty_A_.resize(0, n);
+  empty_b_.resize(0);
+}
+
+void QpSolver::setSettings(const Settings& settings) {
+  settings.validate();
+  settings_ = settings;
+}
+
+void QpSolver::setWarmStart(const Eigen::Ref<const Eigen::VectorXi>& active_rows) {
+  num_warm_ = static_cast<int>(std::min<Eigen::Index>(active_rows.size(), n_));
+  warm_.head(num_warm_) = active_rows.head(num_warm_);
+}
+
+void QpSolver::resetWarmStart() { num_warm_ = 0; }
+
+Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                       const Eigen::Ref<const Eigen::VectorXd>& f,
+                       const Eigen::Ref<const Eigen::MatrixXd>& G,
+                       const Eigen::Ref<const Eigen::VectorXd>& w,
+                       const Eigen::Ref<const Eigen::MatrixXd>& A,
+                       const Eigen::Ref<const Eigen::VectorXd>& b, bool warm_start) {
+  checkSize("H", H.rows(), H.cols(), n_, n_);
+  checkSize("f", f.rows(), f.cols(), n_, 1);
+  checkSize("G", G.rows(), G.cols(), m_, n_);
+  checkSize("w", w.rows(), w.cols(), m_, 1);
+  checkSize("A", A.rows(), A.cols(), me_, n_);
+  checkSize("b", b.rows(), b.cols(), me_, 1);
+  const auto t0 = std::chrono::steady_clock::now();
+  const Status status = solveImpl(H, f, G, w, A, b, warm_start);
+  const auto t1 = std::chrono::steady_clock::now();
+  info_.solve_time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+  return status;
+}
+
+Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                       const Eigen::Ref<const Eigen::VectorXd>& f,
+                       const Eigen::Ref<const Eigen::MatrixXd>& G,
+                       const Eigen::Ref<const Eigen::VectorXd>& w, bool warm_start) {
+  if (me_ != 0) {
+    throw std::invalid_argument("qp::QpSolver::solve: the solver was built with m_eq = " +
+                                std::to_string(me_) + ": pass A and b");
+  }
+  return solve(H, f, G, w, empty_A_, empty_b_, warm_start);
+}
+
+Status QpSolver::solve(const Problem& p, bool warm_start) {
+  if (me_ == 0 && p.A.size() == 0 && p.b.size() == 0) {
+    return solve(p.H, p.f, p.G, p.w, warm_start);
+  }
+  return solve(p.H, p.f, p.G, p.w, p.A, p.b, warm_start);
+}
+
+Status QpSolver::solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                           const Eigen::Ref<const Eigen::VectorXd>& f,
+                           const Eigen::Ref<const Eigen::MatrixXd>& G,
+                           const Eigen::Ref<const Eigen::VectorXd>& w,
+                           const Eigen::Ref<const Eigen::MatrixXd>& A,
+                           const Eigen::Ref<const Eigen::VectorXd>& b, bool warm) {
+  info_ = Info{};
+  iterations_ = 0;
+  q_ = 0;
+  x_.setZero();
+  u_.setZero();
+
+  // Data check. Row norms of G are needed for the scaled violation anyway; a NaN or Inf
+  // in a row makes its norm non-finite.
+  row_norm_.setZero();
+  for (int j = 0; j < n_; ++j) row_norm_ += G.col(j).cwiseAbs2();
+  row_norm_ = row_norm_.cwiseSqrt();
+  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() ||
+      !b.allFinite() || !row_norm_.allFinite()) {
+    finish(H, f, G, w, A, b, Status::kInvalid);
+    return Status::kInvalid;
+  }
+  if (!factorize(H)) {
+    // Non-finite pivots were excluded above, so this is a genuine loss of definiteness.
+    finish(H, f, G, w, A, b, Status::kNonConvex);
+    return Status::kNonConvex;
+  }
+  // A zero row reads 0 <= w_i.
+  for (int i = 0; i < m_; ++i) {
+    if (row_norm_[i] == 0.0 && w[i] < -settings_.primal_tol) {
+      finish(H, f, G, w, A, b, Status::kInfeasible);
+      return Status::kInfeasible;
+    }
+  }
+
+  const bool use_warm = warm && num_warm_ > 0;
+  bool rejected = false;
+  Status status = run(G, w, A, b, f, use_warm, &rejected);
+  if (use_warm && (rejected || status == Status::kInvalid)) {
+    rejected = true;
+    iterations_ = 0;
+    status = run(G, w, A, b, f, false, &rejected);
+  }
+  info_.warm_started = use_warm && !rejected;
+  info_.warm_start_rejected = use_warm && rejected;
+  finish(H, f, G, w, A, b, status);
+  return status;
+}
+
+bool QpSolver::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H) {
+  // Left-looking Cholesky on the lower triangle, in place in L_.
+  const double max_diag = H.diagonal().maxCoeff();
+  if (!(max_diag > 0.0)) return false;
+  const double threshold = settings_.pd_tol * max_diag;
+  for (int j = 0; j < n_; ++j) {
+    const int len = n_ - j;
+    L_.col(j).tail(len) = H.col(j).tail(len);
+    if (j > 0) {
+      L_.col(j).tail(len).noalias() -=
+          L_.block(j, 0, len, j) * L_.row(j).head(j).transpose();
+    }
+    const double pivot = L_(j, j);
+    if (!(pivot > threshold)) return false;
+    const double l = std::sqrt(pivot);
+    L_(j, j) = l;
+    if (len > 1) L_.col(j).tail(len - 1) /= l;
+  }
+  return true;
+}
+
+void QpSolver::resetFactorization() {
+  // J = L^-T (upper triangular): column j solves L' J_j = e_j by back substitution.
+  J_.setZero();
+  for (int j = 0; j < n_; ++j) {
+    for (int i = j; i >= 0; --i) {
+      double acc = (i == j) ? 1.0 : 0.0;
+      for (int k = i + 1; k <= j; ++k) acc -= L_(k, i) * J_(k, j);
+      J_(i, j) = acc / L_(i, i);
+    }
+  }
+  q_ = 0;
+}
+
+void QpSolver::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                          const Eigen::Ref<const Eigen::MatrixXd>& A, int code) {
+  if (code >= 0) {
+    np_ = -G.row(code).transpose();
+  } else {
+    np_ = -A.row(-1 - code).transpose();
+  }
+}
+
+double QpSolver::computeStep() {
+  d_.noalias() = J_.transpose() * np_;
+  const int free = n_ - q_;
+  if (free > 0) {
+    z_.noalias() = J_.rightCols(free) * d_.tail(free);
+  } else {
+    z_.setZero();
+  }
+  // r = R^-1 d1 by back substitution.
+  for (int i = q_ - 1; i >= 0; --i) {
+    double acc = d_[i];
+    for (int k = i + 1; k < q_; ++k) acc -= R_(i, k) * r_[k];
+    r_[i] = acc / R_(i, i);
+  }
+  return free > 0 ? d_.tail(free).norm() : 0.0;
+}
+
+bool QpSolver::addToFactorization() {
+  // Requires d_ = J' np_ for the current J. Rotate d(q..n-1) into d(q), updating J2.
+  if (q_ >= n_) return false;
+  const double dnorm = d_.norm();
+  for (int j = n_ - 1; j > q_; --j) {
+    if (d_[j] == 0.0) continue;
+    double c = 1.0;
+    double s = 0.0;
+    d_[j - 1] = givens(d_[j - 1], d_[j], &c, &s);
+    d_[j] = 0.0;
+    rotateColumns(J_, j - 1, j, c, s);
+  }
+  if (!(std::abs(d_[q_]) > settings_.dependence_tol * dnorm)) return false;
+  R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
+  ++q_;
+  return true;
+}
+
+void QpSolver::dropFromFactorization(int k) {
+  // Remove slot k: shift R's columns left, then restore the triangle with rotations of
+  // rows (j, j+1), applied to the columns (j, j+1) of J as well.
+  for (int c = k; c < q_ - 1; ++c) {
+    R_.col(c).head(c + 2) = R_.col(c + 1).head(c + 2);
+    active_[c] = active_[c + 1];
+    u_[c] = u_[c + 1];
+  }
+  for (int j = k; j < q_ - 1; ++j) {
+    double c = 1.0;
+    double s = 0.0;
+    R_(j, j) = givens(R_(j, j), R_(j + 1, j), &c, &s);
+    R_(j + 1, j) = 0.0;
+    for (int col = j + 1; col < q_ - 1; ++col) {
+      const double a = R_(j, col);
+      const double bb = R_(j + 1, col);
+      R_(j, col) = c * a + s * bb;
+      R_(j + 1, col) = -s * a + c * bb;
+    }
+    rotateColumns(J_, j, j + 1, c, s);
+  }
+  --q_;
+  u_[q_] = 0.0;
+}
+
+void QpSolver::recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
+                                   const Eigen::Ref<const Eigen::VectorXd>& w,
+                                   const Eigen::Ref<const Eigen::VectorXd>& b) {
+  // With L^-1 N = Q1 R and J = L^-T [Q1 Q2]: the minimum on the active set (N' x = b_A) is
+  //   x = J1 R^-T b_A - J2 J2' f,   u = R^-1 (R^-T b_A + J1' f).
+  for (int i = 0; i < q_; ++i) {  // tmp = R^-T b_A (forward substitution)
+    const int code = active_[i];
+    double acc = code >= 0 ? -w[code] : -b[-1 - code];
+    for (int k = 0; k < i; ++k) acc -= R_(k, i) * tmp_[k];
+    tmp_[i] = acc / R_(i, i);
+  }
+  const int free = n_ - q_;
+  if (q_ > 0) {
+    x_.noalias() = J_.leftCols(q_) * tmp_.head(q_);
+  } else {
+    x_.setZero();
+  }
+  if (free > 0) {
+    tmp2_.head(free).noalias() = J_.rightCols(free).transpose() * f;
+    x_.noalias() -= J_.rightCols(free) * tmp2_.head(free);
+  }
+  if (q_ > 0) {
+    tmp2_.head(q_).noalias() = J_.leftCols(q_).transpose() * f;
+    tmp2_.head(q_) += tmp_.head(q_);
+    for (int i = q_ - 1; i >= 0; --i) {
+      double acc = tmp2_[i];
+      for (int k = i + 1; k < q_; ++k) acc -= R_(i, k) * u_[k];
+      u_[i] = acc / R_(i, i);
+    }
+  }
+}
+
+void QpSolver::clipMultipliers() {
+  // Inequality multipliers of an S-pair are >= 0 in exact arithmetic; clip rounding so
+  // that the ratio test never produces a negative step.
+  for (int i = 0; i < q_; ++i) {
+    if (active_[i] >= 0 && u_[i] < 0.0) u_[i] = 0.0;
+  }
+}
+
+Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                     const Eigen::Ref<const Eigen::VectorXd>& w,
+                     const Eigen::Ref<const Eigen::MatrixXd>& A,
+                     const Eigen::Ref<const Eigen::VectorXd>& b,
+                     const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected) {
+  const double ptol = settings_.primal_tol;
+  const double dtol = settings_.dependence_tol;
+  active_flag_.setZero();
+  if (warm) {
+    // Reject out-of-range or repeated indices before doing any work.
+    for (int i = 0; i < num_warm_; ++i) {
+      const int row = warm_[i];
+      if (row < 0 || row >= m_ || active_flag_[row] != 0) {
+        active_flag_.setZero();
+        *rejected = true;
+        return Status::kInvalid;
+      }
+      active_flag_[row] = 1;
+    }
+    active_flag_.setZero();
+  }
+  resetFactorization();
+
+  // Equalities: always active. A dependent one is either redundant or contradicts the others.
+  bool skipped_equality = false;
+  for (int j = 0; j < me_; ++j) {
+    active_[q_] = -1 - j;
+    loadNormal(G, A, -1 - j);
+    d_.noalias() = J_.transpose() * np_;
+    if (!addToFactorization()) skipped_equality = true;
+  }
+  if (skipped_equality) {
+    recomputePrimalDual(f, w, b);
+    res_eq_.noalias() = A * x_;
+    for (int j = 0; j < me_; ++j) {
+      const double rn = A.row(j).norm();
+      if (std::abs(res_eq_[j] - b[j]) > ptol * std::max(rn, 1.0)) return Status::kInfeasible;
+    }
+  }
+  const int num_eq_active = q_;
+
+  // Warm active set: factorise it as if its rows were equalities (dependent rows skipped),
+  // then drop rows with negative multipliers until the pair (x, u) is dual feasible.
+  if (warm) {
+    for (int i = 0; i < num_warm_ && q_ < n_; ++i) {
+      const int row = warm_[i];
+      active_[q_] = row;
+      loadNormal(G, A, row);
+      d_.noalias() = J_.transpose() * np_;
+      if (addToFactorization()) active_flag_[row] = 1;
+    }
+    for (;;) {
+      recomputePrimalDual(f, w, b);
+      int worst = -1;
+      double worst_value = 0.0;
+      for (int i = num_eq_active; i < q_; ++i) {
+        if (u_[i] < worst_value) {
+          worst_value = u_[i];
+          worst = i;
+        }
+      }
+      if (worst < 0) break;
+      active_flag_[active_[worst]] = 0;
+      dropFromFactorization(worst);
+    }
+    if (!x_.allFinite()) {
+      *rejected = true;
+      return Status::kInvalid;
+    }
+  } else {
+    recomputePrimalDual(f, w, b);
+  }
+
+  for (;;) {
+    // Step 1: most violated inequality, scaled by its row norm.
+    s_.noalias() = G * x_;
+    s_ = w - s_;
+    int p = -1;
+    double best = ptol;
+    for (int i = 0; i < m_; ++i) {
+      if (active_flag_[i] != 0 || row_norm_[i] == 0.0) continue;
+      const double v = -s_[i] / row_norm_[i];
+      if (v > best) {
+        best = v;
+        p = i;
+      }
+    }
+    if (p < 0) return x_.allFinite() ? Status::kSolved : Status::kInvalid;
+
+    loadNormal(G, A, p);
+    double up = 0.0;  // multiplier of p along the path
+    for (;;) {
+      if (iterations_ >= settings_.max_iterations) return Status::kMaxIterations;
+      // Step 2: primal direction z, dual direction r, step lengths.
+      const double d2 = computeStep();
+      const bool primal_step = d2 > dtol * d_.norm();
+      int k = -1;
+      double t1 = kInf;
+      for (int i = num_eq_active; i < q_; ++i) {
+        if (r_[i] > 0.0) {
+          const double ratio = u_[i] / r_[i];
+          if (ratio < t1) {
+            t1 = ratio;
+            k = i;
+          }
+        }
+      }
+      if (!primal_step && k < 0) return Status::kInfeasible;
+      ++iterations_;
+      const double sp = w[p] - G.row(p).dot(x_);
+      const double t2 = primal_step ? std::max(-sp, 0.0) / (d2 * d2) : kInf;
+      const double t = std::min(t1, t2);
+      if (primal_step) x_ += t * z_;
+      u_.head(q_) -= t * r_.head(q_);
+      up += t;
+      if (primal_step && t2 <= t1) {
+        // Full step: p becomes active; x is now the minimum on the enlarged set.
+        active_[q_] = p;
+        d_.noalias() = J_.transpose() * np_;
+        if (!addToFactorization()) return Status::kInvalid;
+        u_[q_ - 1] = up;
+        active_flag_[p] = 1;
+        recomputePrimalDual(f, w, b);
+        clipMultipliers();
+        break;
+      }
+      // Partial step: constraint in slot k reached a zero multiplier; drop it, same p.
+      active_flag_[active_[k]] = 0;
+      dropFromFactorization(k);
+    }
+  }
+}
+
+void QpSolver::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                      const Eigen::Ref<const Eigen::VectorXd>& f,
+                      const Eigen::Ref<const Eigen::MatrixXd>& G,
+                      const Eigen::Ref<const Eigen::VectorXd>& w,
+                      const Eigen::Ref<const Eigen::MatrixXd>& A,
+                      const Eigen::Ref<const Eigen::VectorXd>& b, Status status) {
+  info_.status = status;
+  info_.iterations = iterations_;
+  lambda_.setZero();
+  mu_.setZero();
+  active_flag_.setZero();
+  num_active_out_ = 0;
+  const bool have_iterate = status != Status::kInvalid && status != Status::kNonConvex;
+  if (!have_iterate) {
+    x_.setZero();
+    q_ = 0;
+    return;
+  }
+  for (int i = 0; i < q_; ++i) {
+    const int code = active_[i];
+    if (code >= 0) {
+      lambda_[code] = u_[i];
+      active_flag_[code] = 1;
+      active_out_[num_active_out_++] = code;
+    } else {
+      mu_[-1 - code] = u_[i];
+    }
+  }
+  info_.active_constraints = num_active_out_;
+  // The next warm solve starts from this active set unless setWarmStart() says otherwise.
+  num_warm_ = num_active_out_;
+  warm_.head(num_warm_) = active_out_.head(num_warm_);
+
+  res_n_.noalias() = H * x_;
+  info_.objective = 0.5 * x_.dot(res_n_) + f.dot(x_);
+  res_n_ += f;
+  res_n_.noalias() += G.transpose() * lambda_;
+  res_n_.noalias() += A.transpose() * mu_;
+  info_.dual_residual = res_n_.lpNorm<Eigen::Infinity>();
+  s_.noalias() = G * x_;
+  s_ -= w;  // G x - w
+  double primal = 0.0;
+  double comp = 0.0;
+  for (int i = 0; i < m_; ++i) {
+    primal = std::max(primal, s_[i]);
+    comp = std::max(comp, std::abs(lambda_[i] * s_[i]));
+  }
+  if (me_ > 0) {
+    res_eq_.noalias() = A * x_;
+    res_eq_ -= b;
+    primal = std::max(primal, res_eq_.lpNorm<Eigen::Infinity>());
+  }
+  info_.primal_residual = primal;
+  info_.complementarity = comp;
+}
+
+}  // namespace tcmpc::qp

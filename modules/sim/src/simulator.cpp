@@ -1,0 +1,107 @@
+#include "tcmpc/sim/simulator.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "tcmpc/common/geometry.h"
+
+namespace tcmpc::sim {
+namespace {
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr double kMinDepth = 0.05;  // m: corners closer than this are not imaged
+
+QuadState initialState(const SimSettings& s) {
+  QuadState x;
+  if (s.scenario == "gate") {
+    x.p = {-s.start_offset.x(), s.start_offset.y(), -s.tag_height + s.start_offset.z()};
+  } else {
+    x.p = {s.start_offset.x(), s.start_offset.y(), -s.start_offset.z()};
+  }
+  x.yaw = s.start_yaw_deg * kDegToRad;
+  return x;
+}
+}  // namespace
+
+Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& target,
+                     const features::CameraIntrinsics& intrinsics,
+                     const features::CameraMount& mount)
+    : sim_(sim),
+      target_(target),
+      intrinsics_(intrinsics),
+      mount_(mount),
+      quad_(sim.quad, initialState(sim)),
+      rng_(static_cast<std::uint64_t>(sim.seed)) {
+  if (sim.camera_mode != "geometric") {
+    throw std::invalid_argument("sim.camera_mode = '" + sim.camera_mode +
+                                "': only 'geometric' is available in this build");
+  }
+  if (sim.scenario == "gate") {
+    if (mount.kind != features::MountKind::kForward)
+      throw std::invalid_argument("sim.scenario = 'gate' needs camera.mount = forward");
+    // Tag on a vertical gate facing the approaching drone (-x): tag x = east, y = down,
+    // z = north (into the tag).
+    w_R_tag_ << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+    w_t_tag_ = {0.0, 0.0, -sim.tag_height};
+  } else {
+    if (mount.kind != features::MountKind::kDownward)
+      throw std::invalid_argument("sim.scenario = 'landing' needs camera.mount = downward");
+    // Tag on the ground: tag x = east, y = south, z = down (into the ground).
+    w_R_tag_ << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+    w_t_tag_ = Eigen::Vector3d::Zero();
+  }
+}
+
+features::Desired Simulator::desired() const {
+  return features::desiredFor(target_, mount_.kind);
+}
+
+bool Simulator::projectCorners(const QuadState& s, features::Corners* normalized) const {
+  const Eigen::Matrix3d w_R_b = common::rotationFromRpy(s.roll, s.pitch, s.yaw);
+  const Eigen::Matrix3d w_R_c = w_R_b * mount_.b_R_c;
+  const Eigen::Vector3d w_p_c = s.p + w_R_b * mount_.b_t_c;
+  const Eigen::Matrix3d c_R_tag = w_R_c.transpose() * w_R_tag_;
+  const Eigen::Vector3d c_t_tag = w_R_c.transpose() * (w_t_tag_ - w_p_c);
+  const double h = 0.5 * target_.tag_size;
+  const double corner_xy[4][2] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
+  for (const auto& xy : corner_xy) {
+    const Eigen::Vector3d c = c_t_tag + c_R_tag * Eigen::Vector3d(xy[0], xy[1], 0.0);
+    if (c.z() < kMinDepth) return false;
+  }
+  *normalized = features::projectTag(c_R_tag, c_t_tag, target_.tag_size);
+  return true;
+}
+
+SimFrame Simulator::capture() {
+  SimFrame f;
+  const QuadState& s = quad_.state();
+  f.t = t_;
+  f.roll = s.roll;
+  f.pitch = s.pitch;
+  f.truth.p = s.p;
+  f.truth.yaw = s.yaw;
+  f.truth.roll = s.roll;
+  f.truth.pitch = s.pitch;
+  f.truth.v_body = quad_.bodyVelocity();
+  features::Corners normalized{};
+  // Draw the noise whether or not the tag is visible, so that the random stream (and so
+  // every later frame) does not depend on visibility.
+  std::normal_distribution<double> noise(0.0, 1.0);
+  Eigen::Matrix<double, 2, 4> n;
+  for (int i = 0; i < 8; ++i) n(i % 2, i / 2) = sim_.pixel_noise * noise(rng_);
+  if (projectCorners(s, &normalized)) {
+    const features::Corners clean = features::toPixels(normalized, intrinsics_);
+    f.truth.tag_in_fov = features::insideImage(clean, intrinsics_);
+    for (int i = 0; i < 4; ++i) f.pixels[i] = clean[i] + n.col(i);
+    f.detected = features::insideImage(f.pixels, intrinsics_);
+  }
+  return f;
+}
+
+void Simulator::apply(const Eigen::Vector4d& u, double duration) {
+  const int steps = std::max(1, static_cast<int>(std::lround(duration / sim_.dt)));
+  const double dt = duration / steps;
+  for (int i = 0; i < steps; ++i) quad_.step(u, dt);
+  t_ += duration;
+}
+
+}  // namespace tcmpc::sim

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs exactly the Debian bookworm packages tcmpc-ibvs uses, then configures and builds
+# (Release) into build/. Idempotent: when everything is installed it only rebuilds.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  cmake g++ make pkg-config
+  libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libgtest-dev libbenchmark-dev
+  # ViSP components only (libvisp-dev would pull in all of them)
+  libvisp-core-dev libvisp-visual-features-dev libvisp-vs-dev libvisp-robot-dev
+  libvisp-detection-dev
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+JOBS=${JOBS:-$(nproc)}
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+echo "setup: building (log: build/build.log)"
+if ! cmake --build build -j"$JOBS" >build/build.log 2>&1; then
+  grep -E "error|Error" build/build.log | head -40 >&2
+  echo "setup: build failed; see build/build.log" >&2
+  exit 1
+fi
+echo "setup: built build/bin/tcmpc-ibvs"

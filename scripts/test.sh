@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Set-up, build, then every test: unit tests of each module and end-to-end tests of the
+# CLI (ctest runs both).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+ctest --test-dir build --output-on-failure -j"${JOBS:-$(nproc)}" --timeout 600

@@ -1,0 +1,4 @@
+# End-to-end tests: drive the built CLI as a user would and check its files and exit codes.
+tcmpc_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
+add_dependencies(cli_test tcmpc-ibvs)

@@ -1,0 +1,125 @@
+// End-to-end: run build/bin/tcmpc-ibvs as a user would.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int exit_code{-1};
+  std::string output;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+  const fs::path log = fs::path(::testing::TempDir()) / "cli_output.txt";
+  const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  r.output = ss.str();
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+fs::path outDir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+nlohmann::json summaryOf(const fs::path& dir) {
+  return nlohmann::json::parse(slurp(dir / "summary.json"));
+}
+
+TEST(Cli, IbvsGeometricConvergesWithin10sKeepsSpeedAndWritesTheThreeFiles) {
+  const fs::path d = outDir("ibvs");
+  const Result r = run("simulate --controller ibvs --no-kf --camera-mode geometric --seed 1 --out " +
+                       d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(d / "config.yaml"));
+  EXPECT_TRUE(fs::exists(d / "steps.csv"));
+  const nlohmann::json s = summaryOf(d);
+  ASSERT_FALSE(s["convergence_time_s"].is_null()) << s.dump(2);
+  EXPECT_LE(s["convergence_time_s"].get<double>(), 10.0);
+  EXPECT_LE(s["max_speed"].get<double>(), 1.0 + 1e-9);
+  EXPECT_EQ(s["controller"], "ibvs");
+}
+
+TEST(Cli, SameSeedGivesByteIdenticalSteps) {
+  const fs::path a = outDir("det_a"), b = outDir("det_b");
+  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 7 --duration 5 -q --out " + a.string())
+                .exit_code,
+            0);
+  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 7 --duration 5 -q --out " + b.string())
+                .exit_code,
+            0);
+  const std::string sa = slurp(a / "steps.csv");
+  EXPECT_GT(sa.size(), 1000u);
+  EXPECT_EQ(sa, slurp(b / "steps.csv"));
+  EXPECT_EQ(slurp(a / "config.yaml"), slurp(b / "config.yaml"));
+}
+
+TEST(Cli, EffectiveConfigReproducesTheRun) {
+  const fs::path a = outDir("rerun_a"), b = outDir("rerun_b");
+  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 3 --duration 4 -q --set "
+                "control.ibvs.lambda=0.9 --out " + a.string())
+                .exit_code,
+            0);
+  ASSERT_EQ(run("simulate --no-kf -q --config " + (a / "config.yaml").string() + " --out " +
+                b.string())
+                .exit_code,
+            0);
+  EXPECT_EQ(slurp(a / "steps.csv"), slurp(b / "steps.csv"));
+}
+
+TEST(Cli, MissingConfigFileExits2NamingIt) {
+  const Result r = run("simulate --config no-such.yaml --out " + outDir("x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("no-such.yaml"), std::string::npos) << r.output;
+}
+
+TEST(Cli, UnknownKeyExits2NamingIt) {
+  const Result r = run("simulate --set no.such.key=1 --out " + outDir("x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("no"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("unknown key"), std::string::npos) << r.output;
+}
+
+TEST(Cli, BadValueExits2NamingKeyValueAndRule) {
+  const Result r = run("simulate --set sim.dt=-1 --out " + outDir("x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("sim.dt = -1: must be > 0"), std::string::npos) << r.output;
+}
+
+TEST(Cli, UnknownControllerNameExits2) {
+  const Result r = run("simulate --controller pid --out " + outDir("x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("controller"), std::string::npos) << r.output;
+}
+
+TEST(Cli, HelpExplainsFlagsWithUnits) {
+  const Result r = run("simulate --help");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"--controller", "--seed", "--duration", "--set", "--out", "--kf"})
+    EXPECT_NE(r.output.find(s), std::string::npos) << s;
+  EXPECT_NE(r.output.find(", s"), std::string::npos);  // durations carry their unit
+}
+
+}  // namespace
