@@ -10,4 +10,7 @@ tcmpc_add_test(qp_noalloc_test SOURCES test/qp_noalloc_test.cpp src/qp.cpp
 if(TARGET qp_noalloc_test)
   target_include_directories(qp_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_definitions(qp_noalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+  # Eigen reports a forbidden allocation through eigen_assert, which NDEBUG (Release)
+  # compiles out: keep assertions on in this target. GuardIsActive checks that it fires.
+  target_compile_options(qp_noalloc_test PRIVATE -UNDEBUG)
 endif()

@@ -1,7 +1,6 @@
 #include "tcmpc/estimation/kalman_filter.h"
 
 #include <Eigen/Cholesky>
-
 #include <cmath>
 #include <stdexcept>
 
@@ -19,20 +18,25 @@ Eigen::Matrix4d diagSquared(const Eigen::Vector4d& std_dev) {
 }  // namespace
 
 double wrapAngle(double a) {
-  if (!std::isfinite(a)) return a;
-  double w = std::fmod(a + kPi, 2.0 * kPi);  // in (-2pi, 2pi)
-  if (w < 0.0) w += 2.0 * kPi;               // in [0, 2pi)
-  w -= kPi;                                  // in [-pi, pi)
+  if (!std::isfinite(a) || (a > -kPi && a <= kPi)) return a;  // no rounding when in range
+  double w = std::fmod(a + kPi, 2.0 * kPi);                   // in (-2pi, 2pi)
+  if (w < 0.0) w += 2.0 * kPi;                                // in [0, 2pi)
+  w -= kPi;                                                   // in [-pi, pi)
   return w == -kPi ? kPi : w;
 }
 
 const char* toString(KfStatus s) {
   switch (s) {
-    case KfStatus::kNoMeasurement: return "no_measurement";
-    case KfStatus::kAccepted: return "accepted";
-    case KfStatus::kRejected: return "rejected";
-    case KfStatus::kInitialized: return "initialized";
-    case KfStatus::kReinitialized: return "reinitialized";
+    case KfStatus::kNoMeasurement:
+      return "no_measurement";
+    case KfStatus::kAccepted:
+      return "accepted";
+    case KfStatus::kRejected:
+      return "rejected";
+    case KfStatus::kInitialized:
+      return "initialized";
+    case KfStatus::kReinitialized:
+      return "reinitialized";
   }
   return "unknown";
 }

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
-
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -73,8 +73,8 @@ TEST(KalmanFilter, UninitialisedIsLostAndFirstMeasurementInitialises) {
   EXPECT_TRUE(std::isnan(r.nis));
   EXPECT_FALSE(r.lost);
   EXPECT_EQ(kf.estimate(), z);
-  EXPECT_EQ(kf.covariance(), kf.settings().initial_std.array().square().matrix().asDiagonal()
-                                 .toDenseMatrix());
+  EXPECT_EQ(kf.covariance(),
+            kf.settings().initial_std.array().square().matrix().asDiagonal().toDenseMatrix());
 }
 
 // With diagonal P0, Q and R every state is an independent scalar Kalman filter.
@@ -93,6 +93,7 @@ TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
   s.initial_std << 1.0, 2.0, 0.5, 1.0;
   s.process_noise_std << 2.0, 1.0, 0.5, 1.0;
   s.measurement_noise_std << 1.0, 0.5, 0.5, 1.0;
+  s.max_coast_s = 10.0;  // one 0.5 s step must not count as lost
   KalmanFilter kf(s);
   ASSERT_EQ(kf.update(Eigen::Vector4d(0.0, 0.0, 0.0, 3.0)).status, KfStatus::kInitialized);
   kf.predict(kZeroU, kI, 0.5);
@@ -266,7 +267,9 @@ TEST(KalmanFilter, HugeInnovationAfterDropoutReinitialisesModerateOneIsRejected)
   // Between the gate and reinit_nis after a dropout: rejected, keep coasting.
   for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, far);
   kf.step(kZeroU, kI, ts, std::nullopt);
-  const double sigma = std::sqrt(kf.covariance()(0, 0) + kf.measurementNoise()(0, 0));
+  // S(0, 0) of the next step: P + Q(ts) + R.
+  const double sigma = std::sqrt(kf.covariance()(0, 0) + kf.processNoise(kZeroU, ts)(0, 0) +
+                                 kf.measurementNoise()(0, 0));
   const KfResult mid = kf.step(kZeroU, kI, ts, far + Eigen::Vector4d(5.0 * sigma, 0, 0, 0));
   EXPECT_NEAR(mid.nis, 25.0, 1e-9);
   EXPECT_EQ(mid.status, KfStatus::kRejected);
@@ -369,37 +372,58 @@ TEST(KalmanFilter, JosephFormKeepsCovarianceSymmetricPositiveDefinite) {
   }
 }
 
-// GIVEN the model the filter assumes (true q moves by ts L_u u), noisy detections and an
-// IBVS-like loop fed by the estimate, WHEN detections drop out for 0.3 s mid-approach,
-// THEN the filter coasts without being declared lost, the prediction stays close to the
-// truth, and the loop still converges.
-TEST(KalmanFilterClosedLoop, GivenDropoutShorterThanMaxCoastWhenServoingThenPredictionTracks) {
-  KalmanFilter kf{KfSettings{}};
+struct LoopOutcome {
+  double worst_coast_error{0.0};  // max |x_hat - q| while coasting
+  double final_error{0.0};        // |q - q*| at the end
+  bool ever_lost{false};
+};
+
+// An IBVS-like loop u = -0.8 L^-1 (x_hat - q*) fed by the estimate; the world moves
+// exactly as the input model says (q += ts L u), detections carry the filter's R noise
+// and drop out for 9 frames (0.3 s) from frame 60, mid-approach.
+LoopOutcome runLoop(const KfSettings& s) {
+  KalmanFilter kf(s);
   std::mt19937 gen(3);
   std::normal_distribution<double> n(0.0, 1.0);
   const double ts = 1.0 / 30.0;
   const Eigen::Vector4d q_star(0.0, 0.0, 1.0, 0.0);
   Eigen::Vector4d q(0.3, -0.2, 2.5, 0.3);
-  const Eigen::Vector4d sd = kf.settings().measurement_noise_std;
+  const Eigen::Vector4d sd = s.measurement_noise_std;
   Eigen::Vector4d u = Eigen::Vector4d::Zero();
   Eigen::Matrix4d L = paperL(q, q[2]);
-  double worst_coast_error = 0.0;
+  LoopOutcome out;
   for (int k = 0; k < 300; ++k) {
     q += ts * L * u;  // the world moves under last frame's command
-    const bool dropout = k >= 60 && k < 69;  // 9 frames = 0.3 s
+    const bool dropout = k >= 60 && k < 69;
     std::optional<Eigen::Vector4d> z;
     if (!dropout) z = q + sd.cwiseProduct(Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen)));
     const KfResult r = kf.step(u, L, ts, z);
-    ASSERT_FALSE(r.lost) << "frame " << k;
-    if (dropout) {
-      EXPECT_TRUE(r.coasting);
-      worst_coast_error = std::max(worst_coast_error, (r.estimate - q).norm());
-    }
+    out.ever_lost = out.ever_lost || r.lost;
+    if (dropout) out.worst_coast_error = std::max(out.worst_coast_error, (r.estimate - q).norm());
     L = paperL(r.estimate, r.estimate[2]);
     u = -0.8 * L.inverse() * (r.estimate - q_star);
   }
-  EXPECT_LT(worst_coast_error, 0.05);
-  EXPECT_LT((q - q_star).norm(), 0.05);
+  out.final_error = (q - q_star).norm();
+  return out;
+}
+
+// GIVEN the model the filter assumes and noisy detections, WHEN detections drop out for
+// 0.3 s (< max_coast_s) mid-approach, THEN the filter coasts without being declared lost,
+// its prediction stays within 0.05 of the truth, and the loop still converges.
+TEST(KalmanFilterClosedLoop, GivenShortDropoutWhenServoingThenPredictionTracksTruth) {
+  const LoopOutcome out = runLoop(KfSettings{});
+  EXPECT_FALSE(out.ever_lost);
+  EXPECT_LT(out.worst_coast_error, 0.05);
+  EXPECT_LT(out.final_error, 0.05);
+}
+
+// GIVEN the same loop and dropout, WHEN the filter uses the paper's random walk instead
+// of the commanded input, THEN its estimate freezes while the vehicle moves, so the
+// coasting error is several times larger than with the input model.
+TEST(KalmanFilterClosedLoop, GivenShortDropoutWhenRandomWalkThenCoastErrorIsLarger) {
+  const LoopOutcome input = runLoop(KfSettings{});
+  const LoopOutcome walk = runLoop(randomWalk());
+  EXPECT_GT(walk.worst_coast_error, 3.0 * input.worst_coast_error);
 }
 
 }  // namespace

@@ -17,7 +17,9 @@
 #include <visp3/visual_features/vpFeatureMomentGravityCenter.h>
 #include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -52,10 +54,10 @@ double signedArea(const Corners& c) {
 }
 
 /// The same four corners in tag order: a counter-clockwise list (AprilTag's winding) is
-/// read as the tag order reversed around corner 0, i.e. input i holds corner (-i mod 4).
+/// read as the tag order listed backwards, input i holding corner 3 - i.
 Corners canonicalOrder(const Corners& c) {
   if (signedArea(c) >= 0.0) return c;
-  return Corners{c[0], c[3], c[2], c[1]};
+  return Corners{c[3], c[2], c[1], c[0]};
 }
 
 struct Theta {
@@ -91,12 +93,16 @@ std::optional<Theta> downwardTheta(const Corners& c) {
   return Theta{wrapPi(std::atan2(d.y(), d.x())), 0.0};
 }
 
-/// A dense-polygon moment object whose raw moments up to order 2 are set directly, so
-/// that ViSP's feature interaction matrices can be evaluated at stored (or predicted)
-/// moments without the corners.
+// ViSP's vpFeatureMomentGravityCenterNormalized reads mu03 even in the dense case (where
+// it does not use it), so the moment objects are of order 3.
+constexpr unsigned kMomentOrder = 5;
+
+/// A dense-polygon moment object whose raw moments are set directly, so that ViSP's
+/// feature interaction matrices can be evaluated at stored (or predicted) moments without
+/// the corners. The dense formulas use moments up to order 2 only.
 class RawMomentObject : public vpMomentObject {
  public:
-  RawMomentObject() : vpMomentObject(2) { setType(vpMomentObject::DENSE_POLYGON); }
+  RawMomentObject() : vpMomentObject(kMomentOrder) { setType(vpMomentObject::DENSE_POLYGON); }
   using vpMomentObject::set;
 };
 
@@ -129,7 +135,7 @@ Measurement computeMeasurement(const Corners& ordered, double a_star, double z_s
     pts[i].set_x(ordered[i].x());
     pts[i].set_y(ordered[i].y());
   }
-  vpMomentObject obj(2);
+  vpMomentObject obj(kMomentOrder);
   obj.setType(vpMomentObject::DENSE_POLYGON);
   obj.fromVector(pts);
   MomentSet ms(obj, a_star, z_star);
@@ -333,6 +339,11 @@ Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& 
   obj.set(2, 0, a * (m.shape.n20 + xg * xg));
   obj.set(0, 2, a * (m.shape.n02 + yg * yg));
   obj.set(1, 1, a * (m.shape.n11 + xg * yg));
+  // third order: zero centred third moments (unused by the dense interaction matrices)
+  obj.set(3, 0, a * (xg * xg * xg + 3.0 * xg * m.shape.n20));
+  obj.set(2, 1, a * (xg * xg * yg + yg * m.shape.n20 + 2.0 * xg * m.shape.n11));
+  obj.set(1, 2, a * (xg * yg * yg + xg * m.shape.n02 + 2.0 * yg * m.shape.n11));
+  obj.set(0, 3, a * (yg * yg * yg + 3.0 * yg * m.shape.n02));
   MomentSet ms(obj, desired_.a_star, desired_.z_star);
 
   vpFeatureMomentDatabase fdb;

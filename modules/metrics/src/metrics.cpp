@@ -52,8 +52,7 @@ std::string csvText(const std::string& s) {
 
 }  // namespace
 
-RunMetrics computeRunMetrics(const std::vector<Sample>& samples,
-                             const MetricsSettings& settings) {
+RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSettings& settings) {
   MetricsSettings s = settings;
   const auto errors = common::validate(s, "metrics");
   if (!errors.empty()) throw std::invalid_argument(errors.front());
@@ -74,8 +73,7 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples,
     sum_e2 += e_norm * e_norm;
     sum_v2 += speed * speed;
     m.max_speed = std::max(m.max_speed, speed);
-    if (!m.convergence_time_s && e_norm < s.convergence_threshold)
-      m.convergence_time_s = x.t - t0;
+    if (!m.convergence_time_s && e_norm < s.convergence_threshold) m.convergence_time_s = x.t - t0;
     for (int i = 0; i < 4; ++i) {
       const int sg = signOf(x.u[i], s.oscillation_deadband);
       if (sg == 0) continue;
@@ -149,9 +147,8 @@ std::string markdownTable(const std::vector<VariantSummary>& rows) {
   os << "|---|---|---|---|---|---|---|\n";
   for (const VariantSummary& r : rows) {
     os << "| " << r.method << " | " << cell(r.convergence_time_s, 3) << " | "
-       << cell(r.rmse_error, 4) << " | " << cell(r.rmse_joint, 4) << " | "
-       << cell(r.max_speed, 3) << " | " << cell(r.oscillation_hz, 3) << " | " << r.converged
-       << "/" << r.runs << " |\n";
+       << cell(r.rmse_error, 4) << " | " << cell(r.rmse_joint, 4) << " | " << cell(r.max_speed, 3)
+       << " | " << cell(r.oscillation_hz, 3) << " | " << r.converged << "/" << r.runs << " |\n";
   }
   return os.str();
 }
@@ -163,8 +160,8 @@ std::string csvTable(const std::vector<VariantSummary>& rows) {
         "oscillation_hz_std\n";
   for (const VariantSummary& r : rows) {
     os << csvText(r.method) << ',' << r.runs << ',' << r.converged;
-    for (const Stat* s : {&r.convergence_time_s, &r.rmse_error, &r.rmse_joint, &r.max_speed,
-                          &r.oscillation_hz})
+    for (const Stat* s :
+         {&r.convergence_time_s, &r.rmse_error, &r.rmse_joint, &r.max_speed, &r.oscillation_hz})
       os << ',' << csvNumber(s->mean) << ',' << csvNumber(s->stddev);
     os << '\n';
   }

@@ -49,8 +49,7 @@ TEST(RunMetrics, HandComputedSeries) {
   EXPECT_NEAR(m.max_speed, 1.0, 1e-12);
   EXPECT_NEAR(m.duration_s, 0.4, 1e-12);
   EXPECT_EQ(m.sign_changes, Eigen::Vector4i(3, 0, 2, 2));
-  EXPECT_LT((m.oscillation_hz - Eigen::Vector4d(7.5, 0.0, 5.0, 5.0)).cwiseAbs().maxCoeff(),
-            1e-9);
+  EXPECT_LT((m.oscillation_hz - Eigen::Vector4d(7.5, 0.0, 5.0, 5.0)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 // Dead-band 0.35: vx 0.6 is +, +-0.3 are inside the band -> 0 changes; vz +-0.4 stay
@@ -69,8 +68,8 @@ TEST(RunMetrics, AlternatingCommandCountsEveryFlip) {
   std::vector<Sample> s;
   for (int k = 0; k <= 10; ++k) {
     const double sgn = k % 2 ? -1.0 : 1.0;
-    s.push_back(sample(0.1 * k, Eigen::Vector4d(1, 0, 0, 0),
-                       Eigen::Vector4d(sgn, 0.2, -sgn * 0.5, 0.0)));
+    s.push_back(
+        sample(0.1 * k, Eigen::Vector4d(1, 0, 0, 0), Eigen::Vector4d(sgn, 0.2, -sgn * 0.5, 0.0)));
   }
   const RunMetrics m = computeRunMetrics(s);
   EXPECT_EQ(m.sign_changes, Eigen::Vector4i(10, 0, 10, 0));
@@ -144,7 +143,7 @@ TEST(Summarize, MeanAndSampleStddev) {
 
 std::vector<RunMetrics> threeRuns() {
   // Time: 2, 4, never -> 2 converged, mean 3, stddev sqrt(((2-3)^2 + (4-3)^2) / 1) = sqrt 2.
-  // rmse_error 0.5, 0.6, 0.7 -> 0.6 +- 0.1; rmse_joint 0.8 x 3 -> 0.8 +- 0.
+  // rmse_error 0.5, 0.6, 0.7 -> 0.6 +- 0.1; rmse_joint 0.75 x 3 -> 0.75 +- 0.
   // max speed 1, 1, 1; oscillation sums 1, 2, 3 -> 2 +- 1.
   std::vector<RunMetrics> runs(3);
   runs[0].convergence_time_s = 2.0;
@@ -152,7 +151,7 @@ std::vector<RunMetrics> threeRuns() {
   for (int i = 0; i < 3; ++i) {
     runs[i].samples = 10;
     runs[i].rmse_error = 0.5 + 0.1 * i;
-    runs[i].rmse_joint = 0.8;
+    runs[i].rmse_joint = 0.75;
     runs[i].max_speed = 1.0;
     runs[i].oscillation_hz = Eigen::Vector4d(0.25, 0.25, 0.25, 0.25) * (i + 1);
   }
@@ -186,14 +185,14 @@ TEST(Tables, MarkdownAndCsvText) {
             "| Method | Time (s) | RMSE_error | RMSE_joint | Max speed (m/s) | Oscillation (1/s) "
             "| Converged |\n"
             "|---|---|---|---|---|---|---|\n"
-            "| tcmpc | 3.000 ± 1.414 | 0.6000 ± 0.1000 | 0.8000 ± 0.0000 | 1.000 ± 0.000 "
+            "| tcmpc | 3.000 ± 1.414 | 0.6000 ± 0.1000 | 0.7500 ± 0.0000 | 1.000 ± 0.000 "
             "| 2.000 ± 1.000 | 2/3 |\n"
             "| ibvs, raw | - | 0.7500 | 0.9000 | 0.500 | 0.000 | 0/1 |\n");
   EXPECT_EQ(csvTable(rows),
             "method,runs,converged,time_s_mean,time_s_std,rmse_error_mean,rmse_error_std,"
             "rmse_joint_mean,rmse_joint_std,max_speed_mean,max_speed_std,oscillation_hz_mean,"
             "oscillation_hz_std\n"
-            "tcmpc,3,2,3,1.41421356,0.6,0.1,0.8,0,1,0,2,1\n"
+            "tcmpc,3,2,3,1.41421356,0.6,0.1,0.75,0,1,0,2,1\n"
             "\"ibvs, raw\",1,0,,,0.75,,0.9,,0.5,,0,\n");
 }
 

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -82,12 +81,12 @@ Stat summarize(const std::vector<double>& values);
 struct VariantSummary {
   std::string method{};
   std::size_t runs{0};
-  std::size_t converged{0};  // runs with a convergence time
+  std::size_t converged{0};   // runs with a convergence time
   Stat convergence_time_s{};  // over the converged runs only
   Stat rmse_error{};
   Stat rmse_joint{};
-  Stat max_speed{};           // m/s
-  Stat oscillation_hz{};      // of the sum of the four components' rates, 1/s
+  Stat max_speed{};       // m/s
+  Stat oscillation_hz{};  // of the sum of the four components' rates, 1/s
 };
 
 /// Aggregates the runs of one method (controller variant).

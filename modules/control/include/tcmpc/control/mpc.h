@@ -1,0 +1,90 @@
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include <memory>
+
+#include "tcmpc/control/controller.h"
+#include "tcmpc/qp/qp.h"
+
+namespace tcmpc::control {
+
+/// Which constraints the MPC carries (paper Sec. 3 baselines and the proposed TC-MPC).
+enum class MpcVariant {
+  kUnconstrained,  ///< `mpc`: closed form, no constraints
+  kInput,          ///< `mpc1`: u_min <= u(k+i) <= u_max (Allibert et al. style)
+  kInputState,     ///< `mpc2`: input bounds and e_min <= e(k+i) <= e_max, i = 1..N
+  kTerminal,       ///< `tcmpc`: mpc2 + |e(k+N)| <= eps_term + DARE terminal cost
+};
+
+/// Condensed linear MPC on the feature error (paper eq. 12-20, DESIGN section 5).
+///
+/// Model, re-linearised at every step: e(k+i+1) = e(k+i) + B u(k+i), B = Ts L_u, so that
+/// e(k+i) = e(k) + B (u(k) + ... + u(k+i-1)) (A = I makes Phi = [I..I] and Gamma block
+/// lower-triangular with every block B). Cost
+///   J = sum_{i=0}^{N-1} e(k+i)'Q e(k+i) + u(k+i)'R u(k+i) + (u(k+i)-u(k+i-1))'R_d (..)
+///       + e(k+N)'P e(k+N),
+/// with P = Q for mpc/mpc1/mpc2 and, for tcmpc, the DARE solution of (I, B, Q, R) (or Q
+/// when terminal_cost = q). As a QP in U = [u(k); ...; u(k+N-1)] (4N):
+///   min 1/2 U'HU + f'U,  H = 2 (Gamma' Qbar Gamma + Rbar + D'R_d D), f = 2 (...)' e,
+/// so that J = 1/2 U'HU + f'U + e'(N Q + P) e.
+/// Constraint rows (in this order): input upper, input lower (4N each), state upper,
+/// state lower (4N each), terminal upper, terminal lower (4 each).
+///
+/// When the hard problem is infeasible (far from the target the terminal set is out of
+/// reach in N steps) the softened problem is solved: the state and terminal rows get
+/// per-dimension slacks s >= 0 (shared along the horizon, an L-infinity softening) with
+/// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2; input bounds stay hard, so the
+/// command never leaves [u_min, u_max]. Every buffer is sized at construction.
+class MpcController final : public Controller {
+ public:
+  /// @throws std::invalid_argument if settings break their rules.
+  MpcController(const MpcSettings& settings, double ts, MpcVariant variant);
+
+  ControlOutput update(const ControlInput& in) override;
+  void reset() override;
+  std::string name() const override;
+  bool lastQp(QpRecord* out) const override;
+
+  /// U of the last update (4N): the planned command sequence.
+  const Eigen::VectorXd& plan() const { return plan_; }
+  /// Terminal weight P of the last update.
+  const Eigen::Matrix4d& terminalWeight() const { return P_; }
+  int horizon() const { return N_; }
+  MpcVariant variant() const { return variant_; }
+
+ private:
+  void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
+  void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
+  void buildSoftProblem();
+  void shiftWarmStart(const qp::QpSolver& solver, int block_rows, qp::QpSolver* target);
+
+  MpcSettings s_;
+  double ts_;
+  MpcVariant variant_;
+  int N_;
+  int n_;        // 4N decision variables
+  int m_;        // hard constraint rows
+  int ns_;       // slack variables of the softened problem (0, 4 or 8)
+  Eigen::Matrix4d Q_, R_, Rd_, P_;
+  Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};
+  Eigen::MatrixXd H_;
+  Eigen::VectorXd f_;
+  Eigen::MatrixXd G_;
+  Eigen::VectorXd w_;
+  Eigen::MatrixXd Hs_;
+  Eigen::VectorXd fs_;
+  Eigen::MatrixXd Gs_;
+  Eigen::VectorXd ws_;
+  Eigen::VectorXd plan_;
+  Eigen::VectorXi warm_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  std::unique_ptr<qp::QpSolver> hard_;
+  std::unique_ptr<qp::QpSolver> soft_;
+  bool have_warm_{false};
+  bool last_soft_{false};
+  bool last_has_qp_{false};
+};
+
+}  // namespace tcmpc::control

@@ -1,0 +1,439 @@
+#include "tcmpc/features/features.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <visp3/core/vpMomentAreaNormalized.h>
+#include <visp3/core/vpMomentCentered.h>
+#include <visp3/core/vpMomentDatabase.h>
+#include <visp3/core/vpMomentGravityCenter.h>
+#include <visp3/core/vpMomentGravityCenterNormalized.h>
+#include <visp3/core/vpMomentObject.h>
+#include <visp3/core/vpPoint.h>
+#include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
+#include <visp3/visual_features/vpFeatureMomentDatabase.h>
+#include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <random>
+#include <vector>
+
+namespace tcmpc::features {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTagSize = 0.25;  // m
+double deg(double d) { return d * kPi / 180.0; }
+
+using Iso = Eigen::Isometry3d;
+
+Iso makeIso(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  Iso T = Iso::Identity();
+  T.linear() = R;
+  T.translation() = t;
+  return T;
+}
+
+/// A world (NED) with a tag, a body pose and a camera mount.
+struct Scene {
+  CameraMount mount;
+  Iso w_T_tag;
+  Iso w_T_b;
+
+  Iso b_T_c() const { return makeIso(mount.b_R_c, mount.b_t_c); }
+  Iso c_T_tag() const { return (w_T_b * b_T_c()).inverse() * w_T_tag; }
+  /// The tag seen after the body moved by b0_T_b1.
+  Iso c_T_tagAfter(const Iso& b0_T_b1) const {
+    return (w_T_b * b0_T_b1 * b_T_c()).inverse() * w_T_tag;
+  }
+};
+
+/// Forward camera, tag upright on a vertical gate at the origin facing the drone
+/// (tag x = east, y = down, z = north); body `dist` m south of it, offsets east/down.
+Scene forwardScene(double dist, double lateral, double vertical, double yaw,
+                   const Eigen::Vector3d& offset = Eigen::Vector3d(0.12, 0.0, 0.05)) {
+  Scene s;
+  s.mount = makeMount("forward", offset);
+  Eigen::Matrix3d R;
+  R.col(0) = Eigen::Vector3d::UnitY();
+  R.col(1) = Eigen::Vector3d::UnitZ();
+  R.col(2) = Eigen::Vector3d::UnitX();
+  s.w_T_tag = makeIso(R, Eigen::Vector3d::Zero());
+  s.w_T_b = makeIso(common::rotationFromRpy(0.0, 0.0, yaw),
+                    Eigen::Vector3d(-dist - offset.x(), lateral, vertical));
+  return s;
+}
+
+/// Downward camera over a tag on the ground (tag x = east, y = south, z = down).
+Scene downwardScene(double height, double north, double east, double yaw,
+                    const Eigen::Vector3d& offset = Eigen::Vector3d(0.05, 0.0, 0.08)) {
+  Scene s;
+  s.mount = makeMount("downward", offset);
+  Eigen::Matrix3d R;
+  R.col(0) = Eigen::Vector3d::UnitY();
+  R.col(1) = -Eigen::Vector3d::UnitX();
+  R.col(2) = Eigen::Vector3d::UnitZ();
+  s.w_T_tag = makeIso(R, Eigen::Vector3d::Zero());
+  s.w_T_b = makeIso(common::rotationFromRpy(0.0, 0.0, yaw),
+                    Eigen::Vector3d(north, east, -height - offset.z()));
+  return s;
+}
+
+FeatureModel modelFor(const CameraMount& mount, const std::string& model = "visp") {
+  FeatureSettings fs;
+  fs.model = model;
+  const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(),
+                                              Eigen::Vector3d(0.0, 0.0, 1.5), kTagSize, mount.kind);
+  return FeatureModel(fs, mount, d);
+}
+
+Eigen::Vector4d qOf(const FeatureModel& fm, const Iso& c_T_tag) {
+  const auto m = fm.measure(projectTag(c_T_tag.linear(), c_T_tag.translation(), kTagSize));
+  EXPECT_TRUE(m.has_value());
+  return m ? m->q : Eigen::Vector4d::Constant(std::nan(""));
+}
+
+/// Body displacement after time t under input u (constant body twist, first order exact).
+Iso bodyMotion(const Eigen::Vector4d& u, double t) {
+  const common::Vector6d tw = common::multirotorJacobian() * u;
+  const Eigen::Vector3d w = tw.tail<3>() * t;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  if (w.norm() > 0.0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  return makeIso(R, tw.head<3>() * t);
+}
+
+/// Worst |FD - L_u| / max|row of L_u| over the four inputs, for one scene.
+double worstFdRatio(const Scene& s) {
+  const FeatureModel fm = modelFor(s.mount);
+  const Iso cTt = s.c_T_tag();
+  const auto m = fm.measure(projectTag(cTt.linear(), cTt.translation(), kTagSize));
+  EXPECT_TRUE(m.has_value());
+  if (!m) return 1e9;
+  const Eigen::Matrix4d L = fm.inputInteraction(*m, planeOfTag(cTt.linear(), cTt.translation()));
+  const double h = 1e-5;
+  Eigen::Matrix4d fd;
+  for (int j = 0; j < 4; ++j) {
+    const Eigen::Vector4d u = Eigen::Vector4d::Unit(j);
+    const Eigen::Vector4d qp = qOf(fm, s.c_T_tagAfter(bodyMotion(u, h)));
+    const Eigen::Vector4d qm = qOf(fm, s.c_T_tagAfter(bodyMotion(u, -h)));
+    Eigen::Vector4d dq = qp - qm;
+    dq(3) = std::remainder(dq(3), 2.0 * kPi);
+    fd.col(j) = dq / (2.0 * h);
+  }
+  double worst = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const double scale = L.row(i).cwiseAbs().maxCoeff();
+    EXPECT_GT(scale, 1e-6) << "row " << i << " of L_u vanishes";
+    const double r = (fd.row(i) - L.row(i)).cwiseAbs().maxCoeff() / scale;
+    EXPECT_LT(r, 0.05) << "row " << i << "\nL_u =\n" << L << "\nFD =\n" << fd;
+    worst = std::max(worst, r);
+  }
+  return worst;
+}
+
+TEST(Features, InputInteractionMatchesFiniteDifferencesForwardCamera) {
+  // GIVEN a forward camera in front of a vertical tag over a grid of poses, WHEN the
+  // body moves along each input, THEN q changes as L_u (with the plane of the pose) says.
+  double worst = 0.0;
+  int poses = 0;
+  for (double dist : {0.7, 1.2, 2.0, 3.0})
+    for (double lat : {-0.4, 0.0, 0.4})
+      for (double vert : {-0.3, 0.0, 0.3})
+        for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0}) {
+          SCOPED_TRACE(testing::Message() << "dist " << dist << " lat " << lat << " vert " << vert
+                                          << " yaw " << yaw);
+          worst = std::max(worst, worstFdRatio(forwardScene(dist, lat, vert, deg(yaw))));
+          ++poses;
+        }
+  std::cout << "forward: worst |FD - L_u| / row max = " << worst << " over " << poses
+            << " poses\n";
+  EXPECT_LT(worst, 0.05);
+}
+
+TEST(Features, InputInteractionMatchesFiniteDifferencesDownwardCamera) {
+  double worst = 0.0;
+  int poses = 0;
+  for (double h : {0.7, 1.5, 3.0})
+    for (double north : {-0.4, 0.0, 0.4})
+      for (double east : {-0.4, 0.0, 0.4})
+        for (double yaw : {-30.0, 0.0, 30.0}) {
+          SCOPED_TRACE(testing::Message() << "height " << h << " north " << north << " east "
+                                          << east << " yaw " << yaw);
+          worst = std::max(worst, worstFdRatio(downwardScene(h, north, east, deg(yaw))));
+          ++poses;
+        }
+  std::cout << "downward: worst |FD - L_u| / row max = " << worst << " over " << poses
+            << " poses\n";
+  EXPECT_LT(worst, 0.05);
+}
+
+TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
+  // All six camera twist components on random tilted views (stronger than body inputs):
+  // centroid, area and forward theta rows are exact, the downward theta row is first
+  // order in the tag's angular size, so a looser bound of 5 % holds for all.
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.2, 0.2), dep(0.8, 2.5);
+  for (MountKind kind : {MountKind::kForward, MountKind::kDownward}) {
+    const CameraMount mount = makeMount(kind == MountKind::kForward ? "forward" : "downward",
+                                        Eigen::Vector3d::Zero());
+    const FeatureModel fm = modelFor(mount);
+    for (int trial = 0; trial < 40; ++trial) {
+      const Eigen::Matrix3d R = common::rotationFromRpy(ang(gen), ang(gen), ang(gen));
+      const Eigen::Vector3d t(off(gen), off(gen), dep(gen));
+      const auto m = fm.measure(projectTag(R, t, kTagSize));
+      ASSERT_TRUE(m.has_value());
+      const Eigen::Matrix<double, 4, 6> L = fm.featureInteraction(*m, planeOfTag(R, t));
+      const double h = 1e-6;
+      for (int j = 0; j < 6; ++j) {
+        // Camera moves by the twist: the tag pose in the new camera is c1_T_c0 c0_T_tag.
+        auto moved = [&](double s) {
+          common::Vector6d tw = common::Vector6d::Zero();
+          tw(j) = s;
+          const Eigen::Vector3d w = tw.tail<3>();
+          Eigen::Matrix3d Rc = Eigen::Matrix3d::Identity();
+          if (w.norm() > 0) Rc = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+          const Iso c0_T_c1 = makeIso(Rc, tw.head<3>());
+          const Iso c1_T_tag = c0_T_c1.inverse() * makeIso(R, t);
+          return fm.measure(projectTag(c1_T_tag.linear(), c1_T_tag.translation(), kTagSize))->q;
+        };
+        Eigen::Vector4d fd = (moved(h) - moved(-h)) / (2 * h);
+        for (int i = 0; i < 4; ++i) {
+          const double scale = L.row(i).cwiseAbs().maxCoeff();
+          EXPECT_NEAR(fd(i), L(i, j), 0.05 * scale)
+              << "mount " << static_cast<int>(kind) << " trial " << trial << " row " << i
+              << " col " << j;
+        }
+      }
+    }
+  }
+}
+
+TEST(Features, EitherCornerWindingGivesPositiveAreaAndIdenticalQ) {
+  const CameraMount mount = makeMount("forward", Eigen::Vector3d::Zero());
+  const FeatureModel fm = modelFor(mount);
+  const Corners cw = projectTag(common::rotationFromRpy(0.1, -0.2, 0.15),
+                                Eigen::Vector3d(0.1, -0.05, 1.8), kTagSize);
+  const Corners ccw{cw[3], cw[2], cw[1], cw[0]};  // the same list, wound the other way
+  const auto a = fm.measure(cw);
+  const auto b = fm.measure(ccw);
+  ASSERT_TRUE(a && b);
+  EXPECT_TRUE(std::isfinite(a->q(2)) && a->q(2) > 0.0);
+  EXPECT_TRUE(std::isfinite(b->q(2)) && b->q(2) > 0.0);
+  EXPECT_EQ(a->q, b->q);
+  EXPECT_EQ(a->area, b->area);
+  // Raw ViSP on the counter-clockwise list shows the pitfall the ordering avoids.
+  std::vector<vpPoint> pts(4);
+  for (int i = 0; i < 4; ++i) {
+    pts[i].set_x(ccw[i].x());
+    pts[i].set_y(ccw[i].y());
+  }
+  vpMomentObject obj(2);
+  obj.setType(vpMomentObject::DENSE_POLYGON);
+  obj.fromVector(pts);
+  EXPECT_LT(obj.get(0, 0), 0.0);
+}
+
+TEST(Features, PaperMatrixEqualsGeneralOneUpToMinusZTranslationScaleDownwardLevelTag) {
+  // GIVEN a level downward camera at height Z over a level tag, the general L_s on the
+  // camera inputs (vx, vy, vz, wz) equals the printed L with its translation columns
+  // multiplied by -Z (general -1 where the paper prints +1/Z); the w_z column is equal.
+  const CameraMount mount = makeMount("downward", Eigen::Vector3d::Zero());
+  const FeatureModel visp = modelFor(mount, "visp");
+  const FeatureModel paper = modelFor(mount, "paper");
+  for (double Z : {0.7, 1.5, 3.0})
+    for (double x : {-0.3, 0.0, 0.2})
+      for (double y : {-0.2, 0.25})
+        for (double yaw : {-0.5, 0.0, 0.4}) {
+          const Eigen::Matrix3d R(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+          const Eigen::Vector3d t(x, y, Z);
+          const auto m = visp.measure(projectTag(R, t, kTagSize));
+          ASSERT_TRUE(m.has_value());
+          EXPECT_NEAR(m->q(2), Z, 1e-9);  // a_n is the depth over a level tag
+          const Eigen::Matrix<double, 4, 6> Ls = visp.featureInteraction(*m, planeOfTag(R, t));
+          Eigen::Matrix4d G;
+          G << Ls.col(0), Ls.col(1), Ls.col(2), Ls.col(5);
+          const Eigen::Matrix4d P = paperInteraction(m->q, Z);
+          EXPECT_LT((G.leftCols<3>() + Z * P.leftCols<3>()).cwiseAbs().maxCoeff(), 1e-9)
+              << "G=\n" << G << "\nP=\n" << P;
+          EXPECT_LT((G.col(3) - P.col(3)).cwiseAbs().maxCoeff(), 1e-9);
+          // The same through the mount, with the runtime plane (C = 1 / a_n).
+          const Eigen::Matrix4d Gu = visp.inputInteraction(*m);
+          const Eigen::Matrix4d Pu = paper.inputInteraction(*m);
+          EXPECT_LT((Gu.leftCols<3>() + Z * Pu.leftCols<3>()).cwiseAbs().maxCoeff(), 1e-9);
+          EXPECT_LT((Gu.col(3) - Pu.col(3)).cwiseAbs().maxCoeff(), 1e-9);
+        }
+}
+
+TEST(Features, LevelledCornersEqualThoseOfALevelCameraAtTheSamePositionAndYaw) {
+  std::mt19937 gen(3);
+  std::uniform_real_distribution<double> tilt(-0.35, 0.35), yawd(-0.6, 0.6);
+  for (const char* kind : {"forward", "downward"}) {
+    for (int trial = 0; trial < 20; ++trial) {
+      Scene s = std::string(kind) == "forward" ? forwardScene(2.0, 0.2, -0.1, yawd(gen))
+                                               : downwardScene(2.0, 0.1, -0.2, yawd(gen));
+      const double yaw = std::atan2(s.w_T_b.linear()(1, 0), s.w_T_b.linear()(0, 0));
+      const double roll = tilt(gen), pitch = tilt(gen);
+      const Iso level_c = s.w_T_b * s.b_T_c();  // level body: camera position and yaw
+      s.w_T_b.linear() = common::rotationFromRpy(roll, pitch, yaw);
+      // tilt about the camera centre so that only the orientation differs
+      s.w_T_b.translation() = level_c.translation() - s.w_T_b.linear() * s.mount.b_t_c;
+      const Iso tilted = s.c_T_tag();
+      const Iso level = level_c.inverse() * s.w_T_tag;
+      const Corners seen = projectTag(tilted.linear(), tilted.translation(), kTagSize);
+      const Corners want = projectTag(level.linear(), level.translation(), kTagSize);
+      const Corners got = levelCorners(seen, roll, pitch, s.mount);
+      for (int i = 0; i < 4; ++i)
+        EXPECT_LT((got[i] - want[i]).norm(), 1e-12) << kind << " trial " << trial;
+    }
+  }
+}
+
+TEST(Features, DesiredFeaturesOfACentredTagOneMetreAheadAreZeroZeroOneZero) {
+  for (MountKind kind : {MountKind::kForward, MountKind::kDownward}) {
+    const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(),
+                                                Eigen::Vector3d(0, 0, 1.0), kTagSize, kind);
+    EXPECT_LT((d.q_star - Eigen::Vector4d(0, 0, 1, 0)).norm(), 1e-12) << d.q_star.transpose();
+    EXPECT_DOUBLE_EQ(d.z_star, 1.0);
+    EXPECT_NEAR(d.a_star, kTagSize * kTagSize, 1e-15);
+  }
+  // Offsets: over a parallel plane x_n, y_n are the metric offsets and a_n the depth.
+  const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(),
+                                              Eigen::Vector3d(0.1, -0.05, 1.5), kTagSize,
+                                              MountKind::kForward);
+  EXPECT_LT((d.q_star - Eigen::Vector4d(0.1, -0.05, 1.5, 0)).norm(), 1e-12);
+  // Measuring the desired corners gives zero error.
+  FeatureModel fm(FeatureSettings{}, makeMount("forward", Eigen::Vector3d::Zero()), d);
+  const auto m = fm.measure(d.corners);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_LT(fm.error(m->q).norm(), 1e-12);
+}
+
+TEST(Features, ForwardThetaIsSignedYawAndSmoothThroughAlignment) {
+  // GIVEN a level forward camera facing a vertical tag, theta = asin of the tag's x axis
+  // out of the image plane = the relative yaw, odd and smooth (no |yaw| kink at 0).
+  const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
+  double prev = -1e9;
+  for (double yaw = -0.5; yaw <= 0.5 + 1e-12; yaw += 0.05) {
+    // camera rotated by yaw about its y axis (body z), tag straight ahead at 1.5 m
+    const Eigen::Matrix3d c_R_tag(Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitY()));
+    const auto m = fm.measure(projectTag(c_R_tag, Eigen::Vector3d(0.0, 0.0, 1.5), kTagSize));
+    ASSERT_TRUE(m.has_value());
+    EXPECT_NEAR(std::abs(m->q(3)), std::abs(yaw), 1e-9);
+    EXPECT_GT(m->q(3), prev);  // monotonic: a signed feature
+    prev = m->q(3);
+    EXPECT_NEAR(m->vp_alpha, 0.0, 1e-9);
+  }
+  const auto m0 = fm.measure(projectTag(Eigen::Matrix3d::Identity(), {0.2, 0.1, 1.5}, kTagSize));
+  ASSERT_TRUE(m0.has_value());
+  EXPECT_EQ(m0->q(3), 0.0);  // parallel edges
+}
+
+TEST(Features, InteractionFromStoredMomentsEqualsViSPOnTheCornerPolygon) {
+  // The stored Measurement (q, shape) is enough to re-evaluate L_s (coasting); it must
+  // equal ViSP's features computed on the corner polygon itself.
+  std::mt19937 gen(11);
+  std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.3, 0.3), dep(0.8, 3.0),
+      pl(-0.3, 0.3);
+  const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
+  for (int trial = 0; trial < 30; ++trial) {
+    const Corners c = projectTag(common::rotationFromRpy(ang(gen), ang(gen), ang(gen)),
+                                 Eigen::Vector3d(off(gen), off(gen), dep(gen)), kTagSize);
+    const Plane p{pl(gen), pl(gen), 1.0 / dep(gen)};
+    const auto m = fm.measure(c);
+    ASSERT_TRUE(m.has_value());
+    const Eigen::Matrix<double, 4, 6> L = fm.featureInteraction(*m, p);
+
+    std::vector<vpPoint> pts(4);
+    for (int i = 0; i < 4; ++i) {
+      pts[i].set_x(c[i].x());
+      pts[i].set_y(c[i].y());
+    }
+    vpMomentObject obj(6);
+    obj.setType(vpMomentObject::DENSE_POLYGON);
+    obj.fromVector(pts);
+    vpMomentDatabase db;
+    vpMomentGravityCenter g;
+    vpMomentCentered mc;
+    vpMomentAreaNormalized an(fm.desired().a_star, fm.desired().z_star);
+    vpMomentGravityCenterNormalized gn;
+    g.linkTo(db);
+    mc.linkTo(db);
+    an.linkTo(db);
+    gn.linkTo(db);
+    db.updateAll(obj);
+    g.compute();
+    mc.compute();
+    an.compute();
+    gn.compute();
+    EXPECT_NEAR(gn.get()[0], m->q(0), 1e-12);
+    EXPECT_NEAR(gn.get()[1], m->q(1), 1e-12);
+    EXPECT_NEAR(an.get()[0], m->q(2), 1e-12);
+    vpFeatureMomentDatabase fdb;
+    vpFeatureMomentAreaNormalized fan(db, p.A, p.B, p.C);
+    vpFeatureMomentGravityCenterNormalized fgn(db, p.A, p.B, p.C);
+    fan.linkTo(fdb);
+    fgn.linkTo(fdb);
+    fdb.updateAll(p.A, p.B, p.C);
+    const vpMatrix Lx = fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectXn());
+    const vpMatrix Ly = fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectYn());
+    const vpMatrix La = fan.interaction();
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_NEAR(L(0, j), Lx[0][j], 1e-10) << "trial " << trial << " col " << j;
+      EXPECT_NEAR(L(1, j), Ly[0][j], 1e-10) << "trial " << trial << " col " << j;
+      EXPECT_NEAR(L(2, j), La[0][j], 1e-10) << "trial " << trial << " col " << j;
+    }
+  }
+}
+
+TEST(Features, MountsPutTheOpticalAxisForwardOrDown) {
+  const CameraMount f = makeMount("forward", Eigen::Vector3d(0.1, 0.0, 0.0));
+  EXPECT_EQ(f.kind, MountKind::kForward);
+  EXPECT_EQ(f.b_R_c * Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+  EXPECT_EQ(f.b_R_c * Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY());
+  EXPECT_EQ(f.b_R_c * Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ());
+  const CameraMount d = makeMount("downward", Eigen::Vector3d::Zero());
+  EXPECT_EQ(d.b_R_c * Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(d.b_R_c * Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY());
+  EXPECT_EQ(d.b_R_c * Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitX());
+  EXPECT_NEAR(f.b_R_c.determinant(), 1.0, 1e-15);
+  EXPECT_NEAR(d.b_R_c.determinant(), 1.0, 1e-15);
+  EXPECT_THROW(makeMount("sideways", Eigen::Vector3d::Zero()), std::invalid_argument);
+}
+
+TEST(Features, DegenerateOrNonFiniteCornersGiveNoMeasurement) {
+  const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
+  Corners c{};
+  EXPECT_FALSE(fm.measure(c).has_value());
+  c = projectTag(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize);
+  c[2].x() = std::nan("");
+  EXPECT_FALSE(fm.measure(c).has_value());
+}
+
+TEST(Features, BadSettingsThrow) {
+  FeatureSettings fs;
+  fs.model = "magic";
+  const CameraMount m = makeMount("forward", Eigen::Vector3d::Zero());
+  const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize,
+                                              m.kind);
+  EXPECT_THROW(FeatureModel(fs, m, d), std::invalid_argument);
+  EXPECT_THROW(FeatureModel(FeatureSettings{}, m, Desired{}), std::invalid_argument);
+  EXPECT_THROW(projectTag(Eigen::Matrix3d::Identity(), {0, 0, -1}, kTagSize),
+               std::invalid_argument);
+}
+
+TEST(Features, PixelsAndNormalisedCoordinatesRoundTrip) {
+  const CameraIntrinsics k;
+  const Corners px{Eigen::Vector2d(10, 20), {600, 30}, {590, 470}, {15, 460}};
+  const Corners back = toPixels(toNormalized(px, k), k);
+  for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - px[i]).norm(), 1e-12);
+  EXPECT_TRUE(insideImage(px, k));
+  Corners out = px;
+  out[1].x() = 640.0;
+  EXPECT_FALSE(insideImage(out, k));
+}
+
+}  // namespace
+}  // namespace tcmpc::features

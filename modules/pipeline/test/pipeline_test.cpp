@@ -1,0 +1,83 @@
+#include "tcmpc/pipeline/pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include "tcmpc/features/target.h"
+
+namespace tcmpc::pipeline {
+namespace {
+
+PipelineSettings ibvsSettings() {
+  PipelineSettings s;
+  s.mount = features::makeMount("forward", Eigen::Vector3d::Zero());
+  s.desired = features::desiredFor(features::TargetSettings{}, s.mount.kind);
+  s.control.controller = "ibvs";
+  return s;
+}
+
+Observation seen(const PipelineSettings& s, const Eigen::Vector3d& c_t_tag) {
+  Observation o;
+  o.detected = true;
+  o.pixels = features::toPixels(
+      features::projectTag(Eigen::Matrix3d::Identity(), c_t_tag, 0.3), s.intrinsics);
+  return o;
+}
+
+TEST(Pipeline, AtTheDesiredViewTheErrorAndCommandVanish) {
+  const PipelineSettings s = ibvsSettings();
+  Pipeline p(s);
+  const StepRecord r = p.step(seen(s, {0.0, 0.0, 1.0}));
+  EXPECT_TRUE(r.servoing);
+  EXPECT_LT(r.e_norm, 1e-9);
+  EXPECT_LT(r.u.norm(), 1e-9);
+}
+
+TEST(Pipeline, TagFarAheadCommandsForwardMotionWithinTheSpeedLimit) {
+  const PipelineSettings s = ibvsSettings();
+  Pipeline p(s);
+  const StepRecord r = p.step(seen(s, {0.0, 0.0, 3.0}));
+  EXPECT_GT(r.e[2], 1.0);    // a_n above a_n* = 1
+  EXPECT_GT(r.u[0], 0.0);    // fly forward (body x)
+  EXPECT_LE(r.u.head<3>().norm(), s.limiter.max_speed + 1e-12);
+  EXPECT_TRUE(r.limited);
+}
+
+TEST(Pipeline, TagToTheRightCommandsRightwardMotion) {
+  const PipelineSettings s = ibvsSettings();
+  Pipeline p(s);
+  const StepRecord r = p.step(seen(s, {0.3, 0.0, 1.0}));
+  EXPECT_GT(r.e[0], 0.0);
+  EXPECT_GT(r.u[1] + 0.0 * r.u[3], 0.0);  // body y is right
+}
+
+TEST(Pipeline, NoDetectionWithoutEstimatorHovers) {
+  Pipeline p(ibvsSettings());
+  Observation o;
+  o.detected = false;
+  const StepRecord r = p.step(o);
+  EXPECT_TRUE(r.hover);
+  EXPECT_FALSE(r.servoing);
+  EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
+}
+
+TEST(Pipeline, DegenerateCornersAreAFaultAndHover) {
+  const PipelineSettings s = ibvsSettings();
+  Pipeline p(s);
+  Observation o;
+  o.detected = true;
+  for (auto& c : o.pixels) c = Eigen::Vector2d(100.0, 100.0);
+  const StepRecord r = p.step(o);
+  EXPECT_TRUE(r.hover);
+  EXPECT_FALSE(r.fault.empty());
+  EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
+}
+
+TEST(Pipeline, FramesAreNumberedInOrder) {
+  Pipeline p(ibvsSettings());
+  Observation o;
+  EXPECT_EQ(p.step(o).frame, 0);
+  EXPECT_EQ(p.step(o).frame, 1);
+}
+
+}  // namespace
+}  // namespace tcmpc::pipeline
