@@ -58,6 +58,12 @@ void printSummary(const nlohmann::json& s, const std::string& out) {
             << "  max speed          " << num("max_speed", "%.3f") << " m/s\n"
             << "  input violations   " << s["input_violations"].get<int>() << " steps\n"
             << "  state violations   " << s["state_violations"].get<int>() << " steps\n";
+  if (s["kf"].get<bool>()) {
+    std::cout << "  frames coasted     " << s["frames_coasted"].get<int>() << " (longest "
+              << num("max_coast_s", "%.2f") << " s), rejected measurements "
+              << s["rejected_measurements"].get<int>() << ", target lost "
+              << (s["target_lost"].get<bool>() ? "yes" : "no") << "\n";
+  }
   if (s["qp_solves"].get<size_t>() > 0) {
     std::cout << "  softened QPs       " << s["softened_steps"].get<int>() << " of "
               << s["qp_solves"].get<size_t>() << "\n"
@@ -81,11 +87,8 @@ int runSimulate(const SimulateArgs& a) {
   if (a.seed) sets.push_back("sim.seed=" + std::to_string(*a.seed));
   if (a.duration) sets.push_back("sim.duration=" + exact(*a.duration));
   if (!a.camera_mode.empty()) sets.push_back("sim.camera_mode=" + a.camera_mode);
+  if (a.kf) sets.push_back(std::string("kf.enabled=") + (*a.kf ? "true" : "false"));
   tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
-  if (a.kf && *a.kf) {
-    std::cerr << "error: --kf: the Kalman filter is not available in this build\n";
-    return kExitUsage;
-  }
   tcmpc::pipeline::RunOptions opt;
   opt.out_dir = a.out;
   opt.record_timing = !a.no_timing;

@@ -18,8 +18,14 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
+// Unique per test: ctest runs the tests of this file in parallel processes.
+std::string testName() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string(info->test_suite_name()) + "_" + info->name();
+}
+
 Result run(const std::string& args) {
-  const fs::path log = fs::path(::testing::TempDir()) / "cli_output.txt";
+  const fs::path log = fs::path(::testing::TempDir()) / ("cli_output_" + testName() + ".txt");
   const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
   const int status = std::system(cmd.c_str());
   Result r;
@@ -39,7 +45,7 @@ std::string slurp(const fs::path& p) {
 }
 
 fs::path outDir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + name);
+  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + testName() + "_" + name);
   fs::remove_all(d);
   return d;
 }

@@ -14,8 +14,7 @@
 #include <visp3/core/vpPoint.h>
 #include <visp3/core/vpVelocityTwistMatrix.h>
 #include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
-#include <visp3/visual_features/vpFeatureMomentDatabase.h>
-#include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
+#include <visp3/visual_features/vpFeatureMomentGravityCenter.h>
 #include <visp3/visual_features/vpGenericFeature.h>
 #include <visp3/vs/vpServo.h>
 
@@ -29,16 +28,20 @@ namespace {
 namespace tf = tcmpc::features;
 
 /// ViSP moment primitives and moment features of one corner polygon, on plane (A, B, C).
+/// x_n, y_n are a vpGenericFeature whose interaction matrix is ViSP's chain rule
+/// L_xn = x_g L_an + a_n L_xg (ViSP's VISP_MOMENTS_COMBINE_MATRICES form): the default
+/// build's vpFeatureMomentGravityCenterNormalized has a wrong dense d x_n / d v_x entry
+/// (see features.cpp), so it cannot serve as the reference.
 struct VispMoments {
-  vpMomentObject obj{3};
+  vpMomentObject obj{2};
   vpMomentDatabase db;
   vpMomentGravityCenter g;
   vpMomentCentered mc;
   vpMomentAreaNormalized an;
   vpMomentGravityCenterNormalized gn;
-  vpFeatureMomentDatabase fdb;
+  std::unique_ptr<vpFeatureMomentGravityCenter> fg;
   std::unique_ptr<vpFeatureMomentAreaNormalized> fan;
-  std::unique_ptr<vpFeatureMomentGravityCenterNormalized> fgn;
+  vpGenericFeature xy{2};
 
   VispMoments(const tf::Corners& c, double a_star, double z_star, const tf::Plane& p)
       : an(a_star, z_star) {
@@ -58,11 +61,17 @@ struct VispMoments {
     mc.compute();
     an.compute();
     gn.compute();
+    fg = std::make_unique<vpFeatureMomentGravityCenter>(db, p.A, p.B, p.C);
     fan = std::make_unique<vpFeatureMomentAreaNormalized>(db, p.A, p.B, p.C);
-    fgn = std::make_unique<vpFeatureMomentGravityCenterNormalized>(db, p.A, p.B, p.C);
-    fan->linkTo(fdb);
-    fgn->linkTo(fdb);
-    fdb.updateAll(p.A, p.B, p.C);
+    fg->update(p.A, p.B, p.C);
+    fan->update(p.A, p.B, p.C);
+    const double a_n = an.get()[0];
+    const vpMatrix L_an = fan->interaction();
+    const vpMatrix L_xy =
+        vpMatrix::stack(g.getXg() * L_an + a_n * fg->interaction(vpFeatureMomentGravityCenter::selectXg()),
+                        g.getYg() * L_an + a_n * fg->interaction(vpFeatureMomentGravityCenter::selectYg()));
+    xy.set_s(gn.get()[0], gn.get()[1]);
+    xy.setInteractionMatrix(L_xy);
   }
 };
 
@@ -114,9 +123,7 @@ TEST(IbvsVisp, CommandEqualsVpServoEyeInHandLcVeeJe) {
       for (unsigned i = 0; i < 6; ++i)
         for (unsigned j = 0; j < 4; ++j) eJe[i][j] = J(i, j);
       task.set_eJe(eJe);
-      task.addFeature(*cur.fgn, *des.fgn,
-                      vpFeatureMomentGravityCenterNormalized::selectXn() |
-                          vpFeatureMomentGravityCenterNormalized::selectYn());
+      task.addFeature(cur.xy, des.xy);
       task.addFeature(*cur.fan, *des.fan);
       task.addFeature(th, th_star);
       const vpColVector v = task.computeControlLaw();

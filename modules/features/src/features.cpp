@@ -13,9 +13,7 @@
 #include <visp3/core/vpMomentObject.h>
 #include <visp3/core/vpPoint.h>
 #include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
-#include <visp3/visual_features/vpFeatureMomentDatabase.h>
 #include <visp3/visual_features/vpFeatureMomentGravityCenter.h>
-#include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
 
 #include <algorithm>
 #include <cmath>
@@ -93,13 +91,12 @@ std::optional<Theta> downwardTheta(const Corners& c) {
   return Theta{wrapPi(std::atan2(d.y(), d.x())), 0.0};
 }
 
-// ViSP's vpFeatureMomentGravityCenterNormalized reads mu03 even in the dense case (where
-// it does not use it), so the moment objects are of order 3.
-constexpr unsigned kMomentOrder = 5;
+// Moments up to order 2 are all the dense centroid and area features use.
+constexpr unsigned kMomentOrder = 2;
 
 /// A dense-polygon moment object whose raw moments are set directly, so that ViSP's
 /// feature interaction matrices can be evaluated at stored (or predicted) moments without
-/// the corners. The dense formulas use moments up to order 2 only.
+/// the corners.
 class RawMomentObject : public vpMomentObject {
  public:
   RawMomentObject() : vpMomentObject(kMomentOrder) { setType(vpMomentObject::DENSE_POLYGON); }
@@ -120,7 +117,12 @@ struct MomentSet {
     mc.linkTo(db);
     an.linkTo(db);
     gn.linkTo(db);
-    db.updateAll(obj);
+    // update() one by one rather than db.updateAll(): the latter is an OpenMP loop whose
+    // thread start-up costs far more than these few moments.
+    g.update(obj);
+    mc.update(obj);
+    an.update(obj);
+    gn.update(obj);
     g.compute();
     mc.compute();
     an.compute();
@@ -339,26 +341,27 @@ Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& 
   obj.set(2, 0, a * (m.shape.n20 + xg * xg));
   obj.set(0, 2, a * (m.shape.n02 + yg * yg));
   obj.set(1, 1, a * (m.shape.n11 + xg * yg));
-  // third order: zero centred third moments (unused by the dense interaction matrices)
-  obj.set(3, 0, a * (xg * xg * xg + 3.0 * xg * m.shape.n20));
-  obj.set(2, 1, a * (xg * xg * yg + yg * m.shape.n20 + 2.0 * xg * m.shape.n11));
-  obj.set(1, 2, a * (xg * yg * yg + xg * m.shape.n02 + 2.0 * yg * m.shape.n11));
-  obj.set(0, 3, a * (yg * yg * yg + 3.0 * yg * m.shape.n02));
   MomentSet ms(obj, desired_.a_star, desired_.z_star);
 
-  vpFeatureMomentDatabase fdb;
+  // x_n = a_n x_g: L_xn = x_g L_an + a_n L_xg (and likewise y_n), from ViSP's exact dense
+  // features vpFeatureMomentGravityCenter and vpFeatureMomentAreaNormalized. This is what
+  // ViSP itself does when built with VISP_MOMENTS_COMBINE_MATRICES; the default build's
+  // vpFeatureMomentGravityCenterNormalized (Debian's 3.5.0) has -A x_n in the dense
+  // d x_n / d v_x entry where the chain rule (and ViSP's own documentation) give
+  // -A x_n / 2, an error the finite-difference test sees at 27 % for a tilted tag.
   vpFeatureMomentGravityCenter fg(ms.db, plane.A, plane.B, plane.C);
   vpFeatureMomentAreaNormalized fan(ms.db, plane.A, plane.B, plane.C);
-  vpFeatureMomentGravityCenterNormalized fgn(ms.db, plane.A, plane.B, plane.C);
-  fg.linkTo(fdb);
-  fan.linkTo(fdb);
-  fgn.linkTo(fdb);
-  fdb.updateAll(plane.A, plane.B, plane.C);
+  fg.update(plane.A, plane.B, plane.C);
+  fan.update(plane.A, plane.B, plane.C);
+  const Eigen::Matrix<double, 1, 6> L_an = toRow(fan.interaction());
+  const Eigen::Matrix<double, 1, 6> L_xg = toRow(fg.interaction(vpFeatureMomentGravityCenter::selectXg()));
+  const Eigen::Matrix<double, 1, 6> L_yg = toRow(fg.interaction(vpFeatureMomentGravityCenter::selectYg()));
+  const double an_v = ms.an.get()[0];
 
   Eigen::Matrix<double, 4, 6> L;
-  L.row(0) = toRow(fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectXn()));
-  L.row(1) = toRow(fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectYn()));
-  L.row(2) = toRow(fan.interaction());
+  L.row(0) = xg * L_an + an_v * L_xg;
+  L.row(1) = yg * L_an + an_v * L_yg;
+  L.row(2) = L_an;
   L.row(3) = mount_.kind == MountKind::kForward ? forwardThetaRow(m.vp_alpha)
                                                 : downwardThetaRow(m.q(3), xg, yg, plane);
   return L;

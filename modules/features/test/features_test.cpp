@@ -12,7 +12,6 @@
 #include <visp3/core/vpMomentObject.h>
 #include <visp3/core/vpPoint.h>
 #include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
-#include <visp3/visual_features/vpFeatureMomentDatabase.h>
 #include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
 
 #include <algorithm>
@@ -333,7 +332,8 @@ TEST(Features, ForwardThetaIsSignedYawAndSmoothThroughAlignment) {
 
 TEST(Features, InteractionFromStoredMomentsEqualsViSPOnTheCornerPolygon) {
   // The stored Measurement (q, shape) is enough to re-evaluate L_s (coasting); it must
-  // equal ViSP's features computed on the corner polygon itself.
+  // equal ViSP's features computed on the corner polygon itself, except for the one
+  // entry where ViSP 3.5's vpFeatureMomentGravityCenterNormalized is off.
   std::mt19937 gen(11);
   std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.3, 0.3), dep(0.8, 3.0),
       pl(-0.3, 0.3);
@@ -363,7 +363,10 @@ TEST(Features, InteractionFromStoredMomentsEqualsViSPOnTheCornerPolygon) {
     mc.linkTo(db);
     an.linkTo(db);
     gn.linkTo(db);
-    db.updateAll(obj);
+    g.update(obj);  // one by one: db.updateAll() is a slow OpenMP loop
+    mc.update(obj);
+    an.update(obj);
+    gn.update(obj);
     g.compute();
     mc.compute();
     an.compute();
@@ -371,17 +374,20 @@ TEST(Features, InteractionFromStoredMomentsEqualsViSPOnTheCornerPolygon) {
     EXPECT_NEAR(gn.get()[0], m->q(0), 1e-12);
     EXPECT_NEAR(gn.get()[1], m->q(1), 1e-12);
     EXPECT_NEAR(an.get()[0], m->q(2), 1e-12);
-    vpFeatureMomentDatabase fdb;
     vpFeatureMomentAreaNormalized fan(db, p.A, p.B, p.C);
     vpFeatureMomentGravityCenterNormalized fgn(db, p.A, p.B, p.C);
-    fan.linkTo(fdb);
-    fgn.linkTo(fdb);
-    fdb.updateAll(p.A, p.B, p.C);
+    fan.update(p.A, p.B, p.C);
+    fgn.update(p.A, p.B, p.C);
     const vpMatrix Lx = fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectXn());
     const vpMatrix Ly = fgn.interaction(vpFeatureMomentGravityCenterNormalized::selectYn());
     const vpMatrix La = fan.interaction();
+    // ViSP 3.5's dense d x_n / d v_x is -A x_n - B y_n - a_n C; the chain rule on
+    // x_n = a_n x_g (and ViSP's documentation) give -A x_n / 2 - B y_n - a_n C.
+    EXPECT_NEAR(L(0, 0), Lx[0][0] + 0.5 * p.A * m->q(0), 1e-10) << "trial " << trial;
     for (int j = 0; j < 6; ++j) {
-      EXPECT_NEAR(L(0, j), Lx[0][j], 1e-10) << "trial " << trial << " col " << j;
+      if (j > 0) {
+        EXPECT_NEAR(L(0, j), Lx[0][j], 1e-10) << "trial " << trial << " col " << j;
+      }
       EXPECT_NEAR(L(1, j), Ly[0][j], 1e-10) << "trial " << trial << " col " << j;
       EXPECT_NEAR(L(2, j), La[0][j], 1e-10) << "trial " << trial << " col " << j;
     }

@@ -5,7 +5,33 @@ namespace tcmpc::pipeline {
 Pipeline::Pipeline(const PipelineSettings& settings)
     : settings_(settings),
       model_(settings.features, settings.mount, settings.desired),
-      controller_(control::makeController(settings.control)) {}
+      controller_(control::makeController(settings.control)),
+      kf_(settings.kf) {}
+
+StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L) {
+  r.servoing = true;
+  r.q = q;
+  r.e = model_.error(q);
+  r.e_norm = r.e.norm();
+  r.control = controller_->update({r.e, L});
+  r.u_raw = r.control.u;
+  const control::LimitedCommand lim = control::limitCommand(r.u_raw, settings_.limiter);
+  r.u = lim.u;
+  r.limited = lim.scaled;
+  if (lim.fault) r.fault = lim.reason;
+  u_prev_ = r.u;
+  L_prev_ = L;
+  return r;
+}
+
+void Pipeline::hover(StepRecord& r) {
+  // Hover, and start the controller afresh when the target comes back: its warm start
+  // belongs to a situation that no longer holds.
+  r.hover = true;
+  r.u.setZero();
+  controller_->reset();
+  u_prev_.setZero();
+}
 
 StepRecord Pipeline::step(const Observation& obs) {
   StepRecord r;
@@ -20,26 +46,40 @@ StepRecord Pipeline::step(const Observation& obs) {
     m = model_.measure(c);
     if (!m) r.fault = "degenerate corner polygon";
   }
-
   if (m) {
-    r.detected = true;
-    r.servoing = true;
-    r.q = m->q;
-    r.e = model_.error(m->q);
-    r.e_norm = r.e.norm();
-    r.control = controller_->update({r.e, model_.inputInteraction(*m)});
-    r.u_raw = r.control.u;
-    const control::LimitedCommand lim = control::limitCommand(r.u_raw, settings_.limiter);
-    r.u = lim.u;
-    r.limited = lim.scaled;
-    if (lim.fault) r.fault = lim.reason;
-  } else {
-    // No measurement and no estimator: hover, and start the controller afresh when the
-    // target comes back (its warm start belongs to a situation that no longer holds).
-    r.hover = true;
-    controller_->reset();
+    shape_ = m->shape;
+    have_shape_ = true;
   }
-  return r;
+
+  if (!settings_.kf.enabled) {
+    if (!m) {
+      hover(r);
+      return r;
+    }
+    r.detected = true;
+    return command(r, m->q, model_.inputInteraction(*m));
+  }
+
+  // Kalman filter: predict with the command sent at the last frame, then fuse this
+  // frame's measurement if it passes the gate (paper Sec. 2.3, DESIGN section 7).
+  if (kf_.initialized()) kf_.predict(u_prev_, L_prev_, settings_.control.ts);
+  const estimation::KfResult k =
+      kf_.update(m ? std::optional<Eigen::Vector4d>(m->q) : std::nullopt);
+  r.kf_trace = k.trace_p;
+  r.nis = std::isfinite(k.nis) ? k.nis : 0.0;
+  r.rejected = k.status == estimation::KfStatus::kRejected;
+  r.detected = m.has_value();
+  if (k.lost || !have_shape_) {
+    r.lost = kf_.initialized() || have_shape_;
+    hover(r);
+    return r;
+  }
+  r.predicted = k.status == estimation::KfStatus::kNoMeasurement ||
+                k.status == estimation::KfStatus::kRejected;
+  features::Measurement est;
+  est.q = k.estimate;
+  est.shape = shape_;
+  return command(r, est.q, model_.inputInteraction(est));
 }
 
 }  // namespace tcmpc::pipeline

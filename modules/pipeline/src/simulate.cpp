@@ -43,6 +43,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   ps.desired = features::desiredFor(cfg.target, mount.kind);
   ps.control = cfg.control;
   ps.limiter = cfg.limiter;
+  ps.kf = cfg.kf;
   Pipeline pipeline(ps);
 
   std::filesystem::path dir;
@@ -65,6 +66,8 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   samples.reserve(frames);
   std::vector<double> solve_us;
   int detected = 0, input_violations = 0, state_violations = 0, softened = 0, faults = 0;
+  int coasted = 0, rejected = 0, coast_run = 0, max_coast_run = 0;
+  bool target_lost = false;
   double next_progress = 1.0;
   control::QpRecord qp;
 
@@ -83,6 +86,11 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     detected += r.detected;
     softened += r.control.softened;
     faults += !r.fault.empty();
+    coasted += r.predicted;
+    rejected += r.rejected;
+    target_lost = target_lost || r.lost;
+    coast_run = r.predicted ? coast_run + 1 : 0;
+    max_coast_run = std::max(max_coast_run, coast_run);
     constexpr double kTol = 1e-9;
     if (r.servoing) {
       if (((r.u_raw - bounds.u_max).array() > kTol).any() ||
@@ -110,10 +118,10 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   if (steps) steps->close();
   if (dump) dump->close();
 
-  const metrics::RunMetrics m = metrics::computeRunMetrics(samples);
+  const metrics::RunMetrics m = metrics::computeRunMetrics(samples, cfg.metrics);
   nlohmann::json s;
   s["controller"] = cfg.control.controller;
-  s["kf"] = false;
+  s["kf"] = cfg.kf.enabled;
   s["seed"] = cfg.sim.seed;
   s["scenario"] = cfg.sim.scenario;
   s["duration_s"] = frames * ts;
@@ -134,7 +142,10 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   s["qp_solve_us_median"] = options.record_timing ? percentile(solve_us, 0.5) : 0.0;
   s["qp_solve_us_p99"] = options.record_timing ? percentile(solve_us, 0.99) : 0.0;
   s["faults"] = faults;
-  s["target_lost"] = false;
+  s["frames_coasted"] = coasted;
+  s["max_coast_s"] = max_coast_run * ts;
+  s["rejected_measurements"] = rejected;
+  s["target_lost"] = target_lost;
   if (!dir.empty()) writeText(dir / "summary.json", s.dump(2) + "\n");
   return s;
 }

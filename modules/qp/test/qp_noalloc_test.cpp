@@ -82,7 +82,8 @@ TEST(QpNoAlloc, SolvePathsDoNotAllocate) {
     // Planted-like data: feasible random constraints with a nontrivial active set.
     MatrixXd M = gaussian(rng, n, n);
     const MatrixXd H = M * M.transpose() + n * MatrixXd::Identity(n, n);
-    const VectorXd f = 5.0 * gaussian(rng, n, 1);
+    // Unconstrained minimum far outside the polytope: many active rows at the optimum.
+    const VectorXd f = -H * (3.0 * gaussian(rng, n, 1));
     const MatrixXd G = gaussian(rng, m, n);
     const VectorXd w = VectorXd::Ones(m);
     const MatrixXd A = gaussian(rng, me, n);

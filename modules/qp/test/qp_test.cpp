@@ -16,7 +16,6 @@
 #include <random>
 #include <stdexcept>
 #include <vector>
-#include <iostream>
 
 namespace tcmpc::qp {
 namespace {
@@ -96,7 +95,9 @@ void expectKkt(const Problem& p, const QpSolver& solver, double tol) {
   EXPECT_LE(stat.lpNorm<Eigen::Infinity>(), tol) << "stationarity";
   const VectorXd slack = p.G * x - p.w;
   EXPECT_LE(std::max(0.0, slack.maxCoeff()), tol) << "primal";
-  if (p.A.rows() > 0) EXPECT_LE((p.A * x - p.b).lpNorm<Eigen::Infinity>(), tol) << "equality";
+  if (p.A.rows() > 0) {
+    EXPECT_LE((p.A * x - p.b).lpNorm<Eigen::Infinity>(), tol) << "equality";
+  }
   EXPECT_GE(l.minCoeff(), 0.0) << "dual sign";
   EXPECT_LE(l.cwiseProduct(slack).lpNorm<Eigen::Infinity>(), tol) << "complementarity";
   EXPECT_NEAR(solver.info().dual_residual, stat.lpNorm<Eigen::Infinity>(), 1e-12 + 1e-6 * tol);
@@ -464,6 +465,7 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
   };
   std::mt19937 rng(1001);
   int compared = 0;
+  int visp_cold_suboptimal = 0;
   for (int rep = 0; rep < 20; ++rep) {
     const int n = 3 + rep % 5, m = 2 * n + 2, me = rep % 3 == 0 ? 1 : 0;
     // Not planted: a random f with random bounds, so the active set is whatever it is.
@@ -480,32 +482,33 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
 
     vpMatrix Q;
     vpColVector r;
-    vpQuadProg::fromCanonicalCost(toVp(p.H), toVpVec(p.f), Q, r);
+    vpQuadProg::fromCanonicalCost(toVp(p.H), toVpVec(p.f), Q, r);  // |Qx - r|^2 = x'Hx + 2f'x + k
     vpQuadProg vqp;
-    vpColVector xv(static_cast<unsigned>(n));
-    bool ok = false;
-    if (me == 0) {
-      ok = vqp.solveQPi(Q, r, toVp(p.G), toVpVec(p.w), xv);
-    } else {
-      ok = vqp.solveQP(Q, r, toVp(p.A), toVpVec(p.b), toVp(p.G), toVpVec(p.w), xv);
-    }
-    ASSERT_TRUE(ok) << rep;
-    VectorXd xe(n);
-    for (int i = 0; i < n; ++i) xe[i] = xv[i];
-    EXPECT_LE((xe - s.x()).lpNorm<Eigen::Infinity>(), 1e-6) << rep;
-    const double obj_v = 0.5 * xe.dot(p.H * xe) + p.f.dot(xe);
-    std::cerr << "rep " << rep << " me " << me << " visp viol " << (p.G * xe - p.w).maxCoeff()
-              << " ours viol " << (p.G * s.x() - p.w).maxCoeff() << " act " << s.info().active_constraints << " it " << s.info().iterations << "\n";
-    {
-      vpColVector xo = toVpVec(s.x());
-      std::cerr << "  |Qx-r|^2 visp " << (Q * xv - r).sumSquare() << " ours " << (Q * xo - r).sumSquare()
-                << " QtQ-H/2 " << (toVp(p.H) * 0.5 - Q.t() * Q).frobeniusNorm() << " Qtr+c/2 " << (Q.t() * r + toVpVec(p.f) * 0.5).frobeniusNorm() << " Qrows " << Q.getRows() << "\n";
-    }
-    EXPECT_NEAR(obj_v, s.info().objective, 1e-7 * (1.0 + std::abs(obj_v)));
-    EXPECT_GE(obj_v, s.info().objective - 1e-9 * (1.0 + std::abs(obj_v)));
+    auto visp = [&](VectorXd* out) {
+      vpColVector xv(static_cast<unsigned>(n));
+      const bool ok = me == 0 ? vqp.solveQPi(Q, r, toVp(p.G), toVpVec(p.w), xv)
+                              : vqp.solveQP(Q, r, toVp(p.A), toVpVec(p.b), toVp(p.G),
+                                            toVpVec(p.w), xv);
+      out->resize(n);
+      for (int i = 0; i < n; ++i) (*out)[i] = xv[i];
+      return ok;
+    };
+    auto objective = [&](const VectorXd& x) { return 0.5 * x.dot(p.H * x) + p.f.dot(x); };
+    // ViSP 3.5's first (cold) call can stop at a feasible vertex that is not a KKT point
+    // (negative multipliers; seen on 5 of these 20 problems); its second call, warm from its
+    // own active set, reaches the optimum. Ours must never be worse than either.
+    VectorXd x_cold, x_warm;
+    ASSERT_TRUE(visp(&x_cold)) << rep;
+    ASSERT_TRUE(visp(&x_warm)) << rep;
+    EXPECT_LE((p.G * x_cold - p.w).maxCoeff(), 1e-9);
+    EXPECT_LE(s.info().objective, objective(x_cold) + 1e-9 * (1.0 + std::abs(objective(x_cold))));
+    if (objective(x_cold) > s.info().objective + 1e-6) ++visp_cold_suboptimal;
+    EXPECT_LE((x_warm - s.x()).lpNorm<Eigen::Infinity>(), 1e-6) << rep;
+    EXPECT_NEAR(objective(x_warm), s.info().objective, 1e-9 * (1.0 + std::abs(s.info().objective)));
     ++compared;
   }
   EXPECT_EQ(compared, 20);
+  RecordProperty("visp_cold_suboptimal", visp_cold_suboptimal);
 }
 
 }  // namespace

@@ -11,8 +11,10 @@
 #include "tcmpc/common/params.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/control/limiter.h"
+#include "tcmpc/estimation/kalman_filter.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
+#include "tcmpc/metrics/metrics.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace tcmpc::config {
@@ -42,6 +44,8 @@ struct AppConfig {
   features::FeatureSettings features{};
   control::ControlSettings control{};
   control::LimiterSettings limiter{};
+  estimation::KfSettings kf{};
+  metrics::MetricsSettings metrics{};
   sim::SimSettings sim{};
 
   template <class V>
@@ -51,6 +55,8 @@ struct AppConfig {
     v.section("features", features);
     v.section("control", control);
     v.section("limiter", limiter);
+    v.section("kf", kf);
+    v.section("metrics", metrics);
     v.section("sim", sim);
   }
 };

@@ -6,6 +6,26 @@
 //   theta                          forward camera: signed atan(1/rho) of the vanishing point
 //                                  of the tag's horizontal edges (yaw misalignment, rad);
 //                                  downward camera: in-plane orientation of the tag, rad.
+//
+// theta, forward mount. v = (p0 x p1) x (p3 x p2) (homogeneous vanishing point of edges
+// 0-1 and 3-2 = direction D of the tag's x axis in the camera, up to scale), its sign
+// chosen so that (v_x, v_y) points along the edges 0->1:
+//   theta = atan2(v_z, |(v_x, v_y)|) = asin(D_z / |D|),  alpha = atan2(v_y, v_x).
+// |theta| is ViSP's vpFeatureVanishingPoint atan(1/rho); unlike it theta is signed and
+// smooth through 0 (parallel edges, v_z = 0). For a level camera in front of a vertical
+// tag theta is the body's yaw relative to facing the tag squarely, positive when yawed
+// right (FRD), and d theta/dt = +w_z(body). Row: [0, 0, 0, -sin alpha, cos alpha, 0]
+// (a vanishing point is translation invariant; D' = D x w).
+// theta, downward mount: atan2(d_y, d_x) with d = (p1 - p0) + (p2 - p3), in (-pi, pi].
+// Row (c, s = cos, sin theta; x, y = x_g, y_g; k = A c + B s):
+//   [s k, -c k, k (y c - x s), y s c - x s^2, -y c^2 + x s c, -1],
+// exact when the tag's image is a parallelogram (plane parallel to the image), first
+// order in the tag's angular size otherwise; d theta/dt = -w_z(body) as in the paper.
+// x_n, y_n, a_n rows: ViSP's dense vpFeatureMomentAreaNormalized and, through the chain
+// rule x_n = a_n x_g, vpFeatureMomentGravityCenter (ViSP 3.5's
+// vpFeatureMomentGravityCenterNormalized has a wrong dense d x_n/d v_x entry, -A x_n
+// instead of -A x_n / 2; see features.cpp).
+//
 // Pure maths: no I/O, no clock, no globals. Uses ViSP core/visual_features only.
 #pragma once
 
@@ -69,7 +89,8 @@ struct CameraMount {
 /// @throws std::invalid_argument on an unknown kind.
 CameraMount makeMount(const std::string& kind, const Eigen::Vector3d& offset_m);
 
-/// cVe (6x6): maps the body twist (v; w) to the camera twist (ViSP convention).
+/// cVe (6x6): maps the body twist (v; w) to the camera twist (ViSP convention):
+/// twistTransform(c_R_b, c_t_b) with c_R_b = b_R_c', c_t_b = -c_R_b b_t_c.
 common::Matrix6d cameraFromBodyTwist(const CameraMount& mount);
 
 /// Plane of the target in camera coordinates: 1/Z = A x + B y + C (x, y normalised).
@@ -130,7 +151,9 @@ Plane planeOfTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag)
 
 /// Re-projects normalised corners seen by the real (tilted) camera into the level
 /// virtual camera: the camera the body would carry with zero roll and pitch and the same
-/// yaw. roll, pitch in rad (FRD body w.r.t. the level frame, Z-Y-X Euler).
+/// yaw. roll, pitch in rad (FRD body w.r.t. the level frame, Z-Y-X Euler). Pure rotation
+/// homography about the camera centre, x_v ~ b_R_c' Ry(pitch) Rx(roll) b_R_c [x; 1]; a
+/// corner that falls behind the virtual camera becomes NaN (measure() rejects it).
 Corners levelCorners(const Corners& normalized, double roll, double pitch,
                      const CameraMount& mount);
 
@@ -140,12 +163,16 @@ class FeatureModel {
   /// @param desired from makeDesired(). @throws std::invalid_argument on bad settings.
   FeatureModel(const FeatureSettings& settings, const CameraMount& mount, const Desired& desired);
 
-  /// Desired q* for a desired tag pose in the camera (centre at c_t_tag, depth Z* = z).
+  /// Desired q* for a desired tag pose in the camera (centre at c_t_tag, depth Z* = z):
+  /// a* = area of the projected desired corners, q* = measure() of them (a_n* = Z*).
+  /// @throws std::invalid_argument if the tag is behind the camera or degenerate.
   static Desired makeDesired(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag,
                              double tag_size_m, MountKind mount);
 
   /// q from four normalised corners (either winding). std::nullopt if the polygon is
-  /// degenerate (area ~ 0) or any value is non-finite.
+  /// degenerate (area ~ 0) or any value is non-finite. Tag order winds clockwise on
+  /// screen (m00 > 0); a counter-clockwise list (AprilTag's winding) is taken as the tag
+  /// order listed backwards (input i = corner 3 - i) and reversed, so both give the same q.
   std::optional<Measurement> measure(const Corners& normalized) const;
 
   /// e = q - q*, with theta wrapped to (-pi, pi].
@@ -153,11 +180,22 @@ class FeatureModel {
 
   /// L_s (4x6): d q / dt = L_s (v_c; w_c) for the camera twist, from the ViSP moment
   /// feature interaction matrices evaluated at the measured moments and the given plane.
+  /// Uses only m.q, m.shape and m.vp_alpha (the area follows from a_n), so it can be
+  /// evaluated at a predicted q while coasting. @throws std::invalid_argument if a_n <= 0.
   Eigen::Matrix<double, 4, 6> featureInteraction(const Measurement& m, const Plane& plane) const;
 
   /// L_u (4x4) for the body inputs u = (vx, vy, vz, wz): L_s cVe eJe with the plane
   /// estimated from a_n (A = B = 0, C = 1 / a_n) when model = visp; the paper's printed
-  /// matrix mapped through the mount when model = paper.
+  /// matrix mapped through the mount when model = paper:
+  ///   L_u = paperInteraction(q, Z) * diag(c_R_b, 1),
+  /// i.e. the printed translation columns act on the camera-frame velocity c_R_b v_body
+  /// (camera lever arm ignored, as in the paper) and the printed w_z is the body yaw rate
+  /// (the rotation about the camera axis parallel to body z: the optical axis for the
+  /// downward mount, camera y for the forward mount). Z = 1 / (A x_g + B y_g + C) = a_n.
+  /// Convention (tested): over a level tag seen by a level downward camera the general
+  /// matrix equals the printed one with its translation columns multiplied by -Z (ViSP
+  /// -1 where the paper prints +1/Z); the w_z column is identical. So the printed matrix
+  /// has the opposite sign for translations: IBVS on it drives translations away.
   Eigen::Matrix4d inputInteraction(const Measurement& m) const;
 
   /// The same with an explicit plane (tests; a pose estimate).

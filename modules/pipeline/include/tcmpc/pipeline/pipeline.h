@@ -10,6 +10,7 @@
 
 #include "tcmpc/control/controller.h"
 #include "tcmpc/control/limiter.h"
+#include "tcmpc/estimation/kalman_filter.h"
 #include "tcmpc/features/features.h"
 
 namespace tcmpc::pipeline {
@@ -41,7 +42,9 @@ struct StepRecord {
   bool limited{false};   // the limiter reduced the command
   std::string fault{};   // non-empty when something went wrong this frame
   double kf_trace{0.0};  // trace of the estimator covariance (0 without estimator)
-  double nis{0.0};       // normalised innovation squared of this frame's measurement
+  double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)
+  bool rejected{false};  // the estimator's gate rejected this frame's measurement
+  bool lost{false};      // the estimator has declared the target lost: command is hover
 };
 
 struct PipelineSettings {
@@ -51,6 +54,8 @@ struct PipelineSettings {
   features::Desired desired{};
   control::ControlSettings control{};
   control::LimiterSettings limiter{};
+  estimation::KfSettings kf{};  // kf.enabled = false: the paper's baselines (raw q, hover
+                                // on a missing measurement)
 };
 
 class Pipeline {
@@ -68,7 +73,15 @@ class Pipeline {
   PipelineSettings settings_;
   features::FeatureModel model_;
   std::unique_ptr<control::Controller> controller_;
+  estimation::KalmanFilter kf_;
   int frame_{0};
+  Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};     // command sent at the last frame
+  Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};     // interaction used at the last frame
+  features::Shape shape_{};                             // shape of the last measurement
+  bool have_shape_{false};
+
+  StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
+  void hover(StepRecord& r);
 };
 
 }  // namespace tcmpc::pipeline
