@@ -84,6 +84,7 @@ void KalmanFilter::initialize(const Eigen::Vector4d& z) {
   P_ = P0_;
   initialized_ = true;
   since_accept_s_ = 0.0;
+  rejections_ = 0;
 }
 
 bool KalmanFilter::lost() const {
@@ -125,11 +126,16 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
     initialize(*z);
     return result(KfStatus::kInitialized, nis);
   }
-  if (reacquisition && nis > settings_.reinit_nis) {
+  if ((reacquisition && nis > settings_.reinit_nis) ||
+      (nis > settings_.nis_gate && rejections_ >= settings_.max_rejections)) {
     initialize(*z);
     return result(KfStatus::kReinitialized, nis);
   }
-  if (!(nis <= settings_.nis_gate)) return result(KfStatus::kRejected, nis);
+  if (!(nis <= settings_.nis_gate)) {
+    ++rejections_;
+    return result(KfStatus::kRejected, nis);
+  }
+  rejections_ = 0;
 
   // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
   const Eigen::Matrix4d K = llt.solve(P_).transpose();
@@ -153,6 +159,7 @@ void KalmanFilter::reset() {
   P_ = P0_;
   initialized_ = false;
   last_missing_ = false;
+  rejections_ = 0;
   since_accept_s_ = 0.0;
 }
 

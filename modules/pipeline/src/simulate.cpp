@@ -35,6 +35,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   const features::CameraMount mount =
       features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
   sim::Simulator simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount);
+  simulator.setFramePeriod(cfg.control.ts);
 
   PipelineSettings ps;
   ps.features = cfg.features;

@@ -64,11 +64,16 @@ inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s) 
 
 const char* toString(Status status) {
   switch (status) {
-    case Status::kSolved: return "Solved";
-    case Status::kInfeasible: return "Infeasible";
-    case Status::kMaxIterations: return "MaxIterations";
-    case Status::kNonConvex: return "NonConvex";
-    case Status::kInvalid: return "Invalid";
+    case Status::kSolved:
+      return "Solved";
+    case Status::kInfeasible:
+      return "Infeasible";
+    case Status::kMaxIterations:
+      return "MaxIterations";
+    case Status::kNonConvex:
+      return "NonConvex";
+    case Status::kInvalid:
+      return "Invalid";
   }
   return "Invalid";
 }
@@ -80,8 +85,8 @@ void Settings::validate() const {
     throw std::invalid_argument(os.str());
   };
   if (max_iterations < 1) fail("max_iterations", max_iterations, "must be >= 1");
-  if (!(primal_tol > 0.0) || !std::isfinite(primal_tol)) fail("primal_tol", primal_tol,
-                                                               "must be > 0");
+  if (!(primal_tol > 0.0) || !std::isfinite(primal_tol))
+    fail("primal_tol", primal_tol, "must be > 0");
   if (!(dependence_tol > 0.0 && dependence_tol < 1.0)) {
     fail("dependence_tol", dependence_tol, "must be in (0, 1)");
   }
@@ -98,8 +103,7 @@ QpSolver::QpSolver(int n, int m_ineq, int m_eq, const Settings& settings)
                                 ": must be >= 0");
   }
   if (m_eq < 0) {
-    throw std::invalid_argument("qp::QpSolver: m_eq = " + std::to_string(m_eq) +
-                                ": must be >= 0");
+    throw std::invalid_argument("qp::QpSolver: m_eq = " + std::to_string(m_eq) + ": must be >= 0");
   }
   settings_.validate();
   L_.setZero(n, n);
@@ -193,8 +197,8 @@ Status QpSolver::solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
   row_norm_.setZero();
   for (int j = 0; j < n_; ++j) row_norm_ += G.col(j).cwiseAbs2();
   row_norm_ = row_norm_.cwiseSqrt();
-  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() ||
-      !b.allFinite() || !row_norm_.allFinite()) {
+  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() || !b.allFinite() ||
+      !row_norm_.allFinite()) {
     finish(H, f, G, w, A, b, Status::kInvalid);
     return Status::kInvalid;
   }
@@ -234,8 +238,7 @@ bool QpSolver::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H) {
     const int len = n_ - j;
     L_.col(j).tail(len) = H.col(j).tail(len);
     if (j > 0) {
-      L_.col(j).tail(len).noalias() -=
-          L_.block(j, 0, len, j) * L_.row(j).head(j).transpose();
+      L_.col(j).tail(len).noalias() -= L_.block(j, 0, len, j) * L_.row(j).head(j).transpose();
     }
     const double pivot = L_(j, j);
     if (!(pivot > threshold)) return false;
@@ -247,14 +250,20 @@ bool QpSolver::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H) {
 }
 
 void QpSolver::resetFactorization() {
-  // J = L^-T (upper triangular): column j solves L' J_j = e_j by back substitution.
+  // J = L^-T. Column j of L^-1 (= row j of J) by forward substitution in axpy form, which
+  // runs on contiguous columns of L and needs no workspace beyond tmp_.
   J_.setZero();
   for (int j = 0; j < n_; ++j) {
-    for (int i = j; i >= 0; --i) {
-      double acc = (i == j) ? 1.0 : 0.0;
-      for (int k = i + 1; k <= j; ++k) acc -= L_(k, i) * J_(k, j);
-      J_(i, j) = acc / L_(i, i);
+    const int len = n_ - j;
+    auto x = tmp_.tail(len);
+    x.setZero();
+    x[0] = 1.0;
+    for (int i = 0; i < len; ++i) {
+      const int row = j + i;
+      x[i] /= L_(row, row);
+      if (i + 1 < len) x.tail(len - i - 1) -= x[i] * L_.col(row).tail(len - i - 1);
     }
+    J_.row(j).tail(len) = x.transpose();
   }
   q_ = 0;
 }
@@ -460,7 +469,13 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     loadNormal(G, A, p);
     double up = 0.0;  // multiplier of p along the path
     for (;;) {
-      if (iterations_ >= settings_.max_iterations) return Status::kMaxIterations;
+      if (iterations_ >= settings_.max_iterations) {
+        // After partial steps x is between two S-pairs; return the minimum on the current
+        // active set instead, so that the capped iterate is dual feasible.
+        recomputePrimalDual(f, w, b);
+        clipMultipliers();
+        return Status::kMaxIterations;
+      }
       // Step 2: primal direction z, dual direction r, step lengths.
       const double d2 = computeStep();
       const bool primal_step = d2 > dtol * d_.norm();

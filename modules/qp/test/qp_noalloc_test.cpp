@@ -7,10 +7,10 @@
 #ifndef EIGEN_RUNTIME_NO_MALLOC
 #define EIGEN_RUNTIME_NO_MALLOC
 #endif
-#include <Eigen/Core>
-#include <Eigen/QR>
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+#include <Eigen/QR>
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -77,7 +77,7 @@ TEST(QpNoAlloc, GuardIsActive) {
 
 TEST(QpNoAlloc, SolvePathsDoNotAllocate) {
   std::mt19937 rng(17);
-  for (const int n : {4, 40, 120}) {
+  for (const int n : {4, 40, 120, 240}) {
     const int m = 5 * n, me = 2;
     // Planted-like data: feasible random constraints with a nontrivial active set.
     MatrixXd M = gaussian(rng, n, n);
@@ -123,8 +123,7 @@ TEST(QpNoAlloc, SolvePathsDoNotAllocate) {
     // Blocks of larger matrices (unit inner stride) are passed without copies too.
     MatrixXd big = MatrixXd::Zero(m + 3, n + 2);
     big.topLeftCorner(m, n) = G;
-    EXPECT_EQ(guarded([&] { return s0.solve(H, f, big.topLeftCorner(m, n), w); }),
-              Status::kSolved);
+    EXPECT_EQ(guarded([&] { return s0.solve(H, f, big.topLeftCorner(m, n), w); }), Status::kSolved);
   }
 }
 

@@ -9,7 +9,6 @@
 #include <visp3/core/vpQuadProg.h>
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -120,9 +119,9 @@ TEST(QpSolver, BadSetupThrows) {
   EXPECT_THROW(QpSolver(2, 1, 0, bad), std::invalid_argument);
   QpSolver s(2, 1);
   const MatrixXd H = MatrixXd::Identity(2, 2);
-  EXPECT_THROW(s.solve(MatrixXd::Identity(3, 3), VectorXd::Zero(2), MatrixXd::Zero(1, 2),
-                       VectorXd::Zero(1)),
-               std::invalid_argument);
+  EXPECT_THROW(
+      s.solve(MatrixXd::Identity(3, 3), VectorXd::Zero(2), MatrixXd::Zero(1, 2), VectorXd::Zero(1)),
+      std::invalid_argument);
   EXPECT_THROW(s.solve(H, VectorXd::Zero(3), MatrixXd::Zero(1, 2), VectorXd::Zero(1)),
                std::invalid_argument);
   EXPECT_THROW(s.solve(H, VectorXd::Zero(2), MatrixXd::Zero(2, 2), VectorXd::Zero(1)),
@@ -147,8 +146,7 @@ TEST(QpSolver, UnconstrainedAndSimpleBound) {
   G << 1, 0;
   VectorXd w(1);
   w << 0.5;
-  ASSERT_EQ(s.solve(MatrixXd::Identity(2, 2), VectorXd::Constant(2, -1.0), G, w),
-            Status::kSolved);
+  ASSERT_EQ(s.solve(MatrixXd::Identity(2, 2), VectorXd::Constant(2, -1.0), G, w), Status::kSolved);
   EXPECT_NEAR(s.x()[0], 0.5, 1e-15);
   EXPECT_NEAR(s.x()[1], 1.0, 1e-15);
   EXPECT_NEAR(s.lambda()[0], 0.5, 1e-15);
@@ -166,9 +164,9 @@ TEST(QpSolver, PlantedRandomProblems) {
   struct Case {
     int n, m, k, me;
   };
-  const Case cases[] = {{3, 5, 1, 0},   {5, 20, 3, 0},   {10, 40, 10, 0}, {20, 100, 12, 0},
-                        {40, 200, 25, 0}, {40, 200, 40, 0}, {60, 300, 30, 5}, {120, 600, 60, 0},
-                        {120, 600, 110, 4}};
+  const Case cases[] = {{3, 5, 1, 0},     {5, 20, 3, 0},     {10, 40, 10, 0},
+                        {20, 100, 12, 0}, {40, 200, 25, 0},  {40, 200, 40, 0},
+                        {60, 300, 30, 5}, {120, 600, 60, 0}, {120, 600, 110, 4}};
   std::mt19937 rng(12345);
   int total = 0;
   for (const Case& c : cases) {
@@ -412,6 +410,17 @@ TEST(QpSolver, WarmStartRobustToBadSets) {
 TEST(QpSolver, IterationCap) {
   std::mt19937 rng(8);
   Planted pl = plant(rng, 20, 80, 12, 0, 1e2);
+  // Caps from 1 to 8 steps: the capped iterate is always dual feasible, whether the cap
+  // falls after a full step or in the middle of a run of partial (drop) steps.
+  for (int cap = 1; cap <= 8; ++cap) {
+    Settings st;
+    st.max_iterations = cap;
+    QpSolver s(20, 80, 0, st);
+    ASSERT_EQ(s.solve(pl.p), Status::kMaxIterations);
+    EXPECT_EQ(s.info().iterations, cap);
+    EXPECT_LE(s.info().dual_residual, 1e-8);
+    EXPECT_GE(s.lambda().minCoeff(), 0.0);
+  }
   Settings st;
   st.max_iterations = 3;
   QpSolver s(20, 80, 0, st);
@@ -486,9 +495,9 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
     vpQuadProg vqp;
     auto visp = [&](VectorXd* out) {
       vpColVector xv(static_cast<unsigned>(n));
-      const bool ok = me == 0 ? vqp.solveQPi(Q, r, toVp(p.G), toVpVec(p.w), xv)
-                              : vqp.solveQP(Q, r, toVp(p.A), toVpVec(p.b), toVp(p.G),
-                                            toVpVec(p.w), xv);
+      const bool ok = me == 0
+                          ? vqp.solveQPi(Q, r, toVp(p.G), toVpVec(p.w), xv)
+                          : vqp.solveQP(Q, r, toVp(p.A), toVpVec(p.b), toVp(p.G), toVpVec(p.w), xv);
       out->resize(n);
       for (int i = 0; i < n; ++i) (*out)[i] = xv[i];
       return ok;

@@ -88,11 +88,37 @@ SimFrame Simulator::capture() {
   std::normal_distribution<double> noise(0.0, 1.0);
   Eigen::Matrix<double, 2, 4> n;
   for (int i = 0; i < 8; ++i) n(i % 2, i / 2) = sim_.pixel_noise * noise(rng_);
+  // Loss draws, also made every frame: chain transition, outlier, its corner and direction.
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double u_chain = unit(rng_), u_outlier = unit(rng_), u_corner = unit(rng_),
+               u_dir = unit(rng_);
+  const LossSettings& loss = sim_.loss;
+  if (loss.dropout_rate > 0.0) {
+    const double r = std::min(1.0, frame_period_ / loss.mean_burst);
+    const double p = std::min(1.0, r * loss.dropout_rate / (1.0 - loss.dropout_rate));
+    if (burst_) {
+      burst_len_ += frame_period_;
+      if (u_chain < r || burst_len_ >= loss.max_burst - 1e-9) burst_ = false;
+    } else if (u_chain < p) {
+      burst_ = true;
+      burst_len_ = 0.0;
+    }
+  }
+  bool occluded = false;
+  for (size_t i = 0; i + 1 < loss.occlusions.size(); i += 2)
+    occluded |= t_ >= loss.occlusions[i] && t_ < loss.occlusions[i + 1];
+
   if (projectCorners(s, &normalized)) {
     const features::Corners clean = features::toPixels(normalized, intrinsics_);
     f.truth.tag_in_fov = features::insideImage(clean, intrinsics_);
     for (int i = 0; i < 4; ++i) f.pixels[i] = clean[i] + n.col(i);
-    f.detected = features::insideImage(f.pixels, intrinsics_);
+    if (u_outlier < loss.outlier_rate) {
+      const int corner = std::min(3, static_cast<int>(u_corner * 4.0));
+      const double a = 2.0 * M_PI * u_dir;
+      f.pixels[corner] += loss.outlier_px * Eigen::Vector2d(std::cos(a), std::sin(a));
+      f.outlier = true;
+    }
+    f.detected = features::insideImage(f.pixels, intrinsics_) && !burst_ && !occluded;
   }
   return f;
 }

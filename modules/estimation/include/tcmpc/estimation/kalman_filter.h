@@ -55,6 +55,11 @@ struct KfSettings {
   /// outlier never triggers a re-init). Must be >= nis_gate. Default 40 (chi-square
   /// 4 dof tail ~ 4e-8).
   double reinit_nis{40.0};
+  /// After this many consecutive gated-out measurements the next one re-initialises the
+  /// filter: isolated outliers are rejected, but a run of rejections means the prediction
+  /// has drifted (e.g. the vehicle's velocity lags the command) and must not lock the
+  /// filter out until it is declared lost. >= 1.
+  int max_rejections{3};
 
   template <class V>
   void visit(V& v) {
@@ -70,6 +75,7 @@ struct KfSettings {
     v({"nis_gate", "", Rule::gt(0)}, nis_gate);
     v({"max_coast_s", "s", Rule::ge(0)}, max_coast_s);
     v({"reinit_nis", "", Rule::gt(0)}, reinit_nis);
+    v({"max_rejections", "frames", Rule::range(1, 1000)}, max_rejections);
     v.require(reinit_nis >= nis_gate, "reinit_nis", "must be >= nis_gate");
   }
 };
@@ -161,6 +167,7 @@ class KalmanFilter {
   Eigen::Matrix4d P_{Eigen::Matrix4d::Identity()};
   bool initialized_{false};
   bool last_missing_{false};  // the previous update() had no measurement
+  int rejections_{0};         // consecutive gated-out measurements
   double since_accept_s_{0.0};
 };
 

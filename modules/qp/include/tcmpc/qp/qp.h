@@ -9,7 +9,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cstdint>
 
 namespace tcmpc::qp {
@@ -18,8 +17,9 @@ namespace tcmpc::qp {
 enum class Status {
   kSolved,         ///< KKT point found within the tolerances of Settings.
   kInfeasible,     ///< The constraints have no common point (exact dual certificate).
-  kMaxIterations,  ///< Settings::max_iterations reached; x() is the last dual-feasible
-                   ///< iterate (optimal for the current active set, possibly infeasible).
+  kMaxIterations,  ///< Settings::max_iterations reached; x() minimises the cost on the
+                   ///< current active set (dual feasible: lambda >= 0, stationarity
+                   ///< holds) but may violate inactive rows. Warm-start to continue.
   kNonConvex,      ///< H is not (numerically) positive definite: Cholesky failed.
   kInvalid,        ///< NaN or Inf in the data, or an internal numerical breakdown.
 };
@@ -54,15 +54,15 @@ struct Settings {
 /// multipliers with the data as passed (H in full).
 struct Info {
   Status status{Status::kInvalid};
-  int iterations{0};            ///< Goldfarb-Idnani steps (adds + drops), warm-start set-up
-                                ///< excluded.
-  int active_constraints{0};    ///< Active inequalities at exit (equalities not counted).
-  double objective{0.0};        ///< 1/2 x'Hx + f'x.
-  double primal_residual{0.0};  ///< max(max_i (G_i x - w_i)+, max_j |A_j x - b_j|).
-  double dual_residual{0.0};    ///< ||H x + f + G' lambda + A' mu||_inf.
-  double complementarity{0.0};  ///< max_i |lambda_i (G_i x - w_i)|.
-  double solve_time_us{0.0};    ///< Wall time of solve(), std::chrono::steady_clock, us.
-  bool warm_started{false};     ///< A non-empty warm active set was used.
+  int iterations{0};                ///< Goldfarb-Idnani steps (adds + drops), warm-start set-up
+                                    ///< excluded.
+  int active_constraints{0};        ///< Active inequalities at exit (equalities not counted).
+  double objective{0.0};            ///< 1/2 x'Hx + f'x.
+  double primal_residual{0.0};      ///< max(max_i (G_i x - w_i)+, max_j |A_j x - b_j|).
+  double dual_residual{0.0};        ///< ||H x + f + G' lambda + A' mu||_inf.
+  double complementarity{0.0};      ///< max_i |lambda_i (G_i x - w_i)|.
+  double solve_time_us{0.0};        ///< Wall time of solve(), std::chrono::steady_clock, us.
+  bool warm_started{false};         ///< A non-empty warm active set was used.
   bool warm_start_rejected{false};  ///< The warm set was inconsistent (bad or repeated
                                     ///< index, numerical breakdown): solved cold instead.
 };
@@ -173,10 +173,8 @@ class QpSolver {
                    const Eigen::Ref<const Eigen::MatrixXd>& A,
                    const Eigen::Ref<const Eigen::VectorXd>& b, bool warm);
   // One attempt from a given start set; returns kInvalid on breakdown.
-  Status run(const Eigen::Ref<const Eigen::MatrixXd>& G,
-             const Eigen::Ref<const Eigen::VectorXd>& w,
-             const Eigen::Ref<const Eigen::MatrixXd>& A,
-             const Eigen::Ref<const Eigen::VectorXd>& b,
+  Status run(const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
+             const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
              const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected);
   bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H);
   void resetFactorization();
@@ -208,27 +206,27 @@ class QpSolver {
   Eigen::MatrixXd L_{};
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
-  int q_{0};                      // active constraints (equalities first, then inequalities)
-  Eigen::VectorXi active_{};      // code per active slot: j >= 0 inequality row,
-                                  // -1 - j equality row j
-  Eigen::VectorXd u_{};           // multipliers of the active slots (n)
-  Eigen::VectorXd np_{};          // normal of the constraint being added (n)
-  Eigen::VectorXd d_{};           // J' np (n)
-  Eigen::VectorXd z_{};           // primal step direction (n)
-  Eigen::VectorXd r_{};           // dual step direction (n)
-  Eigen::VectorXd tmp_{};         // scratch (n)
-  Eigen::VectorXd tmp2_{};        // scratch (n)
-  Eigen::VectorXd x_{};           // primal iterate (n)
-  Eigen::VectorXd s_{};           // slack w - G x (m)
-  Eigen::VectorXd row_norm_{};    // ||G_i||_2 (m)
-  Eigen::VectorXd lambda_{};      // (m)
-  Eigen::VectorXd mu_{};          // (m_eq)
-  Eigen::VectorXd res_n_{};       // residual scratch (n)
-  Eigen::VectorXd res_eq_{};      // residual scratch (m_eq)
+  int q_{0};                       // active constraints (equalities first, then inequalities)
+  Eigen::VectorXi active_{};       // code per active slot: j >= 0 inequality row,
+                                   // -1 - j equality row j
+  Eigen::VectorXd u_{};            // multipliers of the active slots (n)
+  Eigen::VectorXd np_{};           // normal of the constraint being added (n)
+  Eigen::VectorXd d_{};            // J' np (n)
+  Eigen::VectorXd z_{};            // primal step direction (n)
+  Eigen::VectorXd r_{};            // dual step direction (n)
+  Eigen::VectorXd tmp_{};          // scratch (n)
+  Eigen::VectorXd tmp2_{};         // scratch (n)
+  Eigen::VectorXd x_{};            // primal iterate (n)
+  Eigen::VectorXd s_{};            // slack w - G x (m)
+  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
+  Eigen::VectorXd lambda_{};       // (m)
+  Eigen::VectorXd mu_{};           // (m_eq)
+  Eigen::VectorXd res_n_{};        // residual scratch (n)
+  Eigen::VectorXd res_eq_{};       // residual scratch (m_eq)
   Eigen::VectorXi active_flag_{};  // per inequality row: 1 if active (m)
-  Eigen::VectorXi warm_{};        // warm active set (n)
+  Eigen::VectorXi warm_{};         // warm active set (n)
   int num_warm_{0};
-  Eigen::MatrixXd empty_A_{};     // 0 x n, for solves without equalities
+  Eigen::MatrixXd empty_A_{};  // 0 x n, for solves without equalities
   Eigen::VectorXd empty_b_{};
   Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
   int num_active_out_{0};

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "tcmpc/common/params.h"
 #include "tcmpc/features/features.h"
@@ -15,6 +16,35 @@
 #include "tcmpc/sim/quadrotor.h"
 
 namespace tcmpc::sim {
+
+/// Config section `sim.loss`: how detections degrade (issue 4, DESIGN section 8). All
+/// draws come from the simulator's one seeded generator, one fixed set per frame.
+struct LossSettings {
+  /// Long-run fraction of frames lost in bursts: a two-state Gilbert-Elliott chain
+  /// (good -> bad with probability p, bad -> good with r = Ts / mean_burst), [0, 0.95].
+  double dropout_rate{0.0};
+  double mean_burst{0.2};   // mean burst length, s, > 0
+  double max_burst{0.5};    // bursts are cut at this length, s, > 0
+  /// Occlusion windows [t0, t1, t0', t1', ...] in s: no detection while t0 <= t < t1.
+  std::vector<double> occlusions{};
+  double outlier_rate{0.0};  // probability per detected frame that one corner is displaced
+  double outlier_px{40.0};   // displacement of an outlier corner, px, > 0
+
+  template <class V>
+  void visit(V& v) {
+    using common::Rule;
+    v({"dropout_rate", "", Rule::range(0, 0.95)}, dropout_rate);
+    v({"mean_burst", "s", Rule::gt(0)}, mean_burst);
+    v({"max_burst", "s", Rule::gt(0)}, max_burst);
+    v({"occlusions", "s", Rule::ge(0)}, occlusions);
+    v({"outlier_rate", "", Rule::range(0, 1)}, outlier_rate);
+    v({"outlier_px", "px", Rule::gt(0)}, outlier_px);
+    v.require(occlusions.size() % 2 == 0, "occlusions", "must hold pairs [t0, t1]");
+    bool ordered = true;
+    for (size_t i = 0; i + 1 < occlusions.size(); i += 2) ordered &= occlusions[i] < occlusions[i + 1];
+    v.require(ordered, "occlusions", "each window needs t0 < t1");
+  }
+};
 
 /// Config section `sim`.
 struct SimSettings {
@@ -32,6 +62,7 @@ struct SimSettings {
   double start_yaw_deg{-20.0};  // yaw relative to facing the tag, deg (negative: left)
   double pixel_noise{0.3};      // corner pixel noise standard deviation, px, >= 0
   QuadSettings quad{};
+  LossSettings loss{};
 
   template <class V>
   void visit(V& v) {
@@ -46,6 +77,7 @@ struct SimSettings {
     v({"start_yaw_deg", "deg", Rule::range(-180, 180)}, start_yaw_deg);
     v({"pixel_noise", "px", Rule::ge(0)}, pixel_noise);
     v.section("quad", quad);
+    v.section("loss", loss);
     v.require(dt <= 0.05, "dt", "must be <= 0.05 s (physics step)");
   }
 };
@@ -63,7 +95,9 @@ struct Truth {
 /// One camera frame as the pipeline sees it.
 struct SimFrame {
   double t{0.0};              // capture time, s
-  bool detected{false};       // all four corners in front of the camera and in the image
+  bool detected{false};       // all four corners in front of the camera and in the image,
+                              // and the frame not lost (dropout, occlusion)
+  bool outlier{false};        // one corner was displaced (simulated false corner)
   features::Corners pixels{};  // corners, px (with noise)
   double roll{0.0};           // attitude at capture (IMU), rad
   double pitch{0.0};
@@ -79,6 +113,8 @@ class Simulator {
 
   /// Camera frame at the current time.
   SimFrame capture();
+  /// The frame period used by the loss chain, s (the control period).
+  void setFramePeriod(double ts) { frame_period_ = ts; }
   /// Holds the body command u (vx, vy, vz, wz) for `duration` seconds of physics.
   void apply(const Eigen::Vector4d& u, double duration);
 
@@ -102,6 +138,9 @@ class Simulator {
   Quadrotor quad_;
   std::mt19937_64 rng_;
   double t_{0.0};
+  double frame_period_{1.0 / 30.0};
+  bool burst_{false};     // Gilbert-Elliott state: in a dropout burst
+  double burst_len_{0.0};  // s spent in the current burst
 };
 
 }  // namespace tcmpc::sim

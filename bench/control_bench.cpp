@@ -1,0 +1,189 @@
+// control_bench: the per-frame control path without detection (DESIGN section 12, issue 2
+// item 10): moment features, one IBVS step, one TC-MPC update (warm, replaying a closed
+// loop) and the whole Pipeline::step.
+//
+// Inputs come from a recorded closed-loop flight (geometric camera, default gate scenario,
+// seed 1, 20 s = 600 frames), so every benchmark cycles through realistic corners, errors
+// and interaction matrices instead of one frozen sample. Replaying a recorded sequence
+// through a fresh controller or pipeline reproduces the flight exactly (both are
+// deterministic), so warm starts are the ones of the real loop.
+//
+//   BM_Features       FeatureModel::measure + inputInteraction (corners already
+//                     normalised and levelled, as the pipeline passes them)
+//   BM_IbvsStep       IbvsController::update
+//   BM_MpcUpdate/N    tcmpc MpcController::update on the (e, L_u) sequence of a tcmpc
+//                     flight at horizon N flown without the Kalman filter (so the sequence
+//                     is exactly what that controller saw); counter qp_us = mean QP time
+//                     inside the update, softened = fraction of softened frames
+//   BM_PipelineStep   Pipeline::step (features, Kalman filter, tcmpc N = 10, limiter) on the
+//                     observations of the default flight (Kalman filter on)
+// At the end of the sequence the controller is reset / the pipeline rebuilt (untimed for
+// the pipeline) and the replay starts again, cold, as a new flight would.
+
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/control/controller.h"
+#include "tcmpc/control/ibvs.h"
+#include "tcmpc/features/features.h"
+#include "tcmpc/features/target.h"
+#include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/sim/simulator.h"
+
+namespace {
+
+using namespace tcmpc;
+
+template <class S>
+auto setFramePeriodIfAvailable(S& s, double ts, int) -> decltype(s.setFramePeriod(ts)) {
+  s.setFramePeriod(ts);
+}
+template <class S>
+void setFramePeriodIfAvailable(S&, double, long) {}
+
+pipeline::PipelineSettings pipelineSettings(const config::AppConfig& cfg) {
+  pipeline::PipelineSettings ps;
+  ps.features = cfg.features;
+  ps.intrinsics = cfg.camera.intrinsics;
+  ps.mount = features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
+  ps.desired = features::desiredFor(cfg.target, ps.mount.kind);
+  ps.control = cfg.control;
+  ps.limiter = cfg.limiter;
+  ps.kf = cfg.kf;
+  return ps;
+}
+
+struct Flight {
+  config::AppConfig cfg{};
+  pipeline::PipelineSettings ps{};
+  std::vector<pipeline::Observation> obs{};
+  std::vector<features::Corners> corners{};        // normalised, levelled (detected frames)
+  std::vector<control::ControlInput> inputs{};     // (e, L_u) from the raw measurement
+};
+
+// Flies one closed loop and records what each stage sees.
+Flight fly(int horizon, bool kf) {
+  Flight fl;
+  fl.cfg = config::loadConfig(
+      "", {"control.controller=tcmpc", "control.mpc.horizon=" + std::to_string(horizon),
+           "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20",
+           std::string("kf.enabled=") + (kf ? "true" : "false")});
+  fl.ps = pipelineSettings(fl.cfg);
+  sim::Simulator simulator(fl.cfg.sim, fl.cfg.target, fl.cfg.camera.intrinsics, fl.ps.mount);
+  setFramePeriodIfAvailable(simulator, fl.cfg.control.ts, 0);
+  pipeline::Pipeline pipe(fl.ps);
+  const features::FeatureModel& model = pipe.featureModel();
+  const double ts = fl.cfg.control.ts;
+  const int frames = static_cast<int>(std::lround(fl.cfg.sim.duration / ts));
+  for (int k = 0; k < frames; ++k) {
+    const sim::SimFrame f = simulator.capture();
+    pipeline::Observation o;
+    o.t = f.t;
+    o.detected = f.detected;
+    o.pixels = f.pixels;
+    o.have_attitude = true;
+    o.roll = f.roll;
+    o.pitch = f.pitch;
+    fl.obs.push_back(o);
+    if (o.detected) {
+      features::Corners c = features::toNormalized(o.pixels, fl.ps.intrinsics);
+      if (fl.ps.features.virtual_camera)
+        c = features::levelCorners(c, o.roll, o.pitch, fl.ps.mount);
+      if (const std::optional<features::Measurement> m = model.measure(c)) {
+        fl.corners.push_back(c);
+        fl.inputs.push_back({model.error(m->q), model.inputInteraction(*m)});
+      }
+    }
+    simulator.apply(pipe.step(o).u, ts);
+  }
+  return fl;
+}
+
+const Flight& defaultFlight() {
+  static const Flight fl = fly(10, true);
+  return fl;
+}
+
+const Flight& rawFlight(int horizon) {
+  static std::map<int, Flight> flights;
+  auto it = flights.find(horizon);
+  if (it == flights.end()) it = flights.emplace(horizon, fly(horizon, false)).first;
+  return it->second;
+}
+
+void BM_Features(benchmark::State& state) {
+  const Flight& fl = defaultFlight();
+  const features::FeatureModel model(fl.ps.features, fl.ps.mount, fl.ps.desired);
+  size_t i = 0;
+  for (auto _ : state) {
+    const std::optional<features::Measurement> m = model.measure(fl.corners[i]);
+    Eigen::Matrix4d L = model.inputInteraction(*m);
+    benchmark::DoNotOptimize(L);
+    if (++i == fl.corners.size()) i = 0;
+  }
+}
+BENCHMARK(BM_Features);
+
+void BM_IbvsStep(benchmark::State& state) {
+  const Flight& fl = defaultFlight();
+  control::IbvsController ibvs(fl.cfg.control.ibvs);
+  size_t i = 0;
+  for (auto _ : state) {
+    control::ControlOutput out = ibvs.update(fl.inputs[i]);
+    benchmark::DoNotOptimize(out.u);
+    if (++i == fl.inputs.size()) i = 0;
+  }
+}
+BENCHMARK(BM_IbvsStep);
+
+void BM_MpcUpdate(benchmark::State& state) {
+  const Flight& fl = rawFlight(static_cast<int>(state.range(0)));
+  const std::unique_ptr<control::Controller> mpc = control::makeController(fl.cfg.control);
+  size_t i = 0;
+  double qp_us = 0.0;
+  int64_t softened = 0;
+  for (auto _ : state) {
+    control::ControlOutput out = mpc->update(fl.inputs[i]);
+    benchmark::DoNotOptimize(out.u);
+    qp_us += out.qp_solve_us;
+    softened += out.softened;
+    if (++i == fl.inputs.size()) {
+      i = 0;
+      mpc->reset();
+    }
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["qp_us"] = qp_us / n;
+  state.counters["softened"] = static_cast<double>(softened) / n;
+}
+BENCHMARK(BM_MpcUpdate)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMicrosecond);
+
+void BM_PipelineStep(benchmark::State& state) {
+  const Flight& fl = defaultFlight();
+  auto pipe = std::make_unique<pipeline::Pipeline>(fl.ps);
+  size_t i = 0;
+  for (auto _ : state) {
+    pipeline::StepRecord r = pipe->step(fl.obs[i]);
+    benchmark::DoNotOptimize(r.u);
+    if (++i == fl.obs.size()) {
+      state.PauseTiming();
+      i = 0;
+      pipe = std::make_unique<pipeline::Pipeline>(fl.ps);
+      state.ResumeTiming();
+    }
+  }
+}
+BENCHMARK(BM_PipelineStep)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,343 @@
+// qp_bench: speed of the TC-MPC QP on the QPs of a real closed-loop flight (issue 3 item 5,
+// DESIGN section 12), against ViSP's vpQuadProg in the same run.
+//
+// For each horizon N (10, 20, 30) a tcmpc flight is simulated in-process exactly as
+// `tcmpc-ibvs simulate --controller tcmpc --camera-mode geometric --seed 1` does (default
+// gate scenario, 20 s = 600 frames): Simulator -> Pipeline -> Simulator.
+//
+//  * tcmpc time: the controller's own QP solve time per frame (ControlOutput::qp_solve_us,
+//    i.e. QpSolver::info().solve_time_us, std::chrono::steady_clock around solve(); the
+//    hard attempt plus, on a softened frame, the softened solve), so the warm start is
+//    exactly the controller's (previous active set shifted by one stage). The flight is
+//    deterministic, so it is flown --reps times; each QP's time is its minimum over the
+//    repetitions (scheduler and interrupt noise removed), and median / p99 / max are taken
+//    over the QPs. Statistics of all samples are printed in a '#' line as well.
+//  * vpQuadProg time: one further flight records every QP the controller finally used
+//    (Controller::lastQp) and solves it, in order, with vpQuadProg::solveQPi, which keeps
+//    its active set between calls (one instance per problem size, hard and softened, as
+//    the controller keeps one QpSolver per size). Only the solveQPi call is timed
+//    (fromCanonicalCost and the Eigen -> ViSP copies are not). A solve on an instance that
+//    has no active set yet is cold (a simplex phase 1, seconds) and is reported apart, not
+//    in the median. vpQuadProg is limited to the first --vp-max QPs of each flight and to
+//    --vp-budget-s seconds per horizon, to keep the run short; '#' lines say how many.
+//  * Agreement: every vpQuadProg solution is compared with the controller's (max-norm of
+//    the difference, objective difference, vpQuadProg's constraint violation).
+//
+// Output: one line per horizon, exactly
+//   tcmpc-qp N=<n> median_us=<x> p99_us=<y> max_us=<z> vpquadprog_median_us=<w> speedup=<w/x>
+// preceded by '#' lines with the details.
+//
+// Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
+
+#include <Eigen/Core>
+
+#include <visp3/core/vpColVector.h>
+#include <visp3/core/vpMatrix.h>
+#include <visp3/core/vpQuadProg.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/control/controller.h"
+#include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/sim/simulator.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace tcmpc;
+
+double microsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
+
+// Nearest-rank percentile, the definition summary.json uses (simulate.cpp).
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
+  return v[i];
+}
+
+config::AppConfig benchConfig(int horizon) {
+  return config::loadConfig("", {"control.controller=tcmpc",
+                                 "control.mpc.horizon=" + std::to_string(horizon),
+                                 "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20"});
+}
+
+// Simulator::setFramePeriod (the loss chain's frame period) where this build has it, as
+// simulate.cpp calls it; the default scenario has no loss, so it changes nothing here.
+template <class S>
+auto setFramePeriodIfAvailable(S& s, double ts, int) -> decltype(s.setFramePeriod(ts)) {
+  s.setFramePeriod(ts);
+}
+template <class S>
+void setFramePeriodIfAvailable(S&, double, long) {}
+
+struct FrameQp {
+  double solve_us{0.0};  // controller's QP time (hard + softened), us
+  int iterations{0};
+  bool softened{false};
+  std::string status{};
+};
+
+// One closed-loop flight, as runSimulation() wires it. on_qp(controller) is called after
+// every frame that solved a QP (outside the controller, so it never affects the flight).
+template <class OnQp>
+std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
+  const features::CameraMount mount =
+      features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
+  sim::Simulator simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount);
+  setFramePeriodIfAvailable(simulator, cfg.control.ts, 0);
+  pipeline::PipelineSettings ps;
+  ps.features = cfg.features;
+  ps.intrinsics = cfg.camera.intrinsics;
+  ps.mount = mount;
+  ps.desired = features::desiredFor(cfg.target, mount.kind);
+  ps.control = cfg.control;
+  ps.limiter = cfg.limiter;
+  ps.kf = cfg.kf;
+  pipeline::Pipeline pipe(ps);
+
+  const double ts = cfg.control.ts;
+  const int frames = static_cast<int>(std::lround(cfg.sim.duration / ts));
+  std::vector<FrameQp> out;
+  out.reserve(frames);
+  for (int k = 0; k < frames; ++k) {
+    const sim::SimFrame f = simulator.capture();
+    pipeline::Observation obs;
+    obs.t = f.t;
+    obs.detected = f.detected;
+    obs.pixels = f.pixels;
+    obs.have_attitude = true;
+    obs.roll = f.roll;
+    obs.pitch = f.pitch;
+    const pipeline::StepRecord r = pipe.step(obs);
+    simulator.apply(r.u, ts);
+    if (r.control.has_qp) {
+      out.push_back({r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,
+                     r.control.qp_status});
+      on_qp(pipe.controller());
+    }
+  }
+  return out;
+}
+
+vpMatrix toVp(const Eigen::MatrixXd& m) {
+  vpMatrix v(static_cast<unsigned>(m.rows()), static_cast<unsigned>(m.cols()));
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index j = 0; j < m.cols(); ++j) v[i][j] = m(i, j);
+  return v;
+}
+
+vpColVector toVp(const Eigen::VectorXd& x) {
+  vpColVector v(static_cast<unsigned>(x.size()));
+  for (Eigen::Index i = 0; i < x.size(); ++i) v[i] = x[i];
+  return v;
+}
+
+struct VpResult {
+  std::vector<double> warm_us{};  // solveQPi on an instance that had solved before
+  std::vector<double> cold_us{};  // first solve of each instance
+  int attempted{0};
+  int failed{0};                  // solveQPi returned false
+  int total_qps{0};
+  bool budget_hit{false};
+  std::vector<double> canonical_us{};  // fromCanonicalCost (not in the solve time)
+  double max_dx{0.0};         // max_k |x_vp - x_tcmpc|_inf
+  double max_dx_rel{0.0};     // ... / max(1, |x_tcmpc|_inf)
+  double max_dobj_rel{0.0};   // max_k |J_vp - J_tcmpc| / max(1, |J_tcmpc|)
+  double max_vp_violation{0.0};  // max_k max_i (G x_vp - w)_i+
+  double max_our_violation{0.0};
+  int differ_1e6{0};          // QPs with |x_vp - x_tcmpc|_inf > 1e-6 (relative)
+};
+
+struct Options {
+  int reps{5};
+  int vp_max{600};
+  double vp_budget_s{25.0};
+  std::vector<int> horizons{10, 20, 30};
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(a + ": needs a value");
+      return argv[++i];
+    };
+    if (a == "--reps") {
+      o.reps = std::stoi(next());
+    } else if (a == "--vp-max") {
+      o.vp_max = std::stoi(next());
+    } else if (a == "--vp-budget-s") {
+      o.vp_budget_s = std::stod(next());
+    } else if (a == "--horizons") {
+      o.horizons.clear();
+      std::stringstream ss(next());
+      for (std::string t; std::getline(ss, t, ',');) o.horizons.push_back(std::stoi(t));
+    } else {
+      throw std::invalid_argument("unknown argument " + a +
+                                  " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b)");
+    }
+  }
+  if (o.reps < 1 || o.vp_max < 0 || o.horizons.empty())
+    throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --horizons non-empty");
+  return o;
+}
+
+// Flies once more, recording each QP the controller used and solving it with vpQuadProg.
+VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
+  VpResult res;
+  std::map<Eigen::Index, vpQuadProg> solvers;  // by problem size: hard and softened
+  std::map<Eigen::Index, bool> solved_before;
+  control::QpRecord rec;
+  double spent_us = 0.0;
+  fly(cfg, [&](const control::Controller& c) {
+    ++res.total_qps;
+    if (res.attempted >= opt.vp_max) return;
+    if (spent_us > opt.vp_budget_s * 1e6) {
+      res.budget_hit = true;
+      return;
+    }
+    if (!c.lastQp(&rec)) return;
+    const Eigen::Index n = rec.H.rows();
+    const vpMatrix H = toVp(rec.H), G = toVp(rec.G);
+    const vpColVector f = toVp(rec.f), w = toVp(rec.w);
+    vpMatrix Q;
+    vpColVector r;
+    auto t0 = Clock::now();
+    vpQuadProg::fromCanonicalCost(H, f, Q, r);  // |Qx - r|^2 = x'Hx + 2 f'x + const
+    res.canonical_us.push_back(microsSince(t0));
+
+    vpQuadProg& qp = solvers[n];
+    const bool warm = solved_before[n];
+    vpColVector xv(static_cast<unsigned>(n));
+    t0 = Clock::now();
+    const bool ok = qp.solveQPi(Q, r, G, w, xv);
+    const double us = microsSince(t0);
+    spent_us += us;
+    ++res.attempted;
+    solved_before[n] = true;
+    (warm ? res.warm_us : res.cold_us).push_back(us);
+    if (!ok) {
+      ++res.failed;
+      return;
+    }
+    Eigen::VectorXd x(n);
+    for (Eigen::Index i = 0; i < n; ++i) x[i] = xv[static_cast<unsigned>(i)];
+    const double dx = (x - rec.x).lpNorm<Eigen::Infinity>();
+    const double scale = std::max(1.0, rec.x.lpNorm<Eigen::Infinity>());
+    const double j_vp = 0.5 * x.dot(rec.H * x) + rec.f.dot(x);
+    const double j_us = 0.5 * rec.x.dot(rec.H * rec.x) + rec.f.dot(rec.x);
+    res.max_dx = std::max(res.max_dx, dx);
+    res.max_dx_rel = std::max(res.max_dx_rel, dx / scale);
+    res.max_dobj_rel = std::max(res.max_dobj_rel, std::abs(j_vp - j_us) / std::max(1.0, std::abs(j_us)));
+    res.max_vp_violation =
+        std::max(res.max_vp_violation, (rec.G * x - rec.w).cwiseMax(0.0).maxCoeff());
+    res.max_our_violation =
+        std::max(res.max_our_violation, (rec.G * rec.x - rec.w).cwiseMax(0.0).maxCoeff());
+    if (dx / scale > 1e-6) ++res.differ_1e6;
+  });
+  return res;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  try {
+    opt = parse(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qp_bench: %s\n", e.what());
+    return 2;
+  }
+  const auto t_start = Clock::now();
+  std::printf("# qp_bench: tcmpc, geometric camera, default gate scenario, seed 1, 20 s; "
+              "tcmpc times = per-QP minimum over %d closed-loop repetitions\n",
+              opt.reps);
+  for (const int N : opt.horizons) {
+    const config::AppConfig cfg = benchConfig(N);
+
+    // Our solver: the controller's own solves, flown reps times.
+    std::vector<std::vector<FrameQp>> runs;
+    for (int rep = 0; rep < opt.reps; ++rep) runs.push_back(fly(cfg, [](const auto&) {}));
+    const size_t nq = runs.front().size();
+    bool deterministic = true;
+    for (const auto& run : runs) {
+      deterministic = deterministic && run.size() == nq;
+      for (size_t k = 0; deterministic && k < nq; ++k)
+        deterministic = run[k].iterations == runs.front()[k].iterations &&
+                        run[k].status == runs.front()[k].status;
+    }
+    std::vector<double> best(nq, 0.0), all;
+    int softened = 0, max_iter = 0, not_solved = 0;
+    std::vector<double> iters;
+    for (size_t k = 0; k < nq; ++k) {
+      double b = runs.front()[k].solve_us;
+      for (const auto& run : runs) {
+        if (k < run.size()) {
+          b = std::min(b, run[k].solve_us);
+          all.push_back(run[k].solve_us);
+        }
+      }
+      best[k] = b;
+      const FrameQp& q = runs.front()[k];
+      softened += q.softened;
+      not_solved += q.status != "Solved";
+      max_iter = std::max(max_iter, q.iterations);
+      iters.push_back(q.iterations);
+    }
+    const double med = percentile(best, 0.5), p99 = percentile(best, 0.99);
+    const double mx = nq ? *std::max_element(best.begin(), best.end()) : std::nan("");
+
+    // vpQuadProg on the same QPs, in the same order.
+    const VpResult vp = runVpQuadProg(cfg, opt);
+    const double vp_med = percentile(vp.warm_us, 0.5);
+    // Our median over the same QPs vpQuadProg timed (warm ones: skip the cold first solves).
+    std::vector<double> best_subset(best.begin(),
+                                    best.begin() + std::min<size_t>(vp.attempted, best.size()));
+
+    std::printf("# N=%d: %zu QPs (%d softened = hard attempt + softened solve, %d not Solved), "
+                "iterations median %.0f max %d, deterministic over reps: %s\n",
+                N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
+                deterministic ? "yes" : "NO");
+    std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
+                all.size(), percentile(all, 0.5), percentile(all, 0.99),
+                all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
+    std::printf("# N=%d: vpQuadProg solveQPi on the first %d of %d QPs%s (1 pass, active set "
+                "kept per problem size): %zu warm solves median_us=%.1f p99_us=%.1f max_us=%.1f;"
+                " %zu cold solves max_us=%.0f; %d returned false; fromCanonicalCost (untimed) "
+                "median_us=%.1f\n",
+                N, vp.attempted, vp.total_qps, vp.budget_hit ? " (time budget reached)" : "",
+                vp.warm_us.size(), vp_med, percentile(vp.warm_us, 0.99),
+                vp.warm_us.empty() ? 0.0 : *std::max_element(vp.warm_us.begin(), vp.warm_us.end()),
+                vp.cold_us.size(),
+                vp.cold_us.empty() ? 0.0 : *std::max_element(vp.cold_us.begin(), vp.cold_us.end()),
+                vp.failed, percentile(vp.canonical_us, 0.5));
+    std::printf("# N=%d: agreement with vpQuadProg: max|x_vp - x_tcmpc|_inf=%.3g (relative "
+                "%.3g, %d QPs above 1e-6), max relative objective difference=%.3g, max "
+                "violation vp=%.3g tcmpc=%.3g; tcmpc median over the same %zu QPs=%.2f us "
+                "(speedup on that subset %.1f)\n",
+                N, vp.max_dx, vp.max_dx_rel, vp.differ_1e6, vp.max_dobj_rel,
+                vp.max_vp_violation, vp.max_our_violation, best_subset.size(),
+                percentile(best_subset, 0.5), vp_med / percentile(best_subset, 0.5));
+    std::printf("tcmpc-qp N=%d median_us=%.2f p99_us=%.2f max_us=%.2f vpquadprog_median_us=%.2f "
+                "speedup=%.1f\n",
+                N, med, p99, mx, vp_med, vp_med / med);
+    std::fflush(stdout);
+  }
+  std::printf("# total wall time %.1f s\n", microsSince(t_start) * 1e-6);
+  return 0;
+}
