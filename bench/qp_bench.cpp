@@ -32,6 +32,7 @@
 #include <Eigen/Core>
 
 #include <visp3/core/vpColVector.h>
+#include <visp3/core/vpException.h>
 #include <visp3/core/vpMatrix.h>
 #include <visp3/core/vpQuadProg.h>
 
@@ -160,6 +161,8 @@ struct VpResult {
   double max_vp_violation{0.0};  // max_k max_i (G x_vp - w)_i+
   double max_our_violation{0.0};
   int differ_1e6{0};          // QPs with |x_vp - x_tcmpc|_inf > 1e-6 (relative)
+  double max_asym{0.0};       // max |H - H'| of the recorded QPs
+  std::string last_error{};   // last vpException message, if any
 };
 
 struct Options {
@@ -213,19 +216,35 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
     }
     if (!c.lastQp(&rec)) return;
     const Eigen::Index n = rec.H.rows();
-    const vpMatrix H = toVp(rec.H), G = toVp(rec.G);
+    // The MPC's H is symmetric only to rounding (B'QB blocks); QpSolver reads its lower
+    // triangle, fromCanonicalCost insists on exact symmetry: give it the symmetric part.
+    const Eigen::MatrixXd Hsym = 0.5 * (rec.H + rec.H.transpose());
+    res.max_asym = std::max(res.max_asym, (rec.H - rec.H.transpose()).cwiseAbs().maxCoeff());
+    const vpMatrix H = toVp(Hsym), G = toVp(rec.G);
     const vpColVector f = toVp(rec.f), w = toVp(rec.w);
     vpMatrix Q;
     vpColVector r;
     auto t0 = Clock::now();
-    vpQuadProg::fromCanonicalCost(H, f, Q, r);  // |Qx - r|^2 = x'Hx + 2 f'x + const
+    try {
+      vpQuadProg::fromCanonicalCost(H, f, Q, r);  // |Qx - r|^2 = x'Hx + 2 f'x + const
+    } catch (const vpException& e) {
+      ++res.attempted;
+      ++res.failed;
+      res.last_error = e.getStringMessage();
+      return;
+    }
     res.canonical_us.push_back(microsSince(t0));
 
     vpQuadProg& qp = solvers[n];
     const bool warm = solved_before[n];
     vpColVector xv(static_cast<unsigned>(n));
+    bool ok = false;
     t0 = Clock::now();
-    const bool ok = qp.solveQPi(Q, r, G, w, xv);
+    try {
+      ok = qp.solveQPi(Q, r, G, w, xv);
+    } catch (const vpException& e) {
+      res.last_error = e.getStringMessage();
+    }
     const double us = microsSince(t0);
     spent_us += us;
     ++res.attempted;
@@ -319,19 +338,20 @@ int main(int argc, char** argv) {
     std::printf("# N=%d: vpQuadProg solveQPi on the first %d of %d QPs%s (1 pass, active set "
                 "kept per problem size): %zu warm solves median_us=%.1f p99_us=%.1f max_us=%.1f;"
                 " %zu cold solves max_us=%.0f; %d returned false; fromCanonicalCost (untimed) "
-                "median_us=%.1f\n",
+                "median_us=%.1f%s%s\n",
                 N, vp.attempted, vp.total_qps, vp.budget_hit ? " (time budget reached)" : "",
                 vp.warm_us.size(), vp_med, percentile(vp.warm_us, 0.99),
                 vp.warm_us.empty() ? 0.0 : *std::max_element(vp.warm_us.begin(), vp.warm_us.end()),
                 vp.cold_us.size(),
                 vp.cold_us.empty() ? 0.0 : *std::max_element(vp.cold_us.begin(), vp.cold_us.end()),
-                vp.failed, percentile(vp.canonical_us, 0.5));
+                vp.failed, percentile(vp.canonical_us, 0.5),
+                vp.last_error.empty() ? "" : "; last error: ", vp.last_error.c_str());
     std::printf("# N=%d: agreement with vpQuadProg: max|x_vp - x_tcmpc|_inf=%.3g (relative "
                 "%.3g, %d QPs above 1e-6), max relative objective difference=%.3g, max "
-                "violation vp=%.3g tcmpc=%.3g; tcmpc median over the same %zu QPs=%.2f us "
+                "violation vp=%.3g tcmpc=%.3g, max|H - H'|=%.3g (vpQuadProg gets (H + H')/2); tcmpc median over the same %zu QPs=%.2f us "
                 "(speedup on that subset %.1f)\n",
                 N, vp.max_dx, vp.max_dx_rel, vp.differ_1e6, vp.max_dobj_rel,
-                vp.max_vp_violation, vp.max_our_violation, best_subset.size(),
+                vp.max_vp_violation, vp.max_our_violation, vp.max_asym, best_subset.size(),
                 percentile(best_subset, 0.5), vp_med / percentile(best_subset, 0.5));
     std::printf("tcmpc-qp N=%d median_us=%.2f p99_us=%.2f max_us=%.2f vpquadprog_median_us=%.2f "
                 "speedup=%.1f\n",

@@ -83,6 +83,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     obs.pitch = f.pitch;
     const StepRecord r = pipeline.step(obs);
     simulator.apply(r.u, ts);
+    if (options.on_step) options.on_step(r);
 
     detected += r.detected;
     softened += r.control.softened;

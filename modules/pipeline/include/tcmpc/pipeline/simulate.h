@@ -8,6 +8,7 @@
 #include <string>
 
 #include "tcmpc/config/config.h"
+#include "tcmpc/pipeline/pipeline.h"
 
 namespace tcmpc::pipeline {
 
@@ -18,6 +19,8 @@ struct RunOptions {
   std::string dump_qp{};         // JSON-lines file of every QP solved; empty: none
   /// Called about once per simulated second with (t, duration), for progress output.
   std::function<void(double, double)> progress{};
+  /// Called with every frame's record (tests, live plots); may be empty.
+  std::function<void(const StepRecord&)> on_step{};
 };
 
 /// Runs one simulated flight. Returns the summary (also written as summary.json).

@@ -1,0 +1,113 @@
+// Closed-loop behaviour of every controller in the geometric simulator (issues 3 and 4),
+// run in-process through the same runSimulation() the CLI uses.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/pipeline/simulate.h"
+
+namespace tcmpc {
+namespace {
+
+config::AppConfig configFor(const std::string& controller, bool kf,
+                            std::vector<std::string> extra = {}) {
+  extra.push_back("control.controller=" + controller);
+  extra.push_back(std::string("kf.enabled=") + (kf ? "true" : "false"));
+  return config::loadConfig("", extra);
+}
+
+nlohmann::json fly(config::AppConfig cfg, pipeline::RunOptions opt = {}) {
+  opt.record_timing = false;
+  return pipeline::runSimulation(cfg, opt);
+}
+
+double number(const nlohmann::json& s, const char* key) { return s[key].get<double>(); }
+
+class EveryMpc : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryMpc, GivenTheDefaultStartWhenFlyingThenConvergesWithin15sInsideTheInputBounds) {
+  const nlohmann::json s = fly(configFor(GetParam(), false, {"sim.duration=15"}));
+  ASSERT_FALSE(s["convergence_time_s"].is_null()) << s.dump(2);
+  EXPECT_LE(number(s, "convergence_time_s"), 15.0);
+  EXPECT_LT(number(s, "final_error_norm"), 0.1);
+  EXPECT_LE(number(s, "max_speed"), 1.0 + 1e-12);
+  if (GetParam() != "mpc") EXPECT_EQ(s["input_violations"].get<int>(), 0) << s.dump(2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc,
+                         ::testing::Values("mpc", "mpc1", "mpc2", "tcmpc"));
+
+TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<double> dist(1.5, 3.5), lat(-0.6, 0.6), vert(-0.4, 0.4),
+      yaw_extra(-8.0, 8.0);
+  int converged = 0, softened_runs = 0;
+  for (int run = 0; run < 50; ++run) {
+    const double d = dist(rng), y = lat(rng), z = vert(rng);
+    // Yaw the body towards the tag (bearing) plus a random offset, so it starts in view.
+    const double yaw = -std::atan2(y, d) * 180.0 / M_PI + yaw_extra(rng);
+    config::AppConfig cfg = configFor(
+        "tcmpc", false,
+        {"sim.duration=15", "sim.seed=" + std::to_string(run + 1),
+         "sim.start_offset=[" + std::to_string(d) + "," + std::to_string(y) + "," +
+             std::to_string(z) + "]",
+         "sim.start_yaw_deg=" + std::to_string(yaw)});
+    int stalled = 0;
+    pipeline::RunOptions opt;
+    const auto& mpc = cfg.control.mpc;
+    opt.on_step = [&](const pipeline::StepRecord& r) {
+      // Stall: far from the target (hard terminal set out of reach), yet not moving.
+      if (r.control.softened && r.u.norm() < 1e-3) ++stalled;
+      ASSERT_TRUE(r.u_raw.allFinite());
+      for (int i = 0; i < 4; ++i) {
+        ASSERT_LE(r.u_raw[i], mpc.u_max[i] + 1e-12);
+        ASSERT_GE(r.u_raw[i], mpc.u_min[i] - 1e-12);
+      }
+    };
+    const nlohmann::json s = fly(cfg, opt);
+    EXPECT_EQ(s["input_violations"].get<int>(), 0) << "run " << run;
+    EXPECT_EQ(stalled, 0) << "run " << run;
+    converged += !s["convergence_time_s"].is_null();
+    softened_runs += s["softened_steps"].get<int>() > 0;
+  }
+  EXPECT_EQ(converged, 50);
+  EXPECT_GT(softened_runs, 0);  // the soft path was exercised
+}
+
+struct Pair {
+  double osc{0.0}, rmse_joint{0.0}, rmse_error{0.0};
+  int converged{0};
+};
+
+Pair flySeeds(const std::string& config_file, bool kf) {
+  Pair p;
+  for (int seed = 1; seed <= 10; ++seed) {
+    config::AppConfig cfg = config::loadConfig(
+        config_file, {"control.controller=tcmpc", std::string("kf.enabled=") + (kf ? "true" : "false"),
+                      "sim.seed=" + std::to_string(seed)});
+    const nlohmann::json s = fly(cfg);
+    EXPECT_EQ(s["input_violations"].get<int>(), 0) << "seed " << seed;
+    for (double o : s["oscillation_hz"]) p.osc += o / 10.0;
+    p.rmse_joint += number(s, "rmse_joint") / 10.0;
+    p.rmse_error += number(s, "rmse_error") / 10.0;
+    p.converged += !s["convergence_time_s"].is_null();
+  }
+  return p;
+}
+
+TEST(KalmanFilter, GivenBurstyDropoutsThenTcMpcWithKfConvergesAndBeatsNoKf) {
+  const std::string scenario = std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml";
+  const Pair with = flySeeds(scenario, true), without = flySeeds(scenario, false);
+  EXPECT_GE(with.converged, 9);
+  EXPECT_LT(with.osc, without.osc);
+  EXPECT_LT(with.rmse_joint, without.rmse_joint);
+}
+
+TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheError) {
+  const Pair with = flySeeds("", true), without = flySeeds("", false);
+  EXPECT_LE(with.rmse_error, 1.05 * without.rmse_error);
+}
+
+}  // namespace
+}  // namespace tcmpc
