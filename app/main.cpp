@@ -25,7 +25,8 @@ constexpr int kExitInput = 3;
 struct SimulateArgs {
   std::string config_file;
   std::string controller;
-  std::optional<bool> kf;
+  bool kf_on{false};
+  bool kf_off{false};
   std::optional<int> seed;
   std::optional<double> duration;
   std::string camera_mode;
@@ -87,7 +88,8 @@ int runSimulate(const SimulateArgs& a) {
   if (a.seed) sets.push_back("sim.seed=" + std::to_string(*a.seed));
   if (a.duration) sets.push_back("sim.duration=" + exact(*a.duration));
   if (!a.camera_mode.empty()) sets.push_back("sim.camera_mode=" + a.camera_mode);
-  if (a.kf) sets.push_back(std::string("kf.enabled=") + (*a.kf ? "true" : "false"));
+  if (a.kf_on) sets.push_back("kf.enabled=true");
+  if (a.kf_off) sets.push_back("kf.enabled=false");
   tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
   tcmpc::pipeline::RunOptions opt;
   opt.out_dir = a.out;
@@ -127,8 +129,11 @@ int main(int argc, char** argv) {
                   "and state bounds) | tcmpc (mpc2 + terminal constraint and cost). "
                   "Default: control.controller")
       ->check(CLI::IsMember({"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"}));
-  sim->add_flag("--kf,!--no-kf", sa.kf,
-                "Run the Kalman filter on the features (coasts through lost frames) or not");
+  CLI::Option* kf_on = sim->add_flag(
+      "--kf", sa.kf_on, "Run the Kalman filter on the features: coast through lost frames (default)");
+  CLI::Option* kf_off = sim->add_flag(
+      "--no-kf", sa.kf_off, "No filter (paper baselines): raw features, hover on a lost frame");
+  kf_on->excludes(kf_off);
   sim->add_option("--seed", sa.seed, "Seed of the simulator's random generator (integer >= 0)");
   sim->add_option("--duration", sa.duration, "Simulated time, s (default sim.duration = 20)");
   sim->add_option("--camera-mode", sa.camera_mode,

@@ -168,7 +168,7 @@ struct VpResult {
 struct Options {
   int reps{5};
   int vp_max{600};
-  double vp_budget_s{25.0};
+  double vp_budget_s{60.0};
   std::vector<int> horizons{10, 20, 30};
 };
 

@@ -95,6 +95,54 @@ TEST(Cli, EffectiveConfigReproducesTheRun) {
   EXPECT_EQ(slurp(a / "steps.csv"), slurp(b / "steps.csv"));
 }
 
+TEST(Cli, DefaultRunIsTcMpcWithKalmanFilterAndPrintsMetrics) {
+  const fs::path d = outDir("default");
+  const Result r = run("simulate --seed 1 --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json s = summaryOf(d);
+  EXPECT_EQ(s["controller"], "tcmpc");
+  EXPECT_TRUE(s["kf"].get<bool>());
+  EXPECT_EQ(s["input_violations"].get<int>(), 0);
+  EXPECT_FALSE(s["convergence_time_s"].is_null());
+  for (const char* k : {"convergence time", "rmse_error", "rmse_joint", "QP solve"})
+    EXPECT_NE(r.output.find(k), std::string::npos) << k;
+}
+
+TEST(Cli, NoTimingMakesMpcRunsByteIdenticalIncludingSummary) {
+  const fs::path a = outDir("tc_a"), b = outDir("tc_b");
+  for (const fs::path& d : {a, b})
+    ASSERT_EQ(run("simulate --controller tcmpc --kf --no-timing --seed 4 --duration 6 -q --out " +
+                  d.string())
+                  .exit_code,
+              0);
+  EXPECT_EQ(slurp(a / "steps.csv"), slurp(b / "steps.csv"));
+  EXPECT_EQ(slurp(a / "summary.json"), slurp(b / "summary.json"));
+}
+
+TEST(Cli, DumpQpWritesOneJsonObjectPerSolvedQp) {
+  const fs::path d = outDir("dump");
+  const fs::path dump = d.string() + "_qp.jsonl";
+  ASSERT_EQ(run("simulate --controller tcmpc --duration 1 -q --out " + d.string() + " --dump-qp " +
+                dump.string())
+                .exit_code,
+            0);
+  std::ifstream in(dump);
+  int lines = 0;
+  for (std::string line; std::getline(in, line); ++lines) {
+    const nlohmann::json j = nlohmann::json::parse(line);
+    for (const char* k : {"step", "H", "f", "G", "w", "x", "status", "objective"})
+      ASSERT_TRUE(j.contains(k)) << k;
+    ASSERT_EQ(j["H"].size(), j["f"].size());
+    ASSERT_EQ(j["G"].size(), j["w"].size());
+  }
+  EXPECT_EQ(lines, summaryOf(d)["qp_solves"].get<int>());
+  EXPECT_GT(lines, 20);
+}
+
+TEST(Cli, KfAndNoKfExcludeEachOther) {
+  EXPECT_EQ(run("simulate --kf --no-kf --out " + outDir("x").string()).exit_code, 2);
+}
+
 TEST(Cli, MissingConfigFileExits2NamingIt) {
   const Result r = run("simulate --config no-such.yaml --out " + outDir("x").string());
   EXPECT_EQ(r.exit_code, 2);

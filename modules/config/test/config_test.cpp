@@ -118,3 +118,20 @@ TEST(Config, CameraXmlIsReadAndMissingCameraIsAnError) {
 
 }  // namespace
 }  // namespace tcmpc::config
+
+namespace tcmpc::config {
+namespace {
+
+TEST(Config, ShippedDefaultYamlEqualsTheBuiltInDefaults) {
+  AppConfig builtin = loadConfig("", {});
+  AppConfig shipped = loadConfig(std::string(TCMPC_SOURCE_DIR) + "/config/default.yaml", {});
+  EXPECT_EQ(toYaml(shipped), toYaml(builtin));
+}
+
+TEST(Config, ShippedScenarioFilesLoad) {
+  for (const char* f : {"/config/sim_gate_dropout.yaml", "/config/sim_landing.yaml"})
+    EXPECT_NO_THROW(loadConfig(std::string(TCMPC_SOURCE_DIR) + f, {})) << f;
+}
+
+}  // namespace
+}  // namespace tcmpc::config

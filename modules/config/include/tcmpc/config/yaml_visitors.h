@@ -7,6 +7,8 @@
 
 #include <Eigen/Core>
 
+#include <cstdio>
+#include <cstdlib>
 #include <set>
 #include <string>
 #include <vector>
@@ -99,8 +101,9 @@ class YamlReader {
   std::set<std::string> seen_;
 };
 
-/// Emits the fields as YAML, each with its unit as a comment. Doubles are written with
-/// 17 significant digits so that reading the file back gives the same run, bit for bit.
+/// Emits the fields as YAML, each with its unit as a comment. Doubles are written in the
+/// shortest form that reads back to the same bits (15 digits if enough, else 17), so that
+/// a run's config.yaml reproduces the run exactly and still reads 0.3, not 0.29999...
 class YamlWriter {
  public:
   explicit YamlWriter(YAML::Emitter* out) : out_(out) {}
@@ -120,19 +123,27 @@ class YamlWriter {
   void require(bool, const char*, const std::string&) {}
 
  private:
-  void write(double v) { *out_ << v; }
+  static std::string shortest(double v) {
+    char buf[32];
+    for (int digits : {15, 16, 17}) {
+      std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+      if (std::strtod(buf, nullptr) == v) break;
+    }
+    return buf;
+  }
+  void write(double v) { *out_ << shortest(v); }
   void write(int v) { *out_ << v; }
   void write(bool v) { *out_ << v; }
   void write(const std::string& v) { *out_ << v; }
   template <int N>
   void write(const Eigen::Matrix<double, N, 1>& v) {
     *out_ << YAML::Flow << YAML::BeginSeq;
-    for (int i = 0; i < N; ++i) *out_ << v[i];
+    for (int i = 0; i < N; ++i) *out_ << shortest(v[i]);
     *out_ << YAML::EndSeq;
   }
   void write(const std::vector<double>& v) {
     *out_ << YAML::Flow << YAML::BeginSeq;
-    for (double x : v) *out_ << x;
+    for (double x : v) *out_ << shortest(x);
     *out_ << YAML::EndSeq;
   }
   YAML::Emitter* out_;

@@ -1,0 +1,88 @@
+# Built-in defaults of tcmpc-ibvs (every key, with units), as the program writes them.
+# A test checks that this file equals the built-in defaults.
+camera:
+  px: 615  # px
+  py: 615  # px
+  u0: 320  # px
+  v0: 240  # px
+  width: 640  # px
+  height: 480  # px
+  calibration_file: ""
+  calibration_name: Camera
+  mount: forward
+  mount_offset: [0.1, 0, 0]  # m
+target:
+  tag_size: 0.3  # m
+  desired_distance: 1  # m
+  desired_offset: [0, 0]  # m
+  tag_id: -1
+features:
+  model: visp
+  virtual_camera: true
+control:
+  controller: tcmpc
+  ts: 0.03333333333333333  # s
+  ibvs:
+    lambda: 0.6  # 1/s
+    adaptive: false
+    lambda_0: 1.2  # 1/s
+    lambda_inf: 0.4  # 1/s
+    lambda_slope: 10  # 1/s
+  mpc:
+    horizon: 10  # steps
+    q: [10, 10, 10, 10]  # 1/m^2, 1/rad^2
+    r: [1, 1, 1, 1]  # s^2/m^2, s^2/rad^2
+    r_delta: [0, 0, 0, 0]  # s^2/m^2, s^2/rad^2
+    u_max: [1, 1, 1, 1]  # m/s, m/s, m/s, rad/s
+    u_min: [-1, -1, -1, -1]  # m/s, m/s, m/s, rad/s
+    e_max: [0.8, 0.6, 3, 0.8]  # m, m, m, rad
+    e_min: [-0.8, -0.6, -3, -0.8]  # m, m, m, rad
+    eps_term: [0.5, 0.5, 1, 0.5]  # m, m, m, rad
+    terminal_cost: dare
+    soft_l1: 1000
+    soft_l2: 1
+    max_iterations: 200
+limiter:
+  max_speed: 1  # m/s
+  max_yaw_rate: 1  # rad/s
+kf:
+  enabled: true
+  model: input
+  process_noise_std: [0.05, 0.05, 0.05, 0.05]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
+  speed_noise_gain: 0  # s/m
+  yaw_rate_noise_gain: 0  # s/rad
+  measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
+  initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
+  nis_gate: 13.28
+  max_coast_s: 0.5  # s
+  reinit_nis: 40
+  max_rejections: 3  # frames
+metrics:
+  convergence_threshold: 0.1
+  oscillation_deadband: 0  # m/s, rad/s
+sim:
+  scenario: gate
+  camera_mode: geometric
+  dt: 0.005  # s
+  duration: 20  # s
+  seed: 1
+  tag_height: 1.5  # m
+  start_offset: [2.5, 0.5, 0.3]  # m
+  start_yaw_deg: -20  # deg
+  pixel_noise: 0.3  # px
+  quad:
+    vel_gain_xy: 1.8  # 1/s
+    vel_gain_z: 2.5  # 1/s
+    max_accel_xy: 3  # m/s^2
+    max_accel_z: 2  # m/s^2
+    max_tilt_deg: 25  # deg
+    tau_att: 0.1  # s
+    tau_yaw: 0.15  # s
+    drag: 0.05  # 1/s
+  loss:
+    dropout_rate: 0
+    mean_burst: 0.2  # s
+    max_burst: 0.5  # s
+    occlusions: []  # s
+    outlier_rate: 0
+    outlier_px: 40  # px
