@@ -75,6 +75,19 @@ TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
   EXPECT_GT(softened_runs, 0);  // the soft path was exercised
 }
 
+TEST(PaperModel, GivenThePrintedInteractionMatrixThenIbvsAndTcMpcConvergeInBothScenarios) {
+  for (const std::string scenario : {"", "/config/sim_landing.yaml"}) {
+    for (const char* c : {"ibvs", "tcmpc"}) {
+      config::AppConfig cfg = config::loadConfig(
+          scenario.empty() ? "" : std::string(TCMPC_SOURCE_DIR) + scenario,
+          {std::string("control.controller=") + c, "features.model=paper", "kf.enabled=false"});
+      const nlohmann::json s = fly(cfg);
+      EXPECT_FALSE(s["convergence_time_s"].is_null()) << c << " " << scenario << s.dump(2);
+      EXPECT_LT(number(s, "final_error_norm"), 0.1) << c << " " << scenario;
+    }
+  }
+}
+
 struct Pair {
   double osc{0.0}, rmse_joint{0.0}, rmse_error{0.0};
   int converged{0};

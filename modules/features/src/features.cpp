@@ -385,7 +385,13 @@ Eigen::Matrix4d FeatureModel::inputInteraction(const Measurement& m, const Plane
   Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
   M.topLeftCorner<3, 3>() = mount_.b_R_c.transpose();
   M(3, 3) = 1.0;
-  return paperInteraction(m.q, 1.0 / inv_z) * M;
+  // The printed signs are the authors' convention (translation +1/Z where the camera-
+  // velocity convention has -1/Z; theta -w_z, which holds for the downward mount only).
+  // Mapped to ours so that every controller drives the right way on the paper's model.
+  Eigen::Matrix4d L = paperInteraction(m.q, 1.0 / inv_z);
+  L.leftCols<3>() *= -1.0;
+  L(3, 3) = mount_.kind == MountKind::kForward ? 1.0 : -1.0;
+  return L * M;
 }
 
 Eigen::Matrix4d paperInteraction(const Eigen::Vector4d& q, double depth_m) {

@@ -261,7 +261,9 @@ TEST(Features, PaperMatrixEqualsGeneralOneUpToMinusZTranslationScaleDownwardLeve
           // The same through the mount, with the runtime plane (C = 1 / a_n).
           const Eigen::Matrix4d Gu = visp.inputInteraction(*m);
           const Eigen::Matrix4d Pu = paper.inputInteraction(*m);
-          EXPECT_LT((Gu.leftCols<3>() + Z * Pu.leftCols<3>()).cwiseAbs().maxCoeff(), 1e-9);
+          // model = paper uses the printed matrix in our sign convention (translations
+          // negated), so through the mount it is the general one divided by Z.
+          EXPECT_LT((Gu.leftCols<3>() - Z * Pu.leftCols<3>()).cwiseAbs().maxCoeff(), 1e-9);
           EXPECT_LT((Gu.col(3) - Pu.col(3)).cwiseAbs().maxCoeff(), 1e-9);
         }
 }

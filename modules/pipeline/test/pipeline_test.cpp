@@ -72,6 +72,62 @@ TEST(Pipeline, DegenerateCornersAreAFaultAndHover) {
   EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
 }
 
+TEST(Pipeline, GivenTheKalmanFilterWhenFramesAreMissingThenItCoastsThenHoversExactlyThenResumes) {
+  PipelineSettings s = ibvsSettings();
+  s.kf.enabled = true;
+  s.kf.max_coast_s = 0.2;  // 6 frames at 30 Hz
+  Pipeline p(s);
+  Observation o = seen(s, {0.2, 0.1, 2.0});
+  double t = 0.0;
+  for (int k = 0; k < 10; ++k, t += s.control.ts) {
+    o.t = t;
+    const StepRecord r = p.step(o);
+    ASSERT_TRUE(r.servoing);
+    ASSERT_FALSE(r.predicted);
+  }
+  // GIVEN the tag disappears: the controller runs on the prediction while coasting,
+  Observation gone;
+  int coasted = 0;
+  StepRecord r;
+  for (int k = 0; k < 30; ++k, t += s.control.ts) {
+    gone.t = t;
+    r = p.step(gone);
+    if (r.predicted) {
+      ++coasted;
+      EXPECT_TRUE(r.servoing);
+      EXPECT_GT(r.u.norm(), 0.0);
+      EXPECT_GT(r.kf_trace, 0.0);
+    }
+  }
+  EXPECT_GE(coasted, 5);
+  EXPECT_LE(coasted, 6);
+  // THEN after max_coast_s the target is lost and the command is exactly zero (hover),
+  EXPECT_TRUE(r.lost);
+  EXPECT_TRUE(r.hover);
+  EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
+  // AND when the tag is detected again, servoing resumes on the measurement.
+  o.t = t;
+  const StepRecord back = p.step(o);
+  EXPECT_TRUE(back.servoing);
+  EXPECT_TRUE(back.detected);
+  EXPECT_FALSE(back.lost);
+  EXPECT_GT(back.u.norm(), 0.0);
+}
+
+TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
+  PipelineSettings s = ibvsSettings();
+  s.kf.enabled = true;
+  Pipeline p(s);
+  Observation o = seen(s, {0.2, 0.1, 2.0});
+  for (int k = 0; k < 10; ++k) p.step(o);
+  Observation bad = o;
+  bad.pixels[1] += Eigen::Vector2d(60.0, -40.0);  // one corner displaced
+  const StepRecord r = p.step(bad);
+  EXPECT_TRUE(r.rejected);
+  EXPECT_TRUE(r.predicted);
+  EXPECT_GT(r.nis, s.kf.nis_gate);
+}
+
 TEST(Pipeline, FramesAreNumberedInOrder) {
   Pipeline p(ibvsSettings());
   Observation o;

@@ -186,8 +186,10 @@ class FeatureModel {
 
   /// L_u (4x4) for the body inputs u = (vx, vy, vz, wz): L_s cVe eJe with the plane
   /// estimated from a_n (A = B = 0, C = 1 / a_n) when model = visp; the paper's printed
-  /// matrix mapped through the mount when model = paper:
-  ///   L_u = paperInteraction(q, Z) * diag(c_R_b, 1),
+  /// matrix, in our sign convention, mapped through the mount when model = paper:
+  ///   L_u = S paperInteraction(q, Z) * diag(c_R_b, 1),  S: translation columns negated,
+  ///   theta entry -1 (downward mount, as printed) or +1 (forward mount: our theta grows
+  ///   with the body yaw rate),
   /// i.e. the printed translation columns act on the camera-frame velocity c_R_b v_body
   /// (camera lever arm ignored, as in the paper) and the printed w_z is the body yaw rate
   /// (the rotation about the camera axis parallel to body z: the optical axis for the
@@ -195,7 +197,9 @@ class FeatureModel {
   /// Convention (tested): over a level tag seen by a level downward camera the general
   /// matrix equals the printed one with its translation columns multiplied by -Z (ViSP
   /// -1 where the paper prints +1/Z); the w_z column is identical. So the printed matrix
-  /// has the opposite sign for translations: IBVS on it drives translations away.
+  /// has the opposite sign for translations: IBVS on it as printed drives translations
+  /// away (measured: |e| 1.76 rmse, never converges); hence S. Up to that sign, the paper
+  /// model differs from the general one by the factor Z on the translation columns.
   Eigen::Matrix4d inputInteraction(const Measurement& m) const;
 
   /// The same with an explicit plane (tests; a pose estimate).
