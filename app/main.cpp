@@ -137,7 +137,8 @@ int main(int argc, char** argv) {
   sim->add_option("--seed", sa.seed, "Seed of the simulator's random generator (integer >= 0)");
   sim->add_option("--duration", sa.duration, "Simulated time, s (default sim.duration = 20)");
   sim->add_option("--camera-mode", sa.camera_mode,
-                  "geometric: project the tag corners; render: draw images and detect the tag")
+                  "geometric: project the tag corners (fast Monte Carlo); render: draw images and run the "
+                  "real detector (not in this build yet: exits 2)")
       ->check(CLI::IsMember({"geometric", "render"}));
   sim->add_option("--set", sa.sets,
                   "Override one config key, e.g. --set control.mpc.horizon=20 or "
