@@ -1,5 +1,5 @@
 # Built-in defaults of tcmpc-ibvs (every key, with units), as the program writes them.
-# A test checks that this file equals the built-in defaults.
+# Regenerate with scripts/write-default-config.sh; config_test checks they agree.
 camera:
   px: 615  # px
   py: 615  # px
@@ -49,7 +49,7 @@ kf:
   enabled: true
   model: input
   process_noise_std: [0.05, 0.05, 0.05, 0.05]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
-  speed_noise_gain: 0  # s/m
+  speed_noise_gain: 1  # s/m
   yaw_rate_noise_gain: 0  # s/rad
   measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad

@@ -12,3 +12,7 @@ sim:
     occlusions: [6.0, 6.4]  # s: [t0, t1] pairs
     outlier_rate: 0.03    # per detected frame
     outlier_px: 40.0      # px
+kf:
+  # Coast through the longest burst (0.5 s) with a frame to spare; a burst that meets the
+  # occlusion still exceeds it, and then the command is hover until the tag is back.
+  max_coast_s: 0.6        # s

@@ -85,6 +85,7 @@ void KalmanFilter::initialize(const Eigen::Vector4d& z) {
   initialized_ = true;
   since_accept_s_ = 0.0;
   rejections_ = 0;
+  fresh_ = true;
 }
 
 bool KalmanFilter::lost() const {
@@ -127,7 +128,7 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
     return result(KfStatus::kInitialized, nis);
   }
   if ((reacquisition && nis > settings_.reinit_nis) ||
-      (nis > settings_.nis_gate && rejections_ >= settings_.max_rejections)) {
+      (nis > settings_.nis_gate && (fresh_ || rejections_ >= settings_.max_rejections))) {
     initialize(*z);
     return result(KfStatus::kReinitialized, nis);
   }
@@ -136,6 +137,7 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
     return result(KfStatus::kRejected, nis);
   }
   rejections_ = 0;
+  fresh_ = false;
 
   // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
   const Eigen::Matrix4d K = llt.solve(P_).transpose();

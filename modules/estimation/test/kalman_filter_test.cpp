@@ -121,6 +121,7 @@ TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
 // independent scalar recursion x += K r, P = (1 - K) P.
 TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
   KfSettings s;  // input model
+  s.speed_noise_gain = 0.0;  // plain Q = diag(std^2) ts, as in the hand recursion below
   s.initial_std << 0.1, 0.2, 0.3, 0.4;
   s.process_noise_std << 0.3, 0.2, 0.1, 0.5;
   s.measurement_noise_std << 0.05, 0.1, 0.2, 0.3;
@@ -306,6 +307,7 @@ TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
   KalmanFilter kf(s);
   const double ts = 0.05;
   kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  kf.step(kZeroU, kI, ts, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));  // confirmed: no longer fresh
   const Eigen::Vector4d outlier(0.4, 0.0, 2.0, 0.0);  // never passes the gate
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(kf.step(kZeroU, kI, ts, outlier).status, KfStatus::kRejected);
@@ -315,6 +317,19 @@ TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
   const KfResult r = kf.step(kZeroU, kI, ts, outlier);
   EXPECT_EQ(r.status, KfStatus::kInitialized);
   EXPECT_EQ(kf.estimate(), outlier);
+}
+
+TEST(KalmanFilter, GivenAnInitialisationOnAnOutlierThenTheNextGoodMeasurementReinitialises) {
+  KfSettings s = randomWalk();
+  KalmanFilter kf(s);
+  const Eigen::Vector4d good(0.0, 0.0, 2.0, 0.0), outlier(0.4, 0.0, 2.0, 0.0);
+  EXPECT_EQ(kf.update(outlier).status, KfStatus::kInitialized);
+  // The first follower disagrees beyond the gate: it is the start that was wrong.
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kReinitialized);
+  EXPECT_EQ(kf.estimate(), good);
+  // Confirmed now: the same outlier again is only rejected.
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kAccepted);
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, outlier).status, KfStatus::kRejected);
 }
 
 TEST(KalmanFilter, ZeroMaxCoastIsLostOnFirstMissedFrame) {

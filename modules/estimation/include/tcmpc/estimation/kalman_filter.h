@@ -23,7 +23,8 @@ namespace tcmpc::estimation {
 ///   g_i = 1 + speed_noise_gain * |(vx, vy, vz)|   for i = 0, 1, 2 (x_n, y_n, a_n),
 ///   g_3 = 1 + yaw_rate_noise_gain * |wz|          for theta.
 /// The gains model the error of Ts L_u u, which grows with the command (the depth in L_u
-/// is only estimated); with both gains 0 (default) Q depends on ts only.
+/// is only estimated, and the vehicle's velocity lags the command: 1 s/m by default, so at
+/// 1 m/s the translational std doubles); with both gains 0, Q depends on ts only.
 struct KfSettings {
   /// Read by the pipeline: false = the paper's baselines (raw measurements, hover on a
   /// missing one). The filter class itself does not look at it.
@@ -33,7 +34,7 @@ struct KfSettings {
   /// Std accumulated over 1 s, (m, m, m, rad)/sqrt(s), > 0.
   Eigen::Vector4d process_noise_std{0.05, 0.05, 0.05, 0.05};
   /// Std multiplier per unit translational speed on the x_n, y_n, a_n terms, s/m, >= 0.
-  double speed_noise_gain{0.0};
+  double speed_noise_gain{1.0};
   /// Std multiplier per unit yaw rate on the theta term, s/rad, >= 0.
   double yaw_rate_noise_gain{0.0};
   /// Measurement noise std, R = diag(r_i^2), (m, m, m, rad), > 0.
@@ -58,7 +59,9 @@ struct KfSettings {
   /// After this many consecutive gated-out measurements the next one re-initialises the
   /// filter: isolated outliers are rejected, but a run of rejections means the prediction
   /// has drifted (e.g. the vehicle's velocity lags the command) and must not lock the
-  /// filter out until it is declared lost. >= 1.
+  /// filter out until it is declared lost. Right after (re-)initialisation a single
+  /// rejection suffices: the one measurement the filter started from may be the outlier.
+  /// >= 1.
   int max_rejections{3};
 
   template <class V>
@@ -168,6 +171,8 @@ class KalmanFilter {
   bool initialized_{false};
   bool last_missing_{false};  // the previous update() had no measurement
   int rejections_{0};         // consecutive gated-out measurements
+  bool fresh_{false};         // initialised from one measurement, none accepted since: a
+                              // gated-out follower means the first one was the outlier
   double since_accept_s_{0.0};
 };
 
