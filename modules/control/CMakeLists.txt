@@ -7,3 +7,17 @@ tcmpc_add_test(control_test
 tcmpc_add_test(control_visp_test
   SOURCES test/ibvs_visp_test.cpp
   DEPS tcmpc::control tcmpc::features visp::core visp::visual_features visp::vs visp::robot)
+
+# No heap in MpcController::update(): every translation unit that runs Eigen code in it is
+# compiled into this target with EIGEN_RUNTIME_NO_MALLOC (and assertions on, which Release
+# would compile out), as in qp_noalloc_test.
+tcmpc_add_test(mpc_noalloc_test
+  SOURCES test/mpc_noalloc_test.cpp src/mpc.cpp src/terminal.cpp
+          ${PROJECT_SOURCE_DIR}/modules/qp/src/qp.cpp
+  DEPS Eigen3::Eigen tcmpc::common)
+if(TARGET mpc_noalloc_test)
+  target_include_directories(mpc_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
+                             ${PROJECT_SOURCE_DIR}/modules/qp/include)
+  target_compile_definitions(mpc_noalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+  target_compile_options(mpc_noalloc_test PRIVATE -UNDEBUG)
+endif()

@@ -8,6 +8,8 @@
 namespace tcmpc::control {
 namespace {
 
+constexpr double kSlackTol = 1e-9;  // a slack above this means a constraint was softened
+
 bool hasStateRows(MpcVariant v) {
   return v == MpcVariant::kInputState || v == MpcVariant::kTerminal;
 }
@@ -46,6 +48,7 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   H_.setZero(n_, n_);
   f_.setZero(n_);
   plan_.setZero(n_);
+  Hx_.setZero(n_);
   llt_ = Eigen::LLT<Eigen::MatrixXd>(n_);
   if (m_ > 0) {
     G_.setZero(m_, n_);
@@ -93,6 +96,8 @@ std::string MpcController::name() const {
 
 void MpcController::reset() {
   have_warm_ = false;
+  last_soft_ = false;
+  last_softened_ = false;
   u_prev_.setZero();
   if (hard_) hard_->resetWarmStart();
   if (soft_) soft_->resetWarmStart();
@@ -186,7 +191,6 @@ ControlOutput MpcController::update(const ControlInput& in) {
   buildCost(B, in.e);
   const double constant = in.e.dot((static_cast<double>(N_) * Q_ + P_) * in.e) +
                           u_prev_.dot(Rd_ * u_prev_);
-  last_soft_ = false;
   last_has_qp_ = false;
 
   if (variant_ == MpcVariant::kUnconstrained) {
@@ -197,19 +201,35 @@ ControlOutput MpcController::update(const ControlInput& in) {
     buildHardConstraints(B, in.e);
     last_has_qp_ = true;
     out.has_qp = true;
-    qp::Status st = hard_->solve(H_, f_, G_, w_, have_warm_);
-    out.qp_iterations = hard_->info().iterations;
-    out.qp_solve_us = hard_->info().solve_time_us;
-    const qp::QpSolver* used = hard_.get();
-    if (st != qp::Status::kSolved && soft_) {
+    qp::Status st = qp::Status::kInvalid;
+    const qp::QpSolver* used = nullptr;
+    // While the terminal set stays out of reach, the hard problem is infeasible step after
+    // step: go straight to the softened one. It is exact: with slacks at zero its solution
+    // is the hard one (the L1 penalty exceeds the multipliers), so "softened" is decided
+    // by the slacks, exactly as by a failed hard solve.
+    if (soft_ && last_softened_) {
       buildSoftProblem();
       st = soft_->solve(Hs_, fs_, Gs_, ws_, have_warm_);
-      out.qp_iterations += soft_->info().iterations;
-      out.qp_solve_us += soft_->info().solve_time_us;
+      out.qp_iterations = soft_->info().iterations;
+      out.qp_solve_us = soft_->info().solve_time_us;
       used = soft_.get();
-      last_soft_ = true;
-      out.softened = true;
+      out.softened = st == qp::Status::kSolved && soft_->x().tail(ns_).maxCoeff() > kSlackTol;
+    } else {
+      st = hard_->solve(H_, f_, G_, w_, have_warm_);
+      out.qp_iterations = hard_->info().iterations;
+      out.qp_solve_us = hard_->info().solve_time_us;
+      used = hard_.get();
+      if (st != qp::Status::kSolved && soft_) {
+        buildSoftProblem();
+        st = soft_->solve(Hs_, fs_, Gs_, ws_, have_warm_);
+        out.qp_iterations += soft_->info().iterations;
+        out.qp_solve_us += soft_->info().solve_time_us;
+        used = soft_.get();
+        out.softened = true;
+      }
     }
+    last_soft_ = used == soft_.get();
+    last_softened_ = out.softened;
     out.qp_status = qp::toString(st);
     plan_ = used->x().head(n_);
     if (st == qp::Status::kSolved) {
@@ -227,7 +247,8 @@ ControlOutput MpcController::update(const ControlInput& in) {
     for (int i = 0; i < n_; ++i) plan_[i] = std::clamp(plan_[i], s_.u_min[i % 4], s_.u_max[i % 4]);
   }
   out.u = plan_.head<4>();
-  out.objective = 0.5 * plan_.dot(H_ * plan_) + f_.dot(plan_) + constant;
+  Hx_.noalias() = H_ * plan_;
+  out.objective = 0.5 * plan_.dot(Hx_) + f_.dot(plan_) + constant;
   u_prev_ = out.u;
   return out;
 }

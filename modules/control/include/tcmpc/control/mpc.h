@@ -36,7 +36,10 @@ enum class MpcVariant {
 /// reach in N steps) the softened problem is solved: the state and terminal rows get
 /// per-dimension slacks s >= 0 (shared along the horizon, an L-infinity softening) with
 /// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2; input bounds stay hard, so the
-/// command never leaves [u_min, u_max]. Every buffer is sized at construction.
+/// command never leaves [u_min, u_max]. After a softened step the softened problem is
+/// solved first (one solve instead of a failed hard one plus the soft one); zero slacks
+/// then mean the hard problem was feasible and its solution is the one returned.
+/// Every buffer is sized at construction; update() does not allocate.
 class MpcController final : public Controller {
  public:
   /// @throws std::invalid_argument if settings break their rules.
@@ -78,12 +81,14 @@ class MpcController final : public Controller {
   Eigen::MatrixXd Gs_;
   Eigen::VectorXd ws_;
   Eigen::VectorXd plan_;
+  Eigen::VectorXd Hx_;  // H U, for the objective without a temporary
   Eigen::VectorXi warm_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   std::unique_ptr<qp::QpSolver> hard_;
   std::unique_ptr<qp::QpSolver> soft_;
   bool have_warm_{false};
-  bool last_soft_{false};
+  bool last_soft_{false};      // the last QP solved was the softened one
+  bool last_softened_{false};  // ... and its slacks were active
   bool last_has_qp_{false};
 };
 

@@ -1,0 +1,62 @@
+// Proof that MpcController::update() does not touch the heap once constructed: this
+// target compiles the controller and the QP solver itself with EIGEN_RUNTIME_NO_MALLOC
+// (and assertions on), and counts global operator new calls for everything else.
+#ifndef EIGEN_RUNTIME_NO_MALLOC
+#define EIGEN_RUNTIME_NO_MALLOC
+#endif
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "tcmpc/control/mpc.h"
+
+namespace {
+std::atomic<long> g_new_calls{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  ++g_new_calls;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace tcmpc::control {
+namespace {
+
+TEST(MpcNoAlloc, GuardIsActive) {
+  Eigen::internal::set_is_malloc_allowed(false);
+  EXPECT_DEATH({ Eigen::VectorXd v(100); v.setZero(); }, "heap allocation is forbidden");
+  Eigen::internal::set_is_malloc_allowed(true);
+}
+
+TEST(MpcNoAlloc, UpdateDoesNotAllocateOnAnyPath) {
+  Eigen::Matrix4d L;
+  L << 0.05, -1.0, 0.02, 0.3, 0.01, 0.03, -1.0, 0.0, -1.0, 0.02, 0.01, 0.0, 0.0, 0.0, 0.0, -1.0;
+  const double ts = 1.0 / 30.0;
+  for (MpcVariant v : {MpcVariant::kUnconstrained, MpcVariant::kInput, MpcVariant::kInputState,
+                       MpcVariant::kTerminal}) {
+    MpcSettings s;
+    s.r_delta = Eigen::Vector4d::Constant(0.1);  // exercise the Delta-u terms too
+    MpcController c(s, ts, v);
+    Eigen::Vector4d e(0.3, -0.4, 2.5, 0.5);  // far: terminal set out of reach (softened)
+    int softened = 0;
+    for (int k = 0; k < 150; ++k) {
+      const long before = g_new_calls.load();
+      Eigen::internal::set_is_malloc_allowed(false);
+      const ControlOutput out = c.update({e, L});
+      Eigen::internal::set_is_malloc_allowed(true);
+      ASSERT_EQ(g_new_calls.load(), before) << "variant " << static_cast<int>(v) << " step " << k;
+      softened += out.softened;
+      e += ts * L * out.u;
+    }
+    if (v == MpcVariant::kTerminal) EXPECT_GT(softened, 0);
+  }
+}
+
+}  // namespace
+}  // namespace tcmpc::control
