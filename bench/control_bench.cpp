@@ -37,30 +37,12 @@
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
 #include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/pipeline/simulate.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace {
 
 using namespace tcmpc;
-
-template <class S>
-auto setFramePeriodIfAvailable(S& s, double ts, int) -> decltype(s.setFramePeriod(ts)) {
-  s.setFramePeriod(ts);
-}
-template <class S>
-void setFramePeriodIfAvailable(S&, double, long) {}
-
-pipeline::PipelineSettings pipelineSettings(const config::AppConfig& cfg) {
-  pipeline::PipelineSettings ps;
-  ps.features = cfg.features;
-  ps.intrinsics = cfg.camera.intrinsics;
-  ps.mount = features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
-  ps.desired = features::desiredFor(cfg.target, ps.mount.kind);
-  ps.control = cfg.control;
-  ps.limiter = cfg.limiter;
-  ps.kf = cfg.kf;
-  return ps;
-}
 
 struct Flight {
   config::AppConfig cfg{};
@@ -77,22 +59,14 @@ Flight fly(int horizon, bool kf) {
       "", {"control.controller=tcmpc", "control.mpc.horizon=" + std::to_string(horizon),
            "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20",
            std::string("kf.enabled=") + (kf ? "true" : "false")});
-  fl.ps = pipelineSettings(fl.cfg);
-  sim::Simulator simulator(fl.cfg.sim, fl.cfg.target, fl.cfg.camera.intrinsics, fl.ps.mount);
-  setFramePeriodIfAvailable(simulator, fl.cfg.control.ts, 0);
+  fl.ps = pipeline::pipelineSettingsFor(fl.cfg);
+  sim::Simulator simulator = pipeline::makeSimulator(fl.cfg, fl.ps.mount);
   pipeline::Pipeline pipe(fl.ps);
   const features::FeatureModel& model = pipe.featureModel();
   const double ts = fl.cfg.control.ts;
   const int frames = static_cast<int>(std::lround(fl.cfg.sim.duration / ts));
   for (int k = 0; k < frames; ++k) {
-    const sim::SimFrame f = simulator.capture();
-    pipeline::Observation o;
-    o.t = f.t;
-    o.detected = f.detected;
-    o.pixels = f.pixels;
-    o.have_attitude = true;
-    o.roll = f.roll;
-    o.pitch = f.pitch;
+    const pipeline::Observation o = pipeline::observe(simulator.capture());
     fl.obs.push_back(o);
     if (o.detected) {
       features::Corners c = features::toNormalized(o.pixels, fl.ps.intrinsics);

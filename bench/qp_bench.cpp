@@ -51,6 +51,7 @@
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/pipeline/simulate.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace {
@@ -76,15 +77,6 @@ config::AppConfig benchConfig(int horizon) {
                                  "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20"});
 }
 
-// Simulator::setFramePeriod (the loss chain's frame period) where this build has it, as
-// simulate.cpp calls it; the default scenario has no loss, so it changes nothing here.
-template <class S>
-auto setFramePeriodIfAvailable(S& s, double ts, int) -> decltype(s.setFramePeriod(ts)) {
-  s.setFramePeriod(ts);
-}
-template <class S>
-void setFramePeriodIfAvailable(S&, double, long) {}
-
 struct FrameQp {
   double solve_us{0.0};  // controller's QP time (hard + softened), us
   int iterations{0};
@@ -96,18 +88,8 @@ struct FrameQp {
 // every frame that solved a QP (outside the controller, so it never affects the flight).
 template <class OnQp>
 std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
-  const features::CameraMount mount =
-      features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
-  sim::Simulator simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount);
-  setFramePeriodIfAvailable(simulator, cfg.control.ts, 0);
-  pipeline::PipelineSettings ps;
-  ps.features = cfg.features;
-  ps.intrinsics = cfg.camera.intrinsics;
-  ps.mount = mount;
-  ps.desired = features::desiredFor(cfg.target, mount.kind);
-  ps.control = cfg.control;
-  ps.limiter = cfg.limiter;
-  ps.kf = cfg.kf;
+  const pipeline::PipelineSettings ps = pipeline::pipelineSettingsFor(cfg);
+  sim::Simulator simulator = pipeline::makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipe(ps);
 
   const double ts = cfg.control.ts;
@@ -115,15 +97,7 @@ std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
   std::vector<FrameQp> out;
   out.reserve(frames);
   for (int k = 0; k < frames; ++k) {
-    const sim::SimFrame f = simulator.capture();
-    pipeline::Observation obs;
-    obs.t = f.t;
-    obs.detected = f.detected;
-    obs.pixels = f.pixels;
-    obs.have_attitude = true;
-    obs.roll = f.roll;
-    obs.pitch = f.pitch;
-    const pipeline::StepRecord r = pipe.step(obs);
+    const pipeline::StepRecord r = pipe.step(pipeline::observe(simulator.capture()));
     simulator.apply(r.u, ts);
     if (r.control.has_qp) {
       out.push_back({r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,

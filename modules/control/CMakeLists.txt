@@ -17,7 +17,8 @@ tcmpc_add_test(mpc_noalloc_test
   DEPS Eigen3::Eigen tcmpc::common)
 if(TARGET mpc_noalloc_test)
   target_include_directories(mpc_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
-                             ${PROJECT_SOURCE_DIR}/modules/qp/include)
+                             ${PROJECT_SOURCE_DIR}/modules/qp/include
+                             ${PROJECT_SOURCE_DIR}/modules/common/testing)
   target_compile_definitions(mpc_noalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
   target_compile_options(mpc_noalloc_test PRIVATE -UNDEBUG)
 endif()

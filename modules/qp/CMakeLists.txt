@@ -8,7 +8,8 @@ tcmpc_add_test(qp_test SOURCES test/qp_test.cpp DEPS tcmpc::qp visp::core)
 tcmpc_add_test(qp_noalloc_test SOURCES test/qp_noalloc_test.cpp src/qp.cpp
   DEPS Eigen3::Eigen tcmpc::common)
 if(TARGET qp_noalloc_test)
-  target_include_directories(qp_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_include_directories(qp_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
+                             ${PROJECT_SOURCE_DIR}/modules/common/testing)
   target_compile_definitions(qp_noalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
   # Eigen reports a forbidden allocation through eigen_assert, which NDEBUG (Release)
   # compiles out: keep assertions on in this target. GuardIsActive checks that it fires.

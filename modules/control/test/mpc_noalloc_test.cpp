@@ -12,18 +12,7 @@
 #include <new>
 
 #include "tcmpc/control/mpc.h"
-
-namespace {
-std::atomic<long> g_new_calls{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  ++g_new_calls;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "tcmpc/testing/count_new.h"
 
 namespace tcmpc::control {
 namespace {
@@ -46,11 +35,11 @@ TEST(MpcNoAlloc, UpdateDoesNotAllocateOnAnyPath) {
     Eigen::Vector4d e(0.3, -0.4, 2.5, 0.5);  // far: terminal set out of reach (softened)
     int softened = 0;
     for (int k = 0; k < 150; ++k) {
-      const long before = g_new_calls.load();
+      const long before = tcmpc::testing::g_new_calls.load();
       Eigen::internal::set_is_malloc_allowed(false);
       const ControlOutput out = c.update({e, L});
       Eigen::internal::set_is_malloc_allowed(true);
-      ASSERT_EQ(g_new_calls.load(), before) << "variant " << static_cast<int>(v) << " step " << k;
+      ASSERT_EQ(tcmpc::testing::g_new_calls.load(), before) << "variant " << static_cast<int>(v) << " step " << k;
       softened += out.softened;
       e += ts * L * out.u;
     }

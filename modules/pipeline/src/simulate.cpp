@@ -31,20 +31,36 @@ void writeText(const std::filesystem::path& path, const std::string& text) {
 
 }  // namespace
 
-nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) {
-  const features::CameraMount mount =
-      features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
-  sim::Simulator simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount);
-  simulator.setFramePeriod(cfg.control.ts);
-
+PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg) {
   PipelineSettings ps;
   ps.features = cfg.features;
   ps.intrinsics = cfg.camera.intrinsics;
-  ps.mount = mount;
-  ps.desired = features::desiredFor(cfg.target, mount.kind);
+  ps.mount = features::makeMount(cfg.camera.mount, cfg.camera.mount_offset);
+  ps.desired = features::desiredFor(cfg.target, ps.mount.kind);
   ps.control = cfg.control;
   ps.limiter = cfg.limiter;
   ps.kf = cfg.kf;
+  return ps;
+}
+
+sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount) {
+  return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts);
+}
+
+Observation observe(const sim::SimFrame& f) {
+  Observation obs;
+  obs.t = f.t;
+  obs.detected = f.detected;
+  obs.pixels = f.pixels;
+  obs.have_attitude = true;
+  obs.roll = f.roll;
+  obs.pitch = f.pitch;
+  return obs;
+}
+
+nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) {
+  const PipelineSettings ps = pipelineSettingsFor(cfg);
+  sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   Pipeline pipeline(ps);
 
   std::filesystem::path dir;
@@ -74,14 +90,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
 
   for (int k = 0; k < frames; ++k) {
     const sim::SimFrame f = simulator.capture();
-    Observation obs;
-    obs.t = f.t;
-    obs.detected = f.detected;
-    obs.pixels = f.pixels;
-    obs.have_attitude = true;
-    obs.roll = f.roll;
-    obs.pitch = f.pitch;
-    const StepRecord r = pipeline.step(obs);
+    const StepRecord r = pipeline.step(observe(f));
     simulator.apply(r.u, ts);
     if (options.on_step) options.on_step(r);
 

@@ -17,25 +17,7 @@
 #include <random>
 
 #include "tcmpc/qp/qp.h"
-
-namespace {
-std::atomic<long> g_new_calls{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  ++g_new_calls;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  ++g_new_calls;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "tcmpc/testing/count_new.h"
 
 namespace tcmpc::qp {
 namespace {
@@ -55,11 +37,11 @@ MatrixXd gaussian(std::mt19937& rng, int rows, int cols) {
 // Runs solve() with every heap path guarded; returns the status.
 template <class F>
 Status guarded(F&& call) {
-  const long before = g_new_calls.load();
+  const long before = tcmpc::testing::g_new_calls.load();
   Eigen::internal::set_is_malloc_allowed(false);
   const Status st = call();
   Eigen::internal::set_is_malloc_allowed(true);
-  EXPECT_EQ(g_new_calls.load(), before) << "operator new called inside solve()";
+  EXPECT_EQ(tcmpc::testing::g_new_calls.load(), before) << "operator new called inside solve()";
   return st;
 }
 

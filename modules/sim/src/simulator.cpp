@@ -24,13 +24,15 @@ QuadState initialState(const SimSettings& s) {
 
 Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& target,
                      const features::CameraIntrinsics& intrinsics,
-                     const features::CameraMount& mount)
+                     const features::CameraMount& mount, double frame_period)
     : sim_(sim),
       target_(target),
       intrinsics_(intrinsics),
       mount_(mount),
       quad_(sim.quad, initialState(sim)),
-      rng_(static_cast<std::uint64_t>(sim.seed)) {
+      rng_(static_cast<std::uint64_t>(sim.seed)),
+      frame_period_(frame_period) {
+  if (!(frame_period > 0.0)) throw std::invalid_argument("control.ts must be > 0");
   if (sim.camera_mode != "geometric") {
     throw std::invalid_argument("sim.camera_mode = '" + sim.camera_mode +
                                 "': only 'geometric' is available in this build");

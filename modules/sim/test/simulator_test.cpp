@@ -16,7 +16,7 @@ struct Scene {
 
 TEST(Simulator, DefaultStartSeesTheTag) {
   Scene sc;
-  Simulator s(sc.sim, sc.target, sc.k, sc.mount);
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   const SimFrame f = s.capture();
   EXPECT_TRUE(f.detected);
   EXPECT_TRUE(f.truth.tag_in_fov);
@@ -28,7 +28,7 @@ TEST(Simulator, AtTheDesiredPoseTheFeaturesEqualQStar) {
   // Body placed so that the camera (0.1 m ahead of the body) is 1 m in front of the tag.
   sc.sim.start_offset = {sc.target.desired_distance + 0.1, 0.0, 0.0};
   sc.sim.start_yaw_deg = 0.0;
-  Simulator s(sc.sim, sc.target, sc.k, sc.mount);
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   const SimFrame f = s.capture();
   ASSERT_TRUE(f.detected);
   features::FeatureModel model(features::FeatureSettings{}, sc.mount, s.desired());
@@ -39,9 +39,9 @@ TEST(Simulator, AtTheDesiredPoseTheFeaturesEqualQStar) {
 
 TEST(Simulator, SameSeedSameFramesDifferentSeedDifferentNoise) {
   Scene sc;
-  Simulator a(sc.sim, sc.target, sc.k, sc.mount), b(sc.sim, sc.target, sc.k, sc.mount);
+  Simulator a(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30), b(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   sc.sim.seed = 2;
-  Simulator c(sc.sim, sc.target, sc.k, sc.mount);
+  Simulator c(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   for (int i = 0; i < 5; ++i) {
     const SimFrame fa = a.capture(), fb = b.capture(), fc = c.capture();
     for (int j = 0; j < 4; ++j) {
@@ -58,7 +58,7 @@ TEST(Simulator, SameSeedSameFramesDifferentSeedDifferentNoise) {
 TEST(Simulator, TagBehindTheCameraIsNotDetected) {
   Scene sc;
   sc.sim.start_yaw_deg = 180.0;
-  Simulator s(sc.sim, sc.target, sc.k, sc.mount);
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   const SimFrame f = s.capture();
   EXPECT_FALSE(f.detected);
   EXPECT_FALSE(f.truth.tag_in_fov);
@@ -70,14 +70,14 @@ TEST(Simulator, LandingScenarioSeesTheGroundTagWithTheDownwardCamera) {
   sc.sim.start_offset = {0.3, -0.2, 2.0};
   sc.sim.start_yaw_deg = 15.0;
   sc.mount = features::makeMount("downward", Eigen::Vector3d::Zero());
-  Simulator s(sc.sim, sc.target, sc.k, sc.mount);
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   EXPECT_TRUE(s.capture().detected);
 }
 
 TEST(Simulator, MountThatDoesNotFitTheScenarioIsRejected) {
   Scene sc;
   sc.mount = features::makeMount("downward", Eigen::Vector3d::Zero());
-  EXPECT_THROW(Simulator(sc.sim, sc.target, sc.k, sc.mount), std::invalid_argument);
+  EXPECT_THROW(Simulator(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30), std::invalid_argument);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "tcmpc/config/config.h"
 #include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/sim/simulator.h"
 
 namespace tcmpc::pipeline {
 
@@ -22,6 +23,15 @@ struct RunOptions {
   /// Called with every frame's record (tests, live plots); may be empty.
   std::function<void(const StepRecord&)> on_step{};
 };
+
+/// The pipeline wiring of a configuration (what every front end builds).
+PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg);
+
+/// The simulator of a configuration, on the pipeline's camera mount.
+sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount);
+
+/// What the pipeline sees of one simulated frame (corners, detection, IMU roll and pitch).
+Observation observe(const sim::SimFrame& frame);
 
 /// Runs one simulated flight. Returns the summary (also written as summary.json).
 /// @throws std::invalid_argument for settings the simulator cannot run,

@@ -108,13 +108,14 @@ class Simulator {
  public:
   /// @throws std::invalid_argument for unsupported settings (e.g. camera_mode render
   /// without the renderer) with a message naming the key.
+  /// @param frame_period camera frame period = control period, s (> 0): the clock of the
+  /// loss chain.
   Simulator(const SimSettings& sim, const features::TargetSettings& target,
-            const features::CameraIntrinsics& intrinsics, const features::CameraMount& mount);
+            const features::CameraIntrinsics& intrinsics, const features::CameraMount& mount,
+            double frame_period);
 
   /// Camera frame at the current time.
   SimFrame capture();
-  /// The frame period used by the loss chain, s (the control period).
-  void setFramePeriod(double ts) { frame_period_ = ts; }
   /// Holds the body command u (vx, vy, vz, wz) for `duration` seconds of physics.
   void apply(const Eigen::Vector4d& u, double duration);
 
@@ -138,7 +139,7 @@ class Simulator {
   Quadrotor quad_;
   std::mt19937_64 rng_;
   double t_{0.0};
-  double frame_period_{1.0 / 30.0};
+  double frame_period_;
   bool burst_{false};     // Gilbert-Elliott state: in a dropout burst
   double burst_len_{0.0};  // s spent in the current burst
 };
