@@ -4,7 +4,6 @@
 // Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera),
 //             4 autopilot link, 130 interrupted (after commanding hover).
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -43,11 +42,10 @@ void printSummary(const nlohmann::json& s, const std::string& out) {
     std::snprintf(buf, sizeof buf, fmt, s[k].get<double>());
     return std::string(buf);
   };
-  std::cout << "tcmpc-ibvs simulate: controller " << s["controller"].get<std::string>()
-            << ", kf " << (s["kf"].get<bool>() ? "on" : "off") << ", seed "
-            << s["seed"].get<int>() << ", " << num("duration_s", "%.1f") << " s ("
-            << s["frames"].get<int>() << " frames, " << s["detected_frames"].get<int>()
-            << " with the tag detected)\n";
+  std::cout << "tcmpc-ibvs simulate: controller " << s["controller"].get<std::string>() << ", kf "
+            << (s["kf"].get<bool>() ? "on" : "off") << ", seed " << s["seed"].get<int>() << ", "
+            << num("duration_s", "%.1f") << " s (" << s["frames"].get<int>() << " frames, "
+            << s["detected_frames"].get<int>() << " with the tag detected)\n";
   if (s["convergence_time_s"].is_null()) {
     std::cout << "  convergence time   never (|e| stayed >= 0.1)\n";
   } else {
@@ -68,8 +66,8 @@ void printSummary(const nlohmann::json& s, const std::string& out) {
   if (s["qp_solves"].get<size_t>() > 0) {
     std::cout << "  softened QPs       " << s["softened_steps"].get<int>() << " of "
               << s["qp_solves"].get<size_t>() << "\n"
-              << "  QP solve           median " << num("qp_solve_us_median", "%.1f")
-              << " us, p99 " << num("qp_solve_us_p99", "%.1f") << " us\n";
+              << "  QP solve           median " << num("qp_solve_us_median", "%.1f") << " us, p99 "
+              << num("qp_solve_us_p99", "%.1f") << " us\n";
   }
   if (!out.empty()) std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json}\n";
 }
@@ -129,16 +127,18 @@ int main(int argc, char** argv) {
                   "and state bounds) | tcmpc (mpc2 + terminal constraint and cost). "
                   "Default: control.controller")
       ->check(CLI::IsMember({"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"}));
-  CLI::Option* kf_on = sim->add_flag(
-      "--kf", sa.kf_on, "Run the Kalman filter on the features: coast through lost frames (default)");
+  CLI::Option* kf_on =
+      sim->add_flag("--kf", sa.kf_on,
+                    "Run the Kalman filter on the features: coast through lost frames (default)");
   CLI::Option* kf_off = sim->add_flag(
       "--no-kf", sa.kf_off, "No filter (paper baselines): raw features, hover on a lost frame");
   kf_on->excludes(kf_off);
   sim->add_option("--seed", sa.seed, "Seed of the simulator's random generator (integer >= 0)");
   sim->add_option("--duration", sa.duration, "Simulated time, s (default sim.duration = 20)");
-  sim->add_option("--camera-mode", sa.camera_mode,
-                  "geometric: project the tag corners (fast Monte Carlo); render: draw images and run the "
-                  "real detector (not in this build yet: exits 2)")
+  sim->add_option(
+         "--camera-mode", sa.camera_mode,
+         "geometric: project the tag corners (fast Monte Carlo); render: draw images and run the "
+         "real detector (not in this build yet: exits 2)")
       ->check(CLI::IsMember({"geometric", "render"}));
   sim->add_option("--set", sa.sets,
                   "Override one config key, e.g. --set control.mpc.horizon=20 or "

@@ -23,7 +23,6 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
-
 #include <cmath>
 #include <map>
 #include <memory>
@@ -48,8 +47,8 @@ struct Flight {
   config::AppConfig cfg{};
   pipeline::PipelineSettings ps{};
   std::vector<pipeline::Observation> obs{};
-  std::vector<features::Corners> corners{};        // normalised, levelled (detected frames)
-  std::vector<control::ControlInput> inputs{};     // (e, L_u) from the raw measurement
+  std::vector<features::Corners> corners{};     // normalised, levelled (detected frames)
+  std::vector<control::ControlInput> inputs{};  // (e, L_u) from the raw measurement
 };
 
 // Flies one closed loop and records what each stage sees.

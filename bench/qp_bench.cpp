@@ -29,13 +29,12 @@
 //
 // Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
 
-#include <Eigen/Core>
-
 #include <visp3/core/vpColVector.h>
 #include <visp3/core/vpException.h>
 #include <visp3/core/vpMatrix.h>
 #include <visp3/core/vpQuadProg.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -72,9 +71,9 @@ double percentile(std::vector<double> v, double p) {
 }
 
 config::AppConfig benchConfig(int horizon) {
-  return config::loadConfig("", {"control.controller=tcmpc",
-                                 "control.mpc.horizon=" + std::to_string(horizon),
-                                 "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20"});
+  return config::loadConfig(
+      "", {"control.controller=tcmpc", "control.mpc.horizon=" + std::to_string(horizon),
+           "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20"});
 }
 
 struct FrameQp {
@@ -125,18 +124,18 @@ struct VpResult {
   std::vector<double> warm_us{};  // solveQPi on an instance that had solved before
   std::vector<double> cold_us{};  // first solve of each instance
   int attempted{0};
-  int failed{0};                  // solveQPi returned false
+  int failed{0};  // solveQPi returned false
   int total_qps{0};
   bool budget_hit{false};
   std::vector<double> canonical_us{};  // fromCanonicalCost (not in the solve time)
-  double max_dx{0.0};         // max_k |x_vp - x_tcmpc|_inf
-  double max_dx_rel{0.0};     // ... / max(1, |x_tcmpc|_inf)
-  double max_dobj_rel{0.0};   // max_k |J_vp - J_tcmpc| / max(1, |J_tcmpc|)
-  double max_vp_violation{0.0};  // max_k max_i (G x_vp - w)_i+
+  double max_dx{0.0};                  // max_k |x_vp - x_tcmpc|_inf
+  double max_dx_rel{0.0};              // ... / max(1, |x_tcmpc|_inf)
+  double max_dobj_rel{0.0};            // max_k |J_vp - J_tcmpc| / max(1, |J_tcmpc|)
+  double max_vp_violation{0.0};        // max_k max_i (G x_vp - w)_i+
   double max_our_violation{0.0};
-  int differ_1e6{0};          // QPs with |x_vp - x_tcmpc|_inf > 1e-6 (relative)
-  double max_asym{0.0};       // max |H - H'| of the recorded QPs
-  std::string last_error{};   // last vpException message, if any
+  int differ_1e6{0};         // QPs with |x_vp - x_tcmpc|_inf > 1e-6 (relative)
+  double max_asym{0.0};      // max |H - H'| of the recorded QPs
+  std::string last_error{};  // last vpException message, if any
 };
 
 struct Options {
@@ -236,7 +235,8 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
     const double j_us = 0.5 * rec.x.dot(rec.H * rec.x) + rec.f.dot(rec.x);
     res.max_dx = std::max(res.max_dx, dx);
     res.max_dx_rel = std::max(res.max_dx_rel, dx / scale);
-    res.max_dobj_rel = std::max(res.max_dobj_rel, std::abs(j_vp - j_us) / std::max(1.0, std::abs(j_us)));
+    res.max_dobj_rel =
+        std::max(res.max_dobj_rel, std::abs(j_vp - j_us) / std::max(1.0, std::abs(j_us)));
     res.max_vp_violation =
         std::max(res.max_vp_violation, (rec.G * x - rec.w).cwiseMax(0.0).maxCoeff());
     res.max_our_violation =
@@ -257,9 +257,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   const auto t_start = Clock::now();
-  std::printf("# qp_bench: tcmpc, geometric camera, default gate scenario, seed 1, 20 s; "
-              "tcmpc times = per-QP minimum over %d closed-loop repetitions\n",
-              opt.reps);
+  std::printf(
+      "# qp_bench: tcmpc, geometric camera, default gate scenario, seed 1, 20 s; "
+      "tcmpc times = per-QP minimum over %d closed-loop repetitions\n",
+      opt.reps);
   for (const int N : opt.horizons) {
     const config::AppConfig cfg = benchConfig(N);
 
@@ -302,34 +303,39 @@ int main(int argc, char** argv) {
     std::vector<double> best_subset(best.begin(),
                                     best.begin() + std::min<size_t>(vp.attempted, best.size()));
 
-    std::printf("# N=%d: %zu QPs (%d softened = hard attempt + softened solve, %d not Solved), "
-                "iterations median %.0f max %d, deterministic over reps: %s\n",
-                N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
-                deterministic ? "yes" : "NO");
+    std::printf(
+        "# N=%d: %zu QPs (%d softened = hard attempt + softened solve, %d not Solved), "
+        "iterations median %.0f max %d, deterministic over reps: %s\n",
+        N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
+        deterministic ? "yes" : "NO");
     std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
-    std::printf("# N=%d: vpQuadProg solveQPi on the first %d of %d QPs%s (1 pass, active set "
-                "kept per problem size): %zu warm solves median_us=%.1f p99_us=%.1f max_us=%.1f;"
-                " %zu cold solves max_us=%.0f; %d returned false; fromCanonicalCost (untimed) "
-                "median_us=%.1f%s%s\n",
-                N, vp.attempted, vp.total_qps, vp.budget_hit ? " (time budget reached)" : "",
-                vp.warm_us.size(), vp_med, percentile(vp.warm_us, 0.99),
-                vp.warm_us.empty() ? 0.0 : *std::max_element(vp.warm_us.begin(), vp.warm_us.end()),
-                vp.cold_us.size(),
-                vp.cold_us.empty() ? 0.0 : *std::max_element(vp.cold_us.begin(), vp.cold_us.end()),
-                vp.failed, percentile(vp.canonical_us, 0.5),
-                vp.last_error.empty() ? "" : "; last error: ", vp.last_error.c_str());
-    std::printf("# N=%d: agreement with vpQuadProg: max|x_vp - x_tcmpc|_inf=%.3g (relative "
-                "%.3g, %d QPs above 1e-6), max relative objective difference=%.3g, max "
-                "violation vp=%.3g tcmpc=%.3g, max|H - H'|=%.3g (vpQuadProg gets (H + H')/2); tcmpc median over the same %zu QPs=%.2f us "
-                "(speedup on that subset %.1f)\n",
-                N, vp.max_dx, vp.max_dx_rel, vp.differ_1e6, vp.max_dobj_rel,
-                vp.max_vp_violation, vp.max_our_violation, vp.max_asym, best_subset.size(),
-                percentile(best_subset, 0.5), vp_med / percentile(best_subset, 0.5));
-    std::printf("tcmpc-qp N=%d median_us=%.2f p99_us=%.2f max_us=%.2f vpquadprog_median_us=%.2f "
-                "speedup=%.1f\n",
-                N, med, p99, mx, vp_med, vp_med / med);
+    std::printf(
+        "# N=%d: vpQuadProg solveQPi on the first %d of %d QPs%s (1 pass, active set "
+        "kept per problem size): %zu warm solves median_us=%.1f p99_us=%.1f max_us=%.1f;"
+        " %zu cold solves max_us=%.0f; %d returned false; fromCanonicalCost (untimed) "
+        "median_us=%.1f%s%s\n",
+        N, vp.attempted, vp.total_qps, vp.budget_hit ? " (time budget reached)" : "",
+        vp.warm_us.size(), vp_med, percentile(vp.warm_us, 0.99),
+        vp.warm_us.empty() ? 0.0 : *std::max_element(vp.warm_us.begin(), vp.warm_us.end()),
+        vp.cold_us.size(),
+        vp.cold_us.empty() ? 0.0 : *std::max_element(vp.cold_us.begin(), vp.cold_us.end()),
+        vp.failed, percentile(vp.canonical_us, 0.5),
+        vp.last_error.empty() ? "" : "; last error: ", vp.last_error.c_str());
+    std::printf(
+        "# N=%d: agreement with vpQuadProg: max|x_vp - x_tcmpc|_inf=%.3g (relative "
+        "%.3g, %d QPs above 1e-6), max relative objective difference=%.3g, max "
+        "violation vp=%.3g tcmpc=%.3g, max|H - H'|=%.3g (vpQuadProg gets (H + H')/2); tcmpc median "
+        "over the same %zu QPs=%.2f us "
+        "(speedup on that subset %.1f)\n",
+        N, vp.max_dx, vp.max_dx_rel, vp.differ_1e6, vp.max_dobj_rel, vp.max_vp_violation,
+        vp.max_our_violation, vp.max_asym, best_subset.size(), percentile(best_subset, 0.5),
+        vp_med / percentile(best_subset, 0.5));
+    std::printf(
+        "tcmpc-qp N=%d median_us=%.2f p99_us=%.2f max_us=%.2f vpquadprog_median_us=%.2f "
+        "speedup=%.1f\n",
+        N, med, p99, mx, vp_med, vp_med / med);
     std::fflush(stdout);
   }
   std::printf("# total wall time %.1f s\n", microsSince(t_start) * 1e-6);

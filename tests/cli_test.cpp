@@ -1,11 +1,11 @@
 // End-to-end: run build/bin/tcmpc-ibvs as a user would.
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
@@ -56,8 +56,8 @@ nlohmann::json summaryOf(const fs::path& dir) {
 
 TEST(Cli, IbvsGeometricConvergesWithin10sKeepsSpeedAndWritesTheThreeFiles) {
   const fs::path d = outDir("ibvs");
-  const Result r = run("simulate --controller ibvs --no-kf --camera-mode geometric --seed 1 --out " +
-                       d.string());
+  const Result r = run(
+      "simulate --controller ibvs --no-kf --camera-mode geometric --seed 1 --out " + d.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(fs::exists(d / "config.yaml"));
   EXPECT_TRUE(fs::exists(d / "steps.csv"));
@@ -85,13 +85,14 @@ TEST(Cli, SameSeedGivesByteIdenticalSteps) {
 TEST(Cli, EffectiveConfigReproducesTheRun) {
   const fs::path a = outDir("rerun_a"), b = outDir("rerun_b");
   ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 3 --duration 4 -q --set "
-                "control.ibvs.lambda=0.9 --out " + a.string())
+                "control.ibvs.lambda=0.9 --out " +
+                a.string())
                 .exit_code,
             0);
-  ASSERT_EQ(run("simulate --no-kf -q --config " + (a / "config.yaml").string() + " --out " +
-                b.string())
-                .exit_code,
-            0);
+  ASSERT_EQ(
+      run("simulate --no-kf -q --config " + (a / "config.yaml").string() + " --out " + b.string())
+          .exit_code,
+      0);
   EXPECT_EQ(slurp(a / "steps.csv"), slurp(b / "steps.csv"));
 }
 

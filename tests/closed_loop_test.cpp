@@ -35,8 +35,7 @@ TEST_P(EveryMpc, GivenTheDefaultStartWhenFlyingThenConvergesWithin15sInsideTheIn
   if (GetParam() != "mpc") EXPECT_EQ(s["input_violations"].get<int>(), 0) << s.dump(2);
 }
 
-INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc,
-                         ::testing::Values("mpc", "mpc1", "mpc2", "tcmpc"));
+INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc, ::testing::Values("mpc", "mpc1", "mpc2", "tcmpc"));
 
 TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
   std::mt19937 rng(2026);
@@ -47,12 +46,11 @@ TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
     const double d = dist(rng), y = lat(rng), z = vert(rng);
     // Yaw the body towards the tag (bearing) plus a random offset, so it starts in view.
     const double yaw = -std::atan2(y, d) * 180.0 / M_PI + yaw_extra(rng);
-    config::AppConfig cfg = configFor(
-        "tcmpc", false,
-        {"sim.duration=15", "sim.seed=" + std::to_string(run + 1),
-         "sim.start_offset=[" + std::to_string(d) + "," + std::to_string(y) + "," +
-             std::to_string(z) + "]",
-         "sim.start_yaw_deg=" + std::to_string(yaw)});
+    config::AppConfig cfg = configFor("tcmpc", false,
+                                      {"sim.duration=15", "sim.seed=" + std::to_string(run + 1),
+                                       "sim.start_offset=[" + std::to_string(d) + "," +
+                                           std::to_string(y) + "," + std::to_string(z) + "]",
+                                       "sim.start_yaw_deg=" + std::to_string(yaw)});
     int stalled = 0;
     pipeline::RunOptions opt;
     const auto& mpc = cfg.control.mpc;
@@ -96,9 +94,10 @@ struct Pair {
 Pair flySeeds(const std::string& config_file, bool kf) {
   Pair p;
   for (int seed = 1; seed <= 10; ++seed) {
-    config::AppConfig cfg = config::loadConfig(
-        config_file, {"control.controller=tcmpc", std::string("kf.enabled=") + (kf ? "true" : "false"),
-                      "sim.seed=" + std::to_string(seed)});
+    config::AppConfig cfg =
+        config::loadConfig(config_file, {"control.controller=tcmpc",
+                                         std::string("kf.enabled=") + (kf ? "true" : "false"),
+                                         "sim.seed=" + std::to_string(seed)});
     const nlohmann::json s = fly(cfg);
     EXPECT_EQ(s["input_violations"].get<int>(), 0) << "seed " << seed;
     for (double o : s["oscillation_hz"]) p.osc += o / 10.0;

@@ -118,8 +118,8 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
   }
   if (status != vpXmlParserCamera::SEQUENCE_OK) {
     throw ConfigError({"camera.calibration_file = '" + file + "': no camera '" + name +
-                       "' with a perspective model without distortion at " +
-                       std::to_string(width) + "x" + std::to_string(height)});
+                       "' with a perspective model without distortion at " + std::to_string(width) +
+                       "x" + std::to_string(height)});
   }
   features::CameraIntrinsics k;
   k.px = cam.get_px();

@@ -57,7 +57,8 @@ TEST(Config, WrongTypeIsNamed) {
 
 TEST(Config, LayersApplyInOrderDefaultsFileThenSet) {
   const std::string path =
-      writeTemp("layers.yaml", "control:\n  controller: ibvs\n  ibvs:\n    lambda: 0.9\nsim:\n  duration: 7\n");
+      writeTemp("layers.yaml",
+                "control:\n  controller: ibvs\n  ibvs:\n    lambda: 0.9\nsim:\n  duration: 7\n");
   const AppConfig c = loadConfig(path, {"sim.duration=3", "control.mpc.q=[1, 2, 3, 4]"});
   EXPECT_EQ(c.control.controller, "ibvs");
   EXPECT_DOUBLE_EQ(c.control.ibvs.lambda, 0.9);

@@ -1,7 +1,6 @@
 #include "tcmpc/control/ibvs.h"
 
 #include <Eigen/QR>
-
 #include <cmath>
 
 namespace tcmpc::control {

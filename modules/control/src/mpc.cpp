@@ -16,10 +16,14 @@ bool hasStateRows(MpcVariant v) {
 
 int hardRows(MpcVariant v, int N) {
   switch (v) {
-    case MpcVariant::kUnconstrained: return 0;
-    case MpcVariant::kInput: return 8 * N;
-    case MpcVariant::kInputState: return 16 * N;
-    case MpcVariant::kTerminal: return 16 * N + 8;
+    case MpcVariant::kUnconstrained:
+      return 0;
+    case MpcVariant::kInput:
+      return 8 * N;
+    case MpcVariant::kInputState:
+      return 16 * N;
+    case MpcVariant::kTerminal:
+      return 16 * N + 8;
   }
   return 0;
 }
@@ -86,10 +90,14 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
 
 std::string MpcController::name() const {
   switch (variant_) {
-    case MpcVariant::kUnconstrained: return "mpc";
-    case MpcVariant::kInput: return "mpc1";
-    case MpcVariant::kInputState: return "mpc2";
-    case MpcVariant::kTerminal: return "tcmpc";
+    case MpcVariant::kUnconstrained:
+      return "mpc";
+    case MpcVariant::kInput:
+      return "mpc1";
+    case MpcVariant::kInputState:
+      return "mpc2";
+    case MpcVariant::kTerminal:
+      return "tcmpc";
   }
   return "mpc";
 }
@@ -189,8 +197,8 @@ ControlOutput MpcController::update(const ControlInput& in) {
     if (!solveDare(Eigen::Matrix4d::Identity(), B, Q_, R_, &P_)) P_ = Q_;
   }
   buildCost(B, in.e);
-  const double constant = in.e.dot((static_cast<double>(N_) * Q_ + P_) * in.e) +
-                          u_prev_.dot(Rd_ * u_prev_);
+  const double constant =
+      in.e.dot((static_cast<double>(N_) * Q_ + P_) * in.e) + u_prev_.dot(Rd_ * u_prev_);
   last_has_qp_ = false;
 
   if (variant_ == MpcVariant::kUnconstrained) {

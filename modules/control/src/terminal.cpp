@@ -17,8 +17,8 @@ bool solveDare(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::
   const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
   for (int k = 1; k <= 60; ++k) {
     const Eigen::PartialPivLU<Eigen::Matrix4d> W(I + Gk * Hk);
-    const Eigen::Matrix4d WA = W.solve(Ak);       // (I + G H)^-1 A
-    const Eigen::Matrix4d WG = W.solve(Gk);       // (I + G H)^-1 G
+    const Eigen::Matrix4d WA = W.solve(Ak);  // (I + G H)^-1 A
+    const Eigen::Matrix4d WG = W.solve(Gk);  // (I + G H)^-1 G
     const Eigen::Matrix4d H_next = Hk + Ak.transpose() * Hk * WA;
     Gk = Gk + Ak * WG * Ak.transpose();
     Ak = Ak * WA;

@@ -1,10 +1,6 @@
 // Cross-check of the IBVS law against ViSP's vpServo (DESIGN section 5): the same
 // moment features, the same cVe and eJe, the same gain, EYEINHAND_L_cVe_eJe.
-#include "tcmpc/control/ibvs.h"
-#include "tcmpc/features/features.h"
-
 #include <gtest/gtest.h>
-
 #include <visp3/core/vpMomentAreaNormalized.h>
 #include <visp3/core/vpMomentCentered.h>
 #include <visp3/core/vpMomentDatabase.h>
@@ -21,6 +17,9 @@
 #include <memory>
 #include <random>
 #include <vector>
+
+#include "tcmpc/control/ibvs.h"
+#include "tcmpc/features/features.h"
 
 namespace tcmpc::control {
 namespace {
@@ -67,9 +66,9 @@ struct VispMoments {
     fan->update(p.A, p.B, p.C);
     const double a_n = an.get()[0];
     const vpMatrix L_an = fan->interaction();
-    const vpMatrix L_xy =
-        vpMatrix::stack(g.getXg() * L_an + a_n * fg->interaction(vpFeatureMomentGravityCenter::selectXg()),
-                        g.getYg() * L_an + a_n * fg->interaction(vpFeatureMomentGravityCenter::selectYg()));
+    const vpMatrix L_xy = vpMatrix::stack(
+        g.getXg() * L_an + a_n * fg->interaction(vpFeatureMomentGravityCenter::selectXg()),
+        g.getYg() * L_an + a_n * fg->interaction(vpFeatureMomentGravityCenter::selectYg()));
     xy.set_s(gn.get()[0], gn.get()[1]);
     xy.setInteractionMatrix(L_xy);
   }

@@ -19,7 +19,12 @@ namespace {
 
 TEST(MpcNoAlloc, GuardIsActive) {
   Eigen::internal::set_is_malloc_allowed(false);
-  EXPECT_DEATH({ Eigen::VectorXd v(100); v.setZero(); }, "heap allocation is forbidden");
+  EXPECT_DEATH(
+      {
+        Eigen::VectorXd v(100);
+        v.setZero();
+      },
+      "heap allocation is forbidden");
   Eigen::internal::set_is_malloc_allowed(true);
 }
 
@@ -39,7 +44,8 @@ TEST(MpcNoAlloc, UpdateDoesNotAllocateOnAnyPath) {
       Eigen::internal::set_is_malloc_allowed(false);
       const ControlOutput out = c.update({e, L});
       Eigen::internal::set_is_malloc_allowed(true);
-      ASSERT_EQ(tcmpc::testing::g_new_calls.load(), before) << "variant " << static_cast<int>(v) << " step " << k;
+      ASSERT_EQ(tcmpc::testing::g_new_calls.load(), before)
+          << "variant " << static_cast<int>(v) << " step " << k;
       softened += out.softened;
       e += ts * L * out.u;
     }

@@ -120,7 +120,7 @@ TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
 // Same decoupling over many steps with intermittent measurements, against an
 // independent scalar recursion x += K r, P = (1 - K) P.
 TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
-  KfSettings s;  // input model
+  KfSettings s;              // input model
   s.speed_noise_gain = 0.0;  // plain Q = diag(std^2) ts, as in the hand recursion below
   s.initial_std << 0.1, 0.2, 0.3, 0.4;
   s.process_noise_std << 0.3, 0.2, 0.1, 0.5;
@@ -308,7 +308,7 @@ TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
   const double ts = 0.05;
   kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
   kf.step(kZeroU, kI, ts, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));  // confirmed: no longer fresh
-  const Eigen::Vector4d outlier(0.4, 0.0, 2.0, 0.0);  // never passes the gate
+  const Eigen::Vector4d outlier(0.4, 0.0, 2.0, 0.0);             // never passes the gate
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(kf.step(kZeroU, kI, ts, outlier).status, KfStatus::kRejected);
     EXPECT_FALSE(kf.lost());

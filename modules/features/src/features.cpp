@@ -2,9 +2,6 @@
 // (paper Sec. 2.1, DESIGN sections 3-4). See features.h for the definitions.
 #include "tcmpc/features/features.h"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Geometry>
-
 #include <visp3/core/vpMomentAreaNormalized.h>
 #include <visp3/core/vpMomentCentered.h>
 #include <visp3/core/vpMomentDatabase.h>
@@ -15,6 +12,8 @@
 #include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
 #include <visp3/visual_features/vpFeatureMomentGravityCenter.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -167,8 +166,7 @@ Eigen::Matrix<double, 1, 6> toRow(const vpMatrix& L) {
 /// 1/Z = A x + B y + C (quadratic in x, y), d' = J(x, y) d and theta' = d_x d_y' - d_y d_x'.
 /// Exact when the image of the tag is a parallelogram (plane parallel to the image),
 /// first order in the tag's angular size otherwise.
-Eigen::Matrix<double, 1, 6> downwardThetaRow(double theta, double x, double y,
-                                             const Plane& p) {
+Eigen::Matrix<double, 1, 6> downwardThetaRow(double theta, double x, double y, const Plane& p) {
   const double c = std::cos(theta), s = std::sin(theta);
   const double k = p.A * c + p.B * s;
   Eigen::Matrix<double, 1, 6> r;
@@ -354,8 +352,10 @@ Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& 
   fg.update(plane.A, plane.B, plane.C);
   fan.update(plane.A, plane.B, plane.C);
   const Eigen::Matrix<double, 1, 6> L_an = toRow(fan.interaction());
-  const Eigen::Matrix<double, 1, 6> L_xg = toRow(fg.interaction(vpFeatureMomentGravityCenter::selectXg()));
-  const Eigen::Matrix<double, 1, 6> L_yg = toRow(fg.interaction(vpFeatureMomentGravityCenter::selectYg()));
+  const Eigen::Matrix<double, 1, 6> L_xg =
+      toRow(fg.interaction(vpFeatureMomentGravityCenter::selectXg()));
+  const Eigen::Matrix<double, 1, 6> L_yg =
+      toRow(fg.interaction(vpFeatureMomentGravityCenter::selectYg()));
   const double an_v = ms.an.get()[0];
 
   Eigen::Matrix<double, 4, 6> L;

@@ -1,9 +1,6 @@
 #include "tcmpc/features/features.h"
 
 #include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
-
 #include <visp3/core/vpMomentAreaNormalized.h>
 #include <visp3/core/vpMomentCentered.h>
 #include <visp3/core/vpMomentDatabase.h>
@@ -14,6 +11,7 @@
 #include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
 #include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <iostream>
@@ -142,13 +140,12 @@ TEST(Features, InputInteractionMatchesFiniteDifferencesForwardCamera) {
     for (double lat : {-0.4, 0.0, 0.4})
       for (double vert : {-0.3, 0.0, 0.3})
         for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0}) {
-          SCOPED_TRACE(testing::Message() << "dist " << dist << " lat " << lat << " vert " << vert
-                                          << " yaw " << yaw);
+          SCOPED_TRACE(testing::Message()
+                       << "dist " << dist << " lat " << lat << " vert " << vert << " yaw " << yaw);
           worst = std::max(worst, worstFdRatio(forwardScene(dist, lat, vert, deg(yaw))));
           ++poses;
         }
-  std::cout << "forward: worst |FD - L_u| / row max = " << worst << " over " << poses
-            << " poses\n";
+  std::cout << "forward: worst |FD - L_u| / row max = " << worst << " over " << poses << " poses\n";
   EXPECT_LT(worst, 0.05);
 }
 
@@ -176,8 +173,8 @@ TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
   std::mt19937 gen(7);
   std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.2, 0.2), dep(0.8, 2.5);
   for (MountKind kind : {MountKind::kForward, MountKind::kDownward}) {
-    const CameraMount mount = makeMount(kind == MountKind::kForward ? "forward" : "downward",
-                                        Eigen::Vector3d::Zero());
+    const CameraMount mount =
+        makeMount(kind == MountKind::kForward ? "forward" : "downward", Eigen::Vector3d::Zero());
     const FeatureModel fm = modelFor(mount);
     for (int trial = 0; trial < 40; ++trial) {
       const Eigen::Matrix3d R = common::rotationFromRpy(ang(gen), ang(gen), ang(gen));
@@ -202,8 +199,8 @@ TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
         for (int i = 0; i < 4; ++i) {
           const double scale = L.row(i).cwiseAbs().maxCoeff();
           EXPECT_NEAR(fd(i), L(i, j), 0.05 * scale)
-              << "mount " << static_cast<int>(kind) << " trial " << trial << " row " << i
-              << " col " << j;
+              << "mount " << static_cast<int>(kind) << " trial " << trial << " row " << i << " col "
+              << j;
         }
       }
     }
@@ -256,7 +253,9 @@ TEST(Features, PaperMatrixEqualsGeneralOneUpToMinusZTranslationScaleDownwardLeve
           G << Ls.col(0), Ls.col(1), Ls.col(2), Ls.col(5);
           const Eigen::Matrix4d P = paperInteraction(m->q, Z);
           EXPECT_LT((G.leftCols<3>() + Z * P.leftCols<3>()).cwiseAbs().maxCoeff(), 1e-9)
-              << "G=\n" << G << "\nP=\n" << P;
+              << "G=\n"
+              << G << "\nP=\n"
+              << P;
           EXPECT_LT((G.col(3) - P.col(3)).cwiseAbs().maxCoeff(), 1e-9);
           // The same through the mount, with the runtime plane (C = 1 / a_n).
           const Eigen::Matrix4d Gu = visp.inputInteraction(*m);
@@ -301,9 +300,8 @@ TEST(Features, DesiredFeaturesOfACentredTagOneMetreAheadAreZeroZeroOneZero) {
     EXPECT_NEAR(d.a_star, kTagSize * kTagSize, 1e-15);
   }
   // Offsets: over a parallel plane x_n, y_n are the metric offsets and a_n the depth.
-  const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(),
-                                              Eigen::Vector3d(0.1, -0.05, 1.5), kTagSize,
-                                              MountKind::kForward);
+  const Desired d = FeatureModel::makeDesired(
+      Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.1, -0.05, 1.5), kTagSize, MountKind::kForward);
   EXPECT_LT((d.q_star - Eigen::Vector4d(0.1, -0.05, 1.5, 0)).norm(), 1e-12);
   // Measuring the desired corners gives zero error.
   FeatureModel fm(FeatureSettings{}, makeMount("forward", Eigen::Vector3d::Zero()), d);
@@ -424,8 +422,8 @@ TEST(Features, BadSettingsThrow) {
   FeatureSettings fs;
   fs.model = "magic";
   const CameraMount m = makeMount("forward", Eigen::Vector3d::Zero());
-  const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize,
-                                              m.kind);
+  const Desired d =
+      FeatureModel::makeDesired(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize, m.kind);
   EXPECT_THROW(FeatureModel(fs, m, d), std::invalid_argument);
   EXPECT_THROW(FeatureModel(FeatureSettings{}, m, Desired{}), std::invalid_argument);
   EXPECT_THROW(projectTag(Eigen::Matrix3d::Identity(), {0, 0, -1}, kTagSize),

@@ -1,7 +1,6 @@
 #include "tcmpc/pipeline/qp_dump.h"
 
 #include <nlohmann/json.hpp>
-
 #include <stdexcept>
 
 namespace tcmpc::pipeline {

@@ -34,9 +34,8 @@ void StepsCsvWriter::write(const StepRecord& r, const TruthRow& truth) {
                e[1], e[2], e[3], r.e_norm);
   std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,", r.u[0], r.u[1], r.u[2], r.u[3],
                r.u_raw[0], r.u_raw[1], r.u_raw[2], r.u_raw[3], r.limited);
-  std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", r.control.qp_status.c_str(),
-               r.control.qp_iterations, timing_ ? r.control.qp_solve_us : 0.0, r.control.softened,
-               r.kf_trace, r.nis);
+  std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", r.control.qp_status.c_str(), r.control.qp_iterations,
+               timing_ ? r.control.qp_solve_us : 0.0, r.control.softened, r.kf_trace, r.nis);
   if (truth.valid) {
     std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z, truth.yaw,
                  truth.tag_in_fov);

@@ -117,8 +117,8 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     }
     samples.push_back({r.t, r.e, r.u, r.servoing});
     if (steps) {
-      TruthRow truth{true, f.truth.p.x(), f.truth.p.y(), f.truth.p.z(), f.truth.yaw,
-                     f.truth.tag_in_fov};
+      TruthRow truth{true,          f.truth.p.x(), f.truth.p.y(),
+                     f.truth.p.z(), f.truth.yaw,   f.truth.tag_in_fov};
       steps->write(r, truth);
     }
     if (options.progress && f.t + ts >= next_progress) {

@@ -18,8 +18,8 @@ PipelineSettings ibvsSettings() {
 Observation seen(const PipelineSettings& s, const Eigen::Vector3d& c_t_tag) {
   Observation o;
   o.detected = true;
-  o.pixels = features::toPixels(
-      features::projectTag(Eigen::Matrix3d::Identity(), c_t_tag, 0.3), s.intrinsics);
+  o.pixels = features::toPixels(features::projectTag(Eigen::Matrix3d::Identity(), c_t_tag, 0.3),
+                                s.intrinsics);
   return o;
 }
 
@@ -36,8 +36,8 @@ TEST(Pipeline, TagFarAheadCommandsForwardMotionWithinTheSpeedLimit) {
   const PipelineSettings s = ibvsSettings();
   Pipeline p(s);
   const StepRecord r = p.step(seen(s, {0.0, 0.0, 3.0}));
-  EXPECT_GT(r.e[2], 1.0);    // a_n above a_n* = 1
-  EXPECT_GT(r.u[0], 0.0);    // fly forward (body x)
+  EXPECT_GT(r.e[2], 1.0);  // a_n above a_n* = 1
+  EXPECT_GT(r.u[0], 0.0);  // fly forward (body x)
   EXPECT_LE(r.u.head<3>().norm(), s.limiter.max_speed + 1e-12);
   EXPECT_TRUE(r.limited);
 }

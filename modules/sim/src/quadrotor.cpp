@@ -14,8 +14,7 @@ Quadrotor::Quadrotor(const QuadSettings& settings, const QuadState& initial)
 
 Eigen::Vector3d Quadrotor::bodyVelocity() const {
   const double c = std::cos(state_.yaw), s = std::sin(state_.yaw);
-  return {c * state_.v.x() + s * state_.v.y(), -s * state_.v.x() + c * state_.v.y(),
-          state_.v.z()};
+  return {c * state_.v.x() + s * state_.v.y(), -s * state_.v.x() + c * state_.v.y(), state_.v.z()};
 }
 
 void Quadrotor::step(const Eigen::Vector4d& u, double dt) {

@@ -53,9 +53,7 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
   }
 }
 
-features::Desired Simulator::desired() const {
-  return features::desiredFor(target_, mount_.kind);
-}
+features::Desired Simulator::desired() const { return features::desiredFor(target_, mount_.kind); }
 
 bool Simulator::projectCorners(const QuadState& s, features::Corners* normalized) const {
   const Eigen::Matrix3d w_R_b = common::rotationFromRpy(s.roll, s.pitch, s.yaw);

@@ -39,7 +39,8 @@ TEST(Simulator, AtTheDesiredPoseTheFeaturesEqualQStar) {
 
 TEST(Simulator, SameSeedSameFramesDifferentSeedDifferentNoise) {
   Scene sc;
-  Simulator a(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30), b(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
+  Simulator a(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30),
+      b(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   sc.sim.seed = 2;
   Simulator c(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   for (int i = 0; i < 5; ++i) {

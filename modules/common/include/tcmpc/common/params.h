@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cmath>
 #include <initializer_list>
 #include <sstream>
@@ -35,10 +34,17 @@ struct Rule {
   std::string describe() const {
     std::ostringstream os;
     switch (kind) {
-      case Kind::kAny: return "any value";
-      case Kind::kGreater: os << "must be > " << lo; break;
-      case Kind::kGreaterEq: os << "must be >= " << lo; break;
-      case Kind::kRange: os << "must be in [" << lo << ", " << hi << "]"; break;
+      case Kind::kAny:
+        return "any value";
+      case Kind::kGreater:
+        os << "must be > " << lo;
+        break;
+      case Kind::kGreaterEq:
+        os << "must be >= " << lo;
+        break;
+      case Kind::kRange:
+        os << "must be in [" << lo << ", " << hi << "]";
+        break;
       case Kind::kOneOf:
         os << "must be one of";
         for (size_t i = 0; i < choices.size(); ++i) os << (i ? ", " : " ") << choices[i];
@@ -50,11 +56,16 @@ struct Rule {
   bool holds(double v) const {
     if (!std::isfinite(v)) return false;
     switch (kind) {
-      case Kind::kAny: return true;
-      case Kind::kGreater: return v > lo;
-      case Kind::kGreaterEq: return v >= lo;
-      case Kind::kRange: return v >= lo && v <= hi;
-      case Kind::kOneOf: return false;
+      case Kind::kAny:
+        return true;
+      case Kind::kGreater:
+        return v > lo;
+      case Kind::kGreaterEq:
+        return v >= lo;
+      case Kind::kRange:
+        return v >= lo && v <= hi;
+      case Kind::kOneOf:
+        return false;
     }
     return false;
   }

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -22,7 +21,7 @@ namespace tcmpc::config {
 /// Config section `camera`: intrinsics (or a ViSP camera XML file) and the mount.
 struct CameraSettings {
   features::CameraIntrinsics intrinsics{};
-  std::string calibration_file{};  // ViSP XML (vpXmlParserCamera); overrides px..v0 if set
+  std::string calibration_file{};          // ViSP XML (vpXmlParserCamera); overrides px..v0 if set
   std::string calibration_name{"Camera"};  // camera name inside the XML file
   std::string mount{"forward"};            // forward | downward
   Eigen::Vector3d mount_offset{0.1, 0.0, 0.0};  // camera origin in the body frame (FRD), m

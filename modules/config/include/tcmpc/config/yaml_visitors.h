@@ -6,7 +6,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
-
 #include <cstdio>
 #include <cstdlib>
 #include <set>

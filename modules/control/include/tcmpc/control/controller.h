@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <memory>
 #include <string>
 
@@ -14,25 +13,25 @@ namespace tcmpc::control {
 
 /// What a controller sees at one control step.
 struct ControlInput {
-  Eigen::Vector4d e{Eigen::Vector4d::Zero()};      // q - q*, (m, m, m, rad)
+  Eigen::Vector4d e{Eigen::Vector4d::Zero()};        // q - q*, (m, m, m, rad)
   Eigen::Matrix4d L_u{Eigen::Matrix4d::Identity()};  // de/dt = L_u u for body inputs
 };
 
 /// What it returns. u is the raw controller output, before the safety limiter.
 struct ControlOutput {
   Eigen::Vector4d u{Eigen::Vector4d::Zero()};  // (vx, vy, vz, wz) body FRD, m/s and rad/s
-  bool has_qp{false};        // a QP was solved at this step
-  std::string qp_status{};   // qp::toString(status) when has_qp, else empty
+  bool has_qp{false};                          // a QP was solved at this step
+  std::string qp_status{};                     // qp::toString(status) when has_qp, else empty
   int qp_iterations{0};
-  double qp_solve_us{0.0};   // wall time of the QP solve, microseconds
-  bool softened{false};      // the hard problem was infeasible; the softened one was used
-  double objective{0.0};     // optimal cost of the problem that was solved
+  double qp_solve_us{0.0};  // wall time of the QP solve, microseconds
+  bool softened{false};     // the hard problem was infeasible; the softened one was used
+  double objective{0.0};    // optimal cost of the problem that was solved
 };
 
 /// Classical IBVS, u = -lambda L_u^{-1} e, with the optional adaptive gain of ViSP's
 /// vpAdaptiveGain: lambda(|e|) = (l0 - linf) exp(-l0' |e| / (l0 - linf)) + linf.
 struct IbvsSettings {
-  double lambda{0.6};         // 1/s, > 0 (constant gain, used when adaptive is false)
+  double lambda{0.6};  // 1/s, > 0 (constant gain, used when adaptive is false)
   bool adaptive{false};
   double lambda_0{1.2};       // 1/s, gain at |e| = 0
   double lambda_inf{0.4};     // 1/s, gain for large |e|
@@ -53,19 +52,19 @@ struct IbvsSettings {
 /// MPC family (paper eq. 11-20): model e(k+1) = e(k) + Ts L_u u(k), horizon N, cost
 /// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N).
 struct MpcSettings {
-  int horizon{10};                                       // steps, 1..60
-  Eigen::Vector4d q{10.0, 10.0, 10.0, 10.0};             // diag(Q), 1/(m^2) and 1/rad^2, >= 0
-  Eigen::Vector4d r{1.0, 1.0, 1.0, 1.0};                 // diag(R), s^2/m^2 and s^2/rad^2, > 0
-  Eigen::Vector4d r_delta{0.0, 0.0, 0.0, 0.0};           // diag(R_delta), >= 0
-  Eigen::Vector4d u_max{1.0, 1.0, 1.0, 1.0};             // m/s, m/s, m/s, rad/s, > 0
-  Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};         // m/s, m/s, m/s, rad/s, < 0
-  Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};             // visibility bound on e (m, m, m, rad)
+  int horizon{10};                                // steps, 1..60
+  Eigen::Vector4d q{10.0, 10.0, 10.0, 10.0};      // diag(Q), 1/(m^2) and 1/rad^2, >= 0
+  Eigen::Vector4d r{1.0, 1.0, 1.0, 1.0};          // diag(R), s^2/m^2 and s^2/rad^2, > 0
+  Eigen::Vector4d r_delta{0.0, 0.0, 0.0, 0.0};    // diag(R_delta), >= 0
+  Eigen::Vector4d u_max{1.0, 1.0, 1.0, 1.0};      // m/s, m/s, m/s, rad/s, > 0
+  Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};  // m/s, m/s, m/s, rad/s, < 0
+  Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
-  Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};          // |e(k+N)| <= eps_term (paper)
-  std::string terminal_cost{"dare"};                     // dare | q | none
-  double soft_l1{1000.0};     // exact L1 penalty on slacks of softened constraints, > 0
-  double soft_l2{1.0};        // small quadratic slack penalty, > 0
-  int max_iterations{200};    // QP active-set iteration cap, >= 1
+  Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};  // |e(k+N)| <= eps_term (paper)
+  std::string terminal_cost{"dare"};             // dare | q | none
+  double soft_l1{1000.0};   // exact L1 penalty on slacks of softened constraints, > 0
+  double soft_l2{1.0};      // small quadratic slack penalty, > 0
+  int max_iterations{200};  // QP active-set iteration cap, >= 1
 
   template <class V>
   void visit(V& v) {

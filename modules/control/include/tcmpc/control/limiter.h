@@ -1,7 +1,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <string>
 
 #include "tcmpc/common/params.h"
@@ -25,9 +24,9 @@ struct LimiterSettings {
 
 struct LimitedCommand {
   Eigen::Vector4d u{Eigen::Vector4d::Zero()};  // (vx, vy, vz, wz), m/s and rad/s
-  bool scaled{false};      // speed or yaw rate was reduced
-  bool fault{false};       // input was non-finite; u is zero
-  std::string reason{};    // why, when fault
+  bool scaled{false};                          // speed or yaw rate was reduced
+  bool fault{false};                           // input was non-finite; u is zero
+  std::string reason{};                        // why, when fault
 };
 
 LimitedCommand limitCommand(const Eigen::Vector4d& u, const LimiterSettings& s);

@@ -2,7 +2,6 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
-
 #include <memory>
 
 #include "tcmpc/control/controller.h"
@@ -67,9 +66,9 @@ class MpcController final : public Controller {
   double ts_;
   MpcVariant variant_;
   int N_;
-  int n_;        // 4N decision variables
-  int m_;        // hard constraint rows
-  int ns_;       // slack variables of the softened problem (0, 4 or 8)
+  int n_;   // 4N decision variables
+  int m_;   // hard constraint rows
+  int ns_;  // slack variables of the softened problem (0, 4 or 8)
   Eigen::Matrix4d Q_, R_, Rd_, P_;
   Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};
   Eigen::MatrixXd H_;

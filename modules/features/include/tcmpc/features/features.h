@@ -30,7 +30,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <optional>
 #include <string>
@@ -50,12 +49,12 @@ using Corners = std::array<Eigen::Vector2d, 4>;
 /// Pinhole intrinsics without distortion (ViSP vpCameraParameters "perspective projection
 /// without distortion"): u = u0 + px x, v = v0 + py y.
 struct CameraIntrinsics {
-  double px{615.0};   // px, > 0
-  double py{615.0};   // px, > 0
-  double u0{320.0};   // px
-  double v0{240.0};   // px
-  int width{640};     // px, > 0
-  int height{480};    // px, > 0
+  double px{615.0};  // px, > 0
+  double py{615.0};  // px, > 0
+  double u0{320.0};  // px
+  double v0{240.0};  // px
+  int width{640};    // px, > 0
+  int height{480};   // px, > 0
 
   template <class V>
   void visit(V& v) {

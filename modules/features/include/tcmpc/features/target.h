@@ -10,11 +10,11 @@ namespace tcmpc::features {
 /// The target (config section `target`): a square AprilTag and the desired camera-to-tag
 /// geometry from which q* is computed (DESIGN section 3).
 struct TargetSettings {
-  double tag_size{0.3};          // side of the tag's outer black border, m, > 0
-  double desired_distance{1.0};  // Z*: desired depth of the tag centre, m, > 0
+  double tag_size{0.3};                      // side of the tag's outer black border, m, > 0
+  double desired_distance{1.0};              // Z*: desired depth of the tag centre, m, > 0
   Eigen::Vector2d desired_offset{0.0, 0.0};  // desired tag centre in the camera (x right,
                                              // y down), m
-  int tag_id{-1};                // AprilTag id to servo on; -1: the first one detected
+  int tag_id{-1};                            // AprilTag id to servo on; -1: the first one detected
 
   template <class V>
   void visit(V& v) {

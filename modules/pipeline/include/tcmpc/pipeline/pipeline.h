@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <memory>
 #include <string>
 
@@ -17,22 +16,22 @@ namespace tcmpc::pipeline {
 
 /// What a source delivers for one camera frame.
 struct Observation {
-  double t{0.0};                // capture time, s (monotonic, from the run start)
-  bool detected{false};         // the target's four corners were found
-  features::Corners pixels{};   // corners in tag order, px
-  bool have_attitude{false};    // roll and pitch are known (simulator, PX4 ATTITUDE)
-  double roll{0.0};             // rad
-  double pitch{0.0};            // rad
+  double t{0.0};               // capture time, s (monotonic, from the run start)
+  bool detected{false};        // the target's four corners were found
+  features::Corners pixels{};  // corners in tag order, px
+  bool have_attitude{false};   // roll and pitch are known (simulator, PX4 ATTITUDE)
+  double roll{0.0};            // rad
+  double pitch{0.0};           // rad
 };
 
 /// Everything decided at one frame (one row of steps.csv).
 struct StepRecord {
-  double t{0.0};    // s
+  double t{0.0};  // s
   int frame{0};
-  bool detected{false};    // a valid measurement of q was made this frame
-  bool predicted{false};   // the command came from the estimator's prediction
-  bool servoing{false};    // an error e was available and the controller ran
-  bool hover{false};       // the command is hover (zero) because there was no error
+  bool detected{false};   // a valid measurement of q was made this frame
+  bool predicted{false};  // the command came from the estimator's prediction
+  bool servoing{false};   // an error e was available and the controller ran
+  bool hover{false};      // the command is hover (zero) because there was no error
   Eigen::Vector4d q{Eigen::Vector4d::Zero()};  // features used (m, m, m, rad)
   Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // q - q*
   double e_norm{0.0};
@@ -75,9 +74,9 @@ class Pipeline {
   std::unique_ptr<control::Controller> controller_;
   estimation::KalmanFilter kf_;
   int frame_{0};
-  Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};     // command sent at the last frame
-  Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};     // interaction used at the last frame
-  features::Shape shape_{};                             // shape of the last measurement
+  Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};  // command sent at the last frame
+  Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};  // interaction used at the last frame
+  features::Shape shape_{};                          // shape of the last measurement
   bool have_shape_{false};
 
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);

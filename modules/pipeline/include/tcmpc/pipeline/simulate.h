@@ -2,9 +2,8 @@
 // writing config.yaml, steps.csv and summary.json (DESIGN section 10).
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "tcmpc/config/config.h"
@@ -14,10 +13,10 @@
 namespace tcmpc::pipeline {
 
 struct RunOptions {
-  std::string out_dir{};         // created if missing; empty: write nothing
-  bool record_timing{true};      // false: qp_solve_us columns are written as 0, so the run's
-                                 // files are byte-identical for the same seed and config
-  std::string dump_qp{};         // JSON-lines file of every QP solved; empty: none
+  std::string out_dir{};     // created if missing; empty: write nothing
+  bool record_timing{true};  // false: qp_solve_us columns are written as 0, so the run's
+                             // files are byte-identical for the same seed and config
+  std::string dump_qp{};     // JSON-lines file of every QP solved; empty: none
   /// Called about once per simulated second with (t, duration), for progress output.
   std::function<void(double, double)> progress{};
   /// Called with every frame's record (tests, live plots); may be empty.

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cstdint>
 #include <random>
 #include <string>
@@ -23,8 +22,8 @@ struct LossSettings {
   /// Long-run fraction of frames lost in bursts: a two-state Gilbert-Elliott chain
   /// (good -> bad with probability p, bad -> good with r = Ts / mean_burst), [0, 0.95].
   double dropout_rate{0.0};
-  double mean_burst{0.2};   // mean burst length, s, > 0
-  double max_burst{0.5};    // bursts are cut at this length, s, > 0
+  double mean_burst{0.2};  // mean burst length, s, > 0
+  double max_burst{0.5};   // bursts are cut at this length, s, > 0
   /// Occlusion windows [t0, t1, t0', t1', ...] in s: no detection while t0 <= t < t1.
   std::vector<double> occlusions{};
   double outlier_rate{0.0};  // probability per detected frame that one corner is displaced
@@ -41,15 +40,16 @@ struct LossSettings {
     v({"outlier_px", "px", Rule::gt(0)}, outlier_px);
     v.require(occlusions.size() % 2 == 0, "occlusions", "must hold pairs [t0, t1]");
     bool ordered = true;
-    for (size_t i = 0; i + 1 < occlusions.size(); i += 2) ordered &= occlusions[i] < occlusions[i + 1];
+    for (size_t i = 0; i + 1 < occlusions.size(); i += 2)
+      ordered &= occlusions[i] < occlusions[i + 1];
     v.require(ordered, "occlusions", "each window needs t0 < t1");
   }
 };
 
 /// Config section `sim`.
 struct SimSettings {
-  std::string scenario{"gate"};         // gate: tag on a vertical gate, forward camera;
-                                        // landing: tag on the ground, downward camera
+  std::string scenario{"gate"};          // gate: tag on a vertical gate, forward camera;
+                                         // landing: tag on the ground, downward camera
   std::string camera_mode{"geometric"};  // geometric | render
   double dt{0.005};                      // physics step, s, (0, 0.05]
   double duration{20.0};                 // simulated time, s, > 0
@@ -85,7 +85,7 @@ struct SimSettings {
 /// Ground truth logged with every frame.
 struct Truth {
   Eigen::Vector3d p{Eigen::Vector3d::Zero()};  // body position, world NED, m
-  double yaw{0.0};                              // rad
+  double yaw{0.0};                             // rad
   double roll{0.0};
   double pitch{0.0};
   Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // m/s
@@ -94,12 +94,12 @@ struct Truth {
 
 /// One camera frame as the pipeline sees it.
 struct SimFrame {
-  double t{0.0};              // capture time, s
-  bool detected{false};       // all four corners in front of the camera and in the image,
-                              // and the frame not lost (dropout, occlusion)
-  bool outlier{false};        // one corner was displaced (simulated false corner)
+  double t{0.0};               // capture time, s
+  bool detected{false};        // all four corners in front of the camera and in the image,
+                               // and the frame not lost (dropout, occlusion)
+  bool outlier{false};         // one corner was displaced (simulated false corner)
   features::Corners pixels{};  // corners, px (with noise)
-  double roll{0.0};           // attitude at capture (IMU), rad
+  double roll{0.0};            // attitude at capture (IMU), rad
   double pitch{0.0};
   Truth truth{};
 };
@@ -140,7 +140,7 @@ class Simulator {
   std::mt19937_64 rng_;
   double t_{0.0};
   double frame_period_;
-  bool burst_{false};     // Gilbert-Elliott state: in a dropout burst
+  bool burst_{false};      // Gilbert-Elliott state: in a dropout burst
   double burst_len_{0.0};  // s spent in the current burst
 };
 
