@@ -69,6 +69,10 @@ void printSummary(const nlohmann::json& s, const std::string& out) {
               << "  QP solve           median " << num("qp_solve_us_median", "%.1f") << " us, p99 "
               << num("qp_solve_us_p99", "%.1f") << " us\n";
   }
+  if (s["detected_frames"].get<int>() == 0) {
+    std::cout << "  warning: the tag was never detected (it stayed out of view): check "
+                 "sim.start_offset and sim.start_yaw_deg\n";
+  }
   if (!out.empty()) std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json}\n";
 }
 

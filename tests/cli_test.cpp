@@ -163,6 +163,30 @@ TEST(Cli, BadValueExits2NamingKeyValueAndRule) {
   EXPECT_NE(r.output.find("sim.dt = -1: must be > 0"), std::string::npos) << r.output;
 }
 
+TEST(Cli, UnwritableOutputExits3NamingThePath) {
+  const fs::path file = fs::path(::testing::TempDir()) / ("tcmpc_not_a_dir_" + testName());
+  std::ofstream(file) << "x";
+  const Result r = run("simulate --duration 1 --out " + (file / "sub").string());
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.output.find(file.string()), std::string::npos) << r.output;
+}
+
+TEST(Cli, DurationShorterThanOneFrameExits2) {
+  const Result r = run("simulate --duration 0.01 --out " + outDir("x").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("sim.duration"), std::string::npos) << r.output;
+}
+
+TEST(Cli, TagNeverInViewIsReportedAndTheVehicleHovers) {
+  const fs::path d = outDir("blind");
+  const Result r = run("simulate --duration 2 --set sim.start_yaw_deg=180 --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("never detected"), std::string::npos) << r.output;
+  const nlohmann::json s = summaryOf(d);
+  EXPECT_EQ(s["detected_frames"].get<int>(), 0);
+  EXPECT_EQ(s["max_speed"].is_null() ? 0.0 : s["max_speed"].get<double>(), 0.0);
+}
+
 TEST(Cli, UnknownControllerNameExits2) {
   const Result r = run("simulate --controller pid --out " + outDir("x").string());
   EXPECT_EQ(r.exit_code, 2);

@@ -59,6 +59,11 @@ Observation observe(const sim::SimFrame& f) {
 }
 
 nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) {
+  if (std::lround(cfg.sim.duration / cfg.control.ts) < 1) {
+    throw std::invalid_argument("sim.duration = " + std::to_string(cfg.sim.duration) +
+                                ": must be at least one control period (control.ts = " +
+                                std::to_string(cfg.control.ts) + " s)");
+  }
   const PipelineSettings ps = pipelineSettingsFor(cfg);
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   Pipeline pipeline(ps);

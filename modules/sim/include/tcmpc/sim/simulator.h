@@ -70,7 +70,7 @@ struct SimSettings {
     v({"scenario", "", Rule::oneOf({"gate", "landing"})}, scenario);
     v({"camera_mode", "", Rule::oneOf({"geometric", "render"})}, camera_mode);
     v({"dt", "s", Rule::gt(0)}, dt);
-    v({"duration", "s", Rule::gt(0)}, duration);
+    v({"duration", "s", Rule::range(1e-3, 86400)}, duration);
     v({"seed", "", Rule::ge(0)}, seed);
     v({"tag_height", "m", Rule::ge(0)}, tag_height);
     v({"start_offset", "m", Rule::any()}, start_offset);
