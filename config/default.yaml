@@ -55,8 +55,6 @@ kf:
   initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   nis_gate: 13.28
   max_coast_s: 0.5  # s
-  reinit_nis: 40
-  max_rejections: 3  # frames
 metrics:
   convergence_threshold: 0.1
   oscillation_deadband: 0  # m/s, rad/s

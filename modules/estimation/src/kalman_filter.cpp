@@ -84,8 +84,7 @@ void KalmanFilter::initialize(const Eigen::Vector4d& z) {
   P_ = P0_;
   initialized_ = true;
   since_accept_s_ = 0.0;
-  rejections_ = 0;
-  fresh_ = true;
+  has_candidate_ = false;
 }
 
 bool KalmanFilter::lost() const {
@@ -104,50 +103,52 @@ KfResult KalmanFilter::result(KfStatus status, double nis) const {
   return r;
 }
 
+bool KalmanFilter::agreesWithCandidate(const Eigen::Vector4d& z) const {
+  if (!has_candidate_) return false;
+  Eigen::Vector4d d = z - candidate_;
+  d[3] = wrapAngle(d[3]);
+  const Eigen::LLT<Eigen::Matrix4d> llt(candidate_P_ + R_);
+  return llt.info() == Eigen::Success && d.dot(llt.solve(d)) <= settings_.nis_gate;
+}
+
 KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  const bool reacquisition = last_missing_;
-  last_missing_ = !z.has_value();
   if (!z) return result(KfStatus::kNoMeasurement, kNaN);
   if (!z->allFinite()) return result(KfStatus::kRejected, kNaN);
-  if (!initialized_) {
-    initialize(*z);
-    return result(KfStatus::kInitialized, kNaN);
-  }
 
-  Eigen::Vector4d r = *z - x_;
-  r[3] = wrapAngle(r[3]);
-  const Eigen::Matrix4d S = P_ + R_;
-  const Eigen::LLT<Eigen::Matrix4d> llt(S);
-  // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
-  if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
-  const double nis = r.dot(llt.solve(r));
-
-  if (lost()) {
+  const bool tracking = initialized_ && !lost();
+  double nis = kNaN;
+  if (tracking) {
+    Eigen::Vector4d r = *z - x_;
+    r[3] = wrapAngle(r[3]);
+    const Eigen::LLT<Eigen::Matrix4d> llt(P_ + R_);
+    // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
+    if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
+    nis = r.dot(llt.solve(r));
+    if (nis <= settings_.nis_gate) {
+      // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
+      const Eigen::Matrix4d K = llt.solve(P_).transpose();
+      const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
+      x_.noalias() += K * r;
+      x_[3] = wrapAngle(x_[3]);
+      const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * R_ * K.transpose();
+      P_ = 0.5 * (P + P.transpose());
+      since_accept_s_ = 0.0;
+      has_candidate_ = false;
+      return result(KfStatus::kAccepted, nis);
+    }
+  }
+  // Not fused. Two consecutive unfused measurements that agree (re)start the filter; a
+  // lone one is only held, so an outlier never starts or moves it.
+  if (agreesWithCandidate(*z)) {
     initialize(*z);
-    return result(KfStatus::kInitialized, nis);
+    return result(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized, nis);
   }
-  if ((reacquisition && nis > settings_.reinit_nis) ||
-      (nis > settings_.nis_gate && (fresh_ || rejections_ >= settings_.max_rejections))) {
-    initialize(*z);
-    return result(KfStatus::kReinitialized, nis);
-  }
-  if (!(nis <= settings_.nis_gate)) {
-    ++rejections_;
-    return result(KfStatus::kRejected, nis);
-  }
-  rejections_ = 0;
-  fresh_ = false;
-
-  // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
-  const Eigen::Matrix4d K = llt.solve(P_).transpose();
-  const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
-  x_.noalias() += K * r;
-  x_[3] = wrapAngle(x_[3]);
-  const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * R_ * K.transpose();
-  P_ = 0.5 * (P + P.transpose());
-  since_accept_s_ = 0.0;
-  return result(KfStatus::kAccepted, nis);
+  has_candidate_ = true;
+  candidate_ = *z;
+  candidate_[3] = wrapAngle(candidate_[3]);
+  candidate_P_ = R_;
+  return result(tracking ? KfStatus::kRejected : KfStatus::kPending, nis);
 }
 
 KfResult KalmanFilter::step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev,
@@ -160,8 +161,7 @@ void KalmanFilter::reset() {
   x_.setZero();
   P_ = P0_;
   initialized_ = false;
-  last_missing_ = false;
-  rejections_ = 0;
+  has_candidate_ = false;
   since_accept_s_ = 0.0;
 }
 

@@ -27,6 +27,13 @@ Eigen::Matrix4d paperL(const Eigen::Vector4d& q, double Z) {
   return L;
 }
 
+// Starts the filter at z: a first measurement is only held; an agreeing second one
+// initialises (no single measurement ever starts the filter).
+void initialise(KalmanFilter& kf, const Eigen::Vector4d& z) {
+  ASSERT_EQ(kf.update(z).status, KfStatus::kPending);
+  ASSERT_EQ(kf.update(z).status, KfStatus::kInitialized);
+}
+
 TEST(KfSettings, DefaultsAreValid) {
   KfSettings s;
   EXPECT_TRUE(common::validate(s, "kf").empty());
@@ -44,12 +51,6 @@ TEST(KfSettings, ErrorsNameKeyValueAndRule) {
   EXPECT_EQ(errors[1], "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be > 0");
   EXPECT_EQ(errors[2], "kf.nis_gate = -1: must be > 0");
   EXPECT_THROW(KalmanFilter{s}, std::invalid_argument);
-
-  KfSettings t;
-  t.reinit_nis = 5.0;  // below the gate
-  const auto e2 = common::validate(t, "kf");
-  ASSERT_EQ(e2.size(), 1u);
-  EXPECT_EQ(e2[0], "kf.reinit_nis: must be >= nis_gate");
 }
 
 TEST(WrapAngle, MapsToHalfOpenInterval) {
@@ -60,7 +61,7 @@ TEST(WrapAngle, MapsToHalfOpenInterval) {
   EXPECT_NEAR(wrapAngle(-6.0), 2 * kPi - 6.0, 1e-15);
 }
 
-TEST(KalmanFilter, UninitialisedIsLostAndFirstMeasurementInitialises) {
+TEST(KalmanFilter, UninitialisedIsLostFirstMeasurementIsHeldAndAnAgreeingOneInitialises) {
   KalmanFilter kf(randomWalk());
   EXPECT_FALSE(kf.initialized());
   EXPECT_TRUE(kf.lost());
@@ -68,6 +69,10 @@ TEST(KalmanFilter, UninitialisedIsLostAndFirstMeasurementInitialises) {
   EXPECT_FALSE(kf.predict(kZeroU, kI, 0.1));  // no state to move yet
   EXPECT_EQ(kf.update(std::nullopt).status, KfStatus::kNoMeasurement);
   const Eigen::Vector4d z(0.1, -0.2, 2.0, 0.3);
+  const KfResult held = kf.update(z);
+  EXPECT_EQ(held.status, KfStatus::kPending);
+  EXPECT_TRUE(held.lost);
+  EXPECT_FALSE(kf.initialized());
   const KfResult r = kf.update(z);
   EXPECT_EQ(r.status, KfStatus::kInitialized);
   EXPECT_TRUE(std::isnan(r.nis));
@@ -95,7 +100,7 @@ TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
   s.measurement_noise_std << 1.0, 0.5, 0.5, 1.0;
   s.max_coast_s = 10.0;  // one 0.5 s step must not count as lost
   KalmanFilter kf(s);
-  ASSERT_EQ(kf.update(Eigen::Vector4d(0.0, 0.0, 0.0, 3.0)).status, KfStatus::kInitialized);
+  initialise(kf, Eigen::Vector4d(0.0, 0.0, 0.0, 3.0));
   kf.predict(kZeroU, kI, 0.5);
   EXPECT_NEAR(kf.covariance()(0, 0), 3.0, 1e-12);
   EXPECT_NEAR(kf.covariance()(1, 1), 4.5, 1e-12);
@@ -126,7 +131,6 @@ TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
   s.process_noise_std << 0.3, 0.2, 0.1, 0.5;
   s.measurement_noise_std << 0.05, 0.1, 0.2, 0.3;
   s.nis_gate = 1e6;  // accept everything: this test is about the arithmetic
-  s.reinit_nis = 1e6;
   KalmanFilter kf(s);
   std::mt19937 gen(7);
   std::normal_distribution<double> n(0.0, 0.1);
@@ -134,7 +138,7 @@ TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
   const Eigen::Matrix4d L = Eigen::Vector4d(-0.5, -0.4, -1.0, -1.0).asDiagonal();
   Eigen::Vector4d x(0.1, 0.2, 2.0, 0.1);
   Eigen::Vector4d p = s.initial_std.array().square();
-  kf.update(x);
+  initialise(kf, x);
   for (int k = 0; k < 200; ++k) {
     const Eigen::Vector4d u(n(gen), n(gen), n(gen), n(gen));
     kf.predict(u, L, ts);
@@ -167,7 +171,7 @@ TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
   s.speed_noise_gain = 2.0;
   s.yaw_rate_noise_gain = 1.0;
   KalmanFilter kf(s);
-  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
   // |v| = |(0.3, 0.4, 0)| = 0.5 -> std x (1 + 2 * 0.5) = 2 on x_n, y_n, a_n;
   // |wz| = 0.5 -> std x 1.5 on theta. Q = diag(0.1^2, 0.1^2, 0.1^2, 0.075^2) ts.
   const Eigen::Vector4d u(0.3, 0.4, 0.0, -0.5);
@@ -199,12 +203,12 @@ TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
   const Eigen::Vector4d moved = z + ts * Eigen::Vector4d(0.22, -0.115, 0.05, -0.3);
 
   KalmanFilter input{KfSettings{}};
-  input.update(z);
+  initialise(input, z);
   EXPECT_TRUE(input.predict(u, L, ts));
   EXPECT_LT((input.estimate() - moved).cwiseAbs().maxCoeff(), 1e-15);
 
   KalmanFilter walk(randomWalk());
-  walk.update(z);
+  initialise(walk, z);
   EXPECT_FALSE(walk.predict(u, L, ts));
   EXPECT_EQ(walk.estimate(), z);
   // Same process noise either way.
@@ -228,7 +232,7 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
   KalmanFilter kf(randomWalk());
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
-  kf.update(q);
+  initialise(kf, q);
   for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);  // settle P
   // One-sigma measurement: NIS ~ 1 per component at most.
   const Eigen::Vector4d normal = q + kf.settings().measurement_noise_std;
@@ -241,7 +245,7 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
   const Eigen::Matrix4d P_pred = kf.covariance() + kf.processNoise(kZeroU, ts);
   const KfResult bad = kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.2, 0.0, 0.0, 0.0));
   EXPECT_EQ(bad.status, KfStatus::kRejected);
-  EXPECT_GT(bad.nis, kf.settings().reinit_nis);  // huge, but not after a dropout: no re-init
+  EXPECT_GT(bad.nis, 100.0);  // 20 sigma: huge, yet one measurement moves nothing
   EXPECT_EQ(kf.estimate(), before);
   EXPECT_EQ(kf.covariance(), P_pred);  // prediction kept, no update
   EXPECT_TRUE(bad.coasting);
@@ -251,36 +255,56 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q).status, KfStatus::kAccepted);
 }
 
-TEST(KalmanFilter, HugeInnovationAfterDropoutReinitialisesModerateOneIsRejected) {
+TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitialises) {
   KalmanFilter kf(randomWalk());
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
-  kf.update(q);
+  initialise(kf, q);
   for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
   kf.step(kZeroU, kI, ts, std::nullopt);  // one frame without detection
+  // GIVEN the measurements jump (e.g. the prediction drifted during a dropout):
   const Eigen::Vector4d far = q + Eigen::Vector4d(0.3, 0.0, 0.0, 0.0);
-  const KfResult r = kf.step(kZeroU, kI, ts, far);
-  EXPECT_EQ(r.status, KfStatus::kReinitialized);
-  EXPECT_GT(r.nis, kf.settings().reinit_nis);
-  EXPECT_EQ(kf.estimate(), far);
+  const KfResult first = kf.step(kZeroU, kI, ts, far);
+  // THEN the first one is only held (it could be an outlier) ...
+  EXPECT_EQ(first.status, KfStatus::kRejected);
+  EXPECT_GT(first.nis, kf.settings().nis_gate);
+  EXPECT_EQ(kf.estimate(), q);
+  // ... and a second one that agrees with it restarts the filter there.
+  const KfResult second = kf.step(kZeroU, kI, ts, far + Eigen::Vector4d(0.005, 0, 0, 0));
+  EXPECT_EQ(second.status, KfStatus::kReinitialized);
+  EXPECT_LT((kf.estimate() - far).norm(), 0.01);
   EXPECT_FALSE(kf.coasting());
 
-  // Between the gate and reinit_nis after a dropout: rejected, keep coasting.
+  // A lone 5-sigma measurement is rejected and the next normal one is fused.
   for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, far);
-  kf.step(kZeroU, kI, ts, std::nullopt);
   // S(0, 0) of the next step: P + Q(ts) + R.
   const double sigma = std::sqrt(kf.covariance()(0, 0) + kf.processNoise(kZeroU, ts)(0, 0) +
                                  kf.measurementNoise()(0, 0));
   const KfResult mid = kf.step(kZeroU, kI, ts, far + Eigen::Vector4d(5.0 * sigma, 0, 0, 0));
   EXPECT_NEAR(mid.nis, 25.0, 1e-9);
   EXPECT_EQ(mid.status, KfStatus::kRejected);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, far).status, KfStatus::kAccepted);
+}
+
+TEST(KalmanFilter, GivenTwoDifferentOutliersInARowThenNeitherMovesTheFilter) {
+  KalmanFilter kf(randomWalk());
+  const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
+  const double ts = 1.0 / 30.0;
+  initialise(kf, q);
+  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.3, 0, 0, 0)).status,
+            KfStatus::kRejected);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0, -0.3, 0, 0)).status,
+            KfStatus::kRejected);
+  EXPECT_LT((kf.estimate() - q).norm(), 1e-3);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q).status, KfStatus::kAccepted);
 }
 
 TEST(KalmanFilter, LostAfterMaxCoastAndClearedByNextMeasurement) {
   KalmanFilter kf{KfSettings{}};  // max_coast_s = 0.5
   const double ts = 1.0 / 30.0;
   const Eigen::Vector4d q(0.1, 0.0, 2.0, 0.0);
-  kf.update(q);
+  initialise(kf, q);
   for (int k = 1; k <= 14; ++k) {
     const KfResult r = kf.step(kZeroU, kI, ts, std::nullopt);
     EXPECT_TRUE(r.coasting);
@@ -291,8 +315,12 @@ TEST(KalmanFilter, LostAfterMaxCoastAndClearedByNextMeasurement) {
   EXPECT_TRUE(kf.lost());
   EXPECT_NEAR(kf.timeSinceMeasurement(), 0.5, 1e-12);
 
-  // Far away on reacquisition: the gate is bypassed because the prior is stale.
+  // Far away on reacquisition: the stale prior is not used; the first detection is held
+  // and an agreeing second one re-initialises there.
   const Eigen::Vector4d z = q + Eigen::Vector4d(0.5, 0.5, 0.5, 0.5);
+  const KfResult held = kf.step(kZeroU, kI, ts, z);
+  EXPECT_EQ(held.status, KfStatus::kPending);
+  EXPECT_TRUE(held.lost);
   const KfResult back = kf.step(kZeroU, kI, ts, z);
   EXPECT_EQ(back.status, KfStatus::kInitialized);
   EXPECT_FALSE(back.lost);
@@ -306,37 +334,39 @@ TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
   s.max_coast_s = 0.2;
   KalmanFilter kf(s);
   const double ts = 0.05;
-  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
-  kf.step(kZeroU, kI, ts, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));  // confirmed: no longer fresh
-  const Eigen::Vector4d outlier(0.4, 0.0, 2.0, 0.0);             // never passes the gate
+  const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
+  initialise(kf, q);
+  // Outliers that never agree with each other (alternating sides): never fused.
+  const Eigen::Vector4d a(0.4, 0.0, 2.0, 0.0), b(-0.4, 0.0, 2.0, 0.0);
   for (int k = 0; k < 3; ++k) {
-    EXPECT_EQ(kf.step(kZeroU, kI, ts, outlier).status, KfStatus::kRejected);
+    EXPECT_EQ(kf.step(kZeroU, kI, ts, k % 2 ? b : a).status, KfStatus::kRejected);
     EXPECT_FALSE(kf.lost());
   }
-  // 4 x 0.05 = 0.2 s without an accepted measurement: lost, so this one re-initialises.
-  const KfResult r = kf.step(kZeroU, kI, ts, outlier);
-  EXPECT_EQ(r.status, KfStatus::kInitialized);
-  EXPECT_EQ(kf.estimate(), outlier);
+  // 4 x 0.05 = 0.2 s without an accepted measurement: lost; this one (b, unlike the held
+  // a) is only held in turn.
+  const KfResult r = kf.step(kZeroU, kI, ts, b);
+  EXPECT_TRUE(kf.lost());
+  EXPECT_EQ(r.status, KfStatus::kPending);
+  EXPECT_EQ(kf.estimate(), q);
 }
 
-TEST(KalmanFilter, GivenAnInitialisationOnAnOutlierThenTheNextGoodMeasurementReinitialises) {
-  KfSettings s = randomWalk();
-  KalmanFilter kf(s);
+TEST(KalmanFilter, GivenAnOutlierFirstThenItNeverInitialisesTheFilter) {
+  KalmanFilter kf(randomWalk());
   const Eigen::Vector4d good(0.0, 0.0, 2.0, 0.0), outlier(0.4, 0.0, 2.0, 0.0);
-  EXPECT_EQ(kf.update(outlier).status, KfStatus::kInitialized);
-  // The first follower disagrees beyond the gate: it is the start that was wrong.
-  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kReinitialized);
+  EXPECT_EQ(kf.update(outlier).status, KfStatus::kPending);
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kPending);  // disagrees
+  EXPECT_FALSE(kf.initialized());
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kInitialized);
   EXPECT_EQ(kf.estimate(), good);
-  // Confirmed now: the same outlier again is only rejected.
-  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kAccepted);
   EXPECT_EQ(kf.step(kZeroU, kI, 0.05, outlier).status, KfStatus::kRejected);
+  EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kAccepted);
 }
 
 TEST(KalmanFilter, ZeroMaxCoastIsLostOnFirstMissedFrame) {
   KfSettings s;
   s.max_coast_s = 0.0;
   KalmanFilter kf(s);
-  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
   EXPECT_FALSE(kf.lost());
   EXPECT_TRUE(kf.step(kZeroU, kI, 0.033, std::nullopt).lost);
 }
@@ -346,14 +376,14 @@ TEST(KalmanFilter, NonFiniteMeasurementIsRejectedNeverInitialises) {
   const Eigen::Vector4d nan_z(0.0, std::nan(""), 2.0, 0.0);
   EXPECT_EQ(kf.update(nan_z).status, KfStatus::kRejected);
   EXPECT_FALSE(kf.initialized());
-  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
   EXPECT_EQ(kf.step(kZeroU, kI, 0.03, nan_z).status, KfStatus::kRejected);
   EXPECT_TRUE(kf.estimate().allFinite());
 }
 
 TEST(KalmanFilter, ThetaInnovationWrapsAcrossPi) {
   KalmanFilter kf(randomWalk());
-  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, kPi - 0.01));
+  initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, kPi - 0.01));
   // -pi + 0.01 is 0.02 rad away, not 2 pi - 0.02.
   const KfResult r = kf.step(kZeroU, kI, 0.03, Eigen::Vector4d(0.0, 0.0, 2.0, -kPi + 0.01));
   EXPECT_EQ(r.status, KfStatus::kAccepted);
@@ -367,12 +397,11 @@ TEST(KalmanFilter, JosephFormKeepsCovarianceSymmetricPositiveDefinite) {
   s.initial_std << 10.0, 10.0, 10.0, 10.0;
   s.speed_noise_gain = 1.0;
   s.nis_gate = 1e12;
-  s.reinit_nis = 1e12;
   KalmanFilter kf(s);
   std::mt19937 gen(42);
   std::normal_distribution<double> n(0.0, 1.0);
   std::bernoulli_distribution detect(0.7);
-  kf.update(Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
+  initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
   for (int k = 0; k < 5000; ++k) {
     const Eigen::Vector4d u(0.5 * n(gen), 0.5 * n(gen), 0.5 * n(gen), 0.3 * n(gen));
     Eigen::Matrix4d L;  // a full, non-symmetric interaction matrix
@@ -413,8 +442,9 @@ LoopOutcome runLoop(const KfSettings& s) {
     std::optional<Eigen::Vector4d> z;
     if (!dropout) z = q + sd.cwiseProduct(Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen)));
     const KfResult r = kf.step(u, L, ts, z);
-    out.ever_lost = out.ever_lost || r.lost;
+    out.ever_lost = out.ever_lost || (kf.initialized() && r.lost);
     if (dropout) out.worst_coast_error = std::max(out.worst_coast_error, (r.estimate - q).norm());
+    if (!kf.initialized()) continue;  // first detection held: hover (u = 0)
     L = paperL(r.estimate, r.estimate[2]);
     u = -0.8 * L.inverse() * (r.estimate - q_star);
   }

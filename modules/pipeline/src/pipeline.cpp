@@ -53,7 +53,7 @@ StepRecord Pipeline::step(const Observation& obs) {
 
   if (!settings_.kf.enabled) {
     if (!m) {
-      hover(r);
+      hover(r);  // nothing measured: q and e stay 0 in the record (servoing false)
       return r;
     }
     r.detected = true;
@@ -62,7 +62,7 @@ StepRecord Pipeline::step(const Observation& obs) {
 
   // Kalman filter: predict with the command sent at the last frame, then fuse this
   // frame's measurement if it passes the gate (paper Sec. 2.3, DESIGN section 7).
-  if (kf_.initialized()) kf_.predict(u_prev_, L_prev_, settings_.control.ts);
+  kf_.predict(u_prev_, L_prev_, settings_.control.ts);
   const estimation::KfResult k =
       kf_.update(m ? std::optional<Eigen::Vector4d>(m->q) : std::nullopt);
   r.kf_trace = k.trace_p;
@@ -70,7 +70,15 @@ StepRecord Pipeline::step(const Observation& obs) {
   r.rejected = k.status == estimation::KfStatus::kRejected;
   r.detected = m.has_value();
   if (k.lost || !have_shape_) {
-    r.lost = kf_.initialized() || have_shape_;
+    // Not yet acquired (or a first detection waiting for confirmation), or coasted past
+    // kf.max_coast_s: hover. "lost" only once the target had been acquired. The record
+    // keeps what was measured, for the log; the controller did not run (servoing false).
+    r.lost = kf_.initialized();
+    if (m) {
+      r.q = m->q;
+      r.e = model_.error(m->q);
+      r.e_norm = r.e.norm();
+    }
     hover(r);
     return r;
   }

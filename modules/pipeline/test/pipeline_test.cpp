@@ -12,6 +12,7 @@ PipelineSettings ibvsSettings() {
   s.mount = features::makeMount("forward", Eigen::Vector3d::Zero());
   s.desired = features::desiredFor(features::TargetSettings{}, s.mount.kind);
   s.control.controller = "ibvs";
+  s.kf.enabled = false;  // raw measurements unless a test turns the filter on
   return s;
 }
 
@@ -82,8 +83,10 @@ TEST(Pipeline, GivenTheKalmanFilterWhenFramesAreMissingThenItCoastsThenHoversExa
   for (int k = 0; k < 10; ++k, t += s.control.ts) {
     o.t = t;
     const StepRecord r = p.step(o);
-    ASSERT_TRUE(r.servoing);
+    // The first detection waits for a second one to confirm it, then servoing starts.
+    ASSERT_EQ(r.servoing, k > 0) << "frame " << k;
     ASSERT_FALSE(r.predicted);
+    ASSERT_FALSE(r.lost);
   }
   // GIVEN the tag disappears: the controller runs on the prediction while coasting,
   Observation gone;
@@ -105,8 +108,14 @@ TEST(Pipeline, GivenTheKalmanFilterWhenFramesAreMissingThenItCoastsThenHoversExa
   EXPECT_TRUE(r.lost);
   EXPECT_TRUE(r.hover);
   EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
-  // AND when the tag is detected again, servoing resumes on the measurement.
+  // AND when the tag is detected again, servoing resumes once a second detection confirms
+  // the first (a lone detection could be an outlier): hover one more frame, then servo.
   o.t = t;
+  const StepRecord first = p.step(o);
+  EXPECT_TRUE(first.detected);
+  EXPECT_TRUE(first.hover);
+  EXPECT_EQ(first.u, Eigen::Vector4d::Zero());
+  o.t = t + s.control.ts;
   const StepRecord back = p.step(o);
   EXPECT_TRUE(back.servoing);
   EXPECT_TRUE(back.detected);

@@ -49,21 +49,6 @@ struct KfSettings {
   /// Coasting time (no accepted measurement) after which lost() is true, s, >= 0.
   /// 0 = lost on the first frame without an accepted measurement.
   double max_coast_s{0.5};
-  /// On reacquisition (a measurement right after a frame with no detection at all),
-  /// NIS > reinit_nis re-initialises the filter on the measurement instead of rejecting
-  /// it: after a dropout the prediction, not the measurement, is taken to have drifted.
-  /// A measurement in a frame following a detected frame is only gated (a rejected
-  /// outlier never triggers a re-init). Must be >= nis_gate. Default 40 (chi-square
-  /// 4 dof tail ~ 4e-8).
-  double reinit_nis{40.0};
-  /// After this many consecutive gated-out measurements the next one re-initialises the
-  /// filter: isolated outliers are rejected, but a run of rejections means the prediction
-  /// has drifted (e.g. the vehicle's velocity lags the command) and must not lock the
-  /// filter out until it is declared lost. Right after (re-)initialisation a single
-  /// rejection suffices: the one measurement the filter started from may be the outlier.
-  /// >= 1.
-  int max_rejections{3};
-
   template <class V>
   void visit(V& v) {
     using common::Rule;
@@ -77,9 +62,6 @@ struct KfSettings {
     v({"initial_std", "m, m, m, rad", Rule::gt(0)}, initial_std);
     v({"nis_gate", "", Rule::gt(0)}, nis_gate);
     v({"max_coast_s", "s", Rule::ge(0)}, max_coast_s);
-    v({"reinit_nis", "", Rule::gt(0)}, reinit_nis);
-    v({"max_rejections", "frames", Rule::range(1, 1000)}, max_rejections);
-    v.require(reinit_nis >= nis_gate, "reinit_nis", "must be >= nis_gate");
   }
 };
 
@@ -87,12 +69,16 @@ struct KfSettings {
 enum class KfStatus {
   kNoMeasurement,  ///< no detection this frame: the estimate is the prediction (coasting)
   kAccepted,       ///< NIS <= nis_gate: measurement fused (Joseph-form update)
-  kRejected,       ///< NIS > nis_gate (or a non-finite measurement): ignored
-  kInitialized,    ///< first measurement, or first one after lost(): x = z, P = P0
-  kReinitialized,  ///< reacquisition with NIS > reinit_nis: x = z, P = P0
+  kRejected,       ///< NIS > nis_gate (or a non-finite measurement): not fused; held as
+                   ///< the candidate (see below)
+  kPending,        ///< uninitialised or lost: held as the candidate, waiting for a second
+                   ///< measurement that agrees with it
+  kInitialized,    ///< uninitialised or lost, and z agrees with the candidate: x = z, P = P0
+  kReinitialized,  ///< gated out, but z agrees with the previous gated-out measurement: the
+                   ///< prediction has drifted (or the target moved): x = z, P = P0
 };
 
-/// "no_measurement", "accepted", "rejected", "initialized", "reinitialized".
+/// "no_measurement", "accepted", "rejected", "pending", "initialized", "reinitialized".
 const char* toString(KfStatus s);
 
 /// Result of one `update()` (or `step()`).
@@ -115,7 +101,16 @@ struct KfResult {
 ///             P = (I - K) P (I - K)' + K R K'   (Joseph form, then symmetrised).
 /// Intermittent measurements: call `predict()` every frame and `update()` with the
 /// detection or std::nullopt. Before the first measurement the filter is uninitialised
-/// (lost() is true, predict() is a no-op).
+/// (lost() is true).
+///
+/// No single measurement ever (re)starts the filter, so that one outlier (a false corner)
+/// can neither initialise it nor throw it off: a measurement that cannot be fused (the
+/// filter is uninitialised or lost, or the measurement fails the gate) is held as the
+/// *candidate*, predicted forward like the state (covariance R + accumulated Q). The next
+/// measurement that fails the gate, or arrives while uninitialised or lost, but agrees
+/// with the candidate (chi-square on their difference below nis_gate) restarts the filter
+/// on it. An isolated outlier is rejected; a persistent jump (the prediction drifted while
+/// coasting, the target moved) is adopted one frame later.
 class KalmanFilter {
  public:
   /// @throws std::invalid_argument naming every field of `settings` that breaks its rule
@@ -160,6 +155,7 @@ class KalmanFilter {
 
  private:
   void initialize(const Eigen::Vector4d& z);
+  bool agreesWithCandidate(const Eigen::Vector4d& z) const;
   KfResult result(KfStatus status, double nis) const;
 
   KfSettings settings_;
@@ -169,10 +165,9 @@ class KalmanFilter {
   Eigen::Vector4d x_{Eigen::Vector4d::Zero()};
   Eigen::Matrix4d P_{Eigen::Matrix4d::Identity()};
   bool initialized_{false};
-  bool last_missing_{false};  // the previous update() had no measurement
-  int rejections_{0};         // consecutive gated-out measurements
-  bool fresh_{false};         // initialised from one measurement, none accepted since: a
-                              // gated-out follower means the first one was the outlier
+  bool has_candidate_{false};  // a measurement that could not be fused is held
+  Eigen::Vector4d candidate_{Eigen::Vector4d::Zero()};
+  Eigen::Matrix4d candidate_P_{Eigen::Matrix4d::Identity()};
   double since_accept_s_{0.0};
 };
 
