@@ -45,11 +45,14 @@ def load(run_dir):
     except (OSError, KeyError, ValueError):
         pass
     col = lambda k: [float(r[k]) if r[k] != "" else float("nan") for r in rows]
+    # Frames with neither a measurement nor a prediction have no error: leave a gap.
+    known = [r["servoing"] == "1" or r["detected"] == "1" for r in rows]
+    err = lambda k: [v if ok else float("nan") for v, ok in zip(col(k), known)]
     return {
         "label": label,
         "t": col("t"),
-        "e": [col(k) for k in ("e_xn", "e_yn", "e_an", "e_theta")],
-        "e_norm": col("e_norm"),
+        "e": [err(k) for k in ("e_xn", "e_yn", "e_an", "e_theta")],
+        "e_norm": err("e_norm"),
         "u": [col(k) for k in ("u_vx", "u_vy", "u_vz", "u_wz")],
         "predicted": [r["predicted"] == "1" for r in rows],
         "hover": [r["hover"] == "1" for r in rows],

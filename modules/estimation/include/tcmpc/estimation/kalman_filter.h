@@ -147,7 +147,7 @@ class KalmanFilter {
   /// Initialised and no measurement accepted since the last predict() with ts > 0.
   bool coasting() const { return initialized_ && since_accept_s_ > 0.0; }
   /// Not initialised, or coasting for at least max_coast_s (1 ns tolerance for summed frame
-  /// periods). The next finite measurement re-initialises the filter.
+  /// periods). Measurements are then held until two agree (see the class comment).
   bool lost() const;
   /// Time since the last accepted (or initialising) measurement, s.
   double timeSinceMeasurement() const { return since_accept_s_; }
