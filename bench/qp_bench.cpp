@@ -304,7 +304,8 @@ int main(int argc, char** argv) {
                                     best.begin() + std::min<size_t>(vp.attempted, best.size()));
 
     std::printf(
-        "# N=%d: %zu QPs (%d softened: a failed hard solve then the softened one, or the softened one first right after a softened step, %d not Solved), "
+        "# N=%d: %zu QPs (%d softened: a failed hard solve then the softened one, or the softened "
+        "one first right after a softened step, %d not Solved), "
         "iterations median %.0f max %d, deterministic over reps: %s\n",
         N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
         deterministic ? "yes" : "NO");
