@@ -38,6 +38,7 @@ struct SimulateArgs {
 
 void printSummary(const nlohmann::json& s, const std::string& out) {
   auto num = [&](const char* k, const char* fmt) {
+    if (!s[k].is_number()) return std::string("n/a");  // null: not defined for this run
     char buf[64];
     std::snprintf(buf, sizeof buf, fmt, s[k].get<double>());
     return std::string(buf);

@@ -160,7 +160,7 @@ TEST(Cli, UnknownKeyExits2NamingIt) {
 TEST(Cli, BadValueExits2NamingKeyValueAndRule) {
   const Result r = run("simulate --set sim.dt=-1 --out " + outDir("x").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("sim.dt = -1: must be > 0"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sim.dt = -1: must be in [1e-05, 0.05]"), std::string::npos) << r.output;
 }
 
 TEST(Cli, UnwritableOutputExits3NamingThePath) {

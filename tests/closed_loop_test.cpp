@@ -32,7 +32,9 @@ TEST_P(EveryMpc, GivenTheDefaultStartWhenFlyingThenConvergesWithin15sInsideTheIn
   EXPECT_LE(number(s, "convergence_time_s"), 15.0);
   EXPECT_LT(number(s, "final_error_norm"), 0.1);
   EXPECT_LE(number(s, "max_speed"), 1.0 + 1e-12);
-  if (GetParam() != "mpc") EXPECT_EQ(s["input_violations"].get<int>(), 0) << s.dump(2);
+  if (GetParam() != "mpc") {
+    EXPECT_EQ(s["input_violations"].get<int>(), 0) << s.dump(2);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc, ::testing::Values("mpc", "mpc1", "mpc2", "tcmpc"));

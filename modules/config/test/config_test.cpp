@@ -43,7 +43,7 @@ TEST(Config, UnknownKeyFromSetIsNamed) {
 TEST(Config, RuleViolationNamesKeyValueAndRule) {
   const auto e = errorsOf("", {"sim.dt=-1"});
   ASSERT_EQ(e.size(), 1u);
-  EXPECT_EQ(e[0], "sim.dt = -1: must be > 0");
+  EXPECT_EQ(e[0], "sim.dt = -1: must be in [1e-05, 0.05]");
 }
 
 TEST(Config, WrongTypeIsNamed) {

@@ -233,7 +233,9 @@ ControlOutput MpcController::update(const ControlInput& in) {
         out.qp_iterations += soft_->info().iterations;
         out.qp_solve_us += soft_->info().solve_time_us;
         used = soft_.get();
-        out.softened = true;
+        // Softened when the slacks are active; a hard solve that only hit the iteration
+        // cap can still have a zero-slack (hard-feasible) answer here.
+        out.softened = st != qp::Status::kSolved || soft_->x().tail(ns_).maxCoeff() > kSlackTol;
       }
     }
     last_soft_ = used == soft_.get();
@@ -252,6 +254,8 @@ ControlOutput MpcController::update(const ControlInput& in) {
   // Input bounds hold to solver tolerance; clamp so the command is inside them exactly.
   // (mpc, the unconstrained baseline, is left as it is: the limiter bounds it.)
   if (variant_ != MpcVariant::kUnconstrained) {
+    out.bound_excess = std::max({(plan_.head<4>() - s_.u_max).maxCoeff(),
+                                 (s_.u_min - plan_.head<4>()).maxCoeff(), 0.0});
     for (int i = 0; i < n_; ++i) plan_[i] = std::clamp(plan_[i], s_.u_min[i % 4], s_.u_max[i % 4]);
   }
   out.u = plan_.head<4>();

@@ -49,7 +49,9 @@ TEST(MpcNoAlloc, UpdateDoesNotAllocateOnAnyPath) {
       softened += out.softened;
       e += ts * L * out.u;
     }
-    if (v == MpcVariant::kTerminal) EXPECT_GT(softened, 0);
+    if (v == MpcVariant::kTerminal) {
+      EXPECT_GT(softened, 0);
+    }
   }
 }
 

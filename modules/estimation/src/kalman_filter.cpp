@@ -33,6 +33,8 @@ const char* toString(KfStatus s) {
       return "accepted";
     case KfStatus::kRejected:
       return "rejected";
+    case KfStatus::kPending:
+      return "pending";
     case KfStatus::kInitialized:
       return "initialized";
     case KfStatus::kReinitialized:
@@ -67,15 +69,22 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
                            double ts) {
   if (!std::isfinite(ts) || ts <= 0.0) return false;
   since_accept_s_ += ts;
-  if (!initialized_) return false;
   const bool finite = u_prev.allFinite() && L_u_prev.allFinite();
-  const bool moved = input_model_ && finite;
-  if (moved) {
-    x_.noalias() += ts * (L_u_prev * u_prev);
-    x_[3] = wrapAngle(x_[3]);
+  const bool moves = input_model_ && finite;
+  const Eigen::Matrix4d Q = processNoise(finite ? u_prev : Eigen::Vector4d::Zero(), ts);
+  const Eigen::Vector4d dx =
+      moves ? Eigen::Vector4d(ts * (L_u_prev * u_prev)) : Eigen::Vector4d::Zero();
+  if (has_candidate_) {
+    // The held measurement moves like the state would, so the next one can be compared.
+    candidate_ += dx;
+    candidate_[3] = wrapAngle(candidate_[3]);
+    candidate_P_ += Q;
   }
-  P_ += processNoise(finite ? u_prev : Eigen::Vector4d::Zero(), ts);
-  return moved;
+  if (!initialized_) return false;
+  x_ += dx;
+  x_[3] = wrapAngle(x_[3]);
+  P_ += Q;
+  return moves;
 }
 
 void KalmanFilter::initialize(const Eigen::Vector4d& z) {

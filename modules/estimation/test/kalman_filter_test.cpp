@@ -350,6 +350,22 @@ TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
   EXPECT_EQ(kf.estimate(), q);
 }
 
+TEST(KalmanFilter, TheHeldMeasurementIsPredictedForwardWithTheCommand) {
+  KfSettings s;  // input model
+  s.speed_noise_gain = 0.0;
+  KalmanFilter kf(s);
+  const Eigen::Vector4d z0(0.0, 0.0, 2.0, 0.0);
+  const Eigen::Matrix4d L = -Eigen::Matrix4d::Identity();
+  const Eigen::Vector4d u(0.0, 0.0, 3.0, 0.0);  // a_n falls by ts * 3 = 0.3 over 0.1 s
+  EXPECT_EQ(kf.update(z0).status, KfStatus::kPending);
+  kf.predict(u, L, 0.1);
+  // Where the vehicle went: agrees with the held measurement moved by ts L u (0.3 = 15
+  // sigma of R away from where it was held).
+  EXPECT_EQ(kf.update(z0 + Eigen::Vector4d(0.0, 0.0, -0.3, 0.0)).status, KfStatus::kInitialized);
+  EXPECT_NEAR(kf.estimate()[2], 1.7, 1e-12);
+  EXPECT_STREQ(toString(KfStatus::kPending), "pending");
+}
+
 TEST(KalmanFilter, GivenAnOutlierFirstThenItNeverInitialisesTheFilter) {
   KalmanFilter kf(randomWalk());
   const Eigen::Vector4d good(0.0, 0.0, 2.0, 0.0), outlier(0.4, 0.0, 2.0, 0.0);

@@ -11,7 +11,8 @@ const char* StepsCsvWriter::header() {
          "q_xn,q_yn,q_an,q_theta,e_xn,e_yn,e_an,e_theta,e_norm,"
          "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
          "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,"
-         "true_x,true_y,true_z,true_yaw,tag_in_fov,fault\n";
+         "true_x,true_y,true_z,true_yaw,tag_in_fov,"
+         "true_e_xn,true_e_yn,true_e_an,true_e_theta,true_e_norm,fault\n";
 }
 
 StepsCsvWriter::StepsCsvWriter(const std::string& path, bool record_timing)
@@ -39,6 +40,12 @@ void StepsCsvWriter::write(const StepRecord& r, const TruthRow& truth) {
   if (truth.valid) {
     std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z, truth.yaw,
                  truth.tag_in_fov);
+  } else {
+    std::fputs(",,,,,", f_);
+  }
+  if (truth.valid && truth.e_valid) {
+    const auto& t = truth.e;
+    std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,", t[0], t[1], t[2], t[3], t.norm());
   } else {
     std::fputs(",,,,,", f_);
   }

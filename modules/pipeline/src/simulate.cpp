@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -68,6 +69,9 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   Pipeline pipeline(ps);
 
+  // Every output is opened before anything is written, so a bad path leaves no partial run.
+  std::unique_ptr<QpDumpWriter> dump;
+  if (!options.dump_qp.empty()) dump = std::make_unique<QpDumpWriter>(options.dump_qp);
   std::filesystem::path dir;
   std::unique_ptr<StepsCsvWriter> steps;
   if (!options.out_dir.empty()) {
@@ -78,8 +82,6 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     writeText(dir / "config.yaml", config::toYaml(cfg));
     steps = std::make_unique<StepsCsvWriter>((dir / "steps.csv").string(), options.record_timing);
   }
-  std::unique_ptr<QpDumpWriter> dump;
-  if (!options.dump_qp.empty()) dump = std::make_unique<QpDumpWriter>(options.dump_qp);
 
   const double ts = cfg.control.ts;
   const int frames = static_cast<int>(std::lround(cfg.sim.duration / ts));
@@ -92,6 +94,23 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   bool target_lost = false;
   double next_progress = 1.0;
   control::QpRecord qp;
+  bool servoing_phase = false;  // from the first frame the controller ran, to the end
+  std::optional<double> final_error;
+
+  // The metrics use the true feature error (noise-free features of the true pose, through
+  // the same feature code and virtual camera), not the error the controller saw: with the
+  // filter on, that one is partly the filter's own prediction, and without it the lost
+  // frames would simply be missing. Both settings are scored on the same frames.
+  const features::FeatureModel& model = pipeline.featureModel();
+  const auto trueError = [&](const sim::SimFrame& f) -> std::optional<Eigen::Vector4d> {
+    if (!f.truth.corners_valid) return std::nullopt;
+    features::Corners c = f.truth.corners;
+    if (cfg.features.virtual_camera)
+      c = features::levelCorners(c, f.truth.roll, f.truth.pitch, ps.mount);
+    const std::optional<features::Measurement> m = model.measure(c);
+    if (!m) return std::nullopt;
+    return model.error(m->q);
+  };
 
   for (int k = 0; k < frames; ++k) {
     const sim::SimFrame f = simulator.capture();
@@ -107,23 +126,41 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     target_lost = target_lost || r.lost;
     coast_run = r.predicted ? coast_run + 1 : 0;
     max_coast_run = std::max(max_coast_run, coast_run);
-    constexpr double kTol = 1e-9;
+    constexpr double kTol = 1e-9;      // bounds, on exact values
+    constexpr double kQpTol = 1e-6;    // a QP solution's own bound excess, before clamping
+    servoing_phase = servoing_phase || r.servoing;
+    const std::optional<Eigen::Vector4d> e_true = trueError(f);
     if (r.servoing) {
-      if (((r.u_raw - bounds.u_max).array() > kTol).any() ||
-          ((bounds.u_min - r.u_raw).array() > kTol).any())
-        ++input_violations;
-      if (((r.e - bounds.e_max).array() > kTol).any() ||
-          ((bounds.e_min - r.e).array() > kTol).any())
+      // Controllers with bounds: how far the QP's solution left them (the clamp after it
+      // would hide that). Others: their raw output against the same physical bounds.
+      const bool out_of_bounds =
+          r.control.has_qp ? r.control.bound_excess > kQpTol
+                           : (((r.u_raw - bounds.u_max).array() > kTol).any() ||
+                              ((bounds.u_min - r.u_raw).array() > kTol).any());
+      input_violations += out_of_bounds;
+    }
+    if (servoing_phase && e_true) {
+      if (((*e_true - bounds.e_max).array() > kTol).any() ||
+          ((bounds.e_min - *e_true).array() > kTol).any())
         ++state_violations;
+      final_error = e_true->norm();
     }
     if (r.control.has_qp) {
       solve_us.push_back(r.control.qp_solve_us);
       if (dump && pipeline.controller().lastQp(&qp)) dump->write(k, qp);
     }
-    samples.push_back({r.t, r.e, r.u, r.servoing});
+    samples.push_back({r.t, e_true.value_or(Eigen::Vector4d::Zero()), r.u,
+                       servoing_phase && e_true.has_value()});
     if (steps) {
-      TruthRow truth{true,          f.truth.p.x(), f.truth.p.y(),
-                     f.truth.p.z(), f.truth.yaw,   f.truth.tag_in_fov};
+      TruthRow truth;
+      truth.valid = true;
+      truth.x = f.truth.p.x();
+      truth.y = f.truth.p.y();
+      truth.z = f.truth.p.z();
+      truth.yaw = f.truth.yaw;
+      truth.tag_in_fov = f.truth.tag_in_fov;
+      truth.e_valid = e_true.has_value();
+      if (e_true) truth.e = *e_true;
       steps->write(r, truth);
     }
     if (options.progress && f.t + ts >= next_progress) {
@@ -148,7 +185,8 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   s["rmse_error"] = m.rmse_error;
   s["rmse_joint"] = m.rmse_joint;
   s["max_speed"] = m.max_speed;
-  s["final_error_norm"] = samples.empty() ? 0.0 : samples.back().e.norm();
+  s["error_source"] = "truth";  // metrics on the true feature error (see above)
+  s["final_error_norm"] = final_error ? nlohmann::json(*final_error) : nlohmann::json(nullptr);
   s["oscillation_hz"] = {m.oscillation_hz[0], m.oscillation_hz[1], m.oscillation_hz[2],
                          m.oscillation_hz[3]};
   s["input_violations"] = input_violations;

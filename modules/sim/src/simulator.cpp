@@ -109,6 +109,8 @@ SimFrame Simulator::capture() {
     occluded |= t_ >= loss.occlusions[i] && t_ < loss.occlusions[i + 1];
 
   if (projectCorners(s, &normalized)) {
+    f.truth.corners_valid = true;
+    f.truth.corners = normalized;
     const features::Corners clean = features::toPixels(normalized, intrinsics_);
     f.truth.tag_in_fov = features::insideImage(clean, intrinsics_);
     for (int i = 0; i < 4; ++i) f.pixels[i] = clean[i] + n.col(i);

@@ -14,7 +14,7 @@ namespace tcmpc::common {
 
 /// The rule a field's value must satisfy. Vectors satisfy it element-wise.
 struct Rule {
-  enum class Kind { kAny, kGreater, kGreaterEq, kRange, kOneOf };
+  enum class Kind { kAny, kGreater, kGreaterEq, kLess, kRange, kOneOf };
   Kind kind{Kind::kAny};
   double lo{0.0};
   double hi{0.0};
@@ -23,6 +23,7 @@ struct Rule {
   static Rule any() { return {}; }
   static Rule gt(double v) { return {Kind::kGreater, v, 0.0, {}}; }
   static Rule ge(double v) { return {Kind::kGreaterEq, v, 0.0, {}}; }
+  static Rule lt(double v) { return {Kind::kLess, v, 0.0, {}}; }
   static Rule range(double lo, double hi) { return {Kind::kRange, lo, hi, {}}; }
   static Rule oneOf(std::initializer_list<const char*> c) {
     Rule r{Kind::kOneOf, 0.0, 0.0, {}};
@@ -41,6 +42,9 @@ struct Rule {
         break;
       case Kind::kGreaterEq:
         os << "must be >= " << lo;
+        break;
+      case Kind::kLess:
+        os << "must be < " << lo;
         break;
       case Kind::kRange:
         os << "must be in [" << lo << ", " << hi << "]";
@@ -62,6 +66,8 @@ struct Rule {
         return v > lo;
       case Kind::kGreaterEq:
         return v >= lo;
+      case Kind::kLess:
+        return v < lo;
       case Kind::kRange:
         return v >= lo && v <= hi;
       case Kind::kOneOf:

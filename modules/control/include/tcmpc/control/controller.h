@@ -26,6 +26,8 @@ struct ControlOutput {
   double qp_solve_us{0.0};  // wall time of the QP solve, microseconds
   bool softened{false};     // the hard problem was infeasible; the softened one was used
   double objective{0.0};    // optimal cost of the problem that was solved
+  double bound_excess{0.0};  // how far the solver's u(k) was outside [u_min, u_max] before
+                             // the final clamp (solver tolerance), m/s or rad/s
 };
 
 /// Classical IBVS, u = -lambda L_u^{-1} e, with the optional adaptive gain of ViSP's
@@ -74,16 +76,14 @@ struct MpcSettings {
     v({"r", "s^2/m^2, s^2/rad^2", Rule::gt(0)}, r);
     v({"r_delta", "s^2/m^2, s^2/rad^2", Rule::ge(0)}, r_delta);
     v({"u_max", "m/s, m/s, m/s, rad/s", Rule::gt(0)}, u_max);
-    v({"u_min", "m/s, m/s, m/s, rad/s", Rule::any()}, u_min);
+    v({"u_min", "m/s, m/s, m/s, rad/s", Rule::lt(0)}, u_min);
     v({"e_max", "m, m, m, rad", Rule::gt(0)}, e_max);
-    v({"e_min", "m, m, m, rad", Rule::any()}, e_min);
+    v({"e_min", "m, m, m, rad", Rule::lt(0)}, e_min);
     v({"eps_term", "m, m, m, rad", Rule::gt(0)}, eps_term);
     v({"terminal_cost", "", Rule::oneOf({"dare", "q", "none"})}, terminal_cost);
     v({"soft_l1", "", Rule::gt(0)}, soft_l1);
     v({"soft_l2", "", Rule::gt(0)}, soft_l2);
     v({"max_iterations", "", Rule::range(1, 100000)}, max_iterations);
-    v.require((u_min.array() < 0.0).all(), "u_min", "must be < 0 element-wise");
-    v.require((e_min.array() < 0.0).all(), "e_min", "must be < 0 element-wise");
   }
 };
 

@@ -49,8 +49,8 @@ using Corners = std::array<Eigen::Vector2d, 4>;
 /// Pinhole intrinsics without distortion (ViSP vpCameraParameters "perspective projection
 /// without distortion"): u = u0 + px x, v = v0 + py y.
 struct CameraIntrinsics {
-  double px{615.0};  // px, > 0
-  double py{615.0};  // px, > 0
+  double px{615.0};  // px, [10, 1e5]
+  double py{615.0};  // px, [10, 1e5]
   double u0{320.0};  // px
   double v0{240.0};  // px
   int width{640};    // px, > 0
@@ -59,8 +59,8 @@ struct CameraIntrinsics {
   template <class V>
   void visit(V& v) {
     using common::Rule;
-    v({"px", "px", Rule::gt(0)}, px);
-    v({"py", "px", Rule::gt(0)}, py);
+    v({"px", "px", Rule::range(10, 100000)}, px);  // a focal length of 10 px is no camera
+    v({"py", "px", Rule::range(10, 100000)}, py);
     v({"u0", "px", Rule::any()}, u0);
     v({"v0", "px", Rule::any()}, v0);
     v({"width", "px", Rule::range(1, 100000)}, width);

@@ -15,6 +15,9 @@ struct TruthRow {
   double x{0.0}, y{0.0}, z{0.0};  // body position, world NED, m
   double yaw{0.0};                // rad
   bool tag_in_fov{false};
+  bool e_valid{false};  // the true feature error is defined (tag in front of the camera)
+  Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // true q - q* (noise-free features of the
+                                               // true pose), (m, m, m, rad)
 };
 
 class StepsCsvWriter {

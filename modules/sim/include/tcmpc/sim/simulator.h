@@ -51,7 +51,7 @@ struct SimSettings {
   std::string scenario{"gate"};          // gate: tag on a vertical gate, forward camera;
                                          // landing: tag on the ground, downward camera
   std::string camera_mode{"geometric"};  // geometric | render
-  double dt{0.005};                      // physics step, s, (0, 0.05]
+  double dt{0.005};                      // physics step, s, [1e-5, 0.05]
   double duration{20.0};                 // simulated time, s, > 0
   int seed{1};                           // generator seed, >= 0
   double tag_height{1.5};                // gate: tag centre height above ground, m
@@ -69,7 +69,7 @@ struct SimSettings {
     using common::Rule;
     v({"scenario", "", Rule::oneOf({"gate", "landing"})}, scenario);
     v({"camera_mode", "", Rule::oneOf({"geometric", "render"})}, camera_mode);
-    v({"dt", "s", Rule::gt(0)}, dt);
+    v({"dt", "s", Rule::range(1e-5, 0.05)}, dt);
     v({"duration", "s", Rule::range(1e-3, 86400)}, duration);
     v({"seed", "", Rule::ge(0)}, seed);
     v({"tag_height", "m", Rule::ge(0)}, tag_height);
@@ -78,7 +78,6 @@ struct SimSettings {
     v({"pixel_noise", "px", Rule::ge(0)}, pixel_noise);
     v.section("quad", quad);
     v.section("loss", loss);
-    v.require(dt <= 0.05, "dt", "must be <= 0.05 s (physics step)");
   }
 };
 
@@ -90,6 +89,8 @@ struct Truth {
   double pitch{0.0};
   Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // m/s
   bool tag_in_fov{false};
+  bool corners_valid{false};     // the tag is in front of the camera (corners defined)
+  features::Corners corners{};   // noise-free corners, normalised, real (tilted) camera
 };
 
 /// One camera frame as the pipeline sees it.
