@@ -71,8 +71,11 @@ void printSummary(const nlohmann::json& s, const std::string& out) {
               << num("qp_solve_us_p99", "%.1f") << " us\n";
   }
   if (s["detected_frames"].get<int>() == 0) {
-    std::cout << "  warning: the tag was never detected (it stayed out of view): check "
-                 "sim.start_offset and sim.start_yaw_deg\n";
+    std::cout << "  warning: the tag was never detected (out of view or too small in the "
+                 "image): check sim.start_offset, sim.start_yaw_deg, target.tag_size\n";
+  } else if (s["servoing_frames"].get<int>() == 0) {
+    std::cout << "  warning: the tag was detected but servoing never started (no two "
+                 "consecutive detections agreed, or every frame was a fault): see steps.csv\n";
   }
   if (!out.empty()) std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json}\n";
 }
@@ -85,6 +88,10 @@ std::string exact(double v) {
 }
 
 int runSimulate(const SimulateArgs& a) {
+  if (a.out.empty()) {
+    std::cerr << "error: --out: must name a folder\n";
+    return kExitUsage;
+  }
   std::vector<std::string> sets = a.sets;
   // Flags are shorthands for config keys; they win over the file and over --set.
   if (!a.controller.empty()) sets.push_back("control.controller=" + a.controller);

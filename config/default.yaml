@@ -68,6 +68,7 @@ sim:
   start_offset: [2.5, 0.5, 0.3]  # m
   start_yaw_deg: -20  # deg
   pixel_noise: 0.3  # px
+  min_tag_px: 10  # px
   quad:
     vel_gain_xy: 1.8  # 1/s
     vel_gain_z: 2.5  # 1/s

@@ -83,12 +83,31 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
   if (!errors.empty()) throw ConfigError(errors);
 
   errors = common::validate(cfg);
+  if (cfg.kf.max_coast_s > 0.0 && cfg.kf.max_coast_s < cfg.control.ts) {
+    errors.push_back("kf.max_coast_s = " + std::to_string(cfg.kf.max_coast_s) +
+                     ": must be 0 or at least one control period (control.ts = " +
+                     std::to_string(cfg.control.ts) + " s)");
+  }
   if (!errors.empty()) throw ConfigError(errors);
 
   if (!cfg.camera.calibration_file.empty()) {
     cfg.camera.intrinsics =
         loadCameraXml(cfg.camera.calibration_file, cfg.camera.calibration_name,
                       cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
+  }
+  // The goal must be a view the camera can have: the desired tag inside the image.
+  const features::Desired desired = features::desiredFor(
+      cfg.target, cfg.camera.mount == "downward" ? features::MountKind::kDownward
+                                                 : features::MountKind::kForward);
+  const features::Corners px = features::toPixels(desired.corners, cfg.camera.intrinsics);
+  if (!features::insideImage(px, cfg.camera.intrinsics)) {
+    std::ostringstream os;
+    os << "target.desired_distance = " << cfg.target.desired_distance
+       << ": the desired view of the " << cfg.target.tag_size << " m tag (offset "
+       << cfg.target.desired_offset.x() << ", " << cfg.target.desired_offset.y()
+       << " m) does not fit in the " << cfg.camera.intrinsics.width << "x"
+       << cfg.camera.intrinsics.height << " image";
+    throw ConfigError({os.str()});
   }
   return cfg;
 }

@@ -34,7 +34,7 @@ TEST(Config, MissingFileIsNamed) {
 TEST(Config, UnknownKeyFromSetIsNamed) {
   const auto e = errorsOf("", {"no.such.key=1"});
   ASSERT_EQ(e.size(), 1u);
-  EXPECT_EQ(e[0], "unknown key 'no'");
+  EXPECT_EQ(e[0], "unknown key 'no.such.key'");
   const auto f = errorsOf("", {"sim.no_such=1"});
   ASSERT_EQ(f.size(), 1u);
   EXPECT_EQ(f[0], "unknown key 'sim.no_such'");
@@ -123,10 +123,15 @@ TEST(Config, CameraXmlIsReadAndMissingCameraIsAnError) {
 namespace tcmpc::config {
 namespace {
 
-TEST(Config, ShippedDefaultYamlEqualsTheBuiltInDefaults) {
+TEST(Config, ShippedDefaultYamlIsExactlyTheBuiltInDefaults) {
+  // Every key, every value: the file minus its comment header is what the program writes.
   AppConfig builtin = loadConfig("", {});
-  AppConfig shipped = loadConfig(std::string(TCMPC_SOURCE_DIR) + "/config/default.yaml", {});
-  EXPECT_EQ(toYaml(shipped), toYaml(builtin));
+  std::ifstream in(std::string(TCMPC_SOURCE_DIR) + "/config/default.yaml");
+  ASSERT_TRUE(in) << "config/default.yaml missing";
+  std::string body, line;
+  while (std::getline(in, line))
+    if (line.rfind("#", 0) != 0) body += line + "\n";
+  EXPECT_EQ(body, toYaml(builtin)) << "regenerate with scripts/write-default-config.sh";
 }
 
 TEST(Config, ShippedScenarioFilesLoad) {

@@ -15,7 +15,10 @@ LimitedCommand limitCommand(const Eigen::Vector4d& u, const LimiterSettings& s) 
   out.u = u;
   const double speed = u.head<3>().norm();
   if (speed > s.max_speed) {
-    out.u.head<3>() *= s.max_speed / speed;
+    // Scale down, then step the factor below any rounding so |v| <= max_speed exactly.
+    double k = s.max_speed / speed;
+    while ((k * u.head<3>()).norm() > s.max_speed) k = std::nextafter(k, 0.0);
+    out.u.head<3>() = k * u.head<3>();
     out.scaled = true;
   }
   if (std::abs(u[3]) > s.max_yaw_rate) {

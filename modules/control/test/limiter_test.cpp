@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <random>
 
 namespace tcmpc::control {
 namespace {
@@ -16,6 +17,18 @@ TEST(Limiter, SpeedIsScaledKeepingDirection) {
   EXPECT_DOUBLE_EQ(c.u[3], 0.2);
   EXPECT_TRUE(c.scaled);
   EXPECT_FALSE(c.fault);
+}
+
+TEST(Limiter, ScaledSpeedNeverExceedsTheLimitEvenByRounding) {
+  LimiterSettings s;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> d(-5.0, 5.0);
+  for (int i = 0; i < 20000; ++i) {
+    const Eigen::Vector4d u(d(rng), d(rng), d(rng), 0.0);
+    const LimitedCommand c = limitCommand(u, s);
+    ASSERT_LE(c.u.head<3>().norm(), s.max_speed) << u.transpose();
+    if (u.head<3>().norm() > s.max_speed) ASSERT_NEAR(c.u.head<3>().norm(), 1.0, 1e-12);
+  }
 }
 
 TEST(Limiter, YawRateIsClipped) {

@@ -57,7 +57,7 @@ StepRecord Pipeline::step(const Observation& obs) {
       return r;
     }
     r.detected = true;
-    return command(r, m->q, model_.inputInteraction(*m));
+    return commandOrHover(r, *m);
   }
 
   // Kalman filter: predict with the command sent at the last frame, then fuse this
@@ -87,7 +87,26 @@ StepRecord Pipeline::step(const Observation& obs) {
   features::Measurement est;
   est.q = k.estimate;
   est.shape = shape_;
-  return command(r, est.q, model_.inputInteraction(est));
+  return commandOrHover(r, est);
+}
+
+StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement& m) {
+  // An interaction matrix cannot be formed for a_n <= 0 (a prediction can drift there):
+  // that is a fault of this frame, answered with hover, never an exception out of the loop.
+  Eigen::Matrix4d L;
+  try {
+    L = model_.inputInteraction(m);
+  } catch (const std::invalid_argument& e) {
+    r.fault = std::string("no interaction matrix: ") + e.what();
+    hover(r);
+    return r;
+  }
+  if (!L.allFinite()) {
+    r.fault = "non-finite interaction matrix";
+    hover(r);
+    return r;
+  }
+  return command(r, m.q, L);
 }
 
 }  // namespace tcmpc::pipeline

@@ -90,7 +90,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   samples.reserve(frames);
   std::vector<double> solve_us;
   int detected = 0, input_violations = 0, state_violations = 0, softened = 0, faults = 0;
-  int coasted = 0, rejected = 0, coast_run = 0, max_coast_run = 0;
+  int coasted = 0, rejected = 0, coast_run = 0, max_coast_run = 0, servoing_frames = 0;
   bool target_lost = false;
   double next_progress = 1.0;
   control::QpRecord qp;
@@ -129,6 +129,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     constexpr double kTol = 1e-9;      // bounds, on exact values
     constexpr double kQpTol = 1e-6;    // a QP solution's own bound excess, before clamping
     servoing_phase = servoing_phase || r.servoing;
+    servoing_frames += r.servoing;
     const std::optional<Eigen::Vector4d> e_true = trueError(f);
     if (r.servoing) {
       // Controllers with bounds: how far the QP's solution left them (the clamp after it
@@ -180,6 +181,7 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
   s["duration_s"] = frames * ts;
   s["frames"] = frames;
   s["detected_frames"] = detected;
+  s["servoing_frames"] = servoing_frames;
   s["convergence_time_s"] =
       m.convergence_time_s ? nlohmann::json(*m.convergence_time_s) : nlohmann::json(nullptr);
   s["rmse_error"] = m.rmse_error;

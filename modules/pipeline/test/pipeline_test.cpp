@@ -137,6 +137,35 @@ TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
   EXPECT_GT(r.nis, s.kf.nis_gate);
 }
 
+TEST(Pipeline, APredictionWithoutAValidInteractionIsAFaultAndHovers) {
+  // GIVEN the filter coasting under a gain so high (lambda ts = 3.3) that the predicted
+  // error oscillates with growing amplitude, so the predicted a_n soon crosses zero,
+  PipelineSettings s = ibvsSettings();
+  s.kf.enabled = true;
+  s.kf.max_coast_s = 10.0;
+  s.control.ibvs.lambda = 100.0;
+  s.limiter.max_speed = 1000.0;
+  s.limiter.max_yaw_rate = 1000.0;
+  Pipeline p(s);
+  Observation o = seen(s, {0.0, 0.0, 2.0});
+  for (int k = 0; k < 3; ++k) p.step(o);
+  // WHEN the tag disappears and the prediction keeps moving, THEN every frame is either a
+  // finite command or a hover with a fault, never an exception.
+  Observation gone;
+  bool faulted = false;
+  for (int k = 0; k < 300; ++k) {
+    StepRecord r;
+    ASSERT_NO_THROW(r = p.step(gone));
+    ASSERT_TRUE(r.u.allFinite());
+    if (!r.fault.empty()) {
+      faulted = true;
+      EXPECT_TRUE(r.hover);
+      EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
+    }
+  }
+  EXPECT_TRUE(faulted);  // the predicted a_n did cross zero: the guarded path ran
+}
+
 TEST(Pipeline, FramesAreNumberedInOrder) {
   Pipeline p(ibvsSettings());
   Observation o;

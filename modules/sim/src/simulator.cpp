@@ -1,6 +1,7 @@
 #include "tcmpc/sim/simulator.h"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "tcmpc/common/geometry.h"
@@ -120,7 +121,11 @@ SimFrame Simulator::capture() {
       f.pixels[corner] += loss.outlier_px * Eigen::Vector2d(std::cos(a), std::sin(a));
       f.outlier = true;
     }
-    f.detected = features::insideImage(f.pixels, intrinsics_) && !burst_ && !occluded;
+    double shortest_edge = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 4; ++i)
+      shortest_edge = std::min(shortest_edge, (clean[(i + 1) % 4] - clean[i]).norm());
+    f.detected = features::insideImage(f.pixels, intrinsics_) &&
+                 shortest_edge >= sim_.min_tag_px && !burst_ && !occluded;
   }
   return f;
 }

@@ -56,6 +56,15 @@ TEST(Simulator, SameSeedSameFramesDifferentSeedDifferentNoise) {
   }
 }
 
+TEST(Simulator, ATagTooSmallInTheImageIsNotDetected) {
+  Scene sc;
+  sc.target.tag_size = 0.02;  // 0.02 m at 2.5 m: about 5 px
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
+  const SimFrame f = s.capture();
+  EXPECT_TRUE(f.truth.tag_in_fov);
+  EXPECT_FALSE(f.detected);
+}
+
 TEST(Simulator, TagBehindTheCameraIsNotDetected) {
   Scene sc;
   sc.sim.start_yaw_deg = 180.0;

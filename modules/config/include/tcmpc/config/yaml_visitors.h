@@ -51,14 +51,31 @@ class YamlReader {
     if (!node_.IsMap()) return;
     for (const auto& kv : node_) {
       const std::string k = kv.first.as<std::string>();
-      if (!seen_.count(k)) errors_->push_back("unknown key '" + join(k.c_str()) + "'");
+      if (!seen_.count(k)) {
+        // Name the full dotted key down to the first leaf: "no.such.key", not "no".
+        std::string path = join(k.c_str());
+        YAML::Node n = kv.second;
+        while (n.IsMap() && n.size() > 0) {
+          const auto first = n.begin();
+          path += "." + first->first.as<std::string>();
+          n = first->second;
+        }
+        errors_->push_back("unknown key '" + path + "'");
+      }
     }
   }
 
  private:
   std::string join(const char* k) const { return prefix_.empty() ? k : prefix_ + "." + k; }
   void typeError(const std::string& key, const YAML::Node& n, const char* want) {
-    std::string got = n.IsScalar() ? "'" + n.Scalar() + "'" : "a non-scalar value";
+    std::string got;
+    if (n.IsScalar()) {
+      got = "'" + n.Scalar() + "'";
+    } else {
+      YAML::Emitter e;
+      e << YAML::Flow << n;
+      got = e.c_str();
+    }
     errors_->push_back(key + " = " + got + ": must be " + want);
   }
   void read(const std::string& key, const YAML::Node& n, double& v) {

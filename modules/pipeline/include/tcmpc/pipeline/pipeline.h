@@ -80,6 +80,7 @@ class Pipeline {
   bool have_shape_{false};
 
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
+  StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m);
   void hover(StepRecord& r);
 };
 

@@ -61,6 +61,7 @@ struct SimSettings {
   Eigen::Vector3d start_offset{2.5, 0.5, 0.3};
   double start_yaw_deg{-20.0};  // yaw relative to facing the tag, deg (negative: left)
   double pixel_noise{0.3};      // corner pixel noise standard deviation, px, >= 0
+  double min_tag_px{10.0};      // shortest tag edge a detector can find, px, >= 0
   QuadSettings quad{};
   LossSettings loss{};
 
@@ -76,6 +77,7 @@ struct SimSettings {
     v({"start_offset", "m", Rule::any()}, start_offset);
     v({"start_yaw_deg", "deg", Rule::range(-180, 180)}, start_yaw_deg);
     v({"pixel_noise", "px", Rule::ge(0)}, pixel_noise);
+    v({"min_tag_px", "px", Rule::ge(0)}, min_tag_px);
     v.section("quad", quad);
     v.section("loss", loss);
   }
@@ -97,7 +99,8 @@ struct Truth {
 struct SimFrame {
   double t{0.0};               // capture time, s
   bool detected{false};        // all four corners in front of the camera and in the image,
-                               // and the frame not lost (dropout, occlusion)
+                               // every edge >= min_tag_px, and the frame not lost
+                               // (dropout, occlusion)
   bool outlier{false};         // one corner was displaced (simulated false corner)
   features::Corners pixels{};  // corners, px (with noise)
   double roll{0.0};            // attitude at capture (IMU), rad
