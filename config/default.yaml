@@ -57,7 +57,7 @@ kf:
   max_coast_s: 0.5  # s
 metrics:
   convergence_threshold: 0.1
-  oscillation_deadband: 0  # m/s, rad/s
+  oscillation_deadband: 0.01  # m/s, rad/s
 sim:
   scenario: gate
   camera_mode: geometric

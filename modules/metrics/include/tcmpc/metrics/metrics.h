@@ -18,9 +18,11 @@ struct MetricsSettings {
   double convergence_threshold{0.1};
   /// A command component counts as positive above +deadband and negative below -deadband;
   /// values inside the band have no sign and neither start nor end a sign change.
-  /// 0 (default): every non-zero value has a sign. m/s for vx, vy, vz and rad/s for wz
-  /// (one band for all four components), >= 0.
-  double oscillation_deadband{0.0};
+  /// 0: every non-zero value has a sign. Default 0.01: commands below 1 cm/s (0.01 rad/s)
+  /// are hover-level jitter from pixel noise after convergence, not the oscillation of
+  /// the paper's velocity plots, and would otherwise dominate the count. m/s for vx, vy,
+  /// vz and rad/s for wz (one band for all four components), >= 0.
+  double oscillation_deadband{0.01};
 
   template <class V>
   void visit(V& v) {
