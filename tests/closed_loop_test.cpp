@@ -60,9 +60,15 @@ TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
       // Stall: far from the target (hard terminal set out of reach), yet not moving.
       if (r.control.softened && r.u.norm() < 1e-3) ++stalled;
       ASSERT_TRUE(r.u_raw.allFinite());
+      if (!r.servoing) return;
+      // The solver's own answer respects the bounds (the clamp after it only removes
+      // round-off), and every QP is solved: hard, or softened when out of reach.
+      ASSERT_TRUE(r.control.has_qp);
+      ASSERT_EQ(r.control.qp_status, "Solved");
+      ASSERT_LE(r.control.bound_excess, 1e-6);
       for (int i = 0; i < 4; ++i) {
-        ASSERT_LE(r.u_raw[i], mpc.u_max[i] + 1e-12);
-        ASSERT_GE(r.u_raw[i], mpc.u_min[i] - 1e-12);
+        ASSERT_LE(r.u_raw[i], mpc.u_max[i]);
+        ASSERT_GE(r.u_raw[i], mpc.u_min[i]);
       }
     };
     const nlohmann::json s = fly(cfg, opt);
