@@ -14,11 +14,10 @@ tcmpc_add_test(control_visp_test
 tcmpc_add_test(mpc_noalloc_test
   SOURCES test/mpc_noalloc_test.cpp src/mpc.cpp src/terminal.cpp
           ${PROJECT_SOURCE_DIR}/modules/qp/src/qp.cpp
-  DEPS Eigen3::Eigen tcmpc::common)
+  DEPS Eigen3::Eigen tcmpc::common tcmpc::testing)
 if(TARGET mpc_noalloc_test)
   target_include_directories(mpc_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
-                             ${PROJECT_SOURCE_DIR}/modules/qp/include
-                             ${PROJECT_SOURCE_DIR}/modules/common/testing)
+                             ${PROJECT_SOURCE_DIR}/modules/qp/include)
   target_compile_definitions(mpc_noalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
   target_compile_options(mpc_noalloc_test PRIVATE -UNDEBUG)
 endif()

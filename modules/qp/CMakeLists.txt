@@ -1,15 +1,14 @@
 tcmpc_add_module(qp SOURCES src/qp.cpp DEPS Eigen3::Eigen tcmpc::common)
 
-tcmpc_add_test(qp_test SOURCES test/qp_test.cpp DEPS tcmpc::qp visp::core)
+tcmpc_add_test(qp_test SOURCES test/qp_test.cpp DEPS tcmpc::qp tcmpc::testing visp::core)
 
 # The no-allocation proof needs every translation unit that runs Eigen code inside
 # solve() compiled with EIGEN_RUNTIME_NO_MALLOC (the check lives in Eigen's inline
 # allocator), so this test builds the solver source itself instead of linking tcmpc::qp.
 tcmpc_add_test(qp_noalloc_test SOURCES test/qp_noalloc_test.cpp src/qp.cpp
-  DEPS Eigen3::Eigen tcmpc::common)
+  DEPS Eigen3::Eigen tcmpc::common tcmpc::testing)
 if(TARGET qp_noalloc_test)
-  target_include_directories(qp_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
-                             ${PROJECT_SOURCE_DIR}/modules/common/testing)
+  target_include_directories(qp_noalloc_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_definitions(qp_noalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
   # Eigen reports a forbidden allocation through eigen_assert, which NDEBUG (Release)
   # compiles out: keep assertions on in this target. GuardIsActive checks that it fires.

@@ -254,8 +254,8 @@ ControlOutput MpcController::update(const ControlInput& in) {
   // Input bounds hold to solver tolerance; clamp so the command is inside them exactly.
   // (mpc, the unconstrained baseline, is left as it is: the limiter bounds it.)
   if (variant_ != MpcVariant::kUnconstrained) {
-    out.bound_excess = std::max({(plan_.head<4>() - s_.u_max).maxCoeff(),
-                                 (s_.u_min - plan_.head<4>()).maxCoeff(), 0.0});
+    out.bound_excess = std::max(
+        {(plan_.head<4>() - s_.u_max).maxCoeff(), (s_.u_min - plan_.head<4>()).maxCoeff(), 0.0});
     for (int i = 0; i < n_; ++i) plan_[i] = std::clamp(plan_[i], s_.u_min[i % 4], s_.u_max[i % 4]);
   }
   out.u = plan_.head<4>();

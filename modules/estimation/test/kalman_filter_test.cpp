@@ -292,8 +292,7 @@ TEST(KalmanFilter, GivenTwoDifferentOutliersInARowThenNeitherMovesTheFilter) {
   const double ts = 1.0 / 30.0;
   initialise(kf, q);
   for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
-  EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.3, 0, 0, 0)).status,
-            KfStatus::kRejected);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.3, 0, 0, 0)).status, KfStatus::kRejected);
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0, -0.3, 0, 0)).status,
             KfStatus::kRejected);
   EXPECT_LT((kf.estimate() - q).norm(), 1e-3);

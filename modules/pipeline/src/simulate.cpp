@@ -126,18 +126,18 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
     target_lost = target_lost || r.lost;
     coast_run = r.predicted ? coast_run + 1 : 0;
     max_coast_run = std::max(max_coast_run, coast_run);
-    constexpr double kTol = 1e-9;      // bounds, on exact values
-    constexpr double kQpTol = 1e-6;    // a QP solution's own bound excess, before clamping
+    constexpr double kTol = 1e-9;    // bounds, on exact values
+    constexpr double kQpTol = 1e-6;  // a QP solution's own bound excess, before clamping
     servoing_phase = servoing_phase || r.servoing;
     servoing_frames += r.servoing;
     const std::optional<Eigen::Vector4d> e_true = trueError(f);
     if (r.servoing) {
       // Controllers with bounds: how far the QP's solution left them (the clamp after it
       // would hide that). Others: their raw output against the same physical bounds.
-      const bool out_of_bounds =
-          r.control.has_qp ? r.control.bound_excess > kQpTol
-                           : (((r.u_raw - bounds.u_max).array() > kTol).any() ||
-                              ((bounds.u_min - r.u_raw).array() > kTol).any());
+      const bool out_of_bounds = r.control.has_qp
+                                     ? r.control.bound_excess > kQpTol
+                                     : (((r.u_raw - bounds.u_max).array() > kTol).any() ||
+                                        ((bounds.u_min - r.u_raw).array() > kTol).any());
       input_violations += out_of_bounds;
     }
     if (servoing_phase && e_true) {
@@ -150,8 +150,8 @@ nlohmann::json runSimulation(config::AppConfig& cfg, const RunOptions& options) 
       solve_us.push_back(r.control.qp_solve_us);
       if (dump && pipeline.controller().lastQp(&qp)) dump->write(k, qp);
     }
-    samples.push_back({r.t, e_true.value_or(Eigen::Vector4d::Zero()), r.u,
-                       servoing_phase && e_true.has_value()});
+    samples.push_back(
+        {r.t, e_true.value_or(Eigen::Vector4d::Zero()), r.u, servoing_phase && e_true.has_value()});
     if (steps) {
       TruthRow truth;
       truth.valid = true;

@@ -18,6 +18,7 @@
 
 #include "tcmpc/qp/qp.h"
 #include "tcmpc/testing/count_new.h"
+#include "tcmpc/testing/random.h"
 
 namespace tcmpc::qp {
 namespace {
@@ -25,14 +26,7 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-MatrixXd gaussian(std::mt19937& rng, int rows, int cols) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  MatrixXd m(rows, cols);
-  for (int j = 0; j < cols; ++j) {
-    for (int i = 0; i < rows; ++i) m(i, j) = nd(rng);
-  }
-  return m;
-}
+using tcmpc::testing::gaussian;
 
 // Runs solve() with every heap path guarded; returns the status.
 template <class F>

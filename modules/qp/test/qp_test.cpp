@@ -16,6 +16,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "tcmpc/testing/random.h"
+
 namespace tcmpc::qp {
 namespace {
 
@@ -23,14 +25,7 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using Eigen::VectorXi;
 
-MatrixXd gaussian(std::mt19937& rng, int rows, int cols) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  MatrixXd m(rows, cols);
-  for (int j = 0; j < cols; ++j) {
-    for (int i = 0; i < rows; ++i) m(i, j) = nd(rng);
-  }
-  return m;
-}
+using tcmpc::testing::gaussian;
 
 VectorXd gaussianVec(std::mt19937& rng, int n) { return gaussian(rng, n, 1); }
 

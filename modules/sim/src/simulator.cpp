@@ -124,8 +124,8 @@ SimFrame Simulator::capture() {
     double shortest_edge = std::numeric_limits<double>::infinity();
     for (int i = 0; i < 4; ++i)
       shortest_edge = std::min(shortest_edge, (clean[(i + 1) % 4] - clean[i]).norm());
-    f.detected = features::insideImage(f.pixels, intrinsics_) &&
-                 shortest_edge >= sim_.min_tag_px && !burst_ && !occluded;
+    f.detected = features::insideImage(f.pixels, intrinsics_) && shortest_edge >= sim_.min_tag_px &&
+                 !burst_ && !occluded;
   }
   return f;
 }

@@ -23,9 +23,9 @@ struct ControlOutput {
   bool has_qp{false};                          // a QP was solved at this step
   std::string qp_status{};                     // qp::toString(status) when has_qp, else empty
   int qp_iterations{0};
-  double qp_solve_us{0.0};  // wall time of the QP solve, microseconds
-  bool softened{false};     // the hard problem was infeasible; the softened one was used
-  double objective{0.0};    // optimal cost of the problem that was solved
+  double qp_solve_us{0.0};   // wall time of the QP solve, microseconds
+  bool softened{false};      // the hard problem was infeasible; the softened one was used
+  double objective{0.0};     // optimal cost of the problem that was solved
   double bound_excess{0.0};  // how far the solver's u(k) was outside [u_min, u_max] before
                              // the final clamp (solver tolerance), m/s or rad/s
 };

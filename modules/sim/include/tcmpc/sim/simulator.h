@@ -91,8 +91,8 @@ struct Truth {
   double pitch{0.0};
   Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // m/s
   bool tag_in_fov{false};
-  bool corners_valid{false};     // the tag is in front of the camera (corners defined)
-  features::Corners corners{};   // noise-free corners, normalised, real (tilted) camera
+  bool corners_valid{false};    // the tag is in front of the camera (corners defined)
+  features::Corners corners{};  // noise-free corners, normalised, real (tilted) camera
 };
 
 /// One camera frame as the pipeline sees it.
