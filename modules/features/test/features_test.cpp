@@ -411,7 +411,7 @@ TEST(Features, MountsPutTheOpticalAxisForwardOrDown) {
 
 TEST(Features, DegenerateOrNonFiniteCornersGiveNoMeasurement) {
   const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
-  Corners c{};
+  Corners c = zeroCorners();
   EXPECT_FALSE(fm.measure(c).has_value());
   c = projectTag(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize);
   c[2].x() = std::nan("");

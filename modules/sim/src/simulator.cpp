@@ -83,7 +83,7 @@ SimFrame Simulator::capture() {
   f.truth.roll = s.roll;
   f.truth.pitch = s.pitch;
   f.truth.v_body = quad_.bodyVelocity();
-  features::Corners normalized{};
+  features::Corners normalized = features::zeroCorners();
   // Draw the noise whether or not the tag is visible, so that the random stream (and so
   // every later frame) does not depend on visibility.
   std::normal_distribution<double> noise(0.0, 1.0);

@@ -46,6 +46,13 @@ namespace tcmpc::features {
 /// "horizontal" edges.
 using Corners = std::array<Eigen::Vector2d, 4>;
 
+/// Four corners at (0, 0). Eigen does not initialise its matrices, so `Corners c{}` holds
+/// garbage: every default member uses this instead.
+inline Corners zeroCorners() {
+  return {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+          Eigen::Vector2d::Zero()};
+}
+
 /// Pinhole intrinsics without distortion (ViSP vpCameraParameters "perspective projection
 /// without distortion"): u = u0 + px x, v = v0 + py y.
 struct CameraIntrinsics {
@@ -121,9 +128,9 @@ struct Measurement {
 /// Desired features q*, from the desired camera-to-tag geometry.
 struct Desired {
   Eigen::Vector4d q_star{Eigen::Vector4d::Zero()};
-  double z_star{1.0};  // desired depth of the tag centre, m
-  double a_star{0.0};  // desired polygon area (normalised), dimensionless
-  Corners corners{};   // desired corners, normalised
+  double z_star{1.0};              // desired depth of the tag centre, m
+  double a_star{0.0};              // desired polygon area (normalised), dimensionless
+  Corners corners{zeroCorners()};  // desired corners, normalised
 };
 
 /// Settings of the feature stage (config section `features`).

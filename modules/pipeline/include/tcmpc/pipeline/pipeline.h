@@ -16,12 +16,12 @@ namespace tcmpc::pipeline {
 
 /// What a source delivers for one camera frame.
 struct Observation {
-  double t{0.0};               // capture time, s (monotonic, from the run start)
-  bool detected{false};        // the target's four corners were found
-  features::Corners pixels{};  // corners in tag order, px
-  bool have_attitude{false};   // roll and pitch are known (simulator, PX4 ATTITUDE)
-  double roll{0.0};            // rad
-  double pitch{0.0};           // rad
+  double t{0.0};         // capture time, s (monotonic, from the run start)
+  bool detected{false};  // the target's four corners were found
+  features::Corners pixels{features::zeroCorners()};  // corners in tag order, px
+  bool have_attitude{false};  // roll and pitch are known (simulator, PX4 ATTITUDE)
+  double roll{0.0};           // rad
+  double pitch{0.0};          // rad
 };
 
 /// Everything decided at one frame (one row of steps.csv).

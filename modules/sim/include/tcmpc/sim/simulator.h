@@ -91,19 +91,20 @@ struct Truth {
   double pitch{0.0};
   Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // m/s
   bool tag_in_fov{false};
-  bool corners_valid{false};    // the tag is in front of the camera (corners defined)
-  features::Corners corners{};  // noise-free corners, normalised, real (tilted) camera
+  bool corners_valid{false};  // the tag is in front of the camera (corners defined)
+  features::Corners corners{
+      features::zeroCorners()};  // noise-free corners, normalised, real (tilted) camera
 };
 
 /// One camera frame as the pipeline sees it.
 struct SimFrame {
-  double t{0.0};               // capture time, s
-  bool detected{false};        // all four corners in front of the camera and in the image,
-                               // every edge >= min_tag_px, and the frame not lost
-                               // (dropout, occlusion)
-  bool outlier{false};         // one corner was displaced (simulated false corner)
-  features::Corners pixels{};  // corners, px (with noise)
-  double roll{0.0};            // attitude at capture (IMU), rad
+  double t{0.0};         // capture time, s
+  bool detected{false};  // all four corners in front of the camera and in the image,
+                         // every edge >= min_tag_px, and the frame not lost
+                         // (dropout, occlusion)
+  bool outlier{false};   // one corner was displaced (simulated false corner)
+  features::Corners pixels{features::zeroCorners()};  // corners, px (with noise)
+  double roll{0.0};                                   // attitude at capture (IMU), rad
   double pitch{0.0};
   Truth truth{};
 };
