@@ -125,6 +125,7 @@ int main(int argc, char** argv) {
       "Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera), "
       "4 autopilot link, 130 interrupted (after commanding hover)."};
   app.require_subcommand(1);
+  app.set_version_flag("--version", "tcmpc-ibvs 0.1.0");
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
 
   SimulateArgs sa;
