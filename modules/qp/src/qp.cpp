@@ -187,6 +187,7 @@ Status QpSolver::solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
                            const Eigen::Ref<const Eigen::MatrixXd>& A,
                            const Eigen::Ref<const Eigen::VectorXd>& b, bool warm) {
   info_ = Info{};
+  slack_current_ = false;
   iterations_ = 0;
   q_ = 0;
   x_.setZero();
@@ -384,6 +385,7 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
                      const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected) {
   const double ptol = settings_.primal_tol;
   const double dtol = settings_.dependence_tol;
+  slack_current_ = false;
   active_flag_.setZero();
   if (warm) {
     // Reject out-of-range or repeated indices before doing any work.
@@ -464,7 +466,10 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
         p = i;
       }
     }
-    if (p < 0) return x_.allFinite() ? Status::kSolved : Status::kInvalid;
+    if (p < 0) {
+      slack_current_ = true;  // s_ = w - G x for the x returned: finish() reuses it
+      return x_.allFinite() ? Status::kSolved : Status::kInvalid;
+    }
 
     loadNormal(G, A, p);
     double up = 0.0;  // multiplier of p along the path
@@ -552,11 +557,19 @@ void QpSolver::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
   res_n_.noalias() = H * x_;
   info_.objective = 0.5 * x_.dot(res_n_) + f.dot(x_);
   res_n_ += f;
-  res_n_.noalias() += G.transpose() * lambda_;
+  // G' lambda over the active rows only (lambda is zero elsewhere).
+  for (int i = 0; i < num_active_out_; ++i) {
+    const int row = active_out_[i];
+    res_n_.noalias() += lambda_[row] * G.row(row).transpose();
+  }
   res_n_.noalias() += A.transpose() * mu_;
   info_.dual_residual = res_n_.lpNorm<Eigen::Infinity>();
-  s_.noalias() = G * x_;
-  s_ -= w;  // G x - w
+  if (slack_current_) {
+    s_ = -s_;  // the last violation scan's w - G x, at this very x
+  } else {
+    s_.noalias() = G * x_;
+    s_ -= w;  // G x - w
+  }
   double primal = 0.0;
   double comp = 0.0;
   for (int i = 0; i < m_; ++i) {

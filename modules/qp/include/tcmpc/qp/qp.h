@@ -218,6 +218,7 @@ class QpSolver {
   Eigen::VectorXd tmp2_{};         // scratch (n)
   Eigen::VectorXd x_{};            // primal iterate (n)
   Eigen::VectorXd s_{};            // slack w - G x (m)
+  bool slack_current_{false};      // s_ holds w - G x for the final x (set by run())
   Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
   Eigen::VectorXd lambda_{};       // (m)
   Eigen::VectorXd mu_{};           // (m_eq)
