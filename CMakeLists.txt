@@ -23,7 +23,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # Only the ViSP components we use are installed (Debian splits them; the CMake
 # package config ships only with the all-components metapackage).
-find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot detection)
+find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot)
 
 if(TCMPC_BUILD_TESTS)
   enable_testing()

@@ -8,9 +8,10 @@ PACKAGES=(
   cmake g++ make pkg-config
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev
-  # ViSP components only (libvisp-dev would pull in all of them)
+  # ViSP components only (libvisp-dev would pull in all of them): core (moments,
+  # vpQuadProg, camera XML), visual-features (moment features), vs (vpServo, tests) and
+  # robot (a dependency of vs)
   libvisp-core-dev libvisp-visual-features-dev libvisp-vs-dev libvisp-robot-dev
-  libvisp-detection-dev
 )
 
 missing=()
