@@ -124,17 +124,13 @@ class Simulator {
   /// Holds the body command u (vx, vy, vz, wz) for `duration` seconds of physics.
   void apply(const Eigen::Vector4d& u, double duration);
 
-  double time() const { return t_; }
-  const Quadrotor& quad() const { return quad_; }
   /// Desired features for this scene (from the target's desired geometry).
   features::Desired desired() const;
-  /// Pose of the tag (tag frame -> world) in this scenario.
-  const Eigen::Matrix3d& worldRotationOfTag() const { return w_R_tag_; }
-  const Eigen::Vector3d& worldPositionOfTag() const { return w_t_tag_; }
-  /// Corners and visibility for an arbitrary body state (used by tests and the renderer).
-  bool projectCorners(const QuadState& s, features::Corners* normalized) const;
 
  private:
+  /// Normalised corners seen from body state s; false if a corner is not in front.
+  bool projectCorners(const QuadState& s, features::Corners* normalized) const;
+
   SimSettings sim_;
   features::TargetSettings target_;
   features::CameraIntrinsics intrinsics_;
