@@ -34,6 +34,14 @@ void initialise(KalmanFilter& kf, const Eigen::Vector4d& z) {
   ASSERT_EQ(kf.update(z).status, KfStatus::kInitialized);
 }
 
+// A random-walk filter started at q and settled by 30 frames of the same measurement.
+KalmanFilter settledAt(const Eigen::Vector4d& q, double ts) {
+  KalmanFilter kf(randomWalk());
+  initialise(kf, q);
+  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
+  return kf;
+}
+
 TEST(KfSettings, DefaultsAreValid) {
   KfSettings s;
   EXPECT_TRUE(common::validate(s, "kf").empty());
@@ -229,11 +237,9 @@ TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
 }
 
 TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
-  KalmanFilter kf(randomWalk());
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
-  initialise(kf, q);
-  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);  // settle P
+  KalmanFilter kf = settledAt(q, ts);
   // One-sigma measurement: NIS ~ 1 per component at most.
   const Eigen::Vector4d normal = q + kf.settings().measurement_noise_std;
   const KfResult ok = kf.step(kZeroU, kI, ts, normal);
@@ -256,11 +262,9 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
 }
 
 TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitialises) {
-  KalmanFilter kf(randomWalk());
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
-  initialise(kf, q);
-  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
+  KalmanFilter kf = settledAt(q, ts);
   kf.step(kZeroU, kI, ts, std::nullopt);  // one frame without detection
   // GIVEN the measurements jump (e.g. the prediction drifted during a dropout):
   const Eigen::Vector4d far = q + Eigen::Vector4d(0.3, 0.0, 0.0, 0.0);
@@ -287,11 +291,9 @@ TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitial
 }
 
 TEST(KalmanFilter, GivenTwoDifferentOutliersInARowThenNeitherMovesTheFilter) {
-  KalmanFilter kf(randomWalk());
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
-  initialise(kf, q);
-  for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, q);
+  KalmanFilter kf = settledAt(q, ts);
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.3, 0, 0, 0)).status, KfStatus::kRejected);
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0, -0.3, 0, 0)).status,
             KfStatus::kRejected);
