@@ -37,7 +37,7 @@ endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 # Order follows the dependency direction: core maths first, edges last.
-foreach(m common features qp control estimation metrics sim config pipeline)
+foreach(m common features qp control estimation metrics sim config pipeline runner)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${m}/CMakeLists.txt)
     add_subdirectory(modules/${m})
   endif()

@@ -13,13 +13,16 @@
 
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
-#include "tcmpc/pipeline/simulate.h"
+#include "tcmpc/common/enum_names.h"
+#include "tcmpc/runner/simulate.h"
+#include "tcmpc/runner/stop.h"
 
 namespace {
 
 constexpr int kExitOk = 0;
 constexpr int kExitUsage = 2;
 constexpr int kExitInput = 3;
+constexpr int kExitInterrupted = 130;
 
 struct SimulateArgs {
   std::string config_file;
@@ -36,47 +39,49 @@ struct SimulateArgs {
   bool quiet{false};
 };
 
-void printSummary(const nlohmann::json& s, const std::string& out) {
-  auto num = [&](const char* k, const char* fmt) {
-    if (!s[k].is_number()) return std::string("n/a");  // null: not defined for this run
-    char buf[64];
-    std::snprintf(buf, sizeof buf, fmt, s[k].get<double>());
-    return std::string(buf);
-  };
-  std::cout << "tcmpc-ibvs simulate: controller " << s["controller"].get<std::string>() << ", kf "
-            << (s["kf"].get<bool>() ? "on" : "off") << ", seed " << s["seed"].get<int>() << ", "
-            << num("duration_s", "%.1f") << " s (" << s["frames"].get<int>() << " frames, "
-            << s["detected_frames"].get<int>() << " with the tag detected)\n";
-  if (s["convergence_time_s"].is_null()) {
-    std::cout << "  convergence time   never (|e| stayed >= 0.1)\n";
+std::string fmt(const std::optional<double>& v, const char* format) {
+  if (!v) return "n/a";  // not defined for this run
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, *v);
+  return buf;
+}
+
+void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out) {
+  std::cout << "tcmpc-ibvs simulate: controller " << s.controller << ", kf "
+            << (s.kf ? "on" : "off") << ", seed " << s.seed << ", " << fmt(s.duration_s, "%.1f")
+            << " s (" << s.frames << " frames, " << s.detected_frames
+            << " with the tag detected)\n";
+  if (s.convergence_time_s) {
+    std::cout << "  convergence time   " << fmt(s.convergence_time_s, "%.3f") << " s (|e| < 0.1)\n";
   } else {
-    std::cout << "  convergence time   " << num("convergence_time_s", "%.3f") << " s (|e| < 0.1)\n";
+    std::cout << "  convergence time   never (|e| stayed >= 0.1)\n";
   }
-  std::cout << "  rmse_error         " << num("rmse_error", "%.4f") << "\n"
-            << "  rmse_joint         " << num("rmse_joint", "%.4f") << "\n"
-            << "  final |e|          " << num("final_error_norm", "%.4f") << "\n"
-            << "  max speed          " << num("max_speed", "%.3f") << " m/s\n"
-            << "  input violations   " << s["input_violations"].get<int>() << " steps\n"
-            << "  state violations   " << s["state_violations"].get<int>() << " steps\n";
-  if (s["kf"].get<bool>()) {
-    std::cout << "  frames coasted     " << s["frames_coasted"].get<int>() << " (longest "
-              << num("max_coast_s", "%.2f") << " s), rejected measurements "
-              << s["rejected_measurements"].get<int>() << ", target lost "
-              << (s["target_lost"].get<bool>() ? "yes" : "no") << "\n";
+  std::cout << "  rmse_error         " << fmt(s.rmse_error, "%.4f") << "\n"
+            << "  rmse_joint         " << fmt(s.rmse_joint, "%.4f") << "\n"
+            << "  final |e|          " << fmt(s.final_error_norm, "%.4f") << "\n"
+            << "  max speed          " << fmt(s.max_speed, "%.3f") << " m/s\n"
+            << "  input violations   " << s.input_violations << " steps\n"
+            << "  state violations   " << s.state_violations << " steps\n";
+  if (s.kf) {
+    std::cout << "  frames coasted     " << s.frames_coasted << " (longest "
+              << fmt(s.max_coast_s, "%.2f") << " s), rejected measurements "
+              << s.rejected_measurements << ", target lost " << (s.target_lost ? "yes" : "no")
+              << "\n";
   }
-  if (s["qp_solves"].get<size_t>() > 0) {
-    std::cout << "  softened QPs       " << s["softened_steps"].get<int>() << " of "
-              << s["qp_solves"].get<size_t>() << "\n"
-              << "  QP solve           median " << num("qp_solve_us_median", "%.1f") << " us, p99 "
-              << num("qp_solve_us_p99", "%.1f") << " us\n";
+  if (s.qp_solves > 0) {
+    std::cout << "  softened QPs       " << s.softened_steps << " of " << s.qp_solves << "\n"
+              << "  QP solve           median " << fmt(s.qp_solve_us_median, "%.1f")
+              << " us, p99 " << fmt(s.qp_solve_us_p99, "%.1f") << " us\n";
   }
-  if (s["detected_frames"].get<int>() == 0) {
+  if (s.faults > 0) std::cout << "  faults             " << s.faults << " frames (see steps.csv)\n";
+  if (s.detected_frames == 0) {
     std::cout << "  warning: the tag was never detected (out of view or too small in the "
                  "image): check sim.start_offset, sim.start_yaw_deg, target.tag_size\n";
-  } else if (s["servoing_frames"].get<int>() == 0) {
+  } else if (s.servoing_frames == 0) {
     std::cout << "  warning: the tag was detected but servoing never started (no two "
                  "consecutive detections agreed, or every frame was a fault): see steps.csv\n";
   }
+  if (s.interrupted) std::cout << "  interrupted: the last command was hover\n";
   if (!out.empty()) std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json}\n";
 }
 
@@ -101,18 +106,29 @@ int runSimulate(const SimulateArgs& a) {
   if (a.kf_on) sets.push_back("kf.enabled=true");
   if (a.kf_off) sets.push_back("kf.enabled=false");
   tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
-  tcmpc::pipeline::RunOptions opt;
+  tcmpc::runner::RunOptions opt;
   opt.out_dir = a.out;
   opt.record_timing = !a.no_timing;
   opt.dump_qp = a.dump_qp;
+  opt.stop = &tcmpc::runner::installStopHandlers();
   if (!a.quiet && cfg.sim.duration >= 30.0) {
     opt.progress = [](double t, double total) {
       std::fprintf(stderr, "\r  simulated %.0f / %.0f s", t, total);
       if (t >= total) std::fputc('\n', stderr);
     };
   }
-  const nlohmann::json summary = tcmpc::pipeline::runSimulation(cfg, opt);
+  const tcmpc::runner::RunSummary summary = tcmpc::runner::runSimulation(cfg, opt);
   if (!a.quiet) printSummary(summary, a.out);
+  if (summary.interrupted) {
+    std::cerr << "interrupted: commanded hover, flushed " << a.out << " (summary.json marked "
+              << "interrupted)\n";
+    return kExitInterrupted;
+  }
+  if (!summary.abort_reason.empty()) {
+    std::cerr << "error: " << summary.abort_reason << " (run stopped; " << a.out
+              << "/summary.json has abort_reason)\n";
+    return kExitUsage;
+  }
   return kExitOk;
 }
 
@@ -122,8 +138,9 @@ int main(int argc, char** argv) {
   CLI::App app{
       "tcmpc-ibvs: image-moment visual servoing of a quadrotor with terminal-constraint MPC "
       "and a Kalman filter for moment loss.\n"
-      "Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera), "
-      "4 autopilot link, 130 interrupted (after commanding hover)."};
+      "Exit codes: 0 done, 2 bad usage or config (or a run the configuration made diverge), "
+      "3 bad input (file, camera) or an output that cannot be written, 4 autopilot link, "
+      "130 interrupted (SIGINT/SIGTERM; after commanding hover)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "tcmpc-ibvs 0.1.0");
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
@@ -139,7 +156,7 @@ int main(int argc, char** argv) {
                   "Control law: ibvs | mpc (no constraints) | mpc1 (input bounds) | mpc2 (input "
                   "and state bounds) | tcmpc (mpc2 + terminal constraint and cost). "
                   "Default: control.controller")
-      ->check(CLI::IsMember({"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"}));
+      ->check(CLI::IsMember(tcmpc::common::enumNames<tcmpc::control::ControllerKind>()));
   CLI::Option* kf_on =
       sim->add_flag("--kf", sa.kf_on,
                     "Run the Kalman filter on the features: coast through lost frames (default)");
@@ -152,7 +169,7 @@ int main(int argc, char** argv) {
          "--camera-mode", sa.camera_mode,
          "geometric: project the tag corners (fast Monte Carlo); render: draw images and run the "
          "real detector (not in this build yet: exits 2)")
-      ->check(CLI::IsMember({"geometric", "render"}));
+      ->check(CLI::IsMember(tcmpc::common::enumNames<tcmpc::sim::CameraMode>()));
   sim->add_option("--set", sa.sets,
                   "Override one config key, e.g. --set control.mpc.horizon=20 or "
                   "--set control.mpc.q=[10,10,10,10] (repeatable)");

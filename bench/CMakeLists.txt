@@ -4,6 +4,6 @@
 # one-line-per-horizon result exactly; it links benchmark::benchmark only through the
 # shared helper. control_bench: Google Benchmark.
 tcmpc_add_bench(qp_bench SOURCES qp_bench.cpp
-  DEPS tcmpc::pipeline tcmpc::config tcmpc::control tcmpc::qp tcmpc::sim visp::core)
+  DEPS tcmpc::runner tcmpc::config tcmpc::control tcmpc::qp tcmpc::sim visp::core)
 tcmpc_add_bench(control_bench SOURCES control_bench.cpp
-  DEPS tcmpc::pipeline tcmpc::config tcmpc::control tcmpc::features tcmpc::sim)
+  DEPS tcmpc::runner tcmpc::config tcmpc::control tcmpc::features tcmpc::sim)

@@ -36,7 +36,7 @@
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
 #include "tcmpc/pipeline/pipeline.h"
-#include "tcmpc/pipeline/simulate.h"
+#include "tcmpc/runner/simulate.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace {
@@ -58,14 +58,14 @@ Flight fly(int horizon, bool kf) {
       "", {"control.controller=tcmpc", "control.mpc.horizon=" + std::to_string(horizon),
            "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20",
            std::string("kf.enabled=") + (kf ? "true" : "false")});
-  fl.ps = pipeline::pipelineSettingsFor(fl.cfg);
-  sim::Simulator simulator = pipeline::makeSimulator(fl.cfg, fl.ps.mount);
+  fl.ps = runner::pipelineSettingsFor(fl.cfg);
+  sim::Simulator simulator = runner::makeSimulator(fl.cfg, fl.ps.mount);
   pipeline::Pipeline pipe(fl.ps);
   const features::FeatureModel& model = pipe.featureModel();
   const double ts = fl.cfg.control.ts;
   const int frames = static_cast<int>(std::lround(fl.cfg.sim.duration / ts));
   for (int k = 0; k < frames; ++k) {
-    const pipeline::Observation o = pipeline::observe(simulator.capture());
+    const pipeline::Observation o = runner::observe(simulator.capture());
     fl.obs.push_back(o);
     if (o.detected) {
       features::Corners c = features::toNormalized(o.pixels, fl.ps.intrinsics);
@@ -73,7 +73,7 @@ Flight fly(int horizon, bool kf) {
         c = features::levelCorners(c, o.roll, o.pitch, fl.ps.mount);
       if (const std::optional<features::Measurement> m = model.measure(c)) {
         fl.corners.push_back(c);
-        fl.inputs.push_back({model.error(m->q), model.inputInteraction(*m)});
+        fl.inputs.push_back({model.error(m->q), model.inputInteraction(*m).L_u});
       }
     }
     simulator.apply(pipe.step(o).u, ts);
@@ -99,7 +99,7 @@ void BM_Features(benchmark::State& state) {
   size_t i = 0;
   for (auto _ : state) {
     const std::optional<features::Measurement> m = model.measure(fl.corners[i]);
-    Eigen::Matrix4d L = model.inputInteraction(*m);
+    features::Interaction L = model.inputInteraction(*m);
     benchmark::DoNotOptimize(L);
     if (++i == fl.corners.size()) i = 0;
   }

@@ -50,7 +50,7 @@
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/pipeline/pipeline.h"
-#include "tcmpc/pipeline/simulate.h"
+#include "tcmpc/runner/simulate.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace {
@@ -80,15 +80,15 @@ struct FrameQp {
   double solve_us{0.0};  // controller's QP time (hard + softened), us
   int iterations{0};
   bool softened{false};
-  std::string status{};
+  qp::Status status{qp::Status::kNotRun};
 };
 
 // One closed-loop flight, as runSimulation() wires it. on_qp(controller) is called after
 // every frame that solved a QP (outside the controller, so it never affects the flight).
 template <class OnQp>
 std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
-  const pipeline::PipelineSettings ps = pipeline::pipelineSettingsFor(cfg);
-  sim::Simulator simulator = pipeline::makeSimulator(cfg, ps.mount);
+  const pipeline::PipelineSettings ps = runner::pipelineSettingsFor(cfg);
+  sim::Simulator simulator = runner::makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipe(ps);
 
   const double ts = cfg.control.ts;
@@ -96,7 +96,7 @@ std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
   std::vector<FrameQp> out;
   out.reserve(frames);
   for (int k = 0; k < frames; ++k) {
-    const pipeline::StepRecord r = pipe.step(pipeline::observe(simulator.capture()));
+    const pipeline::StepRecord r = pipe.step(runner::observe(simulator.capture()));
     simulator.apply(r.u, ts);
     if (r.control.has_qp) {
       out.push_back({r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,
@@ -178,7 +178,9 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
   VpResult res;
   std::map<Eigen::Index, vpQuadProg> solvers;  // by problem size: hard and softened
   std::map<Eigen::Index, bool> solved_before;
-  control::QpRecord rec;
+  qp::Problem rec;
+  Eigen::VectorXd rec_x;
+  qp::Info rec_info;
   double spent_us = 0.0;
   fly(cfg, [&](const control::Controller& c) {
     ++res.total_qps;
@@ -187,7 +189,7 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
       res.budget_hit = true;
       return;
     }
-    if (!c.lastQp(&rec)) return;
+    if (!c.lastQp(&rec, &rec_x, &rec_info)) return;
     const Eigen::Index n = rec.H.rows();
     // The MPC's H is symmetric only to rounding (B'QB blocks); QpSolver reads its lower
     // triangle, fromCanonicalCost insists on exact symmetry: give it the symmetric part.
@@ -229,10 +231,10 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
     }
     Eigen::VectorXd x(n);
     for (Eigen::Index i = 0; i < n; ++i) x[i] = xv[static_cast<unsigned>(i)];
-    const double dx = (x - rec.x).lpNorm<Eigen::Infinity>();
-    const double scale = std::max(1.0, rec.x.lpNorm<Eigen::Infinity>());
+    const double dx = (x - rec_x).lpNorm<Eigen::Infinity>();
+    const double scale = std::max(1.0, rec_x.lpNorm<Eigen::Infinity>());
     const double j_vp = 0.5 * x.dot(rec.H * x) + rec.f.dot(x);
-    const double j_us = 0.5 * rec.x.dot(rec.H * rec.x) + rec.f.dot(rec.x);
+    const double j_us = 0.5 * rec_x.dot(rec.H * rec_x) + rec.f.dot(rec_x);
     res.max_dx = std::max(res.max_dx, dx);
     res.max_dx_rel = std::max(res.max_dx_rel, dx / scale);
     res.max_dobj_rel =
@@ -240,7 +242,7 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
     res.max_vp_violation =
         std::max(res.max_vp_violation, (rec.G * x - rec.w).cwiseMax(0.0).maxCoeff());
     res.max_our_violation =
-        std::max(res.max_our_violation, (rec.G * rec.x - rec.w).cwiseMax(0.0).maxCoeff());
+        std::max(res.max_our_violation, (rec.G * rec_x - rec.w).cwiseMax(0.0).maxCoeff());
     if (dx / scale > 1e-6) ++res.differ_1e6;
   });
   return res;
@@ -289,7 +291,7 @@ int main(int argc, char** argv) {
       best[k] = b;
       const FrameQp& q = runs.front()[k];
       softened += q.softened;
-      not_solved += q.status != "Solved";
+      not_solved += q.status != qp::Status::kSolved;
       max_iter = std::max(max_iter, q.iterations);
       iters.push_back(q.iterations);
     }

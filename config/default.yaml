@@ -42,6 +42,8 @@ control:
     soft_l1: 1000
     soft_l2: 1
     max_iterations: 200
+    dare_max_iterations: 60
+    dare_tolerance: 1e-14
 limiter:
   max_speed: 1  # m/s
   max_yaw_rate: 1  # rad/s

@@ -2,4 +2,4 @@
 tcmpc_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(cli_test tcmpc-ibvs)
-tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::pipeline tcmpc::config)
+tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config)

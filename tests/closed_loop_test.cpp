@@ -4,8 +4,9 @@
 
 #include <random>
 
+#include "tcmpc/common/angles.h"
 #include "tcmpc/config/config.h"
-#include "tcmpc/pipeline/simulate.h"
+#include "tcmpc/runner/simulate.h"
 
 namespace tcmpc {
 namespace {
@@ -17,23 +18,23 @@ config::AppConfig configFor(const std::string& controller, bool kf,
   return config::loadConfig("", extra);
 }
 
-nlohmann::json fly(config::AppConfig cfg, pipeline::RunOptions opt = {}) {
+runner::RunSummary fly(const config::AppConfig& cfg, runner::RunOptions opt = {}) {
   opt.record_timing = false;
-  return pipeline::runSimulation(cfg, opt);
+  return runner::runSimulation(cfg, opt);
 }
-
-double number(const nlohmann::json& s, const char* key) { return s[key].get<double>(); }
 
 class EveryMpc : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EveryMpc, GivenTheDefaultStartWhenFlyingThenConvergesWithin15sInsideTheInputBounds) {
-  const nlohmann::json s = fly(configFor(GetParam(), false, {"sim.duration=15"}));
-  ASSERT_FALSE(s["convergence_time_s"].is_null()) << s.dump(2);
-  EXPECT_LE(number(s, "convergence_time_s"), 15.0);
-  EXPECT_LT(number(s, "final_error_norm"), 0.1);
-  EXPECT_LE(number(s, "max_speed"), 1.0 + 1e-12);
+  const runner::RunSummary s = fly(configFor(GetParam(), false, {"sim.duration=15"}));
+  ASSERT_TRUE(s.convergence_time_s.has_value()) << s.toJson().dump(2);
+  EXPECT_LE(*s.convergence_time_s, 15.0);
+  ASSERT_TRUE(s.final_error_norm.has_value());
+  EXPECT_LT(*s.final_error_norm, 0.1);
+  ASSERT_TRUE(s.max_speed.has_value());
+  EXPECT_LE(*s.max_speed, 1.0 + 1e-12);
   if (GetParam() != "mpc") {
-    EXPECT_EQ(s["input_violations"].get<int>(), 0) << s.dump(2);
+    EXPECT_EQ(s.input_violations, 0) << s.toJson().dump(2);
   }
 }
 
@@ -47,14 +48,14 @@ TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
   for (int run = 0; run < 50; ++run) {
     const double d = dist(rng), y = lat(rng), z = vert(rng);
     // Yaw the body towards the tag (bearing) plus a random offset, so it starts in view.
-    const double yaw = -std::atan2(y, d) * 180.0 / M_PI + yaw_extra(rng);
+    const double yaw = -std::atan2(y, d) * 180.0 / common::kPi + yaw_extra(rng);
     config::AppConfig cfg = configFor("tcmpc", false,
                                       {"sim.duration=15", "sim.seed=" + std::to_string(run + 1),
                                        "sim.start_offset=[" + std::to_string(d) + "," +
                                            std::to_string(y) + "," + std::to_string(z) + "]",
                                        "sim.start_yaw_deg=" + std::to_string(yaw)});
     int stalled = 0;
-    pipeline::RunOptions opt;
+    runner::RunOptions opt;
     const auto& mpc = cfg.control.mpc;
     opt.on_step = [&](const pipeline::StepRecord& r) {
       // Stall: far from the target (hard terminal set out of reach), yet not moving.
@@ -64,18 +65,18 @@ TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
       // The solver's own answer respects the bounds (the clamp after it only removes
       // round-off), and every QP is solved: hard, or softened when out of reach.
       ASSERT_TRUE(r.control.has_qp);
-      ASSERT_EQ(r.control.qp_status, "Solved");
+      ASSERT_EQ(r.control.qp_status, qp::Status::kSolved);
       ASSERT_LE(r.control.bound_excess, 1e-6);
       for (int i = 0; i < 4; ++i) {
         ASSERT_LE(r.u_raw[i], mpc.u_max[i]);
         ASSERT_GE(r.u_raw[i], mpc.u_min[i]);
       }
     };
-    const nlohmann::json s = fly(cfg, opt);
-    EXPECT_EQ(s["input_violations"].get<int>(), 0) << "run " << run;
+    const runner::RunSummary s = fly(cfg, opt);
+    EXPECT_EQ(s.input_violations, 0) << "run " << run;
     EXPECT_EQ(stalled, 0) << "run " << run;
-    converged += !s["convergence_time_s"].is_null();
-    softened_runs += s["softened_steps"].get<int>() > 0;
+    converged += s.convergence_time_s.has_value();
+    softened_runs += s.softened_steps > 0;
   }
   EXPECT_EQ(converged, 50);
   EXPECT_GT(softened_runs, 0);  // the soft path was exercised
@@ -87,9 +88,9 @@ TEST(PaperModel, GivenThePrintedInteractionMatrixThenIbvsAndTcMpcConvergeInBothS
       config::AppConfig cfg = config::loadConfig(
           scenario.empty() ? "" : std::string(TCMPC_SOURCE_DIR) + scenario,
           {std::string("control.controller=") + c, "features.model=paper", "kf.enabled=false"});
-      const nlohmann::json s = fly(cfg);
-      EXPECT_FALSE(s["convergence_time_s"].is_null()) << c << " " << scenario << s.dump(2);
-      EXPECT_LT(number(s, "final_error_norm"), 0.1) << c << " " << scenario;
+      const runner::RunSummary s = fly(cfg);
+      EXPECT_TRUE(s.convergence_time_s.has_value()) << c << " " << scenario;
+      EXPECT_LT(s.final_error_norm.value_or(1e9), 0.1) << c << " " << scenario;
     }
   }
 }
@@ -106,12 +107,12 @@ Pair flySeeds(const std::string& config_file, bool kf) {
         config::loadConfig(config_file, {"control.controller=tcmpc",
                                          std::string("kf.enabled=") + (kf ? "true" : "false"),
                                          "sim.seed=" + std::to_string(seed)});
-    const nlohmann::json s = fly(cfg);
-    EXPECT_EQ(s["input_violations"].get<int>(), 0) << "seed " << seed;
-    for (double o : s["oscillation_hz"]) p.osc += o / 10.0;
-    p.rmse_joint += number(s, "rmse_joint") / 10.0;
-    p.rmse_error += number(s, "rmse_error") / 10.0;
-    p.converged += !s["convergence_time_s"].is_null();
+    const runner::RunSummary s = fly(cfg);
+    EXPECT_EQ(s.input_violations, 0) << "seed " << seed;
+    p.osc += s.oscillation_hz.sum() / 10.0;
+    p.rmse_joint += s.rmse_joint.value_or(1e9) / 10.0;
+    p.rmse_error += s.rmse_error.value_or(1e9) / 10.0;
+    p.converged += s.convergence_time_s.has_value();
   }
   return p;
 }

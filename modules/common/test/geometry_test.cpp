@@ -1,9 +1,22 @@
 #include "tcmpc/common/geometry.h"
 
+#include "tcmpc/common/angles.h"
+
 #include <gtest/gtest.h>
 
 namespace tcmpc::common {
 namespace {
+
+TEST(WrapAngle, MapsToTheHalfOpenIntervalExactly) {
+  EXPECT_EQ(wrapAngle(0.0), 0.0);
+  EXPECT_EQ(wrapAngle(kPi), kPi);
+  EXPECT_EQ(wrapAngle(-kPi), kPi);
+  EXPECT_EQ(wrapAngle(0.3), 0.3);  // in range: unchanged, bit for bit
+  EXPECT_NEAR(wrapAngle(3 * kPi / 2), -kPi / 2, 1e-15);
+  EXPECT_NEAR(wrapAngle(-6.0), 2 * kPi - 6.0, 1e-15);
+  EXPECT_NEAR(wrapAngle(7 * kPi + 0.1), -kPi + 0.1, 1e-14);
+  EXPECT_TRUE(std::isnan(wrapAngle(std::nan(""))));
+}
 
 TEST(Geometry, SkewIsCrossProduct) {
   const Eigen::Vector3d a(0.3, -1.2, 2.0), b(-0.7, 0.4, 1.1);

@@ -4,14 +4,22 @@
 
 namespace tcmpc::common {
 namespace {
+enum class Color { kRed, kGreen };
+}  // namespace
+template <>
+struct EnumTable<Color> {
+  static constexpr std::array<EnumEntry<Color>, 2> entries{
+      {{Color::kRed, "red"}, {Color::kGreen, "green"}}};
+};
+namespace {
 
 struct Inner {
   int horizon{10};
   std::string mode{"a"};
-  template <class V>
-  void visit(V& v) {
-    v({"horizon", "steps", Rule::range(1, 100)}, horizon);
-    v({"mode", "", Rule::oneOf({"a", "b"})}, mode);
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    v({"horizon", "steps", Rule::range(1, 100)}, s.horizon);
+    v({"mode", "", Rule::oneOf({"a", "b"})}, s.mode);
   }
 };
 struct Outer {
@@ -19,13 +27,16 @@ struct Outer {
   Eigen::Vector4d u_max{1, 1, 1, 1};
   Eigen::Vector4d u_min{-1, -1, -1, -1};
   Inner inner{};
-  template <class V>
-  void visit(V& v) {
-    v({"dt", "s", Rule::gt(0)}, dt);
-    v({"u_max", "m/s", Rule::any()}, u_max);
-    v({"u_min", "m/s", Rule::any()}, u_min);
-    v.section("inner", inner);
-    v.require((u_min.array() < u_max.array()).all(), "u_min", "must be below u_max element-wise");
+  Color color{Color::kRed};
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    v({"dt", "s", Rule::gt(0)}, s.dt);
+    v({"u_max", "m/s", Rule::any()}, s.u_max);
+    v({"u_min", "m/s", Rule::any()}, s.u_min);
+    v({"color", "", Rule::any()}, s.color);
+    v.section("inner", s.inner);
+    v.require((s.u_min.array() < s.u_max.array()).all(), "u_min",
+              "must be below u_max element-wise");
   }
 };
 
@@ -60,6 +71,27 @@ TEST(Validator, CrossFieldRequireAndNonFinite) {
   ASSERT_EQ(errors.size(), 2u);
   EXPECT_EQ(errors[0], "dt = nan: must be > 0");
   EXPECT_EQ(errors[1], "u_min: must be below u_max element-wise");
+}
+
+TEST(Validator, TakesConstSettings) {
+  const Outer o;
+  EXPECT_TRUE(validate(o).empty());
+}
+
+TEST(Validator, AnEnumValueOutsideItsTableIsReportedWithTheChoices) {
+  Outer o;
+  o.color = static_cast<Color>(7);
+  const auto errors = validate(o);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0], "color = 7: must be one of red, green");
+}
+
+TEST(EnumNames, OneTableGivesNamesValuesAndChoices) {
+  EXPECT_STREQ(enumName(Color::kGreen), "green");
+  EXPECT_EQ(enumFromName<Color>("red"), Color::kRed);
+  EXPECT_FALSE(enumFromName<Color>("blue").has_value());
+  EXPECT_EQ(enumChoices<Color>(" | "), "red | green");
+  EXPECT_EQ(enumNames<Color>(), (std::vector<std::string>{"red", "green"}));
 }
 
 }  // namespace

@@ -78,13 +78,13 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
 
   AppConfig cfg;
   YamlReader reader(root, "", &errors);
-  cfg.visit(reader);
+  common::visit(cfg, reader);
   reader.finish();
   if (!errors.empty()) throw ConfigError(errors);
 
   errors = common::validate(cfg);
-  if (cfg.kf.max_coast_s > 0.0 && cfg.kf.max_coast_s < cfg.control.ts) {
-    errors.push_back("kf.max_coast_s = " + std::to_string(cfg.kf.max_coast_s) +
+  if (cfg.kf.filter.max_coast_s > 0.0 && cfg.kf.filter.max_coast_s < cfg.control.ts) {
+    errors.push_back("kf.max_coast_s = " + std::to_string(cfg.kf.filter.max_coast_s) +
                      ": must be 0 or at least one control period (control.ts = " +
                      std::to_string(cfg.control.ts) + " s)");
   }
@@ -96,9 +96,7 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
                       cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
   }
   // The goal must be a view the camera can have: the desired tag inside the image.
-  const features::Desired desired = features::desiredFor(
-      cfg.target, cfg.camera.mount == "downward" ? features::MountKind::kDownward
-                                                 : features::MountKind::kForward);
+  const features::Desired desired = features::desiredFor(cfg.target, cfg.camera.mount);
   const features::Corners px = features::toPixels(desired.corners, cfg.camera.intrinsics);
   if (!features::insideImage(px, cfg.camera.intrinsics)) {
     std::ostringstream os;
@@ -112,12 +110,12 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
   return cfg;
 }
 
-std::string toYaml(AppConfig& config) {
+std::string toYaml(const AppConfig& config) {
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap;
   YamlWriter w(&out);
-  config.visit(w);
+  common::visit(config, w);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }

@@ -60,7 +60,7 @@ TEST(Config, LayersApplyInOrderDefaultsFileThenSet) {
       writeTemp("layers.yaml",
                 "control:\n  controller: ibvs\n  ibvs:\n    lambda: 0.9\nsim:\n  duration: 7\n");
   const AppConfig c = loadConfig(path, {"sim.duration=3", "control.mpc.q=[1, 2, 3, 4]"});
-  EXPECT_EQ(c.control.controller, "ibvs");
+  EXPECT_EQ(c.control.controller, control::ControllerKind::kIbvs);
   EXPECT_DOUBLE_EQ(c.control.ibvs.lambda, 0.9);
   EXPECT_DOUBLE_EQ(c.sim.duration, 3.0);
   EXPECT_EQ(c.control.mpc.q, Eigen::Vector4d(1, 2, 3, 4));

@@ -16,7 +16,10 @@ double IbvsController::gain(double error_norm) const {
 ControlOutput IbvsController::update(const ControlInput& in) {
   ControlOutput out;
   const Eigen::ColPivHouseholderQR<Eigen::Matrix4d> qr(in.L_u);
-  if (qr.rank() < 4) return out;  // singular interaction: hold (zero) rather than blow up
+  if (qr.rank() < 4) {
+    out.status = ControlStatus::kSingularInteraction;
+    return out;
+  }
   out.u = -gain(in.e.norm()) * qr.solve(in.e);
   return out;
 }

@@ -8,8 +8,7 @@ namespace tcmpc::control {
 LimitedCommand limitCommand(const Eigen::Vector4d& u, const LimiterSettings& s) {
   LimitedCommand out;
   if (!u.allFinite()) {
-    out.fault = true;
-    out.reason = "non-finite controller output replaced by hover";
+    out.fault = true;  // non-finite controller output: hover
     return out;
   }
   out.u = u;

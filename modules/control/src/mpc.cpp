@@ -10,29 +10,28 @@ namespace {
 
 constexpr double kSlackTol = 1e-9;  // a slack above this means a constraint was softened
 
-bool hasStateRows(MpcVariant v) {
-  return v == MpcVariant::kInputState || v == MpcVariant::kTerminal;
-}
-
-int hardRows(MpcVariant v, int N) {
-  switch (v) {
-    case MpcVariant::kUnconstrained:
-      return 0;
-    case MpcVariant::kInput:
-      return 8 * N;
-    case MpcVariant::kInputState:
-      return 16 * N;
-    case MpcVariant::kTerminal:
-      return 16 * N + 8;
-  }
-  return 0;
-}
-
 int slackCount(MpcVariant v) {
   return v == MpcVariant::kTerminal ? 8 : (v == MpcVariant::kInputState ? 4 : 0);
 }
 
 }  // namespace
+
+MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon) {
+  const int n = 4 * horizon;
+  const bool input = variant != MpcVariant::kUnconstrained;
+  const bool state = variant == MpcVariant::kInputState || variant == MpcVariant::kTerminal;
+  const bool terminal = variant == MpcVariant::kTerminal;
+  MpcRowLayout l;
+  l.input_upper = 0;
+  l.input_lower = l.input_upper + (input ? n : 0);
+  l.state_upper = l.input_lower + (input ? n : 0);
+  l.state_lower = l.state_upper + (state ? n : 0);
+  l.staged = l.state_lower + (state ? n : 0);
+  l.terminal_upper = l.staged;
+  l.terminal_lower = l.terminal_upper + (terminal ? 4 : 0);
+  l.rows = l.terminal_lower + (terminal ? 4 : 0);
+  return l;
+}
 
 MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant variant)
     : s_(settings),
@@ -40,7 +39,8 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
       variant_(variant),
       N_(settings.horizon),
       n_(4 * settings.horizon),
-      m_(hardRows(variant, settings.horizon)),
+      rows_(MpcRowLayout::of(variant, settings.horizon)),
+      m_(rows_.rows),
       ns_(slackCount(variant)) {
   const auto errors = common::validate(s_, "control.mpc");
   if (!errors.empty()) throw std::invalid_argument(errors.front());
@@ -59,10 +59,10 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
     w_.setZero(m_);
     // Input bounds are constant rows: u_i <= u_max and -u_i <= -u_min.
     for (int i = 0; i < n_; ++i) {
-      G_(i, i) = 1.0;
-      G_(n_ + i, i) = -1.0;
-      w_[i] = s_.u_max[i % 4];
-      w_[n_ + i] = -s_.u_min[i % 4];
+      G_(rows_.input_upper + i, i) = 1.0;
+      G_(rows_.input_lower + i, i) = -1.0;
+      w_[rows_.input_upper + i] = s_.u_max[i % 4];
+      w_[rows_.input_lower + i] = -s_.u_min[i % 4];
     }
     qp::Settings qs;
     qs.max_iterations = s_.max_iterations;
@@ -76,9 +76,10 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
     Gs_.setZero(ms, n_ + ns_);
     ws_.setZero(ms);
     // Slack columns: state rows of dimension d use s_d, terminal rows use s_{4+d}.
-    for (int r = 2 * n_; r < 4 * n_; ++r) Gs_(r, n_ + (r % 4)) = -1.0;
-    if (variant_ == MpcVariant::kTerminal)
-      for (int r = 4 * n_; r < m_; ++r) Gs_(r, n_ + 4 + (r % 4)) = -1.0;
+    for (int r = rows_.state_upper; r < rows_.staged; ++r)
+      Gs_(r, n_ + (r - rows_.state_upper) % 4) = -1.0;
+    for (int r = rows_.terminal_upper; r < rows_.rows; ++r)
+      Gs_(r, n_ + 4 + (r - rows_.terminal_upper) % 4) = -1.0;
     for (int j = 0; j < ns_; ++j) Gs_(m_ + j, n_ + j) = -1.0;  // s >= 0
     Hs_.bottomRightCorner(ns_, ns_).diagonal().setConstant(2.0 * s_.soft_l2);
     fs_.tail(ns_).setConstant(s_.soft_l1);
@@ -88,18 +89,18 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   }
 }
 
-std::string MpcController::name() const {
+ControllerKind MpcController::kind() const {
   switch (variant_) {
     case MpcVariant::kUnconstrained:
-      return "mpc";
+      return ControllerKind::kMpc;
     case MpcVariant::kInput:
-      return "mpc1";
+      return ControllerKind::kMpc1;
     case MpcVariant::kInputState:
-      return "mpc2";
+      return ControllerKind::kMpc2;
     case MpcVariant::kTerminal:
-      return "tcmpc";
+      break;
   }
-  return "mpc";
+  return ControllerKind::kTcmpc;
 }
 
 void MpcController::reset() {
@@ -141,10 +142,10 @@ void MpcController::buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e
 }
 
 void MpcController::buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e) {
-  if (!hasStateRows(variant_)) return;
+  if (!rows_.hasState()) return;
   // e(k+i) = e + B sum_{j<i} u_j, i = 1..N: rows [B .. B 0 .. 0] (i blocks of B).
   for (int i = 1; i <= N_; ++i) {
-    const int up = 2 * n_ + 4 * (i - 1), lo = 3 * n_ + 4 * (i - 1);
+    const int up = rows_.state_upper + 4 * (i - 1), lo = rows_.state_lower + 4 * (i - 1);
     for (int j = 0; j < i; ++j) {
       G_.block<4, 4>(up, 4 * j) = B;
       G_.block<4, 4>(lo, 4 * j) = -B;
@@ -152,8 +153,8 @@ void MpcController::buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::
     w_.segment<4>(up) = s_.e_max - e;
     w_.segment<4>(lo) = e - s_.e_min;
   }
-  if (variant_ == MpcVariant::kTerminal) {
-    const int up = 4 * n_, lo = 4 * n_ + 4;
+  if (rows_.hasTerminal()) {
+    const int up = rows_.terminal_upper, lo = rows_.terminal_lower;
     for (int j = 0; j < N_; ++j) {
       G_.block<4, 4>(up, 4 * j) = B;
       G_.block<4, 4>(lo, 4 * j) = -B;
@@ -170,21 +171,21 @@ void MpcController::buildSoftProblem() {
   ws_.head(m_) = w_;
 }
 
-void MpcController::shiftWarmStart(const qp::QpSolver& solver, int block_rows,
+void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows,
                                    qp::QpSolver* target) {
   // Rows of stage i move to stage i-1 (stage 0 is consumed); terminal and slack rows stay.
+  // Every staged block (input and state, upper and lower) is n_ rows long.
   const auto active = solver.activeSet();
   int count = 0;
-  const int staged = hasStateRows(variant_) ? 4 * n_ : 2 * n_;
   for (Eigen::Index a = 0; a < active.size(); ++a) {
     const int r = active[a];
     int shifted = r;
-    if (r < staged) {
+    if (r < rows_.staged) {
       const int block = r / n_, idx = r % n_;
       if (idx < 4) continue;
       shifted = block * n_ + idx - 4;
     }
-    if (shifted < block_rows) warm_[count++] = shifted;
+    if (shifted < rows) warm_[count++] = shifted;
   }
   target->setWarmStart(warm_.head(count));
 }
@@ -193,8 +194,14 @@ ControlOutput MpcController::update(const ControlInput& in) {
   ControlOutput out;
   const Eigen::Matrix4d B = ts_ * in.L_u;
   P_ = Q_;
-  if (variant_ == MpcVariant::kTerminal && s_.terminal_cost == "dare") {
-    if (!solveDare(Eigen::Matrix4d::Identity(), B, Q_, R_, &P_)) P_ = Q_;
+  if (variant_ == MpcVariant::kTerminal) {
+    if (s_.terminal_cost == TerminalCost::kDare) {
+      if (!solveDare(Eigen::Matrix4d::Identity(), B, Q_, R_, &P_, nullptr, s_.dare_max_iterations,
+                     s_.dare_tolerance))
+        P_ = Q_;
+    } else if (s_.terminal_cost == TerminalCost::kNone) {
+      P_.setZero();
+    }
   }
   buildCost(B, in.e);
   const double constant =
@@ -209,7 +216,7 @@ ControlOutput MpcController::update(const ControlInput& in) {
     buildHardConstraints(B, in.e);
     last_has_qp_ = true;
     out.has_qp = true;
-    qp::Status st = qp::Status::kInvalid;
+    qp::Status st = qp::Status::kNotRun;
     const qp::QpSolver* used = nullptr;
     // While the terminal set stays out of reach, the hard problem is infeasible step after
     // step: go straight to the softened one. It is exact: with slacks at zero its solution
@@ -240,8 +247,14 @@ ControlOutput MpcController::update(const ControlInput& in) {
     }
     last_soft_ = used == soft_.get();
     last_softened_ = out.softened;
-    out.qp_status = qp::toString(st);
+    out.qp_status = st;
     plan_ = used->x().head(n_);
+    // An iteration-capped solve is dual feasible and still a sensible command once
+    // clamped; anything else has no usable solution.
+    if (st != qp::Status::kSolved && st != qp::Status::kMaxIterations) {
+      out.status = ControlStatus::kQpFailed;
+      plan_.setZero();
+    }
     if (st == qp::Status::kSolved) {
       shiftWarmStart(*used, m_, hard_.get());
       if (soft_) shiftWarmStart(*used, m_ + ns_, soft_.get());
@@ -265,18 +278,17 @@ ControlOutput MpcController::update(const ControlInput& in) {
   return out;
 }
 
-bool MpcController::lastQp(QpRecord* out) const {
+bool MpcController::lastQp(qp::Problem* problem, Eigen::VectorXd* x, qp::Info* info) const {
   if (!last_has_qp_) return false;
   const qp::QpSolver& solver = last_soft_ ? *soft_ : *hard_;
-  out->H = last_soft_ ? Hs_ : H_;
-  out->f = last_soft_ ? fs_ : f_;
-  out->G = last_soft_ ? Gs_ : G_;
-  out->w = last_soft_ ? ws_ : w_;
-  out->A.resize(0, out->H.cols());
-  out->b.resize(0);
-  out->x = solver.x();
-  out->status = qp::toString(solver.info().status);
-  out->objective = solver.info().objective;
+  problem->H = last_soft_ ? Hs_ : H_;
+  problem->f = last_soft_ ? fs_ : f_;
+  problem->G = last_soft_ ? Gs_ : G_;
+  problem->w = last_soft_ ? ws_ : w_;
+  problem->A.resize(0, problem->H.cols());
+  problem->b.resize(0);
+  *x = solver.x();
+  *info = solver.info();
   return true;
 }
 

@@ -6,7 +6,8 @@
 namespace tcmpc::control {
 
 bool solveDare(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::Matrix4d& Q,
-               const Eigen::Matrix4d& R, Eigen::Matrix4d* P, int* iterations) {
+               const Eigen::Matrix4d& R, Eigen::Matrix4d* P, int* iterations, int max_iterations,
+               double tolerance) {
   *P = Q;
   const Eigen::LLT<Eigen::Matrix4d> r_llt(R);
   if (r_llt.info() != Eigen::Success) return false;
@@ -15,7 +16,7 @@ bool solveDare(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::
   Eigen::Matrix4d Gk = B * r_llt.solve(B.transpose());
   Eigen::Matrix4d Hk = Q;
   const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
-  for (int k = 1; k <= 60; ++k) {
+  for (int k = 1; k <= max_iterations; ++k) {
     const Eigen::PartialPivLU<Eigen::Matrix4d> W(I + Gk * Hk);
     const Eigen::Matrix4d WA = W.solve(Ak);  // (I + G H)^-1 A
     const Eigen::Matrix4d WG = W.solve(Gk);  // (I + G H)^-1 G
@@ -25,7 +26,7 @@ bool solveDare(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::
     const double change = (H_next - Hk).cwiseAbs().maxCoeff();
     Hk = 0.5 * (H_next + H_next.transpose());
     if (!Hk.allFinite()) return false;
-    if (change <= 1e-14 * std::max(1.0, Hk.cwiseAbs().maxCoeff())) {
+    if (change <= tolerance * std::max(1.0, Hk.cwiseAbs().maxCoeff())) {
       *P = Hk;
       if (iterations) *iterations = k;
       return true;

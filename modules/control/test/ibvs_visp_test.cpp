@@ -87,7 +87,7 @@ TEST(IbvsVisp, CommandEqualsVpServoEyeInHandLcVeeJe) {
   std::mt19937 gen(2024);
   std::uniform_real_distribution<double> ang(-0.3, 0.3), off(-0.3, 0.3), dep(0.8, 3.0);
   const double tag = 0.25;
-  for (const char* kind : {"forward", "downward"}) {
+  for (const tf::MountKind kind : {tf::MountKind::kForward, tf::MountKind::kDownward}) {
     const tf::CameraMount mount = tf::makeMount(kind, Eigen::Vector3d(0.1, 0.02, 0.05));
     const tf::Desired desired = tf::FeatureModel::makeDesired(
         Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.05, -0.02, 1.2), tag, mount.kind);
@@ -131,9 +131,9 @@ TEST(IbvsVisp, CommandEqualsVpServoEyeInHandLcVeeJe) {
       IbvsSettings s;
       s.lambda = lambda;
       IbvsController ibvs(s);
-      const ControlOutput out = ibvs.update({fm.error(m->q), fm.inputInteraction(*m)});
+      const ControlOutput out = ibvs.update({fm.error(m->q), fm.inputInteraction(*m).L_u});
       for (unsigned i = 0; i < 4; ++i)
-        EXPECT_NEAR(out.u(i), v[i], 1e-9) << kind << " trial " << trial << " input " << i;
+        EXPECT_NEAR(out.u(i), v[i], 1e-9) << tcmpc::common::enumName(kind) << " trial " << trial << " input " << i;
       // and the servo's interaction matrix is ours
       const vpMatrix Lv = task.getInteractionMatrix();
       for (unsigned i = 0; i < 4; ++i)

@@ -46,12 +46,11 @@ TEST(Limiter, CommandInsideLimitsIsUntouched) {
   EXPECT_FALSE(c.scaled);
 }
 
-TEST(Limiter, NonFiniteBecomesHoverWithReason) {
+TEST(Limiter, NonFiniteBecomesHoverWithAFault) {
   const Eigen::Vector4d u(0.3, std::numeric_limits<double>::quiet_NaN(), 0.1, 0.0);
   const LimitedCommand c = limitCommand(u, LimiterSettings{});
   EXPECT_TRUE(c.fault);
   EXPECT_EQ(c.u, Eigen::Vector4d::Zero());
-  EXPECT_FALSE(c.reason.empty());
   const LimitedCommand d =
       limitCommand(Eigen::Vector4d(std::numeric_limits<double>::infinity(), 0, 0, 0), {});
   EXPECT_TRUE(d.fault);

@@ -66,7 +66,7 @@ TEST(Mpc, InputBoundsHoldForALargeError) {
   MpcSettings s;
   MpcController c(s, kTs, MpcVariant::kInput);
   const ControlOutput out = c.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
-  EXPECT_EQ(out.qp_status, "Solved");
+  EXPECT_EQ(out.qp_status, qp::Status::kSolved);
   for (int i = 0; i < c.plan().size(); ++i) {
     EXPECT_LE(c.plan()[i], s.u_max[i % 4]);
     EXPECT_GE(c.plan()[i], s.u_min[i % 4]);
@@ -93,7 +93,7 @@ TEST(Mpc, StateBoundsHoldOverTheHorizonWhenFeasible) {
   MpcController c(s, kTs, MpcVariant::kInputState);
   const Eigen::Vector4d e(0.45, -0.2, 1.0, 0.1);
   const ControlOutput out = c.update({e, typicalL()});
-  ASSERT_EQ(out.qp_status, "Solved");
+  ASSERT_EQ(out.qp_status, qp::Status::kSolved);
   EXPECT_FALSE(out.softened);
   const Eigen::VectorXd E = predictedErrors(c.plan(), e, kTs * typicalL());
   for (int i = 0; i < E.size(); ++i) {
@@ -107,7 +107,7 @@ TEST(Mpc, TerminalConstraintHoldsWhenReachable) {
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const Eigen::Vector4d e(0.6, -0.3, 1.1, 0.4);  // eps_term = (0.5, 0.5, 1.0, 0.5)
   const ControlOutput out = c.update({e, typicalL()});
-  ASSERT_EQ(out.qp_status, "Solved");
+  ASSERT_EQ(out.qp_status, qp::Status::kSolved);
   EXPECT_FALSE(out.softened);
   const Eigen::VectorXd E = predictedErrors(c.plan(), e, kTs * typicalL());
   const Eigen::Vector4d eN = E.tail<4>();
@@ -120,7 +120,7 @@ TEST(Mpc, GivenAnUnreachableTerminalSetWhenSolvingThenSoftenedWithinInputBoundsA
   const Eigen::Vector4d e(0.2, 0.1, 2.5, 0.1);  // a_n error far outside eps_term in N steps
   const ControlOutput out = c.update({e, typicalL()});
   EXPECT_TRUE(out.softened);
-  EXPECT_EQ(out.qp_status, "Solved");
+  EXPECT_EQ(out.qp_status, qp::Status::kSolved);
   EXPECT_TRUE(out.u.allFinite());
   EXPECT_GT(out.u.norm(), 0.1);
   EXPECT_LE((out.u - s.u_max).maxCoeff(), 0.0);
@@ -139,7 +139,7 @@ TEST(Mpc, GivenTheNominalModelInsideTheTerminalRegionWhenIteratingThenCostIsNonI
   // WHEN TC-MPC runs in closed loop on it,
   for (int k = 0; k < 120; ++k) {
     const ControlOutput out = c.update({e, L});
-    ASSERT_EQ(out.qp_status, "Solved") << "step " << k;
+    ASSERT_EQ(out.qp_status, qp::Status::kSolved) << "step " << k;
     ASSERT_FALSE(out.softened) << "step " << k;
     // THEN the optimal cost J(k) never increases (Lyapunov decrease of TC-MPC).
     EXPECT_LE(out.objective, previous * (1.0 + 1e-9) + 1e-12) << "step " << k;
@@ -162,18 +162,30 @@ TEST(Mpc, WarmStartGivesTheColdSolution) {
   }
 }
 
-TEST(Mpc, LastQpIsTheProblemSolved) {
+TEST(Mpc, LastQpIsTheProblemSolvedAndItsSolutionIsAKktPoint) {
   MpcSettings s;
   MpcController c(s, kTs, MpcVariant::kTerminal);
-  c.update({Eigen::Vector4d(0.2, 0.1, 0.5, 0.1), typicalL()});
-  QpRecord qp;
-  ASSERT_TRUE(c.lastQp(&qp));
+  const ControlOutput out = c.update({Eigen::Vector4d(0.2, 0.1, 0.5, 0.1), typicalL()});
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
   EXPECT_EQ(qp.H.rows(), 4 * s.horizon);
-  EXPECT_EQ(qp.G.rows(), 16 * s.horizon + 8);
-  EXPECT_LE((qp.G * qp.x - qp.w).maxCoeff(), 1e-8);
-  const Eigen::VectorXd grad = qp.H * qp.x + qp.f;
-  EXPECT_NEAR(qp.objective, 0.5 * qp.x.dot(qp.H * qp.x) + qp.f.dot(qp.x), 1e-9);
-  (void)grad;
+  EXPECT_EQ(qp.G.rows(), c.rows().rows);
+  EXPECT_EQ(info.status, out.qp_status);
+  EXPECT_EQ(x.head<4>(), out.u);  // well inside the bounds: the clamp changed nothing
+  EXPECT_LE((qp.G * x - qp.w).maxCoeff(), 1e-8);
+  EXPECT_NEAR(info.objective, 0.5 * x.dot(qp.H * x) + qp.f.dot(x), 1e-9);
+  // KKT: with the multipliers of an independent cold solve of the recorded problem,
+  // H x + f + G' lambda = 0, lambda >= 0, lambda_i (G_i x - w_i) = 0, at the recorded x.
+  qp::QpSolver fresh(static_cast<int>(qp.H.rows()), static_cast<int>(qp.G.rows()));
+  ASSERT_EQ(fresh.solve(qp), qp::Status::kSolved);
+  EXPECT_LT((fresh.x() - x).cwiseAbs().maxCoeff(), 1e-8);
+  const Eigen::VectorXd& lambda = fresh.lambda();
+  const Eigen::VectorXd grad = qp.H * x + qp.f + qp.G.transpose() * lambda;
+  EXPECT_LT(grad.cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_GE(lambda.minCoeff(), 0.0);
+  EXPECT_LT(lambda.cwiseProduct(qp.G * x - qp.w).cwiseAbs().maxCoeff(), 1e-7);
 }
 
 }  // namespace

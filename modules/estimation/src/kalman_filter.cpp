@@ -4,10 +4,13 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tcmpc/common/angles.h"
+
 namespace tcmpc::estimation {
+using common::wrapAngle;
+
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // Summed frame periods (e.g. 15 x 1/30 s) land within rounding of max_coast_s.
 constexpr double kTimeTolerance = 1e-9;
 
@@ -16,14 +19,6 @@ Eigen::Matrix4d diagSquared(const Eigen::Vector4d& std_dev) {
 }
 
 }  // namespace
-
-double wrapAngle(double a) {
-  if (!std::isfinite(a) || (a > -kPi && a <= kPi)) return a;  // no rounding when in range
-  double w = std::fmod(a + kPi, 2.0 * kPi);                   // in (-2pi, 2pi)
-  if (w < 0.0) w += 2.0 * kPi;                                // in [0, 2pi)
-  w -= kPi;                                                   // in [-pi, pi)
-  return w == -kPi ? kPi : w;
-}
 
 const char* toString(KfStatus s) {
   switch (s) {
@@ -50,7 +45,7 @@ KalmanFilter::KalmanFilter(const KfSettings& settings) : settings_(settings) {
     for (const auto& e : errors) msg += "\n  " + e;
     throw std::invalid_argument(msg);
   }
-  input_model_ = settings_.model == "input";
+  input_model_ = settings_.model == KfModel::kInput;
   R_ = diagSquared(settings_.measurement_noise_std);
   P0_ = diagSquared(settings_.initial_std);
   P_ = P0_;

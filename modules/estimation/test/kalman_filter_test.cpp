@@ -16,7 +16,7 @@ const Eigen::Matrix4d kI = Eigen::Matrix4d::Identity();
 
 KfSettings randomWalk() {
   KfSettings s;
-  s.model = "random_walk";
+  s.model = KfModel::kRandomWalk;
   return s;
 }
 
@@ -51,22 +51,14 @@ TEST(KfSettings, DefaultsAreValid) {
 TEST(KfSettings, ErrorsNameKeyValueAndRule) {
   KfSettings s;
   s.nis_gate = -1;
-  s.model = "constant_velocity";
+  s.model = static_cast<KfModel>(9);  // no such model
   s.measurement_noise_std[2] = 0.0;
   const auto errors = common::validate(s, "kf");
   ASSERT_EQ(errors.size(), 3u);
-  EXPECT_EQ(errors[0], "kf.model = 'constant_velocity': must be one of input, random_walk");
+  EXPECT_EQ(errors[0], "kf.model = 9: must be one of input, random_walk");
   EXPECT_EQ(errors[1], "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be > 0");
   EXPECT_EQ(errors[2], "kf.nis_gate = -1: must be > 0");
   EXPECT_THROW(KalmanFilter{s}, std::invalid_argument);
-}
-
-TEST(WrapAngle, MapsToHalfOpenInterval) {
-  EXPECT_DOUBLE_EQ(wrapAngle(0.0), 0.0);
-  EXPECT_DOUBLE_EQ(wrapAngle(kPi), kPi);
-  EXPECT_DOUBLE_EQ(wrapAngle(-kPi), kPi);
-  EXPECT_NEAR(wrapAngle(3 * kPi / 2), -kPi / 2, 1e-15);
-  EXPECT_NEAR(wrapAngle(-6.0), 2 * kPi - 6.0, 1e-15);
 }
 
 TEST(KalmanFilter, UninitialisedIsLostFirstMeasurementIsHeldAndAnAgreeingOneInitialises) {

@@ -20,17 +20,13 @@
 #include <stdexcept>
 #include <vector>
 
+#include "tcmpc/common/angles.h"
+
 namespace tcmpc::features {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // |m00| below this (normalised units, i.e. about 1e-5 px^2 at 615 px focal) is no polygon.
 constexpr double kMinArea = 1e-12;
-
-double wrapPi(double a) {
-  a = std::remainder(a, 2.0 * kPi);  // [-pi, pi]
-  return a <= -kPi ? a + 2.0 * kPi : a;
-}
 
 bool allFinite(const Corners& c) {
   for (const auto& p : c)
@@ -87,7 +83,7 @@ std::optional<Theta> forwardTheta(const Corners& c) {
 std::optional<Theta> downwardTheta(const Corners& c) {
   const Eigen::Vector2d d = (c[1] - c[0]) + (c[2] - c[3]);
   if (!(d.norm() > 0.0)) return std::nullopt;
-  return Theta{wrapPi(std::atan2(d.y(), d.x())), 0.0};
+  return Theta{common::wrapAngle(std::atan2(d.y(), d.x())), 0.0};
 }
 
 // Moments up to order 2 are all the dense centroid and area features use.
@@ -206,19 +202,16 @@ bool insideImage(const Corners& pixels, const CameraIntrinsics& k) {
   return true;
 }
 
-CameraMount makeMount(const std::string& kind, const Eigen::Vector3d& offset_m) {
+CameraMount makeMount(MountKind kind, const Eigen::Vector3d& offset_m) {
   CameraMount m;
+  m.kind = kind;
   m.b_t_c = offset_m;
-  if (kind == "forward") {
-    m.kind = MountKind::kForward;
+  if (kind == MountKind::kForward) {
     // columns: camera x = body y, camera y = body z, camera z = body x
     m.b_R_c << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-  } else if (kind == "downward") {
-    m.kind = MountKind::kDownward;
+  } else {
     // columns: camera x = body y, camera y = -body x, camera z = body z
     m.b_R_c << 0, -1, 0, 1, 0, 0, 0, 0, 1;
-  } else {
-    throw std::invalid_argument("camera mount '" + kind + "': must be forward or downward");
   }
   return m;
 }
@@ -272,15 +265,7 @@ Corners levelCorners(const Corners& normalized, double roll, double pitch,
 
 FeatureModel::FeatureModel(const FeatureSettings& settings, const CameraMount& mount,
                            const Desired& desired)
-    : settings_(settings), mount_(mount), desired_(desired) {
-  if (settings.model == "visp") {
-    model_ = ModelKind::kVisp;
-  } else if (settings.model == "paper") {
-    model_ = ModelKind::kPaper;
-  } else {
-    throw std::invalid_argument("features.model = " + settings.model +
-                                ": must be one of visp, paper");
-  }
+    : settings_(settings), model_(settings.model), mount_(mount), desired_(desired) {
   if (!(desired.z_star > 0.0) || !std::isfinite(desired.z_star))
     throw std::invalid_argument("desired z_star = " + std::to_string(desired.z_star) +
                                 ": must be > 0 (use FeatureModel::makeDesired)");
@@ -319,7 +304,7 @@ std::optional<Measurement> FeatureModel::measure(const Corners& normalized) cons
 
 Eigen::Vector4d FeatureModel::error(const Eigen::Vector4d& q) const {
   Eigen::Vector4d e = q - desired_.q_star;
-  e(3) = wrapPi(e(3));
+  e(3) = common::wrapAngle(e(3));
   return e;
 }
 
@@ -367,28 +352,38 @@ Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& 
   return L;
 }
 
-Eigen::Matrix4d FeatureModel::inputInteraction(const Measurement& m) const {
+Interaction FeatureModel::inputInteraction(const Measurement& m) const {
   const double an = m.q(2);
-  if (!(an > 0.0)) throw std::invalid_argument("inputInteraction: a_n must be > 0");
+  if (!(an > 0.0) || !m.q.allFinite()) return {InteractionStatus::kNoDepth, {}};
   return inputInteraction(m, Plane{0.0, 0.0, 1.0 / an});
 }
 
-Eigen::Matrix4d FeatureModel::inputInteraction(const Measurement& m, const Plane& plane) const {
-  if (model_ == ModelKind::kVisp)
-    return featureInteraction(m, plane) * cVe_ * common::multirotorJacobian();
+Interaction FeatureModel::inputInteraction(const Measurement& m, const Plane& plane) const {
+  const double an = m.q(2);
+  if (!(an > 0.0) || !m.q.allFinite()) return {InteractionStatus::kNoDepth, {}};
+  Interaction out;
+  if (model_ == ModelKind::kVisp) {
+    out.L_u = featureInteraction(m, plane) * cVe_ * common::multirotorJacobian();
+  } else {
+    const double inv_z = plane.A * m.q(0) / an + plane.B * m.q(1) / an + plane.C;
+    if (!(inv_z > 0.0)) return {InteractionStatus::kNoDepth, {}};  // plane behind the camera
+    out.L_u = paperInputInteraction(m.q, 1.0 / inv_z);
+  }
+  if (!out.L_u.allFinite()) return {InteractionStatus::kNonFinite, {}};
+  return out;
+}
+
+Eigen::Matrix4d FeatureModel::paperInputInteraction(const Eigen::Vector4d& q,
+                                                    double depth_m) const {
   // Paper: printed L for camera (v, w_z), with v = c_R_b v_body and the 4th input the
   // body yaw rate (rotation about the camera axis parallel to body z); no lever arm.
-  const double an = m.q(2);
-  if (!(an > 0.0)) throw std::invalid_argument("inputInteraction: a_n must be > 0");
-  const double inv_z = plane.A * m.q(0) / an + plane.B * m.q(1) / an + plane.C;
-  if (!(inv_z > 0.0)) throw std::invalid_argument("inputInteraction: plane behind camera");
   Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
   M.topLeftCorner<3, 3>() = mount_.b_R_c.transpose();
   M(3, 3) = 1.0;
   // The printed signs are the authors' convention (translation +1/Z where the camera-
   // velocity convention has -1/Z; theta -w_z, which holds for the downward mount only).
   // Mapped to ours so that every controller drives the right way on the paper's model.
-  Eigen::Matrix4d L = paperInteraction(m.q, 1.0 / inv_z);
+  Eigen::Matrix4d L = paperInteraction(q, depth_m);
   L.leftCols<3>() *= -1.0;
   L(3, 3) = mount_.kind == MountKind::kForward ? 1.0 : -1.0;
   return L * M;

@@ -53,7 +53,7 @@ struct Scene {
 Scene forwardScene(double dist, double lateral, double vertical, double yaw,
                    const Eigen::Vector3d& offset = Eigen::Vector3d(0.12, 0.0, 0.05)) {
   Scene s;
-  s.mount = makeMount("forward", offset);
+  s.mount = makeMount(MountKind::kForward, offset);
   Eigen::Matrix3d R;
   R.col(0) = Eigen::Vector3d::UnitY();
   R.col(1) = Eigen::Vector3d::UnitZ();
@@ -68,7 +68,7 @@ Scene forwardScene(double dist, double lateral, double vertical, double yaw,
 Scene downwardScene(double height, double north, double east, double yaw,
                     const Eigen::Vector3d& offset = Eigen::Vector3d(0.05, 0.0, 0.08)) {
   Scene s;
-  s.mount = makeMount("downward", offset);
+  s.mount = makeMount(MountKind::kDownward, offset);
   Eigen::Matrix3d R;
   R.col(0) = Eigen::Vector3d::UnitY();
   R.col(1) = -Eigen::Vector3d::UnitX();
@@ -79,7 +79,7 @@ Scene downwardScene(double height, double north, double east, double yaw,
   return s;
 }
 
-FeatureModel modelFor(const CameraMount& mount, const std::string& model = "visp") {
+FeatureModel modelFor(const CameraMount& mount, ModelKind model = ModelKind::kVisp) {
   FeatureSettings fs;
   fs.model = model;
   const Desired d = FeatureModel::makeDesired(Eigen::Matrix3d::Identity(),
@@ -109,7 +109,8 @@ double worstFdRatio(const Scene& s) {
   const auto m = fm.measure(projectTag(cTt.linear(), cTt.translation(), kTagSize));
   EXPECT_TRUE(m.has_value());
   if (!m) return 1e9;
-  const Eigen::Matrix4d L = fm.inputInteraction(*m, planeOfTag(cTt.linear(), cTt.translation()));
+  const Eigen::Matrix4d L =
+      fm.inputInteraction(*m, planeOfTag(cTt.linear(), cTt.translation())).L_u;
   const double h = 1e-5;
   Eigen::Matrix4d fd;
   for (int j = 0; j < 4; ++j) {
@@ -174,7 +175,7 @@ TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
   std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.2, 0.2), dep(0.8, 2.5);
   for (MountKind kind : {MountKind::kForward, MountKind::kDownward}) {
     const CameraMount mount =
-        makeMount(kind == MountKind::kForward ? "forward" : "downward", Eigen::Vector3d::Zero());
+        makeMount(kind, Eigen::Vector3d::Zero());
     const FeatureModel fm = modelFor(mount);
     for (int trial = 0; trial < 40; ++trial) {
       const Eigen::Matrix3d R = common::rotationFromRpy(ang(gen), ang(gen), ang(gen));
@@ -208,7 +209,7 @@ TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
 }
 
 TEST(Features, EitherCornerWindingGivesPositiveAreaAndIdenticalQ) {
-  const CameraMount mount = makeMount("forward", Eigen::Vector3d::Zero());
+  const CameraMount mount = makeMount(MountKind::kForward, Eigen::Vector3d::Zero());
   const FeatureModel fm = modelFor(mount);
   const Corners cw = projectTag(common::rotationFromRpy(0.1, -0.2, 0.15),
                                 Eigen::Vector3d(0.1, -0.05, 1.8), kTagSize);
@@ -236,9 +237,9 @@ TEST(Features, PaperMatrixEqualsGeneralOneUpToMinusZTranslationScaleDownwardLeve
   // GIVEN a level downward camera at height Z over a level tag, the general L_s on the
   // camera inputs (vx, vy, vz, wz) equals the printed L with its translation columns
   // multiplied by -Z (general -1 where the paper prints +1/Z); the w_z column is equal.
-  const CameraMount mount = makeMount("downward", Eigen::Vector3d::Zero());
-  const FeatureModel visp = modelFor(mount, "visp");
-  const FeatureModel paper = modelFor(mount, "paper");
+  const CameraMount mount = makeMount(MountKind::kDownward, Eigen::Vector3d::Zero());
+  const FeatureModel visp = modelFor(mount, ModelKind::kVisp);
+  const FeatureModel paper = modelFor(mount, ModelKind::kPaper);
   for (double Z : {0.7, 1.5, 3.0})
     for (double x : {-0.3, 0.0, 0.2})
       for (double y : {-0.2, 0.25})
@@ -258,8 +259,8 @@ TEST(Features, PaperMatrixEqualsGeneralOneUpToMinusZTranslationScaleDownwardLeve
               << P;
           EXPECT_LT((G.col(3) - P.col(3)).cwiseAbs().maxCoeff(), 1e-9);
           // The same through the mount, with the runtime plane (C = 1 / a_n).
-          const Eigen::Matrix4d Gu = visp.inputInteraction(*m);
-          const Eigen::Matrix4d Pu = paper.inputInteraction(*m);
+          const Eigen::Matrix4d Gu = visp.inputInteraction(*m).L_u;
+          const Eigen::Matrix4d Pu = paper.inputInteraction(*m).L_u;
           // model = paper uses the printed matrix in our sign convention (translations
           // negated), so through the mount it is the general one divided by Z.
           EXPECT_LT((Gu.leftCols<3>() - Z * Pu.leftCols<3>()).cwiseAbs().maxCoeff(), 1e-9);
@@ -304,7 +305,7 @@ TEST(Features, DesiredFeaturesOfACentredTagOneMetreAheadAreZeroZeroOneZero) {
       Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.1, -0.05, 1.5), kTagSize, MountKind::kForward);
   EXPECT_LT((d.q_star - Eigen::Vector4d(0.1, -0.05, 1.5, 0)).norm(), 1e-12);
   // Measuring the desired corners gives zero error.
-  FeatureModel fm(FeatureSettings{}, makeMount("forward", Eigen::Vector3d::Zero()), d);
+  FeatureModel fm(FeatureSettings{}, makeMount(MountKind::kForward, Eigen::Vector3d::Zero()), d);
   const auto m = fm.measure(d.corners);
   ASSERT_TRUE(m.has_value());
   EXPECT_LT(fm.error(m->q).norm(), 1e-12);
@@ -313,7 +314,7 @@ TEST(Features, DesiredFeaturesOfACentredTagOneMetreAheadAreZeroZeroOneZero) {
 TEST(Features, ForwardThetaIsSignedYawAndSmoothThroughAlignment) {
   // GIVEN a level forward camera facing a vertical tag, theta = asin of the tag's x axis
   // out of the image plane = the relative yaw, odd and smooth (no |yaw| kink at 0).
-  const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
+  const FeatureModel fm = modelFor(makeMount(MountKind::kForward, Eigen::Vector3d::Zero()));
   double prev = -1e9;
   for (double yaw = -0.5; yaw <= 0.5 + 1e-12; yaw += 0.05) {
     // camera rotated by yaw about its y axis (body z), tag straight ahead at 1.5 m
@@ -337,7 +338,7 @@ TEST(Features, InteractionFromStoredMomentsEqualsViSPOnTheCornerPolygon) {
   std::mt19937 gen(11);
   std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.3, 0.3), dep(0.8, 3.0),
       pl(-0.3, 0.3);
-  const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
+  const FeatureModel fm = modelFor(makeMount(MountKind::kForward, Eigen::Vector3d::Zero()));
   for (int trial = 0; trial < 30; ++trial) {
     const Corners c = projectTag(common::rotationFromRpy(ang(gen), ang(gen), ang(gen)),
                                  Eigen::Vector3d(off(gen), off(gen), dep(gen)), kTagSize);
@@ -395,22 +396,21 @@ TEST(Features, InteractionFromStoredMomentsEqualsViSPOnTheCornerPolygon) {
 }
 
 TEST(Features, MountsPutTheOpticalAxisForwardOrDown) {
-  const CameraMount f = makeMount("forward", Eigen::Vector3d(0.1, 0.0, 0.0));
+  const CameraMount f = makeMount(MountKind::kForward, Eigen::Vector3d(0.1, 0.0, 0.0));
   EXPECT_EQ(f.kind, MountKind::kForward);
   EXPECT_EQ(f.b_R_c * Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
   EXPECT_EQ(f.b_R_c * Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY());
   EXPECT_EQ(f.b_R_c * Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ());
-  const CameraMount d = makeMount("downward", Eigen::Vector3d::Zero());
+  const CameraMount d = makeMount(MountKind::kDownward, Eigen::Vector3d::Zero());
   EXPECT_EQ(d.b_R_c * Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ());
   EXPECT_EQ(d.b_R_c * Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY());
   EXPECT_EQ(d.b_R_c * Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitX());
   EXPECT_NEAR(f.b_R_c.determinant(), 1.0, 1e-15);
   EXPECT_NEAR(d.b_R_c.determinant(), 1.0, 1e-15);
-  EXPECT_THROW(makeMount("sideways", Eigen::Vector3d::Zero()), std::invalid_argument);
 }
 
 TEST(Features, DegenerateOrNonFiniteCornersGiveNoMeasurement) {
-  const FeatureModel fm = modelFor(makeMount("forward", Eigen::Vector3d::Zero()));
+  const FeatureModel fm = modelFor(makeMount(MountKind::kForward, Eigen::Vector3d::Zero()));
   Corners c = zeroCorners();
   EXPECT_FALSE(fm.measure(c).has_value());
   c = projectTag(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize);
@@ -419,12 +419,7 @@ TEST(Features, DegenerateOrNonFiniteCornersGiveNoMeasurement) {
 }
 
 TEST(Features, BadSettingsThrow) {
-  FeatureSettings fs;
-  fs.model = "magic";
-  const CameraMount m = makeMount("forward", Eigen::Vector3d::Zero());
-  const Desired d =
-      FeatureModel::makeDesired(Eigen::Matrix3d::Identity(), {0, 0, 1}, kTagSize, m.kind);
-  EXPECT_THROW(FeatureModel(fs, m, d), std::invalid_argument);
+  const CameraMount m = makeMount(MountKind::kForward, Eigen::Vector3d::Zero());
   EXPECT_THROW(FeatureModel(FeatureSettings{}, m, Desired{}), std::invalid_argument);
   EXPECT_THROW(projectTag(Eigen::Matrix3d::Identity(), {0, 0, -1}, kTagSize),
                std::invalid_argument);

@@ -15,13 +15,29 @@ StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eig
   r.e_norm = r.e.norm();
   r.control = controller_->update({r.e, L});
   r.u_raw = r.control.u;
+  if (r.control.status != control::ControlStatus::kOk) {
+    hover(r, r.control.status == control::ControlStatus::kSingularInteraction
+                 ? Fault::kSingularInteraction
+                 : Fault::kQpFailed);
+    return r;
+  }
   const control::LimitedCommand lim = control::limitCommand(r.u_raw, settings_.limiter);
   r.u = lim.u;
   r.limited = lim.scaled;
-  if (lim.fault) r.fault = lim.reason;
+  if (lim.fault) r.fault = Fault::kNonFiniteCommand;
   u_prev_ = r.u;
   L_prev_ = L;
   return r;
+}
+
+void Pipeline::forceHover(StepRecord& r, Fault why) {
+  r.limited = false;  // u_raw keeps what the controller asked for, for the log
+  hover(r, why);
+}
+
+void Pipeline::hover(StepRecord& r, Fault why) {
+  r.fault = why;
+  hover(r);
 }
 
 void Pipeline::hover(StepRecord& r) {
@@ -44,14 +60,14 @@ StepRecord Pipeline::step(const Observation& obs) {
     if (settings_.features.virtual_camera && obs.have_attitude)
       c = features::levelCorners(c, obs.roll, obs.pitch, settings_.mount);
     m = model_.measure(c);
-    if (!m) r.fault = "degenerate corner polygon";
+    if (!m) r.fault = Fault::kDegenerateCorners;
   }
   if (m) {
     shape_ = m->shape;
     have_shape_ = true;
   }
 
-  if (!settings_.kf.enabled) {
+  if (!settings_.use_kf) {
     if (!m) {
       hover(r);  // nothing measured: q and e stay 0 in the record (servoing false)
       return r;
@@ -92,21 +108,19 @@ StepRecord Pipeline::step(const Observation& obs) {
 
 StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement& m) {
   // An interaction matrix cannot be formed for a_n <= 0 (a prediction can drift there):
-  // that is a fault of this frame, answered with hover, never an exception out of the loop.
-  Eigen::Matrix4d L;
-  try {
-    L = model_.inputInteraction(m);
-  } catch (const std::invalid_argument& e) {
-    r.fault = std::string("no interaction matrix: ") + e.what();
-    hover(r);
-    return r;
+  // that is a fault of this frame, answered with hover.
+  const features::Interaction L = model_.inputInteraction(m);
+  switch (L.status) {
+    case features::InteractionStatus::kOk:
+      return command(r, m.q, L.L_u);
+    case features::InteractionStatus::kNoDepth:
+      hover(r, Fault::kNoInteraction);
+      return r;
+    case features::InteractionStatus::kNonFinite:
+      break;
   }
-  if (!L.allFinite()) {
-    r.fault = "non-finite interaction matrix";
-    hover(r);
-    return r;
-  }
-  return command(r, m.q, L);
+  hover(r, Fault::kNonFiniteInteraction);
+  return r;
 }
 
 }  // namespace tcmpc::pipeline

@@ -9,10 +9,10 @@ namespace {
 
 PipelineSettings ibvsSettings() {
   PipelineSettings s;
-  s.mount = features::makeMount("forward", Eigen::Vector3d::Zero());
+  s.mount = features::makeMount(features::MountKind::kForward, Eigen::Vector3d::Zero());
   s.desired = features::desiredFor(features::TargetSettings{}, s.mount.kind);
-  s.control.controller = "ibvs";
-  s.kf.enabled = false;  // raw measurements unless a test turns the filter on
+  s.control.controller = control::ControllerKind::kIbvs;
+  s.use_kf = false;  // raw measurements unless a test turns the filter on
   return s;
 }
 
@@ -69,13 +69,13 @@ TEST(Pipeline, DegenerateCornersAreAFaultAndHover) {
   for (auto& c : o.pixels) c = Eigen::Vector2d(100.0, 100.0);
   const StepRecord r = p.step(o);
   EXPECT_TRUE(r.hover);
-  EXPECT_FALSE(r.fault.empty());
+  EXPECT_EQ(r.fault, Fault::kDegenerateCorners);
   EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
 }
 
 TEST(Pipeline, GivenTheKalmanFilterWhenFramesAreMissingThenItCoastsThenHoversExactlyThenResumes) {
   PipelineSettings s = ibvsSettings();
-  s.kf.enabled = true;
+  s.use_kf = true;
   s.kf.max_coast_s = 0.2;  // 6 frames at 30 Hz
   Pipeline p(s);
   Observation o = seen(s, {0.2, 0.1, 2.0});
@@ -125,7 +125,7 @@ TEST(Pipeline, GivenTheKalmanFilterWhenFramesAreMissingThenItCoastsThenHoversExa
 
 TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
   PipelineSettings s = ibvsSettings();
-  s.kf.enabled = true;
+  s.use_kf = true;
   Pipeline p(s);
   Observation o = seen(s, {0.2, 0.1, 2.0});
   for (int k = 0; k < 10; ++k) p.step(o);
@@ -141,7 +141,7 @@ TEST(Pipeline, APredictionWithoutAValidInteractionIsAFaultAndHovers) {
   // GIVEN the filter coasting under a gain so high (lambda ts = 3.3) that the predicted
   // error oscillates with growing amplitude, so the predicted a_n soon crosses zero,
   PipelineSettings s = ibvsSettings();
-  s.kf.enabled = true;
+  s.use_kf = true;
   s.kf.max_coast_s = 10.0;
   s.control.ibvs.lambda = 100.0;
   s.limiter.max_speed = 1000.0;
@@ -157,7 +157,7 @@ TEST(Pipeline, APredictionWithoutAValidInteractionIsAFaultAndHovers) {
     StepRecord r;
     ASSERT_NO_THROW(r = p.step(gone));
     ASSERT_TRUE(r.u.allFinite());
-    if (!r.fault.empty()) {
+    if (r.fault != Fault::kNone) {
       faulted = true;
       EXPECT_TRUE(r.hover);
       EXPECT_EQ(r.u, Eigen::Vector4d::Zero());

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "tcmpc/common/angles.h"
+
 namespace tcmpc::sim {
 namespace {
 constexpr double kGravity = 9.80665;  // m/s^2
-constexpr double kDegToRad = M_PI / 180.0;
+using common::kDegToRad;
 }  // namespace
 
 Quadrotor::Quadrotor(const QuadSettings& settings, const QuadState& initial)
@@ -36,7 +38,7 @@ void Quadrotor::step(const Eigen::Vector4d& u, double dt) {
   x.roll += k_att * (roll_d - x.roll);
   x.pitch += k_att * (pitch_d - x.pitch);
   x.yaw_rate += k_yaw * (u[3] - x.yaw_rate);
-  x.yaw = std::remainder(x.yaw + x.yaw_rate * dt, 2.0 * M_PI);
+  x.yaw = common::wrapAngle(x.yaw + x.yaw_rate * dt);
   // The tilt produces the horizontal acceleration; thrust tracks the vertical demand.
   const double ax_h = -kGravity * std::tan(x.pitch);
   const double ay_h = kGravity * std::tan(x.roll);

@@ -4,16 +4,17 @@
 #include <limits>
 #include <stdexcept>
 
+#include "tcmpc/common/angles.h"
 #include "tcmpc/common/geometry.h"
 
 namespace tcmpc::sim {
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
+using common::kDegToRad;
 constexpr double kMinDepth = 0.05;  // m: corners closer than this are not imaged
 
 QuadState initialState(const SimSettings& s) {
   QuadState x;
-  if (s.scenario == "gate") {
+  if (s.scenario == Scenario::kGate) {
     x.p = {-s.start_offset.x(), s.start_offset.y(), -s.tag_height + s.start_offset.z()};
   } else {
     x.p = {s.start_offset.x(), s.start_offset.y(), -s.start_offset.z()};
@@ -34,11 +35,12 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
       rng_(static_cast<std::uint64_t>(sim.seed)),
       frame_period_(frame_period) {
   if (!(frame_period > 0.0)) throw std::invalid_argument("control.ts must be > 0");
-  if (sim.camera_mode != "geometric") {
-    throw std::invalid_argument("sim.camera_mode = '" + sim.camera_mode +
+  if (sim.camera_mode != CameraMode::kGeometric) {
+    throw std::invalid_argument(std::string("sim.camera_mode = '") +
+                                common::enumName(sim.camera_mode) +
                                 "': only 'geometric' is available in this build");
   }
-  if (sim.scenario == "gate") {
+  if (sim.scenario == Scenario::kGate) {
     if (mount.kind != features::MountKind::kForward)
       throw std::invalid_argument("sim.scenario = 'gate' needs camera.mount = forward");
     // Tag on a vertical gate facing the approaching drone (-x): tag x = east, y = down,
@@ -117,7 +119,7 @@ SimFrame Simulator::capture() {
     for (int i = 0; i < 4; ++i) f.pixels[i] = clean[i] + n.col(i);
     if (u_outlier < loss.outlier_rate) {
       const int corner = std::min(3, static_cast<int>(u_corner * 4.0));
-      const double a = 2.0 * M_PI * u_dir;
+      const double a = 2.0 * common::kPi * u_dir;
       f.pixels[corner] += loss.outlier_px * Eigen::Vector2d(std::cos(a), std::sin(a));
       f.outlier = true;
     }

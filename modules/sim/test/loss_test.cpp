@@ -19,7 +19,7 @@ Flight hover(const LossSettings& loss, int frames, int seed = 1) {
   s.start_yaw_deg = 0.0;
   s.start_offset = {2.0, 0.0, 0.0};
   Simulator sim(s, features::TargetSettings{}, features::CameraIntrinsics{},
-                features::makeMount("forward", Eigen::Vector3d::Zero()), kTs);
+                features::makeMount(features::MountKind::kForward, Eigen::Vector3d::Zero()), kTs);
   Flight r;
   for (int k = 0; k < frames; ++k) {
     r.frames.push_back(sim.capture());

@@ -11,7 +11,7 @@ struct Scene {
   SimSettings sim{};
   features::TargetSettings target{};
   features::CameraIntrinsics k{};
-  features::CameraMount mount = features::makeMount("forward", Eigen::Vector3d(0.1, 0, 0));
+  features::CameraMount mount = features::makeMount(features::MountKind::kForward, Eigen::Vector3d(0.1, 0, 0));
 };
 
 TEST(Simulator, DefaultStartSeesTheTag) {
@@ -76,17 +76,17 @@ TEST(Simulator, TagBehindTheCameraIsNotDetected) {
 
 TEST(Simulator, LandingScenarioSeesTheGroundTagWithTheDownwardCamera) {
   Scene sc;
-  sc.sim.scenario = "landing";
+  sc.sim.scenario = Scenario::kLanding;
   sc.sim.start_offset = {0.3, -0.2, 2.0};
   sc.sim.start_yaw_deg = 15.0;
-  sc.mount = features::makeMount("downward", Eigen::Vector3d::Zero());
+  sc.mount = features::makeMount(features::MountKind::kDownward, Eigen::Vector3d::Zero());
   Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   EXPECT_TRUE(s.capture().detected);
 }
 
 TEST(Simulator, MountThatDoesNotFitTheScenarioIsRejected) {
   Scene sc;
-  sc.mount = features::makeMount("downward", Eigen::Vector3d::Zero());
+  sc.mount = features::makeMount(features::MountKind::kDownward, Eigen::Vector3d::Zero());
   EXPECT_THROW(Simulator(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30), std::invalid_argument);
 }
 

@@ -1,6 +1,10 @@
 // Settings reflection: every settings struct lists its fields once, with unit and rule,
-// in a `template <class V> void visit(V& v)` member. Loaders, writers and the validator
-// are visitors, so a field can never be loaded but not validated, or written but not read.
+// in `template <class S, class V> static void fields(S& self, V& v)`, where S is the
+// struct itself (loaders fill the fields) or `const` (the writer and the validator only
+// read, so they take `const` settings); `common::visit(settings, v)` calls it, and
+// `v.section(key, sub)` recurses into a nested struct. Loaders, writers and the
+// validator are visitors, so a field can never be loaded but not validated, or written
+// but not read. Enum fields are reflected through their name table (enum_names.h).
 #pragma once
 
 #include <Eigen/Core>
@@ -8,9 +12,18 @@
 #include <initializer_list>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "tcmpc/common/enum_names.h"
+
 namespace tcmpc::common {
+
+/// Runs visitor v over the fields of a settings struct (S may be const).
+template <class S, class V>
+void visit(S& settings, V& v) {
+  std::remove_const_t<S>::fields(settings, v);
+}
 
 /// The rule a field's value must satisfy. Vectors satisfy it element-wise.
 struct Rule {
@@ -101,9 +114,9 @@ class Validator {
     check(f, value);
   }
   template <class S>
-  void section(const char* key, S& sub) {
+  void section(const char* key, const S& sub) {
     Validator v(join(key));
-    sub.visit(v);
+    visit(sub, v);
     for (auto& e : v.errors_) errors_.push_back(std::move(e));
   }
   /// A cross-field rule, stated inside `visit()`: every visitor has `require`, only the
@@ -131,6 +144,13 @@ class Validator {
     if (!f.rule.holds(static_cast<double>(v))) report(f, str(v));
   }
   void check(const FieldInfo&, bool) {}
+  template <class E, std::enable_if_t<kHasEnumTable<E>, int> = 0>
+  void check(const FieldInfo& f, E v) {
+    // A loaded enum always has a name; a value cast from an integer may not.
+    if (*enumName(v) == '\0')
+      errors_.push_back(join(f.key) + " = " + std::to_string(static_cast<long long>(v)) +
+                        ": must be one of " + enumChoices<E>());
+  }
   void check(const FieldInfo& f, const std::string& v) {
     if (!f.rule.holds(v)) report(f, "'" + v + "'");
   }
@@ -164,9 +184,9 @@ class Validator {
 
 /// Runs the validator over a settings struct: every field rule and every `require`.
 template <class S>
-std::vector<std::string> validate(S& settings, const std::string& prefix = {}) {
+std::vector<std::string> validate(const S& settings, const std::string& prefix = {}) {
   Validator v(prefix);
-  settings.visit(v);
+  visit(settings, v);
   return v.errors();
 }
 

@@ -23,17 +23,31 @@ struct CameraSettings {
   features::CameraIntrinsics intrinsics{};
   std::string calibration_file{};          // ViSP XML (vpXmlParserCamera); overrides px..v0 if set
   std::string calibration_name{"Camera"};  // camera name inside the XML file
-  std::string mount{"forward"};            // forward | downward
+  features::MountKind mount{features::MountKind::kForward};
   Eigen::Vector3d mount_offset{0.1, 0.0, 0.0};  // camera origin in the body frame (FRD), m
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    intrinsics.visit(v);
-    v({"calibration_file", "", Rule::any()}, calibration_file);
-    v({"calibration_name", "", Rule::any()}, calibration_name);
-    v({"mount", "", Rule::oneOf({"forward", "downward"})}, mount);
-    v({"mount_offset", "m", Rule::any()}, mount_offset);
+    features::CameraIntrinsics::fields(s.intrinsics, v);  // px..height at camera level
+    v({"calibration_file", "", Rule::any()}, s.calibration_file);
+    v({"calibration_name", "", Rule::any()}, s.calibration_name);
+    v({"mount", "", Rule::any()}, s.mount);
+    v({"mount_offset", "m", Rule::any()}, s.mount_offset);
+  }
+};
+
+/// Config section `kf`: whether the pipeline runs the filter, and the filter's settings
+/// (at the same level, so the keys read kf.enabled, kf.model, ...).
+struct KfSection {
+  /// false = the paper's baselines (raw measurements, hover on a missing one).
+  bool enabled{true};
+  estimation::KfSettings filter{};
+
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    v({"enabled", "", common::Rule::any()}, s.enabled);
+    estimation::KfSettings::fields(s.filter, v);
   }
 };
 
@@ -43,20 +57,20 @@ struct AppConfig {
   features::FeatureSettings features{};
   control::ControlSettings control{};
   control::LimiterSettings limiter{};
-  estimation::KfSettings kf{};
+  KfSection kf{};
   metrics::MetricsSettings metrics{};
   sim::SimSettings sim{};
 
-  template <class V>
-  void visit(V& v) {
-    v.section("camera", camera);
-    v.section("target", target);
-    v.section("features", features);
-    v.section("control", control);
-    v.section("limiter", limiter);
-    v.section("kf", kf);
-    v.section("metrics", metrics);
-    v.section("sim", sim);
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    v.section("camera", s.camera);
+    v.section("target", s.target);
+    v.section("features", s.features);
+    v.section("control", s.control);
+    v.section("limiter", s.limiter);
+    v.section("kf", s.kf);
+    v.section("metrics", s.metrics);
+    v.section("sim", s.sim);
   }
 };
 
@@ -76,7 +90,7 @@ class ConfigError : public std::runtime_error {
 AppConfig loadConfig(const std::string& file, const std::vector<std::string>& overrides);
 
 /// The effective configuration as YAML text (what `config.yaml` of a run contains).
-std::string toYaml(AppConfig& config);
+std::string toYaml(const AppConfig& config);
 
 /// Reads intrinsics from a ViSP camera XML file (perspective model without distortion).
 /// @throws ConfigError naming the file and camera when it cannot be read.

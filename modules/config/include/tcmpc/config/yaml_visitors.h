@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -40,7 +41,7 @@ class YamlReader {
     seen_.insert(key);
     YAML::Node n = node_.IsMap() ? node_[key] : YAML::Node();
     YamlReader r(n, join(key), errors_);
-    sub.visit(r);
+    common::visit(sub, r);
     r.finish();
   }
 
@@ -91,6 +92,17 @@ class YamlReader {
     if (!n.IsScalar()) return typeError(key, n, "a string");
     v = n.Scalar();
   }
+  template <class E, std::enable_if_t<common::kHasEnumTable<E>, int> = 0>
+  void read(const std::string& key, const YAML::Node& n, E& v) {
+    const std::string want = "one of " + common::enumChoices<E>();
+    if (!n.IsScalar()) return typeError(key, n, want.c_str());
+    const std::optional<E> e = common::enumFromName<E>(n.Scalar());
+    if (!e) {
+      errors_->push_back(key + " = '" + n.Scalar() + "': must be " + want);
+      return;
+    }
+    v = *e;
+  }
   template <int N>
   void read(const std::string& key, const YAML::Node& n, Eigen::Matrix<double, N, 1>& v) {
     const std::string want = "a list of " + std::to_string(N) + " numbers";
@@ -131,9 +143,9 @@ class YamlWriter {
     if (f.unit && *f.unit) *out_ << YAML::Comment(f.unit);
   }
   template <class S>
-  void section(const char* key, S& sub) {
+  void section(const char* key, const S& sub) {
     *out_ << YAML::Key << key << YAML::Value << YAML::BeginMap;
-    sub.visit(*this);
+    common::visit(sub, *this);
     *out_ << YAML::EndMap;
   }
   void require(bool, const char*, const std::string&) {}
@@ -151,6 +163,10 @@ class YamlWriter {
   void write(int v) { *out_ << v; }
   void write(bool v) { *out_ << v; }
   void write(const std::string& v) { *out_ << v; }
+  template <class E, std::enable_if_t<common::kHasEnumTable<E>, int> = 0>
+  void write(E v) {
+    *out_ << common::enumName(v);
+  }
   template <int N>
   void write(const Eigen::Matrix<double, N, 1>& v) {
     *out_ << YAML::Flow << YAML::BeginSeq;

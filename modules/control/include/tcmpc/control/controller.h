@@ -7,7 +7,9 @@
 #include <memory>
 #include <string>
 
+#include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
+#include "tcmpc/qp/qp.h"
 
 namespace tcmpc::control {
 
@@ -17,11 +19,21 @@ struct ControlInput {
   Eigen::Matrix4d L_u{Eigen::Matrix4d::Identity()};  // de/dt = L_u u for body inputs
 };
 
+/// How a control step ended. Anything but kOk is a fault of this frame: u is zero and the
+/// pipeline hovers (DESIGN section 1: data-dependent failures are values, not exceptions).
+enum class ControlStatus {
+  kOk,                   ///< u is the control law's command
+  kSingularInteraction,  ///< L_u has rank < 4 (ibvs cannot invert it)
+  kQpFailed,             ///< no usable QP solution (infeasible even softened, non-convex,
+                         ///< invalid data); qp_status says which
+};
+
 /// What it returns. u is the raw controller output, before the safety limiter.
 struct ControlOutput {
+  ControlStatus status{ControlStatus::kOk};
   Eigen::Vector4d u{Eigen::Vector4d::Zero()};  // (vx, vy, vz, wz) body FRD, m/s and rad/s
   bool has_qp{false};                          // a QP was solved at this step
-  std::string qp_status{};                     // qp::toString(status) when has_qp, else empty
+  qp::Status qp_status{qp::Status::kNotRun};   // of the QP whose solution is used
   int qp_iterations{0};
   double qp_solve_us{0.0};   // wall time of the QP solve, microseconds
   bool softened{false};      // the hard problem was infeasible; the softened one was used
@@ -39,17 +51,21 @@ struct IbvsSettings {
   double lambda_inf{0.4};     // 1/s, gain for large |e|
   double lambda_slope{10.0};  // 1/s, slope of lambda at |e| = 0
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"lambda", "1/s", Rule::gt(0)}, lambda);
-    v({"adaptive", "", Rule::any()}, adaptive);
-    v({"lambda_0", "1/s", Rule::gt(0)}, lambda_0);
-    v({"lambda_inf", "1/s", Rule::gt(0)}, lambda_inf);
-    v({"lambda_slope", "1/s", Rule::gt(0)}, lambda_slope);
-    v.require(!adaptive || lambda_0 > lambda_inf, "lambda_0", "must exceed lambda_inf");
+    v({"lambda", "1/s", Rule::gt(0)}, s.lambda);
+    v({"adaptive", "", Rule::any()}, s.adaptive);
+    v({"lambda_0", "1/s", Rule::gt(0)}, s.lambda_0);
+    v({"lambda_inf", "1/s", Rule::gt(0)}, s.lambda_inf);
+    v({"lambda_slope", "1/s", Rule::gt(0)}, s.lambda_slope);
+    v.require(!s.adaptive || s.lambda_0 > s.lambda_inf, "lambda_0", "must exceed lambda_inf");
   }
 };
+
+/// Terminal weight P of tcmpc (config `control.mpc.terminal_cost`): the DARE solution of
+/// (I, Ts L_u, Q, R) (paper eq. 16), Q, or none (P = 0). The baselines always use P = Q.
+enum class TerminalCost { kDare, kQ, kNone };
 
 /// MPC family (paper eq. 11-20): model e(k+1) = e(k) + Ts L_u u(k), horizon N, cost
 /// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N).
@@ -63,59 +79,60 @@ struct MpcSettings {
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
   Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};  // |e(k+N)| <= eps_term (paper)
-  std::string terminal_cost{"dare"};             // dare | q | none
+  TerminalCost terminal_cost{TerminalCost::kDare};  // tcmpc's P: dare | q | none
   double soft_l1{1000.0};   // exact L1 penalty on slacks of softened constraints, > 0
   double soft_l2{1.0};      // small quadratic slack penalty, > 0
   int max_iterations{200};  // QP active-set iteration cap, >= 1
+  /// DARE (terminal cost) doubling iterations before giving up (P = Q is then used), and
+  /// the relative change of P at which the iteration stops.
+  int dare_max_iterations{60};
+  double dare_tolerance{1e-14};
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"horizon", "steps", Rule::range(1, 60)}, horizon);
-    v({"q", "1/m^2, 1/rad^2", Rule::ge(0)}, q);
-    v({"r", "s^2/m^2, s^2/rad^2", Rule::gt(0)}, r);
-    v({"r_delta", "s^2/m^2, s^2/rad^2", Rule::ge(0)}, r_delta);
-    v({"u_max", "m/s, m/s, m/s, rad/s", Rule::gt(0)}, u_max);
-    v({"u_min", "m/s, m/s, m/s, rad/s", Rule::lt(0)}, u_min);
-    v({"e_max", "m, m, m, rad", Rule::gt(0)}, e_max);
-    v({"e_min", "m, m, m, rad", Rule::lt(0)}, e_min);
-    v({"eps_term", "m, m, m, rad", Rule::gt(0)}, eps_term);
-    v({"terminal_cost", "", Rule::oneOf({"dare", "q", "none"})}, terminal_cost);
-    v({"soft_l1", "", Rule::gt(0)}, soft_l1);
-    v({"soft_l2", "", Rule::gt(0)}, soft_l2);
-    v({"max_iterations", "", Rule::range(1, 100000)}, max_iterations);
+    v({"horizon", "steps", Rule::range(1, 60)}, s.horizon);
+    v({"q", "1/m^2, 1/rad^2", Rule::ge(0)}, s.q);
+    v({"r", "s^2/m^2, s^2/rad^2", Rule::gt(0)}, s.r);
+    v({"r_delta", "s^2/m^2, s^2/rad^2", Rule::ge(0)}, s.r_delta);
+    v({"u_max", "m/s, m/s, m/s, rad/s", Rule::gt(0)}, s.u_max);
+    v({"u_min", "m/s, m/s, m/s, rad/s", Rule::lt(0)}, s.u_min);
+    v({"e_max", "m, m, m, rad", Rule::gt(0)}, s.e_max);
+    v({"e_min", "m, m, m, rad", Rule::lt(0)}, s.e_min);
+    v({"eps_term", "m, m, m, rad", Rule::gt(0)}, s.eps_term);
+    v({"terminal_cost", "", Rule::any()}, s.terminal_cost);
+    v({"soft_l1", "", Rule::gt(0)}, s.soft_l1);
+    v({"soft_l2", "", Rule::gt(0)}, s.soft_l2);
+    v({"max_iterations", "", Rule::range(1, 100000)}, s.max_iterations);
+    v({"dare_max_iterations", "", Rule::range(1, 1000)}, s.dare_max_iterations);
+    v({"dare_tolerance", "", Rule::range(1e-16, 1e-3)}, s.dare_tolerance);
   }
+};
+
+/// The control law (config `control.controller`, CLI `--controller`).
+enum class ControllerKind {
+  kIbvs,   ///< classical IBVS
+  kMpc,    ///< MPC without constraints (closed form)
+  kMpc1,   ///< MPC with input bounds
+  kMpc2,   ///< MPC with input and state bounds
+  kTcmpc,  ///< mpc2 + terminal constraint and terminal cost (the paper's TC-MPC)
 };
 
 /// Config section `control`.
 struct ControlSettings {
-  std::string controller{"tcmpc"};  // ibvs | mpc | mpc1 | mpc2 | tcmpc
-  double ts{1.0 / 30.0};            // control period, s, > 0
+  ControllerKind controller{ControllerKind::kTcmpc};
+  double ts{1.0 / 30.0};  // control period, s, > 0
   IbvsSettings ibvs{};
   MpcSettings mpc{};
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"controller", "", Rule::oneOf({"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"})}, controller);
-    v({"ts", "s", Rule::range(1e-4, 1.0)}, ts);
-    v.section("ibvs", ibvs);
-    v.section("mpc", mpc);
+    v({"controller", "", Rule::any()}, s.controller);
+    v({"ts", "s", Rule::range(1e-4, 1.0)}, s.ts);
+    v.section("ibvs", s.ibvs);
+    v.section("mpc", s.mpc);
   }
-};
-
-/// The QP of the last update, dense and row-major in spirit, for `--dump-qp`:
-/// min 1/2 x'Hx + f'x  s.t.  Gx <= w (and Ax = b when A has rows).
-struct QpRecord {
-  Eigen::MatrixXd H;
-  Eigen::VectorXd f;
-  Eigen::MatrixXd G;
-  Eigen::VectorXd w;
-  Eigen::MatrixXd A;
-  Eigen::VectorXd b;
-  Eigen::VectorXd x;     // the solution returned
-  std::string status{};  // qp::toString(status)
-  double objective{0.0};
 };
 
 /// A feedback law on the feature error. Implementations are deterministic and keep only
@@ -126,16 +143,46 @@ class Controller {
   virtual ControlOutput update(const ControlInput& in) = 0;
   /// Forget warm-start state (target lost, new run).
   virtual void reset() {}
-  virtual std::string name() const = 0;
-  /// Copies the last QP into *out; false when the controller solves no QP.
-  virtual bool lastQp(QpRecord* /*out*/) const { return false; }
+  virtual ControllerKind kind() const = 0;
+  /// The controller's name, from the one name table ("ibvs", ..., "tcmpc").
+  const char* name() const { return common::enumName(kind()); }
+  /// The QP of the last update (the problem whose solution was used: the softened one
+  /// after a fallback), its solution x and the solver's info, for `--dump-qp`. Copies
+  /// (allocates): not for the control loop's hot path. false when no QP was solved.
+  virtual bool lastQp(qp::Problem* /*problem*/, Eigen::VectorXd* /*x*/,
+                      qp::Info* /*info*/) const {
+    return false;
+  }
 };
 
-/// Names of the controllers this build provides, comma separated, for messages.
-std::string availableControllers();
-
-/// Builds the controller named by settings.controller.
-/// @throws std::invalid_argument for a name this build does not provide.
+/// Builds the controller of settings.controller.
+/// @throws std::invalid_argument if its settings break their rules.
 std::unique_ptr<Controller> makeController(const ControlSettings& settings);
 
 }  // namespace tcmpc::control
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<control::ControllerKind> {
+  using K = control::ControllerKind;
+  static constexpr std::array<EnumEntry<K>, 5> entries{{{K::kIbvs, "ibvs"},
+                                                        {K::kMpc, "mpc"},
+                                                        {K::kMpc1, "mpc1"},
+                                                        {K::kMpc2, "mpc2"},
+                                                        {K::kTcmpc, "tcmpc"}}};
+};
+template <>
+struct EnumTable<control::TerminalCost> {
+  using K = control::TerminalCost;
+  static constexpr std::array<EnumEntry<K>, 3> entries{
+      {{K::kDare, "dare"}, {K::kQ, "q"}, {K::kNone, "none"}}};
+};
+template <>
+struct EnumTable<control::ControlStatus> {
+  using K = control::ControlStatus;
+  static constexpr std::array<EnumEntry<K>, 3> entries{{{K::kOk, "ok"},
+                                                        {K::kSingularInteraction,
+                                                         "singular interaction matrix"},
+                                                        {K::kQpFailed, "QP failed"}}};
+};
+}  // namespace tcmpc::common

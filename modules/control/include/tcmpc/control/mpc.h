@@ -17,6 +17,26 @@ enum class MpcVariant {
   kTerminal,       ///< `tcmpc`: mpc2 + |e(k+N)| <= eps_term + DARE terminal cost
 };
 
+/// Where each block of constraint rows of the hard problem G U <= w sits (DESIGN section
+/// 5), for U = [u(k); ...; u(k+N-1)]: input upper and lower bounds (4N each, row 4i + d
+/// of a block is dimension d of stage i), state upper and lower bounds on e(k+i+1)
+/// (4N each, mpc2 and tcmpc), terminal upper and lower bounds on e(k+N) (4 each, tcmpc).
+/// An absent block has size 0 and starts where the next would.
+struct MpcRowLayout {
+  int input_upper{0};
+  int input_lower{0};
+  int state_upper{0};
+  int state_lower{0};
+  int terminal_upper{0};
+  int terminal_lower{0};
+  int staged{0};  ///< rows [0, staged) belong to a horizon stage (input and state blocks)
+  int rows{0};    ///< all hard rows
+
+  static MpcRowLayout of(MpcVariant variant, int horizon);
+  bool hasState() const { return state_lower > state_upper; }
+  bool hasTerminal() const { return rows > staged; }
+};
+
 /// Condensed linear MPC on the feature error (paper eq. 12-20, DESIGN section 5).
 ///
 /// Model, re-linearised at every step: e(k+i+1) = e(k+i) + B u(k+i), B = Ts L_u, so that
@@ -24,12 +44,13 @@ enum class MpcVariant {
 /// lower-triangular with every block B). Cost
 ///   J = sum_{i=0}^{N-1} e(k+i)'Q e(k+i) + u(k+i)'R u(k+i) + (u(k+i)-u(k+i-1))'R_d (..)
 ///       + e(k+N)'P e(k+N),
-/// with P = Q for mpc/mpc1/mpc2 and, for tcmpc, the DARE solution of (I, B, Q, R) (or Q
-/// when terminal_cost = q). As a QP in U = [u(k); ...; u(k+N-1)] (4N):
+/// with P = Q for mpc/mpc1/mpc2 and, for tcmpc, the DARE solution of (I, B, Q, R)
+/// (terminal_cost = dare; Q if the DARE iteration does not converge), Q (q) or 0 (none). As a QP in U = [u(k); ...; u(k+N-1)] (4N):
 ///   min 1/2 U'HU + f'U,  H = 2 (Gamma' Qbar Gamma + Rbar + D'R_d D), f = 2 (...)' e,
 /// so that J = 1/2 U'HU + f'U + e'(N Q + P) e.
-/// Constraint rows (in this order): input upper, input lower (4N each), state upper,
-/// state lower (4N each), terminal upper, terminal lower (4 each).
+/// Constraint rows: see MpcRowLayout. A QP that fails (non-convex, invalid data) gives
+/// ControlStatus::kQpFailed and u = 0; one that hits the iteration cap returns its
+/// dual-feasible iterate clamped to the input bounds (qp_status says MaxIterations).
 ///
 /// When the hard problem is infeasible (far from the target the terminal set is out of
 /// reach in N steps) the softened problem is solved: the state and terminal rows get
@@ -46,8 +67,8 @@ class MpcController final : public Controller {
 
   ControlOutput update(const ControlInput& in) override;
   void reset() override;
-  std::string name() const override;
-  bool lastQp(QpRecord* out) const override;
+  ControllerKind kind() const override;
+  bool lastQp(qp::Problem* problem, Eigen::VectorXd* x, qp::Info* info) const override;
 
   /// U of the last update (4N): the planned command sequence.
   const Eigen::VectorXd& plan() const { return plan_; }
@@ -55,19 +76,21 @@ class MpcController final : public Controller {
   const Eigen::Matrix4d& terminalWeight() const { return P_; }
   int horizon() const { return N_; }
   MpcVariant variant() const { return variant_; }
+  const MpcRowLayout& rows() const { return rows_; }
 
  private:
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildSoftProblem();
-  void shiftWarmStart(const qp::QpSolver& solver, int block_rows, qp::QpSolver* target);
+  void shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target);
 
   MpcSettings s_;
   double ts_;
   MpcVariant variant_;
   int N_;
-  int n_;   // 4N decision variables
-  int m_;   // hard constraint rows
+  int n_;  // 4N decision variables
+  MpcRowLayout rows_;
+  int m_;   // hard constraint rows (rows_.rows)
   int ns_;  // slack variables of the softened problem (0, 4 or 8)
   Eigen::Matrix4d Q_, R_, Rd_, P_;
   Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};

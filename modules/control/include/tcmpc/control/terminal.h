@@ -7,12 +7,14 @@ namespace tcmpc::control {
 /// Discrete algebraic Riccati solution P for e(k+1) = A e(k) + B u(k) with stage cost
 /// e'Qe + u'Ru:  P = Q + A'PA - A'PB (R + B'PB)^{-1} B'PA. The TC-MPC terminal cost
 /// (paper eq. 16, DESIGN section 5) with A = I, B = Ts L_u. Solved by the structure-
-/// preserving doubling algorithm (quadratic convergence), to a relative change of 1e-14.
+/// preserving doubling algorithm (quadratic convergence), until the largest change of P is
+/// at most `tolerance` times max(1, max|P|).
 /// @param iterations if non-null, receives the number of doubling steps.
-/// @return false if (A, B) is not stabilisable enough for the iteration to converge in 60
-///         steps, or R is not positive definite; *P is then left as Q.
+/// @return false if (A, B) is not stabilisable enough for the iteration to converge in
+///         `max_iterations` steps, or R is not positive definite; *P is then left as Q.
 bool solveDare(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::Matrix4d& Q,
-               const Eigen::Matrix4d& R, Eigen::Matrix4d* P, int* iterations = nullptr);
+               const Eigen::Matrix4d& R, Eigen::Matrix4d* P, int* iterations = nullptr,
+               int max_iterations = 60, double tolerance = 1e-14);
 
 /// Residual max|Q + A'PA - A'PB (R + B'PB)^{-1} B'PA - P| (tests, diagnostics).
 double dareResidual(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::Matrix4d& Q,

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
 
 namespace tcmpc::estimation {
@@ -25,12 +26,12 @@ namespace tcmpc::estimation {
 /// The gains model the error of Ts L_u u, which grows with the command (the depth in L_u
 /// is only estimated, and the vehicle's velocity lags the command: 1 s/m by default, so at
 /// 1 m/s the translational std doubles); with both gains 0, Q depends on ts only.
+/// Prediction model of the filter (config `kf.model`).
+enum class KfModel { kInput, kRandomWalk };
+
 struct KfSettings {
-  /// Read by the pipeline: false = the paper's baselines (raw measurements, hover on a
-  /// missing one). The filter class itself does not look at it.
-  bool enabled{true};
-  /// "input": x(k) = x(k-1) + ts L_u u(k-1); "random_walk": x(k) = x(k-1) (paper, A = I).
-  std::string model{"input"};
+  /// input: x(k) = x(k-1) + ts L_u u(k-1); random_walk: x(k) = x(k-1) (paper, A = I).
+  KfModel model{KfModel::kInput};
   /// Std accumulated over 1 s, (m, m, m, rad)/sqrt(s), > 0.
   Eigen::Vector4d process_noise_std{0.05, 0.05, 0.05, 0.05};
   /// Std multiplier per unit translational speed on the x_n, y_n, a_n terms, s/m, >= 0.
@@ -49,19 +50,18 @@ struct KfSettings {
   /// Coasting time (no accepted measurement) after which lost() is true, s, >= 0.
   /// 0 = lost on the first frame without an accepted measurement.
   double max_coast_s{0.5};
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"enabled", "", Rule::any()}, enabled);
-    v({"model", "", Rule::oneOf({"input", "random_walk"})}, model);
+    v({"model", "", Rule::any()}, s.model);
     v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", Rule::gt(0)},
-      process_noise_std);
-    v({"speed_noise_gain", "s/m", Rule::ge(0)}, speed_noise_gain);
-    v({"yaw_rate_noise_gain", "s/rad", Rule::ge(0)}, yaw_rate_noise_gain);
-    v({"measurement_noise_std", "m, m, m, rad", Rule::gt(0)}, measurement_noise_std);
-    v({"initial_std", "m, m, m, rad", Rule::gt(0)}, initial_std);
-    v({"nis_gate", "", Rule::gt(0)}, nis_gate);
-    v({"max_coast_s", "s", Rule::ge(0)}, max_coast_s);
+      s.process_noise_std);
+    v({"speed_noise_gain", "s/m", Rule::ge(0)}, s.speed_noise_gain);
+    v({"yaw_rate_noise_gain", "s/rad", Rule::ge(0)}, s.yaw_rate_noise_gain);
+    v({"measurement_noise_std", "m, m, m, rad", Rule::gt(0)}, s.measurement_noise_std);
+    v({"initial_std", "m, m, m, rad", Rule::gt(0)}, s.initial_std);
+    v({"nis_gate", "", Rule::gt(0)}, s.nis_gate);
+    v({"max_coast_s", "s", Rule::ge(0)}, s.max_coast_s);
   }
 };
 
@@ -171,7 +171,12 @@ class KalmanFilter {
   double since_accept_s_{0.0};
 };
 
-/// Wraps an angle to (-pi, pi], rad.
-double wrapAngle(double a);
-
 }  // namespace tcmpc::estimation
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<estimation::KfModel> {
+  static constexpr std::array<EnumEntry<estimation::KfModel>, 2> entries{
+      {{estimation::KfModel::kInput, "input"}, {estimation::KfModel::kRandomWalk, "random_walk"}}};
+};
+}  // namespace tcmpc::common

@@ -35,6 +35,7 @@
 #include <string>
 
 #include "tcmpc/common/geometry.h"
+#include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
 
 namespace tcmpc::features {
@@ -63,15 +64,15 @@ struct CameraIntrinsics {
   int width{640};    // px, > 0
   int height{480};   // px, > 0
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"px", "px", Rule::range(10, 100000)}, px);  // a focal length of 10 px is no camera
-    v({"py", "px", Rule::range(10, 100000)}, py);
-    v({"u0", "px", Rule::any()}, u0);
-    v({"v0", "px", Rule::any()}, v0);
-    v({"width", "px", Rule::range(1, 100000)}, width);
-    v({"height", "px", Rule::range(1, 100000)}, height);
+    v({"px", "px", Rule::range(10, 100000)}, s.px);  // a focal length of 10 px is no camera
+    v({"py", "px", Rule::range(10, 100000)}, s.py);
+    v({"u0", "px", Rule::any()}, s.u0);
+    v({"v0", "px", Rule::any()}, s.v0);
+    v({"width", "px", Rule::range(1, 100000)}, s.width);
+    v({"height", "px", Rule::range(1, 100000)}, s.height);
   }
 };
 
@@ -80,8 +81,28 @@ Corners toPixels(const Corners& normalized, const CameraIntrinsics& k);
 /// True when every corner lies inside the image (0 <= u < width, 0 <= v < height).
 bool insideImage(const Corners& pixels, const CameraIntrinsics& k);
 
+/// Camera mount on the body (config `camera.mount`).
 enum class MountKind { kForward, kDownward };
+/// Interaction-matrix model (config `features.model`): ViSP's moment features, or the
+/// paper's printed eq. 10 in our sign convention.
 enum class ModelKind { kVisp, kPaper };
+
+}  // namespace tcmpc::features
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<features::MountKind> {
+  static constexpr std::array<EnumEntry<features::MountKind>, 2> entries{
+      {{features::MountKind::kForward, "forward"}, {features::MountKind::kDownward, "downward"}}};
+};
+template <>
+struct EnumTable<features::ModelKind> {
+  static constexpr std::array<EnumEntry<features::ModelKind>, 2> entries{
+      {{features::ModelKind::kVisp, "visp"}, {features::ModelKind::kPaper, "paper"}}};
+};
+}  // namespace tcmpc::common
+
+namespace tcmpc::features {
 
 /// Rigid camera mount on the body (FRD). Forward: camera z = body x, x = body y,
 /// y = body z. Downward: camera z = body z, x = body y, y = -body x (image top = forward).
@@ -91,9 +112,8 @@ struct CameraMount {
   Eigen::Vector3d b_t_c{Eigen::Vector3d::Zero()};      // camera origin in body frame, m
 };
 
-/// Builds the mount from its kind ("forward" | "downward") and offset (body frame, m).
-/// @throws std::invalid_argument on an unknown kind.
-CameraMount makeMount(const std::string& kind, const Eigen::Vector3d& offset_m);
+/// Builds the mount from its kind and offset (camera origin in the body frame, m).
+CameraMount makeMount(MountKind kind, const Eigen::Vector3d& offset_m);
 
 /// cVe (6x6): maps the body twist (v; w) to the camera twist (ViSP convention):
 /// twistTransform(c_R_b, c_t_b) with c_R_b = b_R_c', c_t_b = -c_R_b b_t_c.
@@ -125,6 +145,21 @@ struct Measurement {
   double vp_alpha{0.0};
 };
 
+/// Why an interaction matrix could not be formed (a value, not an exception: a
+/// prediction can drift there inside the loop).
+enum class InteractionStatus {
+  kOk,
+  kNoDepth,    ///< a_n <= 0 or non-finite q, or the plane is behind the camera
+  kNonFinite,  ///< the matrix came out non-finite (degenerate moments)
+};
+
+/// L_u with its status; L_u is zero unless status is kOk.
+struct Interaction {
+  InteractionStatus status{InteractionStatus::kOk};
+  Eigen::Matrix4d L_u{Eigen::Matrix4d::Zero()};
+  bool ok() const { return status == InteractionStatus::kOk; }
+};
+
 /// Desired features q*, from the desired camera-to-tag geometry.
 struct Desired {
   Eigen::Vector4d q_star{Eigen::Vector4d::Zero()};
@@ -135,14 +170,14 @@ struct Desired {
 
 /// Settings of the feature stage (config section `features`).
 struct FeatureSettings {
-  std::string model{"visp"};  // "visp": L_s from ViSP features, "paper": printed eq. 10
-  bool virtual_camera{true};  // de-rotate corners by roll and pitch before computing q
+  ModelKind model{ModelKind::kVisp};  // visp: L_s from ViSP features, paper: printed eq. 10
+  bool virtual_camera{true};          // de-rotate corners by roll and pitch before computing q
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"model", "", Rule::oneOf({"visp", "paper"})}, model);
-    v({"virtual_camera", "", Rule::any()}, virtual_camera);
+    v({"model", "", Rule::any()}, s.model);
+    v({"virtual_camera", "", Rule::any()}, s.virtual_camera);
   }
 };
 
@@ -206,15 +241,20 @@ class FeatureModel {
   /// has the opposite sign for translations: IBVS on it as printed drives translations
   /// away (measured: |e| 1.76 rmse, never converges); hence S. Up to that sign, the paper
   /// model differs from the general one by the factor Z on the translation columns.
-  Eigen::Matrix4d inputInteraction(const Measurement& m) const;
+  /// Never throws: a_n <= 0 or a plane behind the camera gives kNoDepth, a non-finite
+  /// result kNonFinite.
+  Interaction inputInteraction(const Measurement& m) const;
 
   /// The same with an explicit plane (tests; a pose estimate).
-  Eigen::Matrix4d inputInteraction(const Measurement& m, const Plane& plane) const;
+  Interaction inputInteraction(const Measurement& m, const Plane& plane) const;
 
   const Desired& desired() const { return desired_; }
   const CameraMount& mount() const { return mount_; }
 
  private:
+  /// The printed matrix in our sign convention through the mount (model = paper).
+  Eigen::Matrix4d paperInputInteraction(const Eigen::Vector4d& q, double depth_m) const;
+
   FeatureSettings settings_;
   ModelKind model_{ModelKind::kVisp};
   CameraMount mount_;

@@ -16,13 +16,13 @@ struct TargetSettings {
                                              // y down), m
   int tag_id{-1};                            // AprilTag id to servo on; -1: the first one detected
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"tag_size", "m", Rule::gt(0)}, tag_size);
-    v({"desired_distance", "m", Rule::gt(0)}, desired_distance);
-    v({"desired_offset", "m", Rule::any()}, desired_offset);
-    v({"tag_id", "", Rule::ge(-1)}, tag_id);
+    v({"tag_size", "m", Rule::gt(0)}, s.tag_size);
+    v({"desired_distance", "m", Rule::gt(0)}, s.desired_distance);
+    v({"desired_offset", "m", Rule::any()}, s.desired_offset);
+    v({"tag_id", "", Rule::ge(-1)}, s.tag_id);
   }
 };
 

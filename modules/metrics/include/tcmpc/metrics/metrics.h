@@ -24,11 +24,11 @@ struct MetricsSettings {
   /// vz and rad/s for wz (one band for all four components), >= 0.
   double oscillation_deadband{0.01};
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"convergence_threshold", "", Rule::gt(0)}, convergence_threshold);
-    v({"oscillation_deadband", "m/s, rad/s", Rule::ge(0)}, oscillation_deadband);
+    v({"convergence_threshold", "", Rule::gt(0)}, s.convergence_threshold);
+    v({"oscillation_deadband", "m/s, rad/s", Rule::ge(0)}, s.oscillation_deadband);
   }
 };
 

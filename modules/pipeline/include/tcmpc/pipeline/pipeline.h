@@ -7,6 +7,8 @@
 #include <memory>
 #include <string>
 
+#include "tcmpc/common/enum_names.h"
+
 #include "tcmpc/control/controller.h"
 #include "tcmpc/control/limiter.h"
 #include "tcmpc/estimation/kalman_filter.h"
@@ -24,6 +26,19 @@ struct Observation {
   double pitch{0.0};          // rad
 };
 
+/// What went wrong at one frame (a value in the step record, never an exception). The
+/// command of a faulty frame is hover (zero).
+enum class Fault {
+  kNone,
+  kDegenerateCorners,    ///< the four corners make no polygon (or are non-finite)
+  kNoInteraction,        ///< no interaction matrix: a_n <= 0 or the plane behind the camera
+  kNonFiniteInteraction, ///< the interaction matrix came out non-finite
+  kSingularInteraction,  ///< the controller could not invert L_u (ibvs)
+  kQpFailed,             ///< the controller's QP had no usable solution
+  kNonFiniteCommand,     ///< the controller's output was non-finite (limiter)
+  kInterrupted,          ///< the run was interrupted (SIGINT/SIGTERM) at this frame
+};
+
 /// Everything decided at one frame (one row of steps.csv).
 struct StepRecord {
   double t{0.0};  // s
@@ -39,7 +54,7 @@ struct StepRecord {
   Eigen::Vector4d u{Eigen::Vector4d::Zero()};      // sent after the limiter
   control::ControlOutput control{};
   bool limited{false};   // the limiter reduced the command
-  std::string fault{};   // non-empty when something went wrong this frame
+  Fault fault{Fault::kNone};
   double kf_trace{0.0};  // trace of the estimator covariance (0 without estimator)
   double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)
   bool rejected{false};  // the estimator's gate rejected this frame's measurement
@@ -53,17 +68,22 @@ struct PipelineSettings {
   features::Desired desired{};
   control::ControlSettings control{};
   control::LimiterSettings limiter{};
-  estimation::KfSettings kf{};  // kf.enabled = false: the paper's baselines (raw q, hover
-                                // on a missing measurement)
+  bool use_kf{true};  // false: the paper's baselines (raw q, hover on a missing measurement)
+  estimation::KfSettings kf{};
 };
 
 class Pipeline {
  public:
-  /// @throws std::invalid_argument for an unknown controller or bad feature settings.
+  /// @throws std::invalid_argument for settings that break their rules.
   explicit Pipeline(const PipelineSettings& settings);
 
-  /// One frame: returns the command to send (record.u) and what led to it.
+  /// One frame: returns the command to send (record.u) and what led to it. Never throws
+  /// for data values: every failure is a Fault in the record, with a hover command.
   StepRecord step(const Observation& obs);
+
+  /// Replaces the command of a record this pipeline just returned by hover, with `why`
+  /// (e.g. kInterrupted), and forgets the controller's warm start, as any hover does.
+  void forceHover(StepRecord& r, Fault why);
 
   const features::FeatureModel& featureModel() const { return model_; }
   const control::Controller& controller() const { return *controller_; }
@@ -82,6 +102,24 @@ class Pipeline {
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
   StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m);
   void hover(StepRecord& r);
+  void hover(StepRecord& r, Fault why);
 };
 
 }  // namespace tcmpc::pipeline
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<pipeline::Fault> {
+  using F = pipeline::Fault;
+  // The texts of the fault column of steps.csv.
+  static constexpr std::array<EnumEntry<F>, 8> entries{
+      {{F::kNone, ""},
+       {F::kDegenerateCorners, "degenerate corner polygon"},
+       {F::kNoInteraction, "no interaction matrix (a_n <= 0 or tag plane behind the camera)"},
+       {F::kNonFiniteInteraction, "non-finite interaction matrix"},
+       {F::kSingularInteraction, "singular interaction matrix"},
+       {F::kQpFailed, "QP failed"},
+       {F::kNonFiniteCommand, "non-finite controller output replaced by hover"},
+       {F::kInterrupted, "interrupted: hover"}}};
+};
+}  // namespace tcmpc::common

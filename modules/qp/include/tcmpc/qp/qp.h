@@ -22,9 +22,10 @@ enum class Status {
                    ///< holds) but may violate inactive rows. Warm-start to continue.
   kNonConvex,      ///< H is not (numerically) positive definite: Cholesky failed.
   kInvalid,        ///< NaN or Inf in the data, or an internal numerical breakdown.
+  kNotRun,         ///< No solve has happened (the status before the first solve).
 };
 
-/// "Solved", "Infeasible", "MaxIterations", "NonConvex" or "Invalid".
+/// "Solved", "Infeasible", "MaxIterations", "NonConvex", "Invalid" or "NotRun".
 const char* toString(Status status);
 
 /// Solver options. Checked by validate() (called by the QpSolver constructor and
@@ -53,7 +54,7 @@ struct Settings {
 /// Diagnostics of the last solve. All residuals are evaluated on the returned x and
 /// multipliers with the data as passed (H in full).
 struct Info {
-  Status status{Status::kInvalid};
+  Status status{Status::kNotRun};
   int iterations{0};                ///< Goldfarb-Idnani steps (adds + drops), warm-start set-up
                                     ///< excluded.
   int active_constraints{0};        ///< Active inequalities at exit (equalities not counted).

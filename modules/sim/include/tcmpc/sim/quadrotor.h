@@ -19,17 +19,17 @@ struct QuadSettings {
   double tau_yaw{0.15};       // s, yaw-rate first-order time constant, > 0
   double drag{0.05};          // 1/s, linear aerodynamic drag, >= 0
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"vel_gain_xy", "1/s", Rule::gt(0)}, vel_gain_xy);
-    v({"vel_gain_z", "1/s", Rule::gt(0)}, vel_gain_z);
-    v({"max_accel_xy", "m/s^2", Rule::gt(0)}, max_accel_xy);
-    v({"max_accel_z", "m/s^2", Rule::gt(0)}, max_accel_z);
-    v({"max_tilt_deg", "deg", Rule::range(1, 60)}, max_tilt_deg);
-    v({"tau_att", "s", Rule::gt(0)}, tau_att);
-    v({"tau_yaw", "s", Rule::gt(0)}, tau_yaw);
-    v({"drag", "1/s", Rule::ge(0)}, drag);
+    v({"vel_gain_xy", "1/s", Rule::gt(0)}, s.vel_gain_xy);
+    v({"vel_gain_z", "1/s", Rule::gt(0)}, s.vel_gain_z);
+    v({"max_accel_xy", "m/s^2", Rule::gt(0)}, s.max_accel_xy);
+    v({"max_accel_z", "m/s^2", Rule::gt(0)}, s.max_accel_z);
+    v({"max_tilt_deg", "deg", Rule::range(1, 60)}, s.max_tilt_deg);
+    v({"tau_att", "s", Rule::gt(0)}, s.tau_att);
+    v({"tau_yaw", "s", Rule::gt(0)}, s.tau_yaw);
+    v({"drag", "1/s", Rule::ge(0)}, s.drag);
   }
 };
 

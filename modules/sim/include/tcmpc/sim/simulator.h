@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
@@ -29,28 +30,38 @@ struct LossSettings {
   double outlier_rate{0.0};  // probability per detected frame that one corner is displaced
   double outlier_px{40.0};   // displacement of an outlier corner, px, > 0
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"dropout_rate", "", Rule::range(0, 0.95)}, dropout_rate);
-    v({"mean_burst", "s", Rule::gt(0)}, mean_burst);
-    v({"max_burst", "s", Rule::gt(0)}, max_burst);
-    v({"occlusions", "s", Rule::ge(0)}, occlusions);
-    v({"outlier_rate", "", Rule::range(0, 1)}, outlier_rate);
-    v({"outlier_px", "px", Rule::gt(0)}, outlier_px);
-    v.require(occlusions.size() % 2 == 0, "occlusions", "must hold pairs [t0, t1]");
+    v({"dropout_rate", "", Rule::range(0, 0.95)}, s.dropout_rate);
+    v({"mean_burst", "s", Rule::gt(0)}, s.mean_burst);
+    v({"max_burst", "s", Rule::gt(0)}, s.max_burst);
+    v({"occlusions", "s", Rule::ge(0)}, s.occlusions);
+    v({"outlier_rate", "", Rule::range(0, 1)}, s.outlier_rate);
+    v({"outlier_px", "px", Rule::gt(0)}, s.outlier_px);
+    v.require(s.occlusions.size() % 2 == 0, "occlusions", "must hold pairs [t0, t1]");
     bool ordered = true;
-    for (size_t i = 0; i + 1 < occlusions.size(); i += 2)
-      ordered &= occlusions[i] < occlusions[i + 1];
+    for (size_t i = 0; i + 1 < s.occlusions.size(); i += 2)
+      ordered &= s.occlusions[i] < s.occlusions[i + 1];
     v.require(ordered, "occlusions", "each window needs t0 < t1");
   }
 };
 
+/// The scene (config `sim.scenario`).
+enum class Scenario {
+  kGate,     ///< tag on a vertical gate, forward camera
+  kLanding,  ///< tag on the ground, downward camera
+};
+/// How the camera is simulated (config `sim.camera_mode`).
+enum class CameraMode {
+  kGeometric,  ///< project the tag corners directly (fast Monte Carlo)
+  kRender,     ///< draw images and run the real detector (not in this build)
+};
+
 /// Config section `sim`.
 struct SimSettings {
-  std::string scenario{"gate"};          // gate: tag on a vertical gate, forward camera;
-                                         // landing: tag on the ground, downward camera
-  std::string camera_mode{"geometric"};  // geometric | render
+  Scenario scenario{Scenario::kGate};
+  CameraMode camera_mode{CameraMode::kGeometric};
   double dt{0.005};                      // physics step, s, [1e-5, 0.05]
   double duration{20.0};                 // simulated time, s, > 0
   int seed{1};                           // generator seed, >= 0
@@ -65,21 +76,21 @@ struct SimSettings {
   QuadSettings quad{};
   LossSettings loss{};
 
-  template <class V>
-  void visit(V& v) {
+  template <class S, class V>
+  static void fields(S& s, V& v) {
     using common::Rule;
-    v({"scenario", "", Rule::oneOf({"gate", "landing"})}, scenario);
-    v({"camera_mode", "", Rule::oneOf({"geometric", "render"})}, camera_mode);
-    v({"dt", "s", Rule::range(1e-5, 0.05)}, dt);
-    v({"duration", "s", Rule::range(1e-3, 86400)}, duration);
-    v({"seed", "", Rule::ge(0)}, seed);
-    v({"tag_height", "m", Rule::ge(0)}, tag_height);
-    v({"start_offset", "m", Rule::any()}, start_offset);
-    v({"start_yaw_deg", "deg", Rule::range(-180, 180)}, start_yaw_deg);
-    v({"pixel_noise", "px", Rule::ge(0)}, pixel_noise);
-    v({"min_tag_px", "px", Rule::ge(0)}, min_tag_px);
-    v.section("quad", quad);
-    v.section("loss", loss);
+    v({"scenario", "", Rule::any()}, s.scenario);
+    v({"camera_mode", "", Rule::any()}, s.camera_mode);
+    v({"dt", "s", Rule::range(1e-5, 0.05)}, s.dt);
+    v({"duration", "s", Rule::range(1e-3, 86400)}, s.duration);
+    v({"seed", "", Rule::ge(0)}, s.seed);
+    v({"tag_height", "m", Rule::ge(0)}, s.tag_height);
+    v({"start_offset", "m", Rule::any()}, s.start_offset);
+    v({"start_yaw_deg", "deg", Rule::range(-180, 180)}, s.start_yaw_deg);
+    v({"pixel_noise", "px", Rule::ge(0)}, s.pixel_noise);
+    v({"min_tag_px", "px", Rule::ge(0)}, s.min_tag_px);
+    v.section("quad", s.quad);
+    v.section("loss", s.loss);
   }
 };
 
@@ -146,3 +157,16 @@ class Simulator {
 };
 
 }  // namespace tcmpc::sim
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<sim::Scenario> {
+  static constexpr std::array<EnumEntry<sim::Scenario>, 2> entries{
+      {{sim::Scenario::kGate, "gate"}, {sim::Scenario::kLanding, "landing"}}};
+};
+template <>
+struct EnumTable<sim::CameraMode> {
+  static constexpr std::array<EnumEntry<sim::CameraMode>, 2> entries{
+      {{sim::CameraMode::kGeometric, "geometric"}, {sim::CameraMode::kRender, "render"}}};
+};
+}  // namespace tcmpc::common

@@ -7,7 +7,7 @@
 
 #include "tcmpc/pipeline/pipeline.h"
 
-namespace tcmpc::pipeline {
+namespace tcmpc::runner {
 
 /// Ground truth columns, written by the simulator front end only.
 struct TruthRow {
@@ -28,7 +28,8 @@ class StepsCsvWriter {
   StepsCsvWriter(const StepsCsvWriter&) = delete;
   StepsCsvWriter& operator=(const StepsCsvWriter&) = delete;
 
-  void write(const StepRecord& r, const TruthRow& truth);
+  /// One row; `truth` invalid (the default) leaves the simulation columns empty.
+  void write(const pipeline::StepRecord& r, const TruthRow& truth);
   /// Flushes and closes. @throws std::runtime_error on a write error (disk full).
   void close();
 
@@ -40,4 +41,4 @@ class StepsCsvWriter {
   bool timing_{true};
 };
 
-}  // namespace tcmpc::pipeline
+}  // namespace tcmpc::runner

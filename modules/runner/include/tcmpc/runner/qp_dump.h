@@ -3,9 +3,9 @@
 #include <fstream>
 #include <string>
 
-#include "tcmpc/control/controller.h"
+#include "tcmpc/qp/qp.h"
 
-namespace tcmpc::pipeline {
+namespace tcmpc::runner {
 
 /// `--dump-qp FILE`: one JSON object per line per QP solved,
 /// {"step":k,"H":[[..]],"f":[..],"G":[[..]],"w":[..],"x":[..],"status":"Solved",
@@ -15,7 +15,9 @@ class QpDumpWriter {
  public:
   /// @throws std::runtime_error naming the path when it cannot be created.
   explicit QpDumpWriter(const std::string& path);
-  void write(int step, const control::QpRecord& qp);
+  /// One QP: the problem, the solution x returned and the solver's info (status,
+  /// objective).
+  void write(int step, const qp::Problem& qp, const Eigen::VectorXd& x, const qp::Info& info);
   void close();
 
  private:
@@ -23,4 +25,4 @@ class QpDumpWriter {
   std::string path_;
 };
 
-}  // namespace tcmpc::pipeline
+}  // namespace tcmpc::runner

@@ -1,10 +1,10 @@
-#include "tcmpc/pipeline/records.h"
+#include "tcmpc/runner/records.h"
 
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
 
-namespace tcmpc::pipeline {
+namespace tcmpc::runner {
 
 const char* StepsCsvWriter::header() {
   return "t,frame,detected,predicted,servoing,hover,"
@@ -26,7 +26,7 @@ StepsCsvWriter::~StepsCsvWriter() {
   if (f_) std::fclose(f_);
 }
 
-void StepsCsvWriter::write(const StepRecord& r, const TruthRow& truth) {
+void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth) {
   const auto& q = r.q;
   const auto& e = r.e;
   std::fprintf(f_, "%.6f,%d,%d,%d,%d,%d,", r.t, r.frame, r.detected, r.predicted, r.servoing,
@@ -35,7 +35,10 @@ void StepsCsvWriter::write(const StepRecord& r, const TruthRow& truth) {
                e[1], e[2], e[3], r.e_norm);
   std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,", r.u[0], r.u[1], r.u[2], r.u[3],
                r.u_raw[0], r.u_raw[1], r.u_raw[2], r.u_raw[3], r.limited);
-  std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", r.control.qp_status.c_str(), r.control.qp_iterations,
+  // An empty qp_status: no QP was solved at this frame.
+  const char* qp_status =
+      r.control.qp_status == qp::Status::kNotRun ? "" : qp::toString(r.control.qp_status);
+  std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", qp_status, r.control.qp_iterations,
                timing_ ? r.control.qp_solve_us : 0.0, r.control.softened, r.kf_trace, r.nis);
   if (truth.valid) {
     std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z, truth.yaw,
@@ -50,10 +53,10 @@ void StepsCsvWriter::write(const StepRecord& r, const TruthRow& truth) {
     std::fputs(",,,,,", f_);
   }
   // The fault text is ours (no commas or quotes), but quote it for any CSV reader.
-  if (r.fault.empty()) {
+  if (r.fault == pipeline::Fault::kNone) {
     std::fputs("\n", f_);
   } else {
-    std::fprintf(f_, "\"%s\"\n", r.fault.c_str());
+    std::fprintf(f_, "\"%s\"\n", common::enumName(r.fault));
   }
 }
 
@@ -65,4 +68,4 @@ void StepsCsvWriter::close() {
   if (bad || close_failed) throw std::runtime_error(path_ + ": write failed");
 }
 
-}  // namespace tcmpc::pipeline
+}  // namespace tcmpc::runner

@@ -1,9 +1,9 @@
-#include "tcmpc/pipeline/qp_dump.h"
+#include "tcmpc/runner/qp_dump.h"
 
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-namespace tcmpc::pipeline {
+namespace tcmpc::runner {
 namespace {
 
 nlohmann::json matrix(const Eigen::MatrixXd& m) {
@@ -28,7 +28,8 @@ QpDumpWriter::QpDumpWriter(const std::string& path) : out_(path), path_(path) {
   if (!out_) throw std::runtime_error(path + ": cannot create the QP dump file");
 }
 
-void QpDumpWriter::write(int step, const control::QpRecord& qp) {
+void QpDumpWriter::write(int step, const qp::Problem& qp, const Eigen::VectorXd& x,
+                         const qp::Info& info) {
   nlohmann::json j;
   j["step"] = step;
   j["H"] = matrix(qp.H);
@@ -39,9 +40,9 @@ void QpDumpWriter::write(int step, const control::QpRecord& qp) {
     j["A"] = matrix(qp.A);
     j["b"] = vector(qp.b);
   }
-  j["x"] = vector(qp.x);
-  j["status"] = qp.status;
-  j["objective"] = qp.objective;
+  j["x"] = vector(x);
+  j["status"] = qp::toString(info.status);
+  j["objective"] = info.objective;
   out_ << j.dump() << '\n';
 }
 
@@ -50,4 +51,4 @@ void QpDumpWriter::close() {
   if (!out_) throw std::runtime_error(path_ + ": write failed");
 }
 
-}  // namespace tcmpc::pipeline
+}  // namespace tcmpc::runner

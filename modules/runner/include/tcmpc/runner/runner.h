@@ -1,0 +1,82 @@
+// The front ends' shared driver (DESIGN section 1): `simulate`, `replay` and `live` feed
+// every frame's record to one Runner, which owns the run folder, the record writers
+// (config.yaml, steps.csv, summary.json, the QP dump) and the run statistics, and
+// produces the typed summary. Only the source and the sink differ between front ends.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/runner/qp_dump.h"
+#include "tcmpc/runner/records.h"
+#include "tcmpc/runner/run_folder.h"
+#include "tcmpc/runner/stats.h"
+#include "tcmpc/runner/summary.h"
+
+namespace tcmpc::runner {
+
+struct RunOptions {
+  std::string out_dir{};     // created if missing; empty: write nothing
+  bool record_timing{true};  // false: qp_solve_us columns are written as 0, so the run's
+                             // files are byte-identical for the same seed and config
+  std::string dump_qp{};     // JSON-lines file of every QP solved; empty: none
+  /// Called about once per second of run time with (t, duration), for progress output.
+  std::function<void(double, double)> progress{};
+  /// Called with every frame's record (tests, live plots); may be empty.
+  std::function<void(const pipeline::StepRecord&)> on_step{};
+  /// When it becomes true (installStopHandlers(), or a test) the run ends after the
+  /// current frame, whose command becomes hover. May be null.
+  const std::atomic<bool>* stop{nullptr};
+};
+
+class Runner {
+ public:
+  /// Opens every output before the first frame (folder, steps.csv, QP dump, config.yaml),
+  /// so a bad path fails here and leaves no partial run.
+  /// @param identity the summary's identity fields (controller, kf, seed, scenario,
+  ///   error_source); the counts are filled by the statistics.
+  /// @throws std::runtime_error naming the path that cannot be written.
+  Runner(const config::AppConfig& cfg, const RunOptions& options, RunSummary identity,
+         int expected_frames);
+  ~Runner();
+  Runner(const Runner&) = delete;
+  Runner& operator=(const Runner&) = delete;
+
+  /// True once the stop flag is raised (check before sending a frame's command).
+  bool stopRequested() const;
+
+  /// One frame: its record, the controller that produced it (for the QP dump), the ground
+  /// truth columns (simulation; nullptr elsewhere) and the error the metrics score.
+  void record(const pipeline::StepRecord& r, const control::Controller& controller,
+              const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score);
+
+  /// Stops the run early for `reason` (e.g. the simulation diverged); finish() reports it.
+  void abort(const std::string& reason) { abort_reason_ = reason; }
+
+  /// Flushes and closes steps.csv and the dump, writes summary.json (atomically) and
+  /// returns the summary. @throws std::runtime_error on a write error.
+  RunSummary finish();
+
+ private:
+  const config::AppConfig& cfg_;
+  RunOptions options_;
+  RunSummary summary_;
+  RunStats stats_;
+  std::optional<RunFolder> folder_{};
+  std::unique_ptr<StepsCsvWriter> steps_{};
+  std::unique_ptr<QpDumpWriter> dump_{};
+  qp::Problem qp_{};
+  Eigen::VectorXd qp_x_{};
+  qp::Info qp_info_{};
+  double next_progress_{1.0};
+  double total_s_{0.0};
+  bool interrupted_{false};
+  std::string abort_reason_{};
+};
+
+}  // namespace tcmpc::runner

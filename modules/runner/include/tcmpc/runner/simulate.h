@@ -1,0 +1,29 @@
+// The `simulate` front end: the simulator as source and sink around the one Pipeline,
+// recorded by the Runner (DESIGN sections 1 and 10).
+#pragma once
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/runner/runner.h"
+#include "tcmpc/sim/simulator.h"
+
+namespace tcmpc::runner {
+
+/// The pipeline wiring of a configuration (what every front end builds).
+pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg);
+
+/// The simulator of a configuration, on the pipeline's camera mount.
+sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount);
+
+/// What the pipeline sees of one simulated frame (corners, detection, IMU roll and pitch).
+pipeline::Observation observe(const sim::SimFrame& frame);
+
+/// Runs one simulated flight: capture -> pipeline -> simulator -> runner, frame after
+/// frame, until sim.duration, a stop request (the last command is hover; summary
+/// interrupted) or a diverged simulation (summary abort_reason). Returns the summary,
+/// also written as summary.json.
+/// @throws std::invalid_argument for settings the simulator cannot run,
+///         std::runtime_error when an output file cannot be written.
+RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options);
+
+}  // namespace tcmpc::runner

@@ -1,0 +1,61 @@
+// Run statistics, fed one step record at a time (DESIGN section 1): counts of detections,
+// violations, coasting, faults and solve times, and the metric samples (section 11).
+// Every front end feeds the same accumulator, so their summaries cannot drift apart.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <vector>
+
+#include "tcmpc/control/controller.h"
+#include "tcmpc/metrics/metrics.h"
+#include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/runner/summary.h"
+
+namespace tcmpc::runner {
+
+class RunStats {
+ public:
+  /// @param bounds the input and state bounds violations are counted against
+  ///   (control.mpc: u_min, u_max, e_min, e_max), whatever the controller.
+  /// @param expected_frames capacity to reserve (0: none).
+  RunStats(const control::MpcSettings& bounds, const metrics::MetricsSettings& metrics,
+           int expected_frames = 0);
+
+  /// One frame. `e_score` is the feature error the metrics and state violations use
+  /// (the true error in simulation, std::nullopt when unknown at this frame).
+  void add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score);
+
+  /// Fills the counting and metric fields of `s` (frames, violations, metrics, ...);
+  /// the identity fields (controller, seed, ...) are the caller's.
+  /// @param record_timing false: solve times are reported as 0.
+  void fill(RunSummary* s, double ts, bool record_timing) const;
+
+  int frames() const { return frames_; }
+
+ private:
+  control::MpcSettings bounds_;
+  metrics::MetricsSettings metrics_;
+  std::vector<metrics::Sample> samples_;
+  std::vector<double> solve_us_;
+  int frames_{0};
+  int detected_{0};
+  int servoing_frames_{0};
+  int input_violations_{0};
+  int state_violations_{0};
+  int softened_{0};
+  int faults_{0};
+  int coasted_{0};
+  int rejected_{0};
+  int coast_run_{0};
+  int max_coast_run_{0};
+  bool target_lost_{false};
+  bool interrupted_{false};
+  bool servoing_phase_{false};  // from the first frame the controller ran, to the end
+  std::optional<double> final_error_{};
+};
+
+/// Nearest-rank percentile p in [0, 1] of v (0 for an empty v).
+double percentile(std::vector<double> v, double p);
+
+}  // namespace tcmpc::runner

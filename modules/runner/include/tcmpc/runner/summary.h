@@ -1,0 +1,49 @@
+// The typed summary of one run (summary.json, DESIGN section 10). The CLI printout and the
+// tests read this struct; toJson() is the only place the JSON keys are spelled.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+namespace tcmpc::runner {
+
+struct RunSummary {
+  std::string controller{};  // control.controller
+  bool kf{false};            // the Kalman filter ran
+  int seed{0};               // sim.seed
+  std::string scenario{};    // sim.scenario
+  double duration_s{0.0};    // frames * control.ts, s
+  int frames{0};             // frames run (fewer than planned when interrupted or aborted)
+  int detected_frames{0};
+  int servoing_frames{0};  // frames where the controller ran
+  /// Metrics over the servoing phase (paper Sec. 3, metrics::RunMetrics); nullopt when
+  /// not defined (never converged; no servoing frame with a known error).
+  std::optional<double> convergence_time_s{};
+  std::optional<double> rmse_error{};
+  std::optional<double> rmse_joint{};
+  std::optional<double> max_speed{};  // m/s
+  std::string error_source{};         // "truth": metrics on the true feature error
+  std::optional<double> final_error_norm{};
+  Eigen::Vector4d oscillation_hz{Eigen::Vector4d::Zero()};  // (vx, vy, vz, wz), 1/s
+  int input_violations{0};
+  int state_violations{0};
+  int softened_steps{0};
+  std::size_t qp_solves{0};
+  double qp_solve_us_median{0.0};  // 0 with --no-timing
+  double qp_solve_us_p99{0.0};
+  int faults{0};  // frames with a fault (interruption excluded)
+  int frames_coasted{0};
+  double max_coast_s{0.0};  // longest run of coasted frames, s
+  int rejected_measurements{0};
+  bool target_lost{false};
+  bool interrupted{false};     // SIGINT/SIGTERM ended the run (after a hover command)
+  std::string abort_reason{};  // non-empty: the run was stopped early for this reason
+
+  /// The summary.json object. NaN never appears: undefined values are null.
+  nlohmann::json toJson() const;
+};
+
+}  // namespace tcmpc::runner

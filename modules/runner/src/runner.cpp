@@ -1,0 +1,54 @@
+#include "tcmpc/runner/runner.h"
+
+#include <stdexcept>
+
+namespace tcmpc::runner {
+
+Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSummary identity,
+               int expected_frames)
+    : cfg_(cfg),
+      options_(options),
+      summary_(std::move(identity)),
+      stats_(cfg.control.mpc, cfg.metrics, expected_frames),
+      total_s_(expected_frames * cfg.control.ts) {
+  // Every output is opened before anything is written, so a bad path leaves no partial
+  // run; the folder first, so that a --dump-qp into a fresh --out can be created.
+  if (!options_.out_dir.empty()) {
+    folder_.emplace(options_.out_dir);
+    steps_ = std::make_unique<StepsCsvWriter>(folder_->file("steps.csv").string(),
+                                              options_.record_timing);
+  }
+  if (!options_.dump_qp.empty()) dump_ = std::make_unique<QpDumpWriter>(options_.dump_qp);
+  if (folder_) folder_->writeAtomically("config.yaml", config::toYaml(cfg_));
+}
+
+Runner::~Runner() = default;
+
+bool Runner::stopRequested() const { return options_.stop && options_.stop->load(); }
+
+void Runner::record(const pipeline::StepRecord& r, const control::Controller& controller,
+                    const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score) {
+  stats_.add(r, e_score);
+  interrupted_ = interrupted_ || r.fault == pipeline::Fault::kInterrupted;
+  if (options_.on_step) options_.on_step(r);
+  if (dump_ && r.control.has_qp && controller.lastQp(&qp_, &qp_x_, &qp_info_))
+    dump_->write(r.frame, qp_, qp_x_, qp_info_);
+  if (steps_) steps_->write(r, truth ? *truth : TruthRow{});
+  const double t_end = r.t + cfg_.control.ts;
+  if (options_.progress && t_end >= next_progress_) {
+    options_.progress(t_end, total_s_);
+    next_progress_ += 1.0;
+  }
+}
+
+RunSummary Runner::finish() {
+  if (steps_) steps_->close();
+  if (dump_) dump_->close();
+  stats_.fill(&summary_, cfg_.control.ts, options_.record_timing);
+  summary_.interrupted = summary_.interrupted || interrupted_;
+  summary_.abort_reason = abort_reason_;
+  if (folder_) folder_->writeAtomically("summary.json", summary_.toJson().dump(2) + "\n");
+  return summary_;
+}
+
+}  // namespace tcmpc::runner

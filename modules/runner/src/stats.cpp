@@ -1,0 +1,93 @@
+#include "tcmpc/runner/stats.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tcmpc::runner {
+namespace {
+constexpr double kTol = 1e-9;    // bounds, on exact values
+constexpr double kQpTol = 1e-6;  // a QP solution's own bound excess, before clamping
+
+std::optional<double> finiteOrNone(double v) {
+  if (!std::isfinite(v)) return std::nullopt;
+  return v;
+}
+}  // namespace
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
+  return v[i];
+}
+
+RunStats::RunStats(const control::MpcSettings& bounds, const metrics::MetricsSettings& metrics,
+                   int expected_frames)
+    : bounds_(bounds), metrics_(metrics) {
+  if (expected_frames > 0) {
+    samples_.reserve(static_cast<size_t>(expected_frames));
+    solve_us_.reserve(static_cast<size_t>(expected_frames));
+  }
+}
+
+void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score) {
+  ++frames_;
+  detected_ += r.detected;
+  softened_ += r.control.softened;
+  const bool interrupt = r.fault == pipeline::Fault::kInterrupted;
+  interrupted_ = interrupted_ || interrupt;
+  faults_ += r.fault != pipeline::Fault::kNone && !interrupt;
+  coasted_ += r.predicted;
+  rejected_ += r.rejected;
+  target_lost_ = target_lost_ || r.lost;
+  coast_run_ = r.predicted ? coast_run_ + 1 : 0;
+  max_coast_run_ = std::max(max_coast_run_, coast_run_);
+  servoing_phase_ = servoing_phase_ || r.servoing;
+  servoing_frames_ += r.servoing;
+  if (r.servoing) {
+    // Controllers with bounds: how far the QP's solution left them (the clamp after it
+    // would hide that). Others: their raw output against the same physical bounds.
+    const bool out_of_bounds = r.control.has_qp
+                                   ? r.control.bound_excess > kQpTol
+                                   : (((r.u_raw - bounds_.u_max).array() > kTol).any() ||
+                                      ((bounds_.u_min - r.u_raw).array() > kTol).any());
+    input_violations_ += out_of_bounds;
+  }
+  if (servoing_phase_ && e_score) {
+    if (((*e_score - bounds_.e_max).array() > kTol).any() ||
+        ((bounds_.e_min - *e_score).array() > kTol).any())
+      ++state_violations_;
+    final_error_ = e_score->norm();
+  }
+  if (r.control.has_qp) solve_us_.push_back(r.control.qp_solve_us);
+  samples_.push_back({r.t, e_score.value_or(Eigen::Vector4d::Zero()), r.u,
+                      servoing_phase_ && e_score.has_value()});
+}
+
+void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
+  const metrics::RunMetrics m = metrics::computeRunMetrics(samples_, metrics_);
+  s->frames = frames_;
+  s->duration_s = frames_ * ts;
+  s->detected_frames = detected_;
+  s->servoing_frames = servoing_frames_;
+  s->convergence_time_s = m.convergence_time_s;
+  s->rmse_error = finiteOrNone(m.rmse_error);
+  s->rmse_joint = finiteOrNone(m.rmse_joint);
+  s->max_speed = finiteOrNone(m.max_speed);
+  s->final_error_norm = final_error_;
+  s->oscillation_hz = m.oscillation_hz;
+  s->input_violations = input_violations_;
+  s->state_violations = state_violations_;
+  s->softened_steps = softened_;
+  s->qp_solves = solve_us_.size();
+  s->qp_solve_us_median = record_timing ? percentile(solve_us_, 0.5) : 0.0;
+  s->qp_solve_us_p99 = record_timing ? percentile(solve_us_, 0.99) : 0.0;
+  s->faults = faults_;
+  s->frames_coasted = coasted_;
+  s->max_coast_s = max_coast_run_ * ts;
+  s->rejected_measurements = rejected_;
+  s->target_lost = target_lost_;
+  s->interrupted = interrupted_;
+}
+
+}  // namespace tcmpc::runner

@@ -1,0 +1,49 @@
+#include "tcmpc/runner/summary.h"
+
+#include <cmath>
+
+namespace tcmpc::runner {
+namespace {
+
+nlohmann::json orNull(const std::optional<double>& v) {
+  if (!v || !std::isfinite(*v)) return nullptr;
+  return *v;
+}
+
+}  // namespace
+
+nlohmann::json RunSummary::toJson() const {
+  nlohmann::json s;
+  s["controller"] = controller;
+  s["kf"] = kf;
+  s["seed"] = seed;
+  s["scenario"] = scenario;
+  s["duration_s"] = duration_s;
+  s["frames"] = frames;
+  s["detected_frames"] = detected_frames;
+  s["servoing_frames"] = servoing_frames;
+  s["convergence_time_s"] = orNull(convergence_time_s);
+  s["rmse_error"] = orNull(rmse_error);
+  s["rmse_joint"] = orNull(rmse_joint);
+  s["max_speed"] = orNull(max_speed);
+  s["error_source"] = error_source;
+  s["final_error_norm"] = orNull(final_error_norm);
+  s["oscillation_hz"] = {oscillation_hz[0], oscillation_hz[1], oscillation_hz[2],
+                         oscillation_hz[3]};
+  s["input_violations"] = input_violations;
+  s["state_violations"] = state_violations;
+  s["softened_steps"] = softened_steps;
+  s["qp_solves"] = qp_solves;
+  s["qp_solve_us_median"] = qp_solve_us_median;
+  s["qp_solve_us_p99"] = qp_solve_us_p99;
+  s["faults"] = faults;
+  s["frames_coasted"] = frames_coasted;
+  s["max_coast_s"] = max_coast_s;
+  s["rejected_measurements"] = rejected_measurements;
+  s["target_lost"] = target_lost;
+  s["interrupted"] = interrupted;
+  s["abort_reason"] = abort_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(abort_reason);
+  return s;
+}
+
+}  // namespace tcmpc::runner

@@ -1,0 +1,237 @@
+// The runner: run folder hygiene, the statistics every front end shares, the typed
+// summary, and a clean stop (DESIGN sections 1 and 10).
+#include "tcmpc/runner/runner.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "tcmpc/runner/simulate.h"
+
+namespace tcmpc::runner {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path freshDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("tcmpc_runner_test_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+void touch(const fs::path& p, const std::string& text = "old\n") {
+  std::ofstream(p) << text;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(RunFolder, OpeningRemovesTheRunFilesOfAnEarlierRunAndKeepsOtherFiles) {
+  const fs::path d = freshDir("clear");
+  fs::create_directories(d);
+  for (const char* f : {"config.yaml", "steps.csv", "summary.json", "run.rawlog",
+                        "summary.json.tmp"})
+    touch(d / f);
+  touch(d / "notes.txt");
+  const RunFolder folder(d.string());
+  for (const char* f : {"config.yaml", "steps.csv", "summary.json", "run.rawlog",
+                        "summary.json.tmp"})
+    EXPECT_FALSE(fs::exists(d / f)) << f;
+  EXPECT_TRUE(fs::exists(d / "notes.txt"));
+}
+
+TEST(RunFolder, APathThatIsAFileIsRefusedNamingIt) {
+  const fs::path d = freshDir("file");
+  fs::create_directories(d.parent_path());
+  touch(d);
+  try {
+    const RunFolder folder(d.string());
+    FAIL() << "a file was accepted as a run folder";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(d.string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not a folder"), std::string::npos) << e.what();
+  }
+  fs::remove(d);
+}
+
+TEST(RunFolder, WriteAtomicallyLeavesNoTemporaryFile) {
+  const fs::path d = freshDir("atomic");
+  const RunFolder folder(d.string());
+  folder.writeAtomically("summary.json", "{}\n");
+  EXPECT_EQ(slurp(d / "summary.json"), "{}\n");
+  EXPECT_FALSE(fs::exists(d / "summary.json.tmp"));
+}
+
+pipeline::StepRecord servoingStep(double t) {
+  pipeline::StepRecord r;
+  r.t = t;
+  r.detected = true;
+  r.servoing = true;
+  return r;
+}
+
+TEST(RunStats, AQpSolutionOutsideTheInputBoundsCountsAsAnInputViolation) {
+  const control::MpcSettings bounds;
+  RunStats stats(bounds, metrics::MetricsSettings{});
+  pipeline::StepRecord r = servoingStep(0.0);
+  r.control.has_qp = true;
+  r.control.bound_excess = 1e-3;  // the solver's u(k) left [u_min, u_max] by 1 mm/s
+  stats.add(r, std::nullopt);
+  r.control.bound_excess = 1e-9;  // within solver tolerance: not a violation
+  stats.add(r, std::nullopt);
+  RunSummary s;
+  stats.fill(&s, 1.0 / 30.0, true);
+  EXPECT_EQ(s.input_violations, 1);
+}
+
+TEST(RunStats, ARawCommandOutsideTheBoundsCountsForControllersWithoutAQp) {
+  const control::MpcSettings bounds;  // u in [-1, 1]
+  RunStats stats(bounds, metrics::MetricsSettings{});
+  pipeline::StepRecord r = servoingStep(0.0);
+  r.u_raw = Eigen::Vector4d(0.0, 0.0, 0.0, -1.5);  // yaw rate below u_min
+  stats.add(r, std::nullopt);
+  r.u_raw = Eigen::Vector4d(0.9, -0.9, 0.9, 1.0);  // inside (u_max is inclusive)
+  stats.add(r, std::nullopt);
+  pipeline::StepRecord hover;  // not servoing: the controller did not run
+  hover.u_raw = Eigen::Vector4d(5.0, 0.0, 0.0, 0.0);
+  stats.add(hover, std::nullopt);
+  RunSummary s;
+  stats.fill(&s, 1.0 / 30.0, true);
+  EXPECT_EQ(s.input_violations, 1);
+}
+
+TEST(RunStats, TheScoredErrorOutsideTheStateBoundsCountsAsAStateViolationOnceServoing) {
+  const control::MpcSettings bounds;  // e_max = (0.8, 0.6, 3.0, 0.8)
+  RunStats stats(bounds, metrics::MetricsSettings{});
+  const Eigen::Vector4d outside(0.0, 0.7, 0.0, 0.0);
+  pipeline::StepRecord before;  // before the first servoing frame: not counted
+  stats.add(before, outside);
+  stats.add(servoingStep(0.1), outside);
+  stats.add(servoingStep(0.2), Eigen::Vector4d(0.0, 0.0, 0.0, -0.9));
+  stats.add(servoingStep(0.3), Eigen::Vector4d(0.1, 0.1, 0.1, 0.1));
+  RunSummary s;
+  stats.fill(&s, 0.1, true);
+  EXPECT_EQ(s.state_violations, 2);
+  ASSERT_TRUE(s.final_error_norm.has_value());
+  EXPECT_DOUBLE_EQ(*s.final_error_norm, 0.2);
+}
+
+TEST(RunStats, CoastingFaultsAndInterruptionsAreCountedApart) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  pipeline::StepRecord r = servoingStep(0.0);
+  r.predicted = true;
+  stats.add(r, std::nullopt);
+  stats.add(r, std::nullopt);
+  r.predicted = false;
+  r.fault = pipeline::Fault::kQpFailed;
+  stats.add(r, std::nullopt);
+  r.fault = pipeline::Fault::kInterrupted;
+  stats.add(r, std::nullopt);
+  RunSummary s;
+  stats.fill(&s, 0.5, true);
+  EXPECT_EQ(s.frames, 4);
+  EXPECT_EQ(s.frames_coasted, 2);
+  EXPECT_DOUBLE_EQ(s.max_coast_s, 1.0);
+  EXPECT_EQ(s.faults, 1);  // the interruption is not a fault
+  EXPECT_TRUE(s.interrupted);
+}
+
+TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  pipeline::StepRecord blind;  // never detected, never servoing
+  stats.add(blind, std::nullopt);
+  RunSummary s;
+  stats.fill(&s, 1.0 / 30.0, true);
+  EXPECT_FALSE(s.rmse_error.has_value());
+  EXPECT_FALSE(s.max_speed.has_value());
+  const std::string text = s.toJson().dump();
+  for (const char* bad : {"nan", "NaN", "inf"})
+    EXPECT_EQ(text.find(bad), std::string::npos) << bad << " in " << text;
+  EXPECT_TRUE(s.toJson()["rmse_error"].is_null());
+  EXPECT_TRUE(s.toJson()["convergence_time_s"].is_null());
+}
+
+config::AppConfig shortFlight() { return config::loadConfig("", {"sim.duration=1"}); }
+
+TEST(RunSimulation, AStopRequestEndsTheRunWithAHoverRowAndAnInterruptedSummary) {
+  const fs::path d = freshDir("stop");
+  const config::AppConfig cfg = shortFlight();
+  std::atomic<bool> stop{false};
+  RunOptions opt;
+  opt.out_dir = d.string();
+  opt.stop = &stop;
+  int seen = 0;
+  pipeline::StepRecord last;
+  opt.on_step = [&](const pipeline::StepRecord& r) {
+    last = r;
+    if (++seen == 5) stop = true;  // raised while frame 5 is recorded: frame 6 is the last
+  };
+  const RunSummary s = runSimulation(cfg, opt);
+  EXPECT_TRUE(s.interrupted);
+  EXPECT_EQ(s.frames, 6);
+  EXPECT_TRUE(last.hover);
+  EXPECT_EQ(last.u, Eigen::Vector4d::Zero());
+  EXPECT_EQ(last.fault, pipeline::Fault::kInterrupted);
+  const nlohmann::json j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_TRUE(j["interrupted"].get<bool>());
+  EXPECT_EQ(j["frames"].get<int>(), 6);
+  // steps.csv: header + 6 whole lines, the last one the interrupting hover.
+  std::ifstream in(d / "steps.csv");
+  std::string line, last_line;
+  int lines = 0;
+  while (std::getline(in, line)) {
+    ++lines;
+    last_line = line;
+  }
+  EXPECT_EQ(lines, 7);
+  EXPECT_NE(last_line.find("\"interrupted: hover\""), std::string::npos) << last_line;
+}
+
+TEST(RunSimulation, AQpDumpInsideAFreshOutputFolderIsCreated) {
+  const fs::path d = freshDir("dump");
+  RunOptions opt;
+  opt.out_dir = d.string();
+  opt.dump_qp = (d / "qp.jsonl").string();
+  const RunSummary s = runSimulation(shortFlight(), opt);
+  EXPECT_GT(s.qp_solves, 0u);
+  std::ifstream in(d / "qp.jsonl");
+  std::string line;
+  size_t lines = 0;
+  while (std::getline(in, line)) ++lines;
+  EXPECT_EQ(lines, s.qp_solves);
+}
+
+TEST(RunSimulation, ADivergingVehicleStopsTheRunWithAReasonAndAFullSummary) {
+  // 200 m/s^2 of horizontal acceleration with no tilt limit to speak of and a huge gain:
+  // the explicit physics step overshoots and the state grows without bound.
+  const fs::path d = freshDir("diverge");
+  config::AppConfig cfg = config::loadConfig("", {"sim.duration=20"});
+  cfg.sim.quad.drag = 1000.0;  // bypasses the loader's cross-key checks on purpose
+  RunOptions opt;
+  opt.out_dir = d.string();
+  const RunSummary s = runSimulation(cfg, opt);
+  EXPECT_NE(s.abort_reason.find("diverged"), std::string::npos) << s.abort_reason;
+  EXPECT_LT(s.frames, 600);
+  const nlohmann::json j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_EQ(j["abort_reason"].get<std::string>(), s.abort_reason);
+  EXPECT_EQ(slurp(d / "summary.json").find("nan"), std::string::npos);
+}
+
+TEST(Percentile, IsTheNearestRank) {
+  EXPECT_EQ(percentile({}, 0.5), 0.0);
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 0.5), 2.0);
+  EXPECT_EQ(percentile({1.0, 2.0, 3.0, 4.0}, 0.5), 2.0);
+  EXPECT_EQ(percentile({1.0, 2.0, 3.0, 4.0}, 0.99), 4.0);
+}
+
+}  // namespace
+}  // namespace tcmpc::runner
