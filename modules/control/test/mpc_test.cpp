@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 namespace tcmpc::control {
@@ -29,6 +31,30 @@ double explicitCost(const Eigen::VectorXd& U, const Eigen::Vector4d& e0, const E
     e += B * u;
   }
   return J + e.dot(P * e);
+}
+
+// explicitCost plus the Delta-u term sum_i (u_i - u_{i-1})' Rd (u_i - u_{i-1}), u_{-1} = u_prev.
+double explicitCostWithDeltaU(const Eigen::VectorXd& U, const Eigen::Vector4d& e0,
+                              const Eigen::Matrix4d& B, const MpcSettings& s,
+                              const Eigen::Matrix4d& P, const Eigen::Vector4d& u_prev) {
+  const Eigen::Matrix4d Rd = s.r_delta.asDiagonal();
+  double J = explicitCost(U, e0, B, s, P);
+  Eigen::Vector4d before = u_prev;
+  for (int i = 0; i < s.horizon; ++i) {
+    const Eigen::Vector4d du = U.segment<4>(4 * i) - before;
+    J += du.dot(Rd * du);
+    before = U.segment<4>(4 * i);
+  }
+  return J;
+}
+
+// Riccati residual max|Q + P - P B (R + B'PB)^-1 B'P - P| for A = I, written out here
+// rather than taken from terminal.h, so that it checks solveDare and its use alike.
+double riccatiResidual(const Eigen::Matrix4d& B, const Eigen::Matrix4d& Q, const Eigen::Matrix4d& R,
+                       const Eigen::Matrix4d& P) {
+  const Eigen::Matrix4d S = R + B.transpose() * P * B;
+  const Eigen::Matrix4d rhs = Q + P - P * B * S.inverse() * B.transpose() * P;
+  return (rhs - P).cwiseAbs().maxCoeff();
 }
 
 Eigen::VectorXd predictedErrors(const Eigen::VectorXd& U, const Eigen::Vector4d& e0,
@@ -102,16 +128,29 @@ TEST(Mpc, StateBoundsHoldOverTheHorizonWhenFeasible) {
   }
 }
 
-TEST(Mpc, TerminalConstraintHoldsWhenReachable) {
+// GIVEN a sluggish weighting (R >> Q) under which the plan would stop short of the
+// terminal set, WHEN the terminal constraint is present, THEN e(k+N) lands inside it.
+TEST(Mpc, TerminalConstraintPullsEOfKPlusNIntoEpsTermWhereTheCostAloneWouldNot) {
   MpcSettings s;
-  MpcController c(s, kTs, MpcVariant::kTerminal);
+  s.q = Eigen::Vector4d::Constant(1.0);
+  s.r = Eigen::Vector4d::Constant(100.0);
   const Eigen::Vector4d e(0.6, -0.3, 1.1, 0.4);  // eps_term = (0.5, 0.5, 1.0, 0.5)
+  const Eigen::Matrix4d B = kTs * typicalL();
+  // Precondition: with the terminal rows out of play (same cost, same DARE P), the plan
+  // leaves e(k+N) outside eps_term, so the constraint below is what brings it in.
+  MpcSettings loose = s;
+  loose.eps_term = Eigen::Vector4d::Constant(1e6);
+  MpcController free(loose, kTs, MpcVariant::kTerminal);
+  ASSERT_EQ(free.update({e, typicalL()}).qp_status, "Solved");
+  const Eigen::Vector4d eN_free = predictedErrors(free.plan(), e, B).tail<4>();
+  EXPECT_GT((eN_free.cwiseAbs() - s.eps_term).maxCoeff(), 0.05) << eN_free.transpose();
+
+  MpcController c(s, kTs, MpcVariant::kTerminal);
   const ControlOutput out = c.update({e, typicalL()});
   ASSERT_EQ(out.qp_status, "Solved");
   EXPECT_FALSE(out.softened);
-  const Eigen::VectorXd E = predictedErrors(c.plan(), e, kTs * typicalL());
-  const Eigen::Vector4d eN = E.tail<4>();
-  for (int d = 0; d < 4; ++d) EXPECT_LE(std::abs(eN[d]), s.eps_term[d] + 1e-8);
+  const Eigen::Vector4d eN = predictedErrors(c.plan(), e, B).tail<4>();
+  for (int d = 0; d < 4; ++d) EXPECT_LE(std::abs(eN[d]), s.eps_term[d] + 1e-8) << "dim " << d;
 }
 
 TEST(Mpc, GivenAnUnreachableTerminalSetWhenSolvingThenSoftenedWithinInputBoundsAndMoving) {
@@ -174,6 +213,126 @@ TEST(Mpc, LastQpIsTheProblemSolved) {
   const Eigen::VectorXd grad = qp.H * qp.x + qp.f;
   EXPECT_NEAR(qp.objective, 0.5 * qp.x.dot(qp.H * qp.x) + qp.f.dot(qp.x), 1e-9);
   (void)grad;
+}
+
+TEST(Mpc, TcMpcTerminalWeightIsTheDareSolutionOfTheCurrentModelNotQ) {
+  MpcSettings s;
+  MpcController c(s, kTs, MpcVariant::kTerminal);
+  c.update({Eigen::Vector4d(0.1, -0.1, 0.3, 0.1), typicalL()});
+  const Eigen::Matrix4d Q = s.q.asDiagonal(), R = s.r.asDiagonal();
+  const Eigen::Matrix4d& P = c.terminalWeight();
+  EXPECT_LE(riccatiResidual(kTs * typicalL(), Q, R, P), 1e-9 * P.norm());
+  // The DARE cost-to-go is about 10 Q here (p ~ sqrt(q r) / b for a slow model).
+  EXPECT_GT((P - Q).cwiseAbs().maxCoeff(), Q.cwiseAbs().maxCoeff()) << P;
+
+  // Scalar closed form: L = -I, e+ = e - Ts u, p^2 b^2 - q b^2 p - q r = 0.
+  MpcController scalar(s, kTs, MpcVariant::kTerminal);
+  scalar.update({Eigen::Vector4d(0.1, -0.1, 0.3, 0.1), -Eigen::Matrix4d::Identity()});
+  const double q = s.q[0], r = s.r[0], b = kTs;
+  const double p = 0.5 * (q + std::sqrt(q * q + 4.0 * q * r / (b * b)));
+  EXPECT_LT((scalar.terminalWeight() - p * Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff(),
+            1e-9 * p);
+
+  // The baselines and terminal_cost = q keep P = Q.
+  MpcController mpc2(s, kTs, MpcVariant::kInputState);
+  mpc2.update({Eigen::Vector4d(0.1, -0.1, 0.3, 0.1), typicalL()});
+  EXPECT_EQ(mpc2.terminalWeight(), Q);
+  MpcSettings sq = s;
+  sq.terminal_cost = "q";
+  MpcController tq(sq, kTs, MpcVariant::kTerminal);
+  tq.update({Eigen::Vector4d(0.1, -0.1, 0.3, 0.1), typicalL()});
+  EXPECT_EQ(tq.terminalWeight(), Q);
+}
+
+// GIVEN constraints that are all inactive (small error), WHEN TC-MPC plans with the DARE
+// terminal cost, THEN its first move is the infinite-horizon LQR move -K e for every
+// horizon: P is the exact cost-to-go, so truncating the horizon changes nothing. With
+// P = Q the first move would depend strongly on N.
+TEST(Mpc, GivenInactiveConstraintsThenTcMpcFirstMoveIsTheLqrMoveWhateverTheHorizon) {
+  const Eigen::Vector4d e(0.03, -0.02, 0.05, 0.02);
+  const Eigen::Matrix4d B = kTs * typicalL();
+  MpcSettings s;
+  const Eigen::Matrix4d R = s.r.asDiagonal();
+  Eigen::Vector4d first = Eigen::Vector4d::Zero();
+  for (const int N : {1, 3, 10, 30}) {
+    s.horizon = N;
+    MpcController c(s, kTs, MpcVariant::kTerminal);
+    const ControlOutput out = c.update({e, typicalL()});
+    ASSERT_EQ(out.qp_status, "Solved") << "N = " << N;
+    ASSERT_FALSE(out.softened) << "N = " << N;
+    const Eigen::Matrix4d& P = c.terminalWeight();
+    const Eigen::Matrix4d K = (R + B.transpose() * P * B).inverse() * B.transpose() * P;
+    EXPECT_LT((out.u + K * e).cwiseAbs().maxCoeff(), 1e-8) << "N = " << N;
+    if (N == 1) first = out.u;
+    EXPECT_LT((out.u - first).cwiseAbs().maxCoeff(), 1e-8) << "N = " << N;
+  }
+  EXPECT_GT(first.norm(), 0.05);  // a real move, not a trivially equal zero
+}
+
+// GIVEN a Delta-u weight and a previous command u_prev != 0, WHEN planning, THEN the plan
+// minimises J + sum (u_i - u_{i-1})' Rd (u_i - u_{i-1}) with u_{-1} = u_prev (zero
+// gradient of the explicit cost) and the reported objective is that cost.
+TEST(Mpc, WithADeltaUWeightThePlanMinimisesTheExplicitCostFromTheLastCommandSent) {
+  MpcSettings s;
+  s.horizon = 6;
+  s.r_delta = Eigen::Vector4d(2.0, 1.0, 3.0, 0.5);
+  MpcController c(s, kTs, MpcVariant::kUnconstrained);
+  const Eigen::Matrix4d B = kTs * typicalL();
+  const Eigen::Vector4d u_prev = c.update({Eigen::Vector4d(-0.5, 0.4, -1.0, -0.3), typicalL()}).u;
+  ASSERT_GT(u_prev.cwiseAbs().minCoeff(), 0.05);
+  const Eigen::Vector4d e(0.4, -0.3, 1.2, 0.2);
+  const ControlOutput out = c.update({e, typicalL()});
+  const Eigen::VectorXd U = c.plan();
+  const Eigen::Matrix4d& P = c.terminalWeight();
+  const double J = explicitCostWithDeltaU(U, e, B, s, P, u_prev);
+  EXPECT_NEAR(out.objective, J, 1e-9 * J);
+  // Central differences of the explicit cost: exact for a quadratic up to round-off.
+  const double h = 1e-4;
+  for (int i = 0; i < U.size(); ++i) {
+    Eigen::VectorXd up = U, dn = U;
+    up[i] += h;
+    dn[i] -= h;
+    const double g = (explicitCostWithDeltaU(up, e, B, s, P, u_prev) -
+                      explicitCostWithDeltaU(dn, e, B, s, P, u_prev)) /
+                     (2.0 * h);
+    EXPECT_NEAR(g, 0.0, 1e-6) << "component " << i;
+  }
+  // The previous command matters: a fresh controller (u_prev = 0) plans differently.
+  MpcController fresh(s, kTs, MpcVariant::kUnconstrained);
+  fresh.update({e, typicalL()});
+  EXPECT_GT((fresh.plan() - U).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+// GIVEN a terminal set out of reach (softened problem), THEN each slack equals the
+// largest violation of its own rows: s_d of the state rows of dimension d (none here:
+// the state bounds are loose), s_{4+d} of the terminal rows of dimension d. The softened
+// problem has per-group slacks, so softening the terminal set never loosens the state
+// bounds.
+TEST(Mpc, GivenASoftenedSolveThenEachSlackIsTheLargestViolationOfItsOwnRows) {
+  MpcSettings s;
+  MpcController c(s, kTs, MpcVariant::kTerminal);
+  const Eigen::Vector4d e(0.2, 0.1, 2.5, 0.1);
+  const ControlOutput out = c.update({e, typicalL()});
+  ASSERT_TRUE(out.softened);
+  ASSERT_EQ(out.qp_status, "Solved");
+  QpRecord qp;
+  ASSERT_TRUE(c.lastQp(&qp));
+  const int n = 4 * s.horizon;
+  ASSERT_EQ(qp.x.size(), n + 8);
+  const Eigen::VectorXd E = predictedErrors(qp.x.head(n), e, kTs * typicalL());
+  Eigen::Vector4d state_excess = Eigen::Vector4d::Zero(), terminal_excess = Eigen::Vector4d::Zero();
+  for (int i = 0; i < s.horizon; ++i)
+    for (int d = 0; d < 4; ++d) {
+      const double v = E[4 * i + d];
+      state_excess[d] = std::max({state_excess[d], v - s.e_max[d], s.e_min[d] - v});
+    }
+  for (int d = 0; d < 4; ++d)
+    terminal_excess[d] = std::max(0.0, std::abs(E[n - 4 + d]) - s.eps_term[d]);
+  ASSERT_GT(terminal_excess[2], 0.1);  // a_n cannot reach eps_term in N steps
+  for (int d = 0; d < 4; ++d) {
+    EXPECT_NEAR(qp.x[n + d], state_excess[d], 1e-7) << "state slack " << d;
+    EXPECT_NEAR(qp.x[n + 4 + d], terminal_excess[d], 1e-7) << "terminal slack " << d;
+  }
 }
 
 }  // namespace
