@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 
 namespace tcmpc::sim {
@@ -13,6 +14,35 @@ struct Scene {
   features::CameraIntrinsics k{};
   features::CameraMount mount = features::makeMount("forward", Eigen::Vector3d(0.1, 0, 0));
 };
+
+// Independent pinhole projection of the gate tag for a body pose (p, roll, pitch, yaw):
+// world NED, body FRD, Z-Y-X Euler angles; the camera sits at p + w_R_b b_t_c with axes
+// w_R_b b_R_c. Gate tag: centre (0, 0, -tag_height), corners i at east/down offsets
+// (+-h, +-h) in tag order (0 top-left, 1 top-right, 2 bottom-right, 3 bottom-left, seen
+// from the approaching drone, i.e. looking north).
+features::Corners projectGateTag(const Truth& t, const Scene& sc) {
+  const Eigen::Matrix3d w_R_b = (Eigen::AngleAxisd(t.yaw, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(t.pitch, Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(t.roll, Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix();
+  const Eigen::Vector3d w_p_c = t.p + w_R_b * sc.mount.b_t_c;
+  const Eigen::Matrix3d w_R_c = w_R_b * sc.mount.b_R_c;
+  const double h = 0.5 * sc.target.tag_size;
+  const double east_down[4][2] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
+  features::Corners out = features::zeroCorners();
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d w_P(0.0, east_down[i][0], -sc.sim.tag_height + east_down[i][1]);
+    const Eigen::Vector3d c_P = w_R_c.transpose() * (w_P - w_p_c);
+    out[i] = c_P.head<2>() / c_P.z();
+  }
+  return out;
+}
+
+double largestCornerDifference(const features::Corners& a, const features::Corners& b) {
+  double d = 0.0;
+  for (int i = 0; i < 4; ++i) d = std::max(d, (a[i] - b[i]).cwiseAbs().maxCoeff());
+  return d;
+}
 
 TEST(Simulator, DefaultStartSeesTheTag) {
   Scene sc;
@@ -82,6 +112,48 @@ TEST(Simulator, LandingScenarioSeesTheGroundTagWithTheDownwardCamera) {
   sc.mount = features::makeMount("downward", Eigen::Vector3d::Zero());
   Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
   EXPECT_TRUE(s.capture().detected);
+}
+
+// GIVEN a level body yawed away from the tag and a camera mounted well off the body
+// origin (forward, right and up), WHEN capturing, THEN the corners are those seen from
+// the lever arm rotated with the body (p + w_R_b b_t_c), not from p + b_t_c.
+TEST(Simulator, GivenAYawedBodyThenTheCameraSitsOnTheLeverArmRotatedWithTheBody) {
+  Scene sc;
+  sc.mount = features::makeMount("forward", Eigen::Vector3d(0.3, 0.2, -0.1));
+  sc.sim.start_yaw_deg = -25.0;
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
+  const SimFrame f = s.capture();
+  ASSERT_TRUE(f.truth.corners_valid);
+  ASSERT_EQ(f.truth.roll, 0.0);
+  ASSERT_EQ(f.truth.pitch, 0.0);
+  EXPECT_LT(largestCornerDifference(f.truth.corners, projectGateTag(f.truth, sc)), 1e-12);
+  // The lever arm is long enough to matter: a camera at p + b_t_c (the offset that the
+  // yaw rotates onto b_t_c) sees the corners elsewhere.
+  Scene unrotated = sc;
+  unrotated.mount.b_t_c =
+      Eigen::AngleAxisd(-f.truth.yaw, Eigen::Vector3d::UnitZ()) * sc.mount.b_t_c;
+  EXPECT_GT(largestCornerDifference(projectGateTag(f.truth, unrotated), f.truth.corners), 1e-3);
+}
+
+// GIVEN a body accelerating forward and sideways (so it pitches and rolls), WHEN
+// capturing, THEN the corners are the projection through the full roll-pitch-yaw
+// attitude of the body, i.e. the camera tilts with it.
+TEST(Simulator, GivenATiltedBodyThenTheCameraRollsAndPitchesWithIt) {
+  Scene sc;
+  sc.sim.start_yaw_deg = -10.0;
+  Simulator s(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30);
+  s.apply(Eigen::Vector4d(1.0, -1.0, 0.0, 0.2), 0.3);
+  const SimFrame f = s.capture();
+  ASSERT_TRUE(f.truth.corners_valid);
+  ASSERT_GT(std::abs(f.truth.roll), 0.05);  // about 3 degrees or more of each
+  ASSERT_GT(std::abs(f.truth.pitch), 0.05);
+  EXPECT_EQ(f.roll, f.truth.roll);  // the IMU attitude handed to the pipeline
+  EXPECT_EQ(f.pitch, f.truth.pitch);
+  EXPECT_LT(largestCornerDifference(f.truth.corners, projectGateTag(f.truth, sc)), 1e-12);
+  // The tilt is large enough to matter: a yaw-only camera would see other corners.
+  Truth level = f.truth;
+  level.roll = level.pitch = 0.0;
+  EXPECT_GT(largestCornerDifference(projectGateTag(level, sc), f.truth.corners), 1e-2);
 }
 
 TEST(Simulator, MountThatDoesNotFitTheScenarioIsRejected) {
