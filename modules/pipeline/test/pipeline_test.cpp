@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "tcmpc/features/target.h"
 
 namespace tcmpc::pipeline {
@@ -121,6 +123,58 @@ TEST(Pipeline, GivenTheKalmanFilterWhenFramesAreMissingThenItCoastsThenHoversExa
   EXPECT_TRUE(back.detected);
   EXPECT_FALSE(back.lost);
   EXPECT_GT(back.u.norm(), 0.0);
+}
+
+TEST(Pipeline, GivenServoingWithoutEstimatorWhenTheTagIsLostThenTheVeryNextCommandIsExactlyZero) {
+  const PipelineSettings s = ibvsSettings();
+  Pipeline p(s);
+  const StepRecord moving = p.step(seen(s, {0.2, 0.1, 2.0}));
+  ASSERT_TRUE(moving.servoing);
+  ASSERT_GT(moving.u.norm(), 0.1);  // a real command that hover must not keep
+  Observation gone;
+  gone.t = s.control.ts;
+  const StepRecord r = p.step(gone);
+  EXPECT_TRUE(r.hover);
+  EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
+  EXPECT_EQ(r.u_raw, Eigen::Vector4d::Zero());
+}
+
+// GIVEN the filter has declared the target lost after coasting under a real command,
+// WHEN the pipeline hovers, THEN every later prediction uses the command actually sent,
+// zero: the covariance grows by exactly trace Q(u = 0, ts) per frame (Q grows with the
+// commanded speed, so a stale command would show), and every hover command is zero.
+TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZeroCommandSent) {
+  PipelineSettings s = ibvsSettings();
+  s.kf.enabled = true;
+  s.kf.max_coast_s = 0.2;
+  ASSERT_GT(s.kf.speed_noise_gain, 0.0);
+  Pipeline p(s);
+  const double ts = s.control.ts;
+  Observation o = seen(s, {0.2, 0.1, 2.0});
+  double t = 0.0;
+  for (int k = 0; k < 10; ++k, t += ts) {
+    o.t = t;
+    p.step(o);
+  }
+  Observation gone;
+  double last_coast_speed = 0.0;
+  std::vector<double> lost_traces;
+  for (int k = 0; k < 20; ++k, t += ts) {
+    gone.t = t;
+    const StepRecord r = p.step(gone);
+    if (r.predicted) last_coast_speed = r.u.head<3>().norm();
+    if (r.lost) {
+      EXPECT_TRUE(r.hover) << "frame " << k;
+      EXPECT_EQ(r.u, Eigen::Vector4d::Zero()) << "frame " << k;
+      lost_traces.push_back(r.kf_trace);
+    }
+  }
+  ASSERT_GT(last_coast_speed, 0.1);  // the last command before the loss was a real one
+  ASSERT_GE(lost_traces.size(), 10u);
+  const double q0 =
+      estimation::KalmanFilter(s.kf).processNoise(Eigen::Vector4d::Zero(), ts).trace();
+  for (size_t i = 1; i < lost_traces.size(); ++i)
+    EXPECT_NEAR(lost_traces[i] - lost_traces[i - 1], q0, 1e-12) << "lost frame " << i;
 }
 
 TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
