@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -408,9 +409,13 @@ TEST(KalmanFilter, ThetaInnovationWrapsAcrossPi) {
   EXPECT_GT(std::abs(kf.estimate()[3]), kPi - 0.02);
 }
 
-TEST(KalmanFilter, JosephFormKeepsCovarianceSymmetricPositiveDefinite) {
+// A long intermittent run with a tiny R stays exactly symmetric and positive definite.
+// (With A = I and diagonal P0, Q and R, P stays diagonal, and with the optimal gain the
+// Joseph and the short (I - K)P forms agree in exact arithmetic: this run does not tell
+// them apart; the next test does.)
+TEST(KalmanFilter, CovarianceStaysSymmetricPositiveDefiniteOverALongIntermittentRun) {
   KfSettings s;
-  s.measurement_noise_std << 1e-4, 1e-4, 1e-4, 1e-4;  // tiny R: K ~ I, worst for (I-K)P
+  s.measurement_noise_std << 1e-4, 1e-4, 1e-4, 1e-4;  // tiny R: K ~ I
   s.initial_std << 10.0, 10.0, 10.0, 10.0;
   s.speed_noise_gain = 1.0;
   s.nis_gate = 1e12;
@@ -431,6 +436,36 @@ TEST(KalmanFilter, JosephFormKeepsCovarianceSymmetricPositiveDefinite) {
     const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(P).eigenvalues()[0];
     ASSERT_GT(min_eig, 0.0) << "step " << k;
   }
+}
+
+// GIVEN a vague prior (P = 1e10 .. 1e6) and a precise measurement (R = 1e-10 .. 1e-8),
+// WHEN it is fused, THEN the posterior variance is the exact p r / (p + r) ~ r to 1e-9
+// and P stays positive definite. In floating point p + r rounds to p, so K rounds to
+// (nearly) 1: the short form (1 - K) p cancels catastrophically (measured: -2e-6, 0, 0 and
+// 0.08 % off for these four components, the first one no longer positive), while the
+// Joseph form (1 - K)^2 p + K^2 r keeps r.
+TEST(KalmanFilter, GivenAVaguePriorAndAPreciseMeasurementThenThePosteriorVarianceIsExactNotZero) {
+  KfSettings s = randomWalk();
+  s.initial_std << 1e5, 1e4, 1e4, 1e3;
+  s.measurement_noise_std << 1e-5, 1e-4, 2e-5, 1e-4;
+  s.nis_gate = 1e12;
+  s.max_coast_s = 10.0;
+  KalmanFilter kf(s);
+  const Eigen::Vector4d z(0.1, -0.2, 2.0, 0.3);
+  initialise(kf, z);
+  const Eigen::Vector4d p = kf.covariance().diagonal();
+  const Eigen::Vector4d r = kf.measurementNoise().diagonal();
+  const KfResult out = kf.update(z + Eigen::Vector4d(1e-5, -1e-5, 2e-5, 1e-5));
+  ASSERT_EQ(out.status, KfStatus::kAccepted);
+  for (int i = 0; i < 4; ++i) {
+    const double exact = p[i] * r[i] / (p[i] + r[i]);
+    EXPECT_NEAR(kf.covariance()(i, i), exact, 1e-9 * exact) << "component " << i;
+  }
+  EXPECT_EQ(Eigen::LLT<Eigen::Matrix4d>(kf.covariance()).info(), Eigen::Success);
+  // The filter goes on sensibly: one more predict + update stays positive definite.
+  kf.predict(kZeroU, kI, 1.0 / 30.0);
+  ASSERT_EQ(kf.update(z).status, KfStatus::kAccepted);
+  EXPECT_EQ(Eigen::LLT<Eigen::Matrix4d>(kf.covariance()).info(), Eigen::Success);
 }
 
 struct LoopOutcome {
