@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -120,24 +122,69 @@ TEST(Cli, NoTimingMakesMpcRunsByteIdenticalIncludingSummary) {
   EXPECT_EQ(slurp(a / "summary.json"), slurp(b / "summary.json"));
 }
 
-TEST(Cli, DumpQpWritesOneJsonObjectPerSolvedQp) {
+// Frame numbers of the steps.csv rows whose `servoing` column is 1.
+std::vector<int> servoingFrames(const fs::path& steps_csv) {
+  std::ifstream in(steps_csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  std::stringstream hs(line);
+  for (std::string c; std::getline(hs, c, ',');) header.push_back(c);
+  const auto col = [&](const std::string& name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    EXPECT_NE(it, header.end()) << name;
+    return static_cast<size_t>(it - header.begin());
+  };
+  const size_t frame = col("frame"), servoing = col("servoing");
+  std::vector<int> frames;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    for (std::string c; std::getline(ls, c, ',');) cells.push_back(c);
+    if (cells.size() > std::max(frame, servoing) && cells[servoing] == "1")
+      frames.push_back(std::stoi(cells[frame]));
+  }
+  return frames;
+}
+
+// GIVEN tcmpc, which solves one QP on every frame it servoes, WHEN dumping QPs, THEN
+// there is one record per servoing frame of steps.csv (same frame numbers, in order),
+// each a well-formed problem of the controller's size (4N variables, + 8 slacks when
+// softened) whose x satisfies its own constraints.
+TEST(Cli, DumpQpWritesOneFeasibleProblemPerServoingFrame) {
   const fs::path d = outDir("dump");
   const fs::path dump = d.string() + "_qp.jsonl";
   ASSERT_EQ(run("simulate --controller tcmpc --duration 1 -q --out " + d.string() + " --dump-qp " +
                 dump.string())
                 .exit_code,
             0);
+  const int n = 4 * 10;  // default control.mpc.horizon = 10
   std::ifstream in(dump);
-  int lines = 0;
-  for (std::string line; std::getline(in, line); ++lines) {
+  std::vector<int> dumped;
+  int softened = 0;
+  for (std::string line; std::getline(in, line);) {
     const nlohmann::json j = nlohmann::json::parse(line);
     for (const char* k : {"step", "H", "f", "G", "w", "x", "status", "objective"})
       ASSERT_TRUE(j.contains(k)) << k;
-    ASSERT_EQ(j["H"].size(), j["f"].size());
+    dumped.push_back(j["step"].get<int>());
+    const size_t vars = j["x"].size();
+    ASSERT_TRUE(vars == static_cast<size_t>(n) || vars == static_cast<size_t>(n + 8)) << vars;
+    softened += vars == static_cast<size_t>(n + 8);
+    ASSERT_EQ(j["H"].size(), vars);
+    ASSERT_EQ(j["f"].size(), vars);
     ASSERT_EQ(j["G"].size(), j["w"].size());
+    ASSERT_GE(j["G"].size(), static_cast<size_t>(16 * 10 + 8));
+    for (size_t r = 0; r < j["G"].size(); ++r) {
+      ASSERT_EQ(j["G"][r].size(), vars);
+      double gx = 0.0;
+      for (size_t c = 0; c < vars; ++c) gx += j["G"][r][c].get<double>() * j["x"][c].get<double>();
+      ASSERT_LE(gx, j["w"][r].get<double>() + 1e-6) << "step " << dumped.back() << " row " << r;
+    }
   }
-  EXPECT_EQ(lines, summaryOf(d)["qp_solves"].get<int>());
-  EXPECT_GT(lines, 20);
+  EXPECT_GT(dumped.size(), 20u);
+  EXPECT_GT(softened, 0);  // the default start is out of the terminal set's reach at first
+  EXPECT_EQ(dumped, servoingFrames(d / "steps.csv"));
+  EXPECT_EQ(static_cast<int>(dumped.size()), summaryOf(d)["servoing_frames"].get<int>());
 }
 
 TEST(Cli, KfAndNoKfExcludeEachOther) {
@@ -153,8 +200,8 @@ TEST(Cli, MissingConfigFileExits2NamingIt) {
 TEST(Cli, UnknownKeyExits2NamingIt) {
   const Result r = run("simulate --set no.such.key=1 --out " + outDir("x").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("no"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("unknown key"), std::string::npos) << r.output;
+  // The full dotted key, quoted: "no" alone would also match "unknown".
+  EXPECT_NE(r.output.find("unknown key 'no.such.key'"), std::string::npos) << r.output;
 }
 
 TEST(Cli, BadValueExits2NamingKeyValueAndRule) {
