@@ -13,6 +13,7 @@
 
 #include "tcmpc/control/mpc.h"
 #include "tcmpc/testing/count_new.h"
+#include "tcmpc/testing/no_malloc.h"
 
 namespace tcmpc::control {
 namespace {
@@ -24,7 +25,7 @@ TEST(MpcNoAlloc, GuardIsActive) {
         Eigen::VectorXd v(100);
         v.setZero();
       },
-      "heap allocation is forbidden");
+      tcmpc::testing::kEigenRuntimeMallocForbidden);
   Eigen::internal::set_is_malloc_allowed(true);
 }
 

@@ -18,6 +18,7 @@
 
 #include "tcmpc/qp/qp.h"
 #include "tcmpc/testing/count_new.h"
+#include "tcmpc/testing/no_malloc.h"
 #include "tcmpc/testing/random.h"
 
 namespace tcmpc::qp {
@@ -47,7 +48,7 @@ TEST(QpNoAlloc, GuardIsActive) {
         MatrixXd m(50, 50);
         m.setZero();
       },
-      "");
+      tcmpc::testing::kEigenRuntimeMallocForbidden);
   Eigen::internal::set_is_malloc_allowed(true);
 }
 
