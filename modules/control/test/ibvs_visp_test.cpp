@@ -124,6 +124,17 @@ vpColVector servo(const tf::CameraMount& mount, double lambda, VispMoments& cur,
   return v;
 }
 
+// Our IbvsController at the measurement gives the servo's command v to 1e-9.
+void expectIbvsCommandIs(const tf::FeatureModel& fm, const tf::Measurement& m, double lambda,
+                         const vpColVector& v, int trial) {
+  IbvsSettings s;
+  s.lambda = lambda;
+  IbvsController ibvs(s);
+  const ControlOutput out = ibvs.update({fm.error(m.q), fm.inputInteraction(m).L_u});
+  for (unsigned i = 0; i < 4; ++i)
+    EXPECT_NEAR(out.u(i), v[i], 1e-9) << "trial " << trial << " input " << i;
+}
+
 // GIVEN random tilted views of a tag in front of the forward camera, WHEN vpServo runs
 // on ViSP's vanishing-point feature atan(1/rho) of edges 0-1 and 3-2 (its interaction
 // row computed by ViSP from the vanishing point) and IbvsController on our signed theta,
@@ -173,12 +184,7 @@ TEST(IbvsVisp, ForwardMountCommandEqualsVpServoOnViSPsVanishingPointFeature) {
         EXPECT_NEAR(Ls(i, j), (i == 3 ? sign : 1.0) * Lv[i][j], 1e-9)
             << "trial " << trial << " row " << i << " column " << j;
 
-    IbvsSettings s;
-    s.lambda = lambda;
-    IbvsController ibvs(s);
-    const ControlOutput out = ibvs.update({fm.error(m->q), fm.inputInteraction(*m).L_u});
-    for (unsigned i = 0; i < 4; ++i)
-      EXPECT_NEAR(out.u(i), v[i], 1e-9) << "trial " << trial << " input " << i;
+    expectIbvsCommandIs(fm, *m, lambda, v, trial);
     ++checked;
   }
   EXPECT_GE(checked, 20);
@@ -238,12 +244,7 @@ TEST(IbvsVisp, DownwardMountCommandEqualsVpServoOnViSPsSegmentOrientation) {
         EXPECT_NEAR(Ls(i, j), Lv[i][j], 1e-9)
             << "trial " << trial << " row " << i << " column " << j;
 
-    IbvsSettings s;
-    s.lambda = lambda;
-    IbvsController ibvs(s);
-    const ControlOutput out = ibvs.update({fm.error(m->q), fm.inputInteraction(*m).L_u});
-    for (unsigned i = 0; i < 4; ++i)
-      EXPECT_NEAR(out.u(i), v[i], 1e-9) << "trial " << trial << " input " << i;
+    expectIbvsCommandIs(fm, *m, lambda, v, trial);
   }
 }
 
