@@ -27,7 +27,7 @@ TEST(Geometry, RpyIsZyxAndOrthonormal) {
   const Eigen::Matrix3d R = rotationFromRpy(0.1, -0.2, 0.3);
   EXPECT_LT((R * R.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-14);
   // Pure yaw rotates north into east for +90 deg.
-  const Eigen::Vector3d east = rotationFromRpy(0, 0, M_PI / 2) * Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d east = rotationFromRpy(0, 0, kPi / 2) * Eigen::Vector3d::UnitX();
   EXPECT_LT((east - Eigen::Vector3d::UnitY()).norm(), 1e-15);
 }
 

@@ -1,4 +1,5 @@
 #include "tcmpc/estimation/kalman_filter.h"
+#include "tcmpc/common/angles.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +12,7 @@
 namespace tcmpc::estimation {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using common::kPi;
 const Eigen::Vector4d kZeroU = Eigen::Vector4d::Zero();
 const Eigen::Matrix4d kI = Eigen::Matrix4d::Identity();
 

@@ -1,4 +1,5 @@
 #include "tcmpc/features/features.h"
+#include "tcmpc/common/angles.h"
 
 #include <gtest/gtest.h>
 #include <visp3/core/vpMomentAreaNormalized.h>
@@ -21,7 +22,7 @@
 namespace tcmpc::features {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using common::kPi;
 constexpr double kTagSize = 0.25;  // m
 double deg(double d) { return d * kPi / 180.0; }
 
@@ -118,7 +119,7 @@ double worstFdRatio(const Scene& s) {
     const Eigen::Vector4d qp = qOf(fm, s.c_T_tagAfter(bodyMotion(u, h)));
     const Eigen::Vector4d qm = qOf(fm, s.c_T_tagAfter(bodyMotion(u, -h)));
     Eigen::Vector4d dq = qp - qm;
-    dq(3) = std::remainder(dq(3), 2.0 * kPi);
+    dq(3) = common::wrapAngle(dq(3));
     fd.col(j) = dq / (2.0 * h);
   }
   double worst = 0.0;

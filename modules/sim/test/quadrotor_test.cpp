@@ -1,4 +1,5 @@
 #include "tcmpc/sim/quadrotor.h"
+#include "tcmpc/common/angles.h"
 
 #include <gtest/gtest.h>
 
@@ -29,13 +30,13 @@ TEST(Quadrotor, TiltNeverExceedsLimit) {
     q.step(Eigen::Vector4d(10.0, -10.0, 0.0, 0.0), 0.005);
     max_tilt = std::max({max_tilt, std::abs(q.state().roll), std::abs(q.state().pitch)});
   }
-  EXPECT_LE(max_tilt, 15.0 * M_PI / 180.0 + 1e-12);
-  EXPECT_GT(max_tilt, 14.0 * M_PI / 180.0);
+  EXPECT_LE(max_tilt, 15.0 * common::kPi / 180.0 + 1e-12);
+  EXPECT_GT(max_tilt, 14.0 * common::kPi / 180.0);
 }
 
 TEST(Quadrotor, ForwardCommandPitchesNoseDownAndMovesAlongHeading) {
   QuadState x0;
-  x0.yaw = M_PI / 2;  // facing east
+  x0.yaw = common::kPi / 2;  // facing east
   Quadrotor q(QuadSettings{}, x0);
   for (int i = 0; i < 100; ++i) q.step(Eigen::Vector4d(1.0, 0.0, 0.0, 0.0), 0.005);
   EXPECT_LT(q.state().pitch, 0.0);
