@@ -74,6 +74,8 @@ const char* toString(Status status) {
       return "NonConvex";
     case Status::kInvalid:
       return "Invalid";
+    case Status::kNotRun:
+      return "NotRun";
   }
   return "Invalid";
 }

@@ -103,6 +103,16 @@ TEST(QpStatus, ToString) {
   EXPECT_STREQ(toString(Status::kMaxIterations), "MaxIterations");
   EXPECT_STREQ(toString(Status::kNonConvex), "NonConvex");
   EXPECT_STREQ(toString(Status::kInvalid), "Invalid");
+  EXPECT_STREQ(toString(Status::kNotRun), "NotRun");
+}
+
+TEST(QpSolver, NotRunBeforeTheFirstSolve) {
+  QpSolver s(3, 2);
+  EXPECT_EQ(s.info().status, Status::kNotRun);
+  EXPECT_EQ(s.info().iterations, 0);
+  EXPECT_EQ(s.activeSet().size(), 0);
+  EXPECT_EQ(s.x(), VectorXd::Zero(3));
+  EXPECT_EQ(Info{}.status, Status::kNotRun);
 }
 
 TEST(QpSolver, BadSetupThrows) {

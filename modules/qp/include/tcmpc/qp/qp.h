@@ -22,9 +22,10 @@ enum class Status {
                    ///< holds) but may violate inactive rows. Warm-start to continue.
   kNonConvex,      ///< H is not (numerically) positive definite: Cholesky failed.
   kInvalid,        ///< NaN or Inf in the data, or an internal numerical breakdown.
+  kNotRun,         ///< No solve yet: the status of a new solver's info().
 };
 
-/// "Solved", "Infeasible", "MaxIterations", "NonConvex" or "Invalid".
+/// "Solved", "Infeasible", "MaxIterations", "NonConvex", "Invalid" or "NotRun".
 const char* toString(Status status);
 
 /// Solver options. Checked by validate() (called by the QpSolver constructor and
@@ -53,7 +54,7 @@ struct Settings {
 /// Diagnostics of the last solve. All residuals are evaluated on the returned x and
 /// multipliers with the data as passed (H in full).
 struct Info {
-  Status status{Status::kInvalid};
+  Status status{Status::kNotRun};   ///< kNotRun until the first solve().
   int iterations{0};                ///< Goldfarb-Idnani steps (adds + drops), warm-start set-up
                                     ///< excluded.
   int active_constraints{0};        ///< Active inequalities at exit (equalities not counted).
@@ -156,6 +157,7 @@ class QpSolver {
   }
   /// True if inequality row i was active at exit. Requires 0 <= i < m_ineq.
   bool isActive(int i) const { return active_flag_[i] != 0; }
+  /// Diagnostics of the last solve; status kNotRun before the first one.
   const Info& info() const { return info_; }
 
   int numVariables() const { return n_; }
