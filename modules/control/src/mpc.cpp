@@ -217,19 +217,22 @@ ControlOutput MpcController::update(const ControlInput& in) {
     // by the slacks, exactly as by a failed hard solve.
     if (soft_ && last_softened_) {
       buildSoftProblem();
-      st = soft_->solve(Hs_, fs_, Gs_, ws_, have_warm_);
+      st = soft_->solve(Hs_, fs_, Gs_, ws_,
+                        have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
       out.qp_iterations = soft_->info().iterations;
       out.qp_solve_us = soft_->info().solve_time_us;
       used = soft_.get();
       out.softened = st == qp::Status::kSolved && soft_->x().tail(ns_).maxCoeff() > kSlackTol;
     } else {
-      st = hard_->solve(H_, f_, G_, w_, have_warm_);
+      st = hard_->solve(H_, f_, G_, w_,
+                        have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
       out.qp_iterations = hard_->info().iterations;
       out.qp_solve_us = hard_->info().solve_time_us;
       used = hard_.get();
       if (st != qp::Status::kSolved && soft_) {
         buildSoftProblem();
-        st = soft_->solve(Hs_, fs_, Gs_, ws_, have_warm_);
+        st = soft_->solve(Hs_, fs_, Gs_, ws_,
+                          have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
         out.qp_iterations += soft_->info().iterations;
         out.qp_solve_us += soft_->info().solve_time_us;
         used = soft_.get();

@@ -150,7 +150,7 @@ Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                        const Eigen::Ref<const Eigen::MatrixXd>& G,
                        const Eigen::Ref<const Eigen::VectorXd>& w,
                        const Eigen::Ref<const Eigen::MatrixXd>& A,
-                       const Eigen::Ref<const Eigen::VectorXd>& b, bool warm_start) {
+                       const Eigen::Ref<const Eigen::VectorXd>& b, WarmStart warm_start) {
   checkSize("H", H.rows(), H.cols(), n_, n_);
   checkSize("f", f.rows(), f.cols(), n_, 1);
   checkSize("G", G.rows(), G.cols(), m_, n_);
@@ -158,7 +158,7 @@ Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
   checkSize("A", A.rows(), A.cols(), me_, n_);
   checkSize("b", b.rows(), b.cols(), me_, 1);
   const auto t0 = std::chrono::steady_clock::now();
-  const Status status = solveImpl(H, f, G, w, A, b, warm_start);
+  const Status status = solveImpl(H, f, G, w, A, b, warm_start == WarmStart::kActiveSet);
   const auto t1 = std::chrono::steady_clock::now();
   info_.solve_time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
   return status;
@@ -167,7 +167,7 @@ Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
 Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                        const Eigen::Ref<const Eigen::VectorXd>& f,
                        const Eigen::Ref<const Eigen::MatrixXd>& G,
-                       const Eigen::Ref<const Eigen::VectorXd>& w, bool warm_start) {
+                       const Eigen::Ref<const Eigen::VectorXd>& w, WarmStart warm_start) {
   if (me_ != 0) {
     throw std::invalid_argument("qp::QpSolver::solve: the solver was built with m_eq = " +
                                 std::to_string(me_) + ": pass A and b");
@@ -175,7 +175,7 @@ Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
   return solve(H, f, G, w, empty_A_, empty_b_, warm_start);
 }
 
-Status QpSolver::solve(const Problem& p, bool warm_start) {
+Status QpSolver::solve(const Problem& p, WarmStart warm_start) {
   if (me_ == 0 && p.A.size() == 0 && p.b.size() == 0) {
     return solve(p.H, p.f, p.G, p.w, warm_start);
   }

@@ -85,12 +85,15 @@ TEST(QpNoAlloc, SolvePathsDoNotAllocate) {
 
     EXPECT_EQ(guarded([&] { return s.solve(H, f, G, w, A, b); }), Status::kSolved);
     EXPECT_GT(s.info().active_constraints, 0);
-    EXPECT_EQ(guarded([&] { return s.solve(H, f, G, w, A, b, true); }), Status::kSolved);
+    EXPECT_EQ(guarded([&] { return s.solve(H, f, G, w, A, b, WarmStart::kActiveSet); }),
+              Status::kSolved);
     EXPECT_TRUE(s.info().warm_started);
     const VectorXd f2 = f + 0.1 * gaussian(rng, n, 1);
-    EXPECT_EQ(guarded([&] { return s.solve(H, f2, G, w, A, b, true); }), Status::kSolved);
+    EXPECT_EQ(guarded([&] { return s.solve(H, f2, G, w, A, b, WarmStart::kActiveSet); }),
+              Status::kSolved);
     s.setWarmStart(warm);
-    EXPECT_EQ(guarded([&] { return s.solve(H, f, G, w, A, b, true); }), Status::kSolved);
+    EXPECT_EQ(guarded([&] { return s.solve(H, f, G, w, A, b, WarmStart::kActiveSet); }),
+              Status::kSolved);
     EXPECT_TRUE(s.info().warm_start_rejected);
     EXPECT_EQ(guarded([&] { return s0.solve(H, f, G, w); }), Status::kSolved);
     EXPECT_EQ(guarded([&] { return s0.solve(H, f, Ginf, winf); }), Status::kInfeasible);

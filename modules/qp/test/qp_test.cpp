@@ -243,7 +243,7 @@ TEST(QpSolver, DegenerateDuplicatedRows) {
     VectorXi warm(2 * k);
     for (int i = 0; i < 2 * k; ++i) warm[i] = i;
     s.setWarmStart(warm);
-    ASSERT_EQ(s.solve(q, true), Status::kSolved);
+    ASSERT_EQ(s.solve(q, WarmStart::kActiveSet), Status::kSolved);
     EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   }
 }
@@ -292,7 +292,7 @@ TEST(QpSolver, PrimalInfeasible) {
     p.w[m] = -y.dot(p.w.head(k)) - uniform(rng, 0.01, 1.0);
     QpSolver s(n, m + 1);
     EXPECT_EQ(s.solve(p), Status::kInfeasible) << rep;
-    EXPECT_EQ(s.solve(p, true), Status::kInfeasible) << rep;
+    EXPECT_EQ(s.solve(p, WarmStart::kActiveSet), Status::kInfeasible) << rep;
   }
   // Zero row with a negative bound: 0 <= -1.
   QpSolver s(2, 1);
@@ -347,12 +347,12 @@ TEST(QpSolver, WarmStartSameSolutionFewerIterations) {
   Planted pl = plant(rng, n, m, k, 0, 1e3);
   QpSolver cold(n, m);
   QpSolver warm(n, m);
-  ASSERT_EQ(warm.solve(pl.p, true), Status::kSolved);  // no warm set yet: cold
+  ASSERT_EQ(warm.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);  // no warm set yet: cold
   EXPECT_FALSE(warm.info().warm_started);
   const int cold_iters = warm.info().iterations;
   EXPECT_GE(cold_iters, k);
   // Same problem again: the warm set is the optimal one, zero steps.
-  ASSERT_EQ(warm.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(warm.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(warm.info().warm_started);
   EXPECT_EQ(warm.info().iterations, 0);
   EXPECT_LE((warm.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
@@ -363,7 +363,7 @@ TEST(QpSolver, WarmStartSameSolutionFewerIterations) {
     p.f += 0.02 * gaussianVec(rng, n);
     p.w += 0.01 * gaussianVec(rng, m);
     ASSERT_EQ(cold.solve(p), Status::kSolved);
-    ASSERT_EQ(warm.solve(p, true), Status::kSolved);
+    ASSERT_EQ(warm.solve(p, WarmStart::kActiveSet), Status::kSolved);
     EXPECT_LE((warm.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-8) << step;
     EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-9);
     EXPECT_LE(warm.info().iterations, cold.info().iterations) << step;
@@ -385,13 +385,13 @@ TEST(QpSolver, WarmStartRobustToBadSets) {
   VectorXi bad(2);
   bad << 3, m + 4;
   s.setWarmStart(bad);
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(s.info().warm_start_rejected);
   EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   // Repeated index: rejected.
   bad << 3, 3;
   s.setWarmStart(bad);
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(s.info().warm_start_rejected);
   // Arbitrary sets (wrong rows, more than n rows, negative multipliers): still exact.
   for (int rep = 0; rep < 20; ++rep) {
@@ -402,13 +402,13 @@ TEST(QpSolver, WarmStartRobustToBadSets) {
     VectorXi ws(size);
     for (int i = 0; i < size; ++i) ws[i] = rows[i];
     s.setWarmStart(ws);
-    ASSERT_EQ(s.solve(pl.p, true), Status::kSolved) << rep;
+    ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved) << rep;
     EXPECT_FALSE(s.info().warm_start_rejected);
     expectKkt(pl.p, s, 1e-8);
     EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   }
   s.resetWarmStart();
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_FALSE(s.info().warm_started);
 }
 
@@ -439,8 +439,29 @@ TEST(QpSolver, IterationCap) {
   // Continuing warm from the capped active set with a large cap finishes the job.
   st.max_iterations = 1000;
   s.setSettings(st);
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
+}
+
+// GIVEN a solver that has solved once (so it holds a warm active set)
+// WHEN the same problem is solved with WarmStart::kCold
+// THEN the warm set is not used: same steps and the same x, bit for bit, as the first solve.
+TEST(QpSolver, ColdSolveIgnoresTheWarmSet) {
+  std::mt19937 rng(21);
+  Planted pl = plant(rng, 15, 60, 8, 0, 1e2);
+  QpSolver s(15, 60);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kCold), Status::kSolved);
+  const VectorXd x_first = s.x();
+  const int iterations_first = s.info().iterations;
+  ASSERT_GT(iterations_first, 0);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kCold), Status::kSolved);
+  EXPECT_FALSE(s.info().warm_started);
+  EXPECT_EQ(s.info().iterations, iterations_first);
+  EXPECT_EQ(s.x(), x_first);
+  // The same warm set is used by kActiveSet: no steps at all.
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(s.info().warm_started);
+  EXPECT_EQ(s.info().iterations, 0);
 }
 
 TEST(QpSolver, NonConvexAndInvalidData) {

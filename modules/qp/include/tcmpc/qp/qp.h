@@ -28,6 +28,17 @@ enum class Status {
 /// "Solved", "Infeasible", "MaxIterations", "NonConvex", "Invalid" or "NotRun".
 const char* toString(Status status);
 
+/// Where QpSolver::solve() starts the Goldfarb-Idnani iteration.
+enum class WarmStart {
+  /// From the unconstrained minimum -H^-1 f. The warm active set is not used (a solve that
+  /// returns an iterate still replaces it by its own active set, see QpSolver::solve()).
+  kCold,
+  /// From the minimum on the warm active set: the active set of the previous solve that
+  /// returned an iterate, or the one given by QpSolver::setWarmStart() since then. An empty
+  /// warm set is a cold start (Info::warm_started stays false).
+  kActiveSet,
+};
+
 /// Solver options. Checked by validate() (called by the QpSolver constructor and
 /// setSettings()).
 struct Settings {
@@ -114,11 +125,15 @@ class QpSolver {
 
   /// Solve with equality constraints. H: n x n (symmetric; its lower triangle is factorised),
   /// f: n, G: m_ineq x n, w: m_ineq, A: m_eq x n, b: m_eq.
-  /// @param warm_start  start from the warm active set: the active set of the previous call,
-  ///   or the one given by setWarmStart() since then. Rows of the warm set that are dependent
-  ///   are skipped, rows with negative multipliers are dropped before the first step; an
-  ///   inconsistent set (out-of-range or repeated index, breakdown) falls back to a cold start
-  ///   (Info::warm_start_rejected). false: cold start from -H^-1 f.
+  /// @param warm_start  WarmStart::kCold: start from -H^-1 f. WarmStart::kActiveSet: start
+  ///   from the warm active set (the active set of the previous solve, or the one given by
+  ///   setWarmStart() since then). Rows of the warm set that are dependent are skipped,
+  ///   rows with negative multipliers are dropped before the first step; an inconsistent
+  ///   set (out-of-range or repeated index, breakdown) falls back to a cold start
+  ///   (Info::warm_start_rejected).
+  /// Whatever the mode, a solve that returns an iterate (kSolved, kInfeasible,
+  /// kMaxIterations) makes its own active set the warm set of the next solve; kNonConvex
+  /// and kInvalid leave the warm set as it was.
   /// @return the status (also in info().status). Never throws for data values.
   /// @throws std::invalid_argument if an argument's size differs from the constructor's.
   Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
@@ -126,23 +141,23 @@ class QpSolver {
                const Eigen::Ref<const Eigen::MatrixXd>& G,
                const Eigen::Ref<const Eigen::VectorXd>& w,
                const Eigen::Ref<const Eigen::MatrixXd>& A,
-               const Eigen::Ref<const Eigen::VectorXd>& b, bool warm_start = false);
+               const Eigen::Ref<const Eigen::VectorXd>& b, WarmStart warm_start = WarmStart::kCold);
 
-  /// Solve without equality constraints (requires m_eq = 0).
+  /// Solve without equality constraints (requires m_eq = 0); warm_start as above.
   /// @throws std::invalid_argument on size mismatch or if m_eq != 0.
   Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                const Eigen::Ref<const Eigen::VectorXd>& f,
                const Eigen::Ref<const Eigen::MatrixXd>& G,
-               const Eigen::Ref<const Eigen::VectorXd>& w, bool warm_start = false);
+               const Eigen::Ref<const Eigen::VectorXd>& w, WarmStart warm_start = WarmStart::kCold);
 
   /// Solve a stored problem (empty A/b when m_eq = 0). @throws as the overloads above.
-  Status solve(const Problem& p, bool warm_start = false);
+  Status solve(const Problem& p, WarmStart warm_start = WarmStart::kCold);
 
-  /// Set the warm active set used by the next solve(..., warm_start = true): indices into
-  /// the rows of G, e.g. the previous MPC active set shifted by one stage. At most n indices
-  /// are kept (the rest are ignored); validity is checked by solve(), not here.
+  /// Set the warm active set used by the next solve(..., WarmStart::kActiveSet): indices
+  /// into the rows of G, e.g. the previous MPC active set shifted by one stage. At most n
+  /// indices are kept (the rest are ignored); validity is checked by solve(), not here.
   void setWarmStart(const Eigen::Ref<const Eigen::VectorXi>& active_rows);
-  /// Forget the warm active set (the next warm solve is a cold one).
+  /// Forget the warm active set (the next kActiveSet solve is a cold one).
   void resetWarmStart();
 
   /// Solution of the last solve (n). Meaningful for kSolved; see Status otherwise.
