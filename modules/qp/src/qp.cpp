@@ -95,6 +95,112 @@ void Settings::validate() const {
   if (!(pd_tol > 0.0 && pd_tol < 1.0)) fail("pd_tol", pd_tol, "must be in (0, 1)");
 }
 
+// Everything solve() touches, sized once by the constructor, and the steps of the method.
+struct QpSolver::Workspace {
+  Workspace(int n, int m, int me);
+
+  // The whole solve after the size checks: data check, Cholesky, one attempt (two when a
+  // warm set is rejected), results and diagnostics in *info.
+  Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
+               const Eigen::Ref<const Eigen::VectorXd>& f,
+               const Eigen::Ref<const Eigen::MatrixXd>& G,
+               const Eigen::Ref<const Eigen::VectorXd>& w,
+               const Eigen::Ref<const Eigen::MatrixXd>& A,
+               const Eigen::Ref<const Eigen::VectorXd>& b, const Settings& settings, bool warm,
+               Info* info);
+  // One attempt from a given start set; returns kInvalid on breakdown and sets *rejected
+  // when the warm set is unusable.
+  Status run(const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
+             const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
+             const Eigen::Ref<const Eigen::VectorXd>& f, const Settings& settings, bool warm,
+             bool* rejected);
+
+  // Multipliers, active set, warm set for the next solve and the residuals into *info.
+  void finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
+              const Eigen::Ref<const Eigen::VectorXd>& f,
+              const Eigen::Ref<const Eigen::MatrixXd>& G,
+              const Eigen::Ref<const Eigen::VectorXd>& w,
+              const Eigen::Ref<const Eigen::MatrixXd>& A,
+              const Eigen::Ref<const Eigen::VectorXd>& b, Status status, Info* info);
+
+  // Linear algebra of the active set.
+  bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol);
+  void resetFactorization();
+  // Adds normal np_ (already in np_) to the factorisation; false if it is dependent.
+  bool addToFactorization(double dependence_tol);
+  void dropFromFactorization(int k);
+  // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
+  double computeStep();
+  // x_ and u_ from J, R for the current active set.
+  void recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
+                           const Eigen::Ref<const Eigen::VectorXd>& w,
+                           const Eigen::Ref<const Eigen::VectorXd>& b);
+  void clipMultipliers();
+  void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                  const Eigen::Ref<const Eigen::MatrixXd>& A, int code);
+
+  const int n_;
+  const int m_;
+  const int me_;
+
+  // Factorisation H = L L' (lower, in L_), J = L^-T Q (n x n), R upper (q x q in n x n).
+  Eigen::MatrixXd L_{};
+  Eigen::MatrixXd J_{};
+  Eigen::MatrixXd R_{};
+  int q_{0};                       // active constraints (equalities first, then inequalities)
+  Eigen::VectorXi active_{};       // code per active slot: j >= 0 inequality row,
+                                   // -1 - j equality row j
+  Eigen::VectorXd u_{};            // multipliers of the active slots (n)
+  Eigen::VectorXd np_{};           // normal of the constraint being added (n)
+  Eigen::VectorXd d_{};            // J' np (n)
+  Eigen::VectorXd z_{};            // primal step direction (n)
+  Eigen::VectorXd r_{};            // dual step direction (n)
+  Eigen::VectorXd tmp_{};          // scratch (n)
+  Eigen::VectorXd tmp2_{};         // scratch (n)
+  Eigen::VectorXd x_{};            // primal iterate (n)
+  Eigen::VectorXd s_{};            // slack w - G x (m)
+  bool slack_current_{false};      // s_ holds w - G x for the final x (set by run())
+  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
+  Eigen::VectorXd lambda_{};       // (m)
+  Eigen::VectorXd mu_{};           // (m_eq)
+  Eigen::VectorXd res_n_{};        // residual scratch (n)
+  Eigen::VectorXd res_eq_{};       // residual scratch (m_eq)
+  Eigen::VectorXi active_flag_{};  // per inequality row: 1 if active (m)
+  Eigen::VectorXi warm_{};         // warm active set (n)
+  int num_warm_{0};
+  Eigen::MatrixXd empty_A_{};  // 0 x n, for solves without equalities
+  Eigen::VectorXd empty_b_{};
+  Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
+  int num_active_out_{0};
+  int iterations_{0};
+};
+
+QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
+  L_.setZero(n, n);
+  J_.setZero(n, n);
+  R_.setZero(n, n);
+  active_.setZero(n);
+  u_.setZero(n);
+  np_.setZero(n);
+  d_.setZero(n);
+  z_.setZero(n);
+  r_.setZero(n);
+  tmp_.setZero(n);
+  tmp2_.setZero(n);
+  x_.setZero(n);
+  s_.setZero(m);
+  row_norm_.setZero(m);
+  lambda_.setZero(m);
+  mu_.setZero(me);
+  res_n_.setZero(n);
+  res_eq_.setZero(me);
+  active_flag_.setZero(m);
+  warm_.setZero(n);
+  active_out_.setZero(n);
+  empty_A_.resize(0, n);
+  empty_b_.resize(0);
+}
+
 QpSolver::QpSolver(int n, int m_ineq, int m_eq, const Settings& settings)
     : n_(n), m_(m_ineq), me_(m_eq), settings_(settings) {
   if (n < 1) {
@@ -108,30 +214,12 @@ QpSolver::QpSolver(int n, int m_ineq, int m_eq, const Settings& settings)
     throw std::invalid_argument("qp::QpSolver: m_eq = " + std::to_string(m_eq) + ": must be >= 0");
   }
   settings_.validate();
-  L_.setZero(n, n);
-  J_.setZero(n, n);
-  R_.setZero(n, n);
-  active_.setZero(n);
-  u_.setZero(n);
-  np_.setZero(n);
-  d_.setZero(n);
-  z_.setZero(n);
-  r_.setZero(n);
-  tmp_.setZero(n);
-  tmp2_.setZero(n);
-  x_.setZero(n);
-  s_.setZero(m_ineq);
-  row_norm_.setZero(m_ineq);
-  lambda_.setZero(m_ineq);
-  mu_.setZero(m_eq);
-  res_n_.setZero(n);
-  res_eq_.setZero(m_eq);
-  active_flag_.setZero(m_ineq);
-  warm_.setZero(n);
-  active_out_.setZero(n);
-  empty_A_.resize(0, n);
-  empty_b_.resize(0);
+  work_ = std::make_unique<Workspace>(n, m_ineq, m_eq);
 }
+
+QpSolver::~QpSolver() = default;
+QpSolver::QpSolver(QpSolver&& other) noexcept = default;
+QpSolver& QpSolver::operator=(QpSolver&& other) noexcept = default;
 
 void QpSolver::setSettings(const Settings& settings) {
   settings.validate();
@@ -139,11 +227,23 @@ void QpSolver::setSettings(const Settings& settings) {
 }
 
 void QpSolver::setWarmStart(const Eigen::Ref<const Eigen::VectorXi>& active_rows) {
-  num_warm_ = static_cast<int>(std::min<Eigen::Index>(active_rows.size(), n_));
-  warm_.head(num_warm_) = active_rows.head(num_warm_);
+  Workspace& ws = *work_;
+  ws.num_warm_ = static_cast<int>(std::min<Eigen::Index>(active_rows.size(), n_));
+  ws.warm_.head(ws.num_warm_) = active_rows.head(ws.num_warm_);
 }
 
-void QpSolver::resetWarmStart() { num_warm_ = 0; }
+void QpSolver::resetWarmStart() { work_->num_warm_ = 0; }
+
+const Eigen::VectorXd& QpSolver::x() const { return work_->x_; }
+const Eigen::VectorXd& QpSolver::lambda() const { return work_->lambda_; }
+const Eigen::VectorXd& QpSolver::mu() const { return work_->mu_; }
+
+Eigen::VectorBlock<const Eigen::VectorXi> QpSolver::activeSet() const {
+  const Workspace& ws = *work_;
+  return ws.active_out_.head(ws.num_active_out_);
+}
+
+bool QpSolver::isActive(int i) const { return work_->active_flag_[i] != 0; }
 
 Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                        const Eigen::Ref<const Eigen::VectorXd>& f,
@@ -158,7 +258,8 @@ Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
   checkSize("A", A.rows(), A.cols(), me_, n_);
   checkSize("b", b.rows(), b.cols(), me_, 1);
   const auto t0 = std::chrono::steady_clock::now();
-  const Status status = solveImpl(H, f, G, w, A, b, warm_start == WarmStart::kActiveSet);
+  const Status status =
+      work_->solve(H, f, G, w, A, b, settings_, warm_start == WarmStart::kActiveSet, &info_);
   const auto t1 = std::chrono::steady_clock::now();
   info_.solve_time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
   return status;
@@ -172,7 +273,7 @@ Status QpSolver::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
     throw std::invalid_argument("qp::QpSolver::solve: the solver was built with m_eq = " +
                                 std::to_string(me_) + ": pass A and b");
   }
-  return solve(H, f, G, w, empty_A_, empty_b_, warm_start);
+  return solve(H, f, G, w, work_->empty_A_, work_->empty_b_, warm_start);
 }
 
 Status QpSolver::solve(const Problem& p, WarmStart warm_start) {
@@ -182,13 +283,14 @@ Status QpSolver::solve(const Problem& p, WarmStart warm_start) {
   return solve(p.H, p.f, p.G, p.w, p.A, p.b, warm_start);
 }
 
-Status QpSolver::solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
-                           const Eigen::Ref<const Eigen::VectorXd>& f,
-                           const Eigen::Ref<const Eigen::MatrixXd>& G,
-                           const Eigen::Ref<const Eigen::VectorXd>& w,
-                           const Eigen::Ref<const Eigen::MatrixXd>& A,
-                           const Eigen::Ref<const Eigen::VectorXd>& b, bool warm) {
-  info_ = Info{};
+Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                                  const Eigen::Ref<const Eigen::VectorXd>& f,
+                                  const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                  const Eigen::Ref<const Eigen::VectorXd>& w,
+                                  const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                  const Eigen::Ref<const Eigen::VectorXd>& b,
+                                  const Settings& settings, bool warm, Info* info) {
+  *info = Info{};
   slack_current_ = false;
   iterations_ = 0;
   q_ = 0;
@@ -202,41 +304,41 @@ Status QpSolver::solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
   row_norm_ = row_norm_.cwiseSqrt();
   if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() || !b.allFinite() ||
       !row_norm_.allFinite()) {
-    finish(H, f, G, w, A, b, Status::kInvalid);
+    finish(H, f, G, w, A, b, Status::kInvalid, info);
     return Status::kInvalid;
   }
-  if (!factorize(H)) {
+  if (!factorize(H, settings.pd_tol)) {
     // Non-finite pivots were excluded above, so this is a genuine loss of definiteness.
-    finish(H, f, G, w, A, b, Status::kNonConvex);
+    finish(H, f, G, w, A, b, Status::kNonConvex, info);
     return Status::kNonConvex;
   }
   // A zero row reads 0 <= w_i.
   for (int i = 0; i < m_; ++i) {
-    if (row_norm_[i] == 0.0 && w[i] < -settings_.primal_tol) {
-      finish(H, f, G, w, A, b, Status::kInfeasible);
+    if (row_norm_[i] == 0.0 && w[i] < -settings.primal_tol) {
+      finish(H, f, G, w, A, b, Status::kInfeasible, info);
       return Status::kInfeasible;
     }
   }
 
   const bool use_warm = warm && num_warm_ > 0;
   bool rejected = false;
-  Status status = run(G, w, A, b, f, use_warm, &rejected);
+  Status status = run(G, w, A, b, f, settings, use_warm, &rejected);
   if (use_warm && (rejected || status == Status::kInvalid)) {
     rejected = true;
     iterations_ = 0;
-    status = run(G, w, A, b, f, false, &rejected);
+    status = run(G, w, A, b, f, settings, false, &rejected);
   }
-  info_.warm_started = use_warm && !rejected;
-  info_.warm_start_rejected = use_warm && rejected;
-  finish(H, f, G, w, A, b, status);
+  info->warm_started = use_warm && !rejected;
+  info->warm_start_rejected = use_warm && rejected;
+  finish(H, f, G, w, A, b, status, info);
   return status;
 }
 
-bool QpSolver::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H) {
+bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
   // Left-looking Cholesky on the lower triangle, in place in L_.
   const double max_diag = H.diagonal().maxCoeff();
   if (!(max_diag > 0.0)) return false;
-  const double threshold = settings_.pd_tol * max_diag;
+  const double threshold = pd_tol * max_diag;
   for (int j = 0; j < n_; ++j) {
     const int len = n_ - j;
     L_.col(j).tail(len) = H.col(j).tail(len);
@@ -252,7 +354,7 @@ bool QpSolver::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H) {
   return true;
 }
 
-void QpSolver::resetFactorization() {
+void QpSolver::Workspace::resetFactorization() {
   // J = L^-T. Column j of L^-1 (= row j of J) by forward substitution in axpy form, which
   // runs on contiguous columns of L and needs no workspace beyond tmp_.
   J_.setZero();
@@ -271,8 +373,8 @@ void QpSolver::resetFactorization() {
   q_ = 0;
 }
 
-void QpSolver::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                          const Eigen::Ref<const Eigen::MatrixXd>& A, int code) {
+void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                     const Eigen::Ref<const Eigen::MatrixXd>& A, int code) {
   if (code >= 0) {
     np_ = -G.row(code).transpose();
   } else {
@@ -280,7 +382,7 @@ void QpSolver::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
   }
 }
 
-double QpSolver::computeStep() {
+double QpSolver::Workspace::computeStep() {
   d_.noalias() = J_.transpose() * np_;
   const int free = n_ - q_;
   if (free > 0) {
@@ -297,7 +399,7 @@ double QpSolver::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-bool QpSolver::addToFactorization() {
+bool QpSolver::Workspace::addToFactorization(double dependence_tol) {
   // Requires d_ = J' np_ for the current J. Rotate d(q..n-1) into d(q), updating J2.
   if (q_ >= n_) return false;
   const double dnorm = d_.norm();
@@ -309,13 +411,13 @@ bool QpSolver::addToFactorization() {
     d_[j] = 0.0;
     rotateColumns(J_, j - 1, j, c, s);
   }
-  if (!(std::abs(d_[q_]) > settings_.dependence_tol * dnorm)) return false;
+  if (!(std::abs(d_[q_]) > dependence_tol * dnorm)) return false;
   R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
   ++q_;
   return true;
 }
 
-void QpSolver::dropFromFactorization(int k) {
+void QpSolver::Workspace::dropFromFactorization(int k) {
   // Remove slot k: shift R's columns left, then restore the triangle with rotations of
   // rows (j, j+1), applied to the columns (j, j+1) of J as well.
   for (int c = k; c < q_ - 1; ++c) {
@@ -340,9 +442,9 @@ void QpSolver::dropFromFactorization(int k) {
   u_[q_] = 0.0;
 }
 
-void QpSolver::recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
-                                   const Eigen::Ref<const Eigen::VectorXd>& w,
-                                   const Eigen::Ref<const Eigen::VectorXd>& b) {
+void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
+                                              const Eigen::Ref<const Eigen::VectorXd>& w,
+                                              const Eigen::Ref<const Eigen::VectorXd>& b) {
   // With L^-1 N = Q1 R and J = L^-T [Q1 Q2]: the minimum on the active set (N' x = b_A) is
   //   x = J1 R^-T b_A - J2 J2' f,   u = R^-1 (R^-T b_A + J1' f).
   for (int i = 0; i < q_; ++i) {  // tmp = R^-T b_A (forward substitution)
@@ -372,7 +474,7 @@ void QpSolver::recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
   }
 }
 
-void QpSolver::clipMultipliers() {
+void QpSolver::Workspace::clipMultipliers() {
   // Inequality multipliers of an S-pair are >= 0 in exact arithmetic; clip rounding so
   // that the ratio test never produces a negative step.
   for (int i = 0; i < q_; ++i) {
@@ -380,13 +482,14 @@ void QpSolver::clipMultipliers() {
   }
 }
 
-Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                     const Eigen::Ref<const Eigen::VectorXd>& w,
-                     const Eigen::Ref<const Eigen::MatrixXd>& A,
-                     const Eigen::Ref<const Eigen::VectorXd>& b,
-                     const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected) {
-  const double ptol = settings_.primal_tol;
-  const double dtol = settings_.dependence_tol;
+Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                const Eigen::Ref<const Eigen::VectorXd>& w,
+                                const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                const Eigen::Ref<const Eigen::VectorXd>& b,
+                                const Eigen::Ref<const Eigen::VectorXd>& f,
+                                const Settings& settings, bool warm, bool* rejected) {
+  const double ptol = settings.primal_tol;
+  const double dtol = settings.dependence_tol;
   slack_current_ = false;
   active_flag_.setZero();
   if (warm) {
@@ -410,7 +513,7 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     active_[q_] = -1 - j;
     loadNormal(G, A, -1 - j);
     d_.noalias() = J_.transpose() * np_;
-    if (!addToFactorization()) skipped_equality = true;
+    if (!addToFactorization(dtol)) skipped_equality = true;
   }
   if (skipped_equality) {
     recomputePrimalDual(f, w, b);
@@ -430,7 +533,7 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
       active_[q_] = row;
       loadNormal(G, A, row);
       d_.noalias() = J_.transpose() * np_;
-      if (addToFactorization()) active_flag_[row] = 1;
+      if (addToFactorization(dtol)) active_flag_[row] = 1;
     }
     for (;;) {
       recomputePrimalDual(f, w, b);
@@ -476,7 +579,7 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     loadNormal(G, A, p);
     double up = 0.0;  // multiplier of p along the path
     for (;;) {
-      if (iterations_ >= settings_.max_iterations) {
+      if (iterations_ >= settings.max_iterations) {
         // After partial steps x is between two S-pairs; return the minimum on the current
         // active set instead, so that the capped iterate is dual feasible.
         recomputePrimalDual(f, w, b);
@@ -509,7 +612,7 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
         // Full step: p becomes active; x is now the minimum on the enlarged set.
         active_[q_] = p;
         d_.noalias() = J_.transpose() * np_;
-        if (!addToFactorization()) return Status::kInvalid;
+        if (!addToFactorization(dtol)) return Status::kInvalid;
         u_[q_ - 1] = up;
         active_flag_[p] = 1;
         recomputePrimalDual(f, w, b);
@@ -523,14 +626,15 @@ Status QpSolver::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
   }
 }
 
-void QpSolver::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
-                      const Eigen::Ref<const Eigen::VectorXd>& f,
-                      const Eigen::Ref<const Eigen::MatrixXd>& G,
-                      const Eigen::Ref<const Eigen::VectorXd>& w,
-                      const Eigen::Ref<const Eigen::MatrixXd>& A,
-                      const Eigen::Ref<const Eigen::VectorXd>& b, Status status) {
-  info_.status = status;
-  info_.iterations = iterations_;
+void QpSolver::Workspace::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                                 const Eigen::Ref<const Eigen::VectorXd>& f,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                 const Eigen::Ref<const Eigen::VectorXd>& w,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                 const Eigen::Ref<const Eigen::VectorXd>& b, Status status,
+                                 Info* info) {
+  info->status = status;
+  info->iterations = iterations_;
   lambda_.setZero();
   mu_.setZero();
   active_flag_.setZero();
@@ -551,13 +655,13 @@ void QpSolver::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
       mu_[-1 - code] = u_[i];
     }
   }
-  info_.active_constraints = num_active_out_;
+  info->active_constraints = num_active_out_;
   // The next warm solve starts from this active set unless setWarmStart() says otherwise.
   num_warm_ = num_active_out_;
   warm_.head(num_warm_) = active_out_.head(num_warm_);
 
   res_n_.noalias() = H * x_;
-  info_.objective = 0.5 * x_.dot(res_n_) + f.dot(x_);
+  info->objective = 0.5 * x_.dot(res_n_) + f.dot(x_);
   res_n_ += f;
   // G' lambda over the active rows only (lambda is zero elsewhere).
   for (int i = 0; i < num_active_out_; ++i) {
@@ -565,7 +669,7 @@ void QpSolver::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
     res_n_.noalias() += lambda_[row] * G.row(row).transpose();
   }
   res_n_.noalias() += A.transpose() * mu_;
-  info_.dual_residual = res_n_.lpNorm<Eigen::Infinity>();
+  info->dual_residual = res_n_.lpNorm<Eigen::Infinity>();
   if (slack_current_) {
     s_ = -s_;  // the last violation scan's w - G x, at this very x
   } else {
@@ -583,8 +687,8 @@ void QpSolver::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
     res_eq_ -= b;
     primal = std::max(primal, res_eq_.lpNorm<Eigen::Infinity>());
   }
-  info_.primal_residual = primal;
-  info_.complementarity = comp;
+  info->primal_residual = primal;
+  info->complementarity = comp;
 }
 
 }  // namespace tcmpc::qp

@@ -14,6 +14,7 @@
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "tcmpc/testing/random.h"
@@ -462,6 +463,31 @@ TEST(QpSolver, ColdSolveIgnoresTheWarmSet) {
   ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(s.info().warm_started);
   EXPECT_EQ(s.info().iterations, 0);
+}
+
+// GIVEN a solver with a warm set
+// WHEN it is moved (construction and assignment)
+// THEN the target carries the warm set and the last results, and solves as the source would.
+TEST(QpSolver, MoveKeepsWorkspaceAndWarmSet) {
+  std::mt19937 rng(22);
+  Planted pl = plant(rng, 12, 50, 6, 0, 1e2);
+  QpSolver a(12, 50);
+  ASSERT_EQ(a.solve(pl.p), Status::kSolved);
+  const VectorXd x = a.x();
+  QpSolver b(std::move(a));
+  EXPECT_EQ(b.x(), x);
+  EXPECT_EQ(b.info().status, Status::kSolved);
+  ASSERT_EQ(b.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(b.info().warm_started);
+  EXPECT_EQ(b.info().iterations, 0);
+  QpSolver c(1, 0);
+  c = std::move(b);
+  EXPECT_EQ(c.numVariables(), 12);
+  EXPECT_EQ(c.numInequalities(), 50);
+  ASSERT_EQ(c.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(c.info().warm_started);
+  expectKkt(pl.p, c, 1e-8);
+  EXPECT_LE((c.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
 }
 
 TEST(QpSolver, NonConvexAndInvalidData) {

@@ -9,7 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <cstdint>
+#include <memory>
 
 namespace tcmpc::qp {
 
@@ -122,6 +122,13 @@ class QpSolver {
   /// @param m_eq    number of equality rows (A, b), >= 0.
   /// @throws std::invalid_argument on a negative or zero size, or invalid settings.
   QpSolver(int n, int m_ineq, int m_eq = 0, const Settings& settings = {});
+  ~QpSolver();
+  /// Movable (the workspace moves with it), not copyable. A moved-from solver may only be
+  /// assigned to or destroyed.
+  QpSolver(QpSolver&& other) noexcept;
+  QpSolver& operator=(QpSolver&& other) noexcept;
+  QpSolver(const QpSolver&) = delete;
+  QpSolver& operator=(const QpSolver&) = delete;
 
   /// Solve with equality constraints. H: n x n (symmetric; its lower triangle is factorised),
   /// f: n, G: m_ineq x n, w: m_ineq, A: m_eq x n, b: m_eq.
@@ -160,21 +167,21 @@ class QpSolver {
   /// Forget the warm active set (the next kActiveSet solve is a cold one).
   void resetWarmStart();
 
-  /// Solution of the last solve (n). Meaningful for kSolved; see Status otherwise.
-  const Eigen::VectorXd& x() const { return x_; }
+  /// Solution of the last solve (n); zero before the first solve and after kNonConvex or
+  /// kInvalid. Meaningful for kSolved; see Status otherwise.
+  const Eigen::VectorXd& x() const;
   /// Inequality multipliers lambda (m_ineq), >= 0, zero on inactive rows.
-  const Eigen::VectorXd& lambda() const { return lambda_; }
+  const Eigen::VectorXd& lambda() const;
   /// Equality multipliers mu (m_eq), any sign.
-  const Eigen::VectorXd& mu() const { return mu_; }
+  const Eigen::VectorXd& mu() const;
   /// Indices of the active inequality rows at exit, in activation order.
-  Eigen::VectorBlock<const Eigen::VectorXi> activeSet() const {
-    return active_out_.head(num_active_out_);
-  }
+  Eigen::VectorBlock<const Eigen::VectorXi> activeSet() const;
   /// True if inequality row i was active at exit. Requires 0 <= i < m_ineq.
-  bool isActive(int i) const { return active_flag_[i] != 0; }
+  bool isActive(int i) const;
   /// Diagnostics of the last solve; status kNotRun before the first one.
   const Info& info() const { return info_; }
 
+  /// n, m_ineq and m_eq of the constructor.
   int numVariables() const { return n_; }
   int numInequalities() const { return m_; }
   int numEqualities() const { return me_; }
@@ -183,73 +190,16 @@ class QpSolver {
   void setSettings(const Settings& settings);
 
  private:
-  Status solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
-                   const Eigen::Ref<const Eigen::VectorXd>& f,
-                   const Eigen::Ref<const Eigen::MatrixXd>& G,
-                   const Eigen::Ref<const Eigen::VectorXd>& w,
-                   const Eigen::Ref<const Eigen::MatrixXd>& A,
-                   const Eigen::Ref<const Eigen::VectorXd>& b, bool warm);
-  // One attempt from a given start set; returns kInvalid on breakdown.
-  Status run(const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
-             const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
-             const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected);
-  bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H);
-  void resetFactorization();
-  // Adds normal np_ (already in np_) to the factorisation; false if it is dependent.
-  bool addToFactorization();
-  void dropFromFactorization(int k);
-  // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
-  double computeStep();
-  // x_ and u_ from J, R for the current active set.
-  void recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
-                           const Eigen::Ref<const Eigen::VectorXd>& w,
-                           const Eigen::Ref<const Eigen::VectorXd>& b);
-  void clipMultipliers();
-  void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                  const Eigen::Ref<const Eigen::MatrixXd>& A, int code);
-  void finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
-              const Eigen::Ref<const Eigen::VectorXd>& f,
-              const Eigen::Ref<const Eigen::MatrixXd>& G,
-              const Eigen::Ref<const Eigen::VectorXd>& w,
-              const Eigen::Ref<const Eigen::MatrixXd>& A,
-              const Eigen::Ref<const Eigen::VectorXd>& b, Status status);
+  // Iterate, active-set factorisation, warm set, results and scratch, all sized at
+  // construction; defined in qp.cpp together with the steps of the method.
+  struct Workspace;
 
   int n_{0};
   int m_{0};
   int me_{0};
   Settings settings_{};
-
-  // Factorisation H = L L' (lower, in L_), J = L^-T Q (n x n), R upper (q x q in n x n).
-  Eigen::MatrixXd L_{};
-  Eigen::MatrixXd J_{};
-  Eigen::MatrixXd R_{};
-  int q_{0};                       // active constraints (equalities first, then inequalities)
-  Eigen::VectorXi active_{};       // code per active slot: j >= 0 inequality row,
-                                   // -1 - j equality row j
-  Eigen::VectorXd u_{};            // multipliers of the active slots (n)
-  Eigen::VectorXd np_{};           // normal of the constraint being added (n)
-  Eigen::VectorXd d_{};            // J' np (n)
-  Eigen::VectorXd z_{};            // primal step direction (n)
-  Eigen::VectorXd r_{};            // dual step direction (n)
-  Eigen::VectorXd tmp_{};          // scratch (n)
-  Eigen::VectorXd tmp2_{};         // scratch (n)
-  Eigen::VectorXd x_{};            // primal iterate (n)
-  Eigen::VectorXd s_{};            // slack w - G x (m)
-  bool slack_current_{false};      // s_ holds w - G x for the final x (set by run())
-  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
-  Eigen::VectorXd lambda_{};       // (m)
-  Eigen::VectorXd mu_{};           // (m_eq)
-  Eigen::VectorXd res_n_{};        // residual scratch (n)
-  Eigen::VectorXd res_eq_{};       // residual scratch (m_eq)
-  Eigen::VectorXi active_flag_{};  // per inequality row: 1 if active (m)
-  Eigen::VectorXi warm_{};         // warm active set (n)
-  int num_warm_{0};
-  Eigen::MatrixXd empty_A_{};  // 0 x n, for solves without equalities
-  Eigen::VectorXd empty_b_{};
-  Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
-  int num_active_out_{0};
-  int iterations_{0};
   Info info_{};
+  std::unique_ptr<Workspace> work_{};
 };
 
 }  // namespace tcmpc::qp
