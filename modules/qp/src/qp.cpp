@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -115,6 +116,38 @@ struct QpSolver::Workspace {
              const Eigen::Ref<const Eigen::VectorXd>& f, const Settings& settings, bool warm,
              bool* rejected);
 
+  // Steps of run(), in the order it calls them.
+  // True if warm_ has no out-of-range or repeated row (uses active_flag_ as scratch).
+  bool warmSetIsConsistent();
+  // Factorises the equalities (always active). False if a dependent one contradicts the
+  // others: the problem is infeasible.
+  bool addEqualities(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                     const Eigen::Ref<const Eigen::MatrixXd>& A,
+                     const Eigen::Ref<const Eigen::VectorXd>& f,
+                     const Eigen::Ref<const Eigen::VectorXd>& w,
+                     const Eigen::Ref<const Eigen::VectorXd>& b, double primal_tol,
+                     double dependence_tol);
+  // Factorises the warm rows as if they were equalities (dependent rows skipped), then drops
+  // rows with negative multipliers until (x, u) is dual feasible. False on breakdown.
+  bool loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                   const Eigen::Ref<const Eigen::MatrixXd>& A,
+                   const Eigen::Ref<const Eigen::VectorXd>& f,
+                   const Eigen::Ref<const Eigen::VectorXd>& w,
+                   const Eigen::Ref<const Eigen::VectorXd>& b, double dependence_tol);
+  // Sets s_ = w - G x and returns the inactive row with the largest scaled violation
+  // -s_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible).
+  int mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                      const Eigen::Ref<const Eigen::VectorXd>& w, double primal_tol);
+  // Goldfarb-Idnani steps towards making the violated row p active: partial steps, each
+  // dropping the active constraint whose multiplier reaches zero, until a full step adds p.
+  // std::nullopt once p is active and (x, u) is the minimum on the enlarged set; otherwise
+  // the status the solve ends with (kInfeasible, kMaxIterations, kInvalid).
+  std::optional<Status> takeStep(int p, const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                 const Eigen::Ref<const Eigen::VectorXd>& w,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                 const Eigen::Ref<const Eigen::VectorXd>& b,
+                                 const Eigen::Ref<const Eigen::VectorXd>& f,
+                                 const Settings& settings);
   // Multipliers, active set, warm set for the next solve and the residuals into *info.
   void finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
               const Eigen::Ref<const Eigen::VectorXd>& f,
@@ -148,6 +181,7 @@ struct QpSolver::Workspace {
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
   int q_{0};                       // active constraints (equalities first, then inequalities)
+  int num_eq_active_{0};           // equalities in the factorisation (the first slots)
   Eigen::VectorXi active_{};       // code per active slot: j >= 0 inequality row,
                                    // -1 - j equality row j
   Eigen::VectorXd u_{};            // multipliers of the active slots (n)
@@ -488,141 +522,172 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
                                 const Eigen::Ref<const Eigen::VectorXd>& b,
                                 const Eigen::Ref<const Eigen::VectorXd>& f,
                                 const Settings& settings, bool warm, bool* rejected) {
-  const double ptol = settings.primal_tol;
-  const double dtol = settings.dependence_tol;
   slack_current_ = false;
   active_flag_.setZero();
-  if (warm) {
-    // Reject out-of-range or repeated indices before doing any work.
-    for (int i = 0; i < num_warm_; ++i) {
-      const int row = warm_[i];
-      if (row < 0 || row >= m_ || active_flag_[row] != 0) {
-        active_flag_.setZero();
-        *rejected = true;
-        return Status::kInvalid;
-      }
-      active_flag_[row] = 1;
-    }
-    active_flag_.setZero();
+  if (warm && !warmSetIsConsistent()) {  // before doing any work
+    *rejected = true;
+    return Status::kInvalid;
   }
   resetFactorization();
-
-  // Equalities: always active. A dependent one is either redundant or contradicts the others.
-  bool skipped_equality = false;
-  for (int j = 0; j < me_; ++j) {
-    active_[q_] = -1 - j;
-    loadNormal(G, A, -1 - j);
-    d_.noalias() = J_.transpose() * np_;
-    if (!addToFactorization(dtol)) skipped_equality = true;
+  if (!addEqualities(G, A, f, w, b, settings.primal_tol, settings.dependence_tol)) {
+    return Status::kInfeasible;
   }
-  if (skipped_equality) {
-    recomputePrimalDual(f, w, b);
-    res_eq_.noalias() = A * x_;
-    for (int j = 0; j < me_; ++j) {
-      const double rn = A.row(j).norm();
-      if (std::abs(res_eq_[j] - b[j]) > ptol * std::max(rn, 1.0)) return Status::kInfeasible;
-    }
-  }
-  const int num_eq_active = q_;
-
-  // Warm active set: factorise it as if its rows were equalities (dependent rows skipped),
-  // then drop rows with negative multipliers until the pair (x, u) is dual feasible.
+  num_eq_active_ = q_;
   if (warm) {
-    for (int i = 0; i < num_warm_ && q_ < n_; ++i) {
-      const int row = warm_[i];
-      active_[q_] = row;
-      loadNormal(G, A, row);
-      d_.noalias() = J_.transpose() * np_;
-      if (addToFactorization(dtol)) active_flag_[row] = 1;
-    }
-    for (;;) {
-      recomputePrimalDual(f, w, b);
-      int worst = -1;
-      double worst_value = 0.0;
-      for (int i = num_eq_active; i < q_; ++i) {
-        if (u_[i] < worst_value) {
-          worst_value = u_[i];
-          worst = i;
-        }
-      }
-      if (worst < 0) break;
-      active_flag_[active_[worst]] = 0;
-      dropFromFactorization(worst);
-    }
-    if (!x_.allFinite()) {
+    if (!loadWarmSet(G, A, f, w, b, settings.dependence_tol)) {
       *rejected = true;
       return Status::kInvalid;
     }
   } else {
     recomputePrimalDual(f, w, b);
   }
-
   for (;;) {
-    // Step 1: most violated inequality, scaled by its row norm.
-    s_.noalias() = G * x_;
-    s_ = w - s_;
-    int p = -1;
-    double best = ptol;
-    for (int i = 0; i < m_; ++i) {
-      if (active_flag_[i] != 0 || row_norm_[i] == 0.0) continue;
-      const double v = -s_[i] / row_norm_[i];
-      if (v > best) {
-        best = v;
-        p = i;
-      }
-    }
+    const int p = mostViolatedRow(G, w, settings.primal_tol);
     if (p < 0) {
       slack_current_ = true;  // s_ = w - G x for the x returned: finish() reuses it
       return x_.allFinite() ? Status::kSolved : Status::kInvalid;
     }
+    if (const std::optional<Status> stop = takeStep(p, G, w, A, b, f, settings)) return *stop;
+  }
+}
 
-    loadNormal(G, A, p);
-    double up = 0.0;  // multiplier of p along the path
-    for (;;) {
-      if (iterations_ >= settings.max_iterations) {
-        // After partial steps x is between two S-pairs; return the minimum on the current
-        // active set instead, so that the capped iterate is dual feasible.
-        recomputePrimalDual(f, w, b);
-        clipMultipliers();
-        return Status::kMaxIterations;
+bool QpSolver::Workspace::warmSetIsConsistent() {
+  // active_flag_ is zero on entry and on exit.
+  for (int i = 0; i < num_warm_; ++i) {
+    const int row = warm_[i];
+    if (row < 0 || row >= m_ || active_flag_[row] != 0) {
+      active_flag_.setZero();
+      return false;
+    }
+    active_flag_[row] = 1;
+  }
+  active_flag_.setZero();
+  return true;
+}
+
+bool QpSolver::Workspace::addEqualities(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                        const Eigen::Ref<const Eigen::VectorXd>& f,
+                                        const Eigen::Ref<const Eigen::VectorXd>& w,
+                                        const Eigen::Ref<const Eigen::VectorXd>& b,
+                                        double primal_tol, double dependence_tol) {
+  // A dependent equality is either redundant or contradicts the others.
+  bool skipped_equality = false;
+  for (int j = 0; j < me_; ++j) {
+    active_[q_] = -1 - j;
+    loadNormal(G, A, -1 - j);
+    d_.noalias() = J_.transpose() * np_;
+    if (!addToFactorization(dependence_tol)) skipped_equality = true;
+  }
+  if (skipped_equality) {
+    recomputePrimalDual(f, w, b);
+    res_eq_.noalias() = A * x_;
+    for (int j = 0; j < me_; ++j) {
+      const double rn = A.row(j).norm();
+      if (std::abs(res_eq_[j] - b[j]) > primal_tol * std::max(rn, 1.0)) return false;
+    }
+  }
+  return true;
+}
+
+bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                      const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                      const Eigen::Ref<const Eigen::VectorXd>& f,
+                                      const Eigen::Ref<const Eigen::VectorXd>& w,
+                                      const Eigen::Ref<const Eigen::VectorXd>& b,
+                                      double dependence_tol) {
+  for (int i = 0; i < num_warm_ && q_ < n_; ++i) {
+    const int row = warm_[i];
+    active_[q_] = row;
+    loadNormal(G, A, row);
+    d_.noalias() = J_.transpose() * np_;
+    if (addToFactorization(dependence_tol)) active_flag_[row] = 1;
+  }
+  for (;;) {
+    recomputePrimalDual(f, w, b);
+    int worst = -1;
+    double worst_value = 0.0;
+    for (int i = num_eq_active_; i < q_; ++i) {
+      if (u_[i] < worst_value) {
+        worst_value = u_[i];
+        worst = i;
       }
-      // Step 2: primal direction z, dual direction r, step lengths.
-      const double d2 = computeStep();
-      const bool primal_step = d2 > dtol * d_.norm();
-      int k = -1;
-      double t1 = kInf;
-      for (int i = num_eq_active; i < q_; ++i) {
-        if (r_[i] > 0.0) {
-          const double ratio = u_[i] / r_[i];
-          if (ratio < t1) {
-            t1 = ratio;
-            k = i;
-          }
+    }
+    if (worst < 0) break;
+    active_flag_[active_[worst]] = 0;
+    dropFromFactorization(worst);
+  }
+  return x_.allFinite();
+}
+
+int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                         const Eigen::Ref<const Eigen::VectorXd>& w,
+                                         double primal_tol) {
+  s_.noalias() = G * x_;
+  s_ = w - s_;
+  int p = -1;
+  double best = primal_tol;
+  for (int i = 0; i < m_; ++i) {
+    if (active_flag_[i] != 0 || row_norm_[i] == 0.0) continue;
+    const double v = -s_[i] / row_norm_[i];
+    if (v > best) {
+      best = v;
+      p = i;
+    }
+  }
+  return p;
+}
+
+std::optional<Status> QpSolver::Workspace::takeStep(
+    int p, const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
+    const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
+    const Eigen::Ref<const Eigen::VectorXd>& f, const Settings& settings) {
+  loadNormal(G, A, p);
+  double up = 0.0;  // multiplier of p along the path
+  for (;;) {
+    if (iterations_ >= settings.max_iterations) {
+      // After partial steps x is between two S-pairs; return the minimum on the current
+      // active set instead, so that the capped iterate is dual feasible.
+      recomputePrimalDual(f, w, b);
+      clipMultipliers();
+      return Status::kMaxIterations;
+    }
+    // Primal direction z, dual direction r, step lengths.
+    const double d2 = computeStep();
+    const bool primal_step = d2 > settings.dependence_tol * d_.norm();
+    int k = -1;
+    double t1 = kInf;
+    for (int i = num_eq_active_; i < q_; ++i) {
+      if (r_[i] > 0.0) {
+        const double ratio = u_[i] / r_[i];
+        if (ratio < t1) {
+          t1 = ratio;
+          k = i;
         }
       }
-      if (!primal_step && k < 0) return Status::kInfeasible;
-      ++iterations_;
-      const double sp = w[p] - G.row(p).dot(x_);
-      const double t2 = primal_step ? std::max(-sp, 0.0) / (d2 * d2) : kInf;
-      const double t = std::min(t1, t2);
-      if (primal_step) x_ += t * z_;
-      u_.head(q_) -= t * r_.head(q_);
-      up += t;
-      if (primal_step && t2 <= t1) {
-        // Full step: p becomes active; x is now the minimum on the enlarged set.
-        active_[q_] = p;
-        d_.noalias() = J_.transpose() * np_;
-        if (!addToFactorization(dtol)) return Status::kInvalid;
-        u_[q_ - 1] = up;
-        active_flag_[p] = 1;
-        recomputePrimalDual(f, w, b);
-        clipMultipliers();
-        break;
-      }
-      // Partial step: constraint in slot k reached a zero multiplier; drop it, same p.
-      active_flag_[active_[k]] = 0;
-      dropFromFactorization(k);
     }
+    if (!primal_step && k < 0) return Status::kInfeasible;
+    ++iterations_;
+    const double sp = w[p] - G.row(p).dot(x_);
+    const double t2 = primal_step ? std::max(-sp, 0.0) / (d2 * d2) : kInf;
+    const double t = std::min(t1, t2);
+    if (primal_step) x_ += t * z_;
+    u_.head(q_) -= t * r_.head(q_);
+    up += t;
+    if (primal_step && t2 <= t1) {
+      // Full step: p becomes active; x is now the minimum on the enlarged set.
+      active_[q_] = p;
+      d_.noalias() = J_.transpose() * np_;
+      if (!addToFactorization(settings.dependence_tol)) return Status::kInvalid;
+      u_[q_ - 1] = up;
+      active_flag_[p] = 1;
+      recomputePrimalDual(f, w, b);
+      clipMultipliers();
+      return std::nullopt;
+    }
+    // Partial step: constraint in slot k reached a zero multiplier; drop it, same p.
+    active_flag_[active_[k]] = 0;
+    dropFromFactorization(k);
   }
 }
 
