@@ -134,8 +134,8 @@ struct QpSolver::Workspace {
                    const Eigen::Ref<const Eigen::VectorXd>& f,
                    const Eigen::Ref<const Eigen::VectorXd>& w,
                    const Eigen::Ref<const Eigen::VectorXd>& b, double dependence_tol);
-  // Sets s_ = w - G x and returns the inactive row with the largest scaled violation
-  // -s_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible).
+  // Sets slack_ = w - G x and returns the inactive row with the largest scaled violation
+  // -slack_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible).
   int mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                       const Eigen::Ref<const Eigen::VectorXd>& w, double primal_tol);
   // Goldfarb-Idnani steps towards making the violated row p active: partial steps, each
@@ -180,20 +180,23 @@ struct QpSolver::Workspace {
   Eigen::MatrixXd L_{};
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
-  int q_{0};                       // active constraints (equalities first, then inequalities)
-  int num_eq_active_{0};           // equalities in the factorisation (the first slots)
-  Eigen::VectorXi active_{};       // code per active slot: j >= 0 inequality row,
-                                   // -1 - j equality row j
-  Eigen::VectorXd u_{};            // multipliers of the active slots (n)
-  Eigen::VectorXd np_{};           // normal of the constraint being added (n)
-  Eigen::VectorXd d_{};            // J' np (n)
-  Eigen::VectorXd z_{};            // primal step direction (n)
-  Eigen::VectorXd r_{};            // dual step direction (n)
-  Eigen::VectorXd tmp_{};          // scratch (n)
-  Eigen::VectorXd tmp2_{};         // scratch (n)
-  Eigen::VectorXd x_{};            // primal iterate (n)
-  Eigen::VectorXd s_{};            // slack w - G x (m)
-  bool slack_current_{false};      // s_ holds w - G x for the final x (set by run())
+  int q_{0};                  // active constraints (equalities first, then inequalities)
+  int num_eq_active_{0};      // equalities in the factorisation (the first slots)
+  Eigen::VectorXi active_{};  // code per active slot: j >= 0 inequality row,
+                              // -1 - j equality row j
+  Eigen::VectorXd u_{};       // multipliers of the active slots (n)
+  Eigen::VectorXd np_{};      // normal of the constraint being added (n)
+  Eigen::VectorXd d_{};       // J' np (n)
+  Eigen::VectorXd z_{};       // primal step direction (n)
+  Eigen::VectorXd r_{};       // dual step direction (n)
+  Eigen::VectorXd tmp_{};     // scratch (n)
+  Eigen::VectorXd tmp2_{};    // scratch (n)
+  Eigen::VectorXd x_{};       // primal iterate (n)
+  // Slack of the inequalities, slack_ = w - G x (m): >= 0 on a satisfied row, its negative
+  // part is the violation. Set by mostViolatedRow() for the iterate of that scan; finish()
+  // reuses it when slack_current_ says that x_ has not moved since.
+  Eigen::VectorXd slack_{};
+  bool slack_current_{false};      // slack_ = w - G x for the current x_
   Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
   Eigen::VectorXd lambda_{};       // (m)
   Eigen::VectorXd mu_{};           // (m_eq)
@@ -222,7 +225,7 @@ QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
   tmp_.setZero(n);
   tmp2_.setZero(n);
   x_.setZero(n);
-  s_.setZero(m);
+  slack_.setZero(m);
   row_norm_.setZero(m);
   lambda_.setZero(m);
   mu_.setZero(me);
@@ -544,7 +547,7 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
   for (;;) {
     const int p = mostViolatedRow(G, w, settings.primal_tol);
     if (p < 0) {
-      slack_current_ = true;  // s_ = w - G x for the x returned: finish() reuses it
+      slack_current_ = true;  // slack_ = w - G x for the x returned: finish() reuses it
       return x_.allFinite() ? Status::kSolved : Status::kInvalid;
     }
     if (const std::optional<Status> stop = takeStep(p, G, w, A, b, f, settings)) return *stop;
@@ -623,13 +626,13 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
 int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                                          const Eigen::Ref<const Eigen::VectorXd>& w,
                                          double primal_tol) {
-  s_.noalias() = G * x_;
-  s_ = w - s_;
+  slack_.noalias() = G * x_;
+  slack_ = w - slack_;
   int p = -1;
   double best = primal_tol;
   for (int i = 0; i < m_; ++i) {
     if (active_flag_[i] != 0 || row_norm_[i] == 0.0) continue;
-    const double v = -s_[i] / row_norm_[i];
+    const double v = -slack_[i] / row_norm_[i];
     if (v > best) {
       best = v;
       p = i;
@@ -668,8 +671,8 @@ std::optional<Status> QpSolver::Workspace::takeStep(
     }
     if (!primal_step && k < 0) return Status::kInfeasible;
     ++iterations_;
-    const double sp = w[p] - G.row(p).dot(x_);
-    const double t2 = primal_step ? std::max(-sp, 0.0) / (d2 * d2) : kInf;
+    const double slack_p = w[p] - G.row(p).dot(x_);  // < 0 until p is reached
+    const double t2 = primal_step ? std::max(-slack_p, 0.0) / (d2 * d2) : kInf;
     const double t = std::min(t1, t2);
     if (primal_step) x_ += t * z_;
     u_.head(q_) -= t * r_.head(q_);
@@ -735,17 +738,15 @@ void QpSolver::Workspace::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
   }
   res_n_.noalias() += A.transpose() * mu_;
   info->dual_residual = res_n_.lpNorm<Eigen::Infinity>();
-  if (slack_current_) {
-    s_ = -s_;  // the last violation scan's w - G x, at this very x
-  } else {
-    s_.noalias() = G * x_;
-    s_ -= w;  // G x - w
+  if (!slack_current_) {  // otherwise the last violation scan's slack_ is at this very x
+    slack_.noalias() = G * x_;
+    slack_ = w - slack_;
   }
   double primal = 0.0;
   double comp = 0.0;
   for (int i = 0; i < m_; ++i) {
-    primal = std::max(primal, s_[i]);
-    comp = std::max(comp, std::abs(lambda_[i] * s_[i]));
+    primal = std::max(primal, -slack_[i]);
+    comp = std::max(comp, std::abs(lambda_[i] * slack_[i]));
   }
   if (me_ > 0) {
     res_eq_.noalias() = A * x_;
