@@ -11,9 +11,11 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -81,21 +83,35 @@ Planted plant(std::mt19937& rng, int n, int m, int k, int me, double cond) {
   return s;
 }
 
-// Independent KKT check from the returned vectors (not from Info).
-void expectKkt(const Problem& p, const QpSolver& solver, double tol) {
+// Independent check, from the returned vectors (not from Info), of what holds for every
+// iterate the solver returns, a capped one (kMaxIterations) included: stationarity, dual
+// sign and complementarity. Info's dual residual and complementarity must be these.
+void expectDualFeasible(const Problem& p, const QpSolver& solver, double tol) {
   const VectorXd& x = solver.x();
   const VectorXd& l = solver.lambda();
   VectorXd stat = p.H * x + p.f + p.G.transpose() * l;
   if (p.A.rows() > 0) stat += p.A.transpose() * solver.mu();
   EXPECT_LE(stat.lpNorm<Eigen::Infinity>(), tol) << "stationarity";
-  const VectorXd slack = p.G * x - p.w;
-  EXPECT_LE(std::max(0.0, slack.maxCoeff()), tol) << "primal";
-  if (p.A.rows() > 0) {
-    EXPECT_LE((p.A * x - p.b).lpNorm<Eigen::Infinity>(), tol) << "equality";
-  }
   EXPECT_GE(l.minCoeff(), 0.0) << "dual sign";
-  EXPECT_LE(l.cwiseProduct(slack).lpNorm<Eigen::Infinity>(), tol) << "complementarity";
+  const double comp = l.cwiseProduct(p.G * x - p.w).lpNorm<Eigen::Infinity>();
+  EXPECT_LE(comp, tol) << "complementarity";
   EXPECT_NEAR(solver.info().dual_residual, stat.lpNorm<Eigen::Infinity>(), 1e-12 + 1e-6 * tol);
+  EXPECT_NEAR(solver.info().complementarity, comp, 1e-12 + 1e-6 * tol);
+}
+
+// Independent KKT check: expectDualFeasible plus primal feasibility; Info's primal residual
+// must be the one computed here.
+void expectKkt(const Problem& p, const QpSolver& solver, double tol) {
+  expectDualFeasible(p, solver, tol);
+  const VectorXd& x = solver.x();
+  double primal = std::max(0.0, (p.G * x - p.w).maxCoeff());
+  EXPECT_LE(primal, tol) << "primal";
+  if (p.A.rows() > 0) {
+    const double eq = (p.A * x - p.b).lpNorm<Eigen::Infinity>();
+    EXPECT_LE(eq, tol) << "equality";
+    primal = std::max(primal, eq);
+  }
+  EXPECT_NEAR(solver.info().primal_residual, primal, 1e-12 + 1e-6 * tol);
 }
 
 TEST(QpStatus, ToString) {
@@ -159,7 +175,7 @@ TEST(QpSolver, UnconstrainedAndSimpleBound) {
   EXPECT_EQ(s.info().active_constraints, 1);
   EXPECT_TRUE(s.isActive(0));
   EXPECT_EQ(s.activeSet().size(), 1);
-  EXPECT_GE(s.info().solve_time_us, 0.0);
+  EXPECT_GT(s.info().solve_time_us, 0.0);  // set by solve(), not left at its default 0
 }
 
 // GIVEN seeded random QPs with a planted optimum and strictly complementary active set
@@ -174,7 +190,6 @@ TEST(QpSolver, PlantedRandomProblems) {
                         {20, 100, 12, 0}, {40, 200, 25, 0},  {40, 200, 40, 0},
                         {60, 300, 30, 5}, {120, 600, 60, 0}, {120, 600, 110, 4}};
   std::mt19937 rng(12345);
-  int total = 0;
   for (const Case& c : cases) {
     for (int rep = 0; rep < 3; ++rep) {
       Planted pl = plant(rng, c.n, c.m, c.k, c.me, 1e2);
@@ -190,12 +205,10 @@ TEST(QpSolver, PlantedRandomProblems) {
       std::vector<int> act(s.activeSet().data(), s.activeSet().data() + s.activeSet().size());
       std::sort(act.begin(), act.end());
       EXPECT_EQ(act, pl.active);
-      ++total;
       RecordProperty("iterations_n" + std::to_string(c.n) + "_k" + std::to_string(c.k),
                      s.info().iterations);
     }
   }
-  EXPECT_EQ(total, 27);
 }
 
 // Duplicated, scaled-duplicate and dependent (sum of two) rows of the active constraints:
@@ -245,6 +258,9 @@ TEST(QpSolver, DegenerateDuplicatedRows) {
     for (int i = 0; i < 2 * k; ++i) warm[i] = i;
     s.setWarmStart(warm);
     ASSERT_EQ(s.solve(q, WarmStart::kActiveSet), Status::kSolved);
+    EXPECT_TRUE(s.info().warm_started);
+    EXPECT_FALSE(s.info().warm_start_rejected);
+    expectKkt(q, s, 1e-8);
     EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   }
 }
@@ -394,6 +410,8 @@ TEST(QpSolver, WarmStartRobustToBadSets) {
   s.setWarmStart(bad);
   ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(s.info().warm_start_rejected);
+  EXPECT_FALSE(s.info().warm_started);
+  EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   // Arbitrary sets (wrong rows, more than n rows, negative multipliers): still exact.
   for (int rep = 0; rep < 20; ++rep) {
     std::vector<int> rows(m);
@@ -424,8 +442,7 @@ TEST(QpSolver, IterationCap) {
     QpSolver s(20, 80, 0, st);
     ASSERT_EQ(s.solve(pl.p), Status::kMaxIterations);
     EXPECT_EQ(s.info().iterations, cap);
-    EXPECT_LE(s.info().dual_residual, 1e-8);
-    EXPECT_GE(s.lambda().minCoeff(), 0.0);
+    expectDualFeasible(pl.p, s, 1e-8);
   }
   Settings st;
   st.max_iterations = 3;
@@ -433,14 +450,17 @@ TEST(QpSolver, IterationCap) {
   EXPECT_EQ(s.solve(pl.p), Status::kMaxIterations);
   EXPECT_EQ(s.info().iterations, 3);
   EXPECT_EQ(s.info().status, Status::kMaxIterations);
+  // The capped iterate is dual feasible (stationarity holds with lambda >= 0) but not
+  // primal feasible.
+  expectDualFeasible(pl.p, s, 1e-8);
   EXPECT_GT(s.info().primal_residual, 1e-6);
-  // The capped iterate is dual feasible: stationarity holds with lambda >= 0.
-  EXPECT_LE(s.info().dual_residual, 1e-8);
-  EXPECT_GE(s.lambda().minCoeff(), 0.0);
+  EXPECT_NEAR(s.info().primal_residual, (pl.p.G * s.x() - pl.p.w).maxCoeff(), 1e-12);
   // Continuing warm from the capped active set with a large cap finishes the job.
   st.max_iterations = 1000;
   s.setSettings(st);
   ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(s.info().warm_started);
+  expectKkt(pl.p, s, 1e-8);
   EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
 }
 
@@ -525,7 +545,6 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
     return v;
   };
   std::mt19937 rng(1001);
-  int compared = 0;
   int visp_cold_suboptimal = 0;
   for (int rep = 0; rep < 20; ++rep) {
     const int n = 3 + rep % 5, m = 2 * n + 2, me = rep % 3 == 0 ? 1 : 0;
@@ -566,9 +585,7 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
     if (objective(x_cold) > s.info().objective + 1e-6) ++visp_cold_suboptimal;
     EXPECT_LE((x_warm - s.x()).lpNorm<Eigen::Infinity>(), 1e-6) << rep;
     EXPECT_NEAR(objective(x_warm), s.info().objective, 1e-9 * (1.0 + std::abs(s.info().objective)));
-    ++compared;
   }
-  EXPECT_EQ(compared, 20);
   RecordProperty("visp_cold_suboptimal", visp_cold_suboptimal);
 }
 
