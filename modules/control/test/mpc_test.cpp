@@ -171,9 +171,17 @@ TEST(Mpc, LastQpIsTheProblemSolved) {
   EXPECT_EQ(qp.H.rows(), 4 * s.horizon);
   EXPECT_EQ(qp.G.rows(), 16 * s.horizon + 8);
   EXPECT_LE((qp.G * qp.x - qp.w).maxCoeff(), 1e-8);
-  const Eigen::VectorXd grad = qp.H * qp.x + qp.f;
   EXPECT_NEAR(qp.objective, 0.5 * qp.x.dot(qp.H * qp.x) + qp.f.dot(qp.x), 1e-9);
-  (void)grad;
+  // x is a KKT point of the recorded data: the gradient H x + f is balanced by G' lambda,
+  // with lambda >= 0 from a fresh cold solve of the same QP, zero on the rows x leaves slack.
+  qp::QpSolver check(static_cast<int>(qp.H.cols()), static_cast<int>(qp.G.rows()));
+  ASSERT_EQ(check.solve(qp.H, qp.f, qp.G, qp.w), qp::Status::kSolved);
+  const Eigen::VectorXd& lambda = check.lambda();
+  const Eigen::VectorXd grad = qp.H * qp.x + qp.f;
+  EXPECT_LE((grad + qp.G.transpose() * lambda).lpNorm<Eigen::Infinity>(),
+            1e-9 * (1.0 + grad.lpNorm<Eigen::Infinity>()));
+  EXPECT_GE(lambda.minCoeff(), 0.0);
+  EXPECT_LE(lambda.cwiseProduct(qp.G * qp.x - qp.w).lpNorm<Eigen::Infinity>(), 1e-9);
 }
 
 }  // namespace
