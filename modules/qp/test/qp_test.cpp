@@ -11,9 +11,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "tcmpc/testing/random.h"
@@ -80,21 +83,35 @@ Planted plant(std::mt19937& rng, int n, int m, int k, int me, double cond) {
   return s;
 }
 
-// Independent KKT check from the returned vectors (not from Info).
-void expectKkt(const Problem& p, const QpSolver& solver, double tol) {
+// Independent check, from the returned vectors (not from Info), of what holds for every
+// iterate the solver returns, a capped one (kMaxIterations) included: stationarity, dual
+// sign and complementarity. Info's dual residual and complementarity must be these.
+void expectDualFeasible(const Problem& p, const QpSolver& solver, double tol) {
   const VectorXd& x = solver.x();
   const VectorXd& l = solver.lambda();
   VectorXd stat = p.H * x + p.f + p.G.transpose() * l;
   if (p.A.rows() > 0) stat += p.A.transpose() * solver.mu();
   EXPECT_LE(stat.lpNorm<Eigen::Infinity>(), tol) << "stationarity";
-  const VectorXd slack = p.G * x - p.w;
-  EXPECT_LE(std::max(0.0, slack.maxCoeff()), tol) << "primal";
-  if (p.A.rows() > 0) {
-    EXPECT_LE((p.A * x - p.b).lpNorm<Eigen::Infinity>(), tol) << "equality";
-  }
   EXPECT_GE(l.minCoeff(), 0.0) << "dual sign";
-  EXPECT_LE(l.cwiseProduct(slack).lpNorm<Eigen::Infinity>(), tol) << "complementarity";
+  const double comp = l.cwiseProduct(p.G * x - p.w).lpNorm<Eigen::Infinity>();
+  EXPECT_LE(comp, tol) << "complementarity";
   EXPECT_NEAR(solver.info().dual_residual, stat.lpNorm<Eigen::Infinity>(), 1e-12 + 1e-6 * tol);
+  EXPECT_NEAR(solver.info().complementarity, comp, 1e-12 + 1e-6 * tol);
+}
+
+// Independent KKT check: expectDualFeasible plus primal feasibility; Info's primal residual
+// must be the one computed here.
+void expectKkt(const Problem& p, const QpSolver& solver, double tol) {
+  expectDualFeasible(p, solver, tol);
+  const VectorXd& x = solver.x();
+  double primal = std::max(0.0, (p.G * x - p.w).maxCoeff());
+  EXPECT_LE(primal, tol) << "primal";
+  if (p.A.rows() > 0) {
+    const double eq = (p.A * x - p.b).lpNorm<Eigen::Infinity>();
+    EXPECT_LE(eq, tol) << "equality";
+    primal = std::max(primal, eq);
+  }
+  EXPECT_NEAR(solver.info().primal_residual, primal, 1e-12 + 1e-6 * tol);
 }
 
 TEST(QpStatus, ToString) {
@@ -103,6 +120,16 @@ TEST(QpStatus, ToString) {
   EXPECT_STREQ(toString(Status::kMaxIterations), "MaxIterations");
   EXPECT_STREQ(toString(Status::kNonConvex), "NonConvex");
   EXPECT_STREQ(toString(Status::kInvalid), "Invalid");
+  EXPECT_STREQ(toString(Status::kNotRun), "NotRun");
+}
+
+TEST(QpSolver, NotRunBeforeTheFirstSolve) {
+  QpSolver s(3, 2);
+  EXPECT_EQ(s.info().status, Status::kNotRun);
+  EXPECT_EQ(s.info().iterations, 0);
+  EXPECT_EQ(s.activeSet().size(), 0);
+  EXPECT_EQ(s.x(), VectorXd::Zero(3));
+  EXPECT_EQ(Info{}.status, Status::kNotRun);
 }
 
 TEST(QpSolver, BadSetupThrows) {
@@ -148,7 +175,7 @@ TEST(QpSolver, UnconstrainedAndSimpleBound) {
   EXPECT_EQ(s.info().active_constraints, 1);
   EXPECT_TRUE(s.isActive(0));
   EXPECT_EQ(s.activeSet().size(), 1);
-  EXPECT_GE(s.info().solve_time_us, 0.0);
+  EXPECT_GT(s.info().solve_time_us, 0.0);  // set by solve(), not left at its default 0
 }
 
 // GIVEN seeded random QPs with a planted optimum and strictly complementary active set
@@ -163,7 +190,6 @@ TEST(QpSolver, PlantedRandomProblems) {
                         {20, 100, 12, 0}, {40, 200, 25, 0},  {40, 200, 40, 0},
                         {60, 300, 30, 5}, {120, 600, 60, 0}, {120, 600, 110, 4}};
   std::mt19937 rng(12345);
-  int total = 0;
   for (const Case& c : cases) {
     for (int rep = 0; rep < 3; ++rep) {
       Planted pl = plant(rng, c.n, c.m, c.k, c.me, 1e2);
@@ -179,12 +205,10 @@ TEST(QpSolver, PlantedRandomProblems) {
       std::vector<int> act(s.activeSet().data(), s.activeSet().data() + s.activeSet().size());
       std::sort(act.begin(), act.end());
       EXPECT_EQ(act, pl.active);
-      ++total;
       RecordProperty("iterations_n" + std::to_string(c.n) + "_k" + std::to_string(c.k),
                      s.info().iterations);
     }
   }
-  EXPECT_EQ(total, 27);
 }
 
 // Duplicated, scaled-duplicate and dependent (sum of two) rows of the active constraints:
@@ -233,7 +257,10 @@ TEST(QpSolver, DegenerateDuplicatedRows) {
     VectorXi warm(2 * k);
     for (int i = 0; i < 2 * k; ++i) warm[i] = i;
     s.setWarmStart(warm);
-    ASSERT_EQ(s.solve(q, true), Status::kSolved);
+    ASSERT_EQ(s.solve(q, WarmStart::kActiveSet), Status::kSolved);
+    EXPECT_TRUE(s.info().warm_started);
+    EXPECT_FALSE(s.info().warm_start_rejected);
+    expectKkt(q, s, 1e-8);
     EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   }
 }
@@ -282,7 +309,7 @@ TEST(QpSolver, PrimalInfeasible) {
     p.w[m] = -y.dot(p.w.head(k)) - uniform(rng, 0.01, 1.0);
     QpSolver s(n, m + 1);
     EXPECT_EQ(s.solve(p), Status::kInfeasible) << rep;
-    EXPECT_EQ(s.solve(p, true), Status::kInfeasible) << rep;
+    EXPECT_EQ(s.solve(p, WarmStart::kActiveSet), Status::kInfeasible) << rep;
   }
   // Zero row with a negative bound: 0 <= -1.
   QpSolver s(2, 1);
@@ -337,12 +364,12 @@ TEST(QpSolver, WarmStartSameSolutionFewerIterations) {
   Planted pl = plant(rng, n, m, k, 0, 1e3);
   QpSolver cold(n, m);
   QpSolver warm(n, m);
-  ASSERT_EQ(warm.solve(pl.p, true), Status::kSolved);  // no warm set yet: cold
+  ASSERT_EQ(warm.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);  // no warm set yet: cold
   EXPECT_FALSE(warm.info().warm_started);
   const int cold_iters = warm.info().iterations;
   EXPECT_GE(cold_iters, k);
   // Same problem again: the warm set is the optimal one, zero steps.
-  ASSERT_EQ(warm.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(warm.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(warm.info().warm_started);
   EXPECT_EQ(warm.info().iterations, 0);
   EXPECT_LE((warm.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
@@ -353,7 +380,7 @@ TEST(QpSolver, WarmStartSameSolutionFewerIterations) {
     p.f += 0.02 * gaussianVec(rng, n);
     p.w += 0.01 * gaussianVec(rng, m);
     ASSERT_EQ(cold.solve(p), Status::kSolved);
-    ASSERT_EQ(warm.solve(p, true), Status::kSolved);
+    ASSERT_EQ(warm.solve(p, WarmStart::kActiveSet), Status::kSolved);
     EXPECT_LE((warm.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-8) << step;
     EXPECT_NEAR(warm.info().objective, cold.info().objective, 1e-9);
     EXPECT_LE(warm.info().iterations, cold.info().iterations) << step;
@@ -375,14 +402,16 @@ TEST(QpSolver, WarmStartRobustToBadSets) {
   VectorXi bad(2);
   bad << 3, m + 4;
   s.setWarmStart(bad);
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(s.info().warm_start_rejected);
   EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   // Repeated index: rejected.
   bad << 3, 3;
   s.setWarmStart(bad);
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_TRUE(s.info().warm_start_rejected);
+  EXPECT_FALSE(s.info().warm_started);
+  EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   // Arbitrary sets (wrong rows, more than n rows, negative multipliers): still exact.
   for (int rep = 0; rep < 20; ++rep) {
     std::vector<int> rows(m);
@@ -392,13 +421,13 @@ TEST(QpSolver, WarmStartRobustToBadSets) {
     VectorXi ws(size);
     for (int i = 0; i < size; ++i) ws[i] = rows[i];
     s.setWarmStart(ws);
-    ASSERT_EQ(s.solve(pl.p, true), Status::kSolved) << rep;
+    ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved) << rep;
     EXPECT_FALSE(s.info().warm_start_rejected);
     expectKkt(pl.p, s, 1e-8);
     EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
   }
   s.resetWarmStart();
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
   EXPECT_FALSE(s.info().warm_started);
 }
 
@@ -413,8 +442,7 @@ TEST(QpSolver, IterationCap) {
     QpSolver s(20, 80, 0, st);
     ASSERT_EQ(s.solve(pl.p), Status::kMaxIterations);
     EXPECT_EQ(s.info().iterations, cap);
-    EXPECT_LE(s.info().dual_residual, 1e-8);
-    EXPECT_GE(s.lambda().minCoeff(), 0.0);
+    expectDualFeasible(pl.p, s, 1e-8);
   }
   Settings st;
   st.max_iterations = 3;
@@ -422,15 +450,64 @@ TEST(QpSolver, IterationCap) {
   EXPECT_EQ(s.solve(pl.p), Status::kMaxIterations);
   EXPECT_EQ(s.info().iterations, 3);
   EXPECT_EQ(s.info().status, Status::kMaxIterations);
+  // The capped iterate is dual feasible (stationarity holds with lambda >= 0) but not
+  // primal feasible.
+  expectDualFeasible(pl.p, s, 1e-8);
   EXPECT_GT(s.info().primal_residual, 1e-6);
-  // The capped iterate is dual feasible: stationarity holds with lambda >= 0.
-  EXPECT_LE(s.info().dual_residual, 1e-8);
-  EXPECT_GE(s.lambda().minCoeff(), 0.0);
+  EXPECT_NEAR(s.info().primal_residual, (pl.p.G * s.x() - pl.p.w).maxCoeff(), 1e-12);
   // Continuing warm from the capped active set with a large cap finishes the job.
   st.max_iterations = 1000;
   s.setSettings(st);
-  ASSERT_EQ(s.solve(pl.p, true), Status::kSolved);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(s.info().warm_started);
+  expectKkt(pl.p, s, 1e-8);
   EXPECT_LE((s.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
+}
+
+// GIVEN a solver that has solved once (so it holds a warm active set)
+// WHEN the same problem is solved with WarmStart::kCold
+// THEN the warm set is not used: same steps and the same x, bit for bit, as the first solve.
+TEST(QpSolver, ColdSolveIgnoresTheWarmSet) {
+  std::mt19937 rng(21);
+  Planted pl = plant(rng, 15, 60, 8, 0, 1e2);
+  QpSolver s(15, 60);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kCold), Status::kSolved);
+  const VectorXd x_first = s.x();
+  const int iterations_first = s.info().iterations;
+  ASSERT_GT(iterations_first, 0);
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kCold), Status::kSolved);
+  EXPECT_FALSE(s.info().warm_started);
+  EXPECT_EQ(s.info().iterations, iterations_first);
+  EXPECT_EQ(s.x(), x_first);
+  // The same warm set is used by kActiveSet: no steps at all.
+  ASSERT_EQ(s.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(s.info().warm_started);
+  EXPECT_EQ(s.info().iterations, 0);
+}
+
+// GIVEN a solver with a warm set
+// WHEN it is moved (construction and assignment)
+// THEN the target carries the warm set and the last results, and solves as the source would.
+TEST(QpSolver, MoveKeepsWorkspaceAndWarmSet) {
+  std::mt19937 rng(22);
+  Planted pl = plant(rng, 12, 50, 6, 0, 1e2);
+  QpSolver a(12, 50);
+  ASSERT_EQ(a.solve(pl.p), Status::kSolved);
+  const VectorXd x = a.x();
+  QpSolver b(std::move(a));
+  EXPECT_EQ(b.x(), x);
+  EXPECT_EQ(b.info().status, Status::kSolved);
+  ASSERT_EQ(b.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(b.info().warm_started);
+  EXPECT_EQ(b.info().iterations, 0);
+  QpSolver c(1, 0);
+  c = std::move(b);
+  EXPECT_EQ(c.numVariables(), 12);
+  EXPECT_EQ(c.numInequalities(), 50);
+  ASSERT_EQ(c.solve(pl.p, WarmStart::kActiveSet), Status::kSolved);
+  EXPECT_TRUE(c.info().warm_started);
+  expectKkt(pl.p, c, 1e-8);
+  EXPECT_LE((c.x() - pl.x).lpNorm<Eigen::Infinity>(), 1e-8);
 }
 
 TEST(QpSolver, NonConvexAndInvalidData) {
@@ -468,7 +545,6 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
     return v;
   };
   std::mt19937 rng(1001);
-  int compared = 0;
   int visp_cold_suboptimal = 0;
   for (int rep = 0; rep < 20; ++rep) {
     const int n = 3 + rep % 5, m = 2 * n + 2, me = rep % 3 == 0 ? 1 : 0;
@@ -509,9 +585,7 @@ TEST(QpSolver, AgreesWithVpQuadProg) {
     if (objective(x_cold) > s.info().objective + 1e-6) ++visp_cold_suboptimal;
     EXPECT_LE((x_warm - s.x()).lpNorm<Eigen::Infinity>(), 1e-6) << rep;
     EXPECT_NEAR(objective(x_warm), s.info().objective, 1e-9 * (1.0 + std::abs(s.info().objective)));
-    ++compared;
   }
-  EXPECT_EQ(compared, 20);
   RecordProperty("visp_cold_suboptimal", visp_cold_suboptimal);
 }
 

@@ -9,7 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <cstdint>
+#include <memory>
 
 namespace tcmpc::qp {
 
@@ -22,11 +22,22 @@ enum class Status {
                    ///< holds) but may violate inactive rows. Warm-start to continue.
   kNonConvex,      ///< H is not (numerically) positive definite: Cholesky failed.
   kInvalid,        ///< NaN or Inf in the data, or an internal numerical breakdown.
-  kNotRun,         ///< No solve has happened (the status before the first solve).
+  kNotRun,         ///< No solve yet: the status of a new solver's info().
 };
 
 /// "Solved", "Infeasible", "MaxIterations", "NonConvex", "Invalid" or "NotRun".
 const char* toString(Status status);
+
+/// Where QpSolver::solve() starts the Goldfarb-Idnani iteration.
+enum class WarmStart {
+  /// From the unconstrained minimum -H^-1 f. The warm active set is not used (a solve that
+  /// returns an iterate still replaces it by its own active set, see QpSolver::solve()).
+  kCold,
+  /// From the minimum on the warm active set: the active set of the previous solve that
+  /// returned an iterate, or the one given by QpSolver::setWarmStart() since then. An empty
+  /// warm set is a cold start (Info::warm_started stays false).
+  kActiveSet,
+};
 
 /// Solver options. Checked by validate() (called by the QpSolver constructor and
 /// setSettings()).
@@ -54,7 +65,7 @@ struct Settings {
 /// Diagnostics of the last solve. All residuals are evaluated on the returned x and
 /// multipliers with the data as passed (H in full).
 struct Info {
-  Status status{Status::kNotRun};
+  Status status{Status::kNotRun};   ///< kNotRun until the first solve().
   int iterations{0};                ///< Goldfarb-Idnani steps (adds + drops), warm-start set-up
                                     ///< excluded.
   int active_constraints{0};        ///< Active inequalities at exit (equalities not counted).
@@ -111,14 +122,25 @@ class QpSolver {
   /// @param m_eq    number of equality rows (A, b), >= 0.
   /// @throws std::invalid_argument on a negative or zero size, or invalid settings.
   QpSolver(int n, int m_ineq, int m_eq = 0, const Settings& settings = {});
+  ~QpSolver();
+  /// Movable (the workspace moves with it), not copyable. A moved-from solver may only be
+  /// assigned to or destroyed.
+  QpSolver(QpSolver&& other) noexcept;
+  QpSolver& operator=(QpSolver&& other) noexcept;
+  QpSolver(const QpSolver&) = delete;
+  QpSolver& operator=(const QpSolver&) = delete;
 
   /// Solve with equality constraints. H: n x n (symmetric; its lower triangle is factorised),
   /// f: n, G: m_ineq x n, w: m_ineq, A: m_eq x n, b: m_eq.
-  /// @param warm_start  start from the warm active set: the active set of the previous call,
-  ///   or the one given by setWarmStart() since then. Rows of the warm set that are dependent
-  ///   are skipped, rows with negative multipliers are dropped before the first step; an
-  ///   inconsistent set (out-of-range or repeated index, breakdown) falls back to a cold start
-  ///   (Info::warm_start_rejected). false: cold start from -H^-1 f.
+  /// @param warm_start  WarmStart::kCold: start from -H^-1 f. WarmStart::kActiveSet: start
+  ///   from the warm active set (the active set of the previous solve, or the one given by
+  ///   setWarmStart() since then). Rows of the warm set that are dependent are skipped,
+  ///   rows with negative multipliers are dropped before the first step; an inconsistent
+  ///   set (out-of-range or repeated index, breakdown) falls back to a cold start
+  ///   (Info::warm_start_rejected).
+  /// Whatever the mode, a solve that returns an iterate (kSolved, kInfeasible,
+  /// kMaxIterations) makes its own active set the warm set of the next solve; kNonConvex
+  /// and kInvalid leave the warm set as it was.
   /// @return the status (also in info().status). Never throws for data values.
   /// @throws std::invalid_argument if an argument's size differs from the constructor's.
   Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
@@ -126,39 +148,40 @@ class QpSolver {
                const Eigen::Ref<const Eigen::MatrixXd>& G,
                const Eigen::Ref<const Eigen::VectorXd>& w,
                const Eigen::Ref<const Eigen::MatrixXd>& A,
-               const Eigen::Ref<const Eigen::VectorXd>& b, bool warm_start = false);
+               const Eigen::Ref<const Eigen::VectorXd>& b, WarmStart warm_start = WarmStart::kCold);
 
-  /// Solve without equality constraints (requires m_eq = 0).
+  /// Solve without equality constraints (requires m_eq = 0); warm_start as above.
   /// @throws std::invalid_argument on size mismatch or if m_eq != 0.
   Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                const Eigen::Ref<const Eigen::VectorXd>& f,
                const Eigen::Ref<const Eigen::MatrixXd>& G,
-               const Eigen::Ref<const Eigen::VectorXd>& w, bool warm_start = false);
+               const Eigen::Ref<const Eigen::VectorXd>& w, WarmStart warm_start = WarmStart::kCold);
 
   /// Solve a stored problem (empty A/b when m_eq = 0). @throws as the overloads above.
-  Status solve(const Problem& p, bool warm_start = false);
+  Status solve(const Problem& p, WarmStart warm_start = WarmStart::kCold);
 
-  /// Set the warm active set used by the next solve(..., warm_start = true): indices into
-  /// the rows of G, e.g. the previous MPC active set shifted by one stage. At most n indices
-  /// are kept (the rest are ignored); validity is checked by solve(), not here.
+  /// Set the warm active set used by the next solve(..., WarmStart::kActiveSet): indices
+  /// into the rows of G, e.g. the previous MPC active set shifted by one stage. At most n
+  /// indices are kept (the rest are ignored); validity is checked by solve(), not here.
   void setWarmStart(const Eigen::Ref<const Eigen::VectorXi>& active_rows);
-  /// Forget the warm active set (the next warm solve is a cold one).
+  /// Forget the warm active set (the next kActiveSet solve is a cold one).
   void resetWarmStart();
 
-  /// Solution of the last solve (n). Meaningful for kSolved; see Status otherwise.
-  const Eigen::VectorXd& x() const { return x_; }
+  /// Solution of the last solve (n); zero before the first solve and after kNonConvex or
+  /// kInvalid. Meaningful for kSolved; see Status otherwise.
+  const Eigen::VectorXd& x() const;
   /// Inequality multipliers lambda (m_ineq), >= 0, zero on inactive rows.
-  const Eigen::VectorXd& lambda() const { return lambda_; }
+  const Eigen::VectorXd& lambda() const;
   /// Equality multipliers mu (m_eq), any sign.
-  const Eigen::VectorXd& mu() const { return mu_; }
+  const Eigen::VectorXd& mu() const;
   /// Indices of the active inequality rows at exit, in activation order.
-  Eigen::VectorBlock<const Eigen::VectorXi> activeSet() const {
-    return active_out_.head(num_active_out_);
-  }
+  Eigen::VectorBlock<const Eigen::VectorXi> activeSet() const;
   /// True if inequality row i was active at exit. Requires 0 <= i < m_ineq.
-  bool isActive(int i) const { return active_flag_[i] != 0; }
+  bool isActive(int i) const;
+  /// Diagnostics of the last solve; status kNotRun before the first one.
   const Info& info() const { return info_; }
 
+  /// n, m_ineq and m_eq of the constructor.
   int numVariables() const { return n_; }
   int numInequalities() const { return m_; }
   int numEqualities() const { return me_; }
@@ -167,73 +190,16 @@ class QpSolver {
   void setSettings(const Settings& settings);
 
  private:
-  Status solveImpl(const Eigen::Ref<const Eigen::MatrixXd>& H,
-                   const Eigen::Ref<const Eigen::VectorXd>& f,
-                   const Eigen::Ref<const Eigen::MatrixXd>& G,
-                   const Eigen::Ref<const Eigen::VectorXd>& w,
-                   const Eigen::Ref<const Eigen::MatrixXd>& A,
-                   const Eigen::Ref<const Eigen::VectorXd>& b, bool warm);
-  // One attempt from a given start set; returns kInvalid on breakdown.
-  Status run(const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
-             const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
-             const Eigen::Ref<const Eigen::VectorXd>& f, bool warm, bool* rejected);
-  bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H);
-  void resetFactorization();
-  // Adds normal np_ (already in np_) to the factorisation; false if it is dependent.
-  bool addToFactorization();
-  void dropFromFactorization(int k);
-  // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
-  double computeStep();
-  // x_ and u_ from J, R for the current active set.
-  void recomputePrimalDual(const Eigen::Ref<const Eigen::VectorXd>& f,
-                           const Eigen::Ref<const Eigen::VectorXd>& w,
-                           const Eigen::Ref<const Eigen::VectorXd>& b);
-  void clipMultipliers();
-  void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                  const Eigen::Ref<const Eigen::MatrixXd>& A, int code);
-  void finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
-              const Eigen::Ref<const Eigen::VectorXd>& f,
-              const Eigen::Ref<const Eigen::MatrixXd>& G,
-              const Eigen::Ref<const Eigen::VectorXd>& w,
-              const Eigen::Ref<const Eigen::MatrixXd>& A,
-              const Eigen::Ref<const Eigen::VectorXd>& b, Status status);
+  // Iterate, active-set factorisation, warm set, results and scratch, all sized at
+  // construction; defined in qp.cpp together with the steps of the method.
+  struct Workspace;
 
   int n_{0};
   int m_{0};
   int me_{0};
   Settings settings_{};
-
-  // Factorisation H = L L' (lower, in L_), J = L^-T Q (n x n), R upper (q x q in n x n).
-  Eigen::MatrixXd L_{};
-  Eigen::MatrixXd J_{};
-  Eigen::MatrixXd R_{};
-  int q_{0};                       // active constraints (equalities first, then inequalities)
-  Eigen::VectorXi active_{};       // code per active slot: j >= 0 inequality row,
-                                   // -1 - j equality row j
-  Eigen::VectorXd u_{};            // multipliers of the active slots (n)
-  Eigen::VectorXd np_{};           // normal of the constraint being added (n)
-  Eigen::VectorXd d_{};            // J' np (n)
-  Eigen::VectorXd z_{};            // primal step direction (n)
-  Eigen::VectorXd r_{};            // dual step direction (n)
-  Eigen::VectorXd tmp_{};          // scratch (n)
-  Eigen::VectorXd tmp2_{};         // scratch (n)
-  Eigen::VectorXd x_{};            // primal iterate (n)
-  Eigen::VectorXd s_{};            // slack w - G x (m)
-  bool slack_current_{false};      // s_ holds w - G x for the final x (set by run())
-  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
-  Eigen::VectorXd lambda_{};       // (m)
-  Eigen::VectorXd mu_{};           // (m_eq)
-  Eigen::VectorXd res_n_{};        // residual scratch (n)
-  Eigen::VectorXd res_eq_{};       // residual scratch (m_eq)
-  Eigen::VectorXi active_flag_{};  // per inequality row: 1 if active (m)
-  Eigen::VectorXi warm_{};         // warm active set (n)
-  int num_warm_{0};
-  Eigen::MatrixXd empty_A_{};  // 0 x n, for solves without equalities
-  Eigen::VectorXd empty_b_{};
-  Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
-  int num_active_out_{0};
-  int iterations_{0};
   Info info_{};
+  std::unique_ptr<Workspace> work_{};
 };
 
 }  // namespace tcmpc::qp
