@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
 namespace tcmpc::common {
 namespace {
 
@@ -60,6 +64,26 @@ TEST(Validator, CrossFieldRequireAndNonFinite) {
   ASSERT_EQ(errors.size(), 2u);
   EXPECT_EQ(errors[0], "dt = nan: must be > 0");
   EXPECT_EQ(errors[1], "u_min: must be below u_max element-wise");
+}
+
+TEST(Validator, NonFiniteValueOfAnAnyFieldSaysWhatIsWrong) {
+  Outer o;
+  o.u_max[1] = std::numeric_limits<double>::infinity();  // Rule::any() admits every finite value
+  const auto errors = validate(o);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0], "u_max = [1, inf, 1, 1]: must be a finite number");
+}
+
+TEST(FormatValue, ShowsTheValueThatBreaksTheRuleNotARoundedOne) {
+  EXPECT_EQ(formatValue(-1.0), "-1");
+  EXPECT_EQ(formatValue(0.005), "0.005");
+  EXPECT_EQ(formatValue(1e-300), "1e-300");
+  EXPECT_EQ(formatValue(86400.0001), "86400.0001");  // 6 digits would print 86400
+  EXPECT_EQ(formatValue(1.0 / 3.0), "0.3333333333333333");
+  EXPECT_EQ(formatValue(std::nan("")), "nan");
+  EXPECT_EQ(formatValue(-std::numeric_limits<double>::infinity()), "-inf");
+  for (double v : {0.1, 1.0 / 30.0, 123456.789, 6.02214076e23, 5e-324})
+    EXPECT_EQ(std::strtod(formatValue(v).c_str(), nullptr), v) << formatValue(v);
 }
 
 }  // namespace

@@ -5,12 +5,26 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <initializer_list>
 #include <sstream>
 #include <string>
 #include <vector>
 
 namespace tcmpc::common {
+
+/// A value for a message: 6 significant digits when they read back to the same double,
+/// else up to 17, so that "sim.duration = 86400.0001" is not printed as "86400" next to
+/// the rule "must be in [0.001, 86400]" it breaks. Non-finite values read nan, inf, -inf.
+inline std::string formatValue(double v) {
+  char buf[32];
+  for (int digits = 6; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (!std::isfinite(v) || std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
 
 /// The rule a field's value must satisfy. Vectors satisfy it element-wise.
 struct Rule {
@@ -35,8 +49,8 @@ struct Rule {
   std::string describe() const {
     std::ostringstream os;
     switch (kind) {
-      case Kind::kAny:
-        return "any value";
+      case Kind::kAny:  // only a non-finite number breaks it
+        return "must be a finite number";
       case Kind::kGreater:
         os << "must be > " << lo;
         break;
@@ -115,20 +129,14 @@ class Validator {
 
  private:
   std::string join(const char* key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
-  template <class T>
-  static std::string str(const T& v) {
-    std::ostringstream os;
-    os << v;
-    return os.str();
-  }
   void report(const FieldInfo& f, const std::string& value) {
     errors_.push_back(join(f.key) + " = " + value + ": " + f.rule.describe());
   }
   void check(const FieldInfo& f, double v) {
-    if (!f.rule.holds(v)) report(f, str(v));
+    if (!f.rule.holds(v)) report(f, formatValue(v));
   }
   void check(const FieldInfo& f, int v) {
-    if (!f.rule.holds(static_cast<double>(v))) report(f, str(v));
+    if (!f.rule.holds(static_cast<double>(v))) report(f, std::to_string(v));
   }
   void check(const FieldInfo&, bool) {}
   void check(const FieldInfo& f, const std::string& v) {
@@ -140,7 +148,7 @@ class Validator {
       if (!f.rule.holds(v[i])) {
         std::ostringstream os;
         os << "[";
-        for (int j = 0; j < v.size(); ++j) os << (j ? ", " : "") << v[j];
+        for (int j = 0; j < v.size(); ++j) os << (j ? ", " : "") << formatValue(v[j]);
         os << "]";
         report(f, os.str());
         return;
@@ -151,7 +159,7 @@ class Validator {
       if (!f.rule.holds(x)) {
         std::ostringstream os;
         os << "[";
-        for (size_t j = 0; j < v.size(); ++j) os << (j ? ", " : "") << v[j];
+        for (size_t j = 0; j < v.size(); ++j) os << (j ? ", " : "") << formatValue(v[j]);
         os << "]";
         report(f, os.str());
         return;
