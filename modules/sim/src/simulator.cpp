@@ -131,7 +131,7 @@ SimFrame Simulator::capture() {
 }
 
 void Simulator::apply(const Eigen::Vector4d& u, double duration) {
-  const int steps = std::max(1, static_cast<int>(std::lround(duration / sim_.dt)));
+  const int steps = sim_.physicsSteps(duration);
   const double dt = duration / steps;
   for (int i = 0; i < steps; ++i) quad_.step(u, dt);
   t_ += duration;

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -80,6 +82,14 @@ struct SimSettings {
     v({"min_tag_px", "px", Rule::ge(0)}, min_tag_px);
     v.section("quad", quad);
     v.section("loss", loss);
+  }
+
+  /// Physics steps per held command of `period` s: dt fitted to the period, at least one.
+  /// The step actually integrated is period / physicsSteps(period), which can exceed dt by
+  /// up to half (period = 1.49 dt gives one step of 1.49 dt); loadConfig's stability rule
+  /// uses that step.
+  int physicsSteps(double period) const {
+    return std::max(1, static_cast<int>(std::lround(period / dt)));
   }
 };
 
