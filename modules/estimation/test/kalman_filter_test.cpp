@@ -56,7 +56,8 @@ TEST(KfSettings, ErrorsNameKeyValueAndRule) {
   const auto errors = common::validate(s, "kf");
   ASSERT_EQ(errors.size(), 3u);
   EXPECT_EQ(errors[0], "kf.model = 'constant_velocity': must be one of input, random_walk");
-  EXPECT_EQ(errors[1], "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be > 0");
+  EXPECT_EQ(errors[1],
+            "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be in [1e-09, 1000]");
   EXPECT_EQ(errors[2], "kf.nis_gate = -1: must be > 0");
   EXPECT_THROW(KalmanFilter{s}, std::invalid_argument);
 }

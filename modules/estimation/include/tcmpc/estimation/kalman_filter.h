@@ -31,17 +31,17 @@ struct KfSettings {
   bool enabled{true};
   /// "input": x(k) = x(k-1) + ts L_u u(k-1); "random_walk": x(k) = x(k-1) (paper, A = I).
   std::string model{"input"};
-  /// Std accumulated over 1 s, (m, m, m, rad)/sqrt(s), > 0.
+  /// Std accumulated over 1 s, (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see visit()).
   Eigen::Vector4d process_noise_std{0.05, 0.05, 0.05, 0.05};
-  /// Std multiplier per unit translational speed on the x_n, y_n, a_n terms, s/m, >= 0.
+  /// Std multiplier per unit translational speed on the x_n, y_n, a_n terms, s/m, [0, 1e3].
   double speed_noise_gain{1.0};
-  /// Std multiplier per unit yaw rate on the theta term, s/rad, >= 0.
+  /// Std multiplier per unit yaw rate on the theta term, s/rad, [0, 1e3].
   double yaw_rate_noise_gain{0.0};
-  /// Measurement noise std, R = diag(r_i^2), (m, m, m, rad), > 0.
+  /// Measurement noise std, R = diag(r_i^2), (m, m, m, rad), [1e-9, 1e3].
   Eigen::Vector4d measurement_noise_std{0.01, 0.01, 0.02, 0.03};
   /// Std of the estimate right after (re-)initialisation from a measurement,
   /// P0 = diag(p_i^2), (m, m, m, rad), > 0. Equal to the measurement noise by default
-  /// (the posterior of one measurement under a flat prior).
+  /// (the posterior of one measurement under a flat prior). [1e-9, 1e3].
   Eigen::Vector4d initial_std{0.01, 0.01, 0.02, 0.03};
   /// Chi-square gate on NIS = r' S^-1 r, 4 dof; 13.28 = 99 %. A measurement with
   /// NIS > nis_gate is rejected. > 0.
@@ -52,14 +52,19 @@ struct KfSettings {
   template <class V>
   void visit(V& v) {
     using common::Rule;
+    // The filter squares these (P, Q, R are variances) and sums them over the run: a std
+    // of 1e300 overflows P to inf (kf_trace inf, every measurement rejected), one of 1e-300
+    // underflows R and P0 to 0 (S singular). The features are metres and radians of order
+    // 1: 1e-9 .. 1e3 keeps every square far inside double range and admits any real filter.
+    const Rule std_rule = Rule::range(1e-9, 1e3);
     v({"enabled", "", Rule::any()}, enabled);
     v({"model", "", Rule::oneOf({"input", "random_walk"})}, model);
-    v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", Rule::gt(0)},
+    v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", std_rule},
       process_noise_std);
-    v({"speed_noise_gain", "s/m", Rule::ge(0)}, speed_noise_gain);
-    v({"yaw_rate_noise_gain", "s/rad", Rule::ge(0)}, yaw_rate_noise_gain);
-    v({"measurement_noise_std", "m, m, m, rad", Rule::gt(0)}, measurement_noise_std);
-    v({"initial_std", "m, m, m, rad", Rule::gt(0)}, initial_std);
+    v({"speed_noise_gain", "s/m", Rule::range(0, 1e3)}, speed_noise_gain);
+    v({"yaw_rate_noise_gain", "s/rad", Rule::range(0, 1e3)}, yaw_rate_noise_gain);
+    v({"measurement_noise_std", "m, m, m, rad", std_rule}, measurement_noise_std);
+    v({"initial_std", "m, m, m, rad", std_rule}, initial_std);
     v({"nis_gate", "", Rule::gt(0)}, nis_gate);
     v({"max_coast_s", "s", Rule::ge(0)}, max_coast_s);
   }
