@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -199,6 +200,141 @@ TEST(Cli, HelpExplainsFlagsWithUnits) {
   for (const char* s : {"--controller", "--seed", "--duration", "--set", "--out", "--kf"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s;
   EXPECT_NE(r.output.find(", s"), std::string::npos);  // durations carry their unit
+}
+
+// ---------------------------------------------------------------------------------------
+// Hostile input: exit 2 (usage, config) or 3 (input file, output), a message of our own
+// that names the culprit, never a crash or what a library says.
+
+// One shell word: the paths below hold spaces, quotes or bytes that are not UTF-8.
+std::string q(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+fs::path writeFile(const std::string& name, const std::string& bytes) {
+  const fs::path p = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + testName() + "_" + name);
+  std::ofstream(p, std::ios::binary) << bytes;
+  return p;
+}
+
+// What must never reach the user: a crash, an uncaught exception, yaml-cpp's, iostream's
+// or ViSP's own words.
+void expectOwnMessage(const Result& r, const std::string& context) {
+  for (const char* raw :
+       {"terminate called", "what():", "yaml-cpp", "bad conversion", "basic_filebuf", "bad_alloc",
+        "operator[] call on a scalar", "Found camera with name", "Camera parameter"})
+    EXPECT_EQ(r.output.find(raw), std::string::npos) << context << ": " << r.output;
+}
+
+TEST(Cli, MalformedConfigFilesExit2NamingTheFileAndWhatIsWrong) {
+  struct Case {
+    const char* name;
+    std::string text;
+    const char* says;
+  };
+  const std::vector<Case> cases = {
+      {"scalar.yaml", "5\n", "the top level is the value '5'"},
+      {"list.yaml", "- sim\n- control\n", "the top level is a list"},
+      {"seq_key.yaml", "? [1, 2]\n: 3\n", "key [1, 2] at the top level is not a string"},
+      {"seq_key_in_section.yaml", "control:\n  ? [1, 2]\n  : 3\n",
+       "key [1, 2] in 'control' is not a string"},
+      {"map_key.yaml", "sim:\n  ? {a: 1}\n  : 2\n", "key {a: 1} in 'sim' is not a string"},
+      {"empty.yaml", "", "holds no settings"},
+      {"comment.yaml", "# all commented out\n", "holds no settings"},
+      {"nul.yaml", std::string("sim:\0\0\0", 7), "is not a YAML text file"},
+      {"latin1.yaml", "sim:\n  scenario: \xe9t\xe9\n", "is not a YAML text file (byte 0xE9"},
+      {"utf16.yaml", std::string("\xff\xfes\0i\0m\0", 8), "UTF-16"},
+      {"two_docs.yaml", "sim: {}\n---\nsim: {}\n", "holds 2 YAML documents"},
+      {"duplicate.yaml", "sim:\n  seed: 1\n  seed: 2\n", "'sim.seed' is given twice"},
+      {"deep.yaml", "sim:\n  dt: " + std::string(3000, '[') + std::string(3000, ']') + "\n",
+       "nested too deeply"},
+  };
+  for (const auto& c : cases) {
+    const fs::path f = writeFile(c.name, c.text);
+    const Result r = run("simulate --config " + q(f.string()) + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.output;
+    EXPECT_NE(r.output.find("--config " + f.string() + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(c.says), std::string::npos) << c.name << ": " << r.output;
+    expectOwnMessage(r, c.name);
+  }
+  const std::string dir = ::testing::TempDir();
+  for (const std::string& f : {dir, std::string("/dev/zero")}) {
+    const Result r = run("simulate --config " + q(f) + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << f << ": " << r.output;
+    EXPECT_NE(r.output.find("--config " + f + ": "), std::string::npos) << r.output;
+    expectOwnMessage(r, f);
+  }
+}
+
+TEST(Cli, NestedSectionThatIsNotAMappingExits2NamingIt) {
+  for (const char* text : {"control: 5\n", "control: [1, 2]\n", "sim:\n  quad: fast\n"}) {
+    const Result r = run("simulate --config " + q(writeFile("sec.yaml", text).string()) +
+                         " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("must be a mapping of keys to values (a section)"), std::string::npos)
+        << r.output;
+    expectOwnMessage(r, text);
+  }
+}
+
+TEST(Cli, ConfigWithAUtf8ByteOrderMarkIsReadAsUsual) {
+  const fs::path d = outDir("bom");
+  const fs::path f = writeFile("bom.yaml", "\xef\xbb\xbfsim:\n  dt: 0.004\n");
+  const Result r =
+      run("simulate -q --duration 1 --config " + q(f.string()) + " --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(slurp(d / "config.yaml").find("  dt: 0.004  # s"), std::string::npos);
+}
+
+TEST(Cli, HostileSetValuesExit2NamingTheKey) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"=3", "--set '=3': expected key=value"},
+      {"a=", "unknown key 'a'"},
+      {"sim..dt=1", "--set sim..dt=1: the key has an empty part"},
+      {"sim.=1", "--set sim.=1: the key has an empty part"},
+      {"sim.dt=", "sim.dt = (no value): must be a number"},
+      {"sim=3", "sim = '3': must be a mapping of keys to values (a section)"},
+      {"sim=3 --duration 2", "--set sim.duration=2: 'sim' is '3', not a section"},
+      {"control.mpc.horizon=1e9", "control.mpc.horizon = '1e9': must be an integer"},
+      {"control.mpc.horizon=99999999999",
+       "control.mpc.horizon = '99999999999': must be an integer"},
+      {"control.mpc.horizon=61", "control.mpc.horizon = 61: must be in [1, 60]"},
+      {"sim.seed=-1", "sim.seed = -1: must be >= 0"},
+      {"sim.dt=.nan", "sim.dt = nan: must be in [1e-05, 0.05]"},
+      {"sim.dt=1e999", "sim.dt = '1e999': must be a number"},
+      {"camera.u0=-.inf", "camera.u0 = -inf: must be a finite number"},
+      {"sim={dt: 1, dt: 2}", "'sim.dt' is given twice"},
+      {"sim.\x01=1", "unknown key 'sim.\\x01'"},
+  };
+  for (const auto& [set, says] : cases) {
+    const size_t flag = set.find(" --");  // a flag after the value, as the user wrote it
+    const std::string args =
+        flag == std::string::npos ? q(set) : q(set.substr(0, flag)) + set.substr(flag);
+    const Result r = run("simulate --set " + args + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << set << ": " << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
+    expectOwnMessage(r, set);
+  }
+}
+
+TEST(Cli, PathsThatAreNotUtf8Work) {
+  const fs::path d = outDir("\xff\xfe odd name");
+  const Result ok = run("simulate -q --duration 1 --out " + q(d.string()));
+  ASSERT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_TRUE(fs::exists(d / "summary.json"));
+  const fs::path config = d / "config.yaml";
+  EXPECT_EQ(
+      run("simulate -q --duration 1 --config " + q(config.string()) + " --out " + q(d.string()))
+          .exit_code,
+      0);
+  const Result missing = run("simulate --config " + q(::testing::TempDir() + "\xff.yaml") +
+                             " --out " + outDir("x").string());
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("\\xFF.yaml: cannot open the file (no such file)"),
+            std::string::npos)
+      << missing.output;
 }
 
 }  // namespace

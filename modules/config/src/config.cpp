@@ -2,8 +2,15 @@
 
 #include <visp3/core/vpCameraParameters.h>
 #include <visp3/core/vpXmlParserCamera.h>
+#include <yaml-cpp/depthguard.h>
 
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "tcmpc/config/yaml_visitors.h"
@@ -11,10 +18,145 @@
 namespace tcmpc::config {
 namespace {
 
+namespace fs = std::filesystem;
+
 std::string joinLines(const std::vector<std::string>& m) {
   std::string s;
   for (const auto& line : m) s += (s.empty() ? "" : "\n") + line;
   return s;
+}
+
+/// The bytes of --config `file`, at most kMaxConfigBytes + 1 (one more tells "too large").
+std::string readConfigBytes(const std::string& file) {
+  const std::string where = "--config " + printable(file);
+  std::error_code ec;
+  const fs::file_status st = fs::status(file, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)  // e.g. a parent that is a file
+    throw ConfigError({where + ": cannot open the file (" + ec.message() + ")"});
+  if (!fs::exists(st)) throw ConfigError({where + ": cannot open the file (no such file)"});
+  // On Linux an ifstream "opens" a folder and fails on the first read.
+  if (fs::is_directory(st)) throw ConfigError({where + ": is a folder, not a YAML file"});
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError({where + ": cannot open the file (" + std::strerror(errno) + ")"});
+  std::string bytes(kMaxConfigBytes + 1, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (in.bad()) throw ConfigError({where + ": cannot read the file"});
+  bytes.resize(static_cast<size_t>(in.gcount()));
+  return bytes;
+}
+
+/// Empty if `text` is UTF-8 text YAML may hold (tab, LF, CR and printable characters; a
+/// leading UTF-8 BOM is allowed), else what is wrong and where.
+std::string textProblem(const std::string& text) {
+  const auto byte = [&](size_t i) { return static_cast<unsigned char>(text[i]); };
+  if (text.size() >= 2 &&
+      ((byte(0) == 0xFF && byte(1) == 0xFE) || (byte(0) == 0xFE && byte(1) == 0xFF) ||
+       (text.size() >= 4 && byte(0) == 0 && byte(1) == 0 && byte(2) == 0xFE && byte(3) == 0xFF)))
+    return "is UTF-16 or UTF-32 text (byte-order mark): save it as UTF-8";
+  size_t line = 1, column = 1;
+  const auto at = [&](const char* what, unsigned char c) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s 0x%02X at line %zu, column %zu", what, c, line, column);
+    return std::string("is not a YAML text file (") + buf + "): a config is UTF-8 text";
+  };
+  for (size_t i = 0; i < text.size(); ++column) {
+    const unsigned char c = byte(i);
+    if (c == '\n') {
+      ++line;
+      column = 0;
+      ++i;
+      continue;
+    }
+    if (c < 0x20 && c != '\t' && c != '\r') return at("control byte", c);
+    if (c == 0x7F) return at("control byte", c);
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    // UTF-8: lead byte, then 1-3 continuation bytes 10xxxxxx.
+    const size_t n = (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (n == 0 || i + n > text.size()) return at("byte", c);
+    for (size_t k = 1; k < n; ++k)
+      if ((byte(i + k) >> 6) != 0x2) return at("byte", c);
+    i += n;
+  }
+  return {};
+}
+
+/// "a list", "the value '5'": a top-level node that is not a mapping.
+std::string kindOf(const YAML::Node& n) {
+  if (n.IsSequence()) return "a list " + describeNode(n, 40);
+  return "the value " + describeNode(n, 40);
+}
+
+/// Every mapping reachable through mappings (the sections) must have string keys, each
+/// once: yaml-cpp reads `? [1, 2] : 3` and `{dt: 1, dt: 2}` without complaint, and would
+/// throw on the first or silently keep one of the second. `budget` bounds the walk, since
+/// aliases can make a small file a huge tree.
+void checkKeys(const YAML::Node& map, const std::string& path, const std::string& origin,
+               bool with_lines, int* budget, std::vector<std::string>* errors) {
+  if (!map.IsMap() || --*budget < 0) return;
+  const std::string in = path.empty() ? "at the top level" : "in '" + printable(path) + "'";
+  const auto line = [&](const YAML::Node& n) {
+    return with_lines && n.Mark().line >= 0 ? "line " + std::to_string(n.Mark().line + 1) + ": "
+                                            : std::string();
+  };
+  std::map<std::string, YAML::Node> seen;
+  for (const auto& kv : map) {
+    if (!kv.first.IsScalar()) {
+      errors->push_back(origin + ": " + line(kv.first) + "key " + printable(keyName(kv.first)) +
+                        " " + in + " is not a string: keys are names such as 'sim' or 'dt'");
+      continue;
+    }
+    const std::string key = path.empty() ? kv.first.Scalar() : path + "." + kv.first.Scalar();
+    const auto first = seen.find(kv.first.Scalar());
+    if (first != seen.end()) {
+      const std::string before = line(first->second);
+      errors->push_back(
+          origin + ": " + line(kv.first) + "'" + printable(key) + "' is given twice" +
+          (before.empty() ? "" : " (first at " + before.substr(0, before.size() - 2) + ")") +
+          ": give each key once");
+      continue;
+    }
+    seen.emplace(kv.first.Scalar(), kv.first);
+    checkKeys(kv.second, key, origin, with_lines, budget, errors);
+  }
+}
+
+/// The --config file as a YAML mapping, or a ConfigError naming the file and the problem.
+YAML::Node loadConfigFile(const std::string& file) {
+  const std::string where = "--config " + printable(file);
+  const std::string bytes = readConfigBytes(file);
+  const std::string problem = textProblem(bytes);
+  if (!problem.empty()) throw ConfigError({where + ": " + problem});
+  if (bytes.size() > kMaxConfigBytes)
+    throw ConfigError({where + ": is larger than " + std::to_string(kMaxConfigBytes >> 20) +
+                       " MiB: not a configuration file"});
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(bytes);
+  } catch (const YAML::DeepRecursion& e) {
+    throw ConfigError({where + ": not valid YAML (nested too deeply, at line " +
+                       std::to_string(e.mark.line + 1) + ")"});
+  } catch (const YAML::Exception& e) {
+    throw ConfigError({where + ": not valid YAML (" + printable(e.msg) + " at line " +
+                       std::to_string(e.mark.line + 1) + ")"});
+  }
+  if (docs.size() > 1)
+    throw ConfigError({where + ": holds " + std::to_string(docs.size()) +
+                       " YAML documents (separated by '---'): a config is one document"});
+  if (docs.empty() || docs[0].IsNull())
+    throw ConfigError({where + ": holds no settings (the file is empty or only comments): " +
+                       "give at least one section such as 'sim:', or leave --config out"});
+  const YAML::Node root = docs[0];
+  if (!root.IsMap())
+    throw ConfigError({where + ": the top level is " + kindOf(root) +
+                       ": it must be a mapping of sections such as 'sim:' and 'control:'"});
+  std::vector<std::string> errors;
+  int budget = 100000;
+  checkKeys(root, "", where, true, &budget, &errors);
+  if (!errors.empty()) throw ConfigError(errors);
+  return root;
 }
 
 /// Sets node[a][b][c] = YAML::Load(value) for "a.b.c=value".
@@ -22,27 +164,44 @@ void applyOverride(YAML::Node& root, const std::string& assignment,
                    std::vector<std::string>* errors) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
-    errors->push_back("--set '" + assignment + "': expected key=value");
+    errors->push_back("--set '" + printable(assignment) + "': expected key=value");
     return;
   }
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  const std::string where = "--set " + printable(assignment);
+  std::vector<std::string> parts;
+  for (size_t begin = 0;;) {  // split on '.', keeping empty parts ("sim..dt", "sim.")
+    const size_t dot = key.find('.', begin);
+    parts.push_back(key.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin));
+    if (dot == std::string::npos) break;
+    begin = dot + 1;
+  }
+  for (const auto& p : parts)
+    if (p.empty()) {
+      errors->push_back(where + ": the key has an empty part: keys look like sim.dt");
+      return;
+    }
   YAML::Node value;
   try {
     value = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    errors->push_back("--set " + key + ": cannot parse value '" + text + "'");
+    errors->push_back("--set " + printable(key) + ": cannot parse value '" + printable(text) + "'");
     return;
   }
-  std::vector<std::string> parts;
-  std::stringstream ss(key);
-  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  int budget = 100000;
+  const size_t before = errors->size();
+  checkKeys(value, key, where, false, &budget, errors);
+  if (errors->size() != before) return;
   // Walk by re-assignment: yaml-cpp nodes are handles into the same tree.
   std::vector<YAML::Node> path{root};
+  std::string walked;
   for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    walked += (i ? "." : "") + parts[i];
     YAML::Node next = path.back()[parts[i]];
     if (next.IsDefined() && !next.IsMap() && !next.IsNull()) {
-      errors->push_back("--set " + key + ": '" + parts[i] + "' is not a section");
+      errors->push_back(where + ": '" + printable(walked) + "' is " + describeNode(next) +
+                        ", not a section, so it has no key '" + printable(parts[i + 1]) + "'");
       return;
     }
     if (!next.IsDefined() || next.IsNull()) {
@@ -62,17 +221,7 @@ ConfigError::ConfigError(const std::vector<std::string>& messages)
 AppConfig loadConfig(const std::string& file, const std::vector<std::string>& overrides) {
   std::vector<std::string> errors;
   YAML::Node root(YAML::NodeType::Map);
-  if (!file.empty()) {
-    std::ifstream in(file);
-    if (!in) throw ConfigError({"--config " + file + ": cannot open the file"});
-    try {
-      root = YAML::Load(in);
-    } catch (const YAML::Exception& e) {
-      throw ConfigError({"--config " + file + ": not valid YAML (" + e.msg + " at line " +
-                         std::to_string(e.mark.line + 1) + ")"});
-    }
-    if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  }
+  if (!file.empty()) root = loadConfigFile(file);
   for (const auto& o : overrides) applyOverride(root, o, &errors);
   if (!errors.empty()) throw ConfigError(errors);
 

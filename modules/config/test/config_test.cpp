@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <random>
 
 namespace tcmpc::config {
 namespace {
@@ -19,7 +21,7 @@ std::vector<std::string> errorsOf(const std::string& file, const std::vector<std
 
 std::string writeTemp(const std::string& name, const std::string& text) {
   const std::string path = ::testing::TempDir() + name;
-  std::ofstream(path) << text;
+  std::ofstream(path, std::ios::binary) << text;
   return path;
 }
 
@@ -137,6 +139,185 @@ TEST(Config, ShippedDefaultYamlIsExactlyTheBuiltInDefaults) {
 TEST(Config, ShippedScenarioFilesLoad) {
   for (const char* f : {"/config/sim_gate_dropout.yaml", "/config/sim_landing.yaml"})
     EXPECT_NO_THROW(loadConfig(std::string(TCMPC_SOURCE_DIR) + f, {})) << f;
+}
+
+}  // namespace
+}  // namespace tcmpc::config
+
+// ---------------------------------------------------------------------------------------
+// Hostile input: every problem is a ConfigError (or, for an unreadable camera file, an
+// InputFileError) whose message names the culprit; nothing yaml-cpp or ViSP says leaks.
+namespace tcmpc::config {
+namespace {
+
+bool has(const std::vector<std::string>& errors, const std::string& part) {
+  for (const auto& e : errors)
+    if (e.find(part) != std::string::npos) return true;
+  return false;
+}
+
+std::string joined(const std::vector<std::string>& errors) {
+  std::string s;
+  for (const auto& e : errors) s += e + "\n";
+  return s;
+}
+
+struct BadFile {
+  const char* name;
+  std::string text;
+  const char* says;  // part of the one message
+};
+
+TEST(HostileConfigFile, EveryMalformedFileIsOneErrorNamingTheFileAndTheProblem) {
+  const std::vector<BadFile> cases = {
+      {"top_scalar.yaml", "5\n", "the top level is the value '5'"},
+      {"top_list.yaml", "- 1\n- 2\n", "the top level is a list [1, 2]"},
+      {"top_string.yaml", "hello world\n", "the top level is the value 'hello world'"},
+      {"empty.yaml", "", "holds no settings"},
+      {"comments.yaml", "# nothing but a comment\n\n", "holds no settings"},
+      {"null.yaml", "~\n", "holds no settings"},
+      {"two_docs.yaml", "sim:\n  dt: 0.005\n---\nsim:\n  dt: 0.01\n", "holds 2 YAML documents"},
+      {"seq_key.yaml", "? [1, 2]\n: 3\n", "line 1: key [1, 2] at the top level is not a string"},
+      {"map_key.yaml", "control:\n  ? {a: 1}\n  : 2\n",
+       "line 2: key {a: 1} in 'control' is not a string"},
+      {"null_key.yaml", "sim:\n  ~: 1\n", "line 2: key ~ in 'sim' is not a string"},
+      {"seq_key_deep.yaml", "sim:\n  quad:\n    ? [drag]\n    : 1\n",
+       "key [drag] in 'sim.quad' is not a string"},
+      {"duplicate.yaml", "sim:\n  dt: 0.005\n  dt: 0.01\n",
+       "line 3: 'sim.dt' is given twice (first at line 2)"},
+      {"duplicate_section.yaml", "sim:\n  dt: 0.005\nsim:\n  seed: 2\n", "'sim' is given twice"},
+      {"nul.yaml", std::string("sim:\n  dt: 0.0\0\0", 15), "control byte 0x00 at line 2"},
+      {"escape.yaml", "sim:\n  scenario: \x1b[31mgate\n", "control byte 0x1B at line 2, column 13"},
+      {"latin1.yaml", "sim:\n  scenario: caf\xe9\n", "byte 0xE9 at line 2, column 16"},
+      {"utf16.yaml", std::string("\xff\xfes\0i\0m\0:\0", 10), "UTF-16 or UTF-32"},
+      {"deep.yaml", "sim:\n  dt: " + std::string(5000, '[') + std::string(5000, ']') + "\n",
+       "nested too deeply"},
+  };
+  for (const auto& c : cases) {
+    const std::string path = writeTemp("hostile_" + std::string(c.name), c.text);
+    const auto e = errorsOf(path, {});
+    ASSERT_EQ(e.size(), 1u) << c.name << "\n" << joined(e);
+    EXPECT_NE(e[0].find("--config " + path + ": "), std::string::npos) << e[0];
+    EXPECT_NE(e[0].find(c.says), std::string::npos) << c.name << ": " << e[0];
+  }
+}
+
+TEST(HostileConfigFile, RandomBytesAreRejectedWithoutThrowingAnythingElse) {
+  std::mt19937 rng(42);
+  for (int trial = 0; trial < 50; ++trial) {
+    std::string bytes(200, '\0');
+    for (auto& b : bytes) b = static_cast<char>(rng() & 0xFF);
+    const std::string path = writeTemp("random_" + std::to_string(trial) + ".yaml", bytes);
+    const auto e = errorsOf(path, {});  // anything but a ConfigError fails the test
+    ASSERT_FALSE(e.empty()) << trial;
+    EXPECT_NE(e[0].find(path), std::string::npos) << e[0];
+  }
+}
+
+TEST(HostileConfigFile, FolderAndOversizedFileAreNamed) {
+  const auto dir = errorsOf(::testing::TempDir(), {});
+  ASSERT_EQ(dir.size(), 1u);
+  EXPECT_NE(dir[0].find("is a folder, not a YAML file"), std::string::npos) << dir[0];
+  std::string big = "sim:\n  dt: 0.005\n";
+  while (big.size() <= kMaxConfigBytes) big += "# " + std::string(78, 'x') + "\n";
+  const auto e = errorsOf(writeTemp("big.yaml", big), {});
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("is larger than 1 MiB"), std::string::npos) << e[0];
+  const auto zero = errorsOf("/dev/zero", {});  // endless: read no further than the cap
+  ASSERT_EQ(zero.size(), 1u);
+  EXPECT_NE(zero[0].find("--config /dev/zero: is not a YAML text file"), std::string::npos);
+}
+
+TEST(HostileConfigFile, Utf8ByteOrderMarkIsAllowedAndTheValuesAreRead) {
+  // YAML allows a BOM and editors on Windows write one: it is not an error.
+  const std::string path = writeTemp("bom.yaml", "\xef\xbb\xbfsim:\n  dt: 0.004\n");
+  EXPECT_DOUBLE_EQ(loadConfig(path, {}).sim.dt, 0.004);
+}
+
+TEST(HostileConfigFile, ScalarKeysThatAreNotNamesAreUnknownKeys) {
+  // For yaml-cpp every scalar is a string: `1:` is the key "1", reported as unknown.
+  const auto e = errorsOf(writeTemp("int_key.yaml", "{1: 2}\n"), {});
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0], "unknown key '1'");
+  const auto f = errorsOf(writeTemp("int_key_sec.yaml", "sim:\n  1: 2\n"), {});
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0], "unknown key 'sim.1'");
+}
+
+TEST(HostileConfigFile, SectionThatIsAValueOrAListIsNamedWithItsValue) {
+  EXPECT_EQ(
+      errorsOf(writeTemp("sec_scalar.yaml", "control: 5\n"), {}),
+      std::vector<std::string>{"control = '5': must be a mapping of keys to values (a section)"});
+  EXPECT_EQ(errorsOf(writeTemp("sec_list.yaml", "control: [1, 2]\n"), {}),
+            std::vector<std::string>{
+                "control = [1, 2]: must be a mapping of keys to values (a section)"});
+  EXPECT_TRUE(has(errorsOf(writeTemp("sub_scalar.yaml", "sim:\n  quad: 3\n"), {}),
+                  "sim.quad = '3': must be a mapping"));
+}
+
+TEST(HostileConfigFile, AliasBombGivesAShortMessage) {
+  std::string s = "sim:\n  loss:\n    occlusions: [&a0 [1, 1]";
+  for (int i = 1; i < 40; ++i)
+    s += ", &a" + std::to_string(i) + " [*a" + std::to_string(i - 1) + ", *a" +
+         std::to_string(i - 1) + "]";
+  s += "]\n";
+  const auto e = errorsOf(writeTemp("bomb.yaml", s), {});  // 2^40 numbers if expanded
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_LT(e[0].size(), 200u) << e[0];
+  EXPECT_NE(e[0].find("sim.loss.occlusions = [[1, 1], "), std::string::npos) << e[0];
+}
+
+TEST(HostileSet, KeysWithEmptyPartsAreRejectedAsTyped) {
+  for (const char* s : {"sim..dt=1", ".sim=1", "sim.=1", "sim.dt.=1"}) {
+    const auto e = errorsOf("", {s});
+    ASSERT_EQ(e.size(), 1u) << s;
+    EXPECT_EQ(e[0],
+              "--set " + std::string(s) + ": the key has an empty part: keys look like sim.dt");
+  }
+}
+
+TEST(HostileSet, AKeyInsideAValueNamesTheValue) {
+  EXPECT_EQ(errorsOf("", {"sim.dt.x=1"}),
+            std::vector<std::string>{"sim.dt = {x: 1}: must be a number"});
+  // A later override (here --duration's) cannot go inside a section set to a value.
+  EXPECT_EQ(errorsOf("", {"sim=3", "sim.duration=2"}),
+            std::vector<std::string>{
+                "--set sim.duration=2: 'sim' is '3', not a section, so it has no key 'duration'"});
+  EXPECT_EQ(errorsOf("", {"sim=3"}),
+            std::vector<std::string>{"sim = '3': must be a mapping of keys to values (a section)"});
+}
+
+TEST(HostileSet, ValueProblemsNameKeyAndValue) {
+  EXPECT_EQ(errorsOf("", {"sim.dt="}),
+            std::vector<std::string>{"sim.dt = (no value): must be a number"});
+  EXPECT_TRUE(has(errorsOf("", {"camera.calibration_file="}), "write \"\" for an empty one"));
+  EXPECT_EQ(errorsOf("", {"control.mpc.horizon=99999999999"}),
+            std::vector<std::string>{"control.mpc.horizon = '99999999999': must be an integer in "
+                                     "[-2147483648, 2147483647]"});
+  EXPECT_EQ(errorsOf("", {"control.mpc.horizon=1e9"}),
+            std::vector<std::string>{"control.mpc.horizon = '1e9': must be an integer"});
+  EXPECT_EQ(errorsOf("", {"sim.seed=-1"}), std::vector<std::string>{"sim.seed = -1: must be >= 0"});
+  EXPECT_EQ(errorsOf("", {"camera.u0=.nan"}),
+            std::vector<std::string>{"camera.u0 = nan: must be a finite number"});
+  EXPECT_EQ(errorsOf("", {"sim.dt=1e999"}),
+            std::vector<std::string>{"sim.dt = '1e999': must be a number"});
+  // The value as given, not rounded to 6 digits next to the bound it breaks.
+  EXPECT_EQ(errorsOf("", {"sim.duration=86400.0001"}),
+            std::vector<std::string>{"sim.duration = 86400.0001: must be in [0.001, 86400]"});
+  EXPECT_EQ(errorsOf("", {"=3"}), std::vector<std::string>{"--set '=3': expected key=value"});
+  EXPECT_EQ(errorsOf("", {"a="}), std::vector<std::string>{"unknown key 'a'"});
+}
+
+TEST(HostileSet, MappingValuesFollowTheFileRules) {
+  EXPECT_EQ(errorsOf("", {"sim={dt: 0.001, dt: 0.002}"}),
+            std::vector<std::string>{
+                "--set sim={dt: 0.001, dt: 0.002}: 'sim.dt' is given twice: give each key once"});
+  EXPECT_TRUE(has(errorsOf("", {"sim={[1]: 2}"}), "key [1] in 'sim' is not a string"));
+}
+
+TEST(HostileSet, BytesThatAreNotTextAreShownEscaped) {
+  EXPECT_EQ(errorsOf("", {"sim.\xff\x01=1"}),
+            std::vector<std::string>{"unknown key 'sim.\\xFF\\x01'"});
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -70,8 +71,14 @@ class ConfigError : public std::runtime_error {
   std::vector<std::string> messages_;
 };
 
+/// Largest --config file read, bytes: a configuration is a few kB (default.yaml ~2 kB);
+/// this stops `--config /dev/zero` or a wrong multi-GB file before it fills memory.
+constexpr std::size_t kMaxConfigBytes = 1 << 20;
+
 /// Loads defaults <- file (if non-empty) <- overrides ("a.b.c=value", value parsed as
-/// YAML, so lists are "[1, 2, 3, 4]"), validates, and applies the camera XML file.
+/// YAML, so lists are "[1, 2, 3, 4]"), validates, and applies the camera XML file. The file must be
+/// UTF-8 YAML text (a UTF-8 BOM is allowed), one document whose top level is a mapping of sections,
+/// with string keys, each key once.
 /// @throws ConfigError listing every problem found.
 AppConfig loadConfig(const std::string& file, const std::vector<std::string>& overrides);
 

@@ -16,13 +16,104 @@
 
 namespace tcmpc::config {
 
+/// Text for a message: control bytes and bytes that are not UTF-8 become \xNN, so a key or
+/// value from a hostile file or command line cannot garble the terminal, and an invisible
+/// byte (a stray BOM, a NUL) shows. Valid UTF-8 stays as it is.
+inline std::string printable(const std::string& s) {
+  std::string out;
+  const auto hex = [&out](unsigned char c) {
+    static const char* d = "0123456789ABCDEF";
+    out += "\\x";
+    out += d[c >> 4];
+    out += d[c & 15];
+  };
+  for (size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c == 0x7F) {
+      hex(c);
+      ++i;
+      continue;
+    }
+    if (c < 0x80) {
+      out += s[i++];
+      continue;
+    }
+    // Length of a UTF-8 sequence from its lead byte; 0: not a lead byte. Overlong forms
+    // and surrogates are let through: this is for display, not validation.
+    const size_t n = (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    bool ok = n > 0 && i + n <= s.size();
+    for (size_t k = 1; ok && k < n; ++k) ok = (static_cast<unsigned char>(s[i + k]) >> 6) == 0x2;
+    if (!ok) {
+      hex(c);
+      ++i;
+      continue;
+    }
+    out.append(s, i, n);
+    i += n;
+  }
+  return out;
+}
+
+/// Appends `n` in YAML flow form ("[1, [2, 3]]", "{a: 1}", null as "~") to `out`, stopping
+/// once `out` is longer than `max_chars`: a hostile value can be megabytes long, or an
+/// alias bomb far longer. yaml-cpp's emitter would keep a block-style node in block style.
+inline void appendFlow(const YAML::Node& n, size_t max_chars, std::string* out) {
+  if (out->size() > max_chars) return;
+  if (!n.IsDefined() || n.IsNull()) {
+    *out += "~";
+  } else if (n.IsScalar()) {
+    *out += n.Scalar();
+  } else {
+    const bool seq = n.IsSequence();
+    *out += seq ? "[" : "{";
+    bool first = true;
+    for (const auto& e : n) {
+      if (out->size() > max_chars) break;
+      *out += first ? "" : ", ";
+      first = false;
+      if (seq) {
+        appendFlow(e, max_chars, out);
+      } else {
+        appendFlow(e.first, max_chars, out);
+        *out += ": ";
+        appendFlow(e.second, max_chars, out);
+      }
+    }
+    *out += seq ? "]" : "}";
+  }
+}
+
+/// A node as a message shows it: a scalar quoted, anything else in flow form, cut at
+/// `max_chars`, null as "(no value)"; printable() either way.
+inline std::string describeNode(const YAML::Node& n, size_t max_chars = 60) {
+  if (!n.IsDefined() || n.IsNull()) return "(no value)";
+  std::string text;
+  if (n.IsScalar()) {
+    text = "'" + n.Scalar() + "'";
+  } else {
+    appendFlow(n, max_chars, &text);
+  }
+  if (text.size() > max_chars) text = text.substr(0, max_chars) + "...";
+  return printable(text);
+}
+
+/// A mapping key as a name: the scalar's text; keys that are lists, mappings or null are
+/// shown in flow form (loadConfig rejects them before any reader sees them).
+inline std::string keyName(const YAML::Node& key) {
+  if (key.IsScalar()) return key.Scalar();
+  std::string text;
+  appendFlow(key, 40, &text);
+  return text;
+}
+
 class YamlReader {
  public:
   YamlReader(const YAML::Node& node, std::string prefix, std::vector<std::string>* errors)
       : node_(node), prefix_(std::move(prefix)), errors_(errors) {
     if (node_ && !node_.IsNull() && !node_.IsMap()) {
-      errors_->push_back((prefix_.empty() ? std::string("top level") : prefix_) +
-                         ": must be a mapping of keys to values");
+      errors_->push_back((prefix_.empty() ? std::string("top level")
+                                          : printable(prefix_) + " = " + describeNode(node_)) +
+                         ": must be a mapping of keys to values (a section)");
     }
   }
 
@@ -50,44 +141,42 @@ class YamlReader {
   void finish() {
     if (!node_.IsMap()) return;
     for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
+      const std::string k = keyName(kv.first);
       if (!seen_.count(k)) {
         // Name the full dotted key down to the first leaf: "no.such.key", not "no".
-        std::string path = join(k.c_str());
-        YAML::Node n = kv.second;
-        while (n.IsMap() && n.size() > 0) {
-          const auto first = n.begin();
-          path += "." + first->first.as<std::string>();
-          n = first->second;
-        }
-        errors_->push_back("unknown key '" + path + "'");
+        errors_->push_back("unknown key '" + printable(firstLeaf(join(k.c_str()), kv.second)) +
+                           "'");
       }
     }
   }
 
  private:
   std::string join(const char* k) const { return prefix_.empty() ? k : prefix_ + "." + k; }
+  /// "a.b" + {c: {d: 1}} -> "a.b.c.d". Recursion, not node assignment: assigning one
+  /// yaml-cpp node to another rewrites the tree.
+  static std::string firstLeaf(const std::string& path, const YAML::Node& n) {
+    if (!n.IsMap() || n.size() == 0) return path;
+    const auto first = n.begin();
+    return firstLeaf(path + "." + keyName(first->first), first->second);
+  }
   void typeError(const std::string& key, const YAML::Node& n, const char* want) {
-    std::string got;
-    if (n.IsScalar()) {
-      got = "'" + n.Scalar() + "'";
-    } else {
-      YAML::Emitter e;
-      e << YAML::Flow << n;
-      got = e.c_str();
-    }
-    errors_->push_back(key + " = " + got + ": must be " + want);
+    errors_->push_back(printable(key) + " = " + describeNode(n) + ": must be " + want);
   }
   void read(const std::string& key, const YAML::Node& n, double& v) {
     if (!n.IsScalar() || !YAML::convert<double>::decode(n, v)) typeError(key, n, "a number");
   }
   void read(const std::string& key, const YAML::Node& n, int& v) {
-    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) typeError(key, n, "an integer");
+    if (n.IsScalar() && YAML::convert<int>::decode(n, v)) return;
+    long long wide = 0;
+    if (n.IsScalar() && YAML::convert<long long>::decode(n, wide))  // an integer, too large
+      return typeError(key, n, "an integer in [-2147483648, 2147483647]");
+    typeError(key, n, "an integer");
   }
   void read(const std::string& key, const YAML::Node& n, bool& v) {
     if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) typeError(key, n, "true or false");
   }
   void read(const std::string& key, const YAML::Node& n, std::string& v) {
+    if (n.IsNull()) return typeError(key, n, "a string (write \"\" for an empty one)");
     if (!n.IsScalar()) return typeError(key, n, "a string");
     v = n.Scalar();
   }
