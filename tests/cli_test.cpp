@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -317,6 +318,36 @@ TEST(Cli, HostileSetValuesExit2NamingTheKey) {
     EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
     expectOwnMessage(r, set);
   }
+}
+
+TEST(Cli, RunsThatWouldDivergeOrExhaustMemoryAreRefusedUpFront) {
+  const auto started = std::chrono::steady_clock::now();
+  const Result frames =
+      run("simulate --set control.ts=0.0001 --set sim.dt=0.0001 --duration "
+          "86400 --out " +
+          outDir("x").string());
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  EXPECT_EQ(frames.exit_code, 2) << frames.output;
+  EXPECT_NE(frames.output.find("sim.duration = 86400 s with control.ts = 0.0001 s is 8.64e+08 "
+                               "frames: must be at most 1e+07 frames"),
+            std::string::npos)
+      << frames.output;
+  EXPECT_LT(seconds, 10.0);  // refused, not attempted
+  const Result drag = run("simulate --set sim.quad.drag=1000 --out " + outDir("x").string());
+  EXPECT_EQ(drag.exit_code, 2) << drag.output;
+  EXPECT_NE(drag.output.find("sim.quad.vel_gain_z = 2.5, sim.quad.drag = 1000: "),
+            std::string::npos)
+      << drag.output;
+  const Result dt = run("simulate --set control.ts=0.0001 --out " + outDir("x").string());
+  EXPECT_EQ(dt.exit_code, 2) << dt.output;
+  EXPECT_NE(dt.output.find("sim.dt = 0.005: must not exceed control.ts = 0.0001 s"),
+            std::string::npos)
+      << dt.output;
+  const Result kf =
+      run("simulate --set kf.process_noise_std=[1e300,1,1,1] --out " + outDir("x").string());
+  EXPECT_EQ(kf.exit_code, 2) << kf.output;
+  EXPECT_NE(kf.output.find("kf.process_noise_std = [1e+300, 1, 1, 1]"), std::string::npos);
 }
 
 TEST(Cli, PathsThatAreNotUtf8Work) {

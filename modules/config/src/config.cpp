@@ -19,11 +19,19 @@ namespace tcmpc::config {
 namespace {
 
 namespace fs = std::filesystem;
+using common::formatValue;
 
 std::string joinLines(const std::vector<std::string>& m) {
   std::string s;
   for (const auto& line : m) s += (s.empty() ? "" : "\n") + line;
   return s;
+}
+
+/// A context number in a message (not the culprit): 6 significant digits.
+std::string approx(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
 }
 
 /// The bytes of --config `file`, at most kMaxConfigBytes + 1 (one more tells "too large").
@@ -213,6 +221,58 @@ void applyOverride(YAML::Node& root, const std::string& assignment,
   path.back()[parts.back()] = value;
 }
 
+/// Rules that span keys of several sections; run once every field holds its own rule.
+std::vector<std::string> crossKeyErrors(const AppConfig& cfg) {
+  std::vector<std::string> errors;
+  const double ts = cfg.control.ts;
+  if (cfg.kf.max_coast_s > 0.0 && cfg.kf.max_coast_s < ts) {
+    errors.push_back("kf.max_coast_s = " + formatValue(cfg.kf.max_coast_s) +
+                     ": must be 0 or at least one control period (control.ts = " + approx(ts) +
+                     " s)");
+  }
+  // Frames: the run loop reserves and keeps one sample per frame (see kMaxFrames).
+  const double frames = cfg.sim.duration / ts;
+  if (std::lround(frames) < 1) {
+    errors.push_back("sim.duration = " + formatValue(cfg.sim.duration) +
+                     ": must be at least one control period (control.ts = " + approx(ts) + " s)");
+  } else if (frames > kMaxFrames) {
+    errors.push_back("sim.duration = " + formatValue(cfg.sim.duration) +
+                     " s with control.ts = " + formatValue(ts) + " s is " + approx(frames) +
+                     " frames: must be at most 1e+07 frames (memory and time grow with the " +
+                     "frame count); shorten sim.duration or lengthen control.ts");
+  }
+  // The physics must take at least one step per control period: with sim.dt > control.ts
+  // the simulator would silently step at control.ts instead.
+  if (cfg.sim.dt > ts) {
+    errors.push_back("sim.dt = " + formatValue(cfg.sim.dt) + ": must not exceed control.ts = " +
+                     formatValue(ts) + " s (the physics steps at least once per control period)");
+  }
+  // Stability of the physics (sim/quadrotor.cpp): the velocity update is explicit Euler,
+  //   v_z <- v_z (1 - (k_z + drag) h) + k_z u_z h        (below the acceleration limit),
+  // so (k_z + drag) h must stay below 2 for stability and below 1 for a response without
+  // a sign flip every step; the horizontal loop, through the first-order tilt response
+  // c = 1 - exp(-h / tau_att) (exact, stable for any tau), has the characteristic
+  // polynomial z^2 - (2 - c - D - cK) z + (1 - c)(1 - D) with K = k_xy h, D = drag h, stable
+  // iff D < 1 + 1/(1 - c) and cK < (2 - c)(2 - D), which K + D < 1 guarantees. The tau
+  // rates need no rule: their discretisation is exact.
+  const double h = ts / cfg.sim.physicsSteps(ts);
+  const sim::QuadSettings& q = cfg.sim.quad;
+  const auto stable = [&](const char* gain_key, double gain) {
+    const double rate = gain + q.drag;
+    if (rate * h < 1.0) return;
+    errors.push_back(std::string("sim.quad.") + gain_key + " = " + formatValue(gain) +
+                     ", sim.quad.drag = " + formatValue(q.drag) + ": (" + gain_key +
+                     " + drag) * physics step = " + approx(rate) + " 1/s * " + approx(h) +
+                     " s = " + approx(rate * h) +
+                     ": must be < 1, or the explicit-Euler velocity update rings or "
+                     "diverges; lower them or sim.dt (below " +
+                     approx(1.0 / rate) + " s)");
+  };
+  stable("vel_gain_z", q.vel_gain_z);
+  stable("vel_gain_xy", q.vel_gain_xy);
+  return errors;
+}
+
 }  // namespace
 
 ConfigError::ConfigError(const std::vector<std::string>& messages)
@@ -232,11 +292,7 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
   if (!errors.empty()) throw ConfigError(errors);
 
   errors = common::validate(cfg);
-  if (cfg.kf.max_coast_s > 0.0 && cfg.kf.max_coast_s < cfg.control.ts) {
-    errors.push_back("kf.max_coast_s = " + std::to_string(cfg.kf.max_coast_s) +
-                     ": must be 0 or at least one control period (control.ts = " +
-                     std::to_string(cfg.control.ts) + " s)");
-  }
+  if (errors.empty()) errors = crossKeyErrors(cfg);
   if (!errors.empty()) throw ConfigError(errors);
 
   if (!cfg.camera.calibration_file.empty()) {
@@ -245,9 +301,23 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
                       cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
   }
   // The goal must be a view the camera can have: the desired tag inside the image.
-  const features::Desired desired = features::desiredFor(
-      cfg.target, cfg.camera.mount == "downward" ? features::MountKind::kDownward
-                                                 : features::MountKind::kForward);
+  const auto target = [&] {
+    std::ostringstream os;
+    os << "target.tag_size = " << formatValue(cfg.target.tag_size)
+       << ", target.desired_distance = " << formatValue(cfg.target.desired_distance)
+       << ", target.desired_offset = [" << formatValue(cfg.target.desired_offset.x()) << ", "
+       << formatValue(cfg.target.desired_offset.y()) << "]";
+    return os.str();
+  };
+  features::Desired desired;
+  try {
+    desired = features::desiredFor(cfg.target, cfg.camera.mount == "downward"
+                                                   ? features::MountKind::kDownward
+                                                   : features::MountKind::kForward);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError({target() + ": the desired view of the tag is degenerate (" + e.what() +
+                       "): the tag must be large enough and near enough to have an image"});
+  }
   const features::Corners px = features::toPixels(desired.corners, cfg.camera.intrinsics);
   if (!features::insideImage(px, cfg.camera.intrinsics)) {
     std::ostringstream os;

@@ -6,6 +6,9 @@
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <utility>
+
+#include "tcmpc/sim/quadrotor.h"
 
 namespace tcmpc::config {
 namespace {
@@ -318,6 +321,96 @@ TEST(HostileSet, MappingValuesFollowTheFileRules) {
 TEST(HostileSet, BytesThatAreNotTextAreShownEscaped) {
   EXPECT_EQ(errorsOf("", {"sim.\xff\x01=1"}),
             std::vector<std::string>{"unknown key 'sim.\\xFF\\x01'"});
+}
+
+// Configurations valid key by key that cannot run.
+
+TEST(CrossKeyRules, FrameCountIsCappedAt1e7NamingDurationAndTs) {
+  const auto e = errorsOf("", {"control.ts=0.0001", "sim.dt=0.0001", "sim.duration=86400"});
+  ASSERT_EQ(e.size(), 1u) << joined(e);
+  EXPECT_EQ(e[0],
+            "sim.duration = 86400 s with control.ts = 0.0001 s is 8.64e+08 frames: must be at "
+            "most 1e+07 frames (memory and time grow with the frame count); shorten "
+            "sim.duration or lengthen control.ts");
+  // Every duration up to its limit is fine at 100 Hz (8.64e6 frames).
+  EXPECT_NO_THROW(loadConfig("", {"control.ts=0.01", "sim.duration=86400"}));
+  EXPECT_TRUE(has(errorsOf("", {"sim.duration=0.01"}),
+                  "sim.duration = 0.01: must be at least one control period"));
+}
+
+TEST(CrossKeyRules, PhysicsStepMustNotExceedTheControlPeriod) {
+  const auto e = errorsOf("", {"control.ts=0.01", "sim.dt=0.02"});
+  ASSERT_EQ(e.size(), 1u) << joined(e);
+  EXPECT_EQ(e[0],
+            "sim.dt = 0.02: must not exceed control.ts = 0.01 s (the physics steps at least once "
+            "per control period)");
+  EXPECT_NO_THROW(loadConfig("", {"control.ts=0.01", "sim.dt=0.01"}));
+}
+
+TEST(CrossKeyRules, UnstablePhysicsIsRejectedNamingGainDragAndStep) {
+  const auto e = errorsOf("", {"sim.quad.drag=1000"});
+  ASSERT_EQ(e.size(), 2u) << joined(e);
+  EXPECT_NE(e[0].find("sim.quad.vel_gain_z = 2.5, sim.quad.drag = 1000: (vel_gain_z + drag) * "
+                      "physics step = 1002.5 1/s * 0.0047619 s = 4.77381: must be < 1"),
+            std::string::npos)
+      << e[0];
+  EXPECT_NE(e[1].find("sim.quad.vel_gain_xy = 1.8, sim.quad.drag = 1000"), std::string::npos);
+  EXPECT_TRUE(has(errorsOf("", {"sim.quad.vel_gain_xy=250"}), "sim.quad.vel_gain_xy = 250"));
+  // The step is the one the simulator takes, control.ts / round(control.ts / sim.dt): here
+  // 0.01 / 1 = 0.01 s for sim.dt = 0.007, so a gain of 95 /s gives 0.9505 (< 1).
+  EXPECT_NO_THROW(loadConfig("", {"control.ts=0.01", "sim.dt=0.007", "sim.quad.vel_gain_z=95"}));
+  EXPECT_TRUE(has(errorsOf("", {"control.ts=0.01", "sim.dt=0.007", "sim.quad.vel_gain_z=105"}),
+                  "0.01 s = 1.0505: must be < 1"));
+}
+
+// GIVEN velocity gains at the edge the rule admits, and drag just past the explicit-Euler
+// limit 2 / h it guards against, WHEN a 1 m/s step command is held, THEN the first settles
+// on the command and the second diverges.
+TEST(CrossKeyRules, TheStabilityBoundSeparatesSettlingFromDivergingPhysics) {
+  const double h = 0.005;
+  const auto fly = [h](const sim::QuadSettings& s, double* peak) {
+    sim::Quadrotor q(s);
+    *peak = 0.0;
+    for (int i = 0; i < static_cast<int>(10.0 / h) && *peak < 1e6; ++i) {
+      q.step(Eigen::Vector4d(1.0, 1.0, 1.0, 0.0), h);
+      *peak = std::max(*peak, q.state().v.cwiseAbs().maxCoeff());
+    }
+    return q.bodyVelocity();
+  };
+  sim::QuadSettings edge;  // (vel_gain + drag) * h = 0.99 on both loops
+  edge.vel_gain_z = 0.99 / h - edge.drag;
+  edge.vel_gain_xy = edge.vel_gain_z;
+  const std::vector<std::string> at_edge = {
+      "sim.dt=0.005", "control.ts=0.005", "sim.quad.vel_gain_z=" + std::to_string(edge.vel_gain_z),
+      "sim.quad.vel_gain_xy=" + std::to_string(edge.vel_gain_xy)};
+  ASSERT_TRUE(errorsOf("", at_edge).empty()) << joined(errorsOf("", at_edge));
+  double peak = 0.0;
+  const Eigen::Vector3d v = fly(edge, &peak);
+  EXPECT_LT((v - Eigen::Vector3d(1.0, 1.0, 1.0)).cwiseAbs().maxCoeff(), 1e-3) << v.transpose();
+  EXPECT_LT(peak, 1.2);  // bounded: the tilt lag alone gives a few per cent of overshoot
+
+  sim::QuadSettings past;
+  past.drag = 2.2 / h;
+  EXPECT_FALSE(errorsOf("", {"sim.dt=0.005", "control.ts=0.005", "sim.quad.drag=440"}).empty());
+  fly(past, &peak);
+  EXPECT_GE(peak, 1e6);
+}
+
+TEST(CrossKeyRules, DegenerateDesiredViewNamesTheTargetKeys) {
+  const auto e = errorsOf("", {"target.tag_size=1e-300"});
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("target.tag_size = 1e-300, target.desired_distance = 1, "
+                      "target.desired_offset = [0, 0]: the desired view of the tag is degenerate"),
+            std::string::npos)
+      << e[0];
+}
+
+TEST(CrossKeyRules, KalmanNoiseThatWouldOverflowItsSquaresIsRejected) {
+  EXPECT_EQ(errorsOf("", {"kf.process_noise_std=[1e300, 1, 1, 1]"}),
+            std::vector<std::string>{
+                "kf.process_noise_std = [1e+300, 1, 1, 1]: must be in [1e-09, 1000]"});
+  EXPECT_TRUE(has(errorsOf("", {"kf.initial_std=[1e-300, 1, 1, 1]"}), "kf.initial_std"));
+  EXPECT_TRUE(has(errorsOf("", {"kf.speed_noise_gain=1e300"}), "kf.speed_noise_gain"));
 }
 
 }  // namespace

@@ -62,6 +62,7 @@ struct AppConfig {
 };
 
 /// A configuration the user must fix: every message names the key (and value and rule).
+/// The CLI exits 2.
 class ConfigError : public std::runtime_error {
  public:
   explicit ConfigError(const std::vector<std::string>& messages);
@@ -71,15 +72,24 @@ class ConfigError : public std::runtime_error {
   std::vector<std::string> messages_;
 };
 
+/// Most frames one run may have (sim.duration / control.ts). The run keeps about 100
+/// bytes per frame in memory and writes about 450 bytes per frame to steps.csv, at about
+/// 85 us per frame (tcmpc, N = 10): 1e7 frames is ~1 GB of memory, ~4.5 GB of steps.csv
+/// and ~15 min. It admits every sim.duration up to its limit of 86400 s at a control rate
+/// of up to 100 Hz, and rejects what could only exhaust memory or run for days
+/// (control.ts = 1e-4 s for 86400 s is 8.6e8 frames).
+constexpr double kMaxFrames = 1e7;
+
 /// Largest --config file read, bytes: a configuration is a few kB (default.yaml ~2 kB);
 /// this stops `--config /dev/zero` or a wrong multi-GB file before it fills memory.
 constexpr std::size_t kMaxConfigBytes = 1 << 20;
 
 /// Loads defaults <- file (if non-empty) <- overrides ("a.b.c=value", value parsed as
-/// YAML, so lists are "[1, 2, 3, 4]"), validates, and applies the camera XML file. The file must be
-/// UTF-8 YAML text (a UTF-8 BOM is allowed), one document whose top level is a mapping of sections,
-/// with string keys, each key once.
-/// @throws ConfigError listing every problem found.
+/// YAML, so lists are "[1, 2, 3, 4]"), validates every field rule and the rules that span
+/// keys (frame count, physics step stability, the desired view), and applies the camera
+/// XML file. The file must be UTF-8 YAML text (a UTF-8 BOM is allowed), one document
+/// whose top level is a mapping of sections, with string keys, each key once.
+/// @throws ConfigError listing every problem found (CLI exit 2).
 AppConfig loadConfig(const std::string& file, const std::vector<std::string>& overrides);
 
 /// The effective configuration as YAML text (what `config.yaml` of a run contains).
