@@ -1,8 +1,10 @@
 // tcmpc-ibvs: the command-line front end. It parses, loads the configuration, wires the
 // modules and maps failures to the documented exit codes; nothing else.
 //
-// Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera),
-//             4 autopilot link, 130 interrupted (after commanding hover).
+// Exit codes: 0 done, 2 bad usage or config (also a camera XML value that breaks a rule),
+//             3 bad input (file, camera; a camera XML file that is missing or unreadable)
+//             or an output that cannot be written, 4 autopilot link, 130 interrupted
+//             (after commanding hover).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
@@ -122,8 +124,10 @@ int main(int argc, char** argv) {
   CLI::App app{
       "tcmpc-ibvs: image-moment visual servoing of a quadrotor with terminal-constraint MPC "
       "and a Kalman filter for moment loss.\n"
-      "Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera), "
-      "4 autopilot link, 130 interrupted (after commanding hover)."};
+      "Exit codes: 0 done; 2 bad usage or config (also a value in the camera XML file that "
+      "breaks a rule); 3 bad input (file, camera: also a camera XML file that is missing or "
+      "unreadable) or an output that cannot be written; 4 autopilot link; 130 interrupted "
+      "(after commanding hover)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "tcmpc-ibvs 0.1.0");
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
@@ -173,6 +177,9 @@ int main(int argc, char** argv) {
   } catch (const tcmpc::config::ConfigError& e) {
     for (const auto& m : e.messages()) std::cerr << "config error: " << m << "\n";
     return kExitUsage;
+  } catch (const tcmpc::config::InputFileError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInput;
   } catch (const std::invalid_argument& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitUsage;

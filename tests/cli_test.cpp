@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -317,6 +318,96 @@ TEST(Cli, HostileSetValuesExit2NamingTheKey) {
     EXPECT_EQ(r.exit_code, 2) << set << ": " << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
     expectOwnMessage(r, set);
+  }
+}
+
+std::string cameraXml(const std::string& width, const std::string& px, const std::string& py) {
+  return "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>Camera</name>\n"
+         "    <image_width>" +
+         width +
+         "</image_width>\n    <image_height>480</image_height>\n"
+         "    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n      <px>" +
+         px + "</px>\n      <py>" + py +
+         "</py>\n      <u0>320</u0>\n      <v0>240</v0>\n"
+         "    </model>\n  </camera>\n</root>\n";
+}
+
+TEST(Cli, CameraXmlWithAValueBreakingARuleExits2NamingFileFieldValueAndRule) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {cameraXml("640", "-600", "600"), "px = -600: must be in [10, 100000]"},
+      {cameraXml("640", "600", "nan"), "py = nan: must be in [10, 100000]"},
+      {cameraXml("640", "0", "600"), "px or py = 0"},
+      {cameraXml("0", "600", "600"), "image_width x image_height = 0x480: must be in [1, 100000]"},
+  };
+  int i = 0;
+  for (const auto& [xml, says] : cases) {
+    const fs::path f = writeFile("cam" + std::to_string(i++) + ".xml", xml);
+    const Result r = run("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
+                         outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("camera.calibration_file = '" + f.string() + "': "), std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << r.output;
+    expectOwnMessage(r, says);
+  }
+}
+
+TEST(Cli, CameraXmlThatCannotBeReadExits3NamingIt) {
+  const std::vector<fs::path> files = {
+      fs::path(::testing::TempDir()) / "tcmpc_no_such_camera.xml",
+      fs::path(::testing::TempDir()),
+      writeFile("empty.xml", ""),
+      writeFile("text.xml", "fx = 600\n"),
+      writeFile("cut.xml", cameraXml("640", "600", "600").substr(0, 90)),
+  };
+  for (const auto& f : files) {
+    const Result r = run("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
+                         outDir("x").string());
+    EXPECT_EQ(r.exit_code, 3) << f << ": " << r.output;
+    EXPECT_NE(r.output.find("camera.calibration_file = '" + f.string() + "': "), std::string::npos)
+        << r.output;
+    expectOwnMessage(r, f.string());
+  }
+}
+
+TEST(Cli, ViSPSaysNothingAndQuietRunsPrintNothing) {
+  const fs::path f = writeFile("good.xml", cameraXml("640", "600", "600"));
+  const Result quiet =
+      run("simulate -q --duration 1 --set camera.calibration_file=" + q(f.string()) + " --out " +
+          outDir("q").string());
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.output;
+  EXPECT_EQ(quiet.output, "");
+  const Result loud = run("simulate --duration 1 --set camera.calibration_file=" + q(f.string()) +
+                          " --out " + outDir("l").string());
+  ASSERT_EQ(loud.exit_code, 0) << loud.output;
+  EXPECT_EQ(loud.output.rfind("tcmpc-ibvs simulate: ", 0), 0u) << loud.output;  // first line ours
+  const Result wrong = run("simulate -q --set camera.calibration_file=" + q(f.string()) +
+                           " --set camera.calibration_name=d435 --out " + outDir("w").string());
+  EXPECT_EQ(wrong.exit_code, 2);
+  EXPECT_EQ(wrong.output, "config error: camera.calibration_name = 'd435': no camera 'd435' in " +
+                              f.string() + " (it has 'Camera')\n");
+}
+
+TEST(Cli, ExitCodesReadTheSameInHelpAndReadme) {
+  const Result help = run("--help");
+  ASSERT_EQ(help.exit_code, 0);
+  std::ifstream in(std::string(TCMPC_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(in) << "README.md missing";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string readme = ss.str();
+  const size_t at = readme.find("**Exit codes:**");
+  ASSERT_NE(at, std::string::npos);
+  readme = readme.substr(at, readme.find("\n\n", at) - at);
+  // Both wrap lines; compare with every run of white space as one space.
+  const auto flat = [](std::string t) { return std::regex_replace(t, std::regex("\\s+"), " "); };
+  const std::string h = flat(help.output), m = flat(readme);
+  for (const char* phrase :
+       {"0 done", "2 bad usage or config", "a value in the camera XML file that breaks a rule",
+        "3 bad input (file, camera", "a camera XML file that is missing or unreadable",
+        "an output that cannot be written", "4 autopilot link", "130 interrupted"}) {
+    EXPECT_NE(h.find(phrase), std::string::npos) << "--help lacks: " << phrase << "\n" << h;
+    EXPECT_NE(m.find(phrase), std::string::npos) << "README lacks: " << phrase << "\n" << m;
   }
 }
 

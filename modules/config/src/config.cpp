@@ -1,15 +1,18 @@
 #include "tcmpc/config/config.h"
 
 #include <visp3/core/vpCameraParameters.h>
+#include <visp3/core/vpException.h>
 #include <visp3/core/vpXmlParserCamera.h>
 #include <yaml-cpp/depthguard.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <sstream>
 
@@ -341,31 +344,150 @@ std::string toYaml(AppConfig& config) {
   return std::string(out.c_str()) + "\n";
 }
 
+namespace {
+
+/// Captures std::cout and std::cerr while alive and restores them, also when ViSP throws.
+/// vpXmlParserCamera (ViSP 3.5) writes `Found camera with name: "N"` to std::cout for every
+/// <camera> it reads; its other traces (vpCERROR, vpERROR_TRACE) are compiled out of the
+/// Debian build (VP_TRACE undefined: their strings are not in libvisp_core). Nothing it
+/// says reaches the user: loadCameraXml reports in its own words. Not thread-safe (the
+/// streams are global); configuration is loaded once, before any thread starts.
+class ConsoleCapture {
+ public:
+  ConsoleCapture() : out_(std::cout.rdbuf(text_.rdbuf())), err_(std::cerr.rdbuf(text_.rdbuf())) {}
+  ~ConsoleCapture() {
+    std::cout.rdbuf(out_);
+    std::cerr.rdbuf(err_);
+  }
+  ConsoleCapture(const ConsoleCapture&) = delete;
+  ConsoleCapture& operator=(const ConsoleCapture&) = delete;
+  std::string text() const { return text_.str(); }
+
+ private:
+  std::ostringstream text_;
+  std::streambuf* out_;
+  std::streambuf* err_;
+};
+
+/// The camera names ViSP announced while parsing (see ConsoleCapture): the only sign,
+/// when parse() fails, of whether the file was XML with cameras in it at all.
+std::vector<std::string> camerasFound(const std::string& visp_output) {
+  std::vector<std::string> names;
+  const std::string tag = "Found camera with name: \"";
+  for (size_t at = visp_output.find(tag); at != std::string::npos;
+       at = visp_output.find(tag, at + 1)) {
+    const size_t begin = at + tag.size();
+    const size_t end = visp_output.find("\"\n", begin);
+    if (end == std::string::npos) break;
+    names.push_back(visp_output.substr(begin, end - begin));
+  }
+  return names;
+}
+
+struct XmlParse {
+  int status{vpXmlParserCamera::SEQUENCE_ERROR};
+  vpCameraParameters cam{};
+  unsigned width{0};  // image size of the camera found, px
+  unsigned height{0};
+  std::vector<std::string> names{};  // cameras ViSP read, matching or not
+};
+
+/// vpXmlParserCamera::parse, quiet. width = height = 0 matches any image size.
+/// @throws what ViSP throws (vpException when a camera model has px or py = 0).
+XmlParse parseQuietly(const std::string& file, const std::string& name, unsigned width,
+                      unsigned height) {
+  XmlParse r;
+  vpXmlParserCamera parser;
+  ConsoleCapture capture;
+  try {
+    r.status = parser.parse(r.cam, file, name, vpCameraParameters::perspectiveProjWithoutDistortion,
+                            width, height);
+  } catch (...) {
+    r.names = camerasFound(capture.text());
+    throw;
+  }
+  r.names = camerasFound(capture.text());
+  r.width = parser.getWidth();
+  r.height = parser.getHeight();
+  return r;
+}
+
+}  // namespace
+
 features::CameraIntrinsics loadCameraXml(const std::string& file, const std::string& name,
                                          int width, int height) {
-  std::ifstream probe(file);
-  if (!probe) throw ConfigError({"camera.calibration_file = '" + file + "': cannot open the file"});
-  vpCameraParameters cam;
-  vpXmlParserCamera parser;
-  int status = vpXmlParserCamera::SEQUENCE_ERROR;
-  try {
-    status = parser.parse(cam, file, name, vpCameraParameters::perspectiveProjWithoutDistortion,
-                          static_cast<unsigned>(width), static_cast<unsigned>(height));
-  } catch (const std::exception& e) {
-    throw ConfigError({"camera.calibration_file = '" + file + "': " + e.what()});
+  const std::string where = "camera.calibration_file = '" + printable(file) + "'";
+  const std::string camera = "camera '" + printable(name) + "'";
+  // Bad input files: exit 3, like a camera that cannot be opened.
+  std::error_code ec;
+  const fs::file_status st = fs::status(file, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw InputFileError(where + ": cannot open the file (" + ec.message() + ")");
+  if (!fs::exists(st)) throw InputFileError(where + ": cannot open the file (no such file)");
+  if (fs::is_directory(st)) throw InputFileError(where + ": is a folder, not a camera XML file");
+  {
+    std::ifstream probe(file, std::ios::binary);
+    if (!probe)
+      throw InputFileError(where + ": cannot open the file (" + std::strerror(errno) + ")");
+    if (probe.peek() == std::ifstream::traits_type::eof())
+      throw InputFileError(where + ": the file is empty, not a camera XML file");
   }
-  if (status != vpXmlParserCamera::SEQUENCE_OK) {
-    throw ConfigError({"camera.calibration_file = '" + file + "': no camera '" + name +
-                       "' with a perspective model without distortion at " + std::to_string(width) +
-                       "x" + std::to_string(height)});
+  XmlParse r;
+  try {
+    r = parseQuietly(file, name, static_cast<unsigned>(width), static_cast<unsigned>(height));
+  } catch (const vpException& e) {
+    // initPersProjWithoutDistortion() refuses px or py = 0, which is also what ViSP reads
+    // for a value that is not a number; it checks every camera of the file, not only
+    // `name`, and its message can name the wrong one of the two.
+    if (e.getCode() == vpException::divideByZeroError)
+      throw ConfigError({where + ": a camera model has px or py = 0 (or not a number, which " +
+                         "ViSP reads as 0): px, py must be in [10, 100000]"});
+    throw InputFileError(where + ": ViSP cannot read it (" + printable(e.what()) + ")");
+  } catch (const std::exception& e) {
+    throw InputFileError(where + ": ViSP cannot read it (" + printable(e.what()) + ")");
+  }
+  if (r.status != vpXmlParserCamera::SEQUENCE_OK) {
+    if (r.names.empty())
+      throw InputFileError(where + ": not a ViSP camera XML file (no <camera> with a <name> " +
+                           "could be read: not XML, or no camera in it)");
+    if (std::find(r.names.begin(), r.names.end(), name) == r.names.end()) {
+      std::string found;
+      for (const auto& n : r.names) found += (found.empty() ? "'" : ", '") + printable(n) + "'";
+      throw ConfigError({"camera.calibration_name = '" + printable(name) + "': no " + camera +
+                         " in " + printable(file) + " (it has " + found + ")"});
+    }
+    // The camera is there: is it only the image size that differs?
+    XmlParse any_size;
+    try {
+      any_size = parseQuietly(file, name, 0, 0);
+    } catch (const std::exception&) {
+    }
+    if (any_size.status == vpXmlParserCamera::SEQUENCE_OK) {
+      if (any_size.width == 0 || any_size.height == 0)
+        throw ConfigError({where + ": " + camera +
+                           ": image_width x image_height = " + std::to_string(any_size.width) +
+                           "x" + std::to_string(any_size.height) + ": must be in [1, 100000]"});
+      throw ConfigError({where + ": " + camera + " is calibrated for a " +
+                         std::to_string(any_size.width) + "x" + std::to_string(any_size.height) +
+                         " image, not camera.width x camera.height = " + std::to_string(width) +
+                         "x" + std::to_string(height) + ": set those to the calibration's size"});
+    }
+    throw ConfigError({where + ": no " + camera +
+                       " with a perspectiveProjWithoutDistortion model (type, px, py, u0, v0) " +
+                       "at " + std::to_string(width) + "x" + std::to_string(height) +
+                       " (or an element ViSP does not know, or more than one such camera)"});
   }
   features::CameraIntrinsics k;
-  k.px = cam.get_px();
-  k.py = cam.get_py();
-  k.u0 = cam.get_u0();
-  k.v0 = cam.get_v0();
+  k.px = r.cam.get_px();
+  k.py = r.cam.get_py();
+  k.u0 = r.cam.get_u0();
+  k.v0 = r.cam.get_v0();
   k.width = width;
   k.height = height;
+  // The same rules as the camera.px..v0 keys, reported against the file.
+  std::vector<std::string> errors = common::validate(k);
+  for (auto& e : errors) e = where + ": " + camera + ": " + e;
+  if (!errors.empty()) throw ConfigError(errors);
   return k;
 }
 

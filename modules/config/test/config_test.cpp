@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <utility>
 
@@ -411,6 +412,107 @@ TEST(CrossKeyRules, KalmanNoiseThatWouldOverflowItsSquaresIsRejected) {
                 "kf.process_noise_std = [1e+300, 1, 1, 1]: must be in [1e-09, 1000]"});
   EXPECT_TRUE(has(errorsOf("", {"kf.initial_std=[1e-300, 1, 1, 1]"}), "kf.initial_std"));
   EXPECT_TRUE(has(errorsOf("", {"kf.speed_noise_gain=1e300"}), "kf.speed_noise_gain"));
+}
+
+// Camera XML.
+
+std::string cameraXml(const std::string& name, const std::string& width, const std::string& height,
+                      const std::string& px, const std::string& py, const std::string& u0 = "320") {
+  return "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>" + name +
+         "</name>\n    <image_width>" + width + "</image_width>\n    <image_height>" + height +
+         "</image_height>\n    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n"
+         "      <px>" +
+         px + "</px>\n      <py>" + py + "</py>\n      <u0>" + u0 +
+         "</u0>\n      <v0>240</v0>\n    </model>\n  </camera>\n</root>\n";
+}
+
+std::vector<std::string> xmlErrors(const std::string& path, const std::string& name = "Camera") {
+  return errorsOf("", {"camera.calibration_file=" + path, "camera.calibration_name=" + name});
+}
+
+TEST(CameraXml, ValuesAreCheckedWithTheRulesOfTheCameraKeysNamingFileFieldValueAndRule) {
+  struct Case {
+    const char* file;
+    std::string xml;
+    const char* says;
+  };
+  const std::vector<Case> cases = {
+      {"neg_px.xml", cameraXml("Camera", "640", "480", "-600", "600"),
+       "camera 'Camera': px = -600: must be in [10, 100000]"},
+      {"small_py.xml", cameraXml("Camera", "640", "480", "600", "5"),
+       "camera 'Camera': py = 5: must be in [10, 100000]"},
+      {"nan_px.xml", cameraXml("Camera", "640", "480", "nan", "600"),
+       "camera 'Camera': px = nan: must be in [10, 100000]"},
+      {"inf_py.xml", cameraXml("Camera", "640", "480", "600", "inf"),
+       "camera 'Camera': py = inf: must be in [10, 100000]"},
+      {"nan_u0.xml", cameraXml("Camera", "640", "480", "600", "600", "nan"),
+       "camera 'Camera': u0 = nan: must be a finite number"},
+      {"zero_py.xml", cameraXml("Camera", "640", "480", "600", "0"),
+       "a camera model has px or py = 0 (or not a number, which ViSP reads as 0): px, py must "
+       "be in [10, 100000]"},
+      {"text_px.xml", cameraXml("Camera", "640", "480", "six hundred", "600"), "px or py = 0"},
+      {"zero_size.xml", cameraXml("Camera", "0", "0", "600", "600"),
+       "camera 'Camera': image_width x image_height = 0x0: must be in [1, 100000]"},
+      {"other_size.xml", cameraXml("Camera", "1280", "720", "600", "600"),
+       "camera 'Camera' is calibrated for a 1280x720 image, not camera.width x camera.height = "
+       "640x480"},
+  };
+  for (const auto& c : cases) {
+    const std::string path = writeTemp(c.file, c.xml);
+    const auto e = xmlErrors(path);
+    ASSERT_EQ(e.size(), 1u) << c.file << "\n" << joined(e);
+    EXPECT_NE(e[0].find("camera.calibration_file = '" + path + "': "), std::string::npos) << e[0];
+    EXPECT_NE(e[0].find(c.says), std::string::npos) << c.file << ": " << e[0];
+  }
+}
+
+TEST(CameraXml, AnUnknownCameraNameListsTheCamerasInTheFile) {
+  const std::string path = writeTemp("named.xml", cameraXml("d435", "640", "480", "600", "600"));
+  EXPECT_EQ(xmlErrors(path, "t265"),
+            std::vector<std::string>{"camera.calibration_name = 't265': no camera 't265' in " +
+                                     path + " (it has 'd435')"});
+}
+
+TEST(CameraXml, AFileThatCannotBeReadIsAnInputFileErrorNamingIt) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"missing", ""},  // not written
+      {"folder", ""},
+      {"empty.xml", ""},
+      {"text.xml", "not xml at all\n"},
+      {"truncated.xml", "<?xml version=\"1.0\"?>\n<root><camera><name>Camera</na"},
+      {"other.xml", "<?xml version=\"1.0\"?>\n<robot name=\"x\"/>\n"},
+      {"binary.xml", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16)},
+  };
+  for (const auto& [name, text] : cases) {
+    std::string path = ::testing::TempDir() + "input_" + name;
+    if (name == "folder") path = ::testing::TempDir();
+    if (name != "missing" && name != "folder") path = writeTemp("input_" + name, text);
+    try {
+      loadConfig("", {"camera.calibration_file=" + path});
+      ADD_FAILURE() << name << ": no error";
+    } catch (const InputFileError& e) {
+      EXPECT_NE(std::string(e.what()).find("camera.calibration_file = '" + path + "': "),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+TEST(CameraXml, ViSPPrintsNothingOnSuccessOrFailure) {
+  const std::string good = writeTemp("quiet.xml", cameraXml("Camera", "640", "480", "600", "600"));
+  const std::string bad = writeTemp("quiet_bad.xml", cameraXml("Camera", "640", "480", "0", "600"));
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
+  EXPECT_NO_THROW(loadConfig("", {"camera.calibration_file=" + good}));
+  EXPECT_THROW(loadConfig("", {"camera.calibration_file=" + bad}), ConfigError);
+  EXPECT_THROW(loadConfig("", {"camera.calibration_file=" + good, "camera.calibration_name=x"}),
+               ConfigError);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(err, "");
+  std::cout << "";  // the streams work again after the capture
+  EXPECT_TRUE(std::cout.good());
 }
 
 }  // namespace

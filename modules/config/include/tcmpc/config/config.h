@@ -72,6 +72,15 @@ class ConfigError : public std::runtime_error {
   std::vector<std::string> messages_;
 };
 
+/// An input file the run needs cannot be read as what it should be (missing, a folder,
+/// unreadable, not a ViSP camera XML file); the message names the key and the file. The
+/// CLI exits 3 ("bad input"), as for a camera that cannot be opened. A file that reads but
+/// holds a value breaking a rule is a ConfigError instead.
+class InputFileError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// Most frames one run may have (sim.duration / control.ts). The run keeps about 100
 /// bytes per frame in memory and writes about 450 bytes per frame to steps.csv, at about
 /// 85 us per frame (tcmpc, N = 10): 1e7 frames is ~1 GB of memory, ~4.5 GB of steps.csv
@@ -90,13 +99,19 @@ constexpr std::size_t kMaxConfigBytes = 1 << 20;
 /// XML file. The file must be UTF-8 YAML text (a UTF-8 BOM is allowed), one document
 /// whose top level is a mapping of sections, with string keys, each key once.
 /// @throws ConfigError listing every problem found (CLI exit 2).
+/// @throws InputFileError if camera.calibration_file cannot be read (CLI exit 3).
 AppConfig loadConfig(const std::string& file, const std::vector<std::string>& overrides);
 
 /// The effective configuration as YAML text (what `config.yaml` of a run contains).
 std::string toYaml(AppConfig& config);
 
-/// Reads intrinsics from a ViSP camera XML file (perspective model without distortion).
-/// @throws ConfigError naming the file and camera when it cannot be read.
+/// Reads intrinsics from a ViSP camera XML file (perspective model without distortion)
+/// and checks them with the rules of the `camera` keys (px, py in [10, 1e5], finite u0,
+/// v0). ViSP's console output during the parse is captured, never printed.
+/// @throws InputFileError naming the file when it is missing, a folder, empty, or holds
+///   no camera ViSP can read (not XML, or no <camera> element with a <name>).
+/// @throws ConfigError naming the file, the camera and the field when the file reads but
+///   has no camera `name` at width x height, or a value breaks a rule.
 features::CameraIntrinsics loadCameraXml(const std::string& file, const std::string& name,
                                          int width, int height);
 
