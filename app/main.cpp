@@ -6,7 +6,9 @@
 //             or an output that cannot be written, 4 autopilot link, 130 interrupted
 //             (after commanding hover).
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -40,7 +42,8 @@ struct SimulateArgs {
 
 void printSummary(const nlohmann::json& s, const std::string& out) {
   auto num = [&](const char* k, const char* fmt) {
-    if (!s[k].is_number()) return std::string("n/a");  // null: not defined for this run
+    // null: not defined for this run; a NaN (no samples) is not a figure either
+    if (!s[k].is_number() || !std::isfinite(s[k].get<double>())) return std::string("n/a");
     char buf[64];
     std::snprintf(buf, sizeof buf, fmt, s[k].get<double>());
     return std::string(buf);
@@ -83,16 +86,40 @@ void printSummary(const nlohmann::json& s, const std::string& out) {
 }
 
 std::string exact(double v) {
+  // YAML's spellings, so that the validator names the rule rather than "must be a number".
+  if (std::isnan(v)) return ".nan";
+  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
   std::ostringstream os;
   os.precision(17);
   os << v;
   return os.str();
 }
 
-int runSimulate(const SimulateArgs& a) {
+int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   if (a.out.empty()) {
     std::cerr << "error: --out: must name a folder\n";
     return kExitUsage;
+  }
+  // An empty --config "$F" (unset variable) would otherwise silently run the defaults.
+  if (config_given && a.config_file.empty()) {
+    std::cerr << "error: --config: must name a file\n";
+    return kExitUsage;
+  }
+  if (dump_given && a.dump_qp.empty()) {
+    std::cerr << "error: --dump-qp: must name a file\n";
+    return kExitUsage;
+  }
+  if (!a.dump_qp.empty()) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path dump = fs::weakly_canonical(a.dump_qp, ec);
+    for (const char* name : {"config.yaml", "steps.csv", "summary.json"}) {
+      if (!ec && dump == fs::weakly_canonical(fs::path(a.out) / name, ec)) {
+        std::cerr << "error: --dump-qp " << a.dump_qp << ": is the run's own " << name
+                  << " in --out " << a.out << ": choose another file\n";
+        return kExitUsage;
+      }
+    }
   }
   std::vector<std::string> sets = a.sets;
   // Flags are shorthands for config keys; they win over the file and over --set.
@@ -173,7 +200,8 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? kExitOk : kExitUsage;
   }
   try {
-    if (sim->parsed()) return runSimulate(sa);
+    if (sim->parsed())
+      return runSimulate(sa, sim->count("--config") > 0, sim->count("--dump-qp") > 0);
   } catch (const tcmpc::config::ConfigError& e) {
     for (const auto& m : e.messages()) std::cerr << "config error: " << m << "\n";
     return kExitUsage;

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -321,6 +322,17 @@ TEST(Cli, HostileSetValuesExit2NamingTheKey) {
   }
 }
 
+TEST(Cli, NonFiniteFlagValuesAreNamedWithTheRule) {
+  for (const char* v : {"nan", "inf", "-inf"}) {
+    const Result r =
+        run(std::string("simulate --duration ") + v + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(std::string("sim.duration = ") + v + ": must be in [0.001, 86400]"),
+              std::string::npos)
+        << r.output;
+  }
+}
+
 std::string cameraXml(const std::string& width, const std::string& px, const std::string& py) {
   return "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>Camera</name>\n"
          "    <image_width>" +
@@ -439,6 +451,54 @@ TEST(Cli, RunsThatWouldDivergeOrExhaustMemoryAreRefusedUpFront) {
       run("simulate --set kf.process_noise_std=[1e300,1,1,1] --out " + outDir("x").string());
   EXPECT_EQ(kf.exit_code, 2) << kf.output;
   EXPECT_NE(kf.output.find("kf.process_noise_std = [1e+300, 1, 1, 1]"), std::string::npos);
+}
+
+TEST(Cli, NeverDetectedTagPrintsNoNanOrInfAnywhere) {
+  // The same class three ways: facing away, far away, hidden the whole run.
+  const std::regex non_finite("\\b-?(nan|inf|infinity)\\b", std::regex::icase);
+  for (const char* set :
+       {"sim.start_yaw_deg=180", "sim.start_offset=[1e6,0,0]", "sim.loss.occlusions=[0,100]"}) {
+    const fs::path d = outDir("blind");
+    const Result r =
+        run(std::string("simulate --duration 2 --set ") + q(set) + " --out " + d.string());
+    ASSERT_EQ(r.exit_code, 0) << set << ": " << r.output;
+    EXPECT_FALSE(std::regex_search(r.output, non_finite)) << set << ":\n" << r.output;
+    const std::string json = slurp(d / "summary.json");
+    EXPECT_FALSE(std::regex_search(json, non_finite)) << set << ":\n" << json;
+    const nlohmann::json s = nlohmann::json::parse(json);
+    EXPECT_EQ(s["detected_frames"].get<int>(), 0) << set;
+    for (const char* k : {"rmse_error", "rmse_joint", "convergence_time_s", "final_error_norm"})
+      EXPECT_TRUE(s[k].is_null() || std::isfinite(s[k].get<double>())) << set << " " << k;
+  }
+}
+
+TEST(Cli, HostileOutputPathsAreNamed) {
+  const fs::path file = writeFile("a_file", "x");
+  for (const std::string& out : {std::string("/dev/null"), file.string()}) {
+    const Result r = run("simulate --duration 1 --out " + q(out));
+    EXPECT_EQ(r.exit_code, 3) << out << ": " << r.output;
+    EXPECT_NE(r.output.find(out), std::string::npos) << r.output;
+  }
+  const fs::path d = outDir("dump");
+  const fs::path missing = fs::path(::testing::TempDir()) / "tcmpc_no_such_dir" / "qp.jsonl";
+  const Result nodir =
+      run("simulate --duration 1 --out " + d.string() + " --dump-qp " + q(missing.string()));
+  EXPECT_EQ(nodir.exit_code, 3) << nodir.output;
+  EXPECT_NE(nodir.output.find(missing.string()), std::string::npos) << nodir.output;
+  EXPECT_FALSE(fs::exists(d / "steps.csv"));  // nothing written before the failure
+  // The dump must not overwrite the run's own files.
+  const Result clash = run("simulate --duration 1 --out " + d.string() + " --dump-qp " +
+                           (d / "." / "steps.csv").string());
+  EXPECT_EQ(clash.exit_code, 2) << clash.output;
+  EXPECT_NE(clash.output.find("is the run's own steps.csv"), std::string::npos) << clash.output;
+  // An empty value (an unset shell variable) is not "no file".
+  for (const char* flag : {"--config", "--dump-qp"}) {
+    const Result r = run(std::string("simulate --duration 1 ") + flag + " '' --out " + d.string());
+    EXPECT_EQ(r.exit_code, 2) << flag << ": " << r.output;
+    EXPECT_NE(r.output.find(std::string("error: ") + flag + ": must name a file"),
+              std::string::npos)
+        << r.output;
+  }
 }
 
 TEST(Cli, PathsThatAreNotUtf8Work) {
