@@ -1,10 +1,15 @@
 // tcmpc-ibvs: the command-line front end. It parses, loads the configuration, wires the
 // modules and maps failures to the documented exit codes; nothing else.
 //
-// Exit codes: 0 done, 2 bad usage or config, 3 bad input (file, camera),
-//             4 autopilot link, 130 interrupted (after commanding hover).
+// Exit codes: 0 done, 2 bad usage or config (also a camera XML value that breaks a rule, or
+//             a simulation the configuration made diverge),
+//             3 bad input (file, camera; a camera XML file that is missing or unreadable)
+//             or an output that cannot be written, 4 autopilot link, 130 interrupted
+//             (SIGINT/SIGTERM, after commanding hover).
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -86,16 +91,40 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out) {
 }
 
 std::string exact(double v) {
+  // YAML's spellings, so that the validator names the rule rather than "must be a number".
+  if (std::isnan(v)) return ".nan";
+  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
   std::ostringstream os;
   os.precision(17);
   os << v;
   return os.str();
 }
 
-int runSimulate(const SimulateArgs& a) {
+int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   if (a.out.empty()) {
     std::cerr << "error: --out: must name a folder\n";
     return kExitUsage;
+  }
+  // An empty --config "$F" (unset variable) would otherwise silently run the defaults.
+  if (config_given && a.config_file.empty()) {
+    std::cerr << "error: --config: must name a file\n";
+    return kExitUsage;
+  }
+  if (dump_given && a.dump_qp.empty()) {
+    std::cerr << "error: --dump-qp: must name a file\n";
+    return kExitUsage;
+  }
+  if (!a.dump_qp.empty()) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path dump = fs::weakly_canonical(a.dump_qp, ec);
+    for (const char* name : {"config.yaml", "steps.csv", "summary.json"}) {
+      if (!ec && dump == fs::weakly_canonical(fs::path(a.out) / name, ec)) {
+        std::cerr << "error: --dump-qp " << a.dump_qp << ": is the run's own " << name
+                  << " in --out " << a.out << ": choose another file\n";
+        return kExitUsage;
+      }
+    }
   }
   std::vector<std::string> sets = a.sets;
   // Flags are shorthands for config keys; they win over the file and over --set.
@@ -138,9 +167,11 @@ int main(int argc, char** argv) {
   CLI::App app{
       "tcmpc-ibvs: image-moment visual servoing of a quadrotor with terminal-constraint MPC "
       "and a Kalman filter for moment loss.\n"
-      "Exit codes: 0 done, 2 bad usage or config (or a run the configuration made diverge), "
-      "3 bad input (file, camera) or an output that cannot be written, 4 autopilot link, "
-      "130 interrupted (SIGINT/SIGTERM; after commanding hover)."};
+      "Exit codes: 0 done; 2 bad usage or config (also a value in the camera XML file that "
+      "breaks a rule, or a simulation the configuration made diverge); 3 bad input (file, "
+      "camera: also a camera XML file that is missing or unreadable) or an output that cannot "
+      "be written; 4 autopilot link; 130 interrupted (SIGINT or SIGTERM: the run ends after "
+      "commanding hover, with every file flushed)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "tcmpc-ibvs 0.1.0");
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
@@ -186,10 +217,14 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? kExitOk : kExitUsage;
   }
   try {
-    if (sim->parsed()) return runSimulate(sa);
+    if (sim->parsed())
+      return runSimulate(sa, sim->count("--config") > 0, sim->count("--dump-qp") > 0);
   } catch (const tcmpc::config::ConfigError& e) {
     for (const auto& m : e.messages()) std::cerr << "config error: " << m << "\n";
     return kExitUsage;
+  } catch (const tcmpc::config::InputFileError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInput;
   } catch (const std::invalid_argument& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitUsage;

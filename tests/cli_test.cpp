@@ -3,10 +3,12 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -246,6 +248,318 @@ TEST(Cli, HelpExplainsFlagsWithUnits) {
   for (const char* s : {"--controller", "--seed", "--duration", "--set", "--out", "--kf"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s;
   EXPECT_NE(r.output.find(", s"), std::string::npos);  // durations carry their unit
+}
+
+// ---------------------------------------------------------------------------------------
+// Hostile input: exit 2 (usage, config) or 3 (input file, output), a message of our own
+// that names the culprit, never a crash or what a library says.
+
+// One shell word: the paths below hold spaces, quotes or bytes that are not UTF-8.
+std::string q(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+fs::path writeFile(const std::string& name, const std::string& bytes) {
+  const fs::path p = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + testName() + "_" + name);
+  std::ofstream(p, std::ios::binary) << bytes;
+  return p;
+}
+
+// What must never reach the user: a crash, an uncaught exception, yaml-cpp's, iostream's
+// or ViSP's own words.
+void expectOwnMessage(const Result& r, const std::string& context) {
+  for (const char* raw :
+       {"terminate called", "what():", "yaml-cpp", "bad conversion", "basic_filebuf", "bad_alloc",
+        "operator[] call on a scalar", "Found camera with name", "Camera parameter"})
+    EXPECT_EQ(r.output.find(raw), std::string::npos) << context << ": " << r.output;
+}
+
+TEST(Cli, MalformedConfigFilesExit2NamingTheFileAndWhatIsWrong) {
+  struct Case {
+    const char* name;
+    std::string text;
+    const char* says;
+  };
+  const std::vector<Case> cases = {
+      {"scalar.yaml", "5\n", "the top level is the value '5'"},
+      {"list.yaml", "- sim\n- control\n", "the top level is a list"},
+      {"seq_key.yaml", "? [1, 2]\n: 3\n", "key [1, 2] at the top level is not a string"},
+      {"seq_key_in_section.yaml", "control:\n  ? [1, 2]\n  : 3\n",
+       "key [1, 2] in 'control' is not a string"},
+      {"map_key.yaml", "sim:\n  ? {a: 1}\n  : 2\n", "key {a: 1} in 'sim' is not a string"},
+      {"empty.yaml", "", "holds no settings"},
+      {"comment.yaml", "# all commented out\n", "holds no settings"},
+      {"nul.yaml", std::string("sim:\0\0\0", 7), "is not a YAML text file"},
+      {"latin1.yaml", "sim:\n  scenario: \xe9t\xe9\n", "is not a YAML text file (byte 0xE9"},
+      {"utf16.yaml", std::string("\xff\xfes\0i\0m\0", 8), "UTF-16"},
+      {"two_docs.yaml", "sim: {}\n---\nsim: {}\n", "holds 2 YAML documents"},
+      {"duplicate.yaml", "sim:\n  seed: 1\n  seed: 2\n", "'sim.seed' is given twice"},
+      {"deep.yaml", "sim:\n  dt: " + std::string(3000, '[') + std::string(3000, ']') + "\n",
+       "nested too deeply"},
+  };
+  for (const auto& c : cases) {
+    const fs::path f = writeFile(c.name, c.text);
+    const Result r = run("simulate --config " + q(f.string()) + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.output;
+    EXPECT_NE(r.output.find("--config " + f.string() + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(c.says), std::string::npos) << c.name << ": " << r.output;
+    expectOwnMessage(r, c.name);
+  }
+  const std::string dir = ::testing::TempDir();
+  for (const std::string& f : {dir, std::string("/dev/zero")}) {
+    const Result r = run("simulate --config " + q(f) + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << f << ": " << r.output;
+    EXPECT_NE(r.output.find("--config " + f + ": "), std::string::npos) << r.output;
+    expectOwnMessage(r, f);
+  }
+}
+
+TEST(Cli, NestedSectionThatIsNotAMappingExits2NamingIt) {
+  for (const char* text : {"control: 5\n", "control: [1, 2]\n", "sim:\n  quad: fast\n"}) {
+    const Result r = run("simulate --config " + q(writeFile("sec.yaml", text).string()) +
+                         " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("must be a mapping of keys to values (a section)"), std::string::npos)
+        << r.output;
+    expectOwnMessage(r, text);
+  }
+}
+
+TEST(Cli, ConfigWithAUtf8ByteOrderMarkIsReadAsUsual) {
+  const fs::path d = outDir("bom");
+  const fs::path f = writeFile("bom.yaml", "\xef\xbb\xbfsim:\n  dt: 0.004\n");
+  const Result r =
+      run("simulate -q --duration 1 --config " + q(f.string()) + " --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(slurp(d / "config.yaml").find("  dt: 0.004  # s"), std::string::npos);
+}
+
+TEST(Cli, HostileSetValuesExit2NamingTheKey) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"=3", "--set '=3': expected key=value"},
+      {"a=", "unknown key 'a'"},
+      {"sim..dt=1", "--set sim..dt=1: the key has an empty part"},
+      {"sim.=1", "--set sim.=1: the key has an empty part"},
+      {"sim.dt=", "sim.dt = (no value): must be a number"},
+      {"sim=3", "sim = '3': must be a mapping of keys to values (a section)"},
+      {"sim=3 --duration 2", "--set sim.duration=2: 'sim' is '3', not a section"},
+      {"control.mpc.horizon=1e9", "control.mpc.horizon = '1e9': must be an integer"},
+      {"control.mpc.horizon=99999999999",
+       "control.mpc.horizon = '99999999999': must be an integer"},
+      {"control.mpc.horizon=61", "control.mpc.horizon = 61: must be in [1, 60]"},
+      {"sim.seed=-1", "sim.seed = -1: must be >= 0"},
+      {"sim.dt=.nan", "sim.dt = nan: must be in [1e-05, 0.05]"},
+      {"sim.dt=1e999", "sim.dt = '1e999': must be a number"},
+      {"camera.u0=-.inf", "camera.u0 = -inf: must be a finite number"},
+      {"sim={dt: 1, dt: 2}", "'sim.dt' is given twice"},
+      {"sim.\x01=1", "unknown key 'sim.\\x01'"},
+  };
+  for (const auto& [set, says] : cases) {
+    const size_t flag = set.find(" --");  // a flag after the value, as the user wrote it
+    const std::string args =
+        flag == std::string::npos ? q(set) : q(set.substr(0, flag)) + set.substr(flag);
+    const Result r = run("simulate --set " + args + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << set << ": " << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
+    expectOwnMessage(r, set);
+  }
+}
+
+TEST(Cli, NonFiniteFlagValuesAreNamedWithTheRule) {
+  for (const char* v : {"nan", "inf", "-inf"}) {
+    const Result r =
+        run(std::string("simulate --duration ") + v + " --out " + outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(std::string("sim.duration = ") + v + ": must be in [0.001, 86400]"),
+              std::string::npos)
+        << r.output;
+  }
+}
+
+std::string cameraXml(const std::string& width, const std::string& px, const std::string& py) {
+  return "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>Camera</name>\n"
+         "    <image_width>" +
+         width +
+         "</image_width>\n    <image_height>480</image_height>\n"
+         "    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n      <px>" +
+         px + "</px>\n      <py>" + py +
+         "</py>\n      <u0>320</u0>\n      <v0>240</v0>\n"
+         "    </model>\n  </camera>\n</root>\n";
+}
+
+TEST(Cli, CameraXmlWithAValueBreakingARuleExits2NamingFileFieldValueAndRule) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {cameraXml("640", "-600", "600"), "px = -600: must be in [10, 100000]"},
+      {cameraXml("640", "600", "nan"), "py = nan: must be in [10, 100000]"},
+      {cameraXml("640", "0", "600"), "px or py = 0"},
+      {cameraXml("0", "600", "600"), "image_width x image_height = 0x480: must be in [1, 100000]"},
+  };
+  int i = 0;
+  for (const auto& [xml, says] : cases) {
+    const fs::path f = writeFile("cam" + std::to_string(i++) + ".xml", xml);
+    const Result r = run("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
+                         outDir("x").string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("camera.calibration_file = '" + f.string() + "': "), std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << r.output;
+    expectOwnMessage(r, says);
+  }
+}
+
+TEST(Cli, CameraXmlThatCannotBeReadExits3NamingIt) {
+  const std::vector<fs::path> files = {
+      fs::path(::testing::TempDir()) / "tcmpc_no_such_camera.xml",
+      fs::path(::testing::TempDir()),
+      writeFile("empty.xml", ""),
+      writeFile("text.xml", "fx = 600\n"),
+      writeFile("cut.xml", cameraXml("640", "600", "600").substr(0, 90)),
+  };
+  for (const auto& f : files) {
+    const Result r = run("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
+                         outDir("x").string());
+    EXPECT_EQ(r.exit_code, 3) << f << ": " << r.output;
+    EXPECT_NE(r.output.find("camera.calibration_file = '" + f.string() + "': "), std::string::npos)
+        << r.output;
+    expectOwnMessage(r, f.string());
+  }
+}
+
+TEST(Cli, ViSPSaysNothingAndQuietRunsPrintNothing) {
+  const fs::path f = writeFile("good.xml", cameraXml("640", "600", "600"));
+  const Result quiet =
+      run("simulate -q --duration 1 --set camera.calibration_file=" + q(f.string()) + " --out " +
+          outDir("q").string());
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.output;
+  EXPECT_EQ(quiet.output, "");
+  const Result loud = run("simulate --duration 1 --set camera.calibration_file=" + q(f.string()) +
+                          " --out " + outDir("l").string());
+  ASSERT_EQ(loud.exit_code, 0) << loud.output;
+  EXPECT_EQ(loud.output.rfind("tcmpc-ibvs simulate: ", 0), 0u) << loud.output;  // first line ours
+  const Result wrong = run("simulate -q --set camera.calibration_file=" + q(f.string()) +
+                           " --set camera.calibration_name=d435 --out " + outDir("w").string());
+  EXPECT_EQ(wrong.exit_code, 2);
+  EXPECT_EQ(wrong.output, "config error: camera.calibration_name = 'd435': no camera 'd435' in " +
+                              f.string() + " (it has 'Camera')\n");
+}
+
+TEST(Cli, ExitCodesReadTheSameInHelpAndReadme) {
+  const Result help = run("--help");
+  ASSERT_EQ(help.exit_code, 0);
+  std::ifstream in(std::string(TCMPC_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(in) << "README.md missing";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string readme = ss.str();
+  const size_t at = readme.find("**Exit codes:**");
+  ASSERT_NE(at, std::string::npos);
+  readme = readme.substr(at, readme.find("\n\n", at) - at);
+  // Both wrap lines; compare with every run of white space as one space.
+  const auto flat = [](std::string t) { return std::regex_replace(t, std::regex("\\s+"), " "); };
+  const std::string h = flat(help.output), m = flat(readme);
+  for (const char* phrase :
+       {"0 done", "2 bad usage or config", "a value in the camera XML file that breaks a rule",
+        "3 bad input (file, camera", "a camera XML file that is missing or unreadable",
+        "an output that cannot be written", "4 autopilot link", "130 interrupted"}) {
+    EXPECT_NE(h.find(phrase), std::string::npos) << "--help lacks: " << phrase << "\n" << h;
+    EXPECT_NE(m.find(phrase), std::string::npos) << "README lacks: " << phrase << "\n" << m;
+  }
+}
+
+TEST(Cli, RunsThatWouldDivergeOrExhaustMemoryAreRefusedUpFront) {
+  const fs::path refused = outDir("refused");
+  const Result frames =
+      run("simulate --set control.ts=0.0001 --set sim.dt=0.0001 --duration "
+          "86400 --out " +
+          refused.string());
+  EXPECT_EQ(frames.exit_code, 2) << frames.output;
+  EXPECT_NE(frames.output.find("sim.duration = 86400 s with control.ts = 0.0001 s is 8.64e+08 "
+                               "frames: must be at most 1e+07 frames"),
+            std::string::npos)
+      << frames.output;
+  EXPECT_FALSE(fs::exists(refused / "steps.csv"));  // refused up front, not attempted
+  const Result drag = run("simulate --set sim.quad.drag=1000 --out " + outDir("x").string());
+  EXPECT_EQ(drag.exit_code, 2) << drag.output;
+  EXPECT_NE(drag.output.find("sim.quad.vel_gain_z = 2.5, sim.quad.drag = 1000: "),
+            std::string::npos)
+      << drag.output;
+  const Result dt = run("simulate --set control.ts=0.0001 --out " + outDir("x").string());
+  EXPECT_EQ(dt.exit_code, 2) << dt.output;
+  EXPECT_NE(dt.output.find("sim.dt = 0.005: must not exceed control.ts = 0.0001 s"),
+            std::string::npos)
+      << dt.output;
+  const Result kf =
+      run("simulate --set kf.process_noise_std=[1e300,1,1,1] --out " + outDir("x").string());
+  EXPECT_EQ(kf.exit_code, 2) << kf.output;
+  EXPECT_NE(kf.output.find("kf.process_noise_std = [1e+300, 1, 1, 1]"), std::string::npos);
+}
+
+TEST(Cli, NeverDetectedTagPrintsNoNanOrInfAnywhere) {
+  // The same class three ways: facing away, far away, hidden the whole run.
+  const std::regex non_finite("\\b-?(nan|inf|infinity)\\b", std::regex::icase);
+  for (const char* set :
+       {"sim.start_yaw_deg=180", "sim.start_offset=[1e6,0,0]", "sim.loss.occlusions=[0,100]"}) {
+    const fs::path d = outDir("blind");
+    const Result r =
+        run(std::string("simulate --duration 2 --set ") + q(set) + " --out " + d.string());
+    ASSERT_EQ(r.exit_code, 0) << set << ": " << r.output;
+    EXPECT_FALSE(std::regex_search(r.output, non_finite)) << set << ":\n" << r.output;
+    const std::string json = slurp(d / "summary.json");
+    EXPECT_FALSE(std::regex_search(json, non_finite)) << set << ":\n" << json;
+    const nlohmann::json s = nlohmann::json::parse(json);
+    EXPECT_EQ(s["detected_frames"].get<int>(), 0) << set;
+    for (const char* k : {"rmse_error", "rmse_joint", "convergence_time_s", "final_error_norm"})
+      EXPECT_TRUE(s[k].is_null() || std::isfinite(s[k].get<double>())) << set << " " << k;
+  }
+}
+
+TEST(Cli, HostileOutputPathsAreNamed) {
+  const fs::path file = writeFile("a_file", "x");
+  for (const std::string& out : {std::string("/dev/null"), file.string()}) {
+    const Result r = run("simulate --duration 1 --out " + q(out));
+    EXPECT_EQ(r.exit_code, 3) << out << ": " << r.output;
+    EXPECT_NE(r.output.find(out), std::string::npos) << r.output;
+  }
+  const fs::path d = outDir("dump");
+  const fs::path missing = fs::path(::testing::TempDir()) / "tcmpc_no_such_dir" / "qp.jsonl";
+  const Result nodir =
+      run("simulate --duration 1 --out " + d.string() + " --dump-qp " + q(missing.string()));
+  EXPECT_EQ(nodir.exit_code, 3) << nodir.output;
+  EXPECT_NE(nodir.output.find(missing.string()), std::string::npos) << nodir.output;
+  EXPECT_FALSE(fs::exists(d / "steps.csv"));  // nothing written before the failure
+  // The dump must not overwrite the run's own files.
+  const Result clash = run("simulate --duration 1 --out " + d.string() + " --dump-qp " +
+                           (d / "." / "steps.csv").string());
+  EXPECT_EQ(clash.exit_code, 2) << clash.output;
+  EXPECT_NE(clash.output.find("is the run's own steps.csv"), std::string::npos) << clash.output;
+  // An empty value (an unset shell variable) is not "no file".
+  for (const char* flag : {"--config", "--dump-qp"}) {
+    const Result r = run(std::string("simulate --duration 1 ") + flag + " '' --out " + d.string());
+    EXPECT_EQ(r.exit_code, 2) << flag << ": " << r.output;
+    EXPECT_NE(r.output.find(std::string("error: ") + flag + ": must name a file"),
+              std::string::npos)
+        << r.output;
+  }
+}
+
+TEST(Cli, PathsThatAreNotUtf8Work) {
+  const fs::path d = outDir("\xff\xfe odd name");
+  const Result ok = run("simulate -q --duration 1 --out " + q(d.string()));
+  ASSERT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_TRUE(fs::exists(d / "summary.json"));
+  const fs::path config = d / "config.yaml";
+  EXPECT_EQ(
+      run("simulate -q --duration 1 --config " + q(config.string()) + " --out " + q(d.string()))
+          .exit_code,
+      0);
+  const Result missing = run("simulate --config " + q(::testing::TempDir() + "\xff.yaml") +
+                             " --out " + outDir("x").string());
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  EXPECT_NE(missing.output.find("\\xFF.yaml: cannot open the file (no such file)"),
+            std::string::npos)
+      << missing.output;
 }
 
 }  // namespace

@@ -1,9 +1,19 @@
 #include "tcmpc/config/config.h"
 
 #include <visp3/core/vpCameraParameters.h>
+#include <visp3/core/vpException.h>
 #include <visp3/core/vpXmlParserCamera.h>
+#include <yaml-cpp/depthguard.h>
 
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <map>
 #include <sstream>
 
 #include "tcmpc/config/yaml_visitors.h"
@@ -11,10 +21,153 @@
 namespace tcmpc::config {
 namespace {
 
+namespace fs = std::filesystem;
+using common::formatValue;
+
 std::string joinLines(const std::vector<std::string>& m) {
   std::string s;
   for (const auto& line : m) s += (s.empty() ? "" : "\n") + line;
   return s;
+}
+
+/// A context number in a message (not the culprit): 6 significant digits.
+std::string approx(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+/// The bytes of --config `file`, at most kMaxConfigBytes + 1 (one more tells "too large").
+std::string readConfigBytes(const std::string& file) {
+  const std::string where = "--config " + printable(file);
+  std::error_code ec;
+  const fs::file_status st = fs::status(file, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)  // e.g. a parent that is a file
+    throw ConfigError({where + ": cannot open the file (" + ec.message() + ")"});
+  if (!fs::exists(st)) throw ConfigError({where + ": cannot open the file (no such file)"});
+  // On Linux an ifstream "opens" a folder and fails on the first read.
+  if (fs::is_directory(st)) throw ConfigError({where + ": is a folder, not a YAML file"});
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError({where + ": cannot open the file (" + std::strerror(errno) + ")"});
+  std::string bytes(kMaxConfigBytes + 1, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (in.bad()) throw ConfigError({where + ": cannot read the file"});
+  bytes.resize(static_cast<size_t>(in.gcount()));
+  return bytes;
+}
+
+/// Empty if `text` is UTF-8 text YAML may hold (tab, LF, CR and printable characters; a
+/// leading UTF-8 BOM is allowed), else what is wrong and where.
+std::string textProblem(const std::string& text) {
+  const auto byte = [&](size_t i) { return static_cast<unsigned char>(text[i]); };
+  if (text.size() >= 2 &&
+      ((byte(0) == 0xFF && byte(1) == 0xFE) || (byte(0) == 0xFE && byte(1) == 0xFF) ||
+       (text.size() >= 4 && byte(0) == 0 && byte(1) == 0 && byte(2) == 0xFE && byte(3) == 0xFF)))
+    return "is UTF-16 or UTF-32 text (byte-order mark): save it as UTF-8";
+  size_t line = 1, column = 1;
+  const auto at = [&](const char* what, unsigned char c) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s 0x%02X at line %zu, column %zu", what, c, line, column);
+    return std::string("is not a YAML text file (") + buf + "): a config is UTF-8 text";
+  };
+  for (size_t i = 0; i < text.size(); ++column) {
+    const unsigned char c = byte(i);
+    if (c == '\n') {
+      ++line;
+      column = 0;
+      ++i;
+      continue;
+    }
+    if (c < 0x20 && c != '\t' && c != '\r') return at("control byte", c);
+    if (c == 0x7F) return at("control byte", c);
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    // UTF-8: lead byte, then 1-3 continuation bytes 10xxxxxx.
+    const size_t n = (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (n == 0 || i + n > text.size()) return at("byte", c);
+    for (size_t k = 1; k < n; ++k)
+      if ((byte(i + k) >> 6) != 0x2) return at("byte", c);
+    i += n;
+  }
+  return {};
+}
+
+/// "a list", "the value '5'": a top-level node that is not a mapping.
+std::string kindOf(const YAML::Node& n) {
+  if (n.IsSequence()) return "a list " + describeNode(n, 40);
+  return "the value " + describeNode(n, 40);
+}
+
+/// Every mapping reachable through mappings (the sections) must have string keys, each
+/// once: yaml-cpp reads `? [1, 2] : 3` and `{dt: 1, dt: 2}` without complaint, and would
+/// throw on the first or silently keep one of the second. `budget` bounds the walk, since
+/// aliases can make a small file a huge tree.
+void checkKeys(const YAML::Node& map, const std::string& path, const std::string& origin,
+               bool with_lines, int* budget, std::vector<std::string>* errors) {
+  if (!map.IsMap() || --*budget < 0) return;
+  const std::string in = path.empty() ? "at the top level" : "in '" + printable(path) + "'";
+  const auto line = [&](const YAML::Node& n) {
+    return with_lines && n.Mark().line >= 0 ? "line " + std::to_string(n.Mark().line + 1) + ": "
+                                            : std::string();
+  };
+  std::map<std::string, YAML::Node> seen;
+  for (const auto& kv : map) {
+    if (!kv.first.IsScalar()) {
+      errors->push_back(origin + ": " + line(kv.first) + "key " + printable(keyName(kv.first)) +
+                        " " + in + " is not a string: keys are names such as 'sim' or 'dt'");
+      continue;
+    }
+    const std::string key = path.empty() ? kv.first.Scalar() : path + "." + kv.first.Scalar();
+    const auto first = seen.find(kv.first.Scalar());
+    if (first != seen.end()) {
+      const std::string before = line(first->second);
+      errors->push_back(
+          origin + ": " + line(kv.first) + "'" + printable(key) + "' is given twice" +
+          (before.empty() ? "" : " (first at " + before.substr(0, before.size() - 2) + ")") +
+          ": give each key once");
+      continue;
+    }
+    seen.emplace(kv.first.Scalar(), kv.first);
+    checkKeys(kv.second, key, origin, with_lines, budget, errors);
+  }
+}
+
+/// The --config file as a YAML mapping, or a ConfigError naming the file and the problem.
+YAML::Node loadConfigFile(const std::string& file) {
+  const std::string where = "--config " + printable(file);
+  const std::string bytes = readConfigBytes(file);
+  const std::string problem = textProblem(bytes);
+  if (!problem.empty()) throw ConfigError({where + ": " + problem});
+  if (bytes.size() > kMaxConfigBytes)
+    throw ConfigError({where + ": is larger than " + std::to_string(kMaxConfigBytes >> 20) +
+                       " MiB: not a configuration file"});
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(bytes);
+  } catch (const YAML::DeepRecursion& e) {
+    throw ConfigError({where + ": not valid YAML (nested too deeply, at line " +
+                       std::to_string(e.mark.line + 1) + ")"});
+  } catch (const YAML::Exception& e) {
+    throw ConfigError({where + ": not valid YAML (" + printable(e.msg) + " at line " +
+                       std::to_string(e.mark.line + 1) + ")"});
+  }
+  if (docs.size() > 1)
+    throw ConfigError({where + ": holds " + std::to_string(docs.size()) +
+                       " YAML documents (separated by '---'): a config is one document"});
+  if (docs.empty() || docs[0].IsNull())
+    throw ConfigError({where + ": holds no settings (the file is empty or only comments): " +
+                       "give at least one section such as 'sim:', or leave --config out"});
+  const YAML::Node root = docs[0];
+  if (!root.IsMap())
+    throw ConfigError({where + ": the top level is " + kindOf(root) +
+                       ": it must be a mapping of sections such as 'sim:' and 'control:'"});
+  std::vector<std::string> errors;
+  int budget = 100000;
+  checkKeys(root, "", where, true, &budget, &errors);
+  if (!errors.empty()) throw ConfigError(errors);
+  return root;
 }
 
 /// Sets node[a][b][c] = YAML::Load(value) for "a.b.c=value".
@@ -22,27 +175,44 @@ void applyOverride(YAML::Node& root, const std::string& assignment,
                    std::vector<std::string>* errors) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
-    errors->push_back("--set '" + assignment + "': expected key=value");
+    errors->push_back("--set '" + printable(assignment) + "': expected key=value");
     return;
   }
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  const std::string where = "--set " + printable(assignment);
+  std::vector<std::string> parts;
+  for (size_t begin = 0;;) {  // split on '.', keeping empty parts ("sim..dt", "sim.")
+    const size_t dot = key.find('.', begin);
+    parts.push_back(key.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin));
+    if (dot == std::string::npos) break;
+    begin = dot + 1;
+  }
+  for (const auto& p : parts)
+    if (p.empty()) {
+      errors->push_back(where + ": the key has an empty part: keys look like sim.dt");
+      return;
+    }
   YAML::Node value;
   try {
     value = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    errors->push_back("--set " + key + ": cannot parse value '" + text + "'");
+    errors->push_back("--set " + printable(key) + ": cannot parse value '" + printable(text) + "'");
     return;
   }
-  std::vector<std::string> parts;
-  std::stringstream ss(key);
-  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  int budget = 100000;
+  const size_t before = errors->size();
+  checkKeys(value, key, where, false, &budget, errors);
+  if (errors->size() != before) return;
   // Walk by re-assignment: yaml-cpp nodes are handles into the same tree.
   std::vector<YAML::Node> path{root};
+  std::string walked;
   for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    walked += (i ? "." : "") + parts[i];
     YAML::Node next = path.back()[parts[i]];
     if (next.IsDefined() && !next.IsMap() && !next.IsNull()) {
-      errors->push_back("--set " + key + ": '" + parts[i] + "' is not a section");
+      errors->push_back(where + ": '" + printable(walked) + "' is " + describeNode(next) +
+                        ", not a section, so it has no key '" + printable(parts[i + 1]) + "'");
       return;
     }
     if (!next.IsDefined() || next.IsNull()) {
@@ -54,6 +224,58 @@ void applyOverride(YAML::Node& root, const std::string& assignment,
   path.back()[parts.back()] = value;
 }
 
+/// Rules that span keys of several sections; run once every field holds its own rule.
+std::vector<std::string> crossKeyErrors(const AppConfig& cfg) {
+  std::vector<std::string> errors;
+  const double ts = cfg.control.ts;
+  if (cfg.kf.filter.max_coast_s > 0.0 && cfg.kf.filter.max_coast_s < ts) {
+    errors.push_back("kf.max_coast_s = " + formatValue(cfg.kf.filter.max_coast_s) +
+                     ": must be 0 or at least one control period (control.ts = " + approx(ts) +
+                     " s)");
+  }
+  // Frames: the run loop reserves and keeps one sample per frame (see kMaxFrames).
+  const double frames = cfg.sim.duration / ts;
+  if (std::lround(frames) < 1) {
+    errors.push_back("sim.duration = " + formatValue(cfg.sim.duration) +
+                     ": must be at least one control period (control.ts = " + approx(ts) + " s)");
+  } else if (frames > kMaxFrames) {
+    errors.push_back("sim.duration = " + formatValue(cfg.sim.duration) +
+                     " s with control.ts = " + formatValue(ts) + " s is " + approx(frames) +
+                     " frames: must be at most 1e+07 frames (memory and time grow with the " +
+                     "frame count); shorten sim.duration or lengthen control.ts");
+  }
+  // The physics must take at least one step per control period: with sim.dt > control.ts
+  // the simulator would silently step at control.ts instead.
+  if (cfg.sim.dt > ts) {
+    errors.push_back("sim.dt = " + formatValue(cfg.sim.dt) + ": must not exceed control.ts = " +
+                     formatValue(ts) + " s (the physics steps at least once per control period)");
+  }
+  // Stability of the physics (sim/quadrotor.cpp): the velocity update is explicit Euler,
+  //   v_z <- v_z (1 - (k_z + drag) h) + k_z u_z h        (below the acceleration limit),
+  // so (k_z + drag) h must stay below 2 for stability and below 1 for a response without
+  // a sign flip every step; the horizontal loop, through the first-order tilt response
+  // c = 1 - exp(-h / tau_att) (exact, stable for any tau), has the characteristic
+  // polynomial z^2 - (2 - c - D - cK) z + (1 - c)(1 - D) with K = k_xy h, D = drag h, stable
+  // iff D < 1 + 1/(1 - c) and cK < (2 - c)(2 - D), which K + D < 1 guarantees. The tau
+  // rates need no rule: their discretisation is exact.
+  const double h = ts / cfg.sim.physicsSteps(ts);
+  const sim::QuadSettings& q = cfg.sim.quad;
+  const auto stable = [&](const char* gain_key, double gain) {
+    const double rate = gain + q.drag;
+    if (rate * h < 1.0) return;
+    errors.push_back(std::string("sim.quad.") + gain_key + " = " + formatValue(gain) +
+                     ", sim.quad.drag = " + formatValue(q.drag) + ": (" + gain_key +
+                     " + drag) * physics step = " + approx(rate) + " 1/s * " + approx(h) +
+                     " s = " + approx(rate * h) +
+                     ": must be < 1, or the explicit-Euler velocity update rings or "
+                     "diverges; lower them or sim.dt (below " +
+                     approx(1.0 / rate) + " s)");
+  };
+  stable("vel_gain_z", q.vel_gain_z);
+  stable("vel_gain_xy", q.vel_gain_xy);
+  return errors;
+}
+
 }  // namespace
 
 ConfigError::ConfigError(const std::vector<std::string>& messages)
@@ -62,17 +284,7 @@ ConfigError::ConfigError(const std::vector<std::string>& messages)
 AppConfig loadConfig(const std::string& file, const std::vector<std::string>& overrides) {
   std::vector<std::string> errors;
   YAML::Node root(YAML::NodeType::Map);
-  if (!file.empty()) {
-    std::ifstream in(file);
-    if (!in) throw ConfigError({"--config " + file + ": cannot open the file"});
-    try {
-      root = YAML::Load(in);
-    } catch (const YAML::Exception& e) {
-      throw ConfigError({"--config " + file + ": not valid YAML (" + e.msg + " at line " +
-                         std::to_string(e.mark.line + 1) + ")"});
-    }
-    if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  }
+  if (!file.empty()) root = loadConfigFile(file);
   for (const auto& o : overrides) applyOverride(root, o, &errors);
   if (!errors.empty()) throw ConfigError(errors);
 
@@ -83,11 +295,7 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
   if (!errors.empty()) throw ConfigError(errors);
 
   errors = common::validate(cfg);
-  if (cfg.kf.filter.max_coast_s > 0.0 && cfg.kf.filter.max_coast_s < cfg.control.ts) {
-    errors.push_back("kf.max_coast_s = " + std::to_string(cfg.kf.filter.max_coast_s) +
-                     ": must be 0 or at least one control period (control.ts = " +
-                     std::to_string(cfg.control.ts) + " s)");
-  }
+  if (errors.empty()) errors = crossKeyErrors(cfg);
   if (!errors.empty()) throw ConfigError(errors);
 
   if (!cfg.camera.calibration_file.empty()) {
@@ -96,7 +304,21 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
                       cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
   }
   // The goal must be a view the camera can have: the desired tag inside the image.
-  const features::Desired desired = features::desiredFor(cfg.target, cfg.camera.mount);
+  const auto target = [&] {
+    std::ostringstream os;
+    os << "target.tag_size = " << formatValue(cfg.target.tag_size)
+       << ", target.desired_distance = " << formatValue(cfg.target.desired_distance)
+       << ", target.desired_offset = [" << formatValue(cfg.target.desired_offset.x()) << ", "
+       << formatValue(cfg.target.desired_offset.y()) << "]";
+    return os.str();
+  };
+  features::Desired desired;
+  try {
+    desired = features::desiredFor(cfg.target, cfg.camera.mount);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError({target() + ": the desired view of the tag is degenerate (" + e.what() +
+                       "): the tag must be large enough and near enough to have an image"});
+  }
   const features::Corners px = features::toPixels(desired.corners, cfg.camera.intrinsics);
   if (!features::insideImage(px, cfg.camera.intrinsics)) {
     std::ostringstream os;
@@ -120,31 +342,150 @@ std::string toYaml(const AppConfig& config) {
   return std::string(out.c_str()) + "\n";
 }
 
+namespace {
+
+/// Captures std::cout and std::cerr while alive and restores them, also when ViSP throws.
+/// vpXmlParserCamera (ViSP 3.5) writes `Found camera with name: "N"` to std::cout for every
+/// <camera> it reads; its other traces (vpCERROR, vpERROR_TRACE) are compiled out of the
+/// Debian build (VP_TRACE undefined: their strings are not in libvisp_core). Nothing it
+/// says reaches the user: loadCameraXml reports in its own words. Not thread-safe (the
+/// streams are global); configuration is loaded once, before any thread starts.
+class ConsoleCapture {
+ public:
+  ConsoleCapture() : out_(std::cout.rdbuf(text_.rdbuf())), err_(std::cerr.rdbuf(text_.rdbuf())) {}
+  ~ConsoleCapture() {
+    std::cout.rdbuf(out_);
+    std::cerr.rdbuf(err_);
+  }
+  ConsoleCapture(const ConsoleCapture&) = delete;
+  ConsoleCapture& operator=(const ConsoleCapture&) = delete;
+  std::string text() const { return text_.str(); }
+
+ private:
+  std::ostringstream text_;
+  std::streambuf* out_;
+  std::streambuf* err_;
+};
+
+/// The camera names ViSP announced while parsing (see ConsoleCapture): the only sign,
+/// when parse() fails, of whether the file was XML with cameras in it at all.
+std::vector<std::string> camerasFound(const std::string& visp_output) {
+  std::vector<std::string> names;
+  const std::string tag = "Found camera with name: \"";
+  for (size_t at = visp_output.find(tag); at != std::string::npos;
+       at = visp_output.find(tag, at + 1)) {
+    const size_t begin = at + tag.size();
+    const size_t end = visp_output.find("\"\n", begin);
+    if (end == std::string::npos) break;
+    names.push_back(visp_output.substr(begin, end - begin));
+  }
+  return names;
+}
+
+struct XmlParse {
+  int status{vpXmlParserCamera::SEQUENCE_ERROR};
+  vpCameraParameters cam{};
+  unsigned width{0};  // image size of the camera found, px
+  unsigned height{0};
+  std::vector<std::string> names{};  // cameras ViSP read, matching or not
+};
+
+/// vpXmlParserCamera::parse, quiet. width = height = 0 matches any image size.
+/// @throws what ViSP throws (vpException when a camera model has px or py = 0).
+XmlParse parseQuietly(const std::string& file, const std::string& name, unsigned width,
+                      unsigned height) {
+  XmlParse r;
+  vpXmlParserCamera parser;
+  ConsoleCapture capture;
+  try {
+    r.status = parser.parse(r.cam, file, name, vpCameraParameters::perspectiveProjWithoutDistortion,
+                            width, height);
+  } catch (...) {
+    r.names = camerasFound(capture.text());
+    throw;
+  }
+  r.names = camerasFound(capture.text());
+  r.width = parser.getWidth();
+  r.height = parser.getHeight();
+  return r;
+}
+
+}  // namespace
+
 features::CameraIntrinsics loadCameraXml(const std::string& file, const std::string& name,
                                          int width, int height) {
-  std::ifstream probe(file);
-  if (!probe) throw ConfigError({"camera.calibration_file = '" + file + "': cannot open the file"});
-  vpCameraParameters cam;
-  vpXmlParserCamera parser;
-  int status = vpXmlParserCamera::SEQUENCE_ERROR;
-  try {
-    status = parser.parse(cam, file, name, vpCameraParameters::perspectiveProjWithoutDistortion,
-                          static_cast<unsigned>(width), static_cast<unsigned>(height));
-  } catch (const std::exception& e) {
-    throw ConfigError({"camera.calibration_file = '" + file + "': " + e.what()});
+  const std::string where = "camera.calibration_file = '" + printable(file) + "'";
+  const std::string camera = "camera '" + printable(name) + "'";
+  // Bad input files: exit 3, like a camera that cannot be opened.
+  std::error_code ec;
+  const fs::file_status st = fs::status(file, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw InputFileError(where + ": cannot open the file (" + ec.message() + ")");
+  if (!fs::exists(st)) throw InputFileError(where + ": cannot open the file (no such file)");
+  if (fs::is_directory(st)) throw InputFileError(where + ": is a folder, not a camera XML file");
+  {
+    std::ifstream probe(file, std::ios::binary);
+    if (!probe)
+      throw InputFileError(where + ": cannot open the file (" + std::strerror(errno) + ")");
+    if (probe.peek() == std::ifstream::traits_type::eof())
+      throw InputFileError(where + ": the file is empty, not a camera XML file");
   }
-  if (status != vpXmlParserCamera::SEQUENCE_OK) {
-    throw ConfigError({"camera.calibration_file = '" + file + "': no camera '" + name +
-                       "' with a perspective model without distortion at " + std::to_string(width) +
-                       "x" + std::to_string(height)});
+  XmlParse r;
+  try {
+    r = parseQuietly(file, name, static_cast<unsigned>(width), static_cast<unsigned>(height));
+  } catch (const vpException& e) {
+    // initPersProjWithoutDistortion() refuses px or py = 0, which is also what ViSP reads
+    // for a value that is not a number; it checks every camera of the file, not only
+    // `name`, and its message can name the wrong one of the two.
+    if (e.getCode() == vpException::divideByZeroError)
+      throw ConfigError({where + ": a camera model has px or py = 0 (or not a number, which " +
+                         "ViSP reads as 0): px, py must be in [10, 100000]"});
+    throw InputFileError(where + ": ViSP cannot read it (" + printable(e.what()) + ")");
+  } catch (const std::exception& e) {
+    throw InputFileError(where + ": ViSP cannot read it (" + printable(e.what()) + ")");
+  }
+  if (r.status != vpXmlParserCamera::SEQUENCE_OK) {
+    if (r.names.empty())
+      throw InputFileError(where + ": not a ViSP camera XML file (no <camera> with a <name> " +
+                           "could be read: not XML, or no camera in it)");
+    if (std::find(r.names.begin(), r.names.end(), name) == r.names.end()) {
+      std::string found;
+      for (const auto& n : r.names) found += (found.empty() ? "'" : ", '") + printable(n) + "'";
+      throw ConfigError({"camera.calibration_name = '" + printable(name) + "': no " + camera +
+                         " in " + printable(file) + " (it has " + found + ")"});
+    }
+    // The camera is there: is it only the image size that differs?
+    XmlParse any_size;
+    try {
+      any_size = parseQuietly(file, name, 0, 0);
+    } catch (const std::exception&) {
+    }
+    if (any_size.status == vpXmlParserCamera::SEQUENCE_OK) {
+      if (any_size.width == 0 || any_size.height == 0)
+        throw ConfigError({where + ": " + camera +
+                           ": image_width x image_height = " + std::to_string(any_size.width) +
+                           "x" + std::to_string(any_size.height) + ": must be in [1, 100000]"});
+      throw ConfigError({where + ": " + camera + " is calibrated for a " +
+                         std::to_string(any_size.width) + "x" + std::to_string(any_size.height) +
+                         " image, not camera.width x camera.height = " + std::to_string(width) +
+                         "x" + std::to_string(height) + ": set those to the calibration's size"});
+    }
+    throw ConfigError({where + ": no " + camera +
+                       " with a perspectiveProjWithoutDistortion model (type, px, py, u0, v0) " +
+                       "at " + std::to_string(width) + "x" + std::to_string(height) +
+                       " (or an element ViSP does not know, or more than one such camera)"});
   }
   features::CameraIntrinsics k;
-  k.px = cam.get_px();
-  k.py = cam.get_py();
-  k.u0 = cam.get_u0();
-  k.v0 = cam.get_v0();
+  k.px = r.cam.get_px();
+  k.py = r.cam.get_py();
+  k.u0 = r.cam.get_u0();
+  k.v0 = r.cam.get_v0();
   k.width = width;
   k.height = height;
+  // The same rules as the camera.px..v0 keys, reported against the file.
+  std::vector<std::string> errors = common::validate(k);
+  for (auto& e : errors) e = where + ": " + camera + ": " + e;
+  if (!errors.empty()) throw ConfigError(errors);
   return k;
 }
 

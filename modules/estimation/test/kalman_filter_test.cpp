@@ -58,7 +58,8 @@ TEST(KfSettings, ErrorsNameKeyValueAndRule) {
   const auto errors = common::validate(s, "kf");
   ASSERT_EQ(errors.size(), 3u);
   EXPECT_EQ(errors[0], "kf.model = 9: must be one of input, random_walk");
-  EXPECT_EQ(errors[1], "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be > 0");
+  EXPECT_EQ(errors[1],
+            "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be in [1e-09, 1000]");
   EXPECT_EQ(errors[2], "kf.nis_gate = -1: must be > 0");
   EXPECT_THROW(KalmanFilter{s}, std::invalid_argument);
 }
@@ -439,8 +440,8 @@ TEST(KalmanFilter, CovarianceStaysSymmetricPositiveDefiniteOverALongIntermittent
 // Joseph form (1 - K)^2 p + K^2 r keeps r.
 TEST(KalmanFilter, GivenAVaguePriorAndAPreciseMeasurementThenThePosteriorVarianceIsExactNotZero) {
   KfSettings s = randomWalk();
-  s.initial_std << 1e5, 1e4, 1e4, 1e3;
-  s.measurement_noise_std << 1e-5, 1e-4, 2e-5, 1e-4;
+  s.initial_std << 1e3, 1e3, 1e3, 1e3;  // the largest the settings admit
+  s.measurement_noise_std << 1e-6, 5e-7, 2e-6, 1e-6;  // variance ratios 2.5e17 .. 4e18
   s.nis_gate = 1e12;
   s.max_coast_s = 10.0;
   KalmanFilter kf(s);

@@ -11,15 +11,28 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
       summary_(std::move(identity)),
       stats_(cfg.control.mpc, cfg.metrics, expected_frames),
       total_s_(expected_frames * cfg.control.ts) {
-  // Every output is opened before anything is written, so a bad path leaves no partial
-  // run; the folder first, so that a --dump-qp into a fresh --out can be created.
-  if (!options_.out_dir.empty()) {
-    folder_.emplace(options_.out_dir);
-    steps_ = std::make_unique<StepsCsvWriter>(folder_->file("steps.csv").string(),
-                                              options_.record_timing);
+  // Every output is opened before the first frame, so a bad path fails here; the folder
+  // first, so that a --dump-qp into a fresh --out can be created. If one output cannot be
+  // opened, the ones already created are removed again: a failed start leaves no files.
+  if (!options_.out_dir.empty()) folder_.emplace(options_.out_dir);
+  try {
+    if (!options_.dump_qp.empty()) dump_ = std::make_unique<QpDumpWriter>(options_.dump_qp);
+    if (folder_) {
+      steps_ = std::make_unique<StepsCsvWriter>(folder_->file("steps.csv").string(),
+                                                options_.record_timing);
+      folder_->writeAtomically("config.yaml", config::toYaml(cfg_));
+    }
+  } catch (...) {
+    std::error_code ec;
+    steps_.reset();
+    if (dump_) {
+      dump_.reset();
+      std::filesystem::remove(options_.dump_qp, ec);
+    }
+    if (folder_)
+      for (const char* name : RunFolder::kRunFiles) std::filesystem::remove(folder_->file(name), ec);
+    throw;
   }
-  if (!options_.dump_qp.empty()) dump_ = std::make_unique<QpDumpWriter>(options_.dump_qp);
-  if (folder_) folder_->writeAtomically("config.yaml", config::toYaml(cfg_));
 }
 
 Runner::~Runner() = default;

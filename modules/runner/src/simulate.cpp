@@ -1,5 +1,6 @@
 #include "tcmpc/runner/simulate.h"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -11,9 +12,11 @@
 namespace tcmpc::runner {
 namespace {
 
-// A simulated vehicle this far from the tag (m) has left any scene the scenarios describe:
-// the physics has diverged (or the settings make no sense), and the run stops.
-constexpr double kMaxDistance = 1000.0;
+// No velocity-tracking quadrotor flies faster than this (m/s) when its commands are at
+// most limiter.max_speed: above max(kMinRunawaySpeed, 10 max_speed) the physics has
+// diverged (an integration step too long for its gains, say) and the run stops. The
+// start may be anywhere: a far start is a valid, if hopeless, run.
+constexpr double kMinRunawaySpeed = 100.0;
 
 /// The metrics use the true feature error (noise-free features of the true pose, through
 /// the same feature code and virtual camera), not the error the controller saw: with the
@@ -43,13 +46,14 @@ TruthRow truthRow(const sim::SimFrame& f, const std::optional<Eigen::Vector4d>& 
   return truth;
 }
 
-std::optional<std::string> divergence(const sim::SimFrame& f) {
+std::optional<std::string> divergence(const sim::SimFrame& f, double max_command_speed) {
+  const double runaway = std::max(kMinRunawaySpeed, 10.0 * max_command_speed);
   if (!f.truth.p.allFinite() || !std::isfinite(f.truth.yaw) || !f.truth.v_body.allFinite() ||
-      f.truth.p.norm() > kMaxDistance) {
+      f.truth.v_body.norm() > runaway) {
     std::ostringstream os;
-    os << "the simulation diverged at t = " << f.t << " s (position " << f.truth.p.x() << ", "
-       << f.truth.p.y() << ", " << f.truth.p.z()
-       << " m): check sim.quad.*, sim.dt and the controller settings";
+    os << "the simulation diverged at t = " << f.t << " s (speed " << f.truth.v_body.norm()
+       << " m/s, above " << runaway << " m/s): check sim.quad.*, sim.dt and the controller "
+       << "settings";
     return os.str();
   }
   return std::nullopt;
@@ -108,7 +112,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
 
   for (int k = 0; k < frames; ++k) {
     const sim::SimFrame f = simulator.capture();
-    if (const auto why = divergence(f)) {
+    if (const auto why = divergence(f, cfg.limiter.max_speed)) {
       runner.abort(*why);
       break;
     }
