@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/common/enum_names.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
-#include "tcmpc/common/enum_names.h"
 #include "tcmpc/runner/simulate.h"
 #include "tcmpc/runner/stop.h"
 
@@ -75,8 +75,8 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out) {
   }
   if (s.qp_solves > 0) {
     std::cout << "  softened QPs       " << s.softened_steps << " of " << s.qp_solves << "\n"
-              << "  QP solve           median " << fmt(s.qp_solve_us_median, "%.1f")
-              << " us, p99 " << fmt(s.qp_solve_us_p99, "%.1f") << " us\n";
+              << "  QP solve           median " << fmt(s.qp_solve_us_median, "%.1f") << " us, p99 "
+              << fmt(s.qp_solve_us_p99, "%.1f") << " us\n";
   }
   if (s.faults > 0) std::cout << "  faults             " << s.faults << " frames (see steps.csv)\n";
   if (s.detected_frames == 0) {

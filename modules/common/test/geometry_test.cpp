@@ -1,8 +1,8 @@
 #include "tcmpc/common/geometry.h"
 
-#include "tcmpc/common/angles.h"
-
 #include <gtest/gtest.h>
+
+#include "tcmpc/common/angles.h"
 
 namespace tcmpc::common {
 namespace {

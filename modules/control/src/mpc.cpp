@@ -171,8 +171,7 @@ void MpcController::buildSoftProblem() {
   ws_.head(m_) = w_;
 }
 
-void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows,
-                                   qp::QpSolver* target) {
+void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target) {
   // Rows of stage i move to stage i-1 (stage 0 is consumed); terminal and slack rows stay.
   // Every staged block (input and state, upper and lower) is n_ rows long.
   const auto active = solver.activeSet();

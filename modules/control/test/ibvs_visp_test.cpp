@@ -144,7 +144,8 @@ TEST(IbvsVisp, ForwardMountCommandEqualsVpServoOnViSPsVanishingPointFeature) {
   std::mt19937 gen(2024);
   std::uniform_real_distribution<double> ang(-0.3, 0.3), off(-0.3, 0.3), dep(0.8, 3.0);
   const double tag = 0.25, lambda = 0.7;
-  const tf::CameraMount mount = tf::makeMount(tf::MountKind::kForward, Eigen::Vector3d(0.1, 0.02, 0.05));
+  const tf::CameraMount mount =
+      tf::makeMount(tf::MountKind::kForward, Eigen::Vector3d(0.1, 0.02, 0.05));
   const tf::Desired desired = tf::FeatureModel::makeDesired(
       Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.05, -0.02, 1.2), tag, mount.kind);
   ASSERT_LT(std::abs(desired.q_star(3)), 1e-12);  // desired edges parallel: theta* = 0
@@ -201,7 +202,8 @@ TEST(IbvsVisp, DownwardMountCommandEqualsVpServoOnViSPsSegmentOrientation) {
   std::mt19937 gen(2025);
   std::uniform_real_distribution<double> ang(-0.6, 0.6), off(-0.3, 0.3), dep(0.8, 3.0);
   const double tag = 0.25, lambda = 0.7;
-  const tf::CameraMount mount = tf::makeMount(tf::MountKind::kDownward, Eigen::Vector3d(0.1, 0.02, 0.05));
+  const tf::CameraMount mount =
+      tf::makeMount(tf::MountKind::kDownward, Eigen::Vector3d(0.1, 0.02, 0.05));
   const tf::Desired desired = tf::FeatureModel::makeDesired(
       Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.05, -0.02, 1.2), tag, mount.kind);
   const tf::FeatureModel fm(tf::FeatureSettings{}, mount, desired);

@@ -1,5 +1,4 @@
 #include "tcmpc/estimation/kalman_filter.h"
-#include "tcmpc/common/angles.h"
 
 #include <gtest/gtest.h>
 
@@ -8,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+
+#include "tcmpc/common/angles.h"
 
 namespace tcmpc::estimation {
 namespace {
@@ -440,7 +441,7 @@ TEST(KalmanFilter, CovarianceStaysSymmetricPositiveDefiniteOverALongIntermittent
 // Joseph form (1 - K)^2 p + K^2 r keeps r.
 TEST(KalmanFilter, GivenAVaguePriorAndAPreciseMeasurementThenThePosteriorVarianceIsExactNotZero) {
   KfSettings s = randomWalk();
-  s.initial_std << 1e3, 1e3, 1e3, 1e3;  // the largest the settings admit
+  s.initial_std << 1e3, 1e3, 1e3, 1e3;                // the largest the settings admit
   s.measurement_noise_std << 1e-6, 5e-7, 2e-6, 1e-6;  // variance ratios 2.5e17 .. 4e18
   s.nis_gate = 1e12;
   s.max_coast_s = 10.0;

@@ -1,5 +1,4 @@
 #include "tcmpc/features/features.h"
-#include "tcmpc/common/angles.h"
 
 #include <gtest/gtest.h>
 #include <visp3/core/vpMomentAreaNormalized.h>
@@ -18,6 +17,8 @@
 #include <iostream>
 #include <random>
 #include <vector>
+
+#include "tcmpc/common/angles.h"
 
 namespace tcmpc::features {
 namespace {
@@ -175,8 +176,7 @@ TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
   std::mt19937 gen(7);
   std::uniform_real_distribution<double> ang(-0.4, 0.4), off(-0.2, 0.2), dep(0.8, 2.5);
   for (MountKind kind : {MountKind::kForward, MountKind::kDownward}) {
-    const CameraMount mount =
-        makeMount(kind, Eigen::Vector3d::Zero());
+    const CameraMount mount = makeMount(kind, Eigen::Vector3d::Zero());
     const FeatureModel fm = modelFor(mount);
     for (int trial = 0; trial < 40; ++trial) {
       const Eigen::Matrix3d R = common::rotationFromRpy(ang(gen), ang(gen), ang(gen));

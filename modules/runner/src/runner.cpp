@@ -30,7 +30,8 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
       std::filesystem::remove(options_.dump_qp, ec);
     }
     if (folder_)
-      for (const char* name : RunFolder::kRunFiles) std::filesystem::remove(folder_->file(name), ec);
+      for (const char* name : RunFolder::kRunFiles)
+        std::filesystem::remove(folder_->file(name), ec);
     throw;
   }
 }

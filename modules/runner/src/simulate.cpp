@@ -93,9 +93,9 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   const double ts = cfg.control.ts;
   const long planned = std::lround(cfg.sim.duration / ts);
   if (planned < 1) {
-    throw std::invalid_argument("sim.duration = " + std::to_string(cfg.sim.duration) +
-                                ": must be at least one control period (control.ts = " +
-                                std::to_string(ts) + " s)");
+    throw std::invalid_argument(
+        "sim.duration = " + std::to_string(cfg.sim.duration) +
+        ": must be at least one control period (control.ts = " + std::to_string(ts) + " s)");
   }
   const int frames = static_cast<int>(planned);
   const pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);

@@ -24,9 +24,7 @@ fs::path freshDir(const std::string& name) {
   return d;
 }
 
-void touch(const fs::path& p, const std::string& text = "old\n") {
-  std::ofstream(p) << text;
-}
+void touch(const fs::path& p, const std::string& text = "old\n") { std::ofstream(p) << text; }
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p);
@@ -38,13 +36,13 @@ std::string slurp(const fs::path& p) {
 TEST(RunFolder, OpeningRemovesTheRunFilesOfAnEarlierRunAndKeepsOtherFiles) {
   const fs::path d = freshDir("clear");
   fs::create_directories(d);
-  for (const char* f : {"config.yaml", "steps.csv", "summary.json", "run.rawlog",
-                        "summary.json.tmp"})
+  for (const char* f :
+       {"config.yaml", "steps.csv", "summary.json", "run.rawlog", "summary.json.tmp"})
     touch(d / f);
   touch(d / "notes.txt");
   const RunFolder folder(d.string());
-  for (const char* f : {"config.yaml", "steps.csv", "summary.json", "run.rawlog",
-                        "summary.json.tmp"})
+  for (const char* f :
+       {"config.yaml", "steps.csv", "summary.json", "run.rawlog", "summary.json.tmp"})
     EXPECT_FALSE(fs::exists(d / f)) << f;
   EXPECT_TRUE(fs::exists(d / "notes.txt"));
 }

@@ -1,9 +1,10 @@
 #include "tcmpc/sim/quadrotor.h"
-#include "tcmpc/common/angles.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+
+#include "tcmpc/common/angles.h"
 
 namespace tcmpc::sim {
 namespace {

@@ -12,7 +12,8 @@ struct Scene {
   SimSettings sim{};
   features::TargetSettings target{};
   features::CameraIntrinsics k{};
-  features::CameraMount mount = features::makeMount(features::MountKind::kForward, Eigen::Vector3d(0.1, 0, 0));
+  features::CameraMount mount =
+      features::makeMount(features::MountKind::kForward, Eigen::Vector3d(0.1, 0, 0));
 };
 
 // Independent pinhole projection of the gate tag for a body pose (p, roll, pitch, yaw):

@@ -78,7 +78,7 @@ struct MpcSettings {
   Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};  // m/s, m/s, m/s, rad/s, < 0
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
-  Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};  // |e(k+N)| <= eps_term (paper)
+  Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};     // |e(k+N)| <= eps_term (paper)
   TerminalCost terminal_cost{TerminalCost::kDare};  // tcmpc's P: dare | q | none
   double soft_l1{1000.0};   // exact L1 penalty on slacks of softened constraints, > 0
   double soft_l2{1.0};      // small quadratic slack penalty, > 0
@@ -149,8 +149,7 @@ class Controller {
   /// The QP of the last update (the problem whose solution was used: the softened one
   /// after a fallback), its solution x and the solver's info, for `--dump-qp`. Copies
   /// (allocates): not for the control loop's hot path. false when no QP was solved.
-  virtual bool lastQp(qp::Problem* /*problem*/, Eigen::VectorXd* /*x*/,
-                      qp::Info* /*info*/) const {
+  virtual bool lastQp(qp::Problem* /*problem*/, Eigen::VectorXd* /*x*/, qp::Info* /*info*/) const {
     return false;
   }
 };
@@ -180,9 +179,9 @@ struct EnumTable<control::TerminalCost> {
 template <>
 struct EnumTable<control::ControlStatus> {
   using K = control::ControlStatus;
-  static constexpr std::array<EnumEntry<K>, 3> entries{{{K::kOk, "ok"},
-                                                        {K::kSingularInteraction,
-                                                         "singular interaction matrix"},
-                                                        {K::kQpFailed, "QP failed"}}};
+  static constexpr std::array<EnumEntry<K>, 3> entries{
+      {{K::kOk, "ok"},
+       {K::kSingularInteraction, "singular interaction matrix"},
+       {K::kQpFailed, "QP failed"}}};
 };
 }  // namespace tcmpc::common

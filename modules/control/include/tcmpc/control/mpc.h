@@ -45,7 +45,8 @@ struct MpcRowLayout {
 ///   J = sum_{i=0}^{N-1} e(k+i)'Q e(k+i) + u(k+i)'R u(k+i) + (u(k+i)-u(k+i-1))'R_d (..)
 ///       + e(k+N)'P e(k+N),
 /// with P = Q for mpc/mpc1/mpc2 and, for tcmpc, the DARE solution of (I, B, Q, R)
-/// (terminal_cost = dare; Q if the DARE iteration does not converge), Q (q) or 0 (none). As a QP in U = [u(k); ...; u(k+N-1)] (4N):
+/// (terminal_cost = dare; Q if the DARE iteration does not converge), Q (q) or 0 (none). As a QP in
+/// U = [u(k); ...; u(k+N-1)] (4N):
 ///   min 1/2 U'HU + f'U,  H = 2 (Gamma' Qbar Gamma + Rbar + D'R_d D), f = 2 (...)' e,
 /// so that J = 1/2 U'HU + f'U + e'(N Q + P) e.
 /// Constraint rows: see MpcRowLayout. A QP that fails (non-convex, invalid data) gives

@@ -34,8 +34,8 @@
 #include <optional>
 #include <string>
 
-#include "tcmpc/common/geometry.h"
 #include "tcmpc/common/enum_names.h"
+#include "tcmpc/common/geometry.h"
 #include "tcmpc/common/params.h"
 
 namespace tcmpc::features {

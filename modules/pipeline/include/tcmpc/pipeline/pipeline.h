@@ -8,7 +8,6 @@
 #include <string>
 
 #include "tcmpc/common/enum_names.h"
-
 #include "tcmpc/control/controller.h"
 #include "tcmpc/control/limiter.h"
 #include "tcmpc/estimation/kalman_filter.h"
@@ -30,13 +29,13 @@ struct Observation {
 /// command of a faulty frame is hover (zero).
 enum class Fault {
   kNone,
-  kDegenerateCorners,    ///< the four corners make no polygon (or are non-finite)
-  kNoInteraction,        ///< no interaction matrix: a_n <= 0 or the plane behind the camera
-  kNonFiniteInteraction, ///< the interaction matrix came out non-finite
-  kSingularInteraction,  ///< the controller could not invert L_u (ibvs)
-  kQpFailed,             ///< the controller's QP had no usable solution
-  kNonFiniteCommand,     ///< the controller's output was non-finite (limiter)
-  kInterrupted,          ///< the run was interrupted (SIGINT/SIGTERM) at this frame
+  kDegenerateCorners,     ///< the four corners make no polygon (or are non-finite)
+  kNoInteraction,         ///< no interaction matrix: a_n <= 0 or the plane behind the camera
+  kNonFiniteInteraction,  ///< the interaction matrix came out non-finite
+  kSingularInteraction,   ///< the controller could not invert L_u (ibvs)
+  kQpFailed,              ///< the controller's QP had no usable solution
+  kNonFiniteCommand,      ///< the controller's output was non-finite (limiter)
+  kInterrupted,           ///< the run was interrupted (SIGINT/SIGTERM) at this frame
 };
 
 /// Everything decided at one frame (one row of steps.csv).
@@ -53,7 +52,7 @@ struct StepRecord {
   Eigen::Vector4d u_raw{Eigen::Vector4d::Zero()};  // controller output
   Eigen::Vector4d u{Eigen::Vector4d::Zero()};      // sent after the limiter
   control::ControlOutput control{};
-  bool limited{false};   // the limiter reduced the command
+  bool limited{false};  // the limiter reduced the command
   Fault fault{Fault::kNone};
   double kf_trace{0.0};  // trace of the estimator covariance (0 without estimator)
   double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)

@@ -64,10 +64,10 @@ enum class CameraMode {
 struct SimSettings {
   Scenario scenario{Scenario::kGate};
   CameraMode camera_mode{CameraMode::kGeometric};
-  double dt{0.005};                      // physics step, s, [1e-5, 0.05]
-  double duration{20.0};                 // simulated time, s, > 0
-  int seed{1};                           // generator seed, >= 0
-  double tag_height{1.5};                // gate: tag centre height above ground, m
+  double dt{0.005};        // physics step, s, [1e-5, 0.05]
+  double duration{20.0};   // simulated time, s, > 0
+  int seed{1};             // generator seed, >= 0
+  double tag_height{1.5};  // gate: tag centre height above ground, m
   /// Start position of the body relative to the tag centre, tag-facing axes:
   /// (distance in front of the tag, lateral right, vertical down), m. For `landing`:
   /// (forward, right, height above the tag).
