@@ -9,7 +9,6 @@
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -113,18 +112,6 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   if (dump_given && a.dump_qp.empty()) {
     std::cerr << "error: --dump-qp: must name a file\n";
     return kExitUsage;
-  }
-  if (!a.dump_qp.empty()) {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    const fs::path dump = fs::weakly_canonical(a.dump_qp, ec);
-    for (const char* name : {"config.yaml", "steps.csv", "summary.json"}) {
-      if (!ec && dump == fs::weakly_canonical(fs::path(a.out) / name, ec)) {
-        std::cerr << "error: --dump-qp " << a.dump_qp << ": is the run's own " << name
-                  << " in --out " << a.out << ": choose another file\n";
-        return kExitUsage;
-      }
-    }
   }
   std::vector<std::string> sets = a.sets;
   // Flags are shorthands for config keys; they win over the file and over --set.

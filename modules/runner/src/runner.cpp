@@ -1,5 +1,6 @@
 #include "tcmpc/runner/runner.h"
 
+#include <filesystem>
 #include <stdexcept>
 
 namespace tcmpc::runner {
@@ -14,6 +15,19 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
   // Every output is opened before the first frame, so a bad path fails here; the folder
   // first, so that a --dump-qp into a fresh --out can be created. If one output cannot be
   // opened, the ones already created are removed again: a failed start leaves no files.
+  if (!options_.dump_qp.empty() && !options_.out_dir.empty()) {
+    // The dump must not be (or overwrite) one of the run's own files.
+    std::error_code ec;
+    const std::filesystem::path dump = std::filesystem::weakly_canonical(options_.dump_qp, ec);
+    for (const char* name : RunFolder::kRunFiles) {
+      std::error_code ec2;
+      if (!ec && dump == std::filesystem::weakly_canonical(
+                             std::filesystem::path(options_.out_dir) / name, ec2))
+        throw std::invalid_argument("--dump-qp " + options_.dump_qp + ": is the run's own " +
+                                    name + " in --out " + options_.out_dir +
+                                    ": choose another file");
+    }
+  }
   if (!options_.out_dir.empty()) folder_.emplace(options_.out_dir);
   try {
     if (!options_.dump_qp.empty()) dump_ = std::make_unique<QpDumpWriter>(options_.dump_qp);

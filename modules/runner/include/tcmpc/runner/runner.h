@@ -40,7 +40,8 @@ class Runner {
   /// so a bad path fails here and leaves no partial run.
   /// @param identity the summary's identity fields (controller, kf, seed, scenario,
   ///   error_source); the counts are filled by the statistics.
-  /// @throws std::runtime_error naming the path that cannot be written.
+  /// @throws std::runtime_error naming the path that cannot be written,
+  ///         std::invalid_argument when the QP dump would be one of the run's own files.
   Runner(const config::AppConfig& cfg, const RunOptions& options, RunSummary identity,
          int expected_frames);
   ~Runner();
