@@ -436,5 +436,24 @@ TEST(Features, PixelsAndNormalisedCoordinatesRoundTrip) {
   EXPECT_FALSE(insideImage(out, k));
 }
 
+// The pinhole model u = u0 + px x, v = v0 + py y with a rectangular pixel (px != py) and
+// an off-centre principal point, checked on hand values both ways: the default camera
+// (px = py) cannot tell the two focal lengths apart.
+TEST(Features, NormalisationUsesEachAxisOwnFocalLengthAndPrincipalPoint) {
+  CameraIntrinsics k;
+  k.px = 600.0;
+  k.py = 500.0;
+  k.u0 = 300.0;
+  k.v0 = 200.0;
+  const Corners px{Eigen::Vector2d(360.0, 150.0), {300.0, 200.0}, {240.0, 300.0}, {420.0, 100.0}};
+  const Corners want{Eigen::Vector2d(0.1, -0.1), {0.0, 0.0}, {-0.1, 0.2}, {0.2, -0.2}};
+  const Corners n = toNormalized(px, k);
+  const Corners back = toPixels(want, k);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LT((n[i] - want[i]).norm(), 1e-15) << "corner " << i;
+    EXPECT_LT((back[i] - px[i]).norm(), 1e-12) << "corner " << i;
+  }
+}
+
 }  // namespace
 }  // namespace tcmpc::features
