@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 namespace tcmpc::control {
 namespace {
@@ -199,6 +200,50 @@ TEST(Mpc, WarmStartGivesTheColdSolution) {
     EXPECT_LT((a.u - b.u).cwiseAbs().maxCoeff(), 1e-7) << "step " << k;
     e += kTs * typicalL() * a.u;
   }
+}
+
+// The warm start of step k+1 is the optimal active set of step k moved one stage earlier
+// (stage 0 is consumed). GIVEN mpc1 with saturated inputs over several stages and the
+// exact model, WHEN each step's warm solve is replayed on an independent solver started
+// from the previous optimal active set shifted here, THEN the controller takes exactly
+// the replay's iterations (an unshifted set gives the same optimum after more steps).
+TEST(Mpc, WarmStartIsThePreviousActiveSetShiftedOneStage) {
+  MpcSettings s;
+  MpcController c(s, kTs, MpcVariant::kInput);
+  const Eigen::Matrix4d L = -Eigen::Matrix4d::Identity();
+  const int n = 4 * s.horizon;
+  Eigen::Vector4d e(0.6, -0.5, 2.0, 0.4);
+  Eigen::VectorXi previous;
+  int checked = 0;
+  for (int k = 0; k < 12; ++k) {
+    const ControlOutput out = c.update({e, L});
+    ASSERT_EQ(out.qp_status, qp::Status::kSolved);
+    qp::Problem qp;
+    Eigen::VectorXd x;
+    qp::Info info;
+    ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+    qp::QpSolver replay(n, static_cast<int>(qp.G.rows()));
+    if (k > 0) {
+      std::vector<int> shifted;
+      for (const int row : previous) {
+        const int block = row / n, idx = row % n;  // input upper / lower blocks, n rows each
+        if (idx >= 4) shifted.push_back(block * n + idx - 4);
+      }
+      replay.setWarmStart(Eigen::Map<const Eigen::VectorXi>(
+          shifted.data(), static_cast<Eigen::Index>(shifted.size())));
+      ASSERT_EQ(replay.solve(qp, /*warm_start=*/true), qp::Status::kSolved);
+      ASSERT_TRUE(info.warm_started) << "step " << k;
+      EXPECT_EQ(out.qp_iterations, replay.info().iterations) << "step " << k;
+      EXPECT_LT((replay.x() - x).cwiseAbs().maxCoeff(), 1e-9) << "step " << k;
+      ++checked;
+    }
+    qp::QpSolver cold(n, static_cast<int>(qp.G.rows()));
+    ASSERT_EQ(cold.solve(qp), qp::Status::kSolved);
+    previous = cold.activeSet();
+    ASSERT_GT(previous.size(), 4) << "step " << k << ": the inputs must saturate beyond stage 0";
+    e += kTs * L * out.u;
+  }
+  EXPECT_EQ(checked, 11);
 }
 
 TEST(Mpc, LastQpIsTheProblemSolvedAndItsSolutionIsAKktPoint) {
