@@ -104,6 +104,30 @@ TEST(Mpc, InputBoundsHoldForALargeError) {
   EXPECT_GT(free.plan().cwiseAbs().maxCoeff(), 1.0);
 }
 
+// bound_excess reports the solver's own u(k) against the input bounds before the clamp
+// (RunStats counts input violations from it). GIVEN an iteration cap of one step, so
+// that the capped iterate still leaves the bounds, THEN bound_excess is that iterate's
+// largest excess, recomputed here from the recorded solution, and the command sent is
+// clamped inside the bounds.
+TEST(Mpc, BoundExcessIsTheCappedSolutionsExcessBeforeTheClamp) {
+  MpcSettings s;
+  s.max_iterations = 1;
+  MpcController c(s, kTs, MpcVariant::kInput);
+  const ControlOutput out = c.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
+  ASSERT_EQ(out.qp_status, qp::Status::kMaxIterations);
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+  const Eigen::Vector4d u_solver = x.head<4>();
+  const double excess =
+      std::max({(u_solver - s.u_max).maxCoeff(), (s.u_min - u_solver).maxCoeff(), 0.0});
+  ASSERT_GT(excess, 0.01);  // the capped iterate is outside the bounds
+  EXPECT_DOUBLE_EQ(out.bound_excess, excess);
+  EXPECT_TRUE((out.u.array() <= s.u_max.array()).all());
+  EXPECT_TRUE((out.u.array() >= s.u_min.array()).all());
+}
+
 TEST(Mpc, InactiveBoundsGiveTheUnconstrainedPlan) {
   MpcSettings s;
   const Eigen::Vector4d e(0.01, -0.01, 0.02, 0.01);
