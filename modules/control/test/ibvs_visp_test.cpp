@@ -18,6 +18,7 @@
 #include <visp3/visual_features/vpFeatureSegment.h>
 #include <visp3/visual_features/vpFeatureVanishingPoint.h>
 #include <visp3/visual_features/vpGenericFeature.h>
+#include <visp3/vs/vpAdaptiveGain.h>
 #include <visp3/vs/vpServo.h>
 
 #include <cmath>
@@ -245,6 +246,21 @@ TEST(IbvsVisp, DownwardMountCommandEqualsVpServoOnViSPsSegmentOrientation) {
     for (unsigned i = 0; i < 4; ++i)
       EXPECT_NEAR(out.u(i), v[i], 1e-9) << "trial " << trial << " input " << i;
   }
+}
+
+// The adaptive gain is ViSP's: lambda(x) = (l0 - linf) exp(-l0' x / (l0 - linf)) + linf,
+// equal to vpAdaptiveGain(l0, linf, l0') at every |e|, for settings whose span l0 - linf
+// is not 1 (a span of 1 hides a missing division by it).
+TEST(IbvsVisp, AdaptiveGainEqualsVpAdaptiveGain) {
+  IbvsSettings s;
+  s.adaptive = true;
+  s.lambda_0 = 2.5;
+  s.lambda_inf = 0.3;
+  s.lambda_slope = 7.0;
+  const IbvsController c(s);
+  const vpAdaptiveGain visp(s.lambda_0, s.lambda_inf, s.lambda_slope);
+  for (const double x : {0.0, 0.01, 0.05, 0.1, 0.2, 0.35, 0.5, 1.0, 2.0, 10.0})
+    EXPECT_NEAR(c.gain(x), visp.value_const(x), 1e-12) << "|e| = " << x;
 }
 
 }  // namespace
