@@ -195,6 +195,32 @@ TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
   }
 }
 
+// Q(ts, u) of the header: s_i = process_noise_std_i (1 + speed_noise_gain |v|) for
+// x_n, y_n, a_n and s_3 = process_noise_std_3 (1 + yaw_rate_noise_gain |wz|) for theta,
+// on a command whose speed and yaw rate differ (1 m/s and 0.25 rad/s), with gains that
+// differ too, so that each term can only come from its own input and gain.
+TEST(KalmanFilter, ProcessNoiseScalesThetaWithTheYawRateAndTheRestWithTheSpeed) {
+  KfSettings s;
+  s.process_noise_std = Eigen::Vector4d(0.05, 0.04, 0.03, 0.02);
+  s.speed_noise_gain = 0.5;
+  s.yaw_rate_noise_gain = 4.0;
+  const KalmanFilter kf(s);
+  const double ts = 0.05;
+  // |(0.6, 0, -0.8)| = 1 -> x 1.5;  |wz| = 0.25 -> x 2.
+  Eigen::Matrix4d want = Eigen::Matrix4d::Zero();
+  want.diagonal() << 0.075 * 0.075 * ts, 0.06 * 0.06 * ts, 0.045 * 0.045 * ts, 0.04 * 0.04 * ts;
+  EXPECT_LT(
+      (kf.processNoise(Eigen::Vector4d(0.6, 0.0, -0.8, -0.25), ts) - want).cwiseAbs().maxCoeff(),
+      1e-15);
+  // Yaw rate alone leaves x_n, y_n, a_n at their base std; speed alone leaves theta.
+  want.diagonal() << 0.05 * 0.05 * ts, 0.04 * 0.04 * ts, 0.03 * 0.03 * ts, 0.06 * 0.06 * ts;
+  EXPECT_LT((kf.processNoise(Eigen::Vector4d(0.0, 0.0, 0.0, 0.5), ts) - want).cwiseAbs().maxCoeff(),
+            1e-15);
+  want.diagonal() << 0.1 * 0.1 * ts, 0.08 * 0.08 * ts, 0.06 * 0.06 * ts, 0.02 * 0.02 * ts;
+  EXPECT_LT((kf.processNoise(Eigen::Vector4d(0.0, 2.0, 0.0, 0.0), ts) - want).cwiseAbs().maxCoeff(),
+            1e-15);
+}
+
 TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
   const Eigen::Vector4d z(0.05, -0.1, 2.0, 0.2);
   const Eigen::Vector4d u(0.5, -0.2, 0.1, 0.3);
