@@ -386,6 +386,34 @@ TEST(KalmanFilter, TheHeldMeasurementIsPredictedForwardWithTheCommand) {
   EXPECT_STREQ(toString(KfStatus::kPending), "pending");
 }
 
+// The held measurement's covariance grows like the state's, R + sum Q, while it waits.
+// GIVEN a measurement held for 1 s of random-walk prediction, WHEN the next one differs
+// from it by d in x_n, THEN it agrees (initialises) iff d^2 / (R + (R + 1 s * q^2)) is
+// within the gate: checked at 0.9 and 1.1 times the gate (held at R alone, the 0.9 case
+// would be 14 times over it).
+TEST(KalmanFilter, TheHeldMeasurementsCovarianceGrowsByQWhileItWaits) {
+  const KfSettings s = randomWalk();
+  const double ts = 1.0 / 30.0;
+  const double r0 = s.measurement_noise_std[0], q0 = s.process_noise_std[0];
+  const double var = 2.0 * r0 * r0 + 30.0 * ts * q0 * q0;
+  const Eigen::Vector4d z(0.05, -0.02, 2.0, 0.1);
+  for (const double ratio : {0.9, 1.1}) {
+    KalmanFilter kf(s);
+    ASSERT_EQ(kf.update(z).status, KfStatus::kPending);
+    for (int k = 0; k < 30; ++k)
+      ASSERT_EQ(kf.step(kZeroU, kI, ts, std::nullopt).status, KfStatus::kNoMeasurement);
+    const Eigen::Vector4d later = z + Eigen::Vector4d(std::sqrt(ratio * s.nis_gate * var), 0, 0, 0);
+    const KfResult r = kf.update(later);
+    if (ratio < 1.0) {
+      EXPECT_EQ(r.status, KfStatus::kInitialized);
+      EXPECT_EQ(kf.estimate(), later);
+    } else {
+      EXPECT_EQ(r.status, KfStatus::kPending);
+      EXPECT_FALSE(kf.initialized());
+    }
+  }
+}
+
 TEST(KalmanFilter, GivenAnOutlierFirstThenItNeverInitialisesTheFilter) {
   KalmanFilter kf(randomWalk());
   const Eigen::Vector4d good(0.0, 0.0, 2.0, 0.0), outlier(0.4, 0.0, 2.0, 0.0);
