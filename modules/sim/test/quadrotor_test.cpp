@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace tcmpc::sim {
@@ -31,6 +32,23 @@ TEST(Quadrotor, TiltNeverExceedsLimit) {
   }
   EXPECT_LE(max_tilt, 15.0 * M_PI / 180.0 + 1e-12);
   EXPECT_GT(max_tilt, 14.0 * M_PI / 180.0);
+}
+
+// Vertical channel: a_z = vel_gain_z (u_z - v_z), clamped to +-max_accel_z (its own
+// limit, not the horizontal one). From rest without drag one step gives v_z = a_z dt.
+TEST(Quadrotor, VerticalAccelerationIsTheGainTimesTheErrorCappedAtMaxAccelZ) {
+  QuadSettings s;
+  s.drag = 0.0;
+  s.max_accel_z = 1.2;
+  s.max_accel_xy = 3.0;
+  const double dt = 0.005;
+  for (const double uz : {0.2, -0.4, 5.0, -5.0}) {
+    Quadrotor q(s);
+    q.step(Eigen::Vector4d(0.0, 0.0, uz, 0.0), dt);
+    const double a = std::clamp(s.vel_gain_z * uz, -s.max_accel_z, s.max_accel_z);
+    EXPECT_NEAR(q.state().v.z(), a * dt, 1e-15) << "u_z = " << uz;
+    EXPECT_NEAR(q.state().p.z(), a * dt * dt, 1e-15) << "u_z = " << uz;
+  }
 }
 
 TEST(Quadrotor, ForwardCommandPitchesNoseDownAndMovesAlongHeading) {
