@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace tcmpc::sim {
 namespace {
@@ -93,6 +95,40 @@ TEST(Simulator, ATagTooSmallInTheImageIsNotDetected) {
   const SimFrame f = s.capture();
   EXPECT_TRUE(f.truth.tag_in_fov);
   EXPECT_FALSE(f.detected);
+}
+
+// min_tag_px bounds every edge of the tag image (0-1, 1-2, 2-3 and 3-0). GIVEN poses in
+// which each vertical edge in turn is the shortest (yawed left or right, the far edge
+// shrinks), WHEN min_tag_px sits just above that edge's length (but below every other
+// edge), THEN the tag is not detected; just below it, it is.
+TEST(Simulator, EveryTagEdgeCountsTowardsMinTagPx) {
+  bool shortest_seen[4] = {false, false, false, false};
+  for (const double yaw_deg : {-6.0, 6.0}) {
+    Scene sc;
+    sc.sim.pixel_noise = 0.0;
+    sc.sim.start_offset = {1.5, 0.0, 0.0};
+    sc.sim.start_yaw_deg = yaw_deg;
+    sc.sim.min_tag_px = 0.0;
+    const SimFrame probe = Simulator(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30).capture();
+    ASSERT_TRUE(probe.detected) << "yaw " << yaw_deg;
+    const features::Corners px = features::toPixels(probe.truth.corners, sc.k);
+    double edge[4];
+    for (int i = 0; i < 4; ++i) edge[i] = (px[(i + 1) % 4] - px[i]).norm();
+    const int shortest = static_cast<int>(std::min_element(edge, edge + 4) - edge);
+    double second = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 4; ++i)
+      if (i != shortest) second = std::min(second, edge[i]);
+    ASSERT_GT(second - edge[shortest], 1.0) << "yaw " << yaw_deg << ": no clear shortest edge";
+    shortest_seen[shortest] = true;
+    sc.sim.min_tag_px = edge[shortest] + 0.25 * (second - edge[shortest]);
+    EXPECT_FALSE(Simulator(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30).capture().detected)
+        << "yaw " << yaw_deg << ", edge " << shortest << " of " << edge[shortest] << " px";
+    sc.sim.min_tag_px = edge[shortest] - 0.5;
+    EXPECT_TRUE(Simulator(sc.sim, sc.target, sc.k, sc.mount, 1.0 / 30).capture().detected)
+        << "yaw " << yaw_deg;
+  }
+  EXPECT_TRUE(shortest_seen[1]);  // right edge 1-2
+  EXPECT_TRUE(shortest_seen[3]);  // left edge 3-0
 }
 
 TEST(Simulator, TagBehindTheCameraIsNotDetected) {
