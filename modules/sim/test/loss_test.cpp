@@ -65,6 +65,23 @@ TEST(Loss, OcclusionWindowsHideTheTagExactlyThen) {
   }
 }
 
+// Occlusions are pairs [t0, t1): with two windows the gap between them (from the end of
+// the first to the start of the second) is seen, as is everything outside both.
+TEST(Loss, TwoOcclusionWindowsHideOnlyTheirOwnIntervals) {
+  LossSettings l;
+  l.occlusions = {0.5, 0.8, 1.5, 2.0};
+  const Flight r = hover(l, 90);
+  int hidden = 0, between = 0;
+  for (const auto& f : r.frames) {
+    const bool inside = (f.t >= 0.5 && f.t < 0.8) || (f.t >= 1.5 && f.t < 2.0);
+    EXPECT_EQ(f.detected, !inside) << "t = " << f.t;
+    hidden += inside;
+    between += f.t >= 0.8 + 1e-6 && f.t < 1.5 - 1e-6;
+  }
+  EXPECT_GT(hidden, 20);
+  EXPECT_GT(between, 15);  // the gap between the windows was flown through
+}
+
 TEST(Loss, OutliersDisplaceOneCornerByTheConfiguredDistance) {
   LossSettings none, some;
   some.outlier_rate = 0.2;
