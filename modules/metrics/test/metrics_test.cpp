@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 namespace tcmpc::metrics {
 namespace {
@@ -61,6 +62,27 @@ TEST(RunMetrics, OscillationDeadBandIgnoresSmallComponents) {
   EXPECT_EQ(m.sign_changes, Eigen::Vector4i(0, 0, 2, 0));
   // The dead-band changes oscillation only.
   EXPECT_NEAR(m.rmse_joint, std::sqrt(0.4185), 1e-12);
+}
+
+// The band is open at its edges: |u| <= deadband has no sign (header: "above +deadband",
+// "below -deadband"; 0 means every non-zero value has a sign). So an exact hover (u = 0)
+// between two negative commands is no sign change at a dead-band of 0, and a command of
+// exactly the dead-band is inside it.
+TEST(RunMetrics, ValuesOnTheDeadBandEdgeHaveNoSign) {
+  using V = Eigen::Vector4d;
+  const std::vector<Sample> s = {
+      sample(0.0, V(1, 0, 0, 0), V(-0.5, 0.2, 0.3, -0.2)),
+      sample(0.1, V(1, 0, 0, 0), V(0.0, -0.2, -0.2, 0.0)),
+      sample(0.2, V(1, 0, 0, 0), V(-0.5, 0.2, 0.3, -0.2)),
+  };
+  MetricsSettings zero;
+  zero.oscillation_deadband = 0.0;
+  // vx - 0 - : none; vy + - + : 2; vz + - + : 2; wz - 0 - : none.
+  EXPECT_EQ(computeRunMetrics(s, zero).sign_changes, Eigen::Vector4i(0, 2, 2, 0));
+  MetricsSettings band;
+  band.oscillation_deadband = 0.2;
+  // vy +-0.2 and wz -0.2 sit on the edge: no sign; vz 0.3 / -0.2 / 0.3: + . + -> none.
+  EXPECT_EQ(computeRunMetrics(s, band).sign_changes, Eigen::Vector4i(0, 0, 0, 0));
 }
 
 // A pure alternation +1, -1, +1, ... over 11 samples at 0.1 s: 10 changes in 1 s.
