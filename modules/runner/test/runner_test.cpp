@@ -145,6 +145,22 @@ TEST(RunStats, CoastingFaultsAndInterruptionsAreCountedApart) {
   EXPECT_TRUE(s.interrupted);
 }
 
+// max_coast_s is the longest run of consecutive coasted frames, not their total: GIVEN
+// coasting for 3 frames, one fused frame, then 2 more coasted frames, THEN 5 frames
+// coasted and the longest run 3 frames.
+TEST(RunStats, MaxCoastIsTheLongestRunOfCoastedFramesNotTheirTotal) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  for (const bool predicted : {true, true, true, false, true, true}) {
+    pipeline::StepRecord r = servoingStep(0.0);
+    r.predicted = predicted;
+    stats.add(r, std::nullopt);
+  }
+  RunSummary s;
+  stats.fill(&s, 0.25, true);
+  EXPECT_EQ(s.frames_coasted, 5);
+  EXPECT_DOUBLE_EQ(s.max_coast_s, 0.75);
+}
+
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
   RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
   pipeline::StepRecord blind;  // never detected, never servoing
