@@ -8,8 +8,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "tcmpc/runner/simulate.h"
 
@@ -159,6 +161,86 @@ TEST(RunStats, MaxCoastIsTheLongestRunOfCoastedFramesNotTheirTotal) {
   stats.fill(&s, 0.25, true);
   EXPECT_EQ(s.frames_coasted, 5);
   EXPECT_DOUBLE_EQ(s.max_coast_s, 0.75);
+}
+
+// Splits one CSV line on commas (steps.csv has no quoted commas: the fault text has none).
+std::vector<std::string> csvFields(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  for (std::string f; std::getline(ss, f, ',');) out.push_back(f);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+// Every column of steps.csv holds the field its header names. GIVEN a record and a truth
+// row with a different value in every field, WHEN written and read back by header name,
+// THEN each column has its own field's value.
+TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
+  const fs::path d = freshDir("csv");
+  fs::create_directories(d);
+  pipeline::StepRecord r;
+  r.t = 1.25;
+  r.frame = 7;
+  r.detected = true;
+  r.predicted = false;
+  r.servoing = true;
+  r.hover = false;
+  r.q = Eigen::Vector4d(0.11, 0.12, 0.13, 0.14);
+  r.e = Eigen::Vector4d(0.21, 0.22, 0.23, 0.24);
+  r.e_norm = 0.3;
+  r.u = Eigen::Vector4d(0.31, 0.32, 0.33, 0.34);
+  r.u_raw = Eigen::Vector4d(0.41, 0.42, 0.43, 0.44);
+  r.limited = true;
+  r.control.qp_status = qp::Status::kMaxIterations;
+  r.control.qp_iterations = 9;
+  r.control.qp_solve_us = 12.5;
+  r.control.softened = true;
+  r.kf_trace = 0.51;
+  r.nis = 0.52;
+  r.fault = pipeline::Fault::kQpFailed;
+  TruthRow truth;
+  truth.valid = true;
+  truth.x = 1.5;
+  truth.y = -2.5;
+  truth.z = -1.25;
+  truth.yaw = 0.75;
+  truth.tag_in_fov = true;
+  truth.e_valid = true;
+  truth.e = Eigen::Vector4d(0.61, 0.62, 0.63, 0.64);
+  {
+    StepsCsvWriter w((d / "steps.csv").string(), /*record_timing=*/true);
+    w.write(r, truth);
+    w.close();
+  }
+  std::ifstream in(d / "steps.csv");
+  std::string header, line;
+  ASSERT_TRUE(std::getline(in, header));
+  ASSERT_TRUE(std::getline(in, line));
+  const std::vector<std::string> names = csvFields(header), values = csvFields(line);
+  ASSERT_EQ(values.size(), names.size()) << line;
+  std::map<std::string, std::string> row;
+  for (size_t i = 0; i < names.size(); ++i) row[names[i]] = values[i];
+  const std::map<std::string, double> numbers = {
+      {"t", 1.25},          {"frame", 7},           {"detected", 1},
+      {"predicted", 0},     {"servoing", 1},        {"hover", 0},
+      {"q_xn", 0.11},       {"q_yn", 0.12},         {"q_an", 0.13},
+      {"q_theta", 0.14},    {"e_xn", 0.21},         {"e_yn", 0.22},
+      {"e_an", 0.23},       {"e_theta", 0.24},      {"e_norm", 0.3},
+      {"u_vx", 0.31},       {"u_vy", 0.32},         {"u_vz", 0.33},
+      {"u_wz", 0.34},       {"u_raw_vx", 0.41},     {"u_raw_vy", 0.42},
+      {"u_raw_vz", 0.43},   {"u_raw_wz", 0.44},     {"limited", 1},
+      {"qp_iterations", 9}, {"qp_solve_us", 12.5},  {"softened", 1},
+      {"kf_trace", 0.51},   {"nis", 0.52},          {"true_x", 1.5},
+      {"true_y", -2.5},     {"true_z", -1.25},      {"true_yaw", 0.75},
+      {"tag_in_fov", 1},    {"true_e_xn", 0.61},    {"true_e_yn", 0.62},
+      {"true_e_an", 0.63},  {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()}};
+  for (const auto& [name, want] : numbers) {
+    ASSERT_EQ(row.count(name), 1u) << "no column " << name;
+    EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;
+  }
+  EXPECT_EQ(row["qp_status"], "MaxIterations");
+  EXPECT_EQ(row["fault"], "\"QP failed\"");
+  EXPECT_EQ(numbers.size() + 2, names.size());  // every column checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
