@@ -243,6 +243,70 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   EXPECT_EQ(numbers.size() + 2, names.size());  // every column checked
 }
 
+// summary.json spells each field under its own key (scripts read them by name). GIVEN a
+// summary with a different value in every field, THEN each key holds its field's value.
+TEST(RunSummary, EveryKeyHoldsItsOwnField) {
+  RunSummary s;
+  s.controller = "mpc2";
+  s.kf = true;
+  s.seed = 3;
+  s.scenario = "landing";
+  s.duration_s = 4.5;
+  s.frames = 5;
+  s.detected_frames = 6;
+  s.servoing_frames = 7;
+  s.convergence_time_s = 8.5;
+  s.rmse_error = 9.5;
+  s.rmse_joint = 10.5;
+  s.max_speed = 11.5;
+  s.error_source = "truth";
+  s.final_error_norm = 12.5;
+  s.oscillation_hz = Eigen::Vector4d(13.5, 14.5, 15.5, 16.5);
+  s.input_violations = 17;
+  s.state_violations = 18;
+  s.softened_steps = 19;
+  s.qp_solves = 20;
+  s.qp_solve_us_median = 21.5;
+  s.qp_solve_us_p99 = 22.5;
+  s.faults = 23;
+  s.frames_coasted = 24;
+  s.max_coast_s = 25.5;
+  s.rejected_measurements = 26;
+  s.target_lost = true;
+  s.interrupted = false;
+  s.abort_reason = "why";
+  const nlohmann::json j = s.toJson();
+  EXPECT_EQ(j["controller"], "mpc2");
+  EXPECT_EQ(j["kf"], true);
+  EXPECT_EQ(j["seed"], 3);
+  EXPECT_EQ(j["scenario"], "landing");
+  EXPECT_EQ(j["duration_s"], 4.5);
+  EXPECT_EQ(j["frames"], 5);
+  EXPECT_EQ(j["detected_frames"], 6);
+  EXPECT_EQ(j["servoing_frames"], 7);
+  EXPECT_EQ(j["convergence_time_s"], 8.5);
+  EXPECT_EQ(j["rmse_error"], 9.5);
+  EXPECT_EQ(j["rmse_joint"], 10.5);
+  EXPECT_EQ(j["max_speed"], 11.5);
+  EXPECT_EQ(j["error_source"], "truth");
+  EXPECT_EQ(j["final_error_norm"], 12.5);
+  EXPECT_EQ(j["oscillation_hz"], nlohmann::json({13.5, 14.5, 15.5, 16.5}));
+  EXPECT_EQ(j["input_violations"], 17);
+  EXPECT_EQ(j["state_violations"], 18);
+  EXPECT_EQ(j["softened_steps"], 19);
+  EXPECT_EQ(j["qp_solves"], 20);
+  EXPECT_EQ(j["qp_solve_us_median"], 21.5);
+  EXPECT_EQ(j["qp_solve_us_p99"], 22.5);
+  EXPECT_EQ(j["faults"], 23);
+  EXPECT_EQ(j["frames_coasted"], 24);
+  EXPECT_EQ(j["max_coast_s"], 25.5);
+  EXPECT_EQ(j["rejected_measurements"], 26);
+  EXPECT_EQ(j["target_lost"], true);
+  EXPECT_EQ(j["interrupted"], false);
+  EXPECT_EQ(j["abort_reason"], "why");
+  EXPECT_EQ(j.size(), 28u);  // every key checked
+}
+
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
   RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
   pipeline::StepRecord blind;  // never detected, never servoing
