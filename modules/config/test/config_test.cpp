@@ -55,6 +55,12 @@ TEST(Config, WrongTypeIsNamed) {
   EXPECT_NE(f[0].find("a list of 4 numbers"), std::string::npos);
 }
 
+TEST(Config, AListLongerThanTheVectorIsAnError) {
+  const auto e = errorsOf("", {"control.mpc.q=[1, 2, 3, 4, 5]"});
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0], "control.mpc.q = [1, 2, 3, 4, 5]: must be a list of 4 numbers");
+}
+
 TEST(Config, LayersApplyInOrderDefaultsFileThenSet) {
   const std::string path =
       writeTemp("layers.yaml",
