@@ -61,6 +61,15 @@ TEST(Config, AListLongerThanTheVectorIsAnError) {
   EXPECT_EQ(e[0], "control.mpc.q = [1, 2, 3, 4, 5]: must be a list of 4 numbers");
 }
 
+// kf.max_coast_s: 0 (lost on the first missed frame) or at least one control period.
+TEST(Config, MaxCoastIsZeroOrAtLeastOneControlPeriod) {
+  EXPECT_EQ(loadConfig("", {"kf.max_coast_s=0"}).kf.filter.max_coast_s, 0.0);
+  EXPECT_NO_THROW(loadConfig("", {"control.ts=0.05", "kf.max_coast_s=0.05"}));
+  const auto e = errorsOf("", {"control.ts=0.05", "kf.max_coast_s=0.04"});
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].rfind("kf.max_coast_s = 0.04", 0), 0u) << e[0];
+}
+
 TEST(Config, LayersApplyInOrderDefaultsFileThenSet) {
   const std::string path =
       writeTemp("layers.yaml",
