@@ -177,6 +177,40 @@ TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZer
     EXPECT_NEAR(lost_traces[i] - lost_traces[i - 1], q0, 1e-12) << "lost frame " << i;
 }
 
+// GIVEN the filter tracking a tag so far ahead that the limiter scales the command,
+// WHEN the next frame has no detection, THEN the filter predicted with the command sent
+// (after the limiter), not the controller's raw output: the estimate moved by exactly
+// ts L_u u_sent and the covariance grew by exactly Q(u_sent) (Q grows with the speed).
+TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotTheRawOne) {
+  PipelineSettings s = ibvsSettings();
+  s.use_kf = true;
+  s.control.ibvs.lambda = 1.5;
+  ASSERT_GT(s.kf.speed_noise_gain, 0.0);
+  Pipeline p(s);
+  const double ts = s.control.ts;
+  Observation o = seen(s, {0.1, -0.05, 3.0});
+  StepRecord sent;
+  for (int k = 0; k < 5; ++k, o.t += ts) sent = p.step(o);
+  ASSERT_TRUE(sent.servoing);
+  ASSERT_TRUE(sent.limited);  // u_raw is well above the 1 m/s limit
+  ASSERT_GT(sent.u_raw.head<3>().norm(), 1.5);
+  const auto m = p.featureModel().measure(features::toNormalized(o.pixels, s.intrinsics));
+  ASSERT_TRUE(m.has_value());
+  features::Measurement est;
+  est.q = sent.q;  // the estimate the command was computed from
+  est.shape = m->shape;
+  const features::Interaction L = p.featureModel().inputInteraction(est);
+  ASSERT_EQ(L.status, features::InteractionStatus::kOk);
+
+  Observation gone;
+  gone.t = o.t;
+  const StepRecord r = p.step(gone);
+  ASSERT_TRUE(r.predicted);
+  EXPECT_LT((r.q - (sent.q + ts * L.L_u * sent.u)).cwiseAbs().maxCoeff(), 1e-12);
+  const double q_sent = estimation::KalmanFilter(s.kf).processNoise(sent.u, ts).trace();
+  EXPECT_NEAR(r.kf_trace - sent.kf_trace, q_sent, 1e-12);
+}
+
 TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
   PipelineSettings s = ibvsSettings();
   s.use_kf = true;
