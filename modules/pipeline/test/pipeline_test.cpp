@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <cmath>
 #include <vector>
 
+#include "tcmpc/control/ibvs.h"
 #include "tcmpc/features/target.h"
 
 namespace tcmpc::pipeline {
@@ -209,6 +212,56 @@ TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotThe
   EXPECT_LT((r.q - (sent.q + ts * L.L_u * sent.u)).cwiseAbs().maxCoeff(), 1e-12);
   const double q_sent = estimation::KalmanFilter(s.kf).processNoise(sent.u, ts).trace();
   EXPECT_NEAR(r.kf_trace - sent.kf_trace, q_sent, 1e-12);
+}
+
+// With the filter on, the controller runs on the estimate with the shape (centred
+// moments) of the latest detection. GIVEN a tag turned one way far away, then turned
+// the other way close by (theta != 0, so the yaw-rate column, where the shape enters,
+// carries a command), WHEN servoing on the second view, THEN the command is exactly ibvs
+// on the estimate with the interaction matrix of the second view's shape, not the first's.
+TEST(Pipeline, GivenTheKalmanFilterThenTheInteractionUsesTheShapeOfTheLatestDetection) {
+  PipelineSettings s = ibvsSettings();
+  s.use_kf = true;
+  Pipeline p(s);
+  const Eigen::Matrix3d tilted =
+      Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  Observation first;
+  first.detected = true;
+  first.pixels = features::toPixels(
+      features::projectTag(tilted, Eigen::Vector3d(-0.2, 0.1, 2.5), 0.3), s.intrinsics);
+  Observation second;
+  second.detected = true;
+  second.pixels = features::toPixels(
+      features::projectTag(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+                           Eigen::Vector3d(0.1, 0.05, 1.2), 0.3),
+      s.intrinsics);
+  double t = 0.0;
+  for (int k = 0; k < 4; ++k, t += s.control.ts) {
+    Observation o = first;
+    o.t = t;
+    p.step(o);
+  }
+  StepRecord r;
+  for (int k = 0; k < 4; ++k, t += s.control.ts) {
+    Observation o = second;
+    o.t = t;
+    r = p.step(o);
+  }
+  ASSERT_TRUE(r.servoing);
+  ASSERT_FALSE(r.predicted);
+  ASSERT_GT(std::abs(r.e[3]), 0.1);
+  const auto m1 = p.featureModel().measure(features::toNormalized(first.pixels, s.intrinsics));
+  const auto m2 = p.featureModel().measure(features::toNormalized(second.pixels, s.intrinsics));
+  ASSERT_TRUE(m1 && m2);
+  ASSERT_GT(std::abs(m1->shape.n20 - m2->shape.n20), 1e-4);  // the two shapes differ
+  features::Measurement est;
+  est.q = r.q;
+  est.shape = m2->shape;
+  const features::Interaction L = p.featureModel().inputInteraction(est);
+  ASSERT_EQ(L.status, features::InteractionStatus::kOk);
+  control::IbvsController ibvs(s.control.ibvs);
+  const control::ControlOutput want = ibvs.update({r.e, L.L_u});
+  EXPECT_LT((r.u_raw - want.u).cwiseAbs().maxCoeff(), 1e-12);
 }
 
 TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
