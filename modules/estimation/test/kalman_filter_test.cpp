@@ -280,6 +280,27 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q).status, KfStatus::kAccepted);
 }
 
+// The gate is closed: NIS <= nis_gate is fused, only NIS > nis_gate is rejected. With
+// R = 0.375^2 and P0 = 0.5^2 per component, S = 0.625^2 exactly, so an innovation of
+// 1.25 in x_n gives NIS = (1.25 / 0.625)^2 = 4 exactly, on a gate of 4.
+TEST(KalmanFilter, AMeasurementExactlyOnTheGateIsFused) {
+  KfSettings s = randomWalk();
+  s.measurement_noise_std.setConstant(0.375);
+  s.initial_std.setConstant(0.5);
+  s.nis_gate = 4.0;
+  KalmanFilter kf(s);
+  const Eigen::Vector4d z(0.0, 0.0, 2.0, 0.0);
+  initialise(kf, z);
+  const KfResult on = kf.update(z + Eigen::Vector4d(1.25, 0.0, 0.0, 0.0));
+  EXPECT_EQ(on.nis, 4.0);
+  EXPECT_EQ(on.status, KfStatus::kAccepted);
+  KalmanFilter other(s);
+  initialise(other, z);
+  const KfResult over = other.update(z + Eigen::Vector4d(1.25, 1e-3, 0.0, 0.0));
+  EXPECT_GT(over.nis, 4.0);
+  EXPECT_EQ(over.status, KfStatus::kRejected);
+}
+
 TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitialises) {
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
