@@ -17,8 +17,10 @@ std::optional<double> finiteOrNone(double v) {
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
-  return v[i];
+  // Nearest rank ceil(p n), at least 1: p = 0 is the smallest value (without the floor,
+  // rank 0 wrapped the size_t index round to the largest).
+  const size_t rank = std::max<size_t>(1, static_cast<size_t>(std::ceil(p * v.size())));
+  return v[std::min(v.size(), rank) - 1];
 }
 
 RunStats::RunStats(const control::MpcSettings& bounds, const metrics::MetricsSettings& metrics,
