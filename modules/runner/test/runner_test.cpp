@@ -395,5 +395,14 @@ TEST(Percentile, IsTheNearestRank) {
   EXPECT_EQ(percentile({1.0, 2.0, 3.0, 4.0}, 0.99), 4.0);
 }
 
+// The ends of the documented range p in [0, 1]: p = 0 is the smallest value, p = 1 the
+// largest, and a p just above 0 is rank 1 (the smallest) too.
+TEST(Percentile, ZeroIsTheSmallestValueAndOneTheLargest) {
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 0.0), 1.0);
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 1e-9), 1.0);
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 1.0), 3.0);
+  EXPECT_EQ(percentile({5.0}, 0.0), 5.0);
+}
+
 }  // namespace
 }  // namespace tcmpc::runner
