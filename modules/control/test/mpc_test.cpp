@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 namespace tcmpc::control {
 namespace {
@@ -101,6 +102,30 @@ TEST(Mpc, InputBoundsHoldForALargeError) {
   MpcController free(s, kTs, MpcVariant::kUnconstrained);
   free.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
   EXPECT_GT(free.plan().cwiseAbs().maxCoeff(), 1.0);
+}
+
+// bound_excess reports the solver's own u(k) against the input bounds before the clamp
+// (RunStats counts input violations from it). GIVEN an iteration cap of one step, so
+// that the capped iterate still leaves the bounds, THEN bound_excess is that iterate's
+// largest excess, recomputed here from the recorded solution, and the command sent is
+// clamped inside the bounds.
+TEST(Mpc, BoundExcessIsTheCappedSolutionsExcessBeforeTheClamp) {
+  MpcSettings s;
+  s.max_iterations = 1;
+  MpcController c(s, kTs, MpcVariant::kInput);
+  const ControlOutput out = c.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
+  ASSERT_EQ(out.qp_status, qp::Status::kMaxIterations);
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+  const Eigen::Vector4d u_solver = x.head<4>();
+  const double excess =
+      std::max({(u_solver - s.u_max).maxCoeff(), (s.u_min - u_solver).maxCoeff(), 0.0});
+  ASSERT_GT(excess, 0.01);  // the capped iterate is outside the bounds
+  EXPECT_DOUBLE_EQ(out.bound_excess, excess);
+  EXPECT_TRUE((out.u.array() <= s.u_max.array()).all());
+  EXPECT_TRUE((out.u.array() >= s.u_min.array()).all());
 }
 
 TEST(Mpc, InactiveBoundsGiveTheUnconstrainedPlan) {
@@ -199,6 +224,50 @@ TEST(Mpc, WarmStartGivesTheColdSolution) {
     EXPECT_LT((a.u - b.u).cwiseAbs().maxCoeff(), 1e-7) << "step " << k;
     e += kTs * typicalL() * a.u;
   }
+}
+
+// The warm start of step k+1 is the optimal active set of step k moved one stage earlier
+// (stage 0 is consumed). GIVEN mpc1 with saturated inputs over several stages and the
+// exact model, WHEN each step's warm solve is replayed on an independent solver started
+// from the previous optimal active set shifted here, THEN the controller takes exactly
+// the replay's iterations (an unshifted set gives the same optimum after more steps).
+TEST(Mpc, WarmStartIsThePreviousActiveSetShiftedOneStage) {
+  MpcSettings s;
+  MpcController c(s, kTs, MpcVariant::kInput);
+  const Eigen::Matrix4d L = -Eigen::Matrix4d::Identity();
+  const int n = 4 * s.horizon;
+  Eigen::Vector4d e(0.6, -0.5, 2.0, 0.4);
+  Eigen::VectorXi previous;
+  int checked = 0;
+  for (int k = 0; k < 12; ++k) {
+    const ControlOutput out = c.update({e, L});
+    ASSERT_EQ(out.qp_status, qp::Status::kSolved);
+    qp::Problem qp;
+    Eigen::VectorXd x;
+    qp::Info info;
+    ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+    qp::QpSolver replay(n, static_cast<int>(qp.G.rows()));
+    if (k > 0) {
+      std::vector<int> shifted;
+      for (const int row : previous) {
+        const int block = row / n, idx = row % n;  // input upper / lower blocks, n rows each
+        if (idx >= 4) shifted.push_back(block * n + idx - 4);
+      }
+      replay.setWarmStart(Eigen::Map<const Eigen::VectorXi>(
+          shifted.data(), static_cast<Eigen::Index>(shifted.size())));
+      ASSERT_EQ(replay.solve(qp, /*warm_start=*/true), qp::Status::kSolved);
+      ASSERT_TRUE(info.warm_started) << "step " << k;
+      EXPECT_EQ(out.qp_iterations, replay.info().iterations) << "step " << k;
+      EXPECT_LT((replay.x() - x).cwiseAbs().maxCoeff(), 1e-9) << "step " << k;
+      ++checked;
+    }
+    qp::QpSolver cold(n, static_cast<int>(qp.G.rows()));
+    ASSERT_EQ(cold.solve(qp), qp::Status::kSolved);
+    previous = cold.activeSet();
+    ASSERT_GT(previous.size(), 4) << "step " << k << ": the inputs must saturate beyond stage 0";
+    e += kTs * L * out.u;
+  }
+  EXPECT_EQ(checked, 11);
 }
 
 TEST(Mpc, LastQpIsTheProblemSolvedAndItsSolutionIsAKktPoint) {

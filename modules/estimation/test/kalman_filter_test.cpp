@@ -198,6 +198,32 @@ TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
   }
 }
 
+// Q(ts, u) of the header: s_i = process_noise_std_i (1 + speed_noise_gain |v|) for
+// x_n, y_n, a_n and s_3 = process_noise_std_3 (1 + yaw_rate_noise_gain |wz|) for theta,
+// on a command whose speed and yaw rate differ (1 m/s and 0.25 rad/s), with gains that
+// differ too, so that each term can only come from its own input and gain.
+TEST(KalmanFilter, ProcessNoiseScalesThetaWithTheYawRateAndTheRestWithTheSpeed) {
+  KfSettings s;
+  s.process_noise_std = Eigen::Vector4d(0.05, 0.04, 0.03, 0.02);
+  s.speed_noise_gain = 0.5;
+  s.yaw_rate_noise_gain = 4.0;
+  const KalmanFilter kf(s);
+  const double ts = 0.05;
+  // |(0.6, 0, -0.8)| = 1 -> x 1.5;  |wz| = 0.25 -> x 2.
+  Eigen::Matrix4d want = Eigen::Matrix4d::Zero();
+  want.diagonal() << 0.075 * 0.075 * ts, 0.06 * 0.06 * ts, 0.045 * 0.045 * ts, 0.04 * 0.04 * ts;
+  EXPECT_LT(
+      (kf.processNoise(Eigen::Vector4d(0.6, 0.0, -0.8, -0.25), ts) - want).cwiseAbs().maxCoeff(),
+      1e-15);
+  // Yaw rate alone leaves x_n, y_n, a_n at their base std; speed alone leaves theta.
+  want.diagonal() << 0.05 * 0.05 * ts, 0.04 * 0.04 * ts, 0.03 * 0.03 * ts, 0.06 * 0.06 * ts;
+  EXPECT_LT((kf.processNoise(Eigen::Vector4d(0.0, 0.0, 0.0, 0.5), ts) - want).cwiseAbs().maxCoeff(),
+            1e-15);
+  want.diagonal() << 0.1 * 0.1 * ts, 0.08 * 0.08 * ts, 0.06 * 0.06 * ts, 0.02 * 0.02 * ts;
+  EXPECT_LT((kf.processNoise(Eigen::Vector4d(0.0, 2.0, 0.0, 0.0), ts) - want).cwiseAbs().maxCoeff(),
+            1e-15);
+}
+
 TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
   const Eigen::Vector4d z(0.05, -0.1, 2.0, 0.2);
   const Eigen::Vector4d u(0.5, -0.2, 0.1, 0.3);
@@ -255,6 +281,27 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
 
   // The next good measurement is accepted again.
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q).status, KfStatus::kAccepted);
+}
+
+// The gate is closed: NIS <= nis_gate is fused, only NIS > nis_gate is rejected. With
+// R = 0.375^2 and P0 = 0.5^2 per component, S = 0.625^2 exactly, so an innovation of
+// 1.25 in x_n gives NIS = (1.25 / 0.625)^2 = 4 exactly, on a gate of 4.
+TEST(KalmanFilter, AMeasurementExactlyOnTheGateIsFused) {
+  KfSettings s = randomWalk();
+  s.measurement_noise_std.setConstant(0.375);
+  s.initial_std.setConstant(0.5);
+  s.nis_gate = 4.0;
+  KalmanFilter kf(s);
+  const Eigen::Vector4d z(0.0, 0.0, 2.0, 0.0);
+  initialise(kf, z);
+  const KfResult on = kf.update(z + Eigen::Vector4d(1.25, 0.0, 0.0, 0.0));
+  EXPECT_EQ(on.nis, 4.0);
+  EXPECT_EQ(on.status, KfStatus::kAccepted);
+  KalmanFilter other(s);
+  initialise(other, z);
+  const KfResult over = other.update(z + Eigen::Vector4d(1.25, 1e-3, 0.0, 0.0));
+  EXPECT_GT(over.nis, 4.0);
+  EXPECT_EQ(over.status, KfStatus::kRejected);
 }
 
 TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitialises) {
@@ -361,6 +408,34 @@ TEST(KalmanFilter, TheHeldMeasurementIsPredictedForwardWithTheCommand) {
   EXPECT_EQ(kf.update(z0 + Eigen::Vector4d(0.0, 0.0, -0.3, 0.0)).status, KfStatus::kInitialized);
   EXPECT_NEAR(kf.estimate()[2], 1.7, 1e-12);
   EXPECT_STREQ(toString(KfStatus::kPending), "pending");
+}
+
+// The held measurement's covariance grows like the state's, R + sum Q, while it waits.
+// GIVEN a measurement held for 1 s of random-walk prediction, WHEN the next one differs
+// from it by d in x_n, THEN it agrees (initialises) iff d^2 / (R + (R + 1 s * q^2)) is
+// within the gate: checked at 0.9 and 1.1 times the gate (held at R alone, the 0.9 case
+// would be 14 times over it).
+TEST(KalmanFilter, TheHeldMeasurementsCovarianceGrowsByQWhileItWaits) {
+  const KfSettings s = randomWalk();
+  const double ts = 1.0 / 30.0;
+  const double r0 = s.measurement_noise_std[0], q0 = s.process_noise_std[0];
+  const double var = 2.0 * r0 * r0 + 30.0 * ts * q0 * q0;
+  const Eigen::Vector4d z(0.05, -0.02, 2.0, 0.1);
+  for (const double ratio : {0.9, 1.1}) {
+    KalmanFilter kf(s);
+    ASSERT_EQ(kf.update(z).status, KfStatus::kPending);
+    for (int k = 0; k < 30; ++k)
+      ASSERT_EQ(kf.step(kZeroU, kI, ts, std::nullopt).status, KfStatus::kNoMeasurement);
+    const Eigen::Vector4d later = z + Eigen::Vector4d(std::sqrt(ratio * s.nis_gate * var), 0, 0, 0);
+    const KfResult r = kf.update(later);
+    if (ratio < 1.0) {
+      EXPECT_EQ(r.status, KfStatus::kInitialized);
+      EXPECT_EQ(kf.estimate(), later);
+    } else {
+      EXPECT_EQ(r.status, KfStatus::kPending);
+      EXPECT_FALSE(kf.initialized());
+    }
+  }
 }
 
 TEST(KalmanFilter, GivenAnOutlierFirstThenItNeverInitialisesTheFilter) {

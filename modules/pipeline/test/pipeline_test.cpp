@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <cmath>
 #include <vector>
 
+#include "tcmpc/control/ibvs.h"
 #include "tcmpc/features/target.h"
 
 namespace tcmpc::pipeline {
@@ -175,6 +178,90 @@ TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZer
       estimation::KalmanFilter(s.kf).processNoise(Eigen::Vector4d::Zero(), ts).trace();
   for (size_t i = 1; i < lost_traces.size(); ++i)
     EXPECT_NEAR(lost_traces[i] - lost_traces[i - 1], q0, 1e-12) << "lost frame " << i;
+}
+
+// GIVEN the filter tracking a tag so far ahead that the limiter scales the command,
+// WHEN the next frame has no detection, THEN the filter predicted with the command sent
+// (after the limiter), not the controller's raw output: the estimate moved by exactly
+// ts L_u u_sent and the covariance grew by exactly Q(u_sent) (Q grows with the speed).
+TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotTheRawOne) {
+  PipelineSettings s = ibvsSettings();
+  s.use_kf = true;
+  s.control.ibvs.lambda = 1.5;
+  ASSERT_GT(s.kf.speed_noise_gain, 0.0);
+  Pipeline p(s);
+  const double ts = s.control.ts;
+  Observation o = seen(s, {0.1, -0.05, 3.0});
+  StepRecord sent;
+  for (int k = 0; k < 5; ++k, o.t += ts) sent = p.step(o);
+  ASSERT_TRUE(sent.servoing);
+  ASSERT_TRUE(sent.limited);  // u_raw is well above the 1 m/s limit
+  ASSERT_GT(sent.u_raw.head<3>().norm(), 1.5);
+  const auto m = p.featureModel().measure(features::toNormalized(o.pixels, s.intrinsics));
+  ASSERT_TRUE(m.has_value());
+  features::Measurement est;
+  est.q = sent.q;  // the estimate the command was computed from
+  est.shape = m->shape;
+  const features::Interaction L = p.featureModel().inputInteraction(est);
+  ASSERT_EQ(L.status, features::InteractionStatus::kOk);
+
+  Observation gone;
+  gone.t = o.t;
+  const StepRecord r = p.step(gone);
+  ASSERT_TRUE(r.predicted);
+  EXPECT_LT((r.q - (sent.q + ts * L.L_u * sent.u)).cwiseAbs().maxCoeff(), 1e-12);
+  const double q_sent = estimation::KalmanFilter(s.kf).processNoise(sent.u, ts).trace();
+  EXPECT_NEAR(r.kf_trace - sent.kf_trace, q_sent, 1e-12);
+}
+
+// With the filter on, the controller runs on the estimate with the shape (centred
+// moments) of the latest detection. GIVEN a tag turned one way far away, then turned
+// the other way close by (theta != 0, so the yaw-rate column, where the shape enters,
+// carries a command), WHEN servoing on the second view, THEN the command is exactly ibvs
+// on the estimate with the interaction matrix of the second view's shape, not the first's.
+TEST(Pipeline, GivenTheKalmanFilterThenTheInteractionUsesTheShapeOfTheLatestDetection) {
+  PipelineSettings s = ibvsSettings();
+  s.use_kf = true;
+  Pipeline p(s);
+  const Eigen::Matrix3d tilted =
+      Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  Observation first;
+  first.detected = true;
+  first.pixels = features::toPixels(
+      features::projectTag(tilted, Eigen::Vector3d(-0.2, 0.1, 2.5), 0.3), s.intrinsics);
+  Observation second;
+  second.detected = true;
+  second.pixels = features::toPixels(
+      features::projectTag(Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+                           Eigen::Vector3d(0.1, 0.05, 1.2), 0.3),
+      s.intrinsics);
+  double t = 0.0;
+  for (int k = 0; k < 4; ++k, t += s.control.ts) {
+    Observation o = first;
+    o.t = t;
+    p.step(o);
+  }
+  StepRecord r;
+  for (int k = 0; k < 4; ++k, t += s.control.ts) {
+    Observation o = second;
+    o.t = t;
+    r = p.step(o);
+  }
+  ASSERT_TRUE(r.servoing);
+  ASSERT_FALSE(r.predicted);
+  ASSERT_GT(std::abs(r.e[3]), 0.1);
+  const auto m1 = p.featureModel().measure(features::toNormalized(first.pixels, s.intrinsics));
+  const auto m2 = p.featureModel().measure(features::toNormalized(second.pixels, s.intrinsics));
+  ASSERT_TRUE(m1 && m2);
+  ASSERT_GT(std::abs(m1->shape.n20 - m2->shape.n20), 1e-4);  // the two shapes differ
+  features::Measurement est;
+  est.q = r.q;
+  est.shape = m2->shape;
+  const features::Interaction L = p.featureModel().inputInteraction(est);
+  ASSERT_EQ(L.status, features::InteractionStatus::kOk);
+  control::IbvsController ibvs(s.control.ibvs);
+  const control::ControlOutput want = ibvs.update({r.e, L.L_u});
+  EXPECT_LT((r.u_raw - want.u).cwiseAbs().maxCoeff(), 1e-12);
 }
 
 TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {

@@ -8,8 +8,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "tcmpc/runner/simulate.h"
 
@@ -143,6 +145,166 @@ TEST(RunStats, CoastingFaultsAndInterruptionsAreCountedApart) {
   EXPECT_TRUE(s.interrupted);
 }
 
+// max_coast_s is the longest run of consecutive coasted frames, not their total: GIVEN
+// coasting for 3 frames, one fused frame, then 2 more coasted frames, THEN 5 frames
+// coasted and the longest run 3 frames.
+TEST(RunStats, MaxCoastIsTheLongestRunOfCoastedFramesNotTheirTotal) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  for (const bool predicted : {true, true, true, false, true, true}) {
+    pipeline::StepRecord r = servoingStep(0.0);
+    r.predicted = predicted;
+    stats.add(r, std::nullopt);
+  }
+  RunSummary s;
+  stats.fill(&s, 0.25, true);
+  EXPECT_EQ(s.frames_coasted, 5);
+  EXPECT_DOUBLE_EQ(s.max_coast_s, 0.75);
+}
+
+// Splits one CSV line on commas (steps.csv has no quoted commas: the fault text has none).
+std::vector<std::string> csvFields(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  for (std::string f; std::getline(ss, f, ',');) out.push_back(f);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+// Every column of steps.csv holds the field its header names. GIVEN a record and a truth
+// row with a different value in every field, WHEN written and read back by header name,
+// THEN each column has its own field's value.
+TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
+  const fs::path d = freshDir("csv");
+  fs::create_directories(d);
+  pipeline::StepRecord r;
+  r.t = 1.25;
+  r.frame = 7;
+  r.detected = true;
+  r.predicted = false;
+  r.servoing = true;
+  r.hover = false;
+  r.q = Eigen::Vector4d(0.11, 0.12, 0.13, 0.14);
+  r.e = Eigen::Vector4d(0.21, 0.22, 0.23, 0.24);
+  r.e_norm = 0.3;
+  r.u = Eigen::Vector4d(0.31, 0.32, 0.33, 0.34);
+  r.u_raw = Eigen::Vector4d(0.41, 0.42, 0.43, 0.44);
+  r.limited = true;
+  r.control.qp_status = qp::Status::kMaxIterations;
+  r.control.qp_iterations = 9;
+  r.control.qp_solve_us = 12.5;
+  r.control.softened = true;
+  r.kf_trace = 0.51;
+  r.nis = 0.52;
+  r.fault = pipeline::Fault::kQpFailed;
+  TruthRow truth;
+  truth.valid = true;
+  truth.x = 1.5;
+  truth.y = -2.5;
+  truth.z = -1.25;
+  truth.yaw = 0.75;
+  truth.tag_in_fov = true;
+  truth.e_valid = true;
+  truth.e = Eigen::Vector4d(0.61, 0.62, 0.63, 0.64);
+  {
+    StepsCsvWriter w((d / "steps.csv").string(), /*record_timing=*/true);
+    w.write(r, truth);
+    w.close();
+  }
+  std::ifstream in(d / "steps.csv");
+  std::string header, line;
+  ASSERT_TRUE(std::getline(in, header));
+  ASSERT_TRUE(std::getline(in, line));
+  const std::vector<std::string> names = csvFields(header), values = csvFields(line);
+  ASSERT_EQ(values.size(), names.size()) << line;
+  std::map<std::string, std::string> row;
+  for (size_t i = 0; i < names.size(); ++i) row[names[i]] = values[i];
+  const std::map<std::string, double> numbers = {
+      {"t", 1.25},          {"frame", 7},           {"detected", 1},
+      {"predicted", 0},     {"servoing", 1},        {"hover", 0},
+      {"q_xn", 0.11},       {"q_yn", 0.12},         {"q_an", 0.13},
+      {"q_theta", 0.14},    {"e_xn", 0.21},         {"e_yn", 0.22},
+      {"e_an", 0.23},       {"e_theta", 0.24},      {"e_norm", 0.3},
+      {"u_vx", 0.31},       {"u_vy", 0.32},         {"u_vz", 0.33},
+      {"u_wz", 0.34},       {"u_raw_vx", 0.41},     {"u_raw_vy", 0.42},
+      {"u_raw_vz", 0.43},   {"u_raw_wz", 0.44},     {"limited", 1},
+      {"qp_iterations", 9}, {"qp_solve_us", 12.5},  {"softened", 1},
+      {"kf_trace", 0.51},   {"nis", 0.52},          {"true_x", 1.5},
+      {"true_y", -2.5},     {"true_z", -1.25},      {"true_yaw", 0.75},
+      {"tag_in_fov", 1},    {"true_e_xn", 0.61},    {"true_e_yn", 0.62},
+      {"true_e_an", 0.63},  {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()}};
+  for (const auto& [name, want] : numbers) {
+    ASSERT_EQ(row.count(name), 1u) << "no column " << name;
+    EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;
+  }
+  EXPECT_EQ(row["qp_status"], "MaxIterations");
+  EXPECT_EQ(row["fault"], "\"QP failed\"");
+  EXPECT_EQ(numbers.size() + 2, names.size());  // every column checked
+}
+
+// summary.json spells each field under its own key (scripts read them by name). GIVEN a
+// summary with a different value in every field, THEN each key holds its field's value.
+TEST(RunSummary, EveryKeyHoldsItsOwnField) {
+  RunSummary s;
+  s.controller = "mpc2";
+  s.kf = true;
+  s.seed = 3;
+  s.scenario = "landing";
+  s.duration_s = 4.5;
+  s.frames = 5;
+  s.detected_frames = 6;
+  s.servoing_frames = 7;
+  s.convergence_time_s = 8.5;
+  s.rmse_error = 9.5;
+  s.rmse_joint = 10.5;
+  s.max_speed = 11.5;
+  s.error_source = "truth";
+  s.final_error_norm = 12.5;
+  s.oscillation_hz = Eigen::Vector4d(13.5, 14.5, 15.5, 16.5);
+  s.input_violations = 17;
+  s.state_violations = 18;
+  s.softened_steps = 19;
+  s.qp_solves = 20;
+  s.qp_solve_us_median = 21.5;
+  s.qp_solve_us_p99 = 22.5;
+  s.faults = 23;
+  s.frames_coasted = 24;
+  s.max_coast_s = 25.5;
+  s.rejected_measurements = 26;
+  s.target_lost = true;
+  s.interrupted = false;
+  s.abort_reason = "why";
+  const nlohmann::json j = s.toJson();
+  EXPECT_EQ(j["controller"], "mpc2");
+  EXPECT_EQ(j["kf"], true);
+  EXPECT_EQ(j["seed"], 3);
+  EXPECT_EQ(j["scenario"], "landing");
+  EXPECT_EQ(j["duration_s"], 4.5);
+  EXPECT_EQ(j["frames"], 5);
+  EXPECT_EQ(j["detected_frames"], 6);
+  EXPECT_EQ(j["servoing_frames"], 7);
+  EXPECT_EQ(j["convergence_time_s"], 8.5);
+  EXPECT_EQ(j["rmse_error"], 9.5);
+  EXPECT_EQ(j["rmse_joint"], 10.5);
+  EXPECT_EQ(j["max_speed"], 11.5);
+  EXPECT_EQ(j["error_source"], "truth");
+  EXPECT_EQ(j["final_error_norm"], 12.5);
+  EXPECT_EQ(j["oscillation_hz"], nlohmann::json({13.5, 14.5, 15.5, 16.5}));
+  EXPECT_EQ(j["input_violations"], 17);
+  EXPECT_EQ(j["state_violations"], 18);
+  EXPECT_EQ(j["softened_steps"], 19);
+  EXPECT_EQ(j["qp_solves"], 20);
+  EXPECT_EQ(j["qp_solve_us_median"], 21.5);
+  EXPECT_EQ(j["qp_solve_us_p99"], 22.5);
+  EXPECT_EQ(j["faults"], 23);
+  EXPECT_EQ(j["frames_coasted"], 24);
+  EXPECT_EQ(j["max_coast_s"], 25.5);
+  EXPECT_EQ(j["rejected_measurements"], 26);
+  EXPECT_EQ(j["target_lost"], true);
+  EXPECT_EQ(j["interrupted"], false);
+  EXPECT_EQ(j["abort_reason"], "why");
+  EXPECT_EQ(j.size(), 28u);  // every key checked
+}
+
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
   RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
   pipeline::StepRecord blind;  // never detected, never servoing
@@ -229,6 +391,15 @@ TEST(Percentile, IsTheNearestRank) {
   EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 0.5), 2.0);
   EXPECT_EQ(percentile({1.0, 2.0, 3.0, 4.0}, 0.5), 2.0);
   EXPECT_EQ(percentile({1.0, 2.0, 3.0, 4.0}, 0.99), 4.0);
+}
+
+// The ends of the documented range p in [0, 1]: p = 0 is the smallest value, p = 1 the
+// largest, and a p just above 0 is rank 1 (the smallest) too.
+TEST(Percentile, ZeroIsTheSmallestValueAndOneTheLargest) {
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 0.0), 1.0);
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 1e-9), 1.0);
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 1.0), 3.0);
+  EXPECT_EQ(percentile({5.0}, 0.0), 5.0);
 }
 
 }  // namespace
