@@ -16,7 +16,10 @@ LimitedCommand limitCommand(const Eigen::Vector4d& u, const LimiterSettings& s) 
   if (speed > s.max_speed) {
     // Scale down, then step the factor below any rounding so |v| <= max_speed exactly.
     double k = s.max_speed / speed;
-    while ((k * u.head<3>()).norm() > s.max_speed) k = std::nextafter(k, 0.0);
+    // Rounding of the norm is a few ulp, so a few steps always suffice; the bound keeps a
+    // wrong speed (or a future edit) from turning this into an endless loop in flight.
+    for (int i = 0; i < 64 && (k * u.head<3>()).norm() > s.max_speed; ++i)
+      k = std::nextafter(k, 0.0);
     out.u.head<3>() = k * u.head<3>();
     out.scaled = true;
   }

@@ -31,6 +31,18 @@ TEST(Limiter, ScaledSpeedNeverExceedsTheLimitEvenByRounding) {
   }
 }
 
+TEST(Limiter, EveryTranslationalAxisCountsTowardsTheSpeed) {
+  LimiterSettings s;
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Vector4d u = Eigen::Vector4d::Zero();
+    u[axis] = -3.0;
+    const LimitedCommand c = limitCommand(u, s);
+    EXPECT_TRUE(c.scaled) << "axis " << axis;
+    EXPECT_NEAR(c.u[axis], -1.0, 1e-12) << "axis " << axis;
+    EXPECT_LE(c.u.head<3>().norm(), s.max_speed);
+  }
+}
+
 TEST(Limiter, YawRateIsClipped) {
   LimiterSettings s;
   s.max_yaw_rate = 0.5;

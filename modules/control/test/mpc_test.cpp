@@ -255,7 +255,7 @@ TEST(Mpc, WarmStartIsThePreviousActiveSetShiftedOneStage) {
       }
       replay.setWarmStart(Eigen::Map<const Eigen::VectorXi>(
           shifted.data(), static_cast<Eigen::Index>(shifted.size())));
-      ASSERT_EQ(replay.solve(qp, /*warm_start=*/true), qp::Status::kSolved);
+      ASSERT_EQ(replay.solve(qp, qp::WarmStart::kActiveSet), qp::Status::kSolved);
       ASSERT_TRUE(info.warm_started) << "step " << k;
       EXPECT_EQ(out.qp_iterations, replay.info().iterations) << "step " << k;
       EXPECT_LT((replay.x() - x).cwiseAbs().maxCoeff(), 1e-9) << "step " << k;

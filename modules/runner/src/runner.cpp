@@ -23,9 +23,8 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
       std::error_code ec2;
       if (!ec && dump == std::filesystem::weakly_canonical(
                              std::filesystem::path(options_.out_dir) / name, ec2))
-        throw std::invalid_argument("--dump-qp " + options_.dump_qp + ": is the run's own " +
-                                    name + " in --out " + options_.out_dir +
-                                    ": choose another file");
+        throw std::invalid_argument("--dump-qp " + options_.dump_qp + ": is the run's own " + name +
+                                    " in --out " + options_.out_dir + ": choose another file");
     }
   }
   if (!options_.out_dir.empty()) folder_.emplace(options_.out_dir);
