@@ -56,7 +56,6 @@ bool Runner::stopRequested() const { return options_.stop && options_.stop->load
 void Runner::record(const pipeline::StepRecord& r, const control::Controller& controller,
                     const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score) {
   stats_.add(r, e_score);
-  interrupted_ = interrupted_ || r.fault == pipeline::Fault::kInterrupted;
   if (options_.on_step) options_.on_step(r);
   if (dump_ && r.control.has_qp && controller.lastQp(&qp_, &qp_x_, &qp_info_))
     dump_->write(r.frame, qp_, qp_x_, qp_info_);
@@ -72,8 +71,6 @@ RunSummary Runner::finish() {
   if (steps_) steps_->close();
   if (dump_) dump_->close();
   stats_.fill(&summary_, cfg_.control.ts, options_.record_timing);
-  summary_.interrupted = summary_.interrupted || interrupted_;
-  summary_.abort_reason = abort_reason_;
   if (folder_) folder_->writeAtomically("summary.json", summary_.toJson().dump(2) + "\n");
   return summary_;
 }

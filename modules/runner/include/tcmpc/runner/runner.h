@@ -57,7 +57,7 @@ class Runner {
               const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score);
 
   /// Stops the run early for `reason` (e.g. the simulation diverged); finish() reports it.
-  void abort(const std::string& reason) { abort_reason_ = reason; }
+  void abort(const std::string& reason) { summary_.abort_reason = reason; }
 
   /// Flushes and closes steps.csv and the dump, writes summary.json (atomically) and
   /// returns the summary. @throws std::runtime_error on a write error.
@@ -76,8 +76,6 @@ class Runner {
   qp::Info qp_info_{};
   double next_progress_{1.0};
   double total_s_{0.0};
-  bool interrupted_{false};
-  std::string abort_reason_{};
 };
 
 }  // namespace tcmpc::runner
