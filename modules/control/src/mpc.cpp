@@ -216,6 +216,7 @@ ControlOutput MpcController::update(const ControlInput& in) {
     last_has_qp_ = true;
     out.has_qp = true;
     qp::Status st = qp::Status::kNotRun;
+    const qp::WarmStart warm = have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold;
     const qp::QpSolver* used = nullptr;
     // While the terminal set stays out of reach, the hard problem is infeasible step after
     // step: go straight to the softened one. It is exact: with slacks at zero its solution
@@ -223,22 +224,19 @@ ControlOutput MpcController::update(const ControlInput& in) {
     // by the slacks, exactly as by a failed hard solve.
     if (soft_ && last_softened_) {
       buildSoftProblem();
-      st = soft_->solve(Hs_, fs_, Gs_, ws_,
-                        have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
+      st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
       out.qp_iterations = soft_->info().iterations;
       out.qp_solve_us = soft_->info().solve_time_us;
       used = soft_.get();
       out.softened = st == qp::Status::kSolved && soft_->x().tail(ns_).maxCoeff() > kSlackTol;
     } else {
-      st = hard_->solve(H_, f_, G_, w_,
-                        have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
+      st = hard_->solve(H_, f_, G_, w_, warm);
       out.qp_iterations = hard_->info().iterations;
       out.qp_solve_us = hard_->info().solve_time_us;
       used = hard_.get();
       if (st != qp::Status::kSolved && soft_) {
         buildSoftProblem();
-        st = soft_->solve(Hs_, fs_, Gs_, ws_,
-                          have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
+        st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
         out.qp_iterations += soft_->info().iterations;
         out.qp_solve_us += soft_->info().solve_time_us;
         used = soft_.get();

@@ -353,9 +353,9 @@ Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& 
 }
 
 Interaction FeatureModel::inputInteraction(const Measurement& m) const {
-  const double an = m.q(2);
-  if (!(an > 0.0) || !m.q.allFinite()) return {InteractionStatus::kNoDepth, {}};
-  return inputInteraction(m, Plane{0.0, 0.0, 1.0 / an});
+  // The parallel plane at depth a_n; a_n <= 0 or a non-finite q is reported as kNoDepth
+  // by the overload before the plane is used.
+  return inputInteraction(m, Plane{0.0, 0.0, 1.0 / m.q(2)});
 }
 
 Interaction FeatureModel::inputInteraction(const Measurement& m, const Plane& plane) const {

@@ -16,9 +16,9 @@ StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eig
   r.control = controller_->update({r.e, L});
   r.u_raw = r.control.u;
   if (r.control.status != control::ControlStatus::kOk) {
-    hover(r, r.control.status == control::ControlStatus::kSingularInteraction
-                 ? Fault::kSingularInteraction
-                 : Fault::kQpFailed);
+    forceHover(r, r.control.status == control::ControlStatus::kSingularInteraction
+                      ? Fault::kSingularInteraction
+                      : Fault::kQpFailed);
     return r;
   }
   const control::LimitedCommand lim = control::limitCommand(r.u_raw, settings_.limiter);
@@ -31,12 +31,8 @@ StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eig
 }
 
 void Pipeline::forceHover(StepRecord& r, Fault why) {
-  r.limited = false;  // u_raw keeps what the controller asked for, for the log
-  hover(r, why);
-}
-
-void Pipeline::hover(StepRecord& r, Fault why) {
   r.fault = why;
+  r.limited = false;  // u_raw keeps what the controller asked for, for the log
   hover(r);
 }
 
@@ -114,12 +110,12 @@ StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement&
     case features::InteractionStatus::kOk:
       return command(r, m.q, L.L_u);
     case features::InteractionStatus::kNoDepth:
-      hover(r, Fault::kNoInteraction);
+      forceHover(r, Fault::kNoInteraction);
       return r;
     case features::InteractionStatus::kNonFinite:
       break;
   }
-  hover(r, Fault::kNonFiniteInteraction);
+  forceHover(r, Fault::kNonFiniteInteraction);
   return r;
 }
 

@@ -80,8 +80,9 @@ class Pipeline {
   /// for data values: every failure is a Fault in the record, with a hover command.
   StepRecord step(const Observation& obs);
 
-  /// Replaces the command of a record this pipeline just returned by hover, with `why`
-  /// (e.g. kInterrupted), and forgets the controller's warm start, as any hover does.
+  /// Makes `r` a hover with fault `why` and forgets the controller's warm start, as any
+  /// hover does. step() uses it for each of its faults; a front end uses it on a record
+  /// step() just returned (e.g. kInterrupted when the run is stopped).
   void forceHover(StepRecord& r, Fault why);
 
   const features::FeatureModel& featureModel() const { return model_; }
@@ -101,7 +102,6 @@ class Pipeline {
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
   StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m);
   void hover(StepRecord& r);
-  void hover(StepRecord& r, Fault why);
 };
 
 }  // namespace tcmpc::pipeline
