@@ -37,16 +37,24 @@ std::string approx(double v) {
   return buf;
 }
 
-/// The bytes of --config `file`, at most kMaxConfigBytes + 1 (one more tells "too large").
-std::string readConfigBytes(const std::string& file) {
-  const std::string where = "--config " + printable(file);
+/// Why `file` cannot be opened as a file of `kind` ("a YAML file"): missing, not
+/// reachable, or a folder (on Linux an ifstream "opens" a folder and fails on the first
+/// read); empty when it can be tried.
+std::string unopenable(const std::string& file, const char* kind) {
   std::error_code ec;
   const fs::file_status st = fs::status(file, ec);
   if (ec && ec != std::errc::no_such_file_or_directory)  // e.g. a parent that is a file
-    throw ConfigError({where + ": cannot open the file (" + ec.message() + ")"});
-  if (!fs::exists(st)) throw ConfigError({where + ": cannot open the file (no such file)"});
-  // On Linux an ifstream "opens" a folder and fails on the first read.
-  if (fs::is_directory(st)) throw ConfigError({where + ": is a folder, not a YAML file"});
+    return "cannot open the file (" + ec.message() + ")";
+  if (!fs::exists(st)) return "cannot open the file (no such file)";
+  if (fs::is_directory(st)) return std::string("is a folder, not ") + kind;
+  return {};
+}
+
+/// The bytes of --config `file`, at most kMaxConfigBytes + 1 (one more tells "too large").
+std::string readConfigBytes(const std::string& file) {
+  const std::string where = "--config " + printable(file);
+  const std::string problem = unopenable(file, "a YAML file");
+  if (!problem.empty()) throw ConfigError({where + ": " + problem});
   std::ifstream in(file, std::ios::binary);
   if (!in) throw ConfigError({where + ": cannot open the file (" + std::strerror(errno) + ")"});
   std::string bytes(kMaxConfigBytes + 1, '\0');
@@ -84,11 +92,8 @@ std::string textProblem(const std::string& text) {
       ++i;
       continue;
     }
-    // UTF-8: lead byte, then 1-3 continuation bytes 10xxxxxx.
-    const size_t n = (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
-    if (n == 0 || i + n > text.size()) return at("byte", c);
-    for (size_t k = 1; k < n; ++k)
-      if ((byte(i + k) >> 6) != 0x2) return at("byte", c);
+    const size_t n = utf8SequenceLength(text, i);
+    if (n == 0) return at("byte", c);
     i += n;
   }
   return {};
@@ -417,12 +422,8 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
   const std::string where = "camera.calibration_file = '" + printable(file) + "'";
   const std::string camera = "camera '" + printable(name) + "'";
   // Bad input files: exit 3, like a camera that cannot be opened.
-  std::error_code ec;
-  const fs::file_status st = fs::status(file, ec);
-  if (ec && ec != std::errc::no_such_file_or_directory)
-    throw InputFileError(where + ": cannot open the file (" + ec.message() + ")");
-  if (!fs::exists(st)) throw InputFileError(where + ": cannot open the file (no such file)");
-  if (fs::is_directory(st)) throw InputFileError(where + ": is a folder, not a camera XML file");
+  const std::string problem = unopenable(file, "a camera XML file");
+  if (!problem.empty()) throw InputFileError(where + ": " + problem);
   {
     std::ifstream probe(file, std::ios::binary);
     if (!probe)

@@ -27,17 +27,21 @@ void visit(S& settings, V& v) {
   std::remove_const_t<S>::fields(settings, v);
 }
 
-/// A value for a message: 6 significant digits when they read back to the same double,
-/// else up to 17, so that "sim.duration = 86400.0001" is not printed as "86400" next to
-/// the rule "must be in [0.001, 86400]" it breaks. Non-finite values read nan, inf, -inf.
-inline std::string formatValue(double v) {
+/// v with the fewest significant digits, from `min_digits` up to 17, that read back to the
+/// same double (17 always do). Non-finite values read nan, inf, -inf.
+inline std::string roundTripText(double v, int min_digits) {
   char buf[32];
-  for (int digits = 6; digits <= 17; ++digits) {
+  for (int digits = min_digits; digits <= 17; ++digits) {
     std::snprintf(buf, sizeof buf, "%.*g", digits, v);
     if (!std::isfinite(v) || std::strtod(buf, nullptr) == v) break;
   }
   return buf;
 }
+
+/// A value for a message: 6 significant digits when they read back to the same double,
+/// else up to 17, so that "sim.duration = 86400.0001" is not printed as "86400" next to
+/// the rule "must be in [0.001, 86400]" it breaks. Non-finite values read nan, inf, -inf.
+inline std::string formatValue(double v) { return roundTripText(v, 6); }
 
 /// The rule a field's value must satisfy. Vectors satisfy it element-wise.
 struct Rule {

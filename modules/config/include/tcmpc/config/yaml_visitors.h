@@ -17,6 +17,18 @@
 
 namespace tcmpc::config {
 
+/// Length (2 to 4) of the UTF-8 multi-byte sequence starting at s[i]: a lead byte followed
+/// by its continuation bytes 10xxxxxx, all inside s; 0 when there is none. Overlong forms
+/// and surrogates are let through: this recognises UTF-8 text, it does not police it.
+inline size_t utf8SequenceLength(const std::string& s, size_t i) {
+  const auto c = static_cast<unsigned char>(s[i]);
+  const size_t n = (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+  if (n == 0 || i + n > s.size()) return 0;
+  for (size_t k = 1; k < n; ++k)
+    if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return 0;
+  return n;
+}
+
 /// Text for a message: control bytes and bytes that are not UTF-8 become \xNN, so a key or
 /// value from a hostile file or command line cannot garble the terminal, and an invisible
 /// byte (a stray BOM, a NUL) shows. Valid UTF-8 stays as it is.
@@ -39,12 +51,8 @@ inline std::string printable(const std::string& s) {
       out += s[i++];
       continue;
     }
-    // Length of a UTF-8 sequence from its lead byte; 0: not a lead byte. Overlong forms
-    // and surrogates are let through: this is for display, not validation.
-    const size_t n = (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
-    bool ok = n > 0 && i + n <= s.size();
-    for (size_t k = 1; ok && k < n; ++k) ok = (static_cast<unsigned char>(s[i + k]) >> 6) == 0x2;
-    if (!ok) {
+    const size_t n = utf8SequenceLength(s, i);
+    if (n == 0) {
       hex(c);
       ++i;
       continue;
@@ -186,10 +194,7 @@ class YamlReader {
     const std::string want = "one of " + common::enumChoices<E>();
     if (!n.IsScalar()) return typeError(key, n, want.c_str());
     const std::optional<E> e = common::enumFromName<E>(n.Scalar());
-    if (!e) {
-      errors_->push_back(key + " = '" + n.Scalar() + "': must be " + want);
-      return;
-    }
+    if (!e) return typeError(key, n, want.c_str());
     v = *e;
   }
   template <int N>
@@ -240,14 +245,7 @@ class YamlWriter {
   void require(bool, const char*, const std::string&) {}
 
  private:
-  static std::string shortest(double v) {
-    char buf[32];
-    for (int digits : {15, 16, 17}) {
-      std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-      if (std::strtod(buf, nullptr) == v) break;
-    }
-    return buf;
-  }
+  static std::string shortest(double v) { return common::roundTripText(v, 15); }
   void write(double v) { *out_ << shortest(v); }
   void write(int v) { *out_ << v; }
   void write(bool v) { *out_ << v; }
