@@ -159,8 +159,9 @@ struct QpSolver::Workspace {
   // Linear algebra of the active set.
   bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol);
   void resetFactorization();
-  // Adds normal np_ (already in np_) to the factorisation; false if it is dependent.
-  bool addToFactorization(double dependence_tol);
+  // Adds constraint `code` (its normal already in np_) to active slot q_ and the
+  // factorisation; false if the active set is full or the normal is dependent.
+  bool addToFactorization(int code, double dependence_tol);
   void dropFromFactorization(int k);
   // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
   double computeStep();
@@ -436,9 +437,11 @@ double QpSolver::Workspace::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-bool QpSolver::Workspace::addToFactorization(double dependence_tol) {
-  // Requires d_ = J' np_ for the current J. Rotate d(q..n-1) into d(q), updating J2.
+bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol) {
+  // d = J' np for the current J; rotate d(q..n-1) into d(q), updating J2.
   if (q_ >= n_) return false;
+  active_[q_] = code;
+  d_.noalias() = J_.transpose() * np_;
   const double dnorm = d_.norm();
   for (int j = n_ - 1; j > q_; --j) {
     if (d_[j] == 0.0) continue;
@@ -577,10 +580,8 @@ bool QpSolver::Workspace::addEqualities(const Eigen::Ref<const Eigen::MatrixXd>&
   // A dependent equality is either redundant or contradicts the others.
   bool skipped_equality = false;
   for (int j = 0; j < me_; ++j) {
-    active_[q_] = -1 - j;
     loadNormal(G, A, -1 - j);
-    d_.noalias() = J_.transpose() * np_;
-    if (!addToFactorization(dependence_tol)) skipped_equality = true;
+    if (!addToFactorization(-1 - j, dependence_tol)) skipped_equality = true;
   }
   if (skipped_equality) {
     recomputePrimalDual(f, w, b);
@@ -601,10 +602,8 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
                                       double dependence_tol) {
   for (int i = 0; i < num_warm_ && q_ < n_; ++i) {
     const int row = warm_[i];
-    active_[q_] = row;
     loadNormal(G, A, row);
-    d_.noalias() = J_.transpose() * np_;
-    if (addToFactorization(dependence_tol)) active_flag_[row] = 1;
+    if (addToFactorization(row, dependence_tol)) active_flag_[row] = 1;
   }
   for (;;) {
     recomputePrimalDual(f, w, b);
@@ -679,9 +678,7 @@ std::optional<Status> QpSolver::Workspace::takeStep(
     up += t;
     if (primal_step && t2 <= t1) {
       // Full step: p becomes active; x is now the minimum on the enlarged set.
-      active_[q_] = p;
-      d_.noalias() = J_.transpose() * np_;
-      if (!addToFactorization(settings.dependence_tol)) return Status::kInvalid;
+      if (!addToFactorization(p, settings.dependence_tol)) return Status::kInvalid;
       u_[q_ - 1] = up;
       active_flag_[p] = 1;
       recomputePrimalDual(f, w, b);
