@@ -1,8 +1,8 @@
 # End-to-end tests: drive the built CLI as a user would and check its files and exit codes.
-tcmpc_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+tcmpc_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(cli_test tcmpc-ibvs)
 tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config)
-tcmpc_add_test(interrupt_test SOURCES interrupt_test.cpp DEPS nlohmann_json::nlohmann_json)
+tcmpc_add_test(interrupt_test SOURCES interrupt_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(interrupt_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(interrupt_test tcmpc-ibvs)

@@ -13,9 +13,12 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/testing/files.h"
+
 namespace {
 
 namespace fs = std::filesystem;
+using tcmpc::testing::slurp;
 
 struct Result {
   int exit_code{-1};
@@ -39,13 +42,6 @@ Result run(const std::string& args) {
   ss << in.rdbuf();
   r.output = ss.str();
   return r;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 fs::path outDir(const std::string& name) {

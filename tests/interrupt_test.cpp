@@ -16,31 +16,12 @@
 #include <thread>
 #include <vector>
 
+#include "tcmpc/testing/files.h"
+
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::vector<std::string> lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream ss(text);
-  for (std::string l; std::getline(ss, l);) out.push_back(l);
-  return out;
-}
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  for (std::string f; std::getline(ss, f, ',');) out.push_back(f);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
+using tcmpc::testing::slurp;
 
 struct Interrupted {
   int exit_code{-1};
@@ -96,14 +77,15 @@ void expectCleanInterruption(const Interrupted& r) {
   const std::string csv = slurp(r.dir / "steps.csv");
   ASSERT_FALSE(csv.empty());
   EXPECT_EQ(csv.back(), '\n') << "steps.csv ends in a partial line";
-  const std::vector<std::string> rows = lines(csv);
+  const std::vector<std::string> rows = tcmpc::testing::lines(csv);
   ASSERT_GE(rows.size(), 3u);
-  const std::vector<std::string> header = split(rows.front());
+  const std::vector<std::string> header = tcmpc::testing::csvFields(rows.front());
   for (size_t i = 1; i < rows.size(); ++i)
-    ASSERT_EQ(split(rows[i]).size(), header.size()) << "row " << i << ": " << rows[i];
+    ASSERT_EQ(tcmpc::testing::csvFields(rows[i]).size(), header.size())
+        << "row " << i << ": " << rows[i];
 
   // The last row is the interrupting frame: hover, zero command, the reason in fault.
-  const std::vector<std::string> last = split(rows.back());
+  const std::vector<std::string> last = tcmpc::testing::csvFields(rows.back());
   auto col = [&](const char* name) {
     for (size_t j = 0; j < header.size(); ++j)
       if (header[j] == name) return last[j];

@@ -14,11 +14,14 @@
 #include <vector>
 
 #include "tcmpc/runner/simulate.h"
+#include "tcmpc/testing/files.h"
 
 namespace tcmpc::runner {
 namespace {
 
 namespace fs = std::filesystem;
+using tcmpc::testing::csvFields;
+using tcmpc::testing::slurp;
 
 fs::path freshDir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("tcmpc_runner_test_" + name);
@@ -27,13 +30,6 @@ fs::path freshDir(const std::string& name) {
 }
 
 void touch(const fs::path& p, const std::string& text = "old\n") { std::ofstream(p) << text; }
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 TEST(RunFolder, OpeningRemovesTheRunFilesOfAnEarlierRunAndKeepsOtherFiles) {
   const fs::path d = freshDir("clear");
@@ -159,15 +155,6 @@ TEST(RunStats, MaxCoastIsTheLongestRunOfCoastedFramesNotTheirTotal) {
   stats.fill(&s, 0.25, true);
   EXPECT_EQ(s.frames_coasted, 5);
   EXPECT_DOUBLE_EQ(s.max_coast_s, 0.75);
-}
-
-// Splits one CSV line on commas (steps.csv has no quoted commas: the fault text has none).
-std::vector<std::string> csvFields(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  for (std::string f; std::getline(ss, f, ',');) out.push_back(f);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
 }
 
 // Every column of steps.csv holds the field its header names. GIVEN a record and a truth
