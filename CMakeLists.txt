@@ -23,7 +23,13 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # Only the ViSP components we use are installed (Debian splits them; the CMake
 # package config ships only with the all-components metapackage).
-find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot)
+find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot detection)
+# MRPT 2.5: the synthetic camera (opengl, offscreen through EGL) and the rawlog (obs).
+find_package(mrpt-opengl REQUIRED)
+find_package(mrpt-obs REQUIRED)
+# libapriltag: the tag families' bit patterns (the detector itself is ViSP's).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 
 if(TCMPC_BUILD_TESTS)
   enable_testing()
@@ -37,7 +43,8 @@ endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 # Order follows the dependency direction: core maths first, edges last.
-foreach(m common features qp control estimation metrics sim config pipeline runner)
+foreach(m common features detection qp control estimation metrics render sim io config pipeline
+    runner)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${m}/CMakeLists.txt)
     add_subdirectory(modules/${m})
   endif()

@@ -12,6 +12,14 @@ PACKAGES=(
   # vpQuadProg, camera XML), visual-features (moment features), vs (vpServo, tests) and
   # robot (a dependency of vs)
   libvisp-core-dev libvisp-visual-features-dev libvisp-vs-dev libvisp-robot-dev
+  # ViSP's AprilTag detector (vpDetectorAprilTag, with its own AprilTag copy); libapriltag
+  # for the tag families' bit patterns that the synthetic camera draws
+  libvisp-detection-dev libapriltag-dev
+  # MRPT: opengl (the synthetic camera's scene and its offscreen EGL renderer) and obs
+  # (rawlog observations; pulls in img, poses, serialization)
+  libmrpt-opengl-dev libmrpt-obs-dev
+  # headless OpenGL through EGL on Mesa's software rasteriser (llvmpipe): no X server
+  libegl1 libegl-mesa0 libgl1-mesa-dri
 )
 
 missing=()
