@@ -1,0 +1,68 @@
+// The synthetic camera's image maker (DESIGN section 8): an MRPT opengl scene (boxes, a
+// textured ground, the tag) rendered offscreen with CFBORender through EGL, at the
+// camera's pinhole intrinsics, into a grey image. No X server is needed: Mesa's llvmpipe
+// renders in software.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+#include <visp3/core/vpImage.h>
+
+#include "tcmpc/features/features.h"
+
+namespace tcmpc::render {
+
+/// An axis-aligned box in the world frame (gate posts, top bar, a landing pad), m.
+struct Box {
+  Eigen::Vector3d min{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d max{Eigen::Vector3d::Zero()};
+  std::array<float, 3> rgb{{0.8f, 0.8f, 0.8f}};  // [0, 1]
+};
+
+/// A square fiducial: its printed bitmap and its pose. The tag frame has x to the right
+/// and y down as printed (bitmap row 0 at the top), z into the tag: the frame of
+/// features::projectTag, so corner i of the projection is corner i of the bitmap's black
+/// square (top-left, top-right, bottom-right, bottom-left).
+struct Tag {
+  int cells{10};                     // bitmap side in cells, white border included
+  int border_cells{8};               // side of the black square in cells
+  std::vector<std::uint8_t> pixels;  // cells x cells, row-major, 0 black .. 255 white
+  double size{0.3};                  // side of the black square, m
+  Eigen::Matrix3d w_R_tag{Eigen::Matrix3d::Identity()};
+  Eigen::Vector3d w_t_tag{Eigen::Vector3d::Zero()};
+};
+
+/// What to draw. World frame NED (z down): the ground is the plane z = 0.
+struct Scene {
+  Tag tag{};
+  std::vector<Box> boxes{};
+  bool ground{true};            // a textured (checker) ground
+  double ground_extent{30.0};   // half side of the ground square, m
+  double ground_cell{0.5};      // checker cell, m
+  std::array<float, 3> background{{0.55f, 0.62f, 0.70f}};  // sky / walls, [0, 1]
+};
+
+class Renderer {
+ public:
+  /// Opens the EGL context (about 0.1-0.3 s once). @throws std::runtime_error when no
+  /// EGL display can be opened (with what to install), std::invalid_argument for a
+  /// malformed scene (tag bitmap size, non-positive sizes).
+  Renderer(const Scene& scene, const features::CameraIntrinsics& intrinsics);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Renders the scene as seen by a camera at (w_R_c, w_p_c) (camera axes x right, y
+  /// down, z forward) into `out` (resized to the intrinsics' width x height), grey.
+  void render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c,
+              vpImage<unsigned char>* out);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tcmpc::render

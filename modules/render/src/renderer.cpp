@@ -1,0 +1,155 @@
+#include "tcmpc/render/renderer.h"
+
+#include <mrpt/img/CImage.h>
+#include <mrpt/img/TCamera.h>
+#include <mrpt/opengl/CBox.h>
+#include <mrpt/opengl/CFBORender.h>
+#include <mrpt/opengl/COpenGLScene.h>
+#include <mrpt/opengl/CTexturedPlane.h>
+#include <mrpt/poses/CPose3D.h>
+
+#include <array>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace tcmpc::render {
+namespace {
+
+// Texels per tag cell: the tag is drawn with nearest sampling, so each cell must be a
+// block of texels for the GPU's texture size rules; 16 keeps edges exact to 1/16 cell.
+constexpr int kTexelsPerCell = 16;
+
+mrpt::poses::CPose3D toPose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  const std::array<double, 3> xyz{{t.x(), t.y(), t.z()}};
+  return mrpt::poses::CPose3D(R, xyz);
+}
+
+mrpt::img::CImage tagTexture(const Tag& tag) {
+  const int side = tag.cells * kTexelsPerCell;
+  mrpt::img::CImage img(side, side, mrpt::img::CH_GRAY);
+  for (int y = 0; y < side; ++y) {
+    for (int x = 0; x < side; ++x) {
+      *img(x, y) = tag.pixels[static_cast<size_t>((y / kTexelsPerCell) * tag.cells +
+                                                  x / kTexelsPerCell)];
+    }
+  }
+  return img;
+}
+
+mrpt::img::CImage checkerTexture(int cells) {
+  const int side = cells * 8;
+  mrpt::img::CImage img(side, side, mrpt::img::CH_RGB);
+  for (int y = 0; y < side; ++y) {
+    for (int x = 0; x < side; ++x) {
+      const bool dark = ((x / 8) + (y / 8)) % 2 == 0;
+      uint8_t* p = img(x, y);
+      p[0] = dark ? 70 : 110;  // blue-green-red order does not matter for grey
+      p[1] = dark ? 95 : 135;
+      p[2] = dark ? 75 : 115;
+    }
+  }
+  return img;
+}
+
+void checkScene(const Scene& s) {
+  const Tag& t = s.tag;
+  if (t.cells < 3 || t.border_cells < 1 || t.border_cells > t.cells ||
+      (t.cells - t.border_cells) % 2 != 0) {
+    throw std::invalid_argument("render: tag bitmap of " + std::to_string(t.cells) +
+                                " cells with a " + std::to_string(t.border_cells) +
+                                "-cell black square is not a fiducial");
+  }
+  if (t.pixels.size() != static_cast<size_t>(t.cells * t.cells))
+    throw std::invalid_argument("render: tag bitmap has the wrong number of pixels");
+  if (!(t.size > 0.0) || !(s.ground_extent > 0.0) || !(s.ground_cell > 0.0))
+    throw std::invalid_argument("render: tag size and ground sizes must be > 0");
+}
+
+}  // namespace
+
+struct Renderer::Impl {
+  mrpt::opengl::COpenGLScene scene;
+  std::unique_ptr<mrpt::opengl::CFBORender> fbo;
+  mrpt::img::CImage rgb;
+};
+
+Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
+    : impl_(std::make_unique<Impl>()) {
+  checkScene(scene);
+  auto& gl = impl_->scene;
+  auto vp = gl.getViewport();
+  vp->setCustomBackgroundColor({scene.background[0], scene.background[1], scene.background[2]});
+  vp->lightParameters().ambient = {0.55f, 0.55f, 0.55f, 1.0f};
+
+  if (scene.ground) {
+    auto ground = mrpt::opengl::CTexturedPlane::Create();
+    const float e = static_cast<float>(scene.ground_extent);
+    ground->setPlaneCorners(-e, e, -e, e);
+    const int cells = std::max(2, static_cast<int>(std::lround(2.0 * e / scene.ground_cell)));
+    ground->assignImage(checkerTexture(std::min(cells, 256)));
+    gl.insert(ground);
+  }
+  for (const Box& b : scene.boxes) {
+    auto box = mrpt::opengl::CBox::Create(
+        mrpt::math::TPoint3D(b.min.x(), b.min.y(), b.min.z()),
+        mrpt::math::TPoint3D(b.max.x(), b.max.y(), b.max.z()));
+    box->setColor_u8(static_cast<uint8_t>(255 * b.rgb[0]), static_cast<uint8_t>(255 * b.rgb[1]),
+                     static_cast<uint8_t>(255 * b.rgb[2]));
+    gl.insert(box);
+  }
+  // The tag plane spans the whole bitmap (white border included); its texture is the
+  // bitmap upscaled with nearest sampling, upright in the tag frame (x right, y down).
+  const Tag& t = scene.tag;
+  auto tag = mrpt::opengl::CTexturedPlane::Create();
+  const float half = static_cast<float>(0.5 * t.size * t.cells / t.border_cells);
+  tag->setPlaneCorners(-half, half, -half, half);
+  tag->assignImage(tagTexture(t));
+  tag->enableTextureLinearInterpolation(false);
+  tag->setPose(toPose(t.w_R_tag, t.w_t_tag));
+  gl.insert(tag);
+
+  mrpt::opengl::CFBORender::Parameters p(static_cast<unsigned>(k.width),
+                                         static_cast<unsigned>(k.height));
+  try {
+    impl_->fbo = std::make_unique<mrpt::opengl::CFBORender>(p);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(
+        std::string("render: cannot open an offscreen EGL context (") + e.what() +
+        "); install Mesa's EGL (scripts/setup.sh: libegl1 libegl-mesa0 libgl1-mesa-dri) or "
+        "use --camera-mode geometric");
+  }
+  mrpt::img::TCamera cam;
+  cam.ncols = static_cast<uint32_t>(k.width);
+  cam.nrows = static_cast<uint32_t>(k.height);
+  cam.fx(k.px);
+  cam.fy(k.py);
+  cam.cx(k.u0);
+  cam.cy(k.v0);
+  mrpt::opengl::CCamera& c = impl_->fbo->getCamera(gl);
+  c.setProjectiveFromPinhole(cam);
+  c.set6DOFMode(true);
+}
+
+Renderer::~Renderer() = default;
+
+void Renderer::render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c,
+                      vpImage<unsigned char>* out) {
+  mrpt::opengl::CCamera& c = impl_->fbo->getCamera(impl_->scene);
+  c.setPose(toPose(w_R_c, w_p_c));
+  impl_->fbo->render_RGB(impl_->scene, impl_->rgb);
+  const mrpt::img::CImage& rgb = impl_->rgb;
+  const unsigned w = static_cast<unsigned>(rgb.getWidth()), h = static_cast<unsigned>(rgb.getHeight());
+  out->resize(h, w);
+  for (unsigned y = 0; y < h; ++y) {
+    const uint8_t* src = rgb.ptrLine<uint8_t>(y);
+    unsigned char* dst = (*out)[y];
+    for (unsigned x = 0; x < w; ++x, src += 3) {
+      // ITU-R BT.601 luma in integers (the channel order of a grey scene does not matter
+      // and the tag is grey): (77 R + 150 G + 29 B) / 256.
+      dst[x] = static_cast<unsigned char>((77u * src[2] + 150u * src[1] + 29u * src[0]) >> 8);
+    }
+  }
+}
+
+}  // namespace tcmpc::render
