@@ -43,7 +43,7 @@ endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 # Order follows the dependency direction: core maths first, edges last.
-foreach(m common features detection qp control estimation metrics render sim io config pipeline
+foreach(m common features detection qp control estimation metrics render sim io pipeline config
     runner)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${m}/CMakeLists.txt)
     add_subdirectory(modules/${m})

@@ -7,6 +7,8 @@
 //             or an output that cannot be written, 4 autopilot link, 130 interrupted
 //             (SIGINT/SIGTERM, after commanding hover).
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -77,6 +79,27 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out) {
               << "  QP solve           median " << fmt(s.qp_solve_us_median, "%.1f") << " us, p99 "
               << fmt(s.qp_solve_us_p99, "%.1f") << " us\n";
   }
+  if (s.camera_mode == "render") {
+    std::cout << "  detection          " << s.roi_detections << " in the region of interest, "
+              << s.full_frame_detections << " in the full frame; median "
+              << fmt(s.detect_us_median / 1000.0, "%.2f") << " ms, p99 "
+              << fmt(s.detect_us_p99 / 1000.0, "%.2f") << " ms\n";
+  }
+  if (s.servo_frames > 0) {
+    std::cout << "  servo phase        " << s.servo_frames << " frames, tag detected in "
+              << fmt(100.0 * s.servo_detected_frames / s.servo_frames, "%.1f") << " %\n";
+  }
+  std::cout << "  phases (start, s)  acquire " << fmt(s.phase_acquire_s, "%.2f") << ", servo "
+            << fmt(s.phase_servo_s, "%.2f") << ", traverse " << fmt(s.phase_traverse_s, "%.2f")
+            << ", done " << fmt(s.phase_done_s, "%.2f") << "\n";
+  if (s.gate_crossed) {
+    std::cout << "  gate crossed       " << (*s.gate_crossed ? "yes" : "no");
+    if (s.gate_lateral_m) {
+      std::cout << " (" << fmt(s.gate_lateral_m, "%+.3f") << " m right, "
+                << fmt(s.gate_vertical_m, "%+.3f") << " m low of the opening centre)";
+    }
+    std::cout << "\n";
+  }
   if (s.faults > 0) std::cout << "  faults             " << s.faults << " frames (see steps.csv)\n";
   if (s.detected_frames == 0) {
     std::cout << "  warning: the tag was never detected (out of view or too small in the "
@@ -127,13 +150,19 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   opt.record_timing = !a.no_timing;
   opt.dump_qp = a.dump_qp;
   opt.stop = &tcmpc::runner::installStopHandlers();
-  if (!a.quiet && cfg.sim.duration >= 30.0) {
+  // Progress on a terminal only (scripts and tests read a clean stderr), for runs that
+  // take more than a moment: long ones, or rendered ones (a few ms per frame).
+  const bool slow =
+      cfg.sim.duration >= 30.0 || cfg.sim.camera_mode == tcmpc::sim::CameraMode::kRender;
+  if (!a.quiet && slow && isatty(fileno(stderr))) {
     opt.progress = [](double t, double total) {
-      std::fprintf(stderr, "\r  simulated %.0f / %.0f s", t, total);
-      if (t >= total) std::fputc('\n', stderr);
+      std::fprintf(stderr, "\r  simulated %.0f / %.0f s (at most; the mission may end it "
+                   "sooner)",
+                   t, total);
     };
   }
   const tcmpc::runner::RunSummary summary = tcmpc::runner::runSimulation(cfg, opt);
+  if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.quiet) printSummary(summary, a.out);
   if (summary.interrupted) {
     std::cerr << "interrupted: commanded hover, flushed " << a.out << " (summary.json marked "
@@ -185,8 +214,9 @@ int main(int argc, char** argv) {
   sim->add_option("--duration", sa.duration, "Simulated time, s (default sim.duration = 20)");
   sim->add_option(
          "--camera-mode", sa.camera_mode,
-         "geometric: project the tag corners (fast Monte Carlo); render: draw images and run the "
-         "real detector (not in this build yet: exits 2)")
+         "render (default): draw each camera image (MRPT, offscreen through EGL: no display "
+         "needed) and find the tag with ViSP's AprilTag detector; geometric: project the tag "
+         "corners directly (about 10x faster, for Monte Carlo sweeps; no image effects)")
       ->check(CLI::IsMember(tcmpc::common::enumNames<tcmpc::sim::CameraMode>()));
   sim->add_option("--set", sa.sets,
                   "Override one config key, e.g. --set control.mpc.horizon=20 or "

@@ -1,4 +1,4 @@
 tcmpc_add_module(pipeline
-  SOURCES src/pipeline.cpp
+  SOURCES src/pipeline.cpp src/mission.cpp
   DEPS tcmpc::control tcmpc::estimation tcmpc::features)
 tcmpc_add_test(pipeline_test SOURCES test/pipeline_test.cpp DEPS tcmpc::pipeline)

@@ -278,6 +278,12 @@ std::vector<std::string> crossKeyErrors(const AppConfig& cfg) {
   };
   stable("vel_gain_z", q.vel_gain_z);
   stable("vel_gain_xy", q.vel_gain_xy);
+  // The traverse command goes through the same safety limit as the controller's.
+  if (cfg.mission.traverse_speed > cfg.limiter.max_speed) {
+    errors.push_back("mission.traverse_speed = " + formatValue(cfg.mission.traverse_speed) +
+                     ": must not exceed limiter.max_speed = " +
+                     formatValue(cfg.limiter.max_speed) + " m/s");
+  }
   return errors;
 }
 

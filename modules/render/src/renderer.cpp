@@ -88,6 +88,7 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     ground->setPlaneCorners(-e, e, -e, e);
     const int cells = std::max(2, static_cast<int>(std::lround(2.0 * e / scene.ground_cell)));
     ground->assignImage(checkerTexture(std::min(cells, 256)));
+    ground->setLocation(0.0, 0.0, scene.ground_z);
     gl.insert(ground);
   }
   for (const Box& b : scene.boxes) {

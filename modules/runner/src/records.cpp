@@ -4,6 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "tcmpc/pipeline/mission.h"
+
 namespace tcmpc::runner {
 
 const char* StepsCsvWriter::header() {
@@ -11,6 +13,7 @@ const char* StepsCsvWriter::header() {
          "q_xn,q_yn,q_an,q_theta,e_xn,e_yn,e_an,e_theta,e_norm,"
          "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
          "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,"
+         "phase,det_source,det_us,tags_seen,"
          "true_x,true_y,true_z,true_yaw,tag_in_fov,"
          "true_e_xn,true_e_yn,true_e_an,true_e_theta,true_e_norm,fault\n";
 }
@@ -26,7 +29,8 @@ StepsCsvWriter::~StepsCsvWriter() {
   if (f_) std::fclose(f_);
 }
 
-void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth) {
+void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
+                           const DetectionRow& det) {
   const auto& q = r.q;
   const auto& e = r.e;
   std::fprintf(f_, "%.6f,%d,%d,%d,%d,%d,", r.t, r.frame, r.detected, r.predicted, r.servoing,
@@ -40,6 +44,12 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth)
       r.control.qp_status == qp::Status::kNotRun ? "" : qp::toString(r.control.qp_status);
   std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", qp_status, r.control.qp_iterations,
                timing_ ? r.control.qp_solve_us : 0.0, r.control.softened, r.kf_trace, r.nis);
+  if (det.ran) {
+    std::fprintf(f_, "%s,%s,%.1f,%d,", common::enumName(r.phase), det.source,
+                 timing_ ? det.detect_us : 0.0, det.tags_seen);
+  } else {
+    std::fprintf(f_, "%s,,,,", common::enumName(r.phase));
+  }
   if (truth.valid) {
     std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z, truth.yaw,
                  truth.tag_in_fov);

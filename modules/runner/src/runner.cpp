@@ -54,12 +54,13 @@ Runner::~Runner() = default;
 bool Runner::stopRequested() const { return options_.stop && options_.stop->load(); }
 
 void Runner::record(const pipeline::StepRecord& r, const control::Controller& controller,
-                    const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score) {
-  stats_.add(r, e_score);
+                    const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
+                    const DetectionRow& det) {
+  stats_.add(r, e_score, det);
   if (options_.on_step) options_.on_step(r);
   if (dump_ && r.control.has_qp && controller.lastQp(&qp_, &qp_x_, &qp_info_))
     dump_->write(r.frame, qp_, qp_x_, qp_info_);
-  if (steps_) steps_->write(r, truth ? *truth : TruthRow{});
+  if (steps_) steps_->write(r, truth ? *truth : TruthRow{}, det);
   const double t_end = r.t + cfg_.control.ts;
   if (options_.progress && t_end >= next_progress_) {
     options_.progress(t_end, total_s_);

@@ -8,6 +8,8 @@
 #include <string>
 
 #include "tcmpc/common/enum_names.h"
+#include "tcmpc/detection/detector.h"
+#include "tcmpc/pipeline/mission.h"
 
 namespace tcmpc::runner {
 namespace {
@@ -40,6 +42,8 @@ TruthRow truthRow(const sim::SimFrame& f, const std::optional<Eigen::Vector4d>& 
   truth.y = f.truth.p.y();
   truth.z = f.truth.p.z();
   truth.yaw = f.truth.yaw;
+  truth.roll = f.truth.roll;
+  truth.pitch = f.truth.pitch;
   truth.tag_in_fov = f.truth.tag_in_fov;
   truth.e_valid = e_true.has_value();
   if (e_true) truth.e = *e_true;
@@ -59,7 +63,60 @@ std::optional<std::string> divergence(const sim::SimFrame& f, double max_command
   return std::nullopt;
 }
 
+/// Where the detector should look first: the last detected corners, moved by the change
+/// of the tag centre the pipeline's latest estimate has seen since (the filter's
+/// prediction when it coasts); none once the tag has been missing for a while without
+/// the filter.
+class RoiHint {
+ public:
+  explicit RoiHint(const features::CameraIntrinsics& k) : k_(k) {}
+
+  void detected(const features::Corners& pixels, const pipeline::StepRecord& r) {
+    corners_ = pixels;
+    centre_at_detection_ = centre(r);
+    missed_ = 0;
+  }
+  void missed() { ++missed_; }
+
+  std::optional<features::Corners> predict(const pipeline::StepRecord* last) const {
+    if (!corners_ || missed_ > kMaxMissed) return std::nullopt;
+    features::Corners c = *corners_;
+    if (last && centre_at_detection_) {
+      if (const auto now = centre(*last)) {
+        const Eigen::Vector2d shift((now->x() - centre_at_detection_->x()) * k_.px,
+                                    (now->y() - centre_at_detection_->y()) * k_.py);
+        for (auto& p : c) p += shift;
+      }
+    }
+    return c;
+  }
+
+ private:
+  static constexpr int kMaxMissed = 15;  // frames (0.5 s at 30 Hz)
+  // The tag centre in normalised coordinates: x_n / a_n, y_n / a_n.
+  static std::optional<Eigen::Vector2d> centre(const pipeline::StepRecord& r) {
+    if (!r.servoing || !(r.q[2] > 0.0)) return std::nullopt;
+    return Eigen::Vector2d(r.q[0] / r.q[2], r.q[1] / r.q[2]);
+  }
+  features::CameraIntrinsics k_;
+  std::optional<features::Corners> corners_;
+  std::optional<Eigen::Vector2d> centre_at_detection_;
+  int missed_{0};
+};
+
 }  // namespace
+
+render::Tag tagPattern(const config::AppConfig& cfg) {
+  // tag_id -1 servos on whichever tag is largest: the scene shows id 0.
+  const detection::TagBitmap b =
+      detection::tagBitmap(cfg.detection.family, std::max(0, cfg.target.tag_id));
+  render::Tag t;
+  t.cells = b.size;
+  t.border_cells = b.quadCells();
+  t.pixels = b.pixels;
+  t.size = cfg.target.tag_size;
+  return t;
+}
 
 pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg) {
   pipeline::PipelineSettings ps;
@@ -75,7 +132,11 @@ pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg) {
 }
 
 sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount) {
-  return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts);
+  if (cfg.sim.camera_mode != sim::CameraMode::kRender)
+    return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts);
+  const render::Tag pattern = tagPattern(cfg);
+  return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts,
+                        &pattern);
 }
 
 pipeline::Observation observe(const sim::SimFrame& f) {
@@ -101,6 +162,12 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   const pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipeline(ps);
+  pipeline::Mission mission(cfg.mission, ps.mount.kind, ts);
+  const bool rendered = cfg.sim.camera_mode == sim::CameraMode::kRender;
+  std::optional<detection::TagDetector> detector;
+  if (rendered) detector.emplace(cfg.detection, cfg.target.tag_id);
+  RoiHint hint(cfg.camera.intrinsics);
+  std::optional<pipeline::StepRecord> last;
 
   RunSummary identity;
   identity.controller = common::enumName(cfg.control.controller);
@@ -108,6 +175,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   identity.seed = cfg.sim.seed;
   identity.scenario = common::enumName(cfg.sim.scenario);
   identity.error_source = "truth";
+  identity.camera_mode = common::enumName(cfg.sim.camera_mode);
   Runner runner(cfg, options, identity, frames);
 
   for (int k = 0; k < frames; ++k) {
@@ -116,15 +184,57 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
       runner.abort(*why);
       break;
     }
-    pipeline::StepRecord r = pipeline.step(observe(f));
+    pipeline::Observation obs = observe(f);
+    DetectionRow det;
+    std::optional<features::Corners> found;
+    if (rendered) {
+      // The image goes through the real detector; the loss model then hides the tag
+      // (dropout, occlusion: the detector is not asked) or displaces a corner.
+      obs.detected = false;
+      if (f.image && !f.lost) {
+        const detection::Detection d =
+            detector->detect(*f.image, hint.predict(last ? &*last : nullptr));
+        det.ran = true;
+        det.source = common::enumName(d.source);
+        det.detect_us = d.detect_us;
+        det.tags_seen = d.tags_seen;
+        if (d.found) {
+          found = d.pixels;
+          obs.detected = true;
+          obs.pixels = d.pixels;
+          if (f.outlier) obs.pixels[static_cast<size_t>(f.outlier_corner)] += f.outlier_shift;
+        }
+      }
+    }
+    pipeline::StepRecord r = pipeline.step(obs);
+    if (found) {
+      hint.detected(*found, r);
+    } else {
+      hint.missed();
+    }
+    mission.update(r);
     const bool stop = runner.stopRequested();
     if (stop) pipeline.forceHover(r, pipeline::Fault::kInterrupted);
     simulator.apply(r.u, ts);
     const std::optional<Eigen::Vector4d> e_true =
         trueError(f, pipeline.featureModel(), cfg.features.virtual_camera, ps.mount);
     const TruthRow truth = truthRow(f, e_true);
-    runner.record(r, pipeline.controller(), &truth, e_true);
-    if (stop) break;
+    runner.record(r, pipeline.controller(), &truth, e_true, det);
+    last = r;
+    if (stop || mission.finished(r.t)) break;
+  }
+  RunSummary& s = runner.summary();
+  const auto& starts = mission.phaseStarts();
+  s.phase_acquire_s = starts[0];
+  s.phase_servo_s = starts[1];
+  s.phase_traverse_s = starts[2];
+  s.phase_done_s = starts[3];
+  if (const auto& c = simulator.gateCrossing()) {
+    s.gate_crossed = c->inside;
+    s.gate_lateral_m = c->lateral;
+    s.gate_vertical_m = c->vertical;
+  } else if (cfg.sim.scenario == sim::Scenario::kGate) {
+    s.gate_crossed = false;  // the vehicle never reached the gate plane
   }
   return runner.finish();
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace tcmpc::runner {
 namespace {
@@ -32,7 +33,8 @@ RunStats::RunStats(const control::MpcSettings& bounds, const metrics::MetricsSet
   }
 }
 
-void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score) {
+void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score,
+                   const DetectionRow& det) {
   ++frames_;
   detected_ += r.detected;
   softened_ += r.control.softened;
@@ -44,7 +46,16 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   target_lost_ = target_lost_ || r.lost;
   coast_run_ = r.predicted ? coast_run_ + 1 : 0;
   max_coast_run_ = std::max(max_coast_run_, coast_run_);
-  servoing_phase_ = servoing_phase_ || r.servoing;
+  const bool mission_servo =
+      r.phase == pipeline::Phase::kAcquire || r.phase == pipeline::Phase::kServo;
+  servoing_phase_ = (servoing_phase_ || r.servoing) && mission_servo;
+  if (r.phase == pipeline::Phase::kServo) {
+    ++servo_frames_;
+    servo_detected_ += r.detected;
+  }
+  if (det.ran) detect_us_.push_back(det.detect_us);
+  roi_detections_ += std::string(det.source) == "roi";
+  full_frame_detections_ += std::string(det.source) == "full";
   servoing_frames_ += r.servoing;
   if (r.servoing) {
     // Controllers with bounds: how far the QP's solution left them (the clamp after it
@@ -81,6 +92,12 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   s->input_violations = input_violations_;
   s->state_violations = state_violations_;
   s->softened_steps = softened_;
+  s->servo_frames = servo_frames_;
+  s->servo_detected_frames = servo_detected_;
+  s->detect_us_median = record_timing ? percentile(detect_us_, 0.5) : 0.0;
+  s->detect_us_p99 = record_timing ? percentile(detect_us_, 0.99) : 0.0;
+  s->roi_detections = roi_detections_;
+  s->full_frame_detections = full_frame_detections_;
   s->qp_solves = solve_us_.size();
   s->qp_solve_us_median = record_timing ? percentile(solve_us_, 0.5) : 0.0;
   s->qp_solve_us_p99 = record_timing ? percentile(solve_us_, 0.99) : 0.0;

@@ -41,6 +41,23 @@ nlohmann::json RunSummary::toJson() const {
   s["max_coast_s"] = max_coast_s;
   s["rejected_measurements"] = rejected_measurements;
   s["target_lost"] = target_lost;
+  s["camera_mode"] = camera_mode;
+  s["phase_times"] = {{"acquire", orNull(phase_acquire_s)},
+                      {"servo", orNull(phase_servo_s)},
+                      {"traverse", orNull(phase_traverse_s)},
+                      {"done", orNull(phase_done_s)}};
+  s["gate_crossed"] = gate_crossed ? nlohmann::json(*gate_crossed) : nlohmann::json(nullptr);
+  s["gate_lateral_m"] = orNull(gate_lateral_m);
+  s["gate_vertical_m"] = orNull(gate_vertical_m);
+  s["servo_frames"] = servo_frames;
+  s["servo_detected_frames"] = servo_detected_frames;
+  s["servo_detection_rate"] =
+      servo_frames > 0 ? nlohmann::json(static_cast<double>(servo_detected_frames) / servo_frames)
+                       : nlohmann::json(nullptr);
+  s["detect_us_median"] = detect_us_median;
+  s["detect_us_p99"] = detect_us_p99;
+  s["roi_detections"] = roi_detections;
+  s["full_frame_detections"] = full_frame_detections;
   s["interrupted"] = interrupted;
   s["abort_reason"] = abort_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(abort_reason);
   return s;

@@ -183,6 +183,12 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   r.kf_trace = 0.51;
   r.nis = 0.52;
   r.fault = pipeline::Fault::kQpFailed;
+  r.phase = pipeline::Phase::kTraverse;
+  DetectionRow det;
+  det.ran = true;
+  det.source = "roi";
+  det.detect_us = 812.5;
+  det.tags_seen = 2;
   TruthRow truth;
   truth.valid = true;
   truth.x = 1.5;
@@ -194,7 +200,7 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   truth.e = Eigen::Vector4d(0.61, 0.62, 0.63, 0.64);
   {
     StepsCsvWriter w((d / "steps.csv").string(), /*record_timing=*/true);
-    w.write(r, truth);
+    w.write(r, truth, det);
     w.close();
   }
   std::ifstream in(d / "steps.csv");
@@ -218,14 +224,17 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
       {"kf_trace", 0.51},   {"nis", 0.52},          {"true_x", 1.5},
       {"true_y", -2.5},     {"true_z", -1.25},      {"true_yaw", 0.75},
       {"tag_in_fov", 1},    {"true_e_xn", 0.61},    {"true_e_yn", 0.62},
-      {"true_e_an", 0.63},  {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()}};
+      {"true_e_an", 0.63},  {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()},
+      {"det_us", 812.5},    {"tags_seen", 2}};
   for (const auto& [name, want] : numbers) {
     ASSERT_EQ(row.count(name), 1u) << "no column " << name;
     EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;
   }
   EXPECT_EQ(row["qp_status"], "MaxIterations");
   EXPECT_EQ(row["fault"], "\"QP failed\"");
-  EXPECT_EQ(numbers.size() + 2, names.size());  // every column checked
+  EXPECT_EQ(row["phase"], "traverse");
+  EXPECT_EQ(row["det_source"], "roi");
+  EXPECT_EQ(numbers.size() + 5, names.size());  // every column checked
 }
 
 // summary.json spells each field under its own key (scripts read them by name). GIVEN a

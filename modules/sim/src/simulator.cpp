@@ -22,24 +22,33 @@ QuadState initialState(const SimSettings& s) {
   x.yaw = s.start_yaw_deg * kDegToRad;
   return x;
 }
+
+std::mt19937_64 imageGenerator(int seed) {
+  // A second stream of the same seed: the image draws do not shift the loss draws, so
+  // a seed loses the same frames in render and geometric mode.
+  std::seed_seq seq{static_cast<std::uint32_t>(seed), 0x696d6167u};
+  return std::mt19937_64(seq);
+}
+
+// Noise table: unit normals read through a window at a random offset each frame (a
+// fresh normal per pixel per frame would cost more than the render).
+constexpr size_t kNoiseSlack = 1u << 16;
+
 }  // namespace
 
 Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& target,
                      const features::CameraIntrinsics& intrinsics,
-                     const features::CameraMount& mount, double frame_period)
+                     const features::CameraMount& mount, double frame_period,
+                     const render::Tag* pattern)
     : sim_(sim),
       target_(target),
       intrinsics_(intrinsics),
       mount_(mount),
       quad_(sim.quad, initialState(sim)),
       rng_(static_cast<std::uint64_t>(sim.seed)),
-      frame_period_(frame_period) {
+      frame_period_(frame_period),
+      image_rng_(imageGenerator(sim.seed)) {
   if (!(frame_period > 0.0)) throw std::invalid_argument("control.ts must be > 0");
-  if (sim.camera_mode != CameraMode::kGeometric) {
-    throw std::invalid_argument(std::string("sim.camera_mode = '") +
-                                common::enumName(sim.camera_mode) +
-                                "': only 'geometric' is available in this build");
-  }
   if (sim.scenario == Scenario::kGate) {
     if (mount.kind != features::MountKind::kForward)
       throw std::invalid_argument("sim.scenario = 'gate' needs camera.mount = forward");
@@ -54,14 +63,72 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
     w_R_tag_ << 0, -1, 0, 1, 0, 0, 0, 0, 1;
     w_t_tag_ = Eigen::Vector3d::Zero();
   }
+  if (sim.camera_mode == CameraMode::kRender) {
+    if (pattern == nullptr)
+      throw std::invalid_argument("sim.camera_mode = 'render' needs the tag's bitmap");
+    renderer_ = std::make_unique<render::Renderer>(sceneFor(sim, target, *pattern), intrinsics);
+    const size_t n =
+        static_cast<size_t>(intrinsics.width) * static_cast<size_t>(intrinsics.height);
+    noise_table_.resize(n + kNoiseSlack);
+    std::normal_distribution<float> unit(0.0f, 1.0f);
+    for (float& x : noise_table_) x = unit(image_rng_);
+    accumulator_.resize(n);
+  }
+}
+
+Simulator::~Simulator() = default;
+Simulator::Simulator(Simulator&&) noexcept = default;
+
+render::Scene Simulator::sceneFor(const SimSettings& sim, const features::TargetSettings& target,
+                                  const render::Tag& pattern) {
+  render::Scene scene;
+  scene.tag = pattern;
+  scene.tag.size = target.tag_size;
+  const double tag_side = target.tag_size * pattern.cells / pattern.border_cells;
+  if (sim.scenario == Scenario::kGate) {
+    scene.tag.w_R_tag << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+    scene.tag.w_t_tag = {0.0, 0.0, -sim.tag_height};
+    const GateSettings& g = sim.gate;
+    const double x0 = -g.tag_behind - 0.5 * g.frame, x1 = -g.tag_behind + 0.5 * g.frame;
+    const double w = 0.5 * g.opening_width, f = g.frame;
+    const double top = -(sim.tag_height + 0.5 * g.opening_height);     // NED z of the top
+    const double bottom = -(sim.tag_height - 0.5 * g.opening_height);  // and the bottom
+    const std::array<float, 3> orange{{0.95f, 0.45f, 0.10f}};
+    scene.boxes.push_back({{x0, -w - f, top - f}, {x1, -w, 0.0}, orange});  // left post
+    scene.boxes.push_back({{x0, w, top - f}, {x1, w + f, 0.0}, orange});    // right post
+    scene.boxes.push_back({{x0, -w - f, top - f}, {x1, w + f, top}, orange});  // top bar
+    if (bottom < -f)
+      scene.boxes.push_back({{x0, -w, bottom}, {x1, w, bottom + f}, orange});  // bottom bar
+    // The tag's board (behind the tag plane) and its stand.
+    const double b = 0.5 * tag_side + 0.05;
+    const std::array<float, 3> board{{0.85f, 0.85f, 0.82f}}, stand{{0.35f, 0.35f, 0.38f}};
+    scene.boxes.push_back(
+        {{0.004, -b, -sim.tag_height - b}, {0.03, b, -sim.tag_height + b}, board});
+    scene.boxes.push_back({{0.03, -0.03, -sim.tag_height + b}, {0.06, 0.03, 0.0}, stand});
+  } else {
+    scene.tag.w_R_tag << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+    scene.tag.w_t_tag = Eigen::Vector3d::Zero();
+    // A grey pad under the tag, 3 mm below it; the ground 1 cm below.
+    const double b = 0.5 * tag_side + 0.25;
+    scene.boxes.push_back({{-b, -b, 0.003}, {b, b, 0.01}, {{0.45f, 0.45f, 0.48f}}});
+    scene.ground_z = 0.01;
+  }
+  return scene;
+}
+
+void Simulator::cameraPose(const QuadState& s, Eigen::Matrix3d* w_R_c,
+                           Eigen::Vector3d* w_p_c) const {
+  const Eigen::Matrix3d w_R_b = common::rotationFromRpy(s.roll, s.pitch, s.yaw);
+  *w_R_c = w_R_b * mount_.b_R_c;
+  *w_p_c = s.p + w_R_b * mount_.b_t_c;
 }
 
 features::Desired Simulator::desired() const { return features::desiredFor(target_, mount_.kind); }
 
 bool Simulator::projectCorners(const QuadState& s, features::Corners* normalized) const {
-  const Eigen::Matrix3d w_R_b = common::rotationFromRpy(s.roll, s.pitch, s.yaw);
-  const Eigen::Matrix3d w_R_c = w_R_b * mount_.b_R_c;
-  const Eigen::Vector3d w_p_c = s.p + w_R_b * mount_.b_t_c;
+  Eigen::Matrix3d w_R_c;
+  Eigen::Vector3d w_p_c;
+  cameraPose(s, &w_R_c, &w_p_c);
   const Eigen::Matrix3d c_R_tag = w_R_c.transpose() * w_R_tag_;
   const Eigen::Vector3d c_t_tag = w_R_c.transpose() * (w_t_tag_ - w_p_c);
   const double h = 0.5 * target_.tag_size;
@@ -111,6 +178,7 @@ SimFrame Simulator::capture() {
   for (size_t i = 0; i + 1 < loss.occlusions.size(); i += 2)
     occluded |= t_ >= loss.occlusions[i] && t_ < loss.occlusions[i + 1];
 
+  f.lost = burst_ || occluded;
   if (projectCorners(s, &normalized)) {
     f.truth.corners_valid = true;
     f.truth.corners = normalized;
@@ -120,7 +188,9 @@ SimFrame Simulator::capture() {
     if (u_outlier < loss.outlier_rate) {
       const int corner = std::min(3, static_cast<int>(u_corner * 4.0));
       const double a = 2.0 * common::kPi * u_dir;
-      f.pixels[corner] += loss.outlier_px * Eigen::Vector2d(std::cos(a), std::sin(a));
+      f.outlier_corner = corner;
+      f.outlier_shift = loss.outlier_px * Eigen::Vector2d(std::cos(a), std::sin(a));
+      f.pixels[corner] += f.outlier_shift;
       f.outlier = true;
     }
     double shortest_edge = std::numeric_limits<double>::infinity();
@@ -129,13 +199,103 @@ SimFrame Simulator::capture() {
     f.detected = features::insideImage(f.pixels, intrinsics_) && shortest_edge >= sim_.min_tag_px &&
                  !burst_ && !occluded;
   }
-  return f;
+  if (renderer_) {
+    f.detected = false;  // the front end's detector decides
+    f.pixels = features::zeroCorners();
+    renderInto(&f);
+  }
+  if (sim_.latency_frames == 0) return f;
+  // The camera delivers the frame captured latency_frames ago; the truth is the vehicle
+  // now. Until the first frame arrives there is nothing to see.
+  delayed_.push_back(f);
+  SimFrame out;
+  if (delayed_.size() > static_cast<size_t>(sim_.latency_frames)) {
+    out = std::move(delayed_.front());
+    delayed_.pop_front();
+  } else {
+    out.t = f.t;
+    out.roll = f.roll;
+    out.pitch = f.pitch;
+  }
+  out.truth = f.truth;
+  return out;
+}
+
+void Simulator::renderInto(SimFrame* f) {
+  const QuadState& s = quad_.state();
+  const RenderSettings& rs = sim_.render;
+  Eigen::Matrix3d w_R_c;
+  Eigen::Vector3d w_p_c;
+  cameraPose(s, &w_R_c, &w_p_c);
+  // Image motion during the exposure: rotation sweeps px * rate * T pixels, translation
+  // px * speed / depth * T at the tag's depth.
+  const double depth = std::max(0.3, (w_t_tag_ - w_p_c).norm());
+  const double motion =
+      intrinsics_.px * rs.exposure_s * (std::abs(s.yaw_rate) + s.v.norm() / depth);
+  const int renders = std::clamp(static_cast<int>(std::ceil(motion / rs.blur_threshold_px)), 1,
+                                 rs.max_blur_renders);
+  auto image = std::make_shared<vpImage<unsigned char>>();
+  if (renders == 1) {
+    renderer_->render(w_R_c, w_p_c, image.get());
+  } else {
+    // Sub-frame renders over the exposure, the vehicle moved back along its velocity
+    // and yaw rate (roll and pitch held), averaged.
+    std::fill(accumulator_.begin(), accumulator_.end(), 0.0f);
+    for (int j = 0; j < renders; ++j) {
+      const double tau = rs.exposure_s * j / (renders - 1);
+      QuadState back = s;
+      back.p -= s.v * tau;
+      back.yaw -= s.yaw_rate * tau;
+      cameraPose(back, &w_R_c, &w_p_c);
+      renderer_->render(w_R_c, w_p_c, &scratch_);
+      const unsigned char* src = scratch_.bitmap;
+      for (size_t i = 0; i < accumulator_.size(); ++i) accumulator_[i] += src[i];
+    }
+    image->resize(scratch_.getHeight(), scratch_.getWidth());
+    const float inv = 1.0f / static_cast<float>(renders);
+    for (size_t i = 0; i < accumulator_.size(); ++i)
+      image->bitmap[i] = static_cast<unsigned char>(accumulator_[i] * inv + 0.5f);
+    f->blur_renders = renders;
+  }
+  // Exposure change and sensor noise, two draws per frame whatever the settings.
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<size_t> offset(0, kNoiseSlack - 1);
+  const double gain = std::clamp(1.0 + rs.exposure_jitter * unit(image_rng_), 0.5, 1.5);
+  const size_t o = offset(image_rng_);
+  if (gain != 1.0 || rs.noise_std > 0.0) {
+    const float g = static_cast<float>(gain), sd = static_cast<float>(rs.noise_std);
+    unsigned char* px = image->bitmap;
+    const float* n = noise_table_.data() + o;
+    for (size_t i = 0; i < accumulator_.size(); ++i) {
+      const float v = g * px[i] + sd * n[i];
+      px[i] = static_cast<unsigned char>(std::clamp(v + 0.5f, 0.0f, 255.0f));
+    }
+  }
+  f->image = std::move(image);
 }
 
 void Simulator::apply(const Eigen::Vector4d& u, double duration) {
   const int steps = sim_.physicsSteps(duration);
   const double dt = duration / steps;
-  for (int i = 0; i < steps; ++i) quad_.step(u, dt);
+  const double gate_x = -sim_.gate.tag_behind;  // the gate plane, world north, m
+  for (int i = 0; i < steps; ++i) {
+    const Eigen::Vector3d before = quad_.state().p;
+    quad_.step(u, dt);
+    const Eigen::Vector3d after = quad_.state().p;
+    if (sim_.scenario == Scenario::kGate && !crossing_ && before.x() < gate_x &&
+        after.x() >= gate_x) {
+      const double a = (gate_x - before.x()) / (after.x() - before.x());
+      const Eigen::Vector3d p = before + a * (after - before);
+      GateCrossing c;
+      c.t = t_ + (i + a) * dt;
+      c.lateral = p.y();
+      c.vertical = p.z() + sim_.tag_height;
+      const GateSettings& g = sim_.gate;
+      c.inside = std::abs(c.lateral) <= 0.5 * g.opening_width - g.clearance &&
+                 std::abs(c.vertical) <= 0.5 * g.opening_height - g.clearance;
+      crossing_ = c;
+    }
+  }
   t_ += duration;
 }
 

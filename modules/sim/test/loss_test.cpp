@@ -14,6 +14,7 @@ struct Flight {
 
 Flight hover(const LossSettings& loss, int frames, int seed = 1) {
   SimSettings s;
+  s.camera_mode = CameraMode::kGeometric;
   s.loss = loss;
   s.seed = seed;
   s.start_yaw_deg = 0.0;

@@ -10,8 +10,14 @@
 namespace tcmpc::sim {
 namespace {
 
+SimSettings geometric() {
+  SimSettings s;
+  s.camera_mode = CameraMode::kGeometric;
+  return s;
+}
+
 struct Scene {
-  SimSettings sim{};
+  SimSettings sim = geometric();
   features::TargetSettings target{};
   features::CameraIntrinsics k{};
   features::CameraMount mount =

@@ -11,10 +11,12 @@
 #include "tcmpc/common/params.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/control/limiter.h"
+#include "tcmpc/detection/detector.h"
 #include "tcmpc/estimation/kalman_filter.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
 #include "tcmpc/metrics/metrics.h"
+#include "tcmpc/pipeline/mission.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace tcmpc::config {
@@ -61,6 +63,8 @@ struct AppConfig {
   KfSection kf{};
   metrics::MetricsSettings metrics{};
   sim::SimSettings sim{};
+  pipeline::MissionSettings mission{};
+  detection::DetectorSettings detection{};
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -72,6 +76,8 @@ struct AppConfig {
     v.section("kf", s.kf);
     v.section("metrics", s.metrics);
     v.section("sim", s.sim);
+    v.section("detection", s.detection);
+    v.section("mission", s.mission);
   }
 };
 

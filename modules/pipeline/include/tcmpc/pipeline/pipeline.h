@@ -38,6 +38,10 @@ enum class Fault {
   kInterrupted,           ///< the run was interrupted (SIGINT/SIGTERM) at this frame
 };
 
+/// The mission phase of a frame (mission.h decides it; without a mission every frame
+/// after the first servoing one is kServo).
+enum class Phase { kAcquire, kServo, kTraverse, kDone };
+
 /// Everything decided at one frame (one row of steps.csv).
 struct StepRecord {
   double t{0.0};  // s
@@ -58,6 +62,7 @@ struct StepRecord {
   double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)
   bool rejected{false};  // the estimator's gate rejected this frame's measurement
   bool lost{false};      // the estimator has declared the target lost: command is hover
+  Phase phase{Phase::kServo};
 };
 
 struct PipelineSettings {

@@ -14,10 +14,19 @@ struct TruthRow {
   bool valid{false};
   double x{0.0}, y{0.0}, z{0.0};  // body position, world NED, m
   double yaw{0.0};                // rad
+  double roll{0.0}, pitch{0.0};   // rad
   bool tag_in_fov{false};
   bool e_valid{false};  // the true feature error is defined (tag in front of the camera)
   Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // true q - q* (noise-free features of the
                                                // true pose), (m, m, m, rad)
+};
+
+/// What an image front end's detector did at a frame (empty for corner sources).
+struct DetectionRow {
+  bool ran{false};              // the detector looked at an image this frame
+  const char* source{""};       // where it found the tag: "roi", "full" or "" (not found)
+  double detect_us{0.0};        // its wall-clock time, us (0 with --no-timing)
+  int tags_seen{0};             // tags of the family it saw
 };
 
 class StepsCsvWriter {
@@ -29,7 +38,7 @@ class StepsCsvWriter {
   StepsCsvWriter& operator=(const StepsCsvWriter&) = delete;
 
   /// One row; `truth` invalid (the default) leaves the simulation columns empty.
-  void write(const pipeline::StepRecord& r, const TruthRow& truth);
+  void write(const pipeline::StepRecord& r, const TruthRow& truth, const DetectionRow& det);
   /// Flushes and closes. @throws std::runtime_error on a write error (disk full).
   void close();
 

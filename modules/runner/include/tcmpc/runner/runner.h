@@ -54,7 +54,10 @@ class Runner {
   /// One frame: its record, the controller that produced it (for the QP dump), the ground
   /// truth columns (simulation; nullptr elsewhere) and the error the metrics score.
   void record(const pipeline::StepRecord& r, const control::Controller& controller,
-              const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score);
+              const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
+              const DetectionRow& det = {});
+  /// The summary's front-end fields (gate crossing, phase times), set before finish().
+  RunSummary& summary() { return summary_; }
 
   /// Stops the run early for `reason` (e.g. the simulation diverged); finish() reports it.
   void abort(const std::string& reason) { summary_.abort_reason = reason; }

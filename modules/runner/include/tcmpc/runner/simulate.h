@@ -12,6 +12,10 @@ namespace tcmpc::runner {
 /// The pipeline wiring of a configuration (what every front end builds).
 pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg);
 
+/// The tag the rendered camera draws (detection.family, target.tag_id, 0 for -1).
+/// @throws std::invalid_argument for an id outside the family.
+render::Tag tagPattern(const config::AppConfig& cfg);
+
 /// The simulator of a configuration, on the pipeline's camera mount.
 sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount);
 

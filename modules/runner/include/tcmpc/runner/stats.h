@@ -10,6 +10,7 @@
 #include "tcmpc/control/controller.h"
 #include "tcmpc/metrics/metrics.h"
 #include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/runner/records.h"
 #include "tcmpc/runner/summary.h"
 
 namespace tcmpc::runner {
@@ -24,7 +25,10 @@ class RunStats {
 
   /// One frame. `e_score` is the feature error the metrics and state violations use
   /// (the true error in simulation, std::nullopt when unknown at this frame).
-  void add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score);
+  /// The metrics score the servo phase only (from the first servoing frame until the
+  /// mission leaves kServo): the traverse flies towards the tag on purpose.
+  void add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score,
+           const DetectionRow& det = {});
 
   /// Fills the counting and metric fields of `s` (frames, violations, metrics, ...);
   /// the identity fields (controller, seed, ...) are the caller's.
@@ -38,6 +42,11 @@ class RunStats {
   metrics::MetricsSettings metrics_;
   std::vector<metrics::Sample> samples_;
   std::vector<double> solve_us_;
+  std::vector<double> detect_us_;
+  int servo_frames_{0};
+  int servo_detected_{0};
+  int roi_detections_{0};
+  int full_frame_detections_{0};
   int frames_{0};
   int detected_{0};
   int servoing_frames_{0};
@@ -51,7 +60,8 @@ class RunStats {
   int max_coast_run_{0};
   bool target_lost_{false};
   bool interrupted_{false};
-  bool servoing_phase_{false};  // from the first frame the controller ran, to the end
+  bool servoing_phase_{false};  // from the first frame the controller ran until the
+                                // mission leaves the servo phase
   std::optional<double> final_error_{};
 };
 

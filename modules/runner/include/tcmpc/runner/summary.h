@@ -39,6 +39,20 @@ struct RunSummary {
   double max_coast_s{0.0};  // longest run of coasted frames, s
   int rejected_measurements{0};
   bool target_lost{false};
+  /// The mission (mission.h): when each phase began, s (null: not reached), and whether
+  /// the vehicle crossed the gate plane inside the opening (gate scenario; null: it did
+  /// not reach the plane or the scene has no gate).
+  std::string camera_mode{};  // sim.camera_mode ("" outside simulation)
+  std::optional<double> phase_acquire_s{}, phase_servo_s{}, phase_traverse_s{}, phase_done_s{};
+  std::optional<bool> gate_crossed{};
+  std::optional<double> gate_lateral_m{}, gate_vertical_m{};  // body centre off the opening
+                                                              // centre at the crossing, m
+  int servo_frames{0};           // frames in the servo phase
+  int servo_detected_frames{0};  // of them, with a detection
+  double detect_us_median{0.0};  // the detector's time per image, us (0: no images or
+  double detect_us_p99{0.0};     // --no-timing)
+  int roi_detections{0};         // detections found in the region of interest
+  int full_frame_detections{0};  // and in the whole frame
   bool interrupted{false};     // SIGINT/SIGTERM ended the run (after a hover command)
   std::string abort_reason{};  // non-empty: the run was stopped early for this reason
 

@@ -7,14 +7,19 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
+#include <visp3/core/vpImage.h>
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
+#include "tcmpc/render/renderer.h"
 #include "tcmpc/sim/quadrotor.h"
 
 namespace tcmpc::sim {
@@ -49,6 +54,50 @@ struct LossSettings {
   }
 };
 
+/// Config section `sim.gate`: the gate of the `gate` scenario. The tag stands on a board
+/// `tag_behind` m behind the gate plane, centred in the opening, so that the alignment
+/// that centres the tag centres the opening and the traverse flies straight through.
+struct GateSettings {
+  double opening_width{1.0};   // m, > 0
+  double opening_height{1.0};  // m, > 0
+  double frame{0.08};          // thickness of the posts and bars, m, > 0
+  double tag_behind{0.6};      // distance of the tag board behind the gate plane, m, >= 0
+  double clearance{0.15};      // the vehicle's half size: a crossing counts when the body
+                               // centre passes at least this far inside the opening, m
+
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    using common::Rule;
+    v({"opening_width", "m", Rule::gt(0)}, s.opening_width);
+    v({"opening_height", "m", Rule::gt(0)}, s.opening_height);
+    v({"frame", "m", Rule::gt(0)}, s.frame);
+    v({"tag_behind", "m", Rule::range(0, 100)}, s.tag_behind);
+    v({"clearance", "m", Rule::ge(0)}, s.clearance);
+  }
+};
+
+/// Config section `sim.render`: the rendered camera's imperfections (DESIGN section 8),
+/// each drawn from the simulator's image generator (seeded from sim.seed, separate from
+/// the loss generator so that the loss pattern of a seed is the same in both modes).
+struct RenderSettings {
+  double noise_std{2.0};        // sensor noise, grey levels (0-255), [0, 50]
+  double exposure_jitter{0.03};  // frame-to-frame gain change, relative std, [0, 0.5]
+  double exposure_s{0.008};     // exposure time: the span motion blur averages over, s
+  double blur_threshold_px{1.5};  // image motion during the exposure above which the frame
+                                  // is blurred (sub-frame renders averaged), px, > 0
+  int max_blur_renders{6};        // most sub-frame renders per blurred frame, [1, 32]
+
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    using common::Rule;
+    v({"noise_std", "", Rule::range(0, 50)}, s.noise_std);
+    v({"exposure_jitter", "", Rule::range(0, 0.5)}, s.exposure_jitter);
+    v({"exposure_s", "s", Rule::range(0, 0.1)}, s.exposure_s);
+    v({"blur_threshold_px", "px", Rule::gt(0)}, s.blur_threshold_px);
+    v({"max_blur_renders", "", Rule::range(1, 32)}, s.max_blur_renders);
+  }
+};
+
 /// The scene (config `sim.scenario`).
 enum class Scenario {
   kGate,     ///< tag on a vertical gate, forward camera
@@ -57,13 +106,13 @@ enum class Scenario {
 /// How the camera is simulated (config `sim.camera_mode`).
 enum class CameraMode {
   kGeometric,  ///< project the tag corners directly (fast Monte Carlo)
-  kRender,     ///< draw images and run the real detector (not in this build)
+  kRender,     ///< draw images (MRPT, offscreen) for the real detector
 };
 
 /// Config section `sim`.
 struct SimSettings {
   Scenario scenario{Scenario::kGate};
-  CameraMode camera_mode{CameraMode::kGeometric};
+  CameraMode camera_mode{CameraMode::kRender};
   double dt{0.005};        // physics step, s, [1e-5, 0.05]
   double duration{20.0};   // simulated time, s, > 0
   int seed{1};             // generator seed, >= 0
@@ -74,9 +123,12 @@ struct SimSettings {
   Eigen::Vector3d start_offset{2.5, 0.5, 0.3};
   double start_yaw_deg{-20.0};  // yaw relative to facing the tag, deg (negative: left)
   double pixel_noise{0.3};      // corner pixel noise standard deviation, px, >= 0
-  double min_tag_px{10.0};      // shortest tag edge a detector can find, px, >= 0
+  double min_tag_px{10.0};      // geometric mode: shortest tag edge a detector finds, px
+  int latency_frames{0};        // camera latency in whole frames, [0, 30]
   QuadSettings quad{};
   LossSettings loss{};
+  GateSettings gate{};
+  RenderSettings render{};
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -91,8 +143,11 @@ struct SimSettings {
     v({"start_yaw_deg", "deg", Rule::range(-180, 180)}, s.start_yaw_deg);
     v({"pixel_noise", "px", Rule::ge(0)}, s.pixel_noise);
     v({"min_tag_px", "px", Rule::ge(0)}, s.min_tag_px);
+    v({"latency_frames", "", Rule::range(0, 30)}, s.latency_frames);
     v.section("quad", s.quad);
     v.section("loss", s.loss);
+    v.section("gate", s.gate);
+    v.section("render", s.render);
   }
 
   /// Physics steps per held command of `period` s: dt fitted to the period, at least one.
@@ -119,26 +174,44 @@ struct Truth {
 
 /// One camera frame as the pipeline sees it.
 struct SimFrame {
-  double t{0.0};         // capture time, s
-  bool detected{false};  // all four corners in front of the camera and in the image,
-                         // every edge >= min_tag_px, and the frame not lost
-                         // (dropout, occlusion)
-  bool outlier{false};   // one corner was displaced (simulated false corner)
-  features::Corners pixels{features::zeroCorners()};  // corners, px (with noise)
-  double roll{0.0};                                   // attitude at capture (IMU), rad
+  double t{0.0};         // capture time, s (older than now by the camera latency)
+  bool detected{false};  // geometric mode: all four corners in front of the camera and in
+                         // the image, every edge >= min_tag_px, and the frame not lost
+  bool lost{false};      // a dropout burst or an occlusion hides the tag (both modes; in
+                         // render mode the front end discards the detection)
+  bool outlier{false};   // one corner is displaced (simulated false corner)
+  int outlier_corner{-1};  // which one, and by how much (px), for the render front end
+  Eigen::Vector2d outlier_shift{Eigen::Vector2d::Zero()};
+  features::Corners pixels{features::zeroCorners()};  // geometric mode: corners, px
+  std::shared_ptr<const vpImage<unsigned char>> image;  // render mode: the camera image
+  int blur_renders{0};  // render mode: sub-frame renders averaged (0: sharp)
+  double roll{0.0};     // attitude at capture (IMU), rad
   double pitch{0.0};
-  Truth truth{};
+  Truth truth{};        // the vehicle now (at the command time)
+};
+
+/// Where the vehicle passed the gate plane (gate scenario).
+struct GateCrossing {
+  double t{0.0};       // s
+  double lateral{0.0};  // body centre east of the opening centre at the crossing, m
+  double vertical{0.0};  // body centre below the opening centre, m
+  bool inside{false};    // inside the opening by at least the clearance
 };
 
 class Simulator {
  public:
-  /// @throws std::invalid_argument for unsupported settings (e.g. camera_mode render
-  /// without the renderer) with a message naming the key.
+  /// @throws std::invalid_argument for unsupported settings (e.g. a scenario on the wrong
+  /// mount, render mode without a tag pattern) with a message naming the key;
+  /// std::runtime_error when the renderer cannot open its EGL context.
   /// @param frame_period camera frame period = control period, s (> 0): the clock of the
   /// loss chain.
+  /// @param pattern render mode: the tag's printed bitmap (cells, border, pixels; its
+  /// size and pose are the simulator's)
   Simulator(const SimSettings& sim, const features::TargetSettings& target,
             const features::CameraIntrinsics& intrinsics, const features::CameraMount& mount,
-            double frame_period);
+            double frame_period, const render::Tag* pattern = nullptr);
+  ~Simulator();
+  Simulator(Simulator&&) noexcept;
 
   /// Camera frame at the current time.
   SimFrame capture();
@@ -148,9 +221,20 @@ class Simulator {
   /// Desired features for this scene (from the target's desired geometry).
   features::Desired desired() const;
 
+  /// The first time the body centre passed the gate plane (gate scenario), if it has.
+  const std::optional<GateCrossing>& gateCrossing() const { return crossing_; }
+
+  /// The scene the render mode draws (gate or landing pad, tag, ground), world NED.
+  static render::Scene sceneFor(const SimSettings& sim, const features::TargetSettings& target,
+                                const render::Tag& pattern);
+
  private:
   /// Normalised corners seen from body state s; false if a corner is not in front.
   bool projectCorners(const QuadState& s, features::Corners* normalized) const;
+  /// Camera pose of body state s, world NED.
+  void cameraPose(const QuadState& s, Eigen::Matrix3d* w_R_c, Eigen::Vector3d* w_p_c) const;
+  /// Renders the image of the current state (blur, exposure, noise) into f.
+  void renderInto(SimFrame* f);
 
   SimSettings sim_;
   features::TargetSettings target_;
@@ -164,6 +248,14 @@ class Simulator {
   double frame_period_;
   bool burst_{false};      // Gilbert-Elliott state: in a dropout burst
   double burst_len_{0.0};  // s spent in the current burst
+  std::deque<SimFrame> delayed_;  // frames captured but not yet delivered (latency)
+  std::optional<GateCrossing> crossing_;
+  // render mode
+  std::unique_ptr<render::Renderer> renderer_;
+  std::mt19937_64 image_rng_;
+  std::vector<float> noise_table_;  // unit-normal samples; each frame reads a random window
+  vpImage<unsigned char> scratch_;
+  std::vector<float> accumulator_;
 };
 
 }  // namespace tcmpc::sim

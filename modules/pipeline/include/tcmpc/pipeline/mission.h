@@ -1,0 +1,83 @@
+// The mission around the servoing (issue 8, the paper's experiment): acquire (hover until
+// the tag is seen) -> servo -> traverse (once |e| < threshold has held for hold_s, fly
+// forward through the gate at a set speed, holding the alignment the servoing reached)
+// -> done (hover). With a downward camera there is no gate: done follows the hold.
+#pragma once
+
+#include <array>
+#include <optional>
+
+#include "tcmpc/common/enum_names.h"
+#include "tcmpc/common/params.h"
+#include "tcmpc/features/features.h"
+#include "tcmpc/pipeline/pipeline.h"
+
+namespace tcmpc::pipeline {
+
+/// Config section `mission`.
+struct MissionSettings {
+  bool enabled{true};            // false: servo for the whole run (no traverse, no done)
+  double threshold{0.1};         // |e| below which the servoing counts as converged
+  double hold_s{1.0};            // how long it must stay below before the traverse, s
+  double traverse_speed{0.5};    // forward speed through the gate, m/s, (0, 2]
+  double traverse_distance{0.7};  // distance flown forward from the converged pose, m: the
+                                  // default pose is 1 m before the tag, the default gate
+                                  // 0.6 m before it, so 0.7 m clears the gate plane by the
+                                  // vehicle's size and stops 0.3 m before the tag board
+  double done_hover_s{1.5};  // a simulation goes on hovering this long after done (the
+                             // vehicle coasts on after the last traverse command), s
+
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    using common::Rule;
+    v({"enabled", "", Rule::any()}, s.enabled);
+    v({"threshold", "", Rule::gt(0)}, s.threshold);
+    v({"hold_s", "s", Rule::range(0, 3600)}, s.hold_s);
+    v({"traverse_speed", "m/s", Rule::range(1e-3, 2)}, s.traverse_speed);
+    v({"traverse_distance", "m", Rule::range(0, 100)}, s.traverse_distance);
+    v({"done_hover_s", "s", Rule::range(0, 3600)}, s.done_hover_s);
+  }
+};
+
+class Mission {
+ public:
+  /// @param ts frame period, s (> 0)
+  Mission(const MissionSettings& settings, features::MountKind mount, double ts);
+
+  /// Decides this frame's phase from the pipeline's record and, while traversing or done,
+  /// replaces its command (the traverse speed forward; hover). Sets r.phase.
+  void update(StepRecord& r);
+
+  Phase phase() const { return phase_; }
+  bool done() const { return phase_ == Phase::kDone; }
+  /// Done, and hovered for done_hover_s since: a simulation may end.
+  bool finished(double t) const {
+    return done() && t >= *starts_[3] + settings_.done_hover_s - 1e-9;
+  }
+  /// When each phase began (s), in Phase order; empty for phases not reached.
+  const std::array<std::optional<double>, 4>& phaseStarts() const { return starts_; }
+
+ private:
+  void enter(Phase p, double t);
+
+  MissionSettings settings_;
+  features::MountKind mount_;
+  double ts_;
+  Phase phase_{Phase::kAcquire};
+  std::array<std::optional<double>, 4> starts_{};
+  double held_s_{0.0};       // time |e| has stayed below the threshold
+  double travelled_m_{0.0};  // commanded distance of the traverse so far
+};
+
+}  // namespace tcmpc::pipeline
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<pipeline::Phase> {
+  using P = pipeline::Phase;
+  static constexpr std::array<EnumEntry<P>, 4> entries{{{P::kAcquire, "acquire"},
+                                                        {P::kServo, "servo"},
+                                                        {P::kTraverse, "traverse"},
+                                                        {P::kDone, "done"}}};
+};
+}  // namespace tcmpc::common

@@ -1,0 +1,49 @@
+#include "tcmpc/pipeline/mission.h"
+
+#include <stdexcept>
+
+namespace tcmpc::pipeline {
+
+Mission::Mission(const MissionSettings& settings, features::MountKind mount, double ts)
+    : settings_(settings), mount_(mount), ts_(ts) {
+  if (!(ts > 0.0)) throw std::invalid_argument("mission: the frame period must be > 0");
+}
+
+void Mission::enter(Phase p, double t) {
+  phase_ = p;
+  starts_[static_cast<size_t>(p)] = t;
+}
+
+void Mission::update(StepRecord& r) {
+  if (!starts_[0]) starts_[0] = r.t;
+  if (phase_ == Phase::kAcquire && r.servoing) enter(Phase::kServo, r.t);
+  if (phase_ == Phase::kServo && settings_.enabled) {
+    // Converged by what the vehicle knows (the error the controller used); a coasted
+    // frame counts, a hover (no error) resets the hold.
+    held_s_ = r.servoing && r.e_norm < settings_.threshold ? held_s_ + ts_ : 0.0;
+    if (held_s_ >= settings_.hold_s - 1e-9) {
+      enter(mount_ == features::MountKind::kForward && settings_.traverse_distance > 0.0
+                ? Phase::kTraverse
+                : Phase::kDone,
+            r.t);
+    }
+  }
+  if (phase_ == Phase::kTraverse) {
+    if (travelled_m_ >= settings_.traverse_distance - 1e-9) {
+      enter(Phase::kDone, r.t);
+    } else {
+      // Straight ahead along the optical axis (body x for the forward camera): the
+      // lateral and vertical velocity loops hold the alignment the servoing reached.
+      r.u = Eigen::Vector4d(settings_.traverse_speed, 0.0, 0.0, 0.0);
+      r.hover = false;
+      travelled_m_ += settings_.traverse_speed * ts_;
+    }
+  }
+  if (phase_ == Phase::kDone) {
+    r.u.setZero();
+    r.hover = true;
+  }
+  r.phase = phase_;
+}
+
+}  // namespace tcmpc::pipeline
