@@ -1,0 +1,217 @@
+#include "tcmpc/detection/detector.h"
+
+#include <visp3/core/vpImagePoint.h>
+#include <visp3/detection/vpDetectorAprilTag.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+namespace tcmpc::detection {
+namespace {
+
+vpDetectorAprilTag::vpAprilTagFamily vispFamily(const std::string& family) {
+  if (family == "tag36h11") return vpDetectorAprilTag::TAG_36h11;
+  if (family == "tag25h9") return vpDetectorAprilTag::TAG_25h9;
+  if (family == "tag16h5") return vpDetectorAprilTag::TAG_16h5;
+  if (family == "tagStandard41h12") return vpDetectorAprilTag::TAG_STANDARD41h12;
+  if (family == "tagStandard52h13") return vpDetectorAprilTag::TAG_STANDARD52h13;
+  throw std::invalid_argument("detection.family = '" + family + "': no ViSP detector for it");
+}
+
+std::unique_ptr<vpDetectorAprilTag> makeDetector(const DetectorSettings& s, double decimate) {
+  auto d = std::make_unique<vpDetectorAprilTag>(vispFamily(s.family));
+  d->setAprilTagQuadDecimate(static_cast<float>(decimate));
+  d->setAprilTagNbThreads(s.threads);
+  d->setAprilTagRefineEdges(s.refine_edges);
+  d->setAprilTagQuadSigma(static_cast<float>(s.quad_sigma));
+  return d;
+}
+
+/// ROI origin and size are multiples of this: apriltag thresholds on 4x4-pixel tiles of
+/// the decimated image, so an ROI on a 16 px grid sees the same tiles as the full frame at
+/// decimation 1, 2 and 4 (same corners), and ROI sizes change in steps, not every frame.
+constexpr int kRoiGrid = 16;
+
+/// |shoelace area| of a polygon, px^2.
+double polygonArea(const std::vector<vpImagePoint>& p) {
+  double a = 0.0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const vpImagePoint& p0 = p[i];
+    const vpImagePoint& p1 = p[(i + 1) % p.size()];
+    a += p0.get_u() * p1.get_v() - p1.get_u() * p0.get_v();
+  }
+  return 0.5 * std::abs(a);
+}
+
+struct Roi {
+  int u0{0}, v0{0}, width{0}, height{0};
+};
+
+/// One side of the ROI: [lo, hi] (px) grown, at least min_side, snapped outward to the grid,
+/// then shifted (not cut) to fit in [0, extent), at most the extent.
+void roiSide(double lo, double hi, double margin, int min_side, int extent, int& start, int& size) {
+  const double grow = margin * (hi - lo);
+  lo -= grow;
+  hi += grow;
+  if (hi - lo < min_side) {
+    const double c = 0.5 * (lo + hi);
+    lo = c - 0.5 * min_side;
+    hi = c + 0.5 * min_side;
+  }
+  // Pixels whose centres lie in [lo, hi], snapped to the grid.
+  int a = static_cast<int>(std::floor(lo / kRoiGrid)) * kRoiGrid;
+  int b = static_cast<int>(std::ceil((hi + 1.0) / kRoiGrid)) * kRoiGrid;  // exclusive
+  size = std::min(b - a, extent);
+  start = std::clamp(a, 0, extent - size);
+}
+
+}  // namespace
+
+struct TagDetector::Impl {
+  std::unique_ptr<vpDetectorAprilTag> full;
+  std::unique_ptr<vpDetectorAprilTag> roi;
+  vpImage<unsigned char> roi_image;
+};
+
+TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
+    : settings_(s), tag_id_(tag_id), impl_(std::make_unique<Impl>()) {
+  const auto errors = common::validate(s, "detection");
+  if (!errors.empty()) {
+    std::string msg = errors.front();
+    for (size_t i = 1; i < errors.size(); ++i) msg += "; " + errors[i];
+    throw std::invalid_argument(msg);
+  }
+  const int codes = tagFamilyCodes(s.family);
+  if (tag_id < -1 || tag_id >= codes)
+    throw std::invalid_argument("target.tag_id = " + std::to_string(tag_id) +
+                                ": must be -1 (largest tag) or an id of " + s.family + " (0.." +
+                                std::to_string(codes - 1) + ")");
+  impl_->full = makeDetector(s, s.quad_decimate);
+  impl_->roi = makeDetector(s, s.roi_decimate);
+}
+
+TagDetector::~TagDetector() = default;
+TagDetector::TagDetector(TagDetector&&) noexcept = default;
+TagDetector& TagDetector::operator=(TagDetector&&) noexcept = default;
+
+namespace {
+
+/// Index of the wanted tag among the detector's results, -1 if absent.
+int pick(vpDetectorAprilTag& d, int tag_id) {
+  const std::vector<int> ids = d.getTagsId();
+  int best = -1;
+  double best_area = -1.0;
+  for (size_t i = 0; i < d.getNbObjects() && i < ids.size(); ++i) {
+    if (tag_id >= 0) {
+      if (ids[i] == tag_id) return static_cast<int>(i);
+      continue;
+    }
+    const double a = polygonArea(d.getPolygon(i));
+    if (a > best_area) {
+      best_area = a;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+/// apriltag places pixel i's centre at i + 0.5 (pixel i spans [i, i + 1]; see its
+/// decimation rescale (p - 0.5) d + 0.5) and ViSP passes its corners through unchanged; the
+/// project puts pixel centres at integers. Measured on rendered tags (0.7-4 m, yaw up to
+/// 40 deg): mean offset (+0.44, +0.46) px before this correction.
+constexpr double kApriltagPixelCentre = 0.5;
+
+/// Corners of result i in the project's order and pixel convention, shifted by the ROI
+/// origin (du, dv). ViSP's polygon is (bottom-left, bottom-right, top-right, top-left) of
+/// the printed tag; ours is (top-left, top-right, bottom-right, bottom-left):
+/// ours[k] = visp[3 - k].
+features::Corners cornersOf(vpDetectorAprilTag& d, int i, double du, double dv) {
+  const std::vector<vpImagePoint>& p = d.getPolygon(static_cast<size_t>(i));
+  features::Corners c = features::zeroCorners();
+  for (int k = 0; k < 4; ++k) {
+    const vpImagePoint& q = p[static_cast<size_t>(3 - k)];
+    c[k] = Eigen::Vector2d(q.get_u() - kApriltagPixelCentre + du,
+                           q.get_v() - kApriltagPixelCentre + dv);
+  }
+  return c;
+}
+
+}  // namespace
+
+Detection TagDetector::detect(const vpImage<unsigned char>& image,
+                              const std::optional<features::Corners>& predicted) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Detection out;
+  const int W = static_cast<int>(image.getWidth());
+  const int H = static_cast<int>(image.getHeight());
+  auto finish = [&]() {
+    out.detect_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  };
+  if (W == 0 || H == 0) return finish();
+
+  Roi roi;
+  bool use_roi = false;
+  if (settings_.roi && predicted) {
+    bool finite = true;
+    double umin = 0, umax = 0, vmin = 0, vmax = 0;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2d& p = (*predicted)[k];
+      finite &= std::isfinite(p.x()) && std::isfinite(p.y());
+      if (!finite) break;
+      umin = k ? std::min(umin, p.x()) : p.x();
+      umax = k ? std::max(umax, p.x()) : p.x();
+      vmin = k ? std::min(vmin, p.y()) : p.y();
+      vmax = k ? std::max(vmax, p.y()) : p.y();
+    }
+    // Absurd: a box many images wide (also keeps the integer arithmetic below in range).
+    const bool sane = finite && umax - umin <= 10.0 * W && vmax - vmin <= 10.0 * H;
+    const bool overlaps = umax >= 0 && vmax >= 0 && umin <= W - 1 && vmin <= H - 1;
+    if (sane && overlaps) {
+      roiSide(umin, umax, settings_.roi_margin, settings_.roi_min_px, W, roi.u0, roi.width);
+      roiSide(vmin, vmax, settings_.roi_margin, settings_.roi_min_px, H, roi.v0, roi.height);
+      use_roi = roi.width < W || roi.height < H;  // else the full frame is the ROI
+    }
+  }
+
+  if (use_roi) {
+    out.roi_tried = true;
+    vpImage<unsigned char>& sub = impl_->roi_image;
+    if (static_cast<int>(sub.getWidth()) != roi.width ||
+        static_cast<int>(sub.getHeight()) != roi.height)
+      sub.resize(static_cast<unsigned>(roi.height), static_cast<unsigned>(roi.width));
+    for (int r = 0; r < roi.height; ++r)
+      std::memcpy(sub[r], image[roi.v0 + r] + roi.u0, static_cast<size_t>(roi.width));
+    vpDetectorAprilTag& d = *impl_->roi;
+    d.detect(sub);
+    const int i = pick(d, tag_id_);
+    if (i >= 0) {
+      out.found = true;
+      out.pixels = cornersOf(d, i, roi.u0, roi.v0);
+      out.id = d.getTagsId()[static_cast<size_t>(i)];
+      out.source = Source::kRoi;
+      out.tags_seen = static_cast<int>(d.getNbObjects());
+      return finish();
+    }
+  }
+
+  vpDetectorAprilTag& d = *impl_->full;
+  d.detect(image);
+  out.tags_seen = static_cast<int>(d.getNbObjects());
+  const int i = pick(d, tag_id_);
+  if (i >= 0) {
+    out.found = true;
+    out.pixels = cornersOf(d, i, 0.0, 0.0);
+    out.id = d.getTagsId()[static_cast<size_t>(i)];
+    out.source = Source::kFullFrame;
+  }
+  return finish();
+}
+
+}  // namespace tcmpc::detection
