@@ -38,9 +38,14 @@ constexpr const char* kFeaturesLabel = "features";
 
 mrpt::Clock::time_point stampOf(double t) { return mrpt::Clock::fromDouble(t); }
 
-/// The first line of an exception's text (MRPT's carry a call stack after it).
-std::string firstLine(const std::exception& e) {
+/// An exception's message in one line. MRPT's read "==== MRPT exception ====\nMessage:
+/// <text>\nLocation: ...\nCall stack backtrace: ...": keep <text>.
+std::string messageOf(const std::exception& e) {
   std::string s = e.what();
+  const auto m = s.find("Message:");
+  if (m != std::string::npos) s = s.substr(m + 8);
+  const auto b = s.find_first_not_of(' ');
+  s = b == std::string::npos ? std::string() : s.substr(b);
   const auto nl = s.find('\n');
   return nl == std::string::npos ? s : s.substr(0, nl);
 }
@@ -358,7 +363,7 @@ struct RawlogReader::Impl {
       uint8_t probe = 0;
       if (in->Read(&probe, 1) == 0) return in->count() == start ? Got::kEnd : Got::kCut;
       damage = "object " + std::to_string(objects + 1) + " at byte " + std::to_string(start) +
-               ": " + firstLine(e);
+               ": " + messageOf(e);
       return Got::kDamaged;
     }
   }
@@ -366,8 +371,9 @@ struct RawlogReader::Impl {
 
 RawlogReader::RawlogReader(const std::string& path, const std::string& images_dir)
     : impl_(std::make_unique<Impl>()) {
-  // The classes register themselves when libmrpt-obs loads; calling it is harmless and
-  // makes sure of it however the program was linked.
+  // The classes register themselves when libmrpt-obs loads, but a program that reaches
+  // it only through ReadObject does not load it (--as-needed) and every read fails with
+  // "class ... is not registered". Calling this references the library.
   mrpt::obs::registerAllClasses_mrpt_obs();
   impl_->path = path;
   impl_->images_dir = images_dir.empty() ? imagesDirFor(path) : images_dir;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <mrpt/img/CImage.h>
 #include <mrpt/io/CFileGZInputStream.h>
+#include <mrpt/io/CFileGZOutputStream.h>
 #include <mrpt/obs/CObservationComment.h>
 #include <mrpt/obs/CObservationIMU.h>
 #include <mrpt/obs/CObservationImage.h>
@@ -152,6 +153,26 @@ TEST(Rawlog, ConfigAndThreeFramesRoundTripExactToTheBit) {
     EXPECT_EQ(recs[i].image_file, "");
     EXPECT_FALSE(recs[i].intrinsics.has_value());
   }
+}
+
+// rawlog-edit writes gzip: the reader takes that too.
+TEST(Rawlog, GzipCompressedCopyReadsTheSameFrames) {
+  const fs::path d = freshDir("gzip");
+  const auto frames = threeFrames();
+  writeRun((d / "run.rawlog").string(), frames);
+  const std::string bytes = slurp(d / "run.rawlog");
+  {
+    mrpt::io::CFileGZOutputStream gz((d / "run.rawlog.gz").string());
+    ASSERT_EQ(gz.Write(bytes.data(), bytes.size()), bytes.size());
+  }
+  ASSERT_NE(slurp(d / "run.rawlog.gz").substr(0, 2), bytes.substr(0, 2)) << "not compressed";
+
+  RawlogReader r((d / "run.rawlog.gz").string());
+  EXPECT_EQ(r.config(), kConfigText);
+  const auto recs = readAll(r);
+  EXPECT_FALSE(r.truncated());
+  ASSERT_EQ(recs.size(), frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) expectSameFrame(frames[i], recs[i]);
 }
 
 // Reads the file with MRPT alone, to check which built-in class carries what.
@@ -348,6 +369,28 @@ TEST(Rawlog, TruncatedFileReadsTheCompleteFramesAndReportsTruncatedWithoutThrowi
     ASSERT_EQ(recs.size(), frames.size() - 1);
     EXPECT_EQ(r.truncated(), len != boundary) << "a cut at a frame boundary is a clean end";
     expectSameFrame(frames[2], recs.back());
+  }
+}
+
+TEST(Rawlog, DamagedObjectBeforeTheEndThrowsNamingThePath) {
+  const fs::path d = freshDir("damaged");
+  writeRun((d / "run.rawlog").string(), threeFrames());
+  std::string bytes = slurp(d / "run.rawlog");
+  const std::string cls = "CObservationIMU";
+  const size_t second = bytes.find(cls, bytes.find(cls) + 1);  // frame 1's command
+  ASSERT_NE(second, std::string::npos);
+  bytes[second] = 'X';  // a class MRPT does not know
+  const std::string path = (d / "damaged.rawlog").string();
+  std::ofstream(path, std::ios::binary) << bytes;
+
+  RawlogReader r(path);
+  RawlogRecord rec;
+  EXPECT_TRUE(r.next(&rec));
+  try {
+    r.next(&rec);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
   }
 }
 

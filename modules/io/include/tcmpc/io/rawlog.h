@@ -69,7 +69,8 @@ struct RawlogFrame {
 
 /// The MRPT convention for a rawlog's external images, `<folder>/<stem>_Images` (run.rawlog
 /// -> run_Images). MRPT 2.5.8's CRawlog::detectImagesDirectory drops the '/' before the
-/// stem, so its tools do not find this folder by themselves: point them at it explicitly.
+/// stem, so its tools find this folder only when given the rawlog as a bare file name (run
+/// them from the run folder).
 std::string imagesDirFor(const std::string& rawlog_path);
 
 /// Writes run.rawlog as the run goes (see the format above). Not copyable.
