@@ -7,3 +7,5 @@ tcmpc_add_bench(qp_bench SOURCES qp_bench.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::control tcmpc::qp tcmpc::sim visp::core)
 tcmpc_add_bench(control_bench SOURCES control_bench.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::control tcmpc::features tcmpc::sim)
+tcmpc_add_bench(image_bench SOURCES image_bench.cpp
+  DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::features tcmpc::render tcmpc::sim)

@@ -62,7 +62,7 @@ metrics:
   oscillation_deadband: 0.01  # m/s, rad/s
 sim:
   scenario: gate
-  camera_mode: geometric
+  camera_mode: render
   dt: 0.005  # s
   duration: 20  # s
   seed: 1
@@ -71,6 +71,7 @@ sim:
   start_yaw_deg: -20  # deg
   pixel_noise: 0.3  # px
   min_tag_px: 10  # px
+  latency_frames: 0
   quad:
     vel_gain_xy: 1.8  # 1/s
     vel_gain_z: 2.5  # 1/s
@@ -87,3 +88,32 @@ sim:
     occlusions: []  # s
     outlier_rate: 0
     outlier_px: 40  # px
+  gate:
+    opening_width: 1  # m
+    opening_height: 1  # m
+    frame: 0.08  # m
+    tag_behind: 0.6  # m
+    clearance: 0.15  # m
+  render:
+    noise_std: 2
+    exposure_jitter: 0.03
+    exposure_s: 0.008  # s
+    blur_threshold_px: 1.5  # px
+    max_blur_renders: 6
+detection:
+  family: tag36h11
+  quad_decimate: 2
+  roi_decimate: 2
+  threads: 1
+  refine_edges: true
+  quad_sigma: 0  # px
+  roi: true
+  roi_margin: 0.6
+  roi_min_px: 48  # px
+mission:
+  enabled: true
+  threshold: 0.1
+  hold_s: 1  # s
+  traverse_speed: 0.5  # m/s
+  traverse_distance: 0.7  # m
+  done_hover_s: 1.5  # s

@@ -1,5 +1,7 @@
 // Closed-loop behaviour of every controller in the geometric simulator (issues 3 and 4),
-// run in-process through the same runSimulation() the CLI uses.
+// run in-process through the same runSimulation() the CLI uses. These servo for the whole
+// run (mission off) on projected corners: they test the controllers and the filter, not
+// the images or the mission (render_loop_test does).
 #include <gtest/gtest.h>
 
 #include <random>
@@ -11,11 +13,18 @@
 namespace tcmpc {
 namespace {
 
+// Projected corners, servoing from start to end.
+config::AppConfig load(const std::string& file, std::vector<std::string> sets) {
+  sets.push_back("sim.camera_mode=geometric");
+  sets.push_back("mission.enabled=false");
+  return config::loadConfig(file, sets);
+}
+
 config::AppConfig configFor(const std::string& controller, bool kf,
                             std::vector<std::string> extra = {}) {
   extra.push_back("control.controller=" + controller);
   extra.push_back(std::string("kf.enabled=") + (kf ? "true" : "false"));
-  return config::loadConfig("", extra);
+  return load("", extra);
 }
 
 runner::RunSummary fly(const config::AppConfig& cfg, runner::RunOptions opt = {}) {
@@ -85,7 +94,7 @@ TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
 TEST(PaperModel, GivenThePrintedInteractionMatrixThenIbvsAndTcMpcConvergeInBothScenarios) {
   for (const std::string scenario : {"", "/config/sim_landing.yaml"}) {
     for (const char* c : {"ibvs", "tcmpc"}) {
-      config::AppConfig cfg = config::loadConfig(
+      config::AppConfig cfg = load(
           scenario.empty() ? "" : std::string(TCMPC_SOURCE_DIR) + scenario,
           {std::string("control.controller=") + c, "features.model=paper", "kf.enabled=false"});
       const runner::RunSummary s = fly(cfg);
@@ -104,7 +113,7 @@ Pair flySeeds(const std::string& config_file, bool kf) {
   Pair p;
   for (int seed = 1; seed <= 10; ++seed) {
     config::AppConfig cfg =
-        config::loadConfig(config_file, {"control.controller=tcmpc",
+        load(config_file, {"control.controller=tcmpc",
                                          std::string("kf.enabled=") + (kf ? "true" : "false"),
                                          "sim.seed=" + std::to_string(seed)});
     const runner::RunSummary s = fly(cfg);

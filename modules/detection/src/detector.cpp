@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <stdexcept>
 #include <utility>
@@ -72,9 +74,16 @@ void roiSide(double lo, double hi, double margin, int min_side, int extent, int&
 
 }  // namespace
 
+/// Automatic ROI decimation: the largest integer factor that leaves the predicted tag's
+/// shortest edge at least this long in the decimated image (quads shorter than about
+/// 10 px are lost; 24 px keeps a margin for the tag growing between frames), at most 4.
+constexpr double kAutoDecimateEdgePx = 24.0;
+constexpr int kMaxAutoDecimate = 4;
+
 struct TagDetector::Impl {
   std::unique_ptr<vpDetectorAprilTag> full;
-  std::unique_ptr<vpDetectorAprilTag> roi;
+  std::unique_ptr<vpDetectorAprilTag> roi;                          // fixed roi_decimate
+  std::array<std::unique_ptr<vpDetectorAprilTag>, kMaxAutoDecimate> roi_auto;  // 1, 2, ...
   vpImage<unsigned char> roi_image;
 };
 
@@ -92,7 +101,11 @@ TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
                                 ": must be -1 (largest tag) or an id of " + s.family + " (0.." +
                                 std::to_string(codes - 1) + ")");
   impl_->full = makeDetector(s, s.quad_decimate);
-  impl_->roi = makeDetector(s, s.roi_decimate);
+  if (s.roi_decimate > 0.0) {
+    impl_->roi = makeDetector(s, s.roi_decimate);
+  } else {
+    for (int k = 0; k < kMaxAutoDecimate; ++k) impl_->roi_auto[k] = makeDetector(s, k + 1);
+  }
 }
 
 TagDetector::~TagDetector() = default;
@@ -158,6 +171,7 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
 
   Roi roi;
   bool use_roi = false;
+  double shortest_edge = 0.0;  // of the predicted quad, px
   if (settings_.roi && predicted) {
     bool finite = true;
     double umin = 0, umax = 0, vmin = 0, vmax = 0;
@@ -174,6 +188,10 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
     const bool sane = finite && umax - umin <= 10.0 * W && vmax - vmin <= 10.0 * H;
     const bool overlaps = umax >= 0 && vmax >= 0 && umin <= W - 1 && vmin <= H - 1;
     if (sane && overlaps) {
+      shortest_edge = std::numeric_limits<double>::infinity();
+      for (int k = 0; k < 4; ++k)
+        shortest_edge =
+            std::min(shortest_edge, ((*predicted)[(k + 1) % 4] - (*predicted)[k]).norm());
       roiSide(umin, umax, settings_.roi_margin, settings_.roi_min_px, W, roi.u0, roi.width);
       roiSide(vmin, vmax, settings_.roi_margin, settings_.roi_min_px, H, roi.v0, roi.height);
       use_roi = roi.width < W || roi.height < H;  // else the full frame is the ROI
@@ -188,7 +206,11 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
       sub.resize(static_cast<unsigned>(roi.height), static_cast<unsigned>(roi.width));
     for (int r = 0; r < roi.height; ++r)
       std::memcpy(sub[r], image[roi.v0 + r] + roi.u0, static_cast<size_t>(roi.width));
-    vpDetectorAprilTag& d = *impl_->roi;
+    vpDetectorAprilTag& d =
+        impl_->roi ? *impl_->roi
+                   : *impl_->roi_auto[static_cast<size_t>(std::clamp(
+                         static_cast<int>(shortest_edge / kAutoDecimateEdgePx), 1,
+                         kMaxAutoDecimate) - 1)];
     d.detect(sub);
     const int i = pick(d, tag_id_);
     if (i >= 0) {

@@ -23,10 +23,15 @@ namespace tcmpc::detection {
 struct DetectorSettings {
   std::string family{"tag36h11"};  // one of tagFamilies()
   double quad_decimate{2.0};       // full-frame decimation, [1, 8]
-  double roi_decimate{1.0};        // decimation inside the ROI, [1, 8]
+  double roi_decimate{0.0};        // decimation inside the ROI, [1, 8]; 0: automatic, the
+                                   // largest factor (at most 4) that keeps the predicted
+                                   // tag's shortest edge >= 24 px after decimation
   int threads{1};                  // detector threads, [1, 16]
   bool refine_edges{true};         // refit the quad edges on the full-resolution image
-  double quad_sigma{0.0};          // Gaussian blur before quad finding, px, [0, 10]
+  double quad_sigma{0.8};  // Gaussian blur before quad finding, px, [0, 10]: with sensor
+                           // noise (2 grey levels) the unblurred segmentation finds
+                           // thousands of spurious edges (full frame 6.1 ms, 2.5 ms with
+                           // 0.8); the corners are refit on the sharp image (refine_edges)
   bool roi{true};                  // search a region around the predicted corners first
   double roi_margin{0.6};          // ROI = predicted bounding box grown by this fraction of its
                                    // size on each side, [0, 10]
@@ -37,7 +42,9 @@ struct DetectorSettings {
     using common::Rule;
     v({"family", "", Rule::any()}, s.family);
     v({"quad_decimate", "", Rule::range(1, 8)}, s.quad_decimate);
-    v({"roi_decimate", "", Rule::range(1, 8)}, s.roi_decimate);
+    v({"roi_decimate", "", Rule::range(0, 8)}, s.roi_decimate);
+    v.require(s.roi_decimate == 0.0 || s.roi_decimate >= 1.0, "roi_decimate",
+              "must be 0 (automatic) or in [1, 8]");
     v({"threads", "", Rule::range(1, 16)}, s.threads);
     v({"refine_edges", "", Rule::any()}, s.refine_edges);
     v({"quad_sigma", "px", Rule::range(0, 10)}, s.quad_sigma);
