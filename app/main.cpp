@@ -42,6 +42,7 @@ struct SimulateArgs {
   std::string out{"runs/simulate"};
   std::string dump_qp;
   bool no_timing{false};
+  bool save_images{false};
   bool quiet{false};
 };
 
@@ -52,7 +53,7 @@ std::string fmt(const std::optional<double>& v, const char* format) {
   return buf;
 }
 
-void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out) {
+void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out, bool images) {
   std::cout << "tcmpc-ibvs simulate: controller " << s.controller << ", kf "
             << (s.kf ? "on" : "off") << ", seed " << s.seed << ", " << fmt(s.duration_s, "%.1f")
             << " s (" << s.frames << " frames, " << s.detected_frames
@@ -109,7 +110,10 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out) {
                  "consecutive detections agreed, or every frame was a fault): see steps.csv\n";
   }
   if (s.interrupted) std::cout << "  interrupted: the last command was hover\n";
-  if (!out.empty()) std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json}\n";
+  if (!out.empty()) {
+    std::cout << "  wrote " << out << "/{config.yaml,steps.csv,summary.json,run.rawlog"
+              << (images ? ",run_Images/" : "") << "}\n";
+  }
 }
 
 std::string exact(double v) {
@@ -149,6 +153,7 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   opt.out_dir = a.out;
   opt.record_timing = !a.no_timing;
   opt.dump_qp = a.dump_qp;
+  opt.save_images = a.save_images;
   opt.stop = &tcmpc::runner::installStopHandlers();
   // Progress on a terminal only (scripts and tests read a clean stderr), for runs that
   // take more than a moment: long ones, or rendered ones (a few ms per frame).
@@ -163,7 +168,7 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   }
   const tcmpc::runner::RunSummary summary = tcmpc::runner::runSimulation(cfg, opt);
   if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
-  if (!a.quiet) printSummary(summary, a.out);
+  if (!a.quiet) printSummary(summary, a.out, a.save_images);
   if (summary.interrupted) {
     std::cerr << "interrupted: commanded hover, flushed " << a.out << " (summary.json marked "
               << "interrupted)\n";
@@ -226,6 +231,9 @@ int main(int argc, char** argv) {
                   "Write every QP solved as one JSON object per line to this file");
   sim->add_flag("--no-timing", sa.no_timing,
                 "Write solve times as 0 so that repeated runs give byte-identical files");
+  sim->add_flag("--save-images", sa.save_images,
+                "Store every camera image (render mode) as a PNG in DIR/run_Images, referenced "
+                "from DIR/run.rawlog (MRPT CObservationImage with the intrinsics), for replay");
   sim->add_flag("--quiet,-q", sa.quiet, "Print nothing on success");
 
   try {

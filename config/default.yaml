@@ -103,10 +103,10 @@ sim:
 detection:
   family: tag36h11
   quad_decimate: 2
-  roi_decimate: 2
+  roi_decimate: 0
   threads: 1
   refine_edges: true
-  quad_sigma: 0  # px
+  quad_sigma: 0.8  # px
   roi: true
   roi_margin: 0.6
   roi_min_px: 48  # px

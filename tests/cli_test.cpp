@@ -68,31 +68,32 @@ TEST(Cli, IbvsGeometricConvergesWithin10sKeepsSpeedAndWritesTheThreeFiles) {
   EXPECT_EQ(s["controller"], "ibvs");
 }
 
+// Rendered images, detection and control: the same seed gives the same bytes (the
+// detector's wall-clock time is the one column that varies: --no-timing zeroes it).
 TEST(Cli, SameSeedGivesByteIdenticalSteps) {
   const fs::path a = outDir("det_a"), b = outDir("det_b");
-  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 7 --duration 5 -q --out " + a.string())
-                .exit_code,
-            0);
-  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 7 --duration 5 -q --out " + b.string())
-                .exit_code,
-            0);
+  const std::string cmd = "simulate --controller ibvs --no-kf --seed 7 --duration 5 -q --no-timing";
+  ASSERT_EQ(run(cmd + " --out " + a.string()).exit_code, 0);
+  ASSERT_EQ(run(cmd + " --out " + b.string()).exit_code, 0);
   const std::string sa = slurp(a / "steps.csv");
   EXPECT_GT(sa.size(), 1000u);
+  EXPECT_NE(sa.find(",servo,roi,0.0,1,"), std::string::npos);  // rendered and detected
   EXPECT_EQ(sa, slurp(b / "steps.csv"));
   EXPECT_EQ(slurp(a / "config.yaml"), slurp(b / "config.yaml"));
+  EXPECT_EQ(slurp(a / "run.rawlog"), slurp(b / "run.rawlog"));
 }
 
 TEST(Cli, EffectiveConfigReproducesTheRun) {
   const fs::path a = outDir("rerun_a"), b = outDir("rerun_b");
-  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 3 --duration 4 -q --set "
+  ASSERT_EQ(run("simulate --controller ibvs --no-kf --seed 3 --duration 4 -q --no-timing --set "
                 "control.ibvs.lambda=0.9 --out " +
                 a.string())
                 .exit_code,
             0);
-  ASSERT_EQ(
-      run("simulate --no-kf -q --config " + (a / "config.yaml").string() + " --out " + b.string())
-          .exit_code,
-      0);
+  ASSERT_EQ(run("simulate --no-kf -q --no-timing --config " + (a / "config.yaml").string() +
+                " --out " + b.string())
+                .exit_code,
+            0);
   EXPECT_EQ(slurp(a / "steps.csv"), slurp(b / "steps.csv"));
 }
 

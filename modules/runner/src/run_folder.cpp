@@ -22,6 +22,11 @@ RunFolder::RunFolder(const std::string& dir) : dir_(dir) {
                                  ")");
     }
   }
+  // The images an earlier --save-images run stored beside its run.rawlog.
+  std::filesystem::remove_all(dir_ / kImagesDir, ec);
+  if (ec)
+    throw std::runtime_error((dir_ / kImagesDir).string() +
+                             ": cannot remove the images of an earlier run (" + ec.message() + ")");
 }
 
 void RunFolder::writeAtomically(const char* name, const std::string& text) const {

@@ -33,11 +33,18 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
     if (folder_) {
       steps_ = std::make_unique<StepsCsvWriter>(folder_->file("steps.csv").string(),
                                                 options_.record_timing);
-      folder_->writeAtomically("config.yaml", config::toYaml(cfg_));
+      const std::string yaml = config::toYaml(cfg_);
+      folder_->writeAtomically("config.yaml", yaml);
+      rawlog_ = std::make_unique<io::RawlogWriter>(
+          folder_->file("run.rawlog").string(),
+          options_.save_images ? folder_->file(RunFolder::kImagesDir).string() : "",
+          cfg_.camera.intrinsics);
+      rawlog_->writeConfig(yaml);
     }
   } catch (...) {
     std::error_code ec;
     steps_.reset();
+    rawlog_.reset();
     if (dump_) {
       dump_.reset();
       std::filesystem::remove(options_.dump_qp, ec);
@@ -55,12 +62,26 @@ bool Runner::stopRequested() const { return options_.stop && options_.stop->load
 
 void Runner::record(const pipeline::StepRecord& r, const control::Controller& controller,
                     const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
-                    const DetectionRow& det) {
+                    const DetectionRow& det, const SourceFrame& source) {
   stats_.add(r, e_score, det);
   if (options_.on_step) options_.on_step(r);
   if (dump_ && r.control.has_qp && controller.lastQp(&qp_, &qp_x_, &qp_info_))
     dump_->write(r.frame, qp_, qp_x_, qp_info_);
   if (steps_) steps_->write(r, truth ? *truth : TruthRow{}, det);
+  if (rawlog_) {
+    io::RawlogFrame f;
+    f.t = r.t;
+    f.frame = r.frame;
+    f.u = r.u;
+    f.detected = source.detected;
+    f.pixels = source.pixels;
+    f.q_valid = r.servoing;
+    f.q = r.q;
+    if (truth && truth->valid)
+      f.truth = io::RawlogPose{truth->x, truth->y, truth->z, truth->roll, truth->pitch, truth->yaw};
+    f.image = options_.save_images ? source.image : nullptr;
+    rawlog_->write(f);
+  }
   const double t_end = r.t + cfg_.control.ts;
   if (options_.progress && t_end >= next_progress_) {
     options_.progress(t_end, total_s_);
@@ -71,6 +92,7 @@ void Runner::record(const pipeline::StepRecord& r, const control::Controller& co
 RunSummary Runner::finish() {
   if (steps_) steps_->close();
   if (dump_) dump_->close();
+  if (rawlog_) rawlog_->close();
   stats_.fill(&summary_, cfg_.control.ts, options_.record_timing);
   if (folder_) folder_->writeAtomically("summary.json", summary_.toJson().dump(2) + "\n");
   return summary_;

@@ -219,7 +219,11 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
     const std::optional<Eigen::Vector4d> e_true =
         trueError(f, pipeline.featureModel(), cfg.features.virtual_camera, ps.mount);
     const TruthRow truth = truthRow(f, e_true);
-    runner.record(r, pipeline.controller(), &truth, e_true, det);
+    SourceFrame source;
+    source.detected = obs.detected;
+    source.pixels = obs.pixels;
+    source.image = f.image.get();
+    runner.record(r, pipeline.controller(), &truth, e_true, det, source);
     last = r;
     if (stop || mission.finished(r.t)) break;
   }

@@ -234,7 +234,7 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   EXPECT_EQ(row["fault"], "\"QP failed\"");
   EXPECT_EQ(row["phase"], "traverse");
   EXPECT_EQ(row["det_source"], "roi");
-  EXPECT_EQ(numbers.size() + 5, names.size());  // every column checked
+  EXPECT_EQ(numbers.size() + 4, names.size());  // every column checked
 }
 
 // summary.json spells each field under its own key (scripts read them by name). GIVEN a
@@ -269,6 +269,19 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.target_lost = true;
   s.interrupted = false;
   s.abort_reason = "why";
+  s.camera_mode = "render";
+  s.phase_acquire_s = 27.5;
+  s.phase_servo_s = 28.5;
+  s.phase_traverse_s = 29.5;
+  s.gate_crossed = true;
+  s.gate_lateral_m = 30.5;
+  s.gate_vertical_m = 31.5;
+  s.servo_frames = 40;
+  s.servo_detected_frames = 30;
+  s.detect_us_median = 32.5;
+  s.detect_us_p99 = 33.5;
+  s.roi_detections = 34;
+  s.full_frame_detections = 35;
   const nlohmann::json j = s.toJson();
   EXPECT_EQ(j["controller"], "mpc2");
   EXPECT_EQ(j["kf"], true);
@@ -298,7 +311,22 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["target_lost"], true);
   EXPECT_EQ(j["interrupted"], false);
   EXPECT_EQ(j["abort_reason"], "why");
-  EXPECT_EQ(j.size(), 28u);  // every key checked
+  EXPECT_EQ(j["camera_mode"], "render");
+  EXPECT_EQ(j["phase_times"], nlohmann::json({{"acquire", 27.5},
+                                              {"servo", 28.5},
+                                              {"traverse", 29.5},
+                                              {"done", nullptr}}));
+  EXPECT_EQ(j["gate_crossed"], true);
+  EXPECT_EQ(j["gate_lateral_m"], 30.5);
+  EXPECT_EQ(j["gate_vertical_m"], 31.5);
+  EXPECT_EQ(j["servo_frames"], 40);
+  EXPECT_EQ(j["servo_detected_frames"], 30);
+  EXPECT_EQ(j["servo_detection_rate"], 0.75);
+  EXPECT_EQ(j["detect_us_median"], 32.5);
+  EXPECT_EQ(j["detect_us_p99"], 33.5);
+  EXPECT_EQ(j["roi_detections"], 34);
+  EXPECT_EQ(j["full_frame_detections"], 35);
+  EXPECT_EQ(j.size(), 40u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

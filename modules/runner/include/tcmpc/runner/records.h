@@ -5,6 +5,9 @@
 #include <cstdio>
 #include <string>
 
+#include <visp3/core/vpImage.h>
+
+#include "tcmpc/features/features.h"
 #include "tcmpc/pipeline/pipeline.h"
 
 namespace tcmpc::runner {
@@ -27,6 +30,14 @@ struct DetectionRow {
   const char* source{""};       // where it found the tag: "roi", "full" or "" (not found)
   double detect_us{0.0};        // its wall-clock time, us (0 with --no-timing)
   int tags_seen{0};             // tags of the family it saw
+};
+
+/// What the source delivered at a frame, for run.rawlog: the corners the pipeline was
+/// given and, with --save-images, the image they were found in.
+struct SourceFrame {
+  bool detected{false};
+  features::Corners pixels{features::zeroCorners()};  // px, tag order
+  const vpImage<unsigned char>* image{nullptr};
 };
 
 class StepsCsvWriter {

@@ -14,6 +14,8 @@ class RunFolder {
   /// The names of the files a run writes into its folder.
   static constexpr const char* kRunFiles[] = {"config.yaml", "steps.csv", "summary.json",
                                               "run.rawlog"};
+  /// The folder of run.rawlog's external images (MRPT's <stem>_Images convention).
+  static constexpr const char* kImagesDir = "run_Images";
 
   /// Creates `dir` (and parents) if missing and removes the run files of an earlier run.
   /// @throws std::runtime_error naming the path when it is not a writable folder.

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "tcmpc/config/config.h"
+#include "tcmpc/io/rawlog.h"
 #include "tcmpc/pipeline/pipeline.h"
 #include "tcmpc/runner/qp_dump.h"
 #include "tcmpc/runner/records.h"
@@ -25,6 +26,7 @@ struct RunOptions {
   bool record_timing{true};  // false: qp_solve_us columns are written as 0, so the run's
                              // files are byte-identical for the same seed and config
   std::string dump_qp{};     // JSON-lines file of every QP solved; empty: none
+  bool save_images{false};   // store each camera image (PNG) beside run.rawlog
   /// Called about once per second of run time with (t, duration), for progress output.
   std::function<void(double, double)> progress{};
   /// Called with every frame's record (tests, live plots); may be empty.
@@ -55,7 +57,7 @@ class Runner {
   /// truth columns (simulation; nullptr elsewhere) and the error the metrics score.
   void record(const pipeline::StepRecord& r, const control::Controller& controller,
               const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
-              const DetectionRow& det = {});
+              const DetectionRow& det = {}, const SourceFrame& source = {});
   /// The summary's front-end fields (gate crossing, phase times), set before finish().
   RunSummary& summary() { return summary_; }
 
@@ -74,6 +76,7 @@ class Runner {
   std::optional<RunFolder> folder_{};
   std::unique_ptr<StepsCsvWriter> steps_{};
   std::unique_ptr<QpDumpWriter> dump_{};
+  std::unique_ptr<io::RawlogWriter> rawlog_{};
   qp::Problem qp_{};
   Eigen::VectorXd qp_x_{};
   qp::Info qp_info_{};
