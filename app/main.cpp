@@ -6,9 +6,9 @@
 //             3 bad input (file, camera; a camera XML file that is missing or unreadable)
 //             or an output that cannot be written, 4 autopilot link, 130 interrupted
 //             (SIGINT/SIGTERM, after commanding hover).
-#include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -161,7 +161,8 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
       cfg.sim.duration >= 30.0 || cfg.sim.camera_mode == tcmpc::sim::CameraMode::kRender;
   if (!a.quiet && slow && isatty(fileno(stderr))) {
     opt.progress = [](double t, double total) {
-      std::fprintf(stderr, "\r  simulated %.0f / %.0f s (at most; the mission may end it "
+      std::fprintf(stderr,
+                   "\r  simulated %.0f / %.0f s (at most; the mission may end it "
                    "sooner)",
                    t, total);
     };

@@ -17,9 +17,9 @@
 #include <Eigen/Core>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
-#include <optional>
 #include <vector>
 
 #include "tcmpc/common/geometry.h"
@@ -82,10 +82,9 @@ const Flight& flight() {
 }
 
 render::Renderer& renderer() {
-  static render::Renderer r(
-      sim::Simulator::sceneFor(flight().cfg.sim, flight().cfg.target,
-                               runner::tagPattern(flight().cfg)),
-      flight().cfg.camera.intrinsics);
+  static render::Renderer r(sim::Simulator::sceneFor(flight().cfg.sim, flight().cfg.target,
+                                                     runner::tagPattern(flight().cfg)),
+                            flight().cfg.camera.intrinsics);
   return r;
 }
 

@@ -6,3 +6,6 @@ tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner 
 tcmpc_add_test(interrupt_test SOURCES interrupt_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(interrupt_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(interrupt_test tcmpc-ibvs)
+tcmpc_add_test(render_loop_test SOURCES render_loop_test.cpp
+  DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io tcmpc::render tcmpc::sim
+       tcmpc::testing)

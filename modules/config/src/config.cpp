@@ -281,8 +281,8 @@ std::vector<std::string> crossKeyErrors(const AppConfig& cfg) {
   // The traverse command goes through the same safety limit as the controller's.
   if (cfg.mission.traverse_speed > cfg.limiter.max_speed) {
     errors.push_back("mission.traverse_speed = " + formatValue(cfg.mission.traverse_speed) +
-                     ": must not exceed limiter.max_speed = " +
-                     formatValue(cfg.limiter.max_speed) + " m/s");
+                     ": must not exceed limiter.max_speed = " + formatValue(cfg.limiter.max_speed) +
+                     " m/s");
   }
   return errors;
 }

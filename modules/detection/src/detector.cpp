@@ -4,11 +4,11 @@
 #include <visp3/detection/vpDetectorAprilTag.h>
 
 #include <algorithm>
-#include <chrono>
 #include <array>
+#include <chrono>
 #include <cmath>
-#include <limits>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -82,7 +82,7 @@ constexpr int kMaxAutoDecimate = 4;
 
 struct TagDetector::Impl {
   std::unique_ptr<vpDetectorAprilTag> full;
-  std::unique_ptr<vpDetectorAprilTag> roi;                          // fixed roi_decimate
+  std::unique_ptr<vpDetectorAprilTag> roi;                                     // fixed roi_decimate
   std::array<std::unique_ptr<vpDetectorAprilTag>, kMaxAutoDecimate> roi_auto;  // 1, 2, ...
   vpImage<unsigned char> roi_image;
 };
@@ -208,9 +208,10 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
       std::memcpy(sub[r], image[roi.v0 + r] + roi.u0, static_cast<size_t>(roi.width));
     vpDetectorAprilTag& d =
         impl_->roi ? *impl_->roi
-                   : *impl_->roi_auto[static_cast<size_t>(std::clamp(
-                         static_cast<int>(shortest_edge / kAutoDecimateEdgePx), 1,
-                         kMaxAutoDecimate) - 1)];
+                   : *impl_->roi_auto[static_cast<size_t>(
+                         std::clamp(static_cast<int>(shortest_edge / kAutoDecimateEdgePx), 1,
+                                    kMaxAutoDecimate) -
+                         1)];
     d.detect(sub);
     const int i = pick(d, tag_id_);
     if (i >= 0) {

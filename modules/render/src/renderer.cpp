@@ -2,9 +2,9 @@
 
 #include <mrpt/img/CImage.h>
 #include <mrpt/img/TCamera.h>
-#include <mrpt/opengl/CSetOfTriangles.h>
 #include <mrpt/opengl/CFBORender.h>
 #include <mrpt/opengl/COpenGLScene.h>
+#include <mrpt/opengl/CSetOfTriangles.h>
 #include <mrpt/opengl/CTexturedPlane.h>
 #include <mrpt/poses/CPose3D.h>
 
@@ -17,9 +17,16 @@
 namespace tcmpc::render {
 namespace {
 
-// Texels per tag cell: the tag is drawn with nearest sampling, so each cell must be a
-// block of texels for the GPU's texture size rules; 16 keeps edges exact to 1/16 cell.
+// Texels per tag cell: each cell is a block of equal texels, so linear sampling blends
+// only across a cell edge, over 1/16 of a cell.
 constexpr int kTexelsPerCell = 16;
+
+// OpenGL puts pixel i's centre at window coordinate i + 0.5; the project (and the pinhole
+// projection of the geometric camera) at i. Moving MRPT's principal point by half a pixel
+// makes a point that projects to (u, v) land on the centre of pixel (u, v). Measured with
+// the detector: without it every corner is off by (-0.5, -0.5) px (1.04 px at worst over
+// the poses of render_loop_test), with it 0.44 px at worst.
+constexpr double kPixelCentre = 0.5;
 
 mrpt::poses::CPose3D toPose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   const std::array<double, 3> xyz{{t.x(), t.y(), t.z()}};
@@ -31,8 +38,8 @@ mrpt::img::CImage tagTexture(const Tag& tag) {
   mrpt::img::CImage img(side, side, mrpt::img::CH_GRAY);
   for (int y = 0; y < side; ++y) {
     for (int x = 0; x < side; ++x) {
-      *img(x, y) = tag.pixels[static_cast<size_t>((y / kTexelsPerCell) * tag.cells +
-                                                  x / kTexelsPerCell)];
+      *img(x, y) =
+          tag.pixels[static_cast<size_t>((y / kTexelsPerCell) * tag.cells + x / kTexelsPerCell)];
     }
   }
   return img;
@@ -134,13 +141,17 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     gl.insert(boxTriangles(scene.boxes));
   }
   // The tag plane spans the whole bitmap (white border included); its texture is the
-  // bitmap upscaled with nearest sampling, upright in the tag frame (x right, y down).
+  // bitmap upscaled kTexelsPerCell times (blocks of equal texels), upright in the tag frame
+  // (x right, y down), sampled linearly: the cells stay sharp (the blend spans one texel,
+  // 1/16 cell) and an edge that falls inside a pixel gets a partial grey, which the
+  // detector's edge fit needs to place it to a fraction of a pixel. Nearest sampling
+  // quantises every edge to the pixel grid: 0.59 px corner error at 0.7 m, 0.44 px linear.
   const Tag& t = scene.tag;
   auto tag = mrpt::opengl::CTexturedPlane::Create();
   const float half = static_cast<float>(0.5 * t.size * t.cells / t.border_cells);
   tag->setPlaneCorners(-half, half, -half, half);
   tag->assignImage(tagTexture(t));
-  tag->enableTextureLinearInterpolation(false);
+  tag->enableTextureLinearInterpolation(true);
   tag->setPose(toPose(t.w_R_tag, t.w_t_tag));
   gl.insert(tag);
 
@@ -159,8 +170,8 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
   cam.nrows = static_cast<uint32_t>(k.height);
   cam.fx(k.px);
   cam.fy(k.py);
-  cam.cx(k.u0);
-  cam.cy(k.v0);
+  cam.cx(k.u0 + kPixelCentre);
+  cam.cy(k.v0 + kPixelCentre);
   mrpt::opengl::CCamera& c = impl_->fbo->getCamera(gl);
   c.setProjectiveFromPinhole(cam);
   c.set6DOFMode(true);
@@ -174,7 +185,8 @@ void Renderer::render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c
   c.setPose(toPose(w_R_c, w_p_c));
   impl_->fbo->render_RGB(impl_->scene, impl_->rgb);
   const mrpt::img::CImage& rgb = impl_->rgb;
-  const unsigned w = static_cast<unsigned>(rgb.getWidth()), h = static_cast<unsigned>(rgb.getHeight());
+  const unsigned w = static_cast<unsigned>(rgb.getWidth()),
+                 h = static_cast<unsigned>(rgb.getHeight());
   out->resize(h, w);
   for (unsigned y = 0; y < h; ++y) {
     const uint8_t* src = rgb.ptrLine<uint8_t>(y);

@@ -1,5 +1,3 @@
-#include "tcmpc/render/renderer.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -8,6 +6,7 @@
 
 #include "tcmpc/common/angles.h"
 #include "tcmpc/common/geometry.h"
+#include "tcmpc/render/renderer.h"
 
 namespace tcmpc::render {
 namespace {
@@ -85,7 +84,7 @@ TEST(Renderer, ImageHasTheIntrinsicsSize) {
 // The black square, the white ring and the white data block land where the pinhole
 // projection puts them, upright, for tilted and distant tags.
 TEST(Renderer, TagCellsLandWhereTheProjectionPutsThem) {
-  const Pose poses[] = {poseOf(0.7, 0, 0, 0),          poseOf(1.5, 30, 0, 0, 0.2, -0.1),
+  const Pose poses[] = {poseOf(0.7, 0, 0, 0), poseOf(1.5, 30, 0, 0, 0.2, -0.1),
                         poseOf(2.5, -40, 10, 0, -0.3), poseOf(4.0, 0, 15, -15, 0.4, 0.3),
                         poseOf(1.0, 20, -15, 10)};
   const Tag t = testTag();
@@ -93,12 +92,14 @@ TEST(Renderer, TagCellsLandWhereTheProjectionPutsThem) {
     const vpImage<unsigned char> I = renderAt(p);
     // cells are centred at half-integers: the black ring is between 3 and 4 cells from
     // the centre, the white ring between 4 and 5
-    for (const auto& c : {Eigen::Vector2d(-3.5, 0), Eigen::Vector2d(3.5, 0), Eigen::Vector2d(0, -3.5),
-                          Eigen::Vector2d(0, 3.5), Eigen::Vector2d(1.5, 1.5)}) {
+    for (const auto& c :
+         {Eigen::Vector2d(-3.5, 0), Eigen::Vector2d(3.5, 0), Eigen::Vector2d(0, -3.5),
+          Eigen::Vector2d(0, 3.5), Eigen::Vector2d(1.5, 1.5)}) {
       EXPECT_LT(at(I, pixelOf(p, c.x(), c.y(), t)), 60) << "black cell " << c.transpose();
     }
-    for (const auto& c : {Eigen::Vector2d(-4.5, 0), Eigen::Vector2d(4.5, 0), Eigen::Vector2d(0, -4.5),
-                          Eigen::Vector2d(0, 4.5), Eigen::Vector2d(-2, -2)}) {
+    for (const auto& c :
+         {Eigen::Vector2d(-4.5, 0), Eigen::Vector2d(4.5, 0), Eigen::Vector2d(0, -4.5),
+          Eigen::Vector2d(0, 4.5), Eigen::Vector2d(-2, -2)}) {
       EXPECT_GT(at(I, pixelOf(p, c.x(), c.y(), t)), 200) << "white cell " << c.transpose();
     }
   }

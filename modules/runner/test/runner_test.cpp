@@ -312,10 +312,9 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["interrupted"], false);
   EXPECT_EQ(j["abort_reason"], "why");
   EXPECT_EQ(j["camera_mode"], "render");
-  EXPECT_EQ(j["phase_times"], nlohmann::json({{"acquire", 27.5},
-                                              {"servo", 28.5},
-                                              {"traverse", 29.5},
-                                              {"done", nullptr}}));
+  EXPECT_EQ(
+      j["phase_times"],
+      nlohmann::json({{"acquire", 27.5}, {"servo", 28.5}, {"traverse", 29.5}, {"done", nullptr}}));
   EXPECT_EQ(j["gate_crossed"], true);
   EXPECT_EQ(j["gate_lateral_m"], 30.5);
   EXPECT_EQ(j["gate_vertical_m"], 31.5);

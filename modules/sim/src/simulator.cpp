@@ -67,8 +67,7 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
     if (pattern == nullptr)
       throw std::invalid_argument("sim.camera_mode = 'render' needs the tag's bitmap");
     renderer_ = std::make_unique<render::Renderer>(sceneFor(sim, target, *pattern), intrinsics);
-    const size_t n =
-        static_cast<size_t>(intrinsics.width) * static_cast<size_t>(intrinsics.height);
+    const size_t n = static_cast<size_t>(intrinsics.width) * static_cast<size_t>(intrinsics.height);
     noise_table_.resize(n + kNoiseSlack);
     std::normal_distribution<float> unit(0.0f, 1.0f);
     for (float& x : noise_table_) x = unit(image_rng_);
@@ -94,8 +93,8 @@ render::Scene Simulator::sceneFor(const SimSettings& sim, const features::Target
     const double top = -(sim.tag_height + 0.5 * g.opening_height);     // NED z of the top
     const double bottom = -(sim.tag_height - 0.5 * g.opening_height);  // and the bottom
     const std::array<float, 3> orange{{0.95f, 0.45f, 0.10f}};
-    scene.boxes.push_back({{x0, -w - f, top - f}, {x1, -w, 0.0}, orange});  // left post
-    scene.boxes.push_back({{x0, w, top - f}, {x1, w + f, 0.0}, orange});    // right post
+    scene.boxes.push_back({{x0, -w - f, top - f}, {x1, -w, 0.0}, orange});     // left post
+    scene.boxes.push_back({{x0, w, top - f}, {x1, w + f, 0.0}, orange});       // right post
     scene.boxes.push_back({{x0, -w - f, top - f}, {x1, w + f, top}, orange});  // top bar
     if (bottom < -f)
       scene.boxes.push_back({{x0, -w, bottom}, {x1, w, bottom + f}, orange});  // bottom bar

@@ -28,10 +28,10 @@ struct DetectorSettings {
                                    // tag's shortest edge >= 24 px after decimation
   int threads{1};                  // detector threads, [1, 16]
   bool refine_edges{true};         // refit the quad edges on the full-resolution image
-  double quad_sigma{0.8};  // Gaussian blur before quad finding, px, [0, 10]: with sensor
-                           // noise (2 grey levels) the unblurred segmentation finds
-                           // thousands of spurious edges (full frame 6.1 ms, 2.5 ms with
-                           // 0.8); the corners are refit on the sharp image (refine_edges)
+  double quad_sigma{0.8};          // Gaussian blur before quad finding, px, [0, 10]: with sensor
+                                   // noise (2 grey levels) the unblurred segmentation finds
+                                   // thousands of spurious edges (full frame 6.1 ms, 2.5 ms with
+                                   // 0.8); the corners are refit on the sharp image (refine_edges)
   bool roi{true};                  // search a region around the predicted corners first
   double roi_margin{0.6};          // ROI = predicted bounding box grown by this fraction of its
                                    // size on each side, [0, 10]

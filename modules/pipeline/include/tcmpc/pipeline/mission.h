@@ -16,16 +16,16 @@ namespace tcmpc::pipeline {
 
 /// Config section `mission`.
 struct MissionSettings {
-  bool enabled{true};            // false: servo for the whole run (no traverse, no done)
-  double threshold{0.1};         // |e| below which the servoing counts as converged
-  double hold_s{1.0};            // how long it must stay below before the traverse, s
-  double traverse_speed{0.5};    // forward speed through the gate, m/s, (0, 2]
+  bool enabled{true};             // false: servo for the whole run (no traverse, no done)
+  double threshold{0.1};          // |e| below which the servoing counts as converged
+  double hold_s{1.0};             // how long it must stay below before the traverse, s
+  double traverse_speed{0.5};     // forward speed through the gate, m/s, (0, 2]
   double traverse_distance{0.7};  // distance flown forward from the converged pose, m: the
                                   // default pose is 1 m before the tag, the default gate
                                   // 0.6 m before it, so 0.7 m clears the gate plane by the
                                   // vehicle's size and stops 0.3 m before the tag board
-  double done_hover_s{1.5};  // a simulation goes on hovering this long after done (the
-                             // vehicle coasts on after the last traverse command), s
+  double done_hover_s{1.5};       // a simulation goes on hovering this long after done (the
+                                  // vehicle coasts on after the last traverse command), s
 
   template <class S, class V>
   static void fields(S& s, V& v) {

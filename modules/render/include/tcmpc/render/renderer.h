@@ -4,12 +4,13 @@
 // renders in software.
 #pragma once
 
+#include <visp3/core/vpImage.h>
+
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
-#include <visp3/core/vpImage.h>
 
 #include "tcmpc/features/features.h"
 
@@ -39,10 +40,10 @@ struct Tag {
 struct Scene {
   Tag tag{};
   std::vector<Box> boxes{};
-  bool ground{true};            // a textured (checker) ground
-  double ground_z{0.0};         // its height (NED z, so positive is below the origin), m
-  double ground_extent{30.0};   // half side of the ground square, m
-  double ground_cell{0.5};      // checker cell, m
+  bool ground{true};           // a textured (checker) ground
+  double ground_z{0.0};        // its height (NED z, so positive is below the origin), m
+  double ground_extent{30.0};  // half side of the ground square, m
+  double ground_cell{0.5};     // checker cell, m
   std::array<float, 3> background{{0.55f, 0.62f, 0.70f}};  // sky / walls, [0, 1]
 };
 

@@ -47,14 +47,14 @@ struct RunSummary {
   std::optional<bool> gate_crossed{};
   std::optional<double> gate_lateral_m{}, gate_vertical_m{};  // body centre off the opening
                                                               // centre at the crossing, m
-  int servo_frames{0};           // frames in the servo phase
-  int servo_detected_frames{0};  // of them, with a detection
+  int servo_frames{0};                                        // frames in the servo phase
+  int servo_detected_frames{0};                               // of them, with a detection
   double detect_us_median{0.0};  // the detector's time per image, us (0: no images or
   double detect_us_p99{0.0};     // --no-timing)
   int roi_detections{0};         // detections found in the region of interest
   int full_frame_detections{0};  // and in the whole frame
-  bool interrupted{false};     // SIGINT/SIGTERM ended the run (after a hover command)
-  std::string abort_reason{};  // non-empty: the run was stopped early for this reason
+  bool interrupted{false};       // SIGINT/SIGTERM ended the run (after a hover command)
+  std::string abort_reason{};    // non-empty: the run was stopped early for this reason
 
   /// The summary.json object. NaN never appears: undefined values are null.
   nlohmann::json toJson() const;

@@ -3,6 +3,8 @@
 // draw comes from the one generator seeded at construction.
 #pragma once
 
+#include <visp3/core/vpImage.h>
+
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -13,7 +15,6 @@
 #include <random>
 #include <string>
 #include <vector>
-#include <visp3/core/vpImage.h>
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
@@ -80,9 +81,9 @@ struct GateSettings {
 /// each drawn from the simulator's image generator (seeded from sim.seed, separate from
 /// the loss generator so that the loss pattern of a seed is the same in both modes).
 struct RenderSettings {
-  double noise_std{2.0};        // sensor noise, grey levels (0-255), [0, 50]
-  double exposure_jitter{0.03};  // frame-to-frame gain change, relative std, [0, 0.5]
-  double exposure_s{0.008};     // exposure time: the span motion blur averages over, s
+  double noise_std{2.0};          // sensor noise, grey levels (0-255), [0, 50]
+  double exposure_jitter{0.03};   // frame-to-frame gain change, relative std, [0, 0.5]
+  double exposure_s{0.008};       // exposure time: the span motion blur averages over, s
   double blur_threshold_px{1.5};  // image motion during the exposure above which the frame
                                   // is blurred (sub-frame renders averaged), px, > 0
   int max_blur_renders{6};        // most sub-frame renders per blurred frame, [1, 32]
@@ -174,26 +175,26 @@ struct Truth {
 
 /// One camera frame as the pipeline sees it.
 struct SimFrame {
-  double t{0.0};         // capture time, s (older than now by the camera latency)
-  bool detected{false};  // geometric mode: all four corners in front of the camera and in
-                         // the image, every edge >= min_tag_px, and the frame not lost
-  bool lost{false};      // a dropout burst or an occlusion hides the tag (both modes; in
-                         // render mode the front end discards the detection)
-  bool outlier{false};   // one corner is displaced (simulated false corner)
+  double t{0.0};           // capture time, s (older than now by the camera latency)
+  bool detected{false};    // geometric mode: all four corners in front of the camera and in
+                           // the image, every edge >= min_tag_px, and the frame not lost
+  bool lost{false};        // a dropout burst or an occlusion hides the tag (both modes; in
+                           // render mode the front end discards the detection)
+  bool outlier{false};     // one corner is displaced (simulated false corner)
   int outlier_corner{-1};  // which one, and by how much (px), for the render front end
   Eigen::Vector2d outlier_shift{Eigen::Vector2d::Zero()};
-  features::Corners pixels{features::zeroCorners()};  // geometric mode: corners, px
+  features::Corners pixels{features::zeroCorners()};    // geometric mode: corners, px
   std::shared_ptr<const vpImage<unsigned char>> image;  // render mode: the camera image
   int blur_renders{0};  // render mode: sub-frame renders averaged (0: sharp)
   double roll{0.0};     // attitude at capture (IMU), rad
   double pitch{0.0};
-  Truth truth{};        // the vehicle now (at the command time)
+  Truth truth{};  // the vehicle now (at the command time)
 };
 
 /// Where the vehicle passed the gate plane (gate scenario).
 struct GateCrossing {
-  double t{0.0};       // s
-  double lateral{0.0};  // body centre east of the opening centre at the crossing, m
+  double t{0.0};         // s
+  double lateral{0.0};   // body centre east of the opening centre at the crossing, m
   double vertical{0.0};  // body centre below the opening centre, m
   bool inside{false};    // inside the opening by at least the clearance
 };
@@ -246,8 +247,8 @@ class Simulator {
   std::mt19937_64 rng_;
   double t_{0.0};
   double frame_period_;
-  bool burst_{false};      // Gilbert-Elliott state: in a dropout burst
-  double burst_len_{0.0};  // s spent in the current burst
+  bool burst_{false};             // Gilbert-Elliott state: in a dropout burst
+  double burst_len_{0.0};         // s spent in the current burst
   std::deque<SimFrame> delayed_;  // frames captured but not yet delivered (latency)
   std::optional<GateCrossing> crossing_;
   // render mode
