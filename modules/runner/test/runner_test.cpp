@@ -157,6 +157,30 @@ TEST(RunStats, MaxCoastIsTheLongestRunOfCoastedFramesNotTheirTotal) {
   EXPECT_DOUBLE_EQ(s.max_coast_s, 0.75);
 }
 
+// The metrics score the servo phase only: GIVEN two servo frames with |e| = 0.3 and 0.4,
+// then traverse frames with a large error (the vehicle flies at the tag on purpose), THEN
+// rmse_error is that of the servo frames alone and the traverse counts no violations.
+TEST(RunStats, TheMissionsTraverseIsNotScored) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  for (const double e : {0.3, 0.4}) {
+    pipeline::StepRecord r = servoingStep(0.0);
+    stats.add(r, Eigen::Vector4d(e, 0, 0, 0));
+  }
+  for (int k = 0; k < 5; ++k) {
+    pipeline::StepRecord r = servoingStep(0.0);
+    r.phase = pipeline::Phase::kTraverse;
+    stats.add(r, Eigen::Vector4d(0, 0, 5.0, 0));  // far outside e_max too
+  }
+  RunSummary s;
+  stats.fill(&s, 0.1, true);
+  ASSERT_TRUE(s.rmse_error.has_value());
+  EXPECT_NEAR(*s.rmse_error, std::sqrt((0.09 + 0.16) / 2.0), 1e-12);
+  EXPECT_EQ(s.state_violations, 0);
+  EXPECT_EQ(s.frames, 7);
+  EXPECT_EQ(s.servo_frames, 2);
+  EXPECT_EQ(s.servo_detected_frames, 2);
+}
+
 // Every column of steps.csv holds the field its header names. GIVEN a record and a truth
 // row with a different value in every field, WHEN written and read back by header name,
 // THEN each column has its own field's value.

@@ -1,0 +1,118 @@
+#include "tcmpc/pipeline/mission.h"
+
+#include <gtest/gtest.h>
+
+namespace tcmpc::pipeline {
+namespace {
+
+constexpr double kTs = 0.1;
+
+StepRecord frame(int k, bool servoing, double e_norm) {
+  StepRecord r;
+  r.frame = k;
+  r.t = k * kTs;
+  r.servoing = servoing;
+  r.hover = !servoing;
+  r.e_norm = e_norm;
+  r.u = Eigen::Vector4d(0.1, 0.2, 0.3, 0.4);  // the controller's command
+  return r;
+}
+
+MissionSettings settings() {
+  MissionSettings s;
+  s.threshold = 0.1;
+  s.hold_s = 0.3;
+  s.traverse_speed = 0.5;
+  s.traverse_distance = 0.2;  // 4 frames at 0.5 m/s and 0.1 s
+  return s;
+}
+
+TEST(Mission, AcquiresUntilTheControllerRunsThenServosWithItsCommand) {
+  Mission m(settings(), features::MountKind::kForward, kTs);
+  StepRecord r = frame(0, false, 0.0);
+  m.update(r);
+  EXPECT_EQ(r.phase, Phase::kAcquire);
+  r = frame(1, true, 0.5);
+  m.update(r);
+  EXPECT_EQ(r.phase, Phase::kServo);
+  EXPECT_EQ(r.u, Eigen::Vector4d(0.1, 0.2, 0.3, 0.4));  // untouched
+  EXPECT_DOUBLE_EQ(*m.phaseStarts()[0], 0.0);
+  EXPECT_DOUBLE_EQ(*m.phaseStarts()[1], 0.1);
+  EXPECT_FALSE(m.phaseStarts()[2].has_value());
+}
+
+// |e| < threshold must hold for hold_s without a break; a hover frame or a large error
+// restarts the count. Then the traverse flies forward for traverse_distance, then done.
+TEST(Mission, TraversesAfterTheHoldAndIsDoneAfterTheDistance) {
+  Mission m(settings(), features::MountKind::kForward, kTs);
+  int k = 0;
+  const auto step = [&](bool servoing, double e) {
+    StepRecord r = frame(k++, servoing, e);
+    m.update(r);
+    return r;
+  };
+  step(true, 0.5);
+  step(true, 0.05);
+  step(true, 0.05);
+  step(false, 0.0);  // a hover: the hold restarts
+  step(true, 0.05);
+  step(true, 0.2);  // above the threshold: restarts
+  step(true, 0.05);
+  step(true, 0.05);
+  EXPECT_EQ(m.phase(), Phase::kServo);
+  StepRecord r = step(true, 0.05);  // third consecutive frame below: 0.3 s held
+  EXPECT_EQ(r.phase, Phase::kTraverse);
+  EXPECT_EQ(r.u, Eigen::Vector4d(0.5, 0.0, 0.0, 0.0));
+  EXPECT_FALSE(r.hover);
+  int traverse_frames = 1;
+  while ((r = step(true, 0.5)).phase == Phase::kTraverse) {
+    EXPECT_EQ(r.u, Eigen::Vector4d(0.5, 0.0, 0.0, 0.0));  // the error no longer matters
+    ++traverse_frames;
+  }
+  EXPECT_EQ(traverse_frames, 4);  // 0.2 m at 0.05 m per frame
+  EXPECT_EQ(r.phase, Phase::kDone);
+  EXPECT_TRUE(r.u.isZero());
+  EXPECT_TRUE(r.hover);
+  EXPECT_TRUE(m.done());
+  EXPECT_NEAR(*m.phaseStarts()[3] - *m.phaseStarts()[2], 0.4, 1e-9);
+}
+
+TEST(Mission, DownwardCameraIsDoneAfterTheHoldWithoutTraverse) {
+  Mission m(settings(), features::MountKind::kDownward, kTs);
+  for (int k = 0; k < 3; ++k) {
+    StepRecord r = frame(k, true, 0.01);
+    m.update(r);
+  }
+  EXPECT_EQ(m.phase(), Phase::kDone);
+  EXPECT_FALSE(m.phaseStarts()[2].has_value());
+}
+
+TEST(Mission, DisabledServosForEver) {
+  MissionSettings s = settings();
+  s.enabled = false;
+  Mission m(s, features::MountKind::kForward, kTs);
+  for (int k = 0; k < 50; ++k) {
+    StepRecord r = frame(k, true, 0.0);
+    m.update(r);
+    EXPECT_EQ(r.phase, Phase::kServo);
+    EXPECT_EQ(r.u, Eigen::Vector4d(0.1, 0.2, 0.3, 0.4));
+  }
+  EXPECT_FALSE(m.finished(100.0));
+}
+
+TEST(Mission, FinishedOnlyAfterHoveringDoneHoverSeconds) {
+  MissionSettings s = settings();
+  s.done_hover_s = 0.5;
+  Mission m(s, features::MountKind::kDownward, kTs);
+  int k = 0;
+  for (; !m.done(); ++k) {
+    StepRecord r = frame(k, true, 0.0);
+    m.update(r);
+  }
+  const double done_at = *m.phaseStarts()[3];
+  EXPECT_FALSE(m.finished(done_at + 0.4));
+  EXPECT_TRUE(m.finished(done_at + 0.5));
+}
+
+}  // namespace
+}  // namespace tcmpc::pipeline
