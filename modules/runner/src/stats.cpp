@@ -41,10 +41,14 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   const bool interrupt = r.fault == pipeline::Fault::kInterrupted;
   interrupted_ = interrupted_ || interrupt;
   faults_ += r.fault != pipeline::Fault::kNone && !interrupt;
-  coasted_ += r.predicted;
-  rejected_ += r.rejected;
-  target_lost_ = target_lost_ || r.lost;
-  coast_run_ = r.predicted ? coast_run_ + 1 : 0;
+  // Once the mission is done the command is hover whatever the filter does (the tag
+  // leaves the view as the vehicle stops before it): its coasting no longer counts.
+  const bool flying = r.phase != pipeline::Phase::kDone;
+  const bool coasting = r.predicted && flying;
+  coasted_ += coasting;
+  rejected_ += r.rejected && flying;
+  target_lost_ = target_lost_ || (r.lost && flying);
+  coast_run_ = coasting ? coast_run_ + 1 : 0;
   max_coast_run_ = std::max(max_coast_run_, coast_run_);
   const bool mission_servo =
       r.phase == pipeline::Phase::kAcquire || r.phase == pipeline::Phase::kServo;

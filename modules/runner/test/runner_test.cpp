@@ -181,6 +181,23 @@ TEST(RunStats, TheMissionsTraverseIsNotScored) {
   EXPECT_EQ(s.servo_detected_frames, 2);
 }
 
+// After the mission is done (hover before the tag, which has left the view) the filter's
+// coasting and loss are not the run's: GIVEN coasted frames in servo and in done, THEN only
+// the servo ones count and the target is not lost.
+TEST(RunStats, CoastingAfterTheMissionIsDoneIsNotCounted) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  pipeline::StepRecord r = servoingStep(0.0);
+  r.predicted = true;
+  stats.add(r, std::nullopt);
+  r.phase = pipeline::Phase::kDone;
+  r.lost = true;
+  for (int k = 0; k < 4; ++k) stats.add(r, std::nullopt);
+  RunSummary s;
+  stats.fill(&s, 0.1, true);
+  EXPECT_EQ(s.frames_coasted, 1);
+  EXPECT_FALSE(s.target_lost);
+}
+
 // Every column of steps.csv holds the field its header names. GIVEN a record and a truth
 // row with a different value in every field, WHEN written and read back by header name,
 // THEN each column has its own field's value.
