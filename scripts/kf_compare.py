@@ -32,6 +32,9 @@ def main():
     ap.add_argument("--controller", default="tcmpc")
     ap.add_argument("--seeds", default="1-10", help="first-last")
     ap.add_argument("--out", default="runs/kf_compare")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override for every run (repeatable); the README's table uses "
+                         "mission.enabled=false so both settings are scored on the same 20 s")
     a = ap.parse_args()
     if not os.access(CLI, os.X_OK):
         sys.exit(f"kf_compare.py: {CLI} not built (run scripts/setup.sh)")
@@ -41,8 +44,9 @@ def main():
     for seed in range(lo, hi + 1):
         res = {}
         for key, flag in (("kf", "--kf"), ("nokf", "--no-kf")):
-            s = run(["--config", a.config, "--controller", a.controller, flag, "--seed", str(seed)],
-                    os.path.join(a.out, f"{key}_seed{seed}"))
+            sets = [x for kv in a.set for x in ("--set", kv)]
+            s = run(["--config", a.config, "--controller", a.controller, flag, "--seed", str(seed),
+                     *sets], os.path.join(a.out, f"{key}_seed{seed}"))
             res[key] = s
             t = s["convergence_time_s"]
             conv[key] += t is not None
@@ -69,9 +73,13 @@ def main():
     print(f"| **mean** | **{K[0]:.2f}** | **{K[1]:.4f}** | **{K[2]:.4f}** | **{K[3]:.2f}** | "
           f"{int(sums['kf'][4])}/{n} | **{B[0]:.2f}** | **{B[1]:.4f}** | **{B[2]:.4f}** | "
           f"**{B[3]:.2f}** |")
-    print(f"\nconverged: KF {conv['kf']}/{n}, no KF {conv['nokf']}/{n}; oscillation "
-          f"{100 * (1 - K[3] / B[3]):.0f} % lower, rmse_joint {100 * (1 - K[2] / B[2]):.0f} % "
-          f"lower with the KF (convergence time: mean over converged runs)")
+    def change(k, b):  # "31 % lower" / "12 % higher", with the KF
+        d = 100 * (k / b - 1)
+        return f"{abs(d):.0f} % {'lower' if d < 0 else 'higher'}"
+
+    print(f"\nconverged: KF {conv['kf']}/{n}, no KF {conv['nokf']}/{n}; with the KF oscillation "
+          f"{change(K[3], B[3])}, rmse_error {change(K[1], B[1])}, rmse_joint "
+          f"{change(K[2], B[2])} (convergence time: mean over converged runs)")
 
 
 if __name__ == "__main__":

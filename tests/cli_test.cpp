@@ -31,9 +31,10 @@ std::string testName() {
   return std::string(info->test_suite_name()) + "_" + info->name();
 }
 
-Result run(const std::string& args) {
+// `env` is prepended to the command line (e.g. "VAR=value ").
+Result runWithEnv(const std::string& env, const std::string& args) {
   const fs::path log = fs::path(::testing::TempDir()) / ("cli_output_" + testName() + ".txt");
-  const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
+  const std::string cmd = env + std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
   const int status = std::system(cmd.c_str());
   Result r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -43,6 +44,8 @@ Result run(const std::string& args) {
   r.output = ss.str();
   return r;
 }
+
+Result run(const std::string& args) { return runWithEnv("", args); }
 
 fs::path outDir(const std::string& name) {
   const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + testName() + "_" + name);
@@ -557,6 +560,22 @@ TEST(Cli, PathsThatAreNotUtf8Work) {
   EXPECT_NE(missing.output.find("\\xFF.yaml: cannot open the file (no such file)"),
             std::string::npos)
       << missing.output;
+}
+
+// Without an EGL display the rendered camera cannot start: exit 3 with what to do; the
+// geometric camera needs none. (The glvnd loader finds no EGL vendor here.)
+TEST(Cli, NoEglDisplayExits3SayingWhatToInstallAndGeometricStillRuns) {
+  const fs::path d = outDir("no_egl");
+  const std::string no_egl = "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json ";
+  const Result r = runWithEnv(no_egl, "simulate --duration 1 --out " + d.string());
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("cannot open an offscreen EGL context"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--camera-mode geometric"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("Call stack"), std::string::npos) << r.output;
+  EXPECT_EQ(
+      runWithEnv(no_egl, "simulate -q --duration 1 --camera-mode geometric --out " + d.string())
+          .exit_code,
+      0);
 }
 
 }  // namespace

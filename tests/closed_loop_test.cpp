@@ -13,9 +13,11 @@
 namespace tcmpc {
 namespace {
 
-// Projected corners, servoing from start to end.
-config::AppConfig load(const std::string& file, std::vector<std::string> sets) {
-  sets.push_back("sim.camera_mode=geometric");
+// Servoing from start to end, on projected corners (or rendered images: the KF tests
+// check the README's table, which is what the program runs).
+config::AppConfig load(const std::string& file, std::vector<std::string> sets,
+                       const char* camera_mode = "geometric") {
+  sets.push_back(std::string("sim.camera_mode=") + camera_mode);
   sets.push_back("mission.enabled=false");
   return config::loadConfig(file, sets);
 }
@@ -109,13 +111,15 @@ struct Pair {
   int converged{0};
 };
 
+// The README's KF tables: rendered camera, mission off (both settings scored on 20 s).
 Pair flySeeds(const std::string& config_file, bool kf) {
   Pair p;
   for (int seed = 1; seed <= 10; ++seed) {
     config::AppConfig cfg =
-        load(config_file, {"control.controller=tcmpc",
-                                         std::string("kf.enabled=") + (kf ? "true" : "false"),
-                                         "sim.seed=" + std::to_string(seed)});
+        load(config_file,
+             {"control.controller=tcmpc", std::string("kf.enabled=") + (kf ? "true" : "false"),
+              "sim.seed=" + std::to_string(seed)},
+             "render");
     const runner::RunSummary s = fly(cfg);
     EXPECT_EQ(s.input_violations, 0) << "seed " << seed;
     p.osc += s.oscillation_hz.sum() / 10.0;
@@ -130,13 +134,15 @@ TEST(KalmanFilter, GivenBurstyDropoutsThenTcMpcWithKfConvergesAndBeatsNoKf) {
   const std::string scenario = std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml";
   const Pair with = flySeeds(scenario, true), without = flySeeds(scenario, false);
   EXPECT_GE(with.converged, 9);
-  EXPECT_LT(with.osc, without.osc);
+  EXPECT_LT(with.osc, 0.5 * without.osc);  // README: 70 % lower
+  EXPECT_LT(with.rmse_error, without.rmse_error);
   EXPECT_LT(with.rmse_joint, without.rmse_joint);
 }
 
-TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheError) {
+TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheErrorAndDampsTheCommands) {
   const Pair with = flySeeds("", true), without = flySeeds("", false);
   EXPECT_LE(with.rmse_error, 1.05 * without.rmse_error);
+  EXPECT_LT(with.osc, without.osc);  // README: 25 % lower
 }
 
 }  // namespace

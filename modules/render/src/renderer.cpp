@@ -98,6 +98,18 @@ mrpt::opengl::CSetOfTriangles::Ptr boxTriangles(const std::vector<Box>& boxes) {
   return set;
 }
 
+// MRPT's exceptions carry a banner, the failed assertion over several lines and a call
+// stack: keep the assertion's first line.
+std::string firstMessageLine(const std::string& what) {
+  std::string text = what;
+  const size_t m = text.find("Message:");
+  if (m != std::string::npos) text = text.substr(m + 8);
+  const size_t a = text.find_first_not_of(" \t\n");
+  if (a == std::string::npos) return "unknown error";
+  text = text.substr(a);
+  return text.substr(0, text.find('\n'));
+}
+
 void checkScene(const Scene& s) {
   const Tag& t = s.tag;
   if (t.cells < 3 || t.border_cells < 1 || t.border_cells > t.cells ||
@@ -161,7 +173,7 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     impl_->fbo = std::make_unique<mrpt::opengl::CFBORender>(p);
   } catch (const std::exception& e) {
     throw std::runtime_error(
-        std::string("render: cannot open an offscreen EGL context (") + e.what() +
+        std::string("render: cannot open an offscreen EGL context (") + firstMessageLine(e.what()) +
         "); install Mesa's EGL (scripts/setup.sh: libegl1 libegl-mesa0 libgl1-mesa-dri) or "
         "use --camera-mode geometric");
   }
