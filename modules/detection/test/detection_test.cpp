@@ -365,7 +365,7 @@ TEST(TagDetectorRoi, CorrectPredictionIsFoundInTheRoiWithTheFullFrameCorners) {
 
 TEST(TagDetectorRoi, DefaultSettingsRoiCornersMatchTheProjection) {
   const auto k = camera();
-  TagDetector d(DetectorSettings{}, -1);  // full frame decimate 2, ROI decimate 1
+  TagDetector d(DetectorSettings{}, -1);  // full frame decimate 2, ROI decimate automatic
   const PlacedTag t = tagAt(0, 2.0, 30.0, -0.2, 0.15);
   const auto img = render({t}, k);
   const Detection r = d.detect(img, expectedCorners(t, k));

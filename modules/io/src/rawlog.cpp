@@ -107,7 +107,8 @@ std::string parseFeaturesLine(const std::string& line, RawlogRecord* r) {
     if (i >= tok.size() || tok[i] != k) err = std::string("expected '") + k + "'";
     ++i;
   };
-  auto num = [&](double* v) {
+  // One token as a double or a long, read back exactly (from_chars, any locale).
+  auto parse = [&](auto* v, const char* what) {
     if (!err.empty()) return;
     if (i >= tok.size()) {
       err = "line ends early";
@@ -115,18 +116,11 @@ std::string parseFeaturesLine(const std::string& line, RawlogRecord* r) {
     }
     const std::string& s = tok[i++];
     const auto res = std::from_chars(s.data(), s.data() + s.size(), *v);
-    if (res.ec != std::errc() || res.ptr != s.data() + s.size()) err = "bad number '" + s + "'";
+    if (res.ec != std::errc() || res.ptr != s.data() + s.size())
+      err = std::string("bad ") + what + " '" + s + "'";
   };
-  auto integer = [&](long* v) {
-    if (!err.empty()) return;
-    if (i >= tok.size()) {
-      err = "line ends early";
-      return;
-    }
-    const std::string& s = tok[i++];
-    const auto res = std::from_chars(s.data(), s.data() + s.size(), *v);
-    if (res.ec != std::errc() || res.ptr != s.data() + s.size()) err = "bad integer '" + s + "'";
-  };
+  auto num = [&](double* v) { parse(v, "number"); };
+  auto integer = [&](long* v) { parse(v, "integer"); };
   auto flag = [&](bool* b) {
     long v = 0;
     integer(&v);

@@ -131,17 +131,8 @@ TEST(Renderer, BoxesAreDrawn) {
   Scene scene;
   scene.background = {0.0f, 0.0f, 0.0f};
   scene.boxes.push_back(Box{{-0.2, -0.2, 3.0}, {0.2, 0.2, 3.2}, {{1.0f, 1.0f, 1.0f}}});
-  scene.tag.w_t_tag = {5.0, 0.0, 1.0};  // out of view
-  const Pose far = poseOf(1.0, 0, 0, 0, 50.0);
-  Scene s = scene;
-  s.tag = testTag();
-  s.tag.w_R_tag = far.c_R_tag;
-  s.tag.w_t_tag = far.c_t_tag;
-  s.ground = false;
-  Renderer r(s, camera());
-  vpImage<unsigned char> I;
-  r.render(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(), &I);
-  EXPECT_GT(I[240][320], 60);  // the box face at the image centre is lit
+  const vpImage<unsigned char> I = renderAt(poseOf(1.0, 0, 0, 0, 50.0), scene);  // tag away
+  EXPECT_GT(I[240][320], 60);  // the box face at the image centre is drawn
   EXPECT_EQ(I[10][10], 0);     // black background beside it
 }
 
