@@ -85,6 +85,7 @@ struct TagDetector::Impl {
   std::unique_ptr<vpDetectorAprilTag> roi;                                     // fixed roi_decimate
   std::array<std::unique_ptr<vpDetectorAprilTag>, kMaxAutoDecimate> roi_auto;  // 1, 2, ...
   vpImage<unsigned char> roi_image;
+  vpImage<unsigned char> grey;  // colour input, converted
 };
 
 TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
@@ -235,6 +236,24 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
     out.source = Source::kFullFrame;
   }
   return finish();
+}
+
+Detection TagDetector::detect(const vpImage<vpRGBa>& image,
+                              const std::optional<features::Corners>& predicted) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // ITU-R BT.601 luma, in integers (vpImageConvert would pull OpenCV's headers in).
+  vpImage<unsigned char>& grey = impl_->grey;
+  if (grey.getWidth() != image.getWidth() || grey.getHeight() != image.getHeight())
+    grey.resize(image.getHeight(), image.getWidth());
+  for (unsigned i = 0; i < image.getSize(); ++i) {
+    const vpRGBa& p = image.bitmap[i];
+    grey.bitmap[i] = static_cast<unsigned char>((77u * p.R + 150u * p.G + 29u * p.B) >> 8);
+  }
+  const double convert_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  Detection d = detect(impl_->grey, predicted);
+  d.detect_us += convert_us;
+  return d;
 }
 
 }  // namespace tcmpc::detection

@@ -256,6 +256,28 @@ TEST(TagDetector, CornersMatchTheProjectionWithinHalfAPixelInTheProjectsOrder) {
   }
 }
 
+// A colour camera's image (a tinted copy of the grey one) gives the grey image's corners:
+// the tint changes the luma by a constant factor, which the detector's local threshold
+// ignores.
+TEST(TagDetector, ColourImagesAreDetectedLikeTheirGreyVersion) {
+  const auto k = camera();
+  TagDetector d(DetectorSettings{}, -1);
+  const PlacedTag t = tagAt(5, 1.8, 20.0, 0.1, -0.05);
+  const vpImage<unsigned char> grey = render({t}, k);
+  vpImage<vpRGBa> colour(grey.getHeight(), grey.getWidth());
+  for (unsigned i = 0; i < grey.getSize(); ++i) {
+    const unsigned char g = grey.bitmap[i];
+    colour.bitmap[i] =
+        vpRGBa(g, static_cast<unsigned char>(0.9 * g), static_cast<unsigned char>(0.8 * g));
+  }
+  const Detection a = d.detect(grey), b = d.detect(colour);
+  ASSERT_TRUE(a.found);
+  ASSERT_TRUE(b.found);
+  EXPECT_EQ(b.id, 5);
+  EXPECT_LT(maxCornerError(b.pixels, expectedCorners(t, k)), 0.5);
+  EXPECT_LT(maxCornerError(a.pixels, b.pixels), 0.1);
+}
+
 TEST(TagDetector, CornerOrderFollowsTheTagWhenItIsRotatedInTheImagePlane) {
   const auto k = camera();
   TagDetector d(fullFrameOnly(2.0), -1);

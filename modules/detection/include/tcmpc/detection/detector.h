@@ -4,6 +4,7 @@
 #pragma once
 
 #include <visp3/core/vpImage.h>
+#include <visp3/core/vpRGBa.h>
 
 #include <array>
 #include <memory>
@@ -103,6 +104,10 @@ class TagDetector {
   /// Finds the tag in a grey image. `predicted`: corners (px, any order) expected in this
   /// frame, e.g. from the previous detection or the filter's prediction.
   Detection detect(const vpImage<unsigned char>& image,
+                   const std::optional<features::Corners>& predicted = std::nullopt);
+  /// The same for a colour image (converted to grey, luma, into a reused buffer; the
+  /// conversion is inside detect_us).
+  Detection detect(const vpImage<vpRGBa>& image,
                    const std::optional<features::Corners>& predicted = std::nullopt);
 
   const DetectorSettings& settings() const { return settings_; }
