@@ -90,6 +90,9 @@ TEST(RenderedFlight, DefaultsOverTenSeedsDetectConvergeAndCrossTheGate) {
         << "seed " << seed;
     EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;
     EXPECT_TRUE(s.phase_done_s.has_value()) << "seed " << seed;
+    // The region of interest finds the tag while servoing (the full frame only at the
+    // start and once the tag outgrows the image after the traverse).
+    EXPECT_GT(s.roi_detections, s.servo_frames) << "seed " << seed;
     ASSERT_TRUE(s.gate_crossed.has_value());
     crossed += *s.gate_crossed;
   }
@@ -105,6 +108,26 @@ TEST(RenderedFlight, LandingConvergesOverTenSeeds) {
     EXPECT_FALSE(s.gate_crossed.has_value());  // no gate over a landing pad
     EXPECT_FALSE(s.phase_traverse_s.has_value());
   }
+}
+
+// The loss model reaches the rendered path: a displaced corner is added to what the
+// detector found (the filter's gate rejects it), a dropout hides the tag from the detector.
+TEST(RenderedFlight, OutliersAndDropoutsReachTheDetectedCorners) {
+  const auto run = [](const std::string& loss) {
+    const config::AppConfig cfg =
+        config::loadConfig("", {"sim.duration=5", "mission.enabled=false", loss});
+    runner::RunOptions opt;
+    opt.record_timing = false;
+    return runner::runSimulation(cfg, opt);
+  };
+  const runner::RunSummary clean = run("sim.loss.outlier_rate=0");
+  EXPECT_EQ(clean.rejected_measurements, 0);
+  EXPECT_EQ(clean.detected_frames, clean.frames);
+  const runner::RunSummary outliers = run("sim.loss.outlier_rate=0.3");
+  EXPECT_GT(outliers.rejected_measurements, 10);  // about 45 of 150 frames
+  const runner::RunSummary dropouts = run("sim.loss.dropout_rate=0.3");
+  EXPECT_LE(dropouts.detected_frames, dropouts.frames - 15);  // 21 of 150 lost (seed 1)
+  EXPECT_GT(dropouts.frames_coasted, 10);
 }
 
 // run.rawlog, read back with the project's reader, holds the config and every command
