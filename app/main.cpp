@@ -63,11 +63,19 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out, bo
   } else {
     std::cout << "  convergence time   never (|e| stayed >= 0.1)\n";
   }
+  if (s.settling_time_s) {
+    std::cout << "  settling time      " << fmt(s.settling_time_s, "%.3f")
+              << " s (|e| < 0.1 from then on)\n";
+  } else {
+    std::cout << "  settling time      never (|e| >= 0.1 at the end of the servo phase)\n";
+  }
   std::cout << "  rmse_error         " << fmt(s.rmse_error, "%.4f") << "\n"
             << "  rmse_joint         " << fmt(s.rmse_joint, "%.4f") << "\n"
             << "  final |e|          " << fmt(s.final_error_norm, "%.4f") << "\n"
             << "  max speed          " << fmt(s.max_speed, "%.3f") << " m/s\n"
             << "  input violations   " << s.input_violations << " steps\n"
+            << "  speed-limited      " << s.limited_steps << " steps (the 1 m/s limiter rescaled "
+            << "the controller's command)\n"
             << "  state violations   " << s.state_violations << " steps\n";
   if (s.kf) {
     std::cout << "  frames coasted     " << s.frames_coasted << " (longest "

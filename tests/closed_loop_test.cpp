@@ -51,6 +51,25 @@ TEST_P(EveryMpc, GivenTheDefaultStartWhenFlyingThenConvergesWithin15sInsideTheIn
 
 INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc, ::testing::Values("mpc", "mpc1", "mpc2", "tcmpc"));
 
+// The README's settling note: on the default start the MPC variants first cross
+// |e| = 0.1 on the way in and rise above it again, so they settle more than 0.5 s later
+// than they first cross (measured 1.1-1.2 s); IBVS approaches monotonically (equal).
+// The 1 m/s limiter rescales TC-MPC's command on some steps (the QP box allows
+// sqrt(3) m/s).
+TEST(Metrics, GivenTheDefaultStartThenMpcVariantsSettleLaterThanTheyFirstCross) {
+  for (const char* c : {"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"}) {
+    const runner::RunSummary s = fly(configFor(c, false));
+    ASSERT_TRUE(s.convergence_time_s && s.settling_time_s) << c;
+    EXPECT_GE(*s.settling_time_s, *s.convergence_time_s) << c;
+    if (std::string(c) == "ibvs") {
+      EXPECT_EQ(*s.settling_time_s, *s.convergence_time_s);
+    } else {
+      EXPECT_GT(*s.settling_time_s - *s.convergence_time_s, 0.5) << c;
+    }
+    if (std::string(c) == "tcmpc") EXPECT_GT(s.limited_steps, 20);
+  }
+}
+
 TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {
   std::mt19937 rng(2026);
   std::uniform_real_distribution<double> dist(1.5, 3.5), lat(-0.6, 0.6), vert(-0.4, 0.4),

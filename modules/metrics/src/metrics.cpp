@@ -63,6 +63,7 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSe
   double t0 = 0.0;
   double t_last = 0.0;
   Eigen::Vector4i last_sign = Eigen::Vector4i::Zero();  // last non-zero sign per component
+  std::optional<double> below_since;  // start of the current run of samples below threshold
   for (const Sample& x : samples) {
     if (!x.servoing) continue;
     if (m.samples == 0) t0 = x.t;
@@ -74,6 +75,11 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSe
     sum_v2 += speed * speed;
     m.max_speed = std::max(m.max_speed, speed);
     if (!m.convergence_time_s && e_norm < s.convergence_threshold) m.convergence_time_s = x.t - t0;
+    if (e_norm < s.convergence_threshold) {
+      if (!below_since) below_since = x.t - t0;
+    } else {
+      below_since.reset();
+    }
     for (int i = 0; i < 4; ++i) {
       const int sg = signOf(x.u[i], s.oscillation_deadband);
       if (sg == 0) continue;
@@ -81,6 +87,7 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSe
       last_sign[i] = sg;
     }
   }
+  m.settling_time_s = below_since;
   if (m.samples == 0) {
     m.rmse_error = m.rmse_joint = m.max_speed = kNaN;
     return m;
@@ -121,11 +128,15 @@ VariantSummary aggregate(const std::string& method, const std::vector<RunMetrics
   VariantSummary v;
   v.method = method;
   v.runs = runs.size();
-  std::vector<double> time, rmse_e, rmse_j, speed, osc;
+  std::vector<double> time, settling, rmse_e, rmse_j, speed, osc;
   for (const RunMetrics& r : runs) {
     if (r.convergence_time_s) {
       ++v.converged;
       time.push_back(*r.convergence_time_s);
+    }
+    if (r.settling_time_s) {
+      ++v.settled;
+      settling.push_back(*r.settling_time_s);
     }
     rmse_e.push_back(r.rmse_error);
     rmse_j.push_back(r.rmse_joint);
@@ -133,6 +144,7 @@ VariantSummary aggregate(const std::string& method, const std::vector<RunMetrics
     osc.push_back(r.samples ? r.oscillation_hz.sum() : kNaN);
   }
   v.convergence_time_s = summarize(time);
+  v.settling_time_s = summarize(settling);
   v.rmse_error = summarize(rmse_e);
   v.rmse_joint = summarize(rmse_j);
   v.max_speed = summarize(speed);
@@ -142,26 +154,28 @@ VariantSummary aggregate(const std::string& method, const std::vector<RunMetrics
 
 std::string markdownTable(const std::vector<VariantSummary>& rows) {
   auto os = stream();
-  os << "| Method | Time (s) | RMSE_error | RMSE_joint | Max speed (m/s) | Oscillation (1/s) "
-        "| Converged |\n";
-  os << "|---|---|---|---|---|---|---|\n";
+  os << "| Method | Time (s) | Settling (s) | RMSE_error | RMSE_joint | Max speed (m/s) "
+        "| Oscillation (1/s) | Converged |\n";
+  os << "|---|---|---|---|---|---|---|---|\n";
   for (const VariantSummary& r : rows) {
     os << "| " << r.method << " | " << cell(r.convergence_time_s, 3) << " | "
-       << cell(r.rmse_error, 4) << " | " << cell(r.rmse_joint, 4) << " | " << cell(r.max_speed, 3)
-       << " | " << cell(r.oscillation_hz, 3) << " | " << r.converged << "/" << r.runs << " |\n";
+       << cell(r.settling_time_s, 3) << " | " << cell(r.rmse_error, 4) << " | "
+       << cell(r.rmse_joint, 4) << " | " << cell(r.max_speed, 3) << " | "
+       << cell(r.oscillation_hz, 3) << " | " << r.converged << "/" << r.runs << " |\n";
   }
   return os.str();
 }
 
 std::string csvTable(const std::vector<VariantSummary>& rows) {
   auto os = stream();
-  os << "method,runs,converged,time_s_mean,time_s_std,rmse_error_mean,rmse_error_std,"
+  os << "method,runs,converged,time_s_mean,time_s_std,settling_s_mean,settling_s_std,"
+        "rmse_error_mean,rmse_error_std,"
         "rmse_joint_mean,rmse_joint_std,max_speed_mean,max_speed_std,oscillation_hz_mean,"
         "oscillation_hz_std\n";
   for (const VariantSummary& r : rows) {
     os << csvText(r.method) << ',' << r.runs << ',' << r.converged;
-    for (const Stat* s :
-         {&r.convergence_time_s, &r.rmse_error, &r.rmse_joint, &r.max_speed, &r.oscillation_hz})
+    for (const Stat* s : {&r.convergence_time_s, &r.settling_time_s, &r.rmse_error, &r.rmse_joint,
+                          &r.max_speed, &r.oscillation_hz})
       os << ',' << csvNumber(s->mean) << ',' << csvNumber(s->stddev);
     os << '\n';
   }

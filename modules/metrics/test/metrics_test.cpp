@@ -45,6 +45,7 @@ TEST(RunMetrics, HandComputedSeries) {
   EXPECT_EQ(m.samples, 5u);
   ASSERT_TRUE(m.convergence_time_s.has_value());
   EXPECT_NEAR(*m.convergence_time_s, 0.3, 1e-12);
+  EXPECT_FALSE(m.settling_time_s.has_value());  // the last servoing |e| is 0.2
   EXPECT_NEAR(m.rmse_error, std::sqrt(0.0685), 1e-12);
   EXPECT_NEAR(m.rmse_joint, std::sqrt(0.4185), 1e-12);
   EXPECT_NEAR(m.max_speed, 1.0, 1e-12);
@@ -97,6 +98,27 @@ TEST(RunMetrics, AlternatingCommandCountsEveryFlip) {
   EXPECT_EQ(m.sign_changes, Eigen::Vector4i(10, 0, 10, 0));
   EXPECT_NEAR(m.oscillation_hz[0], 10.0, 1e-9);
   EXPECT_NEAR(m.oscillation_hz[3], 0.0, 0.0);
+}
+
+// Settling: the start of the final stretch below the threshold. |e| = 0.5, 0.05 (first
+// crossing, 1 s), 0.2 (back above), 0.05, 0.03, 0.01 -> settles at 3 s; a non-servoing
+// sample after it (above) does not count.
+TEST(RunMetrics, SettlingIsTheStartOfTheFinalStretchBelowTheThreshold) {
+  using V = Eigen::Vector4d;
+  const std::vector<Sample> s = {
+      sample(10.0, V(0.5, 0, 0, 0), V::Zero()),     sample(11.0, V(0.05, 0, 0, 0), V::Zero()),
+      sample(12.0, V(0, 0.2, 0, 0), V::Zero()),     sample(13.0, V(0, 0, 0.05, 0), V::Zero()),
+      sample(14.0, V(0, 0, 0, 0.03), V::Zero()),    sample(15.0, V(0.01, 0, 0, 0), V::Zero()),
+      sample(16.0, V(9, 0, 0, 0), V::Zero(), false)};
+  const RunMetrics m = computeRunMetrics(s);
+  ASSERT_TRUE(m.convergence_time_s.has_value());
+  EXPECT_DOUBLE_EQ(*m.convergence_time_s, 1.0);
+  ASSERT_TRUE(m.settling_time_s.has_value());
+  EXPECT_DOUBLE_EQ(*m.settling_time_s, 3.0);
+  // Exactly at the threshold is not below: a last |e| of 0.1 leaves it unsettled.
+  std::vector<Sample> t = s;
+  t[5].e = V(0.1, 0, 0, 0);
+  EXPECT_FALSE(computeRunMetrics(t).settling_time_s.has_value());
 }
 
 TEST(RunMetrics, NeverConvergedIsNullopt) {
@@ -168,8 +190,11 @@ std::vector<RunMetrics> threeRuns() {
   // rmse_error 0.5, 0.6, 0.7 -> 0.6 +- 0.1; rmse_joint 0.75 x 3 -> 0.75 +- 0.
   // max speed 1, 1, 1; oscillation sums 1, 2, 3 -> 2 +- 1.
   std::vector<RunMetrics> runs(3);
+  // Settling: 2.5, 5.5, never -> 2 settled, mean 4, stddev sqrt(4.5).
   runs[0].convergence_time_s = 2.0;
   runs[1].convergence_time_s = 4.0;
+  runs[0].settling_time_s = 2.5;
+  runs[1].settling_time_s = 5.5;
   for (int i = 0; i < 3; ++i) {
     runs[i].samples = 10;
     runs[i].rmse_error = 0.5 + 0.1 * i;
@@ -188,6 +213,9 @@ TEST(Aggregate, ConvergenceTimeOverConvergedRunsOnly) {
   EXPECT_EQ(v.convergence_time_s.n, 2u);
   EXPECT_NEAR(v.convergence_time_s.mean, 3.0, 1e-15);
   EXPECT_NEAR(v.convergence_time_s.stddev, std::sqrt(2.0), 1e-15);
+  EXPECT_EQ(v.settled, 2u);
+  EXPECT_NEAR(v.settling_time_s.mean, 4.0, 1e-15);
+  EXPECT_NEAR(v.settling_time_s.stddev, std::sqrt(4.5), 1e-15);
   EXPECT_NEAR(v.rmse_error.mean, 0.6, 1e-15);
   EXPECT_NEAR(v.rmse_error.stddev, 0.1, 1e-15);
   EXPECT_NEAR(v.rmse_joint.stddev, 0.0, 1e-15);
@@ -204,18 +232,19 @@ TEST(Tables, MarkdownAndCsvText) {
   const std::vector<VariantSummary> rows = {aggregate("tcmpc", threeRuns()),
                                             aggregate("ibvs, raw", never)};
   EXPECT_EQ(markdownTable(rows),
-            "| Method | Time (s) | RMSE_error | RMSE_joint | Max speed (m/s) | Oscillation (1/s) "
-            "| Converged |\n"
-            "|---|---|---|---|---|---|---|\n"
-            "| tcmpc | 3.000 ± 1.414 | 0.6000 ± 0.1000 | 0.7500 ± 0.0000 | 1.000 ± 0.000 "
-            "| 2.000 ± 1.000 | 2/3 |\n"
-            "| ibvs, raw | - | 0.7500 | 0.9000 | 0.500 | 0.000 | 0/1 |\n");
+            "| Method | Time (s) | Settling (s) | RMSE_error | RMSE_joint | Max speed (m/s) "
+            "| Oscillation (1/s) | Converged |\n"
+            "|---|---|---|---|---|---|---|---|\n"
+            "| tcmpc | 3.000 ± 1.414 | 4.000 ± 2.121 | 0.6000 ± 0.1000 | 0.7500 ± 0.0000 "
+            "| 1.000 ± 0.000 | 2.000 ± 1.000 | 2/3 |\n"
+            "| ibvs, raw | - | - | 0.7500 | 0.9000 | 0.500 | 0.000 | 0/1 |\n");
   EXPECT_EQ(csvTable(rows),
-            "method,runs,converged,time_s_mean,time_s_std,rmse_error_mean,rmse_error_std,"
+            "method,runs,converged,time_s_mean,time_s_std,settling_s_mean,settling_s_std,"
+            "rmse_error_mean,rmse_error_std,"
             "rmse_joint_mean,rmse_joint_std,max_speed_mean,max_speed_std,oscillation_hz_mean,"
             "oscillation_hz_std\n"
-            "tcmpc,3,2,3,1.41421356,0.6,0.1,0.75,0,1,0,2,1\n"
-            "\"ibvs, raw\",1,0,,,0.75,,0.9,,0.5,,0,\n");
+            "tcmpc,3,2,3,1.41421356,4,2.12132034,0.6,0.1,0.75,0,1,0,2,1\n"
+            "\"ibvs, raw\",1,0,,,,,0.75,,0.9,,0.5,,0,\n");
 }
 
 }  // namespace

@@ -61,9 +61,10 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   roi_detections_ += std::string(det.source) == "roi";
   full_frame_detections_ += std::string(det.source) == "full";
   servoing_frames_ += r.servoing;
-  if (r.servoing) {
+  if (r.servoing && mission_servo) {
     // Controllers with bounds: how far the QP's solution left them (the clamp after it
     // would hide that). Others: their raw output against the same physical bounds.
+    limited_ += r.limited;
     const bool out_of_bounds = r.control.has_qp
                                    ? r.control.bound_excess > kQpTol
                                    : (((r.u_raw - bounds_.u_max).array() > kTol).any() ||
@@ -88,6 +89,8 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   s->detected_frames = detected_;
   s->servoing_frames = servoing_frames_;
   s->convergence_time_s = m.convergence_time_s;
+  s->settling_time_s = m.settling_time_s;
+  s->limited_steps = limited_;
   s->rmse_error = finiteOrNone(m.rmse_error);
   s->rmse_joint = finiteOrNone(m.rmse_joint);
   s->max_speed = finiteOrNone(m.max_speed);

@@ -23,6 +23,7 @@ nlohmann::json RunSummary::toJson() const {
   s["detected_frames"] = detected_frames;
   s["servoing_frames"] = servoing_frames;
   s["convergence_time_s"] = orNull(convergence_time_s);
+  s["settling_time_s"] = orNull(settling_time_s);
   s["rmse_error"] = orNull(rmse_error);
   s["rmse_joint"] = orNull(rmse_joint);
   s["max_speed"] = orNull(max_speed);
@@ -31,6 +32,7 @@ nlohmann::json RunSummary::toJson() const {
   s["oscillation_hz"] = {oscillation_hz[0], oscillation_hz[1], oscillation_hz[2],
                          oscillation_hz[3]};
   s["input_violations"] = input_violations;
+  s["limited_steps"] = limited_steps;
   s["state_violations"] = state_violations;
   s["softened_steps"] = softened_steps;
   s["qp_solves"] = qp_solves;

@@ -164,10 +164,12 @@ TEST(RunStats, TheMissionsTraverseIsNotScored) {
   RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
   for (const double e : {0.3, 0.4}) {
     pipeline::StepRecord r = servoingStep(0.0);
+    r.limited = e > 0.35;
     stats.add(r, Eigen::Vector4d(e, 0, 0, 0));
   }
   for (int k = 0; k < 5; ++k) {
     pipeline::StepRecord r = servoingStep(0.0);
+    r.limited = true;
     r.phase = pipeline::Phase::kTraverse;
     stats.add(r, Eigen::Vector4d(0, 0, 5.0, 0));  // far outside e_max too
   }
@@ -176,6 +178,7 @@ TEST(RunStats, TheMissionsTraverseIsNotScored) {
   ASSERT_TRUE(s.rmse_error.has_value());
   EXPECT_NEAR(*s.rmse_error, std::sqrt((0.09 + 0.16) / 2.0), 1e-12);
   EXPECT_EQ(s.state_violations, 0);
+  EXPECT_EQ(s.limited_steps, 1);  // the second servo frame; not the traverse
   EXPECT_EQ(s.frames, 7);
   EXPECT_EQ(s.servo_frames, 2);
   EXPECT_EQ(s.servo_detected_frames, 2);
@@ -311,6 +314,8 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.interrupted = false;
   s.abort_reason = "why";
   s.camera_mode = "render";
+  s.settling_time_s = 36.5;
+  s.limited_steps = 37;
   s.phase_acquire_s = 27.5;
   s.phase_servo_s = 28.5;
   s.phase_traverse_s = 29.5;
@@ -353,6 +358,8 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["interrupted"], false);
   EXPECT_EQ(j["abort_reason"], "why");
   EXPECT_EQ(j["camera_mode"], "render");
+  EXPECT_EQ(j["settling_time_s"], 36.5);
+  EXPECT_EQ(j["limited_steps"], 37);
   EXPECT_EQ(
       j["phase_times"],
       nlohmann::json({{"acquire", 27.5}, {"servo", 28.5}, {"traverse", 29.5}, {"done", nullptr}}));
@@ -366,7 +373,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["detect_us_p99"], 33.5);
   EXPECT_EQ(j["roi_detections"], 34);
   EXPECT_EQ(j["full_frame_detections"], 35);
-  EXPECT_EQ(j.size(), 40u);  // every key checked
+  EXPECT_EQ(j.size(), 42u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

@@ -51,6 +51,11 @@ struct RunMetrics {
   /// servoing sample (so 0 if it starts converged), s. nullopt if |e| never falls below.
   /// First crossing, as in the paper; the error may rise again afterwards.
   std::optional<double> convergence_time_s{};
+  /// t of the first servoing sample after which |e| stays below convergence_threshold to
+  /// the last servoing sample, minus t of the first servoing sample, s; nullopt if the last
+  /// sample is not below. Never earlier than convergence_time_s (DESIGN section 11: MPC
+  /// variants first cross at 2.1-2.4 s but settle at 3.3-3.6 s).
+  std::optional<double> settling_time_s{};
   double rmse_error{0.0};
   double rmse_joint{0.0};
   double max_speed{0.0};  // max |v_e| over the servoing samples, m/s
@@ -85,6 +90,8 @@ struct VariantSummary {
   std::size_t runs{0};
   std::size_t converged{0};   // runs with a convergence time
   Stat convergence_time_s{};  // over the converged runs only
+  std::size_t settled{0};     // runs with a settling time
+  Stat settling_time_s{};     // over the settled runs only
   Stat rmse_error{};
   Stat rmse_joint{};
   Stat max_speed{};       // m/s
@@ -95,12 +102,12 @@ struct VariantSummary {
 VariantSummary aggregate(const std::string& method, const std::vector<RunMetrics>& runs);
 
 /// Markdown table, one row per variant, cells "mean ± std" ("mean" alone when n = 1, "-"
-/// when n = 0): Method | Time (s) | RMSE_error | RMSE_joint | Max speed (m/s) |
+/// when n = 0): Method | Time (s) | Settling (s) | RMSE_error | RMSE_joint | Max speed (m/s) |
 /// Oscillation (1/s) | Converged ("k/n"). Ends with a newline.
 std::string markdownTable(const std::vector<VariantSummary>& rows);
 
 /// CSV text with a header line: method, runs, converged, then <metric>_mean, <metric>_std
-/// for time_s, rmse_error, rmse_joint, max_speed, oscillation_hz (empty field for NaN,
+/// for time_s, settling_s, rmse_error, rmse_joint, max_speed, oscillation_hz (empty field for NaN,
 /// 9 significant digits). Methods containing ',' or '"' are quoted.
 std::string csvTable(const std::vector<VariantSummary>& rows);
 

@@ -51,6 +51,7 @@ class RunStats {
   int detected_{0};
   int servoing_frames_{0};
   int input_violations_{0};
+  int limited_{0};
   int state_violations_{0};
   int softened_{0};
   int faults_{0};

@@ -22,6 +22,7 @@ struct RunSummary {
   /// Metrics over the servoing phase (paper Sec. 3, metrics::RunMetrics); nullopt when
   /// not defined (never converged; no servoing frame with a known error).
   std::optional<double> convergence_time_s{};
+  std::optional<double> settling_time_s{};  // |e| stays below the threshold from then on
   std::optional<double> rmse_error{};
   std::optional<double> rmse_joint{};
   std::optional<double> max_speed{};  // m/s
@@ -29,6 +30,7 @@ struct RunSummary {
   std::optional<double> final_error_norm{};
   Eigen::Vector4d oscillation_hz{Eigen::Vector4d::Zero()};  // (vx, vy, vz, wz), 1/s
   int input_violations{0};
+  int limited_steps{0};  // servo frames whose command the 1 m/s safety limiter reduced
   int state_violations{0};
   int softened_steps{0};
   std::size_t qp_solves{0};
