@@ -75,6 +75,8 @@ sim:
   quad:
     vel_gain_xy: 1.8  # 1/s
     vel_gain_z: 2.5  # 1/s
+    vel_i_xy: 0.4  # 1/s^2
+    vel_i_z: 1  # 1/s^2
     max_accel_xy: 3  # m/s^2
     max_accel_z: 2  # m/s^2
     max_tilt_deg: 25  # deg

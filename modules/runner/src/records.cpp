@@ -14,7 +14,7 @@ const char* StepsCsvWriter::header() {
          "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
          "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,"
          "phase,det_source,det_us,tags_seen,"
-         "true_x,true_y,true_z,true_yaw,tag_in_fov,"
+         "true_x,true_y,true_z,true_yaw,true_roll,true_pitch,true_vx,true_vy,true_vz,tag_in_fov,"
          "true_e_xn,true_e_yn,true_e_an,true_e_theta,true_e_norm,fault\n";
 }
 
@@ -51,10 +51,11 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
     std::fprintf(f_, "%s,,,,", common::enumName(r.phase));
   }
   if (truth.valid) {
-    std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z, truth.yaw,
-                 truth.tag_in_fov);
+    std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z,
+                 truth.yaw, truth.roll, truth.pitch, truth.v_body.x(), truth.v_body.y(),
+                 truth.v_body.z(), truth.tag_in_fov);
   } else {
-    std::fputs(",,,,,", f_);
+    std::fputs(",,,,,,,,,,", f_);
   }
   if (truth.valid && truth.e_valid) {
     const auto& t = truth.e;

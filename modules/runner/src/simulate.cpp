@@ -44,6 +44,7 @@ TruthRow truthRow(const sim::SimFrame& f, const std::optional<Eigen::Vector4d>& 
   truth.yaw = f.truth.yaw;
   truth.roll = f.truth.roll;
   truth.pitch = f.truth.pitch;
+  truth.v_body = f.truth.v_body;
   truth.tag_in_fov = f.truth.tag_in_fov;
   truth.e_valid = e_true.has_value();
   if (e_true) truth.e = *e_true;

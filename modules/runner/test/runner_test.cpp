@@ -239,6 +239,9 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   truth.y = -2.5;
   truth.z = -1.25;
   truth.yaw = 0.75;
+  truth.roll = 0.05;
+  truth.pitch = -0.06;
+  truth.v_body = Eigen::Vector3d(0.7, -0.8, 0.9);
   truth.tag_in_fov = true;
   truth.e_valid = true;
   truth.e = Eigen::Vector4d(0.61, 0.62, 0.63, 0.64);
@@ -256,20 +259,22 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   std::map<std::string, std::string> row;
   for (size_t i = 0; i < names.size(); ++i) row[names[i]] = values[i];
   const std::map<std::string, double> numbers = {
-      {"t", 1.25},          {"frame", 7},           {"detected", 1},
-      {"predicted", 0},     {"servoing", 1},        {"hover", 0},
-      {"q_xn", 0.11},       {"q_yn", 0.12},         {"q_an", 0.13},
-      {"q_theta", 0.14},    {"e_xn", 0.21},         {"e_yn", 0.22},
-      {"e_an", 0.23},       {"e_theta", 0.24},      {"e_norm", 0.3},
-      {"u_vx", 0.31},       {"u_vy", 0.32},         {"u_vz", 0.33},
-      {"u_wz", 0.34},       {"u_raw_vx", 0.41},     {"u_raw_vy", 0.42},
-      {"u_raw_vz", 0.43},   {"u_raw_wz", 0.44},     {"limited", 1},
-      {"qp_iterations", 9}, {"qp_solve_us", 12.5},  {"softened", 1},
-      {"kf_trace", 0.51},   {"nis", 0.52},          {"true_x", 1.5},
-      {"true_y", -2.5},     {"true_z", -1.25},      {"true_yaw", 0.75},
-      {"tag_in_fov", 1},    {"true_e_xn", 0.61},    {"true_e_yn", 0.62},
-      {"true_e_an", 0.63},  {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()},
-      {"det_us", 812.5},    {"tags_seen", 2}};
+      {"t", 1.25},           {"frame", 7},           {"detected", 1},
+      {"predicted", 0},      {"servoing", 1},        {"hover", 0},
+      {"q_xn", 0.11},        {"q_yn", 0.12},         {"q_an", 0.13},
+      {"q_theta", 0.14},     {"e_xn", 0.21},         {"e_yn", 0.22},
+      {"e_an", 0.23},        {"e_theta", 0.24},      {"e_norm", 0.3},
+      {"u_vx", 0.31},        {"u_vy", 0.32},         {"u_vz", 0.33},
+      {"u_wz", 0.34},        {"u_raw_vx", 0.41},     {"u_raw_vy", 0.42},
+      {"u_raw_vz", 0.43},    {"u_raw_wz", 0.44},     {"limited", 1},
+      {"qp_iterations", 9},  {"qp_solve_us", 12.5},  {"softened", 1},
+      {"kf_trace", 0.51},    {"nis", 0.52},          {"true_x", 1.5},
+      {"true_y", -2.5},      {"true_z", -1.25},      {"true_yaw", 0.75},
+      {"tag_in_fov", 1},     {"true_e_xn", 0.61},    {"true_e_yn", 0.62},
+      {"true_e_an", 0.63},   {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()},
+      {"det_us", 812.5},     {"tags_seen", 2},       {"true_roll", 0.05},
+      {"true_pitch", -0.06}, {"true_vx", 0.7},       {"true_vy", -0.8},
+      {"true_vz", 0.9}};
   for (const auto& [name, want] : numbers) {
     ASSERT_EQ(row.count(name), 1u) << "no column " << name;
     EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;

@@ -17,9 +17,41 @@ TEST(Quadrotor, GivenConstantCommandWhenSettledThenBodyVelocityTracksIt) {
   x0.yaw = 0.7;
   Quadrotor q(s, x0);
   const Eigen::Vector4d u(0.6, -0.3, 0.2, 0.0);
-  for (int i = 0; i < 2000; ++i) q.step(u, 0.005);  // 10 s
+  // 30 s: the integral's overshoot decays with a time constant of about vel_gain /
+  // vel_i = 4.5 s (as PX4's PI velocity loop does).
+  for (int i = 0; i < 6000; ++i) q.step(u, 0.005);
   EXPECT_LT((q.bodyVelocity() - u.head<3>()).norm(), 1e-3);
   EXPECT_NEAR(q.state().yaw, 0.7, 1e-9);
+}
+
+// With drag a P-only loop settles short of the command (v = k u / (k + drag): 2.7 % short
+// at the defaults); the integral removes the shortfall.
+TEST(Quadrotor, GivenDragThenTheIntegralRemovesTheSteadyStateShortfall) {
+  QuadSettings s;  // drag 0.05 1/s
+  const Eigen::Vector4d u(0.8, 0.0, -0.3, 0.0);
+  Quadrotor pi(s);
+  s.vel_i_xy = s.vel_i_z = 0.0;
+  Quadrotor p_only(s);
+  for (int i = 0; i < 8000; ++i) {  // 40 s
+    pi.step(u, 0.005);
+    p_only.step(u, 0.005);
+  }
+  EXPECT_NEAR(p_only.bodyVelocity().x(), 0.8 * 1.8 / (1.8 + 0.05), 1e-4);
+  EXPECT_LT((pi.bodyVelocity() - u.head<3>()).norm(), 1e-3);
+}
+
+// The thrust is set for the demanded tilt; while the attitude lags it (tau_att), a forward
+// step with no vertical command moves the vehicle vertically, then the loop recovers.
+TEST(Quadrotor, TiltCouplesIntoTheVerticalChannelWhileTheAttitudeLags) {
+  Quadrotor q(QuadSettings{});
+  double peak = 0.0;
+  for (int i = 0; i < 200; ++i) {  // 1 s
+    q.step(Eigen::Vector4d(1.0, 0.0, 0.0, 0.0), 0.005);
+    peak = std::max(peak, std::abs(q.state().v.z()));
+  }
+  EXPECT_GT(peak, 1e-3);  // m/s
+  for (int i = 0; i < 4000; ++i) q.step(Eigen::Vector4d(1.0, 0.0, 0.0, 0.0), 0.005);
+  EXPECT_LT(std::abs(q.state().v.z()), 1e-4);
 }
 
 TEST(Quadrotor, TiltNeverExceedsLimit) {

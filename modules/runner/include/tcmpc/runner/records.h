@@ -15,9 +15,10 @@ namespace tcmpc::runner {
 /// Ground truth columns, written by the simulator front end only.
 struct TruthRow {
   bool valid{false};
-  double x{0.0}, y{0.0}, z{0.0};  // body position, world NED, m
-  double yaw{0.0};                // rad
-  double roll{0.0}, pitch{0.0};   // rad
+  double x{0.0}, y{0.0}, z{0.0};                    // body position, world NED, m
+  double yaw{0.0};                                  // rad
+  double roll{0.0}, pitch{0.0};                     // rad
+  Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // velocity, yaw-frame FRD axes, m/s
   bool tag_in_fov{false};
   bool e_valid{false};  // the true feature error is defined (tag in front of the camera)
   Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // true q - q* (noise-free features of the

@@ -1,6 +1,8 @@
-// A quadrotor with a PX4-like velocity loop (DESIGN section 8): velocity error ->
-// acceleration (limited) -> tilt (limited) with a first-order attitude response, and a
-// first-order yaw-rate response. World frame NED, body FRD.
+// A quadrotor with a PX4-like velocity loop (DESIGN section 8): velocity error -> PI ->
+// acceleration demand (limited, integral held while limited) -> tilt (limited) and
+// collective thrust, with a first-order attitude response and a first-order yaw-rate
+// response. The thrust is set for the demanded tilt (as PX4 does), so while the attitude
+// lags the tilt couples into the vertical channel. World frame NED, body FRD.
 #pragma once
 
 #include <Eigen/Core>
@@ -12,6 +14,8 @@ namespace tcmpc::sim {
 struct QuadSettings {
   double vel_gain_xy{1.8};    // 1/s, horizontal velocity-loop gain, > 0
   double vel_gain_z{2.5};     // 1/s, vertical velocity-loop gain, > 0
+  double vel_i_xy{0.4};       // 1/s^2, horizontal integral gain (PX4 MPC_XY_VEL_I_ACC), >= 0
+  double vel_i_z{1.0};        // 1/s^2, vertical integral gain, >= 0
   double max_accel_xy{3.0};   // m/s^2, horizontal acceleration limit, > 0
   double max_accel_z{2.0};    // m/s^2, vertical acceleration limit, > 0
   double max_tilt_deg{25.0};  // deg, tilt limit, (0, 60]
@@ -24,6 +28,8 @@ struct QuadSettings {
     using common::Rule;
     v({"vel_gain_xy", "1/s", Rule::gt(0)}, s.vel_gain_xy);
     v({"vel_gain_z", "1/s", Rule::gt(0)}, s.vel_gain_z);
+    v({"vel_i_xy", "1/s^2", Rule::range(0, 100)}, s.vel_i_xy);
+    v({"vel_i_z", "1/s^2", Rule::range(0, 100)}, s.vel_i_z);
     v({"max_accel_xy", "m/s^2", Rule::gt(0)}, s.max_accel_xy);
     v({"max_accel_z", "m/s^2", Rule::gt(0)}, s.max_accel_z);
     v({"max_tilt_deg", "deg", Rule::range(1, 60)}, s.max_tilt_deg);
@@ -41,6 +47,8 @@ struct QuadState {
   double pitch{0.0};
   double yaw{0.0};
   double yaw_rate{0.0};  // rad/s
+  /// The velocity loop's integral of the error (forward, right in the yaw frame; down), m/s*s.
+  Eigen::Vector3d vel_integral{Eigen::Vector3d::Zero()};
 };
 
 class Quadrotor {
