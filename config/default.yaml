@@ -19,6 +19,8 @@ target:
 features:
   model: visp
   virtual_camera: true
+  plane: estimated
+  plane_min_side_px: 30  # px
 control:
   controller: tcmpc
   ts: 0.03333333333333333  # s

@@ -14,6 +14,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -181,6 +182,71 @@ Eigen::Matrix<double, 1, 6> forwardThetaRow(double alpha) {
 
 }  // namespace
 
+PlaneEstimate estimateTagPlane(const Corners& normalized, double tag_size_m,
+                               const PlaneLimits& limits) {
+  PlaneEstimate out;
+  auto fail = [&out](PlaneCheck why) {
+    out.plane = Plane{};
+    out.check = why;
+    return out;
+  };
+  if (!allFinite(normalized) || !std::isfinite(tag_size_m) || !(tag_size_m > 0.0))
+    return fail(PlaneCheck::kNonFinite);
+  const Corners c = canonicalOrder(normalized);
+  const double area = signedArea(c);
+  if (!(std::sqrt(std::abs(area)) >= limits.min_side) || !(area > 0.0))
+    return fail(PlaneCheck::kTooSmall);
+  // Convex and far from degenerate: every triangle of three corners (the one without
+  // corner i) keeps the quadrilateral's orientation and a fair share of its area.
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d& a = c[(i + 1) % 4];
+    const Eigen::Vector2d& b = c[(i + 2) % 4];
+    const Eigen::Vector2d& d = c[(i + 3) % 4];
+    const double tri = 0.5 * ((b - a).x() * (d - a).y() - (b - a).y() * (d - a).x());
+    if (!(tri >= limits.min_triangle_ratio * area)) return fail(PlaneCheck::kDegenerate);
+  }
+  // DLT with h33 = 1 from the corners of the unit square (+-1) to the image, exact for
+  // four points: [X Y 1 0 0 0 -xX -xY] h = x, [0 0 0 X Y 1 -yX -yY] h = y.
+  const double unit[4][2] = {{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}};
+  Eigen::Matrix<double, 8, 8> M = Eigen::Matrix<double, 8, 8>::Zero();
+  Eigen::Matrix<double, 8, 1> rhs;
+  for (int i = 0; i < 4; ++i) {
+    const double X = unit[i][0], Y = unit[i][1], x = c[i].x(), y = c[i].y();
+    M.row(2 * i) << X, Y, 1.0, 0.0, 0.0, 0.0, -x * X, -x * Y;
+    M.row(2 * i + 1) << 0.0, 0.0, 0.0, X, Y, 1.0, -y * X, -y * Y;
+    rhs(2 * i) = x;
+    rhs(2 * i + 1) = y;
+  }
+  const Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(M);
+  if (!lu.isInvertible()) return fail(PlaneCheck::kDegenerate);
+  const Eigen::Matrix<double, 8, 1> h = lu.solve(rhs);
+  Eigen::Matrix3d H;
+  H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
+  // Metric tag coordinates: X_unit = X_m / (s / 2).
+  const double k = 2.0 / tag_size_m;
+  const Eigen::Vector3d h1 = H.col(0) * k, h2 = H.col(1) * k, h3 = H.col(2);
+  if (!h1.allFinite() || !h2.allFinite() || !h3.allFinite()) return fail(PlaneCheck::kNonFinite);
+  const double n1 = h1.norm(), n2 = h2.norm();
+  if (!(n1 > 0.0) || !(n2 > 0.0)) return fail(PlaneCheck::kDegenerate);
+  const double defect =
+      std::max(std::abs(h1.dot(h2)) / (n1 * n2), std::abs(n1 - n2) / std::max(n1, n2));
+  if (!(defect <= limits.max_square_defect)) return fail(PlaneCheck::kNotASquare);
+  const Eigen::Vector3d n = h1.cross(h2).normalized();
+  const double lambda = std::copysign(std::sqrt(n1 * n2), h3.z());
+  const Eigen::Vector3d t = h3 / lambda;
+  const double dist = n.dot(t);
+  if (!(t.z() > 0.0) || !(std::abs(dist) > 0.0)) return fail(PlaneCheck::kBehindCamera);
+  const Eigen::Vector3d abc = n / dist;
+  if (!abc.allFinite()) return fail(PlaneCheck::kNonFinite);
+  for (const auto& p : c)
+    if (!(abc.x() * p.x() + abc.y() * p.y() + abc.z() > 0.0))
+      return fail(PlaneCheck::kBehindCamera);
+  out.plane = Plane{abc.x(), abc.y(), abc.z()};
+  out.source = PlaneSource::kTag;
+  out.check = PlaneCheck::kOk;
+  return out;
+}
+
 Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k) {
   Corners out;
   for (int i = 0; i < 4; ++i)
@@ -282,6 +348,7 @@ Desired FeatureModel::makeDesired(const Eigen::Matrix3d& c_R_tag, const Eigen::V
   Desired d;
   d.corners = projectTag(c_R_tag, c_t_tag, tag_size_m);
   d.z_star = c_t_tag.z();
+  d.tag_size = tag_size_m;
   const Corners ordered = canonicalOrder(d.corners);
   d.a_star = std::abs(signedArea(ordered));
   const auto th = thetaFor(ordered, mount);
@@ -350,6 +417,23 @@ Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& 
   L.row(3) = mount_.kind == MountKind::kForward ? forwardThetaRow(m.vp_alpha)
                                                 : downwardThetaRow(m.q(3), xg, yg, plane);
   return L;
+}
+
+PlaneEstimate FeatureModel::plane(const Corners& normalized, const Measurement& m,
+                                  double focal_px) const {
+  PlaneEstimate est;
+  est.check = PlaneCheck::kDisabled;
+  if (settings_.plane == PlaneKind::kEstimated) {
+    PlaneLimits limits;
+    limits.min_side = settings_.plane_min_side_px / focal_px;
+    if (!(focal_px > 0.0)) limits.min_side = std::numeric_limits<double>::infinity();
+    est = estimateTagPlane(normalized, desired_.tag_size, limits);
+    if (est.check == PlaneCheck::kOk) return est;
+  }
+  // Fallback: the plane parallel to the image at the depth a_n.
+  est.plane = Plane{0.0, 0.0, 1.0 / m.q(2)};
+  est.source = PlaneSource::kParallel;
+  return est;
 }
 
 Interaction FeatureModel::inputInteraction(const Measurement& m) const {

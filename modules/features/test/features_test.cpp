@@ -209,6 +209,115 @@ TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
   }
 }
 
+TEST(TagPlane, RecoversTheTruePlaneFromExactCornersWhateverTheLabellingAndWinding) {
+  // GIVEN exact corners of random tilted, offset tags, THEN the homography plane equals
+  // the pose's plane to 1e-6, for the corner list rotated (another corner first) or wound
+  // the other way.
+  std::mt19937 gen(5);
+  std::uniform_real_distribution<double> ang(-0.6, 0.6), off(-0.5, 0.5), dep(0.5, 4.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Matrix3d R = common::rotationFromRpy(ang(gen), ang(gen), ang(gen));
+    const Eigen::Vector3d t(off(gen), off(gen), dep(gen));
+    const Corners c = projectTag(R, t, kTagSize);
+    const Plane want = planeOfTag(R, t);
+    const Corners variants[3] = {c, {c[1], c[2], c[3], c[0]}, {c[3], c[2], c[1], c[0]}};
+    for (const Corners& v : variants) {
+      const PlaneEstimate e = estimateTagPlane(v, kTagSize, PlaneLimits{});
+      ASSERT_EQ(e.check, PlaneCheck::kOk) << "trial " << trial;
+      EXPECT_EQ(e.source, PlaneSource::kTag);
+      EXPECT_NEAR(e.plane.A, want.A, 1e-6) << "trial " << trial;
+      EXPECT_NEAR(e.plane.B, want.B, 1e-6) << "trial " << trial;
+      EXPECT_NEAR(e.plane.C, want.C, 1e-6) << "trial " << trial;
+    }
+  }
+}
+
+TEST(TagPlane, ASmallOrFarTagFallsBackToTheParallelPlane) {
+  const FeatureModel fm = modelFor(makeMount(MountKind::kForward, Eigen::Vector3d::Zero()));
+  const double focal = 615.0;
+  const Eigen::Matrix3d R(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()));
+  // 0.25 m at 2 m: 77 px across, estimated; at 8 m: 19 px < plane_min_side_px = 30.
+  for (double z : {2.0, 8.0, 1e4}) {
+    const Corners c = projectTag(R, Eigen::Vector3d(0.1, 0.0, z), kTagSize);
+    const auto m = fm.measure(c);
+    ASSERT_TRUE(m.has_value());
+    const PlaneEstimate e = fm.plane(c, *m, focal);
+    if (z < 3.0) {
+      EXPECT_EQ(e.source, PlaneSource::kTag);
+      EXPECT_EQ(e.check, PlaneCheck::kOk);
+    } else {
+      EXPECT_EQ(e.source, PlaneSource::kParallel) << "z " << z;
+      EXPECT_EQ(e.check, PlaneCheck::kTooSmall) << "z " << z;
+      EXPECT_EQ(e.plane.A, 0.0);
+      EXPECT_EQ(e.plane.B, 0.0);
+      EXPECT_DOUBLE_EQ(e.plane.C, 1.0 / m->q(2));
+    }
+  }
+  // features.plane = parallel: never estimated.
+  FeatureSettings fs;
+  fs.plane = PlaneKind::kParallel;
+  const FeatureModel par(fs, fm.mount(), fm.desired());
+  const Corners c = projectTag(R, Eigen::Vector3d(0.1, 0.0, 1.0), kTagSize);
+  const PlaneEstimate e = par.plane(c, *par.measure(c), focal);
+  EXPECT_EQ(e.source, PlaneSource::kParallel);
+  EXPECT_EQ(e.check, PlaneCheck::kDisabled);
+}
+
+TEST(TagPlane, DegenerateOrInconsistentCornersFallBack) {
+  const Corners good = projectTag(Eigen::Matrix3d::Identity(), {0.0, 0.0, 1.0}, kTagSize);
+  PlaneLimits lim;
+  // three collinear corners (corner 1 moved onto the line 0-2)
+  Corners c = good;
+  c[1] = 0.5 * (good[0] + good[2]);
+  EXPECT_EQ(estimateTagPlane(c, kTagSize, lim).check, PlaneCheck::kDegenerate);
+  // non-convex: corner 2 pulled inside the triangle 0-1-3
+  c = good;
+  c[2] = -0.2 * good[2];
+  EXPECT_EQ(estimateTagPlane(c, kTagSize, lim).check, PlaneCheck::kDegenerate);
+  // self-intersecting (bow tie): zero signed area
+  c = {good[0], good[2], good[1], good[3]};
+  EXPECT_NE(estimateTagPlane(c, kTagSize, lim).check, PlaneCheck::kOk);
+  // all corners at one point, and NaN
+  EXPECT_EQ(estimateTagPlane(zeroCorners(), kTagSize, lim).check, PlaneCheck::kTooSmall);
+  c = good;
+  c[3].y() = std::nan("");
+  EXPECT_EQ(estimateTagPlane(c, kTagSize, lim).check, PlaneCheck::kNonFinite);
+  EXPECT_EQ(estimateTagPlane(good, 0.0, lim).check, PlaneCheck::kNonFinite);
+  // a 2:1 rectangle seen head-on is no square of any pose
+  c = good;
+  c[1].x() += kTagSize;
+  c[2].x() += kTagSize;
+  EXPECT_EQ(estimateTagPlane(c, kTagSize, lim).check, PlaneCheck::kNotASquare);
+}
+
+TEST(TagPlane, NeverNonFiniteAndAnAcceptedPlaneHasEveryCornerInFront) {
+  // Random quadrilaterals (most are no square) and random noisy tags: whatever the
+  // outcome, the plane is finite, and when accepted every corner has 1/Z > 0.
+  std::mt19937 gen(17);
+  std::uniform_real_distribution<double> pt(-0.6, 0.6), ang(-1.2, 1.2), dep(0.3, 6.0);
+  std::normal_distribution<double> noise(0.0, 2.0 / 615.0);
+  int accepted = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    Corners c;
+    if (trial % 2) {
+      for (auto& p : c) p = {pt(gen), pt(gen)};
+    } else {
+      c = projectTag(common::rotationFromRpy(ang(gen), ang(gen), ang(gen)),
+                     Eigen::Vector3d(0.3 * pt(gen), 0.3 * pt(gen), dep(gen)), kTagSize);
+      for (auto& p : c) p += Eigen::Vector2d(noise(gen), noise(gen));
+    }
+    PlaneLimits lim;
+    lim.min_side = 30.0 / 615.0;
+    const PlaneEstimate e = estimateTagPlane(c, kTagSize, lim);
+    EXPECT_TRUE(std::isfinite(e.plane.A) && std::isfinite(e.plane.B) && std::isfinite(e.plane.C));
+    if (e.check == PlaneCheck::kOk) {
+      ++accepted;
+      for (const auto& p : c) EXPECT_GT(e.plane.A * p.x() + e.plane.B * p.y() + e.plane.C, 0.0);
+    }
+  }
+  EXPECT_GT(accepted, 300);  // the noisy tags mostly
+}
+
 TEST(Features, EitherCornerWindingGivesPositiveAreaAndIdenticalQ) {
   const CameraMount mount = makeMount(MountKind::kForward, Eigen::Vector3d::Zero());
   const FeatureModel fm = modelFor(mount);

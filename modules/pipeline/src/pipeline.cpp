@@ -1,12 +1,15 @@
 #include "tcmpc/pipeline/pipeline.h"
 
+#include <cmath>
+
 namespace tcmpc::pipeline {
 
 Pipeline::Pipeline(const PipelineSettings& settings)
     : settings_(settings),
       model_(settings.features, settings.mount, settings.desired),
       controller_(control::makeController(settings.control)),
-      kf_(settings.kf) {}
+      kf_(settings.kf),
+      focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
 StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L) {
   r.servoing = true;
@@ -57,6 +60,9 @@ StepRecord Pipeline::step(const Observation& obs) {
       c = features::levelCorners(c, obs.roll, obs.pitch, settings_.mount);
     m = model_.measure(c);
     if (!m) r.fault = Fault::kDegenerateCorners;
+    // The plane in the frame of the corners q is measured from (the virtual camera when
+    // they were levelled), so that L_s and q describe the same camera.
+    if (m) plane_ = model_.plane(c, *m, focal_px_);
   }
   if (m) {
     shape_ = m->shape;
@@ -69,7 +75,7 @@ StepRecord Pipeline::step(const Observation& obs) {
       return r;
     }
     r.detected = true;
-    return commandOrHover(r, *m);
+    return commandOrHover(r, *m, plane_);
   }
 
   // Kalman filter: predict with the command sent at the last frame, then fuse this
@@ -99,16 +105,26 @@ StepRecord Pipeline::step(const Observation& obs) {
   features::Measurement est;
   est.q = k.estimate;
   est.shape = shape_;
-  return commandOrHover(r, est);
+  // The tag plane held from the last measurement; the fallback is the parallel plane at
+  // the estimate's own a_n, as it is for a measurement.
+  features::PlaneEstimate plane = plane_;
+  if (plane.source != features::PlaneSource::kTag) {
+    plane.source = features::PlaneSource::kParallel;
+    plane.plane = features::Plane{0.0, 0.0, 1.0 / est.q(2)};
+  }
+  return commandOrHover(r, est, plane);
 }
 
-StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement& m) {
+StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement& m,
+                                     const features::PlaneEstimate& plane) {
   // An interaction matrix cannot be formed for a_n <= 0 (a prediction can drift there):
   // that is a fault of this frame, answered with hover.
-  const features::Interaction L = model_.inputInteraction(m);
+  const features::Interaction L = model_.inputInteraction(m, plane.plane);
   switch (L.status) {
     case features::InteractionStatus::kOk:
-      return command(r, m.q, L.L_u);
+      command(r, m.q, L.L_u);
+      if (r.servoing && !r.hover) r.plane = plane.source;
+      return r;
     case features::InteractionStatus::kNoDepth:
       forceHover(r, Fault::kNoInteraction);
       return r;

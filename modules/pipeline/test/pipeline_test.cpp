@@ -257,7 +257,12 @@ TEST(Pipeline, GivenTheKalmanFilterThenTheInteractionUsesTheShapeOfTheLatestDete
   features::Measurement est;
   est.q = r.q;
   est.shape = m2->shape;
-  const features::Interaction L = p.featureModel().inputInteraction(est);
+  // ... and the tag plane of the latest detection.
+  const features::PlaneEstimate plane = p.featureModel().plane(
+      features::toNormalized(second.pixels, s.intrinsics), *m2, s.intrinsics.px);
+  ASSERT_EQ(plane.source, features::PlaneSource::kTag);
+  EXPECT_EQ(r.plane, features::PlaneSource::kTag);
+  const features::Interaction L = p.featureModel().inputInteraction(est, plane.plane);
   ASSERT_EQ(L.status, features::InteractionStatus::kOk);
   control::IbvsController ibvs(s.control.ibvs);
   const control::ControlOutput want = ibvs.update({r.e, L.L_u});

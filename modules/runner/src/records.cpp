@@ -12,7 +12,7 @@ const char* StepsCsvWriter::header() {
   return "t,frame,detected,predicted,servoing,hover,"
          "q_xn,q_yn,q_an,q_theta,e_xn,e_yn,e_an,e_theta,e_norm,"
          "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
-         "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,"
+         "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,plane,"
          "phase,det_source,det_us,tags_seen,"
          "true_x,true_y,true_z,true_yaw,tag_in_fov,"
          "true_e_xn,true_e_yn,true_e_an,true_e_theta,true_e_norm,fault\n";
@@ -44,6 +44,7 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
       r.control.qp_status == qp::Status::kNotRun ? "" : qp::toString(r.control.qp_status);
   std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", qp_status, r.control.qp_iterations,
                timing_ ? r.control.qp_solve_us : 0.0, r.control.softened, r.kf_trace, r.nis);
+  std::fprintf(f_, "%s,", common::enumName(r.plane));  // tag | parallel | empty: no L_u
   if (det.ran) {
     std::fprintf(f_, "%s,%s,%.1f,%d,", common::enumName(r.phase), det.source,
                  timing_ ? det.detect_us : 0.0, det.tags_seen);

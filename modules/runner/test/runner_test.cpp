@@ -225,6 +225,7 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   r.nis = 0.52;
   r.fault = pipeline::Fault::kQpFailed;
   r.phase = pipeline::Phase::kTraverse;
+  r.plane = features::PlaneSource::kTag;
   DetectionRow det;
   det.ran = true;
   det.source = "roi";
@@ -275,7 +276,8 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   EXPECT_EQ(row["fault"], "\"QP failed\"");
   EXPECT_EQ(row["phase"], "traverse");
   EXPECT_EQ(row["det_source"], "roi");
-  EXPECT_EQ(numbers.size() + 4, names.size());  // every column checked
+  EXPECT_EQ(row["plane"], "tag");
+  EXPECT_EQ(numbers.size() + 5, names.size());  // every column checked
 }
 
 // summary.json spells each field under its own key (scripts read them by name). GIVEN a

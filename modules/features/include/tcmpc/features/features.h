@@ -86,6 +86,24 @@ enum class MountKind { kForward, kDownward };
 /// Interaction-matrix model (config `features.model`): ViSP's moment features, or the
 /// paper's printed eq. 10 in our sign convention.
 enum class ModelKind { kVisp, kPaper };
+/// Which tag plane L_s is built on (config `features.plane`): the plane estimated from the
+/// four corners of the square tag of known side, or always the plane parallel to the image
+/// at depth a_n (the first build's runtime model).
+enum class PlaneKind { kEstimated, kParallel };
+/// The plane an interaction matrix was built on (steps.csv column `plane`): none (no L this
+/// frame), the tag's estimated plane, or the parallel-plane fallback Z = a_n.
+enum class PlaneSource { kNone, kTag, kParallel };
+/// Outcome of the tag-plane estimate (estimateTagPlane); anything but kOk means the
+/// parallel-plane fallback. See estimateTagPlane for the criteria.
+enum class PlaneCheck {
+  kOk,
+  kDisabled,      ///< features.plane = parallel
+  kNonFinite,     ///< non-finite corners, homography or plane
+  kTooSmall,      ///< the tag's image is smaller than the minimum side (small or far tag)
+  kDegenerate,    ///< non-convex or near-degenerate quadrilateral, singular homography
+  kNotASquare,    ///< the homography is not that of a square seen by a pinhole camera
+  kBehindCamera,  ///< a corner of the reconstructed tag is at or behind the camera
+};
 
 }  // namespace tcmpc::features
 
@@ -99,6 +117,31 @@ template <>
 struct EnumTable<features::ModelKind> {
   static constexpr std::array<EnumEntry<features::ModelKind>, 2> entries{
       {{features::ModelKind::kVisp, "visp"}, {features::ModelKind::kPaper, "paper"}}};
+};
+template <>
+struct EnumTable<features::PlaneKind> {
+  static constexpr std::array<EnumEntry<features::PlaneKind>, 2> entries{
+      {{features::PlaneKind::kEstimated, "estimated"},
+       {features::PlaneKind::kParallel, "parallel"}}};
+};
+template <>
+struct EnumTable<features::PlaneSource> {
+  // The texts of the plane column of steps.csv (empty: no interaction matrix this frame).
+  static constexpr std::array<EnumEntry<features::PlaneSource>, 3> entries{
+      {{features::PlaneSource::kNone, ""},
+       {features::PlaneSource::kTag, "tag"},
+       {features::PlaneSource::kParallel, "parallel"}}};
+};
+template <>
+struct EnumTable<features::PlaneCheck> {
+  using C = features::PlaneCheck;
+  static constexpr std::array<EnumEntry<C>, 7> entries{{{C::kOk, "ok"},
+                                                        {C::kDisabled, "disabled"},
+                                                        {C::kNonFinite, "non-finite"},
+                                                        {C::kTooSmall, "too small"},
+                                                        {C::kDegenerate, "degenerate"},
+                                                        {C::kNotASquare, "not a square"},
+                                                        {C::kBehindCamera, "behind camera"}}};
 };
 }  // namespace tcmpc::common
 
@@ -125,6 +168,46 @@ struct Plane {
   double B{0.0};  // 1/m
   double C{1.0};  // 1/m, > 0 in front of the camera
 };
+
+/// A tag plane with where it came from (FeatureModel::plane).
+struct PlaneEstimate {
+  Plane plane{};
+  PlaneSource source{PlaneSource::kNone};
+  PlaneCheck check{PlaneCheck::kOk};  // why the estimate was not used when source = kParallel
+};
+
+/// Thresholds of the tag-plane estimate (estimateTagPlane).
+struct PlaneLimits {
+  /// Minimum apparent side sqrt(|m00|) of the corner polygon, normalised units (= px /
+  /// focal length). The tilt is read from perspective distortion, which shrinks with the
+  /// tag's angular size while pixel noise does not: a small (or far) tag gives no usable
+  /// plane.
+  double min_side{0.0};
+  /// Each of the four triangles of three corners must cover at least this fraction of the
+  /// quadrilateral (a square seen head-on: 0.5; three collinear corners: 0).
+  double min_triangle_ratio{0.1};
+  /// The homography's first two columns must be those of a rotation times a scale:
+  /// |cos angle(h1, h2)| and | |h1| - |h2| | / max(|h1|, |h2|) at most this.
+  double max_square_defect{0.2};
+};
+
+/// The plane 1/Z = A x + B y + C of a square tag of side `tag_size_m` from its four
+/// corners, normalised and in tag order (either winding), in the frame of the camera those
+/// coordinates belong to (the levelled virtual camera when the corners were levelled).
+/// Method: the exact 4-point homography H ~ [r1 r2 t] from the tag plane (metric, centre
+/// at the origin) to the image (DLT with h33 = 1, on corners scaled to +-1), then
+/// n = h1 x h2 / |h1 x h2|, t = h3 / lambda with lambda = sqrt(|h1| |h2|) signed so that
+/// t_z > 0, and (A, B, C) = n / (n . t) (the plane n . P = n . t, P = Z (x, y, 1)).
+/// Independent of which corner is labelled first (a symmetry of the square maps h1, h2
+/// into their span and keeps h3). Returns check = kOk and the plane, or the first failed
+/// criterion, in this order: non-finite corners; apparent side sqrt(|m00|) < min_side
+/// (kTooSmall); a triangle of three corners below min_triangle_ratio of the polygon, or a
+/// non-convex polygon, or a singular 8x8 system (kDegenerate); a square defect above
+/// max_square_defect (kNotASquare: the corners are inconsistent with a square, e.g. noise
+/// on a small tag); t_z <= 0 or 1/Z <= 0 at a corner (kBehindCamera); non-finite result.
+/// Never throws; the plane is the default {0, 0, 1} unless check = kOk.
+PlaneEstimate estimateTagPlane(const Corners& normalized, double tag_size_m,
+                               const PlaneLimits& limits);
 
 /// Second-order shape of the corner polygon, kept with a measurement so that the
 /// interaction matrix can be evaluated again at a predicted q while coasting.
@@ -165,19 +248,25 @@ struct Desired {
   Eigen::Vector4d q_star{Eigen::Vector4d::Zero()};
   double z_star{1.0};              // desired depth of the tag centre, m
   double a_star{0.0};              // desired polygon area (normalised), dimensionless
+  double tag_size{0.0};            // side of the tag, m (for the plane estimate)
   Corners corners{zeroCorners()};  // desired corners, normalised
 };
 
 /// Settings of the feature stage (config section `features`).
 struct FeatureSettings {
-  ModelKind model{ModelKind::kVisp};  // visp: L_s from ViSP features, paper: printed eq. 10
-  bool virtual_camera{true};          // de-rotate corners by roll and pitch before computing q
+  ModelKind model{ModelKind::kVisp};       // visp: L_s from ViSP features, paper: printed eq. 10
+  bool virtual_camera{true};               // de-rotate corners by roll and pitch before computing q
+  PlaneKind plane{PlaneKind::kEstimated};  // tag plane of L_s: estimated from the corners,
+                                           // or parallel to the image at Z = a_n
+  double plane_min_side_px{30.0};          // px, >= 0: smaller tag images use the parallel plane
 
   template <class S, class V>
   static void fields(S& s, V& v) {
     using common::Rule;
     v({"model", "", Rule::any()}, s.model);
     v({"virtual_camera", "", Rule::any()}, s.virtual_camera);
+    v({"plane", "", Rule::any()}, s.plane);
+    v({"plane_min_side_px", "px", Rule::ge(0)}, s.plane_min_side_px);
   }
 };
 
@@ -245,8 +334,16 @@ class FeatureModel {
   /// result kNonFinite.
   Interaction inputInteraction(const Measurement& m) const;
 
-  /// The same with an explicit plane (tests; a pose estimate).
+  /// The same with an explicit plane (a pose estimate, see plane(); tests).
   Interaction inputInteraction(const Measurement& m, const Plane& plane) const;
+
+  /// The plane the runtime L_s is built on, for the corners `normalized` (the ones m was
+  /// measured from, in the same camera frame): estimateTagPlane with the desired tag size,
+  /// min_side = features.plane_min_side_px / focal_px and the default PlaneLimits
+  /// otherwise, source kTag; when that fails (or features.plane = parallel) the
+  /// parallel plane {0, 0, 1 / a_n}, source kParallel, with the reason in check.
+  /// @param focal_px the camera's focal length in px (e.g. sqrt(px py)), > 0. Never throws.
+  PlaneEstimate plane(const Corners& normalized, const Measurement& m, double focal_px) const;
 
   const Desired& desired() const { return desired_; }
   const CameraMount& mount() const { return mount_; }

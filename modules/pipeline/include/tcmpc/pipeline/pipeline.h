@@ -62,6 +62,8 @@ struct StepRecord {
   double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)
   bool rejected{false};  // the estimator's gate rejected this frame's measurement
   bool lost{false};      // the estimator has declared the target lost: command is hover
+  features::PlaneSource plane{features::PlaneSource::kNone};  // tag plane under the L_u the
+                                                              // controller used (none: no L)
   Phase phase{Phase::kServo};
 };
 
@@ -91,6 +93,12 @@ class Pipeline {
   void forceHover(StepRecord& r, Fault why);
 
   const features::FeatureModel& featureModel() const { return model_; }
+  /// L_u the controller was given at the last frame that produced a command (zero before).
+  const Eigen::Matrix4d& lastInteraction() const { return L_prev_; }
+  /// The tag plane of the last measurement (source kNone before the first one): L_u is
+  /// built on it at that frame and, on the estimator's path, at the frames that follow
+  /// until the next measurement.
+  const features::PlaneEstimate& heldPlane() const { return plane_; }
   const control::Controller& controller() const { return *controller_; }
 
  private:
@@ -103,9 +111,12 @@ class Pipeline {
   Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};  // interaction used at the last frame
   features::Shape shape_{};                          // shape of the last measurement
   bool have_shape_{false};
+  features::PlaneEstimate plane_{};  // tag plane of the last measurement
+  double focal_px_{1.0};             // sqrt(px py), for the plane's minimum size in px
 
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
-  StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m);
+  StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m,
+                             const features::PlaneEstimate& plane);
   void hover(StepRecord& r);
 };
 
