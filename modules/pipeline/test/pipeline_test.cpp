@@ -202,8 +202,11 @@ TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotThe
   features::Measurement est;
   est.q = sent.q;  // the estimate the command was computed from
   est.shape = m->shape;
-  const features::Interaction L = p.featureModel().inputInteraction(est);
+  // on the tag plane of the last measurement, as the command was
+  ASSERT_EQ(p.heldPlane().source, features::PlaneSource::kTag);
+  const features::Interaction L = p.featureModel().inputInteraction(est, p.heldPlane().plane);
   ASSERT_EQ(L.status, features::InteractionStatus::kOk);
+  ASSERT_LT((L.L_u - p.lastInteraction()).cwiseAbs().maxCoeff(), 1e-12);
 
   Observation gone;
   gone.t = o.t;
