@@ -202,8 +202,11 @@ TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotThe
   features::Measurement est;
   est.q = sent.q;  // the estimate the command was computed from
   est.shape = m->shape;
-  const features::Interaction L = p.featureModel().inputInteraction(est);
+  // on the tag plane of the last measurement, as the command was
+  ASSERT_EQ(p.heldPlane().source, features::PlaneSource::kTag);
+  const features::Interaction L = p.featureModel().inputInteraction(est, p.heldPlane().plane);
   ASSERT_EQ(L.status, features::InteractionStatus::kOk);
+  ASSERT_LT((L.L_u - p.lastInteraction()).cwiseAbs().maxCoeff(), 1e-12);
 
   Observation gone;
   gone.t = o.t;
@@ -257,7 +260,12 @@ TEST(Pipeline, GivenTheKalmanFilterThenTheInteractionUsesTheShapeOfTheLatestDete
   features::Measurement est;
   est.q = r.q;
   est.shape = m2->shape;
-  const features::Interaction L = p.featureModel().inputInteraction(est);
+  // ... and the tag plane of the latest detection.
+  const features::PlaneEstimate plane = p.featureModel().plane(
+      features::toNormalized(second.pixels, s.intrinsics), *m2, s.intrinsics.px);
+  ASSERT_EQ(plane.source, features::PlaneSource::kTag);
+  EXPECT_EQ(r.plane, features::PlaneSource::kTag);
+  const features::Interaction L = p.featureModel().inputInteraction(est, plane.plane);
   ASSERT_EQ(L.status, features::InteractionStatus::kOk);
   control::IbvsController ibvs(s.control.ibvs);
   const control::ControlOutput want = ibvs.update({r.e, L.L_u});
