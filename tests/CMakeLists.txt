@@ -9,3 +9,4 @@ add_dependencies(interrupt_test tcmpc-ibvs)
 tcmpc_add_test(render_loop_test SOURCES render_loop_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io tcmpc::render tcmpc::sim
        tcmpc::testing)
+tcmpc_add_test(visibility_test SOURCES visibility_test.cpp DEPS tcmpc::runner tcmpc::config)

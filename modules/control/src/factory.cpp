@@ -4,7 +4,8 @@
 
 namespace tcmpc::control {
 
-std::unique_ptr<Controller> makeController(const ControlSettings& settings) {
+std::unique_ptr<Controller> makeController(const ControlSettings& settings,
+                                           const ImageGeometry& geometry) {
   switch (settings.controller) {
     case ControllerKind::kIbvs:
       return std::make_unique<IbvsController>(settings.ibvs);
@@ -13,11 +14,13 @@ std::unique_ptr<Controller> makeController(const ControlSettings& settings) {
     case ControllerKind::kMpc1:
       return std::make_unique<MpcController>(settings.mpc, settings.ts, MpcVariant::kInput);
     case ControllerKind::kMpc2:
-      return std::make_unique<MpcController>(settings.mpc, settings.ts, MpcVariant::kInputState);
+      return std::make_unique<MpcController>(settings.mpc, settings.ts, MpcVariant::kInputState,
+                                             geometry);
     case ControllerKind::kTcmpc:
       break;
   }
-  return std::make_unique<MpcController>(settings.mpc, settings.ts, MpcVariant::kTerminal);
+  return std::make_unique<MpcController>(settings.mpc, settings.ts, MpcVariant::kTerminal,
+                                         geometry);
 }
 
 }  // namespace tcmpc::control

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 
 #include "tcmpc/control/terminal.h"
 
@@ -15,6 +16,16 @@ int slackCount(MpcVariant v) {
 }
 
 }  // namespace
+
+VisibilityWindow VisibilityWindow::of(const ImageGeometry& g, const Eigen::Vector2d& margin_px) {
+  VisibilityWindow w;
+  w.x_lo = (margin_px.x() - g.u0) / g.px;
+  w.x_hi = (g.width - margin_px.x() - g.u0) / g.px;
+  w.y_lo = (margin_px.y() - g.v0) / g.py;
+  w.y_hi = (g.height - margin_px.y() - g.v0) / g.py;
+  w.half_extent = 0.5 * g.tag_side;
+  return w;
+}
 
 MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon) {
   const int n = 4 * horizon;
@@ -33,7 +44,8 @@ MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon) {
   return l;
 }
 
-MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant variant)
+MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant variant,
+                             const ImageGeometry& geometry)
     : s_(settings),
       ts_(ts),
       variant_(variant),
@@ -49,6 +61,40 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   R_ = s_.r.asDiagonal();
   Rd_ = s_.r_delta.asDiagonal();
   P_ = Q_;
+  window_ = VisibilityWindow::of(geometry, s_.visibility_margin_px);
+  // State rows C e <= h. Box: e <= e_max, -e <= -e_min.
+  h_up_ = s_.e_max;
+  h_lo_ = -s_.e_min;
+  if (rows_.hasState() && s_.state_set == StateSet::kVisibility) {
+    // With q = e + q*: c'q <= -S/2 becomes c'e <= -S/2 - c'q*, for
+    //   x upper c = (1, 0, -x_hi, 0), x lower c = (-1, 0, x_lo, 0), y likewise.
+    const VisibilityWindow& v = window_;
+    C_up_.row(0) << 1.0, 0.0, -v.x_hi, 0.0;
+    C_up_.row(1) << 0.0, 1.0, -v.y_hi, 0.0;
+    C_lo_.row(0) << -1.0, 0.0, v.x_lo, 0.0;
+    C_lo_.row(1) << 0.0, -1.0, v.y_lo, 0.0;
+    for (int d = 0; d < 2; ++d) {
+      h_up_[d] = -v.half_extent - C_up_.row(d).dot(geometry.q_star);
+      h_lo_[d] = -v.half_extent - C_lo_.row(d).dot(geometry.q_star);
+      // Rows in pixels (at a_n = 1 m): the slack s_d of a softened solve is then about
+      // s_d / a_n px and soft_l1 a price per pixel. In x_n units (metres) the rows'
+      // multipliers exceed soft_l1 = 1000 near the window edge (measured: a feasible hard
+      // problem was "softened" by 0.002 m), so the penalty was no longer exact.
+      const double scale = d == 0 ? geometry.px : geometry.py;
+      C_up_.row(d) *= scale;
+      C_lo_.row(d) *= scale;
+      h_up_[d] *= scale;
+      h_lo_[d] *= scale;
+    }
+    // The target itself must be visible, or the constraint would hold the vehicle off it.
+    const Eigen::Vector4d zero = Eigen::Vector4d::Zero();
+    if (!((C_up_ * zero - h_up_).maxCoeff() <= 0.0 && (C_lo_ * zero - h_lo_).maxCoeff() <= 0.0))
+      throw std::invalid_argument(
+          "control.mpc.visibility_margin_px = [" + std::to_string(s_.visibility_margin_px.x()) +
+          ", " + std::to_string(s_.visibility_margin_px.y()) +
+          "]: the desired view (target.*) puts the tag outside the visibility window; reduce "
+          "the margin or use control.mpc.state_set = box");
+  }
   H_.setZero(n_, n_);
   f_.setZero(n_);
   plan_.setZero(n_);
@@ -143,15 +189,18 @@ void MpcController::buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e
 
 void MpcController::buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e) {
   if (!rows_.hasState()) return;
-  // e(k+i) = e + B sum_{j<i} u_j, i = 1..N: rows [B .. B 0 .. 0] (i blocks of B).
+  // e(k+i) = e + B sum_{j<i} u_j, i = 1..N, so C e(k+i) <= h is the row block
+  // [CB .. CB 0 .. 0] (i blocks) U <= h - C e.
+  const Eigen::Matrix4d CB_up = C_up_ * B, CB_lo = C_lo_ * B;
+  const Eigen::Vector4d w_up = h_up_ - C_up_ * e, w_lo = h_lo_ - C_lo_ * e;
   for (int i = 1; i <= N_; ++i) {
     const int up = rows_.state_upper + 4 * (i - 1), lo = rows_.state_lower + 4 * (i - 1);
     for (int j = 0; j < i; ++j) {
-      G_.block<4, 4>(up, 4 * j) = B;
-      G_.block<4, 4>(lo, 4 * j) = -B;
+      G_.block<4, 4>(up, 4 * j) = CB_up;
+      G_.block<4, 4>(lo, 4 * j) = CB_lo;
     }
-    w_.segment<4>(up) = s_.e_max - e;
-    w_.segment<4>(lo) = e - s_.e_min;
+    w_.segment<4>(up) = w_up;
+    w_.segment<4>(lo) = w_lo;
   }
   if (rows_.hasTerminal()) {
     const int up = rows_.terminal_upper, lo = rows_.terminal_lower;

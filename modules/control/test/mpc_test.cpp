@@ -139,6 +139,7 @@ TEST(Mpc, InactiveBoundsGiveTheUnconstrainedPlan) {
 
 TEST(Mpc, StateBoundsHoldOverTheHorizonWhenFeasible) {
   MpcSettings s;
+  s.state_set = StateSet::kBox;  // the paper's box on all four errors
   s.e_max = Eigen::Vector4d(0.5, 0.5, 3.0, 0.5);
   s.e_min = -s.e_max;
   MpcController c(s, kTs, MpcVariant::kInputState);
@@ -193,12 +194,17 @@ TEST(Mpc, GivenAnUnreachableTerminalSetWhenSolvingThenSoftenedWithinInputBoundsA
   EXPECT_GT(out.u[0], 0.5);
 }
 
-TEST(Mpc, GivenTheNominalModelInsideTheTerminalRegionWhenIteratingThenCostIsNonIncreasing) {
-  // GIVEN the nominal linear model and a start inside the terminal set,
+class NominalModel : public ::testing::TestWithParam<StateSet> {};
+
+TEST_P(NominalModel,
+       GivenAFeasibleStartInsideTheTerminalRegionWhenIteratingThenCostIsNonIncreasing) {
+  // GIVEN the nominal linear model and a start inside the terminal set and the state
+  // constraints (box, or the visibility window: the tag's corners inside it),
   MpcSettings s;
+  s.state_set = GetParam();
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const Eigen::Matrix4d L = typicalL();
-  Eigen::Vector4d e(0.3, -0.25, 0.6, 0.3);
+  Eigen::Vector4d e(0.3, GetParam() == StateSet::kBox ? -0.25 : -0.1, 0.6, 0.3);
   double previous = std::numeric_limits<double>::infinity();
   // WHEN TC-MPC runs in closed loop on it,
   for (int k = 0; k < 120; ++k) {
@@ -212,6 +218,9 @@ TEST(Mpc, GivenTheNominalModelInsideTheTerminalRegionWhenIteratingThenCostIsNonI
   }
   EXPECT_LT(e.norm(), 0.05);
 }
+
+INSTANTIATE_TEST_SUITE_P(StateSets, NominalModel,
+                         ::testing::Values(StateSet::kBox, StateSet::kVisibility));
 
 TEST(Mpc, WarmStartGivesTheColdSolution) {
   MpcSettings s;
@@ -443,6 +452,7 @@ TEST(Mpc, WithADeltaUWeightThePlanMinimisesTheExplicitCostFromTheLastCommandSent
 // bounds.
 TEST(Mpc, GivenASoftenedSolveThenEachSlackIsTheLargestViolationOfItsOwnRows) {
   MpcSettings s;
+  s.state_set = StateSet::kBox;  // the excess below is computed against the box
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const Eigen::Vector4d e(0.2, 0.1, 2.5, 0.1);
   const ControlOutput out = c.update({e, typicalL()});
@@ -468,6 +478,162 @@ TEST(Mpc, GivenASoftenedSolveThenEachSlackIsTheLargestViolationOfItsOwnRows) {
     EXPECT_NEAR(x[n + d], state_excess[d], 1e-7) << "state slack " << d;
     EXPECT_NEAR(x[n + 4 + d], terminal_excess[d], 1e-7) << "terminal slack " << d;
   }
+}
+
+// --- Visibility rows (DESIGN section 5, issue 9) -------------------------------------
+
+// x_n, y_n, a_n of e(k+i) for the default geometry (q* = (0, 0, 1, 0)).
+Eigen::Vector4d qOf(const Eigen::Vector4d& e) { return e + ImageGeometry{}.q_star; }
+
+TEST(Mpc, VisibilityWindowIsTheImageShrunkByTheMarginInNormalisedUnits) {
+  const VisibilityWindow w = VisibilityWindow::of(ImageGeometry{}, Eigen::Vector2d(40.0, 60.0));
+  EXPECT_DOUBLE_EQ(w.x_lo, (40.0 - 320.0) / 615.0);
+  EXPECT_DOUBLE_EQ(w.x_hi, (640.0 - 40.0 - 320.0) / 615.0);
+  EXPECT_DOUBLE_EQ(w.y_lo, (60.0 - 240.0) / 615.0);
+  EXPECT_DOUBLE_EQ(w.y_hi, (480.0 - 60.0 - 240.0) / 615.0);
+  EXPECT_DOUBLE_EQ(w.half_extent, 0.15);
+}
+
+// GIVEN a known e and L_u, WHEN mpc2 builds its QP with the visibility rows, THEN the
+// x_n upper-bound row of stage i (row state_upper + 4(i-1)) is c'B on u(k) .. u(k+i-1)
+// and 0 after, with bound -S/2 - c'q, c = (1, 0, -x_hi, 0): exactly
+// x_n(k+i) <= a_n(k+i) x_hi - S/2 for the predicted e(k+i) = e + B sum_{j<i} u_j. The
+// lower rows, and y, likewise.
+TEST(Mpc, VisibilityRowsAreTheFormulaAtEveryHorizonStep) {
+  MpcSettings s;
+  s.horizon = 6;
+  ASSERT_EQ(s.state_set, StateSet::kVisibility);  // the default
+  MpcController c(s, kTs, MpcVariant::kInputState);
+  const Eigen::Vector4d e(0.05, -0.04, 0.3, 0.02);
+  ASSERT_EQ(c.update({e, typicalL()}).qp_status, qp::Status::kSolved);
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+  const int n = 4 * s.horizon;
+  const Eigen::Matrix4d B = kTs * typicalL();
+  const VisibilityWindow& v = c.window();
+  const Eigen::Vector4d q = qOf(e);
+  // In pixels at a_n = 1 m: x rows times px, y rows times py (615 both).
+  const ImageGeometry g;
+  const Eigen::RowVector4d cx_up = g.px * Eigen::RowVector4d(1.0, 0.0, -v.x_hi, 0.0),
+                           cx_lo = g.px * Eigen::RowVector4d(-1.0, 0.0, v.x_lo, 0.0),
+                           cy_up = g.py * Eigen::RowVector4d(0.0, 1.0, -v.y_hi, 0.0),
+                           cy_lo = g.py * Eigen::RowVector4d(0.0, -1.0, v.y_lo, 0.0);
+  const double scale[] = {g.px, g.px, g.py, g.py};
+  int k_row = 0;
+  const MpcRowLayout& l = c.rows();
+  for (int i = 1; i <= s.horizon; ++i) {
+    const int up = l.state_upper + 4 * (i - 1), lo = l.state_lower + 4 * (i - 1);
+    const std::pair<int, Eigen::RowVector4d> rows[] = {
+        {up, cx_up}, {lo, cx_lo}, {up + 1, cy_up}, {lo + 1, cy_lo}};
+    k_row = 0;
+    for (const auto& [r, cr] : rows) {
+      for (int j = 0; j < s.horizon; ++j) {
+        const Eigen::RowVector4d want =
+            j < i ? Eigen::RowVector4d(cr * B) : Eigen::RowVector4d::Zero();
+        EXPECT_LT((qp.G.block(r, 4 * j, 1, 4) - want).cwiseAbs().maxCoeff(), 1e-12)
+            << "row " << r << " stage " << i << " block " << j;
+      }
+      EXPECT_NEAR(qp.w[r], -scale[k_row++] * v.half_extent - cr.dot(q), 1e-12) << "row " << r;
+    }
+    // a_n and theta keep the box.
+    EXPECT_NEAR(qp.w[up + 2], s.e_max[2] - e[2], 1e-15);
+    EXPECT_NEAR(qp.w[lo + 3], e[3] - s.e_min[3], 1e-15);
+  }
+  ASSERT_EQ(qp.G.cols(), n);
+  // And the plan satisfies them: every predicted corner inside the window.
+  const Eigen::VectorXd E = predictedErrors(c.plan(), e, B);
+  for (int i = 0; i < s.horizon; ++i) {
+    const Eigen::Vector4d qi = qOf(E.segment<4>(4 * i));
+    EXPECT_LE(qi[0] + v.half_extent, qi[2] * v.x_hi + 1e-9);
+    EXPECT_GE(qi[0] - v.half_extent, qi[2] * v.x_lo - 1e-9);
+  }
+}
+
+// GIVEN the tag's right edge exactly on the window's edge while far away (a_n = 2), and a
+// weighting that closes the distance fast (the window edge a_n x_hi - S/2 then moves in
+// faster than x_n does), WHEN mpc1 plans, THEN its predicted x_n leaves the window; WHEN
+// mpc2 and tcmpc plan, THEN x_n(k+i) stays inside at every step i = 1..N, without
+// softening.
+TEST(Mpc, GivenTheTagAtTheWindowEdgeThenThePlannedXnStaysInside) {
+  MpcSettings s;
+  s.q = Eigen::Vector4d(1.0, 1.0, 50.0, 1.0);
+  const VisibilityWindow v = VisibilityWindow::of(ImageGeometry{}, s.visibility_margin_px);
+  const double a_n = 2.0;
+  const Eigen::Vector4d e(a_n * v.x_hi - v.half_extent, 0.0, a_n - 1.0, 0.0);  // q - q*
+  const Eigen::Matrix4d B = kTs * typicalL();
+  const auto worst = [&](const Eigen::VectorXd& U) {  // largest x_n - (a_n x_hi - S/2)
+    const Eigen::VectorXd E = predictedErrors(U, e, B);
+    double w = -1e9;
+    for (int i = 0; i < s.horizon; ++i) {
+      const Eigen::Vector4d qi = qOf(E.segment<4>(4 * i));
+      w = std::max(w, qi[0] + v.half_extent - qi[2] * v.x_hi);
+    }
+    return w;
+  };
+  MpcController free(s, kTs, MpcVariant::kInput);
+  ASSERT_EQ(free.update({e, typicalL()}).qp_status, qp::Status::kSolved);
+  ASSERT_GT(worst(free.plan()), 0.01);  // precondition: without the rows the tag leaves
+  for (const MpcVariant var : {MpcVariant::kInputState, MpcVariant::kTerminal}) {
+    MpcSettings sv = s;
+    sv.eps_term = Eigen::Vector4d::Constant(10.0);  // keep tcmpc's terminal set out of play
+    MpcController c(sv, kTs, var);
+    const ControlOutput out = c.update({e, typicalL()});
+    ASSERT_EQ(out.qp_status, qp::Status::kSolved);
+    EXPECT_FALSE(out.softened);
+    EXPECT_LE(worst(c.plan()), 1e-8) << static_cast<int>(var);
+    EXPECT_GT((c.plan() - free.plan()).cwiseAbs().maxCoeff(), 0.01);
+  }
+}
+
+// GIVEN the tag already well past the window edge (no plan within the input bounds can
+// bring it back in one step), WHEN mpc2 plans, THEN the QP is softened, not infeasible:
+// a solved, bounded command that moves the tag back towards the centre.
+TEST(Mpc, GivenTheTagOutsideTheWindowThenSoftenedAndMovingBackIn) {
+  MpcSettings s;
+  MpcController c(s, kTs, MpcVariant::kInputState);
+  const VisibilityWindow& v = c.window();
+  const Eigen::Vector4d e(1.0 * v.x_hi - v.half_extent + 0.2, 0.0, 0.0, 0.0);
+  const ControlOutput out = c.update({e, typicalL()});
+  EXPECT_EQ(out.qp_status, qp::Status::kSolved);
+  EXPECT_TRUE(out.softened);
+  EXPECT_LE((out.u - s.u_max).maxCoeff(), 0.0);
+  EXPECT_GE((out.u - s.u_min).minCoeff(), 0.0);
+  const Eigen::Vector4d e1 = e + kTs * typicalL() * out.u;
+  EXPECT_LT(e1[0] - e1[2] * v.x_hi, e[0] - e[2] * v.x_hi - 0.01);
+}
+
+// GIVEN state_set = box, THEN the x_n rows are the paper's e_x <= e_max_x again; the
+// names of both sets come from the one table; a negative margin is a config error that
+// names the key; a margin that hides the desired view is rejected at construction.
+TEST(Mpc, BoxAndVisibilityAreSelectableAndValidated) {
+  MpcSettings s;
+  s.state_set = StateSet::kBox;
+  MpcController box(s, kTs, MpcVariant::kInputState);
+  const Eigen::Vector4d e(0.05, -0.04, 0.3, 0.02);
+  box.update({e, typicalL()});
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(box.lastQp(&qp, &x, &info));
+  const Eigen::Matrix4d B = kTs * typicalL();
+  const int up = box.rows().state_upper;
+  EXPECT_LT((qp.G.block(up, 0, 1, 4) - B.row(0)).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_NEAR(qp.w[up], s.e_max[0] - e[0], 1e-15);
+  EXPECT_EQ(std::string(common::enumName(StateSet::kBox)), "box");
+  EXPECT_EQ(common::enumFromName<StateSet>("visibility"), StateSet::kVisibility);
+  MpcSettings bad;
+  bad.visibility_margin_px = Eigen::Vector2d(-1.0, 0.0);
+  const auto errors = common::validate(bad, "control.mpc");
+  ASSERT_FALSE(errors.empty());
+  EXPECT_NE(errors.front().find("control.mpc.visibility_margin_px"), std::string::npos);
+  MpcSettings hidden;
+  hidden.visibility_margin_px = Eigen::Vector2d(10.0, 200.0);  // 80 px of rows left < 185
+  EXPECT_THROW(MpcController(hidden, kTs, MpcVariant::kTerminal), std::invalid_argument);
+  hidden.state_set = StateSet::kBox;
+  EXPECT_NO_THROW(MpcController(hidden, kTs, MpcVariant::kTerminal));
+  EXPECT_NO_THROW(MpcController(hidden, kTs, MpcVariant::kInput));
 }
 
 }  // namespace

@@ -1,11 +1,32 @@
 #include "tcmpc/pipeline/pipeline.h"
 
+#include <cmath>
+
 namespace tcmpc::pipeline {
+namespace {
+
+// The camera and target of the MPC's visibility rows: the intrinsics (the virtual camera
+// shares them) and the desired view. S = Z* sqrt(a*) is the side, in x_n units, of the
+// square whose normalised area is a (a_n = Z* sqrt(a*/a) = S / sqrt(a)).
+control::ImageGeometry imageGeometry(const PipelineSettings& s) {
+  control::ImageGeometry g;
+  g.px = s.intrinsics.px;
+  g.py = s.intrinsics.py;
+  g.u0 = s.intrinsics.u0;
+  g.v0 = s.intrinsics.v0;
+  g.width = s.intrinsics.width;
+  g.height = s.intrinsics.height;
+  g.q_star = s.desired.q_star;
+  g.tag_side = s.desired.z_star * std::sqrt(s.desired.a_star);
+  return g;
+}
+
+}  // namespace
 
 Pipeline::Pipeline(const PipelineSettings& settings)
     : settings_(settings),
       model_(settings.features, settings.mount, settings.desired),
-      controller_(control::makeController(settings.control)),
+      controller_(control::makeController(settings.control, imageGeometry(settings))),
       kf_(settings.kf) {}
 
 StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L) {

@@ -67,6 +67,14 @@ struct IbvsSettings {
 /// (I, Ts L_u, Q, R) (paper eq. 16), Q, or none (P = 0). The baselines always use P = Q.
 enum class TerminalCost { kDare, kQ, kNone };
 
+/// State constraint of mpc2 and tcmpc on e(k+1) .. e(k+N) (config `control.mpc.state_set`,
+/// DESIGN section 5).
+enum class StateSet {
+  kBox,         ///< the paper's box e_min <= e <= e_max on all four errors
+  kVisibility,  ///< the tag's four corners stay inside the image window (x_n, y_n rows,
+                ///< see VisibilityWindow); the box stays on a_n and theta
+};
+
 /// MPC family (paper eq. 11-20): model e(k+1) = e(k) + Ts L_u u(k), horizon N, cost
 /// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N).
 struct MpcSettings {
@@ -78,8 +86,15 @@ struct MpcSettings {
   Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};  // m/s, m/s, m/s, rad/s, < 0
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
-  Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};     // |e(k+N)| <= eps_term (paper)
-  TerminalCost terminal_cost{TerminalCost::kDare};  // tcmpc's P: dare | q | none
+  StateSet state_set{StateSet::kVisibility};  // mpc2/tcmpc state rows: box | visibility
+  /// Visibility window: the image shrunk by this many pixels on each side (x: left and
+  /// right, y: top and bottom). It covers what the constraint, written for the level
+  /// virtual camera and a fronto-parallel square, does not see: the real camera's roll and
+  /// pitch while the vehicle accelerates, and the corners of a yawed tag reaching past
+  /// S/2 (see VisibilityWindow). Default from the measured worst case (README).
+  Eigen::Vector2d visibility_margin_px{40.0, 110.0};  // px, px, >= 0
+  Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};       // |e(k+N)| <= eps_term (paper)
+  TerminalCost terminal_cost{TerminalCost::kDare};    // tcmpc's P: dare | q | none
   double soft_l1{1000.0};   // exact L1 penalty on slacks of softened constraints, > 0
   double soft_l2{1.0};      // small quadratic slack penalty, > 0
   int max_iterations{200};  // QP active-set iteration cap, >= 1
@@ -99,6 +114,8 @@ struct MpcSettings {
     v({"u_min", "m/s, m/s, m/s, rad/s", Rule::lt(0)}, s.u_min);
     v({"e_max", "m, m, m, rad", Rule::gt(0)}, s.e_max);
     v({"e_min", "m, m, m, rad", Rule::lt(0)}, s.e_min);
+    v({"state_set", "", Rule::any()}, s.state_set);
+    v({"visibility_margin_px", "px", Rule::ge(0)}, s.visibility_margin_px);
     v({"eps_term", "m, m, m, rad", Rule::gt(0)}, s.eps_term);
     v({"terminal_cost", "", Rule::any()}, s.terminal_cost);
     v({"soft_l1", "", Rule::gt(0)}, s.soft_l1);
@@ -154,9 +171,42 @@ class Controller {
   }
 };
 
-/// Builds the controller of settings.controller.
-/// @throws std::invalid_argument if its settings break their rules.
-std::unique_ptr<Controller> makeController(const ControlSettings& settings);
+/// What the visibility constraint needs of the camera and the target (DESIGN section 5).
+/// The pipeline fills it from the camera intrinsics and the desired view; the defaults
+/// are those of config/default.yaml (camera 615 px, 640 x 480, tag 0.3 m, Z* = 1 m).
+struct ImageGeometry {
+  double px{615.0};  // focal lengths and principal point, px (features::CameraIntrinsics)
+  double py{615.0};
+  double u0{320.0};
+  double v0{240.0};
+  int width{640};  // px
+  int height{480};
+  Eigen::Vector4d q_star{0.0, 0.0, 1.0, 0.0};  // desired features: q = e + q*
+  /// S = Z* sqrt(a*), m: the side of the square tag in the units of x_n (for the
+  /// fronto-parallel desired view the features use, exactly the tag's side).
+  double tag_side{0.3};
+};
+
+/// The visibility window of the virtual camera in normalised coordinates, and the tag's
+/// half extent in x_n units (DESIGN section 5). For a square of side s fronto-parallel at
+/// depth Z the polygon area is a = (s/Z)^2, so a_n = Z* sqrt(a*/a) = S / sqrt(a) = Z with
+/// S = Z* sqrt(a*) = s, and the corners sit at x_g +- S / (2 a_n): in x_n = a_n x_g units
+/// at x_n +- S/2, whatever the depth. Keeping them in [x_lo, x_hi] is then
+///   a_n x_lo + S/2 <= x_n <= a_n x_hi - S/2   (and likewise y),
+/// linear in q. x_lo = (m_x - u0) / px, x_hi = (width - m_x - u0) / px, y from v0, py,
+/// height and m_y (the margin of MpcSettings::visibility_margin_px).
+struct VisibilityWindow {
+  double x_lo{0.0}, x_hi{0.0}, y_lo{0.0}, y_hi{0.0};  // normalised (dimensionless)
+  double half_extent{0.0};                            // S/2, m
+  static VisibilityWindow of(const ImageGeometry& g, const Eigen::Vector2d& margin_px);
+};
+
+/// Builds the controller of settings.controller; mpc2 and tcmpc with state_set =
+/// visibility use `geometry` (the default one is config/default.yaml's).
+/// @throws std::invalid_argument if its settings break their rules, or if the visibility
+///   window is empty (margins wider than the image).
+std::unique_ptr<Controller> makeController(const ControlSettings& settings,
+                                           const ImageGeometry& geometry = {});
 
 }  // namespace tcmpc::control
 
@@ -175,6 +225,12 @@ struct EnumTable<control::TerminalCost> {
   using K = control::TerminalCost;
   static constexpr std::array<EnumEntry<K>, 3> entries{
       {{K::kDare, "dare"}, {K::kQ, "q"}, {K::kNone, "none"}}};
+};
+template <>
+struct EnumTable<control::StateSet> {
+  using K = control::StateSet;
+  static constexpr std::array<EnumEntry<K>, 2> entries{
+      {{K::kBox, "box"}, {K::kVisibility, "visibility"}}};
 };
 template <>
 struct EnumTable<control::ControlStatus> {

@@ -13,7 +13,8 @@ namespace tcmpc::control {
 enum class MpcVariant {
   kUnconstrained,  ///< `mpc`: closed form, no constraints
   kInput,          ///< `mpc1`: u_min <= u(k+i) <= u_max (Allibert et al. style)
-  kInputState,     ///< `mpc2`: input bounds and e_min <= e(k+i) <= e_max, i = 1..N
+  kInputState,     ///< `mpc2`: input bounds and state rows on e(k+i), i = 1..N (box or
+                   ///< visibility, MpcSettings::state_set)
   kTerminal,       ///< `tcmpc`: mpc2 + |e(k+N)| <= eps_term + DARE terminal cost
 };
 
@@ -21,7 +22,12 @@ enum class MpcVariant {
 /// 5), for U = [u(k); ...; u(k+N-1)]: input upper and lower bounds (4N each, row 4i + d
 /// of a block is dimension d of stage i), state upper and lower bounds on e(k+i+1)
 /// (4N each, mpc2 and tcmpc), terminal upper and lower bounds on e(k+N) (4 each, tcmpc).
-/// An absent block has size 0 and starts where the next would.
+/// An absent block has size 0 and starts where the next would. State row 4i + d is, with
+/// state_set = box, e_d(k+i+1) <= e_max_d (upper block) or >= e_min_d (lower block); with
+/// state_set = visibility, rows d = 0, 1 are the visibility rows of x and y instead
+/// (upper: x_n <= a_n x_hi - S/2, lower: x_n >= a_n x_lo + S/2, see VisibilityWindow),
+/// multiplied by px (x) or py (y) so that they and their slacks are in pixels at
+/// a_n = 1 m, and d = 2, 3 keep the box on a_n and theta.
 struct MpcRowLayout {
   int input_upper{0};
   int input_lower{0};
@@ -64,7 +70,11 @@ struct MpcRowLayout {
 class MpcController final : public Controller {
  public:
   /// @throws std::invalid_argument if settings break their rules.
-  MpcController(const MpcSettings& settings, double ts, MpcVariant variant);
+  /// @param geometry camera and target of the visibility rows (state_set = visibility).
+  /// @throws std::invalid_argument if settings break their rules, or (state_set =
+  ///   visibility, mpc2/tcmpc) if the desired view q* itself lies outside the window.
+  MpcController(const MpcSettings& settings, double ts, MpcVariant variant,
+                const ImageGeometry& geometry = {});
 
   ControlOutput update(const ControlInput& in) override;
   void reset() override;
@@ -78,6 +88,8 @@ class MpcController final : public Controller {
   int horizon() const { return N_; }
   MpcVariant variant() const { return variant_; }
   const MpcRowLayout& rows() const { return rows_; }
+  /// The window of the visibility rows (from the geometry and visibility_margin_px).
+  const VisibilityWindow& window() const { return window_; }
 
  private:
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
@@ -94,6 +106,11 @@ class MpcController final : public Controller {
   int m_;   // hard constraint rows (rows_.rows)
   int ns_;  // slack variables of the softened problem (0, 4 or 8)
   Eigen::Matrix4d Q_, R_, Rd_, P_;
+  VisibilityWindow window_{};
+  // State rows of stage i: C_up e(k+i) <= h_up and C_lo e(k+i) <= h_lo (box: C = +-I;
+  // visibility: rows 0, 1 from the window, written in e = q - q*).
+  Eigen::Matrix4d C_up_{Eigen::Matrix4d::Identity()}, C_lo_{-Eigen::Matrix4d::Identity()};
+  Eigen::Vector4d h_up_{Eigen::Vector4d::Zero()}, h_lo_{Eigen::Vector4d::Zero()};
   Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};
   Eigen::MatrixXd H_;
   Eigen::VectorXd f_;
