@@ -53,7 +53,7 @@ INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc, ::testing::Values("mpc", "mpc1",
 
 // The README's settling note: on the default start the MPC variants first cross
 // |e| = 0.1 on the way in and rise above it again, so they settle more than 0.5 s later
-// than they first cross (measured 1.1-1.2 s); IBVS approaches monotonically (equal).
+// than they first cross (measured 2.2-2.4 s); IBVS approaches monotonically (equal).
 // The 1 m/s limiter rescales TC-MPC's command on some steps (the QP box allows
 // sqrt(3) m/s).
 TEST(Metrics, GivenTheDefaultStartThenMpcVariantsSettleLaterThanTheyFirstCross) {
@@ -153,7 +153,7 @@ TEST(KalmanFilter, GivenBurstyDropoutsThenTcMpcWithKfConvergesAndBeatsNoKf) {
   const std::string scenario = std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml";
   const Pair with = flySeeds(scenario, true), without = flySeeds(scenario, false);
   EXPECT_GE(with.converged, 9);
-  EXPECT_LT(with.osc, 0.5 * without.osc);  // README: 70 % lower
+  EXPECT_LT(with.osc, 0.5 * without.osc);  // README: 64 % lower
   EXPECT_LT(with.rmse_error, without.rmse_error);
   EXPECT_LT(with.rmse_joint, without.rmse_joint);
 }
@@ -161,7 +161,7 @@ TEST(KalmanFilter, GivenBurstyDropoutsThenTcMpcWithKfConvergesAndBeatsNoKf) {
 TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheErrorAndDampsTheCommands) {
   const Pair with = flySeeds("", true), without = flySeeds("", false);
   EXPECT_LE(with.rmse_error, 1.05 * without.rmse_error);
-  EXPECT_LT(with.osc, without.osc);  // README: 25 % lower
+  EXPECT_LT(with.osc, without.osc);  // README: 18 % lower
 }
 
 }  // namespace
