@@ -8,22 +8,16 @@ table of convergence time, rmse_error, rmse_joint, oscillation and target_lost p
 with the means. Python standard library only.
 """
 import argparse
-import json
 import os
-import subprocess
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-CLI = os.path.join(HERE, "..", "build", "bin", "tcmpc-ibvs")
+sys.path.insert(0, HERE)
+from tcmpc_cli import require_cli, simulate  # noqa: E402
 
 
 def run(args, out):
-    cmd = [CLI, "simulate", *args, "-q", "--no-timing", "--out", out]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.exit(f"kf_compare.py: {' '.join(cmd)} failed ({done.returncode}):\n{done.stderr}")
-    with open(os.path.join(out, "summary.json")) as f:
-        return json.load(f)
+    return simulate(args, out, "kf_compare.py")
 
 
 def main():
@@ -36,8 +30,7 @@ def main():
                     help="config override for every run (repeatable); the README's table uses "
                          "mission.enabled=false so both settings are scored on the same 20 s")
     a = ap.parse_args()
-    if not os.access(CLI, os.X_OK):
-        sys.exit(f"kf_compare.py: {CLI} not built (run scripts/setup.sh)")
+    require_cli("kf_compare.py")
     lo, hi = (int(x) for x in a.seeds.split("-"))
     rows, sums = [], {"kf": [0.0] * 5, "nokf": [0.0] * 5}
     conv = {"kf": 0, "nokf": 0}

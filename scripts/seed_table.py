@@ -9,25 +9,20 @@ markdown row per scenario and camera mode: runs converged, convergence and settl
 the share of servo frames with the tag detected. Python standard library only.
 """
 import argparse
-import json
 import os
 import statistics
-import subprocess
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-CLI = os.path.join(HERE, "..", "build", "bin", "tcmpc-ibvs")
+sys.path.insert(0, HERE)
+from tcmpc_cli import require_cli, simulate  # noqa: E402
+
 SCENARIOS = [("default gate", None), ("dropout", "config/sim_gate_dropout.yaml"),
              ("landing", "config/sim_landing.yaml")]
 
 
 def run(args, out):
-    cmd = [CLI, "simulate", *args, "-q", "--no-timing", "--out", out]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.exit(f"seed_table.py: {' '.join(cmd)} failed ({done.returncode}):\n{done.stderr}")
-    with open(os.path.join(out, "summary.json")) as f:
-        return json.load(f)
+    return simulate(args, out, "seed_table.py")
 
 
 def span(values):
@@ -42,8 +37,7 @@ def main():
     ap.add_argument("--out", default="runs/seed_table")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()
-    if not os.access(CLI, os.X_OK):
-        sys.exit(f"seed_table.py: {CLI} not built (run scripts/setup.sh)")
+    require_cli("seed_table.py")
     lo, hi = (int(x) for x in a.seeds.split("-"))
     sets = [x for kv in a.set for x in ("--set", kv)]
     print("| scenario | camera | converged | conv. time (s), mean [min, max] | settling (s) "
