@@ -23,6 +23,21 @@ QuadState initialState(const SimSettings& s) {
   return x;
 }
 
+/// The tag's pose in the world (NED) for the scenario: the one place both the projection
+/// and the rendered scene take it from.
+void tagPose(const SimSettings& s, Eigen::Matrix3d* w_R_tag, Eigen::Vector3d* w_t_tag) {
+  if (s.scenario == Scenario::kGate) {
+    // On a vertical gate facing the approaching drone (-x): tag x = east, y = down,
+    // z = north (into the tag).
+    *w_R_tag << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+    *w_t_tag = {0.0, 0.0, -s.tag_height};
+  } else {
+    // On the ground: tag x = east, y = south, z = down (into the ground).
+    *w_R_tag << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+    *w_t_tag = Eigen::Vector3d::Zero();
+  }
+}
+
 std::mt19937_64 imageGenerator(int seed) {
   // A second stream of the same seed: the image draws do not shift the loss draws, so
   // a seed loses the same frames in render and geometric mode.
@@ -52,17 +67,10 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
   if (sim.scenario == Scenario::kGate) {
     if (mount.kind != features::MountKind::kForward)
       throw std::invalid_argument("sim.scenario = 'gate' needs camera.mount = forward");
-    // Tag on a vertical gate facing the approaching drone (-x): tag x = east, y = down,
-    // z = north (into the tag).
-    w_R_tag_ << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-    w_t_tag_ = {0.0, 0.0, -sim.tag_height};
-  } else {
-    if (mount.kind != features::MountKind::kDownward)
-      throw std::invalid_argument("sim.scenario = 'landing' needs camera.mount = downward");
-    // Tag on the ground: tag x = east, y = south, z = down (into the ground).
-    w_R_tag_ << 0, -1, 0, 1, 0, 0, 0, 0, 1;
-    w_t_tag_ = Eigen::Vector3d::Zero();
+  } else if (mount.kind != features::MountKind::kDownward) {
+    throw std::invalid_argument("sim.scenario = 'landing' needs camera.mount = downward");
   }
+  tagPose(sim, &w_R_tag_, &w_t_tag_);
   if (sim.camera_mode == CameraMode::kRender) {
     if (pattern == nullptr)
       throw std::invalid_argument("sim.camera_mode = 'render' needs the tag's bitmap");
@@ -84,9 +92,8 @@ render::Scene Simulator::sceneFor(const SimSettings& sim, const features::Target
   scene.tag = pattern;
   scene.tag.size = target.tag_size;
   const double tag_side = target.tag_size * pattern.cells / pattern.border_cells;
+  tagPose(sim, &scene.tag.w_R_tag, &scene.tag.w_t_tag);
   if (sim.scenario == Scenario::kGate) {
-    scene.tag.w_R_tag << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-    scene.tag.w_t_tag = {0.0, 0.0, -sim.tag_height};
     const GateSettings& g = sim.gate;
     const double x0 = -g.tag_behind - 0.5 * g.frame, x1 = -g.tag_behind + 0.5 * g.frame;
     const double w = 0.5 * g.opening_width, f = g.frame;
@@ -105,8 +112,6 @@ render::Scene Simulator::sceneFor(const SimSettings& sim, const features::Target
         {{0.004, -b, -sim.tag_height - b}, {0.03, b, -sim.tag_height + b}, board});
     scene.boxes.push_back({{0.03, -0.03, -sim.tag_height + b}, {0.06, 0.03, 0.0}, stand});
   } else {
-    scene.tag.w_R_tag << 0, -1, 0, 1, 0, 0, 0, 0, 1;
-    scene.tag.w_t_tag = Eigen::Vector3d::Zero();
     // A grey pad under the tag, 3 mm below it; the ground 1 cm below.
     const double b = 0.5 * tag_side + 0.25;
     scene.boxes.push_back({{-b, -b, 0.003}, {b, b, 0.01}, {{0.45f, 0.45f, 0.48f}}});
