@@ -46,7 +46,7 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
                timing_ ? r.control.qp_solve_us : 0.0, r.control.softened, r.kf_trace, r.nis);
   std::fprintf(f_, "%s,", common::enumName(r.plane));  // tag | parallel | empty: no L_u
   if (det.ran) {
-    std::fprintf(f_, "%s,%s,%.1f,%d,", common::enumName(r.phase), det.source,
+    std::fprintf(f_, "%s,%s,%.1f,%d,", common::enumName(r.phase), common::enumName(det.source),
                  timing_ ? det.detect_us : 0.0, det.tags_seen);
   } else {
     std::fprintf(f_, "%s,,,,", common::enumName(r.phase));

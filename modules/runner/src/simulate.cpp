@@ -196,7 +196,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
         const detection::Detection d =
             detector->detect(*f.image, hint.predict(last ? &*last : nullptr));
         det.ran = true;
-        det.source = common::enumName(d.source);
+        det.source = d.source;
         det.detect_us = d.detect_us;
         det.tags_seen = d.tags_seen;
         if (d.found) {

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <string>
 
 namespace tcmpc::runner {
 namespace {
@@ -58,8 +57,8 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
     servo_detected_ += r.detected;
   }
   if (det.ran) detect_us_.push_back(det.detect_us);
-  roi_detections_ += std::string(det.source) == "roi";
-  full_frame_detections_ += std::string(det.source) == "full";
+  roi_detections_ += det.source == detection::Source::kRoi;
+  full_frame_detections_ += det.source == detection::Source::kFullFrame;
   servoing_frames_ += r.servoing;
   if (r.servoing && mission_servo) {
     // Controllers with bounds: how far the QP's solution left them (the clamp after it

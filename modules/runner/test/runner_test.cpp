@@ -231,7 +231,7 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   r.plane = features::PlaneSource::kTag;
   DetectionRow det;
   det.ran = true;
-  det.source = "roi";
+  det.source = detection::Source::kRoi;
   det.detect_us = 812.5;
   det.tags_seen = 2;
   TruthRow truth;

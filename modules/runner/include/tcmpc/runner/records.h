@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <string>
 
+#include "tcmpc/detection/detector.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/pipeline/pipeline.h"
 
@@ -27,10 +28,10 @@ struct TruthRow {
 
 /// What an image front end's detector did at a frame (empty for corner sources).
 struct DetectionRow {
-  bool ran{false};         // the detector looked at an image this frame
-  const char* source{""};  // where it found the tag: "roi", "full" or "" (not found)
-  double detect_us{0.0};   // its wall-clock time, us (0 with --no-timing)
-  int tags_seen{0};        // tags of the family it saw
+  bool ran{false};                                     // the detector looked at an image this frame
+  detection::Source source{detection::Source::kNone};  // where it found the tag
+  double detect_us{0.0};  // its wall-clock time, us (0 with --no-timing)
+  int tags_seen{0};       // tags of the family it saw
 };
 
 /// What the source delivered at a frame, for run.rawlog: the corners the pipeline was
