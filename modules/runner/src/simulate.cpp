@@ -72,22 +72,25 @@ class RoiHint {
  public:
   explicit RoiHint(const features::CameraIntrinsics& k) : k_(k) {}
 
-  void detected(const features::Corners& pixels, const pipeline::StepRecord& r) {
-    corners_ = pixels;
-    centre_at_detection_ = centre(r);
-    missed_ = 0;
+  /// After each frame: the pipeline's record and the corners detected in it, if any.
+  void update(const pipeline::StepRecord& r, const std::optional<features::Corners>& found) {
+    centre_now_ = centre(r);
+    if (found) {
+      corners_ = found;
+      centre_at_detection_ = centre_now_;
+      missed_ = 0;
+    } else {
+      ++missed_;
+    }
   }
-  void missed() { ++missed_; }
 
-  std::optional<features::Corners> predict(const pipeline::StepRecord* last) const {
+  std::optional<features::Corners> predict() const {
     if (!corners_ || missed_ > kMaxMissed) return std::nullopt;
     features::Corners c = *corners_;
-    if (last && centre_at_detection_) {
-      if (const auto now = centre(*last)) {
-        const Eigen::Vector2d shift((now->x() - centre_at_detection_->x()) * k_.px,
-                                    (now->y() - centre_at_detection_->y()) * k_.py);
-        for (auto& p : c) p += shift;
-      }
+    if (centre_now_ && centre_at_detection_) {
+      const Eigen::Vector2d shift((centre_now_->x() - centre_at_detection_->x()) * k_.px,
+                                  (centre_now_->y() - centre_at_detection_->y()) * k_.py);
+      for (auto& p : c) p += shift;
     }
     return c;
   }
@@ -102,6 +105,7 @@ class RoiHint {
   features::CameraIntrinsics k_;
   std::optional<features::Corners> corners_;
   std::optional<Eigen::Vector2d> centre_at_detection_;
+  std::optional<Eigen::Vector2d> centre_now_;  // of the latest record
   int missed_{0};
 };
 
@@ -168,7 +172,6 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   std::optional<detection::TagDetector> detector;
   if (rendered) detector.emplace(cfg.detection, cfg.target.tag_id);
   RoiHint hint(cfg.camera.intrinsics);
-  std::optional<pipeline::StepRecord> last;
 
   RunSummary identity;
   identity.controller = common::enumName(cfg.control.controller);
@@ -193,8 +196,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
       // (dropout, occlusion: the detector is not asked) or displaces a corner.
       obs.detected = false;
       if (f.image && !f.lost) {
-        const detection::Detection d =
-            detector->detect(*f.image, hint.predict(last ? &*last : nullptr));
+        const detection::Detection d = detector->detect(*f.image, hint.predict());
         det.ran = true;
         det.source = d.source;
         det.detect_us = d.detect_us;
@@ -208,11 +210,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
       }
     }
     pipeline::StepRecord r = pipeline.step(obs);
-    if (found) {
-      hint.detected(*found, r);
-    } else {
-      hint.missed();
-    }
+    hint.update(r, found);
     mission.update(r);
     const bool stop = runner.stopRequested();
     if (stop) pipeline.forceHover(r, pipeline::Fault::kInterrupted);
@@ -225,7 +223,6 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
     source.pixels = obs.pixels;
     source.image = f.image.get();
     runner.record(r, pipeline.controller(), &truth, e_true, det, source);
-    last = r;
     if (stop || mission.finished(r.t)) break;
   }
   RunSummary& s = runner.summary();
