@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "tcmpc/common/luma.h"
+
 namespace tcmpc::detection {
 namespace {
 
@@ -241,13 +243,13 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
 Detection TagDetector::detect(const vpImage<vpRGBa>& image,
                               const std::optional<features::Corners>& predicted) {
   const auto t0 = std::chrono::steady_clock::now();
-  // ITU-R BT.601 luma, in integers (vpImageConvert would pull OpenCV's headers in).
+  // Luma (vpImageConvert would pull OpenCV's headers in).
   vpImage<unsigned char>& grey = impl_->grey;
   if (grey.getWidth() != image.getWidth() || grey.getHeight() != image.getHeight())
     grey.resize(image.getHeight(), image.getWidth());
   for (unsigned i = 0; i < image.getSize(); ++i) {
     const vpRGBa& p = image.bitmap[i];
-    grey.bitmap[i] = static_cast<unsigned char>((77u * p.R + 150u * p.G + 29u * p.B) >> 8);
+    grey.bitmap[i] = common::luma601(p.R, p.G, p.B);
   }
   const double convert_us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();

@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "tcmpc/common/luma.h"
+
 namespace tcmpc::render {
 namespace {
 
@@ -204,9 +206,7 @@ void Renderer::render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c
     const uint8_t* src = rgb.ptrLine<uint8_t>(y);
     unsigned char* dst = (*out)[y];
     for (unsigned x = 0; x < w; ++x, src += 3) {
-      // ITU-R BT.601 luma in integers (the channel order of a grey scene does not matter
-      // and the tag is grey): (77 R + 150 G + 29 B) / 256.
-      dst[x] = static_cast<unsigned char>((77u * src[2] + 150u * src[1] + 29u * src[0]) >> 8);
+      dst[x] = common::luma601(src[2], src[1], src[0]);  // CImage keeps BGR
     }
   }
 }
