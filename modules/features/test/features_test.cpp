@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "tcmpc/common/angles.h"
+#include "tcmpc/testing/motion.h"
 
 namespace tcmpc::features {
 namespace {
@@ -27,14 +28,9 @@ using common::kPi;
 constexpr double kTagSize = 0.25;  // m
 double deg(double d) { return d * kPi / 180.0; }
 
-using Iso = Eigen::Isometry3d;
-
-Iso makeIso(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-  Iso T = Iso::Identity();
-  T.linear() = R;
-  T.translation() = t;
-  return T;
-}
+using tcmpc::testing::bodyMotion;
+using tcmpc::testing::Iso;
+using tcmpc::testing::makeIso;
 
 /// A world (NED) with a tag, a body pose and a camera mount.
 struct Scene {
@@ -95,15 +91,6 @@ Eigen::Vector4d qOf(const FeatureModel& fm, const Iso& c_T_tag) {
   return m ? m->q : Eigen::Vector4d::Constant(std::nan(""));
 }
 
-/// Body displacement after time t under input u (constant body twist, first order exact).
-Iso bodyMotion(const Eigen::Vector4d& u, double t) {
-  const common::Vector6d tw = common::multirotorJacobian() * u;
-  const Eigen::Vector3d w = tw.tail<3>() * t;
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  if (w.norm() > 0.0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-  return makeIso(R, tw.head<3>() * t);
-}
-
 /// Worst |FD - L_u| / max|row of L_u| over the four inputs, for one scene.
 double worstFdRatio(const Scene& s) {
   const FeatureModel fm = modelFor(s.mount);
@@ -143,7 +130,7 @@ TEST(Features, InputInteractionMatchesFiniteDifferencesForwardCamera) {
     for (double lat : {-0.4, 0.0, 0.4})
       for (double vert : {-0.3, 0.0, 0.3})
         for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0}) {
-          SCOPED_TRACE(testing::Message()
+          SCOPED_TRACE(::testing::Message()
                        << "dist " << dist << " lat " << lat << " vert " << vert << " yaw " << yaw);
           worst = std::max(worst, worstFdRatio(forwardScene(dist, lat, vert, deg(yaw))));
           ++poses;
@@ -159,8 +146,8 @@ TEST(Features, InputInteractionMatchesFiniteDifferencesDownwardCamera) {
     for (double north : {-0.4, 0.0, 0.4})
       for (double east : {-0.4, 0.0, 0.4})
         for (double yaw : {-30.0, 0.0, 30.0}) {
-          SCOPED_TRACE(testing::Message() << "height " << h << " north " << north << " east "
-                                          << east << " yaw " << yaw);
+          SCOPED_TRACE(::testing::Message() << "height " << h << " north " << north << " east "
+                                            << east << " yaw " << yaw);
           worst = std::max(worst, worstFdRatio(downwardScene(h, north, east, deg(yaw))));
           ++poses;
         }

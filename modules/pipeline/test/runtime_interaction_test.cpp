@@ -16,19 +16,15 @@
 #include "tcmpc/common/geometry.h"
 #include "tcmpc/features/target.h"
 #include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/testing/motion.h"
 
 namespace tcmpc::pipeline {
 namespace {
 
-using Iso = Eigen::Isometry3d;
+using tcmpc::testing::bodyMotion;
+using tcmpc::testing::Iso;
+using tcmpc::testing::makeIso;
 constexpr double kDeg = common::kPi / 180.0;
-
-Iso makeIso(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-  Iso T = Iso::Identity();
-  T.linear() = R;
-  T.translation() = t;
-  return T;
-}
 
 /// Default run: forward camera on the default mount, default target, IBVS (the controller
 /// does not matter: the test reads the L_u it was given), no filter.
@@ -82,15 +78,6 @@ Observation observe(const PipelineSettings& s, const Iso& c_T_tag, double roll, 
   o.roll = roll;
   o.pitch = pitch;
   return o;
-}
-
-/// Body displacement under a constant body input u for time t (FRD twist).
-Iso bodyMotion(const Eigen::Vector4d& u, double t) {
-  const common::Vector6d tw = common::multirotorJacobian() * u;
-  const Eigen::Vector3d w = tw.tail<3>() * t;
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  if (w.norm() > 0.0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-  return makeIso(R, tw.head<3>() * t);
 }
 
 /// d q / d u by central differences of the true motion (level body), q from exact corners.
