@@ -54,11 +54,14 @@ limiter:
 kf:
   enabled: true
   model: input
-  process_noise_std: [0.05, 0.05, 0.05, 0.05]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
-  speed_noise_gain: 1  # s/m
-  yaw_rate_noise_gain: 0  # s/rad
+  velocity_lag_s: [0.57, 0.54, 0.38, 0.15]  # s, s, s, s
+  velocity_noise_std: [0.077, 0.061, 0.015, 0.001]  # m/s, m/s, m/s, rad/s
+  process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
+  measurement_noise: pixels
+  pixel_noise_std: 0.075  # px
   measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
+  latency_s: 0  # s
   nis_gate: 13.28
   max_coast_s: 0.5  # s
 metrics:

@@ -80,10 +80,20 @@ runner::RunSummary fly(const std::string& file, int seed, runner::RunOptions opt
 
 // The issue's acceptance: the defaults (rendered camera, TC-MPC, KF, the mission) detect
 // the tag in >= 95 % of the servo frames, converge, and cross the gate in >= 9 of 10.
+// The filter is consistent (issue 9): the mean NIS of its updates is near 4 (the
+// measurement dof) and the 99 % gate rejects at most 2 % of the clean detections
+// (measured: mean 3.12 over the seeds, 39 of 2005 rejected, 1.95 %).
 TEST(RenderedFlight, DefaultsOverTenSeedsDetectConvergeAndCrossTheGate) {
   int crossed = 0;
+  double nis_sum = 0.0;
+  int updates = 0, clean_rejected = 0;
   for (int seed = 1; seed <= 10; ++seed) {
     const runner::RunSummary s = fly("", seed);
+    ASSERT_TRUE(s.nis_mean.has_value()) << "seed " << seed;
+    nis_sum += *s.nis_mean;
+    updates += s.kf_updates;
+    clean_rejected += s.clean_rejected;
+    EXPECT_EQ(s.outliers_planted, 0);
     EXPECT_EQ(s.camera_mode, "render");
     ASSERT_GT(s.servo_frames, 0) << "seed " << seed;
     EXPECT_GE(static_cast<double>(s.servo_detected_frames) / s.servo_frames, 0.95)
@@ -97,6 +107,28 @@ TEST(RenderedFlight, DefaultsOverTenSeedsDetectConvergeAndCrossTheGate) {
     crossed += *s.gate_crossed;
   }
   EXPECT_GE(crossed, 9);
+  EXPECT_GE(nis_sum / 10, 3.0);
+  EXPECT_LE(nis_sum / 10, 5.0);
+  EXPECT_LE(clean_rejected, 0.02 * (updates + clean_rejected))
+      << clean_rejected << " of " << updates + clean_rejected << " clean detections rejected";
+}
+
+// Every planted outlier of the dropout scenario is kept out of the filter, down to a
+// 20 px displacement of one corner (the scenario's own are 40 px): rejected by the gate,
+// or only held while the filter waits for a second, agreeing measurement.
+TEST(RenderedFlight, TheDropoutScenarioFusesNoPlantedOutlierOf20PxOrMore) {
+  const std::string dropout = std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml";
+  int planted = 0;
+  for (int seed = 1; seed <= 10; ++seed) {
+    const config::AppConfig cfg =
+        config::loadConfig(dropout, {"sim.seed=" + std::to_string(seed), "sim.loss.outlier_px=20"});
+    runner::RunOptions opt;
+    opt.record_timing = false;
+    const runner::RunSummary s = runner::runSimulation(cfg, opt);
+    planted += s.outliers_planted;
+    EXPECT_EQ(s.outliers_fused, 0) << "seed " << seed;
+  }
+  EXPECT_GE(planted, 30);  // 45 over the ten seeds
 }
 
 TEST(RenderedFlight, LandingConvergesOverTenSeeds) {
@@ -121,10 +153,14 @@ TEST(RenderedFlight, OutliersAndDropoutsReachTheDetectedCorners) {
     return runner::runSimulation(cfg, opt);
   };
   const runner::RunSummary clean = run("sim.loss.outlier_rate=0");
-  EXPECT_EQ(clean.rejected_measurements, 0);
+  // A consistent 99 % gate rejects about 1 % of clean frames (2 of 150 here).
+  EXPECT_LE(clean.rejected_measurements, 3);
+  EXPECT_EQ(clean.outliers_planted, 0);
   EXPECT_EQ(clean.detected_frames, clean.frames);
   const runner::RunSummary outliers = run("sim.loss.outlier_rate=0.3");
-  EXPECT_GT(outliers.rejected_measurements, 10);  // about 45 of 150 frames
+  EXPECT_GT(outliers.outliers_planted, 30);  // about 45 of 150 frames
+  EXPECT_EQ(outliers.outliers_fused, 0);
+  EXPECT_GT(outliers.rejected_measurements, outliers.outliers_planted / 2);
   const runner::RunSummary dropouts = run("sim.loss.dropout_rate=0.3");
   EXPECT_LE(dropouts.detected_frames, dropouts.frames - 15);  // 21 of 150 lost (seed 1)
   EXPECT_GT(dropouts.frames_coasted, 10);

@@ -426,7 +426,10 @@ TEST(CrossKeyRules, KalmanNoiseThatWouldOverflowItsSquaresIsRejected) {
             std::vector<std::string>{
                 "kf.process_noise_std = [1e+300, 1, 1, 1]: must be in [1e-09, 1000]"});
   EXPECT_TRUE(has(errorsOf("", {"kf.initial_std=[1e-300, 1, 1, 1]"}), "kf.initial_std"));
-  EXPECT_TRUE(has(errorsOf("", {"kf.speed_noise_gain=1e300"}), "kf.speed_noise_gain"));
+  EXPECT_TRUE(has(errorsOf("", {"kf.velocity_lag_s=[0.5, 0.5, 0.5, 11]"}), "kf.velocity_lag_s"));
+  EXPECT_TRUE(has(errorsOf("", {"kf.pixel_noise_std=0"}), "kf.pixel_noise_std"));
+  EXPECT_TRUE(has(errorsOf("", {"kf.latency_s=0.6"}), "kf.latency_s"));
+  EXPECT_TRUE(has(errorsOf("", {"kf.measurement_noise=ideal"}), "kf.measurement_noise"));
 }
 
 // Camera XML.

@@ -1,6 +1,7 @@
 #include "tcmpc/estimation/kalman_filter.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -38,7 +39,11 @@ const char* toString(KfStatus s) {
   return "unknown";
 }
 
-KalmanFilter::KalmanFilter(const KfSettings& settings) : settings_(settings) {
+KalmanFilter::KalmanFilter(const KfSettings& settings, double frame_period_s)
+    : settings_(settings) {
+  if (!(frame_period_s > 0.0) || !std::isfinite(frame_period_s))
+    throw std::invalid_argument("Kalman filter frame period = " + std::to_string(frame_period_s) +
+                                " s: must be > 0");
   const auto errors = common::validate(settings_, "kf");
   if (!errors.empty()) {
     std::string msg = "invalid Kalman filter settings:";
@@ -49,15 +54,48 @@ KalmanFilter::KalmanFilter(const KfSettings& settings) : settings_(settings) {
   R_ = diagSquared(settings_.measurement_noise_std);
   P0_ = diagSquared(settings_.initial_std);
   P_ = P0_;
+  Qv_ = diagSquared(settings_.velocity_noise_std);
+  Qw_ = diagSquared(settings_.process_noise_std);
+  // The commands of the last latency_s, plus the one being integrated and a margin.
+  capacity_ = static_cast<size_t>(std::ceil(settings_.latency_s / frame_period_s)) + 4;
+  history_.resize(capacity_);
 }
 
-Eigen::Matrix4d KalmanFilter::processNoise(const Eigen::Vector4d& u, double ts) const {
-  const double speed = u.head<3>().norm();
-  const double yaw_rate = std::abs(u[3]);
-  Eigen::Vector4d s = settings_.process_noise_std;
-  s.head<3>() *= 1.0 + settings_.speed_noise_gain * speed;
-  s[3] *= 1.0 + settings_.yaw_rate_noise_gain * yaw_rate;
-  return diagSquared(s) * ts;
+Eigen::Matrix4d KalmanFilter::processNoise(const Eigen::Matrix4d& L_u, double ts) const {
+  const Eigen::Matrix4d Q = (ts * ts) * (L_u * Qv_ * L_u.transpose()) + ts * Qw_;
+  return 0.5 * (Q + Q.transpose());
+}
+
+Eigen::Vector4d KalmanFilter::segmentIntegral(const Segment& s, double a, double b) const {
+  // int_a^b v dt for v(t) = u + (v0 - u) exp(-(t - t0) / tau), per input.
+  Eigen::Vector4d w;
+  for (int i = 0; i < 4; ++i) {
+    const double tau = settings_.velocity_lag_s[i];
+    w[i] = s.u[i] * (b - a);
+    if (tau > 0.0)
+      w[i] +=
+          (s.v0[i] - s.u[i]) * tau * (std::exp(-(a - s.t0) / tau) - std::exp(-(b - s.t0) / tau));
+  }
+  return s.L * w;
+}
+
+Eigen::Vector4d KalmanFilter::motion(double a, double b) const {
+  Eigen::Vector4d dx = Eigen::Vector4d::Zero();
+  if (!(b > a)) return dx;
+  for (size_t n = 0; n < history_size_; ++n) {
+    const Segment& s = history_[(history_next_ + capacity_ - 1 - n) % capacity_];
+    const double lo = std::max(a, s.t0), hi = std::min(b, s.t0 + s.dt);
+    if (hi > lo) dx += segmentIntegral(s, lo, hi);
+    if (s.t0 <= a) break;  // older segments end before a
+  }
+  return dx;
+}
+
+Eigen::Vector4d KalmanFilter::commandEstimate() const {
+  Eigen::Vector4d x = x_;
+  if (input_model_ && settings_.latency_s > 0.0) x += motion(t_now_ - settings_.latency_s, t_now_);
+  x[3] = wrapAngle(x[3]);
+  return x;
 }
 
 bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev,
@@ -65,10 +103,31 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
   if (!std::isfinite(ts) || ts <= 0.0) return false;
   since_accept_s_ += ts;
   const bool finite = u_prev.allFinite() && L_u_prev.allFinite();
+  Segment& seg = history_[history_next_];
+  seg.t0 = t_now_;
+  seg.dt = ts;
+  seg.u = finite ? u_prev : Eigen::Vector4d::Zero();
+  seg.v0 = v_model_;
+  seg.L = finite ? L_u_prev : Eigen::Matrix4d::Zero();
+  history_next_ = (history_next_ + 1) % capacity_;
+  history_size_ = std::min(history_size_ + 1, capacity_);
+  for (int i = 0; i < 4; ++i) {
+    const double tau = settings_.velocity_lag_s[i];
+    v_model_[i] = tau > 0.0 ? seg.u[i] + (v_model_[i] - seg.u[i]) * std::exp(-ts / tau) : seg.u[i];
+  }
+  const double t_prev = t_now_;
+  t_now_ += ts;
+
   const bool moves = input_model_ && finite;
-  const Eigen::Matrix4d Q = processNoise(finite ? u_prev : Eigen::Vector4d::Zero(), ts);
-  const Eigen::Vector4d dx =
-      moves ? Eigen::Vector4d(ts * (L_u_prev * u_prev)) : Eigen::Vector4d::Zero();
+  Eigen::Vector4d dx = Eigen::Vector4d::Zero();
+  if (input_model_) {
+    // The state is latency_s behind the clock; without latency the interval is exactly
+    // the segment just recorded (no rounding from re-deriving its ends).
+    dx = settings_.latency_s > 0.0
+             ? motion(t_prev - settings_.latency_s, t_now_ - settings_.latency_s)
+             : segmentIntegral(seg, seg.t0, seg.t0 + seg.dt);
+  }
+  const Eigen::Matrix4d Q = processNoise(seg.L, ts);
   if (has_candidate_) {
     // The held measurement moves like the state would, so the next one can be compared.
     candidate_ += dx;
@@ -82,10 +141,10 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
   return moves;
 }
 
-void KalmanFilter::initialize(const Eigen::Vector4d& z) {
+void KalmanFilter::initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0) {
   x_ = z;
   x_[3] = wrapAngle(x_[3]);
-  P_ = P0_;
+  P_ = P0;
   initialized_ = true;
   since_accept_s_ = 0.0;
   has_candidate_ = false;
@@ -107,25 +166,29 @@ KfResult KalmanFilter::result(KfStatus status, double nis) const {
   return r;
 }
 
-bool KalmanFilter::agreesWithCandidate(const Eigen::Vector4d& z) const {
+bool KalmanFilter::agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const {
   if (!has_candidate_) return false;
   Eigen::Vector4d d = z - candidate_;
   d[3] = wrapAngle(d[3]);
-  const Eigen::LLT<Eigen::Matrix4d> llt(candidate_P_ + R_);
+  const Eigen::LLT<Eigen::Matrix4d> llt(candidate_P_ + R);
   return llt.info() == Eigen::Success && d.dot(llt.solve(d)) <= settings_.nis_gate;
 }
 
-KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
+KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) { return update(z, R_); }
+
+KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eigen::Matrix4d& R) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   if (!z) return result(KfStatus::kNoMeasurement, kNaN);
-  if (!z->allFinite()) return result(KfStatus::kRejected, kNaN);
+  if (!z->allFinite() || !R.allFinite()) return result(KfStatus::kRejected, kNaN);
+  // The covariance a (re)start takes: the fixed model's P0, or this measurement's own R.
+  const Eigen::Matrix4d& P0 = settings_.measurement_noise == MeasurementNoise::kFixed ? P0_ : R;
 
   const bool tracking = initialized_ && !lost();
   double nis = kNaN;
   if (tracking) {
     Eigen::Vector4d r = *z - x_;
     r[3] = wrapAngle(r[3]);
-    const Eigen::LLT<Eigen::Matrix4d> llt(P_ + R_);
+    const Eigen::LLT<Eigen::Matrix4d> llt(P_ + R);
     // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
     if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
     nis = r.dot(llt.solve(r));
@@ -135,7 +198,7 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
       const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
       x_.noalias() += K * r;
       x_[3] = wrapAngle(x_[3]);
-      const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * R_ * K.transpose();
+      const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * R * K.transpose();
       P_ = 0.5 * (P + P.transpose());
       since_accept_s_ = 0.0;
       has_candidate_ = false;
@@ -144,14 +207,14 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) {
   }
   // Not fused. Two consecutive unfused measurements that agree (re)start the filter; a
   // lone one is only held, so an outlier never starts or moves it.
-  if (agreesWithCandidate(*z)) {
-    initialize(*z);
+  if (agreesWithCandidate(*z, R)) {
+    initialize(*z, P0);
     return result(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized, nis);
   }
   has_candidate_ = true;
   candidate_ = *z;
   candidate_[3] = wrapAngle(candidate_[3]);
-  candidate_P_ = R_;
+  candidate_P_ = R;
   return result(tracking ? KfStatus::kRejected : KfStatus::kPending, nis);
 }
 

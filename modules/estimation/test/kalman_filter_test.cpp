@@ -6,7 +6,9 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <vector>
 
 #include "tcmpc/common/angles.h"
 
@@ -17,9 +19,26 @@ using common::kPi;
 const Eigen::Vector4d kZeroU = Eigen::Vector4d::Zero();
 const Eigen::Matrix4d kI = Eigen::Matrix4d::Identity();
 
+template <class M>
+double maxAbs(const Eigen::MatrixBase<M>& m) {
+  return m.cwiseAbs().maxCoeff();
+}
+
 KfSettings randomWalk() {
   KfSettings s;
   s.model = KfModel::kRandomWalk;
+  return s;
+}
+
+// R = diag(measurement_noise_std^2) at every frame and P0 = diag(initial_std^2).
+KfSettings fixedNoise(KfSettings s = KfSettings{}) {
+  s.measurement_noise = MeasurementNoise::kFixed;
+  return s;
+}
+
+// The input model with a vehicle that flies the command at once (tau = 0): q += ts L_u u.
+KfSettings instantVehicle(KfSettings s = KfSettings{}) {
+  s.velocity_lag_s.setZero();
   return s;
 }
 
@@ -45,6 +64,54 @@ KalmanFilter settledAt(const Eigen::Vector4d& q, double ts) {
   return kf;
 }
 
+// The first-order vehicle of KfSettings, one input: v(t) = u + (v0 - u) exp(-t / tau), t
+// from the start of the command (tau = 0: v = u at once) ...
+double lagVelocity(double u, double v0, double tau, double t) {
+  return tau > 0.0 ? u + (v0 - u) * std::exp(-t / tau) : u;
+}
+// ... and int_t0^t1 v dt.
+double lagIntegral(double u, double v0, double tau, double t0, double t1) {
+  double w = u * (t1 - t0);
+  if (tau > 0.0) w += (v0 - u) * tau * (std::exp(-t0 / tau) - std::exp(-t1 / tau));
+  return w;
+}
+
+// A known command sequence that changes every frame (a drift, slow sines in time and a
+// +-0.05 flip from one frame to the next, so that neighbouring commands differ): command j
+// (u_j with L_j) is sent at t = j ts, the vehicle starts at rest, and v0_j is its velocity
+// when command j starts.
+struct CommandLog {
+  double ts{0.0};
+  Eigen::Vector4d tau{Eigen::Vector4d::Zero()};
+  std::vector<Eigen::Vector4d> u;
+  std::vector<Eigen::Vector4d> v0;
+  std::vector<Eigen::Matrix4d> L;
+
+  CommandLog(int frames, double ts_in, const Eigen::Vector4d& tau_in) : ts(ts_in), tau(tau_in) {
+    Eigen::Vector4d v = Eigen::Vector4d::Zero();
+    for (int j = 0; j < frames; ++j) {
+      const double t = j * ts, flip = j % 2 == 0 ? 0.05 : -0.05;
+      u.push_back(Eigen::Vector4d(
+          0.3 + 0.2 * std::sin(3.0 * t) + flip, -0.2 + 0.15 * std::cos(5.0 * t) - flip,
+          0.1 + 0.05 * std::sin(7.0 * t) + flip, 0.3 * std::sin(4.0 * t) + flip));
+      L.push_back(
+          paperL(Eigen::Vector4d(0.1 * std::sin(2.0 * t) + flip, 0.05 * std::cos(3.0 * t), 0, 0),
+                 1.5 + 0.2 * std::sin(t) + flip));
+      v0.push_back(v);
+      for (int i = 0; i < 4; ++i) v[i] = lagVelocity(u.back()[i], v[i], tau[i], ts);
+    }
+  }
+
+  // L_j int v dt over [f0 ts, f1 ts] of command j (f0, f1 fractions of its frame); nothing
+  // for j < 0 (before the filter's first predict, no command is known).
+  Eigen::Vector4d motion(int j, double f0 = 0.0, double f1 = 1.0) const {
+    if (j < 0) return Eigen::Vector4d::Zero();
+    Eigen::Vector4d w;
+    for (int i = 0; i < 4; ++i) w[i] = lagIntegral(u[j][i], v0[j][i], tau[i], f0 * ts, f1 * ts);
+    return L[j] * w;
+  }
+};
+
 TEST(KfSettings, DefaultsAreValid) {
   KfSettings s;
   EXPECT_TRUE(common::validate(s, "kf").empty());
@@ -56,17 +123,21 @@ TEST(KfSettings, ErrorsNameKeyValueAndRule) {
   s.nis_gate = -1;
   s.model = static_cast<KfModel>(9);  // no such model
   s.measurement_noise_std[2] = 0.0;
+  s.latency_s = 0.6;
   const auto errors = common::validate(s, "kf");
-  ASSERT_EQ(errors.size(), 3u);
+  ASSERT_EQ(errors.size(), 4u);
   EXPECT_EQ(errors[0], "kf.model = 9: must be one of input, random_walk");
   EXPECT_EQ(errors[1],
             "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be in [1e-09, 1000]");
-  EXPECT_EQ(errors[2], "kf.nis_gate = -1: must be > 0");
+  EXPECT_EQ(errors[2], "kf.latency_s = 0.6: must be in [0, 0.5]");
+  EXPECT_EQ(errors[3], "kf.nis_gate = -1: must be > 0");
   EXPECT_THROW(KalmanFilter{s}, std::invalid_argument);
 }
 
 TEST(KalmanFilter, UninitialisedIsLostFirstMeasurementIsHeldAndAnAgreeingOneInitialises) {
-  KalmanFilter kf(randomWalk());
+  KfSettings s = fixedNoise(randomWalk());
+  s.initial_std << 0.02, 0.03, 0.04, 0.05;  // unlike R, so P0 can only come from here
+  KalmanFilter kf(s);
   EXPECT_FALSE(kf.initialized());
   EXPECT_TRUE(kf.lost());
   EXPECT_FALSE(kf.coasting());
@@ -87,7 +158,8 @@ TEST(KalmanFilter, UninitialisedIsLostFirstMeasurementIsHeldAndAnAgreeingOneInit
 }
 
 // With diagonal P0, Q and R every state is an independent scalar Kalman filter.
-// ts = 0.5 s, Q_i = s_i^2 ts, random walk, one predict + update from x0 = z0:
+// ts = 0.5 s, Q_i = s_i^2 ts (velocity_noise_std = 0), random walk, one predict + update
+// from x0 = z0:
 //   i  P0    s    Q      R      P-     S      K       P+ = (1-K)^2 P- + K^2 R   r     x+
 //   0  1     2    2      1      3      4      3/4     3/16 + 9/16 = 3/4        1     3/4
 //   1  4     1    0.5    0.25   4.5    4.75   18/19   (1/19)^2 4.5 + (18/19)^2/4 = 4.5/19
@@ -98,8 +170,9 @@ TEST(KalmanFilter, UninitialisedIsLostFirstMeasurementIsHeldAndAnAgreeingOneInit
 //      theta: x0 = 3, z = -3: r = -6 + 2 pi = 0.2831853..., x+ = 3 + 0.6 r - 2 pi (wrapped)
 //   NIS = sum r_i^2 / S_i = 1/4 + 4/4.75 + 1/0.625 + r3^2/2.5.
 TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
-  KfSettings s = randomWalk();
+  KfSettings s = fixedNoise(randomWalk());
   s.initial_std << 1.0, 2.0, 0.5, 1.0;
+  s.velocity_noise_std.setZero();  // Q = ts diag(process_noise_std^2), as in the table
   s.process_noise_std << 2.0, 1.0, 0.5, 1.0;
   s.measurement_noise_std << 1.0, 0.5, 0.5, 1.0;
   s.max_coast_s = 10.0;  // one 0.5 s step must not count as lost
@@ -127,11 +200,12 @@ TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
 }
 
 // Same decoupling over many steps with intermittent measurements, against an
-// independent scalar recursion x += K r, P = (1 - K) P.
+// independent scalar recursion x += ts L_ii u_i, p += ts^2 L_ii^2 sv_i^2 + ts sw_i^2,
+// x += K r, P = (1 - K) P (a diagonal L keeps Q, and so P, diagonal).
 TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
-  KfSettings s;              // input model
-  s.speed_noise_gain = 0.0;  // plain Q = diag(std^2) ts, as in the hand recursion below
+  KfSettings s = fixedNoise(instantVehicle());  // input model, x += ts L u
   s.initial_std << 0.1, 0.2, 0.3, 0.4;
+  s.velocity_noise_std << 0.2, 0.1, 0.3, 0.05;
   s.process_noise_std << 0.3, 0.2, 0.1, 0.5;
   s.measurement_noise_std << 0.05, 0.1, 0.2, 0.3;
   s.nis_gate = 1e6;  // accept everything: this test is about the arithmetic
@@ -148,7 +222,8 @@ TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
     kf.predict(u, L, ts);
     for (int i = 0; i < 4; ++i) {
       x[i] += ts * L(i, i) * u[i];
-      p[i] += s.process_noise_std[i] * s.process_noise_std[i] * ts;
+      const double sv = s.velocity_noise_std[i], sw = s.process_noise_std[i];
+      p[i] += ts * ts * L(i, i) * L(i, i) * sv * sv + sw * sw * ts;
     }
     if (k % 3 == 2) {
       kf.update(std::nullopt);
@@ -172,22 +247,25 @@ TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
 
 TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
   KfSettings s;
-  s.speed_noise_gain = 2.0;
-  s.yaw_rate_noise_gain = 1.0;
+  s.velocity_noise_std << 0.2, 0.1, 0.05, 0.3;
+  s.process_noise_std << 0.01, 0.02, 0.03, 0.04;
   KalmanFilter kf(s);
   initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
-  // |v| = |(0.3, 0.4, 0)| = 0.5 -> std x (1 + 2 * 0.5) = 2 on x_n, y_n, a_n;
-  // |wz| = 0.5 -> std x 1.5 on theta. Q = diag(0.1^2, 0.1^2, 0.1^2, 0.075^2) ts.
+  // At q = (0, 0, 2, 0), L = diag(0.5, 0.5, 0.5, -1):
+  // Q = ts^2 diag(0.25 * 0.04, 0.25 * 0.01, 0.25 * 0.0025, 0.09) + ts diag(1, 4, 9, 16) 1e-4.
   const Eigen::Vector4d u(0.3, 0.4, 0.0, -0.5);
   const double ts = 0.04;
-  const Eigen::Matrix4d Q = kf.processNoise(u, ts);
   Eigen::Matrix4d Q_hand = Eigen::Matrix4d::Zero();
-  Q_hand.diagonal() << 0.01 * ts, 0.01 * ts, 0.01 * ts, 0.075 * 0.075 * ts;
-  EXPECT_LT((Q - Q_hand).cwiseAbs().maxCoeff(), 1e-15);
+  Q_hand.diagonal() << ts * ts * 0.01 + ts * 1e-4, ts * ts * 0.0025 + ts * 4e-4,
+      ts * ts * 0.000625 + ts * 9e-4, ts * ts * 0.09 + ts * 16e-4;
+  EXPECT_LT((kf.processNoise(paperL(kf.estimate(), 2.0), ts) - Q_hand).cwiseAbs().maxCoeff(),
+            1e-15);
 
   for (int k = 0; k < 10; ++k) {
     const Eigen::Matrix4d before = kf.covariance();
-    kf.predict(u, paperL(kf.estimate(), 2.0), ts);
+    const Eigen::Matrix4d L = paperL(kf.estimate(), 2.0);  // changes as the state moves
+    const Eigen::Matrix4d Q = kf.processNoise(L, ts);
+    kf.predict(u, L, ts);
     const KfResult r = kf.update(std::nullopt);
     EXPECT_EQ(r.status, KfStatus::kNoMeasurement);
     EXPECT_TRUE(r.coasting);
@@ -198,30 +276,35 @@ TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
   }
 }
 
-// Q(ts, u) of the header: s_i = process_noise_std_i (1 + speed_noise_gain |v|) for
-// x_n, y_n, a_n and s_3 = process_noise_std_3 (1 + yaw_rate_noise_gain |wz|) for theta,
-// on a command whose speed and yaw rate differ (1 m/s and 0.25 rad/s), with gains that
-// differ too, so that each term can only come from its own input and gain.
-TEST(KalmanFilter, ProcessNoiseScalesThetaWithTheYawRateAndTheRestWithTheSpeed) {
+// Q(ts) = ts^2 L_u diag(sv^2) L_u' + ts diag(sw^2) of the header, by hand, for a
+// non-diagonal, non-symmetric L_u (so that L' D L or D alone give other numbers) and
+// ts = 0.1 (so that swapping ts and ts^2 does too). L_u = paperL at q = (1, 2), Z = 1:
+//   rows (1, 0, 0, 2), (0, 1, 0, -1), (0, 0, 1, 0), (0, 0, 0, -1);  d = sv^2, w = sw^2:
+//   L D L' = [d0 + 4 d3, -2 d3, 0, -2 d3; -2 d3, d1 + d3, 0, d3; 0, 0, d2, 0; -2 d3, d3, 0, d3]
+//   sv = (0.1, 0.2, 0.3, 0.5): d = (0.01, 0.04, 0.09, 0.25);
+//   sw = (0.05, 0.04, 0.03, 0.02): w = (25, 16, 9, 4) 1e-4.
+//   Q00 = 0.01 (0.01 + 1) + 0.1 25e-4 = 0.01035     Q01 = Q03 = 0.01 (-0.5) = -0.005
+//   Q11 = 0.01 (0.04 + 0.25) + 0.1 16e-4 = 0.00306  Q13 = 0.01 0.25 = 0.0025
+//   Q22 = 0.01 0.09 + 0.1 9e-4 = 0.00099            Q33 = 0.01 0.25 + 0.1 4e-4 = 0.00254
+TEST(KalmanFilter, ProcessNoiseIsTheVelocityErrorThroughLuPlusARandomWalk) {
   KfSettings s;
-  s.process_noise_std = Eigen::Vector4d(0.05, 0.04, 0.03, 0.02);
-  s.speed_noise_gain = 0.5;
-  s.yaw_rate_noise_gain = 4.0;
+  s.velocity_noise_std << 0.1, 0.2, 0.3, 0.5;
+  s.process_noise_std << 0.05, 0.04, 0.03, 0.02;
   const KalmanFilter kf(s);
-  const double ts = 0.05;
-  // |(0.6, 0, -0.8)| = 1 -> x 1.5;  |wz| = 0.25 -> x 2.
-  Eigen::Matrix4d want = Eigen::Matrix4d::Zero();
-  want.diagonal() << 0.075 * 0.075 * ts, 0.06 * 0.06 * ts, 0.045 * 0.045 * ts, 0.04 * 0.04 * ts;
-  EXPECT_LT(
-      (kf.processNoise(Eigen::Vector4d(0.6, 0.0, -0.8, -0.25), ts) - want).cwiseAbs().maxCoeff(),
-      1e-15);
-  // Yaw rate alone leaves x_n, y_n, a_n at their base std; speed alone leaves theta.
-  want.diagonal() << 0.05 * 0.05 * ts, 0.04 * 0.04 * ts, 0.03 * 0.03 * ts, 0.06 * 0.06 * ts;
-  EXPECT_LT((kf.processNoise(Eigen::Vector4d(0.0, 0.0, 0.0, 0.5), ts) - want).cwiseAbs().maxCoeff(),
-            1e-15);
-  want.diagonal() << 0.1 * 0.1 * ts, 0.08 * 0.08 * ts, 0.06 * 0.06 * ts, 0.02 * 0.02 * ts;
-  EXPECT_LT((kf.processNoise(Eigen::Vector4d(0.0, 2.0, 0.0, 0.0), ts) - want).cwiseAbs().maxCoeff(),
-            1e-15);
+  const double ts = 0.1;
+  const Eigen::Matrix4d L = paperL(Eigen::Vector4d(1.0, 2.0, 1.0, 0.0), 1.0);
+  Eigen::Matrix4d want;
+  want << 0.01035, -0.005, 0.0, -0.005,  //
+      -0.005, 0.00306, 0.0, 0.0025,      //
+      0.0, 0.0, 0.00099, 0.0,            //
+      -0.005, 0.0025, 0.0, 0.00254;
+  const Eigen::Matrix4d Q = kf.processNoise(L, ts);
+  EXPECT_LT((Q - want).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_EQ(Q, Q.transpose());
+  // Without a velocity error only the random walk is left: Q = ts diag(sw^2), whatever L.
+  s.velocity_noise_std.setZero();
+  want = s.process_noise_std.array().square().matrix().asDiagonal();
+  EXPECT_LT((KalmanFilter(s).processNoise(L, ts) - ts * want).cwiseAbs().maxCoeff(), 1e-18);
 }
 
 TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
@@ -232,7 +315,7 @@ TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
   // L u = (0.25 - 0.03, -0.1 - 0.015, 0.05, -0.3) = (0.22, -0.115, 0.05, -0.3)
   const Eigen::Vector4d moved = z + ts * Eigen::Vector4d(0.22, -0.115, 0.05, -0.3);
 
-  KalmanFilter input{KfSettings{}};
+  KalmanFilter input(instantVehicle());
   initialise(input, z);
   EXPECT_TRUE(input.predict(u, L, ts));
   EXPECT_LT((input.estimate() - moved).cwiseAbs().maxCoeff(), 1e-15);
@@ -258,6 +341,58 @@ TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
   EXPECT_EQ(input.covariance(), P);
 }
 
+// GIVEN the lagged vehicle at rest and a constant command u from t = 0, THEN after n
+// predicts (t = n ts) q has moved by L_u (u t - u tau (1 - exp(-t / tau))) per input, the
+// closed form of int_0^t v however t is cut into frames, and modelVelocity() is
+// u + (0 - u) exp(-t / tau). A filter initialised only at t1 = 10 ts moves by the integral
+// from t1 on (its vehicle model ran while it was uninitialised). WHEN the command then
+// stops, v decays from v1 as v1 exp(-t / tau) and q coasts on by L_u v1 tau (1 - exp(-t / tau)).
+TEST(KalmanFilter, GivenAConstantCommandFromRestThenTheStateFollowsTheClosedFormLag) {
+  KfSettings s = fixedNoise();
+  s.velocity_lag_s << 0.5, 0.3, 0.2, 0.1;
+  const Eigen::Vector4d tau = s.velocity_lag_s;
+  const double ts = 1.0 / 30.0;
+  const Eigen::Vector4d u(0.4, -0.3, 0.2, 0.5);
+  const Eigen::Matrix4d L = paperL(Eigen::Vector4d(0.2, -0.1, 2.0, 0.0), 1.5);
+  const Eigen::Vector4d z0(0.2, -0.1, 2.0, 0.1);
+  const auto moved = [&](double t) {  // L_u int_0^t v dt from rest
+    Eigen::Vector4d w;
+    for (int i = 0; i < 4; ++i) w[i] = u[i] * t - u[i] * tau[i] * (1.0 - std::exp(-t / tau[i]));
+    return Eigen::Vector4d(L * w);
+  };
+  KalmanFilter kf(s), late(s);
+  initialise(kf, z0);
+  EXPECT_EQ(kf.modelVelocity(), Eigen::Vector4d::Zero());
+  constexpr int kLate = 10;
+  for (int n = 1; n <= 45; ++n) {
+    kf.predict(u, L, ts);
+    late.predict(u, L, ts);
+    if (n == kLate) initialise(late, z0);
+    const double t = n * ts;
+    ASSERT_LT(maxAbs(kf.estimate() - (z0 + moved(t))), 1e-12) << "n = " << n;
+    Eigen::Vector4d v;
+    for (int i = 0; i < 4; ++i) v[i] = u[i] + (0.0 - u[i]) * std::exp(-t / tau[i]);
+    ASSERT_LT(maxAbs(kf.modelVelocity() - v), 1e-12) << "n = " << n;
+    if (n >= kLate) {
+      ASSERT_LT(maxAbs(late.estimate() - (z0 + moved(t) - moved(kLate * ts))), 1e-12)
+          << "n = " << n;
+    }
+  }
+  const Eigen::Vector4d v1 = kf.modelVelocity(), x1 = kf.estimate();
+  for (int n = 1; n <= 30; ++n) {
+    kf.predict(kZeroU, L, ts);
+    const double t = n * ts;
+    Eigen::Vector4d v, w;
+    for (int i = 0; i < 4; ++i) {
+      v[i] = v1[i] * std::exp(-t / tau[i]);
+      w[i] = v1[i] * tau[i] * (1.0 - std::exp(-t / tau[i]));
+    }
+    ASSERT_LT(maxAbs(kf.modelVelocity() - v), 1e-12) << "n = " << n;
+    ASSERT_LT(maxAbs(kf.estimate() - (x1 + L * w)), 1e-12) << "n = " << n;
+  }
+  EXPECT_GT((kf.estimate() - z0).norm(), 0.3);  // the vehicle did move
+}
+
 TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
   const Eigen::Vector4d q(0.0, 0.0, 2.0, 0.0);
   const double ts = 1.0 / 30.0;
@@ -270,7 +405,7 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
 
   // One corner displaced: x_n off by 0.2 m, 20 sigma.
   const Eigen::Vector4d before = kf.estimate();
-  const Eigen::Matrix4d P_pred = kf.covariance() + kf.processNoise(kZeroU, ts);
+  const Eigen::Matrix4d P_pred = kf.covariance() + kf.processNoise(kI, ts);
   const KfResult bad = kf.step(kZeroU, kI, ts, q + Eigen::Vector4d(0.2, 0.0, 0.0, 0.0));
   EXPECT_EQ(bad.status, KfStatus::kRejected);
   EXPECT_GT(bad.nis, 100.0);  // 20 sigma: huge, yet one measurement moves nothing
@@ -284,10 +419,10 @@ TEST(KalmanFilter, PlantedOutlierIsRejectedAndNormalMeasurementIsNot) {
 }
 
 // The gate is closed: NIS <= nis_gate is fused, only NIS > nis_gate is rejected. With
-// R = 0.375^2 and P0 = 0.5^2 per component, S = 0.625^2 exactly, so an innovation of
-// 1.25 in x_n gives NIS = (1.25 / 0.625)^2 = 4 exactly, on a gate of 4.
+// R = 0.375^2 and P0 = 0.5^2 per component (fixed model), S = 0.625^2 exactly, so an
+// innovation of 1.25 in x_n gives NIS = (1.25 / 0.625)^2 = 4 exactly, on a gate of 4.
 TEST(KalmanFilter, AMeasurementExactlyOnTheGateIsFused) {
-  KfSettings s = randomWalk();
+  KfSettings s = fixedNoise(randomWalk());
   s.measurement_noise_std.setConstant(0.375);
   s.initial_std.setConstant(0.5);
   s.nis_gate = 4.0;
@@ -302,6 +437,276 @@ TEST(KalmanFilter, AMeasurementExactlyOnTheGateIsFused) {
   const KfResult over = other.update(z + Eigen::Vector4d(1.25, 1e-3, 0.0, 0.0));
   EXPECT_GT(over.nis, 4.0);
   EXPECT_EQ(over.status, KfStatus::kRejected);
+}
+
+// update(z, R) uses this R, not the fixed one, in the gate, the gain and the Joseph form.
+// P = I (fixed model, initial_std = 1), R non-diagonal in two blocks, r = (1, 2, 1, -1):
+//   (x, y):     R = [3 1; 1 3],  S = [4 1; 1 4],  S^-1 = [4 -1; -1 4] / 15
+//   (a, theta): R = [1 -1; -1 2], S = [2 -1; -1 3], S^-1 = [3 1; 1 2] / 5
+//   NIS = (4 + 16 - 4) / 15 + (3 + 2 - 2) / 5 = 5/3;  K = P S^-1 = S^-1:
+//   x+ = x + (2/15, 7/15, 2/5, -1/5);  Joseph P+ = (I - K)(I - K)' + K R K' = I - S^-1 =
+//   [11 1; 1 11] / 15 and [2 -1; -1 3] / 5.
+// With the fixed R = 0.01 I instead, NIS = 7 / 1.01 > the gate of 4: rejected.
+TEST(KalmanFilter, TheUpdateUsesThePassedCovarianceInTheGateTheGainAndTheJosephForm) {
+  KfSettings s = fixedNoise(randomWalk());
+  s.initial_std.setConstant(1.0);
+  s.measurement_noise_std.setConstant(0.1);
+  s.nis_gate = 4.0;
+  KalmanFilter kf(s);
+  const Eigen::Vector4d z0(0.0, 0.0, 2.0, 0.0);
+  initialise(kf, z0);
+  ASSERT_EQ(kf.covariance(), kI);
+  Eigen::Matrix4d R;
+  R << 3, 1, 0, 0,  //
+      1, 3, 0, 0,   //
+      0, 0, 1, -1,  //
+      0, 0, -1, 2;
+  const Eigen::Vector4d z = z0 + Eigen::Vector4d(1.0, 2.0, 1.0, -1.0);
+
+  KalmanFilter with_fixed_r = kf;
+  const KfResult fixed_r = with_fixed_r.update(z);
+  EXPECT_NEAR(fixed_r.nis, 7.0 / 1.01, 1e-12);
+  EXPECT_EQ(fixed_r.status, KfStatus::kRejected);
+
+  const KfResult out = kf.update(z, R);
+  ASSERT_EQ(out.status, KfStatus::kAccepted);
+  EXPECT_NEAR(out.nis, 5.0 / 3.0, 1e-12);
+  const Eigen::Vector4d x_want = z0 + Eigen::Vector4d(2.0 / 15, 7.0 / 15, 0.4, -0.2);
+  Eigen::Matrix4d P_want;
+  P_want << 11.0 / 15, 1.0 / 15, 0, 0,  //
+      1.0 / 15, 11.0 / 15, 0, 0,        //
+      0, 0, 0.4, -0.2,                  //
+      0, 0, -0.2, 0.6;
+  EXPECT_LT(maxAbs(kf.estimate() - x_want), 1e-12);
+  EXPECT_LT(maxAbs(kf.covariance() - P_want), 1e-12);
+  EXPECT_EQ(kf.covariance(), kf.covariance().transpose());
+  EXPECT_NEAR(out.trace_p, P_want.trace(), 1e-12);
+}
+
+// A non-finite R (a degenerate Jacobian) rejects its measurement: it is neither fused nor
+// held, so it can neither start the filter nor move it.
+TEST(KalmanFilter, ANonFiniteMeasurementCovarianceRejectsAndNeverStartsTheFilter) {
+  KalmanFilter kf{KfSettings{}};
+  const Eigen::Vector4d z(0.0, 0.0, 2.0, 0.0);
+  Eigen::Matrix4d R_nan = 1e-4 * kI, R_inf = 1e-4 * kI;
+  R_nan(1, 2) = R_nan(2, 1) = std::nan("");
+  R_inf(0, 0) = std::numeric_limits<double>::infinity();
+  for (const Eigen::Matrix4d& bad : {R_nan, R_inf, R_nan}) {
+    const KfResult r = kf.update(z, bad);
+    EXPECT_EQ(r.status, KfStatus::kRejected);
+    EXPECT_TRUE(std::isnan(r.nis));
+    EXPECT_FALSE(kf.initialized());
+  }
+  initialise(kf, z);  // nothing was held: the first finite one is pending again
+  const Eigen::Vector4d x = kf.estimate();
+  const Eigen::Matrix4d P = kf.covariance();
+  for (const Eigen::Matrix4d& bad : {R_nan, R_inf}) {
+    const KfResult r = kf.update(z + Eigen::Vector4d(0.001, 0, 0, 0), bad);
+    EXPECT_EQ(r.status, KfStatus::kRejected);
+    EXPECT_TRUE(std::isnan(r.nis));
+    EXPECT_EQ(kf.estimate(), x);
+    EXPECT_EQ(kf.covariance(), P);
+  }
+  EXPECT_EQ(kf.update(z, 1e-4 * kI).status, KfStatus::kAccepted);
+}
+
+// The covariance a (re)start takes: with measurement_noise = pixels, the R of the
+// measurement that (re)starts the filter (the second of the agreeing pair); with fixed,
+// diag(initial_std^2) whatever R was passed.
+TEST(KalmanFilter, GivenThePixelsModelThenARestartTakesThatMeasurementsCovariance) {
+  Eigen::Matrix4d Ra;
+  Ra << 4, 1, 0, 0.5,  //
+      1, 3, 0.5, 0,    //
+      0, 0.5, 2, 0,    //
+      0.5, 0, 0, 1;
+  Ra *= 1e-4;
+  const Eigen::Matrix4d Rb = 2.0 * Ra, Rc = 3.0 * Ra, Rd = 0.5 * Ra;
+  const Eigen::Vector4d z(0.1, -0.1, 2.0, 0.2);
+  const Eigen::Vector4d far = z + Eigen::Vector4d(0.3, 0.0, 0.0, 0.0);
+  for (const MeasurementNoise model : {MeasurementNoise::kPixels, MeasurementNoise::kFixed}) {
+    KfSettings s = randomWalk();
+    s.measurement_noise = model;
+    s.initial_std << 0.02, 0.03, 0.04, 0.05;
+    const Eigen::Matrix4d P0 = s.initial_std.array().square().matrix().asDiagonal();
+    const bool pixels = model == MeasurementNoise::kPixels;
+    KalmanFilter kf(s);
+    ASSERT_EQ(kf.update(z, Ra).status, KfStatus::kPending);
+    ASSERT_EQ(kf.update(z, Rb).status, KfStatus::kInitialized);
+    EXPECT_EQ(kf.covariance(), pixels ? Rb : P0) << (pixels ? "pixels" : "fixed");
+    // A persistent jump: held with Rc, then an agreeing one with Rd restarts there.
+    ASSERT_EQ(kf.update(far, Rc).status, KfStatus::kRejected);
+    ASSERT_EQ(kf.update(far, Rd).status, KfStatus::kReinitialized);
+    EXPECT_EQ(kf.estimate(), far);
+    EXPECT_EQ(kf.covariance(), pixels ? Rd : P0) << (pixels ? "pixels" : "fixed");
+  }
+}
+
+// GIVEN latency_s = 2 frames and a command that changes every frame, THEN the state (q at
+// capture time) after predict k has moved by L_u int v over [(k-1) ts - 2 ts, k ts - 2 ts],
+// i.e. by exactly command k-3 (summed by hand below), and commandEstimate() adds the two
+// commands sent since the capture (k-2 and k-1); for the instant and the lagged vehicle.
+TEST(KalmanFilterLatency, GivenTwoFramesThenTheStateMovesWithTheCommandThreeFramesBack) {
+  const double ts = 1.0 / 30.0;
+  for (const Eigen::Vector4d& tau :
+       {Eigen::Vector4d(0.0, 0.0, 0.0, 0.0), Eigen::Vector4d(0.5, 0.3, 0.2, 0.1)}) {
+    KfSettings s = fixedNoise();
+    s.velocity_lag_s = tau;
+    s.latency_s = 2.0 * ts;
+    KalmanFilter kf(s);
+    const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+    initialise(kf, z0);
+    const CommandLog log(40, ts, tau);
+    Eigen::Vector4d x = z0;
+    for (int k = 1; k <= 40; ++k) {
+      kf.predict(log.u[k - 1], log.L[k - 1], ts);
+      x += log.motion(k - 3);
+      ASSERT_LT(maxAbs(kf.estimate() - x), 1e-12) << "k = " << k << ", tau = " << tau[0];
+      const Eigen::Vector4d sent = log.motion(k - 2) + log.motion(k - 1);
+      ASSERT_LT(maxAbs(kf.commandEstimate() - (x + sent)), 1e-12)
+          << "k = " << k << ", tau = " << tau[0];
+    }
+    EXPECT_GT((x - z0).norm(), 0.2);  // the commands did move it
+  }
+}
+
+// latency_s = 1.5 frames: the interval of predict k, [(k - 2.5) ts, (k - 1.5) ts], is the
+// second half of command k-3 and the first half of command k-2; commandEstimate() adds the
+// second half of k-2 and all of k-1. With the lag, each half starts from the velocity the
+// vehicle has there.
+TEST(KalmanFilterLatency, GivenOneAndAHalfFramesThenEachIntervalSpansTwoHalfCommands) {
+  const double ts = 1.0 / 30.0;
+  for (const Eigen::Vector4d& tau :
+       {Eigen::Vector4d(0.0, 0.0, 0.0, 0.0), Eigen::Vector4d(0.5, 0.3, 0.2, 0.1)}) {
+    KfSettings s = fixedNoise();
+    s.velocity_lag_s = tau;
+    s.latency_s = 1.5 * ts;
+    KalmanFilter kf(s);
+    const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+    initialise(kf, z0);
+    const CommandLog log(40, ts, tau);
+    Eigen::Vector4d x = z0;
+    for (int k = 1; k <= 40; ++k) {
+      kf.predict(log.u[k - 1], log.L[k - 1], ts);
+      x += log.motion(k - 3, 0.5, 1.0) + log.motion(k - 2, 0.0, 0.5);
+      ASSERT_LT(maxAbs(kf.estimate() - x), 1e-12) << "k = " << k << ", tau = " << tau[0];
+      const Eigen::Vector4d sent = log.motion(k - 2, 0.5, 1.0) + log.motion(k - 1);
+      ASSERT_LT(maxAbs(kf.commandEstimate() - (x + sent)), 1e-12)
+          << "k = " << k << ", tau = " << tau[0];
+    }
+    EXPECT_GT((x - z0).norm(), 0.2);
+  }
+}
+
+// Without latency the state is q now: it moves with the command just sent and
+// commandEstimate() is estimate() bit for bit. The random walk predicts no motion, so it
+// has nothing to add over any latency either.
+TEST(KalmanFilterLatency, WithoutLatencyOrMotionTheCommandEstimateIsTheEstimate) {
+  const double ts = 1.0 / 30.0;
+  const KfSettings lagged;  // latency_s = 0, velocity_lag_s > 0
+  ASSERT_EQ(lagged.latency_s, 0.0);
+  KalmanFilter kf(lagged);
+  const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+  initialise(kf, z0);
+  const CommandLog log(30, ts, lagged.velocity_lag_s);
+  Eigen::Vector4d x = z0;
+  for (int k = 1; k <= 30; ++k) {
+    kf.predict(log.u[k - 1], log.L[k - 1], ts);
+    x += log.motion(k - 1);
+    ASSERT_LT(maxAbs(kf.estimate() - x), 1e-12) << "k = " << k;
+    ASSERT_EQ(kf.commandEstimate(), kf.estimate()) << "k = " << k;
+  }
+  KfSettings s = randomWalk();
+  s.latency_s = 2.0 * ts;
+  KalmanFilter walk(s);
+  initialise(walk, z0);
+  for (int k = 1; k <= 5; ++k) {
+    walk.predict(log.u[k - 1], log.L[k - 1], ts);
+    ASSERT_EQ(walk.commandEstimate(), z0);
+    ASSERT_EQ(walk.estimate(), z0);
+  }
+}
+
+// GIVEN latency_s = 480 frames (ts = 2^-10 s and the latency are exact in binary, so every
+// window edge is exactly a command boundary) and 1300 predicts, more than twice the
+// 484 commands the history ring holds for that latency and rate, THEN the state still
+// moves by command k-481 and commandEstimate() adds the last 480 commands: only the
+// recent ones matter.
+TEST(KalmanFilterLatency, GivenMorePredictsThanTheHistoryHoldsThenOnlyRecentCommandsMatter) {
+  const double ts = 1.0 / 1024.0;
+  constexpr int kLatencyFrames = 480, kFrames = 1300;
+  KfSettings s = fixedNoise();
+  s.velocity_lag_s << 0.2, 0.1, 0.05, 0.02;
+  s.latency_s = kLatencyFrames * ts;
+  KalmanFilter kf(s, ts);
+  const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+  initialise(kf, z0);
+  const CommandLog log(kFrames, ts, s.velocity_lag_s);
+  Eigen::Vector4d x = z0;
+  for (int k = 1; k <= kFrames; ++k) {
+    kf.predict(log.u[k - 1], log.L[k - 1], ts);
+    x += log.motion(k - 1 - kLatencyFrames);
+    ASSERT_LT(maxAbs(kf.estimate() - x), 1e-12) << "k = " << k;
+    Eigen::Vector4d sent = Eigen::Vector4d::Zero();
+    for (int j = k - kLatencyFrames; j < k; ++j) sent += log.motion(j);
+    ASSERT_LT(maxAbs(kf.commandEstimate() - (x + sent)), 1e-12) << "k = " << k;
+  }
+  EXPECT_GT((x - z0).norm(), 0.2);
+}
+
+// The history is sized from the latency and the frame period the filter is given (a
+// fixed 512-command ring, "0.5 s at 1 kHz", once let a valid config outrun it: control.ts
+// admits 1e-4 s). GIVEN ts = 2^-11 s (2048 Hz) and latency_s = 0.5 s (1024 frames), THEN
+// after 1 s the state has moved by L u (t - 0.5) and commandEstimate() by L u t.
+TEST(KalmanFilterLatency, GivenMoreThan1kHzAndTheLargestLatencyThenTheStateStillMoves) {
+  const double ts = 1.0 / 2048.0;
+  KfSettings s = fixedNoise(instantVehicle());
+  s.latency_s = 0.5;
+  KalmanFilter kf(s, ts);
+  const Eigen::Vector4d z0(0.0, 0.0, 2.0, 0.0);
+  initialise(kf, z0);
+  const Eigen::Vector4d u(1.0, 0.0, 0.0, 0.0);
+  for (int k = 1; k <= 2048; ++k) kf.predict(u, kI, ts);
+  EXPECT_NEAR(kf.estimate()[0], 0.5, 1e-9);         // q at capture time, t = 0.5 s
+  EXPECT_NEAR(kf.commandEstimate()[0], 1.0, 1e-9);  // q now, t = 1 s
+}
+
+// reset() forgets the state (uninitialised, lost, the held measurement dropped) but not
+// the vehicle: its model's velocity and the command history are kept, so after a restart
+// the state moves with the velocity the vehicle had, and commandEstimate() still adds the
+// commands sent before the reset.
+TEST(KalmanFilter, ResetForgetsTheStateButKeepsTheVehicleModelAndTheCommandHistory) {
+  const double ts = 1.0 / 30.0;
+  KfSettings s = fixedNoise();
+  s.velocity_lag_s << 0.5, 0.3, 0.2, 0.1;
+  s.latency_s = 2.0 * ts;
+  KalmanFilter kf(s);
+  const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+  initialise(kf, z0);
+  const CommandLog log(13, ts, s.velocity_lag_s);
+  for (int k = 1; k <= 10; ++k) kf.predict(log.u[k - 1], log.L[k - 1], ts);
+  const Eigen::Vector4d far = kf.estimate() + Eigen::Vector4d(0.3, 0.0, 0.0, 0.0);
+  ASSERT_EQ(kf.update(far).status, KfStatus::kRejected);  // held
+  const Eigen::Vector4d v = kf.modelVelocity();
+  ASSERT_GT(v.norm(), 0.01);
+  ASSERT_LT(maxAbs(v - log.v0[10]), 1e-12);
+
+  kf.reset();
+  EXPECT_FALSE(kf.initialized());
+  EXPECT_TRUE(kf.lost());
+  EXPECT_EQ(kf.modelVelocity(), v);
+  // The measurement held before the reset is forgotten: `far` again is only held.
+  EXPECT_EQ(kf.update(far).status, KfStatus::kPending);
+  EXPECT_EQ(kf.update(far).status, KfStatus::kInitialized);
+  EXPECT_EQ(kf.estimate(), far);
+  EXPECT_LT(maxAbs(kf.commandEstimate() - (far + log.motion(8) + log.motion(9))), 1e-12);
+  for (int k = 11; k <= 12; ++k) {
+    kf.predict(log.u[k - 1], log.L[k - 1], ts);
+    EXPECT_LT(maxAbs(kf.modelVelocity() - log.v0[k]), 1e-12) << "k = " << k;
+  }
+  EXPECT_LT(maxAbs(kf.estimate() - (far + log.motion(8) + log.motion(9))), 1e-12);
+  EXPECT_LT(maxAbs(kf.commandEstimate() -
+                   (far + log.motion(8) + log.motion(9) + log.motion(10) + log.motion(11))),
+            1e-12);
 }
 
 TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitialises) {
@@ -322,12 +727,14 @@ TEST(KalmanFilter, GivenAPersistentJumpThenTheSecondAgreeingMeasurementReinitial
   EXPECT_LT((kf.estimate() - far).norm(), 0.01);
   EXPECT_FALSE(kf.coasting());
 
-  // A lone 5-sigma measurement is rejected and the next normal one is fused.
+  // A lone 5-sigma measurement is rejected and the next normal one is fused (5 sigma from
+  // the prediction, which the 0.005 offset above still leaves a little off far).
   for (int k = 0; k < 30; ++k) kf.step(kZeroU, kI, ts, far);
   // S(0, 0) of the next step: P + Q(ts) + R.
-  const double sigma = std::sqrt(kf.covariance()(0, 0) + kf.processNoise(kZeroU, ts)(0, 0) +
+  const double sigma = std::sqrt(kf.covariance()(0, 0) + kf.processNoise(kI, ts)(0, 0) +
                                  kf.measurementNoise()(0, 0));
-  const KfResult mid = kf.step(kZeroU, kI, ts, far + Eigen::Vector4d(5.0 * sigma, 0, 0, 0));
+  const KfResult mid =
+      kf.step(kZeroU, kI, ts, kf.estimate() + Eigen::Vector4d(5.0 * sigma, 0, 0, 0));
   EXPECT_NEAR(mid.nis, 25.0, 1e-9);
   EXPECT_EQ(mid.status, KfStatus::kRejected);
   EXPECT_EQ(kf.step(kZeroU, kI, ts, far).status, KfStatus::kAccepted);
@@ -395,9 +802,7 @@ TEST(KalmanFilter, RejectedMeasurementsDoNotResetTheCoastClock) {
 }
 
 TEST(KalmanFilter, TheHeldMeasurementIsPredictedForwardWithTheCommand) {
-  KfSettings s;  // input model
-  s.speed_noise_gain = 0.0;
-  KalmanFilter kf(s);
+  KalmanFilter kf(instantVehicle());  // input model, q += ts L u
   const Eigen::Vector4d z0(0.0, 0.0, 2.0, 0.0);
   const Eigen::Matrix4d L = -Eigen::Matrix4d::Identity();
   const Eigen::Vector4d u(0.0, 0.0, 3.0, 0.0);  // a_n falls by ts * 3 = 0.3 over 0.1 s
@@ -411,15 +816,19 @@ TEST(KalmanFilter, TheHeldMeasurementIsPredictedForwardWithTheCommand) {
 }
 
 // The held measurement's covariance grows like the state's, R + sum Q, while it waits.
-// GIVEN a measurement held for 1 s of random-walk prediction, WHEN the next one differs
-// from it by d in x_n, THEN it agrees (initialises) iff d^2 / (R + (R + 1 s * q^2)) is
-// within the gate: checked at 0.9 and 1.1 times the gate (held at R alone, the 0.9 case
-// would be 14 times over it).
+// GIVEN a measurement held for 1 s (30 frames) of random-walk prediction with L_u = I,
+// WHEN the next one differs from it by d in x_n, THEN it agrees (initialises) iff
+// d^2 / (R + (R + 30 (ts^2 sv^2 + ts sw^2))) is within the gate: checked at 0.9 and 1.1
+// times the gate (held at R alone, the 0.9 case would be 26 times over it; without the
+// velocity or the random-walk term of Q, 1.9 or 1.6 times).
 TEST(KalmanFilter, TheHeldMeasurementsCovarianceGrowsByQWhileItWaits) {
-  const KfSettings s = randomWalk();
+  KfSettings s = randomWalk();
+  s.velocity_noise_std[0] = 0.3;
+  s.process_noise_std[0] = 0.05;
   const double ts = 1.0 / 30.0;
   const double r0 = s.measurement_noise_std[0], q0 = s.process_noise_std[0];
-  const double var = 2.0 * r0 * r0 + 30.0 * ts * q0 * q0;
+  const double v0 = s.velocity_noise_std[0];
+  const double var = 2.0 * r0 * r0 + 30.0 * (ts * ts * v0 * v0 + ts * q0 * q0);
   const Eigen::Vector4d z(0.05, -0.02, 2.0, 0.1);
   for (const double ratio : {0.9, 1.1}) {
     KalmanFilter kf(s);
@@ -479,15 +888,15 @@ TEST(KalmanFilter, ThetaInnovationWrapsAcrossPi) {
   EXPECT_GT(std::abs(kf.estimate()[3]), kPi - 0.02);
 }
 
-// A long intermittent run with a tiny R stays exactly symmetric and positive definite.
-// (With A = I and diagonal P0, Q and R, P stays diagonal, and with the optimal gain the
-// Joseph and the short (I - K)P forms agree in exact arithmetic: this run does not tell
-// them apart; the next test does.)
+// A long intermittent run with a tiny R stays exactly symmetric and positive definite,
+// with a full Q = ts^2 L sv^2 L' + ts sw^2 from a full, random L at every frame. (With the
+// optimal gain the Joseph and the short (I - K)P forms agree in exact arithmetic: this
+// run does not tell them apart; the next test does.)
 TEST(KalmanFilter, CovarianceStaysSymmetricPositiveDefiniteOverALongIntermittentRun) {
-  KfSettings s;
+  KfSettings s = fixedNoise();
   s.measurement_noise_std << 1e-4, 1e-4, 1e-4, 1e-4;  // tiny R: K ~ I
   s.initial_std << 10.0, 10.0, 10.0, 10.0;
-  s.speed_noise_gain = 1.0;
+  s.velocity_noise_std << 0.5, 0.5, 0.2, 0.1;
   s.nis_gate = 1e12;
   KalmanFilter kf(s);
   std::mt19937 gen(42);
@@ -515,7 +924,7 @@ TEST(KalmanFilter, CovarianceStaysSymmetricPositiveDefiniteOverALongIntermittent
 // 0.08 % off for these four components, the first one no longer positive), while the
 // Joseph form (1 - K)^2 p + K^2 r keeps r.
 TEST(KalmanFilter, GivenAVaguePriorAndAPreciseMeasurementThenThePosteriorVarianceIsExactNotZero) {
-  KfSettings s = randomWalk();
+  KfSettings s = fixedNoise(randomWalk());            // P0 = diag(initial_std^2), not R
   s.initial_std << 1e3, 1e3, 1e3, 1e3;                // the largest the settings admit
   s.measurement_noise_std << 1e-6, 5e-7, 2e-6, 1e-6;  // variance ratios 2.5e17 .. 4e18
   s.nis_gate = 1e12;
@@ -545,8 +954,9 @@ struct LoopOutcome {
 };
 
 // An IBVS-like loop u = -0.8 L^-1 (x_hat - q*) fed by the estimate; the world moves
-// exactly as the input model says (q += ts L u), detections carry the filter's R noise
-// and drop out for 9 frames (0.3 s) from frame 60, mid-approach.
+// exactly as the input model of instantVehicle() says (q += ts L u, tau = 0), detections
+// carry the filter's R noise and drop out for 9 frames (0.3 s) from frame 60,
+// mid-approach.
 LoopOutcome runLoop(const KfSettings& s) {
   KalmanFilter kf(s);
   std::mt19937 gen(3);
@@ -578,7 +988,7 @@ LoopOutcome runLoop(const KfSettings& s) {
 // 0.3 s (< max_coast_s) mid-approach, THEN the filter coasts without being declared lost,
 // its prediction stays within 0.05 of the truth, and the loop still converges.
 TEST(KalmanFilterClosedLoop, GivenShortDropoutWhenServoingThenPredictionTracksTruth) {
-  const LoopOutcome out = runLoop(KfSettings{});
+  const LoopOutcome out = runLoop(fixedNoise(instantVehicle()));
   EXPECT_FALSE(out.ever_lost);
   EXPECT_LT(out.worst_coast_error, 0.05);
   EXPECT_LT(out.final_error, 0.05);
@@ -588,8 +998,8 @@ TEST(KalmanFilterClosedLoop, GivenShortDropoutWhenServoingThenPredictionTracksTr
 // of the commanded input, THEN its estimate freezes while the vehicle moves, so the
 // coasting error is several times larger than with the input model.
 TEST(KalmanFilterClosedLoop, GivenShortDropoutWhenRandomWalkThenCoastErrorIsLarger) {
-  const LoopOutcome input = runLoop(KfSettings{});
-  const LoopOutcome walk = runLoop(randomWalk());
+  const LoopOutcome input = runLoop(fixedNoise(instantVehicle()));
+  const LoopOutcome walk = runLoop(fixedNoise(randomWalk()));
   EXPECT_GT(walk.worst_coast_error, 3.0 * input.worst_coast_error);
 }
 

@@ -375,6 +375,33 @@ Eigen::Vector4d FeatureModel::error(const Eigen::Vector4d& q) const {
   return e;
 }
 
+std::optional<Eigen::Matrix<double, 4, 8>> FeatureModel::pixelJacobian(const Corners& pixels,
+                                                                       const CameraIntrinsics& k,
+                                                                       bool level, double roll,
+                                                                       double pitch) const {
+  constexpr double kStepPx = 1e-3;
+  const auto q_at = [&](const Corners& px) -> std::optional<Eigen::Vector4d> {
+    Corners c = toNormalized(px, k);
+    if (level) c = levelCorners(c, roll, pitch, mount_);
+    const auto m = measure(c);
+    if (!m) return std::nullopt;
+    return m->q;
+  };
+  Eigen::Matrix<double, 4, 8> J;
+  for (int col = 0; col < 8; ++col) {
+    Corners plus = pixels, minus = pixels;
+    plus[static_cast<size_t>(col / 2)](col % 2) += kStepPx;
+    minus[static_cast<size_t>(col / 2)](col % 2) -= kStepPx;
+    const auto qp = q_at(plus), qm = q_at(minus);
+    if (!qp || !qm) return std::nullopt;
+    Eigen::Vector4d d = *qp - *qm;
+    d(3) = common::wrapAngle(d(3));
+    J.col(col) = d / (2.0 * kStepPx);
+  }
+  if (!J.allFinite()) return std::nullopt;
+  return J;
+}
+
 Eigen::Matrix<double, 4, 6> FeatureModel::featureInteraction(const Measurement& m,
                                                              const Plane& plane) const {
   const double an = m.q(2);

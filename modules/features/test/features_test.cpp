@@ -554,3 +554,64 @@ TEST(Features, NormalisationUsesEachAxisOwnFocalLengthAndPrincipalPoint) {
 
 }  // namespace
 }  // namespace tcmpc::features
+
+namespace tcmpc::features {
+namespace {
+
+// R = sigma^2 J J' (DESIGN section 7) is only as good as J. GIVEN a tilted camera (roll,
+// pitch: the chain levels the corners) in front of a yawed, offset tag at 2.5 m, WHEN
+// 20000 draws of 0.5 px corner noise go through the same chain, THEN their sample
+// covariance of q matches sigma^2 J J': each variance to 5 % (its sampling std is 1 %)
+// and each correlation to 0.03. A J that skipped the levelling, or the pixel scale, or a
+// theta wrap, would miss.
+TEST(PixelJacobian, ItsCovarianceMatchesMonteCarloThroughTheLevelledChain) {
+  const double roll = 0.12, pitch = -0.18;
+  Scene s = forwardScene(2.5, 0.4, -0.2, 0.3);
+  s.w_T_b.linear() = common::rotationFromRpy(roll, pitch, 0.3);
+  const FeatureModel fm = modelFor(s.mount);
+  CameraIntrinsics k;
+  const Iso cTt = s.c_T_tag();
+  const Corners pixels = toPixels(projectTag(cTt.linear(), cTt.translation(), kTagSize), k);
+  const auto J = fm.pixelJacobian(pixels, k, true, roll, pitch);
+  ASSERT_TRUE(J.has_value());
+  const double sigma = 0.5;
+  const Eigen::Matrix4d R = sigma * sigma * (*J) * J->transpose();
+
+  const auto q_of = [&](const Corners& px) {
+    const auto m = fm.measure(levelCorners(toNormalized(px, k), roll, pitch, s.mount));
+    EXPECT_TRUE(m.has_value());
+    return m ? m->q : Eigen::Vector4d::Zero();
+  };
+  const Eigen::Vector4d q0 = q_of(pixels);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n(0.0, sigma);
+  const int kDraws = 20000;
+  Eigen::Matrix4d C = Eigen::Matrix4d::Zero();
+  for (int i = 0; i < kDraws; ++i) {
+    Corners px = pixels;
+    for (auto& c : px) c += Eigen::Vector2d(n(rng), n(rng));
+    Eigen::Vector4d d = q_of(px) - q0;
+    d(3) = common::wrapAngle(d(3));
+    C += d * d.transpose();
+  }
+  C /= kDraws;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(C(i, i) / R(i, i), 1.0, 0.05) << "variance of q_" << i;
+    for (int j = 0; j < i; ++j) {
+      const double rho_mc = C(i, j) / std::sqrt(C(i, i) * C(j, j));
+      const double rho_j = R(i, j) / std::sqrt(R(i, i) * R(j, j));
+      EXPECT_NEAR(rho_mc, rho_j, 0.03) << "correlation of q_" << i << ", q_" << j;
+    }
+  }
+}
+
+TEST(PixelJacobian, ADegenerateQuadHasNone) {
+  const FeatureModel fm = modelFor(makeMount(MountKind::kForward, Eigen::Vector3d::Zero()));
+  CameraIntrinsics k;
+  Corners line{Eigen::Vector2d(100, 100), Eigen::Vector2d(200, 100), Eigen::Vector2d(300, 100),
+               Eigen::Vector2d(400, 100)};
+  EXPECT_FALSE(fm.pixelJacobian(line, k, false, 0.0, 0.0).has_value());
+}
+
+}  // namespace
+}  // namespace tcmpc::features

@@ -27,7 +27,7 @@ Pipeline::Pipeline(const PipelineSettings& settings)
     : settings_(settings),
       model_(settings.features, settings.mount, settings.desired),
       controller_(control::makeController(settings.control, imageGeometry(settings))),
-      kf_(settings.kf),
+      kf_(settings.kf, settings.control.ts),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
 StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L) {
@@ -56,6 +56,10 @@ void Pipeline::forceHover(StepRecord& r, Fault why) {
   r.fault = why;
   r.limited = false;  // u_raw keeps what the controller asked for, for the log
   hover(r);
+}
+
+void Pipeline::commandSent(const Eigen::Vector4d& u) {
+  if (u.allFinite()) u_prev_ = u;
 }
 
 void Pipeline::hover(StepRecord& r) {
@@ -94,18 +98,35 @@ StepRecord Pipeline::step(const Observation& obs) {
       return r;
     }
     r.detected = true;
+    r.z = m->q;
     return commandOrHover(r, *m, plane_);
   }
 
   // Kalman filter: predict with the command sent at the last frame, then fuse this
   // frame's measurement if it passes the gate (paper Sec. 2.3, DESIGN section 7).
   kf_.predict(u_prev_, L_prev_, settings_.control.ts);
-  const estimation::KfResult k =
-      kf_.update(m ? std::optional<Eigen::Vector4d>(m->q) : std::nullopt);
+  if (m && settings_.kf.measurement_noise == estimation::MeasurementNoise::kPixels) {
+    // R = sigma^2 J J': the corner noise through this frame's feature Jacobian.
+    const bool level = settings_.features.virtual_camera && obs.have_attitude;
+    const auto J =
+        model_.pixelJacobian(obs.pixels, settings_.intrinsics, level, obs.roll, obs.pitch);
+    if (J) {
+      const double var = settings_.kf.pixel_noise_std * settings_.kf.pixel_noise_std;
+      r.R.noalias() = var * (*J) * J->transpose();
+    } else {
+      m.reset();  // at the edge of degeneracy: no covariance, so no measurement
+      r.fault = Fault::kDegenerateCorners;
+    }
+  } else if (m) {
+    r.R = kf_.measurementNoise();
+  }
+  const estimation::KfResult k = m ? kf_.update(m->q, r.R) : kf_.update(std::nullopt);
+  r.kf_status = k.status;
   r.kf_trace = k.trace_p;
   r.nis = std::isfinite(k.nis) ? k.nis : 0.0;
   r.rejected = k.status == estimation::KfStatus::kRejected;
   r.detected = m.has_value();
+  if (m) r.z = m->q;
   if (k.lost || !have_shape_) {
     // Not yet acquired (or a first detection waiting for confirmation), or coasted past
     // kf.max_coast_s: hover. "lost" only once the target had been acquired. The record
@@ -122,7 +143,7 @@ StepRecord Pipeline::step(const Observation& obs) {
   r.predicted = k.status == estimation::KfStatus::kNoMeasurement ||
                 k.status == estimation::KfStatus::kRejected;
   features::Measurement est;
-  est.q = k.estimate;
+  est.q = kf_.commandEstimate();  // the features when this command leaves (kf.latency_s)
   est.shape = shape_;
   // The tag plane held from the last measurement; the fallback is the parallel plane at
   // the estimate's own a_n, as it is for a measurement.

@@ -144,13 +144,14 @@ TEST(Pipeline, GivenServoingWithoutEstimatorWhenTheTagIsLostThenTheVeryNextComma
 
 // GIVEN the filter has declared the target lost after coasting under a real command,
 // WHEN the pipeline hovers, THEN every later prediction uses the command actually sent,
-// zero: the covariance grows by exactly trace Q(u = 0, ts) per frame (Q grows with the
-// commanded speed, so a stale command would show), and every hover command is zero.
+// zero: the vehicle model's velocity is zero (no lag here, so a stale command would
+// show as itself), the state does not move, the covariance grows by exactly
+// trace Q(L_u, ts) per frame, and every hover command is zero.
 TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZeroCommandSent) {
   PipelineSettings s = ibvsSettings();
   s.use_kf = true;
   s.kf.max_coast_s = 0.2;
-  ASSERT_GT(s.kf.speed_noise_gain, 0.0);
+  s.kf.velocity_lag_s.setZero();
   Pipeline p(s);
   const double ts = s.control.ts;
   Observation o = seen(s, {0.2, 0.1, 2.0});
@@ -162,6 +163,7 @@ TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZer
   Observation gone;
   double last_coast_speed = 0.0;
   std::vector<double> lost_traces;
+  Eigen::Vector4d lost_estimate = Eigen::Vector4d::Zero();
   for (int k = 0; k < 20; ++k, t += ts) {
     gone.t = t;
     const StepRecord r = p.step(gone);
@@ -169,26 +171,31 @@ TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZer
     if (r.lost) {
       EXPECT_TRUE(r.hover) << "frame " << k;
       EXPECT_EQ(r.u, Eigen::Vector4d::Zero()) << "frame " << k;
+      if (!lost_traces.empty()) {
+        EXPECT_EQ(p.filter().modelVelocity(), Eigen::Vector4d::Zero()) << "frame " << k;
+        EXPECT_EQ(p.filter().estimate(), lost_estimate) << "frame " << k;
+      }
+      lost_estimate = p.filter().estimate();
       lost_traces.push_back(r.kf_trace);
     }
   }
   ASSERT_GT(last_coast_speed, 0.1);  // the last command before the loss was a real one
   ASSERT_GE(lost_traces.size(), 10u);
-  const double q0 =
-      estimation::KalmanFilter(s.kf).processNoise(Eigen::Vector4d::Zero(), ts).trace();
+  const double q0 = estimation::KalmanFilter(s.kf).processNoise(p.lastInteraction(), ts).trace();
   for (size_t i = 1; i < lost_traces.size(); ++i)
     EXPECT_NEAR(lost_traces[i] - lost_traces[i - 1], q0, 1e-12) << "lost frame " << i;
 }
 
 // GIVEN the filter tracking a tag so far ahead that the limiter scales the command,
 // WHEN the next frame has no detection, THEN the filter predicted with the command sent
-// (after the limiter), not the controller's raw output: the estimate moved by exactly
-// ts L_u u_sent and the covariance grew by exactly Q(u_sent) (Q grows with the speed).
+// (after the limiter), not the controller's raw output: with no vehicle lag the estimate
+// moved by exactly ts L_u u_sent, the model velocity is u_sent, and the covariance grew
+// by exactly Q(L_u, ts).
 TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotTheRawOne) {
   PipelineSettings s = ibvsSettings();
   s.use_kf = true;
   s.control.ibvs.lambda = 1.5;
-  ASSERT_GT(s.kf.speed_noise_gain, 0.0);
+  s.kf.velocity_lag_s.setZero();
   Pipeline p(s);
   const double ts = s.control.ts;
   Observation o = seen(s, {0.1, -0.05, 3.0});
@@ -213,7 +220,8 @@ TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotThe
   const StepRecord r = p.step(gone);
   ASSERT_TRUE(r.predicted);
   EXPECT_LT((r.q - (sent.q + ts * L.L_u * sent.u)).cwiseAbs().maxCoeff(), 1e-12);
-  const double q_sent = estimation::KalmanFilter(s.kf).processNoise(sent.u, ts).trace();
+  EXPECT_EQ(p.filter().modelVelocity(), sent.u);
+  const double q_sent = estimation::KalmanFilter(s.kf).processNoise(L.L_u, ts).trace();
   EXPECT_NEAR(r.kf_trace - sent.kf_trace, q_sent, 1e-12);
 }
 

@@ -1,6 +1,7 @@
 #include "tcmpc/runner/records.h"
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -12,9 +13,11 @@ const char* StepsCsvWriter::header() {
   return "t,frame,detected,predicted,servoing,hover,"
          "q_xn,q_yn,q_an,q_theta,e_xn,e_yn,e_an,e_theta,e_norm,"
          "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
-         "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,plane,"
+         "z_xn,z_yn,z_an,z_theta,"
+         "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,kf_status,plane,"
          "phase,det_source,det_us,tags_seen,"
-         "true_x,true_y,true_z,true_yaw,true_roll,true_pitch,true_vx,true_vy,true_vz,tag_in_fov,"
+         "true_x,true_y,true_z,true_yaw,true_roll,true_pitch,true_vx,true_vy,true_vz,true_wz,"
+         "tag_in_fov,outlier,meas_nees,"
          "true_e_xn,true_e_yn,true_e_an,true_e_theta,true_e_norm,fault\n";
 }
 
@@ -39,11 +42,18 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
                e[1], e[2], e[3], r.e_norm);
   std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,", r.u[0], r.u[1], r.u[2], r.u[3],
                r.u_raw[0], r.u_raw[1], r.u_raw[2], r.u_raw[3], r.limited);
+  if (r.detected) {
+    std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,", r.z[0], r.z[1], r.z[2], r.z[3]);
+  } else {
+    std::fputs(",,,,", f_);
+  }
   // An empty qp_status: no QP was solved at this frame.
   const char* qp_status =
       r.control.qp_status == qp::Status::kNotRun ? "" : qp::toString(r.control.qp_status);
   std::fprintf(f_, "%s,%d,%.3f,%d,%.9g,%.9g,", qp_status, r.control.qp_iterations,
                timing_ ? r.control.qp_solve_us : 0.0, r.control.softened, r.kf_trace, r.nis);
+  // What the estimator did with this frame (empty without one).
+  std::fprintf(f_, "%s,", r.kf_trace > 0.0 ? estimation::toString(r.kf_status) : "");
   std::fprintf(f_, "%s,", common::enumName(r.plane));  // tag | parallel | empty: no L_u
   if (det.ran) {
     std::fprintf(f_, "%s,%s,%.1f,%d,", common::enumName(r.phase), common::enumName(det.source),
@@ -52,11 +62,16 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
     std::fprintf(f_, "%s,,,,", common::enumName(r.phase));
   }
   if (truth.valid) {
-    std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,", truth.x, truth.y, truth.z,
-                 truth.yaw, truth.roll, truth.pitch, truth.v_body.x(), truth.v_body.y(),
-                 truth.v_body.z(), truth.tag_in_fov);
+    std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%d,", truth.x, truth.y,
+                 truth.z, truth.yaw, truth.roll, truth.pitch, truth.v_body.x(), truth.v_body.y(),
+                 truth.v_body.z(), truth.yaw_rate, truth.tag_in_fov, truth.outlier);
+    if (std::isfinite(truth.meas_nees)) {
+      std::fprintf(f_, "%.6g,", truth.meas_nees);
+    } else {
+      std::fputs(",", f_);
+    }
   } else {
-    std::fputs(",,,,,,,,,,", f_);
+    std::fputs(",,,,,,,,,,,,,", f_);
   }
   if (truth.valid && truth.e_valid) {
     const auto& t = truth.e;

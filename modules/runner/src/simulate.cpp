@@ -1,5 +1,6 @@
 #include "tcmpc/runner/simulate.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -7,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "tcmpc/common/angles.h"
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/pipeline/mission.h"
@@ -35,6 +37,32 @@ std::optional<Eigen::Vector4d> trueError(const sim::SimFrame& f,
   return model.error(m->q);
 }
 
+/// The measurement's consistency against the truth of its own image (capture time): the
+/// NEES of z under the covariance R the estimator was given, and the corner pixel error
+/// of a clean detection.
+void measurementTruth(const sim::SimFrame& f, const pipeline::Observation& obs,
+                      const pipeline::StepRecord& r, const features::FeatureModel& model,
+                      const features::CameraIntrinsics& k, bool virtual_camera,
+                      const features::CameraMount& mount, TruthRow* truth) {
+  truth->outlier = f.outlier && obs.detected;
+  if (!f.capture_corners_valid || !obs.detected) return;
+  if (!truth->outlier) {
+    const features::Corners px = features::toPixels(f.capture_corners, k);
+    for (int i = 0; i < 4; ++i)
+      truth->corner_error.col(i) = obs.pixels[static_cast<size_t>(i)] - px[static_cast<size_t>(i)];
+    truth->corner_error_valid = truth->corner_error.allFinite();
+  }
+  if (!r.detected || !(r.R.trace() > 0.0) || !r.R.allFinite()) return;
+  features::Corners c = f.capture_corners;
+  if (virtual_camera && obs.have_attitude) c = features::levelCorners(c, f.roll, f.pitch, mount);
+  const std::optional<features::Measurement> m = model.measure(c);
+  if (!m) return;
+  Eigen::Vector4d d = r.z - m->q;
+  d[3] = common::wrapAngle(d[3]);
+  const Eigen::LLT<Eigen::Matrix4d> llt(r.R);
+  if (llt.info() == Eigen::Success) truth->meas_nees = d.dot(llt.solve(d));
+}
+
 TruthRow truthRow(const sim::SimFrame& f, const std::optional<Eigen::Vector4d>& e_true) {
   TruthRow truth;
   truth.valid = true;
@@ -45,6 +73,7 @@ TruthRow truthRow(const sim::SimFrame& f, const std::optional<Eigen::Vector4d>& 
   truth.roll = f.truth.roll;
   truth.pitch = f.truth.pitch;
   truth.v_body = f.truth.v_body;
+  truth.yaw_rate = f.truth.yaw_rate;
   truth.tag_in_fov = f.truth.tag_in_fov;
   truth.e_valid = e_true.has_value();
   if (e_true) truth.e = *e_true;
@@ -164,7 +193,12 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
         ": must be at least one control period (control.ts = " + std::to_string(ts) + " s)");
   }
   const int frames = static_cast<int>(planned);
-  const pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  // The geometric camera's corner noise is sim.pixel_noise, known exactly: the filter is
+  // told it, as it would be told a calibrated camera's. (The rendered camera's is the
+  // detector's, kf.pixel_noise_std, measured: corner_jitter_px.)
+  if (cfg.sim.camera_mode == sim::CameraMode::kGeometric)
+    ps.kf.pixel_noise_std = std::max(1e-3, cfg.sim.pixel_noise);
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipeline(ps);
   pipeline::Mission mission(cfg.mission, ps.mount.kind, ts);
@@ -212,12 +246,15 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
     pipeline::StepRecord r = pipeline.step(obs);
     hint.update(r, found);
     mission.update(r);
+    pipeline.commandSent(r.u);
     const bool stop = runner.stopRequested();
     if (stop) pipeline.forceHover(r, pipeline::Fault::kInterrupted);
     simulator.apply(r.u, ts);
     const std::optional<Eigen::Vector4d> e_true =
         trueError(f, pipeline.featureModel(), cfg.features.virtual_camera, ps.mount);
-    const TruthRow truth = truthRow(f, e_true);
+    TruthRow truth = truthRow(f, e_true);
+    measurementTruth(f, obs, r, pipeline.featureModel(), cfg.camera.intrinsics,
+                     cfg.features.virtual_camera, ps.mount, &truth);
     SourceFrame source;
     source.detected = obs.detected;
     source.pixels = obs.pixels;
@@ -226,6 +263,8 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
     if (stop || mission.finished(r.t)) break;
   }
   RunSummary& s = runner.summary();
+  if (ps.use_kf && ps.kf.measurement_noise == estimation::MeasurementNoise::kPixels)
+    s.kf_pixel_noise_std = ps.kf.pixel_noise_std;
   const auto& starts = mission.phaseStarts();
   s.phase_acquire_s = starts[0];
   s.phase_servo_s = starts[1];

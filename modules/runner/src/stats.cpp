@@ -33,7 +33,7 @@ RunStats::RunStats(const control::MpcSettings& bounds, const metrics::MetricsSet
 }
 
 void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score,
-                   const DetectionRow& det) {
+                   const DetectionRow& det, const TruthRow* truth) {
   ++frames_;
   detected_ += r.detected;
   softened_ += r.control.softened;
@@ -52,6 +52,34 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   const bool mission_servo =
       r.phase == pipeline::Phase::kAcquire || r.phase == pipeline::Phase::kServo;
   servoing_phase_ = (servoing_phase_ || r.servoing) && mission_servo;
+  if (flying && r.kf_status == estimation::KfStatus::kAccepted) {
+    ++kf_updates_;
+    nis_sum_ += r.nis;
+  }
+  if (truth && truth->valid && flying && r.detected) {
+    const bool fused = r.kf_status == estimation::KfStatus::kAccepted ||
+                       r.kf_status == estimation::KfStatus::kInitialized ||
+                       r.kf_status == estimation::KfStatus::kReinitialized;
+    if (truth->outlier) {
+      ++outliers_planted_;
+      outliers_fused_ += fused;
+    } else {
+      clean_rejected_ += r.rejected;
+      if (std::isfinite(truth->meas_nees)) meas_nees_.push_back(truth->meas_nees);
+    }
+  }
+  // The detector's accuracy where the scoring is: the traverse flies the tag out of the
+  // image edge and through the gate posts' shadow on purpose.
+  if (truth && truth->corner_error_valid && mission_servo) {
+    corner_sq_ += truth->corner_error.squaredNorm();
+    corner_n_ += 8;
+    if (have_prev_corner_) {
+      const Eigen::Matrix<double, 2, 4> d = truth->corner_error - prev_corner_;
+      for (int i = 0; i < 8; ++i) jitter_abs_.push_back(std::abs(d(i)));
+    }
+    prev_corner_ = truth->corner_error;
+  }
+  have_prev_corner_ = truth && truth->corner_error_valid && mission_servo;
   if (r.phase == pipeline::Phase::kServo) {
     ++servo_frames_;
     servo_detected_ += r.detected;
@@ -111,6 +139,18 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   s->frames_coasted = coasted_;
   s->max_coast_s = max_coast_run_ * ts;
   s->rejected_measurements = rejected_;
+  s->kf_updates = kf_updates_;
+  if (kf_updates_ > 0) s->nis_mean = nis_sum_ / kf_updates_;
+  s->outliers_planted = outliers_planted_;
+  s->outliers_fused = outliers_fused_;
+  s->clean_rejected = clean_rejected_;
+  if (!meas_nees_.empty()) s->meas_nees_median = percentile(meas_nees_, 0.5);
+  if (corner_n_ > 0) s->corner_error_px_rms = std::sqrt(corner_sq_ / corner_n_);
+  // A change between two frames has twice the variance of the white part of each; the
+  // median absolute change (x 1.4826 for a normal std) ignores the detector's rare gross
+  // errors (a wrong quad at the image edge), which the rms above shows.
+  if (!jitter_abs_.empty())
+    s->corner_jitter_px = 1.4826 * percentile(jitter_abs_, 0.5) / std::sqrt(2.0);
   s->target_lost = target_lost_;
   s->interrupted = interrupted_;
 }

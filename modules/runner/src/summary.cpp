@@ -33,6 +33,15 @@ nlohmann::json RunSummary::toJson() const {
                          oscillation_hz[3]};
   s["input_violations"] = input_violations;
   s["limited_steps"] = limited_steps;
+  s["kf_pixel_noise_std"] = kf_pixel_noise_std;
+  s["kf_updates"] = kf_updates;
+  s["nis_mean"] = orNull(nis_mean);
+  s["outliers_planted"] = outliers_planted;
+  s["outliers_fused"] = outliers_fused;
+  s["clean_rejected"] = clean_rejected;
+  s["meas_nees_median"] = orNull(meas_nees_median);
+  s["corner_error_px_rms"] = orNull(corner_error_px_rms);
+  s["corner_jitter_px"] = orNull(corner_jitter_px);
   s["state_violations"] = state_violations;
   s["softened_steps"] = softened_steps;
   s["qp_solves"] = qp_solves;

@@ -226,6 +226,8 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   r.control.softened = true;
   r.kf_trace = 0.51;
   r.nis = 0.52;
+  r.z = Eigen::Vector4d(0.71, 0.72, 0.73, 0.74);
+  r.kf_status = estimation::KfStatus::kReinitialized;
   r.fault = pipeline::Fault::kQpFailed;
   r.phase = pipeline::Phase::kTraverse;
   r.plane = features::PlaneSource::kTag;
@@ -243,6 +245,9 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   truth.roll = 0.05;
   truth.pitch = -0.06;
   truth.v_body = Eigen::Vector3d(0.7, -0.8, 0.9);
+  truth.yaw_rate = -0.35;
+  truth.outlier = true;
+  truth.meas_nees = 4.25;
   truth.tag_in_fov = true;
   truth.e_valid = true;
   truth.e = Eigen::Vector4d(0.61, 0.62, 0.63, 0.64);
@@ -275,7 +280,9 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
       {"true_e_an", 0.63},   {"true_e_theta", 0.64}, {"true_e_norm", truth.e.norm()},
       {"det_us", 812.5},     {"tags_seen", 2},       {"true_roll", 0.05},
       {"true_pitch", -0.06}, {"true_vx", 0.7},       {"true_vy", -0.8},
-      {"true_vz", 0.9}};
+      {"true_vz", 0.9},      {"true_wz", -0.35},     {"outlier", 1},
+      {"meas_nees", 4.25},   {"z_xn", 0.71},         {"z_yn", 0.72},
+      {"z_an", 0.73},        {"z_theta", 0.74}};
   for (const auto& [name, want] : numbers) {
     ASSERT_EQ(row.count(name), 1u) << "no column " << name;
     EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;
@@ -285,7 +292,8 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   EXPECT_EQ(row["phase"], "traverse");
   EXPECT_EQ(row["det_source"], "roi");
   EXPECT_EQ(row["plane"], "tag");
-  EXPECT_EQ(numbers.size() + 5, names.size());  // every column checked
+  EXPECT_EQ(row["kf_status"], "reinitialized");
+  EXPECT_EQ(numbers.size() + 6, names.size());  // every column checked
 }
 
 // summary.json spells each field under its own key (scripts read them by name). GIVEN a
@@ -335,6 +343,15 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.detect_us_p99 = 33.5;
   s.roi_detections = 34;
   s.full_frame_detections = 35;
+  s.kf_pixel_noise_std = 41.5;
+  s.kf_updates = 42;
+  s.nis_mean = 43.5;
+  s.outliers_planted = 44;
+  s.outliers_fused = 45;
+  s.clean_rejected = 46;
+  s.meas_nees_median = 47.5;
+  s.corner_error_px_rms = 48.5;
+  s.corner_jitter_px = 49.5;
   const nlohmann::json j = s.toJson();
   EXPECT_EQ(j["controller"], "mpc2");
   EXPECT_EQ(j["kf"], true);
@@ -380,7 +397,16 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["detect_us_p99"], 33.5);
   EXPECT_EQ(j["roi_detections"], 34);
   EXPECT_EQ(j["full_frame_detections"], 35);
-  EXPECT_EQ(j.size(), 42u);  // every key checked
+  EXPECT_EQ(j["kf_pixel_noise_std"], 41.5);
+  EXPECT_EQ(j["kf_updates"], 42);
+  EXPECT_EQ(j["nis_mean"], 43.5);
+  EXPECT_EQ(j["outliers_planted"], 44);
+  EXPECT_EQ(j["outliers_fused"], 45);
+  EXPECT_EQ(j["clean_rejected"], 46);
+  EXPECT_EQ(j["meas_nees_median"], 47.5);
+  EXPECT_EQ(j["corner_error_px_rms"], 48.5);
+  EXPECT_EQ(j["corner_jitter_px"], 49.5);
+  EXPECT_EQ(j.size(), 51u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

@@ -156,6 +156,7 @@ SimFrame Simulator::capture() {
   f.truth.roll = s.roll;
   f.truth.pitch = s.pitch;
   f.truth.v_body = quad_.bodyVelocity();
+  f.truth.yaw_rate = s.yaw_rate;
   features::Corners normalized = features::zeroCorners();
   // Draw the noise whether or not the tag is visible, so that the random stream (and so
   // every later frame) does not depend on visibility.
@@ -186,6 +187,8 @@ SimFrame Simulator::capture() {
   if (projectCorners(s, &normalized)) {
     f.truth.corners_valid = true;
     f.truth.corners = normalized;
+    f.capture_corners_valid = true;
+    f.capture_corners = normalized;
     const features::Corners clean = features::toPixels(normalized, intrinsics_);
     f.truth.tag_in_fov = features::insideImage(clean, intrinsics_);
     for (int i = 0; i < 4; ++i) f.pixels[i] = clean[i] + n.col(i);
@@ -204,6 +207,9 @@ SimFrame Simulator::capture() {
                  !burst_ && !occluded;
   }
   if (renderer_) {
+    // The rendered image is of its mid-exposure instant: its truth is the pose then.
+    f.capture_corners_valid =
+        projectCorners(movedBack(s, 0.5 * sim_.render.exposure_s), &f.capture_corners);
     f.detected = false;  // the front end's detector decides
     f.pixels = features::zeroCorners();
     renderInto(&f);
@@ -225,6 +231,14 @@ SimFrame Simulator::capture() {
   return out;
 }
 
+QuadState Simulator::movedBack(const QuadState& s, double tau) {
+  // Along the velocity and the yaw rate; roll and pitch held (a few ms of exposure).
+  QuadState back = s;
+  back.p -= s.v * tau;
+  back.yaw -= s.yaw_rate * tau;
+  return back;
+}
+
 void Simulator::renderInto(SimFrame* f) {
   const QuadState& s = quad_.state();
   const RenderSettings& rs = sim_.render;
@@ -240,17 +254,17 @@ void Simulator::renderInto(SimFrame* f) {
                                  rs.max_blur_renders);
   auto image = std::make_shared<vpImage<unsigned char>>();
   if (renders == 1) {
+    // A sharp image is still of its mid-exposure instant, like the blurred ones below:
+    // the image's time does not jump when the motion crosses the blur threshold.
+    const QuadState mid = movedBack(s, 0.5 * rs.exposure_s);
+    cameraPose(mid, &w_R_c, &w_p_c);
     renderer_->render(w_R_c, w_p_c, image.get());
   } else {
     // Sub-frame renders over the exposure, the vehicle moved back along its velocity
     // and yaw rate (roll and pitch held), averaged.
     std::fill(accumulator_.begin(), accumulator_.end(), 0.0f);
     for (int j = 0; j < renders; ++j) {
-      const double tau = rs.exposure_s * j / (renders - 1);
-      QuadState back = s;
-      back.p -= s.v * tau;
-      back.yaw -= s.yaw_rate * tau;
-      cameraPose(back, &w_R_c, &w_p_c);
+      cameraPose(movedBack(s, rs.exposure_s * j / (renders - 1)), &w_R_c, &w_p_c);
       renderer_->render(w_R_c, w_p_c, &scratch_);
       const unsigned char* src = scratch_.bitmap;
       for (size_t i = 0; i < accumulator_.size(); ++i) accumulator_[i] += src[i];

@@ -7,43 +7,65 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
 
 namespace tcmpc::estimation {
 
-/// Settings of the feature Kalman filter, config section `kf`.
-///
-/// Noise is diagonal. Units of q are (m, m, m, rad) as elsewhere in the project
-/// (x_n, y_n, a_n are normalised image moments scaled by Z*, hence metres).
-///
-/// Process noise is a *random-walk density*: `process_noise_std` is the standard deviation
-/// the prediction error accumulates over one second, so one prediction over ts seconds adds
-///   Q(ts, u) = diag(s_i^2) * ts,   s_i = process_noise_std_i * g_i(u),
-///   g_i = 1 + speed_noise_gain * |(vx, vy, vz)|   for i = 0, 1, 2 (x_n, y_n, a_n),
-///   g_3 = 1 + yaw_rate_noise_gain * |wz|          for theta.
-/// The gains model the error of Ts L_u u, which grows with the command (the depth in L_u
-/// is only estimated, and the vehicle's velocity lags the command: 1 s/m by default, so at
-/// 1 m/s the translational std doubles); with both gains 0, Q depends on ts only.
 /// Prediction model of the filter (config `kf.model`).
 enum class KfModel { kInput, kRandomWalk };
 
+/// Where the measurement covariance R comes from (config `kf.measurement_noise`).
+enum class MeasurementNoise {
+  kPixels,  ///< R = sigma_px^2 J J', J = d q / d corner pixels at this frame (DESIGN 7)
+  kFixed,   ///< R = diag(measurement_noise_std^2), the same at every frame
+};
+
+/// Settings of the feature Kalman filter, config section `kf`. Units of q are
+/// (m, m, m, rad) as elsewhere (x_n, y_n, a_n are normalised moments scaled by Z*).
+///
+/// The filter predicts with a model of the vehicle, not with the command alone: the
+/// vehicle's velocity follows the command through a first-order lag per input,
+///   v(t) = u + (v0 - u) exp(-t / tau_i),   tau = velocity_lag_s,
+/// and q moves by L_u times the integral of v (tau_i = 0: the command is flown at once,
+/// q += ts L_u u). What that model misses is the velocity-tracking error v_true - v_model;
+/// its std per input, velocity_noise_std, is the process noise:
+///   Q(ts) = ts^2 L_u diag(velocity_noise_std^2) L_u' + ts diag(process_noise_std^2),
+/// the second term a small random walk of the features for the rest (lever arm, depth
+/// error of L_u, target motion). Both are physical, measured from a flight log with
+/// scripts/kf_calibrate.py (commanded against true velocity); the defaults are that fit
+/// for the simulator's PX4-like velocity loop.
 struct KfSettings {
-  /// input: x(k) = x(k-1) + ts L_u u(k-1); random_walk: x(k) = x(k-1) (paper, A = I).
+  /// input: q moves with the modelled velocity; random_walk: q(k) = q(k-1) (paper, A = I).
   KfModel model{KfModel::kInput};
-  /// Std accumulated over 1 s, (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see fields()).
-  Eigen::Vector4d process_noise_std{0.05, 0.05, 0.05, 0.05};
-  /// Std multiplier per unit translational speed on the x_n, y_n, a_n terms, s/m, [0, 1e3].
-  double speed_noise_gain{1.0};
-  /// Std multiplier per unit yaw rate on the theta term, s/rad, [0, 1e3].
-  double yaw_rate_noise_gain{0.0};
-  /// Measurement noise std, R = diag(r_i^2), (m, m, m, rad), [1e-9, 1e3].
+  /// Closed-loop velocity time constants of the vehicle (vx, vy, vz, wz), s, [0, 10].
+  Eigen::Vector4d velocity_lag_s{0.57, 0.54, 0.38, 0.15};
+  /// Std of the velocity-tracking error the lag model leaves, (m/s, m/s, m/s, rad/s),
+  /// [0, 1e3].
+  Eigen::Vector4d velocity_noise_std{0.077, 0.061, 0.015, 0.001};
+  /// Random-walk density of the features, std accumulated over 1 s,
+  /// (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see fields()).
+  Eigen::Vector4d process_noise_std{0.003, 0.003, 0.003, 0.01};
+  /// pixels (default): R from the corner noise at each frame; fixed: measurement_noise_std.
+  MeasurementNoise measurement_noise{MeasurementNoise::kPixels};
+  /// Corner noise std per pixel axis the pixels model assumes, px, [1e-3, 100].
+  /// Default: the rendered camera's detector, calibrated against the truth so that the
+  /// median measurement NEES is chi-square(4)'s 3.36 (scripts/kf_calibrate.py: 0.072 px
+  /// over seeds 1-10, rounded up); a real camera's is larger, so calibrate it. The
+  /// simulator's geometric mode replaces it with sim.pixel_noise (known exactly).
+  double pixel_noise_std{0.075};
+  /// Measurement noise std of the fixed model, R = diag(r_i^2), (m, m, m, rad), [1e-9, 1e3].
   Eigen::Vector4d measurement_noise_std{0.01, 0.01, 0.02, 0.03};
-  /// Std of the estimate right after (re-)initialisation from a measurement,
-  /// P0 = diag(p_i^2), (m, m, m, rad), > 0. Equal to the measurement noise by default
-  /// (the posterior of one measurement under a flat prior). [1e-9, 1e3].
+  /// Fixed model only: std of the estimate right after (re-)initialisation,
+  /// P0 = diag(p_i^2), (m, m, m, rad), [1e-9, 1e3]. The pixels model starts from the R of
+  /// the initialising measurement (the posterior of one measurement under a flat prior).
   Eigen::Vector4d initial_std{0.01, 0.01, 0.02, 0.03};
+  /// Age of the image when its command is sent (capture to command), s, [0, 0.5]: the
+  /// filter's state is the features at capture time, and the controller is given them
+  /// predicted forward over latency_s with the commands sent since (DESIGN section 8).
+  double latency_s{0.0};
   /// Chi-square gate on NIS = r' S^-1 r, 4 dof; 13.28 = 99 %. A measurement with
   /// NIS > nis_gate is rejected. > 0.
   double nis_gate{13.28};
@@ -59,12 +81,15 @@ struct KfSettings {
     // 1: 1e-9 .. 1e3 keeps every square far inside double range and admits any real filter.
     const Rule std_rule = Rule::range(1e-9, 1e3);
     v({"model", "", Rule::any()}, s.model);
+    v({"velocity_lag_s", "s, s, s, s", Rule::range(0, 10)}, s.velocity_lag_s);
+    v({"velocity_noise_std", "m/s, m/s, m/s, rad/s", Rule::range(0, 1e3)}, s.velocity_noise_std);
     v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", std_rule},
       s.process_noise_std);
-    v({"speed_noise_gain", "s/m", Rule::range(0, 1e3)}, s.speed_noise_gain);
-    v({"yaw_rate_noise_gain", "s/rad", Rule::range(0, 1e3)}, s.yaw_rate_noise_gain);
+    v({"measurement_noise", "", Rule::any()}, s.measurement_noise);
+    v({"pixel_noise_std", "px", Rule::range(1e-3, 100)}, s.pixel_noise_std);
     v({"measurement_noise_std", "m, m, m, rad", std_rule}, s.measurement_noise_std);
     v({"initial_std", "m, m, m, rad", std_rule}, s.initial_std);
+    v({"latency_s", "s", Rule::range(0, 0.5)}, s.latency_s);
     v({"nis_gate", "", Rule::gt(0)}, s.nis_gate);
     v({"max_coast_s", "s", Rule::ge(0)}, s.max_coast_s);
   }
@@ -98,15 +123,20 @@ struct KfResult {
   bool lost{true};                                    // see KalmanFilter::lost()
 };
 
-/// Kalman filter with A = I, C = I on q (paper Sec. 2.3):
-///   predict:  x(k|k-1) = x(k-1|k-1) + ts L_u u(k-1)   (model "input"; 0 for "random_walk")
-///             P(k|k-1) = P(k-1|k-1) + Q(ts, u(k-1))
+/// Kalman filter with A = I, C = I on q (paper Sec. 2.3, DESIGN section 7):
+///   predict:  x(k|k-1) = x(k-1|k-1) + L_u int v dt   (model "input", v the vehicle model
+///             of KfSettings; 0 for "random_walk"),  P(k|k-1) = P(k-1|k-1) + Q(ts)
 ///   update:   r = z - x (theta component wrapped to (-pi, pi]),  S = P + R,
 ///             NIS = r' S^-1 r,  K = P S^-1,  x += K r,
 ///             P = (I - K) P (I - K)' + K R K'   (Joseph form, then symmetrised).
 /// Intermittent measurements: call `predict()` every frame and `update()` with the
 /// detection or std::nullopt. Before the first measurement the filter is uninitialised
 /// (lost() is true).
+///
+/// Latency: the state is q at the capture time of the images, latency_s behind the
+/// commands. predict() moves it over the frame period with the commands that were active
+/// then (kept in a short history, allocated at construction), and commandEstimate() is
+/// it predicted over the latency with the commands sent since: what the controller uses.
 ///
 /// No single measurement ever (re)starts the filter, so that one outlier (a false corner)
 /// can neither initialise it nor throw it off: a measurement that cannot be fused (the
@@ -118,35 +148,49 @@ struct KfResult {
 /// coasting, the target moved) is adopted one frame later.
 class KalmanFilter {
  public:
+  /// @param frame_period_s the shortest time between predict() calls the caller will make,
+  /// s, > 0: the command history is sized to cover latency_s at that rate (the pipeline
+  /// passes control.ts). Calls closer together than that shorten the covered latency.
   /// @throws std::invalid_argument naming every field of `settings` that breaks its rule
-  /// (messages prefixed "kf.").
-  explicit KalmanFilter(const KfSettings& settings);
+  /// (messages prefixed "kf."), or a frame_period_s that is not > 0.
+  explicit KalmanFilter(const KfSettings& settings, double frame_period_s = 1e-3);
 
-  /// Time update over `ts` seconds with the command u_prev = (vx, vy, vz, wz) (m/s, rad/s)
-  /// that was sent over that interval and the interaction matrix L_u_prev it was computed
-  /// with (de/dt = L_u u). Also advances the coasting clock by ts.
-  /// ts <= 0 or non-finite: nothing happens. Non-finite u_prev or L_u_prev: the state is
-  /// not moved (random-walk step) and Q is taken at u = 0.
+  /// Time update over `ts` seconds: u_prev = (vx, vy, vz, wz) (m/s, rad/s) is the command
+  /// sent at the start of that interval and L_u_prev the interaction matrix it was
+  /// computed with (de/dt = L_u v). The vehicle model and the coasting clock advance by ts
+  /// even while the filter is uninitialised. ts <= 0 or non-finite: nothing happens.
+  /// Non-finite u_prev or L_u_prev: recorded as a zero command that moves nothing.
   /// @return true if the input model moved the state.
   bool predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev, double ts);
 
   /// Measurement update with this frame's features z = q (m, m, m, rad), or std::nullopt
-  /// when there was no detection. Gate, reacquisition and loss policy: see KfStatus.
+  /// when there was no detection, with the fixed R of the settings. Gate, reacquisition
+  /// and loss policy: see KfStatus.
   KfResult update(const std::optional<Eigen::Vector4d>& z);
+  /// The same with this measurement's covariance R (symmetric positive definite, e.g.
+  /// sigma_px^2 J J'); a non-finite R rejects the measurement.
+  KfResult update(const std::optional<Eigen::Vector4d>& z, const Eigen::Matrix4d& R);
 
   /// predict(u_prev, L_u_prev, ts) then update(z).
   KfResult step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev, double ts,
                 const std::optional<Eigen::Vector4d>& z);
 
-  /// Forgets the state: uninitialised, lost() true.
+  /// Forgets the state: uninitialised, lost() true. The vehicle model and the command
+  /// history are kept (the vehicle did not stop).
   void reset();
 
-  /// Q(ts, u) of the class comment, the covariance one predict() adds.
-  Eigen::Matrix4d processNoise(const Eigen::Vector4d& u, double ts) const;
-  /// R = diag(measurement_noise_std^2).
+  /// Q(ts) of KfSettings for the interaction matrix L_u.
+  Eigen::Matrix4d processNoise(const Eigen::Matrix4d& L_u, double ts) const;
+  /// R = diag(measurement_noise_std^2), the fixed model's measurement covariance.
   const Eigen::Matrix4d& measurementNoise() const { return R_; }
 
+  /// The state: q at the capture time of the last image (m, m, m, rad).
   const Eigen::Vector4d& estimate() const { return x_; }
+  /// The state predicted over latency_s with the commands sent since the capture: q at
+  /// the time the next command leaves (equal to estimate() when latency_s = 0).
+  Eigen::Vector4d commandEstimate() const;
+  /// The vehicle model's velocity now (m/s, m/s, m/s, rad/s).
+  const Eigen::Vector4d& modelVelocity() const { return v_model_; }
   const Eigen::Matrix4d& covariance() const { return P_; }
   bool initialized() const { return initialized_; }
   /// Initialised and no measurement accepted since the last predict() with ts > 0.
@@ -159,14 +203,29 @@ class KalmanFilter {
   const KfSettings& settings() const { return settings_; }
 
  private:
-  void initialize(const Eigen::Vector4d& z);
-  bool agreesWithCandidate(const Eigen::Vector4d& z) const;
+  /// One command of the history: u sent at t0 for dt seconds, with L_u, while the vehicle
+  /// model's velocity was v0 at t0.
+  struct Segment {
+    double t0{0.0};
+    double dt{0.0};
+    Eigen::Vector4d u{Eigen::Vector4d::Zero()};
+    Eigen::Vector4d v0{Eigen::Vector4d::Zero()};
+    Eigen::Matrix4d L{Eigen::Matrix4d::Zero()};
+  };
+  /// L_u int_a^b v dt over the history (times on the clock of t_now_); the part of
+  /// [a, b] before the oldest kept segment moves nothing.
+  Eigen::Vector4d motion(double a, double b) const;
+  Eigen::Vector4d segmentIntegral(const Segment& s, double a, double b) const;
+  void initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0);
+  bool agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const;
   KfResult result(KfStatus status, double nis) const;
 
   KfSettings settings_;
   bool input_model_{true};
   Eigen::Matrix4d R_{Eigen::Matrix4d::Identity()};
   Eigen::Matrix4d P0_{Eigen::Matrix4d::Identity()};
+  Eigen::Matrix4d Qv_{Eigen::Matrix4d::Zero()};  // diag(velocity_noise_std^2)
+  Eigen::Matrix4d Qw_{Eigen::Matrix4d::Zero()};  // diag(process_noise_std^2)
   Eigen::Vector4d x_{Eigen::Vector4d::Zero()};
   Eigen::Matrix4d P_{Eigen::Matrix4d::Identity()};
   bool initialized_{false};
@@ -174,6 +233,13 @@ class KalmanFilter {
   Eigen::Vector4d candidate_{Eigen::Vector4d::Zero()};
   Eigen::Matrix4d candidate_P_{Eigen::Matrix4d::Identity()};
   double since_accept_s_{0.0};
+  // Vehicle model and command history (a ring of fixed capacity).
+  Eigen::Vector4d v_model_{Eigen::Vector4d::Zero()};
+  double t_now_{0.0};             // time of the latest predict(), s
+  std::vector<Segment> history_;  // capacity fixed at construction
+  size_t capacity_{0};
+  size_t history_next_{0};  // slot of the next segment
+  size_t history_size_{0};
 };
 
 }  // namespace tcmpc::estimation
@@ -183,5 +249,11 @@ template <>
 struct EnumTable<estimation::KfModel> {
   static constexpr std::array<EnumEntry<estimation::KfModel>, 2> entries{
       {{estimation::KfModel::kInput, "input"}, {estimation::KfModel::kRandomWalk, "random_walk"}}};
+};
+template <>
+struct EnumTable<estimation::MeasurementNoise> {
+  using M = estimation::MeasurementNoise;
+  static constexpr std::array<EnumEntry<M>, 2> entries{
+      {{M::kPixels, "pixels"}, {M::kFixed, "fixed"}}};
 };
 }  // namespace tcmpc::common

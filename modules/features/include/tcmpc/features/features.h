@@ -308,6 +308,17 @@ class FeatureModel {
   /// e = q - q*, with theta wrapped to (-pi, pi].
   Eigen::Vector4d error(const Eigen::Vector4d& q) const;
 
+  /// J = d q / d (corner pixels), 4x8 (column 2i is corner i's u, 2i + 1 its v; corners
+  /// in the order given), through the chain the pipeline measures with: toNormalized(k),
+  /// then levelCorners(roll, pitch) when `level`, then measure(). Central differences of
+  /// 1e-3 px (the chain is rational in the pixels: truncation ~1e-6 relative); the theta
+  /// difference is wrapped. The measurement covariance of q for independent corner noise
+  /// of sigma px per axis is R = sigma^2 J J' (DESIGN section 7).
+  /// std::nullopt if measure() fails at any perturbed point (a degenerate quad).
+  std::optional<Eigen::Matrix<double, 4, 8>> pixelJacobian(const Corners& pixels,
+                                                           const CameraIntrinsics& k, bool level,
+                                                           double roll, double pitch) const;
+
   /// L_s (4x6): d q / dt = L_s (v_c; w_c) for the camera twist, from the ViSP moment
   /// feature interaction matrices evaluated at the measured moments and the given plane.
   /// Uses only m.q, m.shape and m.vp_alpha (the area follows from a_n), so it can be

@@ -58,6 +58,10 @@ struct StepRecord {
   control::ControlOutput control{};
   bool limited{false};  // the limiter reduced the command
   Fault fault{Fault::kNone};
+  Eigen::Vector4d z{Eigen::Vector4d::Zero()};  // the measured q (detected frames)
+  Eigen::Matrix4d R{Eigen::Matrix4d::Zero()};  // its covariance given to the estimator
+                                               // (zero without estimator or measurement)
+  estimation::KfStatus kf_status{estimation::KfStatus::kNoMeasurement};
   double kf_trace{0.0};  // trace of the estimator covariance (0 without estimator)
   double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)
   bool rejected{false};  // the estimator's gate rejected this frame's measurement
@@ -92,6 +96,13 @@ class Pipeline {
   /// step() just returned (e.g. kInterrupted when the run is stopped).
   void forceHover(StepRecord& r, Fault why);
 
+  /// The command that actually left at this frame, when a front end replaced record.u
+  /// after step() (the mission's traverse and done phases): the estimator's next
+  /// prediction moves the features with what the vehicle was told to fly, not with what
+  /// the controller asked for (measured: predicting with the controller's command during
+  /// the traverse pushed the NIS past 400 and rejected every frame of it).
+  void commandSent(const Eigen::Vector4d& u);
+
   const features::FeatureModel& featureModel() const { return model_; }
   /// L_u the controller was given at the last frame that produced a command (zero before).
   const Eigen::Matrix4d& lastInteraction() const { return L_prev_; }
@@ -100,6 +111,7 @@ class Pipeline {
   /// until the next measurement.
   const features::PlaneEstimate& heldPlane() const { return plane_; }
   const control::Controller& controller() const { return *controller_; }
+  const estimation::KalmanFilter& filter() const { return kf_; }
 
  private:
   PipelineSettings settings_;

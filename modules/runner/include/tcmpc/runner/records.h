@@ -20,7 +20,17 @@ struct TruthRow {
   double yaw{0.0};                                  // rad
   double roll{0.0}, pitch{0.0};                     // rad
   Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // velocity, yaw-frame FRD axes, m/s
+  double yaw_rate{0.0};                             // rad/s
   bool tag_in_fov{false};
+  bool outlier{false};  // the simulator displaced a corner of this frame's detection
+  /// (z - q_true)' R^-1 (z - q_true) for this frame's measurement z and the covariance R
+  /// the estimator was given: the measurement model's consistency (mean 4 when R is
+  /// right), NaN when there was no measurement or no R.
+  double meas_nees{std::numeric_limits<double>::quiet_NaN()};
+  /// Detected minus true corner pixels (u, v per corner, tag order) of a clean detection
+  /// (no planted outlier), against the projection at capture time.
+  bool corner_error_valid{false};
+  Eigen::Matrix<double, 2, 4> corner_error{Eigen::Matrix<double, 2, 4>::Zero()};
   bool e_valid{false};  // the true feature error is defined (tag in front of the camera)
   Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // true q - q* (noise-free features of the
                                                // true pose), (m, m, m, rad)

@@ -27,8 +27,9 @@ class RunStats {
   /// (the true error in simulation, std::nullopt when unknown at this frame).
   /// The metrics score the servo phase only (from the first servoing frame until the
   /// mission leaves kServo): the traverse flies towards the tag on purpose.
+  /// `truth` (simulator; may be null) adds the estimator's consistency against the truth.
   void add(const pipeline::StepRecord& r, const std::optional<Eigen::Vector4d>& e_score,
-           const DetectionRow& det = {});
+           const DetectionRow& det = {}, const TruthRow* truth = nullptr);
 
   /// Fills the counting and metric fields of `s` (frames, violations, metrics, ...);
   /// the identity fields (controller, seed, ...) are the caller's.
@@ -57,6 +58,17 @@ class RunStats {
   int faults_{0};
   int coasted_{0};
   int rejected_{0};
+  int kf_updates_{0};
+  double nis_sum_{0.0};
+  int outliers_planted_{0};
+  int outliers_fused_{0};
+  int clean_rejected_{0};
+  std::vector<double> meas_nees_;
+  double corner_sq_{0.0};           // sum of squared corner errors, px^2
+  int corner_n_{0};                 // axis samples in it
+  std::vector<double> jitter_abs_;  // |frame-to-frame change| per axis, px
+  bool have_prev_corner_{false};
+  Eigen::Matrix<double, 2, 4> prev_corner_{Eigen::Matrix<double, 2, 4>::Zero()};
   int coast_run_{0};
   int max_coast_run_{0};
   bool target_lost_{false};

@@ -41,6 +41,22 @@ struct RunSummary {
   double max_coast_s{0.0};  // longest run of coasted frames, s
   int rejected_measurements{0};
   bool target_lost{false};
+  /// Estimator consistency (DESIGN section 7), frames before the mission is done.
+  double kf_pixel_noise_std{0.0};    // corner noise the filter assumed (pixels model), px
+  int kf_updates{0};                 // measurements the filter fused (gate passed)
+  std::optional<double> nis_mean{};  // their mean NIS: 4 (the dof) when Q and R are right
+  /// Simulator only (against the truth at capture time):
+  int outliers_planted{0};  // detections with a corner displaced by sim.loss
+  int outliers_fused{0};    // of them, fused by the filter (or a (re)start on one)
+  int clean_rejected{0};    // detections without a planted outlier that the gate rejected
+  /// Median of (z - q_true)' R^-1 (z - q_true) over clean detections: 3.36 (the median of
+  /// chi-square with 4 dof) when R describes the measurement noise.
+  std::optional<double> meas_nees_median{};
+  /// The detector's corner error against the true projection in the servo phase, px per
+  /// axis: rms (gross errors included), and its frame-to-frame part (robust std of the
+  /// change between consecutive frames / sqrt 2), the white noise the filter sees.
+  std::optional<double> corner_error_px_rms{};
+  std::optional<double> corner_jitter_px{};
   /// The mission (mission.h): when each phase began, s (null: not reached), and whether
   /// the vehicle crossed the gate plane inside the opening (gate scenario; null: it did
   /// not reach the plane or the scene has no gate).

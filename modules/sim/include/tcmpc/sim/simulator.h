@@ -167,6 +167,7 @@ struct Truth {
   double roll{0.0};
   double pitch{0.0};
   Eigen::Vector3d v_body{Eigen::Vector3d::Zero()};  // m/s
+  double yaw_rate{0.0};                             // rad/s
   bool tag_in_fov{false};
   bool corners_valid{false};  // the tag is in front of the camera (corners defined)
   features::Corners corners{
@@ -189,6 +190,10 @@ struct SimFrame {
   double roll{0.0};     // attitude at capture (IMU), rad
   double pitch{0.0};
   Truth truth{};  // the vehicle now (at the command time)
+  /// Noise-free corners of this image (normalised, real camera) at its capture time: the
+  /// truth its measurement is compared with (equal to truth.corners without latency).
+  bool capture_corners_valid{false};
+  features::Corners capture_corners{features::zeroCorners()};
 };
 
 /// Where the vehicle passed the gate plane (gate scenario).
@@ -236,6 +241,8 @@ class Simulator {
   void cameraPose(const QuadState& s, Eigen::Matrix3d* w_R_c, Eigen::Vector3d* w_p_c) const;
   /// Renders the image of the current state (blur, exposure, noise) into f.
   void renderInto(SimFrame* f);
+  /// The state tau seconds earlier along the velocity and yaw rate (exposure sub-frames).
+  static QuadState movedBack(const QuadState& s, double tau);
 
   SimSettings sim_;
   features::TargetSettings target_;
