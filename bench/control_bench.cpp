@@ -15,6 +15,8 @@
 //                     flight at horizon N flown without the Kalman filter (so the sequence
 //                     is exactly what that controller saw); counter qp_us = mean QP time
 //                     inside the update, softened = fraction of softened frames
+//   BM_MpcUpdatePolytope/N  the same with control.mpc.input_set = speed_polytope, on the
+//                     sequence of a flight flown with it (issue 9 item 7)
 //   BM_PipelineStep   Pipeline::step (features, Kalman filter, tcmpc N = 10, limiter) on the
 //                     observations of the default flight (Kalman filter on)
 // At the end of the sequence the controller is reset / the pipeline rebuilt (untimed for
@@ -28,6 +30,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tcmpc/config/config.h"
@@ -52,12 +55,12 @@ struct Flight {
 };
 
 // Flies one closed loop and records what each stage sees.
-Flight fly(int horizon, bool kf) {
+Flight fly(int horizon, bool kf, const std::string& input_set = "box") {
   Flight fl;
   fl.cfg = config::loadConfig(
       "", {"control.controller=tcmpc", "control.mpc.horizon=" + std::to_string(horizon),
-           "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20",
-           std::string("kf.enabled=") + (kf ? "true" : "false")});
+           "control.mpc.input_set=" + input_set, "sim.camera_mode=geometric", "sim.seed=1",
+           "sim.duration=20", std::string("kf.enabled=") + (kf ? "true" : "false")});
   fl.ps = runner::pipelineSettingsFor(fl.cfg);
   sim::Simulator simulator = runner::makeSimulator(fl.cfg, fl.ps.mount);
   pipeline::Pipeline pipe(fl.ps);
@@ -86,10 +89,11 @@ const Flight& defaultFlight() {
   return fl;
 }
 
-const Flight& rawFlight(int horizon) {
-  static std::map<int, Flight> flights;
-  auto it = flights.find(horizon);
-  if (it == flights.end()) it = flights.emplace(horizon, fly(horizon, false)).first;
+const Flight& rawFlight(int horizon, const std::string& input_set) {
+  static std::map<std::pair<int, std::string>, Flight> flights;
+  const auto key = std::make_pair(horizon, input_set);
+  auto it = flights.find(key);
+  if (it == flights.end()) it = flights.emplace(key, fly(horizon, false, input_set)).first;
   return it->second;
 }
 
@@ -118,9 +122,10 @@ void BM_IbvsStep(benchmark::State& state) {
 }
 BENCHMARK(BM_IbvsStep);
 
-void BM_MpcUpdate(benchmark::State& state) {
-  const Flight& fl = rawFlight(static_cast<int>(state.range(0)));
-  const std::unique_ptr<control::Controller> mpc = control::makeController(fl.cfg.control);
+void mpcUpdate(benchmark::State& state, const std::string& input_set) {
+  const Flight& fl = rawFlight(static_cast<int>(state.range(0)), input_set);
+  const std::unique_ptr<control::Controller> mpc =
+      control::makeController(fl.cfg.control, control::ImageGeometry{}, fl.cfg.limiter);
   size_t i = 0;
   double qp_us = 0.0;
   int64_t softened = 0;
@@ -138,7 +143,12 @@ void BM_MpcUpdate(benchmark::State& state) {
   state.counters["qp_us"] = qp_us / n;
   state.counters["softened"] = static_cast<double>(softened) / n;
 }
+
+void BM_MpcUpdate(benchmark::State& state) { mpcUpdate(state, "box"); }
 BENCHMARK(BM_MpcUpdate)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMicrosecond);
+
+void BM_MpcUpdatePolytope(benchmark::State& state) { mpcUpdate(state, "speed_polytope"); }
+BENCHMARK(BM_MpcUpdatePolytope)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMicrosecond);
 
 void BM_PipelineStep(benchmark::State& state) {
   const Flight& fl = defaultFlight();

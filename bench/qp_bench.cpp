@@ -28,6 +28,7 @@
 // preceded by '#' lines with the details.
 //
 // Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
+//                 [--set key=value]...   (config overrides, e.g. control.mpc.input_set=...)
 
 #include <visp3/core/vpColVector.h>
 #include <visp3/core/vpException.h>
@@ -70,10 +71,12 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
-config::AppConfig benchConfig(int horizon) {
-  return config::loadConfig(
-      "", {"control.controller=tcmpc", "control.mpc.horizon=" + std::to_string(horizon),
-           "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20"});
+config::AppConfig benchConfig(int horizon, const std::vector<std::string>& extra) {
+  std::vector<std::string> sets{"control.controller=tcmpc",
+                                "control.mpc.horizon=" + std::to_string(horizon),
+                                "sim.camera_mode=geometric", "sim.seed=1", "sim.duration=20"};
+  sets.insert(sets.end(), extra.begin(), extra.end());
+  return config::loadConfig("", sets);
 }
 
 struct FrameQp {
@@ -143,6 +146,7 @@ struct Options {
   int vp_max{600};
   double vp_budget_s{60.0};
   std::vector<int> horizons{10, 20, 30};
+  std::vector<std::string> sets{};  // --set key=value, after the bench's own
 };
 
 Options parse(int argc, char** argv) {
@@ -163,9 +167,12 @@ Options parse(int argc, char** argv) {
       o.horizons.clear();
       std::stringstream ss(next());
       for (std::string t; std::getline(ss, t, ',');) o.horizons.push_back(std::stoi(t));
+    } else if (a == "--set") {
+      o.sets.push_back(next());
     } else {
-      throw std::invalid_argument("unknown argument " + a +
-                                  " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b)");
+      throw std::invalid_argument(
+          "unknown argument " + a +
+          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value)");
     }
   }
   if (o.reps < 1 || o.vp_max < 0 || o.horizons.empty())
@@ -263,8 +270,15 @@ int main(int argc, char** argv) {
       "# qp_bench: tcmpc, geometric camera, default gate scenario, seed 1, 20 s; "
       "tcmpc times = per-QP minimum over %d closed-loop repetitions\n",
       opt.reps);
+  for (const std::string& set : opt.sets) std::printf("# --set %s\n", set.c_str());
   for (const int N : opt.horizons) {
-    const config::AppConfig cfg = benchConfig(N);
+    config::AppConfig cfg;
+    try {
+      cfg = benchConfig(N, opt.sets);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "qp_bench: %s\n", e.what());
+      return 2;
+    }
 
     // Our solver: the controller's own solves, flown reps times.
     std::vector<std::vector<FrameQp>> runs;

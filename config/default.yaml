@@ -40,6 +40,7 @@ control:
     e_max: [0.8, 0.6, 3, 0.8]  # m, m, m, rad
     e_min: [-0.8, -0.6, -3, -0.8]  # m, m, m, rad
     state_set: visibility
+    input_set: box
     visibility_margin_px: [40, 110]  # px
     eps_term: [0.5, 0.5, 1, 0.5]  # m, m, m, rad
     terminal_cost: dare

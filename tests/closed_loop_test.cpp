@@ -4,7 +4,9 @@
 // the images or the mission (render_loop_test does).
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <random>
+#include <string>
 
 #include "tcmpc/common/angles.h"
 #include "tcmpc/config/config.h"
@@ -68,6 +70,44 @@ TEST(Metrics, GivenTheDefaultStartThenMpcVariantsSettleLaterThanTheyFirstCross) 
     }
     if (std::string(c) == "tcmpc") EXPECT_GT(s.limited_steps, 20);
   }
+}
+
+// Issue 9 item 7. GIVEN the default flight exactly as `tcmpc-ibvs simulate --seed 1
+// --camera-mode geometric` flies it (mission on: acquire, servo, traverse the gate), WHEN
+// the MPC plans inside the speed polytope of the limiter's max_speed, THEN the limiter
+// never rescales a servo command (limited_steps = 0, u = u_raw) for mpc1, mpc2 and tcmpc,
+// also with a lower limiter.max_speed (the MPC takes the limiter's number, not its own),
+// and the gate is still crossed; WHEN tcmpc plans in the box, THEN the limiter does act.
+TEST(TcMpc, GivenTheSpeedPolytopeThenTheLimiterNeverRescalesTheDefaultFlight) {
+  const auto flight = [](const std::string& controller, const std::string& input_set,
+                         const std::string& max_speed) {
+    config::AppConfig cfg = config::loadConfig(
+        "", {"sim.seed=1", "sim.camera_mode=geometric", "control.controller=" + controller,
+             "control.mpc.input_set=" + input_set, "limiter.max_speed=" + max_speed});
+    runner::RunOptions opt;
+    int rescaled = 0;
+    opt.on_step = [&](const pipeline::StepRecord& r) {
+      const bool servo_phase =
+          r.phase == pipeline::Phase::kAcquire || r.phase == pipeline::Phase::kServo;
+      if (r.servoing && servo_phase && r.fault == pipeline::Fault::kNone)
+        rescaled += r.u != r.u_raw;
+    };
+    const runner::RunSummary s = fly(cfg, opt);
+    EXPECT_EQ(s.limited_steps > 0, rescaled > 0) << controller << " " << input_set;
+    return s;
+  };
+  for (const char* c : {"mpc1", "mpc2", "tcmpc"}) {
+    for (const char* v : {"1", "0.8"}) {
+      const runner::RunSummary s = flight(c, "speed_polytope", v);
+      EXPECT_EQ(s.limited_steps, 0) << c << " max_speed " << v << "\n" << s.toJson().dump(2);
+      EXPECT_EQ(s.input_violations, 0) << c << " max_speed " << v;
+      EXPECT_EQ(s.gate_crossed, std::optional<bool>(true)) << c << " max_speed " << v;
+      ASSERT_TRUE(s.max_speed.has_value());
+      EXPECT_LE(*s.max_speed, std::stod(v));
+    }
+  }
+  EXPECT_GT(flight("tcmpc", "box", "1").limited_steps, 20);
+  EXPECT_GT(flight("tcmpc", "box", "0.8").limited_steps, 20);
 }
 
 TEST(TcMpc, GivenFiftyRandomStartsThenNeverLeavesTheInputBoundsAndNeverStalls) {

@@ -61,6 +61,14 @@ TEST(Config, WrongTypeIsNamed) {
   EXPECT_NE(f[0].find("a list of 4 numbers"), std::string::npos);
 }
 
+TEST(Config, AnEnumValueNotInItsTableNamesKeyValueAndChoices) {
+  EXPECT_EQ(errorsOf("", {"control.mpc.input_set=ball"}),
+            std::vector<std::string>{
+                "control.mpc.input_set = 'ball': must be one of box, speed_polytope"});
+  EXPECT_TRUE(errorsOf("", {"control.mpc.input_set=speed_polytope"}).empty());
+  EXPECT_EQ(loadConfig("", {}).control.mpc.input_set, control::InputSet::kBox);  // the paper's
+}
+
 TEST(Config, AListLongerThanTheVectorIsAnError) {
   const auto e = errorsOf("", {"control.mpc.q=[1, 2, 3, 4, 5]"});
   ASSERT_EQ(e.size(), 1u);

@@ -1,6 +1,7 @@
 #include "tcmpc/control/mpc.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -27,15 +28,41 @@ VisibilityWindow VisibilityWindow::of(const ImageGeometry& g, const Eigen::Vecto
   return w;
 }
 
-MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon) {
+SpeedPolytope SpeedPolytope::of(double max_speed) {
+  if (!(max_speed > 0.0) || !std::isfinite(max_speed))
+    throw std::invalid_argument("limiter.max_speed = " + std::to_string(max_speed) +
+                                ": must be a finite number > 0 (it sizes the speed polytope "
+                                "of control.mpc.input_set = speed_polytope)");
+  // Unit normals (0, +-phi, +-1) / |.| and their cyclic permutations: the dodecahedron's
+  // face centres are the vertices of its dual icosahedron.
+  const double phi = 0.5 * (1.0 + std::sqrt(5.0));
+  const double norm = std::sqrt(phi * phi + 1.0);
+  SpeedPolytope p;
+  int j = 0;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const double s1 : {1.0, -1.0})
+      for (const double s2 : {1.0, -1.0}) {
+        Eigen::Vector3d n = Eigen::Vector3d::Zero();
+        n[(axis + 1) % 3] = s1 * phi / norm;
+        n[(axis + 2) % 3] = s2 / norm;
+        p.normals.row(j++) = n.transpose();
+      }
+  p.offsets.setConstant(kInradiusRatio * (1.0 - kRoundingMargin) * max_speed);
+  return p;
+}
+
+MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_set) {
   const int n = 4 * horizon;
   const bool input = variant != MpcVariant::kUnconstrained;
+  const bool speed = input && input_set == InputSet::kSpeedPolytope;
   const bool state = variant == MpcVariant::kInputState || variant == MpcVariant::kTerminal;
   const bool terminal = variant == MpcVariant::kTerminal;
   MpcRowLayout l;
   l.input_upper = 0;
   l.input_lower = l.input_upper + (input ? n : 0);
-  l.state_upper = l.input_lower + (input ? n : 0);
+  l.input_speed = l.input_lower + (input ? n : 0);
+  l.speed_faces = speed ? SpeedPolytope::kFaces : 0;
+  l.state_upper = l.input_speed + horizon * l.speed_faces;
   l.state_lower = l.state_upper + (state ? n : 0);
   l.staged = l.state_lower + (state ? n : 0);
   l.terminal_upper = l.staged;
@@ -44,14 +71,27 @@ MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon) {
   return l;
 }
 
+int MpcRowLayout::shiftedOneStage(int r) const {
+  if (r >= staged) return r;
+  // Every staged block is stage-major: 4 rows per stage (input, state), speed_faces (speed).
+  const bool speed = r >= input_speed && r < state_upper;
+  const int width = speed ? speed_faces : 4;
+  const int start = speed             ? input_speed
+                    : r < input_lower ? input_upper
+                    : r < input_speed ? input_lower
+                    : r < state_lower ? state_upper
+                                      : state_lower;
+  return r - start < width ? -1 : r - width;
+}
+
 MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant variant,
-                             const ImageGeometry& geometry)
+                             const ImageGeometry& geometry, const LimiterSettings& limiter)
     : s_(settings),
       ts_(ts),
       variant_(variant),
       N_(settings.horizon),
       n_(4 * settings.horizon),
-      rows_(MpcRowLayout::of(variant, settings.horizon)),
+      rows_(MpcRowLayout::of(variant, settings.horizon, settings.input_set)),
       m_(rows_.rows),
       ns_(slackCount(variant)) {
   const auto errors = common::validate(s_, "control.mpc");
@@ -62,6 +102,7 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   Rd_ = s_.r_delta.asDiagonal();
   P_ = Q_;
   window_ = VisibilityWindow::of(geometry, s_.visibility_margin_px);
+  if (rows_.hasSpeed()) speed_ = SpeedPolytope::of(limiter.max_speed);
   // State rows C e <= h. Box: e <= e_max, -e <= -e_min.
   h_up_ = s_.e_max;
   h_lo_ = -s_.e_min;
@@ -110,6 +151,13 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
       w_[rows_.input_upper + i] = s_.u_max[i % 4];
       w_[rows_.input_lower + i] = -s_.u_min[i % 4];
     }
+    // Speed rows, constant too: n_j' v(k+i) <= b_j for every stage i and face j.
+    for (int i = 0; i < N_; ++i)
+      for (int j = 0; j < rows_.speed_faces; ++j) {
+        const int r = rows_.input_speed + rows_.speed_faces * i + j;
+        G_.block<1, 3>(r, 4 * i) = speed_.normals.row(j);
+        w_[r] = speed_.offsets[j];
+      }
     qp::Settings qs;
     qs.max_iterations = s_.max_iterations;
     hard_ = std::make_unique<qp::QpSolver>(n_, m_, 0, qs);
@@ -222,18 +270,11 @@ void MpcController::buildSoftProblem() {
 
 void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target) {
   // Rows of stage i move to stage i-1 (stage 0 is consumed); terminal and slack rows stay.
-  // Every staged block (input and state, upper and lower) is n_ rows long.
   const auto active = solver.activeSet();
   int count = 0;
   for (Eigen::Index a = 0; a < active.size(); ++a) {
-    const int r = active[a];
-    int shifted = r;
-    if (r < rows_.staged) {
-      const int block = r / n_, idx = r % n_;
-      if (idx < 4) continue;
-      shifted = block * n_ + idx - 4;
-    }
-    if (shifted < rows) warm_[count++] = shifted;
+    const int shifted = rows_.shiftedOneStage(active[a]);
+    if (shifted >= 0 && shifted < rows) warm_[count++] = shifted;
   }
   target->setWarmStart(warm_.head(count));
 }
@@ -318,13 +359,30 @@ ControlOutput MpcController::update(const ControlInput& in) {
   if (variant_ != MpcVariant::kUnconstrained) {
     out.bound_excess = std::max(
         {(plan_.head<4>() - s_.u_max).maxCoeff(), (s_.u_min - plan_.head<4>()).maxCoeff(), 0.0});
+    if (rows_.hasSpeed())
+      out.bound_excess = std::max(out.bound_excess, speedExcess(plan_.head<3>()));
     for (int i = 0; i < n_; ++i) plan_[i] = std::clamp(plan_[i], s_.u_min[i % 4], s_.u_max[i % 4]);
+    // Then onto the polytope by scaling v(k+i) towards zero (inside the box, which holds
+    // zero): the largest k <= 1 with n_j' k v <= b_j for every face.
+    for (int i = 0; rows_.hasSpeed() && i < N_; ++i) {
+      const Eigen::Vector3d v = plan_.segment<3>(4 * i);
+      double k = 1.0;
+      for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+        const double a = speed_.normals.row(j).dot(v);
+        if (a > speed_.offsets[j]) k = std::min(k, speed_.offsets[j] / a);
+      }
+      plan_.segment<3>(4 * i) = k * v;
+    }
   }
   out.u = plan_.head<4>();
   Hx_.noalias() = H_ * plan_;
   out.objective = 0.5 * plan_.dot(Hx_) + f_.dot(plan_) + constant;
   u_prev_ = out.u;
   return out;
+}
+
+double MpcController::speedExcess(const Eigen::Vector3d& v) const {
+  return std::max(0.0, (speed_.normals * v - speed_.offsets).maxCoeff());
 }
 
 bool MpcController::lastQp(qp::Problem* problem, Eigen::VectorXd* x, qp::Info* info) const {

@@ -5,7 +5,9 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace tcmpc::control {
@@ -634,6 +636,315 @@ TEST(Mpc, BoxAndVisibilityAreSelectableAndValidated) {
   hidden.state_set = StateSet::kBox;
   EXPECT_NO_THROW(MpcController(hidden, kTs, MpcVariant::kTerminal));
   EXPECT_NO_THROW(MpcController(hidden, kTs, MpcVariant::kInput));
+}
+
+// --- Speed polytope (input_set = speed_polytope, issue 9 item 7) ----------------------
+
+// The vertices of {v : n_j'v <= b_j}: every point where three faces meet that satisfies
+// all the others, each listed once.
+std::vector<Eigen::Vector3d> verticesOf(const SpeedPolytope& p) {
+  std::vector<Eigen::Vector3d> out;
+  const int F = SpeedPolytope::kFaces;
+  for (int a = 0; a < F; ++a)
+    for (int b = a + 1; b < F; ++b)
+      for (int c = b + 1; c < F; ++c) {
+        Eigen::Matrix3d A;
+        A << p.normals.row(a), p.normals.row(b), p.normals.row(c);
+        if (std::abs(A.determinant()) < 1e-9) continue;
+        const Eigen::Vector3d v =
+            A.partialPivLu().solve(Eigen::Vector3d(p.offsets[a], p.offsets[b], p.offsets[c]));
+        if ((p.normals * v - p.offsets).maxCoeff() > 1e-12) continue;
+        bool seen = false;
+        for (const Eigen::Vector3d& u : out) seen = seen || (u - v).norm() < 1e-9;
+        if (!seen) out.push_back(v);
+      }
+  return out;
+}
+
+// Exact volume of the polytope: sum over faces of area * offset / 3 (pyramids from the
+// origin), each face the polygon of its tight vertices ordered around their centroid.
+double volumeOf(const SpeedPolytope& p, const std::vector<Eigen::Vector3d>& vertices) {
+  double volume = 0.0;
+  for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+    const Eigen::Vector3d n = p.normals.row(j).transpose();
+    std::vector<Eigen::Vector3d> face;
+    for (const Eigen::Vector3d& v : vertices)
+      if (std::abs(n.dot(v) - p.offsets[j]) < 1e-12) face.push_back(v);
+    if (face.size() < 3) continue;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& v : face) c += v / static_cast<double>(face.size());
+    const Eigen::Vector3d e1 = (face[0] - c).normalized(), e2 = n.cross(e1);
+    std::sort(face.begin(), face.end(), [&](const Eigen::Vector3d& x, const Eigen::Vector3d& y) {
+      return std::atan2((x - c).dot(e2), (x - c).dot(e1)) <
+             std::atan2((y - c).dot(e2), (y - c).dot(e1));
+    });
+    double area = 0.0;
+    for (size_t k = 0; k < face.size(); ++k)
+      area += 0.5 * n.dot((face[k] - c).cross(face[(k + 1) % face.size()] - c));
+    volume += area * p.offsets[j] / 3.0;
+  }
+  return volume;
+}
+
+// How far the polytope reaches along the unit direction d: min_j b_j / (n_j'd), n_j'd > 0.
+double reachAlong(const SpeedPolytope& p, const Eigen::Vector3d& d) {
+  double r = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+    const double c = p.normals.row(j).dot(d);
+    if (c > 0.0) r = std::min(r, p.offsets[j] / c);
+  }
+  return r;
+}
+
+// GIVEN max_speed = 1.3 m/s, THEN the polytope is what mpc.h says: 12 unit normals
+// (0, +-phi, +-1)/|.| and cyclic permutations, offsets rho (1 - margin) max_speed with
+// rho = phi^2 / sqrt(3 (phi^2 + 1)); 20 vertices, three faces at each, five on each face,
+// all on the sphere of radius (1 - margin) max_speed (inside the limiter's ball, none short
+// of it); volume kVolumeFraction of that sphere's ball; reach rho R along the normals (the
+// worst case), phi/sqrt(3) R along the axes, R along the cube diagonals.
+TEST(SpeedPolytope, IsTheDodecahedronInscribedInTheLimitersBallThatTheHeaderDescribes) {
+  const double max_speed = 1.3;
+  const SpeedPolytope p = SpeedPolytope::of(max_speed);
+  const double phi = 0.5 * (1.0 + std::sqrt(5.0));
+  const double rho = phi * phi / std::sqrt(3.0 * (phi * phi + 1.0));
+  EXPECT_NEAR(SpeedPolytope::kInradiusRatio, rho, 1e-15);
+  const double R = (1.0 - SpeedPolytope::kRoundingMargin) * max_speed;  // circumradius
+  for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+    const Eigen::Vector3d n = p.normals.row(j).transpose();
+    EXPECT_NEAR(n.norm(), 1.0, 1e-15) << "face " << j;
+    EXPECT_NEAR(p.offsets[j], rho * R, 1e-15) << "face " << j;
+    // (0, +-phi, +-1) up to a cyclic permutation: one zero, then phi and 1 in cyclic order.
+    const Eigen::Vector3d a = n.cwiseAbs() * std::sqrt(phi * phi + 1.0);
+    int zero = -1;
+    for (int d = 0; d < 3; ++d)
+      if (a[d] < 1e-12) zero = d;
+    ASSERT_GE(zero, 0) << "face " << j << ": " << n.transpose();
+    EXPECT_NEAR(a[(zero + 1) % 3], phi, 1e-12) << "face " << j;
+    EXPECT_NEAR(a[(zero + 2) % 3], 1.0, 1e-12) << "face " << j;
+    for (int k = 0; k < j; ++k) EXPECT_GT((p.normals.row(k) - p.normals.row(j)).norm(), 0.1);
+  }
+  const std::vector<Eigen::Vector3d> vertices = verticesOf(p);
+  ASSERT_EQ(vertices.size(), 20u);
+  for (const Eigen::Vector3d& v : vertices) {
+    EXPECT_LE(v.norm(), max_speed) << v.transpose();
+    EXPECT_NEAR(v.norm(), R, 1e-12) << v.transpose();
+    EXPECT_EQ(((p.normals * v - p.offsets).array().abs() < 1e-12).count(), 3) << v.transpose();
+  }
+  for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+    int on_face = 0;
+    for (const Eigen::Vector3d& v : vertices)
+      on_face += std::abs(p.normals.row(j).dot(v) - p.offsets[j]) < 1e-12;
+    EXPECT_EQ(on_face, 5) << "face " << j;
+  }
+  const double ball = 4.0 / 3.0 * std::acos(-1.0) * R * R * R;
+  EXPECT_NEAR(volumeOf(p, vertices) / ball, SpeedPolytope::kVolumeFraction, 1e-12);
+  EXPECT_NEAR(SpeedPolytope::kVolumeFraction, 0.66491, 1e-5);  // the README's figure
+  for (int j = 0; j < SpeedPolytope::kFaces; ++j)
+    EXPECT_NEAR(reachAlong(p, p.normals.row(j).transpose()), rho * R, 1e-12);
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_NEAR(reachAlong(p, Eigen::Vector3d::Unit(d)), phi / std::sqrt(3.0) * R, 1e-12);
+    EXPECT_NEAR(reachAlong(p, -Eigen::Vector3d::Unit(d)), phi / std::sqrt(3.0) * R, 1e-12);
+  }
+  EXPECT_NEAR(reachAlong(p, Eigen::Vector3d(1.0, -1.0, 1.0).normalized()), R, 1e-12);
+  // No direction reaches less than rho R (the worst case) or more than R (the ball).
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int t = 0; t < 2000; ++t) {
+    const Eigen::Vector3d d = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const double r = reachAlong(p, d);
+    EXPECT_GE(r, rho * R - 1e-12);
+    EXPECT_LE(r, R + 1e-12);
+  }
+  EXPECT_THROW(SpeedPolytope::of(0.0), std::invalid_argument);
+  EXPECT_THROW(SpeedPolytope::of(std::nan("")), std::invalid_argument);
+}
+
+// The rows of the layout: the speed block follows the input box, 12 rows per stage, and
+// shifts by one stage (12 rows) for the warm start; the box layout is unchanged.
+TEST(SpeedPolytope, RowLayoutPutsTwelveRowsPerStageAfterTheInputBox) {
+  const MpcRowLayout t = MpcRowLayout::of(MpcVariant::kTerminal, 10, InputSet::kSpeedPolytope);
+  EXPECT_EQ(t.input_lower, 40);
+  EXPECT_EQ(t.input_speed, 80);
+  EXPECT_EQ(t.speed_faces, 12);
+  EXPECT_EQ(t.state_upper, 200);
+  EXPECT_EQ(t.state_lower, 240);
+  EXPECT_EQ(t.staged, 280);
+  EXPECT_EQ(t.terminal_upper, 280);
+  EXPECT_EQ(t.rows, 288);
+  EXPECT_TRUE(t.hasSpeed());
+  const MpcRowLayout i = MpcRowLayout::of(MpcVariant::kInput, 10, InputSet::kSpeedPolytope);
+  EXPECT_EQ(i.rows, 200);
+  EXPECT_EQ(i.staged, 200);
+  EXPECT_FALSE(i.hasState());
+  EXPECT_EQ(MpcRowLayout::of(MpcVariant::kUnconstrained, 10, InputSet::kSpeedPolytope).rows, 0);
+  const MpcRowLayout b = MpcRowLayout::of(MpcVariant::kTerminal, 10, InputSet::kBox);
+  EXPECT_FALSE(b.hasSpeed());
+  EXPECT_EQ(b.input_speed, b.state_upper);
+  EXPECT_EQ(b.rows, 168);
+  // Warm-start shift: stage i -> i-1 in every staged block, stage 0 consumed, rest kept.
+  EXPECT_EQ(t.shiftedOneStage(t.input_speed + 12 * 3 + 5), t.input_speed + 12 * 2 + 5);
+  EXPECT_EQ(t.shiftedOneStage(t.input_speed + 11), -1);
+  EXPECT_EQ(t.shiftedOneStage(t.input_lower + 4 * 9 + 2), t.input_lower + 4 * 8 + 2);
+  EXPECT_EQ(t.shiftedOneStage(t.input_lower + 3), -1);
+  EXPECT_EQ(t.shiftedOneStage(t.state_upper + 4 * 1), t.state_upper);
+  EXPECT_EQ(t.shiftedOneStage(t.state_lower + 1), -1);
+  EXPECT_EQ(t.shiftedOneStage(t.terminal_lower + 2), t.terminal_lower + 2);
+  EXPECT_EQ(t.shiftedOneStage(t.rows + 3), t.rows + 3);  // slack rows of the softened QP
+  for (int r = 0; r < b.rows; ++r) {  // the box layout: the blocks are n = 40 rows long
+    const int n = 40, block = r / n, idx = r % n;
+    const int want = r >= b.staged ? r : (idx < 4 ? -1 : block * n + idx - 4);
+    EXPECT_EQ(b.shiftedOneStage(r), want) << "row " << r;
+  }
+}
+
+// GIVEN tcmpc with the speed polytope of limiter.max_speed = 0.8, WHEN it builds its QP,
+// THEN row input_speed + 12 i + j is face j on (vx, vy, vz) of stage i and zero elsewhere,
+// with bound b_j; and in the softened problem these rows have no slack (they stay hard)
+// while the state and terminal rows do.
+TEST(SpeedPolytope, TheSpeedRowsAreTheFacesOnEveryStageAndStayHardWhenSoftened) {
+  MpcSettings s;
+  s.input_set = InputSet::kSpeedPolytope;
+  LimiterSettings lim;
+  lim.max_speed = 0.8;
+  MpcController c(s, kTs, MpcVariant::kTerminal, ImageGeometry{}, lim);
+  const SpeedPolytope p = SpeedPolytope::of(0.8);
+  EXPECT_EQ(c.speedPolytope().offsets, p.offsets);
+  const Eigen::Vector4d e(0.2, 0.1, 2.5, 0.1);  // a_n far outside eps_term: softened
+  const ControlOutput out = c.update({e, typicalL()});
+  ASSERT_EQ(out.qp_status, qp::Status::kSolved);
+  ASSERT_TRUE(out.softened);
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+  const MpcRowLayout& l = c.rows();
+  const int n = 4 * s.horizon;
+  ASSERT_EQ(qp.G.cols(), n + 8);
+  for (int i = 0; i < s.horizon; ++i)
+    for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+      const int r = l.input_speed + SpeedPolytope::kFaces * i + j;
+      Eigen::RowVectorXd want = Eigen::RowVectorXd::Zero(n + 8);
+      want.segment<3>(4 * i) = p.normals.row(j);
+      EXPECT_EQ(qp.G.row(r), want) << "stage " << i << " face " << j;
+      EXPECT_EQ(qp.w[r], p.offsets[j]);
+    }
+  EXPECT_EQ(qp.G.block(l.state_upper, n, 1, 8).cwiseAbs().sum(), 1.0);  // state rows: a slack
+  EXPECT_EQ(qp.G.block(l.terminal_upper, n, 1, 8).cwiseAbs().sum(), 1.0);
+  EXPECT_LE((qp.G * x - qp.w).maxCoeff(), 1e-9);
+  for (int i = 0; i < s.horizon; ++i)
+    EXPECT_LE(c.plan().segment<3>(4 * i).norm(), 0.8) << "stage " << i;
+  EXPECT_GT(out.u.head<3>().norm(), 0.6);  // moving, at close to the bound
+}
+
+// GIVEN random (seeded) errors and interaction matrices, WHEN mpc1, mpc2 and tcmpc plan
+// with input_set = speed_polytope and the limiter's max_speed (1 and 0.7 m/s, through
+// makeController, as the pipeline builds them), THEN every u(k+i) of every plan has
+// |v| <= max_speed and stays in the box; WHEN they plan with the box on the same inputs,
+// THEN some plans leave the ball (so this test can tell the two apart).
+TEST(SpeedPolytope, GivenRandomProblemsThenEveryPlannedInputIsInsideTheLimitersBall) {
+  std::mt19937 rng(20260);
+  std::uniform_real_distribution<double> ex(-0.5, 0.5), ea(-0.6, 2.5), pert(-0.4, 0.4);
+  for (const ControllerKind kind :
+       {ControllerKind::kMpc1, ControllerKind::kMpc2, ControllerKind::kTcmpc}) {
+    for (const double max_speed : {1.0, 0.7}) {
+      ControlSettings cs;
+      cs.controller = kind;
+      cs.mpc.input_set = InputSet::kSpeedPolytope;
+      LimiterSettings lim;
+      lim.max_speed = max_speed;
+      ControlSettings cb = cs;
+      cb.mpc.input_set = InputSet::kBox;
+      const auto poly = makeController(cs, ImageGeometry{}, lim);
+      const auto box = makeController(cb, ImageGeometry{}, lim);
+      const auto& mp = dynamic_cast<const MpcController&>(*poly);
+      const auto& mb = dynamic_cast<const MpcController&>(*box);
+      ASSERT_TRUE(mp.rows().hasSpeed());
+      ASSERT_FALSE(mb.rows().hasSpeed());
+      int box_outside = 0, softened = 0;
+      for (int t = 0; t < 150; ++t) {
+        Eigen::Matrix4d L = typicalL();
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j) L(i, j) += pert(rng);
+        const Eigen::Vector4d e(ex(rng), ex(rng), ea(rng), ex(rng));
+        if (t % 10 == 0) poly->reset();  // cold starts too
+        const ControlOutput out = poly->update({e, L});
+        const std::string where = std::string(common::enumName(kind)) + " max_speed " +
+                                  std::to_string(max_speed) + " case " + std::to_string(t);
+        ASSERT_EQ(out.status, ControlStatus::kOk) << where;
+        softened += out.softened;
+        EXPECT_LE(out.bound_excess, 1e-9) << where;
+        for (int i = 0; i < cs.mpc.horizon; ++i) {
+          const Eigen::Vector4d u = mp.plan().segment<4>(4 * i);
+          EXPECT_LE(u.head<3>().norm(), max_speed + 1e-9) << where << " stage " << i;
+          EXPECT_TRUE((u.array() <= cs.mpc.u_max.array()).all()) << where << " stage " << i;
+          EXPECT_TRUE((u.array() >= cs.mpc.u_min.array()).all()) << where << " stage " << i;
+        }
+        // The limiter leaves the command as it is.
+        EXPECT_FALSE(limitCommand(out.u, lim).scaled) << where;
+        box->update({e, L});
+        bool outside = false;
+        for (int i = 0; i < cs.mpc.horizon; ++i)
+          outside = outside || mb.plan().segment<3>(4 * i).norm() > max_speed + 1e-3;
+        box_outside += outside;
+      }
+      EXPECT_GT(box_outside, 10) << common::enumName(kind) << " " << max_speed;
+      if (kind == ControllerKind::kTcmpc) EXPECT_GT(softened, 0) << max_speed;  // soft path
+    }
+  }
+}
+
+// GIVEN an iteration cap of one step, so that the capped iterate is still outside the
+// polytope, THEN bound_excess is its largest face excess (as recorded in the QP's x), and
+// every u(k+i) sent is first clamped to the box, then scaled towards zero onto the
+// polytope: on a face or inside, never outside the limiter's ball.
+TEST(SpeedPolytope, ACappedIterateOutsideThePolytopeIsScaledOntoItAndItsExcessReported) {
+  MpcSettings s;
+  s.max_iterations = 1;
+  s.input_set = InputSet::kSpeedPolytope;
+  MpcController c(s, kTs, MpcVariant::kInput);
+  const ControlOutput out = c.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
+  ASSERT_EQ(out.qp_status, qp::Status::kMaxIterations);
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+  const SpeedPolytope& p = c.speedPolytope();
+  const Eigen::Vector3d v0 = x.head<3>();
+  const double excess = (p.normals * v0 - p.offsets).maxCoeff();
+  ASSERT_GT(excess, 0.01);  // the capped iterate is outside the polytope
+  EXPECT_GE(out.bound_excess, excess);
+  int scaled = 0;
+  for (int i = 0; i < s.horizon; ++i) {
+    Eigen::Vector4d clamped = x.segment<4>(4 * i).cwiseMin(s.u_max).cwiseMax(s.u_min);
+    const Eigen::Vector4d u = c.plan().segment<4>(4 * i);
+    EXPECT_LE((p.normals * u.head<3>() - p.offsets).maxCoeff(), 1e-15) << "stage " << i;
+    EXPECT_LE(u.head<3>().norm(), 1.0) << "stage " << i;
+    EXPECT_EQ(u[3], clamped[3]);  // the yaw rate keeps its box only
+    // Same direction as the clamped iterate, scaled by k <= 1 onto a face.
+    const double k = u.head<3>().norm() / clamped.head<3>().norm();
+    EXPECT_LE(k, 1.0);
+    EXPECT_LT((u.head<3>() - k * clamped.head<3>()).norm(), 1e-12) << "stage " << i;
+    if (k < 1.0) {
+      ++scaled;
+      EXPECT_NEAR((p.normals * u.head<3>() - p.offsets).maxCoeff(), 0.0, 1e-15);
+    }
+  }
+  EXPECT_GT(scaled, 0);
+  EXPECT_EQ(out.u, c.plan().head<4>());
+}
+
+// GIVEN the plain `mpc` (no constraints, closed form), THEN input_set changes nothing.
+TEST(SpeedPolytope, TheUnconstrainedMpcIgnoresTheInputSet) {
+  MpcSettings s;
+  s.input_set = InputSet::kSpeedPolytope;
+  MpcController a(s, kTs, MpcVariant::kUnconstrained),
+      b(MpcSettings{}, kTs, MpcVariant::kUnconstrained);
+  const Eigen::Vector4d e(2.0, -2.0, 3.0, 1.0);
+  EXPECT_EQ(a.update({e, typicalL()}).u, b.update({e, typicalL()}).u);
+  EXPECT_GT(a.plan().head<3>().norm(), 1.0);
+  EXPECT_EQ(a.rows().rows, 0);
+  EXPECT_EQ(std::string(common::enumName(InputSet::kSpeedPolytope)), "speed_polytope");
+  EXPECT_EQ(common::enumFromName<InputSet>("box"), InputSet::kBox);
 }
 
 }  // namespace

@@ -26,7 +26,8 @@ control::ImageGeometry imageGeometry(const PipelineSettings& s) {
 Pipeline::Pipeline(const PipelineSettings& settings)
     : settings_(settings),
       model_(settings.features, settings.mount, settings.desired),
-      controller_(control::makeController(settings.control, imageGeometry(settings))),
+      controller_(
+          control::makeController(settings.control, imageGeometry(settings), settings.limiter)),
       kf_(settings.kf),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 

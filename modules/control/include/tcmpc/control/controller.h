@@ -9,6 +9,7 @@
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/common/params.h"
+#include "tcmpc/control/limiter.h"
 #include "tcmpc/qp/qp.h"
 
 namespace tcmpc::control {
@@ -38,8 +39,9 @@ struct ControlOutput {
   double qp_solve_us{0.0};   // wall time of the QP solve, microseconds
   bool softened{false};      // the hard problem was infeasible; the softened one was used
   double objective{0.0};     // optimal cost of the problem that was solved
-  double bound_excess{0.0};  // how far the solver's u(k) was outside [u_min, u_max] before
-                             // the final clamp (solver tolerance), m/s or rad/s
+  double bound_excess{0.0};  // how far the solver's u(k) was outside [u_min, u_max] (and,
+                             // input_set = speed_polytope, outside the polytope's faces)
+                             // before the final clamp (solver tolerance), m/s or rad/s
 };
 
 /// Classical IBVS, u = -lambda L_u^{-1} e, with the optional adaptive gain of ViSP's
@@ -75,6 +77,18 @@ enum class StateSet {
                 ///< see VisibilityWindow); the box stays on a_n and theta
 };
 
+/// Input constraint of mpc1, mpc2 and tcmpc on u(k) .. u(k+N-1) (config
+/// `control.mpc.input_set`, issue 9 item 7). The limiter after the controller caps the
+/// translational speed |v| = |(vx, vy, vz)| at limiter.max_speed; the box alone lets the plan
+/// ask for more (sqrt(3) m/s with the default box), which the limiter then rescales: the
+/// flown input is not the planned one. `mpc` has no constraints and ignores this.
+enum class InputSet {
+  kBox,            ///< u_min <= u <= u_max only (the paper's)
+  kSpeedPolytope,  ///< the box and, on (vx, vy, vz), a dodecahedron inscribed in the ball
+                   ///< |v| <= limiter.max_speed (SpeedPolytope, mpc.h): every plan is flown
+                   ///< as planned
+};
+
 /// MPC family (paper eq. 11-20): model e(k+1) = e(k) + Ts L_u u(k), horizon N, cost
 /// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N).
 struct MpcSettings {
@@ -87,6 +101,9 @@ struct MpcSettings {
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
   StateSet state_set{StateSet::kVisibility};  // mpc2/tcmpc state rows: box | visibility
+  /// mpc1/mpc2/tcmpc input rows: box | speed_polytope (the box and |v| <= limiter.max_speed
+  /// through an inscribed dodecahedron; the speed comes from the limiter, see makeController).
+  InputSet input_set{InputSet::kBox};
   /// Visibility window: the image shrunk by this many pixels on each side (x: left and
   /// right, y: top and bottom). It covers what the constraint, written for the level
   /// virtual camera and a fronto-parallel square, does not see: the real camera's roll and
@@ -115,6 +132,7 @@ struct MpcSettings {
     v({"e_max", "m, m, m, rad", Rule::gt(0)}, s.e_max);
     v({"e_min", "m, m, m, rad", Rule::lt(0)}, s.e_min);
     v({"state_set", "", Rule::any()}, s.state_set);
+    v({"input_set", "", Rule::any()}, s.input_set);
     v({"visibility_margin_px", "px", Rule::ge(0)}, s.visibility_margin_px);
     v({"eps_term", "m, m, m, rad", Rule::gt(0)}, s.eps_term);
     v({"terminal_cost", "", Rule::any()}, s.terminal_cost);
@@ -202,11 +220,15 @@ struct VisibilityWindow {
 };
 
 /// Builds the controller of settings.controller; mpc2 and tcmpc with state_set =
-/// visibility use `geometry` (the default one is config/default.yaml's).
+/// visibility use `geometry` (the default one is config/default.yaml's), and mpc1, mpc2 and
+/// tcmpc with input_set = speed_polytope take their speed bound from `limiter.max_speed`,
+/// the limiter the command goes through next, so that the two cannot disagree (the
+/// default is config/default.yaml's, 1 m/s).
 /// @throws std::invalid_argument if its settings break their rules, or if the visibility
 ///   window is empty (margins wider than the image).
 std::unique_ptr<Controller> makeController(const ControlSettings& settings,
-                                           const ImageGeometry& geometry = {});
+                                           const ImageGeometry& geometry = {},
+                                           const LimiterSettings& limiter = {});
 
 }  // namespace tcmpc::control
 
@@ -231,6 +253,12 @@ struct EnumTable<control::StateSet> {
   using K = control::StateSet;
   static constexpr std::array<EnumEntry<K>, 2> entries{
       {{K::kBox, "box"}, {K::kVisibility, "visibility"}}};
+};
+template <>
+struct EnumTable<control::InputSet> {
+  using K = control::InputSet;
+  static constexpr std::array<EnumEntry<K>, 2> entries{
+      {{K::kBox, "box"}, {K::kSpeedPolytope, "speed_polytope"}}};
 };
 template <>
 struct EnumTable<control::ControlStatus> {

@@ -18,29 +18,73 @@ enum class MpcVariant {
   kTerminal,       ///< `tcmpc`: mpc2 + |e(k+N)| <= eps_term + DARE terminal cost
 };
 
+/// The speed polytope of input_set = speed_polytope (issue 9 item 7): the rows
+/// n_j' v <= b_j, j = 0..11, on the translational input v = (vx, vy, vz) of every stage, a
+/// regular dodecahedron inscribed in the ball |v| <= max_speed (limiter.max_speed).
+/// - Faces: unit normals n_j = (0, +-phi, +-1) / sqrt(phi^2 + 1) and their two cyclic
+///   permutations ((+-1, 0, +-phi), (+-phi, +-1, 0)), phi = (1 + sqrt 5) / 2 (the 12
+///   vertices of an icosahedron); offsets b_j = rho (1 - kRoundingMargin) max_speed with
+///   rho = phi^2 / sqrt(3 (phi^2 + 1)) = 0.794654 (inradius / circumradius).
+/// - Vertices: 20, all on the sphere of radius (1 - kRoundingMargin) max_speed: the 8 cube
+///   vertices (+-1, +-1, +-1) / sqrt 3 and (0, +-1/phi, +-phi) / sqrt 3 cyclically (times
+///   that radius). Orientation: the one whose symmetry includes the three coordinate
+///   reflections, so forward/back, left/right and up/down are bounded alike.
+/// - Volume fraction of the ball: 0.66491 (kVolumeFraction).
+/// - Worst case: along a face normal it reaches only rho max_speed, 20.5 % short of
+///   max_speed (0.205 m/s at 1 m/s); along each axis phi / sqrt 3 = 0.934 max_speed (an
+///   edge midpoint), along a cube diagonal the full max_speed.
+/// Why a dodecahedron: 12 rows per stage (the QP is dense, 4N variables, so every row
+/// costs in each active-set step) for the largest volume and the smallest worst-case
+/// shortfall of the few-faced polytopes inscribed in a sphere: cube (6 faces) and octahedron
+/// (8) keep 37 % and 32 % of the ball and fall 42 % short, the cuboctahedron (14) 56 % and
+/// 29 % short, the truncated octahedron (14) 68 % but 22.5 % short, the icosahedron (20)
+/// 61 % and 20.5 % short; the rhombicuboctahedron (26) keeps 76 % and falls 13.7 % short
+/// for more than twice the rows.
+/// The margin kRoundingMargin (1e-9) keeps a plan that sits on a vertex inside the ball
+/// after rounding: the limiter scales any |v| > max_speed, even by one ulp.
+struct SpeedPolytope {
+  static constexpr int kFaces = 12;
+  static constexpr double kInradiusRatio = 0.7946544722917661;   // rho = r / R
+  static constexpr double kVolumeFraction = 0.6649088942053267;  // of the ball |v| <= R
+  static constexpr double kRoundingMargin = 1e-9;
+  Eigen::Matrix<double, kFaces, 3> normals{Eigen::Matrix<double, kFaces, 3>::Zero()};  // unit
+  Eigen::Matrix<double, kFaces, 1> offsets{Eigen::Matrix<double, kFaces, 1>::Zero()};  // m/s
+  /// @throws std::invalid_argument unless max_speed > 0 and finite.
+  static SpeedPolytope of(double max_speed);
+};
+
 /// Where each block of constraint rows of the hard problem G U <= w sits (DESIGN section
-/// 5), for U = [u(k); ...; u(k+N-1)]: input upper and lower bounds (4N each, row 4i + d
-/// of a block is dimension d of stage i), state upper and lower bounds on e(k+i+1)
-/// (4N each, mpc2 and tcmpc), terminal upper and lower bounds on e(k+N) (4 each, tcmpc).
-/// An absent block has size 0 and starts where the next would. State row 4i + d is, with
-/// state_set = box, e_d(k+i+1) <= e_max_d (upper block) or >= e_min_d (lower block); with
-/// state_set = visibility, rows d = 0, 1 are the visibility rows of x and y instead
-/// (upper: x_n <= a_n x_hi - S/2, lower: x_n >= a_n x_lo + S/2, see VisibilityWindow),
-/// multiplied by px (x) or py (y) so that they and their slacks are in pixels at
-/// a_n = 1 m, and d = 2, 3 keep the box on a_n and theta.
+/// 5), for U = [u(k); ...; u(k+N-1)], in this order: input upper and lower bounds (4N each,
+/// row 4i + d of a block is dimension d of stage i), input speed rows (input_set =
+/// speed_polytope only: 12N, row 12i + j is face j of SpeedPolytope on (vx, vy, vz) of
+/// stage i), state upper and lower bounds on e(k+i+1) (4N each, mpc2 and tcmpc), terminal
+/// upper and lower bounds on e(k+N) (4 each, tcmpc). An absent block has size 0 and starts
+/// where the next would. State row 4i + d is, with state_set = box, e_d(k+i+1) <= e_max_d
+/// (upper block) or >= e_min_d (lower block); with state_set = visibility, rows d = 0, 1 are
+/// the visibility rows of x and y instead (upper: x_n <= a_n x_hi - S/2, lower: x_n >= a_n
+/// x_lo + S/2, see VisibilityWindow), multiplied by px (x) or py (y) so that they and their
+/// slacks are in pixels at a_n = 1 m, and d = 2, 3 keep the box on a_n and theta. Input and
+/// speed rows are hard in the softened problem too; state and terminal rows get slacks.
 struct MpcRowLayout {
   int input_upper{0};
   int input_lower{0};
+  int input_speed{0};
   int state_upper{0};
   int state_lower{0};
   int terminal_upper{0};
   int terminal_lower{0};
-  int staged{0};  ///< rows [0, staged) belong to a horizon stage (input and state blocks)
-  int rows{0};    ///< all hard rows
+  int staged{0};       ///< rows [0, staged) belong to a horizon stage (input, speed, state)
+  int rows{0};         ///< all hard rows
+  int speed_faces{0};  ///< speed rows per stage (SpeedPolytope::kFaces, or 0: no speed rows)
 
-  static MpcRowLayout of(MpcVariant variant, int horizon);
+  static MpcRowLayout of(MpcVariant variant, int horizon, InputSet input_set = InputSet::kBox);
+  bool hasSpeed() const { return state_upper > input_speed; }
   bool hasState() const { return state_lower > state_upper; }
   bool hasTerminal() const { return rows > staged; }
+  /// The row of the next step's problem that is row r of this one moved one stage earlier
+  /// (the warm start: stage i becomes stage i-1), -1 for a stage-0 row (consumed);
+  /// terminal and any later rows (slacks) stay where they are.
+  int shiftedOneStage(int r) const;
 };
 
 /// Condensed linear MPC on the feature error (paper eq. 12-20, DESIGN section 5).
@@ -62,19 +106,27 @@ struct MpcRowLayout {
 /// When the hard problem is infeasible (far from the target the terminal set is out of
 /// reach in N steps) the softened problem is solved: the state and terminal rows get
 /// per-dimension slacks s >= 0 (shared along the horizon, an L-infinity softening) with
-/// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2; input bounds stay hard, so the
-/// command never leaves [u_min, u_max]. After a softened step the softened problem is
-/// solved first (one solve instead of a failed hard one plus the soft one); zero slacks
-/// then mean the hard problem was feasible and its solution is the one returned.
-/// Every buffer is sized at construction; update() does not allocate.
+/// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2; input bounds (box and speed rows)
+/// stay hard, so the command never leaves [u_min, u_max] (nor the speed polytope).
+///
+/// input_set = speed_polytope (mpc1, mpc2, tcmpc; `mpc` has no constraints and ignores it)
+/// adds the SpeedPolytope rows of limiter.max_speed on every u(k+i), so that every planned
+/// command is inside the limiter's ball and flown as planned. After the solve, each u(k+i)
+/// is clamped to the box and then, if the solver's tolerance left it outside a face,
+/// scaled towards zero onto the polytope (the box contains zero, so it stays inside it). After a
+/// softened step the softened problem is solved first (one solve instead of a failed hard one plus
+/// the soft one); zero slacks then mean the hard problem was feasible and its solution is the one
+/// returned. Every buffer is sized at construction; update() does not allocate.
 class MpcController final : public Controller {
  public:
-  /// @throws std::invalid_argument if settings break their rules.
   /// @param geometry camera and target of the visibility rows (state_set = visibility).
-  /// @throws std::invalid_argument if settings break their rules, or (state_set =
-  ///   visibility, mpc2/tcmpc) if the desired view q* itself lies outside the window.
+  /// @param limiter the limiter after the controller: its max_speed sizes the speed
+  ///   polytope (input_set = speed_polytope); unused otherwise.
+  /// @throws std::invalid_argument if settings break their rules, (state_set =
+  ///   visibility, mpc2/tcmpc) if the desired view q* itself lies outside the window, or
+  ///   (input_set = speed_polytope) if limiter.max_speed is not > 0.
   MpcController(const MpcSettings& settings, double ts, MpcVariant variant,
-                const ImageGeometry& geometry = {});
+                const ImageGeometry& geometry = {}, const LimiterSettings& limiter = {});
 
   ControlOutput update(const ControlInput& in) override;
   void reset() override;
@@ -90,12 +142,15 @@ class MpcController final : public Controller {
   const MpcRowLayout& rows() const { return rows_; }
   /// The window of the visibility rows (from the geometry and visibility_margin_px).
   const VisibilityWindow& window() const { return window_; }
+  /// The speed rows' polytope (input_set = speed_polytope; all zero otherwise).
+  const SpeedPolytope& speedPolytope() const { return speed_; }
 
  private:
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildSoftProblem();
   void shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target);
+  double speedExcess(const Eigen::Vector3d& v) const;  // max_j n_j'v - b_j, m/s
 
   MpcSettings s_;
   double ts_;
@@ -107,6 +162,7 @@ class MpcController final : public Controller {
   int ns_;  // slack variables of the softened problem (0, 4 or 8)
   Eigen::Matrix4d Q_, R_, Rd_, P_;
   VisibilityWindow window_{};
+  SpeedPolytope speed_{};
   // State rows of stage i: C_up e(k+i) <= h_up and C_lo e(k+i) <= h_lo (box: C = +-I;
   // visibility: rows 0, 1 from the window, written in e = q - q*).
   Eigen::Matrix4d C_up_{Eigen::Matrix4d::Identity()}, C_lo_{-Eigen::Matrix4d::Identity()};
