@@ -107,16 +107,18 @@ struct MpcRowLayout {
 /// reach in N steps) the softened problem is solved: the state and terminal rows get
 /// per-dimension slacks s >= 0 (shared along the horizon, an L-infinity softening) with
 /// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2; input bounds (box and speed rows)
-/// stay hard, so the command never leaves [u_min, u_max] (nor the speed polytope).
+/// stay hard, so the command never leaves [u_min, u_max] (nor the speed polytope). After a
+/// softened step the softened problem is solved first (one solve instead of a failed hard
+/// one plus the soft one); zero slacks then mean the hard problem was feasible and its
+/// solution is the one returned.
 ///
 /// input_set = speed_polytope (mpc1, mpc2, tcmpc; `mpc` has no constraints and ignores it)
 /// adds the SpeedPolytope rows of limiter.max_speed on every u(k+i), so that every planned
 /// command is inside the limiter's ball and flown as planned. After the solve, each u(k+i)
-/// is clamped to the box and then, if the solver's tolerance left it outside a face,
-/// scaled towards zero onto the polytope (the box contains zero, so it stays inside it). After a
-/// softened step the softened problem is solved first (one solve instead of a failed hard one plus
-/// the soft one); zero slacks then mean the hard problem was feasible and its solution is the one
-/// returned. Every buffer is sized at construction; update() does not allocate.
+/// is clamped to the box and then, if the solver's tolerance (or an iteration cap) left it
+/// outside a face, scaled towards zero onto the polytope (the box contains zero, so it
+/// stays inside the box).
+/// Every buffer is sized at construction; update() does not allocate.
 class MpcController final : public Controller {
  public:
   /// @param geometry camera and target of the visibility rows (state_set = visibility).
