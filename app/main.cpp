@@ -82,6 +82,17 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out, bo
               << fmt(s.max_coast_s, "%.2f") << " s), rejected measurements "
               << s.rejected_measurements << ", target lost " << (s.target_lost ? "yes" : "no")
               << "\n";
+    if (s.nis_mean) {
+      // Consistency: 4 when the noise models are right (DESIGN section 7).
+      std::cout << "  filter NIS         mean " << fmt(*s.nis_mean, "%.2f") << " over "
+                << s.kf_updates << " updates (4 when consistent)";
+      if (s.kf_pixel_noise_std > 0.0)
+        std::cout << ", corner noise " << fmt(s.kf_pixel_noise_std, "%.3f") << " px";
+      if (s.outliers_planted > 0)
+        std::cout << "; planted outliers fused " << s.outliers_fused << " of "
+                  << s.outliers_planted;
+      std::cout << "\n";
+    }
   }
   if (s.qp_solves > 0) {
     std::cout << "  softened QPs       " << s.softened_steps << " of " << s.qp_solves << "\n"
