@@ -168,6 +168,11 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   if (a.kf_on) sets.push_back("kf.enabled=true");
   if (a.kf_off) sets.push_back("kf.enabled=false");
   tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
+  if (a.save_images && cfg.sim.camera_mode != tcmpc::sim::CameraMode::kRender) {
+    std::cerr << "error: --save-images: the geometric camera makes no images (it projects "
+                 "the corners); use --camera-mode render\n";
+    return kExitUsage;
+  }
   tcmpc::runner::RunOptions opt;
   opt.out_dir = a.out;
   opt.record_timing = !a.no_timing;

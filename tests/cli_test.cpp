@@ -569,13 +569,38 @@ TEST(Cli, NoEglDisplayExits3SayingWhatToInstallAndGeometricStillRuns) {
   const std::string no_egl = "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json ";
   const Result r = runWithEnv(no_egl, "simulate --duration 1 --out " + d.string());
   EXPECT_EQ(r.exit_code, 3) << r.output;
-  EXPECT_NE(r.output.find("cannot open an offscreen EGL context"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no usable EGL device was found"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("--camera-mode geometric"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("Call stack"), std::string::npos) << r.output;
   EXPECT_EQ(
       runWithEnv(no_egl, "simulate -q --duration 1 --camera-mode geometric --out " + d.string())
           .exit_code,
       0);
+}
+
+// A target id the tag family does not have is a config error naming the key, in either
+// camera mode (the geometric camera would otherwise fly a tag no detector could find).
+TEST(Cli, ATagIdOutsideTheFamilyIsAConfigErrorNamingTheKey) {
+  for (const char* mode : {"render", "geometric"}) {
+    const Result r = run(std::string("simulate --camera-mode ") + mode +
+                         " --set target.tag_id=9999 --out " + outDir("tag_id").string());
+    EXPECT_EQ(r.exit_code, 2) << mode << ": " << r.output;
+    EXPECT_NE(r.output.find("config error: target.tag_id = 9999: no such tag in "
+                            "detection.family tag36h11 (ids 0..586"),
+              std::string::npos)
+        << r.output;
+  }
+}
+
+// --save-images with the geometric camera has nothing to save: a usage error, not an
+// empty run_Images/ folder.
+TEST(Cli, SaveImagesWithTheGeometricCameraIsAUsageError) {
+  const fs::path d = outDir("save_geometric");
+  const Result r = run("simulate --camera-mode geometric --save-images --out " + d.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--save-images: the geometric camera makes no images"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(d / "run_Images"));
 }
 
 }  // namespace

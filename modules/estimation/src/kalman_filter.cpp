@@ -118,7 +118,6 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
   const double t_prev = t_now_;
   t_now_ += ts;
 
-  const bool moves = input_model_ && finite;
   Eigen::Vector4d dx = Eigen::Vector4d::Zero();
   if (input_model_) {
     // The state is latency_s behind the clock; without latency the interval is exactly
@@ -138,7 +137,9 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
   x_ += dx;
   x_[3] = wrapAngle(x_[3]);
   P_ += Q;
-  return moves;
+  // With latency the interval moved over holds older commands than this call's: the
+  // state moved if that motion did.
+  return dx != Eigen::Vector4d::Zero();
 }
 
 void KalmanFilter::initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0) {

@@ -175,9 +175,10 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     impl_->fbo = std::make_unique<mrpt::opengl::CFBORender>(p);
   } catch (const std::exception& e) {
     throw std::runtime_error(
-        std::string("render: cannot open an offscreen EGL context (") + firstMessageLine(e.what()) +
-        "); install Mesa's EGL (scripts/setup.sh: libegl1 libegl-mesa0 libgl1-mesa-dri) or "
-        "use --camera-mode geometric");
+        "render: no offscreen OpenGL context: no usable EGL device was found. Install Mesa's "
+        "EGL (scripts/setup.sh: libegl1 libegl-mesa0 libgl1-mesa-dri) or use --camera-mode "
+        "geometric. (MRPT: " +
+        firstMessageLine(e.what()) + ")");
   }
   mrpt::img::TCamera cam;
   cam.ncols = static_cast<uint32_t>(k.width);

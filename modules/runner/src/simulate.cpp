@@ -11,6 +11,7 @@
 #include "tcmpc/common/angles.h"
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/tag_bitmap.h"
 #include "tcmpc/pipeline/mission.h"
 
 namespace tcmpc::runner {
@@ -193,6 +194,14 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
         ": must be at least one control period (control.ts = " + std::to_string(ts) + " s)");
   }
   const int frames = static_cast<int>(planned);
+  // The target must be a tag of the family, in either camera mode (a config that only the
+  // rendered camera would reject is a trap for the geometric Monte Carlo user).
+  const int codes = detection::tagFamilyCodes(cfg.detection.family);
+  if (cfg.target.tag_id >= codes)
+    throw config::ConfigError({"target.tag_id = " + std::to_string(cfg.target.tag_id) +
+                               ": no such tag in detection.family " + cfg.detection.family +
+                               " (ids 0.." + std::to_string(codes - 1) +
+                               ", or -1 for the largest tag seen)"});
   pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
   // The geometric camera's corner noise is sim.pixel_noise, known exactly: the filter is
   // told it, as it would be told a calibrated camera's. (The rendered camera's is the

@@ -160,7 +160,8 @@ class KalmanFilter {
   /// computed with (de/dt = L_u v). The vehicle model and the coasting clock advance by ts
   /// even while the filter is uninitialised. ts <= 0 or non-finite: nothing happens.
   /// Non-finite u_prev or L_u_prev: recorded as a zero command that moves nothing.
-  /// @return true if the input model moved the state.
+  /// @return true if the input model moved the state (over the interval latency_s behind,
+  /// so with latency it is the older commands that count).
   bool predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev, double ts);
 
   /// Measurement update with this frame's features z = q (m, m, m, rad), or std::nullopt
