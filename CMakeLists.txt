@@ -30,6 +30,8 @@ find_package(mrpt-obs REQUIRED)
 # libapriltag: the tag families' bit patterns (the detector itself is ViSP's).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+# OpenCV (ViSP's dependency, so always there): image files and videos for replay.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs videoio)
 
 if(TCMPC_BUILD_TESTS)
   enable_testing()
@@ -43,8 +45,8 @@ endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 # Order follows the dependency direction: core maths first, edges last.
-foreach(m common features detection qp control estimation metrics render sim io pipeline config
-    runner)
+foreach(m common features detection qp control estimation metrics render sim io replay pipeline
+    config runner)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${m}/CMakeLists.txt)
     add_subdirectory(modules/${m})
   endif()

@@ -1,0 +1,330 @@
+#include "tcmpc/replay/source.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "bag_source.h"
+#include "grey.h"
+#include "tcmpc/io/rawlog.h"
+
+namespace tcmpc::replay {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+bool isImageFile(const fs::path& p) {
+  const std::string e = lower(p.extension().string());
+  return e == ".png" || e == ".jpg" || e == ".jpeg" || e == ".pgm" || e == ".ppm";
+}
+
+bool isVideoFile(const fs::path& p) {
+  const std::string e = lower(p.extension().string());
+  return e == ".mp4" || e == ".avi" || e == ".mkv" || e == ".mov" || e == ".webm" ||
+         e == ".mpg" || e == ".mpeg" || e == ".m4v";
+}
+
+/// Natural order: runs of digits compare by value ("img2" < "img10"), the rest by byte.
+bool naturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    const bool da = std::isdigit(static_cast<unsigned char>(a[i])) != 0;
+    const bool db = std::isdigit(static_cast<unsigned char>(b[j])) != 0;
+    if (da && db) {
+      size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      // Compare by value: strip leading zeros, then length, then digits.
+      size_t za = i, zb = j;
+      while (za + 1 < i2 && a[za] == '0') ++za;
+      while (zb + 1 < j2 && b[zb] == '0') ++zb;
+      const size_t la = i2 - za, lb = j2 - zb;
+      if (la != lb) return la < lb;
+      const int c = a.compare(za, la, b, zb, lb);
+      if (c != 0) return c < 0;
+      if (i2 - i != j2 - j) return i2 - i < j2 - j;  // fewer leading zeros first
+      i = i2;
+      j = j2;
+      continue;
+    }
+    if (a[i] != b[j]) return static_cast<unsigned char>(a[i]) < static_cast<unsigned char>(b[j]);
+    ++i;
+    ++j;
+  }
+  return a.size() - i < b.size() - j;
+}
+
+/// Timestamps for a list of image files: timestamps.txt in `dir` (one per line, s), else
+/// the frame rate, else an error that says how to give them.
+std::vector<double> timestampsFor(const fs::path& dir, size_t n, double fps,
+                                  const std::string& what) {
+  const fs::path file = dir / "timestamps.txt";
+  std::vector<double> t;
+  if (fs::exists(file)) {
+    std::ifstream in(file);
+    std::string line;
+    int line_no = 0;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      std::istringstream is(line);
+      double v = 0.0;
+      if (!(is >> v) || !std::isfinite(v))
+        throw InputError(file.string() + ":" + std::to_string(line_no) + ": '" + line +
+                         "' is not a time in seconds");
+      if (!t.empty() && !(v > t.back()))
+        throw InputError(file.string() + ":" + std::to_string(line_no) +
+                         ": times must increase (" + std::to_string(v) + " after " +
+                         std::to_string(t.back()) + ")");
+      t.push_back(v);
+    }
+    if (t.size() != n)
+      throw InputError(file.string() + ": " + std::to_string(t.size()) + " times for " +
+                       std::to_string(n) + " images");
+    const double t0 = t.front();
+    for (double& v : t) v -= t0;
+    return t;
+  }
+  if (!(fps > 0.0))
+    throw InputError(what + ": no timestamps: give --fps F, or put timestamps.txt (one time "
+                            "per image, s) beside the images");
+  t.resize(n);
+  for (size_t i = 0; i < n; ++i) t[i] = static_cast<double>(i) / fps;
+  return t;
+}
+
+/// A list of image files read one by one (a folder or a pattern).
+class FileListSource : public FrameSource {
+ public:
+  FileListSource(std::vector<fs::path> files, std::vector<double> t, std::string description)
+      : files_(std::move(files)), t_(std::move(t)), description_(std::move(description)) {}
+
+  std::optional<SourceFrame> next() override {
+    if (i_ >= files_.size()) return std::nullopt;
+    SourceFrame f;
+    f.index = static_cast<int>(i_);
+    f.t = t_[i_];
+    f.name = files_[i_].filename().string();
+    // IMREAD_UNCHANGED keeps 16-bit and alpha; toGrey applies the project's luma.
+    const cv::Mat m = cv::imread(files_[i_].string(), cv::IMREAD_UNCHANGED);
+    ++i_;
+    if (m.empty()) {
+      f.error = "cannot decode the image (corrupt or truncated)";
+      return f;
+    }
+    if (!toGrey(m, &f.image, &f.error)) return f;
+    f.ok = true;
+    return f;
+  }
+  std::string describe() const override { return description_; }
+
+ private:
+  std::vector<fs::path> files_;
+  std::vector<double> t_;
+  std::string description_;
+  size_t i_{0};
+};
+
+std::unique_ptr<FrameSource> openFolder(const fs::path& dir, const SourceOptions& o) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file() && isImageFile(e.path())) files.push_back(e.path());
+  if (ec) throw InputError(dir.string() + ": cannot list the folder (" + ec.message() + ")");
+  if (files.empty())
+    throw InputError(dir.string() + ": no images (png, jpg, jpeg, pgm, ppm) in this folder");
+  std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+    return naturalLess(a.filename().string(), b.filename().string());
+  });
+  const bool stamped = fs::exists(dir / "timestamps.txt");
+  std::vector<double> t = timestampsFor(dir, files.size(), o.fps, dir.string());
+  const std::string d = "folder " + dir.string() + " (" + std::to_string(files.size()) +
+                        " images, " + (stamped ? "timestamps.txt" : "--fps") + ")";
+  return std::make_unique<FileListSource>(std::move(files), std::move(t), d);
+}
+
+bool isPattern(const std::string& path) {
+  const auto p = path.find('%');
+  return p != std::string::npos && path.find('d', p) != std::string::npos;
+}
+
+std::string expand(const std::string& pattern, int i) {
+  std::vector<char> buf(pattern.size() + 32);
+  std::snprintf(buf.data(), buf.size(), pattern.c_str(), i);
+  return buf.data();
+}
+
+std::unique_ptr<FrameSource> openPattern(const std::string& pattern, const SourceOptions& o) {
+  // Only one %d-style conversion, nothing else printf would read.
+  const auto p = pattern.find('%');
+  if (pattern.find('%', p + 1) != std::string::npos)
+    throw InputError(pattern + ": a pattern has one %d (e.g. img-%04d.png)");
+  const size_t q = pattern.find_first_not_of("0123456789", p + 1);
+  if (q == std::string::npos || pattern[q] != 'd')
+    throw InputError(pattern + ": a pattern has one %d (e.g. img-%04d.png)");
+  // The first index is the first that exists in 0..9999 (vpVideoReader's convention is
+  // the same idea); the sequence runs until a number is missing.
+  int first = -1;
+  for (int i = 0; i < 10000 && first < 0; ++i)
+    if (fs::exists(expand(pattern, i))) first = i;
+  if (first < 0) throw InputError(pattern + ": no file matches the pattern (indices 0..9999)");
+  std::vector<fs::path> files;
+  for (int i = first; fs::exists(expand(pattern, i)); ++i) files.emplace_back(expand(pattern, i));
+  const fs::path dir = fs::path(pattern).parent_path();
+  std::vector<double> t = timestampsFor(dir.empty() ? "." : dir, files.size(), o.fps, pattern);
+  const std::string d = "pattern " + pattern + " (" + std::to_string(files.size()) +
+                        " images from index " + std::to_string(first) + ")";
+  return std::make_unique<FileListSource>(std::move(files), std::move(t), d);
+}
+
+/// A video through OpenCV; timestamps from the container (position in ms), or its frame
+/// rate, or --fps.
+class VideoSource : public FrameSource {
+ public:
+  VideoSource(const std::string& path, const SourceOptions& o) : path_(path) {
+    if (!cap_.open(path) || !cap_.isOpened())
+      throw InputError(path + ": OpenCV cannot open the video (not a video, or no codec)");
+    fps_ = o.fps > 0.0 ? o.fps : cap_.get(cv::CAP_PROP_FPS);
+    if (!(fps_ > 0.0) || !std::isfinite(fps_))
+      throw InputError(path + ": the video gives no frame rate: give --fps F");
+  }
+  std::optional<SourceFrame> next() override {
+    cv::Mat m;
+    if (!cap_.read(m) || m.empty()) return std::nullopt;
+    SourceFrame f;
+    f.index = i_;
+    f.t = i_ / fps_;
+    f.name = "frame " + std::to_string(i_);
+    ++i_;
+    if (!toGrey(m, &f.image, &f.error)) return f;
+    f.ok = true;
+    return f;
+  }
+  std::string describe() const override {
+    return "video " + path_ + " (" + std::to_string(fps_) + " frames/s)";
+  }
+
+ private:
+  std::string path_;
+  cv::VideoCapture cap_;
+  double fps_{0.0};
+  int i_{0};
+};
+
+/// A rawlog written by `simulate --save-images` (or `live`): its images and timestamps.
+class RawlogSource : public FrameSource {
+ public:
+  explicit RawlogSource(const std::string& path) : path_(path) {
+    try {
+      reader_ = std::make_unique<io::RawlogReader>(path);
+    } catch (const std::exception& e) {
+      throw InputError(e.what());
+    }
+  }
+  std::optional<SourceFrame> next() override {
+    io::RawlogRecord r;
+    for (;;) {
+      try {
+        if (!reader_->next(&r)) return std::nullopt;
+      } catch (const std::exception& e) {
+        throw InputError(e.what());
+      }
+      if (!r.image_file.empty()) break;  // frames without a stored image carry none
+      ++without_image_;
+    }
+    if (!t0_) t0_ = r.t;
+    if (r.intrinsics && !intrinsics_) intrinsics_ = r.intrinsics;
+    SourceFrame f;
+    f.index = i_++;
+    f.t = r.t - *t0_;
+    f.name = fs::path(r.image_file).filename().string();
+    const cv::Mat m = cv::imread(r.image_file, cv::IMREAD_UNCHANGED);
+    if (m.empty()) {
+      f.error = "cannot read its image " + r.image_file;
+      return f;
+    }
+    if (!toGrey(m, &f.image, &f.error)) return f;
+    f.ok = true;
+    return f;
+  }
+  std::optional<features::CameraIntrinsics> intrinsics() const override { return intrinsics_; }
+  std::string describe() const override { return "MRPT rawlog " + path_; }
+
+ private:
+  std::string path_;
+  std::unique_ptr<io::RawlogReader> reader_;
+  std::optional<double> t0_;
+  std::optional<features::CameraIntrinsics> intrinsics_;
+  int i_{0};
+  int without_image_{0};
+};
+
+/// Checks every frame against the first's size: a sequence whose frames change size is
+/// not one camera (the calibration, the ROI, the features would all be wrong).
+class SizeChecked : public FrameSource {
+ public:
+  explicit SizeChecked(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
+  std::optional<SourceFrame> next() override {
+    std::optional<SourceFrame> f = inner_->next();
+    if (!f || !f->ok) return f;
+    const unsigned w = f->image.getWidth(), h = f->image.getHeight();
+    if (!w_) {
+      w_ = w;
+      h_ = h;
+    } else if (w != w_ || h != h_) {
+      throw InputError(f->name + " (frame " + std::to_string(f->index) + ") is " +
+                       std::to_string(w) + "x" + std::to_string(h) + ", the first frame " +
+                       std::to_string(w_) + "x" + std::to_string(h_) +
+                       ": one sequence, one camera");
+    }
+    return f;
+  }
+  std::optional<features::CameraIntrinsics> intrinsics() const override {
+    return inner_->intrinsics();
+  }
+  std::string describe() const override { return inner_->describe(); }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+  unsigned w_{0}, h_{0};
+};
+
+std::unique_ptr<FrameSource> openUnchecked(const std::string& path, const SourceOptions& o) {
+  if (path.empty()) throw InputError("--input: must name a folder, pattern, video, rawlog or bag");
+  if (isPattern(path) && !fs::exists(path)) return openPattern(path, o);
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw InputError(path + ": no such file or folder");
+  if (fs::is_directory(st)) return openFolder(path, o);
+  const std::string e = lower(fs::path(path).extension().string());
+  if (e == ".bag") return openBag(path, o);
+  if (e == ".rawlog" || e == ".gz") return std::make_unique<RawlogSource>(path);
+  if (isVideoFile(path)) return std::make_unique<VideoSource>(path, o);
+  if (isImageFile(path))
+    throw InputError(path + ": one image is not a sequence: give its folder or a pattern "
+                            "(img-%04d.png)");
+  throw InputError(path + ": not a folder, an image pattern, a video (mp4, avi, mkv, ...), an "
+                          "MRPT .rawlog or a ROS .bag");
+}
+
+}  // namespace
+
+std::unique_ptr<FrameSource> openSource(const std::string& path, const SourceOptions& options) {
+  return std::make_unique<SizeChecked>(openUnchecked(path, options));
+}
+
+}  // namespace tcmpc::replay

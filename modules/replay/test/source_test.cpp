@@ -1,0 +1,180 @@
+#include "tcmpc/replay/source.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "tcmpc/common/luma.h"
+#include "tcmpc/testing/files.h"
+
+namespace tcmpc::replay {
+namespace {
+namespace fs = std::filesystem;
+
+fs::path freshDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("tcmpc_replay_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// A grey image whose pixels say which frame it is: (x + 3 y + 17 k) mod 256.
+cv::Mat frameImage(int k, int w = 64, int h = 48) {
+  cv::Mat m(h, w, CV_8UC1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) m.at<unsigned char>(y, x) = static_cast<unsigned char>(x + 3 * y + 17 * k);
+  return m;
+}
+
+bool sameAs(const vpImage<unsigned char>& a, const cv::Mat& m) {
+  if (static_cast<int>(a.getWidth()) != m.cols || static_cast<int>(a.getHeight()) != m.rows)
+    return false;
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x)
+      if (a[y][x] != m.at<unsigned char>(y, x)) return false;
+  return true;
+}
+
+std::vector<SourceFrame> readAll(FrameSource& s) {
+  std::vector<SourceFrame> out;
+  while (auto f = s.next()) out.push_back(std::move(*f));
+  return out;
+}
+
+std::string errorOf(const std::string& path, const SourceOptions& o = {}) {
+  try {
+    auto s = openSource(path, o);
+    readAll(*s);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// GIVEN a folder of images named without leading zeros, WHEN opened, THEN they come in
+// natural order (img2 before img10), byte-exact, with times from --fps.
+TEST(FolderSource, NaturalOrderExactPixelsAndTimesFromFps) {
+  const fs::path d = freshDir("natural");
+  for (int k : {0, 1, 2, 10, 11}) cv::imwrite((d / ("img" + std::to_string(k) + ".png")).string(), frameImage(k));
+  SourceOptions o;
+  o.fps = 20.0;
+  auto s = openSource(d.string(), o);
+  const auto frames = readAll(*s);
+  ASSERT_EQ(frames.size(), 5u);
+  const int want[] = {0, 1, 2, 10, 11};
+  for (size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_TRUE(frames[i].ok) << frames[i].error;
+    EXPECT_EQ(frames[i].name, "img" + std::to_string(want[i]) + ".png");
+    EXPECT_TRUE(sameAs(frames[i].image, frameImage(want[i]))) << frames[i].name;
+    EXPECT_DOUBLE_EQ(frames[i].t, i / 20.0);
+  }
+}
+
+// timestamps.txt beside the images gives their times (from the first), over --fps.
+TEST(FolderSource, TimestampsFileWinsOverFps) {
+  const fs::path d = freshDir("stamps");
+  for (int k = 0; k < 3; ++k) cv::imwrite((d / ("f_" + std::to_string(k) + ".pgm")).string(), frameImage(k));
+  std::ofstream(d / "timestamps.txt") << "100.5\n100.55\n\n100.625\n";
+  SourceOptions o;
+  o.fps = 30.0;
+  const auto frames = readAll(*openSource(d.string(), o));
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_NEAR(frames[1].t, 0.05, 1e-12);
+  EXPECT_NEAR(frames[2].t, 0.125, 1e-12);
+  std::ofstream(d / "timestamps.txt") << "1\n2\n";
+  EXPECT_NE(errorOf(d.string()).find("2 times for 3 images"), std::string::npos);
+  std::ofstream(d / "timestamps.txt") << "1\n3\n2\n";
+  EXPECT_NE(errorOf(d.string()).find("times must increase"), std::string::npos);
+}
+
+// Colour files become the project's grey (BT.601 luma, the formula of every colour input).
+TEST(FolderSource, ColourBecomesTheProjectsLuma) {
+  const fs::path d = freshDir("colour");
+  cv::Mat bgr(4, 5, CV_8UC3);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 5; ++x) bgr.at<cv::Vec3b>(y, x) = cv::Vec3b(10 * x, 40 * y, 200 - 7 * x);
+  cv::imwrite((d / "a.ppm").string(), bgr);
+  SourceOptions o;
+  o.fps = 1.0;
+  const auto frames = readAll(*openSource(d.string(), o));
+  ASSERT_EQ(frames.size(), 1u);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 5; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      EXPECT_EQ(frames[0].image[y][x], common::luma601(p[2], p[1], p[0])) << x << "," << y;
+    }
+}
+
+// A truncated PNG and a file of garbage are skipped with a reason, and the frames after
+// them still come; their index keeps counting.
+TEST(FolderSource, CorruptAndTruncatedFramesAreSkippedAndTheRunGoesOn) {
+  const fs::path d = freshDir("corrupt");
+  for (int k = 0; k < 4; ++k) cv::imwrite((d / ("img" + std::to_string(k) + ".png")).string(), frameImage(k));
+  const std::string png = testing::slurp(d / "img1.png");
+  std::ofstream(d / "img1.png", std::ios::binary) << png.substr(0, png.size() / 2);
+  std::ofstream(d / "img2.png", std::ios::binary) << "not a png at all";
+  SourceOptions o;
+  o.fps = 10.0;
+  const auto frames = readAll(*openSource(d.string(), o));
+  ASSERT_EQ(frames.size(), 4u);
+  EXPECT_TRUE(frames[0].ok);
+  EXPECT_FALSE(frames[1].ok);
+  EXPECT_FALSE(frames[2].ok);
+  EXPECT_FALSE(frames[1].error.empty());
+  EXPECT_TRUE(frames[3].ok);
+  EXPECT_EQ(frames[3].index, 3);
+  EXPECT_TRUE(sameAs(frames[3].image, frameImage(3)));
+}
+
+// A frame whose size differs from the first ends the sequence with an error naming it.
+TEST(FolderSource, AFrameOfAnotherSizeIsAnErrorNamingIt) {
+  const fs::path d = freshDir("sizes");
+  cv::imwrite((d / "a0.png").string(), frameImage(0));
+  cv::imwrite((d / "a1.png").string(), frameImage(1, 80, 60));
+  SourceOptions o;
+  o.fps = 10.0;
+  const std::string e = errorOf(d.string(), o);
+  EXPECT_NE(e.find("a1.png (frame 1) is 80x60, the first frame 64x48"), std::string::npos) << e;
+}
+
+TEST(OpenSource, MissingPathEmptyFolderNoTimesAndNonSequencesAreClearErrors) {
+  const fs::path d = freshDir("errors");
+  EXPECT_NE(errorOf((d / "nope").string()).find("nope: no such file or folder"), std::string::npos);
+  EXPECT_NE(errorOf(d.string()).find("no images (png, jpg, jpeg, pgm, ppm) in this folder"),
+            std::string::npos);
+  cv::imwrite((d / "one.png").string(), frameImage(0));
+  EXPECT_NE(errorOf(d.string()).find("no timestamps: give --fps F"), std::string::npos);
+  EXPECT_NE(errorOf((d / "one.png").string()).find("one image is not a sequence"),
+            std::string::npos);
+  std::ofstream(d / "notes.txt") << "hello";
+  EXPECT_NE(errorOf((d / "notes.txt").string()).find("not a folder, an image pattern"),
+            std::string::npos);
+  EXPECT_NE(errorOf("").find("--input: must name"), std::string::npos);
+}
+
+// img-%04d.png starting at 1, ending at the first missing number.
+TEST(PatternSource, ReadsFromTheFirstIndexToTheFirstGap) {
+  const fs::path d = freshDir("pattern");
+  for (int k : {1, 2, 3, 5}) {
+    char name[32];
+    std::snprintf(name, sizeof name, "img-%04d.png", k);
+    cv::imwrite((d / name).string(), frameImage(k));
+  }
+  SourceOptions o;
+  o.fps = 10.0;
+  auto s = openSource((d / "img-%04d.png").string(), o);
+  const auto frames = readAll(*s);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_EQ(frames[0].name, "img-0001.png");
+  EXPECT_TRUE(sameAs(frames[2].image, frameImage(3)));
+  EXPECT_NE(s->describe().find("3 images from index 1"), std::string::npos);
+  EXPECT_NE(errorOf((d / "x-%04d.png").string(), o).find("no file matches"), std::string::npos);
+  EXPECT_NE(errorOf((d / "x-%s-%d.png").string(), o).find("one %d"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tcmpc::replay
