@@ -11,7 +11,9 @@
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -20,6 +22,7 @@
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
+#include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
 #include "tcmpc/runner/stop.h"
 
@@ -207,6 +210,67 @@ int runSimulate(const SimulateArgs& a, bool config_given, bool dump_given) {
   return kExitOk;
 }
 
+struct ReplayArgs {
+  std::string input;
+  std::string camera;
+  std::string topic;
+  double fps{0.0};
+  std::string pace{"fast"};
+  double start{0.0};
+  double end{std::numeric_limits<double>::infinity()};
+  std::string config_file;
+  std::string controller;
+  bool kf_on{false};
+  bool kf_off{false};
+  std::vector<std::string> sets;
+  std::string out{"runs/replay"};
+  bool no_timing{false};
+  bool quiet{false};
+};
+
+int runReplayCommand(const ReplayArgs& a) {
+  std::vector<std::string> sets = a.sets;
+  if (!a.controller.empty()) sets.push_back("control.controller=" + a.controller);
+  if (a.kf_on) sets.push_back("kf.enabled=true");
+  if (a.kf_off) sets.push_back("kf.enabled=false");
+  const std::string ext = std::filesystem::path(a.camera).extension().string();
+  if (ext == ".xml") sets.push_back("camera.calibration_file=" + a.camera);
+  tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
+  if (!a.camera.empty() && ext != ".xml") {
+    // Our YAML: the camera section of a config file (a run's config.yaml has one).
+    cfg.camera = tcmpc::config::loadConfig(a.camera, {}).camera;
+  }
+  tcmpc::runner::ReplayOptions r;
+  r.input = a.input;
+  r.source.topic = a.topic;
+  r.source.fps = a.fps;
+  r.realtime = a.pace == "realtime";
+  r.start_s = a.start;
+  r.end_s = a.end;
+  r.camera_given = !a.camera.empty() || !cfg.camera.calibration_file.empty();
+  tcmpc::runner::RunOptions opt;
+  opt.out_dir = a.out;
+  opt.record_timing = !a.no_timing;
+  opt.stop = &tcmpc::runner::installStopHandlers();
+  const tcmpc::runner::RunSummary s = tcmpc::runner::runReplay(cfg, r, opt);
+  if (!a.quiet) {
+    std::cout << "tcmpc-ibvs replay: " << a.input << ", controller " << s.controller << ", kf "
+              << (s.kf ? "on" : "off") << "\n"
+              << "  frames             " << s.frames_read << " read, " << s.frames_skipped
+              << " unreadable (skipped), tag detected in " << s.detected_frames << " of "
+              << s.frames << "\n"
+              << "  convergence time   " << fmt(s.convergence_time_s, "%.3f")
+              << " s (|e| < 0.1, measured error)\n"
+              << "  rmse_error         " << fmt(s.rmse_error, "%.4f") << "\n"
+              << "  per frame (median) decode " << fmt(s.decode_us_median, "%.0f")
+              << " us (reader thread), detect " << fmt(s.detect_us_median, "%.0f")
+              << " us, features + filter + control " << fmt(s.pipeline_us_median, "%.0f") << " us; "
+              << fmt(s.replay_fps, "%.0f") << " frames/s\n"
+              << "  wrote " << a.out << "/{config.yaml,steps.csv,summary.json,run.rawlog}\n";
+  }
+  return s.interrupted ? kExitInterrupted : kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -261,6 +325,42 @@ int main(int argc, char** argv) {
                 "from DIR/run.rawlog (MRPT CObservationImage with the intrinsics), for replay");
   sim->add_flag("--quiet,-q", sa.quiet, "Print nothing on success");
 
+  ReplayArgs ra;
+  CLI::App* rep = app.add_subcommand(
+      "replay",
+      "Run a recorded image sequence through the pipeline (open loop: detection, features, "
+      "filter, controller, limiter on every frame) and write the run folder to --out.");
+  rep->add_option("--input", ra.input,
+                  "A folder of images (png, jpg, pgm, ppm; natural order), a pattern "
+                  "(img-%04d.png), a video, an MRPT .rawlog (e.g. from simulate --save-images) "
+                  "or a ROS 1 .bag")
+      ->required();
+  rep->add_option("--camera", ra.camera,
+                  "Calibration: a ViSP camera XML (camera.calibration_name picks the camera) "
+                  "or a YAML with a camera: section (a run's config.yaml). Default: the "
+                  "container's (rawlog camera parameters, bag CameraInfo)");
+  rep->add_option("--topic", ra.topic, "ROS bag: the image topic (default: the only one)");
+  rep->add_option("--fps", ra.fps,
+                  "Frame rate for images without timestamps (no timestamps.txt beside them), "
+                  "frames/s")
+      ->check(CLI::PositiveNumber);
+  rep->add_option("--pace", ra.pace,
+                  "fast (default): as fast as the machine goes; realtime: follow the timestamps")
+      ->check(CLI::IsMember({"fast", "realtime"}));
+  rep->add_option("--start", ra.start, "Skip the frames before this time, s from the first");
+  rep->add_option("--end", ra.end, "Stop after this time, s from the first");
+  rep->add_option("--config", ra.config_file, "YAML config file layered over the defaults");
+  rep->add_option("--controller", ra.controller, "Control law (see simulate --help)")
+      ->check(CLI::IsMember(tcmpc::common::enumNames<tcmpc::control::ControllerKind>()));
+  CLI::Option* rkf_on = rep->add_flag("--kf", ra.kf_on, "Run the Kalman filter (default)");
+  CLI::Option* rkf_off = rep->add_flag("--no-kf", ra.kf_off, "No filter: raw features");
+  rkf_on->excludes(rkf_off);
+  rep->add_option("--set", ra.sets, "Override one config key (repeatable)");
+  rep->add_option("--out", ra.out, "Output folder, created if missing")->capture_default_str();
+  rep->add_flag("--no-timing", ra.no_timing,
+                "Write times as 0 so that repeated runs give byte-identical files");
+  rep->add_flag("--quiet,-q", ra.quiet, "Print nothing on success");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -269,6 +369,10 @@ int main(int argc, char** argv) {
   try {
     if (sim->parsed())
       return runSimulate(sa, sim->count("--config") > 0, sim->count("--dump-qp") > 0);
+    if (rep->parsed()) return runReplayCommand(ra);
+  } catch (const tcmpc::replay::InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInput;
   } catch (const tcmpc::config::ConfigError& e) {
     for (const auto& m : e.messages()) std::cerr << "config error: " << m << "\n";
     return kExitUsage;

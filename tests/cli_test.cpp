@@ -603,4 +603,120 @@ TEST(Cli, SaveImagesWithTheGeometricCameraIsAUsageError) {
   EXPECT_FALSE(fs::exists(d / "run_Images"));
 }
 
+// ---- replay (issue 10) ----
+
+// The steps.csv columns `z_*` (measured features) and `u_*` (commands) of a run folder.
+std::vector<std::vector<double>> zAndU(const fs::path& dir) {
+  const auto rows = tcmpc::testing::lines(slurp(dir / "steps.csv"));
+  const auto names = tcmpc::testing::csvFields(rows.at(0));
+  std::vector<size_t> cols;
+  for (const char* n : {"z_xn", "z_yn", "z_an", "z_theta", "u_vx", "u_vy", "u_vz", "u_wz"})
+    cols.push_back(static_cast<size_t>(std::find(names.begin(), names.end(), n) - names.begin()));
+  std::vector<std::vector<double>> out;
+  for (size_t r = 1; r < rows.size(); ++r) {
+    const auto f = tcmpc::testing::csvFields(rows[r]);
+    std::vector<double> v;
+    for (size_t c : cols) v.push_back(f.at(c).empty() ? std::nan("") : std::stod(f.at(c)));
+    out.push_back(v);
+  }
+  return out;
+}
+
+void expectSameZAndU(const fs::path& a, const fs::path& b) {
+  const auto x = zAndU(a), y = zAndU(b);
+  ASSERT_EQ(x.size(), y.size());
+  ASSERT_GT(x.size(), 10u);
+  for (size_t r = 0; r < x.size(); ++r)
+    for (size_t c = 0; c < x[r].size(); ++c) {
+      if (std::isnan(x[r][c]) || std::isnan(y[r][c])) {
+        EXPECT_EQ(std::isnan(x[r][c]), std::isnan(y[r][c])) << "row " << r << " col " << c;
+        continue;
+      }
+      EXPECT_NEAR(x[r][c], y[r][c], 1e-9) << "row " << r << " col " << c;
+    }
+}
+
+// Round trip (issue 10 acceptance): simulate --save-images, then replay its rawlog (the
+// rawlog carries the timestamps, the intrinsics and the attitude the virtual camera
+// levels with) and its PNG folder (--fps and --camera config.yaml; no attitude, so both
+// sides run without the virtual camera): the same features and the same commands, frame
+// by frame (mission off: the replay has no mission to override the commands).
+TEST(Replay, ARecordedSimulationReplaysToTheSameFeaturesAndCommands) {
+  const fs::path sim = outDir("sim"), rl = outDir("rawlog");
+  ASSERT_EQ(run("simulate -q --no-timing --duration 3 --save-images --set mission.enabled=false "
+                "--out " +
+                sim.string())
+                .exit_code,
+            0);
+  const Result r = run("replay -q --no-timing --input " + (sim / "run.rawlog").string() +
+                       " --out " + rl.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  expectSameZAndU(sim, rl);
+  const nlohmann::json s = summaryOf(rl);
+  EXPECT_EQ(s["frames_read"], 90);
+  EXPECT_EQ(s["frames_skipped"], 0);
+  EXPECT_EQ(s["detection_rate"], 1.0);
+
+  const fs::path sim2 = outDir("sim_level"), folder = outDir("folder");
+  ASSERT_EQ(run("simulate -q --no-timing --duration 3 --save-images --set mission.enabled=false "
+                "--set features.virtual_camera=false --out " +
+                sim2.string())
+                .exit_code,
+            0);
+  const Result f =
+      run("replay -q --no-timing --fps 30 --set features.virtual_camera=false "
+          "--camera " +
+          (sim2 / "config.yaml").string() + " --input " + (sim2 / "run_Images").string() +
+          " --out " + folder.string());
+  ASSERT_EQ(f.exit_code, 0) << f.output;
+  expectSameZAndU(sim2, folder);
+}
+
+// Bad input: each a clear message and exit 3 (or 2 for a bad option), never a crash.
+TEST(Replay, BadInputExits3WithWhatIsWrong) {
+  const fs::path d = outDir("bad");
+  fs::create_directories(d / "empty");
+  const auto expect3 = [&](const std::string& args, const std::string& says) {
+    const Result r = run("replay -q --out " + (d / "out").string() + " " + args);
+    EXPECT_EQ(r.exit_code, 3) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << args << "\n" << r.output;
+  };
+  expect3("--input " + (d / "missing").string(), "missing: no such file or folder");
+  expect3("--input " + (d / "empty").string(), "no images (png, jpg, jpeg, pgm, ppm)");
+  // Images without a calibration: say how to give one.
+  const fs::path sim = outDir("sim");
+  ASSERT_EQ(
+      run("simulate -q --no-timing --duration 1 --save-images --out " + sim.string()).exit_code, 0);
+  expect3("--fps 30 --input " + (sim / "run_Images").string(), "no calibration: give --camera F");
+  expect3(
+      "--input " + (sim / "run_Images").string() + " --camera " + (sim / "config.yaml").string(),
+      "no timestamps: give --fps F");
+  expect3("--fps 30 --input " + (sim / "run_Images").string() + " --camera " +
+              (d / "nope.xml").string(),
+          "nope.xml");
+  std::ofstream(d / "junk.rawlog") << "definitely not an MRPT rawlog";
+  expect3("--input " + (d / "junk.rawlog").string(), "junk.rawlog");
+  EXPECT_EQ(run("replay --out " + (d / "out").string()).exit_code, 2);  // no --input
+  EXPECT_EQ(run("replay --input x --pace slow").exit_code, 2);
+}
+
+// A corrupt frame in the middle is skipped with a warning and counted; the run goes on.
+TEST(Replay, ACorruptFrameIsSkippedCountedAndTheRunGoesOn) {
+  const fs::path sim = outDir("sim"), out = outDir("out");
+  ASSERT_EQ(
+      run("simulate -q --no-timing --duration 1 --save-images --out " + sim.string()).exit_code, 0);
+  const fs::path bad = sim / "run_Images" / "img_000010.png";
+  ASSERT_TRUE(fs::exists(bad));
+  const std::string png = slurp(bad);
+  std::ofstream(bad, std::ios::binary) << png.substr(0, png.size() / 3);
+  const Result r = run("replay --no-timing --fps 30 --camera " + (sim / "config.yaml").string() +
+                       " --input " + (sim / "run_Images").string() + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: img_000010.png: skipped"), std::string::npos) << r.output;
+  const nlohmann::json s = summaryOf(out);
+  EXPECT_EQ(s["frames_read"], 30);
+  EXPECT_EQ(s["frames_skipped"], 1);
+  EXPECT_EQ(s["frames"], 29);
+}
+
 }  // namespace

@@ -1,14 +1,13 @@
 #include "tcmpc/replay/source.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <vector>
 
@@ -34,8 +33,8 @@ bool isImageFile(const fs::path& p) {
 
 bool isVideoFile(const fs::path& p) {
   const std::string e = lower(p.extension().string());
-  return e == ".mp4" || e == ".avi" || e == ".mkv" || e == ".mov" || e == ".webm" ||
-         e == ".mpg" || e == ".mpeg" || e == ".m4v";
+  return e == ".mp4" || e == ".avi" || e == ".mkv" || e == ".mov" || e == ".webm" || e == ".mpg" ||
+         e == ".mpeg" || e == ".m4v";
 }
 
 /// Natural order: runs of digits compare by value ("img2" < "img10"), the rest by byte.
@@ -87,9 +86,8 @@ std::vector<double> timestampsFor(const fs::path& dir, size_t n, double fps,
         throw InputError(file.string() + ":" + std::to_string(line_no) + ": '" + line +
                          "' is not a time in seconds");
       if (!t.empty() && !(v > t.back()))
-        throw InputError(file.string() + ":" + std::to_string(line_no) +
-                         ": times must increase (" + std::to_string(v) + " after " +
-                         std::to_string(t.back()) + ")");
+        throw InputError(file.string() + ":" + std::to_string(line_no) + ": times must increase (" +
+                         std::to_string(v) + " after " + std::to_string(t.back()) + ")");
       t.push_back(v);
     }
     if (t.size() != n)
@@ -100,8 +98,9 @@ std::vector<double> timestampsFor(const fs::path& dir, size_t n, double fps,
     return t;
   }
   if (!(fps > 0.0))
-    throw InputError(what + ": no timestamps: give --fps F, or put timestamps.txt (one time "
-                            "per image, s) beside the images");
+    throw InputError(what +
+                     ": no timestamps: give --fps F, or put timestamps.txt (one time "
+                     "per image, s) beside the images");
   t.resize(n);
   for (size_t i = 0; i < n; ++i) t[i] = static_cast<double>(i) / fps;
   return t;
@@ -234,24 +233,35 @@ class RawlogSource : public FrameSource {
     } catch (const std::exception& e) {
       throw InputError(e.what());
     }
+    // The first frame with an image is read now: its camera parameters are the
+    // sequence's calibration, which the caller needs before the first frame.
+    pending_ = readWithImage();
+    if (!pending_)
+      throw InputError(path + ": no frame with an image (record with simulate --save-images)");
+    intrinsics_ = pending_->intrinsics;
   }
   std::optional<SourceFrame> next() override {
-    io::RawlogRecord r;
-    for (;;) {
-      try {
-        if (!reader_->next(&r)) return std::nullopt;
-      } catch (const std::exception& e) {
-        throw InputError(e.what());
-      }
-      if (!r.image_file.empty()) break;  // frames without a stored image carry none
-      ++without_image_;
+    std::optional<io::RawlogRecord> rec;
+    if (pending_) {
+      rec = std::move(pending_);
+      pending_.reset();
+    } else {
+      rec = readWithImage();
     }
+    if (!rec) return std::nullopt;
+    const io::RawlogRecord& r = *rec;
     if (!t0_) t0_ = r.t;
-    if (r.intrinsics && !intrinsics_) intrinsics_ = r.intrinsics;
     SourceFrame f;
     f.index = i_++;
     f.t = r.t - *t0_;
     f.name = fs::path(r.image_file).filename().string();
+    if (r.truth) {
+      // The pose logged with the frame (simulate: the vehicle's at the capture when there is
+      // no camera latency; live: the autopilot's attitude).
+      f.have_attitude = true;
+      f.roll = r.truth->roll;
+      f.pitch = r.truth->pitch;
+    }
     const cv::Mat m = cv::imread(r.image_file, cv::IMREAD_UNCHANGED);
     if (m.empty()) {
       f.error = "cannot read its image " + r.image_file;
@@ -265,8 +275,22 @@ class RawlogSource : public FrameSource {
   std::string describe() const override { return "MRPT rawlog " + path_; }
 
  private:
+  std::optional<io::RawlogRecord> readWithImage() {
+    io::RawlogRecord r;
+    for (;;) {
+      try {
+        if (!reader_->next(&r)) return std::nullopt;
+      } catch (const std::exception& e) {
+        throw InputError(e.what());
+      }
+      if (!r.image_file.empty()) return r;  // frames without a stored image carry none
+      ++without_image_;
+    }
+  }
+
   std::string path_;
   std::unique_ptr<io::RawlogReader> reader_;
+  std::optional<io::RawlogRecord> pending_;
   std::optional<double> t0_;
   std::optional<features::CameraIntrinsics> intrinsics_;
   int i_{0};
@@ -315,10 +339,12 @@ std::unique_ptr<FrameSource> openUnchecked(const std::string& path, const Source
   if (e == ".rawlog" || e == ".gz") return std::make_unique<RawlogSource>(path);
   if (isVideoFile(path)) return std::make_unique<VideoSource>(path, o);
   if (isImageFile(path))
-    throw InputError(path + ": one image is not a sequence: give its folder or a pattern "
-                            "(img-%04d.png)");
-  throw InputError(path + ": not a folder, an image pattern, a video (mp4, avi, mkv, ...), an "
-                          "MRPT .rawlog or a ROS .bag");
+    throw InputError(path +
+                     ": one image is not a sequence: give its folder or a pattern "
+                     "(img-%04d.png)");
+  throw InputError(path +
+                   ": not a folder, an image pattern, a video (mp4, avi, mkv, ...), an "
+                   "MRPT .rawlog or a ROS .bag");
 }
 
 }  // namespace

@@ -26,7 +26,8 @@ fs::path freshDir(const std::string& name) {
 cv::Mat frameImage(int k, int w = 64, int h = 48) {
   cv::Mat m(h, w, CV_8UC1);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) m.at<unsigned char>(y, x) = static_cast<unsigned char>(x + 3 * y + 17 * k);
+    for (int x = 0; x < w; ++x)
+      m.at<unsigned char>(y, x) = static_cast<unsigned char>(x + 3 * y + 17 * k);
   return m;
 }
 
@@ -59,7 +60,8 @@ std::string errorOf(const std::string& path, const SourceOptions& o = {}) {
 // natural order (img2 before img10), byte-exact, with times from --fps.
 TEST(FolderSource, NaturalOrderExactPixelsAndTimesFromFps) {
   const fs::path d = freshDir("natural");
-  for (int k : {0, 1, 2, 10, 11}) cv::imwrite((d / ("img" + std::to_string(k) + ".png")).string(), frameImage(k));
+  for (int k : {0, 1, 2, 10, 11})
+    cv::imwrite((d / ("img" + std::to_string(k) + ".png")).string(), frameImage(k));
   SourceOptions o;
   o.fps = 20.0;
   auto s = openSource(d.string(), o);
@@ -77,7 +79,8 @@ TEST(FolderSource, NaturalOrderExactPixelsAndTimesFromFps) {
 // timestamps.txt beside the images gives their times (from the first), over --fps.
 TEST(FolderSource, TimestampsFileWinsOverFps) {
   const fs::path d = freshDir("stamps");
-  for (int k = 0; k < 3; ++k) cv::imwrite((d / ("f_" + std::to_string(k) + ".pgm")).string(), frameImage(k));
+  for (int k = 0; k < 3; ++k)
+    cv::imwrite((d / ("f_" + std::to_string(k) + ".pgm")).string(), frameImage(k));
   std::ofstream(d / "timestamps.txt") << "100.5\n100.55\n\n100.625\n";
   SourceOptions o;
   o.fps = 30.0;
@@ -113,7 +116,8 @@ TEST(FolderSource, ColourBecomesTheProjectsLuma) {
 // them still come; their index keeps counting.
 TEST(FolderSource, CorruptAndTruncatedFramesAreSkippedAndTheRunGoesOn) {
   const fs::path d = freshDir("corrupt");
-  for (int k = 0; k < 4; ++k) cv::imwrite((d / ("img" + std::to_string(k) + ".png")).string(), frameImage(k));
+  for (int k = 0; k < 4; ++k)
+    cv::imwrite((d / ("img" + std::to_string(k) + ".png")).string(), frameImage(k));
   const std::string png = testing::slurp(d / "img1.png");
   std::ofstream(d / "img1.png", std::ios::binary) << png.substr(0, png.size() / 2);
   std::ofstream(d / "img2.png", std::ios::binary) << "not a png at all";

@@ -13,6 +13,7 @@
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
 #include "tcmpc/pipeline/mission.h"
+#include "tcmpc/runner/roi_hint.h"
 
 namespace tcmpc::runner {
 namespace {
@@ -93,51 +94,6 @@ std::optional<std::string> divergence(const sim::SimFrame& f, double max_command
   }
   return std::nullopt;
 }
-
-/// Where the detector should look first: the last detected corners, moved by the change
-/// of the tag centre the pipeline's latest estimate has seen since (the filter's
-/// prediction when it coasts); none once the tag has been missing for a while without
-/// the filter.
-class RoiHint {
- public:
-  explicit RoiHint(const features::CameraIntrinsics& k) : k_(k) {}
-
-  /// After each frame: the pipeline's record and the corners detected in it, if any.
-  void update(const pipeline::StepRecord& r, const std::optional<features::Corners>& found) {
-    centre_now_ = centre(r);
-    if (found) {
-      corners_ = found;
-      centre_at_detection_ = centre_now_;
-      missed_ = 0;
-    } else {
-      ++missed_;
-    }
-  }
-
-  std::optional<features::Corners> predict() const {
-    if (!corners_ || missed_ > kMaxMissed) return std::nullopt;
-    features::Corners c = *corners_;
-    if (centre_now_ && centre_at_detection_) {
-      const Eigen::Vector2d shift((centre_now_->x() - centre_at_detection_->x()) * k_.px,
-                                  (centre_now_->y() - centre_at_detection_->y()) * k_.py);
-      for (auto& p : c) p += shift;
-    }
-    return c;
-  }
-
- private:
-  static constexpr int kMaxMissed = 15;  // frames (0.5 s at 30 Hz)
-  // The tag centre in normalised coordinates: x_n / a_n, y_n / a_n.
-  static std::optional<Eigen::Vector2d> centre(const pipeline::StepRecord& r) {
-    if (!r.servoing || !(r.q[2] > 0.0)) return std::nullopt;
-    return Eigen::Vector2d(r.q[0] / r.q[2], r.q[1] / r.q[2]);
-  }
-  features::CameraIntrinsics k_;
-  std::optional<features::Corners> corners_;
-  std::optional<Eigen::Vector2d> centre_at_detection_;
-  std::optional<Eigen::Vector2d> centre_now_;  // of the latest record
-  int missed_{0};
-};
 
 }  // namespace
 

@@ -33,6 +33,14 @@ nlohmann::json RunSummary::toJson() const {
                          oscillation_hz[3]};
   s["input_violations"] = input_violations;
   s["limited_steps"] = limited_steps;
+  s["frames_read"] = frames_read;
+  s["frames_skipped"] = frames_skipped;
+  s["detection_rate"] = frames_read > 0 && frames > 0
+                            ? nlohmann::json(static_cast<double>(detected_frames) / frames)
+                            : nlohmann::json(nullptr);
+  s["decode_us_median"] = decode_us_median;
+  s["pipeline_us_median"] = pipeline_us_median;
+  s["replay_fps"] = replay_fps;
   s["kf_pixel_noise_std"] = kf_pixel_noise_std;
   s["kf_updates"] = kf_updates;
   s["nis_mean"] = orNull(nis_mean);

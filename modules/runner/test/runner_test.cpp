@@ -406,7 +406,20 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["meas_nees_median"], 47.5);
   EXPECT_EQ(j["corner_error_px_rms"], 48.5);
   EXPECT_EQ(j["corner_jitter_px"], 49.5);
-  EXPECT_EQ(j.size(), 51u);  // every key checked
+  s.frames_read = 52;
+  s.frames_skipped = 53;
+  s.decode_us_median = 54.5;
+  s.pipeline_us_median = 55.5;
+  s.replay_fps = 56.5;
+  const nlohmann::json r = s.toJson();
+  EXPECT_EQ(r["frames_read"], 52);
+  EXPECT_EQ(r["frames_skipped"], 53);
+  EXPECT_EQ(r["detection_rate"], 6.0 / 5.0);  // detected_frames / frames
+  EXPECT_EQ(r["decode_us_median"], 54.5);
+  EXPECT_EQ(r["pipeline_us_median"], 55.5);
+  EXPECT_EQ(r["replay_fps"], 56.5);
+  EXPECT_TRUE(j["detection_rate"].is_null());  // not a replay
+  EXPECT_EQ(r.size(), 57u);                    // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

@@ -22,12 +22,17 @@ class InputError : public std::runtime_error {
 
 /// One frame of the sequence, read or not.
 struct SourceFrame {
-  int index{0};        // position in the sequence, 0-based, unreadable frames included
-  double t{0.0};       // timestamp, s, from the first frame of the sequence
-  std::string name;    // what names it for the user: file name, "frame 12", "topic @ stamp"
-  bool ok{false};      // false: unreadable (corrupt, truncated): skipped, counted, warned
-  std::string error;   // why it was skipped (ok false)
+  int index{0};       // position in the sequence, 0-based, unreadable frames included
+  double t{0.0};      // timestamp, s, from the first frame of the sequence
+  std::string name;   // what names it for the user: file name, "frame 12", "topic @ stamp"
+  bool ok{false};     // false: unreadable (corrupt, truncated): skipped, counted, warned
+  std::string error;  // why it was skipped (ok false)
   vpImage<unsigned char> image;  // grey (colour sources are converted, BT.601 luma)
+  /// The vehicle's roll and pitch when the image was taken, when the container has them
+  /// (a rawlog's pose), rad: the virtual camera levels the corners with them.
+  bool have_attitude{false};
+  double roll{0.0};
+  double pitch{0.0};
 };
 
 /// Where a sequence's timestamps come from when its container has none.

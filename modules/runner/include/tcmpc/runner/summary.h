@@ -71,8 +71,18 @@ struct RunSummary {
   double detect_us_p99{0.0};     // --no-timing)
   int roi_detections{0};         // detections found in the region of interest
   int full_frame_detections{0};  // and in the whole frame
-  bool interrupted{false};       // SIGINT/SIGTERM ended the run (after a hover command)
-  std::string abort_reason{};    // non-empty: the run was stopped early for this reason
+  /// Replay only (0 elsewhere): frames the source delivered between --start and --end,
+  /// of them unreadable (skipped with a warning); detection_rate in the JSON is
+  /// detected_frames over the frames processed. Stage times per frame, median, us (0 with
+  /// --no-timing): decoding (on the reader thread), features + filter + control; and the
+  /// frames per second of wall time.
+  int frames_read{0};
+  int frames_skipped{0};
+  double decode_us_median{0.0};
+  double pipeline_us_median{0.0};
+  double replay_fps{0.0};
+  bool interrupted{false};     // SIGINT/SIGTERM ended the run (after a hover command)
+  std::string abort_reason{};  // non-empty: the run was stopped early for this reason
 
   /// The summary.json object. NaN never appears: undefined values are null.
   nlohmann::json toJson() const;

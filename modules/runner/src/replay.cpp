@@ -1,0 +1,217 @@
+#include "tcmpc/runner/replay.h"
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include "tcmpc/common/enum_names.h"
+#include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/tag_bitmap.h"
+#include "tcmpc/runner/roi_hint.h"
+#include "tcmpc/runner/simulate.h"
+
+namespace tcmpc::runner {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double microsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
+
+/// Decodes on its own thread, at most kDepth frames ahead: decoding (PNG, JPEG, video)
+/// overlaps detection and control. An InputError of the source is re-thrown by pop().
+class Prefetch {
+ public:
+  explicit Prefetch(replay::FrameSource& source) : source_(source) {
+    worker_ = std::thread([this] { run(); });
+  }
+  ~Prefetch() {
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    worker_.join();
+  }
+  Prefetch(const Prefetch&) = delete;
+  Prefetch& operator=(const Prefetch&) = delete;
+
+  /// The next frame and its decode time (us), std::nullopt at the end.
+  std::optional<std::pair<replay::SourceFrame, double>> pop() {
+    std::unique_lock<std::mutex> lock(m_);
+    cv_.wait(lock, [this] { return !queue_.empty() || done_; });
+    if (queue_.empty()) {
+      if (error_) std::rethrow_exception(error_);
+      return std::nullopt;
+    }
+    auto f = std::move(queue_.front());
+    queue_.pop_front();
+    cv_.notify_all();
+    return f;
+  }
+
+ private:
+  static constexpr size_t kDepth = 4;
+
+  void run() {
+    try {
+      for (;;) {
+        {
+          std::unique_lock<std::mutex> lock(m_);
+          cv_.wait(lock, [this] { return queue_.size() < kDepth || quit_; });
+          if (quit_) break;
+        }
+        const Clock::time_point t0 = Clock::now();
+        std::optional<replay::SourceFrame> f = source_.next();
+        const double us = microsSince(t0);
+        std::lock_guard<std::mutex> lock(m_);
+        if (!f) break;
+        queue_.emplace_back(std::move(*f), us);
+        cv_.notify_all();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(m_);
+      error_ = std::current_exception();
+    }
+    std::lock_guard<std::mutex> lock(m_);
+    done_ = true;
+    cv_.notify_all();
+  }
+
+  replay::FrameSource& source_;
+  std::thread worker_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::deque<std::pair<replay::SourceFrame, double>> queue_;
+  bool done_{false};
+  bool quit_{false};
+  std::exception_ptr error_;
+};
+
+features::CameraIntrinsics cameraFor(const config::AppConfig& cfg, const ReplayOptions& r,
+                                     const replay::FrameSource& source) {
+  if (r.camera_given) return cfg.camera.intrinsics;
+  if (const auto k = source.intrinsics()) return *k;
+  throw replay::InputError(r.input +
+                           ": no calibration: give --camera F (a ViSP camera XML, or a YAML with a "
+                           "camera: section such as a run's config.yaml); only rawlogs with camera "
+                           "parameters and bags with a CameraInfo carry their own");
+}
+
+}  // namespace
+
+RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
+                     const RunOptions& options) {
+  const int codes = detection::tagFamilyCodes(cfg_in.detection.family);
+  if (cfg_in.target.tag_id >= codes)
+    throw config::ConfigError({"target.tag_id = " + std::to_string(cfg_in.target.tag_id) +
+                               ": no such tag in detection.family " + cfg_in.detection.family +
+                               " (ids 0.." + std::to_string(codes - 1) +
+                               ", or -1 for the largest tag seen)"});
+  std::unique_ptr<replay::FrameSource> source = replay::openSource(r.input, r.source);
+  config::AppConfig cfg = cfg_in;
+  cfg.camera.intrinsics = cameraFor(cfg_in, r, *source);
+  const features::CameraIntrinsics& k = cfg.camera.intrinsics;
+
+  const pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  pipeline::Pipeline pipeline(ps);
+  detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
+  RoiHint hint(k);
+
+  RunSummary identity;
+  identity.controller = common::enumName(cfg.control.controller);
+  identity.kf = cfg.kf.enabled;
+  identity.seed = cfg.sim.seed;
+  identity.scenario = "replay";
+  identity.error_source = "measured";
+  Runner runner(cfg, options, identity, 0);
+
+  std::vector<double> decode_us, pipeline_us;
+  int read = 0, skipped = 0;
+  const Clock::time_point wall0 = Clock::now();
+  bool size_checked = false;
+  double t_first = 0.0;
+  bool have_first = false;
+  {
+    Prefetch prefetch(*source);
+    while (auto item = prefetch.pop()) {
+      replay::SourceFrame& f = item->first;
+      if (f.t < r.start_s) continue;
+      if (f.t > r.end_s) break;
+      ++read;
+      decode_us.push_back(item->second);
+      if (!f.ok) {
+        ++skipped;
+        std::cerr << "warning: " << f.name << ": skipped (" << f.error << ")\n";
+        continue;
+      }
+      if (!size_checked) {
+        if (static_cast<int>(f.image.getWidth()) != k.width ||
+            static_cast<int>(f.image.getHeight()) != k.height)
+          throw replay::InputError(f.name + " is " + std::to_string(f.image.getWidth()) + "x" +
+                                   std::to_string(f.image.getHeight()) + ", the calibration " +
+                                   std::to_string(k.width) + "x" + std::to_string(k.height) +
+                                   ": give the camera that took it");
+        size_checked = true;
+      }
+      if (!have_first) {
+        t_first = f.t;
+        have_first = true;
+      }
+      if (r.realtime) {
+        const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(f.t - t_first));
+        std::this_thread::sleep_until(due);
+      }
+      pipeline::Observation obs;
+      obs.t = f.t - t_first;
+      obs.have_attitude = f.have_attitude;
+      obs.roll = f.roll;
+      obs.pitch = f.pitch;
+      DetectionRow det;
+      std::optional<features::Corners> found;
+      const detection::Detection d = detector.detect(f.image, hint.predict());
+      det.ran = true;
+      det.source = d.source;
+      det.detect_us = d.detect_us;
+      det.tags_seen = d.tags_seen;
+      if (d.found) {
+        found = d.pixels;
+        obs.detected = true;
+        obs.pixels = d.pixels;
+      }
+      const Clock::time_point t0 = Clock::now();
+      pipeline::StepRecord rec = pipeline.step(obs);
+      pipeline_us.push_back(microsSince(t0));
+      hint.update(rec, found);
+      const bool stop = runner.stopRequested();
+      if (stop) pipeline.forceHover(rec, pipeline::Fault::kInterrupted);
+      SourceFrame sf;
+      sf.detected = obs.detected;
+      sf.pixels = obs.pixels;
+      sf.image = &f.image;
+      const std::optional<Eigen::Vector4d> e =
+          rec.servoing ? std::optional<Eigen::Vector4d>(rec.e) : std::nullopt;
+      runner.record(rec, pipeline.controller(), nullptr, e, det, sf);
+      if (stop) break;
+    }
+  }
+  if (read == 0)
+    throw replay::InputError(r.input + ": no frames between --start " + std::to_string(r.start_s) +
+                             " s and --end " + std::to_string(r.end_s) + " s");
+  RunSummary& s = runner.summary();
+  s.frames_read = read;
+  s.frames_skipped = skipped;
+  const bool timing = options.record_timing;
+  s.decode_us_median = timing ? percentile(decode_us, 0.5) : 0.0;
+  s.pipeline_us_median = timing ? percentile(pipeline_us, 0.5) : 0.0;
+  s.replay_fps = timing ? read / std::max(1e-9, microsSince(wall0) * 1e-6) : 0.0;
+  return runner.finish();
+}
+
+}  // namespace tcmpc::runner
