@@ -369,6 +369,28 @@ std::optional<Measurement> FeatureModel::measure(const Corners& normalized) cons
   return m;
 }
 
+std::optional<Eigen::Vector4d> FeatureModel::quickQ(const Corners& normalized) const {
+  if (!allFinite(normalized)) return std::nullopt;
+  const Corners o = canonicalOrder(normalized);
+  const double A = signedArea(o);
+  if (!(std::abs(A) > kMinArea)) return std::nullopt;
+  const auto th = thetaFor(o, mount_.kind);
+  if (!th) return std::nullopt;
+  // Centroid of the polygon: (1 / 6A) sum (p_i + p_i+1) cross(p_i, p_i+1).
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < 4; ++i) {
+    const Eigen::Vector2d& p = o[i];
+    const Eigen::Vector2d& n = o[(i + 1) % 4];
+    c += (p + n) * (p.x() * n.y() - n.x() * p.y());
+  }
+  c /= 6.0 * A;
+  // ViSP's normalised moments: a_n = Z* sqrt(a* / a), (x_n, y_n) = a_n (x_g, y_g).
+  const double an = desired_.z_star * std::sqrt(desired_.a_star / std::abs(A));
+  Eigen::Vector4d q(an * c.x(), an * c.y(), an, th->theta);
+  if (!q.allFinite() || !(q(2) > 0.0)) return std::nullopt;
+  return q;
+}
+
 Eigen::Vector4d FeatureModel::error(const Eigen::Vector4d& q) const {
   Eigen::Vector4d e = q - desired_.q_star;
   e(3) = common::wrapAngle(e(3));
@@ -383,9 +405,7 @@ std::optional<Eigen::Matrix<double, 4, 8>> FeatureModel::pixelJacobian(const Cor
   const auto q_at = [&](const Corners& px) -> std::optional<Eigen::Vector4d> {
     Corners c = toNormalized(px, k);
     if (level) c = levelCorners(c, roll, pitch, mount_);
-    const auto m = measure(c);
-    if (!m) return std::nullopt;
-    return m->q;
+    return quickQ(c);
   };
   Eigen::Matrix<double, 4, 8> J;
   for (int col = 0; col < 8; ++col) {

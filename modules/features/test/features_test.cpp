@@ -613,5 +613,26 @@ TEST(PixelJacobian, ADegenerateQuadHasNone) {
   EXPECT_FALSE(fm.pixelJacobian(line, k, false, 0.0, 0.0).has_value());
 }
 
+// quickQ (closed-form polygon moments, what the pixel Jacobian differentiates) is the q
+// of measure() (ViSP's moment objects) to rounding, for both mounts over random views.
+TEST(QuickQ, EqualsMeasureOverRandomViewsForBothMounts) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int n = 0; n < 200; ++n) {
+    const bool forward = n % 2 == 0;
+    const Scene s =
+        forward ? forwardScene(1.0 + 1.5 * (u(rng) + 1.0), 0.4 * u(rng), 0.3 * u(rng), 0.5 * u(rng))
+                : downwardScene(1.0 + u(rng) * 0.5 + 1.0, 0.4 * u(rng), 0.4 * u(rng), 3.0 * u(rng));
+    const FeatureModel fm = modelFor(s.mount);
+    const Iso cTt = s.c_T_tag();
+    const Corners c = projectTag(cTt.linear(), cTt.translation(), kTagSize);
+    const auto m = fm.measure(c);
+    const auto q = fm.quickQ(c);
+    ASSERT_TRUE(m.has_value());
+    ASSERT_TRUE(q.has_value());
+    EXPECT_LT((*q - m->q).cwiseAbs().maxCoeff(), 1e-12) << "view " << n;
+  }
+}
+
 }  // namespace
 }  // namespace tcmpc::features

@@ -305,6 +305,12 @@ class FeatureModel {
   /// order listed backwards (input i = corner 3 - i) and reversed, so both give the same q.
   std::optional<Measurement> measure(const Corners& normalized) const;
 
+  /// q alone, from the polygon's area and centroid in closed form (shoelace) and theta:
+  /// the same values as measure()->q to rounding, without ViSP's moment objects (about 20
+  /// times faster, no heap); pixelJacobian() differentiates it. std::nullopt when measure()
+  /// would be.
+  std::optional<Eigen::Vector4d> quickQ(const Corners& normalized) const;
+
   /// e = q - q*, with theta wrapped to (-pi, pi].
   Eigen::Vector4d error(const Eigen::Vector4d& q) const;
 
