@@ -31,7 +31,7 @@ find_package(mrpt-obs REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 # OpenCV (ViSP's dependency, so always there): image files and videos for replay.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc videoio)
 
 if(TCMPC_BUILD_TESTS)
   enable_testing()

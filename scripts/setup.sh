@@ -20,6 +20,8 @@ PACKAGES=(
   libmrpt-opengl-dev libmrpt-obs-dev
   # headless OpenGL through EGL on Mesa's software rasteriser (llvmpipe): no X server
   libegl1 libegl-mesa0 libgl1-mesa-dri
+  # test data: ViSP's dataset, for its real photograph of 12 AprilTags (replay tests)
+  visp-images-data
 )
 
 missing=()

@@ -10,3 +10,5 @@ tcmpc_add_test(render_loop_test SOURCES render_loop_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io tcmpc::render tcmpc::sim
        tcmpc::testing)
 tcmpc_add_test(visibility_test SOURCES visibility_test.cpp DEPS tcmpc::runner tcmpc::config)
+tcmpc_add_test(replay_photo_test SOURCES replay_photo_test.cpp
+  DEPS tcmpc::runner tcmpc::config tcmpc::detection opencv_core opencv_imgcodecs opencv_imgproc)

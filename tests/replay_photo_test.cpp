@@ -1,0 +1,121 @@
+// Replay on a real photograph (issue 10): ViSP's AprilTag.pgm (Debian visp-images-data, a
+// 640x480 camera photo of 12 tag36h11 tags with real sensor noise, blur and lighting)
+// warped along a camera path (pan, tilt, roll and zoom about the principal point), so the
+// expected corners of every frame are known: the first frame's detection mapped through
+// that frame's homography.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+#include "tcmpc/config/config.h"
+#include "tcmpc/detection/detector.h"
+#include "tcmpc/runner/replay.h"
+#include "tcmpc/runner/simulate.h"
+
+namespace tcmpc {
+namespace {
+namespace fs = std::filesystem;
+
+const char* kPhoto = "/usr/share/visp-images-data/ViSP-images/AprilTag/AprilTag.pgm";
+constexpr int kFrames = 40;
+
+// The homography of frame k: a camera rotating about its centre (K R K^-1) and zooming.
+Eigen::Matrix3d homography(int k, const features::CameraIntrinsics& c) {
+  const double s = static_cast<double>(k) / (kFrames - 1);
+  Eigen::Matrix3d K;
+  K << c.px, 0, c.u0, 0, c.py, c.v0, 0, 0, 1;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.06 * std::sin(6.0 * s), Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(0.04 * s, Eigen::Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(0.10 * s, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  Eigen::Matrix3d Z = Eigen::Matrix3d::Identity();
+  Z(0, 0) = Z(1, 1) = 1.0 + 0.3 * s;  // zoom in by 30 %
+  return K * Z * R * K.inverse();
+}
+
+Eigen::Vector2d apply(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
+  const Eigen::Vector3d q = H * p.homogeneous();
+  return q.hnormalized();
+}
+
+TEST(ReplayPhoto, AWarpedRealPhotoReplaysWithFeaturesThatFollowTheWarp) {
+  const cv::Mat photo = cv::imread(kPhoto, cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(photo.empty()) << kPhoto << " missing: scripts/setup.sh installs visp-images-data";
+  config::AppConfig cfg = config::loadConfig("", {"kf.enabled=false"});
+  const features::CameraIntrinsics& k = cfg.camera.intrinsics;
+  ASSERT_EQ(photo.cols, k.width);
+  ASSERT_EQ(photo.rows, k.height);
+
+  // The largest tag of the photo is the target; its id is held for the whole sequence.
+  vpImage<unsigned char> first(static_cast<unsigned>(photo.rows),
+                               static_cast<unsigned>(photo.cols));
+  for (int y = 0; y < photo.rows; ++y)
+    for (int x = 0; x < photo.cols; ++x) first[y][x] = photo.at<unsigned char>(y, x);
+  detection::TagDetector largest(cfg.detection, -1);
+  const detection::Detection d0 = largest.detect(first);
+  ASSERT_TRUE(d0.found);
+  EXPECT_GE(d0.tags_seen, 10);  // a multi-tag photograph
+  cfg.target.tag_id = d0.id;
+
+  const fs::path dir = fs::path(::testing::TempDir()) / "tcmpc_replay_photo";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream stamps(dir / "timestamps.txt");
+  stamps.precision(17);
+  for (int i = 0; i < kFrames; ++i) {
+    const Eigen::Matrix3d H = homography(i, k);
+    cv::Mat Hcv(3, 3, CV_64F);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) Hcv.at<double>(r, c) = H(r, c);
+    cv::Mat out;
+    cv::warpPerspective(photo, out, Hcv, photo.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    char name[32];
+    std::snprintf(name, sizeof name, "photo_%03d.png", i);
+    cv::imwrite((dir / name).string(), out);
+    stamps << 12.0 + i / 30.0 << "\n";
+  }
+  stamps.close();
+
+  runner::ReplayOptions r;
+  r.input = dir.string();
+  r.camera_given = true;
+  runner::RunOptions opt;
+  opt.record_timing = false;
+  std::vector<pipeline::StepRecord> steps;
+  opt.on_step = [&](const pipeline::StepRecord& s) { steps.push_back(s); };
+  const runner::RunSummary s = runner::runReplay(cfg, r, opt);
+  EXPECT_EQ(s.frames_read, kFrames);
+  EXPECT_EQ(s.frames_skipped, 0);
+  ASSERT_EQ(static_cast<int>(steps.size()), kFrames);
+
+  const pipeline::PipelineSettings ps = runner::pipelineSettingsFor(cfg);
+  const features::FeatureModel model(ps.features, ps.mount, ps.desired);
+  int detected = 0;
+  double worst_xy = 0.0, worst_an = 0.0;
+  for (int i = 0; i < kFrames; ++i) {
+    if (!steps[i].detected) continue;
+    ++detected;
+    features::Corners c;
+    for (int j = 0; j < 4; ++j) c[j] = apply(homography(i, k), d0.pixels[j]);
+    const auto m = model.measure(features::toNormalized(c, k));
+    ASSERT_TRUE(m.has_value());
+    worst_xy = std::max(worst_xy, (steps[i].z.head<2>() - m->q.head<2>()).cwiseAbs().maxCoeff());
+    worst_an = std::max(worst_an, std::abs(steps[i].z(2) / m->q(2) - 1.0));
+    EXPECT_NEAR(steps[i].t, i / 30.0, 1e-9);  // from timestamps.txt, from the first
+  }
+  EXPECT_EQ(detected, kFrames);
+  // Measured: 0.9 mm in x_n, y_n and 0.12 % in a_n (the detector on interpolated real pixels).
+  EXPECT_LT(worst_xy, 2e-3) << "x_n, y_n, m";
+  EXPECT_LT(worst_an, 0.005) << "a_n, relative";
+  std::cout << "real photo, " << s.detected_frames << "/" << kFrames << " detected, worst |dx_n|,"
+            << "|dy_n| " << worst_xy << " m, worst a_n " << 100 * worst_an << " %\n";
+}
+
+}  // namespace
+}  // namespace tcmpc
