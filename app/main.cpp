@@ -263,9 +263,10 @@ int runReplayCommand(const ReplayArgs& a) {
               << " s (|e| < 0.1, measured error)\n"
               << "  rmse_error         " << fmt(s.rmse_error, "%.4f") << "\n"
               << "  per frame (median) decode " << fmt(s.decode_us_median, "%.0f")
-              << " us (reader thread), detect " << fmt(s.detect_us_median, "%.0f")
-              << " us, features + filter + control " << fmt(s.pipeline_us_median, "%.0f") << " us; "
-              << fmt(s.replay_fps, "%.0f") << " frames/s\n"
+              << " us (decoded ahead on their own threads), detect "
+              << fmt(s.detect_us_median, "%.0f") << " us, features + filter + control "
+              << fmt(s.pipeline_us_median, "%.0f") << " us; " << fmt(s.replay_fps, "%.0f")
+              << " frames/s\n"
               << "  wrote " << a.out << "/{config.yaml,steps.csv,summary.json,run.rawlog}\n";
   }
   return s.interrupted ? kExitInterrupted : kExitOk;

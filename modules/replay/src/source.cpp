@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
@@ -19,6 +22,24 @@ namespace tcmpc::replay {
 namespace fs = std::filesystem;
 
 namespace {
+
+// Frames decoded ahead of the one being processed, each on its own thread (2 cores: one
+// or two decoding while the pipeline runs).
+constexpr size_t kDecodeAhead = 2;
+
+/// One image file to a frame (ok false with the reason when it cannot be read).
+SourceFrame decodeFile(const std::string& file, SourceFrame f) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // IMREAD_UNCHANGED keeps 16-bit and alpha; toGrey applies the project's luma.
+  const cv::Mat m = cv::imread(file, cv::IMREAD_UNCHANGED);
+  if (m.empty())
+    f.error = "cannot decode the image " + file + " (corrupt, truncated or missing)";
+  else
+    f.ok = toGrey(m, &f.image, &f.error);
+  f.decode_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  return f;
+}
 
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(),
@@ -113,29 +134,33 @@ class FileListSource : public FrameSource {
       : files_(std::move(files)), t_(std::move(t)), description_(std::move(description)) {}
 
   std::optional<SourceFrame> next() override {
-    if (i_ >= files_.size()) return std::nullopt;
-    SourceFrame f;
-    f.index = static_cast<int>(i_);
-    f.t = t_[i_];
-    f.name = files_[i_].filename().string();
-    // IMREAD_UNCHANGED keeps 16-bit and alpha; toGrey applies the project's luma.
-    const cv::Mat m = cv::imread(files_[i_].string(), cv::IMREAD_UNCHANGED);
-    ++i_;
-    if (m.empty()) {
-      f.error = "cannot decode the image (corrupt or truncated)";
-      return f;
+    // Decoding (2-3 ms for a 640x480 PNG) is most of a replay's time: the next frames
+    // decode on their own threads while this one is processed.
+    while (launched_ < files_.size() && ahead_.size() < kDecodeAhead) {
+      const size_t i = launched_++;
+      ahead_.push_back(std::async(std::launch::async, [this, i] { return decode(i); }));
     }
-    if (!toGrey(m, &f.image, &f.error)) return f;
-    f.ok = true;
+    if (ahead_.empty()) return std::nullopt;
+    SourceFrame f = ahead_.front().get();
+    ahead_.pop_front();
     return f;
   }
   std::string describe() const override { return description_; }
 
  private:
+  SourceFrame decode(size_t i) const {
+    SourceFrame f;
+    f.index = static_cast<int>(i);
+    f.t = t_[i];
+    f.name = files_[i].filename().string();
+    return decodeFile(files_[i].string(), std::move(f));
+  }
+
   std::vector<fs::path> files_;
   std::vector<double> t_;
   std::string description_;
-  size_t i_{0};
+  size_t launched_{0};
+  std::deque<std::future<SourceFrame>> ahead_;
 };
 
 std::unique_ptr<FrameSource> openFolder(const fs::path& dir, const SourceOptions& o) {
@@ -241,15 +266,33 @@ class RawlogSource : public FrameSource {
     intrinsics_ = pending_->intrinsics;
   }
   std::optional<SourceFrame> next() override {
-    std::optional<io::RawlogRecord> rec;
-    if (pending_) {
-      rec = std::move(pending_);
-      pending_.reset();
-    } else {
-      rec = readWithImage();
+    // The records are read in order here; their images decode ahead on their own threads.
+    while (!ended_ && ahead_.size() < kDecodeAhead) {
+      std::optional<io::RawlogRecord> rec;
+      if (pending_) {
+        rec = std::move(pending_);
+        pending_.reset();
+      } else {
+        rec = readWithImage();
+      }
+      if (!rec) {
+        ended_ = true;
+        break;
+      }
+      SourceFrame f = frameOf(*rec);
+      ahead_.push_back(std::async(std::launch::async, [file = rec->image_file, f]() mutable {
+        return decodeFile(file, std::move(f));
+      }));
     }
-    if (!rec) return std::nullopt;
-    const io::RawlogRecord& r = *rec;
+    if (ahead_.empty()) return std::nullopt;
+    SourceFrame f = ahead_.front().get();
+    ahead_.pop_front();
+    return f;
+  }
+
+ private:
+  /// Everything of the frame but its pixels.
+  SourceFrame frameOf(const io::RawlogRecord& r) {
     if (!t0_) t0_ = r.t;
     SourceFrame f;
     f.index = i_++;
@@ -262,15 +305,10 @@ class RawlogSource : public FrameSource {
       f.roll = r.truth->roll;
       f.pitch = r.truth->pitch;
     }
-    const cv::Mat m = cv::imread(r.image_file, cv::IMREAD_UNCHANGED);
-    if (m.empty()) {
-      f.error = "cannot read its image " + r.image_file;
-      return f;
-    }
-    if (!toGrey(m, &f.image, &f.error)) return f;
-    f.ok = true;
     return f;
   }
+
+ public:
   std::optional<features::CameraIntrinsics> intrinsics() const override { return intrinsics_; }
   std::string describe() const override { return "MRPT rawlog " + path_; }
 
@@ -291,6 +329,8 @@ class RawlogSource : public FrameSource {
   std::string path_;
   std::unique_ptr<io::RawlogReader> reader_;
   std::optional<io::RawlogRecord> pending_;
+  bool ended_{false};
+  std::deque<std::future<SourceFrame>> ahead_;
   std::optional<double> t0_;
   std::optional<features::CameraIntrinsics> intrinsics_;
   int i_{0};

@@ -144,7 +144,9 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
       if (f.t < r.start_s) continue;
       if (f.t > r.end_s) break;
       ++read;
-      decode_us.push_back(item->second);
+      // The frame's own decode time where the source measured it (image files, decoded
+      // ahead on their own threads), else the reader's time to deliver it.
+      decode_us.push_back(f.decode_us > 0.0 ? f.decode_us : item->second);
       if (!f.ok) {
         ++skipped;
         std::cerr << "warning: " << f.name << ": skipped (" << f.error << ")\n";
