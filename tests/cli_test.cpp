@@ -638,9 +638,9 @@ void expectSameZAndU(const fs::path& a, const fs::path& b) {
 
 // Round trip (issue 10 acceptance): simulate --save-images, then replay its rawlog (the
 // rawlog carries the timestamps, the intrinsics and the attitude the virtual camera
-// levels with) and its PNG folder (--fps and --camera config.yaml; no attitude, so both
-// sides run without the virtual camera): the same features and the same commands, frame
-// by frame (mission off: the replay has no mission to override the commands).
+// levels with) and its PNG folder (its timestamps.txt and --camera config.yaml; no attitude, so
+// both sides run without the virtual camera): the same features and the same commands, frame by
+// frame (mission off: the replay has no mission to override the commands).
 TEST(Replay, ARecordedSimulationReplaysToTheSameFeaturesAndCommands) {
   const fs::path sim = outDir("sim"), rl = outDir("rawlog");
   ASSERT_EQ(run("simulate -q --no-timing --duration 3 --save-images --set mission.enabled=false "
@@ -664,7 +664,7 @@ TEST(Replay, ARecordedSimulationReplaysToTheSameFeaturesAndCommands) {
                 .exit_code,
             0);
   const Result f =
-      run("replay -q --no-timing --fps 30 --set features.virtual_camera=false "
+      run("replay -q --no-timing --set features.virtual_camera=false "
           "--camera " +
           (sim2 / "config.yaml").string() + " --input " + (sim2 / "run_Images").string() +
           " --out " + folder.string());
@@ -688,6 +688,8 @@ TEST(Replay, BadInputExits3WithWhatIsWrong) {
   ASSERT_EQ(
       run("simulate -q --no-timing --duration 1 --save-images --out " + sim.string()).exit_code, 0);
   expect3("--fps 30 --input " + (sim / "run_Images").string(), "no calibration: give --camera F");
+  // --save-images writes run_Images/timestamps.txt; without it, the times must be given.
+  ASSERT_TRUE(fs::remove(sim / "run_Images" / "timestamps.txt"));
   expect3(
       "--input " + (sim / "run_Images").string() + " --camera " + (sim / "config.yaml").string(),
       "no timestamps: give --fps F");

@@ -40,6 +40,13 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
           options_.save_images ? folder_->file(RunFolder::kImagesDir).string() : "",
           cfg_.camera.intrinsics);
       rawlog_->writeConfig(yaml);
+      if (options_.save_images) {
+        // One time per stored image, so that `replay --input DIR/run_Images` needs no --fps.
+        const std::string times =
+            (folder_->file(RunFolder::kImagesDir) / "timestamps.txt").string();
+        image_times_ = std::fopen(times.c_str(), "w");
+        if (!image_times_) throw std::runtime_error(times + ": cannot create");
+      }
     }
   } catch (...) {
     std::error_code ec;
@@ -56,7 +63,9 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
   }
 }
 
-Runner::~Runner() = default;
+Runner::~Runner() {
+  if (image_times_) std::fclose(image_times_);
+}
 
 bool Runner::stopRequested() const { return options_.stop && options_.stop->load(); }
 
@@ -81,6 +90,7 @@ void Runner::record(const pipeline::StepRecord& r, const control::Controller& co
       f.truth = io::RawlogPose{truth->x, truth->y, truth->z, truth->roll, truth->pitch, truth->yaw};
     f.image = options_.save_images ? source.image : nullptr;
     rawlog_->write(f);
+    if (image_times_ && f.image) std::fprintf(image_times_, "%.9f\n", r.t);
   }
   const double t_end = r.t + cfg_.control.ts;
   if (options_.progress && t_end >= next_progress_) {
@@ -93,6 +103,11 @@ RunSummary Runner::finish() {
   if (steps_) steps_->close();
   if (dump_) dump_->close();
   if (rawlog_) rawlog_->close();
+  if (image_times_) {
+    const bool bad = std::fclose(image_times_) != 0;
+    image_times_ = nullptr;
+    if (bad) throw std::runtime_error("run_Images/timestamps.txt: write failed");
+  }
   stats_.fill(&summary_, cfg_.control.ts, options_.record_timing);
   if (folder_) folder_->writeAtomically("summary.json", summary_.toJson().dump(2) + "\n");
   return summary_;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstdio>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -77,6 +78,7 @@ class Runner {
   std::unique_ptr<StepsCsvWriter> steps_{};
   std::unique_ptr<QpDumpWriter> dump_{};
   std::unique_ptr<io::RawlogWriter> rawlog_{};
+  std::FILE* image_times_{nullptr};  // run_Images/timestamps.txt with --save-images
   qp::Problem qp_{};
   Eigen::VectorXd qp_x_{};
   qp::Info qp_info_{};
