@@ -11,4 +11,5 @@ tcmpc_add_test(render_loop_test SOURCES render_loop_test.cpp
        tcmpc::testing)
 tcmpc_add_test(visibility_test SOURCES visibility_test.cpp DEPS tcmpc::runner tcmpc::config)
 tcmpc_add_test(replay_photo_test SOURCES replay_photo_test.cpp
-  DEPS tcmpc::runner tcmpc::config tcmpc::detection opencv_core opencv_imgcodecs opencv_imgproc)
+  DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io opencv_core opencv_imgcodecs
+       opencv_imgproc)

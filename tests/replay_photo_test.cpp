@@ -15,6 +15,7 @@
 
 #include "tcmpc/config/config.h"
 #include "tcmpc/detection/detector.h"
+#include "tcmpc/io/rawlog.h"
 #include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
 
@@ -115,6 +116,35 @@ TEST(ReplayPhoto, AWarpedRealPhotoReplaysWithFeaturesThatFollowTheWarp) {
   EXPECT_LT(worst_an, 0.005) << "a_n, relative";
   std::cout << "real photo, " << s.detected_frames << "/" << kFrames << " detected, worst |dx_n|,"
             << "|dy_n| " << worst_xy << " m, worst a_n " << 100 * worst_an << " %\n";
+}
+
+// The sequence in datasets/ (rendered by simulate --save-images --no-kf, so the features it
+// logged are the raw measurements) replays to those features on every frame: detection,
+// the region of interest and the features are unchanged since it was recorded.
+TEST(ReplayDataset, TheShippedSequenceReplaysToTheFeaturesItLogged) {
+  const std::string dir = std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach";
+  const config::AppConfig cfg = config::loadConfig(dir + "/config.yaml", {});
+  ASSERT_FALSE(cfg.kf.enabled);
+  runner::ReplayOptions r;
+  r.input = dir + "/run.rawlog";  // its camera parameters are the calibration
+  runner::RunOptions opt;
+  opt.record_timing = false;
+  std::vector<pipeline::StepRecord> steps;
+  opt.on_step = [&](const pipeline::StepRecord& s) { steps.push_back(s); };
+  const runner::RunSummary s = runner::runReplay(cfg, r, opt);
+  EXPECT_EQ(s.frames_read, 60);
+  EXPECT_EQ(s.detected_frames, 60);
+  io::RawlogReader log(r.input);
+  io::RawlogRecord rec;
+  size_t i = 0;
+  while (log.next(&rec)) {
+    ASSERT_LT(i, steps.size());
+    ASSERT_TRUE(rec.q_valid) << "frame " << i;
+    ASSERT_TRUE(steps[i].detected) << "frame " << i;
+    EXPECT_LT((steps[i].z - rec.q).cwiseAbs().maxCoeff(), 1e-9) << "frame " << i;
+    ++i;
+  }
+  EXPECT_EQ(i, steps.size());
 }
 
 }  // namespace

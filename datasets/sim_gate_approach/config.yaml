@@ -1,0 +1,127 @@
+camera:
+  px: 615  # px
+  py: 615  # px
+  u0: 320  # px
+  v0: 240  # px
+  width: 640  # px
+  height: 480  # px
+  calibration_file: ""
+  calibration_name: Camera
+  mount: forward
+  mount_offset: [0.1, 0, 0]  # m
+target:
+  tag_size: 0.3  # m
+  desired_distance: 1  # m
+  desired_offset: [0, 0]  # m
+  tag_id: -1
+features:
+  model: visp
+  virtual_camera: true
+  plane: estimated
+  plane_min_side_px: 30  # px
+control:
+  controller: tcmpc
+  ts: 0.03333333333333333  # s
+  ibvs:
+    lambda: 0.6  # 1/s
+    adaptive: false
+    lambda_0: 1.2  # 1/s
+    lambda_inf: 0.4  # 1/s
+    lambda_slope: 10  # 1/s
+  mpc:
+    horizon: 10  # steps
+    q: [10, 10, 10, 10]  # 1/m^2, 1/rad^2
+    r: [1, 1, 1, 1]  # s^2/m^2, s^2/rad^2
+    r_delta: [0, 0, 0, 0]  # s^2/m^2, s^2/rad^2
+    u_max: [1, 1, 1, 1]  # m/s, m/s, m/s, rad/s
+    u_min: [-1, -1, -1, -1]  # m/s, m/s, m/s, rad/s
+    e_max: [0.8, 0.6, 3, 0.8]  # m, m, m, rad
+    e_min: [-0.8, -0.6, -3, -0.8]  # m, m, m, rad
+    state_set: visibility
+    input_set: box
+    visibility_margin_px: [40, 110]  # px
+    eps_term: [0.5, 0.5, 1, 0.5]  # m, m, m, rad
+    terminal_cost: dare
+    soft_l1: 1000
+    soft_l2: 1
+    max_iterations: 200
+    dare_max_iterations: 60
+    dare_tolerance: 1e-14
+limiter:
+  max_speed: 1  # m/s
+  max_yaw_rate: 1  # rad/s
+kf:
+  enabled: false
+  model: input
+  velocity_lag_s: [0.57, 0.54, 0.38, 0.15]  # s, s, s, s
+  velocity_noise_std: [0.077, 0.061, 0.015, 0.001]  # m/s, m/s, m/s, rad/s
+  process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
+  measurement_noise: pixels
+  pixel_noise_std: 0.075  # px
+  measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
+  initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
+  latency_s: 0  # s
+  nis_gate: 13.28
+  max_coast_s: 0.5  # s
+metrics:
+  convergence_threshold: 0.1
+  oscillation_deadband: 0.01  # m/s, rad/s
+sim:
+  scenario: gate
+  camera_mode: render
+  dt: 0.005  # s
+  duration: 2  # s
+  seed: 1
+  tag_height: 1.5  # m
+  start_offset: [2.5, 0.5, 0.3]  # m
+  start_yaw_deg: -20  # deg
+  pixel_noise: 0.3  # px
+  min_tag_px: 10  # px
+  latency_frames: 0
+  quad:
+    vel_gain_xy: 1.8  # 1/s
+    vel_gain_z: 2.5  # 1/s
+    vel_i_xy: 0.4  # 1/s^2
+    vel_i_z: 1  # 1/s^2
+    max_accel_xy: 3  # m/s^2
+    max_accel_z: 2  # m/s^2
+    max_tilt_deg: 25  # deg
+    tau_att: 0.1  # s
+    tau_yaw: 0.15  # s
+    drag: 0.05  # 1/s
+  loss:
+    dropout_rate: 0
+    mean_burst: 0.2  # s
+    max_burst: 0.5  # s
+    occlusions: []  # s
+    outlier_rate: 0
+    outlier_px: 40  # px
+  gate:
+    opening_width: 1  # m
+    opening_height: 1  # m
+    frame: 0.08  # m
+    tag_behind: 0.6  # m
+    clearance: 0.15  # m
+  render:
+    noise_std: 0
+    exposure_jitter: 0.03
+    exposure_s: 0.008  # s
+    blur_threshold_px: 1.5  # px
+    max_blur_renders: 6
+detection:
+  family: tag36h11
+  quad_decimate: 2
+  roi_decimate: 0
+  threads: 1
+  refine_edges: true
+  quad_sigma: 0.8  # px
+  roi: true
+  roi_margin: 0.6
+  roi_min_px: 48  # px
+mission:
+  enabled: false
+  threshold: 0.1
+  hold_s: 1  # s
+  traverse_speed: 0.5  # m/s
+  traverse_distance: 0.7  # m
+  done_hover_s: 1.5  # s
