@@ -4,4 +4,4 @@ tcmpc_add_module(replay
   PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio)
 tcmpc_add_test(replay_test
   SOURCES test/source_test.cpp
-  DEPS tcmpc::replay tcmpc::testing visp::core opencv_core opencv_imgcodecs)
+  DEPS tcmpc::replay tcmpc::testing visp::core opencv_core opencv_imgcodecs opencv_videoio)

@@ -4,7 +4,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <string>
 #include <vector>
 
@@ -178,6 +180,39 @@ TEST(PatternSource, ReadsFromTheFirstIndexToTheFirstGap) {
   EXPECT_NE(s->describe().find("3 images from index 1"), std::string::npos);
   EXPECT_NE(errorOf((d / "x-%04d.png").string(), o).find("no file matches"), std::string::npos);
   EXPECT_NE(errorOf((d / "x-%s-%d.png").string(), o).find("one %d"), std::string::npos);
+}
+
+// A video (OpenCV's own MJPEG writer, so no codec package is needed): every frame, in
+// order, at the container's frame rate, within JPEG's loss of the original.
+TEST(VideoSource, FramesInOrderAtTheContainersRate) {
+  const fs::path d = freshDir("video");
+  const std::string file = (d / "clip.avi").string();
+  {
+    cv::VideoWriter w(file, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
+                      cv::Size(64, 48), true);
+    ASSERT_TRUE(w.isOpened());
+    for (int k = 0; k < 12; ++k) {
+      cv::Mat bgr;
+      cv::merge(std::vector<cv::Mat>(3, frameImage(k)), bgr);  // grey as colour: luma = grey
+      w.write(bgr);
+    }
+  }
+  auto s = openSource(file, {});
+  const auto frames = readAll(*s);
+  ASSERT_EQ(frames.size(), 12u);
+  for (size_t k = 0; k < frames.size(); ++k) {
+    ASSERT_TRUE(frames[k].ok) << frames[k].error;
+    EXPECT_DOUBLE_EQ(frames[k].t, k / 25.0);
+    const cv::Mat want = frameImage(static_cast<int>(k));
+    double sum = 0.0;
+    for (int y = 0; y < want.rows; ++y)
+      for (int x = 0; x < want.cols; ++x)
+        sum += std::abs(frames[k].image[y][x] - want.at<unsigned char>(y, x));
+    EXPECT_LT(sum / (want.rows * want.cols), 8.0) << "frame " << k;  // JPEG's loss
+  }
+  std::ofstream(d / "broken.mp4") << "not a video";
+  EXPECT_NE(errorOf((d / "broken.mp4").string()).find("OpenCV cannot open the video"),
+            std::string::npos);
 }
 
 }  // namespace
