@@ -7,6 +7,7 @@ camera:
   v0: 240  # px
   width: 640  # px
   height: 480  # px
+  kdu: 0
   calibration_file: ""
   calibration_name: Camera
   mount: forward

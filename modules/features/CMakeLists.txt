@@ -4,4 +4,4 @@ tcmpc_add_module(features
   PRIVATE_DEPS visp::core visp::visual_features)
 tcmpc_add_test(features_test
   SOURCES test/features_test.cpp
-  DEPS tcmpc::features tcmpc::testing visp::core visp::visual_features)
+  DEPS tcmpc::features tcmpc::testing visp::core visp::visual_features opencv_imgproc)

@@ -404,13 +404,14 @@ struct XmlParse {
 /// vpXmlParserCamera::parse, quiet. width = height = 0 matches any image size.
 /// @throws what ViSP throws (vpException when a camera model has px or py = 0).
 XmlParse parseQuietly(const std::string& file, const std::string& name, unsigned width,
-                      unsigned height) {
+                      unsigned height,
+                      vpCameraParameters::vpCameraParametersProjType model =
+                          vpCameraParameters::perspectiveProjWithoutDistortion) {
   XmlParse r;
   vpXmlParserCamera parser;
   ConsoleCapture capture;
   try {
-    r.status = parser.parse(r.cam, file, name, vpCameraParameters::perspectiveProjWithoutDistortion,
-                            width, height);
+    r.status = parser.parse(r.cam, file, name, model, width, height);
   } catch (...) {
     r.names = camerasFound(capture.text());
     throw;
@@ -489,6 +490,22 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
   k.v0 = r.cam.get_v0();
   k.width = width;
   k.height = height;
+  // The same camera with a distortion model (ViSP's calibration writes both): its own
+  // px, py, u0, v0 and kdu, which corrects the detected corners. Without one, the model
+  // read above.
+  try {
+    const XmlParse d =
+        parseQuietly(file, name, static_cast<unsigned>(width), static_cast<unsigned>(height),
+                     vpCameraParameters::perspectiveProjWithDistortion);
+    if (d.status == vpXmlParserCamera::SEQUENCE_OK) {
+      k.px = d.cam.get_px();
+      k.py = d.cam.get_py();
+      k.u0 = d.cam.get_u0();
+      k.v0 = d.cam.get_v0();
+      k.kdu = d.cam.get_kdu();
+    }
+  } catch (const std::exception&) {
+  }
   // The same rules as the camera.px..v0 keys, reported against the file.
   std::vector<std::string> errors = common::validate(k);
   for (auto& e : errors) e = where + ": " + camera + ": " + e;

@@ -456,6 +456,46 @@ std::vector<std::string> xmlErrors(const std::string& path, const std::string& n
   return errorsOf("", {"camera.calibration_file=" + path, "camera.calibration_name=" + name});
 }
 
+// A camera with both models (as ViSP's calibration writes them): the one with distortion,
+// its own px..v0 and kdu; the model without distortion alone gives kdu = 0.
+TEST(CameraXml, TheDistortionModelGivesItsIntrinsicsAndKdu) {
+  const std::string xml = writeTemp("cam_dist.xml", R"(<?xml version="1.0"?>
+<root>
+  <camera>
+    <name>wide</name>
+    <image_width>640</image_width>
+    <image_height>480</image_height>
+    <model>
+      <type>perspectiveProjWithoutDistortion</type>
+      <px>600</px>
+      <py>601</py>
+      <u0>320</u0>
+      <v0>240</v0>
+    </model>
+    <model>
+      <type>perspectiveProjWithDistortion</type>
+      <px>605.5</px>
+      <py>606.5</py>
+      <u0>318.25</u0>
+      <v0>241.75</v0>
+      <kud>-0.21</kud>
+      <kdu>0.23</kdu>
+    </model>
+  </camera>
+</root>
+)");
+  const AppConfig c =
+      loadConfig("", {"camera.calibration_file=" + xml, "camera.calibration_name=wide"});
+  EXPECT_DOUBLE_EQ(c.camera.intrinsics.px, 605.5);
+  EXPECT_DOUBLE_EQ(c.camera.intrinsics.py, 606.5);
+  EXPECT_DOUBLE_EQ(c.camera.intrinsics.u0, 318.25);
+  EXPECT_DOUBLE_EQ(c.camera.intrinsics.v0, 241.75);
+  EXPECT_DOUBLE_EQ(c.camera.intrinsics.kdu, 0.23);
+  const AppConfig plain = loadConfig(
+      "", {"camera.calibration_file=" + xml, "camera.calibration_name=wide", "camera.kdu=0.5"});
+  EXPECT_DOUBLE_EQ(plain.camera.intrinsics.kdu, 0.23);  // the file's camera wins
+}
+
 TEST(CameraXml, ValuesAreCheckedWithTheRulesOfTheCameraKeysNamingFileFieldValueAndRule) {
   struct Case {
     const char* file;

@@ -249,15 +249,28 @@ PlaneEstimate estimateTagPlane(const Corners& normalized, double tag_size_m,
 
 Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k) {
   Corners out;
-  for (int i = 0; i < 4; ++i)
-    out[i] = {(pixels[i].x() - k.u0) / k.px, (pixels[i].y() - k.v0) / k.py};
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d d((pixels[i].x() - k.u0) / k.px, (pixels[i].y() - k.v0) / k.py);
+    out[i] = k.kdu == 0.0 ? d : Eigen::Vector2d(d * (1.0 + k.kdu * d.squaredNorm()));
+  }
   return out;
 }
 
 Corners toPixels(const Corners& normalized, const CameraIntrinsics& k) {
   Corners out;
-  for (int i = 0; i < 4; ++i)
-    out[i] = {k.u0 + k.px * normalized[i].x(), k.v0 + k.py * normalized[i].y()};
+  for (int i = 0; i < 4; ++i) {
+    // Distorted d with d (1 + kdu |d|^2) = x: d = x / (1 + kdu |d|^2), iterated from d = x.
+    const Eigen::Vector2d& x = normalized[i];
+    Eigen::Vector2d d = x;
+    if (k.kdu != 0.0)
+      for (int it = 0; it < 50; ++it) {
+        const Eigen::Vector2d next = x / (1.0 + k.kdu * d.squaredNorm());
+        const bool done = (next - d).cwiseAbs().maxCoeff() < 1e-16;
+        d = next;
+        if (done) break;
+      }
+    out[i] = {k.u0 + k.px * d.x(), k.v0 + k.py * d.y()};
+  }
   return out;
 }
 

@@ -7,6 +7,7 @@
 #include <visp3/core/vpMomentGravityCenter.h>
 #include <visp3/core/vpMomentGravityCenterNormalized.h>
 #include <visp3/core/vpMomentObject.h>
+#include <visp3/core/vpPixelMeterConversion.h>
 #include <visp3/core/vpPoint.h>
 #include <visp3/visual_features/vpFeatureMomentAreaNormalized.h>
 #include <visp3/visual_features/vpFeatureMomentGravityCenterNormalized.h>
@@ -632,6 +633,32 @@ TEST(QuickQ, EqualsMeasureOverRandomViewsForBothMounts) {
     ASSERT_TRUE(q.has_value());
     EXPECT_LT((*q - m->q).cwiseAbs().maxCoeff(), 1e-12) << "view " << n;
   }
+}
+
+// Radial distortion on the corners: toNormalized is ViSP's pixel-to-metre conversion with
+// distortion (vpPixelMeterConversion, kdu), and toPixels is its inverse.
+TEST(Distortion, CornersAreCorrectedAsViSPDoesAndToPixelsInvertsIt) {
+  CameraIntrinsics k;
+  k.px = 605.5;
+  k.py = 606.5;
+  k.u0 = 318.25;
+  k.v0 = 241.75;
+  k.kdu = 0.23;
+  vpCameraParameters cam;
+  cam.initPersProjWithDistortion(k.px, k.py, k.u0, k.v0, -0.21, k.kdu);
+  const Corners px{Eigen::Vector2d(12.5, 8.0), Eigen::Vector2d(630.0, 20.0),
+                   Eigen::Vector2d(600.5, 470.25), Eigen::Vector2d(330.0, 250.0)};
+  const Corners n = toNormalized(px, k);
+  for (int i = 0; i < 4; ++i) {
+    double x = 0.0, y = 0.0;
+    vpPixelMeterConversion::convertPoint(cam, px[i].x(), px[i].y(), x, y);
+    EXPECT_NEAR(n[i].x(), x, 1e-12) << "corner " << i;
+    EXPECT_NEAR(n[i].y(), y, 1e-12) << "corner " << i;
+  }
+  const Corners back = toPixels(n, k);
+  for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - px[i]).norm(), 1e-9) << "corner " << i;
+  k.kdu = 0.0;  // no distortion: the plain pinhole
+  EXPECT_NEAR(toNormalized(px, k)[0].x(), (12.5 - k.u0) / k.px, 1e-15);
 }
 
 }  // namespace

@@ -125,7 +125,8 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
 /// The effective configuration as YAML text (what `config.yaml` of a run contains).
 std::string toYaml(const AppConfig& config);
 
-/// Reads intrinsics from a ViSP camera XML file (perspective model without distortion)
+/// Reads intrinsics from a ViSP camera XML file (the perspective model with distortion when
+/// the camera has one, its kdu correcting the corners; else the one without)
 /// and checks them with the rules of the `camera` keys (px, py in [10, 1e5], finite u0,
 /// v0). ViSP's console output during the parse is captured, never printed.
 /// @throws InputFileError naming the file when it is missing, a folder, empty, or holds

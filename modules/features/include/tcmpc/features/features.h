@@ -54,8 +54,12 @@ inline Corners zeroCorners() {
           Eigen::Vector2d::Zero()};
 }
 
-/// Pinhole intrinsics without distortion (ViSP vpCameraParameters "perspective projection
-/// without distortion"): u = u0 + px x, v = v0 + py y.
+/// Pinhole intrinsics (ViSP vpCameraParameters): u = u0 + px x, v = v0 + py y, and, when
+/// kdu != 0, ViSP's radial distortion of the "perspective projection with distortion"
+/// model, pixel to normalised: x = (u - u0) (1 + kdu r^2) / px with
+/// r^2 = ((u - u0) / px)^2 + ((v - v0) / py)^2 (vpPixelMeterConversion). The corners are
+/// corrected, not the image. (The rendered simulator camera draws no distortion: keep kdu
+/// 0 there.)
 struct CameraIntrinsics {
   double px{615.0};  // px, [10, 1e5]
   double py{615.0};  // px, [10, 1e5]
@@ -63,6 +67,7 @@ struct CameraIntrinsics {
   double v0{240.0};  // px
   int width{640};    // px, > 0
   int height{480};   // px, > 0
+  double kdu{0.0};   // radial distortion, distorted to undistorted, [-10, 10] (0: none)
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -73,10 +78,14 @@ struct CameraIntrinsics {
     v({"v0", "px", Rule::any()}, s.v0);
     v({"width", "px", Rule::range(1, 100000)}, s.width);
     v({"height", "px", Rule::range(1, 100000)}, s.height);
+    v({"kdu", "", Rule::range(-10, 10)}, s.kdu);
   }
 };
 
+/// Pixels to normalised coordinates, the distortion (kdu) corrected.
 Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k);
+/// Normalised coordinates to pixels, the distortion applied (the inverse of toNormalized,
+/// by fixed-point iteration when kdu != 0: to 1e-12 px for the distortion of real lenses).
 Corners toPixels(const Corners& normalized, const CameraIntrinsics& k);
 /// True when every corner lies inside the image (0 <= u < width, 0 <= v < height).
 bool insideImage(const Corners& pixels, const CameraIntrinsics& k);
