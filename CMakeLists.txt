@@ -23,7 +23,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # Only the ViSP components we use are installed (Debian splits them; the CMake
 # package config ships only with the all-components metapackage).
-find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot detection)
+find_package(VISPModules REQUIRED COMPONENTS core visual_features vs robot detection io)
 # MRPT 2.5: the synthetic camera (opengl, offscreen through EGL) and the rawlog (obs).
 find_package(mrpt-opengl REQUIRED)
 find_package(mrpt-obs REQUIRED)
@@ -32,6 +32,17 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 # OpenCV (ViSP's dependency, so always there): image files and videos for replay.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc videoio)
+# ROS 1 bags for replay, from Debian (no catkin workspace): rosbag_storage (Bag, View),
+# roscpp_serialization (message deserialisation, ros::Time), sensor_msgs (message headers).
+# rosbag_storage's config reaches ament_cmake_core, which runs find_package(Python3) and
+# imports Debian's ament_package: it must find Debian's python3, not one earlier on PATH
+# (pyenv, a venv). The bag tests run their bag writer with the same interpreter.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Debian's python3 (ROS CMake configs)")
+endif()
+find_package(rosbag_storage REQUIRED)
+find_package(roscpp_serialization REQUIRED)
+find_package(sensor_msgs REQUIRED)
 
 if(TCMPC_BUILD_TESTS)
   enable_testing()

@@ -22,6 +22,13 @@ PACKAGES=(
   libegl1 libegl-mesa0 libgl1-mesa-dri
   # test data: ViSP's dataset, for its real photograph of 12 AprilTags (replay tests)
   visp-images-data
+  # ROS 1 bags for replay, without roscore or catkin: rosbag_storage (Bag, View; not
+  # librosbag-dev, which adds roscpp and topic_tools), roscpp_serialization and ros::Time
+  # (libroscpp-core-dev), the sensor_msgs headers (Image, CompressedImage, CameraInfo)
+  librosbag-storage-dev libroscpp-core-dev libsensor-msgs-dev
+  # tests only: the bag test writes its bags with Debian's python3-rosbag (an independent
+  # writer) and its PNGs with ViSP's vpImageIo (io; already pulled in by robot)
+  python3-rosbag python3-sensor-msgs libvisp-io-dev
 )
 
 missing=()

@@ -2,6 +2,22 @@ tcmpc_add_module(replay
   SOURCES src/source.cpp src/grey.cpp src/bag_source.cpp
   DEPS tcmpc::common tcmpc::features visp::core
   PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio)
+# ROS bags (src/bag_source.cpp only): the catkin configs give include dirs and libraries,
+# no targets. SYSTEM: their headers are not ours to warn about.
+target_include_directories(tcmpc_replay SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS}
+  ${roscpp_serialization_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS})
+target_link_libraries(tcmpc_replay PRIVATE ${rosbag_storage_LIBRARIES}
+  ${roscpp_serialization_LIBRARIES} ${sensor_msgs_LIBRARIES})
 tcmpc_add_test(replay_test
   SOURCES test/source_test.cpp
   DEPS tcmpc::replay tcmpc::testing visp::core opencv_core opencv_imgcodecs opencv_videoio)
+# The bag test writes its bags with Debian's python3-rosbag (test/write_bags.py), a writer
+# independent of rosbag_storage, and its PNGs with ViSP (visp::io, whose headers include
+# OpenCV's: opencv_core gives their folder).
+tcmpc_add_test(replay_bag_test
+  SOURCES test/bag_test.cpp
+  DEPS tcmpc::replay tcmpc::testing visp::core visp::io opencv_core)
+if(TARGET replay_bag_test)
+  target_include_directories(replay_bag_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_compile_definitions(replay_bag_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}")
+endif()
