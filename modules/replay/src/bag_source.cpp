@@ -111,8 +111,8 @@ std::string cameraInfoTopic(const Topics& topics, std::string image_topic) {
 
 /// K of the first CameraInfo on `topic` as the pinhole intrinsics; none when the topic has
 /// no readable message or K is zero (an uncalibrated camera publishes K = 0).
-/// The distortion D (and R, P, binning, ROI) is deliberately not applied: frames are
-/// replayed as recorded, and the replay front end undistorts the detected corners.
+/// The distortion D is not applied and not exposed (nor R, P, binning, ROI): frames are
+/// replayed as recorded; the replay front end will undistort the detected corners later.
 std::optional<features::CameraIntrinsics> readIntrinsics(const rosbag::Bag& bag,
                                                          const std::string& topic) {
   if (topic.empty()) return std::nullopt;

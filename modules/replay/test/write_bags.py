@@ -194,10 +194,12 @@ def main(outdir):
     enc[9].step = w * 4
     write(outdir, 'encodings.bag', [('/camera/image', m, received(k)) for k, m in enumerate(enc)])
 
-    # CompressedImage PNGs on an image_transport topic, with the camera's camera_info.
+    # CompressedImage PNGs on an image_transport topic, with the camera's camera_info and
+    # another camera's (so only the namespace tells which is which).
     w, h = 24, 16
     write(outdir, 'compressed.bag', [
         ('/cam/camera_info', camera_info(w, h, 300.0, 310.0, 12.0, 8.0), received(0)),
+        ('/other/camera_info', camera_info(w, h, 999.0, 999.0, 1.0, 1.0), received(0)),
         ('/cam/image_raw/compressed', compressed(0, png(w, h, 0, False)), received(0)),
         ('/cam/image_raw/compressed', compressed(1, png(w, h, 1, True)), received(1)),
         ('/cam/image_raw/compressed', compressed(2, b'\x89PNG\r\n\x1a\n' + bytes(range(200))),
