@@ -10,6 +10,7 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -252,6 +253,7 @@ class BagSource : public FrameSource {
     SourceFrame f;
     f.index = index_++;
     ros::Time stamp;
+    const auto start = std::chrono::steady_clock::now();
     try {
       const rosbag::MessageInstance& m = *it_;
       stamp = m.getTime();  // the receive time, unless the header has a stamp
@@ -260,6 +262,9 @@ class BagSource : public FrameSource {
       f.ok = false;
       f.error = std::string("cannot read the message (") + ex.what() + ")";
     }
+    // Reading (and decompressing) the message, deserialising it and converting it to grey.
+    f.decode_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
     if (!t0_) t0_ = stamp;
     f.t = (stamp - *t0_).toSec();
     f.name = topic_ + " @ " + stampText(stamp);

@@ -141,6 +141,8 @@ TEST_F(BagTest, Mono8FramesByteExactWithHeaderStamps) {
     EXPECT_EQ(f.index, k);
     EXPECT_NEAR(f.t, tOf(k), 1e-9) << "frame " << k;
     EXPECT_EQ(difference(f.image, mono(64, 48, k)), "") << "frame " << k;
+    EXPECT_GT(f.decode_us, 0.0);
+    EXPECT_FALSE(f.have_attitude);  // a bag's images carry no attitude
   }
   EXPECT_EQ(frames[1].name, "/cam/image_raw @ 1700000000.033333333");
   EXPECT_FALSE(s->next().has_value());
