@@ -252,7 +252,14 @@ int runReplayCommand(const ReplayArgs& a) {
   opt.out_dir = a.out;
   opt.record_timing = !a.no_timing;
   opt.stop = &tcmpc::runner::installStopHandlers();
+  // Progress on a terminal only (scripts and tests read a clean stderr).
+  if (!a.quiet && isatty(fileno(stderr))) {
+    opt.progress = [](double t, double) {
+      std::fprintf(stderr, "\r  replayed %.0f s of the sequence", t);
+    };
+  }
   const tcmpc::runner::RunSummary s = tcmpc::runner::runReplay(cfg, r, opt);
+  if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.quiet) {
     std::cout << "tcmpc-ibvs replay: " << a.input << ", controller " << s.controller << ", kf "
               << (s.kf ? "on" : "off") << "\n"
