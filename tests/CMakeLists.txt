@@ -13,3 +13,4 @@ tcmpc_add_test(visibility_test SOURCES visibility_test.cpp DEPS tcmpc::runner tc
 tcmpc_add_test(replay_photo_test SOURCES replay_photo_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io opencv_core opencv_imgcodecs
        opencv_imgproc)
+target_compile_definitions(replay_photo_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}")

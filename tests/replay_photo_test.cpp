@@ -11,11 +11,13 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <vector>
 
 #include "tcmpc/config/config.h"
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/io/rawlog.h"
+#include "tcmpc/replay/source.h"
 #include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
 
@@ -145,6 +147,66 @@ TEST(ReplayDataset, TheShippedSequenceReplaysToTheFeaturesItLogged) {
     ++i;
   }
   EXPECT_EQ(i, steps.size());
+}
+
+// Issue 10 acceptance: a bag written by an independent tool (Debian's python3-rosbag,
+// modules/replay/test/write_bags.py --from-raw) with the shipped sequence's frames and its
+// calibration as CameraInfo replays to the same features and commands as the same images
+// from the folder.
+TEST(ReplayDataset, ABagWrittenByPythonRosbagReplaysLikeTheFolder) {
+  const std::string dir = std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach";
+  config::AppConfig cfg = config::loadConfig(dir + "/config.yaml", {});
+  cfg.features.virtual_camera = false;  // neither a folder nor a bag carries the attitude
+  const features::CameraIntrinsics& k = cfg.camera.intrinsics;
+  const fs::path tmp = fs::path(::testing::TempDir()) / "tcmpc_replay_bag_vs_folder";
+  fs::remove_all(tmp);
+  fs::create_directories(tmp / "raw");
+  {
+    auto src = replay::openSource(dir + "/run_Images", {});
+    std::ofstream times(tmp / "raw" / "times.txt");
+    times.precision(17);
+    while (auto f = src->next()) {
+      ASSERT_TRUE(f->ok) << f->error;
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%03d.raw", f->index);
+      std::ofstream(tmp / "raw" / name, std::ios::binary)
+          .write(reinterpret_cast<const char*>(f->image.bitmap),
+                 static_cast<std::streamsize>(f->image.getSize()));
+      times << f->t << "\n";
+    }
+  }
+  const fs::path bag = tmp / "seq.bag";
+  std::ostringstream cmd;
+  cmd.precision(17);
+  cmd << "\"" << TCMPC_PYTHON3 << "\" \"" << TCMPC_SOURCE_DIR
+      << "/modules/replay/test/write_bags.py\" --from-raw \"" << (tmp / "raw").string() << "\" \""
+      << bag.string() << "\" " << k.width << " " << k.height << " " << k.px << " " << k.py << " "
+      << k.u0 << " " << k.v0 << " >\"" << (tmp / "write.log").string() << "\" 2>&1";
+  ASSERT_EQ(std::system(cmd.str().c_str()), 0)
+      << cmd.str() << "\n"
+      << std::ifstream(tmp / "write.log").rdbuf() << "\n(python3-rosbag: run scripts/setup.sh)";
+
+  const auto fly = [&](const std::string& input, bool camera_given) {
+    runner::ReplayOptions r;
+    r.input = input;
+    r.camera_given = camera_given;  // the bag: its CameraInfo
+    runner::RunOptions opt;
+    opt.record_timing = false;
+    std::vector<pipeline::StepRecord> steps;
+    opt.on_step = [&](const pipeline::StepRecord& s) { steps.push_back(s); };
+    runner::runReplay(cfg, r, opt);
+    return steps;
+  };
+  const auto from_folder = fly(dir + "/run_Images", true);
+  const auto from_bag = fly(bag.string(), false);
+  ASSERT_EQ(from_folder.size(), 60u);
+  ASSERT_EQ(from_bag.size(), from_folder.size());
+  for (size_t i = 0; i < from_bag.size(); ++i) {
+    ASSERT_EQ(from_bag[i].detected, from_folder[i].detected) << "frame " << i;
+    EXPECT_LT((from_bag[i].z - from_folder[i].z).cwiseAbs().maxCoeff(), 1e-9) << "frame " << i;
+    EXPECT_LT((from_bag[i].u - from_folder[i].u).cwiseAbs().maxCoeff(), 1e-9) << "frame " << i;
+    EXPECT_NEAR(from_bag[i].t, from_folder[i].t, 1e-6) << "frame " << i;
+  }
 }
 
 }  // namespace

@@ -10,6 +10,7 @@ Pixel content is a function of (x, y, frame k) that bag_test.cpp computes again:
 Stamps: header.stamp = 1700000000 s + k * 33333333 ns, bag (receive) time = stamp +
 (5 + 2 k) ms (so a reader that takes the receive time gets other intervals), unless a bag
 says otherwise. PNGs are encoded here by hand (zlib), not with OpenCV.
+Also: write_bags.py --from-raw RAW_DIR OUT.bag W H FX FY CX CY (see from_raw()).
 """
 import os
 import struct
@@ -237,7 +238,31 @@ def main(outdir):
            for topic, e in (('/rgb/image', 'rgb8'), ('/bgr/image', 'bgr8'))])
 
 
+def from_raw(raw_dir, out_bag, w, h, fx, fy, cx, cy):
+    """A mono8 bag of the frames in RAW_DIR (frame_NNN.raw: w*h grey bytes each, in name
+    order; times.txt: one time per frame, s) on /cam/image_raw, with /cam/camera_info."""
+    names = sorted(n for n in os.listdir(raw_dir) if n.endswith('.raw'))
+    with open(os.path.join(raw_dir, 'times.txt')) as f:
+        times = [float(l) for l in f if l.strip()]
+    if len(times) != len(names):
+        sys.exit('write_bags.py: %d times for %d frames' % (len(times), len(names)))
+    msgs = [('/cam/camera_info', camera_info(w, h, fx, fy, cx, cy), genpy.Time(BASE_S, 0))]
+    for k, (name, t) in enumerate(zip(names, times)):
+        with open(os.path.join(raw_dir, name), 'rb') as f:
+            data = f.read()
+        st = genpy.Time(BASE_S, 0) + genpy.Duration.from_sec(t)
+        msgs.append(('/cam/image_raw', image(k, w, h, 'mono8', data=data, header_stamp=st), st))
+    with rosbag.Bag(out_bag, 'w') as bag:
+        for topic, msg, t in msgs:
+            bag.write(topic, msg, t=t)
+
+
 if __name__ == '__main__':
+    if len(sys.argv) == 10 and sys.argv[1] == '--from-raw':
+        a = sys.argv
+        from_raw(a[2], a[3], int(a[4]), int(a[5]), float(a[6]), float(a[7]), float(a[8]),
+                 float(a[9]))
+        sys.exit(0)
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     main(sys.argv[1])
