@@ -10,8 +10,7 @@
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/detection/detector.h"
-#include "tcmpc/detection/tag_bitmap.h"
-#include "tcmpc/runner/roi_hint.h"
+#include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/simulate.h"
 
 namespace tcmpc::runner {
@@ -107,12 +106,7 @@ features::CameraIntrinsics cameraFor(const config::AppConfig& cfg, const ReplayO
 
 RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
                      const RunOptions& options) {
-  const int codes = detection::tagFamilyCodes(cfg_in.detection.family);
-  if (cfg_in.target.tag_id >= codes)
-    throw config::ConfigError({"target.tag_id = " + std::to_string(cfg_in.target.tag_id) +
-                               ": no such tag in detection.family " + cfg_in.detection.family +
-                               " (ids 0.." + std::to_string(codes - 1) +
-                               ", or -1 for the largest tag seen)"});
+  checkTargetId(cfg_in);
   std::unique_ptr<replay::FrameSource> source = replay::openSource(r.input, r.source);
   config::AppConfig cfg = cfg_in;
   cfg.camera.intrinsics = cameraFor(cfg_in, r, *source);
@@ -176,17 +170,8 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
       obs.roll = f.roll;
       obs.pitch = f.pitch;
       DetectionRow det;
-      std::optional<features::Corners> found;
-      const detection::Detection d = detector.detect(f.image, hint.predict());
-      det.ran = true;
-      det.source = d.source;
-      det.detect_us = d.detect_us;
-      det.tags_seen = d.tags_seen;
-      if (d.found) {
-        found = d.pixels;
-        obs.detected = true;
-        obs.pixels = d.pixels;
-      }
+      const std::optional<features::Corners> found =
+          detectInto(detector, f.image, hint, &obs, &det);
       const Clock::time_point t0 = Clock::now();
       pipeline::StepRecord rec = pipeline.step(obs);
       pipeline_us.push_back(microsSince(t0));

@@ -13,7 +13,7 @@
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
 #include "tcmpc/pipeline/mission.h"
-#include "tcmpc/runner/roi_hint.h"
+#include "tcmpc/runner/image_frontend.h"
 
 namespace tcmpc::runner {
 namespace {
@@ -150,14 +150,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
         ": must be at least one control period (control.ts = " + std::to_string(ts) + " s)");
   }
   const int frames = static_cast<int>(planned);
-  // The target must be a tag of the family, in either camera mode (a config that only the
-  // rendered camera would reject is a trap for the geometric Monte Carlo user).
-  const int codes = detection::tagFamilyCodes(cfg.detection.family);
-  if (cfg.target.tag_id >= codes)
-    throw config::ConfigError({"target.tag_id = " + std::to_string(cfg.target.tag_id) +
-                               ": no such tag in detection.family " + cfg.detection.family +
-                               " (ids 0.." + std::to_string(codes - 1) +
-                               ", or -1 for the largest tag seen)"});
+  checkTargetId(cfg);
   pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
   // The geometric camera's corner noise is sim.pixel_noise, known exactly: the filter is
   // told it, as it would be told a calibrated camera's. (The rendered camera's is the
@@ -195,17 +188,9 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
       // (dropout, occlusion: the detector is not asked) or displaces a corner.
       obs.detected = false;
       if (f.image && !f.lost) {
-        const detection::Detection d = detector->detect(*f.image, hint.predict());
-        det.ran = true;
-        det.source = d.source;
-        det.detect_us = d.detect_us;
-        det.tags_seen = d.tags_seen;
-        if (d.found) {
-          found = d.pixels;
-          obs.detected = true;
-          obs.pixels = d.pixels;
-          if (f.outlier) obs.pixels[static_cast<size_t>(f.outlier_corner)] += f.outlier_shift;
-        }
+        found = detectInto(*detector, *f.image, hint, &obs, &det);
+        if (found && f.outlier)
+          obs.pixels[static_cast<size_t>(f.outlier_corner)] += f.outlier_shift;
       }
     }
     pipeline::StepRecord r = pipeline.step(obs);

@@ -1,12 +1,18 @@
-// Where the detector should look first in the next image (shared by the image front ends:
-// simulate's rendered camera, replay, live).
+// What the image front ends share (simulate's rendered camera, replay, live): where the
+// detector looks first (RoiHint), one detection into the observation, and the check of
+// the target id against the tag family.
 #pragma once
+
+#include <visp3/core/vpImage.h>
 
 #include <Eigen/Core>
 #include <optional>
 
+#include "tcmpc/config/config.h"
+#include "tcmpc/detection/detector.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/pipeline/pipeline.h"
+#include "tcmpc/runner/records.h"
 
 namespace tcmpc::runner {
 
@@ -54,5 +60,18 @@ class RoiHint {
   std::optional<Eigen::Vector2d> centre_now_;  // of the latest record
   int missed_{0};
 };
+
+/// Runs the detector on `image` where `hint` predicts the tag, fills *row (what the
+/// detector did) and, when found, obs->detected and obs->pixels.
+/// @return the corners found, for the hint's next update (std::nullopt: not found).
+std::optional<features::Corners> detectInto(detection::TagDetector& detector,
+                                            const vpImage<unsigned char>& image,
+                                            const RoiHint& hint, pipeline::Observation* obs,
+                                            DetectionRow* row);
+
+/// @throws config::ConfigError naming target.tag_id when the tag family has no such tag
+/// (in either camera mode: the geometric Monte Carlo user would otherwise fly a tag no
+/// detector could find).
+void checkTargetId(const config::AppConfig& cfg);
 
 }  // namespace tcmpc::runner
