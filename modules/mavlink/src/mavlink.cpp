@@ -1,0 +1,363 @@
+#include "tcmpc/mavlink/mavlink.h"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace tcmpc::mavlink {
+namespace {
+
+// Ordered by id. len includes extension fields; min_len is the base message.
+constexpr std::array<MessageInfo, 6> kMessages{{
+    {Heartbeat::kId, 9, 9, 50},
+    {Attitude::kId, 28, 28, 39},
+    {LocalPositionNed::kId, 28, 28, 185},
+    {CommandLong::kId, 33, 33, 152},
+    {CommandAck::kId, 10, 3, 143},
+    {SetPositionTargetLocalNed::kId, 53, 53, 143},
+}};
+
+// Little-endian field access, independent of the host's byte order.
+void putU8(uint8_t* p, std::size_t off, uint8_t v) { p[off] = v; }
+void putU16(uint8_t* p, std::size_t off, uint16_t v) {
+  p[off] = static_cast<uint8_t>(v);
+  p[off + 1] = static_cast<uint8_t>(v >> 8);
+}
+void putU32(uint8_t* p, std::size_t off, uint32_t v) {
+  for (std::size_t i = 0; i < 4; ++i) p[off + i] = static_cast<uint8_t>(v >> (8 * i));
+}
+void putI32(uint8_t* p, std::size_t off, int32_t v) {
+  uint32_t u = 0;
+  std::memcpy(&u, &v, 4);
+  putU32(p, off, u);
+}
+void putF32(uint8_t* p, std::size_t off, float v) {
+  uint32_t u = 0;
+  std::memcpy(&u, &v, 4);
+  putU32(p, off, u);
+}
+uint8_t getU8(const uint8_t* p, std::size_t off) { return p[off]; }
+uint16_t getU16(const uint8_t* p, std::size_t off) {
+  return static_cast<uint16_t>(p[off] | (p[off + 1] << 8));
+}
+uint32_t getU32(const uint8_t* p, std::size_t off) {
+  uint32_t v = 0;
+  for (std::size_t i = 0; i < 4; ++i) v |= static_cast<uint32_t>(p[off + i]) << (8 * i);
+  return v;
+}
+int32_t getI32(const uint8_t* p, std::size_t off) {
+  const uint32_t u = getU32(p, off);
+  int32_t v = 0;
+  std::memcpy(&v, &u, 4);
+  return v;
+}
+float getF32(const uint8_t* p, std::size_t off) {
+  const uint32_t u = getU32(p, off);
+  float v = 0;
+  std::memcpy(&v, &u, 4);
+  return v;
+}
+
+// CRC of header bytes 1..9 and payload, then CRC_EXTRA.
+uint16_t frameCrc(const uint8_t* frame, std::size_t payload_len, uint8_t crc_extra) {
+  uint16_t crc = crc16(frame + 1, kHeaderLen - 1 + payload_len);
+  return crcAccumulate(crc_extra, crc);
+}
+
+template <class Msg>
+std::optional<Msg> typed(const Frame& f, Msg (*unpack)(const uint8_t*)) {
+  if (f.msgid != Msg::kId) return std::nullopt;
+  return unpack(f.payload.data());
+}
+
+Heartbeat unpackHeartbeat(const uint8_t* p) {
+  Heartbeat m;
+  m.custom_mode = getU32(p, 0);
+  m.type = getU8(p, 4);
+  m.autopilot = getU8(p, 5);
+  m.base_mode = getU8(p, 6);
+  m.system_status = getU8(p, 7);
+  m.mavlink_version = getU8(p, 8);
+  return m;
+}
+Attitude unpackAttitude(const uint8_t* p) {
+  Attitude m;
+  m.time_boot_ms = getU32(p, 0);
+  m.roll = getF32(p, 4);
+  m.pitch = getF32(p, 8);
+  m.yaw = getF32(p, 12);
+  m.rollspeed = getF32(p, 16);
+  m.pitchspeed = getF32(p, 20);
+  m.yawspeed = getF32(p, 24);
+  return m;
+}
+LocalPositionNed unpackLocalPositionNed(const uint8_t* p) {
+  LocalPositionNed m;
+  m.time_boot_ms = getU32(p, 0);
+  m.x = getF32(p, 4);
+  m.y = getF32(p, 8);
+  m.z = getF32(p, 12);
+  m.vx = getF32(p, 16);
+  m.vy = getF32(p, 20);
+  m.vz = getF32(p, 24);
+  return m;
+}
+CommandLong unpackCommandLong(const uint8_t* p) {
+  CommandLong m;
+  m.param1 = getF32(p, 0);
+  m.param2 = getF32(p, 4);
+  m.param3 = getF32(p, 8);
+  m.param4 = getF32(p, 12);
+  m.param5 = getF32(p, 16);
+  m.param6 = getF32(p, 20);
+  m.param7 = getF32(p, 24);
+  m.command = getU16(p, 28);
+  m.target_system = getU8(p, 30);
+  m.target_component = getU8(p, 31);
+  m.confirmation = getU8(p, 32);
+  return m;
+}
+CommandAck unpackCommandAck(const uint8_t* p) {
+  CommandAck m;
+  m.command = getU16(p, 0);
+  m.result = getU8(p, 2);
+  m.progress = getU8(p, 3);
+  m.result_param2 = getI32(p, 4);
+  m.target_system = getU8(p, 8);
+  m.target_component = getU8(p, 9);
+  return m;
+}
+SetPositionTargetLocalNed unpackSetPositionTargetLocalNed(const uint8_t* p) {
+  SetPositionTargetLocalNed m;
+  m.time_boot_ms = getU32(p, 0);
+  m.x = getF32(p, 4);
+  m.y = getF32(p, 8);
+  m.z = getF32(p, 12);
+  m.vx = getF32(p, 16);
+  m.vy = getF32(p, 20);
+  m.vz = getF32(p, 24);
+  m.afx = getF32(p, 28);
+  m.afy = getF32(p, 32);
+  m.afz = getF32(p, 36);
+  m.yaw = getF32(p, 40);
+  m.yaw_rate = getF32(p, 44);
+  m.type_mask = getU16(p, 48);
+  m.target_system = getU8(p, 50);
+  m.target_component = getU8(p, 51);
+  m.coordinate_frame = getU8(p, 52);
+  return m;
+}
+
+}  // namespace
+
+uint16_t crcAccumulate(uint8_t byte, uint16_t crc) {
+  uint8_t tmp = static_cast<uint8_t>(byte ^ static_cast<uint8_t>(crc & 0xFF));
+  tmp = static_cast<uint8_t>(tmp ^ (tmp << 4));
+  return static_cast<uint16_t>((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4));
+}
+
+uint16_t crc16(const uint8_t* data, std::size_t n, uint16_t crc) {
+  for (std::size_t i = 0; i < n; ++i) crc = crcAccumulate(data[i], crc);
+  return crc;
+}
+
+const MessageInfo* messageInfo(uint32_t msgid) {
+  for (const MessageInfo& m : kMessages) {
+    if (m.id == msgid) return &m;
+  }
+  return nullptr;
+}
+
+void pack(const Heartbeat& m, uint8_t* out) {
+  putU32(out, 0, m.custom_mode);
+  putU8(out, 4, m.type);
+  putU8(out, 5, m.autopilot);
+  putU8(out, 6, m.base_mode);
+  putU8(out, 7, m.system_status);
+  putU8(out, 8, m.mavlink_version);
+}
+void pack(const Attitude& m, uint8_t* out) {
+  putU32(out, 0, m.time_boot_ms);
+  putF32(out, 4, m.roll);
+  putF32(out, 8, m.pitch);
+  putF32(out, 12, m.yaw);
+  putF32(out, 16, m.rollspeed);
+  putF32(out, 20, m.pitchspeed);
+  putF32(out, 24, m.yawspeed);
+}
+void pack(const LocalPositionNed& m, uint8_t* out) {
+  putU32(out, 0, m.time_boot_ms);
+  putF32(out, 4, m.x);
+  putF32(out, 8, m.y);
+  putF32(out, 12, m.z);
+  putF32(out, 16, m.vx);
+  putF32(out, 20, m.vy);
+  putF32(out, 24, m.vz);
+}
+void pack(const CommandLong& m, uint8_t* out) {
+  putF32(out, 0, m.param1);
+  putF32(out, 4, m.param2);
+  putF32(out, 8, m.param3);
+  putF32(out, 12, m.param4);
+  putF32(out, 16, m.param5);
+  putF32(out, 20, m.param6);
+  putF32(out, 24, m.param7);
+  putU16(out, 28, m.command);
+  putU8(out, 30, m.target_system);
+  putU8(out, 31, m.target_component);
+  putU8(out, 32, m.confirmation);
+}
+void pack(const CommandAck& m, uint8_t* out) {
+  putU16(out, 0, m.command);
+  putU8(out, 2, m.result);
+  putU8(out, 3, m.progress);
+  putI32(out, 4, m.result_param2);
+  putU8(out, 8, m.target_system);
+  putU8(out, 9, m.target_component);
+}
+void pack(const SetPositionTargetLocalNed& m, uint8_t* out) {
+  putU32(out, 0, m.time_boot_ms);
+  putF32(out, 4, m.x);
+  putF32(out, 8, m.y);
+  putF32(out, 12, m.z);
+  putF32(out, 16, m.vx);
+  putF32(out, 20, m.vy);
+  putF32(out, 24, m.vz);
+  putF32(out, 28, m.afx);
+  putF32(out, 32, m.afy);
+  putF32(out, 36, m.afz);
+  putF32(out, 40, m.yaw);
+  putF32(out, 44, m.yaw_rate);
+  putU16(out, 48, m.type_mask);
+  putU8(out, 50, m.target_system);
+  putU8(out, 51, m.target_component);
+  putU8(out, 52, m.coordinate_frame);
+}
+
+std::size_t encodeFrame(uint32_t msgid, const uint8_t* payload, uint8_t seq, uint8_t sysid,
+                        uint8_t compid, std::array<uint8_t, kMaxFrameLen>& out) {
+  const MessageInfo* info = messageInfo(msgid);
+  if (info == nullptr) {
+    throw std::invalid_argument("mavlink::encodeFrame: unknown msgid " + std::to_string(msgid));
+  }
+  std::size_t len = info->len;
+  while (len > 1 && payload[len - 1] == 0) --len;  // v2 payload truncation
+  out[0] = kStxV2;
+  out[1] = static_cast<uint8_t>(len);
+  out[2] = 0;  // incompat: unsigned
+  out[3] = 0;  // compat
+  out[4] = seq;
+  out[5] = sysid;
+  out[6] = compid;
+  out[7] = static_cast<uint8_t>(msgid);
+  out[8] = static_cast<uint8_t>(msgid >> 8);
+  out[9] = static_cast<uint8_t>(msgid >> 16);
+  std::copy(payload, payload + len, out.begin() + kHeaderLen);
+  const uint16_t crc = frameCrc(out.data(), len, info->crc_extra);
+  out[kHeaderLen + len] = static_cast<uint8_t>(crc);
+  out[kHeaderLen + len + 1] = static_cast<uint8_t>(crc >> 8);
+  return kHeaderLen + len + kCrcLen;
+}
+
+std::vector<Frame> Parser::feed(const uint8_t* data, std::size_t n) {
+  std::vector<Frame> out;
+  for (std::size_t i = 0; i < n; ++i) {
+    // process() leaves at most one incomplete frame (< kMaxFrameLen bytes), so this fits.
+    buf_[size_++] = data[i];
+    process(out);
+  }
+  return out;
+}
+
+void Parser::reset() {
+  size_ = 0;
+  stats_ = ParserStats{};
+}
+
+void Parser::drop(std::size_t n) {
+  std::copy(buf_.begin() + n, buf_.begin() + size_, buf_.begin());
+  size_ -= n;
+}
+
+void Parser::process(std::vector<Frame>& out) {
+  while (size_ > 0) {
+    if (buf_[0] != kStxV2 && buf_[0] != kStxV1) {
+      std::size_t skip = 1;
+      while (skip < size_ && buf_[skip] != kStxV2 && buf_[skip] != kStxV1) ++skip;
+      stats_.bytes_discarded += skip;
+      drop(skip);
+      continue;
+    }
+    if (size_ < 2) return;
+    const std::size_t len = buf_[1];
+    if (buf_[0] == kStxV1) {
+      // STX len seq sys comp msgid payload crc[2]
+      const std::size_t total = 6 + len + kCrcLen;
+      if (size_ < total) return;
+      ++stats_.v1_frames;
+      drop(total);
+      continue;
+    }
+    if (size_ < 3) return;
+    const uint8_t incompat = buf_[2];
+    if ((incompat & ~kIncompatSigned) != 0) {
+      // A flag we do not understand: the frame cannot be parsed (MAVLink rule), and this
+      // start byte is likely garbage. Resume at the next byte.
+      ++stats_.bad_incompat;
+      drop(1);
+      continue;
+    }
+    const bool is_signed = (incompat & kIncompatSigned) != 0;
+    const std::size_t total = kHeaderLen + len + kCrcLen + (is_signed ? kSignatureLen : 0);
+    if (size_ < total) return;
+    const uint32_t msgid = static_cast<uint32_t>(buf_[7]) | (static_cast<uint32_t>(buf_[8]) << 8) |
+                           (static_cast<uint32_t>(buf_[9]) << 16);
+    const MessageInfo* info = messageInfo(msgid);
+    if (info == nullptr) {
+      ++stats_.unknown_ids;
+      drop(total);
+      continue;
+    }
+    const uint16_t rx_crc =
+        static_cast<uint16_t>(buf_[kHeaderLen + len] | (buf_[kHeaderLen + len + 1] << 8));
+    if (frameCrc(buf_.data(), len, info->crc_extra) != rx_crc) {
+      ++stats_.crc_errors;
+      drop(1);  // rescan: a corrupt len must not hide the frames behind this one
+      continue;
+    }
+    Frame f;
+    f.msgid = msgid;
+    f.incompat = incompat;
+    f.compat = buf_[3];
+    f.seq = buf_[4];
+    f.sysid = buf_[5];
+    f.compid = buf_[6];
+    f.wire_len = static_cast<uint8_t>(len);
+    f.checksum = rx_crc;
+    f.payload_len = std::max<std::size_t>(len, info->len);
+    std::copy(buf_.begin() + kHeaderLen, buf_.begin() + kHeaderLen + len, f.payload.begin());
+    if (is_signed) {
+      ++stats_.signed_frames;
+      stats_.signature_bytes += kSignatureLen;
+    }
+    ++stats_.frames_ok;
+    out.push_back(f);
+    drop(total);
+  }
+}
+
+std::optional<Heartbeat> decodeHeartbeat(const Frame& f) { return typed(f, &unpackHeartbeat); }
+std::optional<Attitude> decodeAttitude(const Frame& f) { return typed(f, &unpackAttitude); }
+std::optional<LocalPositionNed> decodeLocalPositionNed(const Frame& f) {
+  return typed(f, &unpackLocalPositionNed);
+}
+std::optional<CommandLong> decodeCommandLong(const Frame& f) {
+  return typed(f, &unpackCommandLong);
+}
+std::optional<CommandAck> decodeCommandAck(const Frame& f) { return typed(f, &unpackCommandAck); }
+std::optional<SetPositionTargetLocalNed> decodeSetPositionTargetLocalNed(const Frame& f) {
+  return typed(f, &unpackSetPositionTargetLocalNed);
+}
+
+}  // namespace tcmpc::mavlink
