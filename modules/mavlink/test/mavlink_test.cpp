@@ -439,6 +439,18 @@ TEST(Parser, SignedFrameSkipsSignature) {
   EXPECT_EQ(p.stats().bytes_discarded, 0u);
 }
 
+TEST(Parser, UnknownIncompatFlagIsDropped) {
+  // incompat 0x02 is not defined: the frame cannot be read, parsing resumes after its start.
+  Bytes f = kGcsHeartbeat;
+  f[2] = 0x02;
+  Parser p;
+  const auto frames = parseAll(cat({f, kVehicleHeartbeat}), p);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(tie(*decodeHeartbeat(frames[0])), tie(vehicleHeartbeat()));
+  EXPECT_EQ(p.stats().bad_incompat, 1u);
+  EXPECT_EQ(p.stats().bytes_discarded, f.size() - 1);
+}
+
 TEST(Parser, UnknownIdIsSkippedAndCounted) {
   const Bytes unknown = cat({hex("fd 04 00 00 09 01 01 56 34 12 aa bb cc dd 00 00")});
   Parser p;
