@@ -65,87 +65,34 @@ uint16_t frameCrc(const uint8_t* frame, std::size_t payload_len, uint8_t crc_ext
   return crcAccumulate(crc_extra, crc);
 }
 
+// The field visitors of fields(): little-endian write and read at the field's offset.
+struct Writer {
+  uint8_t* p;
+  void operator()(std::size_t off, uint8_t v) const { putU8(p, off, v); }
+  void operator()(std::size_t off, uint16_t v) const { putU16(p, off, v); }
+  void operator()(std::size_t off, uint32_t v) const { putU32(p, off, v); }
+  void operator()(std::size_t off, int32_t v) const { putI32(p, off, v); }
+  void operator()(std::size_t off, float v) const { putF32(p, off, v); }
+};
+struct Reader {
+  const uint8_t* p;
+  void operator()(std::size_t off, uint8_t& v) const { v = getU8(p, off); }
+  void operator()(std::size_t off, uint16_t& v) const { v = getU16(p, off); }
+  void operator()(std::size_t off, uint32_t& v) const { v = getU32(p, off); }
+  void operator()(std::size_t off, int32_t& v) const { v = getI32(p, off); }
+  void operator()(std::size_t off, float& v) const { v = getF32(p, off); }
+};
+
 template <class Msg>
-std::optional<Msg> typed(const Frame& f, Msg (*unpack)(const uint8_t*)) {
-  if (f.msgid != Msg::kId) return std::nullopt;
-  return unpack(f.payload.data());
+void packFields(const Msg& m, uint8_t* out) {
+  Msg::fields(m, Writer{out});
 }
 
-Heartbeat unpackHeartbeat(const uint8_t* p) {
-  Heartbeat m;
-  m.custom_mode = getU32(p, 0);
-  m.type = getU8(p, 4);
-  m.autopilot = getU8(p, 5);
-  m.base_mode = getU8(p, 6);
-  m.system_status = getU8(p, 7);
-  m.mavlink_version = getU8(p, 8);
-  return m;
-}
-Attitude unpackAttitude(const uint8_t* p) {
-  Attitude m;
-  m.time_boot_ms = getU32(p, 0);
-  m.roll = getF32(p, 4);
-  m.pitch = getF32(p, 8);
-  m.yaw = getF32(p, 12);
-  m.rollspeed = getF32(p, 16);
-  m.pitchspeed = getF32(p, 20);
-  m.yawspeed = getF32(p, 24);
-  return m;
-}
-LocalPositionNed unpackLocalPositionNed(const uint8_t* p) {
-  LocalPositionNed m;
-  m.time_boot_ms = getU32(p, 0);
-  m.x = getF32(p, 4);
-  m.y = getF32(p, 8);
-  m.z = getF32(p, 12);
-  m.vx = getF32(p, 16);
-  m.vy = getF32(p, 20);
-  m.vz = getF32(p, 24);
-  return m;
-}
-CommandLong unpackCommandLong(const uint8_t* p) {
-  CommandLong m;
-  m.param1 = getF32(p, 0);
-  m.param2 = getF32(p, 4);
-  m.param3 = getF32(p, 8);
-  m.param4 = getF32(p, 12);
-  m.param5 = getF32(p, 16);
-  m.param6 = getF32(p, 20);
-  m.param7 = getF32(p, 24);
-  m.command = getU16(p, 28);
-  m.target_system = getU8(p, 30);
-  m.target_component = getU8(p, 31);
-  m.confirmation = getU8(p, 32);
-  return m;
-}
-CommandAck unpackCommandAck(const uint8_t* p) {
-  CommandAck m;
-  m.command = getU16(p, 0);
-  m.result = getU8(p, 2);
-  m.progress = getU8(p, 3);
-  m.result_param2 = getI32(p, 4);
-  m.target_system = getU8(p, 8);
-  m.target_component = getU8(p, 9);
-  return m;
-}
-SetPositionTargetLocalNed unpackSetPositionTargetLocalNed(const uint8_t* p) {
-  SetPositionTargetLocalNed m;
-  m.time_boot_ms = getU32(p, 0);
-  m.x = getF32(p, 4);
-  m.y = getF32(p, 8);
-  m.z = getF32(p, 12);
-  m.vx = getF32(p, 16);
-  m.vy = getF32(p, 20);
-  m.vz = getF32(p, 24);
-  m.afx = getF32(p, 28);
-  m.afy = getF32(p, 32);
-  m.afz = getF32(p, 36);
-  m.yaw = getF32(p, 40);
-  m.yaw_rate = getF32(p, 44);
-  m.type_mask = getU16(p, 48);
-  m.target_system = getU8(p, 50);
-  m.target_component = getU8(p, 51);
-  m.coordinate_frame = getU8(p, 52);
+template <class Msg>
+std::optional<Msg> decodeAs(const Frame& f) {
+  if (f.msgid != Msg::kId) return std::nullopt;
+  Msg m;
+  Msg::fields(m, Reader{f.payload.data()});
   return m;
 }
 
@@ -169,71 +116,12 @@ const MessageInfo* messageInfo(uint32_t msgid) {
   return nullptr;
 }
 
-void pack(const Heartbeat& m, uint8_t* out) {
-  putU32(out, 0, m.custom_mode);
-  putU8(out, 4, m.type);
-  putU8(out, 5, m.autopilot);
-  putU8(out, 6, m.base_mode);
-  putU8(out, 7, m.system_status);
-  putU8(out, 8, m.mavlink_version);
-}
-void pack(const Attitude& m, uint8_t* out) {
-  putU32(out, 0, m.time_boot_ms);
-  putF32(out, 4, m.roll);
-  putF32(out, 8, m.pitch);
-  putF32(out, 12, m.yaw);
-  putF32(out, 16, m.rollspeed);
-  putF32(out, 20, m.pitchspeed);
-  putF32(out, 24, m.yawspeed);
-}
-void pack(const LocalPositionNed& m, uint8_t* out) {
-  putU32(out, 0, m.time_boot_ms);
-  putF32(out, 4, m.x);
-  putF32(out, 8, m.y);
-  putF32(out, 12, m.z);
-  putF32(out, 16, m.vx);
-  putF32(out, 20, m.vy);
-  putF32(out, 24, m.vz);
-}
-void pack(const CommandLong& m, uint8_t* out) {
-  putF32(out, 0, m.param1);
-  putF32(out, 4, m.param2);
-  putF32(out, 8, m.param3);
-  putF32(out, 12, m.param4);
-  putF32(out, 16, m.param5);
-  putF32(out, 20, m.param6);
-  putF32(out, 24, m.param7);
-  putU16(out, 28, m.command);
-  putU8(out, 30, m.target_system);
-  putU8(out, 31, m.target_component);
-  putU8(out, 32, m.confirmation);
-}
-void pack(const CommandAck& m, uint8_t* out) {
-  putU16(out, 0, m.command);
-  putU8(out, 2, m.result);
-  putU8(out, 3, m.progress);
-  putI32(out, 4, m.result_param2);
-  putU8(out, 8, m.target_system);
-  putU8(out, 9, m.target_component);
-}
-void pack(const SetPositionTargetLocalNed& m, uint8_t* out) {
-  putU32(out, 0, m.time_boot_ms);
-  putF32(out, 4, m.x);
-  putF32(out, 8, m.y);
-  putF32(out, 12, m.z);
-  putF32(out, 16, m.vx);
-  putF32(out, 20, m.vy);
-  putF32(out, 24, m.vz);
-  putF32(out, 28, m.afx);
-  putF32(out, 32, m.afy);
-  putF32(out, 36, m.afz);
-  putF32(out, 40, m.yaw);
-  putF32(out, 44, m.yaw_rate);
-  putU16(out, 48, m.type_mask);
-  putU8(out, 50, m.target_system);
-  putU8(out, 51, m.target_component);
-  putU8(out, 52, m.coordinate_frame);
-}
+void pack(const Heartbeat& m, uint8_t* out) { packFields(m, out); }
+void pack(const Attitude& m, uint8_t* out) { packFields(m, out); }
+void pack(const LocalPositionNed& m, uint8_t* out) { packFields(m, out); }
+void pack(const CommandLong& m, uint8_t* out) { packFields(m, out); }
+void pack(const CommandAck& m, uint8_t* out) { packFields(m, out); }
+void pack(const SetPositionTargetLocalNed& m, uint8_t* out) { packFields(m, out); }
 
 std::size_t encodeFrame(uint32_t msgid, const uint8_t* payload, uint8_t seq, uint8_t sysid,
                         uint8_t compid, std::array<uint8_t, kMaxFrameLen>& out) {
@@ -347,17 +235,15 @@ void Parser::process(std::vector<Frame>& out) {
   }
 }
 
-std::optional<Heartbeat> decodeHeartbeat(const Frame& f) { return typed(f, &unpackHeartbeat); }
-std::optional<Attitude> decodeAttitude(const Frame& f) { return typed(f, &unpackAttitude); }
+std::optional<Heartbeat> decodeHeartbeat(const Frame& f) { return decodeAs<Heartbeat>(f); }
+std::optional<Attitude> decodeAttitude(const Frame& f) { return decodeAs<Attitude>(f); }
 std::optional<LocalPositionNed> decodeLocalPositionNed(const Frame& f) {
-  return typed(f, &unpackLocalPositionNed);
+  return decodeAs<LocalPositionNed>(f);
 }
-std::optional<CommandLong> decodeCommandLong(const Frame& f) {
-  return typed(f, &unpackCommandLong);
-}
-std::optional<CommandAck> decodeCommandAck(const Frame& f) { return typed(f, &unpackCommandAck); }
+std::optional<CommandLong> decodeCommandLong(const Frame& f) { return decodeAs<CommandLong>(f); }
+std::optional<CommandAck> decodeCommandAck(const Frame& f) { return decodeAs<CommandAck>(f); }
 std::optional<SetPositionTargetLocalNed> decodeSetPositionTargetLocalNed(const Frame& f) {
-  return typed(f, &unpackSetPositionTargetLocalNed);
+  return decodeAs<SetPositionTargetLocalNed>(f);
 }
 
 }  // namespace tcmpc::mavlink

@@ -46,6 +46,17 @@ struct Heartbeat {
   uint8_t base_mode{0};      // MAV_MODE_FLAG bits
   uint8_t system_status{0};  // MAV_STATE
   uint8_t mavlink_version{3};
+
+  /// Every field with its payload byte offset, once: pack() and the decoders visit it.
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v(0, s.custom_mode);
+    v(4, s.type);
+    v(5, s.autopilot);
+    v(6, s.base_mode);
+    v(7, s.system_status);
+    v(8, s.mavlink_version);
+  }
 };
 
 /// ATTITUDE (30), len 28, CRC_EXTRA 39. Angles rad, rates rad/s.
@@ -54,6 +65,18 @@ struct Attitude {
   uint32_t time_boot_ms{0};  // ms since autopilot boot
   float roll{0}, pitch{0}, yaw{0};
   float rollspeed{0}, pitchspeed{0}, yawspeed{0};
+
+  /// Every field with its payload byte offset, once: pack() and the decoders visit it.
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v(0, s.time_boot_ms);
+    v(4, s.roll);
+    v(8, s.pitch);
+    v(12, s.yaw);
+    v(16, s.rollspeed);
+    v(20, s.pitchspeed);
+    v(24, s.yawspeed);
+  }
 };
 
 /// LOCAL_POSITION_NED (32), len 28, CRC_EXTRA 185. Position m, velocity m/s, NED.
@@ -62,6 +85,18 @@ struct LocalPositionNed {
   uint32_t time_boot_ms{0};  // ms since autopilot boot
   float x{0}, y{0}, z{0};
   float vx{0}, vy{0}, vz{0};
+
+  /// Every field with its payload byte offset, once: pack() and the decoders visit it.
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v(0, s.time_boot_ms);
+    v(4, s.x);
+    v(8, s.y);
+    v(12, s.z);
+    v(16, s.vx);
+    v(20, s.vy);
+    v(24, s.vz);
+  }
 };
 
 /// COMMAND_LONG (76), len 33, CRC_EXTRA 152.
@@ -72,6 +107,22 @@ struct CommandLong {
   uint8_t target_system{0};
   uint8_t target_component{0};
   uint8_t confirmation{0};
+
+  /// Every field with its payload byte offset, once: pack() and the decoders visit it.
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v(0, s.param1);
+    v(4, s.param2);
+    v(8, s.param3);
+    v(12, s.param4);
+    v(16, s.param5);
+    v(20, s.param6);
+    v(24, s.param7);
+    v(28, s.command);
+    v(30, s.target_system);
+    v(31, s.target_component);
+    v(32, s.confirmation);
+  }
 };
 
 /// COMMAND_ACK (77), len 10 with extensions (3 without), CRC_EXTRA 143.
@@ -84,6 +135,17 @@ struct CommandAck {
   int32_t result_param2{0};
   uint8_t target_system{0};
   uint8_t target_component{0};
+
+  /// Every field with its payload byte offset, once: pack() and the decoders visit it.
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v(0, s.command);
+    v(2, s.result);
+    v(3, s.progress);
+    v(4, s.result_param2);
+    v(8, s.target_system);
+    v(9, s.target_component);
+  }
 };
 
 /// SET_POSITION_TARGET_LOCAL_NED (84), len 53, CRC_EXTRA 143. Position m, velocity m/s,
@@ -100,6 +162,27 @@ struct SetPositionTargetLocalNed {
   uint8_t target_system{0};
   uint8_t target_component{0};
   uint8_t coordinate_frame{0};
+
+  /// Every field with its payload byte offset, once: pack() and the decoders visit it.
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v(0, s.time_boot_ms);
+    v(4, s.x);
+    v(8, s.y);
+    v(12, s.z);
+    v(16, s.vx);
+    v(20, s.vy);
+    v(24, s.vz);
+    v(28, s.afx);
+    v(32, s.afy);
+    v(36, s.afz);
+    v(40, s.yaw);
+    v(44, s.yaw_rate);
+    v(48, s.type_mask);
+    v(50, s.target_system);
+    v(51, s.target_component);
+    v(52, s.coordinate_frame);
+  }
 };
 
 /// Full-length little-endian payload of each message (MessageInfo::len bytes written).
