@@ -227,9 +227,12 @@ class VideoSource : public FrameSource {
       throw InputError(path + ": the video gives no frame rate: give --fps F");
   }
   std::optional<SourceFrame> next() override {
+    const auto t0 = std::chrono::steady_clock::now();
     cv::Mat m;
     if (!cap_.read(m) || m.empty()) return std::nullopt;
     SourceFrame f;
+    f.decode_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     f.index = i_;
     f.t = i_ / fps_;
     f.name = "frame " + std::to_string(i_);

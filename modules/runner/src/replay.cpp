@@ -40,8 +40,8 @@ class Prefetch {
   Prefetch(const Prefetch&) = delete;
   Prefetch& operator=(const Prefetch&) = delete;
 
-  /// The next frame and its decode time (us), std::nullopt at the end.
-  std::optional<std::pair<replay::SourceFrame, double>> pop() {
+  /// The next frame, std::nullopt at the end.
+  std::optional<replay::SourceFrame> pop() {
     std::unique_lock<std::mutex> lock(m_);
     cv_.wait(lock, [this] { return !queue_.empty() || done_; });
     if (queue_.empty()) {
@@ -65,12 +65,10 @@ class Prefetch {
           cv_.wait(lock, [this] { return queue_.size() < kDepth || quit_; });
           if (quit_) break;
         }
-        const Clock::time_point t0 = Clock::now();
         std::optional<replay::SourceFrame> f = source_.next();
-        const double us = microsSince(t0);
         std::lock_guard<std::mutex> lock(m_);
         if (!f) break;
-        queue_.emplace_back(std::move(*f), us);
+        queue_.push_back(std::move(*f));
         cv_.notify_all();
       }
     } catch (...) {
@@ -86,7 +84,7 @@ class Prefetch {
   std::thread worker_;
   std::mutex m_;
   std::condition_variable cv_;
-  std::deque<std::pair<replay::SourceFrame, double>> queue_;
+  std::deque<replay::SourceFrame> queue_;
   bool done_{false};
   bool quit_{false};
   std::exception_ptr error_;
@@ -128,44 +126,36 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   std::vector<double> decode_us, pipeline_us;
   int read = 0, skipped = 0;
   const Clock::time_point wall0 = Clock::now();
-  bool size_checked = false;
-  double t_first = 0.0;
-  bool have_first = false;
+  std::optional<double> t_first;  // of the first readable frame, s
   {
     Prefetch prefetch(*source);
     while (auto item = prefetch.pop()) {
-      replay::SourceFrame& f = item->first;
+      replay::SourceFrame& f = *item;
       if (f.t < r.start_s) continue;
       if (f.t > r.end_s) break;
       ++read;
-      // The frame's own decode time where the source measured it (image files, decoded
-      // ahead on their own threads), else the reader's time to deliver it.
-      decode_us.push_back(f.decode_us > 0.0 ? f.decode_us : item->second);
+      decode_us.push_back(f.decode_us);  // measured by the source, on whichever thread
       if (!f.ok) {
         ++skipped;
         std::cerr << "warning: " << f.name << ": skipped (" << f.error << ")\n";
         continue;
       }
-      if (!size_checked) {
+      if (!t_first) {
         if (static_cast<int>(f.image.getWidth()) != k.width ||
             static_cast<int>(f.image.getHeight()) != k.height)
           throw replay::InputError(f.name + " is " + std::to_string(f.image.getWidth()) + "x" +
                                    std::to_string(f.image.getHeight()) + ", the calibration " +
                                    std::to_string(k.width) + "x" + std::to_string(k.height) +
                                    ": give the camera that took it");
-        size_checked = true;
-      }
-      if (!have_first) {
         t_first = f.t;
-        have_first = true;
       }
       if (r.realtime) {
         const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(
-                                     std::chrono::duration<double>(f.t - t_first));
+                                     std::chrono::duration<double>(f.t - *t_first));
         std::this_thread::sleep_until(due);
       }
       pipeline::Observation obs;
-      obs.t = f.t - t_first;
+      obs.t = f.t - *t_first;
       obs.have_attitude = f.have_attitude;
       obs.roll = f.roll;
       obs.pitch = f.pitch;

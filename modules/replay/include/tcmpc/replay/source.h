@@ -30,7 +30,8 @@ struct SourceFrame {
   vpImage<unsigned char> image;  // grey (colour sources are converted, BT.601 luma)
   /// The vehicle's roll and pitch when the image was taken, when the container has them
   /// (a rawlog's pose), rad: the virtual camera levels the corners with them.
-  double decode_us{0.0};  // wall-clock time its decoding took, us (on whichever thread)
+  double decode_us{0.0};  // wall-clock time reading and decoding it took, us (every source
+                          // measures it, on whichever thread it decodes)
   bool have_attitude{false};
   double roll{0.0};
   double pitch{0.0};
