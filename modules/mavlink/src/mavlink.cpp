@@ -151,7 +151,7 @@ std::size_t encodeFrame(uint32_t msgid, const uint8_t* payload, uint8_t seq, uin
 std::vector<Frame> Parser::feed(const uint8_t* data, std::size_t n) {
   std::vector<Frame> out;
   for (std::size_t i = 0; i < n; ++i) {
-    // process() leaves at most one incomplete frame (< kMaxFrameLen bytes), so this fits.
+    // process() leaves at most one incomplete frame (and the byte after it), so this fits.
     buf_[size_++] = data[i];
     process(out);
   }
@@ -168,6 +168,41 @@ void Parser::drop(std::size_t n) {
   size_ -= n;
 }
 
+bool Parser::validFrameAt(std::size_t i) const {
+  if (buf_[i] != kStxV2 || i + kHeaderLen > size_) return false;
+  const std::size_t len = buf_[i + 1];
+  const uint8_t incompat = buf_[i + 2];
+  if ((incompat & ~kIncompatSigned) != 0) return false;
+  if (i + kHeaderLen + len + kCrcLen > size_) return false;  // not all here: cannot tell
+  const uint32_t msgid = static_cast<uint32_t>(buf_[i + 7]) |
+                         (static_cast<uint32_t>(buf_[i + 8]) << 8) |
+                         (static_cast<uint32_t>(buf_[i + 9]) << 16);
+  const MessageInfo* info = messageInfo(msgid);
+  if (info == nullptr) return false;
+  const std::size_t c = i + kHeaderLen + len;
+  const uint16_t rx_crc = static_cast<uint16_t>(buf_[c] | (buf_[c + 1] << 8));
+  return frameCrc(buf_.data() + i, len, info->crc_extra) == rx_crc;
+}
+
+bool Parser::skipUnverified(std::size_t total, uint64_t* counter) {
+  // A frame without a CRC we can check (v1, or an id not in the table) is skipped by its
+  // len only when the byte after it starts a frame, as in a clean stream, and no frame
+  // whose CRC checks out starts inside it. Otherwise its start byte was garbage (a random
+  // 0xFE or 0xFD): skipping a random len would swallow the good frames behind it, so only
+  // that byte goes and the scan resumes.
+  if (size_ < total + 1) return false;  // wait for the byte after it
+  bool hides_frame = false;             // a good frame starts inside it: it was no frame
+  for (std::size_t i = 1; i < total && !hides_frame; ++i) hides_frame = validFrameAt(i);
+  if (!hides_frame && (buf_[total] == kStxV2 || buf_[total] == kStxV1)) {
+    ++*counter;
+    drop(total);
+  } else {
+    ++stats_.bytes_discarded;
+    drop(1);
+  }
+  return true;
+}
+
 void Parser::process(std::vector<Frame>& out) {
   while (size_ > 0) {
     if (buf_[0] != kStxV2 && buf_[0] != kStxV1) {
@@ -181,10 +216,7 @@ void Parser::process(std::vector<Frame>& out) {
     const std::size_t len = buf_[1];
     if (buf_[0] == kStxV1) {
       // STX len seq sys comp msgid payload crc[2]
-      const std::size_t total = 6 + len + kCrcLen;
-      if (size_ < total) return;
-      ++stats_.v1_frames;
-      drop(total);
+      if (!skipUnverified(6 + len + kCrcLen, &stats_.v1_frames)) return;
       continue;
     }
     if (size_ < 3) return;
@@ -203,8 +235,7 @@ void Parser::process(std::vector<Frame>& out) {
                            (static_cast<uint32_t>(buf_[9]) << 16);
     const MessageInfo* info = messageInfo(msgid);
     if (info == nullptr) {
-      ++stats_.unknown_ids;
-      drop(total);
+      if (!skipUnverified(total, &stats_.unknown_ids)) return;
       continue;
     }
     const uint16_t rx_crc =

@@ -106,6 +106,7 @@ void OffboardSession::fail(SessionFault f, const std::string& text, bool hold_ze
 
 void OffboardSession::onFrame(const Frame& f, double t) {
   if (f.sysid == settings_.sysid && f.compid == settings_.compid) return;  // our own echo
+  if (ap_.heard && f.sysid == ap_.sysid) ap_.last_message_t = t;
   if (const auto hb = decodeHeartbeat(f)) {
     // The flight stack: not a ground station, not another companion, not "no autopilot".
     if (hb->autopilot == px4::kAutopilotInvalid || hb->type == px4::kTypeGcs ||
@@ -123,6 +124,7 @@ void OffboardSession::onFrame(const Frame& f, double t) {
     ap_.custom_mode = hb->custom_mode;
     ap_.armed = (hb->base_mode & px4::kBaseModeArmed) != 0;
     ap_.last_heartbeat_t = t;
+    ap_.last_message_t = t;
     ++ap_.heartbeats;
     if (first) {
       events_.push_back("autopilot heard: system " + std::to_string(f.sysid) + ", component " +
@@ -184,15 +186,22 @@ void OffboardSession::onFrame(const Frame& f, double t) {
   }
 }
 
+bool OffboardSession::silent(double t) const {
+  // Nothing at all for link_timeout_s, and no HEARTBEAT for half a period more: a link
+  // that carries telemetry (ATTITUDE at 50-100 Hz) is declared dead 1 to 1.5 s after its
+  // last message; one that carries only the 1 Hz HEARTBEAT is not faulted by its jitter.
+  return t - ap_.last_message_t > settings_.link_timeout_s &&
+         t - ap_.last_heartbeat_t > settings_.link_timeout_s + 0.5 * kHeartbeatPeriod;
+}
+
 void OffboardSession::setCommand(const Eigen::Vector4d& u, double t) {
   if (state_ == SessionState::kStopping || state_ == SessionState::kStopped) return;
   u_ = u;
   u_t_ = t;
   fresh_ = true;
-  if (stale_) {
-    stale_ = false;
-    events_.push_back("commands resumed");
-  }
+  if (stale_ && stall_announced_) events_.push_back("commands resumed");
+  stale_ = false;
+  stall_announced_ = false;
 }
 
 void OffboardSession::stop(double t) {
@@ -231,7 +240,8 @@ SetPositionTargetLocalNed OffboardSession::setpoint(double t) {
   const bool stale_now = state_ != SessionState::kStopping && t - u_t_ > settings_.stale_command_s;
   if (stale_now && !stale_) {
     stale_ = true;
-    if (u_t_ > -1e299)
+    stall_announced_ = u_t_ > -1e299;  // not before the first command
+    if (stall_announced_)
       events_.push_back("no new command for " +
                         std::to_string(settings_.stale_command_s).substr(0, 4) +
                         " s (camera stall or lost frames): zero velocity until they resume");
@@ -262,12 +272,13 @@ Outbox OffboardSession::poll(double t) {
            false, t);
       return out;
     }
-    if (ap_.heard && t - ap_.last_heartbeat_t > settings_.link_timeout_s) {
-      char buf[160];
+    if (ap_.heard && silent(t)) {
+      char buf[200];
       std::snprintf(buf, sizeof buf,
-                    "the autopilot went silent: no HEARTBEAT for %.2f s (limit %.2f s); "
-                    "setpoints stopped, PX4's offboard-loss failsafe takes over",
-                    t - ap_.last_heartbeat_t, settings_.link_timeout_s);
+                    "the autopilot went silent: nothing heard for %.2f s, no HEARTBEAT for "
+                    "%.2f s (limit %.2f s); setpoints stopped, PX4's offboard-loss failsafe "
+                    "takes over",
+                    t - ap_.last_message_t, t - ap_.last_heartbeat_t, settings_.link_timeout_s);
       fail(SessionFault::kAutopilotSilent, buf, false, t);
       return out;
     }
@@ -339,7 +350,11 @@ double OffboardSession::nextDue(double t) const {
   if (pending_cmd_ != 0) due = std::min(due, retry_at_);
   if (!dry_run_) {
     if (state_ == SessionState::kConnecting) due = std::min(due, t0_ + settings_.connect_timeout_s);
-    if (ap_.heard) due = std::min(due, ap_.last_heartbeat_t + settings_.link_timeout_s + 1e-3);
+    if (ap_.heard)
+      due = std::min(
+          due, std::max(ap_.last_message_t + settings_.link_timeout_s,
+                        ap_.last_heartbeat_t + settings_.link_timeout_s + 0.5 * kHeartbeatPeriod) +
+                   1e-3);
   }
   if (arm_ && state_ == SessionState::kStreaming && !pilot_took_over_)
     due = std::min(due, stream_start_ + settings_.offboard_after_s);

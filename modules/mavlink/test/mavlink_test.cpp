@@ -414,8 +414,8 @@ TEST(Parser, V1FrameIsSkippedAndCounted) {
   // v1: FE len seq sys comp msgid payload crc. Its CRC is not checked; it is only skipped.
   const Bytes v1 = cat({hex("fe 09 00 01 01 00"), hex("00 00 00 00 06 08 00 00 03"), hex("12 34")});
   Parser p;
-  const auto frames = parseAll(cat({v1, kGcsHeartbeat, v1}), p);
-  ASSERT_EQ(frames.size(), 1u);
+  const auto frames = parseAll(cat({v1, kGcsHeartbeat, v1, kVehicleHeartbeat}), p);
+  ASSERT_EQ(frames.size(), 2u);
   EXPECT_EQ(p.stats().v1_frames, 2u);
   EXPECT_EQ(p.stats().bytes_discarded, 0u);
 }
@@ -449,6 +449,20 @@ TEST(Parser, UnknownIncompatFlagIsDropped) {
   EXPECT_EQ(tie(*decodeHeartbeat(frames[0])), tie(vehicleHeartbeat()));
   EXPECT_EQ(p.stats().bad_incompat, 1u);
   EXPECT_EQ(p.stats().bytes_discarded, f.size() - 1);
+}
+
+TEST(Parser, AStrayStartByteInGarbageDoesNotSwallowTheFramesBehindIt) {
+  // 0xFE then a v2 frame: read as v1, its "len" would be 0xFD = 253 bytes, covering the
+  // heartbeats behind it. Likewise 0xFD with an unknown id. (Until the bytes its len
+  // claims have arrived, the parser cannot tell, so the frames wait for them.)
+  for (const Bytes& junk : {hex("11 fe"), hex("22 fd 30 00 00 05 01 01 99 99 99")}) {
+    Bytes stream = junk;
+    for (int i = 0; i < 15; ++i) stream = cat({stream, i % 2 ? kVehicleHeartbeat : kGcsHeartbeat});
+    Parser p;
+    const auto frames = parseAll(stream, p);
+    EXPECT_EQ(frames.size(), 15u);
+    EXPECT_EQ(p.stats().v1_frames + p.stats().unknown_ids, 0u);
+  }
 }
 
 TEST(Parser, UnknownIdIsSkippedAndCounted) {
@@ -549,12 +563,13 @@ TEST(Parser, FuzzedStreamNeverReportsABadFrame) {
       EXPECT_LE(f.wire_len, f.payload_len);
     }
     pos += n;
-    ASSERT_LT(p.pending(), kMaxFrameLen);
+    ASSERT_LE(p.pending(), kMaxFrameLen);
   }
   EXPECT_EQ(reported, p.stats().frames_ok);
-  // Garbage can hide a clean frame (a random 0xFE or unknown-id header skipped by its len),
-  // but most get through.
-  EXPECT_GT(reported, clean_frames * 8 / 10);
+  // A random 0xFE or 0xFD with an unknown id is not skipped by its len unless a frame
+  // follows it, so garbage hides almost no clean frame (a corrupted frame's neighbours
+  // can still go: a flipped len byte of a known id spans them).
+  EXPECT_GT(reported, clean_frames * 97 / 100);
   EXPECT_GT(p.stats().crc_errors, 0u);
   EXPECT_GT(p.stats().bytes_discarded, 0u);
 

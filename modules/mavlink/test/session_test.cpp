@@ -265,10 +265,32 @@ TEST(OffboardSession, ASilentAutopilotEndsTheStreamWithinTheLinkTimeout) {
   EXPECT_TRUE(b.session.done());
   const auto sp = b.times(isSetpoint);
   ASSERT_FALSE(sp.empty());
-  EXPECT_LE(sp.back(), last + b.settings.link_timeout_s + 1e-6);
-  EXPECT_GE(sp.back(), last + b.settings.link_timeout_s - 2.0 / b.settings.setpoint_rate_hz);
+  // Heartbeats only: silent after link_timeout_s plus half a heartbeat period.
+  EXPECT_LE(sp.back(), last + b.settings.link_timeout_s + 0.5 + 1e-6);
+  EXPECT_GE(sp.back(), last + 0.5 + b.settings.link_timeout_s - 2.0 / b.settings.setpoint_rate_hz);
   const auto hb = b.times(isHeartbeat);
   EXPECT_LE(hb.back(), 3.06);  // and no more heartbeats
+}
+
+TEST(OffboardSession, TelemetryKeepsTheLinkAliveBetweenHeartbeatsAndItsLossIsSeenInOneSecond) {
+  SessionSettings s;
+  s.link_timeout_s = 0.3;
+  Bench b(false, false, s);
+  Attitude a;
+  // 50 Hz ATTITUDE and 1 Hz HEARTBEAT: 0.3 s is shorter than a heartbeat period, but
+  // the link is alive.
+  for (int k = 0; k < 150; ++k) {
+    b.runUntil(0.06 + 0.02 * k);
+    b.session.onFrame(frameOf(a), b.t);
+  }
+  EXPECT_EQ(b.session.fault(), SessionFault::kNone);
+  const double last = b.t;  // everything stops
+  b.alive = false;
+  b.runUntil(6.0);
+  EXPECT_EQ(b.session.fault(), SessionFault::kAutopilotSilent);
+  const auto sp = b.times(isSetpoint);
+  EXPECT_GT(sp.back(), last + s.link_timeout_s - 1.0 / s.setpoint_rate_hz - 1e-6);
+  EXPECT_LE(sp.back(), last + s.link_timeout_s + 0.5 + 1e-6);
 }
 
 TEST(OffboardSession, NoAutopilotWithinTheConnectTimeoutIsAFault) {

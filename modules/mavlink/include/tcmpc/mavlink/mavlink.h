@@ -243,10 +243,12 @@ struct ParserStats {
 };
 
 /// Tolerant MAVLink v2 stream parser. Feed it byte chunks of any size (UDP datagrams,
-/// serial reads); a frame may span calls. Holds at most kMaxFrameLen bytes. After a bad
+/// serial reads); a frame may span calls. Holds at most kMaxFrameLen + 1 bytes. After a bad
 /// CRC it rescans from the byte after the start byte, so a corrupt len cannot swallow the
-/// frames behind it. Frames of unknown ids cannot be validated (no CRC_EXTRA): counted and
-/// skipped by their len.
+/// frames behind it. Frames of unknown ids and v1 frames cannot be validated (no
+/// CRC_EXTRA): they are counted and skipped by their len once the byte after them is seen
+/// to start the next frame and no good frame starts inside them; otherwise their start
+/// byte is taken for garbage.
 class Parser {
  public:
   /// Consumes n bytes; returns the frames completed by them, in stream order.
@@ -258,9 +260,14 @@ class Parser {
 
  private:
   void process(std::vector<Frame>& out);
+  /// Skips an unverifiable frame of `total` bytes (counting it) or its start byte; false
+  /// when the byte after it has not arrived yet.
+  bool skipUnverified(std::size_t total, uint64_t* counter);
+  /// A complete known-id v2 frame with a good CRC starts at buf_[i].
+  bool validFrameAt(std::size_t i) const;
   void drop(std::size_t n);
 
-  std::array<uint8_t, kMaxFrameLen> buf_{};
+  std::array<uint8_t, kMaxFrameLen + 1> buf_{};  // a frame and the byte after it
   std::size_t size_{0};
   ParserStats stats_{};
 };

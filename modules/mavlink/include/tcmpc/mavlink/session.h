@@ -7,7 +7,7 @@
 //   offboard_after_s of setpoints) DO_SET_MODE--> requesting OFFBOARD --HEARTBEAT says
 //   OFFBOARD--> arming --HEARTBEAT armed--> offboard
 //   any --stop()--> stopping (zero velocity for stop_hold_s) --> stopped
-//   any --autopilot silent > link_timeout_s--> failed (nothing more is sent)
+//   any --autopilot silent > link_timeout_s (silent())--> failed (nothing more is sent)
 //   requesting/arming --COMMAND_ACK refused, or no answer--> stopping --> failed
 #pragma once
 
@@ -54,7 +54,7 @@ std::string resultName(uint8_t result);
 struct SessionSettings {
   double setpoint_rate_hz{30.0};  // setpoints per second from the timer, [20, 250] Hz
   double offboard_after_s{1.0};   // --arm: setpoints streamed before OFFBOARD is asked, s
-  double link_timeout_s{1.0};     // autopilot HEARTBEAT silence that ends the run, s
+  double link_timeout_s{1.0};     // autopilot silence that ends the run, s (see silent())
   double connect_timeout_s{5.0};  // wait for the autopilot's first HEARTBEAT, s
   double stale_command_s{0.5};    // no new command for this long: zero velocity, s
   double stop_hold_s{0.5};        // zero velocity streamed on stop, s
@@ -114,6 +114,7 @@ struct AutopilotStatus {
   uint32_t custom_mode{0};
   bool armed{false};
   double last_heartbeat_t{0.0};  // s, session clock
+  double last_message_t{0.0};    // any message of the autopilot's system, s
   uint64_t heartbeats{0};
 };
 
@@ -160,6 +161,9 @@ class OffboardSession {
 
  private:
   void enter(SessionState s, double t);
+  /// The autopilot is silent: nothing heard for link_timeout_s and no HEARTBEAT for
+  /// link_timeout_s plus half a heartbeat period.
+  bool silent(double t) const;
   void fail(SessionFault f, const std::string& text, bool hold_zero, double t);
   void sendCommand(uint16_t command, float p1, float p2, double t, Outbox* out);
   SetPositionTargetLocalNed setpoint(double t);
@@ -178,6 +182,7 @@ class OffboardSession {
   double u_t_{-1e300};  // when u_ was set
   bool fresh_{false};
   bool stale_{false};
+  bool stall_announced_{false};
   double next_heartbeat_{0.0};
   double next_setpoint_{0.0};
   double stream_start_{0.0};

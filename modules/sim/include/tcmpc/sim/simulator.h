@@ -227,6 +227,11 @@ class Simulator {
   /// Desired features for this scene (from the target's desired geometry).
   features::Desired desired() const;
 
+  /// The vehicle now (the simulated autopilot reports it), and the simulated time, s.
+  const QuadState& state() const { return quad_.state(); }
+  Eigen::Vector3d bodyVelocity() const { return quad_.bodyVelocity(); }
+  double time() const { return t_; }
+
   /// The first time the body centre passed the gate plane (gate scenario), if it has.
   const std::optional<GateCrossing>& gateCrossing() const { return crossing_; }
 

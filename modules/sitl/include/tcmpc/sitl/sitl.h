@@ -1,0 +1,152 @@
+// Software in the loop for `tcmpc-ibvs live --device sim://` (issue 11, DESIGN section 9):
+// a simulated PX4 that listens on UDP, follows the setpoints it receives with the
+// project's quadrotor model (sim::Simulator) and reports HEARTBEAT, ATTITUDE and
+// LOCAL_POSITION_NED, and a camera that renders from the same vehicle at real time. The
+// live front end talks to it through the same socket, session and client as to a real
+// autopilot; only the far end of the wire is simulated.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tcmpc/mavlink/mavlink.h"
+#include "tcmpc/mavlink/udp.h"
+#include "tcmpc/replay/source.h"
+#include "tcmpc/sim/simulator.h"
+
+namespace tcmpc::sitl {
+
+/// How the simulated autopilot behaves: `sim://` or `sim://?key=value&...` with keys
+///   silent_after=S     stop sending anything S s after start (a dead link)
+///   reject_offboard=1  refuse DO_SET_MODE OFFBOARD (COMMAND_ACK denied)
+///   garbage=1          junk bytes before every datagram, every 10th frame corrupted
+///   pilot_offboard=S   the "pilot" switches to OFFBOARD S s after the first setpoint
+///   camera_stall=A,B   the camera delivers no frame from A to B s after start
+struct Behaviour {
+  double silent_after_s{std::numeric_limits<double>::infinity()};
+  bool reject_offboard{false};
+  bool garbage{false};
+  double pilot_offboard_s{std::numeric_limits<double>::infinity()};
+  double stall_from_s{std::numeric_limits<double>::infinity()};
+  double stall_to_s{std::numeric_limits<double>::infinity()};
+};
+
+/// True for "sim://..." device names.
+bool isSimDevice(const std::string& device);
+/// @throws std::invalid_argument (usage, exit 2) naming the key or value that is wrong.
+Behaviour parseSimDevice(const std::string& device);
+
+/// The simulated vehicle and its camera, shared by the autopilot and camera threads.
+/// Time is the steady clock (s); the simulation starts at t0.
+class SimWorld {
+ public:
+  SimWorld(sim::Simulator simulator, double t0);
+  /// The velocity loop follows u (body FRD vx, vy, vz m/s, yaw rate rad/s) from t on.
+  void command(const Eigen::Vector4d& u, double t);
+  /// The camera frame at t (the physics advanced to t first).
+  sim::SimFrame capture(double t);
+  /// The vehicle at t (advanced to t): truth of the last capture's kind.
+  sim::Truth truth(double t);
+  double t0() const { return t0_; }
+
+ private:
+  void advance(double t);  // mutex held
+  std::mutex m_;
+  sim::Simulator sim_;
+  double t0_;
+  double t_{0.0};  // simulated time reached, s since t0
+  Eigen::Vector4d u_{Eigen::Vector4d::Zero()};
+  sim::Truth last_truth_{};
+};
+
+/// A setpoint the simulated autopilot received.
+struct ReceivedSetpoint {
+  double t{0.0};  // steady clock, s
+  mavlink::SetPositionTargetLocalNed sp{};
+  bool followed{false};  // in OFFBOARD and armed: it became the vehicle's command
+};
+
+/// A PX4 stand-in on UDP: binds `listen`, answers whoever speaks to it.
+/// Modes: starts in POSCTL, armed (hovering at the scenario's start). OFFBOARD only on
+/// DO_SET_MODE while setpoints are streaming (within 0.5 s), or when the "pilot" switches;
+/// in OFFBOARD and armed the latest setpoint (frame 8, mask 0x05C7) flies the vehicle;
+/// without one for 1 s (PX4 COM_OF_LOSS_T) it falls back to POSCTL and holds.
+class FakeAutopilot {
+ public:
+  /// @param world may be null (protocol only: nothing flies).
+  /// @throws mavlink::LinkError when the address cannot be bound.
+  FakeAutopilot(SimWorld* world, const mavlink::UdpEndpoint& listen, const Behaviour& b,
+                uint64_t seed = 1);
+  ~FakeAutopilot();
+  FakeAutopilot(const FakeAutopilot&) = delete;
+  FakeAutopilot& operator=(const FakeAutopilot&) = delete;
+
+  void start();
+  void stop();
+  uint16_t port() const { return port_; }
+
+  std::vector<ReceivedSetpoint> setpoints() const;
+  std::vector<mavlink::CommandLong> commands() const;  // in arrival order
+  std::vector<double> heartbeatTimes() const;          // the peer's HEARTBEATs, steady s
+  std::vector<double> commandTimes() const;
+  bool offboard() const;
+  mavlink::ParserStats parserStats() const;
+
+ private:
+  void run();
+  template <class Msg>
+  void sendMsg(const Msg& m);
+  void handle(const mavlink::Frame& f, double t);
+
+  SimWorld* world_;
+  Behaviour b_;
+  mavlink::UdpSocket socket_;
+  uint16_t port_{0};
+  std::thread thread_;
+  std::atomic<bool> quit_{false};
+  mutable std::mutex m_;
+  mavlink::Parser parser_;
+  std::mt19937_64 rng_;
+  double t_start_{0.0};
+  double boot_offset_s_{12.345};  // the autopilot booted this long before we started
+  uint8_t seq_{0};
+  uint64_t frames_out_{0};
+  bool heard_{false};
+  double next_hb_{0.0};
+  uint32_t custom_mode_{3u << 16};
+  bool armed_{true};
+  double last_setpoint_t_{-1e300};
+  double first_setpoint_t_{-1.0};
+  Eigen::Vector4d u_{Eigen::Vector4d::Zero()};
+  std::vector<ReceivedSetpoint> setpoints_;
+  std::vector<mavlink::CommandLong> commands_;
+  std::vector<double> command_times_;
+  std::vector<double> heartbeats_;
+};
+
+/// The simulated camera: one rendered frame per period at real time, from the world.
+class SimCamera : public replay::FrameSource {
+ public:
+  SimCamera(SimWorld& world, double period_s, const Behaviour& b, int width, int height);
+  std::optional<replay::SourceFrame> next() override;
+  std::string describe() const override;
+
+ private:
+  SimWorld& world_;
+  double period_;
+  Behaviour b_;
+  int width_, height_;
+  int index_{0};
+  double next_t_;
+};
+
+}  // namespace tcmpc::sitl
