@@ -1,5 +1,6 @@
 tcmpc_add_module(replay
-  SOURCES src/source.cpp src/grey.cpp src/bag_source.cpp
+  SOURCES src/source.cpp src/grey.cpp src/bag_source.cpp src/v4l2_convert.cpp
+    src/v4l2_source.cpp
   DEPS tcmpc::common tcmpc::features visp::core
   PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio)
 # ROS bags (src/bag_source.cpp only): the catkin configs give include dirs and libraries,
@@ -20,4 +21,12 @@ tcmpc_add_test(replay_bag_test
 if(TARGET replay_bag_test)
   target_include_directories(replay_bag_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_compile_definitions(replay_bag_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}")
+endif()
+# V4L2: no camera needed; the conversions, choices and messages are tested through the
+# internal headers (src/v4l2_convert.h, src/v4l2_device.h).
+tcmpc_add_test(v4l2_test
+  SOURCES test/v4l2_test.cpp
+  DEPS tcmpc::replay tcmpc::testing visp::core opencv_core opencv_imgcodecs)
+if(TARGET v4l2_test)
+  target_include_directories(v4l2_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 endif()

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -59,7 +60,7 @@ std::string errorOf(const std::string& path, const SourceOptions& o = {}) {
 }
 
 // GIVEN a folder of images named without leading zeros, WHEN opened, THEN they come in
-// natural order (img2 before img10), byte-exact, with times from --fps.
+// natural order (img2 before img10), byte-exact, with times from --fps and no capture time.
 TEST(FolderSource, NaturalOrderExactPixelsAndTimesFromFps) {
   const fs::path d = freshDir("natural");
   for (int k : {0, 1, 2, 10, 11})
@@ -75,6 +76,7 @@ TEST(FolderSource, NaturalOrderExactPixelsAndTimesFromFps) {
     EXPECT_EQ(frames[i].name, "img" + std::to_string(want[i]) + ".png");
     EXPECT_TRUE(sameAs(frames[i].image, frameImage(want[i]))) << frames[i].name;
     EXPECT_DOUBLE_EQ(frames[i].t, i / 20.0);
+    EXPECT_TRUE(std::isnan(frames[i].capture_s));  // files do not know when they were taken
   }
 }
 

@@ -5,6 +5,7 @@
 
 #include <visp3/core/vpImage.h>
 
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -22,8 +23,11 @@ class InputError : public std::runtime_error {
 
 /// One frame of the sequence, read or not.
 struct SourceFrame {
-  int index{0};       // position in the sequence, 0-based, unreadable frames included
-  double t{0.0};      // timestamp, s, from the first frame of the sequence
+  int index{0};   // position in the sequence, 0-based, unreadable frames included
+  double t{0.0};  // timestamp, s, from the first frame of the sequence
+  /// Capture instant on CLOCK_MONOTONIC (std::chrono::steady_clock), s; NaN when the
+  /// source does not know it (files). Live sources: for latency and staleness checks.
+  double capture_s{std::numeric_limits<double>::quiet_NaN()};
   std::string name;   // what names it for the user: file name, "frame 12", "topic @ stamp"
   bool ok{false};     // false: unreadable (corrupt, truncated): skipped, counted, warned
   std::string error;  // why it was skipped (ok false)
