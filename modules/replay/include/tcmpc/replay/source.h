@@ -34,7 +34,6 @@ struct SourceFrame {
   vpImage<unsigned char> image;  // grey (colour sources are converted, BT.601 luma)
   /// The vehicle's roll and pitch when the image was taken, when the container has them
   /// (a rawlog's pose), rad: the virtual camera levels the corners with them.
-  double capture_s{std::numeric_limits<double>::quiet_NaN()};  // capture instant on CLOCK_MONOTONIC (std::chrono::steady_clock), s; NaN when the source does not know it (files)
   double decode_us{0.0};  // wall-clock time reading and decoding it took, us (every source
                           // measures it, on whichever thread it decodes)
   bool have_attitude{false};
