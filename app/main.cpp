@@ -22,15 +22,20 @@
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
+#include "tcmpc/mavlink/udp.h"
+#include "tcmpc/replay/v4l2.h"
+#include "tcmpc/runner/live.h"
 #include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
 #include "tcmpc/runner/stop.h"
+#include "tcmpc/sitl/sitl.h"
 
 namespace {
 
 constexpr int kExitOk = 0;
 constexpr int kExitUsage = 2;
 constexpr int kExitInput = 3;
+constexpr int kExitLink = 4;
 constexpr int kExitInterrupted = 130;
 
 struct SimulateArgs {
@@ -224,22 +229,170 @@ struct ReplayArgs {
   bool kf_off{false};
   std::vector<std::string> sets;
   std::string out{"runs/replay"};
+  std::string px4;
   bool no_timing{false};
   bool quiet{false};
 };
+
+/// The link lines of a run that talked to an autopilot (live, replay --px4).
+void printLink(const tcmpc::runner::LinkSummary& l) {
+  if (!l.used) return;
+  std::cout << "  link               " << (l.dry_run ? "dry run (nothing sent)" : l.url) << ", "
+            << l.setpoints_sent << " setpoints, " << l.heartbeats_sent << " heartbeats";
+  if (l.zero_setpoints_stale > 0) std::cout << ", " << l.zero_setpoints_stale << " zero (stale)";
+  if (l.commands_sent > 0) std::cout << ", " << l.commands_sent << " mode/arm commands";
+  std::cout << "; autopilot frames heard " << l.frames_heard
+            << (l.offboard ? ", OFFBOARD reached" : "") << "\n";
+  std::cout << "  latency            capture -> setpoint on the socket: median "
+            << fmt(l.latency_ms_median, "%.2f") << " ms, p99 " << fmt(l.latency_ms_p99, "%.2f")
+            << " ms, max " << fmt(l.latency_ms_max, "%.2f") << " ms";
+  if (l.frames_dropped > 0) std::cout << "; " << l.frames_dropped << " camera frames dropped";
+  std::cout << "\n";
+  if (!l.fault.empty()) std::cout << "  link fault         " << l.fault << "\n";
+}
+
+struct LiveArgs {
+  std::string device;
+  bool list_devices{false};
+  std::string camera;
+  std::string px4;
+  bool dry_run{false};
+  bool arm{false};
+  std::string pixel_format;
+  std::string size;
+  double fps{0.0};
+  double duration{std::numeric_limits<double>::infinity()};
+  std::string config_file;
+  std::string controller;
+  bool kf_on{false};
+  bool kf_off{false};
+  std::vector<std::string> sets;
+  std::string out{"runs/live"};
+  bool save_images{false};
+  bool no_timing{false};
+  bool quiet{false};
+};
+
+/// --camera: a ViSP XML (through camera.calibration_file) or the camera section of a YAML.
+tcmpc::config::AppConfig loadWithCamera(const std::string& config_file,
+                                        std::vector<std::string> sets,
+                                        const std::string& camera) {
+  const std::string ext = std::filesystem::path(camera).extension().string();
+  if (ext == ".xml") sets.push_back("camera.calibration_file=" + camera);
+  tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(config_file, sets);
+  if (!camera.empty() && ext != ".xml") cfg.camera = tcmpc::config::loadConfig(camera, {}).camera;
+  return cfg;
+}
+
+int runLiveCommand(const LiveArgs& a) {
+  using tcmpc::runner::LiveEnd;
+  if (a.list_devices) {
+    std::cout << tcmpc::replay::describeDevices(tcmpc::replay::listV4l2Devices());
+    return kExitOk;
+  }
+  if (a.device.empty()) {
+    std::cerr << "error: live: --device is required (/dev/videoN, or sim:// for the simulated "
+                 "vehicle); --list-devices shows the cameras\n";
+    return kExitUsage;
+  }
+  if (a.px4.empty() == !a.dry_run) {
+    std::cerr << (a.dry_run ? "error: live: --px4 and --dry-run exclude each other (a dry run "
+                              "sends nothing)\n"
+                            : "error: live: give --px4 udp://HOST:PORT to fly (e.g. "
+                              "udp://127.0.0.1:14540 for PX4 SITL), or --dry-run to run "
+                              "everything without sending\n");
+    return kExitUsage;
+  }
+  if (a.arm && a.dry_run) {
+    std::cerr << "error: live: --arm needs --px4 (a dry run has no autopilot to arm)\n";
+    return kExitUsage;
+  }
+  const bool simulated = tcmpc::sitl::isSimDevice(a.device);
+  std::vector<std::string> sets = a.sets;
+  if (!a.controller.empty()) sets.push_back("control.controller=" + a.controller);
+  if (a.kf_on) sets.push_back("kf.enabled=true");
+  if (a.kf_off) sets.push_back("kf.enabled=false");
+  // The controller's model step is the camera's frame period.
+  if (a.fps > 0.0) sets.push_back("control.ts=" + exact(1.0 / a.fps));
+  tcmpc::runner::LiveOptions live;
+  live.device = a.device;
+  live.px4_url = a.px4;
+  live.dry_run = a.dry_run;
+  live.arm = a.arm;
+  live.duration_s = a.duration;
+  live.quiet = a.quiet;
+  if (!a.size.empty()) {
+    int w = 0, h = 0;
+    char x = 0;
+    std::istringstream is(a.size);
+    if (!(is >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0 || !is.eof()) {
+      std::cerr << "error: --size " << a.size << ": expected WIDTHxHEIGHT, e.g. 640x480\n";
+      return kExitUsage;
+    }
+    live.v4l2.width = w;
+    live.v4l2.height = h;
+  }
+  live.v4l2.pixel_format = a.pixel_format;
+  tcmpc::config::AppConfig cfg = loadWithCamera(a.config_file, sets, a.camera);
+  if (!simulated && a.camera.empty() && cfg.camera.calibration_file.empty()) {
+    std::cerr << "error: live: --camera F is required for " << a.device
+              << " (a ViSP camera XML, e.g. from visp-calibrate-camera, or a YAML with a "
+                 "camera: section); the default intrinsics are the simulator's\n";
+    return kExitUsage;
+  }
+  live.v4l2.fps = 1.0 / cfg.control.ts;
+  if (a.size.empty()) {
+    live.v4l2.width = cfg.camera.intrinsics.width;
+    live.v4l2.height = cfg.camera.intrinsics.height;
+  }
+  tcmpc::runner::RunOptions opt;
+  opt.out_dir = a.out;
+  opt.record_timing = !a.no_timing;
+  opt.save_images = a.save_images;
+  opt.stop = &tcmpc::runner::installStopHandlers();
+  if (!a.quiet && isatty(fileno(stderr))) {
+    opt.progress = [](double t, double) { std::fprintf(stderr, "\r  live %.0f s", t); };
+  }
+  const tcmpc::runner::LiveResult res = tcmpc::runner::runLive(cfg, live, opt);
+  if (opt.progress) std::fprintf(stderr, "\r\033[K");
+  const tcmpc::runner::RunSummary& s = res.summary;
+  if (!a.quiet) {
+    std::cout << "tcmpc-ibvs live: " << a.device << ", controller " << s.controller << ", kf "
+              << (s.kf ? "on" : "off") << "\n"
+              << "  frames             " << s.frames << " processed, tag detected in "
+              << s.detected_frames << "\n"
+              << "  convergence time   " << fmt(s.convergence_time_s, "%.3f")
+              << " s (|e| < 0.1, measured error)\n"
+              << "  final |e|          " << fmt(s.final_error_norm, "%.4f") << "\n"
+              << "  rmse_error         " << fmt(s.rmse_error, "%.4f") << "\n";
+    printLink(s.link);
+    std::cout << "  wrote " << a.out << "/{config.yaml,steps.csv,summary.json,run.rawlog"
+              << (a.save_images ? ",run_Images/" : "") << (simulated && !a.dry_run ? ",autopilot.csv" : "")
+              << "}\n";
+  }
+  switch (res.end) {
+    case LiveEnd::kDone:
+      return kExitOk;
+    case LiveEnd::kInterrupted:
+      std::cerr << "interrupted: commanded zero velocity for " << cfg.px4.stop_hold_s
+                << " s, flushed " << a.out << "\n";
+      return kExitInterrupted;
+    case LiveEnd::kLinkLost:
+      std::cerr << "error: autopilot link: " << res.why << "\n";
+      return kExitLink;
+    case LiveEnd::kCameraLost:
+      std::cerr << "error: " << res.why << " (commanded zero velocity)\n";
+      return kExitInput;
+  }
+  return kExitOk;
+}
 
 int runReplayCommand(const ReplayArgs& a) {
   std::vector<std::string> sets = a.sets;
   if (!a.controller.empty()) sets.push_back("control.controller=" + a.controller);
   if (a.kf_on) sets.push_back("kf.enabled=true");
   if (a.kf_off) sets.push_back("kf.enabled=false");
-  const std::string ext = std::filesystem::path(a.camera).extension().string();
-  if (ext == ".xml") sets.push_back("camera.calibration_file=" + a.camera);
-  tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(a.config_file, sets);
-  if (!a.camera.empty() && ext != ".xml") {
-    // Our YAML: the camera section of a config file (a run's config.yaml has one).
-    cfg.camera = tcmpc::config::loadConfig(a.camera, {}).camera;
-  }
+  const tcmpc::config::AppConfig cfg = loadWithCamera(a.config_file, sets, a.camera);
   tcmpc::runner::ReplayOptions r;
   r.input = a.input;
   r.source.topic = a.topic;
@@ -248,6 +401,8 @@ int runReplayCommand(const ReplayArgs& a) {
   r.start_s = a.start;
   r.end_s = a.end;
   r.camera_given = !a.camera.empty() || !cfg.camera.calibration_file.empty();
+  r.px4_url = a.px4;
+  r.quiet = a.quiet;
   tcmpc::runner::RunOptions opt;
   opt.out_dir = a.out;
   opt.record_timing = !a.no_timing;
@@ -275,8 +430,14 @@ int runReplayCommand(const ReplayArgs& a) {
               << fmt(s.pipeline_us_median, "%.0f") << " us; " << fmt(s.replay_fps, "%.0f")
               << " frames/s\n"
               << "  wrote " << a.out << "/{config.yaml,steps.csv,summary.json,run.rawlog}\n";
+    printLink(s.link);
   }
-  return s.interrupted ? kExitInterrupted : kExitOk;
+  if (s.interrupted) return kExitInterrupted;
+  if (!s.link.fault.empty()) {
+    std::cerr << "error: autopilot link: " << s.link.fault << " (replay stopped)\n";
+    return kExitLink;
+  }
+  return kExitOk;
 }
 
 }  // namespace
@@ -365,9 +526,64 @@ int main(int argc, char** argv) {
   rkf_on->excludes(rkf_off);
   rep->add_option("--set", ra.sets, "Override one config key (repeatable)");
   rep->add_option("--out", ra.out, "Output folder, created if missing")->capture_default_str();
+  rep->add_option("--px4", ra.px4,
+                  "Stream each frame's command to a PX4 at udp://HOST:PORT (SITL, or a bench "
+                  "autopilot with the propellers off) to check the link: HEARTBEAT 1 Hz, "
+                  "SET_POSITION_TARGET_LOCAL_NED (BODY_NED, velocity + yaw rate); implies "
+                  "--pace realtime; never requests OFFBOARD or arms");
   rep->add_flag("--no-timing", ra.no_timing,
                 "Write times as 0 so that repeated runs give byte-identical files");
   rep->add_flag("--quiet,-q", ra.quiet, "Print nothing on success");
+
+  LiveArgs la;
+  CLI::App* liv = app.add_subcommand(
+      "live",
+      "Fly: a live camera (V4L2, e.g. a RealSense D435i's colour stream, YUYV 640x480@30, "
+      "without its SDK; or sim:// for the simulated vehicle) through the pipeline, every "
+      "frame's body-velocity command to PX4 over MAVLink/UDP. Zero velocity on a camera "
+      "stall (0.5 s), a lost target, a fault and Ctrl-C. Exit 4 when the autopilot goes "
+      "silent (1 s) or refuses OFFBOARD, 3 when the camera is lost (3 s).");
+  liv->add_option("--device", la.device,
+                  "/dev/videoN, or sim:// (a simulated PX4 listens on the --px4 address and a "
+                  "rendered camera follows its vehicle; sim://?silent_after=S&reject_offboard=1"
+                  "&garbage=1&pilot_offboard=S&camera_stall=A,B inject faults)");
+  liv->add_flag("--list-devices", la.list_devices,
+                "Print the V4L2 devices with their pixel formats, sizes and rates, and exit");
+  liv->add_option("--camera", la.camera,
+                  "Calibration (required for /dev/video*): a ViSP camera XML or a YAML with a "
+                  "camera: section");
+  liv->add_option("--px4", la.px4,
+                  "The autopilot, udp://HOST:PORT (PX4 SITL: udp://127.0.0.1:14540; a "
+                  "companion computer: the port mavlink-router or PX4's onboard link uses)");
+  liv->add_flag("--dry-run", la.dry_run,
+                "Run everything (camera, detection, control, the session) but send nothing");
+  liv->add_flag("--arm", la.arm,
+                "After 1 s of setpoints, request OFFBOARD (DO_SET_MODE) and arm (400); without "
+                "it the pilot switches to OFFBOARD from the radio");
+  liv->add_option("--pixel-format", la.pixel_format,
+                  "V4L2 fourcc: YUYV, MJPG, GREY, UYVY, NV12, ... (default: the first the "
+                  "device offers that we convert, preferring GREY, YUYV, MJPG)");
+  liv->add_option("--size", la.size, "Frame size WIDTHxHEIGHT (default: the calibration's)");
+  liv->add_option("--fps", la.fps,
+                  "Frame rate to request, frames/s; also sets control.ts = 1/fps (default: "
+                  "1/control.ts = 30)")
+      ->check(CLI::Range(1.0, 500.0));
+  liv->add_option("--duration", la.duration, "End after this long, s (default: until Ctrl-C)")
+      ->check(CLI::PositiveNumber);
+  liv->add_option("--config", la.config_file, "YAML config file layered over the defaults");
+  liv->add_option("--controller", la.controller, "Control law (see simulate --help)")
+      ->check(CLI::IsMember(tcmpc::common::enumNames<tcmpc::control::ControllerKind>()));
+  CLI::Option* lkf_on = liv->add_flag("--kf", la.kf_on, "Run the Kalman filter (default)");
+  CLI::Option* lkf_off = liv->add_flag("--no-kf", la.kf_off, "No filter: raw features");
+  lkf_on->excludes(lkf_off);
+  liv->add_option("--set", la.sets, "Override one config key (repeatable), e.g. "
+                  "--set px4.setpoint_rate_hz=50");
+  liv->add_option("--out", la.out, "Output folder, created if missing")->capture_default_str();
+  liv->add_flag("--save-images", la.save_images,
+                "Record every camera image to DIR/run_Images with DIR/run.rawlog (timestamps, "
+                "calibration, ATTITUDE roll and pitch): a dataset `replay` reads");
+  liv->add_flag("--no-timing", la.no_timing, "Write latencies and solve times as 0");
+  liv->add_flag("--quiet,-q", la.quiet, "Print nothing on success (and no px4: news)");
 
   try {
     app.parse(argc, argv);
@@ -378,6 +594,10 @@ int main(int argc, char** argv) {
     if (sim->parsed())
       return runSimulate(sa, sim->count("--config") > 0, sim->count("--dump-qp") > 0);
     if (rep->parsed()) return runReplayCommand(ra);
+    if (liv->parsed()) return runLiveCommand(la);
+  } catch (const tcmpc::mavlink::LinkError& e) {
+    std::cerr << "error: autopilot link: " << e.what() << "\n";
+    return kExitLink;
   } catch (const tcmpc::replay::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitInput;

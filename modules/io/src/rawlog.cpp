@@ -92,6 +92,12 @@ std::string featuresLine(const RawlogFrame& f) {
          {f.truth->x, f.truth->y, f.truth->z, f.truth->roll, f.truth->pitch, f.truth->yaw})
       put(line, v);
   }
+  if (f.attitude) {  // an optional trailing item: older readers never see it without truth
+    put(line, "attitude");
+    putInt(line, 1);
+    put(line, (*f.attitude)[0]);
+    put(line, (*f.attitude)[1]);
+  }
   return line;
 }
 
@@ -153,6 +159,16 @@ std::string parseFeaturesLine(const std::string& line, RawlogRecord* r) {
     RawlogPose p;
     for (double* v : {&p.x, &p.y, &p.z, &p.roll, &p.pitch, &p.yaw}) num(v);
     r->truth = p;
+  }
+  r->attitude.reset();
+  if (err.empty() && i < tok.size() && tok[i] == "attitude") {
+    key("attitude");
+    bool has_attitude = false;
+    flag(&has_attitude);
+    std::array<double, 2> rp{};
+    num(&rp[0]);
+    num(&rp[1]);
+    if (has_attitude && err.empty()) r->attitude = rp;
   }
   if (err.empty() && i != tok.size()) err = "extra text after the truth";
   return err;

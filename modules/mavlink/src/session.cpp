@@ -251,8 +251,8 @@ SetPositionTargetLocalNed OffboardSession::setpoint(double t) {
     s.vy = static_cast<float>(u_[1]);
     s.vz = static_cast<float>(u_[2]);
     s.yaw_rate = static_cast<float>(u_[3]);
-  } else {
-    ++counters_.zero_setpoints_stale;
+  } else if (stall_announced_) {
+    ++counters_.zero_setpoints_stale;  // (not the zeros before the first command)
   }
   ++counters_.setpoints_sent;
   return s;

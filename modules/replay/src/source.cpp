@@ -303,10 +303,14 @@ class RawlogSource : public FrameSource {
     f.name = fs::path(r.image_file).filename().string();
     if (r.truth) {
       // The pose logged with the frame (simulate: the vehicle's at the capture when there is
-      // no camera latency; live: the autopilot's attitude).
+      // no camera latency).
       f.have_attitude = true;
       f.roll = r.truth->roll;
       f.pitch = r.truth->pitch;
+    } else if (r.attitude) {  // live: the autopilot's ATTITUDE at the capture
+      f.have_attitude = true;
+      f.roll = (*r.attitude)[0];
+      f.pitch = (*r.attitude)[1];
     }
     return f;
   }

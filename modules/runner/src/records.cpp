@@ -15,7 +15,7 @@ const char* StepsCsvWriter::header() {
          "u_vx,u_vy,u_vz,u_wz,u_raw_vx,u_raw_vy,u_raw_vz,u_raw_wz,limited,"
          "z_xn,z_yn,z_an,z_theta,"
          "qp_status,qp_iterations,qp_solve_us,softened,kf_trace,nis,kf_status,plane,"
-         "phase,det_source,det_us,tags_seen,"
+         "phase,det_source,det_us,tags_seen,image_age_ms,latency_ms,setpoint_sent,attitude,"
          "true_x,true_y,true_z,true_yaw,true_roll,true_pitch,true_vx,true_vy,true_vz,true_wz,"
          "tag_in_fov,outlier,meas_nees,"
          "true_e_xn,true_e_yn,true_e_an,true_e_theta,true_e_norm,fault\n";
@@ -33,7 +33,7 @@ StepsCsvWriter::~StepsCsvWriter() {
 }
 
 void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
-                           const DetectionRow& det) {
+                           const DetectionRow& det, const LinkRow& link) {
   const auto& q = r.q;
   const auto& e = r.e;
   std::fprintf(f_, "%.6f,%d,%d,%d,%d,%d,", r.t, r.frame, r.detected, r.predicted, r.servoing,
@@ -60,6 +60,12 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
                  timing_ ? det.detect_us : 0.0, det.tags_seen);
   } else {
     std::fprintf(f_, "%s,,,,", common::enumName(r.phase));
+  }
+  if (link.valid) {
+    std::fprintf(f_, "%.3f,%.3f,%d,%d,", timing_ ? link.image_age_ms : 0.0,
+                 timing_ ? link.latency_ms : 0.0, link.sent, link.attitude);
+  } else {
+    std::fputs(",,,,", f_);
   }
   if (truth.valid) {
     std::fprintf(f_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%d,", truth.x, truth.y,

@@ -10,6 +10,8 @@
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/detection/detector.h"
+#include "tcmpc/mavlink/client.h"
+#include "tcmpc/runner/autopilot_link.h"
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/simulate.h"
 
@@ -121,6 +123,12 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   identity.seed = cfg.sim.seed;
   identity.scenario = "replay";
   identity.error_source = "measured";
+  std::optional<AutopilotLink> link;
+  if (!r.px4_url.empty()) {
+    link.emplace(cfg.px4, r.px4_url, /*arm=*/false, /*dry_run=*/false, r.quiet);
+    link->start();
+  }
+  const bool realtime = r.realtime || link.has_value();  // setpoints at the recorded rate
   Runner runner(cfg, options, identity, 0);
 
   std::vector<double> decode_us, pipeline_us;
@@ -149,11 +157,13 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
                                    ": give the camera that took it");
         t_first = f.t;
       }
-      if (r.realtime) {
+      if (realtime) {
         const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(
                                      std::chrono::duration<double>(f.t - *t_first));
         std::this_thread::sleep_until(due);
       }
+      // The recorded frame "arrives" now: the link's latency counts from here.
+      const double arrival = mavlink::OffboardClient::now();
       pipeline::Observation obs;
       obs.t = f.t - *t_first;
       obs.have_attitude = f.have_attitude;
@@ -174,10 +184,17 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
       sf.image = &f.image;
       const std::optional<Eigen::Vector4d> e =
           rec.servoing ? std::optional<Eigen::Vector4d>(rec.e) : std::nullopt;
-      runner.record(rec, pipeline.controller(), nullptr, e, det, sf);
+      LinkRow row;
+      if (link) row = link->send(rec.u, arrival, arrival, obs.have_attitude);
+      runner.record(rec, pipeline.controller(), nullptr, e, det, sf, row);
       if (stop) break;
+      if (link && link->failed()) {
+        runner.abort(link->faultText());
+        break;
+      }
     }
   }
+  if (link) link->stop();  // zero velocity for px4.stop_hold_s
   if (read == 0)
     throw replay::InputError(r.input + ": no frames between --start " + std::to_string(r.start_s) +
                              " s and --end " + std::to_string(r.end_s) + " s");
@@ -188,6 +205,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   s.decode_us_median = timing ? percentile(decode_us, 0.5) : 0.0;
   s.pipeline_us_median = timing ? percentile(pipeline_us, 0.5) : 0.0;
   s.replay_fps = timing ? read / std::max(1e-9, microsSince(wall0) * 1e-6) : 0.0;
+  if (link) link->fill(&s.link, timing);
   return runner.finish();
 }
 

@@ -71,12 +71,13 @@ bool Runner::stopRequested() const { return options_.stop && options_.stop->load
 
 void Runner::record(const pipeline::StepRecord& r, const control::Controller& controller,
                     const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
-                    const DetectionRow& det, const SourceFrame& source) {
+                    const DetectionRow& det, const SourceFrame& source,
+                    const LinkRow& link) {
   stats_.add(r, e_score, det, truth);
   if (options_.on_step) options_.on_step(r);
   if (dump_ && r.control.has_qp && controller.lastQp(&qp_, &qp_x_, &qp_info_))
     dump_->write(r.frame, qp_, qp_x_, qp_info_);
-  if (steps_) steps_->write(r, truth ? *truth : TruthRow{}, det);
+  if (steps_) steps_->write(r, truth ? *truth : TruthRow{}, det, link);
   if (rawlog_) {
     io::RawlogFrame f;
     f.t = r.t;
@@ -88,6 +89,7 @@ void Runner::record(const pipeline::StepRecord& r, const control::Controller& co
     f.q = r.q;
     if (truth && truth->valid)
       f.truth = io::RawlogPose{truth->x, truth->y, truth->z, truth->roll, truth->pitch, truth->yaw};
+    f.attitude = source.attitude;
     f.image = options_.save_images ? source.image : nullptr;
     rawlog_->write(f);
     if (image_times_ && f.image) std::fprintf(image_times_, "%.9f\n", r.t);

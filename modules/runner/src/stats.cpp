@@ -152,7 +152,7 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   if (!jitter_abs_.empty())
     s->corner_jitter_px = 1.4826 * percentile(jitter_abs_, 0.5) / std::sqrt(2.0);
   s->target_lost = target_lost_;
-  s->interrupted = interrupted_;
+  s->interrupted = s->interrupted || interrupted_;  // a front end may have set it
 }
 
 }  // namespace tcmpc::runner

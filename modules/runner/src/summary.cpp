@@ -12,6 +12,31 @@ nlohmann::json orNull(const std::optional<double>& v) {
 
 }  // namespace
 
+nlohmann::json LinkSummary::toJson() const {
+  if (!used) return nullptr;
+  nlohmann::json j;
+  j["url"] = url;
+  j["dry_run"] = dry_run;
+  j["arm"] = arm;
+  j["state"] = state;
+  j["fault"] = fault.empty() ? nlohmann::json(nullptr) : nlohmann::json(fault);
+  j["offboard"] = offboard;
+  j["heartbeats_sent"] = heartbeats_sent;
+  j["setpoints_sent"] = setpoints_sent;
+  j["zero_setpoints_stale"] = zero_setpoints_stale;
+  j["commands_sent"] = commands_sent;
+  j["send_errors"] = send_errors;
+  j["frames_heard"] = frames_heard;
+  j["crc_errors"] = crc_errors;
+  j["latency_ms_median"] = orNull(latency_ms_median);
+  j["latency_ms_p99"] = orNull(latency_ms_p99);
+  j["latency_ms_max"] = orNull(latency_ms_max);
+  j["image_age_ms_median"] = orNull(image_age_ms_median);
+  j["frames_dropped"] = frames_dropped;
+  j["frames_with_attitude"] = frames_with_attitude;
+  return j;
+}
+
 nlohmann::json RunSummary::toJson() const {
   nlohmann::json s;
   s["controller"] = controller;
@@ -77,6 +102,7 @@ nlohmann::json RunSummary::toJson() const {
   s["detect_us_p99"] = detect_us_p99;
   s["roi_detections"] = roi_detections;
   s["full_frame_detections"] = full_frame_detections;
+  s["link"] = link.toJson();
   s["interrupted"] = interrupted;
   s["abort_reason"] = abort_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(abort_reason);
   return s;

@@ -322,7 +322,14 @@ std::optional<replay::SourceFrame> SimCamera::next() {
     if (due < now_t - period_) continue;  // fell behind: drop, as a real camera would
     std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, due - now_t)));
     const double rel = due - world_.t0();
-    if (rel >= b_.stall_from_s && rel < b_.stall_to_s) continue;  // the camera stalls
+    if (rel >= b_.stall_from_s && rel < b_.stall_to_s) {
+      // The camera stalls: no image, as a V4L2 source says when its timeout passes.
+      replay::SourceFrame none;
+      none.index = index_;
+      none.name = "frame " + std::to_string(index_);
+      none.error = "no frame (simulated camera stall)";
+      return none;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     sim::SimFrame f = world_.capture(due);
     replay::SourceFrame out;

@@ -15,6 +15,7 @@
 #include "tcmpc/estimation/kalman_filter.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/features/target.h"
+#include "tcmpc/mavlink/session.h"
 #include "tcmpc/metrics/metrics.h"
 #include "tcmpc/pipeline/mission.h"
 #include "tcmpc/sim/simulator.h"
@@ -65,6 +66,7 @@ struct AppConfig {
   sim::SimSettings sim{};
   pipeline::MissionSettings mission{};
   detection::DetectorSettings detection{};
+  mavlink::SessionSettings px4{};  // the offboard link (live, replay --px4)
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -78,6 +80,7 @@ struct AppConfig {
     v.section("sim", s.sim);
     v.section("detection", s.detection);
     v.section("mission", s.mission);
+    v.section("px4", s.px4);
   }
 };
 

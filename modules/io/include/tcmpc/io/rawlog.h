@@ -39,6 +39,7 @@
 #include <Eigen/Core>
 #include <fstream>
 #include <memory>
+#include <array>
 #include <optional>
 #include <string>
 
@@ -63,6 +64,9 @@ struct RawlogFrame {
   Eigen::Vector4d q{
       Eigen::Vector4d::Zero()};     // features (x_n, y_n, a_n, theta) used (m, m, m, rad)
   std::optional<RawlogPose> truth;  // simulation only
+  /// Roll and pitch (rad) the virtual camera used, when known without a full pose (live:
+  /// the autopilot's ATTITUDE at the capture time). Written as "attitude 1 r p".
+  std::optional<std::array<double, 2>> attitude;
   const vpImage<unsigned char>* image{nullptr};  // stored when non-null and the writer has an
                                                  // images folder (--save-images); not owned
 };
@@ -129,6 +133,7 @@ struct RawlogRecord {
   bool q_valid{false};
   Eigen::Vector4d q{Eigen::Vector4d::Zero()};  // (x_n, y_n, a_n, theta)
   std::optional<RawlogPose> truth;
+  std::optional<std::array<double, 2>> attitude;  // roll, pitch, rad (live recordings)
   std::string image_file;  // absolute path of the frame's PNG, "" when none was stored
   std::optional<features::CameraIntrinsics> intrinsics;  // from the image's cameraParams
 };

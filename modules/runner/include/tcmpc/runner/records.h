@@ -4,7 +4,9 @@
 
 #include <visp3/core/vpImage.h>
 
+#include <array>
 #include <cstdio>
+#include <optional>
 #include <string>
 
 #include "tcmpc/detection/detector.h"
@@ -44,12 +46,23 @@ struct DetectionRow {
   int tags_seen{0};       // tags of the family it saw
 };
 
+/// The autopilot link at a frame (live, replay --px4): when the image was taken, when
+/// the pipeline got it and when its command left the socket.
+struct LinkRow {
+  bool valid{false};
+  double image_age_ms{0.0};  // capture -> the pipeline starts on it, ms
+  double latency_ms{0.0};    // capture -> its setpoint left the socket, ms
+  bool sent{false};          // a setpoint left (false once the link has stopped)
+  bool attitude{false};      // ATTITUDE gave roll and pitch at the capture time
+};
+
 /// What the source delivered at a frame, for run.rawlog: the corners the pipeline was
 /// given and, with --save-images, the image they were found in.
 struct SourceFrame {
   bool detected{false};
   features::Corners pixels{features::zeroCorners()};  // px, tag order
   const vpImage<unsigned char>* image{nullptr};
+  std::optional<std::array<double, 2>> attitude;  // roll, pitch (rad) used (live: ATTITUDE)
 };
 
 class StepsCsvWriter {
@@ -61,7 +74,8 @@ class StepsCsvWriter {
   StepsCsvWriter& operator=(const StepsCsvWriter&) = delete;
 
   /// One row; `truth` invalid (the default) leaves the simulation columns empty.
-  void write(const pipeline::StepRecord& r, const TruthRow& truth, const DetectionRow& det);
+  void write(const pipeline::StepRecord& r, const TruthRow& truth, const DetectionRow& det,
+             const LinkRow& link = {});
   /// Flushes and closes. @throws std::runtime_error on a write error (disk full).
   void close();
 

@@ -22,11 +22,17 @@ struct ReplayOptions {
   /// The camera: true when cfg.camera came from --camera (or the config); false: the
   /// container's intrinsics are used, and a container without them is an error.
   bool camera_given{false};
+  /// udp://HOST:PORT: stream each frame's command to a PX4 (SITL, or a bench autopilot
+  /// with its propellers off) to check the link; the replay then follows the timestamps.
+  /// Never arms. Empty: no link.
+  std::string px4_url{};
+  bool quiet{false};  // no "px4: ..." news on stderr
 };
 
 /// @throws replay::InputError (exit 3) for input that cannot be replayed: no frames, no
 /// calibration, a frame size that is not the calibration's; config::ConfigError for a bad
-/// target id.
+/// target id; mavlink::LinkError (exit 4) when the autopilot of px4_url is not heard.
+/// A link that fails during the replay ends it: summary.link.fault says why (exit 4).
 RunSummary runReplay(const config::AppConfig& cfg, const ReplayOptions& replay,
                      const RunOptions& options);
 

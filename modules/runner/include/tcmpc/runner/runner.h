@@ -58,7 +58,8 @@ class Runner {
   /// truth columns (simulation; nullptr elsewhere) and the error the metrics score.
   void record(const pipeline::StepRecord& r, const control::Controller& controller,
               const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
-              const DetectionRow& det = {}, const SourceFrame& source = {});
+              const DetectionRow& det = {}, const SourceFrame& source = {},
+              const LinkRow& link = {});
   /// The summary's front-end fields (gate crossing, phase times), set before finish().
   RunSummary& summary() { return summary_; }
 

@@ -10,6 +10,27 @@
 
 namespace tcmpc::runner {
 
+/// The autopilot link of a run (live, replay --px4); `used` false elsewhere (JSON null).
+struct LinkSummary {
+  bool used{false};
+  std::string url{};  // udp://HOST:PORT ("" in a dry run)
+  bool dry_run{false};
+  bool arm{false};
+  std::string state{};  // the session's state at the end (stopped, ...)
+  std::string fault{};  // why the link ended early ("" when it did not)
+  bool offboard{false};  // the autopilot reported OFFBOARD at some point
+  uint64_t heartbeats_sent{0}, setpoints_sent{0}, zero_setpoints_stale{0}, commands_sent{0};
+  uint64_t send_errors{0};
+  uint64_t frames_heard{0}, crc_errors{0};  // autopilot frames parsed, and dropped for CRC
+  /// Per camera frame: capture -> setpoint left the socket, and capture -> processing
+  /// starts, ms (median, p99, max; null with --no-timing or no frame).
+  std::optional<double> latency_ms_median{}, latency_ms_p99{}, latency_ms_max{};
+  std::optional<double> image_age_ms_median{};
+  int frames_dropped{0};        // camera frames replaced by a newer one before processing
+  int frames_with_attitude{0};  // frames whose roll and pitch came from ATTITUDE
+  nlohmann::json toJson() const;
+};
+
 struct RunSummary {
   std::string controller{};  // control.controller
   bool kf{false};            // the Kalman filter ran
@@ -81,6 +102,7 @@ struct RunSummary {
   double decode_us_median{0.0};
   double pipeline_us_median{0.0};
   double replay_fps{0.0};
+  LinkSummary link{};
   bool interrupted{false};     // SIGINT/SIGTERM ended the run (after a hover command)
   std::string abort_reason{};  // non-empty: the run was stopped early for this reason
 

@@ -134,6 +134,9 @@ class FakeAutopilot {
 };
 
 /// The simulated camera: one rendered frame per period at real time, from the world.
+/// next() renders, so it must run on the thread that built the world's simulator (its
+/// OpenGL context is that thread's). During a camera_stall it returns, once a period, a
+/// frame that is not ok ("no frame ..."), as a V4L2 source does on its timeout.
 class SimCamera : public replay::FrameSource {
  public:
   SimCamera(SimWorld& world, double period_s, const Behaviour& b, int width, int height);
