@@ -1,8 +1,22 @@
 #!/usr/bin/env bash
 # Installs exactly the Debian bookworm packages tcmpc-ibvs uses, then configures and builds
 # (Release) into build/. Idempotent: when everything is installed it only rebuilds.
+#   --tests  also what only the tests use: node and npm (Debian's nodejs and npm, only when
+#            `node` or `npm` is missing) and the npm packages of the test peers, installed
+#            from their lock file (tests/peers/node-mavlink: the independent MAVLink decoder)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+TESTS=0
+for arg in "$@"; do
+  case $arg in
+    --tests) TESTS=1 ;;
+    *)
+      echo "usage: scripts/setup.sh [--tests]" >&2
+      exit 2
+      ;;
+  esac
+done
 
 PACKAGES=(
   cmake g++ make pkg-config
@@ -31,6 +45,12 @@ PACKAGES=(
   python3-rosbag python3-sensor-msgs libvisp-io-dev
 )
 
+if ((TESTS)); then
+  # An existing node (say from another source) is kept: Debian's npm would not install beside it
+  command -v node >/dev/null 2>&1 || PACKAGES+=(nodejs)
+  command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
+fi
+
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -42,6 +62,25 @@ if ((${#missing[@]})); then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# The test peers' npm packages, exactly as locked (no dev or peer dependencies: the peer
+# runs plain JavaScript); skipped while node_modules was installed from this same lock file.
+if ((TESTS)); then
+  for peer in tests/peers/node-mavlink; do
+    want=$(sha256sum "$peer/package-lock.json" | cut -d' ' -f1)
+    if [[ $(cat "$peer/node_modules/.setup-stamp" 2>/dev/null) != "$want" ]]; then
+      echo "setup: npm ci in $peer"
+      log=$(mktemp)
+      if ! npm ci --prefix "$peer" --no-audit --no-fund --omit=dev --omit=peer >"$log" 2>&1; then
+        cat "$log" >&2
+        echo "setup: npm ci failed in $peer" >&2
+        exit 1
+      fi
+      rm -f "$log"
+      echo "$want" >"$peer/node_modules/.setup-stamp"
+    fi
+  done
 fi
 
 JOBS=${JOBS:-$(nproc)}

@@ -14,3 +14,25 @@ tcmpc_add_test(replay_photo_test SOURCES replay_photo_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io opencv_core opencv_imgcodecs
        opencv_imgproc)
 target_compile_definitions(replay_photo_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}")
+
+# The PX4 link end to end with an independent MAVLink decoder: the npm package node-mavlink
+# plays PX4 on UDP loopback while the CLI replays a dataset in real time, and its decoded
+# setpoints are checked against steps.csv (tests/peers/node-mavlink/README.md); the self-test
+# proves that the checks fail on planted faults. scripts/setup.sh --tests installs node and
+# the locked npm packages (scripts/test.sh passes it). Without node both tests still run,
+# and fail saying so.
+find_program(NODE node)
+set(NODE_MAVLINK_PEER ${CMAKE_SOURCE_DIR}/tests/peers/node-mavlink)
+if(NODE)
+  add_test(NAME node_mavlink_peer
+    COMMAND bash ${NODE_MAVLINK_PEER}/run_test.sh $<TARGET_FILE:tcmpc-ibvs>
+            ${CMAKE_SOURCE_DIR}/datasets/sim_gate_approach)
+  add_test(NAME node_mavlink_checker_selftest COMMAND bash ${NODE_MAVLINK_PEER}/check_selftest.sh)
+  set_tests_properties(node_mavlink_peer node_mavlink_checker_selftest PROPERTIES
+    ENVIRONMENT "NODE=${NODE};PYTHON=${Python3_EXECUTABLE}" TIMEOUT 300)
+else()
+  foreach(t node_mavlink_peer node_mavlink_checker_selftest)
+    add_test(NAME ${t} COMMAND bash -c
+      "echo '${t}: node was not found when CMake configured: run scripts/setup.sh --tests (it installs node and the npm packages of tests/peers/node-mavlink), then configure again' >&2; exit 1")
+  endforeach()
+endif()
