@@ -36,3 +36,7 @@ else()
       "echo '${t}: node was not found when CMake configured: run scripts/setup.sh --tests (it installs node and the npm packages of tests/peers/node-mavlink), then configure again' >&2; exit 1")
   endforeach()
 endif()
+# `live` against the simulated PX4 at real time (sim://): the closed loop and every failsafe.
+tcmpc_add_test(live_test SOURCES live_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+target_compile_definitions(live_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
+add_dependencies(live_test tcmpc-ibvs)

@@ -40,8 +40,10 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
                r.hover);
   std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", q[0], q[1], q[2], q[3], e[0],
                e[1], e[2], e[3], r.e_norm);
-  std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,", r.u[0], r.u[1], r.u[2], r.u[3],
-               r.u_raw[0], r.u_raw[1], r.u_raw[2], r.u_raw[3], r.limited);
+  // The command as sent, exactly (17 digits): a MAVLink setpoint is its float32, which 9
+  // digits do not always decide.
+  std::fprintf(f_, "%.17g,%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g,%d,", r.u[0], r.u[1], r.u[2],
+               r.u[3], r.u_raw[0], r.u_raw[1], r.u_raw[2], r.u_raw[3], r.limited);
   if (r.detected) {
     std::fprintf(f_, "%.9g,%.9g,%.9g,%.9g,", r.z[0], r.z[1], r.z[2], r.z[3]);
   } else {

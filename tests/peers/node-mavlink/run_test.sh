@@ -54,6 +54,6 @@ fi
 [[ -s $tmp/peer.json ]] || { cat "$tmp/peer.log" >&2; die "the peer wrote no report"; }
 
 rc=0
-"$NODE" "$PEER_DIR/check.mjs" --peer "$tmp/peer.json" --steps "$tmp/run/steps.csv" || rc=$?
+"$NODE" "$PEER_DIR/check.mjs" --peer "$tmp/peer.json" --steps "$tmp/run/steps.csv" --strict-digits || rc=$?
 ((rc == 0)) || die "check.mjs: FAIL (peer report $tmp/peer.json, steps $tmp/run/steps.csv)"
 keep=0

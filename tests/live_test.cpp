@@ -1,0 +1,340 @@
+// End-to-end: `tcmpc-ibvs live` flies the simulated vehicle through the same socket,
+// session and client as a real flight (--device sim:// puts a simulated PX4 on the --px4
+// address and a rendered camera on its vehicle), at real time. What the autopilot received
+// (its autopilot.csv) is checked against the run's steps.csv; every failsafe is triggered
+// from the far end of the wire. Bounds are protocol limits with margins for a loaded
+// machine, not speed targets.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tcmpc/testing/files.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tcmpc::testing::slurp;
+
+struct Result {
+  int exit_code{-1};
+  std::string output;
+};
+
+std::string testName() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string(info->test_suite_name()) + "_" + info->name();
+}
+
+Result run(const std::string& args) {
+  const fs::path log = fs::path(::testing::TempDir()) / ("live_output_" + testName() + ".txt");
+  const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.output = slurp(log);
+  return r;
+}
+
+fs::path outDir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_live_" + testName() + "_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+/// A UDP port nobody uses now (ctest runs these tests in parallel processes).
+int freePort() {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+std::string px4() { return "--px4 udp://127.0.0.1:" + std::to_string(freePort()); }
+
+/// A CSV file as rows of name -> text.
+std::vector<std::map<std::string, std::string>> readCsv(const fs::path& p) {
+  const std::vector<std::string> rows = tcmpc::testing::lines(slurp(p));
+  std::vector<std::map<std::string, std::string>> out;
+  if (rows.empty()) return out;
+  const auto header = tcmpc::testing::csvFields(rows[0]);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    const auto f = tcmpc::testing::csvFields(rows[i]);
+    std::map<std::string, std::string> m;
+    for (size_t j = 0; j < header.size() && j < f.size(); ++j) m[header[j]] = f[j];
+    out.push_back(m);
+  }
+  return out;
+}
+
+struct Setpoint {
+  double t;
+  float v[4];
+  bool zero() const { return v[0] == 0 && v[1] == 0 && v[2] == 0 && v[3] == 0; }
+};
+
+std::vector<Setpoint> autopilotLog(const fs::path& dir) {
+  std::vector<Setpoint> out;
+  for (const auto& r : readCsv(dir / "autopilot.csv")) {
+    Setpoint s{std::stod(r.at("t")),
+               {std::stof(r.at("vx")), std::stof(r.at("vy")), std::stof(r.at("vz")),
+                std::stof(r.at("yaw_rate"))}};
+    EXPECT_EQ(r.at("coordinate_frame"), "8");
+    EXPECT_EQ(r.at("type_mask"), "1479");  // 0x05C7
+    out.push_back(s);
+  }
+  return out;
+}
+
+/// Each frame's command, as the float32 a setpoint carries.
+std::vector<std::array<float, 4>> commands(const fs::path& dir) {
+  std::vector<std::array<float, 4>> out;
+  for (const auto& r : readCsv(dir / "steps.csv"))
+    out.push_back({static_cast<float>(std::stod(r.at("u_vx"))),
+                   static_cast<float>(std::stod(r.at("u_vy"))),
+                   static_cast<float>(std::stod(r.at("u_vz"))),
+                   static_cast<float>(std::stod(r.at("u_wz")))});
+  return out;
+}
+
+bool same(const Setpoint& s, const std::array<float, 4>& u) {
+  return s.v[0] == u[0] && s.v[1] == u[1] && s.v[2] == u[2] && s.v[3] == u[3];
+}
+
+TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsCsv) {
+  const fs::path d = outDir("fly");
+  const Result r = run("live --device sim:// " + px4() + " --arm --duration 7 --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("px4: autopilot in OFFBOARD"), std::string::npos) << r.output;
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  ASSERT_FALSE(s["convergence_time_s"].is_null()) << s.dump(2);
+  EXPECT_LT(s["final_error_norm"].get<double>(), 0.1);
+  EXPECT_TRUE(s["link"]["offboard"].get<bool>());
+  EXPECT_TRUE(s["link"]["fault"].is_null());
+  // 1 Hz heartbeats over the ~7.5 s the link ran.
+  const double hb = s["link"]["heartbeats_sent"].get<double>();
+  EXPECT_GE(hb, 7.0 * 0.8);
+  EXPECT_LE(hb, 8.5 * 1.2);
+
+  // Every frame's command reached the autopilot, in order, as sent; nothing else did
+  // but repeats of them and zero (before the first frame and the hold at the end).
+  const auto sp = autopilotLog(d);
+  const auto u = commands(d);
+  ASSERT_GT(u.size(), 150u);
+  size_t k = 0;
+  for (const Setpoint& p : sp)
+    if (k < u.size() && same(p, u[k])) ++k;
+  EXPECT_EQ(k, u.size()) << "frame " << k << "'s command never reached the autopilot";
+  for (const Setpoint& p : sp) {
+    bool known = p.zero();
+    for (const auto& c : u) known = known || same(p, c);
+    EXPECT_TRUE(known) << "a setpoint no frame commanded, at t = " << p.t;
+    EXPECT_LE(std::sqrt(p.v[0] * p.v[0] + p.v[1] * p.v[1] + p.v[2] * p.v[2]), 1.0 + 1e-6);
+  }
+  ASSERT_GT(sp.size(), 2u);
+  EXPECT_GE((sp.size() - 1) / (sp.back().t - sp.front().t), 20.0);  // setpoints >= 20 Hz
+  for (int i = 0; i < 16; ++i) EXPECT_TRUE(sp[sp.size() - 1 - i].zero());  // the stop hold
+
+  // Latency is logged per frame; ATTITUDE levelled (almost) every frame.
+  int with_attitude = 0;
+  const auto rows = readCsv(d / "steps.csv");
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.at("setpoint_sent"), "1");
+    EXPECT_GT(std::stod(row.at("latency_ms")), 0.0);
+    EXPECT_GE(std::stod(row.at("latency_ms")), std::stod(row.at("image_age_ms")));
+    with_attitude += row.at("attitude") == "1";
+  }
+  EXPECT_GT(with_attitude, static_cast<int>(rows.size()) - 3);
+}
+
+TEST(Live, ACameraStallGivesZeroVelocityWithinHalfASecondAndTheCommandsResume) {
+  const fs::path d = outDir("stall");
+  const Result r = run("live --device 'sim://?camera_stall=3,4.5' " + px4() +
+                       " --arm --duration 6 --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("zero velocity until they resume"), std::string::npos) << r.output;
+  const auto sp = autopilotLog(d);
+  double last_cmd = 0.0, first_zero = -1.0, resumed = -1.0;
+  for (const Setpoint& p : sp) {
+    if (p.t < 3.0 && !p.zero()) last_cmd = p.t;
+    if (p.t >= 3.0 && p.t < 4.5 && p.zero() && first_zero < 0.0) first_zero = p.t;
+    if (p.t >= 4.5 && !p.zero() && resumed < 0.0) resumed = p.t;
+  }
+  ASSERT_GT(first_zero, 0.0);
+  // The last frame before the stall is at most one frame period before it.
+  EXPECT_LT(first_zero - last_cmd, 0.5 + 0.1);
+  for (const Setpoint& p : sp)
+    if (p.t >= first_zero && p.t < 4.5) EXPECT_TRUE(p.zero()) << "t = " << p.t;
+  EXPECT_GT(resumed, 0.0);
+  EXPECT_LT(resumed, 4.5 + 0.2);
+}
+
+TEST(Live, ASilentAutopilotStopsTheStreamAndExits4) {
+  const fs::path d = outDir("silent");
+  const Result r = run("live --device 'sim://?silent_after=3' " + px4() +
+                       " --duration 10 --out " + d.string());
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_NE(r.output.find("the autopilot went silent"), std::string::npos) << r.output;
+  const auto sp = autopilotLog(d);
+  ASSERT_FALSE(sp.empty());
+  // Silent from 3 s (of the simulated autopilot's clock); the stream stops 1-1.5 s later.
+  EXPECT_LT(sp.back().t, 3.0 + 1.5 + 0.3);
+  EXPECT_GT(sp.back().t, 3.0 + 1.0 - 0.1);
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_FALSE(s["link"]["fault"].is_null());
+}
+
+TEST(Live, ARefusedOffboardExits4WithTheAutopilotsAnswer) {
+  const fs::path d = outDir("reject");
+  const Result r = run("live --device 'sim://?reject_offboard=1' " + px4() +
+                       " --arm --duration 10 --out " + d.string());
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_NE(r.output.find("refused OFFBOARD (COMMAND_ACK denied)"), std::string::npos)
+      << r.output;
+}
+
+TEST(Live, WithoutArmOffboardIsNeverRequestedAndThePilotsSwitchHandsOver) {
+  const fs::path d = outDir("pilot");
+  const Result r = run("live --device 'sim://?pilot_offboard=1.5' " + px4() +
+                       " --duration 4 --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_EQ(s["link"]["commands_sent"].get<int>(), 0);
+  EXPECT_TRUE(s["link"]["offboard"].get<bool>());
+  // Followed only once the "pilot" switched: before 1.5 s of setpoints nothing flew.
+  int followed_early = 0, followed_late = 0;
+  const auto rows = readCsv(d / "autopilot.csv");
+  const double t0 = std::stod(rows.front().at("t"));
+  for (const auto& row : rows) {
+    const bool f = row.at("followed") == "1";
+    (std::stod(row.at("t")) - t0 < 1.4 ? followed_early : followed_late) += f;
+  }
+  EXPECT_EQ(followed_early, 0);
+  EXPECT_GT(followed_late, 30);
+}
+
+TEST(Live, SigintStreamsZeroVelocityForHalfASecondFlushesAndExits130) {
+  const fs::path d = outDir("sigint");
+  const std::string port = std::to_string(freePort());
+  const fs::path log = d.string() + ".log";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::FILE* f = std::freopen(log.c_str(), "w", stdout);
+    if (!f || dup2(fileno(stdout), STDERR_FILENO) < 0) _exit(127);
+    const std::string url = "udp://127.0.0.1:" + port, out = d.string();
+    execl(TCMPC_CLI, TCMPC_CLI, "live", "--device", "sim://", "--px4", url.c_str(), "--arm",
+          "--out", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const std::string output = slurp(log);
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 130) << output;
+  EXPECT_NE(output.find("interrupted: commanded zero velocity"), std::string::npos) << output;
+  const auto sp = autopilotLog(d);
+  ASSERT_GT(sp.size(), 20u);
+  // The tail: only zero, for at least 0.4 s, and before it the flight's commands.
+  size_t i = sp.size();
+  while (i > 0 && sp[i - 1].zero()) --i;
+  ASSERT_GT(i, 0u);
+  EXPECT_GT(sp.back().t - sp[i].t, 0.4);
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_TRUE(s["interrupted"].get<bool>());
+}
+
+TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
+  const fs::path d = outDir("rec"), rep = outDir("replay");
+  const Result r = run("live --device sim:// " + px4() +
+                       " --duration 2.5 --save-images -q --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Result p = run("replay --input " + (d / "run.rawlog").string() + " -q --out " + rep.string());
+  ASSERT_EQ(p.exit_code, 0) << p.output;
+  const auto a = readCsv(d / "steps.csv"), b = readCsv(rep / "steps.csv");
+  ASSERT_EQ(a.size(), b.size());
+  int levelled = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    levelled += a[i].at("attitude") == "1";
+    for (const char* c : {"z_xn", "z_yn", "z_an", "z_theta", "u_vx", "u_vy", "u_vz", "u_wz"})
+      EXPECT_EQ(a[i].at(c), b[i].at(c)) << "frame " << i << " " << c;
+  }
+  EXPECT_GT(levelled, 0);  // the recording carries the ATTITUDE the frames were levelled with
+}
+
+TEST(Live, UsageErrorsExit2) {
+  const std::string cam = " --camera " + std::string(TCMPC_SOURCE_DIR) + "/config/default.yaml";
+  Result r = run("live --device /dev/video0" + cam);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--px4 udp://HOST:PORT to fly"), std::string::npos) << r.output;
+  r = run("live --device sim:// --dry-run --arm");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = run("live --device sim:// --px4 tcp://127.0.0.1:1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("not a udp:// address"), std::string::npos) << r.output;
+  r = run("live --device sim:// --px4 udp://10.1.2.3:14540 --duration 1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("loopback"), std::string::npos) << r.output;
+  r = run("live --device 'sim://?silence=1' --dry-run");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = run("live --device /dev/video0 --dry-run");  // no calibration
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--camera F is required"), std::string::npos) << r.output;
+}
+
+TEST(Live, AMissingCameraExits3NamingTheDevice) {
+  const std::string cam = " --camera " + std::string(TCMPC_SOURCE_DIR) + "/config/default.yaml";
+  const Result r = run("live --device /dev/video99 --dry-run" + cam);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("/dev/video99"), std::string::npos) << r.output;
+}
+
+TEST(Live, ListDevicesPrintsTheCamerasOrSaysThereAreNone) {
+  const Result r = run("live --list-devices");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(r.output.find("/dev/video") != std::string::npos) << r.output;
+}
+
+TEST(Live, ADryRunFliesNothingAndSendsNothing) {
+  const fs::path d = outDir("dry");
+  const Result r = run("live --device sim:// --dry-run --duration 1.5 -q --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(d / "autopilot.csv"));  // no autopilot was started
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_TRUE(s["link"]["dry_run"].get<bool>());
+  EXPECT_GT(s["link"]["setpoints_sent"].get<int>(), 30);  // computed and counted, not sent
+  EXPECT_GT(s["frames"].get<int>(), 30);
+}
+
+TEST(ReplayPx4, NoAutopilotAtTheAddressExits4AfterTheConnectTimeout) {
+  const fs::path d = outDir("nopx4");
+  const Result r = run("replay --input " + std::string(TCMPC_SOURCE_DIR) +
+                       "/datasets/sim_gate_approach/run.rawlog " + px4() +
+                       " --set px4.connect_timeout_s=1 -q --out " + d.string());
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_NE(r.output.find("no HEARTBEAT from the autopilot"), std::string::npos) << r.output;
+}
+
+}  // namespace
