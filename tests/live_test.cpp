@@ -121,6 +121,14 @@ bool same(const Setpoint& s, const std::array<float, 4>& u) {
   return s.v[0] == u[0] && s.v[1] == u[1] && s.v[2] == u[2] && s.v[3] == u[3];
 }
 
+/// How long the stream ends with zero velocity, s (0 when the last setpoint is not zero).
+double zeroTail(const std::vector<Setpoint>& sp) {
+  size_t i = sp.size();
+  while (i > 0 && sp[i - 1].zero()) --i;
+  if (i == sp.size() || i == 0) return 0.0;
+  return sp.back().t - sp[i - 1].t;
+}
+
 TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsCsv) {
   const fs::path d = outDir("fly");
   const Result r = run("live --device sim:// " + px4() + " --arm --duration 7 --out " + d.string());
@@ -153,7 +161,7 @@ TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsC
   }
   ASSERT_GT(sp.size(), 2u);
   EXPECT_GE((sp.size() - 1) / (sp.back().t - sp.front().t), 20.0);  // setpoints >= 20 Hz
-  for (int i = 0; i < 16; ++i) EXPECT_TRUE(sp[sp.size() - 1 - i].zero());  // the stop hold
+  EXPECT_GT(zeroTail(sp), 0.4);  // the stop hold
 
   // Latency is logged per frame; ATTITUDE levelled (almost) every frame.
   int with_attitude = 0;
@@ -258,18 +266,16 @@ TEST(Live, SigintStreamsZeroVelocityForHalfASecondFlushesAndExits130) {
   const auto sp = autopilotLog(d);
   ASSERT_GT(sp.size(), 20u);
   // The tail: only zero, for at least 0.4 s, and before it the flight's commands.
-  size_t i = sp.size();
-  while (i > 0 && sp[i - 1].zero()) --i;
-  ASSERT_GT(i, 0u);
-  EXPECT_GT(sp.back().t - sp[i].t, 0.4);
+  EXPECT_GT(zeroTail(sp), 0.4);
   const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
   EXPECT_TRUE(s["interrupted"].get<bool>());
 }
 
 TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
   const fs::path d = outDir("rec"), rep = outDir("replay");
+  // --arm: the vehicle flies, so it tilts and the levelling matters.
   const Result r = run("live --device sim:// " + px4() +
-                       " --duration 2.5 --save-images -q --out " + d.string());
+                       " --arm --duration 3.5 --save-images -q --out " + d.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Result p = run("replay --input " + (d / "run.rawlog").string() + " -q --out " + rep.string());
   ASSERT_EQ(p.exit_code, 0) << p.output;
