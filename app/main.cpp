@@ -275,8 +275,7 @@ struct LiveArgs {
 
 /// --camera: a ViSP XML (through camera.calibration_file) or the camera section of a YAML.
 tcmpc::config::AppConfig loadWithCamera(const std::string& config_file,
-                                        std::vector<std::string> sets,
-                                        const std::string& camera) {
+                                        std::vector<std::string> sets, const std::string& camera) {
   const std::string ext = std::filesystem::path(camera).extension().string();
   if (ext == ".xml") sets.push_back("camera.calibration_file=" + camera);
   tcmpc::config::AppConfig cfg = tcmpc::config::loadConfig(config_file, sets);
@@ -367,8 +366,8 @@ int runLiveCommand(const LiveArgs& a) {
               << "  rmse_error         " << fmt(s.rmse_error, "%.4f") << "\n";
     printLink(s.link);
     std::cout << "  wrote " << a.out << "/{config.yaml,steps.csv,summary.json,run.rawlog"
-              << (a.save_images ? ",run_Images/" : "") << (simulated && !a.dry_run ? ",autopilot.csv" : "")
-              << "}\n";
+              << (a.save_images ? ",run_Images/" : "")
+              << (simulated && !a.dry_run ? ",autopilot.csv" : "") << "}\n";
   }
   switch (res.end) {
     case LiveEnd::kDone:
@@ -576,7 +575,8 @@ int main(int argc, char** argv) {
   CLI::Option* lkf_on = liv->add_flag("--kf", la.kf_on, "Run the Kalman filter (default)");
   CLI::Option* lkf_off = liv->add_flag("--no-kf", la.kf_off, "No filter: raw features");
   lkf_on->excludes(lkf_off);
-  liv->add_option("--set", la.sets, "Override one config key (repeatable), e.g. "
+  liv->add_option("--set", la.sets,
+                  "Override one config key (repeatable), e.g. "
                   "--set px4.setpoint_rate_hz=50");
   liv->add_option("--out", la.out, "Output folder, created if missing")->capture_default_str();
   liv->add_flag("--save-images", la.save_images,

@@ -128,3 +128,14 @@ mission:
   traverse_speed: 0.5  # m/s
   traverse_distance: 0.7  # m
   done_hover_s: 1.5  # s
+px4:
+  setpoint_rate_hz: 30  # Hz
+  offboard_after_s: 1  # s
+  link_timeout_s: 1  # s
+  connect_timeout_s: 5  # s
+  stale_command_s: 0.5  # s
+  stop_hold_s: 0.5  # s
+  command_retry_s: 1  # s
+  command_attempts: 3
+  sysid: 255
+  compid: 190

@@ -110,10 +110,9 @@ std::vector<Setpoint> autopilotLog(const fs::path& dir) {
 std::vector<std::array<float, 4>> commands(const fs::path& dir) {
   std::vector<std::array<float, 4>> out;
   for (const auto& r : readCsv(dir / "steps.csv"))
-    out.push_back({static_cast<float>(std::stod(r.at("u_vx"))),
-                   static_cast<float>(std::stod(r.at("u_vy"))),
-                   static_cast<float>(std::stod(r.at("u_vz"))),
-                   static_cast<float>(std::stod(r.at("u_wz")))});
+    out.push_back(
+        {static_cast<float>(std::stod(r.at("u_vx"))), static_cast<float>(std::stod(r.at("u_vy"))),
+         static_cast<float>(std::stod(r.at("u_vz"))), static_cast<float>(std::stod(r.at("u_wz")))});
   return out;
 }
 
@@ -161,7 +160,7 @@ TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsC
   }
   ASSERT_GT(sp.size(), 2u);
   EXPECT_GE((sp.size() - 1) / (sp.back().t - sp.front().t), 20.0);  // setpoints >= 20 Hz
-  EXPECT_GT(zeroTail(sp), 0.4);  // the stop hold
+  EXPECT_GT(zeroTail(sp), 0.4);                                     // the stop hold
 
   // Latency is logged per frame; ATTITUDE levelled (almost) every frame.
   int with_attitude = 0;
@@ -199,8 +198,8 @@ TEST(Live, ACameraStallGivesZeroVelocityWithinHalfASecondAndTheCommandsResume) {
 
 TEST(Live, ASilentAutopilotStopsTheStreamAndExits4) {
   const fs::path d = outDir("silent");
-  const Result r = run("live --device 'sim://?silent_after=3' " + px4() +
-                       " --duration 10 --out " + d.string());
+  const Result r =
+      run("live --device 'sim://?silent_after=3' " + px4() + " --duration 10 --out " + d.string());
   EXPECT_EQ(r.exit_code, 4) << r.output;
   EXPECT_NE(r.output.find("the autopilot went silent"), std::string::npos) << r.output;
   const auto sp = autopilotLog(d);
@@ -217,8 +216,7 @@ TEST(Live, ARefusedOffboardExits4WithTheAutopilotsAnswer) {
   const Result r = run("live --device 'sim://?reject_offboard=1' " + px4() +
                        " --arm --duration 10 --out " + d.string());
   EXPECT_EQ(r.exit_code, 4) << r.output;
-  EXPECT_NE(r.output.find("refused OFFBOARD (COMMAND_ACK denied)"), std::string::npos)
-      << r.output;
+  EXPECT_NE(r.output.find("refused OFFBOARD (COMMAND_ACK denied)"), std::string::npos) << r.output;
 }
 
 TEST(Live, WithoutArmOffboardIsNeverRequestedAndThePilotsSwitchHandsOver) {
@@ -277,7 +275,8 @@ TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
   const Result r = run("live --device sim:// " + px4() +
                        " --arm --duration 3.5 --save-images -q --out " + d.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const Result p = run("replay --input " + (d / "run.rawlog").string() + " -q --out " + rep.string());
+  const Result p =
+      run("replay --input " + (d / "run.rawlog").string() + " -q --out " + rep.string());
   ASSERT_EQ(p.exit_code, 0) << p.output;
   const auto a = readCsv(d / "steps.csv"), b = readCsv(rep / "steps.csv");
   ASSERT_EQ(a.size(), b.size());

@@ -14,6 +14,9 @@ namespace {
 
 // Summed frame periods (e.g. 15 x 1/30 s) land within rounding of max_coast_s.
 constexpr double kTimeTolerance = 1e-9;
+// Two held measurements further apart than this (s) say nothing about a rate: a third is
+// not extrapolated from them.
+constexpr double kMaxCandidateGap = 0.2;
 
 Eigen::Matrix4d diagSquared(const Eigen::Vector4d& std_dev) {
   return std_dev.array().square().matrix().asDiagonal();
@@ -132,6 +135,12 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
     candidate_ += dx;
     candidate_[3] = wrapAngle(candidate_[3]);
     candidate_P_ += Q;
+    since_candidate_s_ += ts;
+    if (has_prev_candidate_) {
+      prev_candidate_ += dx;
+      prev_candidate_[3] = wrapAngle(prev_candidate_[3]);
+      prev_candidate_P_ += Q;
+    }
   }
   if (!initialized_) return false;
   x_ += dx;
@@ -149,6 +158,7 @@ void KalmanFilter::initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P
   initialized_ = true;
   since_accept_s_ = 0.0;
   has_candidate_ = false;
+  has_prev_candidate_ = false;
 }
 
 bool KalmanFilter::lost() const {
@@ -169,10 +179,20 @@ KfResult KalmanFilter::result(KfStatus status, double nis) const {
 
 bool KalmanFilter::agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const {
   if (!has_candidate_) return false;
-  Eigen::Vector4d d = z - candidate_;
-  d[3] = wrapAngle(d[3]);
-  const Eigen::LLT<Eigen::Matrix4d> llt(candidate_P_ + R);
-  return llt.info() == Eigen::Success && d.dot(llt.solve(d)) <= settings_.nis_gate;
+  const auto within = [&](Eigen::Vector4d d, const Eigen::Matrix4d& S) {
+    d[3] = wrapAngle(d[3]);
+    const Eigen::LLT<Eigen::Matrix4d> llt(S);
+    return llt.info() == Eigen::Success && d.dot(llt.solve(d)) <= settings_.nis_gate;
+  };
+  if (within(z - candidate_, candidate_P_ + R)) return true;
+  if (!has_prev_candidate_ || since_candidate_s_ > kMaxCandidateGap) return false;
+  // On the line through the last two: c + w (c - c_prev), w = elapsed / their gap, with
+  // covariance (1 + w)^2 P_c + w^2 P_prev + R (the two are independent measurements).
+  const double w = since_candidate_s_ / candidate_gap_s_;
+  Eigen::Vector4d step = candidate_ - prev_candidate_;
+  step[3] = wrapAngle(step[3]);
+  return within(z - (candidate_ + w * step),
+                (1.0 + w) * (1.0 + w) * candidate_P_ + w * w * prev_candidate_P_ + R);
 }
 
 KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z) { return update(z, R_); }
@@ -212,10 +232,18 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
     initialize(*z, P0);
     return result(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized, nis);
   }
+  has_prev_candidate_ =
+      has_candidate_ && since_candidate_s_ > 0.0 && since_candidate_s_ <= kMaxCandidateGap;
+  if (has_prev_candidate_) {
+    prev_candidate_ = candidate_;
+    prev_candidate_P_ = candidate_P_;
+    candidate_gap_s_ = since_candidate_s_;
+  }
   has_candidate_ = true;
   candidate_ = *z;
   candidate_[3] = wrapAngle(candidate_[3]);
   candidate_P_ = R;
+  since_candidate_s_ = 0.0;
   return result(tracking ? KfStatus::kRejected : KfStatus::kPending, nis);
 }
 

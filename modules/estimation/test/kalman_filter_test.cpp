@@ -859,6 +859,33 @@ TEST(KalmanFilter, GivenAnOutlierFirstThenItNeverInitialisesTheFilter) {
   EXPECT_EQ(kf.step(kZeroU, kI, 0.05, good).status, KfStatus::kAccepted);
 }
 
+TEST(KalmanFilter, MeasurementsMovingAtARateTheCommandsDoNotExplainStartItOnTheThird) {
+  // A recording made in flight replayed open loop: the features drift 10 sigma a frame
+  // while the commands (zero) say they should stand still. No two agree; the third on
+  // their line starts the filter, where it is.
+  KalmanFilter kf{KfSettings{}};
+  const double ts = 1.0 / 30.0;
+  const double sigma = std::sqrt(kf.measurementNoise()(0, 0));
+  const Eigen::Vector4d q0(0.0, 0.0, 2.0, 0.0), rate(10.0 * sigma, -6.0 * sigma, 0.0, 0.0);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q0).status, KfStatus::kPending);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q0 + rate).status, KfStatus::kPending);
+  EXPECT_EQ(kf.step(kZeroU, kI, ts, q0 + 2.0 * rate).status, KfStatus::kInitialized);
+  EXPECT_EQ(kf.estimate(), q0 + 2.0 * rate);
+  // Off the line by as much as the step, it does not.
+  KalmanFilter other{KfSettings{}};
+  other.step(kZeroU, kI, ts, q0);
+  other.step(kZeroU, kI, ts, q0 + rate);
+  EXPECT_EQ(
+      other.step(kZeroU, kI, ts, q0 + 2.0 * rate + Eigen::Vector4d(0, 10.0 * sigma, 0, 0)).status,
+      KfStatus::kPending);
+  // Nor when the two held measurements are too far apart in time to give a rate.
+  KalmanFilter gap{KfSettings{}};
+  gap.step(kZeroU, kI, ts, q0);
+  for (int k = 0; k < 8; ++k) gap.step(kZeroU, kI, ts, std::nullopt);  // 0.27 s later
+  gap.step(kZeroU, kI, ts, q0 + rate);
+  EXPECT_EQ(gap.step(kZeroU, kI, ts, q0 + 2.0 * rate).status, KfStatus::kPending);
+}
+
 TEST(KalmanFilter, ZeroMaxCoastIsLostOnFirstMissedFrame) {
   KfSettings s;
   s.max_coast_s = 0.0;

@@ -40,9 +40,7 @@ std::optional<std::array<double, 2>> AutopilotLink::attitudeAt(double capture_s)
   return client_->attitudeAt(capture_s);
 }
 
-bool AutopilotLink::failed() const {
-  return client_->fault() != mavlink::SessionFault::kNone;
-}
+bool AutopilotLink::failed() const { return client_->fault() != mavlink::SessionFault::kNone; }
 
 std::string AutopilotLink::faultText() const { return client_->faultText(); }
 

@@ -108,8 +108,9 @@ SimRig makeSimRig(const config::AppConfig& cfg, const LiveOptions& live,
                   const features::CameraMount& mount) {
   const sitl::Behaviour b = sitl::parseSimDevice(live.device);
   if (cfg.sim.camera_mode != sim::CameraMode::kRender)
-    throw std::invalid_argument("--device sim:// renders camera images: sim.camera_mode must be "
-                                "render, not geometric");
+    throw std::invalid_argument(
+        "--device sim:// renders camera images: sim.camera_mode must be "
+        "render, not geometric");
   SimRig rig;
   rig.world = std::make_unique<sitl::SimWorld>(makeSimulator(cfg, mount), now());
   if (!live.dry_run) {
@@ -119,12 +120,11 @@ SimRig makeSimRig(const config::AppConfig& cfg, const LiveOptions& live,
                                   ": with --device sim:// the simulated autopilot listens on "
                                   "this machine: give a loopback address (udp://127.0.0.1:PORT)");
     rig.autopilot = std::make_unique<sitl::FakeAutopilot>(rig.world.get(), at, b,
-                                                           static_cast<uint64_t>(cfg.sim.seed));
+                                                          static_cast<uint64_t>(cfg.sim.seed));
     rig.autopilot->start();
   }
-  rig.camera = std::make_unique<sitl::SimCamera>(*rig.world, cfg.control.ts, b,
-                                                 cfg.camera.intrinsics.width,
-                                                 cfg.camera.intrinsics.height);
+  rig.camera = std::make_unique<sitl::SimCamera>(
+      *rig.world, cfg.control.ts, b, cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
   return rig;
 }
 
@@ -223,11 +223,11 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
       if (first) {
         if (static_cast<int>(f->image.getWidth()) != k.width ||
             static_cast<int>(f->image.getHeight()) != k.height)
-          throw replay::InputError(live.device + " delivers " + std::to_string(f->image.getWidth()) +
-                                   "x" + std::to_string(f->image.getHeight()) +
-                                   " frames, the calibration is " + std::to_string(k.width) + "x" +
-                                   std::to_string(k.height) +
-                                   ": give --camera for this size, or --size to match it");
+          throw replay::InputError(
+              live.device + " delivers " + std::to_string(f->image.getWidth()) + "x" +
+              std::to_string(f->image.getHeight()) + " frames, the calibration is " +
+              std::to_string(k.width) + "x" + std::to_string(k.height) +
+              ": give --camera for this size, or --size to match it");
         first = false;
       }
       const double capture = std::isfinite(f->capture_s) ? f->capture_s : processing;
@@ -239,7 +239,8 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
         obs.pitch = (*rp)[1];
       }
       DetectionRow det;
-      const std::optional<features::Corners> found = detectInto(detector, f->image, hint, &obs, &det);
+      const std::optional<features::Corners> found =
+          detectInto(detector, f->image, hint, &obs, &det);
       pipeline::StepRecord rec = pipeline.step(obs);
       hint.update(rec, found);
       const LinkRow row = link.send(rec.u, capture, processing, obs.have_attitude);

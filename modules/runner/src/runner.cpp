@@ -71,8 +71,7 @@ bool Runner::stopRequested() const { return options_.stop && options_.stop->load
 
 void Runner::record(const pipeline::StepRecord& r, const control::Controller& controller,
                     const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
-                    const DetectionRow& det, const SourceFrame& source,
-                    const LinkRow& link) {
+                    const DetectionRow& det, const SourceFrame& source, const LinkRow& link) {
   stats_.add(r, e_score, det, truth);
   if (options_.on_step) options_.on_step(r);
   if (dump_ && r.control.has_qp && controller.lastQp(&qp_, &qp_x_, &qp_info_))

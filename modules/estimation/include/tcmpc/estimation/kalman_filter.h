@@ -145,7 +145,11 @@ struct KfResult {
 /// measurement that fails the gate, or arrives while uninitialised or lost, but agrees
 /// with the candidate (chi-square on their difference below nis_gate) restarts the filter
 /// on it. An isolated outlier is rejected; a persistent jump (the prediction drifted while
-/// coasting, the target moved) is adopted one frame later.
+/// coasting, the target moved) is adopted one frame later. When the features move at a
+/// rate the commands do not explain (replaying a recording made in flight, where the
+/// vehicle's motion is not our commands'; the target moving), no two measurements agree:
+/// then a third that lies on the line through the last two (constant rate, within their
+/// noise) restarts the filter.
 class KalmanFilter {
  public:
   /// @param frame_period_s the shortest time between predict() calls the caller will make,
@@ -233,6 +237,13 @@ class KalmanFilter {
   bool has_candidate_{false};  // a measurement that could not be fused is held
   Eigen::Vector4d candidate_{Eigen::Vector4d::Zero()};
   Eigen::Matrix4d candidate_P_{Eigen::Matrix4d::Identity()};
+  double since_candidate_s_{0.0};  // time since the candidate was measured, s
+  // The candidate before it (moved like it), when the two were at most kMaxCandidateGap
+  // apart: a third measurement on their line (constant rate) also restarts the filter.
+  bool has_prev_candidate_{false};
+  Eigen::Vector4d prev_candidate_{Eigen::Vector4d::Zero()};
+  Eigen::Matrix4d prev_candidate_P_{Eigen::Matrix4d::Identity()};
+  double candidate_gap_s_{0.0};  // time between the two, s
   double since_accept_s_{0.0};
   // Vehicle model and command history (a ring of fixed capacity).
   Eigen::Vector4d v_model_{Eigen::Vector4d::Zero()};

@@ -16,8 +16,8 @@ struct LinkSummary {
   std::string url{};  // udp://HOST:PORT ("" in a dry run)
   bool dry_run{false};
   bool arm{false};
-  std::string state{};  // the session's state at the end (stopped, ...)
-  std::string fault{};  // why the link ended early ("" when it did not)
+  std::string state{};   // the session's state at the end (stopped, ...)
+  std::string fault{};   // why the link ended early ("" when it did not)
   bool offboard{false};  // the autopilot reported OFFBOARD at some point
   uint64_t heartbeats_sent{0}, setpoints_sent{0}, zero_setpoints_stale{0}, commands_sent{0};
   uint64_t send_errors{0};
