@@ -4,8 +4,9 @@
 // Exit codes: 0 done, 2 bad usage or config (also a camera XML value that breaks a rule, or
 //             a simulation the configuration made diverge),
 //             3 bad input (file, camera; a camera XML file that is missing or unreadable)
-//             or an output that cannot be written, 4 autopilot link, 130 interrupted
-//             (SIGINT/SIGTERM, after commanding hover).
+//             or an output that cannot be written or a live camera lost, 4 autopilot link
+//             (not heard, silent, refusing), 130 interrupted (SIGINT/SIGTERM, after
+//             commanding hover; zero velocity for px4.stop_hold_s on a link).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -448,8 +449,9 @@ int main(int argc, char** argv) {
       "Exit codes: 0 done; 2 bad usage or config (also a value in the camera XML file that "
       "breaks a rule, or a simulation the configuration made diverge); 3 bad input (file, "
       "camera: also a camera XML file that is missing or unreadable) or an output that cannot "
-      "be written; 4 autopilot link; 130 interrupted (SIGINT or SIGTERM: the run ends after "
-      "commanding hover, with every file flushed)."};
+      "be written, or a live camera lost (no frame for 3 s); 4 autopilot link (not heard, "
+      "silent, refusing OFFBOARD or arming); 130 interrupted (SIGINT or SIGTERM: the run ends "
+      "after commanding hover, zero velocity for 0.5 s on a link, with every file flushed)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "tcmpc-ibvs 0.1.0");
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
@@ -552,8 +554,10 @@ int main(int argc, char** argv) {
                   "Calibration (required for /dev/video*): a ViSP camera XML or a YAML with a "
                   "camera: section");
   liv->add_option("--px4", la.px4,
-                  "The autopilot, udp://HOST:PORT (PX4 SITL: udp://127.0.0.1:14540; a "
-                  "companion computer: the port mavlink-router or PX4's onboard link uses)");
+                  "The autopilot, udp://HOST:PORT: PX4 SITL's offboard link listens on "
+                  "udp://127.0.0.1:14580 and answers the sender (--set px4.local_port=14540 "
+                  "sends from the port it talks to by default); on a companion computer, the "
+                  "port mavlink-router or PX4's onboard MAVLink instance listens on");
   liv->add_flag("--dry-run", la.dry_run,
                 "Run everything (camera, detection, control, the session) but send nothing");
   liv->add_flag("--arm", la.arm,

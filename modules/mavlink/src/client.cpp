@@ -17,7 +17,9 @@ OffboardClient::OffboardClient(const SessionSettings& settings, const std::strin
       on_event_(std::move(on_event)),
       sysid_(static_cast<uint8_t>(settings.sysid)),
       compid_(static_cast<uint8_t>(settings.compid)) {
-  if (!dry_run_) socket_.emplace(UdpSocket::toPeer(parseUdpUrl(url)));
+  if (!dry_run_)
+    socket_.emplace(
+        UdpSocket::toPeer(parseUdpUrl(url), static_cast<uint16_t>(settings.local_port)));
 }
 
 OffboardClient::~OffboardClient() {

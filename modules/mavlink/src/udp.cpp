@@ -56,8 +56,17 @@ UdpEndpoint parseUdpUrl(const std::string& url) {
   return e;
 }
 
-UdpSocket UdpSocket::toPeer(const UdpEndpoint& peer) {
+UdpSocket UdpSocket::toPeer(const UdpEndpoint& peer, uint16_t local_port) {
   UdpSocket s(makeSocket());
+  if (local_port != 0) {
+    sockaddr_in local{};
+    local.sin_family = AF_INET;
+    local.sin_addr.s_addr = htonl(INADDR_ANY);
+    local.sin_port = htons(local_port);
+    if (::bind(s.fd_, reinterpret_cast<const sockaddr*>(&local), sizeof(local)) != 0)
+      throw LinkError("px4.local_port " + std::to_string(local_port) +
+                      ": cannot listen there: " + errnoText());
+  }
   s.have_peer_ = true;
   s.peer_ = peer.addr;
   return s;

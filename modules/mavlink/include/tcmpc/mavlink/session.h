@@ -62,6 +62,7 @@ struct SessionSettings {
   int command_attempts{3};        // COMMAND_LONG sends before giving up
   int sysid{255};                 // our system id
   int compid{190};                // our component id
+  int local_port{0};              // UDP port we send from and listen on (0: any free one)
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -76,6 +77,7 @@ struct SessionSettings {
     v({"command_attempts", "", Rule::range(1, 20)}, s.command_attempts);
     v({"sysid", "", Rule::range(1, 255)}, s.sysid);
     v({"compid", "", Rule::range(0, 255)}, s.compid);
+    v({"local_port", "", Rule::range(0, 65535)}, s.local_port);
   }
 };
 

@@ -35,9 +35,10 @@ UdpEndpoint parseUdpUrl(const std::string& url);
 /// A non-blocking IPv4 UDP socket. Move-only; closes on destruction.
 class UdpSocket {
  public:
-  /// A socket on an ephemeral local port that sends to `peer` (and hears anyone).
-  /// @throws LinkError when the socket cannot be created.
-  static UdpSocket toPeer(const UdpEndpoint& peer);
+  /// A socket that sends to `peer` (and hears anyone), from `local_port` (0: ephemeral;
+  /// PX4 SITL's offboard link sends to 14540, as MAVROS expects).
+  /// @throws LinkError when the socket cannot be created or the port bound.
+  static UdpSocket toPeer(const UdpEndpoint& peer, uint16_t local_port = 0);
   /// A socket bound to `local` (a test peer or the simulated autopilot).
   /// @throws LinkError naming the address when it cannot be bound (in use, not local).
   static UdpSocket bound(const UdpEndpoint& local);
