@@ -139,3 +139,4 @@ px4:
   command_attempts: 3
   sysid: 255
   compid: 190
+  local_port: 0

@@ -68,7 +68,9 @@ TEST(Metrics, GivenTheDefaultStartThenMpcVariantsSettleLaterThanTheyFirstCross) 
     } else {
       EXPECT_GT(*s.settling_time_s - *s.convergence_time_s, 0.5) << c;
     }
-    if (std::string(c) == "tcmpc") EXPECT_GT(s.limited_steps, 20);
+    if (std::string(c) == "tcmpc") {
+      EXPECT_GT(s.limited_steps, 20);
+    }
   }
 }
 

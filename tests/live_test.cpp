@@ -156,7 +156,9 @@ TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsC
     bool known = p.zero();
     for (const auto& c : u) known = known || same(p, c);
     EXPECT_TRUE(known) << "a setpoint no frame commanded, at t = " << p.t;
+    // Within the limiter's bounds (limiter.max_speed 1 m/s, max_yaw_rate 1 rad/s).
     EXPECT_LE(std::sqrt(p.v[0] * p.v[0] + p.v[1] * p.v[1] + p.v[2] * p.v[2]), 1.0 + 1e-6);
+    EXPECT_LE(std::abs(p.v[3]), 1.0 + 1e-6);
   }
   ASSERT_GT(sp.size(), 2u);
   EXPECT_GE((sp.size() - 1) / (sp.back().t - sp.front().t), 20.0);  // setpoints >= 20 Hz
@@ -190,8 +192,11 @@ TEST(Live, ACameraStallGivesZeroVelocityWithinHalfASecondAndTheCommandsResume) {
   ASSERT_GT(first_zero, 0.0);
   // The last frame before the stall is at most one frame period before it.
   EXPECT_LT(first_zero - last_cmd, 0.5 + 0.1);
-  for (const Setpoint& p : sp)
-    if (p.t >= first_zero && p.t < 4.5) EXPECT_TRUE(p.zero()) << "t = " << p.t;
+  for (const Setpoint& p : sp) {
+    if (p.t >= first_zero && p.t < 4.5) {
+      EXPECT_TRUE(p.zero()) << "t = " << p.t;
+    }
+  }
   EXPECT_GT(resumed, 0.0);
   EXPECT_LT(resumed, 4.5 + 0.2);
 }

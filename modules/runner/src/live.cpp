@@ -172,13 +172,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   pipeline::Pipeline pipeline(ps);
   detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
   RoiHint hint(k);
-  RunSummary identity;
-  identity.controller = common::enumName(cfg.control.controller);
-  identity.kf = cfg.kf.enabled;
-  identity.seed = cfg.sim.seed;
-  identity.scenario = simulated ? "live sim" : "live";
-  identity.error_source = "measured";
-  Runner runner(cfg, options, identity, 0);
+  Runner runner(cfg, options, runIdentity(cfg, simulated ? "live sim" : "live", "measured"), 0);
 
   LiveResult result;
   const double t_start = now();
@@ -221,13 +215,8 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
       last_frame_t = processing;
       ++read;
       if (first) {
-        if (static_cast<int>(f->image.getWidth()) != k.width ||
-            static_cast<int>(f->image.getHeight()) != k.height)
-          throw replay::InputError(
-              live.device + " delivers " + std::to_string(f->image.getWidth()) + "x" +
-              std::to_string(f->image.getHeight()) + " frames, the calibration is " +
-              std::to_string(k.width) + "x" + std::to_string(k.height) +
-              ": give --camera for this size, or --size to match it");
+        checkFrameSize(live.device + " " + f->name, f->image, k,
+                       "give --camera for this size, or --size to match it");
         first = false;
       }
       const double capture = std::isfinite(f->capture_s) ? f->capture_s : processing;

@@ -117,12 +117,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
   RoiHint hint(k);
 
-  RunSummary identity;
-  identity.controller = common::enumName(cfg.control.controller);
-  identity.kf = cfg.kf.enabled;
-  identity.seed = cfg.sim.seed;
-  identity.scenario = "replay";
-  identity.error_source = "measured";
+  const RunSummary identity = runIdentity(cfg, "replay", "measured");
   std::optional<AutopilotLink> link;
   if (!r.px4_url.empty()) {
     link.emplace(cfg.px4, r.px4_url, /*arm=*/false, /*dry_run=*/false, r.quiet);
@@ -149,12 +144,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
         continue;
       }
       if (!t_first) {
-        if (static_cast<int>(f.image.getWidth()) != k.width ||
-            static_cast<int>(f.image.getHeight()) != k.height)
-          throw replay::InputError(f.name + " is " + std::to_string(f.image.getWidth()) + "x" +
-                                   std::to_string(f.image.getHeight()) + ", the calibration " +
-                                   std::to_string(k.width) + "x" + std::to_string(k.height) +
-                                   ": give the camera that took it");
+        checkFrameSize(f.name, f.image, k, "give the camera that took it");
         t_first = f.t;
       }
       if (realtime) {

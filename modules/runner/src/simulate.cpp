@@ -165,12 +165,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   if (rendered) detector.emplace(cfg.detection, cfg.target.tag_id);
   RoiHint hint(cfg.camera.intrinsics);
 
-  RunSummary identity;
-  identity.controller = common::enumName(cfg.control.controller);
-  identity.kf = cfg.kf.enabled;
-  identity.seed = cfg.sim.seed;
-  identity.scenario = common::enumName(cfg.sim.scenario);
-  identity.error_source = "truth";
+  RunSummary identity = runIdentity(cfg, common::enumName(cfg.sim.scenario), "truth");
   identity.camera_mode = common::enumName(cfg.sim.camera_mode);
   Runner runner(cfg, options, identity, frames);
 

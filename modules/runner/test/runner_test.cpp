@@ -251,9 +251,15 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   truth.tag_in_fov = true;
   truth.e_valid = true;
   truth.e = Eigen::Vector4d(0.61, 0.62, 0.63, 0.64);
+  LinkRow link;
+  link.valid = true;
+  link.image_age_ms = 4.25;
+  link.latency_ms = 5.75;
+  link.sent = true;
+  link.attitude = true;
   {
     StepsCsvWriter w((d / "steps.csv").string(), /*record_timing=*/true);
-    w.write(r, truth, det);
+    w.write(r, truth, det, link);
     w.close();
   }
   std::ifstream in(d / "steps.csv");
@@ -282,7 +288,8 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
       {"true_pitch", -0.06}, {"true_vx", 0.7},       {"true_vy", -0.8},
       {"true_vz", 0.9},      {"true_wz", -0.35},     {"outlier", 1},
       {"meas_nees", 4.25},   {"z_xn", 0.71},         {"z_yn", 0.72},
-      {"z_an", 0.73},        {"z_theta", 0.74}};
+      {"z_an", 0.73},        {"z_theta", 0.74},      {"image_age_ms", 4.25},
+      {"latency_ms", 5.75},  {"setpoint_sent", 1},   {"attitude", 1}};
   for (const auto& [name, want] : numbers) {
     ASSERT_EQ(row.count(name), 1u) << "no column " << name;
     EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;
@@ -419,7 +426,48 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(r["pipeline_us_median"], 55.5);
   EXPECT_EQ(r["replay_fps"], 56.5);
   EXPECT_TRUE(j["detection_rate"].is_null());  // not a replay
-  EXPECT_EQ(r.size(), 57u);                    // every key checked
+  EXPECT_TRUE(j["link"].is_null());            // no autopilot link
+  s.link.used = true;
+  s.link.url = "udp://127.0.0.1:14580";
+  s.link.arm = true;
+  s.link.state = "stopped";
+  s.link.fault = "silent";
+  s.link.offboard = true;
+  s.link.heartbeats_sent = 61;
+  s.link.setpoints_sent = 62;
+  s.link.zero_setpoints_stale = 63;
+  s.link.commands_sent = 64;
+  s.link.send_errors = 65;
+  s.link.frames_heard = 66;
+  s.link.crc_errors = 67;
+  s.link.latency_ms_median = 68.5;
+  s.link.latency_ms_p99 = 69.5;
+  s.link.latency_ms_max = 70.5;
+  s.link.image_age_ms_median = 71.5;
+  s.link.frames_dropped = 72;
+  s.link.frames_with_attitude = 73;
+  const nlohmann::json l = s.toJson()["link"];
+  EXPECT_EQ(l["url"], "udp://127.0.0.1:14580");
+  EXPECT_EQ(l["dry_run"], false);
+  EXPECT_EQ(l["arm"], true);
+  EXPECT_EQ(l["state"], "stopped");
+  EXPECT_EQ(l["fault"], "silent");
+  EXPECT_EQ(l["offboard"], true);
+  EXPECT_EQ(l["heartbeats_sent"], 61);
+  EXPECT_EQ(l["setpoints_sent"], 62);
+  EXPECT_EQ(l["zero_setpoints_stale"], 63);
+  EXPECT_EQ(l["commands_sent"], 64);
+  EXPECT_EQ(l["send_errors"], 65);
+  EXPECT_EQ(l["frames_heard"], 66);
+  EXPECT_EQ(l["crc_errors"], 67);
+  EXPECT_EQ(l["latency_ms_median"], 68.5);
+  EXPECT_EQ(l["latency_ms_p99"], 69.5);
+  EXPECT_EQ(l["latency_ms_max"], 70.5);
+  EXPECT_EQ(l["image_age_ms_median"], 71.5);
+  EXPECT_EQ(l["frames_dropped"], 72);
+  EXPECT_EQ(l["frames_with_attitude"], 73);
+  EXPECT_EQ(l.size(), 19u);  // every link key checked
+  EXPECT_EQ(r.size(), 58u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

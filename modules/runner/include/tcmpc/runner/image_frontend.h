@@ -7,12 +7,14 @@
 
 #include <Eigen/Core>
 #include <optional>
+#include <string>
 
 #include "tcmpc/config/config.h"
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/pipeline/pipeline.h"
 #include "tcmpc/runner/records.h"
+#include "tcmpc/runner/summary.h"
 
 namespace tcmpc::runner {
 
@@ -73,5 +75,15 @@ std::optional<features::Corners> detectInto(detection::TagDetector& detector,
 /// (in either camera mode: the geometric Monte Carlo user would otherwise fly a tag no
 /// detector could find).
 void checkTargetId(const config::AppConfig& cfg);
+
+/// @throws replay::InputError naming the frame when an image is not the calibration's
+/// size (`what` says what to do about it).
+void checkFrameSize(const std::string& name, const vpImage<unsigned char>& image,
+                    const features::CameraIntrinsics& k, const std::string& what);
+
+/// The summary's identity fields of a run of `cfg` (controller, kf, seed), for `scenario`
+/// with its metrics on `error_source` ("truth" or "measured").
+RunSummary runIdentity(const config::AppConfig& cfg, const std::string& scenario,
+                       const std::string& error_source);
 
 }  // namespace tcmpc::runner
