@@ -432,7 +432,11 @@ int runReplayCommand(const ReplayArgs& a) {
               << "  wrote " << a.out << "/{config.yaml,steps.csv,summary.json,run.rawlog}\n";
     printLink(s.link);
   }
-  if (s.interrupted) return kExitInterrupted;
+  if (s.interrupted) {
+    std::cerr << "interrupted: commanded hover" << (s.link.used ? " (zero velocity streamed)" : "")
+              << ", flushed " << a.out << " (summary.json marked interrupted)\n";
+    return kExitInterrupted;
+  }
   if (!s.link.fault.empty()) {
     std::cerr << "error: autopilot link: " << s.link.fault << " (replay stopped)\n";
     return kExitLink;
