@@ -223,6 +223,21 @@ TEST(OffboardSession, WithArmRequestsOffboardAfterOneSecondOfStreamingThenArms) 
   EXPECT_EQ(b.session.fault(), SessionFault::kNone);
 }
 
+TEST(OffboardSession, WithArmAndAPilotAlreadyInOffboardADisarmedVehicleIsStillArmed) {
+  Bench b(/*arm=*/true);
+  b.mode = px4::kCustomModeOffboard;  // the pilot switched before we asked
+  b.armed = false;
+  b.runUntil(1.5);
+  EXPECT_NE(b.session.state(), SessionState::kOffboard);  // not flying yet: disarmed
+  b.runUntil(3.2);
+  bool armed_sent = false;
+  for (const Sent* c : b.commands()) armed_sent |= c->out.command->command == px4::kCmdArmDisarm;
+  EXPECT_TRUE(armed_sent);
+  b.armed = true;
+  b.runUntil(4.2);
+  EXPECT_EQ(b.session.state(), SessionState::kOffboard);
+}
+
 TEST(OffboardSession, ARefusedOffboardStopsWithZeroVelocityAndAFault) {
   Bench b(/*arm=*/true);
   b.runUntil(1.2);
