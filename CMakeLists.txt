@@ -58,7 +58,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 # Order follows the dependency direction: core maths first, edges last.
 foreach(m common mavlink features detection qp control estimation metrics render sim io replay sitl pipeline
-    config runner)
+    config runner compare)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/${m}/CMakeLists.txt)
     add_subdirectory(modules/${m})
   endif()

@@ -12,7 +12,10 @@
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
+#include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <thread>
 #include <iostream>
 #include <limits>
 #include <optional>
@@ -21,6 +24,7 @@
 #include <vector>
 
 #include "tcmpc/common/enum_names.h"
+#include "tcmpc/compare/compare.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/mavlink/udp.h"
@@ -37,6 +41,7 @@ constexpr int kExitOk = 0;
 constexpr int kExitUsage = 2;
 constexpr int kExitInput = 3;
 constexpr int kExitLink = 4;
+constexpr int kExitRegression = 5;
 constexpr int kExitInterrupted = 130;
 
 struct SimulateArgs {
@@ -444,6 +449,141 @@ int runReplayCommand(const ReplayArgs& a) {
   return kExitOk;
 }
 
+struct CompareArgs {
+  std::string config_file;
+  int repeats{0};
+  int jobs{0};
+  std::string shard;
+  std::string baseline;
+  std::string tolerance;
+  std::string out{"runs/compare"};
+  bool timing{false};
+  bool no_plots{false};
+  bool quiet{false};
+  std::vector<std::string> merge_dirs;
+};
+
+std::string selfPath(const char* argv0) {
+  std::error_code ec;
+  const auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(argv0) : p.string();
+}
+
+/// Plots with scripts/plot.py (python3-matplotlib); a missing plotter is a warning.
+void plotCompare(const std::string& out, bool quiet) {
+  const std::string script = std::string(TCMPC_SCRIPTS_DIR) + "/plot.py";
+  if (!std::filesystem::exists(script)) {
+    std::cerr << "warning: no plots: " << script << " not found\n";
+    return;
+  }
+  const std::string cmd = "python3 '" + script + "' compare '" + out + "' >'" + out +
+                          "/plot_log.txt' 2>&1";
+  if (std::system(cmd.c_str()) != 0)
+    std::cerr << "warning: plotting failed (" << out << "/plot_log.txt)\n";
+  else if (!quiet)
+    std::cout << "  plots in " << out << "/plots/\n";
+}
+
+/// The regression gate over a finished table. @return the exit code.
+int gate(const std::vector<tcmpc::compare::Row>& rows, const CompareArgs& a) {
+  if (a.baseline.empty()) return kExitOk;
+  const auto problems =
+      tcmpc::compare::regressions(rows, a.baseline, tcmpc::compare::loadTolerances(a.tolerance));
+  for (const auto& p : problems) std::cerr << "regression: " << p << "\n";
+  if (!problems.empty()) return kExitRegression;
+  if (!a.quiet) std::cout << "  no regression against " << a.baseline << "\n";
+  return kExitOk;
+}
+
+int runCompareCommand(const CompareArgs& a, const char* argv0) {
+  namespace cmp = tcmpc::compare;
+  if (a.baseline.empty() != a.tolerance.empty()) {
+    std::cerr << "error: --baseline and --tolerance go together\n";
+    return kExitUsage;
+  }
+  const cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
+  // Every (scenario, variant) must make a valid configuration before anything runs.
+  for (const auto& s : cfg.scenarios)
+    for (const auto& v : cfg.variants) {
+      std::vector<std::string> sets = s.sets;
+      sets.insert(sets.end(), v.sets.begin(), v.sets.end());
+      sets.push_back("control.controller=" + v.controller);
+      try {
+        (void)tcmpc::config::loadConfig(s.config, sets);
+      } catch (const tcmpc::config::ConfigError& e) {
+        for (const auto& m : e.messages())
+          std::cerr << "config error: variant " << v.name << " on " << s.name << ": " << m << "\n";
+        return kExitUsage;
+      }
+    }
+  const std::vector<cmp::Job> all = cmp::expand(cfg, a.timing);
+  std::vector<cmp::Job> mine = all;
+  if (!a.shard.empty()) {
+    const auto [i, n] = cmp::parseShard(a.shard);
+    mine = cmp::shard(all, i, n);
+  }
+  std::filesystem::create_directories(a.out);
+  {
+    std::ofstream f(std::filesystem::path(a.out) / "compare.yaml", std::ios::binary);
+    f << cfg.text;
+  }
+  cmp::writeJobs((std::filesystem::path(a.out) / "jobs.csv").string(), all);
+  cmp::SweepOptions o;
+  o.program = selfPath(argv0);
+  o.out = a.out;
+  o.jobs = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  o.stop = &tcmpc::runner::installStopHandlers();
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!a.quiet && isatty(fileno(stderr))) {
+    o.progress = [t0](int done, int total, int failed) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double eta = done > 0 ? el / done * (total - done) : 0.0;
+      std::fprintf(stderr, "\r\033[K  compare: %d/%d runs (%d failed), %.0f s elapsed, ETA %.0f s",
+                   done, total, failed, el, eta);
+    };
+  }
+  const std::map<int, int> codes = cmp::runSweep(mine, o);
+  if (o.progress) std::fprintf(stderr, "\r\033[K");
+  const auto rows = cmp::writeResults(a.out, all, codes);
+  int failed = 0;
+  for (const auto& [i, c] : codes) failed += c != 0;
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!a.quiet) {
+    std::cout << "tcmpc-ibvs compare: " << codes.size() << " runs";
+    if (!a.shard.empty()) std::cout << " (shard " << a.shard << " of " << all.size() << ")";
+    std::cout << " in " << fmt(el, "%.1f") << " s with " << o.jobs << " jobs, " << failed
+              << " failed\n  wrote " << a.out << "/{table.md,table.csv,runs.csv,jobs.csv,compare.yaml,runs/}\n";
+    std::ifstream md(std::filesystem::path(a.out) / "table.md");
+    std::cout << md.rdbuf();
+  }
+  for (const auto& j : mine)
+    if (codes.at(j.index) != 0 && codes.at(j.index) != -1)
+      std::cerr << "failed: " << j.dir << " (exit " << codes.at(j.index) << "; see " << a.out << "/"
+                << j.dir << "/log.txt)\n";
+  if (o.stop->load()) {
+    std::cerr << "interrupted: wrote the table of the runs that finished\n";
+    return kExitInterrupted;
+  }
+  if (!a.no_plots && a.shard.empty()) plotCompare(a.out, a.quiet);
+  return gate(rows, a);
+}
+
+int runMergeCommand(const CompareArgs& a) {
+  if (a.baseline.empty() != a.tolerance.empty()) {
+    std::cerr << "error: --baseline and --tolerance go together\n";
+    return kExitUsage;
+  }
+  const auto rows = tcmpc::compare::merge(a.merge_dirs, a.out);
+  if (!a.quiet) {
+    std::cout << "tcmpc-ibvs compare-merge: " << a.merge_dirs.size() << " folders into " << a.out
+              << "\n";
+    std::ifstream md(std::filesystem::path(a.out) / "table.md");
+    std::cout << md.rdbuf();
+  }
+  if (!a.no_plots) plotCompare(a.out, a.quiet);
+  return gate(rows, a);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -455,7 +595,8 @@ int main(int argc, char** argv) {
       "camera: also a camera XML file that is missing or unreadable) or an output that cannot "
       "be written, or a live camera lost (no frame for 3 s); 4 autopilot link (not heard, "
       "silent, refusing OFFBOARD or arming); 130 interrupted (SIGINT or SIGTERM: the run ends "
-      "after commanding hover, zero velocity for 0.5 s on a link, with every file flushed)."};
+      "after commanding hover, zero velocity for 0.5 s on a link, with every file flushed); "
+      "5 compare --baseline found a regression."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "tcmpc-ibvs 0.1.0");
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
@@ -593,6 +734,45 @@ int main(int argc, char** argv) {
   liv->add_flag("--no-timing", la.no_timing, "Write latencies and solve times as 0");
   liv->add_flag("--quiet,-q", la.quiet, "Print nothing on success (and no px4: news)");
 
+  CompareArgs ca;
+  CLI::App* cmpc = app.add_subcommand(
+      "compare",
+      "Compare controller variants over scenarios and seeds (the paper's Table 1 and more): "
+      "each run a simulate (or replay) child process in DIR/runs/, then DIR/table.md, "
+      "table.csv (mean and standard deviation per variant and scenario), runs.csv and "
+      "plots. Exit 5 when --baseline finds a regression.");
+  cmpc->add_option("--config", ca.config_file,
+                   "Compare config: variants (name, controller, kf, set), scenarios (name, "
+                   "config, set; replay: DATASET; type: envelope with starts and ranges), "
+                   "seeds or repeats, camera_mode (see config/compare_paper.yaml)")
+      ->required();
+  cmpc->add_option("--repeats", ca.repeats, "Seeds 1..N instead of the config's")
+      ->check(CLI::Range(1, 100000));
+  cmpc->add_option("--jobs", ca.jobs, "Runs at a time (default: the number of cores)")
+      ->check(CLI::Range(1, 1024));
+  cmpc->add_option("--shard", ca.shard,
+                   "Run only the i-th of n deterministic slices (i/n); merge the folders with "
+                   "compare-merge");
+  cmpc->add_option("--baseline", ca.baseline,
+                   "A table.csv to compare with; exit 5 naming the variant and metric that got "
+                   "worse beyond --tolerance");
+  cmpc->add_option("--tolerance", ca.tolerance,
+                   "YAML: metric: {abs: A, rel: R} for each table.csv column to check");
+  cmpc->add_option("--out", ca.out, "Output folder")->capture_default_str();
+  cmpc->add_flag("--timing", ca.timing,
+                 "Record QP solve times (then tables of two sweeps differ in those columns)");
+  cmpc->add_flag("--no-plots", ca.no_plots, "Skip scripts/plot.py");
+  cmpc->add_flag("--quiet,-q", ca.quiet, "Print nothing on success");
+  CLI::App* mrg = app.add_subcommand(
+      "compare-merge", "Merge the folders of compare --shard runs into one table (the same "
+                       "bytes as one unsharded run)");
+  mrg->add_option("dirs", ca.merge_dirs, "Shard output folders")->required();
+  mrg->add_option("--out", ca.out, "Output folder")->required();
+  mrg->add_option("--baseline", ca.baseline, "As for compare");
+  mrg->add_option("--tolerance", ca.tolerance, "As for compare");
+  mrg->add_flag("--no-plots", ca.no_plots, "Skip scripts/plot.py");
+  mrg->add_flag("--quiet,-q", ca.quiet, "Print nothing on success");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -603,6 +783,11 @@ int main(int argc, char** argv) {
       return runSimulate(sa, sim->count("--config") > 0, sim->count("--dump-qp") > 0);
     if (rep->parsed()) return runReplayCommand(ra);
     if (liv->parsed()) return runLiveCommand(la);
+    if (cmpc->parsed()) return runCompareCommand(ca, argv[0]);
+    if (mrg->parsed()) return runMergeCommand(ca);
+  } catch (const tcmpc::compare::CompareConfigError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitUsage;
   } catch (const tcmpc::mavlink::LinkError& e) {
     std::cerr << "error: autopilot link: " << e.what() << "\n";
     return kExitLink;

@@ -83,6 +83,7 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   if (r.phase == pipeline::Phase::kServo) {
     ++servo_frames_;
     servo_detected_ += r.detected;
+    out_of_view_ += truth && truth->valid && !truth->tag_in_fov;
   }
   if (det.ran) detect_us_.push_back(det.detect_us);
   roi_detections_ += det.source == detection::Source::kRoi;
@@ -128,6 +129,7 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   s->softened_steps = softened_;
   s->servo_frames = servo_frames_;
   s->servo_detected_frames = servo_detected_;
+  s->tag_out_of_view_frames = out_of_view_;
   s->detect_us_median = record_timing ? percentile(detect_us_, 0.5) : 0.0;
   s->detect_us_p99 = record_timing ? percentile(detect_us_, 0.99) : 0.0;
   s->roi_detections = roi_detections_;

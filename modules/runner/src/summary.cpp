@@ -95,6 +95,7 @@ nlohmann::json RunSummary::toJson() const {
   s["gate_vertical_m"] = orNull(gate_vertical_m);
   s["servo_frames"] = servo_frames;
   s["servo_detected_frames"] = servo_detected_frames;
+  s["tag_out_of_view_frames"] = tag_out_of_view_frames;
   s["servo_detection_rate"] =
       servo_frames > 0 ? nlohmann::json(static_cast<double>(servo_detected_frames) / servo_frames)
                        : nlohmann::json(nullptr);

@@ -359,6 +359,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.meas_nees_median = 47.5;
   s.corner_error_px_rms = 48.5;
   s.corner_jitter_px = 49.5;
+  s.tag_out_of_view_frames = 50;
   const nlohmann::json j = s.toJson();
   EXPECT_EQ(j["controller"], "mpc2");
   EXPECT_EQ(j["kf"], true);
@@ -413,6 +414,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["meas_nees_median"], 47.5);
   EXPECT_EQ(j["corner_error_px_rms"], 48.5);
   EXPECT_EQ(j["corner_jitter_px"], 49.5);
+  EXPECT_EQ(j["tag_out_of_view_frames"], 50);
   s.frames_read = 52;
   s.frames_skipped = 53;
   s.decode_us_median = 54.5;
@@ -467,7 +469,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(l["frames_dropped"], 72);
   EXPECT_EQ(l["frames_with_attitude"], 73);
   EXPECT_EQ(l.size(), 19u);  // every link key checked
-  EXPECT_EQ(r.size(), 58u);  // every key checked
+  EXPECT_EQ(r.size(), 59u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

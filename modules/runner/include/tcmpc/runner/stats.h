@@ -46,6 +46,7 @@ class RunStats {
   std::vector<double> detect_us_;
   int servo_frames_{0};
   int servo_detected_{0};
+  int out_of_view_{0};  // servo frames with the tag not wholly in the image (truth)
   int roi_detections_{0};
   int full_frame_detections_{0};
   int frames_{0};

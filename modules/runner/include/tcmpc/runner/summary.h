@@ -88,6 +88,7 @@ struct RunSummary {
                                                               // centre at the crossing, m
   int servo_frames{0};                                        // frames in the servo phase
   int servo_detected_frames{0};                               // of them, with a detection
+  int tag_out_of_view_frames{0};  // of them, the tag not wholly in the image (simulation)
   double detect_us_median{0.0};  // the detector's time per image, us (0: no images or
   double detect_us_p99{0.0};     // --no-timing)
   int roi_detections{0};         // detections found in the region of interest
