@@ -10,17 +10,18 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <thread>
 #include <iostream>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tcmpc/common/enum_names.h"
@@ -461,6 +462,7 @@ struct CompareArgs {
   bool no_plots{false};
   bool quiet{false};
   std::vector<std::string> merge_dirs;
+  std::vector<std::string> scenarios;
 };
 
 std::string selfPath(const char* argv0) {
@@ -476,8 +478,8 @@ void plotCompare(const std::string& out, bool quiet) {
     std::cerr << "warning: no plots: " << script << " not found\n";
     return;
   }
-  const std::string cmd = "python3 '" + script + "' compare '" + out + "' >'" + out +
-                          "/plot_log.txt' 2>&1";
+  const std::string cmd =
+      "python3 '" + script + "' compare '" + out + "' >'" + out + "/plot_log.txt' 2>&1";
   if (std::system(cmd.c_str()) != 0)
     std::cerr << "warning: plotting failed (" << out << "/plot_log.txt)\n";
   else if (!quiet)
@@ -501,7 +503,22 @@ int runCompareCommand(const CompareArgs& a, const char* argv0) {
     std::cerr << "error: --baseline and --tolerance go together\n";
     return kExitUsage;
   }
-  const cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
+  cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
+  if (!a.scenarios.empty()) {  // --scenario: only these, in the config's order
+    std::vector<cmp::Scenario> keep;
+    for (const auto& name : a.scenarios) {
+      const auto it = std::find_if(cfg.scenarios.begin(), cfg.scenarios.end(),
+                                   [&](const cmp::Scenario& s) { return s.name == name; });
+      if (it == cfg.scenarios.end()) {
+        std::cerr << "error: --scenario " << name << ": not in " << a.config_file << "\n";
+        return kExitUsage;
+      }
+    }
+    for (const auto& s : cfg.scenarios)
+      if (std::find(a.scenarios.begin(), a.scenarios.end(), s.name) != a.scenarios.end())
+        keep.push_back(s);
+    cfg.scenarios = keep;
+  }
   // Every (scenario, variant) must make a valid configuration before anything runs.
   for (const auto& s : cfg.scenarios)
     for (const auto& v : cfg.variants) {
@@ -531,12 +548,14 @@ int runCompareCommand(const CompareArgs& a, const char* argv0) {
   cmp::SweepOptions o;
   o.program = selfPath(argv0);
   o.out = a.out;
-  o.jobs = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  o.jobs =
+      a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   o.stop = &tcmpc::runner::installStopHandlers();
   const auto t0 = std::chrono::steady_clock::now();
   if (!a.quiet && isatty(fileno(stderr))) {
     o.progress = [t0](int done, int total, int failed) {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double eta = done > 0 ? el / done * (total - done) : 0.0;
       std::fprintf(stderr, "\r\033[K  compare: %d/%d runs (%d failed), %.0f s elapsed, ETA %.0f s",
                    done, total, failed, el, eta);
@@ -552,7 +571,8 @@ int runCompareCommand(const CompareArgs& a, const char* argv0) {
     std::cout << "tcmpc-ibvs compare: " << codes.size() << " runs";
     if (!a.shard.empty()) std::cout << " (shard " << a.shard << " of " << all.size() << ")";
     std::cout << " in " << fmt(el, "%.1f") << " s with " << o.jobs << " jobs, " << failed
-              << " failed\n  wrote " << a.out << "/{table.md,table.csv,runs.csv,jobs.csv,compare.yaml,runs/}\n";
+              << " failed\n  wrote " << a.out
+              << "/{table.md,table.csv,runs.csv,jobs.csv,compare.yaml,runs/}\n";
     std::ifstream md(std::filesystem::path(a.out) / "table.md");
     std::cout << md.rdbuf();
   }
@@ -748,6 +768,7 @@ int main(int argc, char** argv) {
       ->required();
   cmpc->add_option("--repeats", ca.repeats, "Seeds 1..N instead of the config's")
       ->check(CLI::Range(1, 100000));
+  cmpc->add_option("--scenario", ca.scenarios, "Run only this scenario of the config (repeatable)");
   cmpc->add_option("--jobs", ca.jobs, "Runs at a time (default: the number of cores)")
       ->check(CLI::Range(1, 1024));
   cmpc->add_option("--shard", ca.shard,
@@ -763,9 +784,10 @@ int main(int argc, char** argv) {
                  "Record QP solve times (then tables of two sweeps differ in those columns)");
   cmpc->add_flag("--no-plots", ca.no_plots, "Skip scripts/plot.py");
   cmpc->add_flag("--quiet,-q", ca.quiet, "Print nothing on success");
-  CLI::App* mrg = app.add_subcommand(
-      "compare-merge", "Merge the folders of compare --shard runs into one table (the same "
-                       "bytes as one unsharded run)");
+  CLI::App* mrg =
+      app.add_subcommand("compare-merge",
+                         "Merge the folders of compare --shard runs into one table (the same "
+                         "bytes as one unsharded run)");
   mrg->add_option("dirs", ca.merge_dirs, "Shard output folders")->required();
   mrg->add_option("--out", ca.out, "Output folder")->required();
   mrg->add_option("--baseline", ca.baseline, "As for compare");

@@ -40,3 +40,8 @@ endif()
 tcmpc_add_test(live_test SOURCES live_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(live_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(live_test tcmpc-ibvs)
+# `compare` and `compare-merge` end to end (geometric, seconds): --jobs and --shard give the
+# same bytes, failures are counted, and the regression gate against tests/data's baseline.
+tcmpc_add_test(compare_cli_test SOURCES compare_cli_test.cpp DEPS tcmpc::testing)
+target_compile_definitions(compare_cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
+add_dependencies(compare_cli_test tcmpc-ibvs)

@@ -27,10 +27,11 @@ namespace {
 
 std::string slug(const std::string& s) {
   std::string o;
-  for (char c : s) o += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' ||
-                         c == '+' || c == '-')
-                            ? c
-                            : '_';
+  for (char c : s)
+    o += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '+' ||
+          c == '-')
+             ? c
+             : '_';
   return o;
 }
 
@@ -64,7 +65,8 @@ void range(const YAML::Node& n, const char* key, double (&r)[2], const std::stri
     throw CompareConfigError(where + "." + key + ": needs finite low <= high");
 }
 
-void checkKeys(const YAML::Node& n, const std::set<std::string>& allowed, const std::string& where) {
+void checkKeys(const YAML::Node& n, const std::set<std::string>& allowed,
+               const std::string& where) {
   for (const auto& kv : n) {
     const std::string k = kv.first.as<std::string>();
     if (!allowed.count(k)) {
@@ -97,7 +99,8 @@ CompareConfig loadCompareConfig(const std::string& path, int repeats) {
   } catch (const YAML::Exception& e) {
     throw CompareConfigError(path + ": not YAML (" + std::string(e.what()) + ")");
   }
-  if (!root.IsMap()) throw CompareConfigError(path + ": must be a mapping (variants, scenarios, ...)");
+  if (!root.IsMap())
+    throw CompareConfigError(path + ": must be a mapping (variants, scenarios, ...)");
   const fs::path base = fs::path(path).parent_path();
   try {
     checkKeys(root, {"variants", "scenarios", "seeds", "repeats", "camera_mode", "envelope_seed"},
@@ -192,7 +195,7 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
     };
     std::vector<Start> starts;
     if (s.envelope) {
-      const auto draw = [&](const double (&r)[2]) {
+      const auto draw = [&](const double(&r)[2]) {
         return std::uniform_real_distribution<double>(r[0], r[1])(rng);
       };
       for (int k = 0; k < s.starts; ++k) {
@@ -207,7 +210,8 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
       }
     }
     for (const Variant& v : cfg.variants) {
-      const int n = s.envelope ? s.starts : (s.replay.empty() ? static_cast<int>(cfg.seeds.size()) : 1);
+      const int n =
+          s.envelope ? s.starts : (s.replay.empty() ? static_cast<int>(cfg.seeds.size()) : 1);
       for (int k = 0; k < n; ++k) {
         Job j;
         j.index = static_cast<int>(jobs.size());
@@ -234,12 +238,12 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
           j.yaw_deg = st.y;
           j.pixel_noise = st.p;
           j.dropout = st.r;
-          j.args.insert(j.args.end(),
-                        {"--set", "sim.start_offset=[" + exact(st.d) + "," + exact(st.l) + "," +
-                                      exact(st.v) + "]",
-                         "--set", "sim.start_yaw_deg=" + exact(st.y), "--set",
-                         "sim.pixel_noise=" + exact(st.p), "--set",
-                         "sim.loss.dropout_rate=" + exact(st.r)});
+          j.args.insert(
+              j.args.end(),
+              {"--set",
+               "sim.start_offset=[" + exact(st.d) + "," + exact(st.l) + "," + exact(st.v) + "]",
+               "--set", "sim.start_yaw_deg=" + exact(st.y), "--set",
+               "sim.pixel_noise=" + exact(st.p), "--set", "sim.loss.dropout_rate=" + exact(st.r)});
         }
         j.args.insert(j.args.end(), {"--controller", v.controller, v.kf ? "--kf" : "--no-kf"});
         if (s.replay.empty()) j.args.insert(j.args.end(), {"--seed", std::to_string(j.seed)});
@@ -326,14 +330,33 @@ std::map<int, int> runSweep(const std::vector<Job>& jobs, const SweepOptions& o)
 }
 
 const std::vector<std::string>& tableColumns() {
-  static const std::vector<std::string> c = {
-      "scenario", "variant", "runs", "failed", "success", "success_rate",
-      "convergence_time_s_mean", "convergence_time_s_std", "convergence_time_s_n",
-      "rmse_error_mean", "rmse_error_std", "rmse_joint_mean", "rmse_joint_std",
-      "settling_time_s_mean", "settling_time_s_std", "oscillation_hz_mean", "oscillation_hz_std",
-      "input_violations_mean", "state_violations_mean", "tag_out_of_view_frames_mean",
-      "softened_steps_mean", "frames_coasted_mean", "gate_crossed", "gate_runs",
-      "qp_solve_us_median_mean", "qp_solve_us_p99_mean", "representative_seed"};
+  static const std::vector<std::string> c = {"scenario",
+                                             "variant",
+                                             "runs",
+                                             "failed",
+                                             "success",
+                                             "success_rate",
+                                             "convergence_time_s_mean",
+                                             "convergence_time_s_std",
+                                             "convergence_time_s_n",
+                                             "rmse_error_mean",
+                                             "rmse_error_std",
+                                             "rmse_joint_mean",
+                                             "rmse_joint_std",
+                                             "settling_time_s_mean",
+                                             "settling_time_s_std",
+                                             "oscillation_hz_mean",
+                                             "oscillation_hz_std",
+                                             "input_violations_mean",
+                                             "state_violations_mean",
+                                             "tag_out_of_view_frames_mean",
+                                             "softened_steps_mean",
+                                             "frames_coasted_mean",
+                                             "gate_crossed",
+                                             "gate_runs",
+                                             "qp_solve_us_median_mean",
+                                             "qp_solve_us_p99_mean",
+                                             "representative_seed"};
   return c;
 }
 
@@ -483,23 +506,23 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
   }
 
   // runs.csv: one line per run.
-  std::string runs = csvLine({"scenario", "variant", "seed", "dir", "status", "exit_code", "success",
-                              "convergence_time_s", "settling_time_s", "rmse_error", "rmse_joint",
-                              "gate_crossed", "distance_m", "lateral_m", "vertical_m", "yaw_deg",
-                              "pixel_noise_px", "dropout_rate"});
+  std::string runs = csvLine({"scenario", "variant", "seed", "dir", "status", "exit_code",
+                              "success", "convergence_time_s", "settling_time_s", "rmse_error",
+                              "rmse_joint", "gate_crossed", "distance_m", "lateral_m", "vertical_m",
+                              "yaw_deg", "pixel_noise_px", "dropout_rate"});
   for (const RunResult& r : results) {
     const Job& j = *r.job;
     std::string gate;
     if (const auto g = r.ok ? gateOf(r.summary) : std::nullopt) gate = *g ? "1" : "0";
     const auto e = [&](double v) { return j.envelope ? fmt(v, 4) : std::string(); };
-    runs += csvLine({j.scenario, j.variant, std::to_string(j.seed), j.dir, r.ok ? "ok" : "failed",
-                     std::to_string(r.exit_code), r.success ? "1" : "0",
-                     fmt(r.ok ? num(r.summary, "convergence_time_s") : std::nullopt, 3),
-                     fmt(r.ok ? num(r.summary, "settling_time_s") : std::nullopt, 3),
-                     fmt(r.ok ? num(r.summary, "rmse_error") : std::nullopt, 4),
-                     fmt(r.ok ? num(r.summary, "rmse_joint") : std::nullopt, 4), gate,
-                     e(j.distance), e(j.lateral), e(j.vertical), e(j.yaw_deg), e(j.pixel_noise),
-                     e(j.dropout)});
+    runs +=
+        csvLine({j.scenario, j.variant, std::to_string(j.seed), j.dir, r.ok ? "ok" : "failed",
+                 std::to_string(r.exit_code), r.success ? "1" : "0",
+                 fmt(r.ok ? num(r.summary, "convergence_time_s") : std::nullopt, 3),
+                 fmt(r.ok ? num(r.summary, "settling_time_s") : std::nullopt, 3),
+                 fmt(r.ok ? num(r.summary, "rmse_error") : std::nullopt, 4),
+                 fmt(r.ok ? num(r.summary, "rmse_joint") : std::nullopt, 4), gate, e(j.distance),
+                 e(j.lateral), e(j.vertical), e(j.yaw_deg), e(j.pixel_noise), e(j.dropout)});
   }
   writeFile(fs::path(out) / "runs.csv", runs);
 
@@ -509,7 +532,8 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
     if (rows.empty() || rows.back().scenario != r.job->scenario ||
         rows.back().variant != r.job->variant) {
       bool seen = false;
-      for (const Row& x : rows) seen |= x.scenario == r.job->scenario && x.variant == r.job->variant;
+      for (const Row& x : rows)
+        seen |= x.scenario == r.job->scenario && x.variant == r.job->variant;
       if (!seen) rows.push_back(Row{r.job->scenario, r.job->variant, 0, 0, 0, {}, std::nullopt});
     }
   }
@@ -526,10 +550,10 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
       }
       row.success += r.success;
       const nlohmann::json& s = r.summary;
-      for (const char* k : {"convergence_time_s", "rmse_error", "rmse_joint", "settling_time_s",
-                            "input_violations", "state_violations", "tag_out_of_view_frames",
-                            "softened_steps", "frames_coasted", "qp_solve_us_median",
-                            "qp_solve_us_p99"})
+      for (const char* k :
+           {"convergence_time_s", "rmse_error", "rmse_joint", "settling_time_s", "input_violations",
+            "state_violations", "tag_out_of_view_frames", "softened_steps", "frames_coasted",
+            "qp_solve_us_median", "qp_solve_us_p99"})
         acc[k].add(num(s, k));
       if (s.contains("oscillation_hz") && s["oscillation_hz"].is_array()) {
         double m = 0;
@@ -546,17 +570,18 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
     v["runs"] = row.runs;
     v["failed"] = row.failed;
     v["success"] = row.success;
-    v["success_rate"] = row.runs > 0 ? std::optional<double>(static_cast<double>(row.success) / row.runs)
-                                     : std::nullopt;
-    for (const char* k : {"convergence_time_s", "rmse_error", "rmse_joint", "settling_time_s",
-                          "oscillation_hz"}) {
+    v["success_rate"] = row.runs > 0
+                            ? std::optional<double>(static_cast<double>(row.success) / row.runs)
+                            : std::nullopt;
+    for (const char* k :
+         {"convergence_time_s", "rmse_error", "rmse_joint", "settling_time_s", "oscillation_hz"}) {
       v[std::string(k) + "_mean"] = acc[k].mean();
       v[std::string(k) + "_std"] = acc[k].stddev();
     }
     v["convergence_time_s_n"] = static_cast<double>(acc["convergence_time_s"].v.size());
-    for (const char* k : {"input_violations", "state_violations", "tag_out_of_view_frames",
-                          "softened_steps", "frames_coasted", "qp_solve_us_median",
-                          "qp_solve_us_p99"})
+    for (const char* k :
+         {"input_violations", "state_violations", "tag_out_of_view_frames", "softened_steps",
+          "frames_coasted", "qp_solve_us_median", "qp_solve_us_p99"})
       v[std::string(k) + "_mean"] = acc[k].mean();
     v["gate_crossed"] = gate_runs > 0 ? std::optional<double>(gate_crossed) : std::nullopt;
     v["gate_runs"] = gate_runs;
@@ -604,9 +629,10 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
     if (r.scenario != scenario) {
       scenario = r.scenario;
       md += (md.empty() ? "" : "\n") + std::string("### ") + scenario + "\n\n";
-      md += "| variant | success | conv. time (s) | RMSE_error | RMSE_joint | settling (s) | "
-            "osc. (1/s) | input viol. | state viol. | tag out of view | softened | coasted | "
-            "gate | QP median / p99 (us) |\n";
+      md +=
+          "| variant | success | conv. time (s) | RMSE_error | RMSE_joint | settling (s) | "
+          "osc. (1/s) | input viol. | state viol. | tag out of view | softened | coasted | "
+          "gate | QP median / p99 (us) |\n";
       md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     }
     const auto mean = [&](const std::string& k, int d) {
@@ -624,7 +650,7 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
           mean("tag_out_of_view_frames_mean", 1) + " | " + mean("softened_steps_mean", 1) + " | " +
           mean("frames_coasted_mean", 1) + " | " +
           (r.values.at("gate_crossed") ? mean("gate_crossed", 0) + "/" + mean("gate_runs", 0)
-                                        : std::string("—")) +
+                                       : std::string("—")) +
           " | " + mean("qp_solve_us_median_mean", 1) + " / " + mean("qp_solve_us_p99_mean", 1) +
           " |\n";
   }
@@ -640,7 +666,8 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw CompareConfigError("--tolerance " + path + ": " + e.what());
   }
-  if (!root.IsMap()) throw CompareConfigError("--tolerance " + path + ": must map metric: {abs, rel}");
+  if (!root.IsMap())
+    throw CompareConfigError("--tolerance " + path + ": must map metric: {abs, rel}");
   const auto& cols = tableColumns();
   for (const auto& kv : root) {
     const std::string k = kv.first.as<std::string>();
@@ -691,7 +718,8 @@ std::vector<std::string> regressions(const std::vector<Row>& rows, const std::st
         out.push_back(who + ": " + metric + " is undefined, the baseline had " + bv->second);
         continue;
       }
-      const double now = *nv->second;
+      // As table.csv prints it: the baseline was read back from the same rounding.
+      const double now = std::stod(fmt(nv->second, decimalsOf(metric)));
       const double allowed = tol.abs + tol.rel * std::abs(base_v);
       const double worse = higher_better ? base_v - now : now - base_v;
       if (worse > allowed + 1e-12) {
@@ -709,8 +737,7 @@ std::vector<std::string> regressions(const std::vector<Row>& rows, const std::st
 
 void writeJobs(const std::string& path, const std::vector<Job>& jobs) {
   std::string s = csvLine({"index", "scenario", "variant", "envelope", "seed", "dir", "distance_m",
-                           "lateral_m", "vertical_m", "yaw_deg", "pixel_noise_px",
-                           "dropout_rate"});
+                           "lateral_m", "vertical_m", "yaw_deg", "pixel_noise_px", "dropout_rate"});
   for (const Job& j : jobs)
     s += csvLine({std::to_string(j.index), j.scenario, j.variant, j.envelope ? "1" : "0",
                   std::to_string(j.seed), j.dir, j.envelope ? exact(j.distance) : "",
@@ -775,7 +802,8 @@ std::vector<Row> merge(const std::vector<std::string>& dirs, const std::string& 
     while (std::getline(rin, line)) {
       const auto f = csvSplit(line);
       if (f.size() < 6) continue;
-      const auto it = std::find_if(jobs.begin(), jobs.end(), [&](const Job& j) { return j.dir == f[3]; });
+      const auto it =
+          std::find_if(jobs.begin(), jobs.end(), [&](const Job& j) { return j.dir == f[3]; });
       if (it == jobs.end()) throw CompareConfigError(d + ": runs.csv names an unknown run " + f[3]);
       if (codes.count(it->index))
         throw CompareConfigError(d + ": run " + f[3] + " is in two shards");
@@ -791,7 +819,8 @@ std::vector<Row> merge(const std::vector<std::string>& dirs, const std::string& 
   fs::create_directories(out);
   writeFile(fs::path(out) / "jobs.csv", jobs_text);
   const std::string cfg = (fs::path(dirs.front()) / "compare.yaml").string();
-  if (fs::exists(cfg) && fs::weakly_canonical(cfg) != fs::weakly_canonical(fs::path(out) / "compare.yaml"))
+  if (fs::exists(cfg) &&
+      fs::weakly_canonical(cfg) != fs::weakly_canonical(fs::path(out) / "compare.yaml"))
     fs::copy_file(cfg, fs::path(out) / "compare.yaml", fs::copy_options::overwrite_existing);
   return writeResults(out, jobs, codes);
 }

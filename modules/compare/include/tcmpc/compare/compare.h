@@ -33,12 +33,12 @@ struct Variant {
 
 /// Ranges a robustness envelope draws its random starts from (uniform, seeded).
 struct EnvelopeRanges {
-  double distance[2]{2.0, 3.5};      // m in front of the tag
-  double lateral[2]{-1.0, 1.0};      // m, right +
-  double vertical[2]{-0.5, 0.5};     // m, down +
-  double yaw_deg[2]{-35.0, 35.0};    // deg
-  double pixel_noise[2]{0.3, 0.3};   // px (geometric camera)
-  double dropout[2]{0.0, 0.0};       // rate 0..0.95
+  double distance[2]{2.0, 3.5};     // m in front of the tag
+  double lateral[2]{-1.0, 1.0};     // m, right +
+  double vertical[2]{-0.5, 0.5};    // m, down +
+  double yaw_deg[2]{-35.0, 35.0};   // deg
+  double pixel_noise[2]{0.3, 0.3};  // px (geometric camera)
+  double dropout[2]{0.0, 0.0};      // rate 0..0.95
 };
 
 /// One group of columns: a simulated scene (a config file and overrides), a replayed
@@ -72,8 +72,8 @@ struct Job {
   int index{0};  // position in the full sweep (scenario-major, then variant, then seed)
   std::string scenario, variant;
   bool envelope{false};
-  int seed{0};  // envelope: the start's index
-  std::string dir;   // relative to OUT: runs/<scenario>/<variant>/seed-<n>
+  int seed{0};                    // envelope: the start's index
+  std::string dir;                // relative to OUT: runs/<scenario>/<variant>/seed-<n>
   std::vector<std::string> args;  // the child's command line after the program name
   // Envelope starts (NaN elsewhere).
   double distance{std::numeric_limits<double>::quiet_NaN()}, lateral{}, vertical{}, yaw_deg{},

@@ -1,0 +1,234 @@
+// The sweep's pieces without running a simulation: config checks, the job list and its
+// shards, the aggregation of run summaries into the table, the regression gate.
+#include "tcmpc/compare/compare.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "tcmpc/testing/files.h"
+
+namespace tcmpc::compare {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path tmpDir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_compare_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+fs::path writeText(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << text;
+  return p;
+}
+
+const char* kConfig = R"(seeds: [1, 2, 3]
+camera_mode: geometric
+variants:
+  - {name: IBVS, controller: ibvs, kf: false}
+  - {name: TC-MPC+KF, controller: tcmpc, set: [control.mpc.horizon=12]}
+scenarios:
+  - {name: nominal, set: [mission.enabled=false]}
+  - name: envelope
+    type: envelope
+    starts: 4
+    ranges: {lateral: [-0.5, 0.5], yaw_deg: [-10, 10]}
+)";
+
+TEST(CompareConfig, ReadsVariantsScenariosAndSeeds) {
+  const fs::path d = tmpDir("read");
+  const CompareConfig c = loadCompareConfig(writeText(d / "c.yaml", kConfig).string());
+  ASSERT_EQ(c.variants.size(), 2u);
+  EXPECT_EQ(c.variants[1].name, "TC-MPC+KF");
+  EXPECT_TRUE(c.variants[1].kf);  // the default
+  EXPECT_FALSE(c.variants[0].kf);
+  EXPECT_EQ(c.variants[1].sets, std::vector<std::string>{"control.mpc.horizon=12"});
+  ASSERT_EQ(c.scenarios.size(), 2u);
+  EXPECT_TRUE(c.scenarios[1].envelope);
+  EXPECT_EQ(c.scenarios[1].ranges.lateral[0], -0.5);
+  EXPECT_EQ(c.seeds, (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(loadCompareConfig((d / "c.yaml").string(), 5).seeds.size(), 5u);  // --repeats
+}
+
+TEST(CompareConfig, EveryMistakeIsNamed) {
+  const fs::path d = tmpDir("bad");
+  const auto fails = [&](const std::string& text, const std::string& says) {
+    try {
+      loadCompareConfig(writeText(d / "c.yaml", text).string());
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const CompareConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  fails("variants: []\nscenarios: [{name: a}]\n", "variants");
+  fails("variants: [{name: a, controller: ibvs}]\n", "scenarios");
+  fails("variants: [{name: a, controller: ibvs, colour: red}]\nscenarios: [{name: s}]\n",
+        "variants[0].colour: unknown key");
+  fails(
+      "variants: [{name: a, controller: ibvs}, {name: a, controller: mpc}]\nscenarios: "
+      "[{name: s}]\n",
+      "used twice");
+  fails("variants: [{name: a, controller: ibvs}]\nscenarios: [{name: s, type: sweep}]\n",
+        "must be simulate or envelope");
+  fails("variants: [{name: a, controller: ibvs}]\nscenarios: [{name: s, type: envelope}]\n",
+        "starts");
+  fails("variants: [{name: a, controller: ibvs, set: [nokey]}]\nscenarios: [{name: s}]\n",
+        "not key=value");
+  fails("variants: [{name: a, controller: ibvs}]\nscenarios: [{name: s}]\nseeds: [-1]\n", "seeds");
+  fails("[1, 2]\n", "mapping");
+}
+
+TEST(CompareSweep, JobsAreScenarioMajorWithTheirOwnFoldersAndArguments) {
+  const fs::path d = tmpDir("expand");
+  const CompareConfig c = loadCompareConfig(writeText(d / "c.yaml", kConfig).string());
+  const std::vector<Job> jobs = expand(c, /*timing=*/false);
+  ASSERT_EQ(jobs.size(), 2u * 3u + 2u * 4u);
+  EXPECT_EQ(jobs[0].dir, "runs/nominal/IBVS/seed-1");
+  EXPECT_EQ(jobs[3].dir, "runs/nominal/TC-MPC+KF/seed-1");
+  EXPECT_EQ(jobs[6].dir, "runs/envelope/IBVS/start-1");
+  std::set<std::string> dirs;
+  for (const Job& j : jobs) dirs.insert(j.dir);
+  EXPECT_EQ(dirs.size(), jobs.size());
+  const auto has = [](const Job& j, const std::string& a) {
+    return std::find(j.args.begin(), j.args.end(), a) != j.args.end();
+  };
+  EXPECT_TRUE(has(jobs[3], "control.mpc.horizon=12"));
+  EXPECT_TRUE(has(jobs[3], "--kf"));
+  EXPECT_TRUE(has(jobs[0], "--no-kf"));
+  EXPECT_TRUE(has(jobs[0], "--no-timing"));
+  EXPECT_TRUE(has(jobs[0], "mission.enabled=false"));
+  EXPECT_FALSE(has(expand(c, true)[0], "--no-timing"));
+  // Envelope starts: inside their ranges, the same for every variant, and repeatable.
+  for (int k = 0; k < 4; ++k) {
+    const Job& a = jobs[6 + k];
+    const Job& b = jobs[10 + k];
+    EXPECT_GE(a.lateral, -0.5);
+    EXPECT_LE(a.lateral, 0.5);
+    EXPECT_GE(a.yaw_deg, -10.0);
+    EXPECT_LE(a.yaw_deg, 10.0);
+    EXPECT_EQ(a.lateral, b.lateral);
+    EXPECT_EQ(a.yaw_deg, b.yaw_deg);
+  }
+  EXPECT_EQ(expand(c, false)[7].lateral, jobs[7].lateral);
+  EXPECT_NE(jobs[6].lateral, jobs[7].lateral);
+}
+
+TEST(CompareSweep, ShardsPartitionTheSweep) {
+  const fs::path d = tmpDir("shard");
+  const std::vector<Job> jobs =
+      expand(loadCompareConfig(writeText(d / "c.yaml", kConfig).string()), false);
+  std::multiset<int> seen;
+  for (int i = 1; i <= 3; ++i)
+    for (const Job& j : shard(jobs, i, 3)) seen.insert(j.index);
+  EXPECT_EQ(seen.size(), jobs.size());
+  for (const Job& j : jobs) EXPECT_EQ(seen.count(j.index), 1u);
+  EXPECT_EQ(parseShard("2/4"), (std::pair<int, int>{2, 4}));
+  EXPECT_THROW(parseShard("0/4"), CompareConfigError);
+  EXPECT_THROW(parseShard("5/4"), CompareConfigError);
+  EXPECT_THROW(parseShard("2-4"), CompareConfigError);
+}
+
+/// A run folder with a summary.json as `simulate` writes it (the keys the table reads).
+void fakeRun(const fs::path& out, const Job& j, double conv, double rmse, bool settled,
+             double osc = 0.5) {
+  nlohmann::json s;
+  s["convergence_time_s"] = conv;
+  s["settling_time_s"] = settled ? nlohmann::json(conv + 1.0) : nlohmann::json(nullptr);
+  s["rmse_error"] = rmse;
+  s["rmse_joint"] = rmse + 0.1;
+  s["oscillation_hz"] = {osc, osc, osc, osc};
+  s["input_violations"] = 1;
+  s["state_violations"] = 2;
+  s["tag_out_of_view_frames"] = 3;
+  s["softened_steps"] = 4;
+  s["frames_coasted"] = 5;
+  s["qp_solve_us_median"] = 0.0;
+  s["qp_solve_us_p99"] = 0.0;
+  s["phase_times"] = {{"traverse", nullptr}};
+  s["gate_crossed"] = false;
+  writeText(out / j.dir / "summary.json", s.dump());
+}
+
+TEST(CompareTable, RowsAreMeanAndSampleStdOverTheRunsWithFailuresCounted) {
+  const fs::path d = tmpDir("table");
+  const std::vector<Job> jobs =
+      expand(loadCompareConfig(writeText(d / "c.yaml", kConfig).string()), false);
+  std::map<int, int> codes;
+  // nominal/IBVS: three runs, conv 2, 3, 4 s; rmse 0.5, 0.6, 0.7; the third never settles.
+  fakeRun(d, jobs[0], 2.0, 0.5, true);
+  fakeRun(d, jobs[1], 3.0, 0.6, true);
+  fakeRun(d, jobs[2], 4.0, 0.7, false);
+  codes[0] = codes[1] = codes[2] = 0;
+  // nominal/TC-MPC+KF: one ok, one failed (exit 2, no summary), one killed.
+  fakeRun(d, jobs[3], 1.5, 0.4, true);
+  codes[3] = 0;
+  codes[4] = 2;
+  codes[5] = 137;
+  const std::vector<Row> rows = writeResults(d.string(), jobs, codes);
+  ASSERT_EQ(rows.size(), 2u);
+  const Row& a = rows[0];
+  EXPECT_EQ(a.variant, "IBVS");
+  EXPECT_EQ(a.runs, 3);
+  EXPECT_EQ(a.success, 2);
+  EXPECT_NEAR(*a.values.at("convergence_time_s_mean"), 3.0, 1e-12);
+  EXPECT_NEAR(*a.values.at("convergence_time_s_std"), 1.0, 1e-12);  // sample std of 2, 3, 4
+  EXPECT_NEAR(*a.values.at("rmse_error_mean"), 0.6, 1e-12);
+  EXPECT_NEAR(*a.values.at("success_rate"), 2.0 / 3.0, 1e-12);
+  EXPECT_EQ(a.representative_seed, 2);                    // the median rmse
+  EXPECT_FALSE(a.values.at("gate_crossed").has_value());  // no traverse: no gate to judge
+  const Row& b = rows[1];
+  EXPECT_EQ(b.runs, 3);
+  EXPECT_EQ(b.failed, 2);
+  EXPECT_EQ(b.success, 1);
+  EXPECT_FALSE(b.values.at("rmse_error_std").has_value());  // one value: no std
+  const std::string csv = testing::slurp(d / "table.csv");
+  EXPECT_NE(csv.find("nominal,IBVS,3,0,2,0.667,3.000,1.000,3,0.6000,0.1000"), std::string::npos)
+      << csv;
+  const std::string runs = testing::slurp(d / "runs.csv");
+  EXPECT_NE(runs.find("runs/nominal/TC-MPC+KF/seed-2,failed,2,0"), std::string::npos) << runs;
+  const std::string md = testing::slurp(d / "table.md");
+  EXPECT_NE(md.find("| IBVS | 2/3 | 3.000 ± 1.000 | 0.6000 ± 0.1000 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("1/3 (2 failed)"), std::string::npos) << md;
+}
+
+TEST(CompareGate, AMetricWorseThanItsToleranceIsARegressionNamingVariantAndMetric) {
+  const fs::path d = tmpDir("gate");
+  const std::vector<Job> jobs =
+      expand(loadCompareConfig(writeText(d / "c.yaml", kConfig).string()), false);
+  std::map<int, int> codes;
+  for (int i = 0; i < 3; ++i) {
+    fakeRun(d / "base", jobs[i], 2.0, 0.5, true);
+    codes[i] = 0;
+  }
+  writeResults((d / "base").string(), jobs, codes);
+  const fs::path tol =
+      writeText(d / "tol.yaml", "rmse_error_mean: {rel: 0.1}\nsuccess_rate: {abs: 0.0}\n");
+  // Within tolerance: +5 %.
+  for (int i = 0; i < 3; ++i) fakeRun(d / "ok", jobs[i], 2.0, 0.525, true);
+  const auto ok = writeResults((d / "ok").string(), jobs, codes);
+  EXPECT_TRUE(
+      regressions(ok, (d / "base" / "table.csv").string(), loadTolerances(tol.string())).empty());
+  // Worse: +20 % and one run not settling.
+  fakeRun(d / "bad", jobs[0], 2.0, 0.6, true);
+  fakeRun(d / "bad", jobs[1], 2.0, 0.6, true);
+  fakeRun(d / "bad", jobs[2], 2.0, 0.6, false);
+  const auto bad = writeResults((d / "bad").string(), jobs, codes);
+  const auto r =
+      regressions(bad, (d / "base" / "table.csv").string(), loadTolerances(tol.string()));
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_NE(r[0].find("IBVS on nominal: rmse_error_mean 0.6"), std::string::npos) << r[0];
+  EXPECT_NE(r[1].find("IBVS on nominal: success_rate"), std::string::npos) << r[1];
+  EXPECT_THROW(loadTolerances(writeText(d / "t2.yaml", "rmse: {rel: 1}\n").string()),
+               CompareConfigError);
+}
+
+}  // namespace
+}  // namespace tcmpc::compare

@@ -1,0 +1,125 @@
+// End-to-end: `tcmpc-ibvs compare` and `compare-merge` as a user runs them: the table
+// does not depend on --jobs or on sharding, a failed run is counted and the sweep goes on,
+// and the regression gate passes on today's code and fails on a deliberately worse one.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "tcmpc/testing/files.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tcmpc::testing::slurp;
+
+struct Result {
+  int exit_code{-1};
+  std::string output;
+};
+
+std::string testName() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string(info->test_suite_name()) + "_" + info->name();
+}
+
+Result run(const std::string& args) {
+  const fs::path log = fs::path(::testing::TempDir()) / ("compare_output_" + testName() + ".txt");
+  const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.output = slurp(log);
+  return r;
+}
+
+fs::path outDir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cmp_" + testName() + "_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+const std::string kData = std::string(TCMPC_SOURCE_DIR) + "/tests/data/";
+const std::string kSmall = kData + "compare_small.yaml";
+
+TEST(CompareCli, JobsAndShardsDoNotChangeOneByteOfTheTable) {
+  const fs::path one = outDir("j1"), two = outDir("j2"), s1 = outDir("s1"), s2 = outDir("s2"),
+                 s3 = outDir("s3"), merged = outDir("merged");
+  // Two of its three scenarios (one of them the envelope): enough, and half the time.
+  const std::string base =
+      "compare --config " + kSmall + " --scenario nominal --scenario envelope --no-plots -q ";
+  ASSERT_EQ(run(base + "--jobs 1 --out " + one.string()).exit_code, 0);
+  ASSERT_EQ(run(base + "--jobs 2 --out " + two.string()).exit_code, 0);
+  ASSERT_EQ(run(base + "--jobs 2 --shard 1/3 --out " + s1.string()).exit_code, 0);
+  ASSERT_EQ(run(base + "--jobs 2 --shard 2/3 --out " + s2.string()).exit_code, 0);
+  ASSERT_EQ(run(base + "--jobs 2 --shard 3/3 --out " + s3.string()).exit_code, 0);
+  const Result m = run("compare-merge " + s3.string() + " " + s1.string() + " " + s2.string() +
+                       " --no-plots -q --out " + merged.string());
+  ASSERT_EQ(m.exit_code, 0) << m.output;
+  for (const char* f : {"table.csv", "table.md", "runs.csv"}) {
+    const std::string a = slurp(one / f);
+    ASSERT_FALSE(a.empty()) << f;
+    EXPECT_EQ(a, slurp(two / f)) << f << ": --jobs 1 and --jobs 2 differ";
+    EXPECT_EQ(a, slurp(merged / f)) << f << ": merged shards differ from the whole sweep";
+  }
+  EXPECT_NE(slurp(s1 / "table.csv"), slurp(one / "table.csv"));  // a shard alone is partial
+  // A folder of another sweep is refused.
+  const fs::path other = outDir("other");
+  ASSERT_EQ(run(base + "--repeats 1 --shard 1/2 --out " + other.string()).exit_code, 0);
+  const Result bad = run("compare-merge " + s1.string() + " " + other.string() +
+                         " --no-plots -q --out " + outDir("bad").string());
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("not shards of the same sweep"), std::string::npos) << bad.output;
+}
+
+TEST(CompareCli, TheRegressionGatePassesTodayAndFailsOnAWorseVariantNamingIt) {
+  const std::string gate = " --baseline " + kData + "compare_small_baseline.csv --tolerance " +
+                           kData + "compare_tolerance.yaml --no-plots -q --out ";
+  const Result ok = run("compare --config " + kSmall + gate + outDir("ok").string());
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  const Result worse =
+      run("compare --config " + kData + "compare_small_worse.yaml" + gate + outDir("bad").string());
+  EXPECT_EQ(worse.exit_code, 5) << worse.output;
+  EXPECT_NE(worse.output.find("regression: TC-MPC+KF on nominal: convergence_time_s_mean"),
+            std::string::npos)
+      << worse.output;
+  EXPECT_EQ(worse.output.find("regression: IBVS"), std::string::npos) << worse.output;
+}
+
+TEST(CompareCli, AFailedRunIsReportedAndCountedAndTheSweepGoesOn) {
+  const fs::path d = outDir("fail");
+  const fs::path cfg = d.string() + ".yaml";
+  std::ofstream(cfg) << "seeds: [1, 2]\ncamera_mode: geometric\nvariants:\n"
+                        "  - {name: IBVS, controller: ibvs, kf: false}\n"
+                        "  - {name: Broken, controller: ibvs, set: [target.tag_id=9999]}\n"
+                        "scenarios:\n  - {name: nominal, set: [mission.enabled=false, "
+                        "sim.duration=3]}\n";
+  const Result r = run("compare --config " + cfg.string() + " --no-plots --out " + d.string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("failed: runs/nominal/Broken/seed-1 (exit 2"), std::string::npos)
+      << r.output;
+  const std::string csv = slurp(d / "table.csv");
+  EXPECT_NE(csv.find("nominal,IBVS,2,0,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("nominal,Broken,2,2,0,"), std::string::npos) << csv;
+  EXPECT_NE(slurp(d / "runs/nominal/Broken/seed-1/log.txt").find("target.tag_id = 9999"),
+            std::string::npos);
+}
+
+TEST(CompareCli, AVariantThatMakesNoValidConfigExits2BeforeAnyRun) {
+  const fs::path d = outDir("badkey");
+  const fs::path cfg = d.string() + ".yaml";
+  std::ofstream(cfg) << "variants:\n  - {name: X, controller: ibvs, set: [control.nope=1]}\n"
+                        "scenarios:\n  - {name: s}\n";
+  const Result r = run("compare --config " + cfg.string() + " --no-plots --out " + d.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("variant X on s"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("control.nope"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "runs"));
+  const Result missing = run("compare --config /nonexistent.yaml --out " + d.string());
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+}
+
+}  // namespace
