@@ -43,6 +43,8 @@ PACKAGES=(
   # tests only: the bag test writes its bags with Debian's python3-rosbag (an independent
   # writer) and its PNGs with ViSP's vpImageIo (io; already pulled in by robot)
   python3-rosbag python3-sensor-msgs libvisp-io-dev
+  # compare's plots: scripts/plot.py draws its PNGs with matplotlib (Agg; tests: plot_script)
+  python3-matplotlib
 )
 
 if ((TESTS)); then
