@@ -40,3 +40,9 @@ endif()
 tcmpc_add_test(live_test SOURCES live_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(live_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(live_test tcmpc-ibvs)
+# scripts/plot.py (Debian's python3-matplotlib, which scripts/setup.sh installs) on two short
+# geometric runs and a hand-written compare folder: every PNG written and a real picture, the
+# same bytes twice, missing inputs refused.
+add_test(NAME plot_script
+  COMMAND bash ${CMAKE_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:tcmpc-ibvs> ${CMAKE_SOURCE_DIR})
+set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120)
