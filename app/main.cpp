@@ -478,8 +478,9 @@ void plotCompare(const std::string& out, bool quiet) {
     std::cerr << "warning: no plots: " << script << " not found\n";
     return;
   }
-  const std::string cmd =
-      "python3 '" + script + "' compare '" + out + "' >'" + out + "/plot_log.txt' 2>&1";
+  // Run directly: its #! is Debian's /usr/bin/python3, which has python3-matplotlib (a
+  // python3 earlier on PATH may not).
+  const std::string cmd = "'" + script + "' compare '" + out + "' >'" + out + "/plot_log.txt' 2>&1";
   if (std::system(cmd.c_str()) != 0)
     std::cerr << "warning: plotting failed (" << out << "/plot_log.txt)\n";
   else if (!quiet)
