@@ -18,9 +18,9 @@ scenarios:
     starts: 40
     set: [mission.enabled=false, sim.duration=12]
     ranges:
-      distance: [1.5, 3.5]      # m in front of the tag
-      lateral: [-1.0, 1.0]      # m, right +
+      distance: [1.8, 3.5]      # m in front of the tag
+      lateral: [-0.8, 0.8]      # m, right +
       vertical: [-0.4, 0.4]     # m, down +
-      yaw_deg: [-35, 35]        # deg
-      pixel_noise: [0.2, 1.0]   # px
-      dropout: [0.0, 0.3]       # long-run fraction of frames lost in bursts
+      yaw_deg: [-20, 20]        # deg
+      pixel_noise: [0.3, 3.0]   # px
+      dropout: [0.0, 0.6]       # long-run fraction of frames lost in bursts
