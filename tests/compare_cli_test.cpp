@@ -108,6 +108,26 @@ TEST(CompareCli, AFailedRunIsReportedAndCountedAndTheSweepGoesOn) {
             std::string::npos);
 }
 
+TEST(CompareCli, AReplayedDatasetIsAScenarioWithOneRunPerVariant) {
+  const fs::path d = outDir("replay");
+  const fs::path cfg = d.string() + ".yaml";
+  std::ofstream(cfg) << "variants:\n  - {name: TC-MPC+KF, controller: tcmpc}\n"
+                        "  - {name: IBVS, controller: ibvs, kf: false}\n"
+                        "scenarios:\n  - {name: recorded, replay: "
+                     << TCMPC_SOURCE_DIR << "/datasets/sim_gate_approach/run.rawlog}\n";
+  const Result r = run("compare --config " + cfg.string() + " --no-plots -q --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string runs = slurp(d / "runs.csv");
+  EXPECT_NE(runs.find("recorded,TC-MPC+KF,0,runs/recorded/TC-MPC+KF/seed-0,ok,0"),
+            std::string::npos)
+      << runs;
+  EXPECT_NE(runs.find("recorded,IBVS,0,runs/recorded/IBVS/seed-0,ok,0"), std::string::npos)
+      << runs;
+  // The replay's own summary: 60 frames of the shipped sequence.
+  EXPECT_NE(slurp(d / "runs/recorded/IBVS/seed-0/summary.json").find("\"frames_read\": 60"),
+            std::string::npos);
+}
+
 TEST(CompareCli, AVariantThatMakesNoValidConfigExits2BeforeAnyRun) {
   const fs::path d = outDir("badkey");
   const fs::path cfg = d.string() + ".yaml";

@@ -167,8 +167,10 @@ TEST(CompareTable, RowsAreMeanAndSampleStdOverTheRunsWithFailuresCounted) {
   fakeRun(d, jobs[1], 3.0, 0.6, true);
   fakeRun(d, jobs[2], 4.0, 0.7, false);
   codes[0] = codes[1] = codes[2] = 0;
-  // nominal/TC-MPC+KF: one ok, one failed (exit 2, no summary), one killed.
+  // nominal/TC-MPC+KF: one ok, one failed (exit 2: it wrote a summary, e.g. a diverged
+  // simulation's abort_reason, but a failed run is a failure), one killed.
   fakeRun(d, jobs[3], 1.5, 0.4, true);
+  fakeRun(d, jobs[4], 1.0, 0.1, true);
   codes[3] = 0;
   codes[4] = 2;
   codes[5] = 137;
