@@ -104,11 +104,10 @@ TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
                                 ": must be -1 (largest tag) or an id of " + s.family + " (0.." +
                                 std::to_string(codes - 1) + ")");
   impl_->full = makeDetector(s, s.quad_decimate);
-  if (s.roi_decimate > 0.0) {
-    impl_->roi = makeDetector(s, s.roi_decimate);
-  } else {
-    for (int k = 0; k < kMaxAutoDecimate; ++k) impl_->roi_auto[k] = makeDetector(s, k + 1);
-  }
+  // The region-of-interest detectors are made when first needed: each one builds the tag
+  // family's error-correcting decode table (tag36h11: the start-up of a rendered run was
+  // 1.34 s with all four made up front, 1.0 s now), and a run uses one or two of the four.
+  if (s.roi_decimate > 0.0) impl_->roi = makeDetector(s, s.roi_decimate);
 }
 
 TagDetector::~TagDetector() = default;
@@ -209,12 +208,12 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
       sub.resize(static_cast<unsigned>(roi.height), static_cast<unsigned>(roi.width));
     for (int r = 0; r < roi.height; ++r)
       std::memcpy(sub[r], image[roi.v0 + r] + roi.u0, static_cast<size_t>(roi.width));
-    vpDetectorAprilTag& d =
-        impl_->roi ? *impl_->roi
-                   : *impl_->roi_auto[static_cast<size_t>(
-                         std::clamp(static_cast<int>(shortest_edge / kAutoDecimateEdgePx), 1,
-                                    kMaxAutoDecimate) -
-                         1)];
+    const size_t level = static_cast<size_t>(
+        std::clamp(static_cast<int>(shortest_edge / kAutoDecimateEdgePx), 1, kMaxAutoDecimate) -
+        1);
+    if (!impl_->roi && !impl_->roi_auto[level])
+      impl_->roi_auto[level] = makeDetector(settings_, static_cast<double>(level + 1));
+    vpDetectorAprilTag& d = impl_->roi ? *impl_->roi : *impl_->roi_auto[level];
     d.detect(sub);
     const int i = pick(d, tag_id_);
     if (i >= 0) {
