@@ -9,6 +9,7 @@
 #include <fstream>
 #include <string>
 
+#include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
 namespace {
@@ -16,31 +17,11 @@ namespace {
 namespace fs = std::filesystem;
 using tcmpc::testing::slurp;
 
-struct Result {
-  int exit_code{-1};
-  std::string output;
-};
+using Result = tcmpc::testing::CliResult;
 
-std::string testName() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return std::string(info->test_suite_name()) + "_" + info->name();
-}
+Result run(const std::string& args) { return tcmpc::testing::runCli(TCMPC_CLI, args); }
 
-Result run(const std::string& args) {
-  const fs::path log = fs::path(::testing::TempDir()) / ("compare_output_" + testName() + ".txt");
-  const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.output = slurp(log);
-  return r;
-}
-
-fs::path outDir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cmp_" + testName() + "_" + name);
-  fs::remove_all(d);
-  return d;
-}
+fs::path outDir(const std::string& name) { return tcmpc::testing::freshDir("tcmpc_cmp", name); }
 
 const std::string kData = std::string(TCMPC_SOURCE_DIR) + "/tests/data/";
 const std::string kSmall = kData + "compare_small.yaml";
@@ -121,8 +102,7 @@ TEST(CompareCli, AReplayedDatasetIsAScenarioWithOneRunPerVariant) {
   EXPECT_NE(runs.find("recorded,TC-MPC+KF,0,runs/recorded/TC-MPC+KF/seed-0,ok,0"),
             std::string::npos)
       << runs;
-  EXPECT_NE(runs.find("recorded,IBVS,0,runs/recorded/IBVS/seed-0,ok,0"), std::string::npos)
-      << runs;
+  EXPECT_NE(runs.find("recorded,IBVS,0,runs/recorded/IBVS/seed-0,ok,0"), std::string::npos) << runs;
   // The replay's own summary: 60 frames of the shipped sequence.
   EXPECT_NE(slurp(d / "runs/recorded/IBVS/seed-0/summary.json").find("\"frames_read\": 60"),
             std::string::npos);

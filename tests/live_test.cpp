@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
 namespace {
@@ -31,31 +32,11 @@ namespace {
 namespace fs = std::filesystem;
 using tcmpc::testing::slurp;
 
-struct Result {
-  int exit_code{-1};
-  std::string output;
-};
+using Result = tcmpc::testing::CliResult;
 
-std::string testName() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return std::string(info->test_suite_name()) + "_" + info->name();
-}
+Result run(const std::string& args) { return tcmpc::testing::runCli(TCMPC_CLI, args); }
 
-Result run(const std::string& args) {
-  const fs::path log = fs::path(::testing::TempDir()) / ("live_output_" + testName() + ".txt");
-  const std::string cmd = std::string(TCMPC_CLI) + " " + args + " >" + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.output = slurp(log);
-  return r;
-}
-
-fs::path outDir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_live_" + testName() + "_" + name);
-  fs::remove_all(d);
-  return d;
-}
+fs::path outDir(const std::string& name) { return tcmpc::testing::freshDir("tcmpc_live", name); }
 
 /// A UDP port nobody uses now (ctest runs these tests in parallel processes).
 int freePort() {
