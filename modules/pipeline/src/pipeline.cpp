@@ -1,5 +1,6 @@
 #include "tcmpc/pipeline/pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace tcmpc::pipeline {
@@ -105,7 +106,15 @@ StepRecord Pipeline::step(const Observation& obs) {
 
   // Kalman filter: predict with the command sent at the last frame, then fuse this
   // frame's measurement if it passes the gate (paper Sec. 2.3, DESIGN section 7).
-  kf_.predict(u_prev_, L_prev_, settings_.control.ts);
+  // The time since the last frame: control.ts (simulate and replay step at exactly that
+  // rate), or with frame_times the observations' own stamps, so that a frame a live camera
+  // dropped is predicted over (bounded: a stamp going back or a long stall).
+  double dt = settings_.control.ts;
+  if (settings_.frame_times && have_t_prev_)
+    dt = std::clamp(obs.t - t_prev_, 0.1 * settings_.control.ts, 10.0 * settings_.control.ts);
+  t_prev_ = obs.t;
+  have_t_prev_ = true;
+  kf_.predict(u_prev_, L_prev_, dt);
   if (m && settings_.kf.measurement_noise == estimation::MeasurementNoise::kPixels) {
     // R = sigma^2 J J': the corner noise through this frame's feature Jacobian.
     const bool level = settings_.features.virtual_camera && obs.have_attitude;

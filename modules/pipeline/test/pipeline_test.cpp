@@ -225,6 +225,29 @@ TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotThe
   EXPECT_NEAR(r.kf_trace - sent.kf_trace, q_sent, 1e-12);
 }
 
+// frame_times (live): a frame the camera dropped is predicted over, two periods, not one.
+TEST(Pipeline, GivenFrameTimesThenTheFilterPredictsOverTheObservationsOwnInterval) {
+  PipelineSettings s = ibvsSettings();
+  s.use_kf = true;
+  s.kf.velocity_lag_s.setZero();
+  const double ts = s.control.ts;
+  for (const bool frame_times : {false, true}) {
+    s.frame_times = frame_times;
+    Pipeline p(s);
+    Observation o = seen(s, {0.1, -0.05, 3.0});
+    StepRecord sent;
+    for (int k = 0; k < 5; ++k, o.t += ts) sent = p.step(o);
+    ASSERT_TRUE(sent.servoing);
+    const Eigen::Matrix4d L = p.lastInteraction();
+    Observation gone;
+    gone.t = o.t - ts + 2.0 * ts;  // the next frame was dropped: this one is 2 ts later
+    const StepRecord r = p.step(gone);
+    ASSERT_TRUE(r.predicted);
+    const double dt = frame_times ? 2.0 * ts : ts;
+    EXPECT_LT((r.q - (sent.q + dt * L * sent.u)).cwiseAbs().maxCoeff(), 1e-12) << frame_times;
+  }
+}
+
 // With the filter on, the controller runs on the estimate with the shape (centred
 // moments) of the latest detection. GIVEN a tag turned one way far away, then turned
 // the other way close by (theta != 0, so the yaw-rate column, where the shape enters,

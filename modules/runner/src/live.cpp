@@ -146,7 +146,8 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
                    const RunOptions& options) {
   checkTargetId(cfg_in);
   config::AppConfig cfg = cfg_in;
-  const pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  ps.frame_times = true;  // a live camera's frames come when they come
   const bool simulated = sitl::isSimDevice(live.device);
 
   // The camera first: a missing device fails before the link waits for the autopilot.

@@ -79,6 +79,10 @@ struct PipelineSettings {
   control::ControlSettings control{};
   control::LimiterSettings limiter{};
   bool use_kf{true};  // false: the paper's baselines (raw q, hover on a missing measurement)
+  /// The filter predicts over the time between the observations' stamps (live: frames
+  /// arrive when they arrive, and a dropped one is two periods), within [0.1, 10] control.ts;
+  /// false: exactly control.ts per frame (simulate, replay).
+  bool frame_times{false};
   estimation::KfSettings kf{};
 };
 
@@ -119,6 +123,8 @@ class Pipeline {
   std::unique_ptr<control::Controller> controller_;
   estimation::KalmanFilter kf_;
   int frame_{0};
+  double t_prev_{0.0};  // stamp of the previous observation (frame_times)
+  bool have_t_prev_{false};
   Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};  // command sent at the last frame
   Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};  // interaction used at the last frame
   features::Shape shape_{};                          // shape of the last measurement
