@@ -632,7 +632,10 @@ void expectSameZAndU(const fs::path& a, const fs::path& b) {
         EXPECT_EQ(std::isnan(x[r][c]), std::isnan(y[r][c])) << "row " << r << " col " << c;
         continue;
       }
-      EXPECT_NEAR(x[r][c], y[r][c], 1e-9) << "row " << r << " col " << c;
+      // The features agree to rounding. The commands too, within 1e-6: replay's filter
+      // predicts over the recorded stamps (MRPT's clock has 100 ns steps, timestamps.txt
+      // 1 ns), simulate's over exactly control.ts (measured: 3.6e-9 at most).
+      EXPECT_NEAR(x[r][c], y[r][c], c < 4 ? 1e-9 : 1e-6) << "row " << r << " col " << c;
     }
 }
 

@@ -269,8 +269,13 @@ TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
   int levelled = 0;
   for (size_t i = 0; i < a.size(); ++i) {
     levelled += a[i].at("attitude") == "1";
-    for (const char* c : {"z_xn", "z_yn", "z_an", "z_theta", "u_vx", "u_vy", "u_vz", "u_wz"})
-      EXPECT_EQ(a[i].at(c), b[i].at(c)) << "frame " << i << " " << c;
+    // Both predict over the frames' own stamps, live from the run start and replay from
+    // the first frame: the same intervals up to rounding.
+    for (const char* c : {"z_xn", "z_yn", "z_an", "z_theta", "u_vx", "u_vy", "u_vz", "u_wz"}) {
+      ASSERT_EQ(a[i].at(c).empty(), b[i].at(c).empty()) << "frame " << i << " " << c;
+      if (!a[i].at(c).empty())
+        EXPECT_NEAR(std::stod(a[i].at(c)), std::stod(b[i].at(c)), 1e-9) << "frame " << i << " " << c;
+    }
   }
   EXPECT_GT(levelled, 0);  // the recording carries the ATTITUDE the frames were levelled with
 }

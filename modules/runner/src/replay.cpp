@@ -112,7 +112,8 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   cfg.camera.intrinsics = cameraFor(cfg_in, r, *source);
   const features::CameraIntrinsics& k = cfg.camera.intrinsics;
 
-  const pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
+  ps.frame_times = true;  // the recording's own stamps, as live uses the camera's
   pipeline::Pipeline pipeline(ps);
   detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
   RoiHint hint(k);
