@@ -552,9 +552,13 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
       const nlohmann::json& s = r.summary;
       for (const char* k :
            {"convergence_time_s", "rmse_error", "rmse_joint", "settling_time_s", "input_violations",
-            "state_violations", "tag_out_of_view_frames", "softened_steps", "frames_coasted",
-            "qp_solve_us_median", "qp_solve_us_p99"})
+            "state_violations", "tag_out_of_view_frames", "softened_steps", "frames_coasted"})
         acc[k].add(num(s, k));
+      // Solve times exist only for runs that solved QPs and timed them (not --no-timing,
+      // which writes 0): otherwise the columns stay empty rather than a false 0.
+      for (const char* k : {"qp_solve_us_median", "qp_solve_us_p99"})
+        if (num(s, "qp_solves").value_or(0.0) > 0.0 && num(s, k).value_or(0.0) > 0.0)
+          acc[k].add(num(s, k));
       if (s.contains("oscillation_hz") && s["oscillation_hz"].is_array()) {
         double m = 0;
         for (const auto& x : s["oscillation_hz"]) m += x.get<double>();
