@@ -35,7 +35,9 @@ std::string slug(const std::string& s) {
   return o;
 }
 
+/// Round-trip text of v; "" for NaN (an empty CSV field).
 std::string exact(double v) {
+  if (std::isnan(v)) return "";
   char b[40];
   std::snprintf(b, sizeof b, "%.17g", v);
   return b;
@@ -190,22 +192,19 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
   std::mt19937_64 rng(cfg.envelope_seed);
   for (const Scenario& s : cfg.scenarios) {
     // Envelope starts: drawn once per scenario, shared by every variant.
-    struct Start {
-      double d, l, v, y, p, r;
-    };
-    std::vector<Start> starts;
+    std::vector<EnvelopeStart> starts;
     if (s.envelope) {
       const auto draw = [&](const double(&r)[2]) {
         return std::uniform_real_distribution<double>(r[0], r[1])(rng);
       };
       for (int k = 0; k < s.starts; ++k) {
-        Start st;
-        st.d = draw(s.ranges.distance);
-        st.l = draw(s.ranges.lateral);
-        st.v = draw(s.ranges.vertical);
-        st.y = draw(s.ranges.yaw_deg);
-        st.p = draw(s.ranges.pixel_noise);
-        st.r = draw(s.ranges.dropout);
+        EnvelopeStart st;
+        st.distance = draw(s.ranges.distance);
+        st.lateral = draw(s.ranges.lateral);
+        st.vertical = draw(s.ranges.vertical);
+        st.yaw_deg = draw(s.ranges.yaw_deg);
+        st.pixel_noise = draw(s.ranges.pixel_noise);
+        st.dropout = draw(s.ranges.dropout);
         starts.push_back(st);
       }
     }
@@ -217,7 +216,6 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
         j.index = static_cast<int>(jobs.size());
         j.scenario = s.name;
         j.variant = v.name;
-        j.envelope = s.envelope;
         j.seed = s.envelope ? k + 1 : (s.replay.empty() ? cfg.seeds[static_cast<size_t>(k)] : 0);
         j.dir = "runs/" + slug(s.name) + "/" + slug(v.name) + "/" +
                 (s.envelope ? "start-" : "seed-") + std::to_string(j.seed);
@@ -231,19 +229,14 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
         for (const auto& kv : s.sets) j.args.insert(j.args.end(), {"--set", kv});
         for (const auto& kv : v.sets) j.args.insert(j.args.end(), {"--set", kv});
         if (s.envelope) {
-          const Start& st = starts[static_cast<size_t>(k)];
-          j.distance = st.d;
-          j.lateral = st.l;
-          j.vertical = st.v;
-          j.yaw_deg = st.y;
-          j.pixel_noise = st.p;
-          j.dropout = st.r;
-          j.args.insert(
-              j.args.end(),
-              {"--set",
-               "sim.start_offset=[" + exact(st.d) + "," + exact(st.l) + "," + exact(st.v) + "]",
-               "--set", "sim.start_yaw_deg=" + exact(st.y), "--set",
-               "sim.pixel_noise=" + exact(st.p), "--set", "sim.loss.dropout_rate=" + exact(st.r)});
+          const EnvelopeStart& st = starts[static_cast<size_t>(k)];
+          j.start = st;
+          j.args.insert(j.args.end(), {"--set",
+                                       "sim.start_offset=[" + exact(st.distance) + "," +
+                                           exact(st.lateral) + "," + exact(st.vertical) + "]",
+                                       "--set", "sim.start_yaw_deg=" + exact(st.yaw_deg), "--set",
+                                       "sim.pixel_noise=" + exact(st.pixel_noise), "--set",
+                                       "sim.loss.dropout_rate=" + exact(st.dropout)});
         }
         j.args.insert(j.args.end(), {"--controller", v.controller, v.kf ? "--kf" : "--no-kf"});
         if (s.replay.empty()) j.args.insert(j.args.end(), {"--seed", std::to_string(j.seed)});
@@ -380,6 +373,14 @@ std::optional<bool> gateOf(const nlohmann::json& s) {
   return s["gate_crossed"].get<bool>();
 }
 
+/// A job's envelope start in column order; NaN (written as an empty field) elsewhere.
+std::array<double, 6> startValues(const Job& j) {
+  if (j.start) return j.start->values();
+  std::array<double, 6> none;
+  none.fill(std::numeric_limits<double>::quiet_NaN());
+  return none;
+}
+
 std::optional<double> num(const nlohmann::json& j, const char* key) {
   if (!j.contains(key) || !j[key].is_number()) return std::nullopt;
   return j[key].get<double>();
@@ -514,15 +515,21 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
     const Job& j = *r.job;
     std::string gate;
     if (const auto g = r.ok ? gateOf(r.summary) : std::nullopt) gate = *g ? "1" : "0";
-    const auto e = [&](double v) { return j.envelope ? fmt(v, 4) : std::string(); };
-    runs +=
-        csvLine({j.scenario, j.variant, std::to_string(j.seed), j.dir, r.ok ? "ok" : "failed",
-                 std::to_string(r.exit_code), r.success ? "1" : "0",
-                 fmt(r.ok ? num(r.summary, "convergence_time_s") : std::nullopt, 3),
-                 fmt(r.ok ? num(r.summary, "settling_time_s") : std::nullopt, 3),
-                 fmt(r.ok ? num(r.summary, "rmse_error") : std::nullopt, 4),
-                 fmt(r.ok ? num(r.summary, "rmse_joint") : std::nullopt, 4), gate, e(j.distance),
-                 e(j.lateral), e(j.vertical), e(j.yaw_deg), e(j.pixel_noise), e(j.dropout)});
+    std::vector<std::string> f = {
+        j.scenario,
+        j.variant,
+        std::to_string(j.seed),
+        j.dir,
+        r.ok ? "ok" : "failed",
+        std::to_string(r.exit_code),
+        r.success ? "1" : "0",
+        fmt(r.ok ? num(r.summary, "convergence_time_s") : std::nullopt, 3),
+        fmt(r.ok ? num(r.summary, "settling_time_s") : std::nullopt, 3),
+        fmt(r.ok ? num(r.summary, "rmse_error") : std::nullopt, 4),
+        fmt(r.ok ? num(r.summary, "rmse_joint") : std::nullopt, 4),
+        gate};
+    for (double v : startValues(j)) f.push_back(fmt(v, 4));
+    runs += csvLine(f);
   }
   writeFile(fs::path(out) / "runs.csv", runs);
 
@@ -742,12 +749,13 @@ std::vector<std::string> regressions(const std::vector<Row>& rows, const std::st
 void writeJobs(const std::string& path, const std::vector<Job>& jobs) {
   std::string s = csvLine({"index", "scenario", "variant", "envelope", "seed", "dir", "distance_m",
                            "lateral_m", "vertical_m", "yaw_deg", "pixel_noise_px", "dropout_rate"});
-  for (const Job& j : jobs)
-    s += csvLine({std::to_string(j.index), j.scenario, j.variant, j.envelope ? "1" : "0",
-                  std::to_string(j.seed), j.dir, j.envelope ? exact(j.distance) : "",
-                  j.envelope ? exact(j.lateral) : "", j.envelope ? exact(j.vertical) : "",
-                  j.envelope ? exact(j.yaw_deg) : "", j.envelope ? exact(j.pixel_noise) : "",
-                  j.envelope ? exact(j.dropout) : ""});
+  for (const Job& j : jobs) {
+    std::vector<std::string> f = {
+        std::to_string(j.index), j.scenario, j.variant, j.start ? "1" : "0",
+        std::to_string(j.seed),  j.dir};
+    for (double v : startValues(j)) f.push_back(exact(v));
+    s += csvLine(f);
+  }
   writeFile(path, s);
 }
 
@@ -764,16 +772,11 @@ std::vector<Job> readJobs(const std::string& path) {
     j.index = std::stoi(f[0]);
     j.scenario = f[1];
     j.variant = f[2];
-    j.envelope = f[3] == "1";
     j.seed = std::stoi(f[4]);
     j.dir = f[5];
-    if (j.envelope) {
-      j.distance = std::stod(f[6]);
-      j.lateral = std::stod(f[7]);
-      j.vertical = std::stod(f[8]);
-      j.yaw_deg = std::stod(f[9]);
-      j.pixel_noise = std::stod(f[10]);
-      j.dropout = std::stod(f[11]);
+    if (f[3] == "1") {
+      j.start = EnvelopeStart{std::stod(f[6]), std::stod(f[7]),  std::stod(f[8]),
+                              std::stod(f[9]), std::stod(f[10]), std::stod(f[11])};
     }
     jobs.push_back(j);
   }

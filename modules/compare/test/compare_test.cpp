@@ -108,8 +108,9 @@ TEST(CompareSweep, JobsAreScenarioMajorWithTheirOwnFoldersAndArguments) {
   EXPECT_FALSE(has(expand(c, true)[0], "--no-timing"));
   // Envelope starts: inside their ranges, the same for every variant, and repeatable.
   for (int k = 0; k < 4; ++k) {
-    const Job& a = jobs[6 + k];
-    const Job& b = jobs[10 + k];
+    ASSERT_TRUE(jobs[6 + k].start && jobs[10 + k].start);
+    const EnvelopeStart& a = *jobs[6 + k].start;
+    const EnvelopeStart& b = *jobs[10 + k].start;
     EXPECT_GE(a.lateral, -0.5);
     EXPECT_LE(a.lateral, 0.5);
     EXPECT_GE(a.yaw_deg, -10.0);
@@ -117,8 +118,9 @@ TEST(CompareSweep, JobsAreScenarioMajorWithTheirOwnFoldersAndArguments) {
     EXPECT_EQ(a.lateral, b.lateral);
     EXPECT_EQ(a.yaw_deg, b.yaw_deg);
   }
-  EXPECT_EQ(expand(c, false)[7].lateral, jobs[7].lateral);
-  EXPECT_NE(jobs[6].lateral, jobs[7].lateral);
+  EXPECT_FALSE(jobs[0].start);  // not an envelope
+  EXPECT_EQ(expand(c, false)[7].start->lateral, jobs[7].start->lateral);
+  EXPECT_NE(jobs[6].start->lateral, jobs[7].start->lateral);
 }
 
 TEST(CompareSweep, ShardsPartitionTheSweep) {

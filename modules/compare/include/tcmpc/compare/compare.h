@@ -5,6 +5,7 @@
 // the table: it depends only on the runs' summaries, which --no-timing makes exact.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -68,16 +69,22 @@ struct CompareConfig {
 CompareConfig loadCompareConfig(const std::string& path, int repeats = 0);
 
 /// One run of the sweep.
+/// One random start of an envelope (the quantities of EnvelopeRanges, drawn).
+struct EnvelopeStart {
+  double distance{0}, lateral{0}, vertical{0}, yaw_deg{0}, pixel_noise{0}, dropout{0};
+  /// In the order of the runs.csv and jobs.csv columns.
+  std::array<double, 6> values() const {
+    return {distance, lateral, vertical, yaw_deg, pixel_noise, dropout};
+  }
+};
+
 struct Job {
   int index{0};  // position in the full sweep (scenario-major, then variant, then seed)
   std::string scenario, variant;
-  bool envelope{false};
-  int seed{0};                    // envelope: the start's index
-  std::string dir;                // relative to OUT: runs/<scenario>/<variant>/seed-<n>
-  std::vector<std::string> args;  // the child's command line after the program name
-  // Envelope starts (NaN elsewhere).
-  double distance{std::numeric_limits<double>::quiet_NaN()}, lateral{}, vertical{}, yaw_deg{},
-      pixel_noise{}, dropout{};
+  int seed{0};                         // envelope: the start's index
+  std::string dir;                     // relative to OUT: runs/<scenario>/<variant>/seed-<n>
+  std::vector<std::string> args;       // the child's command line after the program name
+  std::optional<EnvelopeStart> start;  // envelope scenarios only
 };
 
 /// Every run of the sweep, in its fixed order. @param timing false: --no-timing.
