@@ -500,10 +500,6 @@ int gate(const std::vector<tcmpc::compare::Row>& rows, const CompareArgs& a) {
 
 int runCompareCommand(const CompareArgs& a, const char* argv0) {
   namespace cmp = tcmpc::compare;
-  if (a.baseline.empty() != a.tolerance.empty()) {
-    std::cerr << "error: --baseline and --tolerance go together\n";
-    return kExitUsage;
-  }
   cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
   if (!a.scenarios.empty()) {  // --scenario: only these, in the config's order
     std::vector<cmp::Scenario> keep;
@@ -590,10 +586,6 @@ int runCompareCommand(const CompareArgs& a, const char* argv0) {
 }
 
 int runMergeCommand(const CompareArgs& a) {
-  if (a.baseline.empty() != a.tolerance.empty()) {
-    std::cerr << "error: --baseline and --tolerance go together\n";
-    return kExitUsage;
-  }
   const auto rows = tcmpc::compare::merge(a.merge_dirs, a.out);
   if (!a.quiet) {
     std::cout << "tcmpc-ibvs compare-merge: " << a.merge_dirs.size() << " folders into " << a.out
@@ -775,11 +767,15 @@ int main(int argc, char** argv) {
   cmpc->add_option("--shard", ca.shard,
                    "Run only the i-th of n deterministic slices (i/n); merge the folders with "
                    "compare-merge");
-  cmpc->add_option("--baseline", ca.baseline,
-                   "A table.csv to compare with; exit 5 naming the variant and metric that got "
-                   "worse beyond --tolerance");
-  cmpc->add_option("--tolerance", ca.tolerance,
-                   "YAML: metric: {abs: A, rel: R} for each table.csv column to check");
+  CLI::Option* baseline =
+      cmpc->add_option("--baseline", ca.baseline,
+                       "A table.csv to compare with; exit 5 naming the variant and metric that "
+                       "got worse beyond --tolerance");
+  CLI::Option* tolerance =
+      cmpc->add_option("--tolerance", ca.tolerance,
+                       "YAML: metric: {abs: A, rel: R} for each table.csv column to check");
+  baseline->needs(tolerance);
+  tolerance->needs(baseline);
   cmpc->add_option("--out", ca.out, "Output folder")->capture_default_str();
   cmpc->add_flag("--timing", ca.timing,
                  "Record QP solve times (then tables of two sweeps differ in those columns)");
@@ -791,8 +787,10 @@ int main(int argc, char** argv) {
                          "bytes as one unsharded run)");
   mrg->add_option("dirs", ca.merge_dirs, "Shard output folders")->required();
   mrg->add_option("--out", ca.out, "Output folder")->required();
-  mrg->add_option("--baseline", ca.baseline, "As for compare");
-  mrg->add_option("--tolerance", ca.tolerance, "As for compare");
+  CLI::Option* mbaseline = mrg->add_option("--baseline", ca.baseline, "As for compare");
+  CLI::Option* mtolerance = mrg->add_option("--tolerance", ca.tolerance, "As for compare");
+  mbaseline->needs(mtolerance);
+  mtolerance->needs(mbaseline);
   mrg->add_flag("--no-plots", ca.no_plots, "Skip scripts/plot.py");
   mrg->add_flag("--quiet,-q", ca.quiet, "Print nothing on success");
 

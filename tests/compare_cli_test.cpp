@@ -120,6 +120,10 @@ TEST(CompareCli, AVariantThatMakesNoValidConfigExits2BeforeAnyRun) {
   EXPECT_FALSE(fs::exists(d / "runs"));
   const Result missing = run("compare --config /nonexistent.yaml --out " + d.string());
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  const Result half = run("compare --config " + kSmall + " --baseline x.csv --out " + d.string());
+  EXPECT_EQ(half.exit_code, 2) << half.output;
+  EXPECT_NE(half.output.find("--baseline requires --tolerance"), std::string::npos) << half.output;
+  EXPECT_FALSE(fs::exists(d / "runs"));
 }
 
 }  // namespace
