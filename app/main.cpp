@@ -487,11 +487,23 @@ void plotCompare(const std::string& out, bool quiet) {
     std::cout << "  plots in " << out << "/plots/\n";
 }
 
+/// The regression gate's inputs, read before any run so that a bad file fails at once.
+struct Gate {
+  std::optional<tcmpc::compare::Baseline> baseline;
+  std::map<std::string, tcmpc::compare::Tolerance> tolerances;
+};
+Gate loadGate(const CompareArgs& a) {
+  Gate g;
+  if (a.baseline.empty()) return g;
+  g.baseline = tcmpc::compare::loadBaseline(a.baseline);
+  g.tolerances = tcmpc::compare::loadTolerances(a.tolerance);
+  return g;
+}
+
 /// The regression gate over a finished table. @return the exit code.
-int gate(const std::vector<tcmpc::compare::Row>& rows, const CompareArgs& a) {
-  if (a.baseline.empty()) return kExitOk;
-  const auto problems =
-      tcmpc::compare::regressions(rows, a.baseline, tcmpc::compare::loadTolerances(a.tolerance));
+int gate(const std::vector<tcmpc::compare::Row>& rows, const CompareArgs& a, const Gate& g) {
+  if (!g.baseline) return kExitOk;
+  const auto problems = tcmpc::compare::regressions(rows, *g.baseline, g.tolerances);
   for (const auto& p : problems) std::cerr << "regression: " << p << "\n";
   if (!problems.empty()) return kExitRegression;
   if (!a.quiet) std::cout << "  no regression against " << a.baseline << "\n";
@@ -501,6 +513,7 @@ int gate(const std::vector<tcmpc::compare::Row>& rows, const CompareArgs& a) {
 int runCompareCommand(const CompareArgs& a, const char* argv0) {
   namespace cmp = tcmpc::compare;
   cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
+  const Gate g = loadGate(a);
   if (!a.scenarios.empty()) {  // --scenario: only these, in the config's order
     std::vector<cmp::Scenario> keep;
     for (const auto& name : a.scenarios) {
@@ -582,10 +595,11 @@ int runCompareCommand(const CompareArgs& a, const char* argv0) {
     return kExitInterrupted;
   }
   if (!a.no_plots && a.shard.empty()) plotCompare(a.out, a.quiet);
-  return gate(rows, a);
+  return gate(rows, a, g);
 }
 
 int runMergeCommand(const CompareArgs& a) {
+  const Gate g = loadGate(a);
   const auto rows = tcmpc::compare::merge(a.merge_dirs, a.out);
   if (!a.quiet) {
     std::cout << "tcmpc-ibvs compare-merge: " << a.merge_dirs.size() << " folders into " << a.out
@@ -594,7 +608,7 @@ int runMergeCommand(const CompareArgs& a) {
     std::cout << md.rdbuf();
   }
   if (!a.no_plots) plotCompare(a.out, a.quiet);
-  return gate(rows, a);
+  return gate(rows, a, g);
 }
 
 }  // namespace

@@ -694,20 +694,25 @@ std::map<std::string, Tolerance> loadTolerances(const std::string& path) {
   return t;
 }
 
-std::vector<std::string> regressions(const std::vector<Row>& rows, const std::string& baseline_csv,
-                                     const std::map<std::string, Tolerance>& tolerances) {
-  std::ifstream in(baseline_csv);
-  if (!in) throw CompareConfigError("--baseline " + baseline_csv + ": cannot read");
+Baseline loadBaseline(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw CompareConfigError("--baseline " + path + ": cannot read");
   std::string line;
-  if (!std::getline(in, line)) throw CompareConfigError("--baseline " + baseline_csv + ": empty");
-  const std::vector<std::string> header = csvSplit(line);
-  std::map<std::pair<std::string, std::string>, std::map<std::string, std::string>> base;
+  if (!std::getline(in, line) || csvSplit(line) != tableColumns())
+    throw CompareConfigError("--baseline " + path +
+                             ": not a table.csv of tcmpc-ibvs compare (its header differs)");
+  Baseline base;
   while (std::getline(in, line)) {
     const auto f = csvSplit(line);
     std::map<std::string, std::string> m;
-    for (size_t i = 0; i < header.size() && i < f.size(); ++i) m[header[i]] = f[i];
+    for (size_t i = 0; i < tableColumns().size() && i < f.size(); ++i) m[tableColumns()[i]] = f[i];
     base[{m["scenario"], m["variant"]}] = m;
   }
+  return base;
+}
+
+std::vector<std::string> regressions(const std::vector<Row>& rows, const Baseline& base,
+                                     const std::map<std::string, Tolerance>& tolerances) {
   std::vector<std::string> out;
   for (const auto& [metric, tol] : tolerances) {
     const bool higher_better = metric == "success_rate" || metric == "gate_crossed" ||
@@ -723,7 +728,13 @@ std::vector<std::string> regressions(const std::vector<Row>& rows, const std::st
       }
       const auto bv = b.find(metric);
       if (bv == b.end() || bv->second.empty()) continue;  // undefined in the baseline
-      const double base_v = std::stod(bv->second);
+      double base_v = 0.0;
+      try {
+        base_v = std::stod(bv->second);
+      } catch (const std::exception&) {
+        throw CompareConfigError("--baseline: " + who + ": " + metric + " = '" + bv->second +
+                                 "' is not a number");
+      }
       const auto nv = it->values.find(metric);
       if (nv == it->values.end() || !nv->second) {
         out.push_back(who + ": " + metric + " is undefined, the baseline had " + bv->second);

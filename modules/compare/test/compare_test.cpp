@@ -218,18 +218,21 @@ TEST(CompareGate, AMetricWorseThanItsToleranceIsARegressionNamingVariantAndMetri
   // Within tolerance: +5 %.
   for (int i = 0; i < 3; ++i) fakeRun(d / "ok", jobs[i], 2.0, 0.525, true);
   const auto ok = writeResults((d / "ok").string(), jobs, codes);
-  EXPECT_TRUE(
-      regressions(ok, (d / "base" / "table.csv").string(), loadTolerances(tol.string())).empty());
+  EXPECT_TRUE(regressions(ok, loadBaseline((d / "base" / "table.csv").string()),
+                          loadTolerances(tol.string()))
+                  .empty());
   // Worse: +20 % and one run not settling.
   fakeRun(d / "bad", jobs[0], 2.0, 0.6, true);
   fakeRun(d / "bad", jobs[1], 2.0, 0.6, true);
   fakeRun(d / "bad", jobs[2], 2.0, 0.6, false);
   const auto bad = writeResults((d / "bad").string(), jobs, codes);
-  const auto r =
-      regressions(bad, (d / "base" / "table.csv").string(), loadTolerances(tol.string()));
+  const auto r = regressions(bad, loadBaseline((d / "base" / "table.csv").string()),
+                             loadTolerances(tol.string()));
   ASSERT_EQ(r.size(), 2u);
   EXPECT_NE(r[0].find("IBVS on nominal: rmse_error_mean 0.6"), std::string::npos) << r[0];
   EXPECT_NE(r[1].find("IBVS on nominal: success_rate"), std::string::npos) << r[1];
+  EXPECT_THROW(loadBaseline(writeText(d / "junk.csv", "a,b\n1,2\n").string()), CompareConfigError);
+  EXPECT_THROW(loadBaseline((d / "missing.csv").string()), CompareConfigError);
   EXPECT_THROW(loadTolerances(writeText(d / "t2.yaml", "rmse: {rel: 1}\n").string()),
                CompareConfigError);
 }

@@ -29,7 +29,7 @@ UdpEndpoint parseUdpUrl(const std::string& url) {
   const std::string scheme = "udp://";
   const auto bad = [&](const std::string& why) {
     return std::invalid_argument(url + ": " + why + " (expected udp://HOST:PORT, e.g. " +
-                                 "udp://127.0.0.1:14540 for PX4 SITL)");
+                                 "udp://127.0.0.1:14580 for PX4 SITL)");
   };
   if (url.compare(0, scheme.size(), scheme) != 0) throw bad("not a udp:// address");
   const std::string rest = url.substr(scheme.size());

@@ -134,11 +134,17 @@ struct Tolerance {
 /// @throws CompareConfigError.
 std::map<std::string, Tolerance> loadTolerances(const std::string& path);
 
-/// Compares rows with a baseline table.csv: one line per regression ("TC-MPC+KF on
-/// nominal: rmse_error_mean 0.41 is worse than the baseline 0.35 by more than ...");
-/// empty when none. success_rate and gate_crossed are better higher, the rest lower.
-/// @throws CompareConfigError for an unreadable baseline.
-std::vector<std::string> regressions(const std::vector<Row>& rows, const std::string& baseline_csv,
+/// A baseline table.csv: (scenario, variant) -> column -> its text.
+using Baseline = std::map<std::pair<std::string, std::string>, std::map<std::string, std::string>>;
+/// Reads a table.csv written by compare (checked up front, before a sweep runs).
+/// @throws CompareConfigError when it cannot be read or is not such a table (header).
+Baseline loadBaseline(const std::string& path);
+
+/// Compares rows with a baseline: one line per regression ("TC-MPC+KF on nominal:
+/// rmse_error_mean 0.41 is worse than the baseline 0.35 by more than ..."); empty when
+/// none. success_rate and gate_crossed are better higher, the rest lower.
+/// @throws CompareConfigError for a baseline value that is not a number.
+std::vector<std::string> regressions(const std::vector<Row>& rows, const Baseline& baseline,
                                      const std::map<std::string, Tolerance>& tolerances);
 
 /// The sweep's job list (OUT/jobs.csv, the same in every shard) and back.
