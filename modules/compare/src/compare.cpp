@@ -483,7 +483,9 @@ std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& al
   std::vector<RunResult> results;
   for (const Job& j : all_jobs) {
     const auto it = exit_codes.find(j.index);
-    if (it == exit_codes.end()) continue;  // not part of this (shard's) sweep
+    // Not part of this (shard's) sweep, or never started (the sweep was interrupted): the
+    // table is of the runs that ran.
+    if (it == exit_codes.end() || it->second == -1) continue;
     RunResult r;
     r.job = &j;
     r.exit_code = it->second;

@@ -176,8 +176,9 @@ TEST(CompareTable, RowsAreMeanAndSampleStdOverTheRunsWithFailuresCounted) {
   codes[3] = 0;
   codes[4] = 2;
   codes[5] = 137;
+  codes[6] = -1;  // envelope/IBVS start 1: never started (interrupted): not in the table
   const std::vector<Row> rows = writeResults(d.string(), jobs, codes);
-  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rows.size(), 2u);  // no envelope row: its one job never ran
   const Row& a = rows[0];
   EXPECT_EQ(a.variant, "IBVS");
   EXPECT_EQ(a.runs, 3);

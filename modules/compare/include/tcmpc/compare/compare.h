@@ -117,7 +117,8 @@ struct Row {
 };
 
 /// The index of the runs (runs.csv) and the table (table.csv, table.md) from the run
-/// folders of `jobs` under `out` and their exit codes (a job without a summary failed).
+/// folders of `jobs` under `out` and their exit codes (a job without a summary failed; one
+/// with code -1 never started and is left out).
 /// @return the rows, in the config's order.
 std::vector<Row> writeResults(const std::string& out, const std::vector<Job>& all_jobs,
                               const std::map<int, int>& exit_codes);
