@@ -124,9 +124,9 @@ void printSummary(const tcmpc::runner::RunSummary& s, const std::string& out, bo
     std::cout << "  servo phase        " << s.servo_frames << " frames, tag detected in "
               << fmt(100.0 * s.servo_detected_frames / s.servo_frames, "%.1f") << " %\n";
   }
-  std::cout << "  phases (start, s)  acquire " << fmt(s.phase_acquire_s, "%.2f") << ", servo "
-            << fmt(s.phase_servo_s, "%.2f") << ", traverse " << fmt(s.phase_traverse_s, "%.2f")
-            << ", done " << fmt(s.phase_done_s, "%.2f") << "\n";
+  std::cout << "  phases (start, s)  acquire " << fmt(s.phase_times.acquire, "%.2f") << ", servo "
+            << fmt(s.phase_times.servo, "%.2f") << ", traverse " << fmt(s.phase_times.traverse, "%.2f")
+            << ", done " << fmt(s.phase_times.done, "%.2f") << "\n";
   if (s.gate_crossed) {
     std::cout << "  gate crossed       " << (*s.gate_crossed ? "yes" : "no");
     if (s.gate_lateral_m) {

@@ -99,7 +99,7 @@ TEST(RenderedFlight, DefaultsOverTenSeedsDetectConvergeAndCrossTheGate) {
     EXPECT_GE(static_cast<double>(s.servo_detected_frames) / s.servo_frames, 0.95)
         << "seed " << seed;
     EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;
-    EXPECT_TRUE(s.phase_done_s.has_value()) << "seed " << seed;
+    EXPECT_TRUE(s.phase_times.done.has_value()) << "seed " << seed;
     // The region of interest finds the tag while servoing (the full frame only at the
     // start and once the tag outgrows the image after the traverse).
     EXPECT_GT(s.roi_detections, s.servo_frames) << "seed " << seed;
@@ -136,9 +136,9 @@ TEST(RenderedFlight, LandingConvergesOverTenSeeds) {
   for (int seed = 1; seed <= 10; ++seed) {
     const runner::RunSummary s = fly(landing, seed);
     EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;
-    EXPECT_TRUE(s.phase_done_s.has_value()) << "seed " << seed;
+    EXPECT_TRUE(s.phase_times.done.has_value()) << "seed " << seed;
     EXPECT_FALSE(s.gate_crossed.has_value());  // no gate over a landing pad
-    EXPECT_FALSE(s.phase_traverse_s.has_value());
+    EXPECT_FALSE(s.phase_times.traverse.has_value());
   }
 }
 

@@ -412,6 +412,7 @@ class V4l2Source : public FrameSource {
   SourceFrame timeoutFrame() const {
     SourceFrame f = emptyFrame();
     f.error = "no frame for " + secondsText(timeout_s_) + " s";
+    f.timeout = true;
     return f;
   }
 

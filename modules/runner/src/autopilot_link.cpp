@@ -1,6 +1,7 @@
 #include "tcmpc/runner/autopilot_link.h"
 
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include "tcmpc/common/enum_names.h"
@@ -71,5 +72,12 @@ void AutopilotLink::fill(LinkSummary* s, bool timing) const {
   s->frames_dropped = dropped_;
   s->frames_with_attitude = attitude_frames_;
 }
+
+LinkRow LinkPlant::apply(const Eigen::Vector4d& u, const FeedFrame& f, bool attitude) {
+  const double capture = std::isfinite(f.capture_s) ? f.capture_s : f.arrival_s;
+  return link_.send(u, capture, f.arrival_s, attitude);
+}
+
+std::string LinkPlant::fault() const { return link_.failed() ? link_.faultText() : ""; }
 
 }  // namespace tcmpc::runner

@@ -2,18 +2,15 @@
 
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <exception>
 #include <filesystem>
 #include <iostream>
-#include <mutex>
-#include <thread>
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/mavlink/client.h"
 #include "tcmpc/runner/autopilot_link.h"
+#include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/simulate.h"
 #include "tcmpc/sitl/sitl.h"
@@ -23,77 +20,82 @@ namespace {
 
 double now() { return mavlink::OffboardClient::now(); }
 
-/// Grabs on its own thread and keeps only the newest frame: a live loop processes the
-/// latest image, never a queue of old ones (a frame overwritten unprocessed is dropped).
-/// Inline (the simulated camera, which renders with the OpenGL context of the thread that
-/// made it), pop() calls the source itself; it returns within a frame period.
-class Grabber {
+/// The camera: the newest frame, read on the reader's thread (inline for the simulated
+/// camera, which renders with the OpenGL context of the thread that made it), its roll and
+/// pitch from the link's ATTITUDE at the capture time. Ends at --duration, and with a
+/// fault when the camera stops or delivers nothing for camera_lost_s.
+class LiveFeed final : public Feed {
  public:
-  Grabber(replay::FrameSource& source, bool threaded) : source_(source), threaded_(threaded) {
-    if (threaded_) thread_ = std::thread([this] { run(); });
-  }
-  ~Grabber() {
-    quit_ = true;
-    if (threaded_) thread_.join();  // next() returns within a frame period or its timeout
-  }
-  Grabber(const Grabber&) = delete;
-  Grabber& operator=(const Grabber&) = delete;
+  LiveFeed(replay::FrameSource& source, bool threaded, const LiveOptions& live,
+           const features::CameraIntrinsics& k, const AutopilotLink& link)
+      : reader_(source, FrameReader::Policy::kNewest, threaded), live_(live), k_(k), link_(link) {}
 
-  /// The newest frame (ok or not) if one came within timeout_s.
-  std::optional<replay::SourceFrame> pop(double timeout_s) {
-    if (!threaded_) {
-      std::optional<replay::SourceFrame> f = source_.next();
-      if (!f) ended_ = true;
-      return f;
+  FeedFrame next() override {
+    FeedFrame out;
+    if (now() - t_start_ >= live_.duration_s) return out;  // kEnd: --duration reached
+    ReadFrame rf;
+    try {
+      rf = reader_.next(kPoll);
+    } catch (const std::exception& e) {
+      out.why = live_.device + ": the camera stopped delivering frames (" + e.what() + ")";
+      return out;
     }
-    std::unique_lock<std::mutex> lock(m_);
-    cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
-                 [this] { return slot_.has_value() || ended_; });
-    std::optional<replay::SourceFrame> f;
-    f.swap(slot_);
-    return f;
+    if (rf.status == ReadStatus::kEnd) {
+      out.why = live_.device + ": the camera stopped delivering frames";
+      return out;
+    }
+    replay::SourceFrame& f = rf.frame;
+    out.name = f.name;
+    if (rf.status != ReadStatus::kOk) return notOk(rf.status, f);
+    out.arrival_s = now();
+    last_frame_t_ = out.arrival_s;
+    ++read;
+    if (read == 1)
+      checkFrameSize(live_.device + " " + f.name, f.image, k_,
+                     "give --camera for this size, or --size to match it");
+    out.capture_s = std::isfinite(f.capture_s) ? f.capture_s : out.arrival_s;
+    out.status = ReadStatus::kOk;
+    out.obs.t = out.capture_s - t_start_;
+    if (const auto rp = link_.attitudeAt(out.capture_s)) {
+      out.obs.have_attitude = true;
+      out.obs.roll = (*rp)[0];
+      out.obs.pitch = (*rp)[1];
+      out.recorded_attitude = *rp;
+    }
+    image_ = std::move(f.image);
+    out.image = &image_;
+    out.detect = true;
+    return out;
   }
-  /// The source ended (or threw): the error's text, "" for a plain end.
-  std::optional<std::string> ended() const {
-    std::lock_guard<std::mutex> lock(m_);
-    if (!ended_) return std::nullopt;
-    return error_;
-  }
-  int dropped() const {
-    std::lock_guard<std::mutex> lock(m_);
-    return dropped_;
-  }
+
+  int dropped() const { return reader_.dropped(); }
+  int read{0};
 
  private:
-  void run() {
-    try {
-      while (!quit_) {
-        std::optional<replay::SourceFrame> f = source_.next();
-        std::lock_guard<std::mutex> lock(m_);
-        if (!f) break;
-        if (slot_ && slot_->ok) ++dropped_;
-        slot_ = std::move(f);
-        cv_.notify_all();
-      }
-    } catch (const std::exception& e) {
-      std::lock_guard<std::mutex> lock(m_);
-      error_ = e.what();
+  static constexpr double kPoll = 0.05;  // s: the loop checks the stop and the link this often
+
+  /// A corrupt frame is skipped; no frame is a timeout until camera_lost_s, then a fault.
+  FeedFrame notOk(ReadStatus status, const replay::SourceFrame& f) const {
+    FeedFrame out;
+    out.name = f.name;
+    if (now() - last_frame_t_ > live_.camera_lost_s) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.1f", live_.camera_lost_s);
+      out.why = live_.device + ": no frame for " + buf + " s: the camera is lost";
+      return out;  // kEnd
     }
-    std::lock_guard<std::mutex> lock(m_);
-    ended_ = true;
-    cv_.notify_all();
+    out.status = status;
+    out.why = f.error;
+    return out;
   }
 
-  replay::FrameSource& source_;
-  bool threaded_;
-  std::thread thread_;
-  std::atomic<bool> quit_{false};
-  mutable std::mutex m_;
-  std::condition_variable cv_;
-  std::optional<replay::SourceFrame> slot_;
-  bool ended_{false};
-  std::string error_;
-  int dropped_{0};
+  FrameReader reader_;
+  const LiveOptions& live_;
+  const features::CameraIntrinsics& k_;
+  const AutopilotLink& link_;
+  const double t_start_{now()};
+  double last_frame_t_{t_start_};
+  vpImage<unsigned char> image_;  // the frame in the loop's hands
 };
 
 /// What `--device sim://` adds: the simulated vehicle, its autopilot on the --px4 address
@@ -176,74 +178,20 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   Runner runner(cfg, options, runIdentity(cfg, simulated ? "live sim" : "live", "measured"), 0);
 
   LiveResult result;
-  const double t_start = now();
-  double last_frame_t = t_start;
-  bool first = true;
   int read = 0;
   {
-    Grabber grab(*source, /*threaded=*/!simulated);
-    for (;;) {
-      if (runner.stopRequested()) {
-        result.end = LiveEnd::kInterrupted;
-        break;
-      }
-      if (link.failed()) {
-        result.end = LiveEnd::kLinkLost;
-        result.why = link.faultText();
-        break;
-      }
-      if (now() - t_start >= live.duration_s) break;
-      std::optional<replay::SourceFrame> f = grab.pop(0.05);
-      if (!f || !f->ok) {
-        if (f && !f->error.empty() && f->error.find("no frame") == std::string::npos)
-          std::cerr << "warning: " << f->name << ": skipped (" << f->error << ")\n";
-        if (const auto end = grab.ended(); end && !f) {
-          result.end = LiveEnd::kCameraLost;
-          result.why = live.device + ": the camera stopped delivering frames" +
-                       (end->empty() ? "" : " (" + *end + ")");
-          break;
-        }
-        if (now() - last_frame_t > live.camera_lost_s) {
-          char buf[64];
-          std::snprintf(buf, sizeof buf, "%.1f", live.camera_lost_s);
-          result.end = LiveEnd::kCameraLost;
-          result.why = live.device + ": no frame for " + buf + " s: the camera is lost";
-          break;
-        }
-        continue;
-      }
-      const double processing = now();
-      last_frame_t = processing;
-      ++read;
-      if (first) {
-        checkFrameSize(live.device + " " + f->name, f->image, k,
-                       "give --camera for this size, or --size to match it");
-        first = false;
-      }
-      const double capture = std::isfinite(f->capture_s) ? f->capture_s : processing;
-      pipeline::Observation obs;
-      obs.t = capture - t_start;
-      if (const auto rp = link.attitudeAt(capture)) {
-        obs.have_attitude = true;
-        obs.roll = (*rp)[0];
-        obs.pitch = (*rp)[1];
-      }
-      DetectionRow det;
-      const std::optional<features::Corners> found =
-          detectInto(detector, f->image, hint, &obs, &det);
-      pipeline::StepRecord rec = pipeline.step(obs);
-      hint.update(rec, found);
-      const LinkRow row = link.send(rec.u, capture, processing, obs.have_attitude);
-      SourceFrame sf;
-      sf.detected = obs.detected;
-      sf.pixels = obs.pixels;
-      sf.image = &f->image;
-      if (obs.have_attitude) sf.attitude = std::array<double, 2>{obs.roll, obs.pitch};
-      const std::optional<Eigen::Vector4d> e =
-          rec.servoing ? std::optional<Eigen::Vector4d>(rec.e) : std::nullopt;
-      runner.record(rec, pipeline.controller(), nullptr, e, det, sf, row);
-    }
-    link.countDropped(grab.dropped());
+    LiveFeed feed(*source, /*threaded=*/!simulated, live, k, link);
+    LinkPlant plant(link);
+    MeasuredScorer scorer;
+    const LoopResult loop =
+        runFrames({feed, plant, scorer, pipeline, &detector, nullptr}, hint, runner);
+    result.end = loop.end == LoopEnd::kInterrupted  ? LiveEnd::kInterrupted
+                 : loop.end == LoopEnd::kPlantFault ? LiveEnd::kLinkLost
+                 : loop.end == LoopEnd::kFeedFault  ? LiveEnd::kCameraLost
+                                                    : LiveEnd::kDone;
+    result.why = loop.why;
+    read = feed.read;
+    link.countDropped(feed.dropped());
   }
   // Zero velocity for px4.stop_hold_s on every way out (unless the link itself failed).
   link.stop();
@@ -255,9 +203,6 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   }
   RunSummary& s = runner.summary();
   s.frames_read = read;
-  s.interrupted = result.end == LiveEnd::kInterrupted;
-  if (result.end == LiveEnd::kLinkLost || result.end == LiveEnd::kCameraLost)
-    s.abort_reason = result.why;
   link.fill(&s.link, options.record_timing);
   result.summary = runner.finish();
   return result;

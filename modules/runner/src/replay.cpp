@@ -1,17 +1,14 @@
 #include "tcmpc/runner/replay.h"
 
 #include <chrono>
-#include <condition_variable>
-#include <deque>
-#include <exception>
-#include <iostream>
-#include <mutex>
+#include <cmath>
 #include <thread>
 
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/mavlink/client.h"
 #include "tcmpc/runner/autopilot_link.h"
+#include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/simulate.h"
 
@@ -24,72 +21,65 @@ double microsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
 }
 
-/// Decodes on its own thread, at most kDepth frames ahead: decoding (PNG, JPEG, video)
-/// overlaps detection and control. An InputError of the source is re-thrown by pop().
-class Prefetch {
+/// Recorded frames, read ahead by a FrameReader, between --start and --end, paced at
+/// their own rate when realtime. Counts what it read and skipped.
+class ReplayFeed final : public Feed {
  public:
-  explicit Prefetch(replay::FrameSource& source) : source_(source) {
-    worker_ = std::thread([this] { run(); });
-  }
-  ~Prefetch() {
-    {
-      std::lock_guard<std::mutex> lock(m_);
-      quit_ = true;
-    }
-    cv_.notify_all();
-    worker_.join();
-  }
-  Prefetch(const Prefetch&) = delete;
-  Prefetch& operator=(const Prefetch&) = delete;
+  ReplayFeed(replay::FrameSource& source, const ReplayOptions& r,
+             const features::CameraIntrinsics& k, bool realtime)
+      : reader_(source, FrameReader::Policy::kQueue), r_(r), k_(k), realtime_(realtime) {}
 
-  /// The next frame, std::nullopt at the end.
-  std::optional<replay::SourceFrame> pop() {
-    std::unique_lock<std::mutex> lock(m_);
-    cv_.wait(lock, [this] { return !queue_.empty() || done_; });
-    if (queue_.empty()) {
-      if (error_) std::rethrow_exception(error_);
-      return std::nullopt;
+  FeedFrame next() override {
+    for (;;) {
+      ReadFrame rf = reader_.next();
+      if (rf.status == ReadStatus::kEnd) return {};
+      replay::SourceFrame& f = rf.frame;
+      if (f.t < r_.start_s) continue;
+      if (f.t > r_.end_s) return {};
+      ++read;
+      decode_us.push_back(f.decode_us);  // measured by the source, on whichever thread
+      FeedFrame out;
+      out.name = f.name;
+      if (rf.status != ReadStatus::kOk) {
+        ++skipped;
+        out.status = ReadStatus::kCorrupt;
+        out.why = f.error;
+        return out;
+      }
+      if (!t_first_) {
+        checkFrameSize(f.name, f.image, k_, "give the camera that took it");
+        t_first_ = f.t;
+      }
+      if (realtime_) {
+        const auto due = wall0_ + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(f.t - *t_first_));
+        std::this_thread::sleep_until(due);
+      }
+      // The recorded frame "arrives" now: the link's latency counts from here.
+      out.arrival_s = mavlink::OffboardClient::now();
+      out.status = ReadStatus::kOk;
+      out.obs.t = f.t - *t_first_;
+      out.obs.have_attitude = f.have_attitude;
+      out.obs.roll = f.roll;
+      out.obs.pitch = f.pitch;
+      image_ = std::move(f.image);
+      out.image = &image_;
+      out.detect = true;
+      return out;
     }
-    auto f = std::move(queue_.front());
-    queue_.pop_front();
-    cv_.notify_all();
-    return f;
   }
+
+  int read{0}, skipped{0};
+  std::vector<double> decode_us;
 
  private:
-  static constexpr size_t kDepth = 4;
-
-  void run() {
-    try {
-      for (;;) {
-        {
-          std::unique_lock<std::mutex> lock(m_);
-          cv_.wait(lock, [this] { return queue_.size() < kDepth || quit_; });
-          if (quit_) break;
-        }
-        std::optional<replay::SourceFrame> f = source_.next();
-        std::lock_guard<std::mutex> lock(m_);
-        if (!f) break;
-        queue_.push_back(std::move(*f));
-        cv_.notify_all();
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(m_);
-      error_ = std::current_exception();
-    }
-    std::lock_guard<std::mutex> lock(m_);
-    done_ = true;
-    cv_.notify_all();
-  }
-
-  replay::FrameSource& source_;
-  std::thread worker_;
-  std::mutex m_;
-  std::condition_variable cv_;
-  std::deque<replay::SourceFrame> queue_;
-  bool done_{false};
-  bool quit_{false};
-  std::exception_ptr error_;
+  FrameReader reader_;
+  const ReplayOptions& r_;
+  const features::CameraIntrinsics& k_;
+  bool realtime_;
+  const Clock::time_point wall0_{Clock::now()};
+  std::optional<double> t_first_;  // of the first readable frame, s
+  vpImage<unsigned char> image_;   // the frame in the loop's hands
 };
 
 features::CameraIntrinsics cameraFor(const config::AppConfig& cfg, const ReplayOptions& r,
@@ -127,63 +117,21 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   const bool realtime = r.realtime || link.has_value();  // setpoints at the recorded rate
   Runner runner(cfg, options, identity, 0);
 
-  std::vector<double> decode_us, pipeline_us;
-  int read = 0, skipped = 0;
   const Clock::time_point wall0 = Clock::now();
-  std::optional<double> t_first;  // of the first readable frame, s
+  LoopResult loop;
+  int read = 0, skipped = 0;
+  std::vector<double> decode_us;
   {
-    Prefetch prefetch(*source);
-    while (auto item = prefetch.pop()) {
-      replay::SourceFrame& f = *item;
-      if (f.t < r.start_s) continue;
-      if (f.t > r.end_s) break;
-      ++read;
-      decode_us.push_back(f.decode_us);  // measured by the source, on whichever thread
-      if (!f.ok) {
-        ++skipped;
-        std::cerr << "warning: " << f.name << ": skipped (" << f.error << ")\n";
-        continue;
-      }
-      if (!t_first) {
-        checkFrameSize(f.name, f.image, k, "give the camera that took it");
-        t_first = f.t;
-      }
-      if (realtime) {
-        const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(
-                                     std::chrono::duration<double>(f.t - *t_first));
-        std::this_thread::sleep_until(due);
-      }
-      // The recorded frame "arrives" now: the link's latency counts from here.
-      const double arrival = mavlink::OffboardClient::now();
-      pipeline::Observation obs;
-      obs.t = f.t - *t_first;
-      obs.have_attitude = f.have_attitude;
-      obs.roll = f.roll;
-      obs.pitch = f.pitch;
-      DetectionRow det;
-      const std::optional<features::Corners> found =
-          detectInto(detector, f.image, hint, &obs, &det);
-      const Clock::time_point t0 = Clock::now();
-      pipeline::StepRecord rec = pipeline.step(obs);
-      pipeline_us.push_back(microsSince(t0));
-      hint.update(rec, found);
-      const bool stop = runner.stopRequested();
-      if (stop) pipeline.forceHover(rec, pipeline::Fault::kInterrupted);
-      SourceFrame sf;
-      sf.detected = obs.detected;
-      sf.pixels = obs.pixels;
-      sf.image = &f.image;
-      const std::optional<Eigen::Vector4d> e =
-          rec.servoing ? std::optional<Eigen::Vector4d>(rec.e) : std::nullopt;
-      LinkRow row;
-      if (link) row = link->send(rec.u, arrival, arrival, obs.have_attitude);
-      runner.record(rec, pipeline.controller(), nullptr, e, det, sf, row);
-      if (stop) break;
-      if (link && link->failed()) {
-        runner.abort(link->faultText());
-        break;
-      }
-    }
+    ReplayFeed feed(*source, r, k, realtime);
+    NoPlant none;
+    std::optional<LinkPlant> to_link;
+    if (link) to_link.emplace(*link);
+    MeasuredScorer scorer;
+    Plant& plant = to_link ? static_cast<Plant&>(*to_link) : none;
+    loop = runFrames({feed, plant, scorer, pipeline, &detector, nullptr}, hint, runner);
+    read = feed.read;
+    skipped = feed.skipped;
+    decode_us = std::move(feed.decode_us);
   }
   if (link) link->stop();  // zero velocity for px4.stop_hold_s
   if (read == 0)
@@ -194,7 +142,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   s.frames_skipped = skipped;
   const bool timing = options.record_timing;
   s.decode_us_median = timing ? percentile(decode_us, 0.5) : 0.0;
-  s.pipeline_us_median = timing ? percentile(pipeline_us, 0.5) : 0.0;
+  s.pipeline_us_median = timing ? percentile(loop.pipeline_us, 0.5) : 0.0;
   s.replay_fps = timing ? read / std::max(1e-9, microsSince(wall0) * 1e-6) : 0.0;
   if (link) link->fill(&s.link, timing);
   return runner.finish();

@@ -110,6 +110,7 @@ RunSummary Runner::finish() {
     if (bad) throw std::runtime_error("run_Images/timestamps.txt: write failed");
   }
   stats_.fill(&summary_, cfg_.control.ts, options_.record_timing);
+  summary_.deriveRates();
   if (folder_) folder_->writeAtomically("summary.json", summary_.toJson().dump(2) + "\n");
   return summary_;
 }

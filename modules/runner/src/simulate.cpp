@@ -13,6 +13,7 @@
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
 #include "tcmpc/pipeline/mission.h"
+#include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
 
 namespace tcmpc::runner {
@@ -141,6 +142,110 @@ pipeline::Observation observe(const sim::SimFrame& f) {
   return obs;
 }
 
+namespace {
+
+/// The simulator's camera: each frame captured by the simulator (rendered or projected).
+/// The divergence check ends the feed with its reason.
+class SimFeed final : public Feed {
+ public:
+  SimFeed(sim::Simulator& simulator, int frames, bool rendered, double max_speed)
+      : sim_(simulator), frames_(frames), rendered_(rendered), max_speed_(max_speed) {}
+
+  FeedFrame next() override {
+    FeedFrame out;
+    if (k_ >= frames_) return out;  // kEnd: sim.duration reached
+    ++k_;
+    frame_ = sim_.capture();
+    if (const auto why = divergence(frame_, max_speed_)) {
+      out.why = *why;
+      return out;
+    }
+    out.status = ReadStatus::kOk;
+    out.obs = observe(frame_);
+    out.image = frame_.image.get();
+    if (rendered_) {
+      // The image goes through the real detector; the loss model hides the tag (dropout,
+      // occlusion: the detector is not asked) or displaces a corner (adjust()).
+      out.obs.detected = false;
+      out.detect = !frame_.lost;
+    }
+    return out;
+  }
+  void adjust(pipeline::Observation& obs, bool found) override {
+    if (rendered_ && found && frame_.outlier)
+      obs.pixels[static_cast<size_t>(frame_.outlier_corner)] += frame_.outlier_shift;
+  }
+  /// The frame last captured (the scorer's truth).
+  const sim::SimFrame& frame() const { return frame_; }
+
+ private:
+  sim::Simulator& sim_;
+  int frames_;
+  bool rendered_;
+  double max_speed_;
+  int k_{0};
+  sim::SimFrame frame_{};
+};
+
+class SimPlant final : public Plant {
+ public:
+  SimPlant(sim::Simulator& simulator, double ts) : sim_(simulator), ts_(ts) {}
+  LinkRow apply(const Eigen::Vector4d& u, const FeedFrame&, bool) override {
+    sim_.apply(u, ts_);
+    return {};
+  }
+
+ private:
+  sim::Simulator& sim_;
+  double ts_;
+};
+
+/// The true feature error of each frame and the truth columns.
+class TruthScorer final : public Scorer {
+ public:
+  TruthScorer(const SimFeed& feed, const pipeline::Pipeline& pipeline,
+              const pipeline::PipelineSettings& ps, bool virtual_camera)
+      : feed_(feed), pipeline_(pipeline), ps_(ps), virtual_camera_(virtual_camera) {}
+
+  std::optional<Eigen::Vector4d> score(const FeedFrame&, const pipeline::Observation& obs,
+                                       const pipeline::StepRecord& r, TruthRow* truth) override {
+    const sim::SimFrame& f = feed_.frame();
+    const features::FeatureModel& model = pipeline_.featureModel();
+    const std::optional<Eigen::Vector4d> e = trueError(f, model, virtual_camera_, ps_.mount);
+    *truth = truthRow(f, e);
+    measurementTruth(f, obs, r, model, ps_.intrinsics, virtual_camera_, ps_.mount, truth);
+    return e;
+  }
+
+ private:
+  const SimFeed& feed_;
+  const pipeline::Pipeline& pipeline_;
+  const pipeline::PipelineSettings& ps_;
+  bool virtual_camera_;
+};
+
+/// The summary's simulation fields: the filter's noise, the mission's phases, the gate.
+void fillSimulationSummary(const config::AppConfig& cfg, const pipeline::PipelineSettings& ps,
+                           const pipeline::Mission& mission, const sim::Simulator& simulator,
+                           RunSummary* s) {
+  if (ps.use_kf && ps.kf.measurement_noise == estimation::MeasurementNoise::kPixels)
+    s->kf_pixel_noise_std = ps.kf.pixel_noise_std;
+  const auto& starts = mission.phaseStarts();
+  s->phase_times.acquire = starts[0];
+  s->phase_times.servo = starts[1];
+  s->phase_times.traverse = starts[2];
+  s->phase_times.done = starts[3];
+  if (const auto& c = simulator.gateCrossing()) {
+    s->gate_crossed = c->inside;
+    s->gate_lateral_m = c->lateral;
+    s->gate_vertical_m = c->vertical;
+  } else if (cfg.sim.scenario == sim::Scenario::kGate) {
+    s->gate_crossed = false;  // the vehicle never reached the gate plane
+  }
+}
+
+}  // namespace
+
 RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options) {
   const double ts = cfg.control.ts;
   const long planned = std::lround(cfg.sim.duration / ts);
@@ -169,59 +274,14 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   identity.camera_mode = common::enumName(cfg.sim.camera_mode);
   Runner runner(cfg, options, identity, frames);
 
-  for (int k = 0; k < frames; ++k) {
-    const sim::SimFrame f = simulator.capture();
-    if (const auto why = divergence(f, cfg.limiter.max_speed)) {
-      runner.abort(*why);
-      break;
-    }
-    pipeline::Observation obs = observe(f);
-    DetectionRow det;
-    std::optional<features::Corners> found;
-    if (rendered) {
-      // The image goes through the real detector; the loss model then hides the tag
-      // (dropout, occlusion: the detector is not asked) or displaces a corner.
-      obs.detected = false;
-      if (f.image && !f.lost) {
-        found = detectInto(*detector, *f.image, hint, &obs, &det);
-        if (found && f.outlier)
-          obs.pixels[static_cast<size_t>(f.outlier_corner)] += f.outlier_shift;
-      }
-    }
-    pipeline::StepRecord r = pipeline.step(obs);
-    hint.update(r, found);
-    mission.update(r);
-    pipeline.commandSent(r.u);
-    const bool stop = runner.stopRequested();
-    if (stop) pipeline.forceHover(r, pipeline::Fault::kInterrupted);
-    simulator.apply(r.u, ts);
-    const std::optional<Eigen::Vector4d> e_true =
-        trueError(f, pipeline.featureModel(), cfg.features.virtual_camera, ps.mount);
-    TruthRow truth = truthRow(f, e_true);
-    measurementTruth(f, obs, r, pipeline.featureModel(), cfg.camera.intrinsics,
-                     cfg.features.virtual_camera, ps.mount, &truth);
-    SourceFrame source;
-    source.detected = obs.detected;
-    source.pixels = obs.pixels;
-    source.image = f.image.get();
-    runner.record(r, pipeline.controller(), &truth, e_true, det, source);
-    if (stop || mission.finished(r.t)) break;
-  }
-  RunSummary& s = runner.summary();
-  if (ps.use_kf && ps.kf.measurement_noise == estimation::MeasurementNoise::kPixels)
-    s.kf_pixel_noise_std = ps.kf.pixel_noise_std;
-  const auto& starts = mission.phaseStarts();
-  s.phase_acquire_s = starts[0];
-  s.phase_servo_s = starts[1];
-  s.phase_traverse_s = starts[2];
-  s.phase_done_s = starts[3];
-  if (const auto& c = simulator.gateCrossing()) {
-    s.gate_crossed = c->inside;
-    s.gate_lateral_m = c->lateral;
-    s.gate_vertical_m = c->vertical;
-  } else if (cfg.sim.scenario == sim::Scenario::kGate) {
-    s.gate_crossed = false;  // the vehicle never reached the gate plane
-  }
+  SimFeed feed(simulator, frames, rendered, cfg.limiter.max_speed);
+  SimPlant plant(simulator, ts);
+  TruthScorer scorer(feed, pipeline, ps, cfg.features.virtual_camera);
+  const LoopParts parts{feed, plant, scorer, pipeline, detector ? &*detector : nullptr, &mission};
+  const LoopResult loop = runFrames(parts, hint, runner);
+  fillSimulationSummary(cfg, ps, mission, simulator, &runner.summary());
+  runner.summary().pipeline_us_median =
+      options.record_timing ? percentile(loop.pipeline_us, 0.5) : 0.0;
   return runner.finish();
 }
 

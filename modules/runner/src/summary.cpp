@@ -1,112 +1,220 @@
 #include "tcmpc/runner/summary.h"
 
 #include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
 
 namespace tcmpc::runner {
 namespace {
 
-nlohmann::json orNull(const std::optional<double>& v) {
+using nlohmann::json;
+
+json orNull(const std::optional<double>& v) {
   if (!v || !std::isfinite(*v)) return nullptr;
   return *v;
 }
 
+/// Writes each field under its key; undefined values (empty optionals, non-finite
+/// numbers, the empty text of an EmptyIsNull field) are null.
+class JsonWriter {
+ public:
+  explicit JsonWriter(json* out) : out_(out) {}
+
+  template <class T>
+  void operator()(const RecordField& f, const T& v) {
+    (*out_)[f.key] = value(v);
+  }
+  void operator()(const RecordField& f, EmptyIsNull<const std::string> t) {
+    (*out_)[f.key] = t.text.empty() ? json(nullptr) : json(t.text);
+  }
+  template <class S>
+  void section(const RecordField& f, const S& sub, bool present) {
+    if (!present) {
+      (*out_)[f.key] = nullptr;
+      return;
+    }
+    json o = json::object();
+    JsonWriter w(&o);
+    S::fields(sub, w);
+    (*out_)[f.key] = std::move(o);
+  }
+
+ private:
+  template <class T>
+  static json value(const T& v) {
+    return v;
+  }
+  static json value(const std::optional<double>& v) { return orNull(v); }
+  static json value(const std::optional<bool>& v) { return v ? json(*v) : json(nullptr); }
+  static json value(const Eigen::Vector4d& v) { return {v[0], v[1], v[2], v[3]}; }
+
+  json* out_;
+};
+
+/// Reads each field from its key; a missing key or a value of the wrong type is an error
+/// naming the (dotted) key.
+class JsonReader {
+ public:
+  JsonReader(const json& in, std::string prefix) : in_(in), prefix_(std::move(prefix)) {}
+
+  template <class T>
+  void operator()(const RecordField& f, T& v) {
+    read(f.key, at(f.key), v);
+  }
+  void operator()(const RecordField& f, EmptyIsNull<std::string> t) {
+    const json& j = at(f.key);
+    if (j.is_null()) {
+      t.text.clear();
+    } else {
+      read(f.key, j, t.text);
+    }
+  }
+  template <class S, class P>
+  void section(const RecordField& f, S& sub, P&& present) {
+    const json& j = at(f.key);
+    const bool here = !j.is_null();
+    if constexpr (std::is_same_v<P, bool&>) present = here;
+    if (!here) return;
+    if (!j.is_object()) fail(f.key, "an object");
+    JsonReader r(j, name(f.key) + ".");
+    S::fields(sub, r);
+  }
+
+ private:
+  std::string name(const char* key) const { return prefix_ + key; }
+  [[noreturn]] void fail(const char* key, const char* want) const {
+    throw std::invalid_argument("summary.json: " + name(key) + ": must be " + want);
+  }
+  const json& at(const char* key) const {
+    const auto it = in_.find(key);
+    if (it == in_.end())
+      throw std::invalid_argument("summary.json: " + name(key) + ": missing");
+    return *it;
+  }
+  void read(const char* key, const json& j, std::string& v) const {
+    if (!j.is_string()) fail(key, "a string");
+    v = j.get<std::string>();
+  }
+  void read(const char* key, const json& j, bool& v) const {
+    if (!j.is_boolean()) fail(key, "true or false");
+    v = j.get<bool>();
+  }
+  void read(const char* key, const json& j, int& v) const {
+    if (!j.is_number_integer()) fail(key, "an integer");
+    v = j.get<int>();
+  }
+  void read(const char* key, const json& j, uint64_t& v) const {
+    if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<int64_t>() >= 0))
+      fail(key, "a count");
+    v = j.get<uint64_t>();
+  }
+  template <class T, std::enable_if_t<std::is_same_v<T, std::size_t> &&
+                                          !std::is_same_v<std::size_t, uint64_t>,
+                                      int> = 0>
+  void read(const char* key, const json& j, T& v) const {
+    uint64_t u = 0;
+    read(key, j, u);
+    v = static_cast<T>(u);
+  }
+  void read(const char* key, const json& j, double& v) const {
+    if (j.is_null()) {
+      v = std::numeric_limits<double>::quiet_NaN();  // a non-finite value was written null
+      return;
+    }
+    if (!j.is_number()) fail(key, "a number");
+    v = j.get<double>();
+  }
+  void read(const char* key, const json& j, std::optional<double>& v) const {
+    if (j.is_null()) {
+      v.reset();
+      return;
+    }
+    if (!j.is_number()) fail(key, "a number or null");
+    v = j.get<double>();
+  }
+  void read(const char* key, const json& j, std::optional<bool>& v) const {
+    if (j.is_null()) {
+      v.reset();
+      return;
+    }
+    if (!j.is_boolean()) fail(key, "true, false or null");
+    v = j.get<bool>();
+  }
+  void read(const char* key, const json& j, Eigen::Vector4d& v) const {
+    if (!j.is_array() || j.size() != 4) fail(key, "an array of 4 numbers");
+    for (int i = 0; i < 4; ++i) {
+      if (!j[static_cast<size_t>(i)].is_number()) fail(key, "an array of 4 numbers");
+      v[i] = j[static_cast<size_t>(i)].get<double>();
+    }
+  }
+
+  const json& in_;
+  std::string prefix_;
+};
+
+/// One markdown row per key: `| key | unit | meaning |`.
+class DocWriter {
+ public:
+  explicit DocWriter(std::ostringstream* out, std::string prefix = {})
+      : out_(out), prefix_(std::move(prefix)) {}
+
+  template <class T>
+  void operator()(const RecordField& f, const T&) {
+    row(f);
+  }
+  template <class S>
+  void section(const RecordField& f, const S& sub, bool) {
+    row(f);
+    DocWriter w(out_, prefix_ + f.key + ".");
+    S::fields(sub, w);
+  }
+
+ private:
+  void row(const RecordField& f) {
+    *out_ << "| `" << prefix_ << f.key << "` | " << f.unit << " | " << f.meaning << " |\n";
+  }
+  std::ostringstream* out_;
+  std::string prefix_;
+};
+
 }  // namespace
 
-nlohmann::json LinkSummary::toJson() const {
-  if (!used) return nullptr;
-  nlohmann::json j;
-  j["url"] = url;
-  j["dry_run"] = dry_run;
-  j["arm"] = arm;
-  j["state"] = state;
-  j["fault"] = fault.empty() ? nlohmann::json(nullptr) : nlohmann::json(fault);
-  j["offboard"] = offboard;
-  j["heartbeats_sent"] = heartbeats_sent;
-  j["setpoints_sent"] = setpoints_sent;
-  j["zero_setpoints_stale"] = zero_setpoints_stale;
-  j["commands_sent"] = commands_sent;
-  j["send_errors"] = send_errors;
-  j["frames_heard"] = frames_heard;
-  j["crc_errors"] = crc_errors;
-  j["latency_ms_median"] = orNull(latency_ms_median);
-  j["latency_ms_p99"] = orNull(latency_ms_p99);
-  j["latency_ms_max"] = orNull(latency_ms_max);
-  j["image_age_ms_median"] = orNull(image_age_ms_median);
-  j["frames_dropped"] = frames_dropped;
-  j["frames_with_attitude"] = frames_with_attitude;
+void RunSummary::deriveRates() {
+  detection_rate.reset();
+  if (frames_read > 0 && frames > 0)
+    detection_rate = static_cast<double>(detected_frames) / frames;
+  servo_detection_rate.reset();
+  if (servo_frames > 0)
+    servo_detection_rate = static_cast<double>(servo_detected_frames) / servo_frames;
+}
+
+json RunSummary::toJson() const {
+  RunSummary derived = *this;  // the rates always follow the counts
+  derived.deriveRates();
+  json j = json::object();
+  JsonWriter w(&j);
+  fields(derived, w);
   return j;
 }
 
-nlohmann::json RunSummary::toJson() const {
-  nlohmann::json s;
-  s["controller"] = controller;
-  s["kf"] = kf;
-  s["seed"] = seed;
-  s["scenario"] = scenario;
-  s["duration_s"] = duration_s;
-  s["frames"] = frames;
-  s["detected_frames"] = detected_frames;
-  s["servoing_frames"] = servoing_frames;
-  s["convergence_time_s"] = orNull(convergence_time_s);
-  s["settling_time_s"] = orNull(settling_time_s);
-  s["rmse_error"] = orNull(rmse_error);
-  s["rmse_joint"] = orNull(rmse_joint);
-  s["max_speed"] = orNull(max_speed);
-  s["error_source"] = error_source;
-  s["final_error_norm"] = orNull(final_error_norm);
-  s["oscillation_hz"] = {oscillation_hz[0], oscillation_hz[1], oscillation_hz[2],
-                         oscillation_hz[3]};
-  s["input_violations"] = input_violations;
-  s["limited_steps"] = limited_steps;
-  s["frames_read"] = frames_read;
-  s["frames_skipped"] = frames_skipped;
-  s["detection_rate"] = frames_read > 0 && frames > 0
-                            ? nlohmann::json(static_cast<double>(detected_frames) / frames)
-                            : nlohmann::json(nullptr);
-  s["decode_us_median"] = decode_us_median;
-  s["pipeline_us_median"] = pipeline_us_median;
-  s["replay_fps"] = replay_fps;
-  s["kf_pixel_noise_std"] = kf_pixel_noise_std;
-  s["kf_updates"] = kf_updates;
-  s["nis_mean"] = orNull(nis_mean);
-  s["outliers_planted"] = outliers_planted;
-  s["outliers_fused"] = outliers_fused;
-  s["clean_rejected"] = clean_rejected;
-  s["meas_nees_median"] = orNull(meas_nees_median);
-  s["corner_error_px_rms"] = orNull(corner_error_px_rms);
-  s["corner_jitter_px"] = orNull(corner_jitter_px);
-  s["state_violations"] = state_violations;
-  s["softened_steps"] = softened_steps;
-  s["qp_solves"] = qp_solves;
-  s["qp_solve_us_median"] = qp_solve_us_median;
-  s["qp_solve_us_p99"] = qp_solve_us_p99;
-  s["faults"] = faults;
-  s["frames_coasted"] = frames_coasted;
-  s["max_coast_s"] = max_coast_s;
-  s["rejected_measurements"] = rejected_measurements;
-  s["target_lost"] = target_lost;
-  s["camera_mode"] = camera_mode;
-  s["phase_times"] = {{"acquire", orNull(phase_acquire_s)},
-                      {"servo", orNull(phase_servo_s)},
-                      {"traverse", orNull(phase_traverse_s)},
-                      {"done", orNull(phase_done_s)}};
-  s["gate_crossed"] = gate_crossed ? nlohmann::json(*gate_crossed) : nlohmann::json(nullptr);
-  s["gate_lateral_m"] = orNull(gate_lateral_m);
-  s["gate_vertical_m"] = orNull(gate_vertical_m);
-  s["servo_frames"] = servo_frames;
-  s["servo_detected_frames"] = servo_detected_frames;
-  s["tag_out_of_view_frames"] = tag_out_of_view_frames;
-  s["servo_detection_rate"] =
-      servo_frames > 0 ? nlohmann::json(static_cast<double>(servo_detected_frames) / servo_frames)
-                       : nlohmann::json(nullptr);
-  s["detect_us_median"] = detect_us_median;
-  s["detect_us_p99"] = detect_us_p99;
-  s["roi_detections"] = roi_detections;
-  s["full_frame_detections"] = full_frame_detections;
-  s["link"] = link.toJson();
-  s["interrupted"] = interrupted;
-  s["abort_reason"] = abort_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(abort_reason);
+RunSummary RunSummary::fromJson(const json& j) {
+  if (!j.is_object()) throw std::invalid_argument("summary.json: must be a JSON object");
+  RunSummary s;
+  JsonReader r(j, "");
+  fields(s, r);
   return s;
+}
+
+std::string summaryKeysMarkdown() {
+  std::ostringstream os;
+  os << "| key | unit | meaning |\n|---|---|---|\n";
+  DocWriter w(&os);
+  const RunSummary s;
+  RunSummary::fields(s, w);
+  return os.str();
 }
 
 }  // namespace tcmpc::runner

@@ -1,5 +1,5 @@
-// The runner: run folder hygiene, the statistics every front end shares, the typed
-// summary, and a clean stop (DESIGN sections 1 and 10).
+// The runner: run folder hygiene, the statistics every front end shares, the run records
+// described once (steps.csv, summary.json, docs/outputs.md), and a clean stop.
 #include "tcmpc/runner/runner.h"
 
 #include <gtest/gtest.h>
@@ -13,6 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/runner/image_frontend.h"
+#include "tcmpc/runner/live.h"
+#include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
 #include "tcmpc/testing/files.h"
 
@@ -338,9 +341,9 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.camera_mode = "render";
   s.settling_time_s = 36.5;
   s.limited_steps = 37;
-  s.phase_acquire_s = 27.5;
-  s.phase_servo_s = 28.5;
-  s.phase_traverse_s = 29.5;
+  s.phase_times.acquire = 27.5;
+  s.phase_times.servo = 28.5;
+  s.phase_times.traverse = 29.5;
   s.gate_crossed = true;
   s.gate_lateral_m = 30.5;
   s.gate_vertical_m = 31.5;
@@ -567,6 +570,222 @@ TEST(Percentile, ZeroIsTheSmallestValueAndOneTheLargest) {
   EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 1e-9), 1.0);
   EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 1.0), 3.0);
   EXPECT_EQ(percentile({5.0}, 0.0), 5.0);
+}
+
+/// Gives every field of a record a value of its own (test-only visitor of fields()).
+class DistinctFiller {
+ public:
+  void operator()(const RecordField&, std::string& v) { v = "text" + std::to_string(++n_); }
+  void operator()(const RecordField&, EmptyIsNull<std::string> t) {
+    t.text = "why" + std::to_string(++n_);
+  }
+  void operator()(const RecordField&, bool& v) { v = (++n_ % 2) == 0; }
+  void operator()(const RecordField&, int& v) { v = ++n_; }
+  void operator()(const RecordField&, uint64_t& v) { v = static_cast<uint64_t>(++n_); }
+  void operator()(const RecordField&, double& v) { v = ++n_ + 0.25; }
+  void operator()(const RecordField&, std::optional<double>& v) { v = ++n_ + 0.5; }
+  void operator()(const RecordField&, std::optional<bool>& v) { v = (++n_ % 2) == 1; }
+  void operator()(const RecordField&, Eigen::Vector4d& v) {
+    for (int i = 0; i < 4; ++i) v[i] = ++n_ + 0.125;
+  }
+  template <class S, class P>
+  void section(const RecordField&, S& sub, P&& present) {
+    if constexpr (std::is_same_v<P, bool&>) present = true;
+    S::fields(sub, *this);
+  }
+
+ private:
+  int n_{0};
+};
+
+// The JSON reader and writer are visitors of one list: whatever toJson writes, fromJson
+// reads back into the same fields (every key, the link object included).
+TEST(RunSummary, FromJsonReadsBackEveryFieldToJsonWrote) {
+  RunSummary s;
+  DistinctFiller fill;
+  RunSummary::fields(s, fill);
+  ASSERT_TRUE(s.link.used);
+  const nlohmann::json j = s.toJson();
+  const RunSummary back = RunSummary::fromJson(j);
+  EXPECT_EQ(back.toJson(), j);
+  EXPECT_EQ(back.settling_time_s, s.settling_time_s);
+  EXPECT_NE(back.settling_time_s, back.convergence_time_s);
+  EXPECT_EQ(back.abort_reason, s.abort_reason);
+  EXPECT_EQ(back.link.url, s.link.url);
+  EXPECT_EQ(back.phase_times.done, s.phase_times.done);
+  RunSummary none;  // no link, no abort: null in the JSON, empty when read back
+  const RunSummary none_back = RunSummary::fromJson(none.toJson());
+  EXPECT_FALSE(none_back.link.used);
+  EXPECT_TRUE(none_back.abort_reason.empty());
+}
+
+TEST(RunSummary, FromJsonNamesAMissingOrMistypedKey) {
+  nlohmann::json j = RunSummary{}.toJson();
+  j.erase("settling_time_s");
+  try {
+    (void)RunSummary::fromJson(j);
+    FAIL() << "a summary without settling_time_s was read";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("settling_time_s: missing"), std::string::npos)
+        << e.what();
+  }
+  j = RunSummary{}.toJson();
+  j["frames"] = "many";
+  try {
+    (void)RunSummary::fromJson(j);
+    FAIL() << "a text in frames was read";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("frames: must be an integer"), std::string::npos)
+        << e.what();
+  }
+}
+
+/// The text between `<!-- begin NAME -->` and `<!-- end NAME -->` lines of a document.
+std::string docSection(const std::string& doc, const std::string& name) {
+  const std::string begin = "<!-- begin " + name + " -->\n", end = "<!-- end " + name + " -->";
+  const size_t a = doc.find(begin), b = doc.find(end);
+  if (a == std::string::npos || b == std::string::npos || b < a) return "(no section " + name + ")";
+  return doc.substr(a + begin.size(), b - a - begin.size());
+}
+
+std::string withSection(std::string doc, const std::string& name, const std::string& text) {
+  const std::string begin = "<!-- begin " + name + " -->\n", end = "<!-- end " + name + " -->";
+  const size_t a = doc.find(begin), b = doc.find(end);
+  if (a == std::string::npos || b == std::string::npos || b < a) return doc;
+  return doc.replace(a + begin.size(), b - a - begin.size(), text);
+}
+
+// docs/outputs.md documents every steps.csv column and summary.json key, as the field
+// lists describe them. Regenerate with TCMPC_UPDATE_DOCS=1 build/tests/runner_test
+// --gtest_filter=OutputsDoc.*
+TEST(OutputsDoc, ListsEveryStepsColumnAndSummaryKeyAsTheFieldListsDo) {
+  const fs::path p = fs::path(TCMPC_SOURCE_DIR) / "docs" / "outputs.md";
+  std::string doc = slurp(p);
+  ASSERT_FALSE(doc.empty()) << p << " is missing";
+  if (std::getenv("TCMPC_UPDATE_DOCS")) {
+    doc = withSection(doc, "steps.csv columns", stepColumnsMarkdown());
+    doc = withSection(doc, "summary.json keys", summaryKeysMarkdown());
+    std::ofstream(p, std::ios::binary) << doc;
+  }
+  EXPECT_EQ(docSection(doc, "steps.csv columns"), stepColumnsMarkdown())
+      << p << " is out of date: regenerate it (see this test's comment)";
+  EXPECT_EQ(docSection(doc, "summary.json keys"), summaryKeysMarkdown())
+      << p << " is out of date: regenerate it (see this test's comment)";
+  // Every column is in the header, in the same order.
+  std::string names;
+  for (const StepColumn& c : stepColumns()) names += std::string(names.empty() ? "" : ",") + c.name;
+  EXPECT_EQ(StepsCsvWriter::header(), names + "\n");
+}
+
+/// steps.csv's rows (without the header).
+std::vector<std::string> stepRows(const fs::path& dir) {
+  std::vector<std::string> rows = tcmpc::testing::lines(slurp(dir / "steps.csv"));
+  if (!rows.empty()) rows.erase(rows.begin());
+  return rows;
+}
+
+/// A stop request raised while the 5th frame is recorded.
+struct StopAfterFive {
+  std::atomic<bool> stop{false};
+  int seen{0};
+  RunOptions options(const fs::path& dir) {
+    RunOptions o;
+    o.out_dir = dir.string();
+    o.stop = &stop;
+    o.on_step = [this](const pipeline::StepRecord&) {
+      if (++seen == 5) stop = true;
+    };
+    return o;
+  }
+};
+
+/// The last row is the interrupted hover: zero command, hover, the interrupted fault.
+void expectInterruptedHoverLast(const fs::path& dir, const RunSummary& s) {
+  EXPECT_TRUE(s.interrupted);
+  const std::vector<std::string> rows = stepRows(dir);
+  ASSERT_EQ(rows.size(), 6u) << "frame 6 answers the stop raised at frame 5";
+  const std::vector<std::string> header = csvFields(StepsCsvWriter::header().substr(
+      0, StepsCsvWriter::header().size() - 1));
+  const std::vector<std::string> last = csvFields(rows.back());
+  ASSERT_EQ(last.size(), header.size()) << rows.back();
+  std::map<std::string, std::string> cell;
+  for (size_t i = 0; i < header.size(); ++i) cell[header[i]] = last[i];
+  for (const char* u : {"u_vx", "u_vy", "u_vz", "u_wz"}) EXPECT_EQ(std::stod(cell[u]), 0.0) << u;
+  EXPECT_EQ(cell["hover"], "1");
+  EXPECT_EQ(cell["fault"], "\"interrupted: hover\"");
+  const nlohmann::json j = nlohmann::json::parse(slurp(dir / "summary.json"));
+  EXPECT_TRUE(j["interrupted"].get<bool>());
+}
+
+// Ctrl-C ends every front end the same way: the frame in hand becomes the interrupted
+// hover, is recorded as the last row, and the summary says interrupted.
+TEST(FrameLoop, AStopGivesTheInterruptedHoverAsTheLastRowInSimulateReplayAndLive) {
+  {
+    const fs::path d = freshDir("stop_sim");
+    StopAfterFive s;
+    expectInterruptedHoverLast(d, runSimulation(shortFlight(), s.options(d)));
+  }
+  {
+    const fs::path d = freshDir("stop_replay");
+    StopAfterFive s;
+    ReplayOptions r;
+    r.input = std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach/run.rawlog";
+    expectInterruptedHoverLast(d, runReplay(config::loadConfig("", {}), r, s.options(d)));
+  }
+  {
+    const fs::path d = freshDir("stop_live");
+    StopAfterFive s;
+    LiveOptions live;
+    live.device = "sim://";
+    live.dry_run = true;
+    live.duration_s = 10.0;
+    live.quiet = true;
+    const LiveResult res = runLive(config::loadConfig("", {}), live, s.options(d));
+    EXPECT_EQ(res.end, LiveEnd::kInterrupted);
+    expectInterruptedHoverLast(d, res.summary);
+  }
+}
+
+// The frame-size check compares both dimensions: a frame of the calibration's width but
+// another height is refused, naming it.
+TEST(FrameSize, AFrameOfTheRightWidthButAnotherHeightIsRefused) {
+  features::CameraIntrinsics k;
+  k.width = 640;
+  k.height = 480;
+  vpImage<unsigned char> same_width(360, 640);  // rows, columns
+  try {
+    checkFrameSize("frame 7", same_width, k, "give the camera that took it");
+    FAIL() << "640x360 passed as 640x480";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 7 is 640x360"), std::string::npos) << e.what();
+  }
+  vpImage<unsigned char> same_height(480, 480);
+  EXPECT_ANY_THROW(checkFrameSize("frame 8", same_height, k, ""));
+  vpImage<unsigned char> right(480, 640);
+  EXPECT_NO_THROW(checkFrameSize("frame 9", right, k, ""));
+}
+
+// Settling and convergence are different times: GIVEN an error that dips below the
+// threshold, rises above it and only then stays below, THEN the summary's settling time
+// is the later crossing and its convergence time the first.
+TEST(RunStats, SettlingTimeIsTheLastCrossingAndConvergenceTheFirst) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  const double ts = 0.1;
+  const std::vector<double> norms = {0.5, 0.3, 0.05, 0.2, 0.3, 0.08, 0.05, 0.02};
+  for (size_t k = 0; k < norms.size(); ++k) {
+    pipeline::StepRecord r;
+    r.t = k * ts;
+    r.frame = static_cast<int>(k);
+    r.servoing = true;
+    r.detected = true;
+    stats.add(r, Eigen::Vector4d(norms[k], 0, 0, 0));
+  }
+  RunSummary s;
+  stats.fill(&s, ts, true);
+  ASSERT_TRUE(s.convergence_time_s && s.settling_time_s);
+  EXPECT_NEAR(*s.convergence_time_s, 0.2, 1e-9);
+  EXPECT_NEAR(*s.settling_time_s, 0.5, 1e-9);
+  EXPECT_EQ(RunSummary::fromJson(s.toJson()).settling_time_s, s.settling_time_s);
 }
 
 }  // namespace

@@ -328,6 +328,7 @@ std::optional<replay::SourceFrame> SimCamera::next() {
       none.index = index_;
       none.name = "frame " + std::to_string(index_);
       none.error = "no frame (simulated camera stall)";
+      none.timeout = true;
       return none;
     }
     const auto t0 = std::chrono::steady_clock::now();

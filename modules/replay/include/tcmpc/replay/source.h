@@ -31,6 +31,7 @@ struct SourceFrame {
   std::string name;   // what names it for the user: file name, "frame 12", "topic @ stamp"
   bool ok{false};     // false: unreadable (corrupt, truncated): skipped, counted, warned
   std::string error;  // why it was skipped (ok false)
+  bool timeout{false};  // ok false because no frame came in time (a camera), not a bad one
   vpImage<unsigned char> image;  // grey (colour sources are converted, BT.601 luma)
   /// The vehicle's roll and pitch when the image was taken, when the container has them
   /// (a rawlog's pose), rad: the virtual camera levels the corners with them.

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "tcmpc/mavlink/client.h"
+#include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/records.h"
 #include "tcmpc/runner/summary.h"
 
@@ -47,6 +48,19 @@ class AutopilotLink {
   std::vector<double> latency_ms_, age_ms_;
   int attitude_frames_{0};
   int dropped_{0};
+};
+
+/// The PX4 link of live and replay --px4 as the loop's plant.
+class LinkPlant final : public Plant {
+ public:
+  explicit LinkPlant(AutopilotLink& link) : link_(link) {}
+  /// The setpoint leaves now; its latency counts from the capture (the arrival when the
+  /// capture time is unknown, as for a recording's frames).
+  LinkRow apply(const Eigen::Vector4d& u, const FeedFrame& f, bool attitude) override;
+  std::string fault() const override;
+
+ private:
+  AutopilotLink& link_;
 };
 
 }  // namespace tcmpc::runner

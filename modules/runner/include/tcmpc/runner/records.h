@@ -1,5 +1,5 @@
-// Run records (DESIGN section 10): steps.csv, one row per frame. Numbers are printed
-// with a fixed format, so the same run gives the same bytes.
+// Run records: steps.csv, one row per frame (docs/outputs.md). Numbers are printed with a
+// fixed format, so the same run gives the same bytes.
 #pragma once
 
 #include <visp3/core/vpImage.h>
@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/features/features.h"
@@ -65,6 +66,32 @@ struct SourceFrame {
   std::optional<std::array<double, 2>> attitude;  // roll, pitch (rad) used (live: ATTITUDE)
 };
 
+/// Everything one steps.csv row is made of.
+struct StepRow {
+  const pipeline::StepRecord& r;
+  const TruthRow& truth;
+  const DetectionRow& det;
+  const LinkRow& link;
+  bool timing;  // false: the wall-clock columns are written as 0
+};
+
+/// One column of steps.csv: its name, unit ("" for none), meaning, and how its cell is
+/// printed (appended to the line; nothing for an undefined value). The list of columns
+/// (stepColumns()) is the one place a column is described: the header, the rows and
+/// docs/outputs.md come from it.
+struct StepColumn {
+  const char* name;
+  const char* unit;
+  const char* meaning;
+  void (*cell)(const StepRow& row, std::string* out);
+};
+
+/// The columns of steps.csv, in file order.
+const std::vector<StepColumn>& stepColumns();
+
+/// The columns as markdown table rows (`| column | unit | meaning |`), for docs/outputs.md.
+std::string stepColumnsMarkdown();
+
 class StepsCsvWriter {
  public:
   /// @throws std::runtime_error naming the path when it cannot be created.
@@ -79,12 +106,14 @@ class StepsCsvWriter {
   /// Flushes and closes. @throws std::runtime_error on a write error (disk full).
   void close();
 
-  static const char* header();
+  /// The header line (with its newline).
+  static std::string header();
 
  private:
   std::FILE* f_{nullptr};
   std::string path_;
   bool timing_{true};
+  std::string line_;  // reused for every row
 };
 
 }  // namespace tcmpc::runner
