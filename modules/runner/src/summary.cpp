@@ -196,7 +196,7 @@ json RunSummary::toJson() const {
   derived.deriveRates();
   json j = json::object();
   JsonWriter w(&j);
-  fields(derived, w);
+  fields(static_cast<const RunSummary&>(derived), w);
   return j;
 }
 
