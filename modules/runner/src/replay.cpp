@@ -115,7 +115,9 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
     link->start();
   }
   const bool realtime = r.realtime || link.has_value();  // setpoints at the recorded rate
-  Runner runner(cfg, options, identity, 0);
+  RunOptions with_input = options;
+  with_input.inputs.push_back(r.input);
+  Runner runner(cfg, with_input, identity, 0);
 
   const Clock::time_point wall0 = Clock::now();
   LoopResult loop;
@@ -145,7 +147,13 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   s.pipeline_us_median = timing ? percentile(loop.pipeline_us, 0.5) : 0.0;
   s.replay_fps = timing ? read / std::max(1e-9, microsSince(wall0) * 1e-6) : 0.0;
   if (link) link->fill(&s.link, timing);
-  return runner.finish();
+  const bool none_decoded = read == skipped && loop.end == LoopEnd::kDone;
+  const std::string none_why = r.input + ": none of its " + std::to_string(read) +
+                               " frames could be decoded (see the warnings above)";
+  if (none_decoded) s.abort_reason = none_why;
+  RunSummary done = runner.finish();
+  if (none_decoded) throw replay::InputError(none_why);  // after summary.json says so
+  return done;
 }
 
 }  // namespace tcmpc::runner

@@ -15,6 +15,9 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
   // Every output is opened before the first frame, so a bad path fails here; the folder
   // first, so that a --dump-qp into a fresh --out can be created. If one output cannot be
   // opened, the ones already created are removed again: a failed start leaves no files.
+  std::vector<std::string> inputs = options_.inputs;
+  inputs.push_back(cfg.camera.calibration_file);
+  checkNotAnInput(options_.dump_qp, inputs, "--dump-qp");
   if (!options_.dump_qp.empty() && !options_.out_dir.empty()) {
     // The dump must not be (or overwrite) one of the run's own files.
     std::error_code ec;
@@ -27,7 +30,7 @@ Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSumma
                                     " in --out " + options_.out_dir + ": choose another file");
     }
   }
-  if (!options_.out_dir.empty()) folder_.emplace(options_.out_dir);
+  if (!options_.out_dir.empty()) folder_.emplace(options_.out_dir, inputs);
   try {
     if (!options_.dump_qp.empty()) dump_ = std::make_unique<QpDumpWriter>(options_.dump_qp);
     if (folder_) {

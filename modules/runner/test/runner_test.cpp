@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <atomic>
 #include <cmath>
 #include <filesystem>
@@ -15,6 +17,7 @@
 
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/live.h"
+#include "tcmpc/replay/source.h"
 #include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
 #include "tcmpc/testing/files.h"
@@ -786,6 +789,90 @@ TEST(RunStats, SettlingTimeIsTheLastCrossingAndConvergenceTheFirst) {
   EXPECT_NEAR(*s.convergence_time_s, 0.2, 1e-9);
   EXPECT_NEAR(*s.settling_time_s, 0.5, 1e-9);
   EXPECT_EQ(RunSummary::fromJson(s.toJson()).settling_time_s, s.settling_time_s);
+}
+
+// A run's output never destroys its input: replaying DIR/run.rawlog into DIR (whose
+// clean-up would delete the rawlog and run_Images/) is refused before anything is
+// touched, naming both paths.
+TEST(RunFolder, AReplayIntoTheFolderOfItsOwnInputIsRefusedAndTheInputKept) {
+  const fs::path d = freshDir("own_input");
+  fs::copy(fs::path(TCMPC_SOURCE_DIR) / "datasets/sim_gate_approach", d,
+           fs::copy_options::recursive);
+  const std::string rawlog = slurp(d / "run.rawlog");
+  const size_t images = static_cast<size_t>(std::distance(fs::directory_iterator(d / "run_Images"),
+                                                           fs::directory_iterator()));
+  ReplayOptions r;
+  r.input = (d / "run.rawlog").string();
+  RunOptions o;
+  o.out_dir = d.string();
+  try {
+    (void)runReplay(config::loadConfig("", {}), r, o);
+    FAIL() << "a replay into its own input's folder ran";
+  } catch (const OutputOverlapsInput& e) {
+    EXPECT_NE(std::string(e.what()).find(d.string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("run.rawlog"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(slurp(d / "run.rawlog"), rawlog);
+  EXPECT_EQ(static_cast<size_t>(std::distance(fs::directory_iterator(d / "run_Images"),
+                                              fs::directory_iterator())),
+            images);
+}
+
+TEST(RunFolder, AQpDumpOntoAnInputIsRefused) {
+  const fs::path d = freshDir("dump_input");
+  fs::create_directories(d);
+  const fs::path cfg = d / "mine.yaml";
+  touch(cfg, "sim: {duration: 1}\n");
+  RunOptions o;
+  o.out_dir = (d / "out").string();
+  o.dump_qp = cfg.string();
+  o.inputs = {cfg.string()};
+  EXPECT_THROW((void)runSimulation(shortFlight(), o), OutputOverlapsInput);
+  EXPECT_EQ(slurp(cfg), "sim: {duration: 1}\n");
+}
+
+TEST(RunFolder, ASecondWriterIsRefusedNamingTheHolder) {
+  const fs::path d = freshDir("busy");
+  const RunFolder first(d.string());
+  try {
+    const RunFolder second(d.string());
+    FAIL() << "two writers opened one run folder";
+  } catch (const FolderBusy& e) {
+    EXPECT_NE(std::string(e.what()).find("pid " + std::to_string(::getpid())), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(RunFolder, TheLockIsReleasedWhenTheRunEnds) {
+  const fs::path d = freshDir("released");
+  { const RunFolder first(d.string()); }
+  EXPECT_NO_THROW(const RunFolder again(d.string()));
+}
+
+TEST(RunFolder, AnEarlierLiveRunsAutopilotLogIsRemoved) {
+  const fs::path d = freshDir("autopilot");
+  fs::create_directories(d);
+  touch(d / "autopilot.csv");
+  const RunFolder folder(d.string());
+  EXPECT_FALSE(fs::exists(d / "autopilot.csv"));
+}
+
+// Zero frames is a failure: a folder of images none of which decodes ends in an input
+// error, and summary.json (written first) says why.
+TEST(RunReplay, AFolderOfOnlyUndecodableImagesIsAnInputErrorWithASummary) {
+  const fs::path d = freshDir("undecodable");
+  fs::create_directories(d / "in");
+  for (const char* f : {"a.png", "b.png", "c.png"}) touch(d / "in" / f, "not a png");
+  ReplayOptions r;
+  r.input = (d / "in").string();
+  r.source.fps = 30.0;
+  r.camera_given = true;
+  RunOptions o;
+  o.out_dir = (d / "out").string();
+  EXPECT_THROW((void)runReplay(config::loadConfig("", {}), r, o), replay::InputError);
+  const nlohmann::json j = nlohmann::json::parse(slurp(d / "out" / "summary.json"));
+  EXPECT_NE(j["abort_reason"].get<std::string>().find("none of its 3 frames"), std::string::npos)
+      << j["abort_reason"];
 }
 
 }  // namespace

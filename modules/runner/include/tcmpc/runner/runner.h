@@ -1,7 +1,7 @@
-// The front ends' shared driver (DESIGN section 1): `simulate`, `replay` and `live` feed
-// every frame's record to one Runner, which owns the run folder, the record writers
-// (config.yaml, steps.csv, summary.json, the QP dump) and the run statistics, and
-// produces the typed summary. Only the source and the sink differ between front ends.
+// The run records of every front end (docs/design.md): the frame loop (frame_loop.h)
+// hands every frame's record to one Runner, which owns the run folder, the record writers
+// (config.yaml, steps.csv, summary.json, run.rawlog, the QP dump) and the run statistics,
+// and produces the typed summary.
 #pragma once
 
 #include <atomic>
@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "tcmpc/config/config.h"
 #include "tcmpc/io/rawlog.h"
@@ -28,6 +29,10 @@ struct RunOptions {
                              // files are byte-identical for the same seed and config
   std::string dump_qp{};     // JSON-lines file of every QP solved; empty: none
   bool save_images{false};   // store each camera image (PNG) beside run.rawlog
+  /// Files and folders the run reads (the config file, a replayed dataset, a baseline):
+  /// no output may be, hold or lie inside one (the camera calibration file and a replay's
+  /// input are added by the runner and the front end).
+  std::vector<std::string> inputs{};
   /// Called about once per second of run time with (t, duration), for progress output.
   std::function<void(double, double)> progress{};
   /// Called with every frame's record (tests, live plots); may be empty.
