@@ -1,5 +1,8 @@
+# The controllers' and the simulator's enum tables check the names in a compare config
+# (header-only use of their name tables).
 tcmpc_add_module(compare
-  SOURCES src/compare.cpp
-  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
-tcmpc_add_test(compare_test SOURCES test/compare_test.cpp
+  SOURCES src/config.cpp src/sweep.cpp src/summary.cpp src/metric_table.cpp src/table.cpp
+          src/gate.cpp src/merge.cpp src/text.cpp
+  PRIVATE_DEPS tcmpc::control tcmpc::sim yaml-cpp nlohmann_json::nlohmann_json)
+tcmpc_add_test(compare_test SOURCES test/compare_test.cpp test/metric_table_test.cpp
   DEPS tcmpc::compare tcmpc::testing nlohmann_json::nlohmann_json)

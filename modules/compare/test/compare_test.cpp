@@ -84,6 +84,14 @@ TEST(CompareConfig, EveryMistakeIsNamed) {
         "not key=value");
   fails("variants: [{name: a, controller: ibvs}]\nscenarios: [{name: s}]\nseeds: [-1]\n", "seeds");
   fails("[1, 2]\n", "mapping");
+  // Names checked against the controllers' and the simulator's name tables.
+  fails("variants: [{name: a, controller: pid}]\nscenarios: [{name: s}]\n",
+        "variants[0].controller = pid: must be one of ibvs, mpc, mpc1, mpc2, tcmpc");
+  fails("variants: [{name: a, controller: ibvs}, {name: b, controller: TCMPC}]\n"
+        "scenarios: [{name: s}]\n",
+        "variants[1].controller = TCMPC");
+  fails("camera_mode: fisheye\nvariants: [{name: a, controller: ibvs}]\nscenarios: [{name: s}]\n",
+        "camera_mode = fisheye: must be one of geometric, render");
 }
 
 TEST(CompareSweep, JobsAreScenarioMajorWithTheirOwnFoldersAndArguments) {
@@ -202,6 +210,81 @@ TEST(CompareTable, RowsAreMeanAndSampleStdOverTheRunsWithFailuresCounted) {
   const std::string md = testing::slurp(d / "table.md");
   EXPECT_NE(md.find("| IBVS | 2/3 | 3.000 ± 1.000 | 0.6000 ± 0.1000 |"), std::string::npos) << md;
   EXPECT_NE(md.find("1/3 (2 failed)"), std::string::npos) << md;
+}
+
+TEST(CompareTable, TheRepresentativeSeedOfAnEvenCountIsTheLowerMiddleRun) {
+  const fs::path d = tmpDir("median");
+  const std::vector<Job> jobs = expand(
+      loadCompareConfig(writeText(d / "c.yaml",
+                                  "seeds: [1, 2, 3, 4]\nvariants: [{name: A, controller: ibvs}]\n"
+                                  "scenarios: [{name: s}]\n")
+                            .string()),
+      false);
+  ASSERT_EQ(jobs.size(), 4u);
+  // rmse by seed 1..4: 0.4, 0.1, 0.3, 0.2; sorted: seed 2, 4, 3, 1. The middle two are
+  // seeds 4 and 3; the representative is the lower one, seed 4 (not the upper, seed 3).
+  const double rmse[] = {0.4, 0.1, 0.3, 0.2};
+  std::map<int, int> codes;
+  for (int i = 0; i < 4; ++i) {
+    fakeRun(d, jobs[static_cast<size_t>(i)], 2.0, rmse[i], true);
+    codes[i] = 0;
+  }
+  const std::vector<Row> rows = writeResults(d.string(), jobs, codes);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].representative_seed, 4);
+  // Two runs (the smallest even count): the better of the two.
+  codes[2] = codes[3] = -1;
+  EXPECT_EQ(writeResults(d.string(), jobs, codes)[0].representative_seed, 2);
+  const auto csv = testing::lines(testing::slurp(d / "table.csv"));
+  ASSERT_EQ(csv.size(), 2u);
+  EXPECT_EQ(csv[1].substr(csv[1].rfind(',') + 1), "2") << csv[1];
+}
+
+/// A run whose mission flew the traverse and crossed (or missed) the gate.
+void gateRun(const fs::path& out, const Job& j, bool crossed) {
+  nlohmann::json s;
+  s["settling_time_s"] = 3.0;
+  s["rmse_error"] = 0.5;
+  s["phase_times"] = {{"traverse", 4.0}};
+  s["gate_crossed"] = crossed;
+  writeText(out / j.dir / "summary.json", s.dump());
+}
+
+TEST(CompareGate, FewerGateCrossingsAreARegressionAndMoreAreNot) {
+  const fs::path d = tmpDir("gate_dir");
+  const std::vector<Job> jobs =
+      expand(loadCompareConfig(writeText(d / "c.yaml", kConfig).string()), false);
+  std::map<int, int> codes = {{0, 0}, {1, 0}, {2, 0}};
+  const auto table = [&](const std::string& name, int crossed) {
+    for (int i = 0; i < 3; ++i) gateRun(d / name, jobs[static_cast<size_t>(i)], i < crossed);
+    return writeResults((d / name).string(), jobs, codes);
+  };
+  const auto two = table("two", 2);
+  ASSERT_EQ(two[0].values.at("gate_crossed"), 2.0);
+  EXPECT_EQ(two[0].values.at("gate_runs"), 3.0);
+  const Baseline base = loadBaseline((d / "two" / "table.csv").string());
+  const auto tol = loadTolerances(writeText(d / "tol.yaml", "gate_crossed: {abs: 0}\n").string());
+  const auto fewer = regressions(table("one", 1), base, tol);
+  ASSERT_EQ(fewer.size(), 1u);
+  EXPECT_NE(fewer[0].find("IBVS on nominal: gate_crossed 1 is worse than the baseline 2"),
+            std::string::npos)
+      << fewer[0];
+  EXPECT_TRUE(regressions(table("three", 3), base, tol).empty());
+}
+
+TEST(CompareGate, AColumnWithoutABetterDirectionCannotBeGated) {
+  const fs::path d = tmpDir("gate_none");
+  for (const char* c : {"runs", "gate_runs", "representative_seed", "scenario"}) {
+    try {
+      loadTolerances(writeText(d / "t.yaml", std::string(c) + ": {abs: 0}\n").string());
+      ADD_FAILURE() << c << " accepted";
+    } catch (const CompareConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(": ") + c + ": "), std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_THROW(loadTolerances(writeText(d / "t.yaml", "failed: {abs: nope}\n").string()),
+               CompareConfigError);
 }
 
 TEST(CompareGate, AMetricWorseThanItsToleranceIsARegressionNamingVariantAndMetric) {
