@@ -56,8 +56,7 @@ void checkKeys(const YAML::Node& n, const std::set<std::string>& allowed,
 template <class E>
 std::string checkedName(const std::string& name, const std::string& where) {
   if (!common::enumFromName<E>(name))
-    throw CompareConfigError(where + " = " + name + ": must be one of " +
-                             common::enumChoices<E>());
+    throw CompareConfigError(where + " = " + name + ": must be one of " + common::enumChoices<E>());
   return name;
 }
 
@@ -88,11 +87,12 @@ std::vector<int> loadSeeds(const YAML::Node& root, int repeats, const std::strin
 
 Variant loadVariant(const YAML::Node& n, const std::string& where) {
   checkKeys(n, {"name", "controller", "kf", "set"}, where);
-  if (!n["name"] || !n["controller"]) throw CompareConfigError(where + ": needs name and controller");
+  if (!n["name"] || !n["controller"])
+    throw CompareConfigError(where + ": needs name and controller");
   Variant v;
   v.name = n["name"].as<std::string>();
-  v.controller =
-      checkedName<control::ControllerKind>(n["controller"].as<std::string>(), where + ".controller");
+  v.controller = checkedName<control::ControllerKind>(n["controller"].as<std::string>(),
+                                                      where + ".controller");
   if (n["kf"]) v.kf = n["kf"].as<bool>();
   v.sets = stringList(n["set"], where + ".set");
   return v;
@@ -180,8 +180,8 @@ CompareConfig loadCompareConfig(const std::string& path, int repeats) {
     checkKeys(root, {"variants", "scenarios", "seeds", "repeats", "camera_mode", "envelope_seed"},
               path);
     if (root["camera_mode"])
-      c.camera_mode =
-          checkedName<sim::CameraMode>(root["camera_mode"].as<std::string>(), path + ": camera_mode");
+      c.camera_mode = checkedName<sim::CameraMode>(root["camera_mode"].as<std::string>(),
+                                                   path + ": camera_mode");
     if (root["envelope_seed"]) c.envelope_seed = root["envelope_seed"].as<uint64_t>();
     c.seeds = loadSeeds(root, repeats, path);
     c.variants = loadList<Variant>(root, "variants", path, loadVariant);

@@ -56,8 +56,8 @@ std::vector<std::string> jobArgs(const CompareConfig& cfg, const Scenario& s, co
   for (const auto& kv : v.sets) a.insert(a.end(), {"--set", kv});
   if (const auto& st = j.start) {
     a.insert(a.end(), {"--set",
-                       "sim.start_offset=[" + exact(st->distance) + "," + exact(st->lateral) +
-                           "," + exact(st->vertical) + "]",
+                       "sim.start_offset=[" + exact(st->distance) + "," + exact(st->lateral) + "," +
+                           exact(st->vertical) + "]",
                        "--set", "sim.start_yaw_deg=" + exact(st->yaw_deg), "--set",
                        "sim.pixel_noise=" + exact(st->pixel_noise), "--set",
                        "sim.loss.dropout_rate=" + exact(st->dropout)});

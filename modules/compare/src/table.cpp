@@ -136,15 +136,27 @@ void aggregateRow(Row& row, const std::vector<const RunResult*>& mine) {
         row.representative_seed = medianRun(with);
         continue;
       }
-      case Stat::kRuns: v = row.runs; break;
-      case Stat::kFailed: v = row.failed; break;
-      case Stat::kSuccess: v = row.success; break;
+      case Stat::kRuns:
+        v = row.runs;
+        break;
+      case Stat::kFailed:
+        v = row.failed;
+        break;
+      case Stat::kSuccess:
+        v = row.success;
+        break;
       case Stat::kSuccessRate:
         if (row.runs > 0) v = static_cast<double>(row.success) / row.runs;
         break;
-      case Stat::kMean: v = mean(x); break;
-      case Stat::kStd: v = sampleStd(x); break;
-      case Stat::kCount: v = static_cast<double>(x.size()); break;
+      case Stat::kMean:
+        v = mean(x);
+        break;
+      case Stat::kStd:
+        v = sampleStd(x);
+        break;
+      case Stat::kCount:
+        v = static_cast<double>(x.size());
+        break;
       case Stat::kSum:
         if (!x.empty()) v = std::accumulate(x.begin(), x.end(), 0.0);
         break;
@@ -197,11 +209,11 @@ void writeTableCsv(const std::string& out, const std::vector<Row>& rows) {
 
 /// How a table.md cell shows its columns.
 enum class Form {
-  kSuccess,      ///< "success/runs", then " (k failed)" when some failed
-  kMeanStd,      ///< "mean ± std"; with a count column, " (n converged)" when not all did
-  kMean,         ///< the value
-  kOutOf,        ///< "a/b" ("—" when a is none)
-  kSlash         ///< "a / b"
+  kSuccess,  ///< "success/runs", then " (k failed)" when some failed
+  kMeanStd,  ///< "mean ± std"; with a count column, " (n converged)" when not all did
+  kMean,     ///< the value
+  kOutOf,    ///< "a/b" ("—" when a is none)
+  kSlash     ///< "a / b"
 };
 
 /// One cell of a table.md line: its heading, its form and the table columns it shows.
@@ -254,8 +266,7 @@ std::string mdCell(const Row& r, const MdCell& cell) {
              (failed ? " (" + std::to_string(failed) + " failed)" : "");
     }
     case Form::kMeanStd: {
-      if (!r.values.at(c[0]))
-        return c.size() > 2 ? "—" + convergedNote(r, c[2]) : std::string("—");
+      if (!r.values.at(c[0])) return c.size() > 2 ? "—" + convergedNote(r, c[2]) : std::string("—");
       std::string s = mdText(r, c[0]);
       if (r.values.at(c[1])) s += " ± " + mdText(r, c[1]);
       return c.size() > 2 ? s + convergedNote(r, c[2]) : s;

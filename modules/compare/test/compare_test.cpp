@@ -87,9 +87,10 @@ TEST(CompareConfig, EveryMistakeIsNamed) {
   // Names checked against the controllers' and the simulator's name tables.
   fails("variants: [{name: a, controller: pid}]\nscenarios: [{name: s}]\n",
         "variants[0].controller = pid: must be one of ibvs, mpc, mpc1, mpc2, tcmpc");
-  fails("variants: [{name: a, controller: ibvs}, {name: b, controller: TCMPC}]\n"
-        "scenarios: [{name: s}]\n",
-        "variants[1].controller = TCMPC");
+  fails(
+      "variants: [{name: a, controller: ibvs}, {name: b, controller: TCMPC}]\n"
+      "scenarios: [{name: s}]\n",
+      "variants[1].controller = TCMPC");
   fails("camera_mode: fisheye\nvariants: [{name: a, controller: ibvs}]\nscenarios: [{name: s}]\n",
         "camera_mode = fisheye: must be one of geometric, render");
 }
