@@ -76,8 +76,9 @@ std::string sourceText(const Metric& m) {
     case Stat::kFailed:
       return "exit code, summary present";
     case Stat::kSuccess:
-    case Stat::kSuccessRate:
-      return "`settling_time_s`, `gate_crossed`";
+    case Stat::kSuccessRate:  // see succeeded()
+      return "`" + std::string(summaryKey(&RunValues::settling_time_s)) + "`, `" +
+             summaryKey(&RunValues::gate_crossed) + "`";
     case Stat::kMean:
       return "mean of " + key;
     case Stat::kStd:

@@ -104,11 +104,13 @@ std::optional<double> sampleStd(const std::vector<double>& v) {
 }
 
 /// The seed of the run with the median `source` (ties by seed; even count: the lower
-/// middle one, so the seed is one of the runs).
-std::optional<int> medianRun(const std::vector<std::pair<const RunResult*, double>>& runs) {
-  if (runs.empty()) return std::nullopt;
+/// middle one, so the seed is one of the runs); none when no run has the value.
+std::optional<int> medianRun(const std::vector<const RunResult*>& mine, RunValue source) {
   std::vector<std::pair<double, int>> by_value;
-  for (const auto& [r, v] : runs) by_value.push_back({v, r->job->seed});
+  for (const RunResult* r : mine)
+    if (r->values && (*r->values).*source)
+      by_value.push_back({*((*r->values).*source), r->job->seed});
+  if (by_value.empty()) return std::nullopt;
   std::sort(by_value.begin(), by_value.end());
   return by_value[(by_value.size() - 1) / 2].second;
 }
@@ -129,13 +131,9 @@ void aggregateRow(Row& row, const std::vector<const RunResult*>& mine) {
       case Stat::kScenario:
       case Stat::kVariant:
         continue;
-      case Stat::kMedianRun: {
-        std::vector<std::pair<const RunResult*, double>> with;
-        for (const RunResult* r : mine)
-          if (r->values && (*r->values).*m.source) with.push_back({r, *((*r->values).*m.source)});
-        row.representative_seed = medianRun(with);
+      case Stat::kMedianRun:
+        row.representative_seed = medianRun(mine, m.source);
         continue;
-      }
       case Stat::kRuns:
         v = row.runs;
         break;
