@@ -2,25 +2,44 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 namespace tcmpc::compare {
+namespace {
+std::optional<double> count(int v) { return static_cast<double>(v); }
+}  // namespace
+
 
 const std::vector<RunField>& runFields() {
   using R = RunValues;
+  using S = const runner::RunSummary&;
   static const std::vector<RunField> f = {
-      {"convergence_time_s", &R::convergence_time_s, ReadAs::kNumber},
-      {"settling_time_s", &R::settling_time_s, ReadAs::kNumber},
-      {"rmse_error", &R::rmse_error, ReadAs::kNumber},
-      {"rmse_joint", &R::rmse_joint, ReadAs::kNumber},
-      {"oscillation_hz", &R::oscillation_hz, ReadAs::kMeanOfList},
-      {"input_violations", &R::input_violations, ReadAs::kNumber},
-      {"state_violations", &R::state_violations, ReadAs::kNumber},
-      {"tag_out_of_view_frames", &R::tag_out_of_view_frames, ReadAs::kNumber},
-      {"softened_steps", &R::softened_steps, ReadAs::kNumber},
-      {"frames_coasted", &R::frames_coasted, ReadAs::kNumber},
-      {"qp_solve_us_median", &R::qp_solve_us_median, ReadAs::kWhenTimed},
-      {"qp_solve_us_p99", &R::qp_solve_us_p99, ReadAs::kWhenTimed},
-      {"gate_crossed", &R::gate_crossed, ReadAs::kWhenTraverse},
+      {"convergence_time_s", &R::convergence_time_s, ReadAs::kNumber,
+       [](S s) { return s.convergence_time_s; }},
+      {"settling_time_s", &R::settling_time_s, ReadAs::kNumber,
+       [](S s) { return s.settling_time_s; }},
+      {"rmse_error", &R::rmse_error, ReadAs::kNumber, [](S s) { return s.rmse_error; }},
+      {"rmse_joint", &R::rmse_joint, ReadAs::kNumber, [](S s) { return s.rmse_joint; }},
+      {"oscillation_hz", &R::oscillation_hz, ReadAs::kMeanOfList,
+       [](S s) { return std::optional<double>(s.oscillation_hz.mean()); }},
+      {"input_violations", &R::input_violations, ReadAs::kNumber,
+       [](S s) { return count(s.input_violations); }},
+      {"state_violations", &R::state_violations, ReadAs::kNumber,
+       [](S s) { return count(s.state_violations); }},
+      {"tag_out_of_view_frames", &R::tag_out_of_view_frames, ReadAs::kNumber,
+       [](S s) { return count(s.tag_out_of_view_frames); }},
+      {"softened_steps", &R::softened_steps, ReadAs::kNumber,
+       [](S s) { return count(s.softened_steps); }},
+      {"frames_coasted", &R::frames_coasted, ReadAs::kNumber,
+       [](S s) { return count(s.frames_coasted); }},
+      {"qp_solve_us_median", &R::qp_solve_us_median, ReadAs::kWhenTimed,
+       [](S s) { return std::optional<double>(s.qp_solve_us_median); }},
+      {"qp_solve_us_p99", &R::qp_solve_us_p99, ReadAs::kWhenTimed,
+       [](S s) { return std::optional<double>(s.qp_solve_us_p99); }},
+      {"gate_crossed", &R::gate_crossed, ReadAs::kWhenTraverse,
+       [](S s) {
+         return s.gate_crossed ? std::optional<double>(*s.gate_crossed ? 1.0 : 0.0) : std::nullopt;
+       }},
   };
   return f;
 }
@@ -33,36 +52,21 @@ const char* summaryKey(RunValue member) {
 
 namespace {
 
-std::optional<double> number(const nlohmann::json& s, const char* key) {
-  if (!s.contains(key) || !s[key].is_number()) return std::nullopt;
-  return s[key].get<double>();
-}
-
-std::optional<double> read(const nlohmann::json& s, const RunField& f) {
+/// The value of one field of a run's summary, read the way its ReadAs says.
+std::optional<double> read(const runner::RunSummary& s, const RunField& f) {
   switch (f.read) {
     case ReadAs::kNumber:
-      return number(s, f.key);
-    case ReadAs::kMeanOfList: {
-      if (!s.contains(f.key) || !s[f.key].is_array() || s[f.key].empty()) return std::nullopt;
-      double m = 0;
-      for (const auto& x : s[f.key]) {
-        if (!x.is_number()) return std::nullopt;
-        m += x.get<double>();
-      }
-      return m / static_cast<double>(s[f.key].size());
-    }
+      return f.get(s);
+    case ReadAs::kMeanOfList:
+      return f.get(s);  // the getter takes the mean
     case ReadAs::kWhenTimed: {
-      const auto v = number(s, f.key);
-      if (number(s, "qp_solves").value_or(0.0) > 0.0 && v.value_or(0.0) > 0.0) return v;
+      const auto v = f.get(s);
+      if (s.qp_solves > 0 && v.value_or(0.0) > 0.0) return v;
       return std::nullopt;
     }
-    case ReadAs::kWhenTraverse: {
-      const bool traversed = s.contains("phase_times") && s["phase_times"].is_object() &&
-                             s["phase_times"].contains("traverse") &&
-                             !s["phase_times"]["traverse"].is_null();
-      if (!traversed || !s.contains(f.key) || !s[f.key].is_boolean()) return std::nullopt;
-      return s[f.key].get<bool>() ? 1.0 : 0.0;
-    }
+    case ReadAs::kWhenTraverse:
+      if (!s.phase_times.traverse) return std::nullopt;
+      return f.get(s);
   }
   return std::nullopt;
 }
@@ -70,8 +74,14 @@ std::optional<double> read(const nlohmann::json& s, const RunField& f) {
 }  // namespace
 
 std::optional<RunValues> parseRunValues(const std::string& text) {
-  const nlohmann::json s = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (!s.is_object()) return std::nullopt;  // also a parse error (discarded)
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object()) return std::nullopt;  // also a parse error (discarded)
+  runner::RunSummary s;
+  try {
+    s = runner::RunSummary::fromJson(j);
+  } catch (const std::invalid_argument&) {
+    return std::nullopt;  // not a summary this program writes: a failed run
+  }
   RunValues v;
   for (const RunField& f : runFields()) v.*f.member = read(s, f);
   return v;

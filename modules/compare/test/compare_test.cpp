@@ -1,6 +1,7 @@
 // The sweep's pieces without running a simulation: config checks, the job list and its
 // shards, the aggregation of run summaries into the table, the regression gate.
 #include "tcmpc/compare/compare.h"
+#include "tcmpc/runner/summary.h"
 
 #include <gtest/gtest.h>
 
@@ -147,10 +148,13 @@ TEST(CompareSweep, ShardsPartitionTheSweep) {
   EXPECT_THROW(parseShard("2-4"), CompareConfigError);
 }
 
+/// A summary.json object as the runner writes it, every key present.
+nlohmann::json blankSummary() { return runner::RunSummary{}.toJson(); }
+
 /// A run folder with a summary.json as `simulate` writes it (the keys the table reads).
 void fakeRun(const fs::path& out, const Job& j, double conv, double rmse, bool settled,
              double osc = 0.5) {
-  nlohmann::json s;
+  nlohmann::json s = blankSummary();
   s["convergence_time_s"] = conv;
   s["settling_time_s"] = settled ? nlohmann::json(conv + 1.0) : nlohmann::json(nullptr);
   s["rmse_error"] = rmse;
@@ -163,7 +167,7 @@ void fakeRun(const fs::path& out, const Job& j, double conv, double rmse, bool s
   s["frames_coasted"] = 5;
   s["qp_solve_us_median"] = 0.0;
   s["qp_solve_us_p99"] = 0.0;
-  s["phase_times"] = {{"traverse", nullptr}};
+  s["phase_times"]["traverse"] = nullptr;
   s["gate_crossed"] = false;
   writeText(out / j.dir / "summary.json", s.dump());
 }
@@ -243,10 +247,10 @@ TEST(CompareTable, TheRepresentativeSeedOfAnEvenCountIsTheLowerMiddleRun) {
 
 /// A run whose mission flew the traverse and crossed (or missed) the gate.
 void gateRun(const fs::path& out, const Job& j, bool crossed) {
-  nlohmann::json s;
+  nlohmann::json s = blankSummary();
   s["settling_time_s"] = 3.0;
   s["rmse_error"] = 0.5;
-  s["phase_times"] = {{"traverse", 4.0}};
+  s["phase_times"]["traverse"] = 4.0;
   s["gate_crossed"] = crossed;
   writeText(out / j.dir / "summary.json", s.dump());
 }

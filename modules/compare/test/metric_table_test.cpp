@@ -9,6 +9,7 @@
 #include <string>
 
 #include "tcmpc/compare/table.h"
+#include "tcmpc/runner/summary.h"
 #include "tcmpc/testing/files.h"
 
 namespace tcmpc::compare {
@@ -48,14 +49,14 @@ TEST(MetricTable, ColumnsAreUniqueAndEachSourceIsASummaryKey) {
 }
 
 TEST(RunSummary, ValuesAreReadOnlyWhereTheyMeanSomething) {
-  nlohmann::json s;
+  nlohmann::json s = runner::RunSummary{}.toJson();  // every key, as the runner writes it
   s["convergence_time_s"] = 2.5;
   s["settling_time_s"] = nullptr;  // never settled
   s["rmse_error"] = 0.25;
   s["oscillation_hz"] = {1.0, 2.0, 3.0, 6.0};
   s["qp_solves"] = 0;  // no QP: its times (0) are not times
   s["qp_solve_us_median"] = 0.0;
-  s["phase_times"] = {{"traverse", nullptr}};  // never flew at the gate
+  s["phase_times"]["traverse"] = nullptr;  // never flew at the gate
   s["gate_crossed"] = false;
   const auto v = parseRunValues(s.dump());
   ASSERT_TRUE(v);
@@ -65,7 +66,7 @@ TEST(RunSummary, ValuesAreReadOnlyWhereTheyMeanSomething) {
   EXPECT_EQ(v->oscillation_hz, 3.0);  // the mean of the four axes
   EXPECT_FALSE(v->qp_solve_us_median);
   EXPECT_FALSE(v->gate_crossed);
-  EXPECT_FALSE(v->rmse_joint);  // missing
+  EXPECT_FALSE(v->rmse_joint);  // null: undefined
   EXPECT_FALSE(succeeded(*v));  // not settled
   s["settling_time_s"] = 3.0;
   s["qp_solves"] = 120;
@@ -80,6 +81,7 @@ TEST(RunSummary, ValuesAreReadOnlyWhereTheyMeanSomething) {
   EXPECT_TRUE(succeeded(*parseRunValues(s.dump())));
   EXPECT_FALSE(parseRunValues("{\"rmse_error\": 0.2"));  // cut short
   EXPECT_FALSE(parseRunValues("[1, 2]"));
+  EXPECT_FALSE(parseRunValues("{\"rmse_error\": 0.2}"));  // not a summary of this program
   EXPECT_FALSE(readRunValues("/nonexistent/summary.json"));
 }
 

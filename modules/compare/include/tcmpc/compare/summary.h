@@ -1,11 +1,14 @@
-// What compare takes from one run's summary.json: the only place in compare that spells
-// the summary's keys (runFields), read by the one function readRunValues.
+// What compare takes from one run's summary.json: read with runner::RunSummary::fromJson
+// (the summary's one field list), then each RunValues member from its RunSummary field
+// (runFields, which also names the summary key for the docs).
 #pragma once
 
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "tcmpc/runner/summary.h"
 
 namespace tcmpc::compare {
 
@@ -40,9 +43,10 @@ enum class ReadAs {
 
 /// One summary.json entry compare reads.
 struct RunField {
-  const char* key;  // summary.json key
+  const char* key;  // summary.json key (docs and tests)
   RunValue member;
   ReadAs read;
+  std::optional<double> (*get)(const runner::RunSummary&);  // the field's value
 };
 
 /// Every summary.json entry compare reads, in RunValues order.
@@ -52,7 +56,7 @@ const std::vector<RunField>& runFields();
 const char* summaryKey(RunValue member);
 
 /// The values of one run from the text of its summary.json.
-/// @return nullopt when the text is not a JSON object.
+/// @return nullopt when the text is not a summary.json object (a failed run).
 std::optional<RunValues> parseRunValues(const std::string& summary_json);
 
 /// The values of one run from its summary.json.
