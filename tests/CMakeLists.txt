@@ -1,5 +1,6 @@
 # End-to-end tests: drive the built CLI as a user would and check its files and exit codes.
-tcmpc_add_test(cli_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+tcmpc_add_test(cli_test SOURCES cli_test.cpp
+  DEPS nlohmann_json::nlohmann_json tcmpc::testing tcmpc::common)
 target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(cli_test tcmpc-ibvs)
 tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config)
@@ -51,3 +52,6 @@ add_dependencies(compare_cli_test tcmpc-ibvs)
 add_test(NAME plot_script
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:tcmpc-ibvs> ${CMAKE_SOURCE_DIR})
 set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120)
+# The exit-code table: every exception the commands throw maps to its kind and code, and
+# docs/cli.md's and README.md's tables are the code's.
+tcmpc_add_test(exit_codes_test SOURCES exit_codes_test.cpp DEPS tcmpc_cli)

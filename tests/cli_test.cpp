@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/common/error.h"
 #include "tcmpc/testing/files.h"
 
 namespace {
@@ -445,27 +446,38 @@ TEST(Cli, ViSPSaysNothingAndQuietRunsPrintNothing) {
                               f.string() + " (it has 'Camera')\n");
 }
 
-TEST(Cli, ExitCodesReadTheSameInHelpAndReadme) {
+// --help prints the exit-code table from the code (exit_codes_test checks the documents'
+// tables against the same rows).
+TEST(Cli, HelpPrintsTheExitCodeTable) {
   const Result help = run("--help");
   ASSERT_EQ(help.exit_code, 0);
-  std::ifstream in(std::string(TCMPC_SOURCE_DIR) + "/README.md");
-  ASSERT_TRUE(in) << "README.md missing";
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string readme = ss.str();
-  const size_t at = readme.find("**Exit codes:**");
-  ASSERT_NE(at, std::string::npos);
-  readme = readme.substr(at, readme.find("\n\n", at) - at);
-  // Both wrap lines; compare with every run of white space as one space.
+  // The help wraps lines; compare with every run of white space as one space.
   const auto flat = [](std::string t) { return std::regex_replace(t, std::regex("\\s+"), " "); };
-  const std::string h = flat(help.output), m = flat(readme);
-  for (const char* phrase :
-       {"0 done", "2 bad usage or config", "a value in the camera XML file that breaks a rule",
-        "3 bad input (file, camera", "a camera XML file that is missing or unreadable",
-        "an output that cannot be written", "4 autopilot link", "130 interrupted"}) {
-    EXPECT_NE(h.find(phrase), std::string::npos) << "--help lacks: " << phrase << "\n" << h;
-    EXPECT_NE(m.find(phrase), std::string::npos) << "README lacks: " << phrase << "\n" << m;
+  const std::string h = flat(help.output);
+  for (const auto& row : tcmpc::common::kExitCodes) {
+    const std::string line = flat(std::to_string(row.code) + " " + std::string(row.name) + ": " +
+                                  std::string(row.meaning));
+    EXPECT_NE(h.find(line), std::string::npos) << "--help lacks: " << line << "\n" << help.output;
   }
+}
+
+// The run commands share --config and --out: an empty value (an unset shell variable) is a
+// usage error in each, before any input, device or link is opened.
+TEST(Cli, EmptyConfigOrOutIsAUsageErrorInEveryRunCommand) {
+  const fs::path d = outDir("empty");
+  const std::string in = " --input " + (d / "no_such_input").string();
+  const std::vector<std::string> commands{"simulate --duration 1", "replay" + in,
+                                          "live --device sim:// --dry-run --duration 1",
+                                          "live --device /dev/video99 --px4 udp://127.0.0.1:9"};
+  for (const std::string& cmd : commands) {
+    const Result c = run(cmd + " --config '' --out " + d.string());
+    EXPECT_EQ(c.exit_code, 2) << cmd << ": " << c.output;
+    EXPECT_EQ(c.output, "error: --config: must name a file\n") << cmd;
+    const Result o = run(cmd + " --out ''");
+    EXPECT_EQ(o.exit_code, 2) << cmd << ": " << o.output;
+    EXPECT_EQ(o.output, "error: --out: must name a folder\n") << cmd;
+  }
+  EXPECT_FALSE(fs::exists(d));  // nothing was written
 }
 
 TEST(Cli, RunsThatWouldDivergeOrExhaustMemoryAreRefusedUpFront) {

@@ -1,0 +1,104 @@
+// tcmpc-ibvs replay: a recorded image sequence through the pipeline, open loop.
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <limits>
+#include <memory>
+
+#include "../commands.h"
+#include "../printers.h"
+#include "tcmpc/common/error.h"
+#include "../run_flags.h"
+#include "tcmpc/runner/replay.h"
+
+namespace tcmpc::cli {
+
+namespace {
+
+using common::Exit;
+
+struct ReplayArgs {
+  RunFlags run;
+  std::string input;
+  std::string camera;
+  std::string topic;
+  double fps{0.0};
+  std::string pace{"fast"};
+  double start{0.0};
+  double end{std::numeric_limits<double>::infinity()};
+  std::string px4;
+};
+
+int runReplayCommand(const ReplayArgs& a) {
+  a.run.check();
+  const config::AppConfig cfg = loadWithCamera(a.run.config_file, a.run.overrides(), a.camera);
+  runner::ReplayOptions r;
+  r.input = a.input;
+  r.source.topic = a.topic;
+  r.source.fps = a.fps;
+  r.realtime = a.pace == "realtime";
+  r.start_s = a.start;
+  r.end_s = a.end;
+  r.camera_given = !a.camera.empty() || !cfg.camera.calibration_file.empty();
+  r.px4_url = a.px4;
+  r.quiet = a.run.quiet;
+  runner::RunOptions opt = a.run.runOptions();
+  // Progress on a terminal only (scripts and tests read a clean stderr).
+  if (!a.run.quiet && isatty(fileno(stderr))) {
+    opt.progress = [](double t, double) {
+      std::fprintf(stderr, "\r  replayed %.0f s of the sequence", t);
+    };
+  }
+  const runner::RunSummary s = runner::runReplay(cfg, r, opt);
+  if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
+  if (!a.run.quiet) printReplaySummary(s, a.input, a.run.out);
+  if (s.interrupted) {
+    std::cerr << "interrupted: commanded hover" << (s.link.used ? " (zero velocity streamed)" : "")
+              << ", flushed " << a.run.out << " (summary.json marked interrupted)\n";
+    return common::exitCode(Exit::kInterrupted);
+  }
+  if (!s.link.fault.empty()) {
+    std::cerr << "error: autopilot link: " << s.link.fault << " (replay stopped)\n";
+    return common::exitCode(Exit::kLink);
+  }
+  return common::exitCode(Exit::kOk);
+}
+
+}  // namespace
+
+Command addReplay(CLI::App& app) {
+  auto a = std::make_shared<ReplayArgs>();
+  CLI::App* rep = app.add_subcommand(
+      "replay",
+      "Run a recorded image sequence through the pipeline (open loop: detection, features, "
+      "filter, controller, limiter on every frame) and write the run folder to --out.");
+  rep->add_option("--input", a->input,
+                  "A folder of images (png, jpg, pgm, ppm; natural order), a pattern "
+                  "(img-%04d.png), a video, an MRPT .rawlog (e.g. from simulate --save-images) "
+                  "or a ROS 1 .bag")
+      ->required();
+  rep->add_option("--camera", a->camera,
+                  "Calibration: a ViSP camera XML (camera.calibration_name picks the camera) "
+                  "or a YAML with a camera: section (a run's config.yaml). Default: the "
+                  "container's (rawlog camera parameters, bag CameraInfo)");
+  rep->add_option("--topic", a->topic, "ROS bag: the image topic (default: the only one)");
+  rep->add_option("--fps", a->fps,
+                  "Frame rate for images without timestamps (no timestamps.txt beside them), "
+                  "frames/s")
+      ->check(CLI::PositiveNumber);
+  rep->add_option("--pace", a->pace,
+                  "fast (default): as fast as the machine goes; realtime: follow the timestamps")
+      ->check(CLI::IsMember({"fast", "realtime"}));
+  rep->add_option("--start", a->start, "Skip the frames before this time, s from the first");
+  rep->add_option("--end", a->end, "Stop after this time, s from the first");
+  a->run.add(*rep, "runs/replay");
+  rep->add_option("--px4", a->px4,
+                  "Stream each frame's command to a PX4 at udp://HOST:PORT (SITL, or a bench "
+                  "autopilot with the propellers off) to check the link: HEARTBEAT 1 Hz, "
+                  "SET_POSITION_TARGET_LOCAL_NED (BODY_NED, velocity + yaw rate); implies "
+                  "--pace realtime; never requests OFFBOARD or arms");
+  return {rep, [a] { return runReplayCommand(*a); }};
+}
+
+}  // namespace tcmpc::cli
