@@ -1,6 +1,6 @@
-# Gate approach with degraded detections (issue 4): about 30 % of frames lost in bursts of
-# up to 0.5 s (Gilbert-Elliott chain), one 0.4 s occlusion, and a few outlier detections
-# (one corner displaced by 40 px). Compare:
+# Gate approach with degraded detections: about 30 % of frames lost in bursts of up to
+# 0.5 s (Gilbert-Elliott chain), one 0.4 s occlusion, and a few outlier detections (one
+# corner displaced by 40 px); results in docs/results.md. Compare:
 #   tcmpc-ibvs simulate --config config/sim_gate_dropout.yaml --controller tcmpc --kf
 #   tcmpc-ibvs simulate --config config/sim_gate_dropout.yaml --controller tcmpc --no-kf
 sim:

@@ -1,4 +1,4 @@
-# Gate approach with the tag near the top edge of the image (issue 9, DESIGN section 5):
+# Gate approach with the tag near the top edge of the image (docs/results.md, visibility):
 # 1.5 m ahead of the tag, 0.8 m right of it and 0.4 m below it, yawed 20 deg left. The
 # tag's bearing is 28 deg left (yaw leaves it 8 deg left of the optical axis) and 15 deg
 # up, so its top edge sits ~20 deg above the axis against a 21 deg half field of view

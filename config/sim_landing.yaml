@@ -1,4 +1,4 @@
-# Second scenario (DESIGN section 2): a downward-looking camera over a tag on the ground
+# Second scenario: a downward-looking camera over a tag on the ground
 # (landing pad), where the paper's printed interaction matrix holds.
 camera:
   mount: downward
@@ -15,5 +15,5 @@ control:
     # (measured: tag in view in 91.8 % of the servo frames, settling 4.8 s, against 100 %
     # and 2.8 s with the paper's box): with a downward camera both tilt axes shift the
     # image, and the window's soft rows switch on and off as the vehicle swings. Until
-    # that is analysed (issue 9), this scenario keeps the box.
+    # that is analysed, this scenario keeps the box.
     state_set: box

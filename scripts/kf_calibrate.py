@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Derives the Kalman filter's noise from flight logs (DESIGN section 7): no hand tuning.
+"""Derives the Kalman filter's noise from flight logs (docs/guide-filter.md): no hand tuning.
 
 For each run folder (steps.csv and summary.json of `tcmpc-ibvs simulate`):
   * velocity lag: the time constant tau per input (vx, vy, vz, wz) of a first-order

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""KF vs no-KF over seeds: the table of README and issue 4, from the CLI's own outputs.
+"""KF vs no-KF over seeds: the dropout table of docs/results.md, from the CLI's own outputs.
 
 Usage: scripts/kf_compare.py [--config config/sim_gate_dropout.yaml] [--controller tcmpc]
                              [--seeds 1-10] [--out runs/kf_compare]
