@@ -76,6 +76,10 @@ while IFS= read -r cmd; do
   else
     fail "exit $rc after ${secs} s: $cmd"
     tail -n 15 "$log" | sed 's/^/    /' >&2
+    if [[ $cmd == *" live "* ]]; then
+      echo "    (live runs at real time against the simulated autopilot: on a machine loaded far" \
+        "beyond its cores its threads can starve and the link fault is then real; rerun when idle)" >&2
+    fi
   fi
 done <"$tmp/commands"
 
