@@ -54,8 +54,8 @@ set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUT
 # Every command of README.md's sh blocks, run as written in a fresh copy of the checkout
 # (HEAD's tree plus the README under test) against this build, each exiting 0; the two
 # set-up commands, marked `# setup`, are skipped. Real-time live runs and a small compare
-# sweep: about a minute.
+# sweep: about a minute on an idle machine (194 s measured with the suite in parallel at load 19).
 add_test(NAME readme_commands
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/readme_commands_test.sh ${CMAKE_BINARY_DIR}
           ${CMAKE_SOURCE_DIR})
-set_tests_properties(readme_commands PROPERTIES TIMEOUT 300)
+set_tests_properties(readme_commands PROPERTIES TIMEOUT 600)
