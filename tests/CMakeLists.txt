@@ -54,7 +54,7 @@ set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUT
 # Every command of README.md's sh blocks, run as written in a fresh copy of the checkout
 # (HEAD's tree plus the README under test) against this build, each exiting 0; the two
 # set-up commands, marked `# setup`, are skipped. Real-time live runs and a small compare
-# sweep: about a minute on an idle machine (194 s measured with the suite in parallel at load 19).
+# sweep: about a minute on an idle machine (194 s measured inside the full suite, load 19).
 add_test(NAME readme_commands
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/readme_commands_test.sh ${CMAKE_BINARY_DIR}
           ${CMAKE_SOURCE_DIR})
