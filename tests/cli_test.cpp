@@ -562,10 +562,16 @@ TEST(Cli, PathsThatAreNotUtf8Work) {
   ASSERT_EQ(ok.exit_code, 0) << ok.output;
   EXPECT_TRUE(fs::exists(d / "summary.json"));
   const fs::path config = d / "config.yaml";
+  const fs::path again = outDir("\xff\xfe odd name again");
   EXPECT_EQ(
-      run("simulate -q --duration 1 --config " + q(config.string()) + " --out " + q(d.string()))
+      run("simulate -q --duration 1 --config " + q(config.string()) + " --out " + q(again.string()))
           .exit_code,
       0);
+  // Into its own folder the rerun would remove the config it reads: refused, naming both.
+  const Result own =
+      run("simulate -q --duration 1 --config " + q(config.string()) + " --out " + q(d.string()));
+  EXPECT_EQ(own.exit_code, 2) << own.output;
+  EXPECT_NE(own.output.find("holds the input"), std::string::npos) << own.output;
   const Result missing = run("simulate --config " + q(::testing::TempDir() + "\xff.yaml") +
                              " --out " + outDir("x").string());
   EXPECT_EQ(missing.exit_code, 2) << missing.output;

@@ -168,22 +168,7 @@ SimFrame Simulator::capture() {
   const double u_chain = unit(rng_), u_outlier = unit(rng_), u_corner = unit(rng_),
                u_dir = unit(rng_);
   const LossSettings& loss = sim_.loss;
-  if (loss.dropout_rate > 0.0) {
-    const double r = std::min(1.0, frame_period_ / loss.mean_burst);
-    const double p = std::min(1.0, r * loss.dropout_rate / (1.0 - loss.dropout_rate));
-    if (burst_) {
-      burst_len_ += frame_period_;
-      if (u_chain < r || burst_len_ >= loss.max_burst - 1e-9) burst_ = false;
-    } else if (u_chain < p) {
-      burst_ = true;
-      burst_len_ = 0.0;
-    }
-  }
-  bool occluded = false;
-  for (size_t i = 0; i + 1 < loss.occlusions.size(); i += 2)
-    occluded |= t_ >= loss.occlusions[i] && t_ < loss.occlusions[i + 1];
-
-  f.lost = burst_ || occluded;
+  f.lost = lostThisFrame(u_chain);
   if (projectCorners(s, &normalized)) {
     f.truth.corners_valid = true;
     f.truth.corners = normalized;
@@ -203,8 +188,8 @@ SimFrame Simulator::capture() {
     double shortest_edge = std::numeric_limits<double>::infinity();
     for (int i = 0; i < 4; ++i)
       shortest_edge = std::min(shortest_edge, (clean[(i + 1) % 4] - clean[i]).norm());
-    f.detected = features::insideImage(f.pixels, intrinsics_) && shortest_edge >= sim_.min_tag_px &&
-                 !burst_ && !occluded;
+    f.detected =
+        features::insideImage(f.pixels, intrinsics_) && shortest_edge >= sim_.min_tag_px && !f.lost;
   }
   if (renderer_) {
     // The rendered image is of its mid-exposure instant: its truth is the pose then.
@@ -214,6 +199,29 @@ SimFrame Simulator::capture() {
     f.pixels = features::zeroCorners();
     renderInto(&f);
   }
+  return delivered(std::move(f));
+}
+
+bool Simulator::lostThisFrame(double u_chain) {
+  const LossSettings& loss = sim_.loss;
+  if (loss.dropout_rate > 0.0) {
+    const double r = std::min(1.0, frame_period_ / loss.mean_burst);
+    const double p = std::min(1.0, r * loss.dropout_rate / (1.0 - loss.dropout_rate));
+    if (burst_) {
+      burst_len_ += frame_period_;
+      if (u_chain < r || burst_len_ >= loss.max_burst - 1e-9) burst_ = false;
+    } else if (u_chain < p) {
+      burst_ = true;
+      burst_len_ = 0.0;
+    }
+  }
+  bool occluded = false;
+  for (size_t i = 0; i + 1 < loss.occlusions.size(); i += 2)
+    occluded |= t_ >= loss.occlusions[i] && t_ < loss.occlusions[i + 1];
+  return burst_ || occluded;
+}
+
+SimFrame Simulator::delivered(SimFrame f) {
   if (sim_.latency_frames == 0) return f;
   // The camera delivers the frame captured latency_frames ago; the truth is the vehicle
   // now. Until the first frame arrives there is nothing to see.

@@ -246,6 +246,11 @@ class Simulator {
   void cameraPose(const QuadState& s, Eigen::Matrix3d* w_R_c, Eigen::Vector3d* w_p_c) const;
   /// Renders the image of the current state (blur, exposure, noise) into f.
   void renderInto(SimFrame* f);
+  /// Advances the burst-loss chain by one frame (u_chain: this frame's uniform draw) and
+  /// says whether the tag is hidden now (a burst or an occlusion window).
+  bool lostThisFrame(double u_chain);
+  /// The frame the camera delivers now: `f` itself, or the one sim.latency_frames ago.
+  SimFrame delivered(SimFrame f);
   /// The state tau seconds earlier along the velocity and yaw rate (exposure sub-frames).
   static QuadState movedBack(const QuadState& s, double tau);
 
