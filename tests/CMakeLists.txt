@@ -51,3 +51,7 @@ add_dependencies(compare_cli_test tcmpc-ibvs)
 add_test(NAME plot_script
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:tcmpc-ibvs> ${CMAKE_SOURCE_DIR})
 set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120)
+# The softened MPC problem answers as the hard one wherever that is feasible (whole flights).
+tcmpc_add_test(soft_fallback_test SOURCES soft_fallback_test.cpp DEPS tcmpc::runner tcmpc::config)
+# Recovery from starts with the tag outside the visibility window: smooth and in view.
+tcmpc_add_test(recovery_test SOURCES recovery_test.cpp DEPS tcmpc::runner tcmpc::config)

@@ -169,11 +169,25 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
     fs_.setZero(n_ + ns_);
     Gs_.setZero(ms, n_ + ns_);
     ws_.setZero(ms);
-    // Slack columns: state rows of dimension d use s_d, terminal rows use s_{4+d}.
-    for (int r = rows_.state_upper; r < rows_.staged; ++r)
-      Gs_(r, n_ + (r - rows_.state_upper) % 4) = -1.0;
-    for (int r = rows_.terminal_upper; r < rows_.rows; ++r)
-      Gs_(r, n_ + 4 + (r - rows_.terminal_upper) % 4) = -1.0;
+    // Slack columns: state rows of dimension d use s_d, terminal rows use s_{4+d}, each
+    // in pixels at a_n = 1 m (row r <= w + s / c_j with c_j the focal length for rows in
+    // feature units, 1 for the visibility rows, already in pixels). The penalty is exact
+    // while the hard problem's multipliers, summed over a slack's rows and divided by c_j,
+    // stay below soft_l1; in feature units the terminal rows' sums reach 3207 near the
+    // terminal set, above soft_l1 = 1000 (the softened answer was then not the hard one).
+    const Eigen::Vector4d unit(geometry.px, geometry.py, std::sqrt(geometry.px * geometry.py),
+                               std::sqrt(geometry.px * geometry.py));
+    const bool vis = rows_.hasState() && s_.state_set == StateSet::kVisibility;
+    for (int j = 0; j < ns_; ++j)
+      slack_unit_[j] = (j < 4 && vis && j < 2) ? 1.0 : unit[j % 4];
+    for (int r = rows_.state_upper; r < rows_.staged; ++r) {
+      const int j = (r - rows_.state_upper) % 4;
+      Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
+    }
+    for (int r = rows_.terminal_upper; r < rows_.rows; ++r) {
+      const int j = 4 + (r - rows_.terminal_upper) % 4;
+      Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
+    }
     for (int j = 0; j < ns_; ++j) Gs_(m_ + j, n_ + j) = -1.0;  // s >= 0
     Hs_.bottomRightCorner(ns_, ns_).diagonal().setConstant(2.0 * s_.soft_l2);
     fs_.tail(ns_).setConstant(s_.soft_l1);

@@ -448,7 +448,7 @@ TEST(Mpc, WithADeltaUWeightThePlanMinimisesTheExplicitCostFromTheLastCommandSent
 }
 
 // GIVEN a terminal set out of reach (softened problem), THEN each slack equals the
-// largest violation of its own rows: s_d of the state rows of dimension d (none here:
+// largest violation of its own rows, in pixels: s_d of the state rows of dimension d (none here:
 // the state bounds are loose), s_{4+d} of the terminal rows of dimension d. The softened
 // problem has per-group slacks, so softening the terminal set never loosens the state
 // bounds.
@@ -476,9 +476,12 @@ TEST(Mpc, GivenASoftenedSolveThenEachSlackIsTheLargestViolationOfItsOwnRows) {
   for (int d = 0; d < 4; ++d)
     terminal_excess[d] = std::max(0.0, std::abs(E[n - 4 + d]) - s.eps_term[d]);
   ASSERT_GT(terminal_excess[2], 0.1);  // a_n cannot reach eps_term in N steps
+  // Slacks are in pixels at a_n = 1 m: the rows' excess in feature units times the focal
+  // length (615 px in the default geometry, the same on both axes).
+  const double px = ImageGeometry{}.px;
   for (int d = 0; d < 4; ++d) {
-    EXPECT_NEAR(x[n + d], state_excess[d], 1e-7) << "state slack " << d;
-    EXPECT_NEAR(x[n + 4 + d], terminal_excess[d], 1e-7) << "terminal slack " << d;
+    EXPECT_NEAR(x[n + d], px * state_excess[d], 1e-6) << "state slack " << d;
+    EXPECT_NEAR(x[n + 4 + d], px * terminal_excess[d], 1e-6) << "terminal slack " << d;
   }
 }
 
@@ -828,8 +831,9 @@ TEST(SpeedPolytope, TheSpeedRowsAreTheFacesOnEveryStageAndStayHardWhenSoftened) 
       EXPECT_EQ(qp.G.row(r), want) << "stage " << i << " face " << j;
       EXPECT_EQ(qp.w[r], p.offsets[j]);
     }
-  EXPECT_EQ(qp.G.block(l.state_upper, n, 1, 8).cwiseAbs().sum(), 1.0);  // state rows: a slack
-  EXPECT_EQ(qp.G.block(l.terminal_upper, n, 1, 8).cwiseAbs().sum(), 1.0);
+  // State rows have a slack (x: visibility, already in pixels), terminal rows one in pixels.
+  EXPECT_EQ(qp.G.block(l.state_upper, n, 1, 8).cwiseAbs().sum(), 1.0);
+  EXPECT_DOUBLE_EQ(qp.G.block(l.terminal_upper, n, 1, 8).cwiseAbs().sum(), 1.0 / ImageGeometry{}.px);
   EXPECT_LE((qp.G * x - qp.w).maxCoeff(), 1e-9);
   for (int i = 0; i < s.horizon; ++i)
     EXPECT_LE(c.plan().segment<3>(4 * i).norm(), 0.8) << "stage " << i;

@@ -162,6 +162,8 @@ class MpcController final : public Controller {
   MpcRowLayout rows_;
   int m_;   // hard constraint rows (rows_.rows)
   int ns_;  // slack variables of the softened problem (0, 4 or 8)
+  // Pixels per unit of each slack's rows (focal length, or 1 for rows already in pixels).
+  Eigen::Matrix<double, 8, 1> slack_unit_{Eigen::Matrix<double, 8, 1>::Ones()};
   Eigen::Matrix4d Q_, R_, Rd_, P_;
   VisibilityWindow window_{};
   SpeedPolytope speed_{};

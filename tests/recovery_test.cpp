@@ -1,0 +1,146 @@
+// Recovery from a start where the tag is outside the visibility window (close, yawed up to
+// 40 deg, up to 0.5 m above or below): mpc2 and tcmpc must bring it back smoothly. Figures
+// per controller over 20 seeded starts (geometric camera, filter on, mission off):
+//   out_of_image  frames after the first 0.3 s with a true corner outside the real image
+//   max_dv        largest per-frame change of the commanded (flown) velocity |dv|, m/s,
+//                 after the first frame
+//   max_dw        the same for the yaw rate, rad/s
+//   max_flips     most yaw-rate sign changes in the first second of one flight
+// Prints one line per flight and the totals; scripts/recovery_figures.sh runs it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+
+#include "flight_harness.h"
+#include "tcmpc/control/mpc.h"
+
+namespace tcmpc {
+namespace {
+
+namespace tf = testing_flights;
+
+struct Recovery {
+  bool outside_at_start{false};  // the first measured view violates the window
+  int out_of_image{0};
+  double max_dv{0.0}, max_dw{0.0};
+  int flips{0};
+  int softened{0};
+};
+
+// True when the view q puts a corner of the fronto-parallel model outside the window.
+bool outsideWindow(const Eigen::Vector4d& q, const control::VisibilityWindow& w) {
+  const double s = w.half_extent;
+  return q[0] + s > q[2] * w.x_hi || q[0] - s < q[2] * w.x_lo || q[1] + s > q[2] * w.y_hi ||
+         q[1] - s < q[2] * w.y_lo;
+}
+
+Recovery fly(const config::AppConfig& cfg) {
+  Recovery out;
+  bool first = true;
+  Eigen::Vector4d u_last = Eigen::Vector4d::Zero();
+  int commands = 0;
+  double w_sign = 0.0;
+  const double ts = cfg.control.ts;
+  tf::fly(cfg, [&](const tf::FrameView& v) {
+    const double t = v.index * ts;
+    if (first && v.record.servoing) {
+      const auto& mpc = dynamic_cast<const control::MpcController&>(v.pipeline.controller());
+      out.outside_at_start = outsideWindow(v.record.q, mpc.window());
+      first = false;
+    }
+    if (t > 0.3 && !v.frame.truth.tag_in_fov) ++out.out_of_image;
+    if (!v.record.servoing) return;
+    out.softened += v.record.control.softened;
+    const Eigen::Vector4d u = v.record.u;
+    if (commands++ > 0) {
+      out.max_dv = std::max(out.max_dv, (u.head<3>() - u_last.head<3>()).norm());
+      out.max_dw = std::max(out.max_dw, std::abs(u[3] - u_last[3]));
+    }
+    if (t < 1.0 && std::abs(u[3]) > 1e-3) {
+      const double sign = u[3] > 0 ? 1.0 : -1.0;
+      out.flips += w_sign != 0.0 && sign != w_sign;
+      w_sign = sign;
+    }
+    u_last = u;
+  });
+  return out;
+}
+
+// Starts close to the tag, yawed, above or below it; only those whose first view is outside
+// the window count, until `count` of them (seeded: the same starts every run).
+std::vector<tf::Start> candidateStarts(unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_real_distribution<double> d(1.0, 1.8), l(-1.0, 1.0), v(-0.5, 0.5), y(-40.0, 40.0);
+  std::vector<tf::Start> out;
+  for (int i = 0; i < 200; ++i) {
+    tf::Start s;
+    s.ahead = d(gen);
+    s.right = l(gen);
+    s.down = v(gen);
+    s.yaw_deg = y(gen);
+    out.push_back(s);
+  }
+  return out;
+}
+
+// Extra config overrides from TCMPC_RECOVERY_SET (';'-separated key=value), so that
+// scripts/recovery_figures.sh can measure the options on the same starts; unset in ctest.
+std::vector<std::string> extraSets() {
+  std::vector<std::string> out;
+  const char* env = std::getenv("TCMPC_RECOVERY_SET");
+  std::string all = env ? env : "";
+  for (std::size_t at = 0; at < all.size();) {
+    const std::size_t end = std::min(all.find(';', at), all.size());
+    if (end > at) out.push_back(all.substr(at, end - at));
+    at = end + 1;
+  }
+  return out;
+}
+
+config::AppConfig flight(const tf::Start& s, const std::string& controller) {
+  std::vector<std::string> sets = s.sets();
+  for (const std::string& e : extraSets()) sets.push_back(e);
+  for (const char* k : {"sim.camera_mode=geometric", "mission.enabled=false", "sim.duration=5"})
+    sets.push_back(k);
+  sets.push_back("control.controller=" + controller);
+  return config::loadConfig("", sets);
+}
+
+// GIVEN 20 seeded starts with the tag outside the window, WHEN mpc2 and tcmpc fly them,
+// THEN the true corners stay in the real image after 0.3 s, the command changes by at most
+// 0.2 m/s and 0.3 rad/s per frame, and the yaw rate changes sign at most twice in 1 s.
+TEST(Recovery, GivenStartsOutsideTheWindowThenTheCommandBringsTheTagBackSmoothly) {
+  for (const char* c : {"mpc2", "tcmpc"}) {
+    int used = 0, out_of_image = 0, max_flips = 0;
+    double max_dv = 0.0, max_dw = 0.0;
+    for (const tf::Start& s : candidateStarts(2102)) {
+      if (used == 20) break;
+      const Recovery r = fly(flight(s, c));
+      if (!r.outside_at_start) continue;
+      ++used;
+      std::printf("%-6s start [%.2f %.2f %.2f] yaw %6.1f: out %3d  dv %.3f  dw %.3f  flips %d  "
+                  "softened %d\n",
+                  c, s.ahead, s.right, s.down, s.yaw_deg, r.out_of_image, r.max_dv, r.max_dw, r.flips,
+                  r.softened);
+      out_of_image += r.out_of_image;
+      max_dv = std::max(max_dv, r.max_dv);
+      max_dw = std::max(max_dw, r.max_dw);
+      max_flips = std::max(max_flips, r.flips);
+    }
+    std::printf("%-6s %d starts: out_of_image %d, max_dv %.3f m/s, max_dw %.3f rad/s, "
+                "max_flips %d\n",
+                c, used, out_of_image, max_dv, max_dw, max_flips);
+    ASSERT_EQ(used, 20) << c << ": too few starts outside the window";
+    EXPECT_EQ(out_of_image, 0) << c;
+    EXPECT_LE(max_dv, 0.2) << c;
+    EXPECT_LE(max_dw, 0.3) << c;
+    EXPECT_LE(max_flips, 2) << c;
+  }
+}
+
+}  // namespace
+}  // namespace tcmpc
