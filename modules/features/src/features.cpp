@@ -300,6 +300,12 @@ common::Matrix6d cameraFromBodyTwist(const CameraMount& mount) {
   return common::twistTransform(c_R_b, -c_R_b * mount.b_t_c);
 }
 
+common::Matrix6d levelCameraFromBodyTwist(const CameraMount& mount, double roll, double pitch) {
+  CameraMount level = mount;
+  level.b_t_c = common::rotationFromRpy(roll, pitch, 0.0) * mount.b_t_c;
+  return cameraFromBodyTwist(level);
+}
+
 Corners projectTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag,
                    double tag_size_m) {
   const double h = 0.5 * tag_size_m;
@@ -502,12 +508,16 @@ Interaction FeatureModel::inputInteraction(const Measurement& m) const {
   return inputInteraction(m, Plane{0.0, 0.0, 1.0 / m.q(2)});
 }
 
-Interaction FeatureModel::inputInteraction(const Measurement& m, const Plane& plane) const {
+Interaction FeatureModel::inputInteraction(const Measurement& m, const Plane& plane, double roll,
+                                           double pitch) const {
   const double an = m.q(2);
   if (!(an > 0.0) || !m.q.allFinite()) return {InteractionStatus::kNoDepth, {}};
   Interaction out;
   if (model_ == ModelKind::kVisp) {
-    out.L_u = featureInteraction(m, plane) * cVe_ * common::multirotorJacobian();
+    // The virtual camera's lever arm rotates with the tilt; the real camera's is the body's.
+    const bool level = settings_.virtual_camera && (roll != 0.0 || pitch != 0.0);
+    const common::Matrix6d cVe = level ? levelCameraFromBodyTwist(mount_, roll, pitch) : cVe_;
+    out.L_u = featureInteraction(m, plane) * cVe * common::multirotorJacobian();
   } else {
     const double inv_z = plane.A * m.q(0) / an + plane.B * m.q(1) / an + plane.C;
     if (!(inv_z > 0.0)) return {InteractionStatus::kNoDepth, {}};  // plane behind the camera

@@ -157,6 +157,54 @@ TEST(Features, InputInteractionMatchesFiniteDifferencesDownwardCamera) {
   EXPECT_LT(worst, 0.05);
 }
 
+// Worst |FD - L_u| / max|row| of the levelled virtual camera on a tilted vehicle: the level
+// body (yaw only) of `s` moves along each input; the camera centre is L_R_b b_t_c from it
+// (L_R_b = Ry(pitch) Rx(roll)), the virtual camera's axes the mount's in the level body.
+// L_u from inputInteraction with the tilt (levelled lever arm) or without (body offset).
+double worstLevelledFdRatio(const Scene& s, double roll, double pitch, bool levelled) {
+  const FeatureModel fm = modelFor(s.mount);
+  const Iso L_T_vc = makeIso(s.mount.b_R_c, common::rotationFromRpy(roll, pitch, 0.0) * s.mount.b_t_c);
+  const auto cTt = [&](const Iso& motion) { return (s.w_T_b * motion * L_T_vc).inverse() * s.w_T_tag; };
+  const Iso c0 = cTt(Iso::Identity());
+  const auto m = fm.measure(projectTag(c0.linear(), c0.translation(), kTagSize));
+  EXPECT_TRUE(m.has_value());
+  if (!m) return 1e9;
+  const Plane plane = planeOfTag(c0.linear(), c0.translation());
+  const Eigen::Matrix4d L = levelled ? fm.inputInteraction(*m, plane, roll, pitch).L_u
+                                     : fm.inputInteraction(*m, plane).L_u;
+  const double h = 1e-6;
+  double worst = 0.0;
+  for (int j = 0; j < 4; ++j) {
+    const Eigen::Vector4d u = Eigen::Vector4d::Unit(j);
+    Eigen::Vector4d dq = qOf(fm, cTt(bodyMotion(u, h))) - qOf(fm, cTt(bodyMotion(u, -h)));
+    dq(3) = common::wrapAngle(dq(3));
+    const Eigen::Vector4d fd = dq / (2.0 * h);
+    for (int i = 0; i < 4; ++i)
+      worst = std::max(worst, std::abs(fd[i] - L(i, j)) / L.row(i).cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+// GIVEN a forward camera 0.12 m ahead of and 0.05 m below the body origin, on a vehicle
+// rolled and pitched by up to 15 deg, WHEN the level body moves along each input, THEN the
+// levelled virtual camera's q changes as L_u with the levelled lever arm says, to
+// finite-difference precision; with the body-frame lever arm it does not (0.1 % or more).
+TEST(Features, LevelledLeverArmMatchesFiniteDifferencesOfTheVirtualCameraAtAnyTilt) {
+  double worst_levelled = 0.0, worst_body = 0.0;
+  for (double dist : {0.8, 1.5, 2.5})
+    for (double lat : {-0.3, 0.3})
+      for (double yaw : {-20.0, 10.0})
+        for (const auto& [roll, pitch] : {std::pair{0.0, 15.0}, {10.0, -15.0}, {-15.0, 5.0}}) {
+          const Scene s = forwardScene(dist, lat, 0.2, deg(yaw));
+          worst_levelled = std::max(worst_levelled, worstLevelledFdRatio(s, deg(roll), deg(pitch), true));
+          worst_body = std::max(worst_body, worstLevelledFdRatio(s, deg(roll), deg(pitch), false));
+        }
+  std::cout << "levelled lever arm: worst |FD - L_u| / row max = " << worst_levelled
+            << "; body-frame lever arm: " << worst_body << "\n";
+  EXPECT_LT(worst_levelled, 1e-5);
+  EXPECT_GT(worst_body, 1e-3);
+}
+
 TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
   // All six camera twist components on random tilted views (stronger than body inputs):
   // centroid, area and forward theta rows are exact, the downward theta row is first

@@ -81,8 +81,11 @@ StepRecord Pipeline::step(const Observation& obs) {
   std::optional<features::Measurement> m;
   if (obs.detected) {
     features::Corners c = features::toNormalized(obs.pixels, settings_.intrinsics);
-    if (settings_.features.virtual_camera && obs.have_attitude)
+    if (settings_.features.virtual_camera && obs.have_attitude) {
       c = features::levelCorners(c, obs.roll, obs.pitch, settings_.mount);
+      roll_ = obs.roll;  // the virtual camera's lever arm in L_u
+      pitch_ = obs.pitch;
+    }
     m = model_.measure(c);
     if (!m) r.fault = Fault::kDegenerateCorners;
     // The plane in the frame of the corners q is measured from (the virtual camera when
@@ -169,7 +172,7 @@ StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement&
                                      const features::PlaneEstimate& plane) {
   // An interaction matrix cannot be formed for a_n <= 0 (a prediction can drift there):
   // that is a fault of this frame, answered with hover.
-  const features::Interaction L = model_.inputInteraction(m, plane.plane);
+  const features::Interaction L = model_.inputInteraction(m, plane.plane, roll_, pitch_);
   switch (L.status) {
     case features::InteractionStatus::kOk:
       command(r, m.q, L.L_u);

@@ -171,6 +171,13 @@ CameraMount makeMount(MountKind kind, const Eigen::Vector3d& offset_m);
 /// twistTransform(c_R_b, c_t_b) with c_R_b = b_R_c', c_t_b = -c_R_b b_t_c.
 common::Matrix6d cameraFromBodyTwist(const CameraMount& mount);
 
+/// cVe of the levelled virtual camera (FeatureSettings::virtual_camera): the body inputs
+/// act in the level body frame (same yaw, roll = pitch = 0), whose origin is the body's,
+/// and the virtual camera sits at the real camera's centre, L_R_b b_t_c from it with
+/// L_R_b = Ry(pitch) Rx(roll), with the mount's axes. roll, pitch in rad. Zero tilt gives
+/// cameraFromBodyTwist(mount).
+common::Matrix6d levelCameraFromBodyTwist(const CameraMount& mount, double roll, double pitch);
+
 /// Plane of the target in camera coordinates: 1/Z = A x + B y + C (x, y normalised).
 struct Plane {
   double A{0.0};  // 1/m
@@ -360,8 +367,12 @@ class FeatureModel {
   /// result kNonFinite.
   Interaction inputInteraction(const Measurement& m) const;
 
-  /// The same with an explicit plane (a pose estimate, see plane(); tests).
-  Interaction inputInteraction(const Measurement& m, const Plane& plane) const;
+  /// The same with an explicit plane (a pose estimate, see plane(); tests). With
+  /// features.virtual_camera (model = visp) the camera's lever arm is the levelled one of
+  /// the attitude the corners were levelled with (roll, pitch in rad; see
+  /// levelCameraFromBodyTwist), so that L_u is exact for the virtual camera at any tilt.
+  Interaction inputInteraction(const Measurement& m, const Plane& plane, double roll = 0.0,
+                               double pitch = 0.0) const;
 
   /// The plane the runtime L_s is built on, for the corners `normalized` (the ones m was
   /// measured from, in the same camera frame): estimateTagPlane with the desired tag size,

@@ -131,6 +131,7 @@ class Pipeline {
   bool have_shape_{false};
   features::PlaneEstimate plane_{};  // tag plane of the last measurement
   double focal_px_{1.0};             // sqrt(px py), for the plane's minimum size in px
+  double roll_{0.0}, pitch_{0.0};    // attitude the corners were last levelled with, rad
 
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
   StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m,
