@@ -36,6 +36,7 @@ control:
     q: [10, 10, 10, 10]  # 1/m^2, 1/rad^2
     r: [1, 1, 1, 1]  # s^2/m^2, s^2/rad^2
     r_delta: [0, 0, 0, 0]  # s^2/m^2, s^2/rad^2
+    du_max: [0, 0, 0, 0]  # m/s, m/s, m/s, rad/s per step
     u_max: [1, 1, 1, 1]  # m/s, m/s, m/s, rad/s
     u_min: [-1, -1, -1, -1]  # m/s, m/s, m/s, rad/s
     e_max: [0.8, 0.6, 3, 0.8]  # m, m, m, rad

@@ -51,7 +51,7 @@ SpeedPolytope SpeedPolytope::of(double max_speed) {
   return p;
 }
 
-MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_set) {
+MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_set, bool rate) {
   const int n = 4 * horizon;
   const bool input = variant != MpcVariant::kUnconstrained;
   const bool speed = input && input_set == InputSet::kSpeedPolytope;
@@ -62,7 +62,9 @@ MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_se
   l.input_lower = l.input_upper + (input ? n : 0);
   l.input_speed = l.input_lower + (input ? n : 0);
   l.speed_faces = speed ? SpeedPolytope::kFaces : 0;
-  l.state_upper = l.input_speed + horizon * l.speed_faces;
+  l.rate_upper = l.input_speed + horizon * l.speed_faces;
+  l.rate_lower = l.rate_upper + (input && rate ? n : 0);
+  l.state_upper = l.rate_lower + (input && rate ? n : 0);
   l.state_lower = l.state_upper + (state ? n : 0);
   l.staged = l.state_lower + (state ? n : 0);
   l.terminal_upper = l.staged;
@@ -74,11 +76,13 @@ MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_se
 int MpcRowLayout::shiftedOneStage(int r) const {
   if (r >= staged) return r;
   // Every staged block is stage-major: 4 rows per stage (input, state), speed_faces (speed).
-  const bool speed = r >= input_speed && r < state_upper;
+  const bool speed = r >= input_speed && r < rate_upper;
   const int width = speed ? speed_faces : 4;
   const int start = speed             ? input_speed
                     : r < input_lower ? input_upper
                     : r < input_speed ? input_lower
+                    : r < rate_lower  ? rate_upper
+                    : r < state_upper ? rate_lower
                     : r < state_lower ? state_upper
                                       : state_lower;
   return r - start < width ? -1 : r - width;
@@ -91,7 +95,8 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
       variant_(variant),
       N_(settings.horizon),
       n_(4 * settings.horizon),
-      rows_(MpcRowLayout::of(variant, settings.horizon, settings.input_set)),
+      rows_(MpcRowLayout::of(variant, settings.horizon, settings.input_set,
+                             settings.du_max.minCoeff() > 0.0)),
       m_(rows_.rows),
       ns_(slackCount(variant)) {
   const auto errors = common::validate(s_, "control.mpc");
@@ -158,6 +163,18 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
         G_.block<1, 3>(r, 4 * i) = speed_.normals.row(j);
         w_[r] = speed_.offsets[j];
       }
+    // Rate rows: u(k+i) - u(k+i-1) within +-du_max; stage 0's bound moves with u(k-1)
+    // (setRateBounds), the others are constant.
+    for (int i = 0; rows_.hasRate() && i < n_; ++i) {
+      G_(rows_.rate_upper + i, i) = 1.0;
+      G_(rows_.rate_lower + i, i) = -1.0;
+      if (i >= 4) {
+        G_(rows_.rate_upper + i, i - 4) = -1.0;
+        G_(rows_.rate_lower + i, i - 4) = 1.0;
+      }
+      w_[rows_.rate_upper + i] = s_.du_max[i % 4];
+      w_[rows_.rate_lower + i] = s_.du_max[i % 4];
+    }
     qp::Settings qs;
     qs.max_iterations = s_.max_iterations;
     hard_ = std::make_unique<qp::QpSolver>(n_, m_, 0, qs);
@@ -317,6 +334,11 @@ ControlOutput MpcController::update(const ControlInput& in) {
     llt_.solveInPlace(plan_);
   } else {
     buildHardConstraints(B, in.e);
+    if (rows_.hasRate()) {
+      // u(k) within du_max of the last command (feasible: u(k+i) = u(k-1) is in the box).
+      w_.segment<4>(rows_.rate_upper) = s_.du_max + u_prev_;
+      w_.segment<4>(rows_.rate_lower) = s_.du_max - u_prev_;
+    }
     last_has_qp_ = true;
     out.has_qp = true;
     qp::Status st = qp::Status::kNotRun;

@@ -800,6 +800,49 @@ TEST(SpeedPolytope, RowLayoutPutsTwelveRowsPerStageAfterTheInputBox) {
   }
 }
 
+// --- Rate rows (control.mpc.du_max) ---------------------------------------------------
+
+// GIVEN du_max > 0, THEN the layout has 4N rate rows of each sign after the speed rows,
+// they shift by one stage, and a step of mpc2 and tcmpc that the softened problem answers
+// keeps every |u(k+i) - u(k+i-1)| within du_max (u(k-1) the last command) while the same
+// controller without the rows jumps by more; all zero is no rows, a mixed vector an error.
+TEST(Mpc, GivenARateBoundThenEveryPlannedStepMovesByAtMostDuMax) {
+  const MpcRowLayout l = MpcRowLayout::of(MpcVariant::kTerminal, 10, InputSet::kBox, true);
+  EXPECT_TRUE(l.hasRate());
+  EXPECT_EQ(l.rate_upper, 80);
+  EXPECT_EQ(l.rate_lower, 120);
+  EXPECT_EQ(l.state_upper, 160);
+  EXPECT_EQ(l.rows, 248);
+  EXPECT_EQ(l.shiftedOneStage(l.rate_lower + 4 * 5 + 1), l.rate_lower + 4 * 4 + 1);
+  EXPECT_EQ(l.shiftedOneStage(l.rate_upper + 2), -1);
+  EXPECT_FALSE(MpcRowLayout::of(MpcVariant::kTerminal, 10).hasRate());
+  MpcSettings s;
+  s.du_max = Eigen::Vector4d(0.1, 0.1, 0.1, 0.3);
+  for (const MpcVariant var : {MpcVariant::kInputState, MpcVariant::kTerminal}) {
+    MpcController c(s, kTs, var), free(MpcSettings{}, kTs, var);
+    const Eigen::Vector4d e0(0.05, 0.02, 0.4, 0.1), e1(0.6, -0.4, 1.5, 0.6);  // e1: softened
+    Eigen::Vector4d u_prev = c.update({e0, typicalL()}).u;
+    free.update({e0, typicalL()});
+    const ControlOutput out = c.update({e1, typicalL()});
+    const ControlOutput jump = free.update({e1, typicalL()});
+    ASSERT_EQ(out.qp_status, qp::Status::kSolved);
+    EXPECT_TRUE(out.softened);
+    double worst = 0.0;
+    for (int i = 0; i < s.horizon; ++i) {
+      const Eigen::Vector4d u = c.plan().segment<4>(4 * i);
+      worst = std::max(worst, ((u - u_prev).cwiseAbs() - s.du_max).maxCoeff());
+      u_prev = u;
+    }
+    EXPECT_LE(worst, 1e-9) << static_cast<int>(var);
+    EXPECT_GT((jump.u - out.u).cwiseAbs().maxCoeff(), 0.2) << static_cast<int>(var);
+  }
+  MpcSettings mixed;
+  mixed.du_max = Eigen::Vector4d(0.1, 0.0, 0.1, 0.1);
+  const auto errors = common::validate(mixed, "control.mpc");
+  ASSERT_FALSE(errors.empty());
+  EXPECT_NE(errors.front().find("control.mpc.du_max"), std::string::npos) << errors.front();
+}
+
 // GIVEN tcmpc with the speed polytope of limiter.max_speed = 0.8, WHEN it builds its QP,
 // THEN row input_speed + 12 i + j is face j on (vx, vy, vz) of stage i and zero elsewhere,
 // with bound b_j; and in the softened problem these rows have no slack (they stay hard)

@@ -96,6 +96,10 @@ struct MpcSettings {
   Eigen::Vector4d q{10.0, 10.0, 10.0, 10.0};      // diag(Q), 1/(m^2) and 1/rad^2, >= 0
   Eigen::Vector4d r{1.0, 1.0, 1.0, 1.0};          // diag(R), s^2/m^2 and s^2/rad^2, > 0
   Eigen::Vector4d r_delta{0.0, 0.0, 0.0, 0.0};    // diag(R_delta), >= 0
+  /// Rate bound |u_d(k+i) - u_d(k+i-1)| <= du_max_d on every stage, u(k-1) the last
+  /// command (mpc1, mpc2, tcmpc; hard rows, also when softened): all four > 0, or all 0
+  /// for none. m/s, m/s, m/s, rad/s per control period.
+  Eigen::Vector4d du_max{0.0, 0.0, 0.0, 0.0};
   Eigen::Vector4d u_max{1.0, 1.0, 1.0, 1.0};      // m/s, m/s, m/s, rad/s, > 0
   Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};  // m/s, m/s, m/s, rad/s, < 0
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
@@ -127,6 +131,9 @@ struct MpcSettings {
     v({"q", "1/m^2, 1/rad^2", Rule::ge(0)}, s.q);
     v({"r", "s^2/m^2, s^2/rad^2", Rule::gt(0)}, s.r);
     v({"r_delta", "s^2/m^2, s^2/rad^2", Rule::ge(0)}, s.r_delta);
+    v({"du_max", "m/s, m/s, m/s, rad/s per step", Rule::ge(0)}, s.du_max);
+    v.require(s.du_max.minCoeff() > 0.0 || s.du_max.maxCoeff() == 0.0, "du_max",
+              "must be all > 0 (a bound on each input) or all 0 (none)");
     v({"u_max", "m/s, m/s, m/s, rad/s", Rule::gt(0)}, s.u_max);
     v({"u_min", "m/s, m/s, m/s, rad/s", Rule::lt(0)}, s.u_min);
     v({"e_max", "m, m, m, rad", Rule::gt(0)}, s.e_max);

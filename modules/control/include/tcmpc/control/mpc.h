@@ -57,18 +57,22 @@ struct SpeedPolytope {
 /// 5), for U = [u(k); ...; u(k+N-1)], in this order: input upper and lower bounds (4N each,
 /// row 4i + d of a block is dimension d of stage i), input speed rows (input_set =
 /// speed_polytope only: 12N, row 12i + j is face j of SpeedPolytope on (vx, vy, vz) of
-/// stage i), state upper and lower bounds on e(k+i+1) (4N each, mpc2 and tcmpc), terminal
+/// stage i), input rate upper and lower bounds (du_max > 0 only: 4N each, row 4i + d bounds
+/// u_d(k+i) - u_d(k+i-1), u(k-1) the last command), state upper and lower bounds on e(k+i+1) (4N each, mpc2 and tcmpc), terminal
 /// upper and lower bounds on e(k+N) (4 each, tcmpc). An absent block has size 0 and starts
 /// where the next would. State row 4i + d is, with state_set = box, e_d(k+i+1) <= e_max_d
 /// (upper block) or >= e_min_d (lower block); with state_set = visibility, rows d = 0, 1 are
 /// the visibility rows of x and y instead (upper: x_n <= a_n x_hi - S/2, lower: x_n >= a_n
 /// x_lo + S/2, see VisibilityWindow), multiplied by px (x) or py (y) so that they and their
-/// slacks are in pixels at a_n = 1 m, and d = 2, 3 keep the box on a_n and theta. Input and
-/// speed rows are hard in the softened problem too; state and terminal rows get slacks.
+/// slacks are in pixels at a_n = 1 m, and d = 2, 3 keep the box on a_n and theta. Input,
+/// speed and rate rows are hard in the softened problem too; state and terminal rows get
+/// slacks.
 struct MpcRowLayout {
   int input_upper{0};
   int input_lower{0};
   int input_speed{0};
+  int rate_upper{0};  ///< u(k+i) - u(k+i-1) <= du_max (control.mpc.du_max > 0 only)
+  int rate_lower{0};  ///< u(k+i-1) - u(k+i) <= du_max
   int state_upper{0};
   int state_lower{0};
   int terminal_upper{0};
@@ -77,8 +81,10 @@ struct MpcRowLayout {
   int rows{0};         ///< all hard rows
   int speed_faces{0};  ///< speed rows per stage (SpeedPolytope::kFaces, or 0: no speed rows)
 
-  static MpcRowLayout of(MpcVariant variant, int horizon, InputSet input_set = InputSet::kBox);
-  bool hasSpeed() const { return state_upper > input_speed; }
+  static MpcRowLayout of(MpcVariant variant, int horizon, InputSet input_set = InputSet::kBox,
+                         bool rate = false);
+  bool hasSpeed() const { return rate_upper > input_speed; }
+  bool hasRate() const { return state_upper > rate_upper; }
   bool hasState() const { return state_lower > state_upper; }
   bool hasTerminal() const { return rows > staged; }
   /// The row of the next step's problem that is row r of this one moved one stage earlier
@@ -106,8 +112,12 @@ struct MpcRowLayout {
 /// When the hard problem is infeasible (far from the target the terminal set is out of
 /// reach in N steps) the softened problem is solved: the state and terminal rows get
 /// per-dimension slacks s >= 0 (shared along the horizon, an L-infinity softening) with
-/// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2; input bounds (box and speed rows)
-/// stay hard, so the command never leaves [u_min, u_max] (nor the speed polytope). After a
+/// the exact penalty soft_l1 * sum(s) + soft_l2 * |s|^2, every slack in pixels at a_n =
+/// 1 m (rows in feature units take it divided by the focal length), so that the hard
+/// problem's multipliers stay far below soft_l1 (measured: 0.3 % of it, soft_fallback_test)
+/// and the softened answer is the hard one wherever that is feasible; input bounds (box,
+/// speed and rate rows) stay hard, so the command never leaves [u_min, u_max] (nor the
+/// speed polytope, nor du_max of the last command). After a
 /// softened step the softened problem is solved first (one solve instead of a failed hard
 /// one plus the soft one); zero slacks then mean the hard problem was feasible and its
 /// solution is the one returned.
