@@ -169,8 +169,10 @@ TEST(RuntimeInteraction, MatchesFiniteDifferencesOverTheGateGridOnTheEstimatedPl
 
 TEST(RuntimeInteraction, TheTagPlaneIsTakenInTheVirtualCamera) {
   // GIVEN the same camera centre and yaw with and without roll and pitch, WHEN the
-  // pipeline levels the tilted view, THEN it gives the L_u of the level view: the plane is
-  // estimated in the virtual camera, the frame of q.
+  // pipeline levels the tilted view, THEN it gives the L_u of the level view (the plane is
+  // estimated in the virtual camera, the frame of q) except for the lever arm: the body
+  // origin sits elsewhere, L_R_b b_t_c from the camera instead of b_t_c, so a yaw rate
+  // moves the camera by wz z x (L_R_b b_t_c - b_t_c) more, through L_u's velocity columns.
   const PipelineSettings s = defaultSettings(features::PlaneKind::kEstimated);
   for (double yaw : {-25.0, 10.0})
     for (double tilt : {-0.25, 0.2}) {
@@ -183,9 +185,14 @@ TEST(RuntimeInteraction, TheTagPlaneIsTakenInTheVirtualCamera) {
       ASSERT_EQ(r0.plane, features::PlaneSource::kTag);
       ASSERT_EQ(r1.plane, features::PlaneSource::kTag);
       EXPECT_LT((r0.q - r1.q).cwiseAbs().maxCoeff(), 1e-9);
-      EXPECT_LT((level.lastInteraction() - tilted.lastInteraction()).cwiseAbs().maxCoeff(), 1e-6)
-          << "yaw " << yaw << " tilt " << tilt << "\nlevel\n"
-          << level.lastInteraction() << "\ntilted\n"
+      const Eigen::Vector3d arm =
+          common::rotationFromRpy(roll, pitch, 0.0) * s.mount.b_t_c - s.mount.b_t_c;
+      Eigen::Matrix4d want = level.lastInteraction();
+      want.col(3) += want.leftCols<3>() * Eigen::Vector3d::UnitZ().cross(arm);
+      EXPECT_GT(arm.norm(), 0.005);  // the arm moves: the two matrices differ in column 3
+      EXPECT_LT((want - tilted.lastInteraction()).cwiseAbs().maxCoeff(), 1e-6)
+          << "yaw " << yaw << " tilt " << tilt << "\nwant\n"
+          << want << "\ntilted\n"
           << tilted.lastInteraction();
     }
 }
