@@ -63,3 +63,7 @@ add_test(NAME readme_commands
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/readme_commands_test.sh ${CMAKE_BINARY_DIR}
           ${CMAKE_SOURCE_DIR})
 set_tests_properties(readme_commands PROPERTIES TIMEOUT 600)
+# The softened MPC problem answers as the hard one wherever that is feasible (whole flights).
+tcmpc_add_test(soft_fallback_test SOURCES soft_fallback_test.cpp DEPS tcmpc::runner tcmpc::config)
+# Recovery from starts with the tag outside the visibility window: smooth and in view.
+tcmpc_add_test(recovery_test SOURCES recovery_test.cpp DEPS tcmpc::runner tcmpc::config)
