@@ -9,3 +9,6 @@ tcmpc_add_bench(control_bench SOURCES control_bench.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::control tcmpc::features tcmpc::sim)
 tcmpc_add_bench(image_bench SOURCES image_bench.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::features tcmpc::render tcmpc::sim)
+# qp_replay: the QPs qp_bench --record wrote, re-solved and checked; QP and control only, so
+# that it runs under valgrind (libraries the flight links use instructions valgrind lacks).
+tcmpc_add_bench(qp_replay SOURCES qp_replay.cpp DEPS tcmpc::control tcmpc::qp)

@@ -29,6 +29,7 @@
 //
 // Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
 //                 [--set key=value]...   (config overrides, e.g. control.mpc.input_set=...)
+//                 [--record FILE]        (the first horizon's QPs and solutions, for qp_replay)
 
 #include <visp3/core/vpColVector.h>
 #include <visp3/core/vpException.h>
@@ -48,6 +49,7 @@
 #include <string>
 #include <vector>
 
+#include "qp_record.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/pipeline/pipeline.h"
@@ -147,6 +149,7 @@ struct Options {
   double vp_budget_s{60.0};
   std::vector<int> horizons{10, 20, 30};
   std::vector<std::string> sets{};  // --set key=value, after the bench's own
+  std::string record{};             // --record FILE: the QPs of the first horizon's flight
 };
 
 Options parse(int argc, char** argv) {
@@ -169,15 +172,32 @@ Options parse(int argc, char** argv) {
       for (std::string t; std::getline(ss, t, ',');) o.horizons.push_back(std::stoi(t));
     } else if (a == "--set") {
       o.sets.push_back(next());
+    } else if (a == "--record") {
+      o.record = next();
     } else {
       throw std::invalid_argument(
           "unknown argument " + a +
-          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value)");
+          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value, --record FILE)");
     }
   }
   if (o.reps < 1 || o.vp_max < 0 || o.horizons.empty())
     throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --horizons non-empty");
   return o;
+}
+
+// Flies once more and writes every QP the controller finally used, with its solution, to
+// `path` in the format of qp_replay (bench/qp_record.h). False if the file cannot be written.
+bool recordFlight(const config::AppConfig& cfg, const std::string& path) {
+  std::FILE* out = std::fopen(path.c_str(), "wb");
+  if (out == nullptr) return false;
+  qp::Problem rec;
+  Eigen::VectorXd x;
+  qp::Info info;
+  bool ok = true;
+  fly(cfg, [&](const control::Controller& c) {
+    if (c.lastQp(&rec, &x, &info)) ok = ok && bench::writeRecordedQp(out, rec, x);
+  });
+  return std::fclose(out) == 0 && ok;
 }
 
 // Flies once more, recording each QP the controller used and solving it with vpQuadProg.
@@ -280,6 +300,13 @@ int main(int argc, char** argv) {
       return 2;
     }
 
+    if (!opt.record.empty() && N == opt.horizons.front()) {
+      if (!recordFlight(cfg, opt.record)) {
+        std::fprintf(stderr, "qp_bench: --record %s: cannot write the file\n", opt.record.c_str());
+        return 1;
+      }
+      std::printf("# N=%d: QPs of the flight written to %s\n", N, opt.record.c_str());
+    }
     // Our solver: the controller's own solves, flown reps times.
     std::vector<std::vector<FrameQp>> runs;
     for (int rep = 0; rep < opt.reps; ++rep) runs.push_back(fly(cfg, [](const auto&) {}));

@@ -157,8 +157,15 @@ struct QpSolver::Workspace {
               const Eigen::Ref<const Eigen::VectorXd>& b, Status status, Info* info);
 
   // Linear algebra of the active set.
+  // H = L L'; false if H is not numerically positive definite. Marks J as not formed.
   bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol);
+  // J = L^-T, no active constraint (q = 0).
   void resetFactorization();
+  // J formed on first need only: a solve whose unconstrained minimum is feasible (most
+  // MPC steps) never forms it.
+  void ensureFactorization();
+  // x_ = -H^-1 f from L, with no active constraint; J is not touched.
+  void unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f);
   // Adds constraint `code` (its normal already in np_) to active slot q_ and the
   // factorisation; false if the active set is full or the normal is dependent.
   bool addToFactorization(int code, double dependence_tol);
@@ -181,6 +188,7 @@ struct QpSolver::Workspace {
   Eigen::MatrixXd L_{};
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
+  bool j_ready_{false};       // J_ = L^-T Q for the current L (else not formed yet)
   int q_{0};                  // active constraints (equalities first, then inequalities)
   int num_eq_active_{0};      // equalities in the factorisation (the first slots)
   Eigen::VectorXi active_{};  // code per active slot: j >= 0 inequality row,
@@ -373,40 +381,89 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
 }
 
 bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
-  // Left-looking Cholesky on the lower triangle, in place in L_.
+  // Left-looking Cholesky on the lower triangle, in place in L_: column j is H's minus an
+  // axpy of every earlier column, on contiguous memory (the compiler vectorises the loops;
+  // Eigen block products of these small sizes cost several times more in set-up).
   const double max_diag = H.diagonal().maxCoeff();
   if (!(max_diag > 0.0)) return false;
   const double threshold = pd_tol * max_diag;
+  const Eigen::Index ld = L_.outerStride();
+  double* const l = L_.data();
   for (int j = 0; j < n_; ++j) {
-    const int len = n_ - j;
-    L_.col(j).tail(len) = H.col(j).tail(len);
-    if (j > 0) {
-      L_.col(j).tail(len).noalias() -= L_.block(j, 0, len, j) * L_.row(j).head(j).transpose();
+    double* const cj = l + j * ld;
+    const double* const hj = H.col(j).data();
+    for (int i = j; i < n_; ++i) cj[i] = hj[i];
+    int k = 0;
+    for (; k + 4 <= j; k += 4) {  // four columns per pass: a quarter of the loads of cj
+      const double* __restrict c0 = l + k * ld;
+      const double* __restrict c1 = c0 + ld;
+      const double* __restrict c2 = c1 + ld;
+      const double* __restrict c3 = c2 + ld;
+      const double a0 = c0[j], a1 = c1[j], a2 = c2[j], a3 = c3[j];
+      double* __restrict out = cj;
+      for (int i = j; i < n_; ++i) out[i] -= a0 * c0[i] + a1 * c1[i] + a2 * c2[i] + a3 * c3[i];
     }
-    const double pivot = L_(j, j);
+    for (; k < j; ++k) {
+      const double* __restrict ck = l + k * ld;
+      const double a = ck[j];
+      double* __restrict out = cj;
+      for (int i = j; i < n_; ++i) out[i] -= a * ck[i];
+    }
+    const double pivot = cj[j];
     if (!(pivot > threshold)) return false;
-    const double l = std::sqrt(pivot);
-    L_(j, j) = l;
-    if (len > 1) L_.col(j).tail(len - 1) /= l;
+    const double d = std::sqrt(pivot);
+    cj[j] = d;
+    const double inv = 1.0 / d;
+    for (int i = j + 1; i < n_; ++i) cj[i] *= inv;
   }
+  j_ready_ = false;
   return true;
 }
 
 void QpSolver::Workspace::resetFactorization() {
-  // J = L^-T. Column j of L^-1 (= row j of J) by forward substitution in axpy form, which
-  // runs on contiguous columns of L and needs no workspace beyond tmp_.
-  J_.setZero();
+  // J = L^-T (upper triangular). Row j of J is column j of L^-1, by forward substitution in
+  // axpy form on contiguous columns of L, in tmp_; its entries left of j are zero.
+  const Eigen::Index ld = L_.outerStride();
+  const double* const l = L_.data();
+  double* const y = tmp_.data();
   for (int j = 0; j < n_; ++j) {
-    const int len = n_ - j;
-    auto x = tmp_.tail(len);
-    x.setZero();
-    x[0] = 1.0;
-    for (int i = 0; i < len; ++i) {
-      const int row = j + i;
-      x[i] /= L_(row, row);
-      if (i + 1 < len) x.tail(len - i - 1) -= x[i] * L_.col(row).tail(len - i - 1);
+    for (int i = j; i < n_; ++i) y[i] = 0.0;
+    y[j] = 1.0;
+    for (int i = j; i < n_; ++i) {
+      const double* const ci = l + i * ld;
+      const double yi = y[i] / ci[i];
+      y[i] = yi;
+      for (int r = i + 1; r < n_; ++r) y[r] -= yi * ci[r];
     }
-    J_.row(j).tail(len) = x.transpose();
+    for (int c = 0; c < j; ++c) J_(j, c) = 0.0;
+    for (int c = j; c < n_; ++c) J_(j, c) = y[c];
+  }
+  q_ = 0;
+  j_ready_ = true;
+}
+
+void QpSolver::Workspace::ensureFactorization() {
+  if (!j_ready_) resetFactorization();
+}
+
+void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f) {
+  // x = -H^-1 f = -L^-T (L^-1 f): forward substitution in axpy form, then back substitution
+  // in dot form, both on contiguous columns of L.
+  const Eigen::Index ld = L_.outerStride();
+  const double* const l = L_.data();
+  double* const y = x_.data();
+  for (int i = 0; i < n_; ++i) y[i] = -f[i];
+  for (int i = 0; i < n_; ++i) {
+    const double* const ci = l + i * ld;
+    const double yi = y[i] / ci[i];
+    y[i] = yi;
+    for (int r = i + 1; r < n_; ++r) y[r] -= yi * ci[r];
+  }
+  for (int i = n_ - 1; i >= 0; --i) {
+    const double* const ci = l + i * ld;
+    double acc = y[i];
+    for (int r = i + 1; r < n_; ++r) acc -= ci[r] * y[r];
+    y[i] = acc / ci[i];
   }
   q_ = 0;
 }
@@ -534,7 +591,9 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     *rejected = true;
     return Status::kInvalid;
   }
-  resetFactorization();
+  q_ = 0;
+  j_ready_ = false;  // a retry after a rejected warm set starts from J = L^-T again
+  if (me_ > 0 || warm) ensureFactorization();
   if (!addEqualities(G, A, f, w, b, settings.primal_tol, settings.dependence_tol)) {
     return Status::kInfeasible;
   }
@@ -544,8 +603,10 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
       *rejected = true;
       return Status::kInvalid;
     }
-  } else {
+  } else if (j_ready_) {
     recomputePrimalDual(f, w, b);
+  } else {
+    unconstrainedMinimum(f);
   }
   for (;;) {
     const int p = mostViolatedRow(G, w, settings.primal_tol);
@@ -644,6 +705,7 @@ std::optional<Status> QpSolver::Workspace::takeStep(
     int p, const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
     const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
     const Eigen::Ref<const Eigen::VectorXd>& f, const Settings& settings) {
+  ensureFactorization();  // a no-op unless this is the first step from -H^-1 f
   loadNormal(G, A, p);
   double up = 0.0;  // multiplier of p along the path
   for (;;) {

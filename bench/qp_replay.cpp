@@ -1,0 +1,167 @@
+// qp_replay: re-solves the QPs of a recorded flight (qp_bench --record FILE) in order, with
+// the controller's warm start, and compares every solution with the recorded one.
+//
+// Built on the QP and control modules only, so that it runs under valgrind (callgrind
+// instruction counts are repeatable on a loaded machine where wall times are not):
+//   valgrind --tool=callgrind --toggle-collect='tcmpc::qp::QpSolver::Workspace::solve*' 
+//       build/bin/qp_replay FILE
+// Warm start as MpcController does it: one solver per problem size (hard, softened), and
+// after a Solved QP both are given its active set shifted by one stage
+// (MpcRowLayout::shiftedOneStage, tcmpc layout with a box input set). The controller's
+// failed hard attempts before a softened solve are not in the record, so a replayed
+// softened QP can start from a different warm set than in flight; the minimiser is unique
+// (H positive definite), so the comparison holds whatever the start.
+//
+// Output: '#' lines, then exactly
+//   qp-replay qps=<k> solved=<s> iterations=<total> max_dx=<max |x - x_rec|_inf>
+//             median_us=<wall median> cold_max_dx=<same, every QP solved cold>
+// Exit status 1 when a QP is not Solved or max_dx exceeds --tol (default 1e-9).
+//
+// Usage: qp_replay FILE [--horizon N (10)] [--reps R (1)] [--tol T (1e-9)] [--no-cold]
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "qp_record.h"
+#include "tcmpc/control/mpc.h"
+#include "tcmpc/qp/qp.h"
+
+namespace {
+
+using namespace tcmpc;
+
+struct Options {
+  std::string file{};
+  int horizon{10};
+  int reps{1};
+  double tol{1e-9};
+  bool cold{true};
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(a + ": needs a value");
+      return argv[++i];
+    };
+    if (a == "--horizon") {
+      o.horizon = std::stoi(next());
+    } else if (a == "--reps") {
+      o.reps = std::stoi(next());
+    } else if (a == "--tol") {
+      o.tol = std::stod(next());
+    } else if (a == "--no-cold") {
+      o.cold = false;
+    } else if (!a.empty() && a[0] != '-' && o.file.empty()) {
+      o.file = a;
+    } else {
+      throw std::invalid_argument("unknown argument " + a);
+    }
+  }
+  if (o.file.empty() || o.horizon < 1 || o.reps < 1)
+    throw std::invalid_argument("usage: qp_replay FILE [--horizon N] [--reps R] [--tol T]");
+  return o;
+}
+
+struct Pass {
+  int solved{0};
+  long iterations{0};
+  double max_dx{0.0};
+  int worst{-1};
+  std::vector<double> us{};
+  std::map<int, int> by_active{};      // QPs by the size of their active set at exit
+  std::map<int, int> by_iterations{};  // QPs by their iteration count
+};
+
+// One pass over the record; warm: as the controller, else every QP cold.
+Pass replay(const std::vector<bench::RecordedQp>& qps, const control::MpcRowLayout& layout,
+            bool warm) {
+  std::map<Eigen::Index, qp::QpSolver> solvers;
+  Pass out;
+  Eigen::VectorXi shifted(layout.rows + 8);
+  bool have_warm = false;
+  for (size_t k = 0; k < qps.size(); ++k) {
+    const qp::Problem& p = qps[k].problem;
+    auto it = solvers.find(p.H.rows());
+    if (it == solvers.end())
+      it = solvers.emplace(p.H.rows(), qp::QpSolver(int(p.H.rows()), int(p.G.rows()))).first;
+    qp::QpSolver& s = it->second;
+    const qp::Status st =
+        s.solve(p, warm && have_warm ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
+    out.us.push_back(s.info().solve_time_us);
+    out.iterations += s.info().iterations;
+    ++out.by_active[s.info().active_constraints];
+    ++out.by_iterations[s.info().iterations];
+    const double dx = (s.x() - qps[k].x).lpNorm<Eigen::Infinity>();
+    if (!(dx <= out.max_dx)) {
+      out.max_dx = dx;
+      out.worst = static_cast<int>(k);
+    }
+    have_warm = st == qp::Status::kSolved;
+    if (!have_warm) continue;
+    ++out.solved;
+    int count = 0;
+    for (const int row : s.activeSet()) {
+      const int r = layout.shiftedOneStage(row);
+      if (r >= 0) shifted[count++] = r;
+    }
+    for (auto& [size, other] : solvers) {
+      int keep = 0;
+      Eigen::VectorXi rows(count);
+      for (int i = 0; i < count; ++i)
+        if (shifted[i] < other.numInequalities()) rows[keep++] = shifted[i];
+      other.setWarmStart(rows.head(keep));
+    }
+  }
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  try {
+    opt = parse(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qp_replay: %s\n", e.what());
+    return 2;
+  }
+  std::vector<bench::RecordedQp> qps;
+  const char* error = "";
+  if (!bench::readRecordedQps(opt.file.c_str(), &qps, &error)) {
+    std::fprintf(stderr, "qp_replay: %s: %s\n", opt.file.c_str(), error);
+    return 2;
+  }
+  const control::MpcRowLayout layout = control::MpcRowLayout::of(
+      control::MpcVariant::kTerminal, opt.horizon, control::InputSet::kBox);
+  Pass warm;
+  for (int rep = 0; rep < opt.reps; ++rep) warm = replay(qps, layout, true);
+  const Pass cold = opt.cold ? replay(qps, layout, false) : Pass{};
+  std::printf("# %s: %zu QPs, horizon %d; worst warm QP #%d, worst cold QP #%d\n",
+              opt.file.c_str(), qps.size(), opt.horizon, warm.worst, cold.worst);
+  for (const auto* hist : {&warm.by_active, &warm.by_iterations}) {
+    std::printf(hist == &warm.by_active ? "# QPs by active rows at exit:" : "# QPs by iterations:");
+    for (const auto& [value, count] : *hist) std::printf(" %d:%d", value, count);
+    std::printf("\n");
+  }
+  std::printf(
+      "qp-replay qps=%zu solved=%d iterations=%ld max_dx=%.3g median_us=%.2f cold_max_dx=%.3g\n",
+      qps.size(), warm.solved, warm.iterations, warm.max_dx, median(warm.us), cold.max_dx);
+  const bool ok = warm.solved == static_cast<int>(qps.size()) && warm.max_dx <= opt.tol &&
+                  (!opt.cold || cold.max_dx <= opt.tol);
+  return ok ? 0 : 1;
+}
