@@ -352,6 +352,14 @@ int main(int argc, char** argv) {
         "iterations median %.0f max %d, deterministic over reps: %s\n",
         N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
         deterministic ? "yes" : "NO");
+    std::vector<size_t> order(nq);
+    for (size_t k = 0; k < nq; ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
+    std::printf("# N=%d: slowest QPs (index: us, iterations, softened):", N);
+    for (size_t i = 0; i < std::min<size_t>(8, nq); ++i)
+      std::printf(" %zu: %.1f %d %s;", order[i], best[order[i]], runs.front()[order[i]].iterations,
+                  runs.front()[order[i]].softened ? "y" : "n");
+    std::printf("\n");
     std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));

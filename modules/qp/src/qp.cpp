@@ -37,7 +37,10 @@ void checkSize(const char* what, Eigen::Index rows, Eigen::Index cols, Eigen::In
 
 // Givens rotation (c, s) with [c s; -s c] [a; b] = [h; 0]; returns h.
 inline double givens(double a, double b, double* c, double* s) {
-  const double h = std::hypot(a, b);
+  // sqrt(a^2 + b^2); std::hypot (several times slower) only where the squares could
+  // overflow or underflow.
+  const double big = std::max(std::abs(a), std::abs(b));
+  const double h = big < 1e150 && big > 1e-150 ? std::sqrt(a * a + b * b) : std::hypot(a, b);
   if (h == 0.0) {
     *c = 1.0;
     *s = 0.0;
@@ -168,7 +171,8 @@ struct QpSolver::Workspace {
   void unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f);
   // Adds constraint `code` (its normal already in np_) to active slot q_ and the
   // factorisation; false if the active set is full or the normal is dependent.
-  bool addToFactorization(int code, double dependence_tol);
+  // d_current: d_ = J' np_ already (computeStep() ran for this J and np_).
+  bool addToFactorization(int code, double dependence_tol, bool d_current = false);
   void dropFromFactorization(int k);
   // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
   double computeStep();
@@ -177,6 +181,8 @@ struct QpSolver::Workspace {
                            const Eigen::Ref<const Eigen::VectorXd>& w,
                            const Eigen::Ref<const Eigen::VectorXd>& b);
   void clipMultipliers();
+  // d_ = J' np_, from the rows of J at np_'s non-zeros when loadNormal() found few.
+  void formD();
   void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
                   const Eigen::Ref<const Eigen::MatrixXd>& A, int code);
 
@@ -195,6 +201,8 @@ struct QpSolver::Workspace {
                               // -1 - j equality row j
   Eigen::VectorXd u_{};       // multipliers of the active slots (n)
   Eigen::VectorXd np_{};      // normal of the constraint being added (n)
+  Eigen::VectorXi nz_{};      // its non-zero entries, when at most n/4 (n/4 + 1)
+  int num_nz_{0};             // their count; > n/4: np_ is taken as dense
   Eigen::VectorXd d_{};       // J' np (n)
   Eigen::VectorXd z_{};       // primal step direction (n)
   Eigen::VectorXd r_{};       // dual step direction (n)
@@ -228,6 +236,7 @@ QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
   active_.setZero(n);
   u_.setZero(n);
   np_.setZero(n);
+  nz_.setZero(n / 4 + 1);
   d_.setZero(n);
   z_.setZero(n);
   r_.setZero(n);
@@ -421,22 +430,35 @@ bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, 
 }
 
 void QpSolver::Workspace::resetFactorization() {
-  // J = L^-T (upper triangular). Row j of J is column j of L^-1, by forward substitution in
-  // axpy form on contiguous columns of L, in tmp_; its entries left of j are zero.
-  const Eigen::Index ld = L_.outerStride();
+  // J = L^-T (upper triangular). From L (L^-1) = I, column r of J (row r of L^-1) is
+  //   J_r = (e_r - sum_{i<r} L_ri J_i) / L_rr,
+  // whose terms J_i are zero below row i: the left-looking loop of factorize(), four
+  // columns per pass, on contiguous columns of J.
+  const Eigen::Index ld = J_.outerStride();
+  const Eigen::Index ll = L_.outerStride();
+  double* const jm = J_.data();
   const double* const l = L_.data();
-  double* const y = tmp_.data();
-  for (int j = 0; j < n_; ++j) {
-    for (int i = j; i < n_; ++i) y[i] = 0.0;
-    y[j] = 1.0;
-    for (int i = j; i < n_; ++i) {
-      const double* const ci = l + i * ld;
-      const double yi = y[i] / ci[i];
-      y[i] = yi;
-      for (int r = i + 1; r < n_; ++r) y[r] -= yi * ci[r];
+  for (int r = 0; r < n_; ++r) {
+    double* __restrict out = jm + r * ld;
+    for (int i = 0; i < n_; ++i) out[i] = 0.0;
+    out[r] = 1.0;
+    int i = 0;
+    for (; i + 4 <= r; i += 4) {
+      const double* __restrict c0 = jm + i * ld;
+      const double* __restrict c1 = c0 + ld;
+      const double* __restrict c2 = c1 + ld;
+      const double* __restrict c3 = c2 + ld;
+      const double a0 = l[r + i * ll], a1 = l[r + (i + 1) * ll], a2 = l[r + (i + 2) * ll],
+                   a3 = l[r + (i + 3) * ll];
+      for (int k = 0; k <= i + 3; ++k) out[k] -= a0 * c0[k] + a1 * c1[k] + a2 * c2[k] + a3 * c3[k];
     }
-    for (int c = 0; c < j; ++c) J_(j, c) = 0.0;
-    for (int c = j; c < n_; ++c) J_(j, c) = y[c];
+    for (; i < r; ++i) {
+      const double* __restrict ci = jm + i * ld;
+      const double a = l[r + i * ll];
+      for (int k = 0; k <= i; ++k) out[k] -= a * ci[k];
+    }
+    const double inv = 1.0 / l[r + r * ll];
+    for (int k = 0; k <= r; ++k) out[k] *= inv;
   }
   q_ = 0;
   j_ready_ = true;
@@ -475,10 +497,25 @@ void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
   } else {
     np_ = -A.row(-1 - code).transpose();
   }
+  // MPC rows are sparse (a bound has one entry, a stage-i state row 4 i of 4 N): note the
+  // non-zeros so that J' np costs one row of J per entry when there are few of them.
+  num_nz_ = 0;
+  for (int i = 0; i < n_ && num_nz_ <= n_ / 4; ++i) {
+    if (np_[i] != 0.0) nz_[num_nz_++] = i;
+  }
+}
+
+void QpSolver::Workspace::formD() {
+  if (num_nz_ > n_ / 4) {
+    d_.noalias() = J_.transpose() * np_;
+    return;
+  }
+  d_.setZero();
+  for (int k = 0; k < num_nz_; ++k) d_.noalias() += np_[nz_[k]] * J_.row(nz_[k]).transpose();
 }
 
 double QpSolver::Workspace::computeStep() {
-  d_.noalias() = J_.transpose() * np_;
+  formD();
   const int free = n_ - q_;
   if (free > 0) {
     z_.noalias() = J_.rightCols(free) * d_.tail(free);
@@ -494,11 +531,12 @@ double QpSolver::Workspace::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol) {
-  // d = J' np for the current J; rotate d(q..n-1) into d(q), updating J2.
+bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
+  // d = J' np for the current J (unless computeStep() just formed it for this J and np);
+  // rotate d(q..n-1) into d(q), updating J2.
   if (q_ >= n_) return false;
   active_[q_] = code;
-  d_.noalias() = J_.transpose() * np_;
+  if (!d_current) formD();
   const double dnorm = d_.norm();
   for (int j = n_ - 1; j > q_; --j) {
     if (d_[j] == 0.0) continue;
@@ -740,7 +778,7 @@ std::optional<Status> QpSolver::Workspace::takeStep(
     up += t;
     if (primal_step && t2 <= t1) {
       // Full step: p becomes active; x is now the minimum on the enlarged set.
-      if (!addToFactorization(p, settings.dependence_tol)) return Status::kInvalid;
+      if (!addToFactorization(p, settings.dependence_tol, true)) return Status::kInvalid;
       u_[q_ - 1] = up;
       active_flag_[p] = 1;
       recomputePrimalDual(f, w, b);
