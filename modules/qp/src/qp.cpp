@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -51,12 +52,12 @@ inline double givens(double a, double b, double* c, double* s) {
   return h;
 }
 
-// (x, y) <- (c x + s y, -s x + c y) on two columns of a column-major matrix.
-inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s) {
-  double* x = m.col(i).data();
-  double* y = m.col(j).data();
-  const Eigen::Index rows = m.rows();
-  for (Eigen::Index k = 0; k < rows; ++k) {
+// (x, y) <- (c x + s y, -s x + c y) on the first `rows` rows of two columns of a
+// column-major matrix (the rows below are zero in both).
+inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s, int rows) {
+  double* __restrict x = m.col(i).data();
+  double* __restrict y = m.col(j).data();
+  for (int k = 0; k < rows; ++k) {
     const double xi = x[k];
     const double yi = y[k];
     x[k] = c * xi + s * yi;
@@ -138,7 +139,11 @@ struct QpSolver::Workspace {
                    const Eigen::Ref<const Eigen::VectorXd>& w,
                    const Eigen::Ref<const Eigen::VectorXd>& b, double dependence_tol);
   // Sets slack_ = w - G x and returns the inactive row with the largest scaled violation
-  // -slack_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible).
+  // -slack_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible);
+  // kNonFiniteRow if G has a NaN or Inf (x finite), kZeroRowInfeasible if a zero row
+  // has w_i < -primal_tol.
+  static constexpr int kNonFiniteRow = -2;
+  static constexpr int kZeroRowInfeasible = -3;
   int mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                       const Eigen::Ref<const Eigen::VectorXd>& w, double primal_tol);
   // Goldfarb-Idnani steps towards making the violated row p active: partial steps, each
@@ -194,6 +199,7 @@ struct QpSolver::Workspace {
   Eigen::MatrixXd L_{};
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
+  Eigen::VectorXi ext_{};     // per column of J: its last row that may be non-zero
   bool j_ready_{false};       // J_ = L^-T Q for the current L (else not formed yet)
   int q_{0};                  // active constraints (equalities first, then inequalities)
   int num_eq_active_{0};      // equalities in the factorisation (the first slots)
@@ -213,8 +219,9 @@ struct QpSolver::Workspace {
   // part is the violation. Set by mostViolatedRow() for the iterate of that scan; finish()
   // reuses it when slack_current_ says that x_ has not moved since.
   Eigen::VectorXd slack_{};
+  bool bad_data_{false};           // the violation scan found a NaN or Inf in G
   bool slack_current_{false};      // slack_ = w - G x for the current x_
-  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
+  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m), -1 until needed in this solve
   Eigen::VectorXd lambda_{};       // (m)
   Eigen::VectorXd mu_{};           // (m_eq)
   Eigen::VectorXd res_n_{};        // residual scratch (n)
@@ -236,6 +243,7 @@ QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
   active_.setZero(n);
   u_.setZero(n);
   np_.setZero(n);
+  ext_.setZero(n);
   nz_.setZero(n / 4 + 1);
   d_.setZero(n);
   z_.setZero(n);
@@ -346,19 +354,17 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                                   const Eigen::Ref<const Eigen::VectorXd>& b,
                                   const Settings& settings, bool warm, Info* info) {
   *info = Info{};
+  bad_data_ = false;
   slack_current_ = false;
   iterations_ = 0;
   q_ = 0;
   x_.setZero();
   u_.setZero();
 
-  // Data check. Row norms of G are needed for the scaled violation anyway; a NaN or Inf
-  // in a row makes its norm non-finite.
-  row_norm_.setZero();
-  for (int j = 0; j < n_; ++j) row_norm_ += G.col(j).cwiseAbs2();
-  row_norm_ = row_norm_.cwiseSqrt();
-  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() || !b.allFinite() ||
-      !row_norm_.allFinite()) {
+  // Data check. G is checked by the first violation scan instead of a pass of its own:
+  // with x finite, a NaN or Inf in row i makes (G x)_i non-finite (Inf * 0 is NaN).
+  row_norm_.setConstant(-1.0);  // ||G_i|| computed by mostViolatedRow() when row i is violated
+  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() || !b.allFinite()) {
     finish(H, f, G, w, A, b, Status::kInvalid, info);
     return Status::kInvalid;
   }
@@ -367,18 +373,11 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
     finish(H, f, G, w, A, b, Status::kNonConvex, info);
     return Status::kNonConvex;
   }
-  // A zero row reads 0 <= w_i.
-  for (int i = 0; i < m_; ++i) {
-    if (row_norm_[i] == 0.0 && w[i] < -settings.primal_tol) {
-      finish(H, f, G, w, A, b, Status::kInfeasible, info);
-      return Status::kInfeasible;
-    }
-  }
 
   const bool use_warm = warm && num_warm_ > 0;
   bool rejected = false;
   Status status = run(G, w, A, b, f, settings, use_warm, &rejected);
-  if (use_warm && (rejected || status == Status::kInvalid)) {
+  if (use_warm && !bad_data_ && (rejected || status == Status::kInvalid)) {
     rejected = true;
     iterations_ = 0;
     status = run(G, w, A, b, f, settings, false, &rejected);
@@ -460,6 +459,7 @@ void QpSolver::Workspace::resetFactorization() {
     const double inv = 1.0 / l[r + r * ll];
     for (int k = 0; k <= r; ++k) out[k] *= inv;
   }
+  for (int c = 0; c < n_; ++c) ext_[c] = c;
   q_ = 0;
   j_ready_ = true;
 }
@@ -532,21 +532,39 @@ double QpSolver::Workspace::computeStep() {
 }
 
 bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
-  // d = J' np for the current J (unless computeStep() just formed it for this J and np);
-  // rotate d(q..n-1) into d(q), updating J2.
+  // d = J' np for the current J (unless computeStep() just formed it for this J and np).
+  // Rotations of the free columns (j, j+1), j = q .. n-2, carry d(q..n-1) into d(n-1);
+  // then that column moves to slot q and the others one to the right (a permutation of
+  // free columns, as harmless as the rotations: only J2 J2' and the new column matter).
+  // Sweeping upwards keeps a fresh J = L^-T (upper triangular) sparse: rotation j touches
+  // rows 0..j+1 only (ext_ tracks each column's last non-zero row), about half the work of
+  // sweeping down into column q, which fills every column at the first rotation.
   if (q_ >= n_) return false;
-  active_[q_] = code;
   if (!d_current) formD();
-  const double dnorm = d_.norm();
-  for (int j = n_ - 1; j > q_; --j) {
+  const int free = n_ - q_;
+  if (!(d_.tail(free).norm() > dependence_tol * d_.norm())) return false;
+  active_[q_] = code;
+  for (int j = q_; j < n_ - 1; ++j) {
     if (d_[j] == 0.0) continue;
     double c = 1.0;
     double s = 0.0;
-    d_[j - 1] = givens(d_[j - 1], d_[j], &c, &s);
+    d_[j + 1] = givens(d_[j + 1], d_[j], &c, &s);  // c = d_{j+1} / h, s = d_j / h
     d_[j] = 0.0;
-    rotateColumns(J_, j - 1, j, c, s);
+    const int last = std::max(ext_[j], ext_[j + 1]);
+    rotateColumns(J_, j, j + 1, c, -s, last + 1);
+    ext_[j] = ext_[j + 1] = last;
   }
-  if (!(std::abs(d_[q_]) > dependence_tol * dnorm)) return false;
+  if (free > 1) {
+    tmp_ = J_.col(n_ - 1);
+    const int last = ext_[n_ - 1];
+    std::memmove(J_.col(q_ + 1).data(), J_.col(q_).data(),
+                 sizeof(double) * static_cast<size_t>(J_.outerStride()) * (free - 1));
+    J_.col(q_) = tmp_;
+    for (int c = n_ - 1; c > q_; --c) ext_[c] = ext_[c - 1];
+    ext_[q_] = last;
+    d_[q_] = d_[n_ - 1];
+    d_[n_ - 1] = 0.0;
+  }
   R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
   ++q_;
   return true;
@@ -571,7 +589,9 @@ void QpSolver::Workspace::dropFromFactorization(int k) {
       R_(j, col) = c * a + s * bb;
       R_(j + 1, col) = -s * a + c * bb;
     }
-    rotateColumns(J_, j, j + 1, c, s);
+    const int last = std::max(ext_[j], ext_[j + 1]);
+    rotateColumns(J_, j, j + 1, c, s, last + 1);
+    ext_[j] = ext_[j + 1] = last;
   }
   --q_;
   u_[q_] = 0.0;
@@ -648,6 +668,11 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
   }
   for (;;) {
     const int p = mostViolatedRow(G, w, settings.primal_tol);
+    if (p == kNonFiniteRow) {
+      bad_data_ = true;  // not the warm set's fault: no cold retry
+      return Status::kInvalid;
+    }
+    if (p == kZeroRowInfeasible) return Status::kInfeasible;
     if (p < 0) {
       slack_current_ = true;  // slack_ = w - G x for the x returned: finish() reuses it
       return x_.allFinite() ? Status::kSolved : Status::kInvalid;
@@ -728,15 +753,24 @@ int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>
   slack_ = w - slack_;
   int p = -1;
   double best = primal_tol;
+  bool finite = true;
   for (int i = 0; i < m_; ++i) {
-    if (active_flag_[i] != 0 || row_norm_[i] == 0.0) continue;
-    const double v = -slack_[i] / row_norm_[i];
+    const double si = slack_[i];
+    finite = finite && std::isfinite(si);
+    // Only a row with negative slack can be violated: its norm is needed there alone.
+    if (!(si < 0.0) || active_flag_[i] != 0) continue;
+    if (row_norm_[i] < 0.0) row_norm_[i] = G.row(i).norm();
+    if (row_norm_[i] == 0.0) {  // a zero row reads 0 <= w_i
+      if (si < -primal_tol) return kZeroRowInfeasible;
+      continue;
+    }
+    const double v = -si / row_norm_[i];
     if (v > best) {
       best = v;
       p = i;
     }
   }
-  return p;
+  return finite ? p : kNonFiniteRow;
 }
 
 std::optional<Status> QpSolver::Workspace::takeStep(
