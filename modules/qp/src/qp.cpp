@@ -408,6 +408,8 @@ bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, 
       const double* __restrict c2 = c1 + ld;
       const double* __restrict c3 = c2 + ld;
       const double a0 = c0[j], a1 = c1[j], a2 = c2[j], a3 = c3[j];
+      // Zero blocks (a block-diagonal H, e.g. the slack block of a softened MPC) cost nothing.
+      if (a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0) continue;
       double* __restrict out = cj;
       for (int i = j; i < n_; ++i) out[i] -= a0 * c0[i] + a1 * c1[i] + a2 * c2[i] + a3 * c3[i];
     }
@@ -449,6 +451,7 @@ void QpSolver::Workspace::resetFactorization() {
       const double* __restrict c3 = c2 + ld;
       const double a0 = l[r + i * ll], a1 = l[r + (i + 1) * ll], a2 = l[r + (i + 2) * ll],
                    a3 = l[r + (i + 3) * ll];
+      if (a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0) continue;
       for (int k = 0; k <= i + 3; ++k) out[k] -= a0 * c0[k] + a1 * c1[k] + a2 * c2[k] + a3 * c3[k];
     }
     for (; i < r; ++i) {
