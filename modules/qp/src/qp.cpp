@@ -16,6 +16,15 @@
 #include <stdexcept>
 #include <string>
 
+// The dense kernels (Cholesky, L^-T, rotations, triangular solves) are plain loops that the
+// compiler vectorises; on x86-64 GCC also builds them for AVX2 and picks at load time
+// (4 doubles per instruction instead of SSE2's 2), with the generic build as fallback.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define TCMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define TCMPC_QP_KERNEL
+#endif
+
 namespace tcmpc::qp {
 namespace {
 
@@ -54,7 +63,8 @@ inline double givens(double a, double b, double* c, double* s) {
 
 // (x, y) <- (c x + s y, -s x + c y) on the first `rows` rows of two columns of a
 // column-major matrix (the rows below are zero in both).
-inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s, int rows) {
+TCMPC_QP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
+                                   int rows) {
   double* __restrict x = m.col(i).data();
   double* __restrict y = m.col(j).data();
   for (int k = 0; k < rows; ++k) {
@@ -62,6 +72,28 @@ inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s, 
     const double yi = y[k];
     x[k] = c * xi + s * yi;
     y[k] = -s * xi + c * yi;
+  }
+}
+
+// y = w - G x for column-major G (m x n, column stride ld): four columns per pass of axpy.
+TCMPC_QP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n, const double* x,
+                                 const double* w, double* y) {
+  for (int i = 0; i < m; ++i) y[i] = w[i];
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const double* __restrict c0 = g + j * ld;
+    const double* __restrict c1 = c0 + ld;
+    const double* __restrict c2 = c1 + ld;
+    const double* __restrict c3 = c2 + ld;
+    const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
+    double* __restrict out = y;
+    for (int i = 0; i < m; ++i) out[i] -= x0 * c0[i] + x1 * c1[i] + x2 * c2[i] + x3 * c3[i];
+  }
+  for (; j < n; ++j) {
+    const double* __restrict c = g + j * ld;
+    const double xj = x[j];
+    double* __restrict out = y;
+    for (int i = 0; i < m; ++i) out[i] -= xj * c[i];
   }
 }
 
@@ -388,7 +420,7 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
   return status;
 }
 
-bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
+TCMPC_QP_KERNEL bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
   // Left-looking Cholesky on the lower triangle, in place in L_: column j is H's minus an
   // axpy of every earlier column, on contiguous memory (the compiler vectorises the loops;
   // Eigen block products of these small sizes cost several times more in set-up).
@@ -430,7 +462,7 @@ bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, 
   return true;
 }
 
-void QpSolver::Workspace::resetFactorization() {
+TCMPC_QP_KERNEL void QpSolver::Workspace::resetFactorization() {
   // J = L^-T (upper triangular). From L (L^-1) = I, column r of J (row r of L^-1) is
   //   J_r = (e_r - sum_{i<r} L_ri J_i) / L_rr,
   // whose terms J_i are zero below row i: the left-looking loop of factorize(), four
@@ -471,7 +503,7 @@ void QpSolver::Workspace::ensureFactorization() {
   if (!j_ready_) resetFactorization();
 }
 
-void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f) {
+TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f) {
   // x = -H^-1 f = -L^-T (L^-1 f): forward substitution in axpy form, then back substitution
   // in dot form, both on contiguous columns of L.
   const Eigen::Index ld = L_.outerStride();
@@ -752,8 +784,7 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
 int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                                          const Eigen::Ref<const Eigen::VectorXd>& w,
                                          double primal_tol) {
-  slack_.noalias() = G * x_;
-  slack_ = w - slack_;
+  slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
   int p = -1;
   double best = primal_tol;
   bool finite = true;
@@ -873,8 +904,7 @@ void QpSolver::Workspace::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
   res_n_.noalias() += A.transpose() * mu_;
   info->dual_residual = res_n_.lpNorm<Eigen::Infinity>();
   if (!slack_current_) {  // otherwise the last violation scan's slack_ is at this very x
-    slack_.noalias() = G * x_;
-    slack_ = w - slack_;
+    slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
   }
   double primal = 0.0;
   double comp = 0.0;
