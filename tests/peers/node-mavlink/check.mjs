@@ -5,10 +5,13 @@
 //   node check.mjs --peer PEER.json --steps steps.csv [options]
 //
 // --min-rate HZ      setpoint rate floor (default 20)
-// --max-gap S        longest allowed silence between two setpoints (default 0.2)
+// --max-gap S        longest allowed silence between two setpoints (default 0.5: PX4 needs
+//                    setpoints at 2 Hz or more to stay in OFFBOARD; the 20 Hz schedule is
+//                    judged by rate and rate-tail, not by one late wake-up of a busy machine)
 // --min-tail S       zero setpoints must be streamed this long after the last command
 //                    (default 0.4; the program streams 0.5 s)
-// --hb-tol F         heartbeat interval tolerance, fraction of 1 s (default 0.2)
+// --hb-tol F         tolerance of the mean heartbeat interval, fraction of 1 s (default 0.2)
+// --hb-late S        how far one heartbeat may lag its 1 s grid (default 0.5 s)
 // --min-heartbeats N (default 2)
 // --max-speed V      speed-norm limit of every setpoint, m/s (default 1; + 1e-6)
 // --max-yaw-rate W   |yaw_rate| limit, rad/s (default 1; + 1e-6)
@@ -19,8 +22,9 @@
 // --strict-digits    fail on such ambiguous values instead
 // --allow-all-hover  pass even when every steps.csv command is zero (else the value check
 //                    would prove nothing)
-// --allow-stale      do not require that a setpoint never repeats an older command after a
-//                    newer one was sent
+// --allow-stale      pass the hold criterion whatever it finds (report only)
+// --stale-s S        the program's px4.stale_command_s (default 0.5): a command older than
+//                    this becomes zero (judged on time_boot_ms, the program's clock)
 //
 // Criteria, by id:
 //  crc               no frame failed node-mavlink's CRC check (CRC_EXTRA of its registry)
@@ -34,8 +38,9 @@
 //  seq               the sequence number goes up by 1 (mod 256) from frame to frame
 //  heartbeat-fields  type 18, autopilot 8, base_mode 0, custom_mode 0, system_status 4,
 //                    mavlink_version 3
-//  heartbeat-interval  >= min-heartbeats; every interval and their mean within 1 s +- hb-tol
-//  heartbeat-coverage  heartbeats span the session: no more than 1 s + hb-tol without one
+//  heartbeat-interval  >= min-heartbeats; mean interval within 1 s +- hb-tol; on a fixed 1 s
+//                    grid: no heartbeat more than hb-late behind it (a drifting period is not)
+//  heartbeat-coverage  heartbeats span the session: no more than 1 s + hb-late without one
 //                    between the first and the last frame
 //  frame / mask / unused / targets  coordinate_frame 8, type_mask 0x05C7, x y z afx afy afz yaw
 //                    exactly 0, target 1/1 (the peer's sysid/compid)
@@ -44,13 +49,15 @@
 //  rate-tail         rate of the zero stream after the last command >= min-rate: there only
 //                    the timer sends, so this measures the timer alone
 //  gap               no gap between consecutive setpoints > max-gap
-//  tail              the stream ends with zeros lasting >= min-tail
+//  tail              the stream ends with zeros lasting >= min-tail (time_boot_ms)
 //  values-order      every steps.csv row's (u_vx,u_vy,u_vz,u_wz), rounded to float32
 //                    (Math.fround), appears in the setpoint sequence in order (subsequence,
 //                    exact float32 equality)
 //  values-set        every setpoint is one of the rows' values or all zero (hover)
-//  hold              between the setpoints matched to rows i and i+1 every setpoint repeats
-//                    row i; before row 0 zeros; after the last row that row then zeros only
+//  hold              every setpoint is the latest command or zero: zeros before row 0;
+//                    between rows i and i+1 row i's value, or zero once row i is older than
+//                    stale-s (time_boot_ms; then zero until row i+1), never row i older than
+//                    stale-s; after the last row that row then zeros only (stop hold)
 //  nontrivial        at least one row commands a non-zero velocity
 //  speed / yaw-rate  |(vx,vy,vz)| <= max-speed + 1e-6, |yaw_rate| <= max-yaw-rate + 1e-6
 import fs from 'node:fs';
@@ -61,9 +68,9 @@ function usage(msg) {
 }
 
 const o = {
-  peer: null, steps: null, minRate: 20, maxGap: 0.2, minTail: 0.4, hbTol: 0.2, minHeartbeats: 2,
+  peer: null, steps: null, minRate: 20, maxGap: 0.5, minTail: 0.4, hbTol: 0.2, hbLate: 0.5, minHeartbeats: 2,
   maxSpeed: 1, maxYawRate: 1, sysid: 255, compid: 190, csvDigits: null, strictDigits: false,
-  allowAllHover: false, allowStale: false,
+  allowAllHover: false, allowStale: false, staleS: 0.5,
 };
 {
   const argv = process.argv.slice(2);
@@ -73,9 +80,9 @@ const o = {
     return v;
   };
   const numeric = {
-    '--min-rate': 'minRate', '--max-gap': 'maxGap', '--min-tail': 'minTail', '--hb-tol': 'hbTol',
+    '--min-rate': 'minRate', '--max-gap': 'maxGap', '--min-tail': 'minTail', '--hb-tol': 'hbTol', '--hb-late': 'hbLate',
     '--min-heartbeats': 'minHeartbeats', '--max-speed': 'maxSpeed', '--max-yaw-rate': 'maxYawRate',
-    '--sysid': 'sysid', '--compid': 'compid', '--csv-digits': 'csvDigits',
+    '--sysid': 'sysid', '--compid': 'compid', '--csv-digits': 'csvDigits', '--stale-s': 'staleS',
   };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
@@ -262,11 +269,18 @@ check('crc', peer.bad_crc === 0 && peer.crc_callbacks === 0,
   const lo = 1 - o.hbTol;
   const hi = 1 + o.hbTol;
   const mean = iv.length ? iv.reduce((a, b) => a + b, 0) / iv.length : NaN;
-  const bad = iv.map((x, i) => [x, i]).filter(([x]) => x < lo || x > hi);
+  // A fixed 1 s grid, judged as such: heartbeat k is due at offset + k s, offset the earliest
+  // (t_k - k); a late wake-up of a busy machine delays one heartbeat without moving the next
+  // (so it is allowed up to hb-late), while a period that is not 1 s (timed from the poll,
+  // say) drifts off the grid by the same amount every beat.
+  const off = Math.min(...hbs.map((h, k) => h.t - hbs[0].t - k));
+  const late = hbs.map((h, k) => [h.t - hbs[0].t - k - off, k]);
+  const bad = late.filter(([x]) => x > o.hbLate);
+  const worstLate = Math.max(0, ...late.map(([x]) => x));
   check('heartbeat-interval', hbs.length >= o.minHeartbeats && bad.length === 0 && mean >= lo && mean <= hi,
-    `${hbs.length} HEARTBEATs (>= ${o.minHeartbeats}), intervals in [${lo}, ${hi}] s: mean ${fmt(mean)}, ` +
-    `min ${fmt(Math.min(...iv))}, max ${fmt(Math.max(...iv))}`,
-    bad.slice(0, 3).map(([x, i]) => `interval ${i + 1}: ${fmt(x)} s`));
+    `${hbs.length} HEARTBEATs (>= ${o.minHeartbeats}) on a 1 s grid: mean interval ${fmt(mean)} s (in [${lo}, ${hi}]), ` +
+    `latest ${fmt(worstLate)} s behind it (<= ${o.hbLate}); intervals min ${fmt(Math.min(...iv))}, max ${fmt(Math.max(...iv))}`,
+    bad.slice(0, 3).map(([x, k]) => `heartbeat ${k}: ${fmt(x)} s behind the grid`));
 }
 if (msgs.length > 0) {
   const first = msgs[0].t;
@@ -274,8 +288,8 @@ if (msgs.length > 0) {
   const times = [first, ...hbs.map((h) => h.t), last];
   let worst = 0;
   for (let i = 1; i < times.length; i++) worst = Math.max(worst, times[i] - times[i - 1]);
-  check('heartbeat-coverage', hbs.length > 0 && worst <= 1 + o.hbTol,
-    `longest time without a HEARTBEAT between the first and the last frame ${fmt(worst)} s (<= ${1 + o.hbTol})`);
+  check('heartbeat-coverage', hbs.length > 0 && worst <= 1 + o.hbLate,
+    `longest time without a HEARTBEAT between the first and the last frame ${fmt(worst)} s (<= ${1 + o.hbLate})`);
 } else {
   check('heartbeat-coverage', false, 'no frames');
 }
@@ -323,8 +337,11 @@ if (sps.length >= 2) {
   let k = sps.length;
   while (k > 0 && isZero(sps[k - 1])) k--; // sps[k..] is the zero tail
   const tailN = sps.length - k;
-  const tailStart = k > 0 ? t[k - 1] : t[0]; // from the last non-zero setpoint on
-  const tailDur = t[t.length - 1] - tailStart;
+  // On the program's clock (time_boot_ms): it promises zero for stop_hold_s after its last
+  // command by that clock; arrival times would add the peer's and the sender's scheduling.
+  const tb = sps.map((s) => s.time_boot_ms / 1000);
+  const tailStart = k > 0 ? tb[k - 1] : tb[0]; // from the last non-zero setpoint on
+  const tailDur = tb[tb.length - 1] - tailStart;
   check('tail', tailN > 0 && tailDur >= o.minTail,
     `the stream ends with ${tailN} zero setpoints over ${fmt(tailDur)} s after the last command (>= ${o.minTail})`);
   const tailRate = tailN >= 2 ? (tailN - 1) / (t[t.length - 1] - t[k]) : NaN;
@@ -381,27 +398,48 @@ const match = new Array(rows.length).fill(-1);
     bad.slice(0, 3).map((j) => `setpoint #${j} (seq ${sps[j].seq}, ${fmt(sps[j].t)} s): (${spv[j].join(', ')})`));
 }
 if (match.every((m) => m >= 0) && rows.length > 0) {
+  // The promise, judged on the program's own clock (time_boot_ms), never on arrival times: a
+  // setpoint is the latest command, a repeat of it, or zero; zero between commands only once
+  // the latest is older than stale-s (the stale-command failsafe: a late frame on a busy
+  // machine), and then zero until the next command; a command older than stale-s is not
+  // repeated. The age of row i is taken from the first setpoint carrying it (the program
+  // sends a new command at once); time_boot_ms is whole milliseconds, hence the 1 ms.
   const bad = [];
   const last = rows.length - 1;
+  const staleMs = o.staleS * 1000;
+  const same = (a, b) => a.cand.every((c, k) => c.some((v) => b.cand[k].includes(v)));
   let zeroSeen = false;
+  let staleSince = -1; // the row whose failsafe zero was seen
+  let i = -1; // the latest row matched at or before j
   for (let j = 0; j < spv.length; j++) {
-    let i = -1; // the latest row matched at or before j
-    // rows are few: binary search is not worth it
-    for (let q = 0; q < rows.length && match[q] <= j; q++) i = q;
+    while (i + 1 < rows.length && match[i + 1] <= j) i++;
     let ok;
+    let why = '';
     if (i < 0) ok = isZero(sps[j]);
-    else if (i < last) ok = matches(rows[i], spv[j]);
-    else {
-      // after the last row: its value, then zeros only
+    else if (i < last) {
+      const age = sps[j].time_boot_ms - sps[match[i]].time_boot_ms;
+      const repeat = matches(rows[i], spv[j]);
+      if (repeat && !rows[i].zero) {
+        // identical consecutive rows: the first setpoint may be the older row's repeat
+        const ageKnown = i === 0 || !same(rows[i], rows[i - 1]);
+        ok = staleSince !== i && !(ageKnown && age > staleMs + 1);
+        if (!ok) why = staleSince === i ? ' (after its failsafe zero)' : ` (${age} ms old: stale)`;
+      } else if (repeat || isZero(sps[j])) {
+        ok = repeat || age >= staleMs - 1;
+        if (ok && !repeat) staleSince = i;
+        if (!ok) why = ` (zero when the command was ${age} ms old, < ${staleMs} ms)`;
+      } else ok = false;
+    } else {
+      // after the last row: its value, then zeros only (stop hold)
       if (isZero(sps[j]) && j > match[last]) zeroSeen = true;
       ok = zeroSeen ? isZero(sps[j]) : matches(rows[last], spv[j]);
     }
-    if (!ok) bad.push({ j, i });
+    if (!ok) bad.push({ j, i, why });
   }
   check('hold', o.allowStale || bad.length === 0,
-    `between frames every setpoint repeats the latest command (${bad.length} not${o.allowStale && bad.length ? ', allowed' : ''})`,
-    bad.slice(0, 3).map(({ j, i }) => `setpoint #${j} (seq ${sps[j].seq}, ${fmt(sps[j].t)} s): (${spv[j].join(', ')}) ` +
-      (i < 0 ? 'before the first command' : `while the latest is line ${rows[i].line} (${rows[i].text.join(', ')})`)));
+    `every setpoint is the latest command, a repeat, or the failsafe's zero (${bad.length} not${o.allowStale && bad.length ? ', allowed' : ''})`,
+    bad.slice(0, 3).map(({ j, i, why }) => `setpoint #${j} (seq ${sps[j].seq}, ${fmt(sps[j].t)} s): (${spv[j].join(', ')}) ` +
+      (i < 0 ? 'before the first command' : `while the latest is line ${rows[i].line} (${rows[i].text.join(', ')})${why}`)));
 } else {
   check('hold', false, 'not judged: values-order failed');
 }

@@ -41,6 +41,20 @@ run_case() {
   local got want=""
   got=$(sed -n 's/^FAIL \[\([a-z-]*\)\].*/\1/p' "$d/check.txt" | sort | tr '\n' ' ' | sed 's/ $//')
   [[ $expected == PASS ]] || want=$(tr ' ' '\n' <<<"$expected" | sort | tr '\n' ' ' | sed 's/ $//')
+  # A planted fault must fail its criteria and no other, except the scheduling ones (gap,
+  # rate-tail, heartbeat-interval, heartbeat-coverage) when this Python stand-in was starved
+  # of CPU on a loaded machine: those are noted, and the clean cases get no such allowance.
+  local extra="" c
+  if [[ -n $want && $rc == 1 ]]; then
+    for c in $got; do
+      [[ " $want " == *" $c "* ]] && continue
+      case $c in gap | rate-tail | heartbeat-interval | heartbeat-coverage) extra+=" $c" ;; *) extra=BAD; break ;; esac
+    done
+    if [[ $extra != BAD ]] && [[ $(tr ' ' '\n' <<<"$got" | grep -cxFf <(tr ' ' '\n' <<<"$want")) == $(wc -w <<<"$want") ]]; then
+      echo "ok   $name: $want FAIL as planted${extra:+ (also, the stand-in starved:$extra)}" >"$d/verdict"
+      return
+    fi
+  fi
   if [[ $got == "$want" ]] && { [[ -z $want && $rc == 0 ]] || [[ -n $want && $rc == 1 ]]; }; then
     echo "ok   $name: ${want:-PASS}${want:+ FAIL as planted}" >"$d/verdict"
   else
@@ -68,6 +82,11 @@ case_ bad-crc "crc framing seq" --bad-crc-at 5
 case_ missing-row "values-order hold" --drop-row 12
 case_ swapped-rows "values-order hold" --swap-rows 25
 case_ stale-after-new "hold" --stale-row 15
+# a frame 0.8 s late (a busy machine): the failsafe's zeros after 0.5 s are the promise
+case_ late-frame PASS --stall-row 15 --stall 0.8
+case_ zero-while-fresh "hold" --zero-row 12
+case_ silent-0.6s "gap" --pause-row 12
+case_ stale-repeated "hold" --stall-row 15 --stall 0.8 --no-failsafe
 case_ heartbeat-0.5hz "heartbeat-interval heartbeat-coverage" --hb-rate 0.5 --frames 75
 case_ heartbeat-type "heartbeat-fields" --hb-type 6
 case_ over-speed "speed" --speed-row 20

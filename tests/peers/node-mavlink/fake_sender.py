@@ -120,6 +120,12 @@ def main():
                    help='the autopilot counts as lost after this long without its HEARTBEAT, s '
                         '(PX4 sends it at 1 Hz: a timeout of 1 s would trip on jitter)')
     p.add_argument('--csv-digits', type=int, default=17)
+    p.add_argument('--stale', type=float, default=0.5,
+                   help='stale-command failsafe: the timer sends zero once the latest command '
+                        'is older than this, s (px4.stale_command_s)')
+    p.add_argument('--stall-row', type=int,
+                   help='the frames after this row come --stall s late (a loaded machine)')
+    p.add_argument('--stall', type=float, default=0.8)
     # planted faults
     p.add_argument('--mask', type=lambda s: int(s, 0), default=0x05C7)
     p.add_argument('--frame', type=int, default=8)
@@ -135,6 +141,12 @@ def main():
     p.add_argument('--pad', type=int, default=0, help='append N zero bytes to every payload')
     p.add_argument('--extra-msgid', type=int, help='also send one message with this id (30)')
     p.add_argument('--hb-type', type=int, default=18)
+    p.add_argument('--pause-row', type=int,
+                   help='after this row no setpoint for 0.6 s, the next frames 0.6 s late (a silent stream)')
+    p.add_argument('--zero-row', type=int,
+                   help='right after this row, one zero setpoint while the command is fresh')
+    p.add_argument('--no-failsafe', action='store_true',
+                   help='the timer repeats the latest command however old it is')
     p.add_argument('--selftest', action='store_true')
     a = p.parse_args()
     if a.selftest:
@@ -172,6 +184,8 @@ def main():
         state['seq'] += 1
 
     def send_setpoint(v):
+        if time.monotonic() < state.get('mute_until', 0.0):
+            return
         ms = int((time.monotonic() - t0) * 1000)
         bad = a.bad_crc_at is not None and state['sp'] == a.bad_crc_at
         state['sp'] += 1
@@ -184,7 +198,12 @@ def main():
     next_hb = time.monotonic()
     zero = (0.0, 0.0, 0.0, 0.0)
     latest = zero
+    latest_t = None  # when the latest command was sent
     start = None  # time of frame 0
+
+    def delay(i):
+        d = a.stall if a.stall_row is not None and i > a.stall_row else 0.0
+        return d + (0.6 if a.pause_row is not None and i > a.pause_row else 0.0)
     next_sp = None
     frame_i = 0
     csv = open(a.steps, 'w')
@@ -206,7 +225,7 @@ def main():
             start = now + a.pre
             next_sp = now
         if start is not None:
-            while frame_i < a.frames and now >= start + frame_i / a.fps:
+            while frame_i < a.frames and now >= start + frame_i / a.fps + delay(frame_i):
                 k = order[frame_i]
                 r = rows[frame_i]
                 csv.write(f'{frame_i / a.fps:.6f},{frame_i},{int(r == zero)},'
@@ -214,27 +233,33 @@ def main():
                 if k != a.drop_row:
                     prev = latest
                     latest = wire[k]
+                    latest_t = now
                     send_setpoint(latest)
                     if a.stale_row is not None and k == a.stale_row:
                         send_setpoint(prev)
+                    if a.zero_row is not None and k == a.zero_row:
+                        send_setpoint(zero)
+                    if a.pause_row is not None and k == a.pause_row:
+                        state['mute_until'] = now + 0.6
                 if a.extra_msgid is not None and not extra_sent:
                     send(a.extra_msgid, bytes(28))
                     extra_sent = True
                 frame_i += 1
-            end = start + a.frames / a.fps
+            end = start + a.frames / a.fps + delay(a.frames)
             if frame_i == a.frames and now >= end:
                 latest = zero
                 if now >= end + a.post:
                     break
             if now >= next_sp:
-                send_setpoint(latest)
+                stale = latest_t is not None and now - latest_t > a.stale and not a.no_failsafe
+                send_setpoint(zero if stale and frame_i < a.frames else latest)
                 next_sp += 1.0 / a.rate
         # wait for the next event or a reply
         events = [next_hb]
         if next_sp is not None:
             events.append(next_sp)
             if frame_i < a.frames:
-                events.append(start + frame_i / a.fps)
+                events.append(start + frame_i / a.fps + delay(frame_i))
         timeout = max(0.0, min(events) - time.monotonic())
         r, _, _ = select.select([sock], [], [], timeout)
         if r:
