@@ -320,8 +320,10 @@ TEST(Live, ADryRunFliesNothingAndSendsNothing) {
   EXPECT_FALSE(fs::exists(d / "autopilot.csv"));  // no autopilot was started
   const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
   EXPECT_TRUE(s["link"]["dry_run"].get<bool>());
-  EXPECT_GT(s["link"]["setpoints_sent"].get<int>(), 30);  // computed and counted, not sent
-  EXPECT_GT(s["frames"].get<int>(), 30);
+  // The camera loop ran and every frame's command was computed and counted, not sent. Not
+  // a frame rate: a rendered sim:// camera on a loaded 2-core machine makes 9 fps, not 30.
+  EXPECT_GT(s["frames"].get<int>(), 0);
+  EXPECT_GE(s["link"]["setpoints_sent"].get<int>(), s["frames"].get<int>());
 }
 
 TEST(ReplayPx4, NoAutopilotAtTheAddressExits4AfterTheConnectTimeout) {

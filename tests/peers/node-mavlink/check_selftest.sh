@@ -29,7 +29,9 @@ run_case() {
   trap kill_peer EXIT
   start_peer "$d/peer.json" "$d/peer.log" --idle 2 --max 30
   local rc=0
-  "$PYTHON" "$PEER_DIR/fake_sender.py" --port "$PEER_PORT" --steps "$d/steps.csv" "$@" \
+  # --loss 5: the stand-in's own autopilot-loss exit is no criterion here; at its 1.5 s it
+  # tripped when the peer was starved on a loaded machine, and the case then judged nothing.
+  "$PYTHON" "$PEER_DIR/fake_sender.py" --port "$PEER_PORT" --steps "$d/steps.csv" --loss 5 "$@" \
     2>"$d/sender.err" || rc=$?
   stop_peer || true
   if ((rc != 0)); then
