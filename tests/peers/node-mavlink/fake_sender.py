@@ -248,7 +248,9 @@ def main():
             end = start + a.frames / a.fps + delay(a.frames)
             if frame_i == a.frames and now >= end:
                 latest = zero
-                if now >= end + a.post:
+                # the zero is held for --post after the last command actually went out (a
+                # starved stand-in sends it late), as the program holds it on its own clock
+                if now >= max(end, latest_t or end) + a.post:
                     break
             if now >= next_sp:
                 stale = latest_t is not None and now - latest_t > a.stale and not a.no_failsafe
