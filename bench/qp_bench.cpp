@@ -29,6 +29,7 @@
 //
 // Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
 //                 [--set key=value]...   (config overrides, e.g. control.mpc.input_set=...)
+//                 [--record FILE]        (the first horizon's QPs and solutions, for qp_replay)
 
 #include <visp3/core/vpColVector.h>
 #include <visp3/core/vpException.h>
@@ -48,6 +49,7 @@
 #include <string>
 #include <vector>
 
+#include "qp_record.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/control/controller.h"
 #include "tcmpc/pipeline/pipeline.h"
@@ -147,6 +149,7 @@ struct Options {
   double vp_budget_s{60.0};
   std::vector<int> horizons{10, 20, 30};
   std::vector<std::string> sets{};  // --set key=value, after the bench's own
+  std::string record{};             // --record FILE: the QPs of the first horizon's flight
 };
 
 Options parse(int argc, char** argv) {
@@ -169,15 +172,32 @@ Options parse(int argc, char** argv) {
       for (std::string t; std::getline(ss, t, ',');) o.horizons.push_back(std::stoi(t));
     } else if (a == "--set") {
       o.sets.push_back(next());
+    } else if (a == "--record") {
+      o.record = next();
     } else {
       throw std::invalid_argument(
           "unknown argument " + a +
-          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value)");
+          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value, --record FILE)");
     }
   }
   if (o.reps < 1 || o.vp_max < 0 || o.horizons.empty())
     throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --horizons non-empty");
   return o;
+}
+
+// Flies once more and writes every QP the controller finally used, with its solution, to
+// `path` in the format of qp_replay (bench/qp_record.h). False if the file cannot be written.
+bool recordFlight(const config::AppConfig& cfg, const std::string& path) {
+  std::FILE* out = std::fopen(path.c_str(), "wb");
+  if (out == nullptr) return false;
+  qp::Problem rec;
+  Eigen::VectorXd x;
+  qp::Info info;
+  bool ok = true;
+  fly(cfg, [&](const control::Controller& c) {
+    if (c.lastQp(&rec, &x, &info)) ok = ok && bench::writeRecordedQp(out, rec, x);
+  });
+  return std::fclose(out) == 0 && ok;
 }
 
 // Flies once more, recording each QP the controller used and solving it with vpQuadProg.
@@ -280,6 +300,13 @@ int main(int argc, char** argv) {
       return 2;
     }
 
+    if (!opt.record.empty() && N == opt.horizons.front()) {
+      if (!recordFlight(cfg, opt.record)) {
+        std::fprintf(stderr, "qp_bench: --record %s: cannot write the file\n", opt.record.c_str());
+        return 1;
+      }
+      std::printf("# N=%d: QPs of the flight written to %s\n", N, opt.record.c_str());
+    }
     // Our solver: the controller's own solves, flown reps times.
     std::vector<std::vector<FrameQp>> runs;
     for (int rep = 0; rep < opt.reps; ++rep) runs.push_back(fly(cfg, [](const auto&) {}));
@@ -325,6 +352,14 @@ int main(int argc, char** argv) {
         "iterations median %.0f max %d, deterministic over reps: %s\n",
         N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
         deterministic ? "yes" : "NO");
+    std::vector<size_t> order(nq);
+    for (size_t k = 0; k < nq; ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
+    std::printf("# N=%d: slowest QPs (index: us, iterations, softened):", N);
+    for (size_t i = 0; i < std::min<size_t>(8, nq); ++i)
+      std::printf(" %zu: %.1f %d %s;", order[i], best[order[i]], runs.front()[order[i]].iterations,
+                  runs.front()[order[i]].softened ? "y" : "n");
+    std::printf("\n");
     std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));

@@ -9,11 +9,21 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+
+// The dense kernels (Cholesky, L^-T, rotations, triangular solves) are plain loops that the
+// compiler vectorises; on x86-64 GCC also builds them for AVX2 and picks at load time
+// (4 doubles per instruction instead of SSE2's 2), with the generic build as fallback.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define TCMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define TCMPC_QP_KERNEL
+#endif
 
 namespace tcmpc::qp {
 namespace {
@@ -37,7 +47,10 @@ void checkSize(const char* what, Eigen::Index rows, Eigen::Index cols, Eigen::In
 
 // Givens rotation (c, s) with [c s; -s c] [a; b] = [h; 0]; returns h.
 inline double givens(double a, double b, double* c, double* s) {
-  const double h = std::hypot(a, b);
+  // sqrt(a^2 + b^2); std::hypot (several times slower) only where the squares could
+  // overflow or underflow.
+  const double big = std::max(std::abs(a), std::abs(b));
+  const double h = big < 1e150 && big > 1e-150 ? std::sqrt(a * a + b * b) : std::hypot(a, b);
   if (h == 0.0) {
     *c = 1.0;
     *s = 0.0;
@@ -48,16 +61,39 @@ inline double givens(double a, double b, double* c, double* s) {
   return h;
 }
 
-// (x, y) <- (c x + s y, -s x + c y) on two columns of a column-major matrix.
-inline void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s) {
-  double* x = m.col(i).data();
-  double* y = m.col(j).data();
-  const Eigen::Index rows = m.rows();
-  for (Eigen::Index k = 0; k < rows; ++k) {
+// (x, y) <- (c x + s y, -s x + c y) on the first `rows` rows of two columns of a
+// column-major matrix (the rows below are zero in both).
+TCMPC_QP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
+                                   int rows) {
+  double* __restrict x = m.col(i).data();
+  double* __restrict y = m.col(j).data();
+  for (int k = 0; k < rows; ++k) {
     const double xi = x[k];
     const double yi = y[k];
     x[k] = c * xi + s * yi;
     y[k] = -s * xi + c * yi;
+  }
+}
+
+// y = w - G x for column-major G (m x n, column stride ld): four columns per pass of axpy.
+TCMPC_QP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n, const double* x,
+                                 const double* w, double* y) {
+  for (int i = 0; i < m; ++i) y[i] = w[i];
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const double* __restrict c0 = g + j * ld;
+    const double* __restrict c1 = c0 + ld;
+    const double* __restrict c2 = c1 + ld;
+    const double* __restrict c3 = c2 + ld;
+    const double x0 = x[j], x1 = x[j + 1], x2 = x[j + 2], x3 = x[j + 3];
+    double* __restrict out = y;
+    for (int i = 0; i < m; ++i) out[i] -= x0 * c0[i] + x1 * c1[i] + x2 * c2[i] + x3 * c3[i];
+  }
+  for (; j < n; ++j) {
+    const double* __restrict c = g + j * ld;
+    const double xj = x[j];
+    double* __restrict out = y;
+    for (int i = 0; i < m; ++i) out[i] -= xj * c[i];
   }
 }
 
@@ -135,7 +171,11 @@ struct QpSolver::Workspace {
                    const Eigen::Ref<const Eigen::VectorXd>& w,
                    const Eigen::Ref<const Eigen::VectorXd>& b, double dependence_tol);
   // Sets slack_ = w - G x and returns the inactive row with the largest scaled violation
-  // -slack_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible).
+  // -slack_i / ||G_i|| above primal_tol, or -1 if there is none (x is primal feasible);
+  // kNonFiniteRow if G has a NaN or Inf (x finite), kZeroRowInfeasible if a zero row
+  // has w_i < -primal_tol.
+  static constexpr int kNonFiniteRow = -2;
+  static constexpr int kZeroRowInfeasible = -3;
   int mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                       const Eigen::Ref<const Eigen::VectorXd>& w, double primal_tol);
   // Goldfarb-Idnani steps towards making the violated row p active: partial steps, each
@@ -157,11 +197,19 @@ struct QpSolver::Workspace {
               const Eigen::Ref<const Eigen::VectorXd>& b, Status status, Info* info);
 
   // Linear algebra of the active set.
+  // H = L L'; false if H is not numerically positive definite. Marks J as not formed.
   bool factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol);
+  // J = L^-T, no active constraint (q = 0).
   void resetFactorization();
+  // J formed on first need only: a solve whose unconstrained minimum is feasible (most
+  // MPC steps) never forms it.
+  void ensureFactorization();
+  // x_ = -H^-1 f from L, with no active constraint; J is not touched.
+  void unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f);
   // Adds constraint `code` (its normal already in np_) to active slot q_ and the
   // factorisation; false if the active set is full or the normal is dependent.
-  bool addToFactorization(int code, double dependence_tol);
+  // d_current: d_ = J' np_ already (computeStep() ran for this J and np_).
+  bool addToFactorization(int code, double dependence_tol, bool d_current = false);
   void dropFromFactorization(int k);
   // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
   double computeStep();
@@ -170,6 +218,8 @@ struct QpSolver::Workspace {
                            const Eigen::Ref<const Eigen::VectorXd>& w,
                            const Eigen::Ref<const Eigen::VectorXd>& b);
   void clipMultipliers();
+  // d_ = J' np_, from the rows of J at np_'s non-zeros when loadNormal() found few.
+  void formD();
   void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
                   const Eigen::Ref<const Eigen::MatrixXd>& A, int code);
 
@@ -181,12 +231,16 @@ struct QpSolver::Workspace {
   Eigen::MatrixXd L_{};
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
+  Eigen::VectorXi ext_{};     // per column of J: its last row that may be non-zero
+  bool j_ready_{false};       // J_ = L^-T Q for the current L (else not formed yet)
   int q_{0};                  // active constraints (equalities first, then inequalities)
   int num_eq_active_{0};      // equalities in the factorisation (the first slots)
   Eigen::VectorXi active_{};  // code per active slot: j >= 0 inequality row,
                               // -1 - j equality row j
   Eigen::VectorXd u_{};       // multipliers of the active slots (n)
   Eigen::VectorXd np_{};      // normal of the constraint being added (n)
+  Eigen::VectorXi nz_{};      // its non-zero entries, when at most n/4 (n/4 + 1)
+  int num_nz_{0};             // their count; > n/4: np_ is taken as dense
   Eigen::VectorXd d_{};       // J' np (n)
   Eigen::VectorXd z_{};       // primal step direction (n)
   Eigen::VectorXd r_{};       // dual step direction (n)
@@ -197,8 +251,9 @@ struct QpSolver::Workspace {
   // part is the violation. Set by mostViolatedRow() for the iterate of that scan; finish()
   // reuses it when slack_current_ says that x_ has not moved since.
   Eigen::VectorXd slack_{};
+  bool bad_data_{false};           // the violation scan found a NaN or Inf in G
   bool slack_current_{false};      // slack_ = w - G x for the current x_
-  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m)
+  Eigen::VectorXd row_norm_{};     // ||G_i||_2 (m), -1 until needed in this solve
   Eigen::VectorXd lambda_{};       // (m)
   Eigen::VectorXd mu_{};           // (m_eq)
   Eigen::VectorXd res_n_{};        // residual scratch (n)
@@ -220,6 +275,8 @@ QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
   active_.setZero(n);
   u_.setZero(n);
   np_.setZero(n);
+  ext_.setZero(n);
+  nz_.setZero(n / 4 + 1);
   d_.setZero(n);
   z_.setZero(n);
   r_.setZero(n);
@@ -329,19 +386,17 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
                                   const Eigen::Ref<const Eigen::VectorXd>& b,
                                   const Settings& settings, bool warm, Info* info) {
   *info = Info{};
+  bad_data_ = false;
   slack_current_ = false;
   iterations_ = 0;
   q_ = 0;
   x_.setZero();
   u_.setZero();
 
-  // Data check. Row norms of G are needed for the scaled violation anyway; a NaN or Inf
-  // in a row makes its norm non-finite.
-  row_norm_.setZero();
-  for (int j = 0; j < n_; ++j) row_norm_ += G.col(j).cwiseAbs2();
-  row_norm_ = row_norm_.cwiseSqrt();
-  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() || !b.allFinite() ||
-      !row_norm_.allFinite()) {
+  // Data check. G is checked by the first violation scan instead of a pass of its own:
+  // with x finite, a NaN or Inf in row i makes (G x)_i non-finite (Inf * 0 is NaN).
+  row_norm_.setConstant(-1.0);  // ||G_i|| computed by mostViolatedRow() when row i is violated
+  if (!H.allFinite() || !f.allFinite() || !w.allFinite() || !A.allFinite() || !b.allFinite()) {
     finish(H, f, G, w, A, b, Status::kInvalid, info);
     return Status::kInvalid;
   }
@@ -350,18 +405,11 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
     finish(H, f, G, w, A, b, Status::kNonConvex, info);
     return Status::kNonConvex;
   }
-  // A zero row reads 0 <= w_i.
-  for (int i = 0; i < m_; ++i) {
-    if (row_norm_[i] == 0.0 && w[i] < -settings.primal_tol) {
-      finish(H, f, G, w, A, b, Status::kInfeasible, info);
-      return Status::kInfeasible;
-    }
-  }
 
   const bool use_warm = warm && num_warm_ > 0;
   bool rejected = false;
   Status status = run(G, w, A, b, f, settings, use_warm, &rejected);
-  if (use_warm && (rejected || status == Status::kInvalid)) {
+  if (use_warm && !bad_data_ && (rejected || status == Status::kInvalid)) {
     rejected = true;
     iterations_ = 0;
     status = run(G, w, A, b, f, settings, false, &rejected);
@@ -372,41 +420,107 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
   return status;
 }
 
-bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
-  // Left-looking Cholesky on the lower triangle, in place in L_.
+TCMPC_QP_KERNEL bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
+  // Left-looking Cholesky on the lower triangle, in place in L_: column j is H's minus an
+  // axpy of every earlier column, on contiguous memory (the compiler vectorises the loops;
+  // Eigen block products of these small sizes cost several times more in set-up).
   const double max_diag = H.diagonal().maxCoeff();
   if (!(max_diag > 0.0)) return false;
   const double threshold = pd_tol * max_diag;
+  const Eigen::Index ld = L_.outerStride();
+  double* const l = L_.data();
   for (int j = 0; j < n_; ++j) {
-    const int len = n_ - j;
-    L_.col(j).tail(len) = H.col(j).tail(len);
-    if (j > 0) {
-      L_.col(j).tail(len).noalias() -= L_.block(j, 0, len, j) * L_.row(j).head(j).transpose();
+    double* const cj = l + j * ld;
+    const double* const hj = H.col(j).data();
+    for (int i = j; i < n_; ++i) cj[i] = hj[i];
+    int k = 0;
+    for (; k + 4 <= j; k += 4) {  // four columns per pass: a quarter of the loads of cj
+      const double* __restrict c0 = l + k * ld;
+      const double* __restrict c1 = c0 + ld;
+      const double* __restrict c2 = c1 + ld;
+      const double* __restrict c3 = c2 + ld;
+      const double a0 = c0[j], a1 = c1[j], a2 = c2[j], a3 = c3[j];
+      // Zero blocks (a block-diagonal H, e.g. the slack block of a softened MPC) cost nothing.
+      if (a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0) continue;
+      double* __restrict out = cj;
+      for (int i = j; i < n_; ++i) out[i] -= a0 * c0[i] + a1 * c1[i] + a2 * c2[i] + a3 * c3[i];
     }
-    const double pivot = L_(j, j);
+    for (; k < j; ++k) {
+      const double* __restrict ck = l + k * ld;
+      const double a = ck[j];
+      double* __restrict out = cj;
+      for (int i = j; i < n_; ++i) out[i] -= a * ck[i];
+    }
+    const double pivot = cj[j];
     if (!(pivot > threshold)) return false;
-    const double l = std::sqrt(pivot);
-    L_(j, j) = l;
-    if (len > 1) L_.col(j).tail(len - 1) /= l;
+    const double d = std::sqrt(pivot);
+    cj[j] = d;
+    const double inv = 1.0 / d;
+    for (int i = j + 1; i < n_; ++i) cj[i] *= inv;
   }
+  j_ready_ = false;
   return true;
 }
 
-void QpSolver::Workspace::resetFactorization() {
-  // J = L^-T. Column j of L^-1 (= row j of J) by forward substitution in axpy form, which
-  // runs on contiguous columns of L and needs no workspace beyond tmp_.
-  J_.setZero();
-  for (int j = 0; j < n_; ++j) {
-    const int len = n_ - j;
-    auto x = tmp_.tail(len);
-    x.setZero();
-    x[0] = 1.0;
-    for (int i = 0; i < len; ++i) {
-      const int row = j + i;
-      x[i] /= L_(row, row);
-      if (i + 1 < len) x.tail(len - i - 1) -= x[i] * L_.col(row).tail(len - i - 1);
+TCMPC_QP_KERNEL void QpSolver::Workspace::resetFactorization() {
+  // J = L^-T (upper triangular). From L (L^-1) = I, column r of J (row r of L^-1) is
+  //   J_r = (e_r - sum_{i<r} L_ri J_i) / L_rr,
+  // whose terms J_i are zero below row i: the left-looking loop of factorize(), four
+  // columns per pass, on contiguous columns of J.
+  const Eigen::Index ld = J_.outerStride();
+  const Eigen::Index ll = L_.outerStride();
+  double* const jm = J_.data();
+  const double* const l = L_.data();
+  for (int r = 0; r < n_; ++r) {
+    double* __restrict out = jm + r * ld;
+    for (int i = 0; i < n_; ++i) out[i] = 0.0;
+    out[r] = 1.0;
+    int i = 0;
+    for (; i + 4 <= r; i += 4) {
+      const double* __restrict c0 = jm + i * ld;
+      const double* __restrict c1 = c0 + ld;
+      const double* __restrict c2 = c1 + ld;
+      const double* __restrict c3 = c2 + ld;
+      const double a0 = l[r + i * ll], a1 = l[r + (i + 1) * ll], a2 = l[r + (i + 2) * ll],
+                   a3 = l[r + (i + 3) * ll];
+      if (a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0) continue;
+      for (int k = 0; k <= i + 3; ++k) out[k] -= a0 * c0[k] + a1 * c1[k] + a2 * c2[k] + a3 * c3[k];
     }
-    J_.row(j).tail(len) = x.transpose();
+    for (; i < r; ++i) {
+      const double* __restrict ci = jm + i * ld;
+      const double a = l[r + i * ll];
+      for (int k = 0; k <= i; ++k) out[k] -= a * ci[k];
+    }
+    const double inv = 1.0 / l[r + r * ll];
+    for (int k = 0; k <= r; ++k) out[k] *= inv;
+  }
+  for (int c = 0; c < n_; ++c) ext_[c] = c;
+  q_ = 0;
+  j_ready_ = true;
+}
+
+void QpSolver::Workspace::ensureFactorization() {
+  if (!j_ready_) resetFactorization();
+}
+
+TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f) {
+  // x = -H^-1 f = -L^-T (L^-1 f): forward substitution in axpy form, then back substitution
+  // in dot form, both on contiguous columns of L.
+  const Eigen::Index ld = L_.outerStride();
+  const double* const l = L_.data();
+  double* const y = x_.data();
+  for (int i = 0; i < n_; ++i) y[i] = -f[i];
+  for (int i = 0; i < n_; ++i) {
+    const double* const ci = l + i * ld;
+    const double yi = y[i] / ci[i];
+    y[i] = yi;
+    for (int r = i + 1; r < n_; ++r) y[r] -= yi * ci[r];
+  }
+  for (int i = n_ - 1; i >= 0; --i) {
+    const double* const ci = l + i * ld;
+    double acc = y[i];
+    for (int r = i + 1; r < n_; ++r) acc -= ci[r] * y[r];
+    y[i] = acc / ci[i];
   }
   q_ = 0;
 }
@@ -418,10 +532,25 @@ void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
   } else {
     np_ = -A.row(-1 - code).transpose();
   }
+  // MPC rows are sparse (a bound has one entry, a stage-i state row 4 i of 4 N): note the
+  // non-zeros so that J' np costs one row of J per entry when there are few of them.
+  num_nz_ = 0;
+  for (int i = 0; i < n_ && num_nz_ <= n_ / 4; ++i) {
+    if (np_[i] != 0.0) nz_[num_nz_++] = i;
+  }
+}
+
+void QpSolver::Workspace::formD() {
+  if (num_nz_ > n_ / 4) {
+    d_.noalias() = J_.transpose() * np_;
+    return;
+  }
+  d_.setZero();
+  for (int k = 0; k < num_nz_; ++k) d_.noalias() += np_[nz_[k]] * J_.row(nz_[k]).transpose();
 }
 
 double QpSolver::Workspace::computeStep() {
-  d_.noalias() = J_.transpose() * np_;
+  formD();
   const int free = n_ - q_;
   if (free > 0) {
     z_.noalias() = J_.rightCols(free) * d_.tail(free);
@@ -437,21 +566,40 @@ double QpSolver::Workspace::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol) {
-  // d = J' np for the current J; rotate d(q..n-1) into d(q), updating J2.
+bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
+  // d = J' np for the current J (unless computeStep() just formed it for this J and np).
+  // Rotations of the free columns (j, j+1), j = q .. n-2, carry d(q..n-1) into d(n-1);
+  // then that column moves to slot q and the others one to the right (a permutation of
+  // free columns, as harmless as the rotations: only J2 J2' and the new column matter).
+  // Sweeping upwards keeps a fresh J = L^-T (upper triangular) sparse: rotation j touches
+  // rows 0..j+1 only (ext_ tracks each column's last non-zero row), about half the work of
+  // sweeping down into column q, which fills every column at the first rotation.
   if (q_ >= n_) return false;
+  if (!d_current) formD();
+  const int free = n_ - q_;
+  if (!(d_.tail(free).norm() > dependence_tol * d_.norm())) return false;
   active_[q_] = code;
-  d_.noalias() = J_.transpose() * np_;
-  const double dnorm = d_.norm();
-  for (int j = n_ - 1; j > q_; --j) {
+  for (int j = q_; j < n_ - 1; ++j) {
     if (d_[j] == 0.0) continue;
     double c = 1.0;
     double s = 0.0;
-    d_[j - 1] = givens(d_[j - 1], d_[j], &c, &s);
+    d_[j + 1] = givens(d_[j + 1], d_[j], &c, &s);  // c = d_{j+1} / h, s = d_j / h
     d_[j] = 0.0;
-    rotateColumns(J_, j - 1, j, c, s);
+    const int last = std::max(ext_[j], ext_[j + 1]);
+    rotateColumns(J_, j, j + 1, c, -s, last + 1);
+    ext_[j] = ext_[j + 1] = last;
   }
-  if (!(std::abs(d_[q_]) > dependence_tol * dnorm)) return false;
+  if (free > 1) {
+    tmp_ = J_.col(n_ - 1);
+    const int last = ext_[n_ - 1];
+    std::memmove(J_.col(q_ + 1).data(), J_.col(q_).data(),
+                 sizeof(double) * static_cast<size_t>(J_.outerStride()) * (free - 1));
+    J_.col(q_) = tmp_;
+    for (int c = n_ - 1; c > q_; --c) ext_[c] = ext_[c - 1];
+    ext_[q_] = last;
+    d_[q_] = d_[n_ - 1];
+    d_[n_ - 1] = 0.0;
+  }
   R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
   ++q_;
   return true;
@@ -476,7 +624,9 @@ void QpSolver::Workspace::dropFromFactorization(int k) {
       R_(j, col) = c * a + s * bb;
       R_(j + 1, col) = -s * a + c * bb;
     }
-    rotateColumns(J_, j, j + 1, c, s);
+    const int last = std::max(ext_[j], ext_[j + 1]);
+    rotateColumns(J_, j, j + 1, c, s, last + 1);
+    ext_[j] = ext_[j + 1] = last;
   }
   --q_;
   u_[q_] = 0.0;
@@ -534,7 +684,9 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     *rejected = true;
     return Status::kInvalid;
   }
-  resetFactorization();
+  q_ = 0;
+  j_ready_ = false;  // a retry after a rejected warm set starts from J = L^-T again
+  if (me_ > 0 || warm) ensureFactorization();
   if (!addEqualities(G, A, f, w, b, settings.primal_tol, settings.dependence_tol)) {
     return Status::kInfeasible;
   }
@@ -544,11 +696,18 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
       *rejected = true;
       return Status::kInvalid;
     }
-  } else {
+  } else if (j_ready_) {
     recomputePrimalDual(f, w, b);
+  } else {
+    unconstrainedMinimum(f);
   }
   for (;;) {
     const int p = mostViolatedRow(G, w, settings.primal_tol);
+    if (p == kNonFiniteRow) {
+      bad_data_ = true;  // not the warm set's fault: no cold retry
+      return Status::kInvalid;
+    }
+    if (p == kZeroRowInfeasible) return Status::kInfeasible;
     if (p < 0) {
       slack_current_ = true;  // slack_ = w - G x for the x returned: finish() reuses it
       return x_.allFinite() ? Status::kSolved : Status::kInvalid;
@@ -625,25 +784,34 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
 int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                                          const Eigen::Ref<const Eigen::VectorXd>& w,
                                          double primal_tol) {
-  slack_.noalias() = G * x_;
-  slack_ = w - slack_;
+  slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
   int p = -1;
   double best = primal_tol;
+  bool finite = true;
   for (int i = 0; i < m_; ++i) {
-    if (active_flag_[i] != 0 || row_norm_[i] == 0.0) continue;
-    const double v = -slack_[i] / row_norm_[i];
+    const double si = slack_[i];
+    finite = finite && std::isfinite(si);
+    // Only a row with negative slack can be violated: its norm is needed there alone.
+    if (!(si < 0.0) || active_flag_[i] != 0) continue;
+    if (row_norm_[i] < 0.0) row_norm_[i] = G.row(i).norm();
+    if (row_norm_[i] == 0.0) {  // a zero row reads 0 <= w_i
+      if (si < -primal_tol) return kZeroRowInfeasible;
+      continue;
+    }
+    const double v = -si / row_norm_[i];
     if (v > best) {
       best = v;
       p = i;
     }
   }
-  return p;
+  return finite ? p : kNonFiniteRow;
 }
 
 std::optional<Status> QpSolver::Workspace::takeStep(
     int p, const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
     const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
     const Eigen::Ref<const Eigen::VectorXd>& f, const Settings& settings) {
+  ensureFactorization();  // a no-op unless this is the first step from -H^-1 f
   loadNormal(G, A, p);
   double up = 0.0;  // multiplier of p along the path
   for (;;) {
@@ -678,7 +846,7 @@ std::optional<Status> QpSolver::Workspace::takeStep(
     up += t;
     if (primal_step && t2 <= t1) {
       // Full step: p becomes active; x is now the minimum on the enlarged set.
-      if (!addToFactorization(p, settings.dependence_tol)) return Status::kInvalid;
+      if (!addToFactorization(p, settings.dependence_tol, true)) return Status::kInvalid;
       u_[q_ - 1] = up;
       active_flag_[p] = 1;
       recomputePrimalDual(f, w, b);
@@ -736,8 +904,7 @@ void QpSolver::Workspace::finish(const Eigen::Ref<const Eigen::MatrixXd>& H,
   res_n_.noalias() += A.transpose() * mu_;
   info->dual_residual = res_n_.lpNorm<Eigen::Infinity>();
   if (!slack_current_) {  // otherwise the last violation scan's slack_ is at this very x
-    slack_.noalias() = G * x_;
-    slack_ = w - slack_;
+    slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
   }
   double primal = 0.0;
   double comp = 0.0;
