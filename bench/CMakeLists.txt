@@ -1,6 +1,6 @@
 # Speed lives here, not in tests (CONVENTIONS.md). Binaries land in build/bin.
 #
-# qp_bench: a plain timing program (issue 3 item 5 allows it) so that it can print its
+# qp_bench: a plain timing program (not Google Benchmark) so that it can print its
 # one-line-per-horizon result exactly; it links benchmark::benchmark only through the
 # shared helper. control_bench: Google Benchmark.
 tcmpc_add_bench(qp_bench SOURCES qp_bench.cpp

@@ -1,5 +1,5 @@
-// control_bench: the per-frame control path without detection (DESIGN section 12, issue 2
-// item 10): moment features, one IBVS step, one TC-MPC update (warm, replaying a closed
+// control_bench: the per-frame control path without detection (docs/results.md):
+// moment features, one IBVS step, one TC-MPC update (warm, replaying a closed
 // loop) and the whole Pipeline::step.
 //
 // Inputs come from a recorded closed-loop flight (geometric camera, default gate scenario,
@@ -16,7 +16,7 @@
 //                     is exactly what that controller saw); counter qp_us = mean QP time
 //                     inside the update, softened = fraction of softened frames
 //   BM_MpcUpdatePolytope/N  the same with control.mpc.input_set = speed_polytope, on the
-//                     sequence of a flight flown with it (issue 9 item 7)
+//                     sequence of a flight flown with it
 //   BM_PipelineStep   Pipeline::step (features, Kalman filter, tcmpc N = 10, limiter) on the
 //                     observations of the default flight (Kalman filter on)
 // At the end of the sequence the controller is reset / the pipeline rebuilt (untimed for

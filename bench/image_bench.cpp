@@ -1,4 +1,4 @@
-// image_bench: the image path of the rendered camera (DESIGN section 12, issue 8), per
+// image_bench: the image path of the rendered camera (docs/results.md), per
 // 640x480 frame, on the frames of a real flight (default gate scenario, TC-MPC + KF,
 // seed 1, rendered with the default sensor noise and exposure changes):
 //

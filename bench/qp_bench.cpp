@@ -1,5 +1,5 @@
-// qp_bench: speed of the TC-MPC QP on the QPs of a real closed-loop flight (issue 3 item 5,
-// DESIGN section 12), against ViSP's vpQuadProg in the same run.
+// qp_bench: speed of the TC-MPC QP on the QPs of a real closed-loop flight
+// (docs/results.md, docs/qp.md), against ViSP's vpQuadProg in the same run.
 //
 // For each horizon N (10, 20, 30) a tcmpc flight is simulated in-process exactly as
 // `tcmpc-ibvs simulate --controller tcmpc --camera-mode geometric --seed 1` does (default

@@ -1,4 +1,4 @@
-// Closed-loop behaviour of every controller in the geometric simulator (issues 3 and 4),
+// Closed-loop behaviour of every controller in the geometric simulator,
 // run in-process through the same runSimulation() the CLI uses. These servo for the whole
 // run (mission off) on projected corners: they test the controllers and the filter, not
 // the images or the mission (render_loop_test does).
@@ -74,7 +74,7 @@ TEST(Metrics, GivenTheDefaultStartThenMpcVariantsSettleLaterThanTheyFirstCross) 
   }
 }
 
-// Issue 9 item 7. GIVEN the default flight exactly as `tcmpc-ibvs simulate --seed 1
+// GIVEN the default flight exactly as `tcmpc-ibvs simulate --seed 1
 // --camera-mode geometric` flies it (mission on: acquire, servo, traverse the gate), WHEN
 // the MPC plans inside the speed polytope of the limiter's max_speed, THEN the limiter
 // never rescales a servo command (limited_steps = 0, u = u_raw) for mpc1, mpc2 and tcmpc,
@@ -206,7 +206,7 @@ TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheErrorAndDampsThe
   EXPECT_LT(with.osc, without.osc);  // README: 18 % lower
 }
 
-// Latency (issue 9, DESIGN section 8): GIVEN images two frames old (sim.latency_frames
+// Latency (docs/design.md): GIVEN images two frames old (sim.latency_frames
 // = 2), WHEN the filter predicts them forward to the command time (kf.latency_s = 2/30 s)
 // THEN TC-MPC settles clearly sooner than with the filter told there is none, and the
 // gate rejects fewer clean frames (measured over seeds 1-10: settling 4.50 s against

@@ -1,4 +1,4 @@
-// End-to-end: SIGINT / SIGTERM during a long simulated run (DESIGN section 10, exit code
+// End-to-end: SIGINT / SIGTERM during a long simulated run (docs/outputs.md, exit code
 // 130). The run must finish its frame, command hover, flush whole lines and write a valid
 // summary.json marked interrupted.
 #include <gtest/gtest.h>

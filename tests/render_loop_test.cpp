@@ -1,4 +1,4 @@
-// Images in the loop (issue 8): the rendered camera through ViSP's AprilTag detector, and
+// Images in the loop: the rendered camera through ViSP's AprilTag detector, and
 // whole rendered flights through the same runSimulation() the CLI uses. These run
 // headless (EGL on Mesa's llvmpipe), in CI too.
 #include <gtest/gtest.h>
@@ -80,7 +80,7 @@ runner::RunSummary fly(const std::string& file, int seed, runner::RunOptions opt
 
 // The issue's acceptance: the defaults (rendered camera, TC-MPC, KF, the mission) detect
 // the tag in >= 95 % of the servo frames, converge, and cross the gate in >= 9 of 10.
-// The filter is consistent (issue 9): the mean NIS of its updates is near 4 (the
+// The filter is consistent: the mean NIS of its updates is near 4 (the
 // measurement dof) and the 99 % gate rejects at most 2 % of the clean detections
 // (measured: mean 3.12 over the seeds, 39 of 2005 rejected, 1.95 %).
 TEST(RenderedFlight, DefaultsOverTenSeedsDetectConvergeAndCrossTheGate) {

@@ -1,4 +1,4 @@
-// The visibility constraint in closed loop (issue 9 item 2, DESIGN section 5): on
+// The visibility constraint in closed loop (docs/control.md): on
 // config/sim_gate_edge.yaml the tag starts near the top edge of the image, and the first
 // forward acceleration pitches the real camera down. In-process, geometric camera,
 // mission off (servoing for the whole run), as closed_loop_test. The loop is the one of

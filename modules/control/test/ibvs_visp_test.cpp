@@ -1,4 +1,4 @@
-// Cross-check of the IBVS law against ViSP's vpServo (DESIGN section 5): the same
+// Cross-check of the IBVS law against ViSP's vpServo (docs/control.md): the same
 // moment features, the same cVe and eJe, the same gain, EYEINHAND_L_cVe_eJe. Every
 // feature on the ViSP side, theta included, is computed by ViSP from the corners, so
 // that an error in any of our four rows shows: theta is ViSP's vpFeatureVanishingPoint

@@ -485,7 +485,7 @@ TEST(Mpc, GivenASoftenedSolveThenEachSlackIsTheLargestViolationOfItsOwnRows) {
   }
 }
 
-// --- Visibility rows (DESIGN section 5, issue 9) -------------------------------------
+// --- Visibility rows (docs/control.md) -------------------------------------
 
 // x_n, y_n, a_n of e(k+i) for the default geometry (q* = (0, 0, 1, 0)).
 Eigen::Vector4d qOf(const Eigen::Vector4d& e) { return e + ImageGeometry{}.q_star; }
@@ -641,7 +641,7 @@ TEST(Mpc, BoxAndVisibilityAreSelectableAndValidated) {
   EXPECT_NO_THROW(MpcController(hidden, kTs, MpcVariant::kInput));
 }
 
-// --- Speed polytope (input_set = speed_polytope, issue 9 item 7) ----------------------
+// --- Speed polytope (input_set = speed_polytope) ----------------------
 
 // The vertices of {v : n_j'v <= b_j}: every point where three faces meet that satisfies
 // all the others, each listed once.

@@ -607,7 +607,7 @@ TEST(Features, NormalisationUsesEachAxisOwnFocalLengthAndPrincipalPoint) {
 namespace tcmpc::features {
 namespace {
 
-// R = sigma^2 J J' (DESIGN section 7) is only as good as J. GIVEN a tilted camera (roll,
+// R = sigma^2 J J' (docs/filter.md) is only as good as J. GIVEN a tilted camera (roll,
 // pitch: the chain levels the corners) in front of a yawed, offset tag at 2.5 m, WHEN
 // 20000 draws of 0.5 px corner noise go through the same chain, THEN their sample
 // covariance of q matches sigma^2 J J': each variance to 5 % (its sampling std is 1 %)

@@ -1,5 +1,5 @@
 // The interaction matrix the controller is given at run time, checked against finite
-// differences of the true feature motion (issue 9 item 1, DESIGN section 4): corners are
+// differences of the true feature motion (docs/paper.md): corners are
 // projected into pixels, go through the pipeline (normalisation, virtual camera, features,
 // tag-plane estimate) and the L_u handed to the controller is compared with how q really
 // moves when the body moves along each input.

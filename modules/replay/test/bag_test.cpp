@@ -274,7 +274,7 @@ TEST_F(BagTest, RgbAndBgrGiveTheLuma) {
   }
 }
 
-// The acceptance of issue 10 on the image side: the frames of a bag and the same images
+// On the image side: the frames of a bag and the same images
 // written as PNG files by ViSP, replayed from their folder, are the same grey images
 // (colour and mono).
 TEST_F(BagTest, SameGreyAsTheSameImagesFromAFolder) {

@@ -1,4 +1,4 @@
-// The simulator's camera beyond the geometry (issue 8): latency in whole frames, the
+// The simulator's camera beyond the geometry: latency in whole frames, the
 // rendered images (seeded noise and exposure, motion blur) and the gate crossing.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Frames and rigid-body helpers shared by every module (DESIGN section 2).
+// Frames and rigid-body helpers shared by every module (docs/paper.md).
 // Camera: x right, y down, z optical axis. Body: FRD. World: NED (x north, y east, z down).
 #pragma once
 

@@ -1,5 +1,5 @@
 // The controller interface shared by IBVS and the MPC family (paper Sec. 2.1-2.2,
-// DESIGN section 5). A controller maps the feature error and the current interaction
+// docs/control.md). A controller maps the feature error and the current interaction
 // matrix to a body command; it never sees images, clocks or sockets.
 #pragma once
 
@@ -21,7 +21,7 @@ struct ControlInput {
 };
 
 /// How a control step ended. Anything but kOk is a fault of this frame: u is zero and the
-/// pipeline hovers (DESIGN section 1: data-dependent failures are values, not exceptions).
+/// pipeline hovers (docs/design.md: data-dependent failures are values, not exceptions).
 enum class ControlStatus {
   kOk,                   ///< u is the control law's command
   kSingularInteraction,  ///< L_u has rank < 4 (ibvs cannot invert it)
@@ -70,7 +70,7 @@ struct IbvsSettings {
 enum class TerminalCost { kDare, kQ, kNone };
 
 /// State constraint of mpc2 and tcmpc on e(k+1) .. e(k+N) (config `control.mpc.state_set`,
-/// DESIGN section 5).
+/// docs/control.md).
 enum class StateSet {
   kBox,         ///< the paper's box e_min <= e <= e_max on all four errors
   kVisibility,  ///< the tag's four corners stay inside the image window (x_n, y_n rows,
@@ -78,7 +78,7 @@ enum class StateSet {
 };
 
 /// Input constraint of mpc1, mpc2 and tcmpc on u(k) .. u(k+N-1) (config
-/// `control.mpc.input_set`, issue 9 item 7). The limiter after the controller caps the
+/// `control.mpc.input_set`). The limiter after the controller caps the
 /// translational speed |v| = |(vx, vy, vz)| at limiter.max_speed; the box alone lets the plan
 /// ask for more (sqrt(3) m/s with the default box), which the limiter then rescales: the
 /// flown input is not the planned one. `mpc` has no constraints and ignores this.
@@ -196,7 +196,7 @@ class Controller {
   }
 };
 
-/// What the visibility constraint needs of the camera and the target (DESIGN section 5).
+/// What the visibility constraint needs of the camera and the target (docs/control.md).
 /// The pipeline fills it from the camera intrinsics and the desired view; the defaults
 /// are those of config/default.yaml (camera 615 px, 640 x 480, tag 0.3 m, Z* = 1 m).
 struct ImageGeometry {
@@ -213,7 +213,7 @@ struct ImageGeometry {
 };
 
 /// The visibility window of the virtual camera in normalised coordinates, and the tag's
-/// half extent in x_n units (DESIGN section 5). For a square of side s fronto-parallel at
+/// half extent in x_n units (docs/control.md). For a square of side s fronto-parallel at
 /// depth Z the polygon area is a = (s/Z)^2, so a_n = Z* sqrt(a*/a) = S / sqrt(a) = Z with
 /// S = Z* sqrt(a*) = s, and the corners sit at x_g +- S / (2 a_n): in x_n = a_n x_g units
 /// at x_n +- S/2, whatever the depth. Keeping them in [x_lo, x_hi] is then

@@ -18,7 +18,7 @@ enum class MpcVariant {
   kTerminal,       ///< `tcmpc`: mpc2 + |e(k+N)| <= eps_term + DARE terminal cost
 };
 
-/// The speed polytope of input_set = speed_polytope (issue 9 item 7): the rows
+/// The speed polytope of input_set = speed_polytope: the rows
 /// n_j' v <= b_j, j = 0..11, on the translational input v = (vx, vy, vz) of every stage, a
 /// regular dodecahedron inscribed in the ball |v| <= max_speed (limiter.max_speed).
 /// - Faces: unit normals n_j = (0, +-phi, +-1) / sqrt(phi^2 + 1) and their two cyclic
@@ -93,7 +93,7 @@ struct MpcRowLayout {
   int shiftedOneStage(int r) const;
 };
 
-/// Condensed linear MPC on the feature error (paper eq. 12-20, DESIGN section 5).
+/// Condensed linear MPC on the feature error (paper eq. 12-20, docs/control.md).
 ///
 /// Model, re-linearised at every step: e(k+i+1) = e(k+i) + B u(k+i), B = Ts L_u, so that
 /// e(k+i) = e(k) + B (u(k) + ... + u(k+i-1)) (A = I makes Phi = [I..I] and Gamma block

@@ -6,7 +6,7 @@ namespace tcmpc::control {
 
 /// Discrete algebraic Riccati solution P for e(k+1) = A e(k) + B u(k) with stage cost
 /// e'Qe + u'Ru:  P = Q + A'PA - A'PB (R + B'PB)^{-1} B'PA. The TC-MPC terminal cost
-/// (paper eq. 16, DESIGN section 5) with A = I, B = Ts L_u. Solved by the structure-
+/// (paper eq. 16, docs/control.md) with A = I, B = Ts L_u. Solved by the structure-
 /// preserving doubling algorithm (quadratic convergence), until the largest change of P is
 /// at most `tolerance` times max(1, max|P|).
 /// @param iterations if non-null, receives the number of doubling steps.

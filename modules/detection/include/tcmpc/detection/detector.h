@@ -1,4 +1,4 @@
-// AprilTag detection for the pipeline (DESIGN sections 1, 3, 12): ViSP's
+// AprilTag detection for the pipeline (docs/design.md, docs/paper.md, docs/results.md): ViSP's
 // vpDetectorAprilTag, the project's corner order, tag selection by id, and a region of
 // interest around the corners predicted from the previous frame.
 #pragma once

@@ -1,4 +1,4 @@
-// AprilTag bit patterns from libapriltag's family tables (DESIGN section 8: the synthetic
+// AprilTag bit patterns from libapriltag's family tables (docs/design.md: the synthetic
 // camera draws these; tests render them through a homography).
 #pragma once
 

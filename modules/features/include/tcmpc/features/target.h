@@ -8,7 +8,7 @@
 namespace tcmpc::features {
 
 /// The target (config section `target`): a square AprilTag and the desired camera-to-tag
-/// geometry from which q* is computed (DESIGN section 3).
+/// geometry from which q* is computed (docs/paper.md).
 struct TargetSettings {
   double tag_size{0.3};                      // side of the tag's outer black border, m, > 0
   double desired_distance{1.0};              // Z*: desired depth of the tag centre, m, > 0

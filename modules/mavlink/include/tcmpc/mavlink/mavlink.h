@@ -1,6 +1,6 @@
 // MAVLink v2 codec for the PX4 offboard link: message structs, frame encoder and a
 // tolerant stream parser. Pure: no sockets, no clock, no globals (CONVENTIONS "pure core").
-// Facts (offsets, lengths, CRC_EXTRA, known frames) from shared/reference/mavlink.md.
+// Facts (offsets, lengths, CRC_EXTRA, known frames) from MAVLink common.xml.
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// UDP transport for the MAVLink link (DESIGN section 9): `udp://HOST:PORT` names the
+// UDP transport for the MAVLink link (docs/live.md): `udp://HOST:PORT` names the
 // autopilot; one socket sends to it and receives its replies. The only module file that
 // touches sockets; the codec and the session stay pure.
 #pragma once

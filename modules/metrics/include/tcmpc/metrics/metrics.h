@@ -1,4 +1,4 @@
-// The paper's evaluation metrics (paper Sec. 3, Table 1; DESIGN section 11) and the
+// The paper's evaluation metrics (paper Sec. 3, Table 1; docs/paper.md) and the
 // comparison table of `compare`. Pure maths on a recorded run: no I/O, no clock.
 #pragma once
 
@@ -53,7 +53,7 @@ struct RunMetrics {
   std::optional<double> convergence_time_s{};
   /// t of the first servoing sample after which |e| stays below convergence_threshold to
   /// the last servoing sample, minus t of the first servoing sample, s; nullopt if the last
-  /// sample is not below. Never earlier than convergence_time_s (DESIGN section 11: MPC
+  /// sample is not below. Never earlier than convergence_time_s (docs/paper.md: MPC
   /// variants first cross at 2.1-2.4 s but settle at 3.3-3.6 s).
   std::optional<double> settling_time_s{};
   double rmse_error{0.0};

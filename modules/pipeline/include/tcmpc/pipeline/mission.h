@@ -1,4 +1,4 @@
-// The mission around the servoing (issue 8, the paper's experiment): acquire (hover until
+// The mission around the servoing (the paper's experiment): acquire (hover until
 // the tag is seen) -> servo -> traverse (once |e| < threshold has held for hold_s, fly
 // forward through the gate at a set speed, holding the alignment the servoing reached)
 // -> done (hover). With a downward camera there is no gate: done follows the hold.

@@ -3,7 +3,7 @@
 //   D. Goldfarb, A. Idnani, "A numerically stable dual method for solving strictly convex
 //   quadratic programs", Mathematical Programming 27 (1983) 1-33.
 //
-// Used by the MPC family (DESIGN section 6): 4N variables, up to ~20N inequalities, the
+// Used by the MPC family (docs/qp.md): 4N variables, up to ~20N inequalities, the
 // same structure re-solved every frame, so the solver is sized once and warm-started from
 // the previous active set.
 #pragma once

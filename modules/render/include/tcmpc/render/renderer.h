@@ -1,4 +1,4 @@
-// The synthetic camera's image maker (DESIGN section 8): an MRPT opengl scene (boxes, a
+// The synthetic camera's image maker (docs/design.md): an MRPT opengl scene (boxes, a
 // textured ground, the tag) rendered offscreen with CFBORender through EGL, at the
 // camera's pinhole intrinsics, into a grey image. No X server is needed: Mesa's llvmpipe
 // renders in software.

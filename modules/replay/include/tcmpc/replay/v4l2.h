@@ -1,4 +1,4 @@
-// Live cameras for `tcmpc-ibvs live` (DESIGN sections 9, 10) through the Linux V4L2 API
+// Live cameras for `tcmpc-ibvs live` (docs/replay.md, docs/outputs.md) through the Linux V4L2 API
 // directly: mmap buffers with the driver's own capture timestamps, and a wait that never
 // blocks longer than a timeout. A RealSense D435i's colour stream (a UVC node with YUYV
 // 640x480 @ 30) works without the RealSense SDK. Frames come out as the same grey

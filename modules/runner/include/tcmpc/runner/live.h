@@ -1,4 +1,4 @@
-// `tcmpc-ibvs live` (DESIGN sections 9, 10; issue 11): a camera (V4L2, or the simulated
+// `tcmpc-ibvs live` (docs/live.md, docs/outputs.md): a camera (V4L2, or the simulated
 // one of sim://) through the same pipeline as simulate and replay, every frame's command
 // streamed to PX4 over MAVLink (or, with --dry-run, to nowhere), with the failsafes a
 // pilot expects: zero velocity on a camera stall, a lost target, a fault or Ctrl-C.

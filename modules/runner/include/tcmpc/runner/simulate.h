@@ -1,5 +1,5 @@
 // The `simulate` front end: the simulator as source and sink around the one Pipeline,
-// recorded by the Runner (DESIGN sections 1 and 10).
+// recorded by the Runner (docs/design.md, docs/outputs.md).
 #pragma once
 
 #include "tcmpc/config/config.h"

@@ -1,4 +1,4 @@
-// Run statistics, fed one step record at a time (DESIGN section 1): counts of detections,
+// Run statistics, fed one step record at a time (docs/design.md): counts of detections,
 // violations, coasting, faults and solve times, and the metric samples (section 11).
 // Every front end feeds the same accumulator, so their summaries cannot drift apart.
 #pragma once

@@ -1,4 +1,4 @@
-// A quadrotor with a PX4-like velocity loop (DESIGN section 8): velocity error -> PI ->
+// A quadrotor with a PX4-like velocity loop (docs/design.md): velocity error -> PI ->
 // acceleration demand (limited, integral held while limited) -> tilt (limited) and
 // collective thrust, with a first-order attitude response and a first-order yaw-rate
 // response. The thrust is set for the demanded tilt (as PX4 does), so while the attitude

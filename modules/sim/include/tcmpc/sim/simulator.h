@@ -1,5 +1,5 @@
 // Closed-loop simulator: quadrotor + camera on a mount + AprilTag scene + seeded noise
-// (DESIGN section 8). `geometric` mode projects the tag corners directly; every random
+// (docs/design.md). `geometric` mode projects the tag corners directly; every random
 // draw comes from the one generator seeded at construction.
 #pragma once
 
@@ -25,7 +25,7 @@
 
 namespace tcmpc::sim {
 
-/// Config section `sim.loss`: how detections degrade (issue 4, DESIGN section 8). All
+/// Config section `sim.loss`: how detections degrade (docs/design.md). All
 /// draws come from the simulator's one seeded generator, one fixed set per frame.
 struct LossSettings {
   /// Long-run fraction of frames lost in bursts: a two-state Gilbert-Elliott chain
@@ -77,7 +77,7 @@ struct GateSettings {
   }
 };
 
-/// Config section `sim.render`: the rendered camera's imperfections (DESIGN section 8),
+/// Config section `sim.render`: the rendered camera's imperfections (docs/design.md),
 /// each drawn from the simulator's image generator (seeded from sim.seed, separate from
 /// the loss generator so that the loss pattern of a seed is the same in both modes).
 struct RenderSettings {
