@@ -108,6 +108,17 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   P_ = Q_;
   window_ = VisibilityWindow::of(geometry, s_.visibility_margin_px);
   if (rows_.hasSpeed()) speed_ = SpeedPolytope::of(limiter.max_speed);
+  setStateRows(geometry);
+  H_.setZero(n_, n_);
+  f_.setZero(n_);
+  plan_.setZero(n_);
+  Hx_.setZero(n_);
+  llt_ = Eigen::LLT<Eigen::MatrixXd>(n_);
+  if (m_ > 0) setConstantRows();
+  if (ns_ > 0) setSoftProblem(geometry);
+}
+
+void MpcController::setStateRows(const ImageGeometry& geometry) {
   // State rows C e <= h. Box: e <= e_max, -e <= -e_min.
   h_up_ = s_.e_max;
   h_lo_ = -s_.e_min;
@@ -141,77 +152,74 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
           "]: the desired view (target.*) puts the tag outside the visibility window; reduce "
           "the margin or use control.mpc.state_set = box");
   }
-  H_.setZero(n_, n_);
-  f_.setZero(n_);
-  plan_.setZero(n_);
-  Hx_.setZero(n_);
-  llt_ = Eigen::LLT<Eigen::MatrixXd>(n_);
-  if (m_ > 0) {
-    G_.setZero(m_, n_);
-    w_.setZero(m_);
-    // Input bounds are constant rows: u_i <= u_max and -u_i <= -u_min.
-    for (int i = 0; i < n_; ++i) {
-      G_(rows_.input_upper + i, i) = 1.0;
-      G_(rows_.input_lower + i, i) = -1.0;
-      w_[rows_.input_upper + i] = s_.u_max[i % 4];
-      w_[rows_.input_lower + i] = -s_.u_min[i % 4];
-    }
-    // Speed rows, constant too: n_j' v(k+i) <= b_j for every stage i and face j.
-    for (int i = 0; i < N_; ++i)
-      for (int j = 0; j < rows_.speed_faces; ++j) {
-        const int r = rows_.input_speed + rows_.speed_faces * i + j;
-        G_.block<1, 3>(r, 4 * i) = speed_.normals.row(j);
-        w_[r] = speed_.offsets[j];
-      }
-    // Rate rows: u(k+i) - u(k+i-1) within +-du_max; stage 0's bound moves with u(k-1)
-    // (setRateBounds), the others are constant.
-    for (int i = 0; rows_.hasRate() && i < n_; ++i) {
-      G_(rows_.rate_upper + i, i) = 1.0;
-      G_(rows_.rate_lower + i, i) = -1.0;
-      if (i >= 4) {
-        G_(rows_.rate_upper + i, i - 4) = -1.0;
-        G_(rows_.rate_lower + i, i - 4) = 1.0;
-      }
-      w_[rows_.rate_upper + i] = s_.du_max[i % 4];
-      w_[rows_.rate_lower + i] = s_.du_max[i % 4];
-    }
-    qp::Settings qs;
-    qs.max_iterations = s_.max_iterations;
-    hard_ = std::make_unique<qp::QpSolver>(n_, m_, 0, qs);
-    warm_.setZero(m_ + ns_);
+}
+
+void MpcController::setConstantRows() {
+  G_.setZero(m_, n_);
+  w_.setZero(m_);
+  // Input bounds are constant rows: u_i <= u_max and -u_i <= -u_min.
+  for (int i = 0; i < n_; ++i) {
+    G_(rows_.input_upper + i, i) = 1.0;
+    G_(rows_.input_lower + i, i) = -1.0;
+    w_[rows_.input_upper + i] = s_.u_max[i % 4];
+    w_[rows_.input_lower + i] = -s_.u_min[i % 4];
   }
-  if (ns_ > 0) {
-    const int ms = m_ + ns_;
-    Hs_.setZero(n_ + ns_, n_ + ns_);
-    fs_.setZero(n_ + ns_);
-    Gs_.setZero(ms, n_ + ns_);
-    ws_.setZero(ms);
-    // Slack columns: state rows of dimension d use s_d, terminal rows use s_{4+d}, each
-    // in pixels at a_n = 1 m (row r <= w + s / c_j with c_j the focal length for rows in
-    // feature units, 1 for the visibility rows, already in pixels). The penalty is exact
-    // while the hard problem's multipliers, summed over a slack's rows and divided by c_j,
-    // stay below soft_l1; in feature units the terminal rows' sums reach 3207 near the
-    // terminal set, above soft_l1 = 1000 (the softened answer was then not the hard one).
-    const Eigen::Vector4d unit(geometry.px, geometry.py, std::sqrt(geometry.px * geometry.py),
-                               std::sqrt(geometry.px * geometry.py));
-    const bool vis = rows_.hasState() && s_.state_set == StateSet::kVisibility;
-    for (int j = 0; j < ns_; ++j)
-      slack_unit_[j] = (j < 4 && vis && j < 2) ? 1.0 : unit[j % 4];
-    for (int r = rows_.state_upper; r < rows_.staged; ++r) {
-      const int j = (r - rows_.state_upper) % 4;
-      Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
+  // Speed rows, constant too: n_j' v(k+i) <= b_j for every stage i and face j.
+  for (int i = 0; i < N_; ++i)
+    for (int j = 0; j < rows_.speed_faces; ++j) {
+      const int r = rows_.input_speed + rows_.speed_faces * i + j;
+      G_.block<1, 3>(r, 4 * i) = speed_.normals.row(j);
+      w_[r] = speed_.offsets[j];
     }
-    for (int r = rows_.terminal_upper; r < rows_.rows; ++r) {
-      const int j = 4 + (r - rows_.terminal_upper) % 4;
-      Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
+  // Rate rows: u(k+i) - u(k+i-1) within +-du_max; stage 0's bound moves with u(k-1)
+  // (setRateBounds), the others are constant.
+  for (int i = 0; rows_.hasRate() && i < n_; ++i) {
+    G_(rows_.rate_upper + i, i) = 1.0;
+    G_(rows_.rate_lower + i, i) = -1.0;
+    if (i >= 4) {
+      G_(rows_.rate_upper + i, i - 4) = -1.0;
+      G_(rows_.rate_lower + i, i - 4) = 1.0;
     }
-    for (int j = 0; j < ns_; ++j) Gs_(m_ + j, n_ + j) = -1.0;  // s >= 0
-    Hs_.bottomRightCorner(ns_, ns_).diagonal().setConstant(2.0 * s_.soft_l2);
-    fs_.tail(ns_).setConstant(s_.soft_l1);
-    qp::Settings qs;
-    qs.max_iterations = s_.max_iterations;
-    soft_ = std::make_unique<qp::QpSolver>(n_ + ns_, ms, 0, qs);
+    w_[rows_.rate_upper + i] = s_.du_max[i % 4];
+    w_[rows_.rate_lower + i] = s_.du_max[i % 4];
   }
+  qp::Settings qs;
+  qs.max_iterations = s_.max_iterations;
+  hard_ = std::make_unique<qp::QpSolver>(n_, m_, 0, qs);
+  warm_.setZero(m_ + ns_);
+}
+
+void MpcController::setSoftProblem(const ImageGeometry& geometry) {
+  const int ms = m_ + ns_;
+  Hs_.setZero(n_ + ns_, n_ + ns_);
+  fs_.setZero(n_ + ns_);
+  Gs_.setZero(ms, n_ + ns_);
+  ws_.setZero(ms);
+  // Slack columns: state rows of dimension d use s_d, terminal rows use s_{4+d}, each
+  // in pixels at a_n = 1 m (row r <= w + s / c_j with c_j the focal length for rows in
+  // feature units, 1 for the visibility rows, already in pixels). The penalty is exact
+  // while the hard problem's multipliers, summed over a slack's rows and divided by c_j,
+  // stay below soft_l1; in feature units the terminal rows' sums reach 3207 near the
+  // terminal set, above soft_l1 = 1000 (the softened answer was then not the hard one).
+  const Eigen::Vector4d unit(geometry.px, geometry.py, std::sqrt(geometry.px * geometry.py),
+                             std::sqrt(geometry.px * geometry.py));
+  const bool vis = rows_.hasState() && s_.state_set == StateSet::kVisibility;
+  for (int j = 0; j < ns_; ++j)
+    slack_unit_[j] = (j < 4 && vis && j < 2) ? 1.0 : unit[j % 4];
+  for (int r = rows_.state_upper; r < rows_.staged; ++r) {
+    const int j = (r - rows_.state_upper) % 4;
+    Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
+  }
+  for (int r = rows_.terminal_upper; r < rows_.rows; ++r) {
+    const int j = 4 + (r - rows_.terminal_upper) % 4;
+    Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
+  }
+  for (int j = 0; j < ns_; ++j) Gs_(m_ + j, n_ + j) = -1.0;  // s >= 0
+  Hs_.bottomRightCorner(ns_, ns_).diagonal().setConstant(2.0 * s_.soft_l2);
+  fs_.tail(ns_).setConstant(s_.soft_l1);
+  qp::Settings qs;
+  qs.max_iterations = s_.max_iterations;
+  soft_ = std::make_unique<qp::QpSolver>(n_ + ns_, ms, 0, qs);
 }
 
 ControllerKind MpcController::kind() const {

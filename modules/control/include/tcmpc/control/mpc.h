@@ -158,6 +158,11 @@ class MpcController final : public Controller {
   const SpeedPolytope& speedPolytope() const { return speed_; }
 
  private:
+  // Construction: the state rows C e <= h (box or visibility, in pixels), the constant
+  // rows of G (input bounds, speed polytope, rate bounds) and the softened problem's slacks.
+  void setStateRows(const ImageGeometry& geometry);
+  void setConstantRows();
+  void setSoftProblem(const ImageGeometry& geometry);
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildSoftProblem();
