@@ -129,6 +129,7 @@ mission:
   traverse_distance: 0.7  # m
   done_hover_s: 1.5  # s
 px4:
+  setpoint_frame: local_ned  # local_ned (MAV_FRAME 1) | body_ned (8); docs/px4.md
   setpoint_rate_hz: 30  # Hz
   offboard_after_s: 1  # s
   link_timeout_s: 1  # s

@@ -71,16 +71,18 @@ std::vector<std::map<std::string, std::string>> readCsv(const fs::path& p) {
 struct Setpoint {
   double t;
   float v[4];
+  double yaw{0.0};  // the vehicle's when the autopilot received it, rad
   bool zero() const { return v[0] == 0 && v[1] == 0 && v[2] == 0 && v[3] == 0; }
 };
 
-std::vector<Setpoint> autopilotLog(const fs::path& dir) {
+std::vector<Setpoint> autopilotLog(const fs::path& dir, const std::string& frame = "1") {
   std::vector<Setpoint> out;
   for (const auto& r : readCsv(dir / "autopilot.csv")) {
     Setpoint s{std::stod(r.at("t")),
                {std::stof(r.at("vx")), std::stof(r.at("vy")), std::stof(r.at("vz")),
-                std::stof(r.at("yaw_rate"))}};
-    EXPECT_EQ(r.at("coordinate_frame"), "8");
+                std::stof(r.at("yaw_rate"))},
+               std::stod(r.at("yaw"))};
+    EXPECT_EQ(r.at("coordinate_frame"), frame);
     EXPECT_EQ(r.at("type_mask"), "1479");  // 0x05C7
     out.push_back(s);
   }
@@ -97,8 +99,17 @@ std::vector<std::array<float, 4>> commands(const fs::path& dir) {
   return out;
 }
 
+/// True when the setpoint is the command u rotated into NED (px4.setpoint_frame local_ned)
+/// by the vehicle's yaw: vz and the yaw rate exactly u's float32, the horizontal speed
+/// kept, the horizontal direction turned by the yaw the autopilot had (to 0.05 rad: the
+/// link's yaw comes from 50 Hz ATTITUDE).
 bool same(const Setpoint& s, const std::array<float, 4>& u) {
-  return s.v[0] == u[0] && s.v[1] == u[1] && s.v[2] == u[2] && s.v[3] == u[3];
+  if (s.v[2] != u[2] || s.v[3] != u[3]) return false;
+  const double hs = std::hypot(s.v[0], s.v[1]), hu = std::hypot(u[0], u[1]);
+  if (std::abs(hs - hu) > 1e-6) return false;
+  if (hu < 1e-3) return true;
+  const double turn = std::atan2(s.v[1], s.v[0]) - std::atan2(u[1], u[0]);
+  return std::abs(std::remainder(turn - s.yaw, 2.0 * M_PI)) < 0.05;
 }
 
 /// How long the stream ends with zero velocity, s (0 when the last setpoint is not zero).
@@ -124,8 +135,9 @@ TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsC
   EXPECT_GE(hb, 7.0 * 0.8);
   EXPECT_LE(hb, 8.5 * 1.2);
 
-  // Every frame's command reached the autopilot, in order, as sent; nothing else did
-  // but repeats of them and zero (before the first frame and the hold at the end).
+  // Every frame's command reached the autopilot, in order, rotated by the vehicle's yaw;
+  // nothing else did but repeats of them and zero (before the first frame and the hold
+  // at the end).
   const auto sp = autopilotLog(d);
   const auto u = commands(d);
   ASSERT_GT(u.size(), 150u);
@@ -155,6 +167,24 @@ TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsC
     with_attitude += row.at("attitude") == "1";
   }
   EXPECT_GT(with_attitude, static_cast<int>(rows.size()) - 3);
+}
+
+TEST(Live, WithBodyNedSetpointsTheSimulatedPx4RotatesByTheFullAttitudeAndTheFlightConverges) {
+  const fs::path d = outDir("fly_body_ned");
+  const Result r = run("live --device sim:// " + px4() +
+                       " --arm --duration 7 --set px4.setpoint_frame=body_ned --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  ASSERT_FALSE(s["convergence_time_s"].is_null()) << s.dump(2);
+  EXPECT_LT(s["final_error_norm"].get<double>(), 0.1);
+  // Frame 8 on the wire; what the autopilot flew is R(q) of it, not the wire values.
+  int tilted = 0;
+  for (const auto& row : readCsv(d / "autopilot.csv")) {
+    EXPECT_EQ(row.at("coordinate_frame"), "8");
+    const double dz = std::stod(row.at("vd")) - std::stod(row.at("vz"));
+    tilted += std::abs(std::stod(row.at("pitch"))) > 0.02 && std::abs(dz) > 1e-4;
+  }
+  EXPECT_GT(tilted, 5);
 }
 
 TEST(Live, ACameraStallGivesZeroVelocityWithinHalfASecondAndTheCommandsResume) {

@@ -54,6 +54,8 @@ KalmanFilter::KalmanFilter(const KfSettings& settings, double frame_period_s)
     throw std::invalid_argument(msg);
   }
   input_model_ = settings_.model == KfModel::kInput;
+  rate_model_ = settings_.model == KfModel::kFeatureRate;
+  rate_var_ = settings_.rate_std.array().square();
   R_ = diagSquared(settings_.measurement_noise_std);
   P0_ = diagSquared(settings_.initial_std);
   P_ = P0_;
@@ -97,6 +99,7 @@ Eigen::Vector4d KalmanFilter::motion(double a, double b) const {
 Eigen::Vector4d KalmanFilter::commandEstimate() const {
   Eigen::Vector4d x = x_;
   if (input_model_ && settings_.latency_s > 0.0) x += motion(t_now_ - settings_.latency_s, t_now_);
+  if (rate_model_) x += settings_.latency_s * rate_;
   x[3] = wrapAngle(x[3]);
   return x;
 }
@@ -129,7 +132,12 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
              ? motion(t_prev - settings_.latency_s, t_now_ - settings_.latency_s)
              : segmentIntegral(seg, seg.t0, seg.t0 + seg.dt);
   }
-  const Eigen::Matrix4d Q = processNoise(seg.L, ts);
+  Eigen::Matrix4d Q = processNoise(seg.L, ts);
+  if (rate_model_) {
+    // Constant rate: the features move on as they did; the rate's changes are the noise.
+    dx = ts * rate_;
+    Q = (ts * ts) * Eigen::Matrix4d(rate_var_.asDiagonal()) + ts * Qw_;
+  }
   if (has_candidate_) {
     // The held measurement moves like the state would, so the next one can be compared.
     candidate_ += dx;
@@ -223,13 +231,28 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
       P_ = 0.5 * (P + P.transpose());
       since_accept_s_ = 0.0;
       has_candidate_ = false;
+      learnRate(false);
       return result(KfStatus::kAccepted, nis);
     }
   }
   // Not fused. Two consecutive unfused measurements that agree (re)start the filter; a
   // lone one is only held, so an outlier never starts or moves it.
   if (agreesWithCandidate(*z, R)) {
+    // feature_rate: the candidate was moved at the rate held; what z still differs by over
+    // that time is the rate's error (a restart means the rate was wrong).
+    Eigen::Vector4d rate_error = Eigen::Vector4d::Zero();
+    Eigen::Vector4d rate_error_var = Eigen::Vector4d::Zero();
+    if (rate_model_ && since_candidate_s_ > 0.0) {
+      rate_error = *z - candidate_;
+      rate_error[3] = wrapAngle(rate_error[3]);
+      rate_error /= since_candidate_s_;
+      // Two measurements' difference: the correction is as uncertain as their noise.
+      rate_error_var = (R + candidate_P_).diagonal() / (since_candidate_s_ * since_candidate_s_);
+    }
     initialize(*z, P0);
+    learnRate(true);
+    rate_ += rate_error;
+    rate_var_ = rate_var_.cwiseMax(rate_error.cwiseAbs2() + rate_error_var);
     return result(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized, nis);
   }
   has_prev_candidate_ =
@@ -238,6 +261,13 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
     prev_candidate_ = candidate_;
     prev_candidate_P_ = candidate_P_;
     candidate_gap_s_ = since_candidate_s_;
+  }
+  if (rate_model_ && tracking && since_accept_s_ > 0.0) {
+    // Gated out: the rate changed more than its spread said. The spread learns that too.
+    Eigen::Vector4d r = *z - x_;
+    r[3] = wrapAngle(r[3]);
+    const double a = 1.0 - std::exp(-since_accept_s_ / settings_.rate_time_s);
+    rate_var_ = (1.0 - a) * rate_var_ + a * (r / since_accept_s_).cwiseAbs2();
   }
   has_candidate_ = true;
   candidate_ = *z;
@@ -253,11 +283,28 @@ KfResult KalmanFilter::step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d
   return update(z);
 }
 
+void KalmanFilter::learnRate(bool restarted) {
+  if (!rate_model_) return;
+  const double gap = t_now_ - t_anchor_;
+  if (!restarted && have_anchor_ && gap > 0.0 && gap <= settings_.max_coast_s + kTimeTolerance) {
+    Eigen::Vector4d d = x_ - x_anchor_;
+    d[3] = wrapAngle(d[3]);
+    const Eigen::Vector4d change = d / gap - rate_;
+    const double a = 1.0 - std::exp(-gap / settings_.rate_time_s);
+    rate_var_ = (1.0 - a) * rate_var_ + a * change.array().square().matrix();
+    rate_ += a * change;
+  }
+  x_anchor_ = x_;
+  t_anchor_ = t_now_;
+  have_anchor_ = true;
+}
+
 void KalmanFilter::reset() {
   x_.setZero();
   P_ = P0_;
   initialized_ = false;
   has_candidate_ = false;
+  have_anchor_ = false;
   since_accept_s_ = 0.0;
 }
 

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <random>
 #include <vector>
@@ -126,7 +127,7 @@ TEST(KfSettings, ErrorsNameKeyValueAndRule) {
   s.latency_s = 0.6;
   const auto errors = common::validate(s, "kf");
   ASSERT_EQ(errors.size(), 4u);
-  EXPECT_EQ(errors[0], "kf.model = 9: must be one of input, random_walk");
+  EXPECT_EQ(errors[0], "kf.model = 9: must be one of input, random_walk, feature_rate");
   EXPECT_EQ(errors[1],
             "kf.measurement_noise_std = [0.01, 0.01, 0, 0.03]: must be in [1e-09, 1000]");
   EXPECT_EQ(errors[2], "kf.latency_s = 0.6: must be in [0, 0.5]");
@@ -1028,6 +1029,66 @@ TEST(KalmanFilterClosedLoop, GivenShortDropoutWhenRandomWalkThenCoastErrorIsLarg
   const LoopOutcome input = runLoop(fixedNoise(instantVehicle()));
   const LoopOutcome walk = runLoop(fixedNoise(randomWalk()));
   EXPECT_GT(walk.worst_coast_error, 3.0 * input.worst_coast_error);
+}
+
+}  // namespace
+}  // namespace tcmpc::estimation
+
+namespace tcmpc::estimation {
+namespace {
+
+/// Features moving at a constant rate plus white measurement noise, through a filter
+/// that gets no commands (the feature_rate model): RMS error of the estimates and of the
+/// raw measurements over the last `tail` frames, and the count of rejected frames.
+struct RateRun {
+  double rms_est{0.0}, rms_raw{0.0};
+  int rejected{0}, restarts{0};
+  Eigen::Vector4d rate{Eigen::Vector4d::Zero()};
+};
+RateRun runAtConstantRate(KfModel model, const Eigen::Vector4d& v) {
+  KfSettings s = fixedNoise();
+  s.model = model;
+  s.measurement_noise_std = Eigen::Vector4d(0.004, 0.004, 0.004, 0.01);
+  s.initial_std = s.measurement_noise_std;
+  KalmanFilter kf(s, 1.0 / 30.0);
+  std::mt19937 gen(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Vector4d q0(0.1, -0.2, 1.0, 0.3);
+  RateRun out;
+  const int frames = 150, tail = 90;
+  for (int k = 0; k < frames; ++k) {
+    const double t = k / 30.0;
+    const Eigen::Vector4d truth = q0 + v * t;
+    Eigen::Vector4d z = truth;
+    for (int i = 0; i < 4; ++i) z[i] += s.measurement_noise_std[i] * n(gen);
+    // A command that has nothing to do with the motion: the model must not use it.
+    const KfResult r = kf.step(Eigen::Vector4d(0.5, 0.5, 0.0, 0.3), kI, 1.0 / 30.0, z);
+    out.rejected += r.status == KfStatus::kRejected;
+    out.restarts += r.status == KfStatus::kReinitialized;
+    if (k >= frames - tail) {
+      out.rms_est += (r.estimate - truth).squaredNorm() / tail;
+      out.rms_raw += (z - truth).squaredNorm() / tail;
+    }
+  }
+  out.rms_est = std::sqrt(out.rms_est);
+  out.rms_raw = std::sqrt(out.rms_raw);
+  out.rate = kf.featureRate();
+  return out;
+}
+
+TEST(KalmanFilter, FeatureRateModelTracksAConstantRateWithoutCommandsAndSmoothsTheNoise) {
+  const Eigen::Vector4d v(0.06, -0.04, 0.05, 0.2);  // (m, m, m, rad)/s
+  const RateRun r = runAtConstantRate(KfModel::kFeatureRate, v);
+  EXPECT_LE(r.rejected, 4);  // of 150: the 99 % gate rejects 1.5 consistent ones on average
+  EXPECT_EQ(r.restarts, 0);
+  EXPECT_LT(r.rms_est, 0.8 * r.rms_raw);
+  EXPECT_LT((r.rate - v).cwiseAbs().maxCoeff(), 0.03) << r.rate.transpose();
+  // The input model predicts with the (unrelated) command: it rejects and restarts.
+  const RateRun wrong = runAtConstantRate(KfModel::kInput, v);
+  EXPECT_GT(wrong.rejected + wrong.restarts, 20);
+  std::cout << "feature_rate: " << r.rejected << " rejected, " << r.restarts << " restarts, RMS "
+            << r.rms_est << " vs raw " << r.rms_raw << "; input model with unrelated commands: "
+            << wrong.rejected << " rejected, " << wrong.restarts << " restarts\n";
 }
 
 }  // namespace

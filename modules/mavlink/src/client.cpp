@@ -66,7 +66,7 @@ std::optional<double> OffboardClient::flush(const Outbox& out) {
   const double t = now();
   if (keep_)
     sent_.push_back(SentSetpoint{t, out.setpoint->vx, out.setpoint->vy, out.setpoint->vz,
-                                 out.setpoint->yaw_rate});
+                                 out.setpoint->yaw_rate, out.setpoint->coordinate_frame});
   return t;
 }
 
@@ -106,13 +106,7 @@ void OffboardClient::run() {
       const double t = now();
       {
         std::lock_guard<std::mutex> lock(m_);
-        for (const Frame& f : parser_.feed(buf.data(), n)) {
-          session_.onFrame(f, t);
-          if (const auto a = decodeAttitude(f)) {
-            if (session_.autopilot().heard && f.sysid == session_.autopilot().sysid)
-              attitude_.add(*a, t);
-          }
-        }
+        for (const Frame& f : parser_.feed(buf.data(), n)) session_.onFrame(f, t);
       }
       n = socket_->receive(buf.data(), buf.size(), 0);
     }
@@ -121,7 +115,7 @@ void OffboardClient::run() {
 
 std::optional<std::array<double, 2>> OffboardClient::attitudeAt(double t) const {
   std::lock_guard<std::mutex> lock(m_);
-  return attitude_.at(t);
+  return session_.attitudeTrack().at(t);
 }
 
 void OffboardClient::stop() {

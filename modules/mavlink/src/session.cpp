@@ -62,6 +62,20 @@ std::string resultName(uint8_t result) {
 
 }  // namespace px4
 
+Eigen::Vector3d wireVelocity(SetpointFrame frame, const Eigen::Vector3d& v, const Euler& att) {
+  if (frame == SetpointFrame::kLocalNed) {
+    const double c = std::cos(att.yaw), s = std::sin(att.yaw);
+    return {c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z()};
+  }
+  // PX4: v_ned = Rz(yaw) Ry(pitch) Rx(roll) v_wire; wanted v_ned = Rz(yaw) v.
+  const double cp = std::cos(att.pitch), sp = std::sin(att.pitch);
+  const double cr = std::cos(att.roll), sr = std::sin(att.roll);
+  // Ry(pitch)^T v
+  const Eigen::Vector3d w(cp * v.x() - sp * v.z(), v.y(), sp * v.x() + cp * v.z());
+  // Rx(roll)^T w
+  return {w.x(), cr * w.y() + sr * w.z(), -sr * w.y() + cr * w.z()};
+}
+
 namespace {
 constexpr double kHeartbeatPeriod = 1.0;  // s: MAVLink's 1 Hz
 bool isOffboard(uint32_t custom_mode) { return ((custom_mode >> 16) & 0xFF) == 6; }
@@ -107,6 +121,10 @@ void OffboardSession::fail(SessionFault f, const std::string& text, bool hold_ze
 void OffboardSession::onFrame(const Frame& f, double t) {
   if (f.sysid == settings_.sysid && f.compid == settings_.compid) return;  // our own echo
   if (ap_.heard && f.sysid == ap_.sysid) ap_.last_message_t = t;
+  if (const auto a = decodeAttitude(f)) {
+    if (ap_.heard && f.sysid == ap_.sysid) attitude_.add(*a, t);
+    return;
+  }
   if (const auto hb = decodeHeartbeat(f)) {
     // The flight stack: not a ground station, not another companion, not "no autopilot".
     if (hb->autopilot == px4::kAutopilotInvalid || hb->type == px4::kTypeGcs ||
@@ -233,7 +251,8 @@ void OffboardSession::sendCommand(uint16_t command, float p1, float p2, double t
 SetPositionTargetLocalNed OffboardSession::setpoint(double t) {
   SetPositionTargetLocalNed s;
   s.time_boot_ms = bootMs(t);
-  s.coordinate_frame = px4::kFrameBodyNed;
+  s.coordinate_frame = settings_.setpoint_frame == SetpointFrame::kLocalNed ? px4::kFrameLocalNed
+                                                                           : px4::kFrameBodyNed;
   s.type_mask = px4::kMaskVelocityYawRate;
   s.target_system = ap_.sysid;
   s.target_component = ap_.compid;
@@ -246,15 +265,32 @@ SetPositionTargetLocalNed OffboardSession::setpoint(double t) {
                         std::to_string(settings_.stale_command_s).substr(0, 4) +
                         " s (camera stall or lost frames): zero velocity until they resume");
   }
-  if (!stale_now) {
-    s.vx = static_cast<float>(u_[0]);
-    s.vy = static_cast<float>(u_[1]);
-    s.vz = static_cast<float>(u_[2]);
-    s.yaw_rate = static_cast<float>(u_[3]);
-  } else if (stall_announced_) {
-    ++counters_.zero_setpoints_stale;  // (not the zeros before the first command)
-  }
   ++counters_.setpoints_sent;
+  if (stale_now) {
+    if (stall_announced_) ++counters_.zero_setpoints_stale;  // (not the zeros before the first)
+    return s;
+  }
+  // A dry run has no autopilot: level at yaw 0 (nothing leaves).
+  // The yaw changes slowly (and is advanced by its rate): half a second of ATTITUDE lost
+  // (a loaded link) still rotates the command right.
+  constexpr double kAttitudeMaxAge = 0.5;  // s
+  const std::optional<Euler> att =
+      dry_run_ ? std::optional<Euler>(Euler{}) : attitude_.attitude(t, kAttitudeMaxAge);
+  if (!att) {
+    // Without the vehicle's attitude the command's direction is unknown: zero is safe.
+    if (!u_.isZero()) ++counters_.zero_setpoints_no_attitude;
+    if (!no_attitude_announced_ && !u_.isZero())
+      events_.push_back("no ATTITUDE from the autopilot around now: zero velocity until it comes");
+    no_attitude_announced_ = !u_.isZero() || no_attitude_announced_;
+    return s;
+  }
+  if (no_attitude_announced_) events_.push_back("ATTITUDE back: commands resumed");
+  no_attitude_announced_ = false;
+  const Eigen::Vector3d v = wireVelocity(settings_.setpoint_frame, u_.head<3>(), *att);
+  s.vx = static_cast<float>(v.x());
+  s.vy = static_cast<float>(v.y());
+  s.vz = static_cast<float>(v.z());
+  s.yaw_rate = static_cast<float>(u_[3]);
   return s;
 }
 
@@ -379,12 +415,18 @@ void AttitudeTrack::add(const Attitude& a, double t_receive) {
       offset_ = offset;
     }
   }
-  ring_[next_] = Sample{t_ap, a.roll, a.pitch};
+  ring_[next_] = Sample{t_ap, a.roll, a.pitch, a.yaw, a.yawspeed};
   next_ = (next_ + 1) % kCapacity;
   n_ = std::min(n_ + 1, kCapacity);
 }
 
 std::optional<std::array<double, 2>> AttitudeTrack::at(double t) const {
+  const std::optional<Euler> e = attitude(t);
+  if (!e) return std::nullopt;
+  return std::array<double, 2>{e->roll, e->pitch};
+}
+
+std::optional<Euler> AttitudeTrack::attitude(double t, double max_gap_s) const {
   if (n_ == 0) return std::nullopt;
   const double t_ap = t - offset_;
   // Newest first: the capture is recent.
@@ -393,20 +435,22 @@ std::optional<std::array<double, 2>> AttitudeTrack::at(double t) const {
     const Sample& s = ring_[(next_ + kCapacity - 1 - k) % kCapacity];
     if (s.t_ap <= t_ap) {
       if (!after) {
-        if (t_ap - s.t_ap > max_gap_s_) return std::nullopt;  // the stream stopped
-        return std::array<double, 2>{s.roll, s.pitch};
+        const double ahead = t_ap - s.t_ap;
+        if (ahead > max_gap_s) return std::nullopt;  // the stream stopped
+        return Euler{s.roll, s.pitch, s.yaw + s.yawspeed * ahead};
       }
       const double span = after->t_ap - s.t_ap;
-      if (span > max_gap_s_) return std::nullopt;
+      if (span > max_gap_s) return std::nullopt;
       const double w = span > 0.0 ? (t_ap - s.t_ap) / span : 0.0;
-      return std::array<double, 2>{s.roll + w * (after->roll - s.roll),
-                                   s.pitch + w * (after->pitch - s.pitch)};
+      const double dyaw = std::remainder(after->yaw - s.yaw, 2.0 * M_PI);
+      return Euler{s.roll + w * (after->roll - s.roll), s.pitch + w * (after->pitch - s.pitch),
+                   s.yaw + w * dyaw};
     }
     after = &s;
   }
   // Older than every sample: only if close to the oldest.
-  if (after && after->t_ap - t_ap <= max_gap_s_)
-    return std::array<double, 2>{after->roll, after->pitch};
+  if (after && after->t_ap - t_ap <= max_gap_s)
+    return Euler{after->roll, after->pitch, after->yaw};
   return std::nullopt;
 }
 

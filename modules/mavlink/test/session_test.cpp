@@ -54,6 +54,8 @@ struct Bench {
   uint32_t mode{3u << 16};  // POSCTL
   bool armed{true};
   double next_hb{0.05};
+  double next_att{0.05};
+  Euler attitude{};  // what the autopilot's 50 Hz ATTITUDE says
 
   explicit Bench(bool arm = false, bool dry = false, SessionSettings s = {})
       : settings(s), session(s, arm, dry, 0.0) {}
@@ -64,6 +66,15 @@ struct Bench {
       if (alive && t >= next_hb) {
         session.onFrame(frameOf(px4Heartbeat(mode, armed)), t);
         next_hb += 1.0;
+      }
+      if (alive && t >= next_att) {
+        Attitude a;
+        a.time_boot_ms = static_cast<uint32_t>(std::lround(t * 1000.0));
+        a.roll = static_cast<float>(attitude.roll);
+        a.pitch = static_cast<float>(attitude.pitch);
+        a.yaw = static_cast<float>(attitude.yaw);
+        session.onFrame(frameOf(a), t);
+        next_att += 0.02;
       }
       Outbox o = session.poll(t);
       if (!o.empty()) sent.push_back({t, o});
@@ -112,7 +123,7 @@ TEST(OffboardSession, StreamsSetpointsOnlyOnceTheAutopilotIsHeardAtTheConfigured
   EXPECT_EQ(b.session.state(), SessionState::kStreaming);
 }
 
-TEST(OffboardSession, SetpointsAreBodyNedVelocityAndYawRateToTheAutopilotHeard) {
+TEST(OffboardSession, SetpointsAreLocalNedVelocityAndYawRateToTheAutopilotHeard) {
   Bench b;
   b.alive = false;
   b.runUntil(0.2);
@@ -122,11 +133,14 @@ TEST(OffboardSession, SetpointsAreBodyNedVelocityAndYawRateToTheAutopilotHeard) 
   gcs.autopilot = px4::kAutopilotInvalid;
   b.session.onFrame(frameOf(gcs, 255, 190), b.t);
   b.session.onFrame(frameOf(px4Heartbeat(), 7, 1), b.t);
+  Attitude level;  // yaw 0: NED is the yaw frame
+  level.time_boot_ms = 200;
+  b.session.onFrame(frameOf(level, 7, 1), b.t);
   b.session.setCommand(Eigen::Vector4d(0.4, -0.2, 0.1, 0.05), b.t);
   const Outbox o = b.session.poll(b.t);
   ASSERT_TRUE(o.setpoint);
   const auto& s = *o.setpoint;
-  EXPECT_EQ(s.coordinate_frame, 8);
+  EXPECT_EQ(s.coordinate_frame, 1);
   EXPECT_EQ(s.type_mask, 0x05C7);
   EXPECT_EQ(s.target_system, 7);
   EXPECT_EQ(s.target_component, 1);
@@ -271,6 +285,7 @@ TEST(OffboardSession, AnUnansweredRequestIsResentThenFails) {
 
 TEST(OffboardSession, ASilentAutopilotEndsTheStreamWithinTheLinkTimeout) {
   Bench b;
+  b.next_att = 1e9;  // a link that carries heartbeats only
   b.runUntil(3.0);
   b.alive = false;  // last heartbeat at 2.05 (the tick after it)
   const double last = b.session.autopilot().last_heartbeat_t;
@@ -356,6 +371,75 @@ TEST(OffboardSession, ADryRunStreamsWithoutAnAutopilot) {
   EXPECT_EQ(b.session.fault(), SessionFault::kNone);
   EXPECT_GT(b.times(isSetpoint).size(), 200u);
   EXPECT_TRUE(b.commands().empty());  // nothing to arm
+}
+
+TEST(OffboardSession, LocalNedRotatesTheCommandByTheYawOfAttitudeAtTheSendTime) {
+  Bench b;
+  b.attitude.yaw = 0.5 * M_PI;  // facing east: forward is +east, right is -north
+  b.runUntil(1.0);
+  b.session.setCommand(Eigen::Vector4d(0.4, 0.1, -0.2, 0.3), b.t);
+  const Outbox o = b.session.poll(b.t);
+  ASSERT_TRUE(o.setpoint);
+  EXPECT_EQ(o.setpoint->coordinate_frame, px4::kFrameLocalNed);
+  EXPECT_NEAR(o.setpoint->vx, -0.1f, 1e-6);
+  EXPECT_NEAR(o.setpoint->vy, 0.4f, 1e-6);
+  EXPECT_EQ(o.setpoint->vz, -0.2f);
+  EXPECT_EQ(o.setpoint->yaw_rate, 0.3f);
+}
+
+TEST(OffboardSession, BodyNedTakesRollAndPitchOutOfTheCommand) {
+  SessionSettings st;
+  st.setpoint_frame = SetpointFrame::kBodyNed;
+  Bench b(false, false, st);
+  b.attitude = Euler{0.0, 0.2, 1.0};  // pitched 0.2 rad, yawed: yaw must not enter
+  b.runUntil(1.0);
+  b.session.setCommand(Eigen::Vector4d(0.5, 0.0, 0.0, 0.0), b.t);
+  const Outbox o = b.session.poll(b.t);
+  ASSERT_TRUE(o.setpoint);
+  EXPECT_EQ(o.setpoint->coordinate_frame, px4::kFrameBodyNed);
+  // Ry(0.2)^T (0.5, 0, 0): forward and down in the pitched body frame.
+  EXPECT_NEAR(o.setpoint->vx, 0.5 * std::cos(0.2), 1e-6);
+  EXPECT_NEAR(o.setpoint->vy, 0.0, 1e-6);
+  EXPECT_NEAR(o.setpoint->vz, 0.5 * std::sin(0.2), 1e-6);
+}
+
+TEST(OffboardSession, WithoutAttitudeTheCommandIsHeldAtZeroAndSaidOnce) {
+  Bench b;
+  b.runUntil(1.0);
+  b.session.takeEvents();
+  b.next_att = 1e9;  // ATTITUDE stops (HEARTBEAT goes on): half a second is tolerated
+  b.runUntil(1.7);
+  b.session.setCommand(Eigen::Vector4d(0.4, 0.1, 0.0, 0.0), b.t);
+  b.sent.clear();
+  b.runUntil(2.0);
+  ASSERT_FALSE(b.times(isSetpoint).empty());
+  for (const auto& s : b.sent)
+    if (s.out.setpoint) {
+      EXPECT_EQ(s.out.setpoint->vx, 0.0f);
+      EXPECT_EQ(s.out.setpoint->vy, 0.0f);
+    }
+  EXPECT_GT(b.session.counters().zero_setpoints_no_attitude, 5u);
+  const auto ev = b.session.takeEvents();
+  ASSERT_EQ(ev.size(), 1u);
+  EXPECT_NE(ev[0].find("no ATTITUDE"), std::string::npos);
+}
+
+TEST(AttitudeTrack, YawInterpolatesTheShortWayRoundAndAdvancesByItsRateAfterTheNewest) {
+  AttitudeTrack track;
+  Attitude a;
+  a.time_boot_ms = 1000;
+  a.yaw = static_cast<float>(M_PI - 0.05);
+  track.add(a, 11.0);
+  a.time_boot_ms = 1020;
+  a.yaw = static_cast<float>(-M_PI + 0.05);  // crossed +-pi
+  a.yawspeed = 5.0f;
+  track.add(a, 11.02);
+  const auto mid = track.attitude(11.01);
+  ASSERT_TRUE(mid);
+  EXPECT_NEAR(std::remainder(mid->yaw - M_PI, 2 * M_PI), 0.0, 1e-6);
+  const auto ahead = track.attitude(11.03);  // 10 ms after the newest sample
+  ASSERT_TRUE(ahead);
+  EXPECT_NEAR(ahead->yaw, -M_PI + 0.05 + 0.05, 1e-6);
 }
 
 TEST(Px4Modes, NamesThePx4MainAndAutoModes) {

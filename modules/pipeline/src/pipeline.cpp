@@ -22,6 +22,13 @@ control::ImageGeometry imageGeometry(const PipelineSettings& s) {
   return g;
 }
 
+/// kf_input none: the filter's model is the features' own rate.
+estimation::KfSettings kfSettingsFor(const PipelineSettings& s) {
+  estimation::KfSettings k = s.kf;
+  if (s.kf_input == KfInput::kNone) k.model = estimation::KfModel::kFeatureRate;
+  return k;
+}
+
 }  // namespace
 
 Pipeline::Pipeline(const PipelineSettings& settings)
@@ -29,7 +36,7 @@ Pipeline::Pipeline(const PipelineSettings& settings)
       model_(settings.features, settings.mount, settings.desired),
       controller_(
           control::makeController(settings.control, imageGeometry(settings), settings.limiter)),
-      kf_(settings.kf, settings.control.ts),
+      kf_(kfSettingsFor(settings), settings.control.ts),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
 StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L) {
@@ -74,6 +81,14 @@ void Pipeline::hover(StepRecord& r) {
 }
 
 StepRecord Pipeline::step(const Observation& obs) {
+  StepRecord r = decide(obs);
+  // A recording's own commands are what moved its camera: the next prediction uses them.
+  if (settings_.kf_input == KfInput::kFlown && obs.u_flown && obs.u_flown->allFinite())
+    u_prev_ = *obs.u_flown;
+  return r;
+}
+
+StepRecord Pipeline::decide(const Observation& obs) {
   StepRecord r;
   r.t = obs.t;
   r.frame = frame_++;

@@ -248,6 +248,40 @@ TEST(Pipeline, GivenFrameTimesThenTheFilterPredictsOverTheObservationsOwnInterva
   }
 }
 
+// kf_input flown: the next prediction moves the features with the command the recording
+// says was flown at this frame, not with the one this pipeline computed; none: with no
+// command at all.
+TEST(Pipeline, GivenFlownCommandsThenTheFilterPredictsWithThemAndWithNoneWithoutAny) {
+  PipelineSettings s = ibvsSettings();
+  s.use_kf = true;
+  s.kf.velocity_lag_s.setZero();
+  const double ts = s.control.ts;
+  const Eigen::Vector4d flown(0.3, -0.2, 0.1, 0.2);
+  for (const KfInput input : {KfInput::kCommands, KfInput::kFlown, KfInput::kNone}) {
+    s.kf_input = input;
+    Pipeline p(s);
+    Observation o = seen(s, {0.1, -0.05, 3.0});
+    o.u_flown = flown;
+    StepRecord sent;
+    for (int k = 0; k < 5; ++k, o.t += ts) sent = p.step(o);
+    ASSERT_TRUE(sent.servoing);
+    ASSERT_GT((sent.u - flown).norm(), 0.1);  // the controller asks for something else
+    const Eigen::Matrix4d L = p.lastInteraction();
+    Observation gone;
+    gone.t = o.t;
+    const StepRecord r = p.step(gone);
+    ASSERT_TRUE(r.predicted);
+    const Eigen::Vector4d u = input == KfInput::kFlown ? flown : sent.u;
+    if (input == KfInput::kNone) {
+      // The features' own rate: they did not move while seen, so neither does the estimate.
+      EXPECT_LT((r.q - sent.q).cwiseAbs().maxCoeff(), 1e-9) << common::enumName(input);
+    } else {
+      EXPECT_LT((r.q - (sent.q + ts * L * u)).cwiseAbs().maxCoeff(), 1e-12)
+          << common::enumName(input);
+    }
+  }
+}
+
 // With the filter on, the controller runs on the estimate with the shape (centred
 // moments) of the latest detection. GIVEN a tag turned one way far away, then turned
 // the other way close by (theta != 0, so the yaw-rate column, where the shape enters,

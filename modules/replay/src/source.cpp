@@ -301,6 +301,7 @@ class RawlogSource : public FrameSource {
     f.index = i_++;
     f.t = r.t - *t0_;
     f.name = fs::path(r.image_file).filename().string();
+    f.u_flown = r.u;
     if (r.truth) {
       // The pose logged with the frame (simulate: the vehicle's at the capture when there is
       // no camera latency).
@@ -318,6 +319,7 @@ class RawlogSource : public FrameSource {
  public:
   std::optional<features::CameraIntrinsics> intrinsics() const override { return intrinsics_; }
   std::string describe() const override { return "MRPT rawlog " + path_; }
+  bool flownCommands() const override { return true; }
 
  private:
   std::optional<io::RawlogRecord> readWithImage() {
@@ -368,6 +370,7 @@ class SizeChecked : public FrameSource {
     return inner_->intrinsics();
   }
   std::string describe() const override { return inner_->describe(); }
+  bool flownCommands() const override { return inner_->flownCommands(); }
 
  private:
   std::unique_ptr<FrameSource> inner_;

@@ -72,6 +72,10 @@ class Grabber {
         std::lock_guard<std::mutex> lock(m_);
         if (!f) break;
         if (slot_ && slot_->ok) ++dropped_;
+        if (slot_) f->dropped_before += slot_->dropped_before;  // the driver's gaps stay counted
+        if (slot_ && !slot_->ok && !slot_->error.empty() &&
+            slot_->error.find("no frame") == std::string::npos)  // said, though replaced
+          std::cerr << "warning: " << slot_->name << ": skipped (" << slot_->error << ")\n";
         slot_ = std::move(f);
         cv_.notify_all();
       }
@@ -133,10 +137,14 @@ SimRig makeSimRig(const config::AppConfig& cfg, const LiveOptions& live,
 void writeAutopilotLog(const std::string& path, const sitl::FakeAutopilot& ap, double t0) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) throw std::runtime_error(path + ": cannot create");
-  std::fputs("t,vx,vy,vz,yaw_rate,coordinate_frame,type_mask,followed\n", f);
-  for (const sitl::ReceivedSetpoint& r : ap.setpoints())
-    std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%d,%d,%d\n", r.t - t0, r.sp.vx, r.sp.vy, r.sp.vz,
-                 r.sp.yaw_rate, r.sp.coordinate_frame, r.sp.type_mask, r.followed);
+  std::fputs("t,vx,vy,vz,yaw_rate,coordinate_frame,type_mask,followed,roll,pitch,yaw,vn,ve,vd\n",
+             f);
+  for (const sitl::ReceivedSetpoint& r : ap.setpoints()) {
+    const Eigen::Vector4d v = r.flown.value_or(Eigen::Vector4d::Constant(NAN));
+    std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%d,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r.t - t0,
+                 r.sp.vx, r.sp.vy, r.sp.vz, r.sp.yaw_rate, r.sp.coordinate_frame, r.sp.type_mask,
+                 r.followed, r.attitude.roll, r.attitude.pitch, r.attitude.yaw, v[0], v[1], v[2]);
+  }
   if (std::fclose(f) != 0) throw std::runtime_error(path + ": write failed");
 }
 
@@ -148,6 +156,8 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   config::AppConfig cfg = cfg_in;
   pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
   ps.frame_times = true;  // a live camera's frames come when they come
+  // A dry run flies nothing: the camera moves on its own (hand-held), not by our commands.
+  if (live.dry_run) ps.kf_input = pipeline::KfInput::kNone;
   const bool simulated = sitl::isSimDevice(live.device);
 
   // The camera first: a missing device fails before the link waits for the autopilot.
@@ -180,6 +190,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   double last_frame_t = t_start;
   bool first = true;
   int read = 0;
+  int driver_dropped = 0;
   {
     Grabber grab(*source, /*threaded=*/!simulated);
     for (;;) {
@@ -212,6 +223,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
         }
         continue;
       }
+      driver_dropped += f->dropped_before;  // the camera's own gaps (V4L2 sequence numbers)
       const double processing = now();
       last_frame_t = processing;
       ++read;
@@ -243,7 +255,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
           rec.servoing ? std::optional<Eigen::Vector4d>(rec.e) : std::nullopt;
       runner.record(rec, pipeline.controller(), nullptr, e, det, sf, row);
     }
-    link.countDropped(grab.dropped());
+    link.countDropped(grab.dropped() + driver_dropped);
   }
   // Zero velocity for px4.stop_hold_s on every way out (unless the link itself failed).
   link.stop();
@@ -255,10 +267,12 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   }
   RunSummary& s = runner.summary();
   s.frames_read = read;
+  s.kf_input = common::enumName(ps.kf_input);
   s.interrupted = result.end == LiveEnd::kInterrupted;
   if (result.end == LiveEnd::kLinkLost || result.end == LiveEnd::kCameraLost)
     s.abort_reason = result.why;
   link.fill(&s.link, options.record_timing);
+  s.link.frames_dropped_driver = driver_dropped;
   result.summary = runner.finish();
   return result;
 }

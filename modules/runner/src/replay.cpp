@@ -114,6 +114,9 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
 
   pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
   ps.frame_times = true;  // the recording's own stamps, as live uses the camera's
+  // What moved the camera: the recording's own commands, or (not ours) nothing we know.
+  ps.kf_input = r.kf_input.value_or(source->flownCommands() ? pipeline::KfInput::kFlown
+                                                             : pipeline::KfInput::kNone);
   pipeline::Pipeline pipeline(ps);
   detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
   RoiHint hint(k);
@@ -160,6 +163,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
       obs.have_attitude = f.have_attitude;
       obs.roll = f.roll;
       obs.pitch = f.pitch;
+      obs.u_flown = f.u_flown;
       DetectionRow det;
       const std::optional<features::Corners> found =
           detectInto(detector, f.image, hint, &obs, &det);
@@ -192,6 +196,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   RunSummary& s = runner.summary();
   s.frames_read = read;
   s.frames_skipped = skipped;
+  s.kf_input = common::enumName(ps.kf_input);
   const bool timing = options.record_timing;
   s.decode_us_median = timing ? percentile(decode_us, 0.5) : 0.0;
   s.pipeline_us_median = timing ? percentile(pipeline_us, 0.5) : 0.0;

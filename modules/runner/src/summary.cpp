@@ -33,6 +33,7 @@ nlohmann::json LinkSummary::toJson() const {
   j["latency_ms_max"] = orNull(latency_ms_max);
   j["image_age_ms_median"] = orNull(image_age_ms_median);
   j["frames_dropped"] = frames_dropped;
+  j["frames_dropped_driver"] = frames_dropped_driver;
   j["frames_with_attitude"] = frames_with_attitude;
   return j;
 }
@@ -41,6 +42,7 @@ nlohmann::json RunSummary::toJson() const {
   nlohmann::json s;
   s["controller"] = controller;
   s["kf"] = kf;
+  s["kf_input"] = kf_input;
   s["seed"] = seed;
   s["scenario"] = scenario;
   s["duration_s"] = duration_s;

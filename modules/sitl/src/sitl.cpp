@@ -1,5 +1,6 @@
 #include "tcmpc/sitl/sitl.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -76,20 +77,54 @@ Behaviour parseSimDevice(const std::string& device) {
   return b;
 }
 
+std::optional<Eigen::Vector4d> px4VelocitySetpoint(const mavlink::SetPositionTargetLocalNed& sp,
+                                                   const mavlink::Euler& att) {
+  if (sp.type_mask != px4::kMaskVelocityYawRate) return std::nullopt;
+  const Eigen::Vector3d v(sp.vx, sp.vy, sp.vz);
+  if (sp.coordinate_frame == px4::kFrameLocalNed) return Eigen::Vector4d(v.x(), v.y(), v.z(), sp.yaw_rate);
+  if (sp.coordinate_frame != px4::kFrameBodyNed) return std::nullopt;  // PX4: "unsupported"
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(att.yaw, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(att.pitch, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(att.roll, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  const Eigen::Vector3d n = r * v;
+  return Eigen::Vector4d(n.x(), n.y(), n.z(), sp.yaw_rate);
+}
+
 SimWorld::SimWorld(sim::Simulator simulator, double t0) : sim_(std::move(simulator)), t0_(t0) {}
 
 void SimWorld::advance(double t) {
   const double target = t - t0_;
-  if (target > t_ + 1e-6) {
+  if (!(target > t_ + 1e-6)) return;
+  if (!ned_) {
     sim_.apply(u_, target - t_);
     t_ = target;
+    return;
   }
+  // A NED setpoint: the yaw-frame command the quadrotor model takes follows the yaw.
+  constexpr double kChunk = 0.002;  // s
+  while (target > t_ + 1e-9) {
+    const double d = std::min(kChunk, target - t_);
+    const double c = std::cos(sim_.state().yaw), s = std::sin(sim_.state().yaw);
+    const Eigen::Vector4d u(c * u_[0] + s * u_[1], -s * u_[0] + c * u_[1], u_[2], u_[3]);
+    sim_.apply(u, d);
+    t_ += d;
+  }
+  t_ = target;
 }
 
 void SimWorld::command(const Eigen::Vector4d& u, double t) {
   std::lock_guard<std::mutex> lock(m_);
   advance(t);
   u_ = u;
+  ned_ = false;
+}
+
+void SimWorld::commandNed(const Eigen::Vector4d& v, double t) {
+  std::lock_guard<std::mutex> lock(m_);
+  advance(t);
+  u_ = v;
+  ned_ = true;
 }
 
 sim::SimFrame SimWorld::capture(double t) {
@@ -167,12 +202,15 @@ void FakeAutopilot::handle(const mavlink::Frame& f, double t) {
     r.sp = *sp;
     if (first_setpoint_t_ < 0.0) first_setpoint_t_ = t;
     last_setpoint_t_ = t;
-    const bool usable =
-        sp->coordinate_frame == px4::kFrameBodyNed && sp->type_mask == px4::kMaskVelocityYawRate;
-    r.followed = usable && custom_mode_ == px4::kCustomModeOffboard && armed_;
+    if (world_) {
+      const sim::Truth tr = world_->truth(t);
+      r.attitude = mavlink::Euler{tr.roll, tr.pitch, tr.yaw};
+    }
+    r.flown = px4VelocitySetpoint(*sp, r.attitude);
+    r.followed = r.flown && custom_mode_ == px4::kCustomModeOffboard && armed_;
     if (r.followed) {
-      u_ = Eigen::Vector4d(sp->vx, sp->vy, sp->vz, sp->yaw_rate);
-      if (world_) world_->command(u_, t);
+      u_ = *r.flown;
+      if (world_) world_->commandNed(u_, t);
     }
     setpoints_.push_back(r);
     return;

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -72,7 +73,7 @@ TEST(SimulatedAutopilot, HearsHeartbeatsAtOneHertzAndSetpointsAboveTwentyHertz) 
   for (size_t i = 1; i < sp.size(); ++i) max_gap = std::max(max_gap, sp[i].t - sp[i - 1].t);
   EXPECT_LT(max_gap, 0.25);  // PX4 needs > 2 Hz; we stream at 30
   for (const auto& s : sp) {
-    EXPECT_EQ(s.sp.coordinate_frame, 8);
+    EXPECT_EQ(s.sp.coordinate_frame, 1);  // px4.setpoint_frame: local_ned
     EXPECT_EQ(s.sp.type_mask, 0x05C7);
   }
   EXPECT_TRUE(f.autopilot.commands().empty());  // no --arm: never OFFBOARD, never ARM
@@ -186,6 +187,82 @@ TEST(SimulatedAutopilot, NoAutopilotAtTheAddressIsALinkErrorAfterTheConnectTimeo
   EXPECT_THROW(client.start(), mavlink::LinkError);
   EXPECT_GE(now() - t0, 0.5);
   EXPECT_EQ(client.fault(), SessionFault::kNoAutopilot);
+}
+
+/// The session's setpoint for u at a vehicle holding `att` (its autopilot's HEARTBEAT and
+/// ATTITUDE heard on a hand-driven clock).
+mavlink::SetPositionTargetLocalNed sessionSetpoint(mavlink::SetpointFrame frame,
+                                                   const Eigen::Vector4d& u,
+                                                   const mavlink::Euler& att) {
+  SessionSettings s;
+  s.setpoint_frame = frame;
+  mavlink::OffboardSession session(s, false, false, 0.0);
+  mavlink::Parser parser;
+  const auto hear = [&](const auto& msg, double t) {
+    const auto bytes = mavlink::encode(msg, 0, 1, 1);
+    for (const auto& f : parser.feed(bytes.data(), bytes.size())) session.onFrame(f, t);
+  };
+  mavlink::Heartbeat hb;
+  hb.type = mavlink::px4::kTypeQuadrotor;
+  hb.autopilot = mavlink::px4::kAutopilotPx4;
+  hear(hb, 0.1);
+  for (int k = 0; k < 5; ++k) {
+    mavlink::Attitude a;
+    a.time_boot_ms = static_cast<uint32_t>(100 + 20 * k);
+    a.roll = static_cast<float>(att.roll);
+    a.pitch = static_cast<float>(att.pitch);
+    a.yaw = static_cast<float>(att.yaw);
+    hear(a, 0.1 + 0.02 * k);
+  }
+  session.setCommand(u, 0.19);
+  const mavlink::Outbox o = session.poll(0.19);
+  EXPECT_TRUE(o.setpoint);
+  return o.setpoint.value_or(mavlink::SetPositionTargetLocalNed{});
+}
+
+TEST(Px4Receiver, AtFifteenRollTenPitchThirtyYawBothFramesFlyTheRotatedYawFrameCommand) {
+  constexpr double kDeg = M_PI / 180.0;
+  const mavlink::Euler att{15 * kDeg, 10 * kDeg, 30 * kDeg};
+  const Eigen::Vector4d u(0.6, -0.3, 0.2, 0.25);  // forward, right, down m/s; rad/s
+  const Eigen::Vector3d want = Eigen::AngleAxisd(att.yaw, Eigen::Vector3d::UnitZ()) * u.head<3>();
+  for (const auto frame : {mavlink::SetpointFrame::kLocalNed, mavlink::SetpointFrame::kBodyNed}) {
+    const auto sp = sessionSetpoint(frame, u, att);
+    EXPECT_EQ(sp.coordinate_frame, frame == mavlink::SetpointFrame::kLocalNed ? 1 : 8);
+    const auto flown = px4VelocitySetpoint(sp, att);
+    ASSERT_TRUE(flown);
+    EXPECT_LT((flown->head<3>() - want).cwiseAbs().maxCoeff(), 1e-4)
+        << common::enumName(frame) << ": flown " << flown->head<3>().transpose() << ", planned "
+        << want.transpose();
+    EXPECT_NEAR((*flown)[3], u[3], 1e-7);
+  }
+  // The yaw-frame command sent as BODY_NED without taking the tilt out is flown wrong:
+  // the error the two settings remove.
+  mavlink::SetPositionTargetLocalNed raw;
+  raw.coordinate_frame = mavlink::px4::kFrameBodyNed;
+  raw.type_mask = mavlink::px4::kMaskVelocityYawRate;
+  raw.vx = 0.6f;
+  raw.vy = -0.3f;
+  raw.vz = 0.2f;
+  EXPECT_GT((px4VelocitySetpoint(raw, att)->head<3>() - want).norm(), 0.1);
+}
+
+TEST(Px4Receiver, FlownAsPx4DoesFrameOneAsNedAndOtherFramesOrMasksDropped) {
+  const mavlink::Euler att{0.3, -0.2, 2.0};
+  mavlink::SetPositionTargetLocalNed sp;
+  sp.type_mask = mavlink::px4::kMaskVelocityYawRate;
+  sp.vx = 1.0f;
+  sp.vy = -0.5f;
+  sp.vz = 0.25f;
+  sp.yaw_rate = 0.1f;
+  sp.coordinate_frame = 1;
+  const auto ned = px4VelocitySetpoint(sp, att);
+  ASSERT_TRUE(ned);
+  EXPECT_EQ(*ned, Eigen::Vector4d(1.0, -0.5, 0.25, 0.1f));  // the attitude does not enter
+  sp.coordinate_frame = 9;  // BODY_OFFSET_NED: current PX4 drops it
+  EXPECT_FALSE(px4VelocitySetpoint(sp, att));
+  sp.coordinate_frame = 8;
+  sp.type_mask = 0x0DF8;  // position only
+  EXPECT_FALSE(px4VelocitySetpoint(sp, att));
 }
 
 TEST(SimDevice, ParsesItsBehaviourKeysAndRejectsUnknownOnes) {

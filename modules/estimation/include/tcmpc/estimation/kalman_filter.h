@@ -15,7 +15,12 @@
 namespace tcmpc::estimation {
 
 /// Prediction model of the filter (config `kf.model`).
-enum class KfModel { kInput, kRandomWalk };
+enum class KfModel {
+  kInput,       ///< q moves with the commands through the vehicle model (flown commands)
+  kRandomWalk,  ///< q(k) = q(k-1) (the paper's A = I)
+  kFeatureRate, ///< no commands: q moves at its own rate, estimated from the accepted
+                ///< estimates (constant velocity in feature space, docs/filter.md)
+};
 
 /// Where the measurement covariance R comes from (config `kf.measurement_noise`).
 enum class MeasurementNoise {
@@ -40,6 +45,12 @@ enum class MeasurementNoise {
 struct KfSettings {
   /// input: q moves with the modelled velocity; random_walk: q(k) = q(k-1) (paper, A = I).
   KfModel model{KfModel::kInput};
+  /// feature_rate model: the time over which the features' rate and the spread of its
+  /// changes are averaged, s, [0.01, 10].
+  double rate_time_s{0.3};
+  /// feature_rate model: std of the rate's frame-to-frame change before the data say
+  /// otherwise, (m, m, m, rad)/s, [1e-9, 1e3]; replaced as the rate is measured.
+  Eigen::Vector4d rate_std{0.05, 0.05, 0.05, 0.1};
   /// Closed-loop velocity time constants of the vehicle (vx, vy, vz, wz), s, [0, 10].
   Eigen::Vector4d velocity_lag_s{0.57, 0.54, 0.38, 0.15};
   /// Std of the velocity-tracking error the lag model leaves, (m/s, m/s, m/s, rad/s),
@@ -81,6 +92,8 @@ struct KfSettings {
     // 1: 1e-9 .. 1e3 keeps every square far inside double range and admits any real filter.
     const Rule std_rule = Rule::range(1e-9, 1e3);
     v({"model", "", Rule::any()}, s.model);
+    v({"rate_time_s", "s", Rule::range(0.01, 10)}, s.rate_time_s);
+    v({"rate_std", "m/s, m/s, m/s, rad/s", std_rule}, s.rate_std);
     v({"velocity_lag_s", "s, s, s, s", Rule::range(0, 10)}, s.velocity_lag_s);
     v({"velocity_noise_std", "m/s, m/s, m/s, rad/s", Rule::range(0, 1e3)}, s.velocity_noise_std);
     v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", std_rule},
@@ -196,6 +209,8 @@ class KalmanFilter {
   Eigen::Vector4d commandEstimate() const;
   /// The vehicle model's velocity now (m/s, m/s, m/s, rad/s).
   const Eigen::Vector4d& modelVelocity() const { return v_model_; }
+  /// feature_rate model: the features' estimated rate dq/dt, (m, m, m, rad)/s.
+  const Eigen::Vector4d& featureRate() const { return rate_; }
   const Eigen::Matrix4d& covariance() const { return P_; }
   bool initialized() const { return initialized_; }
   /// Initialised and no measurement accepted since the last predict() with ts > 0.
@@ -224,9 +239,17 @@ class KalmanFilter {
   void initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0);
   bool agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const;
   KfResult result(KfStatus status, double nis) const;
+  /// feature_rate model: the rate and its spread from this accepted estimate and the last.
+  void learnRate(bool restarted);
 
   KfSettings settings_;
   bool input_model_{true};
+  bool rate_model_{false};
+  Eigen::Vector4d rate_{Eigen::Vector4d::Zero()};      // dq/dt, feature_rate model
+  Eigen::Vector4d rate_var_{Eigen::Vector4d::Zero()};  // variance of its changes
+  Eigen::Vector4d x_anchor_{Eigen::Vector4d::Zero()};  // the last accepted estimate
+  double t_anchor_{0.0};
+  bool have_anchor_{false};
   Eigen::Matrix4d R_{Eigen::Matrix4d::Identity()};
   Eigen::Matrix4d P0_{Eigen::Matrix4d::Identity()};
   Eigen::Matrix4d Qv_{Eigen::Matrix4d::Zero()};  // diag(velocity_noise_std^2)
@@ -259,8 +282,10 @@ class KalmanFilter {
 namespace tcmpc::common {
 template <>
 struct EnumTable<estimation::KfModel> {
-  static constexpr std::array<EnumEntry<estimation::KfModel>, 2> entries{
-      {{estimation::KfModel::kInput, "input"}, {estimation::KfModel::kRandomWalk, "random_walk"}}};
+  static constexpr std::array<EnumEntry<estimation::KfModel>, 3> entries{
+      {{estimation::KfModel::kInput, "input"},
+       {estimation::KfModel::kRandomWalk, "random_walk"},
+       {estimation::KfModel::kFeatureRate, "feature_rate"}}};
 };
 template <>
 struct EnumTable<estimation::MeasurementNoise> {

@@ -22,7 +22,8 @@ namespace tcmpc::mavlink {
 /// A setpoint as it left (for logs and tests).
 struct SentSetpoint {
   double t{0.0};  // steady clock, s
-  float vx{0}, vy{0}, vz{0}, yaw_rate{0};
+  float vx{0}, vy{0}, vz{0}, yaw_rate{0};  // on the wire (px4.setpoint_frame)
+  uint8_t coordinate_frame{0};             // MAV_FRAME: 1 LOCAL_NED, 8 BODY_NED
 };
 
 struct ClientStats {
@@ -83,7 +84,6 @@ class OffboardClient {
   std::function<void(const std::string&)> on_event_;
   mutable std::mutex m_;
   Parser parser_;
-  AttitudeTrack attitude_;
   std::thread thread_;
   std::atomic<bool> quit_{false};
   uint8_t seq_{0};

@@ -32,6 +32,7 @@ constexpr float kModeFlagCustom = 1.0f;             ///< DO_SET_MODE param1: cus
 constexpr float kMainModeOffboard = 6.0f;           ///< DO_SET_MODE param2: PX4 main mode OFFBOARD
 constexpr uint32_t kCustomModeOffboard = 6u << 16;  ///< HEARTBEAT custom_mode of OFFBOARD
 constexpr uint8_t kBaseModeArmed = 0x80;            ///< MAV_MODE_FLAG_SAFETY_ARMED
+constexpr uint8_t kFrameLocalNed = 1;               ///< MAV_FRAME_LOCAL_NED
 constexpr uint8_t kFrameBodyNed = 8;                ///< MAV_FRAME_BODY_NED
 constexpr uint16_t kMaskVelocityYawRate = 0x05C7;   ///< use vx, vy, vz and yaw_rate only
 constexpr uint8_t kAutopilotInvalid = 8;            ///< MAV_AUTOPILOT_INVALID (not a flight stack)
@@ -50,8 +51,40 @@ std::string modeName(uint32_t custom_mode);
 std::string resultName(uint8_t result);
 }  // namespace px4
 
+/// Which MAVLink frame the velocity setpoints are written in (docs/px4.md). PX4's receiver
+/// reads frame 1 (LOCAL_NED) as a NED velocity and rotates frame 8 (BODY_NED) by the full
+/// attitude, v_ned = R(q) v; the controller plans in the yaw-only frame, so both settings
+/// pre-rotate the command to make the NED velocity PX4 flies equal Rz(yaw) u.
+enum class SetpointFrame {
+  kLocalNed,  ///< frame 1: u rotated into NED by the yaw of ATTITUDE at the send time
+  kBodyNed,   ///< frame 8: roll and pitch taken out, (Ry(pitch) Rx(roll))^T u
+};
+}  // namespace tcmpc::mavlink
+
+namespace tcmpc::common {
+template <>
+struct EnumTable<mavlink::SetpointFrame> {
+  using F = mavlink::SetpointFrame;
+  static constexpr std::array<EnumEntry<F>, 2> entries{
+      {{F::kLocalNed, "local_ned"}, {F::kBodyNed, "body_ned"}}};
+};
+}  // namespace tcmpc::common
+
+namespace tcmpc::mavlink {
+
+/// The vehicle's attitude (rad, Z-Y-X Euler: yaw, pitch, roll; NED/FRD).
+struct Euler {
+  double roll{0.0}, pitch{0.0}, yaw{0.0};
+};
+
+/// The velocity written on the wire for the yaw-frame command v (forward, right, down;
+/// m/s) so that PX4's receiver turns it into the NED velocity Rz(yaw) v.
+/// kLocalNed: Rz(yaw) v; kBodyNed: Rx(roll)^T Ry(pitch)^T v (R(q) of it is Rz(yaw) v).
+Eigen::Vector3d wireVelocity(SetpointFrame frame, const Eigen::Vector3d& v, const Euler& att);
+
 /// Config section `px4`: the offboard link's timing and identity.
 struct SessionSettings {
+  SetpointFrame setpoint_frame{SetpointFrame::kLocalNed};  // local_ned | body_ned
   double setpoint_rate_hz{30.0};  // setpoints per second from the timer, [20, 250] Hz
   double offboard_after_s{1.0};   // --arm: setpoints streamed before OFFBOARD is asked, s
   double link_timeout_s{1.0};     // autopilot silence that ends the run, s (see silent())
@@ -67,6 +100,7 @@ struct SessionSettings {
   template <class S, class V>
   static void fields(S& s, V& v) {
     using common::Rule;
+    v({"setpoint_frame", "", Rule::any()}, s.setpoint_frame);
     v({"setpoint_rate_hz", "Hz", Rule::range(20, 250)}, s.setpoint_rate_hz);
     v({"offboard_after_s", "s", Rule::range(1, 10)}, s.offboard_after_s);
     v({"link_timeout_s", "s", Rule::range(0.2, 10)}, s.link_timeout_s);
@@ -100,6 +134,39 @@ enum class SessionFault {
   kNoAnswer,         ///< a command stayed unanswered after command_attempts sends
 };
 
+/// The vehicle's attitude at a local time (a camera frame's capture, a setpoint's send),
+/// from the autopilot's ATTITUDE stream. The autopilot stamps its
+/// messages with its boot clock; the offset to the local clock is the smallest
+/// (receive time - stamp) seen, the sample that crossed the link fastest.
+class AttitudeTrack {
+ public:
+  /// @param max_gap_s a capture time further than this from the nearest sample has no
+  ///   attitude (the stream stopped), s.
+  explicit AttitudeTrack(double max_gap_s = 0.1) : max_gap_s_(max_gap_s) {}
+  void add(const Attitude& a, double t_receive);
+  /// Roll and pitch (rad) at local time t, linearly interpolated; nullopt without samples
+  /// around t.
+  std::optional<std::array<double, 2>> at(double t) const;
+  /// Roll, pitch and yaw (rad) at local time t: interpolated between samples (yaw the short
+  /// way round), after the newest one yaw advanced by its yaw rate; nullopt as at().
+  std::optional<Euler> attitude(double t) const { return attitude(t, max_gap_s_); }
+  /// The same with another limit on the distance to the nearest sample, s.
+  std::optional<Euler> attitude(double t, double max_gap_s) const;
+  std::size_t size() const { return n_; }
+
+ private:
+  static constexpr std::size_t kCapacity = 256;  // ~2.5 s at PX4's 100 Hz ATTITUDE
+  struct Sample {
+    double t_ap;  // autopilot clock, s
+    double roll, pitch, yaw, yawspeed;
+  };
+  std::array<Sample, kCapacity> ring_{};
+  std::size_t next_{0}, n_{0};
+  double offset_{0.0};  // local = autopilot + offset
+  bool have_offset_{false};
+  double max_gap_s_;
+};
+
 /// What poll() says to send now (each at most once per call).
 struct Outbox {
   std::optional<Heartbeat> heartbeat;
@@ -124,6 +191,7 @@ struct SessionCounters {
   uint64_t heartbeats_sent{0};
   uint64_t setpoints_sent{0};
   uint64_t zero_setpoints_stale{0};  // zero velocity sent because the command went stale
+  uint64_t zero_setpoints_no_attitude{0};  // zero: no ATTITUDE to rotate the command by
   uint64_t commands_sent{0};
 };
 
@@ -137,7 +205,8 @@ class OffboardSession {
 
   /// A frame from the link (any system): HEARTBEAT and COMMAND_ACK of the autopilot.
   void onFrame(const Frame& f, double t);
-  /// The latest velocity command (body FRD: vx, vy, vz m/s, yaw rate rad/s), as limited.
+  /// The latest velocity command (yaw frame: forward, right, down m/s, yaw rate rad/s), as
+  /// limited; each setpoint carries it rotated for px4.setpoint_frame (wireVelocity()).
   /// The next poll() sends it at once, then repeats it at the fixed rate.
   void setCommand(const Eigen::Vector4d& u, double t);
   /// Everything due at t. Advances the state (timeouts, retries, the arming sequence).
@@ -157,6 +226,8 @@ class OffboardSession {
   /// True when the command being sent is zero because no new one came for stale_command_s.
   bool stale() const { return stale_; }
   const AutopilotStatus& autopilot() const { return ap_; }
+  /// The autopilot's ATTITUDE stream as heard (fed by onFrame()).
+  const AttitudeTrack& attitudeTrack() const { return attitude_; }
   const SessionCounters& counters() const { return counters_; }
   /// The operator's news since the last call, one line each ("OFFBOARD confirmed", ...).
   std::vector<std::string> takeEvents();
@@ -179,6 +250,8 @@ class OffboardSession {
   SessionFault fault_{SessionFault::kNone};
   std::string fault_text_;
   AutopilotStatus ap_{};
+  AttitudeTrack attitude_{};
+  bool no_attitude_announced_{false};
   SessionCounters counters_{};
   Eigen::Vector4d u_{Eigen::Vector4d::Zero()};
   double u_t_{-1e300};  // when u_ was set
@@ -196,34 +269,6 @@ class OffboardSession {
   double retry_at_{0.0};
   bool failed_after_stop_{false};  // the stop was forced by a fault
   std::vector<std::string> events_;
-};
-
-/// Roll and pitch of the vehicle at a camera frame's capture time, from the autopilot's
-/// ATTITUDE stream (DESIGN section 2: the virtual camera). The autopilot stamps its
-/// messages with its boot clock; the offset to the local clock is the smallest
-/// (receive time - stamp) seen, the sample that crossed the link fastest.
-class AttitudeTrack {
- public:
-  /// @param max_gap_s a capture time further than this from the nearest sample has no
-  ///   attitude (the stream stopped), s.
-  explicit AttitudeTrack(double max_gap_s = 0.1) : max_gap_s_(max_gap_s) {}
-  void add(const Attitude& a, double t_receive);
-  /// Roll and pitch (rad) at local time t, linearly interpolated; nullopt without samples
-  /// around t.
-  std::optional<std::array<double, 2>> at(double t) const;
-  std::size_t size() const { return n_; }
-
- private:
-  static constexpr std::size_t kCapacity = 256;  // ~2.5 s at PX4's 100 Hz ATTITUDE
-  struct Sample {
-    double t_ap;  // autopilot clock, s
-    double roll, pitch;
-  };
-  std::array<Sample, kCapacity> ring_{};
-  std::size_t next_{0}, n_{0};
-  double offset_{0.0};  // local = autopilot + offset
-  bool have_offset_{false};
-  double max_gap_s_;
 };
 
 }  // namespace tcmpc::mavlink

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "tcmpc/common/enum_names.h"
@@ -23,6 +24,18 @@ struct Observation {
   bool have_attitude{false};  // roll and pitch are known (simulator, PX4 ATTITUDE)
   double roll{0.0};           // rad
   double pitch{0.0};          // rad
+  /// The command the recording says was sent at this frame (flown until the next one):
+  /// our rawlogs carry it. (vx, vy, vz m/s, wz rad/s), yaw frame.
+  std::optional<Eigen::Vector4d> u_flown;
+};
+
+/// What the filter predicts the features' motion with (summary.json `kf_input`).
+enum class KfInput {
+  kCommands,  ///< the commands this pipeline sends: they are what flies (simulate, live)
+  kFlown,     ///< the commands the recording flew (Observation::u_flown), not the replayed
+              ///< controller's: a replay of one of our rawlogs
+  kNone,      ///< no commands at all: the features' own rate (kf.model feature_rate); a
+              ///< recording this controller did not fly, a hand-held camera
 };
 
 /// What went wrong at one frame (a value in the step record, never an exception). The
@@ -83,6 +96,8 @@ struct PipelineSettings {
   /// arrive when they arrive, and a dropped one is two periods), within [0.1, 10] control.ts;
   /// false: exactly control.ts per frame (simulate, replay).
   bool frame_times{false};
+  /// kNone replaces kf.model with feature_rate; kFlown predicts with Observation::u_flown.
+  KfInput kf_input{KfInput::kCommands};
   estimation::KfSettings kf{};
 };
 
@@ -132,6 +147,7 @@ class Pipeline {
   features::PlaneEstimate plane_{};  // tag plane of the last measurement
   double focal_px_{1.0};             // sqrt(px py), for the plane's minimum size in px
 
+  StepRecord decide(const Observation& obs);
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
   StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m,
                              const features::PlaneEstimate& plane);
@@ -141,6 +157,12 @@ class Pipeline {
 }  // namespace tcmpc::pipeline
 
 namespace tcmpc::common {
+template <>
+struct EnumTable<pipeline::KfInput> {
+  using K = pipeline::KfInput;
+  static constexpr std::array<EnumEntry<K>, 3> entries{
+      {{K::kCommands, "commands"}, {K::kFlown, "flown"}, {K::kNone, "none"}}};
+};
 template <>
 struct EnumTable<pipeline::Fault> {
   using F = pipeline::Fault;

@@ -39,6 +39,11 @@ struct SourceFrame {
   bool have_attitude{false};
   double roll{0.0};
   double pitch{0.0};
+  /// Frames the camera's driver dropped just before this one (V4L2: a gap in its
+  /// sequence numbers); 0 for sources that cannot tell.
+  int dropped_before{0};
+  /// The command sent at this frame, when the recording carries it (our rawlogs).
+  std::optional<Eigen::Vector4d> u_flown;
 };
 
 /// Where a sequence's timestamps come from when its container has none.
@@ -56,6 +61,8 @@ class FrameSource {
   virtual std::optional<SourceFrame> next() = 0;
   /// The camera the container describes (rawlog cameraParams, bag CameraInfo), if any.
   virtual std::optional<features::CameraIntrinsics> intrinsics() const { return std::nullopt; }
+  /// True when every frame carries the command that was flown (SourceFrame::u_flown).
+  virtual bool flownCommands() const { return false; }
   /// One line for the user: "folder runs/x/run_Images (215 images, timestamps.txt)".
   virtual std::string describe() const = 0;
 };

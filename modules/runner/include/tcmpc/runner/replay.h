@@ -5,6 +5,7 @@
 #pragma once
 
 #include <limits>
+#include <optional>
 #include <string>
 
 #include "tcmpc/config/config.h"
@@ -27,6 +28,9 @@ struct ReplayOptions {
   /// Never arms. Empty: no link.
   std::string px4_url{};
   bool quiet{false};  // no "px4: ..." news on stderr
+  /// What the filter predicts with; unset: the recording's flown commands when it carries
+  /// them (our rawlogs), else none (the features' own rate).
+  std::optional<pipeline::KfInput> kf_input{};
 };
 
 /// @throws replay::InputError (exit 3) for input that cannot be replayed: no frames, no

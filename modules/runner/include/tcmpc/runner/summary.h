@@ -26,7 +26,9 @@ struct LinkSummary {
   /// starts, ms (median, p99, max; null with --no-timing or no frame).
   std::optional<double> latency_ms_median{}, latency_ms_p99{}, latency_ms_max{};
   std::optional<double> image_age_ms_median{};
-  int frames_dropped{0};        // camera frames replaced by a newer one before processing
+  int frames_dropped{0};        // camera frames replaced by a newer one before processing,
+                                // plus those the driver dropped (V4L2 sequence gaps)
+  int frames_dropped_driver{0};  // of which the driver's (gaps in its sequence numbers)
   int frames_with_attitude{0};  // frames whose roll and pitch came from ATTITUDE
   nlohmann::json toJson() const;
 };
@@ -34,6 +36,7 @@ struct LinkSummary {
 struct RunSummary {
   std::string controller{};  // control.controller
   bool kf{false};            // the Kalman filter ran
+  std::string kf_input{"commands"};  // what it predicted with: commands | flown | none
   int seed{0};               // sim.seed
   std::string scenario{};    // sim.scenario
   double duration_s{0.0};    // frames * control.ts, s

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "tcmpc/mavlink/mavlink.h"
+#include "tcmpc/mavlink/session.h"
 #include "tcmpc/mavlink/udp.h"
 #include "tcmpc/replay/source.h"
 #include "tcmpc/sim/simulator.h"
@@ -45,13 +46,25 @@ bool isSimDevice(const std::string& device);
 /// @throws std::invalid_argument (usage, exit 2) naming the key or value that is wrong.
 Behaviour parseSimDevice(const std::string& device);
 
+/// What PX4's receiver (mavlink_receiver.cpp, SET_POSITION_TARGET_LOCAL_NED) makes of a
+/// velocity + yaw-rate setpoint at the vehicle's attitude: frame 1 (LOCAL_NED) is a NED
+/// velocity as it stands; frame 8 (BODY_NED) is rotated by the full attitude, R(q) v with
+/// R = Rz(yaw) Ry(pitch) Rx(roll). Returns (v_north, v_east, v_down m/s, yaw rate rad/s),
+/// or nullopt for what PX4 would not fly as a velocity (other frames; a type_mask that is
+/// not velocity + yaw rate).
+std::optional<Eigen::Vector4d> px4VelocitySetpoint(const mavlink::SetPositionTargetLocalNed& sp,
+                                                   const mavlink::Euler& attitude);
+
 /// The simulated vehicle and its camera, shared by the autopilot and camera threads.
 /// Time is the steady clock (s); the simulation starts at t0.
 class SimWorld {
  public:
   SimWorld(sim::Simulator simulator, double t0);
-  /// The velocity loop follows u (body FRD vx, vy, vz m/s, yaw rate rad/s) from t on.
+  /// The velocity loop follows u (yaw frame vx, vy, vz m/s, yaw rate rad/s) from t on.
   void command(const Eigen::Vector4d& u, double t);
+  /// The velocity loop follows the NED velocity v (m/s) and the yaw rate (rad/s) from t on,
+  /// as PX4's does with an offboard setpoint: the yaw frame is re-taken every few ms.
+  void commandNed(const Eigen::Vector4d& v_ned_yaw_rate, double t);
   /// The camera frame at t (the physics advanced to t first).
   sim::SimFrame capture(double t);
   /// The vehicle at t (advanced to t): truth of the last capture's kind.
@@ -65,6 +78,7 @@ class SimWorld {
   double t0_;
   double t_{0.0};  // simulated time reached, s since t0
   Eigen::Vector4d u_{Eigen::Vector4d::Zero()};
+  bool ned_{false};  // u_ is (v_ned, yaw rate), not a yaw-frame command
   sim::Truth last_truth_{};
 };
 
@@ -73,12 +87,15 @@ struct ReceivedSetpoint {
   double t{0.0};  // steady clock, s
   mavlink::SetPositionTargetLocalNed sp{};
   bool followed{false};  // in OFFBOARD and armed: it became the vehicle's command
+  mavlink::Euler attitude{};  // the vehicle's when it arrived, rad
+  std::optional<Eigen::Vector4d> flown;  // px4VelocitySetpoint(): NED m/s, rad/s
 };
 
 /// A PX4 stand-in on UDP: binds `listen`, answers whoever speaks to it.
 /// Modes: starts in POSCTL, armed (hovering at the scenario's start). OFFBOARD only on
 /// DO_SET_MODE while setpoints are streaming (within 0.5 s), or when the "pilot" switches;
-/// in OFFBOARD and armed the latest setpoint (frame 8, mask 0x05C7) flies the vehicle;
+/// in OFFBOARD and armed the latest setpoint (frame 1 or 8, mask 0x05C7, read as PX4's
+/// receiver does: px4VelocitySetpoint()) flies the vehicle;
 /// without one for 1 s (PX4 COM_OF_LOSS_T) it falls back to POSCTL and holds.
 class FakeAutopilot {
  public:
