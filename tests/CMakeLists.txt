@@ -40,6 +40,18 @@ endif()
 tcmpc_add_test(live_test SOURCES live_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(live_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(live_test tcmpc-ibvs)
+# `live --device` on a V4L2 node that tests/fake_v4l2 (preloaded) plays at the libc
+# boundary: mmap streaming, sequence gaps, driver timestamps, EAGAIN, EIO, a stall.
+add_library(fake_v4l2 MODULE fake_v4l2/fake_v4l2.cpp)
+target_link_libraries(fake_v4l2 PRIVATE ${CMAKE_DL_LIBS})
+set_target_properties(fake_v4l2 PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+tcmpc_add_test(v4l2_live_test SOURCES v4l2_live_test.cpp
+  DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+if(TARGET v4l2_live_test)
+  target_compile_definitions(v4l2_live_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>"
+    TCMPC_FAKE_V4L2="$<TARGET_FILE:fake_v4l2>")
+  add_dependencies(v4l2_live_test tcmpc-ibvs fake_v4l2)
+endif()
 # `compare` and `compare-merge` end to end (geometric, seconds): --jobs and --shard give the
 # same bytes, failures are counted, and the regression gate against tests/data's baseline.
 tcmpc_add_test(compare_cli_test SOURCES compare_cli_test.cpp DEPS tcmpc::testing)

@@ -394,6 +394,7 @@ class V4l2Source : public FrameSource {
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if (xioctl(fd_.get(), VIDIOC_STREAMOFF, &type) != 0) fail("VIDIOC_STREAMOFF", errno);
     streaming_ = false;
+    have_sequence_ = false;
     startStreaming();
     SourceFrame f = emptyFrame();
     f.error = "the driver reported an I/O error (VIDIOC_DQBUF: EIO); streaming restarted";
@@ -427,6 +428,12 @@ class V4l2Source : public FrameSource {
     const double stamp = static_cast<double>(buf.timestamp.tv_sec) +
                          1e-6 * static_cast<double>(buf.timestamp.tv_usec);
     f.capture_s = captureTime(buf.flags, stamp, now);
+    // The driver numbers every frame it captures: a gap is frames it dropped (the queue
+    // was full: we were slow). A restart of streaming may start the count again.
+    if (have_sequence_ && buf.sequence > last_sequence_ + 1)
+      f.dropped_before = static_cast<int>(buf.sequence - last_sequence_ - 1);
+    last_sequence_ = buf.sequence;
+    have_sequence_ = true;
     if (!t0_) t0_ = f.capture_s;
     f.t = f.capture_s - *t0_;
     const Mapping& m = buffers_[buf.index];
@@ -463,6 +470,8 @@ class V4l2Source : public FrameSource {
   int index_{0};
   std::optional<double> t0_;  // the first frame's capture_s
   int restarts_{0};
+  std::uint32_t last_sequence_{0};  // of the last frame dequeued
+  bool have_sequence_{false};       // since streaming (re)started
 };
 
 }  // namespace
