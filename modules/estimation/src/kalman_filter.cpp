@@ -239,20 +239,18 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
   // lone one is only held, so an outlier never starts or moves it.
   if (agreesWithCandidate(*z, R)) {
     // feature_rate: the candidate was moved at the rate held; what z still differs by over
-    // that time is the rate's error (a restart means the rate was wrong).
-    Eigen::Vector4d rate_error = Eigen::Vector4d::Zero();
-    Eigen::Vector4d rate_error_var = Eigen::Vector4d::Zero();
+    // that time is how wrong the rate was, give or take the two measurements' noise: the
+    // rate's spread is at least that from now on.
+    Eigen::Vector4d rate_spread = Eigen::Vector4d::Zero();
     if (rate_model_ && since_candidate_s_ > 0.0) {
-      rate_error = *z - candidate_;
-      rate_error[3] = wrapAngle(rate_error[3]);
-      rate_error /= since_candidate_s_;
-      // Two measurements' difference: the correction is as uncertain as their noise.
-      rate_error_var = (R + candidate_P_).diagonal() / (since_candidate_s_ * since_candidate_s_);
+      Eigen::Vector4d d = *z - candidate_;
+      d[3] = wrapAngle(d[3]);
+      rate_spread = (d.cwiseAbs2() + (R + candidate_P_).diagonal()) /
+                    (since_candidate_s_ * since_candidate_s_);
     }
     initialize(*z, P0);
     learnRate(true);
-    rate_ += rate_error;
-    rate_var_ = rate_var_.cwiseMax(rate_error.cwiseAbs2() + rate_error_var);
+    rate_var_ = rate_var_.cwiseMax(rate_spread);
     return result(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized, nis);
   }
   has_prev_candidate_ =

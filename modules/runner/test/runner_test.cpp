@@ -309,6 +309,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   RunSummary s;
   s.controller = "mpc2";
   s.kf = true;
+  s.kf_input = "flown";
   s.seed = 3;
   s.scenario = "landing";
   s.duration_s = 4.5;
@@ -363,6 +364,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   const nlohmann::json j = s.toJson();
   EXPECT_EQ(j["controller"], "mpc2");
   EXPECT_EQ(j["kf"], true);
+  EXPECT_EQ(j["kf_input"], "flown");
   EXPECT_EQ(j["seed"], 3);
   EXPECT_EQ(j["scenario"], "landing");
   EXPECT_EQ(j["duration_s"], 4.5);
@@ -448,6 +450,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.link.image_age_ms_median = 71.5;
   s.link.frames_dropped = 72;
   s.link.frames_with_attitude = 73;
+  s.link.frames_dropped_driver = 74;
   const nlohmann::json l = s.toJson()["link"];
   EXPECT_EQ(l["url"], "udp://127.0.0.1:14580");
   EXPECT_EQ(l["dry_run"], false);
@@ -468,8 +471,9 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(l["image_age_ms_median"], 71.5);
   EXPECT_EQ(l["frames_dropped"], 72);
   EXPECT_EQ(l["frames_with_attitude"], 73);
-  EXPECT_EQ(l.size(), 19u);  // every link key checked
-  EXPECT_EQ(r.size(), 59u);  // every key checked
+  EXPECT_EQ(l["frames_dropped_driver"], 74);
+  EXPECT_EQ(l.size(), 20u);  // every link key checked
+  EXPECT_EQ(r.size(), 60u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
