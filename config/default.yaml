@@ -56,6 +56,8 @@ limiter:
 kf:
   enabled: true
   model: input
+  rate_time_s: 0.3  # s
+  rate_std: [0.05, 0.05, 0.05, 0.1]  # m/s, m/s, m/s, rad/s
   velocity_lag_s: [0.57, 0.54, 0.38, 0.15]  # s, s, s, s
   velocity_noise_std: [0.077, 0.061, 0.015, 0.001]  # m/s, m/s, m/s, rad/s
   process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
@@ -129,7 +131,7 @@ mission:
   traverse_distance: 0.7  # m
   done_hover_s: 1.5  # s
 px4:
-  setpoint_frame: local_ned  # local_ned (MAV_FRAME 1) | body_ned (8); docs/px4.md
+  setpoint_frame: local_ned
   setpoint_rate_hz: 30  # Hz
   offboard_after_s: 1  # s
   link_timeout_s: 1  # s
