@@ -656,18 +656,21 @@ TEST(Replay, ARecordedSimulationReplaysToTheSameFeaturesAndCommands) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   expectSameZAndU(sim, rl);
   const nlohmann::json s = summaryOf(rl);
+  EXPECT_EQ(s["kf_input"], "flown");  // the rawlog's own commands
   EXPECT_EQ(s["frames_read"], 90);
   EXPECT_EQ(s["frames_skipped"], 0);
   EXPECT_EQ(s["detection_rate"], 1.0);
 
+  // An image folder carries no commands: its replay's filter predicts without them
+  // (kf_input none), so the folder round trip compares the runs without the filter.
   const fs::path sim2 = outDir("sim_level"), folder = outDir("folder");
   ASSERT_EQ(run("simulate -q --no-timing --duration 3 --save-images --set mission.enabled=false "
-                "--set features.virtual_camera=false --out " +
+                "--set features.virtual_camera=false --set kf.enabled=false --out " +
                 sim2.string())
                 .exit_code,
             0);
   const Result f =
-      run("replay -q --no-timing --set features.virtual_camera=false "
+      run("replay -q --no-timing --set features.virtual_camera=false --set kf.enabled=false "
           "--camera " +
           (sim2 / "config.yaml").string() + " --input " + (sim2 / "run_Images").string() +
           " --out " + folder.string());
