@@ -1,6 +1,7 @@
 #include "tcmpc/runner/frame_reader.h"
 
 #include <chrono>
+#include <iostream>
 #include <utility>
 
 namespace tcmpc::runner {
@@ -76,7 +77,11 @@ void FrameReader::run() {
       std::lock_guard<std::mutex> lock(m_);
       if (!f) break;
       if (policy_ == Policy::kNewest && !queue_.empty()) {
-        dropped_ += queue_.front().ok;
+        const replay::SourceFrame& old = queue_.front();
+        dropped_ += old.ok;
+        f->dropped_before += old.dropped_before;  // the driver's gaps stay counted
+        if (!old.ok && !old.timeout && !old.error.empty())  // said, though replaced
+          std::cerr << "warning: " << old.name << ": skipped (" << old.error << ")\n";
         queue_.clear();
       }
       queue_.push_back(std::move(*f));

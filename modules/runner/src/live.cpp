@@ -50,6 +50,7 @@ class LiveFeed final : public Feed {
     out.arrival_s = now();
     last_frame_t_ = out.arrival_s;
     ++read;
+    driver_dropped += f.dropped_before;  // the camera's own gaps (V4L2 sequence numbers)
     if (read == 1)
       checkFrameSize(live_.device + " " + f.name, f.image, k_,
                      "give --camera for this size, or --size to match it");
@@ -70,6 +71,7 @@ class LiveFeed final : public Feed {
 
   int dropped() const { return reader_.dropped(); }
   int read{0};
+  int driver_dropped{0};
 
  private:
   static constexpr double kPoll = 0.05;  // s: the loop checks the stop and the link this often
@@ -135,10 +137,14 @@ SimRig makeSimRig(const config::AppConfig& cfg, const LiveOptions& live,
 void writeAutopilotLog(const std::string& path, const sitl::FakeAutopilot& ap, double t0) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) throw std::runtime_error(path + ": cannot create");
-  std::fputs("t,vx,vy,vz,yaw_rate,coordinate_frame,type_mask,followed\n", f);
-  for (const sitl::ReceivedSetpoint& r : ap.setpoints())
-    std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%d,%d,%d\n", r.t - t0, r.sp.vx, r.sp.vy, r.sp.vz,
-                 r.sp.yaw_rate, r.sp.coordinate_frame, r.sp.type_mask, r.followed);
+  std::fputs("t,vx,vy,vz,yaw_rate,coordinate_frame,type_mask,followed,roll,pitch,yaw,vn,ve,vd\n",
+             f);
+  for (const sitl::ReceivedSetpoint& r : ap.setpoints()) {
+    const Eigen::Vector4d v = r.flown.value_or(Eigen::Vector4d::Constant(NAN));
+    std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%d,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r.t - t0,
+                 r.sp.vx, r.sp.vy, r.sp.vz, r.sp.yaw_rate, r.sp.coordinate_frame, r.sp.type_mask,
+                 r.followed, r.attitude.roll, r.attitude.pitch, r.attitude.yaw, v[0], v[1], v[2]);
+  }
   if (std::fclose(f) != 0) throw std::runtime_error(path + ": write failed");
 }
 
@@ -150,6 +156,8 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   config::AppConfig cfg = cfg_in;
   pipeline::PipelineSettings ps = pipelineSettingsFor(cfg);
   ps.frame_times = true;  // a live camera's frames come when they come
+  // A dry run flies nothing: the camera moves on its own (hand-held), not by our commands.
+  if (live.dry_run) ps.kf_input = pipeline::KfInput::kNone;
   const bool simulated = sitl::isSimDevice(live.device);
 
   // The camera first: a missing device fails before the link waits for the autopilot.
@@ -179,6 +187,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
 
   LiveResult result;
   int read = 0;
+  int driver_dropped = 0;
   {
     LiveFeed feed(*source, /*threaded=*/!simulated, live, k, link);
     LinkPlant plant(link);
@@ -191,7 +200,8 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
                                                     : LiveEnd::kDone;
     result.why = loop.why;
     read = feed.read;
-    link.countDropped(feed.dropped());
+    driver_dropped = feed.driver_dropped;
+    link.countDropped(feed.dropped() + driver_dropped);
   }
   // Zero velocity for px4.stop_hold_s on every way out (unless the link itself failed).
   link.stop();
@@ -203,7 +213,9 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   }
   RunSummary& s = runner.summary();
   s.frames_read = read;
+  s.kf_input = common::enumName(ps.kf_input);
   link.fill(&s.link, options.record_timing);
+  s.link.frames_dropped_driver = driver_dropped;
   result.summary = runner.finish();
   return result;
 }

@@ -59,6 +59,7 @@ struct LinkSummary {
   std::optional<double> latency_ms_median{}, latency_ms_p99{}, latency_ms_max{};
   std::optional<double> image_age_ms_median{};
   int frames_dropped{0};
+  int frames_dropped_driver{0};
   int frames_with_attitude{0};
 
   template <class S, class V>
@@ -84,8 +85,10 @@ struct LinkSummary {
     v({"latency_ms_max", "ms", "the same, largest"}, s.latency_ms_max);
     v({"image_age_ms_median", "ms", "capture -> the pipeline started on the frame, median"},
       s.image_age_ms_median);
-    v({"frames_dropped", "", "camera frames replaced by a newer one before processing"},
+    v({"frames_dropped", "", "camera frames not processed: replaced by a newer one, or dropped by the driver"},
       s.frames_dropped);
+    v({"frames_dropped_driver", "", "of them, the driver's (gaps in its V4L2 sequence numbers)"},
+      s.frames_dropped_driver);
     v({"frames_with_attitude", "", "frames levelled with ATTITUDE's roll and pitch"},
       s.frames_with_attitude);
   }
@@ -94,6 +97,7 @@ struct LinkSummary {
 struct RunSummary {
   std::string controller{};
   bool kf{false};
+  std::string kf_input{"commands"};
   int seed{0};
   std::string scenario{};
   std::string camera_mode{};
@@ -181,6 +185,8 @@ struct RunSummary {
   static void identity(S& s, V& v) {
     v({"controller", "", "control.controller: ibvs, mpc, mpc1, mpc2 or tcmpc"}, s.controller);
     v({"kf", "", "the Kalman filter ran"}, s.kf);
+    v({"kf_input", "", "what the filter predicted with: commands (ours, flown), flown (a recording's), none (constant feature rate)"},
+      s.kf_input);
     v({"seed", "", "sim.seed"}, s.seed);
     v({"scenario", "", "sim.scenario (simulate), replay, live or live sim"}, s.scenario);
     v({"camera_mode", "", "sim.camera_mode (\"\" outside simulation)"}, s.camera_mode);
