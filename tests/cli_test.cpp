@@ -621,7 +621,7 @@ TEST(Cli, SaveImagesWithTheGeometricCameraIsAUsageError) {
   EXPECT_FALSE(fs::exists(d / "run_Images"));
 }
 
-// ---- replay (issue 10) ----
+// ---- replay ----
 
 // The steps.csv columns `z_*` (measured features) and `u_*` (commands) of a run folder.
 std::vector<std::vector<double>> zAndU(const fs::path& dir) {
@@ -657,7 +657,7 @@ void expectSameZAndU(const fs::path& a, const fs::path& b) {
     }
 }
 
-// Round trip (issue 10 acceptance): simulate --save-images, then replay its rawlog (the
+// Round trip (acceptance): simulate --save-images, then replay its rawlog (the
 // rawlog carries the timestamps, the intrinsics and the attitude the virtual camera
 // levels with) and its PNG folder (its timestamps.txt and --camera config.yaml; no attitude, so
 // both sides run without the virtual camera): the same features and the same commands, frame by

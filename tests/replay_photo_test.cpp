@@ -1,4 +1,4 @@
-// Replay on a real photograph (issue 10): ViSP's AprilTag.pgm (Debian visp-images-data, a
+// Replay on a real photograph: ViSP's AprilTag.pgm (Debian visp-images-data, a
 // 640x480 camera photo of 12 tag36h11 tags with real sensor noise, blur and lighting)
 // warped along a camera path (pan, tilt, roll and zoom about the principal point), so the
 // expected corners of every frame are known: the first frame's detection mapped through
@@ -301,7 +301,7 @@ TEST(ReplayDataset, TheShippedSequenceReplaysToTheFeaturesItLogged) {
   EXPECT_EQ(i, steps.size());
 }
 
-// Issue 10 acceptance: a bag written by an independent tool (Debian's python3-rosbag,
+// acceptance: a bag written by an independent tool (Debian's python3-rosbag,
 // modules/replay/test/write_bags.py --from-raw) with the shipped sequence's frames and its
 // calibration as CameraInfo replays to the same features and commands as the same images
 // from the folder.

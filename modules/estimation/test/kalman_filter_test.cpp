@@ -43,7 +43,7 @@ KfSettings instantVehicle(KfSettings s = KfSettings{}) {
   return s;
 }
 
-// A level, centred view at ~2 m: the paper's L (DESIGN section 4), good enough for a model.
+// A level, centred view at ~2 m: the paper's L (docs/paper.md), good enough for a model.
 Eigen::Matrix4d paperL(const Eigen::Vector4d& q, double Z) {
   Eigen::Matrix4d L;
   L << 1 / Z, 0, 0, q[1], 0, 1 / Z, 0, -q[0], 0, 0, 1 / Z, 0, 0, 0, 0, -1;

@@ -123,7 +123,7 @@ StepRecord Pipeline::decide(const Observation& obs) {
   }
 
   // Kalman filter: predict with the command sent at the last frame, then fuse this
-  // frame's measurement if it passes the gate (paper Sec. 2.3, DESIGN section 7).
+  // frame's measurement if it passes the gate (paper Sec. 2.3, docs/filter.md).
   // The time since the last frame: control.ts (simulate and replay step at exactly that
   // rate), or with frame_times the observations' own stamps, so that a frame a live camera
   // dropped is predicted over (bounded: a stamp going back or a long stall).

@@ -1,5 +1,5 @@
 // Linear Kalman filter on the image-moment features q = (x_n, y_n, a_n, theta)
-// (paper Sec. 2.3, DESIGN section 7). Pure maths: time enters as `ts` arguments, there is
+// (paper Sec. 2.3, docs/filter.md). Pure maths: time enters as `ts` arguments, there is
 // no clock, no I/O and no heap allocation after construction (fixed-size Eigen types).
 #pragma once
 
@@ -75,7 +75,7 @@ struct KfSettings {
   Eigen::Vector4d initial_std{0.01, 0.01, 0.02, 0.03};
   /// Age of the image when its command is sent (capture to command), s, [0, 0.5]: the
   /// filter's state is the features at capture time, and the controller is given them
-  /// predicted forward over latency_s with the commands sent since (DESIGN section 8).
+  /// predicted forward over latency_s with the commands sent since (docs/design.md).
   double latency_s{0.0};
   /// Chi-square gate on NIS = r' S^-1 r, 4 dof; 13.28 = 99 %. A measurement with
   /// NIS > nis_gate is rejected. > 0.
@@ -136,7 +136,7 @@ struct KfResult {
   bool lost{true};                                    // see KalmanFilter::lost()
 };
 
-/// Kalman filter with A = I, C = I on q (paper Sec. 2.3, DESIGN section 7):
+/// Kalman filter with A = I, C = I on q (paper Sec. 2.3, docs/filter.md):
 ///   predict:  x(k|k-1) = x(k-1|k-1) + L_u int v dt   (model "input", v the vehicle model
 ///             of KfSettings; 0 for "random_walk"),  P(k|k-1) = P(k-1|k-1) + Q(ts)
 ///   update:   r = z - x (theta component wrapped to (-pi, pi]),  S = P + R,

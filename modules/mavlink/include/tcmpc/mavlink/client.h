@@ -1,4 +1,4 @@
-// The offboard link at work (DESIGN section 9): an OffboardSession on the steady clock, a
+// The offboard link at work (docs/live.md): an OffboardSession on the steady clock, a
 // UDP socket to the autopilot and one thread that sends what the session says when it is
 // due (HEARTBEAT 1 Hz, setpoints at the fixed rate) and feeds it every datagram heard.
 // The camera loop calls sendCommand() with each frame's command, which goes out at once.

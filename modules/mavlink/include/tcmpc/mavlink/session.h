@@ -1,4 +1,4 @@
-// The PX4 offboard session (DESIGN section 9, shared/reference/mavlink.md): what to send
+// The PX4 offboard session (docs/live.md, MAVLink common.xml): what to send
 // and when, as a pure state machine on an injected clock. The client (client.h) owns the
 // socket and the thread; this class only decides, so every timing rule is testable with a
 // hand-driven clock.
@@ -24,7 +24,7 @@
 
 namespace tcmpc::mavlink {
 
-/// PX4 and MAVLink constants the session uses (shared/reference/mavlink.md).
+/// PX4 and MAVLink constants the session uses (MAVLink common.xml).
 namespace px4 {
 constexpr uint16_t kCmdDoSetMode = 176;             ///< MAV_CMD_DO_SET_MODE
 constexpr uint16_t kCmdArmDisarm = 400;             ///< MAV_CMD_COMPONENT_ARM_DISARM

@@ -1,4 +1,4 @@
-// The one per-frame loop shared by `live`, `replay` and `simulate` (DESIGN section 1):
+// The one per-frame loop shared by `live`, `replay` and `simulate` (docs/design.md):
 //   corners -> features -> (estimator) -> controller -> limiter -> command.
 // Sources and sinks live outside; this class sees value types only.
 #pragma once

@@ -1,4 +1,4 @@
-// `tcmpc-ibvs replay` (DESIGN sections 9, 10; issue 10): a recorded image sequence through
+// `tcmpc-ibvs replay` (docs/replay.md, docs/outputs.md): a recorded image sequence through
 // the same pipeline as `simulate`, open loop (no vehicle): detection (with the region of
 // interest), features, filter, controller and limiter on every frame, into the same run
 // folder. Decoding runs on its own thread, a few frames ahead of the processing.

@@ -1,4 +1,4 @@
-// Software in the loop for `tcmpc-ibvs live --device sim://` (issue 11, DESIGN section 9):
+// Software in the loop for `tcmpc-ibvs live --device sim://` (docs/live.md):
 // a simulated PX4 that listens on UDP, follows the setpoints it receives with the
 // project's quadrotor model (sim::Simulator) and reports HEARTBEAT, ATTITUDE and
 // LOCAL_POSITION_NED, and a camera that renders from the same vehicle at real time. The
