@@ -32,7 +32,8 @@ find_package(mrpt-obs REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 # OpenCV (ViSP's dependency, so always there): image files and videos for replay.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc videoio)
+# calib3d: the distortion tests check against undistortPoints and projectPoints.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc videoio calib3d)
 # ROS 1 bags for replay, from Debian (no catkin workspace): rosbag_storage (Bag, View),
 # roscpp_serialization (message deserialisation, ros::Time), sensor_msgs (message headers).
 # rosbag_storage's config reaches ament_cmake_core, which runs find_package(Python3) and

@@ -226,6 +226,8 @@ struct ReplayArgs {
   std::string input;
   std::string camera;
   std::string topic;
+  std::string sensor_label;
+  std::string stereo{"left"};
   double fps{0.0};
   std::string pace{"fast"};
   double start{0.0};
@@ -402,6 +404,8 @@ int runReplayCommand(const ReplayArgs& a) {
   tcmpc::runner::ReplayOptions r;
   r.input = a.input;
   r.source.topic = a.topic;
+  r.source.sensor_label = a.sensor_label;
+  r.source.stereo_right = a.stereo == "right";
   r.source.fps = a.fps;
   r.realtime = a.pace == "realtime";
   r.start_s = a.start;
@@ -682,6 +686,10 @@ int main(int argc, char** argv) {
                   "or a YAML with a camera: section (a run's config.yaml). Default: the "
                   "container's (rawlog camera parameters, bag CameraInfo)");
   rep->add_option("--topic", ra.topic, "ROS bag: the image topic (default: the only one)");
+  rep->add_option("--sensor-label", ra.sensor_label,
+                  "MRPT rawlog: the image sensor's label (default: the only one)");
+  rep->add_option("--stereo", ra.stereo, "Stereo pairs: the left (default) or right image")
+      ->check(CLI::IsMember({"left", "right"}));
   rep->add_option("--fps", ra.fps,
                   "Frame rate for images without timestamps (no timestamps.txt beside them), "
                   "frames/s")

@@ -8,6 +8,13 @@ camera:
   width: 640  # px
   height: 480  # px
   kdu: 0
+  distortion: none
+  k1: 0
+  k2: 0
+  k3: 0
+  k4: 0
+  p1: 0
+  p2: 0
   calibration_file: ""
   calibration_name: Camera
   mount: forward

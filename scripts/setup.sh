@@ -3,7 +3,8 @@
 # (Release) into build/. Idempotent: when everything is installed it only rebuilds.
 #   --tests  also what only the tests use: node and npm (Debian's nodejs and npm, only when
 #            `node` or `npm` is missing) and the npm packages of the test peers, installed
-#            from their lock file (tests/peers/node-mavlink: the independent MAVLink decoder)
+#            from their lock file (tests/peers/node-mavlink: the independent MAVLink decoder;
+#            tests/peers/ros2-bag-writer: the independent ROS 2 bag writer)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -29,6 +30,8 @@ PACKAGES=(
   # ViSP's AprilTag detector (vpDetectorAprilTag, with its own AprilTag copy); libapriltag
   # for the tag families' bit patterns that the synthetic camera draws
   libvisp-detection-dev libapriltag-dev
+  # ROS 2 bags for replay: MCAP chunks (zstd, lz4) and rosbag2 sqlite3 storage
+  libzstd-dev liblz4-dev libsqlite3-dev
   # MRPT: opengl (the synthetic camera's scene and its offscreen EGL renderer) and obs
   # (rawlog observations; pulls in img, poses, serialization)
   libmrpt-opengl-dev libmrpt-obs-dev
@@ -69,7 +72,7 @@ fi
 # The test peers' npm packages, exactly as locked (no dev or peer dependencies: the peer
 # runs plain JavaScript); skipped while node_modules was installed from this same lock file.
 if ((TESTS)); then
-  for peer in tests/peers/node-mavlink; do
+  for peer in tests/peers/node-mavlink tests/peers/ros2-bag-writer; do
     want=$(sha256sum "$peer/package-lock.json" | cut -d' ' -f1)
     if [[ $(cat "$peer/node_modules/.setup-stamp" 2>/dev/null) != "$want" ]]; then
       echo "setup: npm ci in $peer"

@@ -51,3 +51,13 @@ add_dependencies(compare_cli_test tcmpc-ibvs)
 add_test(NAME plot_script
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:tcmpc-ibvs> ${CMAKE_SOURCE_DIR})
 set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120)
+
+# Other programs' datasets (MRPT rawlogs written through MRPT's API, ROS 2 bags, EuRoC)
+# replay like the folder of the same PNGs.
+# The ROS 2 bags are written by tests/peers/ros2-bag-writer (node, npm packages installed by
+# scripts/setup.sh --tests; python3 for the sqlite3 one).
+find_program(DATASETS_NODE node)
+tcmpc_add_test(datasets_test SOURCES datasets_test.cpp
+  DEPS tcmpc::runner tcmpc::config tcmpc::replay tcmpc::io mrpt::obs opencv_core opencv_calib3d)
+target_compile_definitions(datasets_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}"
+  TCMPC_NODE="$<IF:$<BOOL:${DATASETS_NODE}>,${DATASETS_NODE},node>")

@@ -1,8 +1,16 @@
 tcmpc_add_module(replay
-  SOURCES src/source.cpp src/grey.cpp src/bag_source.cpp src/v4l2_convert.cpp
+  SOURCES src/source.cpp src/grey.cpp src/image_msg.cpp src/bag_source.cpp
+    src/ros2_source.cpp src/mcap_storage.cpp src/db3_storage.cpp src/euroc_source.cpp
+    src/v4l2_convert.cpp
     src/v4l2_source.cpp
   DEPS tcmpc::common tcmpc::features visp::core
-  PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio)
+  PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio yaml-cpp)
+# ROS 2 bags: MCAP chunks through Debian's libzstd and liblz4, .db3 through libsqlite3.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_package(SQLite3 REQUIRED)
+target_link_libraries(tcmpc_replay PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 SQLite::SQLite3)
 # ROS bags (src/bag_source.cpp only): the catkin configs give include dirs and libraries,
 # no targets. SYSTEM: their headers are not ours to warn about.
 target_include_directories(tcmpc_replay SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS}

@@ -247,11 +247,52 @@ PlaneEstimate estimateTagPlane(const Corners& normalized, double tag_size_m,
   return out;
 }
 
+Eigen::Vector2d distortNormalized(const Eigen::Vector2d& x, const CameraIntrinsics& k) {
+  const double r2 = x.squaredNorm();
+  if (k.distortion == LensModel::kPlumbBob) {
+    const double radial = 1.0 + r2 * (k.k1 + r2 * (k.k2 + r2 * k.k3));
+    const double xy = x.x() * x.y();
+    return {x.x() * radial + 2.0 * k.p1 * xy + k.p2 * (r2 + 2.0 * x.x() * x.x()),
+            x.y() * radial + k.p1 * (r2 + 2.0 * x.y() * x.y()) + 2.0 * k.p2 * xy};
+  }
+  if (k.distortion == LensModel::kEquidistant) {
+    const double r = std::sqrt(r2);
+    if (r < 1e-300) return x;
+    const double th = std::atan(r), t2 = th * th;
+    const double thd = th * (1.0 + t2 * (k.k1 + t2 * (k.k2 + t2 * (k.k3 + t2 * k.k4))));
+    return x * (thd / r);
+  }
+  return x;
+}
+
+Eigen::Vector2d undistortNormalized(const Eigen::Vector2d& xd, const CameraIntrinsics& k) {
+  if (k.distortion == LensModel::kNone) return xd;
+  // Newton on distort(x) = xd from x = xd, the Jacobian by central differences (it sets
+  // the speed, not the accuracy: the residual is exact).
+  Eigen::Vector2d x = xd;
+  constexpr double h = 1e-7;
+  for (int it = 0; it < 50; ++it) {
+    const Eigen::Vector2d r = distortNormalized(x, k) - xd;
+    if (r.cwiseAbs().maxCoeff() < 1e-15) break;
+    Eigen::Matrix2d J;
+    for (int c = 0; c < 2; ++c) {
+      Eigen::Vector2d e = Eigen::Vector2d::Zero();
+      e(c) = h;
+      J.col(c) = (distortNormalized(x + e, k) - distortNormalized(x - e, k)) / (2.0 * h);
+    }
+    x -= J.partialPivLu().solve(r);
+  }
+  return x;
+}
+
 Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k) {
   Corners out;
   for (int i = 0; i < 4; ++i) {
     const Eigen::Vector2d d((pixels[i].x() - k.u0) / k.px, (pixels[i].y() - k.v0) / k.py);
-    out[i] = k.kdu == 0.0 ? d : Eigen::Vector2d(d * (1.0 + k.kdu * d.squaredNorm()));
+    if (k.distortion != LensModel::kNone)
+      out[i] = undistortNormalized(d, k);
+    else
+      out[i] = k.kdu == 0.0 ? d : Eigen::Vector2d(d * (1.0 + k.kdu * d.squaredNorm()));
   }
   return out;
 }
@@ -262,7 +303,9 @@ Corners toPixels(const Corners& normalized, const CameraIntrinsics& k) {
     // Distorted d with d (1 + kdu |d|^2) = x: d = x / (1 + kdu |d|^2), iterated from d = x.
     const Eigen::Vector2d& x = normalized[i];
     Eigen::Vector2d d = x;
-    if (k.kdu != 0.0)
+    if (k.distortion != LensModel::kNone) {
+      d = distortNormalized(x, k);
+    } else if (k.kdu != 0.0)
       for (int it = 0; it < 50; ++it) {
         const Eigen::Vector2d next = x / (1.0 + k.kdu * d.squaredNorm());
         const bool done = (next - d).cwiseAbs().maxCoeff() < 1e-16;

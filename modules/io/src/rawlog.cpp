@@ -7,22 +7,29 @@
 #include <mrpt/io/CStream.h>
 #include <mrpt/obs/CObservationComment.h>
 #include <mrpt/obs/CObservationIMU.h>
+#include <mrpt/obs/CActionCollection.h>
 #include <mrpt/obs/CObservationImage.h>
+#include <mrpt/obs/CObservationStereoImages.h>
+#include <mrpt/obs/CSensoryFrame.h>
 #include <mrpt/obs/CObservationRobotPose.h>
 #include <mrpt/obs/registerAllClasses.h>
 #include <mrpt/poses/CPose3D.h>
 #include <mrpt/serialization/CArchive.h>
 #include <mrpt/serialization/archiveFrom_std_streams.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
 #include <vector>
+
+#include "tcmpc/common/luma.h"
 
 namespace fs = std::filesystem;
 
@@ -288,8 +295,18 @@ void RawlogWriter::write(const RawlogFrame& f) {
     cam.cameraParams.nrows = h;
     cam.cameraParams.setIntrinsicParamsFromValues(intrinsics_.px, intrinsics_.py, intrinsics_.u0,
                                                   intrinsics_.v0);
+    // The lens model of the corners, in MRPT's terms (ViSP's kdu has none: it stays in the
+    // config comment).
     cam.cameraParams.distortion = mrpt::img::DistortionModel::none;
     cam.cameraParams.dist.fill(0.0);
+    const features::CameraIntrinsics& k = intrinsics_;
+    if (k.distortion == features::LensModel::kPlumbBob) {
+      cam.cameraParams.distortion = mrpt::img::DistortionModel::plumb_bob;
+      cam.cameraParams.dist = {k.k1, k.k2, k.p1, k.p2, k.k3, 0.0, 0.0, 0.0};
+    } else if (k.distortion == features::LensModel::kEquidistant) {
+      cam.cameraParams.distortion = mrpt::img::DistortionModel::kannala_brandt;
+      cam.cameraParams.dist = {k.k1, k.k2, 0.0, 0.0, k.k3, k.k4, 0.0, 0.0};
+    }
     // Serialised as the file name only; relative to the images folder, which a reader sets
     // as mrpt::img::CImage::setImagesPathBase (a process-wide setting, so not set here).
     cam.image.setExternalStorage(name);
@@ -351,11 +368,15 @@ class CountingInput : public mrpt::io::CStream {
 struct RawlogReader::Impl {
   std::string path;
   std::string images_dir;
+  RawlogReadOptions options;
   mrpt::io::CFileGZInputStream file;
   std::unique_ptr<CountingInput> in;
-  mrpt::serialization::CSerializable::Ptr pending;  // read, not yet used
+  mrpt::obs::CObservation::Ptr pending;          // read, not yet used
+  std::deque<mrpt::obs::CObservation::Ptr> queue;  // the rest of a CSensoryFrame
   bool at_end{false};
-  long objects{0};  // objects read so far
+  bool ours{false};  // our config or a features line was seen: frames end with the latter
+  long objects{0};   // objects read so far
+  int frames{0};     // frames returned
 
   enum class Got { kObject, kEnd, kCut, kDamaged };
   std::string damage;  // why the last read was kDamaged
@@ -377,16 +398,151 @@ struct RawlogReader::Impl {
       return Got::kDamaged;
     }
   }
+
+  /// Queues what one object holds: an observation, or a CSensoryFrame's observations
+  /// (a CActionCollection, the odometry of the other format, holds none we read).
+  void take(const mrpt::serialization::CSerializable::Ptr& obj) {
+    if (auto o = std::dynamic_pointer_cast<mrpt::obs::CObservation>(obj)) {
+      queue.push_back(o);
+    } else if (auto sf = std::dynamic_pointer_cast<mrpt::obs::CSensoryFrame>(obj)) {
+      for (const auto& o : *sf)
+        if (o) queue.push_back(o);
+    }
+  }
+
+  /// The next observation, in file order, through pending, a sensory frame's queue and the
+  /// file.
+  Got nextObservation(mrpt::obs::CObservation::Ptr* o) {
+    if (pending) {
+      *o = std::move(pending);
+      pending.reset();
+      return Got::kObject;
+    }
+    while (queue.empty()) {
+      mrpt::serialization::CSerializable::Ptr obj;
+      const Got got = read(&obj);
+      if (got != Got::kObject) return got;
+      take(obj);
+    }
+    *o = queue.front();
+    queue.pop_front();
+    return Got::kObject;
+  }
+
+  /// An external image's file: absolute as stored, else under the images folder, else
+  /// beside the rawlog (the two places MRPT's tools look).
+  std::string externalFile(const std::string& stored) const {
+    const fs::path name = stored;
+    if (name.is_absolute()) return name.lexically_normal().string();
+    fs::path full = fs::path(images_dir) / name;
+    std::error_code ec;
+    if (!fs::exists(full, ec)) {
+      const fs::path beside = fs::path(path).parent_path() / name;
+      if (fs::exists(beside, ec)) full = beside;
+    }
+    return fs::absolute(full).lexically_normal().string();
+  }
+
+  void readImage(const mrpt::img::CImage& img, const mrpt::img::TCamera& k, RawlogRecord* rec);
+  bool readImageObservation(const mrpt::obs::CObservation& o, RawlogRecord* rec);
 };
 
+namespace {
+
+/// A grey copy of an 8-bit inline CImage (MRPT keeps colour as BGR). "" or what is wrong.
+std::string greyOf(const mrpt::img::CImage& img, vpImage<unsigned char>* out) {
+  if (img.getPixelDepth() != mrpt::img::PixelDepth::D8U)
+    return "the inline image is not 8 bits per channel";
+  const auto w = static_cast<unsigned>(img.getWidth());
+  const auto h = static_cast<unsigned>(img.getHeight());
+  const int channels = static_cast<int>(img.getChannelCount());
+  if (w == 0 || h == 0) return "the inline image is empty";
+  if (channels != 1 && channels != 3 && channels != 4)
+    return "the inline image has " + std::to_string(channels) + " channels";
+  out->resize(h, w);
+  for (unsigned y = 0; y < h; ++y) {
+    const uint8_t* row = img.ptrLine<uint8_t>(y);
+    unsigned char* q = (*out)[y];
+    if (channels == 1) {
+      std::memcpy(q, row, w);
+      continue;
+    }
+    for (unsigned x = 0; x < w; ++x, row += channels) q[x] = common::luma601(row[2], row[1], row[0]);
+  }
+  return "";
+}
+
+std::string distortionName(mrpt::img::DistortionModel m) {
+  switch (m) {
+    case mrpt::img::DistortionModel::plumb_bob: return "plumb_bob";
+    case mrpt::img::DistortionModel::kannala_brandt: return "kannala_brandt";
+    default: return "none";
+  }
+}
+
+}  // namespace
+
+void RawlogReader::Impl::readImage(const mrpt::img::CImage& img, const mrpt::img::TCamera& k,
+                                   RawlogRecord* rec) {
+  if (img.isExternallyStored()) {
+    rec->image_file = externalFile(img.getExternalStorageFile());
+  } else if (options.pixels) {
+    auto grey = std::make_shared<vpImage<unsigned char>>();
+    rec->image_error = greyOf(img, grey.get());
+    if (rec->image_error.empty()) rec->image = std::move(grey);
+  }
+  features::CameraIntrinsics in;
+  in.px = k.fx();
+  in.py = k.fy();
+  in.u0 = k.cx();
+  in.v0 = k.cy();
+  in.width = static_cast<int>(k.ncols);
+  in.height = static_cast<int>(k.nrows);
+  rec->intrinsics = in;
+  rec->distortion = distortionName(k.distortion);
+  rec->dist = k.dist;
+  if (rec->distortion == "none") rec->dist.fill(0.0);
+}
+
+/// Fills rec from an image observation of the chosen sensor; false for anything else.
+bool RawlogReader::Impl::readImageObservation(const mrpt::obs::CObservation& o,
+                                              RawlogRecord* rec) {
+  if (!options.sensor_label.empty() && o.sensorLabel != options.sensor_label) return false;
+  if (const auto* cam = dynamic_cast<const mrpt::obs::CObservationImage*>(&o)) {
+    readImage(cam->image, cam->cameraParams, rec);
+  } else if (const auto* st = dynamic_cast<const mrpt::obs::CObservationStereoImages*>(&o)) {
+    if (!options.stereo_right) {
+      readImage(st->imageLeft, st->leftCamera, rec);
+    } else if (st->hasImageRight) {
+      readImage(st->imageRight, st->rightCamera, rec);
+    } else {
+      readImage(st->imageLeft, st->rightCamera, rec);
+      rec->image_file.clear();
+      rec->image.reset();
+      rec->image_error = "the stereo observation has no right image";
+    }
+  } else {
+    return false;
+  }
+  rec->sensor_label = o.sensorLabel;
+  const std::string cls = o.GetRuntimeClass()->className;  // "mrpt::obs::CObservationImage"
+  rec->sensor_kind = cls.substr(cls.rfind(':') == std::string::npos ? 0 : cls.rfind(':') + 1);
+  rec->t = mrpt::Clock::toDouble(o.timestamp);
+  return true;
+}
+
 RawlogReader::RawlogReader(const std::string& path, const std::string& images_dir)
+    : RawlogReader(path, RawlogReadOptions{images_dir}) {}
+
+RawlogReader::RawlogReader(const std::string& path, const RawlogReadOptions& options)
     : impl_(std::make_unique<Impl>()) {
   // The classes register themselves when libmrpt-obs loads, but a program that reaches
   // it only through ReadObject does not load it (--as-needed) and every read fails with
   // "class ... is not registered". Calling this references the library.
   mrpt::obs::registerAllClasses_mrpt_obs();
   impl_->path = path;
-  impl_->images_dir = images_dir.empty() ? imagesDirFor(path) : images_dir;
+  impl_->options = options;
+  impl_->images_dir = options.images_dir.empty() ? imagesDirFor(path) : options.images_dir;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec))
     throw std::runtime_error("rawlog " + path + ": " +
@@ -408,44 +564,56 @@ RawlogReader::RawlogReader(const std::string& path, const std::string& images_di
   if (got == Impl::Got::kCut)
     throw std::runtime_error("rawlog " + path +
                              ": not an MRPT rawlog (its first object is incomplete)");
-  if (!std::dynamic_pointer_cast<mrpt::obs::CObservation>(first))
-    throw std::runtime_error("rawlog " + path +
-                             ": not an observations-only rawlog (first object: " +
-                             (first ? first->GetRuntimeClass()->className : "null") + ")");
-  // CObservationComment does not serialise its sensorLabel: the config is the comment
-  // that comes first, every later comment is a frame's features line.
-  if (const auto c = std::dynamic_pointer_cast<mrpt::obs::CObservationComment>(first))
-    config_ = c->text;
-  else
-    impl_->pending = first;
+  if (!std::dynamic_pointer_cast<mrpt::obs::CObservation>(first) &&
+      !std::dynamic_pointer_cast<mrpt::obs::CSensoryFrame>(first) &&
+      !std::dynamic_pointer_cast<mrpt::obs::CActionCollection>(first))
+    throw std::runtime_error("rawlog " + path + ": not an MRPT rawlog (first object: " +
+                             (first ? first->GetRuntimeClass()->className : "null") +
+                             ", not an observation, CSensoryFrame or CActionCollection)");
+  // CObservationComment does not serialise its sensorLabel: ours is the config when it
+  // comes first, every later comment of ours is a frame's features line.
+  if (const auto c = std::dynamic_pointer_cast<mrpt::obs::CObservationComment>(first)) {
+    config_ = c->text;  // (frames are ours once a features line is seen)
+  } else {
+    impl_->take(first);
+  }
 }
 
 RawlogReader::~RawlogReader() = default;
 
+namespace {
+/// Our features lines start with "frame "; another program's comments are not ours to read.
+bool isFeaturesLine(const std::string& text) { return text.rfind("frame ", 0) == 0; }
+}  // namespace
+
 bool RawlogReader::next(RawlogRecord* r) {
   Impl& m = *impl_;
   RawlogRecord rec;
-  bool have_command = false;
+  rec.frame = m.frames;
+  bool have_command = false, have_image = false;
   bool partial = false;  // some object of this frame read
+  const auto done = [&]() {
+    ++m.frames;
+    *r = std::move(rec);
+    return true;
+  };
   while (!m.at_end) {
-    mrpt::serialization::CSerializable::Ptr obj = std::move(m.pending);
-    m.pending.reset();
-    if (!obj) {
-      const auto got = m.read(&obj);
-      if (got == Impl::Got::kDamaged)
-        throw std::runtime_error("rawlog " + m.path + ": damaged " + m.damage);
-      if (got != Impl::Got::kObject) {
-        m.at_end = true;
-        truncated_ = got == Impl::Got::kCut || partial;
-        break;
-      }
+    mrpt::obs::CObservation::Ptr o;
+    const auto got = m.nextObservation(&o);
+    if (got == Impl::Got::kDamaged)
+      throw std::runtime_error("rawlog " + m.path + ": damaged " + m.damage);
+    if (got != Impl::Got::kObject) {
+      m.at_end = true;
+      truncated_ = got == Impl::Got::kCut || (m.ours && partial);
+      // Another program's frame is its image observation: complete once read.
+      if (have_image && !m.ours) return done();
+      break;
     }
-    const auto o = std::dynamic_pointer_cast<mrpt::obs::CObservation>(obj);
-    if (!o) continue;  // not ours
     const std::string& label = o->sensorLabel;
     if (auto c = std::dynamic_pointer_cast<mrpt::obs::CObservationComment>(o)) {
-      // A comment after the first object: a features line, closing its frame (its
-      // sensorLabel is not stored, see the constructor).
+      if (!isFeaturesLine(c->text)) continue;
+      // A features line, closing its frame (its sensorLabel is not stored).
+      m.ours = true;
       const std::string err = parseFeaturesLine(c->text, &rec);
       if (!err.empty())
         throw std::runtime_error("rawlog " + m.path + ": object " + std::to_string(m.objects) +
@@ -453,41 +621,52 @@ bool RawlogReader::next(RawlogRecord* r) {
       if (!have_command)
         throw std::runtime_error("rawlog " + m.path + ": frame " + std::to_string(rec.frame) +
                                  " has no command");
-      *r = std::move(rec);
-      return true;
+      rec.features_line = true;
+      return done();
     }
-    if (label == kCommandLabel) {
-      if (auto imu = std::dynamic_pointer_cast<mrpt::obs::CObservationIMU>(o)) {
-        using namespace mrpt::obs;
-        int k = 0;
-        for (auto idx : {IMU_X_VEL, IMU_Y_VEL, IMU_Z_VEL, IMU_YAW_VEL})
-          rec.u(k++) = imu->has(idx) ? imu->get(idx) : 0.0;
-        have_command = true;
-        partial = true;
+    if (label == kCommandLabel && std::dynamic_pointer_cast<mrpt::obs::CObservationIMU>(o)) {
+      if (have_command || have_image) {  // the next frame starts
+        m.pending = o;
+        return done();
       }
-    } else if (label == kCameraLabel) {
-      if (auto cam = std::dynamic_pointer_cast<mrpt::obs::CObservationImage>(o)) {
-        if (cam->image.isExternallyStored()) {
-          const fs::path name = cam->image.getExternalStorageFile();
-          const fs::path full = name.is_absolute() ? name : fs::path(m.images_dir) / name;
-          rec.image_file = fs::absolute(full).lexically_normal().string();
-        }
-        const auto& k = cam->cameraParams;
-        features::CameraIntrinsics in;
-        in.px = k.fx();
-        in.py = k.fy();
-        in.u0 = k.cx();
-        in.v0 = k.cy();
-        in.width = static_cast<int>(k.ncols);
-        in.height = static_cast<int>(k.nrows);
-        rec.intrinsics = in;
-        partial = true;
-      }
-    } else if (label == kTruthLabel) {
+      const auto imu = std::dynamic_pointer_cast<mrpt::obs::CObservationIMU>(o);
+      using namespace mrpt::obs;
+      int k = 0;
+      for (auto idx : {IMU_X_VEL, IMU_Y_VEL, IMU_Z_VEL, IMU_YAW_VEL})
+        rec.u(k++) = imu->has(idx) ? imu->get(idx) : 0.0;
+      have_command = partial = true;
+      continue;
+    }
+    if (label == kTruthLabel && std::dynamic_pointer_cast<mrpt::obs::CObservationRobotPose>(o)) {
       partial = true;  // the exact truth comes with the features line
+      continue;
     }
+    if (have_image && (m.options.sensor_label.empty() || label == m.options.sensor_label) &&
+        (std::dynamic_pointer_cast<mrpt::obs::CObservationImage>(o) ||
+         std::dynamic_pointer_cast<mrpt::obs::CObservationStereoImages>(o))) {
+      m.pending = o;  // the next frame's image: this one is complete
+      return done();
+    }
+    if (m.readImageObservation(*o, &rec)) have_image = partial = true;
   }
   return false;
+}
+
+std::vector<RawlogImageSensor> rawlogImageSensors(const std::string& path) {
+  RawlogReadOptions o;
+  o.pixels = false;
+  RawlogReader reader(path, o);
+  std::vector<RawlogImageSensor> out;
+  RawlogRecord r;
+  while (reader.next(&r)) {
+    if (!r.intrinsics) continue;  // a frame of ours without its image
+    auto it = std::find_if(out.begin(), out.end(),
+                           [&](const RawlogImageSensor& s) { return s.label == r.sensor_label; });
+    if (it == out.end())
+      it = out.insert(out.end(), RawlogImageSensor{r.sensor_label, r.sensor_kind, 0});
+    ++it->count;
+  }
+  return out;
 }
 
 }  // namespace tcmpc::io

@@ -15,6 +15,9 @@
 #include <vector>
 
 #include "bag_source.h"
+#include "euroc_source.h"
+#include "file_list.h"
+#include "ros2_source.h"
 #include "grey.h"
 #include "tcmpc/io/rawlog.h"
 
@@ -130,8 +133,14 @@ std::vector<double> timestampsFor(const fs::path& dir, size_t n, double fps,
 /// A list of image files read one by one (a folder or a pattern).
 class FileListSource : public FrameSource {
  public:
-  FileListSource(std::vector<fs::path> files, std::vector<double> t, std::string description)
-      : files_(std::move(files)), t_(std::move(t)), description_(std::move(description)) {}
+  FileListSource(std::vector<fs::path> files, std::vector<double> t, std::string description,
+                 std::optional<features::CameraIntrinsics> intrinsics = std::nullopt,
+                 std::string cut = "")
+      : files_(std::move(files)),
+        t_(std::move(t)),
+        description_(std::move(description)),
+        intrinsics_(std::move(intrinsics)),
+        cut_(std::move(cut)) {}
 
   std::optional<SourceFrame> next() override {
     // Decoding (2-3 ms for a 640x480 PNG) is most of a replay's time: the next frames
@@ -140,12 +149,22 @@ class FileListSource : public FrameSource {
       const size_t i = launched_++;
       ahead_.push_back(std::async(std::launch::async, [this, i] { return decode(i); }));
     }
-    if (ahead_.empty()) return std::nullopt;
+    if (ahead_.empty()) {
+      if (cut_.empty()) return std::nullopt;
+      SourceFrame f;  // the entry that was cut short: one skipped frame saying so
+      f.index = static_cast<int>(files_.size());
+      f.t = t_.empty() ? 0.0 : t_.back();
+      f.name = "after " + std::to_string(files_.size()) + " frames";
+      f.error = cut_;
+      cut_.clear();
+      return f;
+    }
     SourceFrame f = ahead_.front().get();
     ahead_.pop_front();
     return f;
   }
   std::string describe() const override { return description_; }
+  std::optional<features::CameraIntrinsics> intrinsics() const override { return intrinsics_; }
 
  private:
   SourceFrame decode(size_t i) const {
@@ -159,6 +178,8 @@ class FileListSource : public FrameSource {
   std::vector<fs::path> files_;
   std::vector<double> t_;
   std::string description_;
+  std::optional<features::CameraIntrinsics> intrinsics_;
+  std::string cut_;
   size_t launched_{0};
   std::deque<std::future<SourceFrame>> ahead_;
 };
@@ -252,12 +273,65 @@ class VideoSource : public FrameSource {
   int i_{0};
 };
 
-/// A rawlog written by `simulate --save-images` (or `live`): its images and timestamps.
+/// The image sensor to replay: the one asked for, else the only one; InputError listing
+/// them otherwise.
+std::string chooseSensor(const std::string& path, const std::string& want) {
+  std::vector<io::RawlogImageSensor> sensors;
+  try {
+    sensors = io::rawlogImageSensors(path);
+  } catch (const std::exception& e) {
+    throw InputError(e.what());
+  }
+  if (sensors.empty())
+    throw InputError(path +
+                     ": no frame with an image (no CObservationImage or CObservationStereoImages;"
+                     " record with simulate --save-images)");
+  std::string list;
+  for (const auto& s : sensors)
+    list += (list.empty() ? "" : "; ") + (s.label.empty() ? "(no label)" : "'" + s.label + "'") +
+            " (" + s.kind + ", " + std::to_string(s.count) + ")";
+  if (want.empty()) {
+    if (sensors.size() == 1) return sensors.front().label;
+    throw InputError(path + ": " + std::to_string(sensors.size()) +
+                     " image sensors, choose one with --sensor-label: " + list);
+  }
+  for (const auto& s : sensors)
+    if (s.label == want) return want;
+  throw InputError(path + ": no image sensor '" + want + "'; image sensors: " + list);
+}
+
+/// A rawlog frame's cameraParams with their distortion: MRPT's plumb_bob (k1 k2 p1 p2 k3;
+/// k4..k6 must be 0) and kannala_brandt (k1 k2 . . k3 k4: equidistant k1..k4).
+std::optional<features::CameraIntrinsics> withLens(const io::RawlogRecord& r) {
+  if (!r.intrinsics) return std::nullopt;
+  features::CameraIntrinsics k = *r.intrinsics;
+  const auto& d = r.dist;
+  if (std::all_of(d.begin(), d.end(), [](double v) { return v == 0.0; })) return k;
+  if (r.distortion == "plumb_bob") {
+    if (d[5] != 0.0 || d[6] != 0.0 || d[7] != 0.0)
+      throw InputError("the rawlog's cameraParams use the rational model (k4..k6 not 0), which "
+                       "is not applied: give --camera");
+    k.distortion = features::LensModel::kPlumbBob;
+    k.k1 = d[0], k.k2 = d[1], k.p1 = d[2], k.p2 = d[3], k.k3 = d[4];
+  } else if (r.distortion == "kannala_brandt") {
+    k.distortion = features::LensModel::kEquidistant;
+    k.k1 = d[0], k.k2 = d[1], k.k3 = d[4], k.k4 = d[5];
+  }
+  return k;
+}
+
+/// An MRPT rawlog: ours (simulate --save-images, live) or any other program's: the images of
+/// one sensor (inline or external files), their timestamps and cameraParams, and our
+/// attitude records when present.
 class RawlogSource : public FrameSource {
  public:
-  explicit RawlogSource(const std::string& path) : path_(path) {
+  RawlogSource(const std::string& path, const SourceOptions& o) : path_(path) {
+    io::RawlogReadOptions ro;
+    ro.sensor_label = chooseSensor(path, o.sensor_label);
+    ro.stereo_right = o.stereo_right;
+    label_ = ro.sensor_label;
     try {
-      reader_ = std::make_unique<io::RawlogReader>(path);
+      reader_ = std::make_unique<io::RawlogReader>(path, ro);
     } catch (const std::exception& e) {
       throw InputError(e.what());
     }
@@ -266,7 +340,8 @@ class RawlogSource : public FrameSource {
     pending_ = readWithImage();
     if (!pending_)
       throw InputError(path + ": no frame with an image (record with simulate --save-images)");
-    intrinsics_ = pending_->intrinsics;
+    intrinsics_ = withLens(*pending_);
+    kind_ = pending_->sensor_kind;
   }
   std::optional<SourceFrame> next() override {
     // The records are read in order here; their images decode ahead on their own threads.
@@ -280,12 +355,17 @@ class RawlogSource : public FrameSource {
       }
       if (!rec) {
         ended_ = true;
+        if (reader_->truncated()) {  // one skipped frame saying so
+          SourceFrame f;
+          f.index = i_++;
+          f.t = last_t_;
+          f.name = "after frame " + std::to_string(f.index - 1);
+          f.error = path_ + " is cut short (the file ends inside an object): the rest is lost";
+          ahead_.push_back(ready(std::move(f)));
+        }
         break;
       }
-      SourceFrame f = frameOf(*rec);
-      ahead_.push_back(std::async(std::launch::async, [file = rec->image_file, f]() mutable {
-        return decodeFile(file, std::move(f));
-      }));
+      ahead_.push_back(decodeAhead(std::move(*rec)));
     }
     if (ahead_.empty()) return std::nullopt;
     SourceFrame f = ahead_.front().get();
@@ -294,13 +374,39 @@ class RawlogSource : public FrameSource {
   }
 
  private:
+  /// The frame of a record: its file decoding on its own thread, or its inline image.
+  std::future<SourceFrame> decodeAhead(io::RawlogRecord rec) {
+    SourceFrame f = frameOf(rec);
+    if (!rec.image_error.empty()) {
+      f.error = rec.image_error;
+      return ready(std::move(f));
+    }
+    if (rec.image) {
+      const auto t0 = std::chrono::steady_clock::now();
+      f.image = *rec.image;
+      f.ok = true;
+      f.decode_us =
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+      return ready(std::move(f));
+    }
+    return std::async(std::launch::async, [file = rec.image_file, f]() mutable {
+      return decodeFile(file, std::move(f));
+    });
+  }
+  static std::future<SourceFrame> ready(SourceFrame f) {
+    std::promise<SourceFrame> p;
+    p.set_value(std::move(f));
+    return p.get_future();
+  }
+
   /// Everything of the frame but its pixels.
   SourceFrame frameOf(const io::RawlogRecord& r) {
     if (!t0_) t0_ = r.t;
     SourceFrame f;
     f.index = i_++;
-    f.t = r.t - *t0_;
-    f.name = fs::path(r.image_file).filename().string();
+    f.t = last_t_ = r.t - *t0_;
+    f.name = r.image_file.empty() ? "frame " + std::to_string(f.index) + " (" + label_ + ")"
+                                  : fs::path(r.image_file).filename().string();
     if (r.truth) {
       // The pose logged with the frame (simulate: the vehicle's at the capture when there is
       // no camera latency).
@@ -317,7 +423,9 @@ class RawlogSource : public FrameSource {
 
  public:
   std::optional<features::CameraIntrinsics> intrinsics() const override { return intrinsics_; }
-  std::string describe() const override { return "MRPT rawlog " + path_; }
+  std::string describe() const override {
+    return "MRPT rawlog " + path_ + ", sensor '" + label_ + "' (" + kind_ + ")";
+  }
 
  private:
   std::optional<io::RawlogRecord> readWithImage() {
@@ -328,17 +436,21 @@ class RawlogSource : public FrameSource {
       } catch (const std::exception& e) {
         throw InputError(e.what());
       }
-      if (!r.image_file.empty()) return r;  // frames without a stored image carry none
+      // Frames of ours without a stored image carry none.
+      if (!r.image_file.empty() || r.image || !r.image_error.empty()) return r;
       ++without_image_;
     }
   }
 
   std::string path_;
+  std::string label_;
+  std::string kind_;
   std::unique_ptr<io::RawlogReader> reader_;
   std::optional<io::RawlogRecord> pending_;
   bool ended_{false};
   std::deque<std::future<SourceFrame>> ahead_;
   std::optional<double> t0_;
+  double last_t_{0.0};
   std::optional<features::CameraIntrinsics> intrinsics_;
   int i_{0};
   int without_image_{0};
@@ -380,10 +492,12 @@ std::unique_ptr<FrameSource> openUnchecked(const std::string& path, const Source
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
   if (ec || !fs::exists(st)) throw InputError(path + ": no such file or folder");
+  if (isRos2Bag(path)) return openRos2Bag(path, o);
+  if (isEuroc(path)) return openEuroc(path, o);
   if (fs::is_directory(st)) return openFolder(path, o);
   const std::string e = lower(fs::path(path).extension().string());
   if (e == ".bag") return openBag(path, o);
-  if (e == ".rawlog" || e == ".gz") return std::make_unique<RawlogSource>(path);
+  if (e == ".rawlog" || e == ".gz") return std::make_unique<RawlogSource>(path, o);
   if (isVideoFile(path)) return std::make_unique<VideoSource>(path, o);
   if (isImageFile(path))
     throw InputError(path +
@@ -395,6 +509,14 @@ std::unique_ptr<FrameSource> openUnchecked(const std::string& path, const Source
 }
 
 }  // namespace
+
+std::unique_ptr<FrameSource> openFileList(std::vector<fs::path> files, std::vector<double> t,
+                                          std::string description,
+                                          std::optional<features::CameraIntrinsics> intrinsics,
+                                          std::string cut) {
+  return std::make_unique<FileListSource>(std::move(files), std::move(t), std::move(description),
+                                          std::move(intrinsics), std::move(cut));
+}
 
 std::unique_ptr<FrameSource> openSource(const std::string& path, const SourceOptions& options) {
   return std::make_unique<SizeChecked>(openUnchecked(path, options));

@@ -54,6 +54,13 @@ inline Corners zeroCorners() {
           Eigen::Vector2d::Zero()};
 }
 
+/// Lens distortion of the detected corners (config `camera.distortion`), the alternative
+/// to ViSP's kdu for calibrations from elsewhere: plumb_bob is OpenCV's and ROS's
+/// radial-tangential model (k1, k2, p1, p2, k3; EuRoC's "radial-tangential"); equidistant
+/// the Kannala-Brandt fisheye model of OpenCV's fisheye module (k1..k4; ROS "equidistant",
+/// Kalibr "equidistant", MRPT "kannala_brandt").
+enum class LensModel { kNone, kPlumbBob, kEquidistant };
+
 /// Pinhole intrinsics (ViSP vpCameraParameters): u = u0 + px x, v = v0 + py y, and, when
 /// kdu != 0, ViSP's radial distortion of the "perspective projection with distortion"
 /// model, pixel to normalised: x = (u - u0) (1 + kdu r^2) / px with
@@ -68,6 +75,12 @@ struct CameraIntrinsics {
   int width{640};    // px, > 0
   int height{480};   // px, > 0
   double kdu{0.0};   // radial distortion, distorted to undistorted, [-10, 10] (0: none)
+  /// Distortion model of the corners when not none (kdu is then not used): undistorted
+  /// normalised x maps to distorted xd by the model's formula (OpenCV's), and the detected
+  /// corners are undistorted by inverting it (Newton, to 1e-14).
+  LensModel distortion{LensModel::kNone};
+  double k1{0.0}, k2{0.0}, k3{0.0}, k4{0.0};  // radial coefficients (plumb_bob: k1 k2 k3)
+  double p1{0.0}, p2{0.0};                    // tangential coefficients (plumb_bob)
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -79,11 +92,22 @@ struct CameraIntrinsics {
     v({"width", "px", Rule::range(1, 100000)}, s.width);
     v({"height", "px", Rule::range(1, 100000)}, s.height);
     v({"kdu", "", Rule::range(-10, 10)}, s.kdu);
+    v({"distortion", "", Rule::any()}, s.distortion);
+    v({"k1", "", Rule::range(-100, 100)}, s.k1);
+    v({"k2", "", Rule::range(-100, 100)}, s.k2);
+    v({"k3", "", Rule::range(-100, 100)}, s.k3);
+    v({"k4", "", Rule::range(-100, 100)}, s.k4);
+    v({"p1", "", Rule::range(-1, 1)}, s.p1);
+    v({"p2", "", Rule::range(-1, 1)}, s.p2);
   }
 };
 
-/// Pixels to normalised coordinates, the distortion (kdu) corrected.
+/// Pixels to normalised coordinates, the distortion (kdu, or the lens model) corrected.
 Corners toNormalized(const Corners& pixels, const CameraIntrinsics& k);
+/// The lens model's distortion of an undistorted normalised point (identity for none).
+Eigen::Vector2d distortNormalized(const Eigen::Vector2d& x, const CameraIntrinsics& k);
+/// Its inverse: the undistorted point whose distortion is xd (Newton from xd).
+Eigen::Vector2d undistortNormalized(const Eigen::Vector2d& xd, const CameraIntrinsics& k);
 /// Normalised coordinates to pixels, the distortion applied (the inverse of toNormalized,
 /// by fixed-point iteration when kdu != 0: to 1e-12 px for the distortion of real lenses).
 Corners toPixels(const Corners& normalized, const CameraIntrinsics& k);
@@ -117,6 +141,13 @@ enum class PlaneCheck {
 }  // namespace tcmpc::features
 
 namespace tcmpc::common {
+template <>
+struct EnumTable<features::LensModel> {
+  static constexpr std::array<EnumEntry<features::LensModel>, 3> entries{
+      {{features::LensModel::kNone, "none"},
+       {features::LensModel::kPlumbBob, "plumb_bob"},
+       {features::LensModel::kEquidistant, "equidistant"}}};
+};
 template <>
 struct EnumTable<features::MountKind> {
   static constexpr std::array<EnumEntry<features::MountKind>, 2> entries{

@@ -20,7 +20,8 @@
 //   4. CObservationImage "camera"     (only with an images folder and an image) grey
 //                                     CImage, external storage "img_%06d.png" (frame)
 //                                     relative to the images folder; cameraParams = the
-//                                     intrinsics, zero distortion.
+//                                     intrinsics and their lens model (plumb_bob, or
+//                                     equidistant as kannala_brandt; none otherwise).
 //   5. CObservationComment "features" one text line that also closes the frame:
 //        frame <n> t <t> detected <0|1> corners <u0> <v0> <u1> <v1> <u2> <v2> <u3> <v3>
 //        q_valid <0|1> q <x_n> <y_n> <a_n> <theta> truth <0|1> [<x> <y> <z> <roll> <pitch>
@@ -42,6 +43,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "tcmpc/features/features.h"
 
@@ -123,6 +125,32 @@ class RawlogWriter {
   std::string error_;  // first write error, "" while none
 };
 
+/// How a rawlog is read: ours, or one written by another program through MRPT (either
+/// rawlog format: observations only, or CActionCollection / CSensoryFrame pairs).
+struct RawlogReadOptions {
+  /// Where relative external image names resolve first; "" = imagesDirFor(path). A name
+  /// that is not there is looked for relative to the rawlog's own folder.
+  std::string images_dir{};
+  /// The sensorLabel of the image observations that make the frames; "" = every image
+  /// observation (rawlogImageSensors lists them, so the caller can choose).
+  std::string sensor_label{};
+  /// CObservationStereoImages: the right image and camera instead of the left.
+  bool stereo_right{false};
+  /// false: inline images are not converted to grey (listing only: faster).
+  bool pixels{true};
+};
+
+/// One sensor whose observations carry images.
+struct RawlogImageSensor {
+  std::string label;  // sensorLabel, "" when the writer set none
+  std::string kind;   // "CObservationImage" or "CObservationStereoImages"
+  long count{0};      // observations
+};
+
+/// The image sensors of a rawlog, in the order they first appear (a scan of the whole file).
+/// @throws std::runtime_error as RawlogReader does.
+std::vector<RawlogImageSensor> rawlogImageSensors(const std::string& path);
+
 /// Everything one frame's objects give back.
 struct RawlogRecord {
   double t{0};  // s, exact
@@ -135,7 +163,18 @@ struct RawlogRecord {
   std::optional<RawlogPose> truth;
   std::optional<std::array<double, 2>> attitude;  // roll, pitch, rad (live recordings)
   std::string image_file;  // absolute path of the frame's PNG, "" when none was stored
+  /// The image stored inside the rawlog (grey; colour through common::luma601), null when
+  /// it is external (image_file) or there is none.
+  std::shared_ptr<const vpImage<unsigned char>> image;
+  std::string image_error;   // why the frame's image cannot be had ("" = it can)
+  std::string sensor_label;  // the image observation's
+  std::string sensor_kind;   // its class: "CObservationImage", "CObservationStereoImages"
+  bool features_line{false};  // closed by our "features" comment (commands, features read)
   std::optional<features::CameraIntrinsics> intrinsics;  // from the image's cameraParams
+  /// cameraParams' lens distortion: "none", "plumb_bob" (dist = k1 k2 p1 p2 k3 k4 k5 k6)
+  /// or "kannala_brandt" (dist = k1 k2 . . k3 k4).
+  std::string distortion{"none"};
+  std::array<double, 8> dist{};
 };
 
 /// Reads a rawlog written by RawlogWriter, one frame at a time (plain or gzip-compressed,
@@ -147,6 +186,8 @@ class RawlogReader {
   /// @throws std::runtime_error naming the path when it is missing, unreadable or not an
   /// MRPT rawlog (its first object cannot be read). An empty file is an empty rawlog.
   explicit RawlogReader(const std::string& path, const std::string& images_dir = "");
+  /// The same, with the sensor to read and where its images are (see RawlogReadOptions).
+  RawlogReader(const std::string& path, const RawlogReadOptions& options);
   ~RawlogReader();
   RawlogReader(const RawlogReader&) = delete;
   RawlogReader& operator=(const RawlogReader&) = delete;
@@ -154,9 +195,11 @@ class RawlogReader {
   /// The "config" comment's text ("" if none).
   const std::string& config() const { return config_; }
 
-  /// The next complete frame into *r; false at the end. A last frame cut short (a
-  /// truncated object, or objects without the closing "features" comment) ends the read
-  /// without throwing and sets truncated().
+  /// The next complete frame into *r; false at the end. Ours: the objects up to a
+  /// "features" comment. Another program's: one image observation of the sensor (the
+  /// objects around it that are ours, when present, are read too). A last frame cut
+  /// short (a truncated object, or ours without the closing "features" comment) ends the
+  /// read without throwing and sets truncated().
   /// @throws std::runtime_error naming the path for a damaged object that is not at the
   /// end of the file, or a malformed "features" line.
   bool next(RawlogRecord* r);

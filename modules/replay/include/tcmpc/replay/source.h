@@ -44,6 +44,11 @@ struct SourceFrame {
 /// Where a sequence's timestamps come from when its container has none.
 struct SourceOptions {
   std::string topic;  // ROS bag: the image topic ("" = the only one, or an error listing them)
+  /// MRPT rawlog: the sensorLabel of the image observations ("" = the only image sensor,
+  /// or an error listing them).
+  std::string sensor_label;
+  /// Stereo pairs (rawlog CObservationStereoImages): the right image instead of the left.
+  bool stereo_right{false};
   double fps{0.0};    // frames per second for sources without timestamps (0 = none given)
 };
 
