@@ -4,6 +4,7 @@
 // and its timestamps, replayed without --camera, and its features compared with the
 // folder's replayed with the shipped calibration.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <mrpt/core/Clock.h>
 #include <mrpt/img/CImage.h>
@@ -65,8 +66,24 @@ config::AppConfig shippedConfig() {
   return cfg;
 }
 
+/// Removes this process's folders when the tests end.
+class RemoveFolders : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    const std::string mine = "tcmpc_datasets_" + std::to_string(::getpid()) + "_";
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(::testing::TempDir(), ec))
+      if (e.path().filename().string().rfind(mine, 0) == 0) fs::remove_all(e.path(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveFolders =
+    ::testing::AddGlobalTestEnvironment(new RemoveFolders);
+
+/// A fresh folder of this process (ctest runs the tests of this file side by side, each in
+/// its own process).
 fs::path freshDir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_datasets_" + name);
+  const fs::path d = fs::path(::testing::TempDir()) /
+                     ("tcmpc_datasets_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
