@@ -79,3 +79,13 @@ set_tests_properties(readme_commands PROPERTIES TIMEOUT 600)
 tcmpc_add_test(soft_fallback_test SOURCES soft_fallback_test.cpp DEPS tcmpc::runner tcmpc::config)
 # Recovery from starts with the tag outside the visibility window: smooth and in view.
 tcmpc_add_test(recovery_test SOURCES recovery_test.cpp DEPS tcmpc::runner tcmpc::config)
+
+# Other programs' datasets (MRPT rawlogs written through MRPT's API, ROS 2 bags, EuRoC)
+# replay like the folder of the same PNGs.
+# The ROS 2 bags are written by tests/peers/ros2-bag-writer (node, npm packages installed by
+# scripts/setup.sh --tests; python3 for the sqlite3 one).
+find_program(DATASETS_NODE node)
+tcmpc_add_test(datasets_test SOURCES datasets_test.cpp
+  DEPS tcmpc::runner tcmpc::config tcmpc::replay tcmpc::io mrpt::obs opencv_core opencv_calib3d)
+target_compile_definitions(datasets_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}"
+  TCMPC_NODE="$<IF:$<BOOL:${DATASETS_NODE}>,${DATASETS_NODE},node>")

@@ -23,6 +23,8 @@ struct ReplayArgs {
   std::string input;
   std::string camera;
   std::string topic;
+  std::string sensor_label;
+  std::string stereo{"left"};
   double fps{0.0};
   std::string pace{"fast"};
   double start{0.0};
@@ -36,6 +38,8 @@ int runReplayCommand(const ReplayArgs& a) {
   runner::ReplayOptions r;
   r.input = a.input;
   r.source.topic = a.topic;
+  r.source.sensor_label = a.sensor_label;
+  r.source.stereo_right = a.stereo == "right";
   r.source.fps = a.fps;
   r.realtime = a.pace == "realtime";
   r.start_s = a.start;
@@ -76,14 +80,19 @@ Command addReplay(CLI::App& app) {
       "filter, controller, limiter on every frame) and write the run folder to --out.");
   rep->add_option("--input", a->input,
                   "A folder of images (png, jpg, pgm, ppm; natural order), a pattern "
-                  "(img-%04d.png), a video, an MRPT .rawlog (e.g. from simulate --save-images) "
-                  "or a ROS 1 .bag")
+                  "(img-%04d.png), a video, an MRPT .rawlog (ours or any program's), a ROS 1 .bag, "
+                  "a ROS 2 bag (folder with metadata.yaml, .mcap or .db3) or an EuRoC/ASL "
+                  "dataset (docs/replay.md)")
       ->required();
   rep->add_option("--camera", a->camera,
                   "Calibration: a ViSP camera XML (camera.calibration_name picks the camera) "
                   "or a YAML with a camera: section (a run's config.yaml). Default: the "
                   "container's (rawlog camera parameters, bag CameraInfo)");
   rep->add_option("--topic", a->topic, "ROS bag: the image topic (default: the only one)");
+  rep->add_option("--sensor-label", a->sensor_label,
+                  "MRPT rawlog: the image sensor's label (default: the only one)");
+  rep->add_option("--stereo", a->stereo, "Stereo pairs: the left (default) or right image")
+      ->check(CLI::IsMember({"left", "right"}));
   rep->add_option("--fps", a->fps,
                   "Frame rate for images without timestamps (no timestamps.txt beside them), "
                   "frames/s")
