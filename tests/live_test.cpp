@@ -220,9 +220,14 @@ TEST(Live, ASilentAutopilotStopsTheStreamAndExits4) {
   EXPECT_NE(r.output.find("the autopilot went silent"), std::string::npos) << r.output;
   const auto sp = autopilotLog(d);
   ASSERT_FALSE(sp.empty());
-  // Silent from 3 s (of the simulated autopilot's clock); the stream stops 1-1.5 s later.
-  EXPECT_LT(sp.back().t, 3.0 + 1.5 + 0.3);
+  // Silent from 3 s (of the simulated autopilot's clock); 1-1.5 s later the link is
+  // declared lost, zero velocity goes out for px4.stop_hold_s (0.5 s), then nothing.
+  EXPECT_LT(sp.back().t, 3.0 + 1.5 + 0.5 + 0.3);
   EXPECT_GT(sp.back().t, 3.0 + 1.0 - 0.1);
+  // A link we cannot hear may still hear us: the last setpoints it heard are zero.
+  int zero_tail = 0;
+  for (auto it = sp.rbegin(); it != sp.rend() && it->zero(); ++it) ++zero_tail;
+  EXPECT_GE(zero_tail, 5) << "the stream did not end with zero velocity";
   const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
   EXPECT_FALSE(s["link"]["fault"].is_null());
 }

@@ -422,6 +422,62 @@ XmlParse parseQuietly(const std::string& file, const std::string& name, unsigned
   return r;
 }
 
+/// Why the XML gave no usable camera `name` at width x height: a missing camera, another
+/// image size, or no model ViSP reads. @throws InputFileError or ConfigError, always.
+[[noreturn]] void throwWhyNotRead(const std::string& file, const std::string& name, int width,
+                                  int height, const std::vector<std::string>& names,
+                                  const std::string& where, const std::string& camera) {
+  if (names.empty())
+    throw InputFileError(where + ": not a ViSP camera XML file (no <camera> with a <name> " +
+                         "could be read: not XML, or no camera in it)");
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
+    std::string found;
+    for (const auto& n : names) found += (found.empty() ? "'" : ", '") + printable(n) + "'";
+    throw ConfigError({"camera.calibration_name = '" + printable(name) + "': no " + camera +
+                       " in " + printable(file) + " (it has " + found + ")"});
+  }
+  // The camera is there: is it only the image size that differs?
+  XmlParse any_size;
+  try {
+    any_size = parseQuietly(file, name, 0, 0);
+  } catch (const std::exception&) {
+  }
+  if (any_size.status == vpXmlParserCamera::SEQUENCE_OK) {
+    if (any_size.width == 0 || any_size.height == 0)
+      throw ConfigError({where + ": " + camera +
+                         ": image_width x image_height = " + std::to_string(any_size.width) +
+                         "x" + std::to_string(any_size.height) + ": must be in [1, 100000]"});
+    throw ConfigError({where + ": " + camera + " is calibrated for a " +
+                       std::to_string(any_size.width) + "x" + std::to_string(any_size.height) +
+                       " image, not camera.width x camera.height = " + std::to_string(width) +
+                       "x" + std::to_string(height) + ": set those to the calibration's size"});
+  }
+  throw ConfigError({where + ": no " + camera +
+                     " with a perspectiveProjWithoutDistortion model (type, px, py, u0, v0) " +
+                     "at " + std::to_string(width) + "x" + std::to_string(height) +
+                     " (or an element ViSP does not know, or more than one such camera)"});
+}
+
+/// The same camera with a distortion model (ViSP's calibration writes both): its own
+/// px, py, u0, v0 and kdu, which corrects the detected corners. Without one, *k stays the
+/// model read without distortion.
+void addDistortionModel(const std::string& file, const std::string& name, int width, int height,
+                        features::CameraIntrinsics* k) {
+  try {
+    const XmlParse d =
+        parseQuietly(file, name, static_cast<unsigned>(width), static_cast<unsigned>(height),
+                     vpCameraParameters::perspectiveProjWithDistortion);
+    if (d.status == vpXmlParserCamera::SEQUENCE_OK) {
+      k->px = d.cam.get_px();
+      k->py = d.cam.get_py();
+      k->u0 = d.cam.get_u0();
+      k->v0 = d.cam.get_v0();
+      k->kdu = d.cam.get_kdu();
+    }
+  } catch (const std::exception&) {
+  }
+}
+
 }  // namespace
 
 features::CameraIntrinsics loadCameraXml(const std::string& file, const std::string& name,
@@ -452,37 +508,8 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
   } catch (const std::exception& e) {
     throw InputFileError(where + ": ViSP cannot read it (" + printable(e.what()) + ")");
   }
-  if (r.status != vpXmlParserCamera::SEQUENCE_OK) {
-    if (r.names.empty())
-      throw InputFileError(where + ": not a ViSP camera XML file (no <camera> with a <name> " +
-                           "could be read: not XML, or no camera in it)");
-    if (std::find(r.names.begin(), r.names.end(), name) == r.names.end()) {
-      std::string found;
-      for (const auto& n : r.names) found += (found.empty() ? "'" : ", '") + printable(n) + "'";
-      throw ConfigError({"camera.calibration_name = '" + printable(name) + "': no " + camera +
-                         " in " + printable(file) + " (it has " + found + ")"});
-    }
-    // The camera is there: is it only the image size that differs?
-    XmlParse any_size;
-    try {
-      any_size = parseQuietly(file, name, 0, 0);
-    } catch (const std::exception&) {
-    }
-    if (any_size.status == vpXmlParserCamera::SEQUENCE_OK) {
-      if (any_size.width == 0 || any_size.height == 0)
-        throw ConfigError({where + ": " + camera +
-                           ": image_width x image_height = " + std::to_string(any_size.width) +
-                           "x" + std::to_string(any_size.height) + ": must be in [1, 100000]"});
-      throw ConfigError({where + ": " + camera + " is calibrated for a " +
-                         std::to_string(any_size.width) + "x" + std::to_string(any_size.height) +
-                         " image, not camera.width x camera.height = " + std::to_string(width) +
-                         "x" + std::to_string(height) + ": set those to the calibration's size"});
-    }
-    throw ConfigError({where + ": no " + camera +
-                       " with a perspectiveProjWithoutDistortion model (type, px, py, u0, v0) " +
-                       "at " + std::to_string(width) + "x" + std::to_string(height) +
-                       " (or an element ViSP does not know, or more than one such camera)"});
-  }
+  if (r.status != vpXmlParserCamera::SEQUENCE_OK)
+    throwWhyNotRead(file, name, width, height, r.names, where, camera);
   features::CameraIntrinsics k;
   k.px = r.cam.get_px();
   k.py = r.cam.get_py();
@@ -490,22 +517,7 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
   k.v0 = r.cam.get_v0();
   k.width = width;
   k.height = height;
-  // The same camera with a distortion model (ViSP's calibration writes both): its own
-  // px, py, u0, v0 and kdu, which corrects the detected corners. Without one, the model
-  // read above.
-  try {
-    const XmlParse d =
-        parseQuietly(file, name, static_cast<unsigned>(width), static_cast<unsigned>(height),
-                     vpCameraParameters::perspectiveProjWithDistortion);
-    if (d.status == vpXmlParserCamera::SEQUENCE_OK) {
-      k.px = d.cam.get_px();
-      k.py = d.cam.get_py();
-      k.u0 = d.cam.get_u0();
-      k.v0 = d.cam.get_v0();
-      k.kdu = d.cam.get_kdu();
-    }
-  } catch (const std::exception&) {
-  }
+  addDistortionModel(file, name, width, height, &k);
   // The same rules as the camera.px..v0 keys, reported against the file.
   std::vector<std::string> errors = common::validate(k);
   for (auto& e : errors) e = where + ": " + camera + ": " + e;

@@ -321,16 +321,7 @@ void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpS
 ControlOutput MpcController::update(const ControlInput& in) {
   ControlOutput out;
   const Eigen::Matrix4d B = ts_ * in.L_u;
-  P_ = Q_;
-  if (variant_ == MpcVariant::kTerminal) {
-    if (s_.terminal_cost == TerminalCost::kDare) {
-      if (!solveDare(Eigen::Matrix4d::Identity(), B, Q_, R_, &P_, nullptr, s_.dare_max_iterations,
-                     s_.dare_tolerance))
-        P_ = Q_;
-    } else if (s_.terminal_cost == TerminalCost::kNone) {
-      P_.setZero();
-    }
-  }
+  setTerminalCost(B);
   buildCost(B, in.e);
   const double constant =
       in.e.dot((static_cast<double>(N_) * Q_ + P_) * in.e) + u_prev_.dot(Rd_ * u_prev_);
@@ -341,88 +332,110 @@ ControlOutput MpcController::update(const ControlInput& in) {
     plan_ = -f_;
     llt_.solveInPlace(plan_);
   } else {
-    buildHardConstraints(B, in.e);
-    if (rows_.hasRate()) {
-      // u(k) within du_max of the last command (feasible: u(k+i) = u(k-1) is in the box).
-      w_.segment<4>(rows_.rate_upper) = s_.du_max + u_prev_;
-      w_.segment<4>(rows_.rate_lower) = s_.du_max - u_prev_;
-    }
-    last_has_qp_ = true;
-    out.has_qp = true;
-    qp::Status st = qp::Status::kNotRun;
-    const qp::WarmStart warm = have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold;
-    const qp::QpSolver* used = nullptr;
-    // While the terminal set stays out of reach, the hard problem is infeasible step after
-    // step: go straight to the softened one. It is exact: with slacks at zero its solution
-    // is the hard one (the L1 penalty exceeds the multipliers), so "softened" is decided
-    // by the slacks, exactly as by a failed hard solve.
-    if (soft_ && last_softened_) {
-      buildSoftProblem();
-      st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
-      out.qp_iterations = soft_->info().iterations;
-      out.qp_solve_us = soft_->info().solve_time_us;
-      used = soft_.get();
-      out.softened = st == qp::Status::kSolved && soft_->x().tail(ns_).maxCoeff() > kSlackTol;
-    } else {
-      st = hard_->solve(H_, f_, G_, w_, warm);
-      out.qp_iterations = hard_->info().iterations;
-      out.qp_solve_us = hard_->info().solve_time_us;
-      used = hard_.get();
-      if (st != qp::Status::kSolved && soft_) {
-        buildSoftProblem();
-        st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
-        out.qp_iterations += soft_->info().iterations;
-        out.qp_solve_us += soft_->info().solve_time_us;
-        used = soft_.get();
-        // Softened when the slacks are active; a hard solve that only hit the iteration
-        // cap can still have a zero-slack (hard-feasible) answer here.
-        out.softened = st != qp::Status::kSolved || soft_->x().tail(ns_).maxCoeff() > kSlackTol;
-      }
-    }
-    last_soft_ = used == soft_.get();
-    last_softened_ = out.softened;
-    out.qp_status = st;
-    plan_ = used->x().head(n_);
-    // An iteration-capped solve is dual feasible and still a sensible command once
-    // clamped; anything else has no usable solution.
-    if (st != qp::Status::kSolved && st != qp::Status::kMaxIterations) {
-      out.status = ControlStatus::kQpFailed;
-      plan_.setZero();
-    }
-    if (st == qp::Status::kSolved) {
-      shiftWarmStart(*used, m_, hard_.get());
-      if (soft_) shiftWarmStart(*used, m_ + ns_, soft_.get());
-      have_warm_ = true;
-    } else {
-      have_warm_ = false;
-      if (!plan_.allFinite()) plan_.setZero();
-    }
-  }
-  // Input bounds hold to solver tolerance; clamp so the command is inside them exactly.
-  // (mpc, the unconstrained baseline, is left as it is: the limiter bounds it.)
-  if (variant_ != MpcVariant::kUnconstrained) {
-    out.bound_excess = std::max(
-        {(plan_.head<4>() - s_.u_max).maxCoeff(), (s_.u_min - plan_.head<4>()).maxCoeff(), 0.0});
-    if (rows_.hasSpeed())
-      out.bound_excess = std::max(out.bound_excess, speedExcess(plan_.head<3>()));
-    for (int i = 0; i < n_; ++i) plan_[i] = std::clamp(plan_[i], s_.u_min[i % 4], s_.u_max[i % 4]);
-    // Then onto the polytope by scaling v(k+i) towards zero (inside the box, which holds
-    // zero): the largest k <= 1 with n_j' k v <= b_j for every face.
-    for (int i = 0; rows_.hasSpeed() && i < N_; ++i) {
-      const Eigen::Vector3d v = plan_.segment<3>(4 * i);
-      double k = 1.0;
-      for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
-        const double a = speed_.normals.row(j).dot(v);
-        if (a > speed_.offsets[j]) k = std::min(k, speed_.offsets[j] / a);
-      }
-      plan_.segment<3>(4 * i) = k * v;
-    }
+    solveConstrained(B, in.e, &out);
+    clampPlan(&out);
   }
   out.u = plan_.head<4>();
   Hx_.noalias() = H_ * plan_;
   out.objective = 0.5 * plan_.dot(Hx_) + f_.dot(plan_) + constant;
   u_prev_ = out.u;
   return out;
+}
+
+void MpcController::setTerminalCost(const Eigen::Matrix4d& B) {
+  P_ = Q_;
+  if (variant_ == MpcVariant::kTerminal) {
+    if (s_.terminal_cost == TerminalCost::kDare) {
+      if (!solveDare(Eigen::Matrix4d::Identity(), B, Q_, R_, &P_, nullptr, s_.dare_max_iterations,
+                     s_.dare_tolerance))
+        P_ = Q_;
+    } else if (s_.terminal_cost == TerminalCost::kNone) {
+      P_.setZero();
+    }
+  }
+}
+
+void MpcController::solveConstrained(const Eigen::Matrix4d& B, const Eigen::Vector4d& e,
+                                     ControlOutput* out_ptr) {
+  ControlOutput& out = *out_ptr;
+  buildHardConstraints(B, e);
+  if (rows_.hasRate()) {
+    // u(k) within du_max of the last command (feasible: u(k+i) = u(k-1) is in the box).
+    w_.segment<4>(rows_.rate_upper) = s_.du_max + u_prev_;
+    w_.segment<4>(rows_.rate_lower) = s_.du_max - u_prev_;
+  }
+  last_has_qp_ = true;
+  out.has_qp = true;
+  qp::Status st = qp::Status::kNotRun;
+  const qp::WarmStart warm = have_warm_ ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold;
+  const qp::QpSolver* used = nullptr;
+  // While the terminal set stays out of reach, the hard problem is infeasible step after
+  // step: go straight to the softened one. It is exact: with slacks at zero its solution
+  // is the hard one (the L1 penalty exceeds the multipliers), so "softened" is decided
+  // by the slacks, exactly as by a failed hard solve.
+  if (soft_ && last_softened_) {
+    buildSoftProblem();
+    st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
+    out.qp_iterations = soft_->info().iterations;
+    out.qp_solve_us = soft_->info().solve_time_us;
+    used = soft_.get();
+    out.softened = st == qp::Status::kSolved && soft_->x().tail(ns_).maxCoeff() > kSlackTol;
+  } else {
+    st = hard_->solve(H_, f_, G_, w_, warm);
+    out.qp_iterations = hard_->info().iterations;
+    out.qp_solve_us = hard_->info().solve_time_us;
+    used = hard_.get();
+    if (st != qp::Status::kSolved && soft_) {
+      buildSoftProblem();
+      st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
+      out.qp_iterations += soft_->info().iterations;
+      out.qp_solve_us += soft_->info().solve_time_us;
+      used = soft_.get();
+      // Softened when the slacks are active; a hard solve that only hit the iteration
+      // cap can still have a zero-slack (hard-feasible) answer here.
+      out.softened = st != qp::Status::kSolved || soft_->x().tail(ns_).maxCoeff() > kSlackTol;
+    }
+  }
+  last_soft_ = used == soft_.get();
+  last_softened_ = out.softened;
+  out.qp_status = st;
+  plan_ = used->x().head(n_);
+  // An iteration-capped solve is dual feasible and still a sensible command once
+  // clamped; anything else has no usable solution.
+  if (st != qp::Status::kSolved && st != qp::Status::kMaxIterations) {
+    out.status = ControlStatus::kQpFailed;
+    plan_.setZero();
+  }
+  if (st == qp::Status::kSolved) {
+    shiftWarmStart(*used, m_, hard_.get());
+    if (soft_) shiftWarmStart(*used, m_ + ns_, soft_.get());
+    have_warm_ = true;
+  } else {
+    have_warm_ = false;
+    if (!plan_.allFinite()) plan_.setZero();
+  }
+}
+
+void MpcController::clampPlan(ControlOutput* out_ptr) {
+  ControlOutput& out = *out_ptr;
+  // Input bounds hold to solver tolerance; clamp so the command is inside them exactly.
+  // (mpc, the unconstrained baseline, is left as it is: the limiter bounds it.)
+  out.bound_excess = std::max(
+      {(plan_.head<4>() - s_.u_max).maxCoeff(), (s_.u_min - plan_.head<4>()).maxCoeff(), 0.0});
+  if (rows_.hasSpeed())
+    out.bound_excess = std::max(out.bound_excess, speedExcess(plan_.head<3>()));
+  for (int i = 0; i < n_; ++i) plan_[i] = std::clamp(plan_[i], s_.u_min[i % 4], s_.u_max[i % 4]);
+  // Then onto the polytope by scaling v(k+i) towards zero (inside the box, which holds
+  // zero): the largest k <= 1 with n_j' k v <= b_j for every face.
+  for (int i = 0; rows_.hasSpeed() && i < N_; ++i) {
+    const Eigen::Vector3d v = plan_.segment<3>(4 * i);
+    double k = 1.0;
+    for (int j = 0; j < SpeedPolytope::kFaces; ++j) {
+      const double a = speed_.normals.row(j).dot(v);
+      if (a > speed_.offsets[j]) k = std::min(k, speed_.offsets[j] / a);
+    }
+    plan_.segment<3>(4 * i) = k * v;
+  }
 }
 
 double MpcController::speedExcess(const Eigen::Vector3d& v) const {

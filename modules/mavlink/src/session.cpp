@@ -126,81 +126,87 @@ void OffboardSession::onFrame(const Frame& f, double t) {
     return;
   }
   if (const auto hb = decodeHeartbeat(f)) {
-    // The flight stack: not a ground station, not another companion, not "no autopilot".
-    if (hb->autopilot == px4::kAutopilotInvalid || hb->type == px4::kTypeGcs ||
-        hb->type == px4::kTypeOnboardController)
-      return;
-    if (ap_.heard && (f.sysid != ap_.sysid || f.compid != ap_.compid)) return;
-    const bool first = !ap_.heard;
-    const bool was_offboard = isOffboard(ap_.custom_mode);
-    const bool was_armed = ap_.armed;
-    ap_.heard = true;
-    ap_.sysid = f.sysid;
-    ap_.compid = f.compid;
-    ap_.autopilot = hb->autopilot;
-    ap_.type = hb->type;
-    ap_.custom_mode = hb->custom_mode;
-    ap_.armed = (hb->base_mode & px4::kBaseModeArmed) != 0;
-    ap_.last_heartbeat_t = t;
-    ap_.last_message_t = t;
-    ++ap_.heartbeats;
-    if (first) {
-      events_.push_back("autopilot heard: system " + std::to_string(f.sysid) + ", component " +
-                        std::to_string(f.compid) +
-                        (hb->autopilot == px4::kAutopilotPx4 ? ", PX4" : ", not PX4") + ", " +
-                        px4::modeName(hb->custom_mode) + (ap_.armed ? ", armed" : ", disarmed"));
-      if (state_ == SessionState::kConnecting) enter(SessionState::kStreaming, t);
-    }
-    const bool offboard = isOffboard(hb->custom_mode);
-    if (!first && offboard != was_offboard)
-      events_.push_back(offboard
-                            ? "autopilot in OFFBOARD: our setpoints fly the vehicle"
-                            : "autopilot left OFFBOARD (now " + px4::modeName(hb->custom_mode) +
-                                  "): the pilot or a failsafe has control");
-    if (!first && ap_.armed != was_armed) events_.push_back(ap_.armed ? "armed" : "disarmed");
-    if (state_ == SessionState::kStreaming && offboard && (!pilot_took_over_ || !arm_)) {
-      if (!arm_ || ap_.armed) enter(SessionState::kOffboard, t);
-    } else if (state_ == SessionState::kRequestingOffboard && offboard) {
-      if (ap_.armed) {
-        pending_cmd_ = 0;
-        enter(SessionState::kOffboard, t);
-      } else {
-        pending_cmd_ = 0;
-        enter(SessionState::kArming, t);  // poll() sends ARM
-      }
-    } else if (state_ == SessionState::kArming && offboard && ap_.armed) {
-      pending_cmd_ = 0;
-      enter(SessionState::kOffboard, t);
-    } else if (state_ == SessionState::kOffboard && !offboard) {
-      // Never fight a pilot's (or a failsafe's) mode change: keep streaming, ask nothing.
-      pilot_took_over_ = true;
-      enter(SessionState::kStreaming, t);
-    }
+    onHeartbeat(f, *hb, t);
     return;
   }
-  if (const auto ack = decodeCommandAck(f)) {
-    if (!ap_.heard || f.sysid != ap_.sysid) return;
-    if (ack->command != pending_cmd_ || pending_cmd_ == 0) return;
-    if (ack->result == px4::kResultAccepted || ack->result == px4::kResultInProgress) {
-      // Accepted: HEARTBEAT confirms the mode; stop resending, keep the deadline.
-      events_.push_back(std::string(ack->command == px4::kCmdDoSetMode ? "OFFBOARD" : "ARM") +
-                        " request " + px4::resultName(ack->result));
-      // No more resends; the HEARTBEAT (1 Hz) gets a few periods to confirm.
-      attempts_ = settings_.command_attempts;
-      retry_at_ = std::max(retry_at_, t + 2.5 * kHeartbeatPeriod);
-      return;
-    }
-    if (ack->command == px4::kCmdDoSetMode) {
-      fail(SessionFault::kModeRejected,
-           "the autopilot refused OFFBOARD (COMMAND_ACK " + px4::resultName(ack->result) +
-               "): check that it has a position estimate and that the setpoint stream reaches it",
-           true, t);
+  if (const auto ack = decodeCommandAck(f)) onCommandAck(f, *ack, t);
+}
+
+void OffboardSession::onHeartbeat(const Frame& f, const Heartbeat& hb, double t) {
+  // The flight stack: not a ground station, not another companion, not "no autopilot".
+  if (hb.autopilot == px4::kAutopilotInvalid || hb.type == px4::kTypeGcs ||
+      hb.type == px4::kTypeOnboardController)
+    return;
+  if (ap_.heard && (f.sysid != ap_.sysid || f.compid != ap_.compid)) return;
+  const bool first = !ap_.heard;
+  const bool was_offboard = isOffboard(ap_.custom_mode);
+  const bool was_armed = ap_.armed;
+  ap_.heard = true;
+  ap_.sysid = f.sysid;
+  ap_.compid = f.compid;
+  ap_.autopilot = hb.autopilot;
+  ap_.type = hb.type;
+  ap_.custom_mode = hb.custom_mode;
+  ap_.armed = (hb.base_mode & px4::kBaseModeArmed) != 0;
+  ap_.last_heartbeat_t = t;
+  ap_.last_message_t = t;
+  ++ap_.heartbeats;
+  if (first) {
+    events_.push_back("autopilot heard: system " + std::to_string(f.sysid) + ", component " +
+                      std::to_string(f.compid) +
+                      (hb.autopilot == px4::kAutopilotPx4 ? ", PX4" : ", not PX4") + ", " +
+                      px4::modeName(hb.custom_mode) + (ap_.armed ? ", armed" : ", disarmed"));
+    if (state_ == SessionState::kConnecting) enter(SessionState::kStreaming, t);
+  }
+  const bool offboard = isOffboard(hb.custom_mode);
+  if (!first && offboard != was_offboard)
+    events_.push_back(offboard
+                          ? "autopilot in OFFBOARD: our setpoints fly the vehicle"
+                          : "autopilot left OFFBOARD (now " + px4::modeName(hb.custom_mode) +
+                                "): the pilot or a failsafe has control");
+  if (!first && ap_.armed != was_armed) events_.push_back(ap_.armed ? "armed" : "disarmed");
+  if (state_ == SessionState::kStreaming && offboard && (!pilot_took_over_ || !arm_)) {
+    if (!arm_ || ap_.armed) enter(SessionState::kOffboard, t);
+  } else if (state_ == SessionState::kRequestingOffboard && offboard) {
+    if (ap_.armed) {
+      pending_cmd_ = 0;
+      enter(SessionState::kOffboard, t);
     } else {
-      fail(SessionFault::kArmRejected,
-           "the autopilot refused to arm (COMMAND_ACK " + px4::resultName(ack->result) +
-               "): its preflight checks failed; see its console or QGroundControl",
-           true, t);
+      pending_cmd_ = 0;
+      enter(SessionState::kArming, t);  // poll() sends ARM
     }
+  } else if (state_ == SessionState::kArming && offboard && ap_.armed) {
+    pending_cmd_ = 0;
+    enter(SessionState::kOffboard, t);
+  } else if (state_ == SessionState::kOffboard && !offboard) {
+    // Never fight a pilot's (or a failsafe's) mode change: keep streaming, ask nothing.
+    pilot_took_over_ = true;
+    enter(SessionState::kStreaming, t);
+  }
+}
+
+void OffboardSession::onCommandAck(const Frame& f, const CommandAck& ack, double t) {
+  if (!ap_.heard || f.sysid != ap_.sysid) return;
+  if (ack.command != pending_cmd_ || pending_cmd_ == 0) return;
+  if (ack.result == px4::kResultAccepted || ack.result == px4::kResultInProgress) {
+    // Accepted: HEARTBEAT confirms the mode; stop resending, keep the deadline.
+    events_.push_back(std::string(ack.command == px4::kCmdDoSetMode ? "OFFBOARD" : "ARM") +
+                      " request " + px4::resultName(ack.result));
+    // No more resends; the HEARTBEAT (1 Hz) gets a few periods to confirm.
+    attempts_ = settings_.command_attempts;
+    retry_at_ = std::max(retry_at_, t + 2.5 * kHeartbeatPeriod);
+    return;
+  }
+  if (ack.command == px4::kCmdDoSetMode) {
+    fail(SessionFault::kModeRejected,
+         "the autopilot refused OFFBOARD (COMMAND_ACK " + px4::resultName(ack.result) +
+             "): check that it has a position estimate and that the setpoint stream reaches it",
+         true, t);
+  } else {
+    fail(SessionFault::kArmRejected,
+         "the autopilot refused to arm (COMMAND_ACK " + px4::resultName(ack.result) +
+             "): its preflight checks failed; see its console or QGroundControl",
+         true, t);
   }
 }
 
@@ -294,31 +300,66 @@ SetPositionTargetLocalNed OffboardSession::setpoint(double t) {
   return s;
 }
 
+bool OffboardSession::linkFailed(double t) {
+  // The autopilot's heartbeat: first heard, then kept (once faulted, the zero hold runs).
+  if (dry_run_ || fault_ != SessionFault::kNone) return false;
+  if (state_ == SessionState::kConnecting && t - t0_ > settings_.connect_timeout_s) {
+    fail(SessionFault::kNoAutopilot,
+         "no HEARTBEAT from the autopilot within " +
+             std::to_string(settings_.connect_timeout_s).substr(0, 4) +
+             " s: is it running, and is this the port it sends to?",
+         false, t);
+    return true;
+  }
+  if (ap_.heard && silent(t)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "the autopilot went silent: nothing heard for %.2f s, no HEARTBEAT for "
+                  "%.2f s (limit %.2f s); zero velocity sent, then setpoints stopped: PX4's "
+                  "offboard-loss failsafe takes over",
+                  t - ap_.last_message_t, t - ap_.last_heartbeat_t, settings_.link_timeout_s);
+    // A link we cannot hear may still hear us: zero velocity for stop_hold_s comes first.
+    fail(SessionFault::kAutopilotSilent, buf, true, t);
+    return true;
+  }
+  return false;
+}
+
+void OffboardSession::requestOffboardAndArm(double t, Outbox* out) {
+  // --arm: OFFBOARD after offboard_after_s of streaming, then ARM; resend when unanswered.
+  if (!arm_ || dry_run_ || pilot_took_over_) return;
+  if (state_ == SessionState::kStreaming && t - stream_start_ >= settings_.offboard_after_s) {
+    enter(SessionState::kRequestingOffboard, t);
+    pending_cmd_ = px4::kCmdDoSetMode;
+    attempts_ = 0;
+    events_.push_back("requesting OFFBOARD after " +
+                      std::to_string(t - stream_start_).substr(0, 4) + " s of setpoints");
+    sendCommand(px4::kCmdDoSetMode, px4::kModeFlagCustom, px4::kMainModeOffboard, t, out);
+  } else if (state_ == SessionState::kArming && pending_cmd_ != px4::kCmdArmDisarm) {
+    pending_cmd_ = px4::kCmdArmDisarm;
+    attempts_ = 0;
+    events_.push_back("OFFBOARD confirmed; arming");
+    sendCommand(px4::kCmdArmDisarm, 1.0f, 0.0f, t, out);
+  } else if (pending_cmd_ != 0 && t >= retry_at_) {
+    if (attempts_ >= settings_.command_attempts) {
+      const bool mode = pending_cmd_ == px4::kCmdDoSetMode;
+      fail(SessionFault::kNoAnswer,
+           std::string("the autopilot did not ") + (mode ? "switch to OFFBOARD" : "arm") +
+               " after " + std::to_string(settings_.command_attempts) + " requests (mode " +
+               px4::modeName(ap_.custom_mode) + ")",
+           true, t);
+      return;
+    }
+    sendCommand(pending_cmd_, pending_cmd_ == px4::kCmdDoSetMode ? px4::kModeFlagCustom : 1.0f,
+                pending_cmd_ == px4::kCmdDoSetMode ? px4::kMainModeOffboard : 0.0f, t, out);
+  }
+}
+
 Outbox OffboardSession::poll(double t) {
   Outbox out;
   if (state_ == SessionState::kStopped) return out;
 
-  // The autopilot's heartbeat: first heard, then kept.
-  if (!dry_run_) {
-    if (state_ == SessionState::kConnecting && t - t0_ > settings_.connect_timeout_s) {
-      fail(SessionFault::kNoAutopilot,
-           "no HEARTBEAT from the autopilot within " +
-               std::to_string(settings_.connect_timeout_s).substr(0, 4) +
-               " s: is it running, and is this the port it sends to?",
-           false, t);
-      return out;
-    }
-    if (ap_.heard && silent(t)) {
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "the autopilot went silent: nothing heard for %.2f s, no HEARTBEAT for "
-                    "%.2f s (limit %.2f s); setpoints stopped, PX4's offboard-loss failsafe "
-                    "takes over",
-                    t - ap_.last_message_t, t - ap_.last_heartbeat_t, settings_.link_timeout_s);
-      fail(SessionFault::kAutopilotSilent, buf, false, t);
-      return out;
-    }
-  }
+  if (linkFailed(t)) return out;
 
   if (t >= next_heartbeat_) {
     Heartbeat h;
@@ -347,34 +388,7 @@ Outbox OffboardSession::poll(double t) {
     return out;
   }
 
-  // --arm: OFFBOARD after offboard_after_s of streaming, then ARM; resend when unanswered.
-  if (arm_ && !dry_run_ && !pilot_took_over_) {
-    if (state_ == SessionState::kStreaming && t - stream_start_ >= settings_.offboard_after_s) {
-      enter(SessionState::kRequestingOffboard, t);
-      pending_cmd_ = px4::kCmdDoSetMode;
-      attempts_ = 0;
-      events_.push_back("requesting OFFBOARD after " +
-                        std::to_string(t - stream_start_).substr(0, 4) + " s of setpoints");
-      sendCommand(px4::kCmdDoSetMode, px4::kModeFlagCustom, px4::kMainModeOffboard, t, &out);
-    } else if (state_ == SessionState::kArming && pending_cmd_ != px4::kCmdArmDisarm) {
-      pending_cmd_ = px4::kCmdArmDisarm;
-      attempts_ = 0;
-      events_.push_back("OFFBOARD confirmed; arming");
-      sendCommand(px4::kCmdArmDisarm, 1.0f, 0.0f, t, &out);
-    } else if (pending_cmd_ != 0 && t >= retry_at_) {
-      if (attempts_ >= settings_.command_attempts) {
-        const bool mode = pending_cmd_ == px4::kCmdDoSetMode;
-        fail(SessionFault::kNoAnswer,
-             std::string("the autopilot did not ") + (mode ? "switch to OFFBOARD" : "arm") +
-                 " after " + std::to_string(settings_.command_attempts) + " requests (mode " +
-                 px4::modeName(ap_.custom_mode) + ")",
-             true, t);
-        return out;
-      }
-      sendCommand(pending_cmd_, pending_cmd_ == px4::kCmdDoSetMode ? px4::kModeFlagCustom : 1.0f,
-                  pending_cmd_ == px4::kCmdDoSetMode ? px4::kMainModeOffboard : 0.0f, t, &out);
-    }
-  }
+  requestOffboardAndArm(t, &out);
   return out;
 }
 

@@ -295,11 +295,45 @@ TEST(OffboardSession, ASilentAutopilotEndsTheStreamWithinTheLinkTimeout) {
   EXPECT_TRUE(b.session.done());
   const auto sp = b.times(isSetpoint);
   ASSERT_FALSE(sp.empty());
-  // Heartbeats only: silent after link_timeout_s plus half a heartbeat period.
-  EXPECT_LE(sp.back(), last + b.settings.link_timeout_s + 0.5 + 1e-6);
-  EXPECT_GE(sp.back(), last + 0.5 + b.settings.link_timeout_s - 2.0 / b.settings.setpoint_rate_hz);
+  // Heartbeats only: silent after link_timeout_s plus half a heartbeat period, then zero
+  // for stop_hold_s before the stream stops.
+  const double silent = last + b.settings.link_timeout_s + 0.5;
+  EXPECT_LE(sp.back(), silent + b.settings.stop_hold_s + 1e-6);
+  EXPECT_GE(sp.back(), silent + b.settings.stop_hold_s - 2.0 / b.settings.setpoint_rate_hz);
   const auto hb = b.times(isHeartbeat);
-  EXPECT_LE(hb.back(), 3.06);  // and no more heartbeats
+  EXPECT_LE(hb.back(), sp.back() + 1e-9);  // no heartbeats once the zero hold is over
+}
+
+// A link we cannot hear may still hear us: GIVEN a vehicle flying 0.8 m/s forward, WHEN
+// the autopilot goes silent, THEN the last setpoints before the stream stops are zero, for
+// stop_hold_s, never the last command.
+TEST(OffboardSession, ASilentAutopilotGetsZeroVelocityBeforeTheStreamStops) {
+  Bench b;
+  b.runUntil(2.0);
+  b.session.setCommand(Eigen::Vector4d(0.8, 0.0, 0.0, 0.3), b.t);
+  b.runUntil(2.5);
+  b.alive = false;
+  for (double t_end = 2.6; t_end < 6.0; t_end += 0.1) {
+    b.session.setCommand(Eigen::Vector4d(0.8, 0.0, 0.0, 0.3), b.t);  // frames keep coming
+    b.runUntil(t_end);
+  }
+  EXPECT_EQ(b.session.fault(), SessionFault::kAutopilotSilent);
+  ASSERT_TRUE(b.session.done());
+  std::vector<const Sent*> sp;
+  for (const auto& s : b.sent)
+    if (s.out.setpoint) sp.push_back(&s);
+  ASSERT_FALSE(sp.empty());
+  const double end = sp.back()->t;
+  int zeros = 0;
+  for (const Sent* s : sp) {
+    if (s->t < end - b.settings.stop_hold_s + 0.05) continue;
+    const auto& p = *s->out.setpoint;
+    EXPECT_EQ(p.vx, 0.0f) << "at " << s->t;
+    EXPECT_EQ(p.yaw_rate, 0.0f) << "at " << s->t;
+    ++zeros;
+  }
+  EXPECT_GE(zeros, static_cast<int>(0.8 * b.settings.stop_hold_s * b.settings.setpoint_rate_hz));
+  EXPECT_NE(b.session.faultText().find("zero velocity sent"), std::string::npos);
 }
 
 TEST(OffboardSession, TelemetryKeepsTheLinkAliveBetweenHeartbeatsAndItsLossIsSeenInOneSecond) {

@@ -88,11 +88,7 @@ StepRecord Pipeline::step(const Observation& obs) {
   return r;
 }
 
-StepRecord Pipeline::decide(const Observation& obs) {
-  StepRecord r;
-  r.t = obs.t;
-  r.frame = frame_++;
-
+std::optional<features::Measurement> Pipeline::measure(const Observation& obs, StepRecord& r) {
   std::optional<features::Measurement> m;
   if (obs.detected) {
     features::Corners c = features::toNormalized(obs.pixels, settings_.intrinsics);
@@ -111,6 +107,43 @@ StepRecord Pipeline::decide(const Observation& obs) {
     shape_ = m->shape;
     have_shape_ = true;
   }
+  return m;
+}
+
+double Pipeline::frameDt(const Observation& obs) {
+  double dt = settings_.control.ts;
+  if (settings_.frame_times && have_t_prev_)
+    dt = std::clamp(obs.t - t_prev_, 0.1 * settings_.control.ts, 10.0 * settings_.control.ts);
+  t_prev_ = obs.t;
+  have_t_prev_ = true;
+  return dt;
+}
+
+void Pipeline::measurementNoise(const Observation& obs, std::optional<features::Measurement>* m,
+                                StepRecord& r) const {
+  if (*m && settings_.kf.measurement_noise == estimation::MeasurementNoise::kPixels) {
+    // R = sigma^2 J J': the corner noise through this frame's feature Jacobian.
+    const bool level = settings_.features.virtual_camera && obs.have_attitude;
+    const auto J =
+        model_.pixelJacobian(obs.pixels, settings_.intrinsics, level, obs.roll, obs.pitch);
+    if (J) {
+      const double var = settings_.kf.pixel_noise_std * settings_.kf.pixel_noise_std;
+      r.R.noalias() = var * (*J) * J->transpose();
+    } else {
+      m->reset();  // at the edge of degeneracy: no covariance, so no measurement
+      r.fault = Fault::kDegenerateCorners;
+    }
+  } else if (*m) {
+    r.R = kf_.measurementNoise();
+  }
+}
+
+StepRecord Pipeline::decide(const Observation& obs) {
+  StepRecord r;
+  r.t = obs.t;
+  r.frame = frame_++;
+
+  std::optional<features::Measurement> m = measure(obs, r);
 
   if (!settings_.use_kf) {
     if (!m) {
@@ -127,27 +160,8 @@ StepRecord Pipeline::decide(const Observation& obs) {
   // The time since the last frame: control.ts (simulate and replay step at exactly that
   // rate), or with frame_times the observations' own stamps, so that a frame a live camera
   // dropped is predicted over (bounded: a stamp going back or a long stall).
-  double dt = settings_.control.ts;
-  if (settings_.frame_times && have_t_prev_)
-    dt = std::clamp(obs.t - t_prev_, 0.1 * settings_.control.ts, 10.0 * settings_.control.ts);
-  t_prev_ = obs.t;
-  have_t_prev_ = true;
-  kf_.predict(u_prev_, L_prev_, dt);
-  if (m && settings_.kf.measurement_noise == estimation::MeasurementNoise::kPixels) {
-    // R = sigma^2 J J': the corner noise through this frame's feature Jacobian.
-    const bool level = settings_.features.virtual_camera && obs.have_attitude;
-    const auto J =
-        model_.pixelJacobian(obs.pixels, settings_.intrinsics, level, obs.roll, obs.pitch);
-    if (J) {
-      const double var = settings_.kf.pixel_noise_std * settings_.kf.pixel_noise_std;
-      r.R.noalias() = var * (*J) * J->transpose();
-    } else {
-      m.reset();  // at the edge of degeneracy: no covariance, so no measurement
-      r.fault = Fault::kDegenerateCorners;
-    }
-  } else if (m) {
-    r.R = kf_.measurementNoise();
-  }
+  kf_.predict(u_prev_, L_prev_, frameDt(obs));
+  measurementNoise(obs, &m, r);
   const estimation::KfResult k = m ? kf_.update(m->q, r.R) : kf_.update(std::nullopt);
   r.kf_status = k.status;
   r.kf_trace = k.trace_p;

@@ -112,8 +112,10 @@ TEST(SimulatedAutopilot, ASilentAutopilotStopsTheStreamWithinItsTimeout) {
   const auto hb_last = f.autopilot.setpoints().back().t;
   f.client.stop();
   f.autopilot.stop();
-  // It stops talking at 1.5 s; 1 to 1.5 s later (plus scheduling margin) we stop.
-  EXPECT_LT(hb_last - f.autopilot.heartbeatTimes().front(), 1.5 + 1.5 + 0.3);
+  // It stops talking at 1.5 s; 1 to 1.5 s later (plus scheduling margin) we send zero for
+  // px4.stop_hold_s, then stop.
+  EXPECT_LT(hb_last - f.autopilot.heartbeatTimes().front(), 1.5 + 1.5 + 0.5 + 0.3);
+  EXPECT_EQ(f.autopilot.setpoints().back().sp.vx, 0.0f);
   EXPECT_GT(hb_last - f.autopilot.heartbeatTimes().front(), 1.5 + 1.0 - 0.1);
   EXPECT_NE(f.client.faultText().find("no HEARTBEAT"), std::string::npos);
 }

@@ -163,6 +163,12 @@ class MpcController final : public Controller {
   void setStateRows(const ImageGeometry& geometry);
   void setConstantRows();
   void setSoftProblem(const ImageGeometry& geometry);
+  // update()'s steps: the terminal cost P of this step's B, the constrained solve (hard,
+  // or softened when the hard problem fails or the last step was softened), and the
+  // clamp of the plan into the input bounds and the speed polytope.
+  void setTerminalCost(const Eigen::Matrix4d& B);
+  void solveConstrained(const Eigen::Matrix4d& B, const Eigen::Vector4d& e, ControlOutput* out);
+  void clampPlan(ControlOutput* out);
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildSoftProblem();

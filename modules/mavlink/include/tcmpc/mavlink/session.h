@@ -238,6 +238,12 @@ class OffboardSession {
   /// link_timeout_s plus half a heartbeat period.
   bool silent(double t) const;
   void fail(SessionFault f, const std::string& text, bool hold_zero, double t);
+  // onFrame's two messages that move the state machine.
+  void onHeartbeat(const Frame& f, const Heartbeat& hb, double t);
+  void onCommandAck(const Frame& f, const CommandAck& ack, double t);
+  // poll()'s steps: the link's faults (true: failed now), and --arm's requests.
+  bool linkFailed(double t);
+  void requestOffboardAndArm(double t, Outbox* out);
   void sendCommand(uint16_t command, float p1, float p2, double t, Outbox* out);
   SetPositionTargetLocalNed setpoint(double t);
   uint32_t bootMs(double t) const;

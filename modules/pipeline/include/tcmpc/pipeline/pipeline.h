@@ -150,6 +150,14 @@ class Pipeline {
 
   StepRecord decide(const Observation& obs);
   StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
+  /// This frame's measurement of q from its corners (levelled when the attitude is known),
+  /// and the tag plane and shape it gives; a degenerate polygon is r's fault.
+  std::optional<features::Measurement> measure(const Observation& obs, StepRecord& r);
+  /// The filter's prediction interval to this frame, s (control.ts, or the stamps').
+  double frameDt(const Observation& obs);
+  /// R of this frame's measurement into r.R; *m is dropped when R cannot be formed.
+  void measurementNoise(const Observation& obs, std::optional<features::Measurement>* m,
+                        StepRecord& r) const;
   StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m,
                              const features::PlaneEstimate& plane);
   void hover(StepRecord& r);
