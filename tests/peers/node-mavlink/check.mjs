@@ -25,6 +25,10 @@
 // --allow-stale      pass the hold criterion whatever it finds (report only)
 // --stale-s S        the program's px4.stale_command_s (default 0.5): a command older than
 //                    this becomes zero (judged on time_boot_ms, the program's clock)
+// --frame N          the coordinate_frame every setpoint must carry: the program's
+//                    px4.setpoint_frame (default 1, MAV_FRAME_LOCAL_NED; body_ned is 8). With
+//                    local_ned the values are the command rotated by the ATTITUDE yaw, which
+//                    the peer reports as 0, so they still equal steps.csv's
 //
 // Criteria, by id:
 //  crc               no frame failed node-mavlink's CRC check (CRC_EXTRA of its registry)
@@ -42,7 +46,7 @@
 //                    grid: no heartbeat more than hb-late behind it (a drifting period is not)
 //  heartbeat-coverage  heartbeats span the session: no more than 1 s + hb-late without one
 //                    between the first and the last frame
-//  frame / mask / unused / targets  coordinate_frame 8, type_mask 0x05C7, x y z afx afy afz yaw
+//  frame / mask / unused / targets  coordinate_frame --frame, type_mask 0x05C7, x y z afx afy afz yaw
 //                    exactly 0, target 1/1 (the peer's sysid/compid)
 //  time-boot         time_boot_ms never decreases
 //  rate              mean setpoint rate over the stream (first to last setpoint) >= min-rate
@@ -70,7 +74,7 @@ function usage(msg) {
 const o = {
   peer: null, steps: null, minRate: 20, maxGap: 0.5, minTail: 0.4, hbTol: 0.2, hbLate: 0.5, minHeartbeats: 2,
   maxSpeed: 1, maxYawRate: 1, sysid: 255, compid: 190, csvDigits: null, strictDigits: false,
-  allowAllHover: false, allowStale: false, staleS: 0.5,
+  allowAllHover: false, allowStale: false, staleS: 0.5, frame: 1,
 };
 {
   const argv = process.argv.slice(2);
@@ -83,6 +87,7 @@ const o = {
     '--min-rate': 'minRate', '--max-gap': 'maxGap', '--min-tail': 'minTail', '--hb-tol': 'hbTol', '--hb-late': 'hbLate',
     '--min-heartbeats': 'minHeartbeats', '--max-speed': 'maxSpeed', '--max-yaw-rate': 'maxYawRate',
     '--sysid': 'sysid', '--compid': 'compid', '--csv-digits': 'csvDigits', '--stale-s': 'staleS',
+    '--frame': 'frame',
   };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
@@ -297,8 +302,9 @@ if (msgs.length > 0) {
 // Setpoint fields
 const countBad = (pred) => sps.filter(pred);
 {
-  const bad = countBad((s) => s.coordinate_frame !== 8);
-  check('frame', sps.length > 0 && bad.length === 0, `coordinate_frame 8 (MAV_FRAME_BODY_NED) in all ${sps.length} setpoints (${bad.length} not)`,
+  const bad = countBad((s) => s.coordinate_frame !== o.frame);
+  const frameName = o.frame === 1 ? 'MAV_FRAME_LOCAL_NED' : o.frame === 8 ? 'MAV_FRAME_BODY_NED' : 'frame';
+  check('frame', sps.length > 0 && bad.length === 0, `coordinate_frame ${o.frame} (${frameName}) in all ${sps.length} setpoints (${bad.length} not)`,
     bad.slice(0, 2).map((s) => `seq ${s.seq}: ${s.coordinate_frame}`));
 }
 {

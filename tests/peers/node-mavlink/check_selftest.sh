@@ -39,7 +39,7 @@ run_case() {
     return
   fi
   rc=0
-  "$NODE" "$PEER_DIR/check.mjs" --peer "$d/peer.json" --steps "$d/steps.csv" >"$d/check.txt" || rc=$?
+  "$NODE" "$PEER_DIR/check.mjs" --frame 8 --peer "$d/peer.json" --steps "$d/steps.csv" >"$d/check.txt" || rc=$?
   local got want=""
   got=$(sed -n 's/^FAIL \[\([a-z-]*\)\].*/\1/p' "$d/check.txt" | sort | tr '\n' ' ' | sed 's/ $//')
   [[ $expected == PASS ]] || want=$(tr ' ' '\n' <<<"$expected" | sort | tr '\n' ' ' | sed 's/ $//')
