@@ -1,5 +1,5 @@
 // Image-moment features q = (x_n, y_n, a_n, theta) and their interaction matrices
-// (paper Sec. 2.1, DESIGN sections 3-4). See features.h for the definitions.
+// (paper Sec. 2.1, docs/paper.md). See features.h for the definitions.
 #include "tcmpc/features/features.h"
 
 #include <visp3/core/vpMomentAreaNormalized.h>

@@ -53,8 +53,8 @@ struct SpeedPolytope {
   static SpeedPolytope of(double max_speed);
 };
 
-/// Where each block of constraint rows of the hard problem G U <= w sits (DESIGN section
-/// 5), for U = [u(k); ...; u(k+N-1)], in this order: input upper and lower bounds (4N each,
+/// Where each block of constraint rows of the hard problem G U <= w sits (docs/control.md),
+/// for U = [u(k); ...; u(k+N-1)], in this order: input upper and lower bounds (4N each,
 /// row 4i + d of a block is dimension d of stage i), input speed rows (input_set =
 /// speed_polytope only: 12N, row 12i + j is face j of SpeedPolytope on (vx, vy, vz) of
 /// stage i), input rate upper and lower bounds (du_max > 0 only: 4N each, row 4i + d bounds

@@ -24,7 +24,7 @@ enum class KfModel {
 
 /// Where the measurement covariance R comes from (config `kf.measurement_noise`).
 enum class MeasurementNoise {
-  kPixels,  ///< R = sigma_px^2 J J', J = d q / d corner pixels at this frame (DESIGN 7)
+  kPixels,  ///< R = sigma_px^2 J J', J = d q / d corner pixels at this frame (docs/filter.md)
   kFixed,   ///< R = diag(measurement_noise_std^2), the same at every frame
 };
 

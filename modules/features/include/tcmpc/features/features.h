@@ -1,4 +1,4 @@
-// Image-moment visual features of a planar target (paper Sec. 2.1, DESIGN sections 3-4).
+// Image-moment visual features of a planar target (paper Sec. 2.1, docs/paper.md).
 //
 // q = (x_n, y_n, a_n, theta):
 //   a_n = Z* sqrt(a*/a)            normalised area (a = m00 of the dense corner polygon), m
@@ -366,7 +366,7 @@ class FeatureModel {
   /// then levelCorners(roll, pitch) when `level`, then measure(). Central differences of
   /// 1e-3 px (the chain is rational in the pixels: truncation ~1e-6 relative); the theta
   /// difference is wrapped. The measurement covariance of q for independent corner noise
-  /// of sigma px per axis is R = sigma^2 J J' (DESIGN section 7).
+  /// of sigma px per axis is R = sigma^2 J J' (docs/filter.md).
   /// std::nullopt if measure() fails at any perturbed point (a degenerate quad).
   std::optional<Eigen::Matrix<double, 4, 8>> pixelJacobian(const Corners& pixels,
                                                            const CameraIntrinsics& k, bool level,

@@ -1,4 +1,4 @@
-// The run's MRPT rawlog (DESIGN sections 9-10): run.rawlog, written frame by frame and
+// The run's MRPT rawlog (docs/replay.md, docs/outputs.md): run.rawlog, written frame by frame and
 // flushed after each one, readable by MRPT's own tools (rawlog-edit, RawLogViewer)
 // because it holds MRPT built-in observation classes only.
 //

@@ -1,4 +1,4 @@
-// Recorded image sequences for `tcmpc-ibvs replay` (DESIGN sections 9, 10): one interface
+// Recorded image sequences for `tcmpc-ibvs replay` (docs/replay.md, docs/outputs.md): one interface
 // over image folders, printf patterns, videos, MRPT rawlogs and ROS 1 bags, delivering
 // grey frames with their timestamps, in order, and saying which frames it could not read.
 #pragma once
