@@ -6,14 +6,11 @@ namespace tcmpc::runner {
 namespace {
 
 std::atomic<bool> g_stop{false};
-std::atomic<int> g_signals{0};
 static_assert(std::atomic<bool>::is_always_lock_free, "the stop flag must be signal-safe");
-static_assert(std::atomic<int>::is_always_lock_free, "the signal count must be signal-safe");
 
 extern "C" void onStopSignal(int) {
   // The handler stays installed: a second or third Ctrl-C during the orderly stop (the
-  // zero-velocity hold, the flush) is counted and must not cut it short.
-  g_signals.fetch_add(1);
+  // zero-velocity hold, the flush) must not cut it short.
   g_stop.store(true);
 }
 
@@ -24,7 +21,5 @@ const std::atomic<bool>& installStopHandlers() {
   std::signal(SIGTERM, onStopSignal);
   return g_stop;
 }
-
-int stopSignalCount() { return g_signals.load(); }
 
 }  // namespace tcmpc::runner

@@ -68,9 +68,6 @@ class Runner {
   /// The summary's front-end fields (gate crossing, phase times), set before finish().
   RunSummary& summary() { return summary_; }
 
-  /// Stops the run early for `reason` (e.g. the simulation diverged); finish() reports it.
-  void abort(const std::string& reason) { summary_.abort_reason = reason; }
-
   /// Flushes and closes steps.csv and the dump, writes summary.json (atomically) and
   /// returns the summary. @throws std::runtime_error on a write error.
   RunSummary finish();

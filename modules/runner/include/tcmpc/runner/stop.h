@@ -6,14 +6,11 @@
 
 namespace tcmpc::runner {
 
-/// Installs handlers for SIGINT and SIGTERM that set the returned flag. Later signals
-/// during the orderly stop are counted and ignored, so that a second Ctrl-C cannot cut
-/// the zero-velocity hold or leave files half written (SIGKILL still ends a stuck
-/// process). The flag and the count are the process's only globals: a signal handler can
-/// reach nothing else.
+/// Installs handlers for SIGINT and SIGTERM that set the returned flag. The handlers stay
+/// installed: later signals during the orderly stop only set the flag again, so that a
+/// second Ctrl-C cannot cut the zero-velocity hold or leave files half written (SIGKILL
+/// still ends a stuck process). The flag is the process's only global: a signal handler
+/// can reach nothing else.
 const std::atomic<bool>& installStopHandlers();
-
-/// SIGINT/SIGTERM received since installStopHandlers().
-int stopSignalCount();
 
 }  // namespace tcmpc::runner
