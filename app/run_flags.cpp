@@ -58,6 +58,18 @@ runner::RunOptions RunFlags::runOptions() const {
   return opt;
 }
 
+void noteFailedRun(const runner::RunOptions& options, const runner::RunSummary& identity,
+                   std::exception_ptr error) {
+  const Failure f = describe(error);
+  std::string why;
+  for (const std::string& line : f.lines) {
+    if (!why.empty()) why += "; ";
+    why += line;
+  }
+  runner::recordFailedRun(options.out_dir, options.inputs, identity, why,
+                          f.exit == common::Exit::kUsage);
+}
+
 std::string exact(double v) {
   if (std::isnan(v)) return ".nan";
   if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";

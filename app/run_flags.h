@@ -2,6 +2,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <exception>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,24 @@ struct RunFlags {
   /// RunOptions with the run folder, --no-timing and the Ctrl-C handlers.
   runner::RunOptions runOptions() const;
 };
+
+/// The failure `error` in the run folder's summary.json (see recordingFailure).
+void noteFailedRun(const runner::RunOptions& options, const runner::RunSummary& identity,
+                   std::exception_ptr error);
+
+/// Runs `run` (a front end's runner::run... call); when it throws, the run folder of
+/// `options` gets a summary.json that says why (runner::recordFailedRun), then the error
+/// goes on to the exit-code mapping.
+template <class Run>
+auto recordingFailure(const runner::RunOptions& options, const runner::RunSummary& identity,
+                      Run&& run) -> decltype(run()) {
+  try {
+    return run();
+  } catch (...) {
+    noteFailedRun(options, identity, std::current_exception());
+    throw;
+  }
+}
 
 /// A number as YAML spells it for `--set` (".nan", ".inf", or 17 digits), so that the
 /// validator names the rule rather than "must be a number".

@@ -4,6 +4,13 @@ tcmpc_add_test(cli_test SOURCES cli_test.cpp
 target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(cli_test tcmpc-ibvs)
 tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config)
+# The run folder end to end: inputs are never outputs, one writer, one run's files, and a
+# summary for a run that fails early.
+tcmpc_add_test(run_folder_cli_test SOURCES run_folder_cli_test.cpp
+  DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+target_compile_definitions(run_folder_cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>"
+  TCMPC_PYTHON3="${Python3_EXECUTABLE}")
+add_dependencies(run_folder_cli_test tcmpc-ibvs)
 tcmpc_add_test(interrupt_test SOURCES interrupt_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(interrupt_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(interrupt_test tcmpc-ibvs)

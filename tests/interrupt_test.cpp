@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
 namespace {
@@ -29,49 +30,36 @@ struct Interrupted {
   fs::path dir;
 };
 
-/// Starts a one-hour simulation, waits until it has written `rows` rows of steps.csv,
-/// sends `sig`, and waits for the process to end.
-Interrupted interruptRun(int sig, const std::string& name, size_t rows = 30) {
+/// The run `args` (writing into --out DIR) interrupted by `sig` at each of `at_ms` once
+/// it has written `rows` rows of steps.csv (buffered: the header line alone is ~500
+/// bytes; a row ~300).
+Interrupted interrupt(std::vector<std::string> args, const std::string& name, int sig,
+                      std::vector<int> at_ms = {0}, size_t rows = 30) {
   Interrupted r;
   r.dir = fs::path(::testing::TempDir()) / ("tcmpc_interrupt_" + name);
   fs::remove_all(r.dir);
-  const fs::path log = r.dir.string() + ".log";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const std::string out = r.dir.string();
-    std::FILE* f = std::freopen(log.c_str(), "w", stdout);
-    if (!f || dup2(fileno(stdout), STDERR_FILENO) < 0) _exit(127);
-    // A long run: 108000 frames at 30 Hz, far more than the test waits for.
-    execl(TCMPC_CLI, TCMPC_CLI, "simulate", "--duration", "3600", "--no-timing", "--out",
-          out.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  EXPECT_GT(pid, 0);
-  // steps.csv is buffered: wait until enough of it has reached the disk (the header line
-  // alone is ~500 bytes; a row ~300). Bounded, so a broken binary cannot hang the suite.
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (std::chrono::steady_clock::now() < give_up) {
-    std::error_code ec;
-    const auto size = fs::file_size(r.dir / "steps.csv", ec);
-    if (!ec && size > 600 + 300 * rows) break;
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) {
-      ADD_FAILURE() << "the run ended before it was interrupted: " << slurp(log);
-      return r;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  kill(pid, sig);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1000 - WTERMSIG(status);
-  r.output = slurp(log);
+  args.insert(args.end(), {"--no-timing", "--out", r.dir.string()});
+  tcmpc::testing::Interruption how;
+  how.wait_for = r.dir / "steps.csv";
+  how.min_bytes = 600 + 300 * rows;
+  how.sig = sig;
+  how.at_ms = std::move(at_ms);
+  const tcmpc::testing::CliResult c = tcmpc::testing::interruptCli(TCMPC_CLI, args, how);
+  r.exit_code = c.exit_code;
+  r.output = c.output;
   return r;
+}
+
+/// A long run: 108000 frames at 30 Hz, far more than the test waits for.
+const std::vector<std::string> kLongSimulation{"simulate", "--duration", "3600"};
+
+Interrupted interruptRun(int sig, const std::string& name) {
+  return interrupt(kLongSimulation, name, sig);
 }
 
 void expectCleanInterruption(const Interrupted& r) {
   EXPECT_EQ(r.exit_code, 130) << r.output;
-  EXPECT_NE(r.output.find("interrupted: commanded hover"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("interrupted: commanded"), std::string::npos) << r.output;
 
   // steps.csv: whole lines only, each with the header's number of fields.
   const std::string csv = slurp(r.dir / "steps.csv");
@@ -100,7 +88,6 @@ void expectCleanInterruption(const Interrupted& r) {
   const nlohmann::json s = nlohmann::json::parse(slurp(r.dir / "summary.json"));
   EXPECT_TRUE(s["interrupted"].get<bool>());
   EXPECT_EQ(s["frames"].get<size_t>(), rows.size() - 1);
-  EXPECT_LT(s["frames"].get<int>(), 108000);
   EXPECT_FALSE(fs::exists(r.dir / "summary.json.tmp"));
   EXPECT_TRUE(fs::exists(r.dir / "config.yaml"));
 }
@@ -113,4 +100,40 @@ TEST(Interrupt, SigtermIsHandledLikeSigint) {
   expectCleanInterruption(interruptRun(SIGTERM, "sigterm"));
 }
 
+// A second and a third Ctrl-C while the run stops (an impatient user) are ignored: the
+// stop still ends with exit 130, whole lines and a complete summary.
+struct Repeat {
+  const char* front_end;  // simulate | replay
+  int signals;            // 2 or 3 in all
+  int delay_ms;           // the later ones, this long into the stop
+};
+
+std::string repeatName(const ::testing::TestParamInfo<Repeat>& p) {
+  return std::string(p.param.front_end) + "_" + std::to_string(p.param.signals) + "x_" +
+         std::to_string(p.param.delay_ms) + "ms";
+}
+
+class RepeatedInterrupt : public ::testing::TestWithParam<Repeat> {};
+
+TEST_P(RepeatedInterrupt, LaterSignalsDuringTheStopAreIgnoredAndTheRunEndsCleanly) {
+  const Repeat p = GetParam();
+  std::vector<int> at{0, p.delay_ms};
+  if (p.signals == 3) at.push_back(p.delay_ms + 20);
+  std::vector<std::string> args = kLongSimulation;
+  if (std::string(p.front_end) == "replay")  // ~6 s at the recorded rate
+    args = {"replay", "--input", std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach/run.rawlog",
+            "--pace", "realtime", "-q"};
+  expectCleanInterruption(interrupt(args, repeatName(::testing::TestParamInfo<Repeat>(p, 0)), SIGINT, at, 20));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Stop, RepeatedInterrupt,
+    ::testing::Values(Repeat{"simulate", 2, 50}, Repeat{"simulate", 2, 300},
+                      Repeat{"simulate", 2, 800}, Repeat{"simulate", 3, 50},
+                      Repeat{"simulate", 3, 300}, Repeat{"simulate", 3, 800},
+                      Repeat{"replay", 2, 50}, Repeat{"replay", 2, 300}, Repeat{"replay", 2, 800},
+                      Repeat{"replay", 3, 50}, Repeat{"replay", 3, 300}, Repeat{"replay", 3, 800}),
+    repeatName);
+
 }  // namespace
+

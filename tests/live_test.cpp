@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -212,25 +213,38 @@ TEST(Live, ACameraStallGivesZeroVelocityWithinHalfASecondAndTheCommandsResume) {
   EXPECT_LT(resumed, 4.5 + 0.2);
 }
 
-TEST(Live, ASilentAutopilotStopsTheStreamAndExits4) {
+// The autopilot stops talking 1.5, 2.5 or 3 s after it started: early in the stream, and
+// later.
+class SilentAutopilot : public ::testing::TestWithParam<double> {};
+
+TEST_P(SilentAutopilot, StopsTheStreamWithZeroVelocityFirstAndExits4) {
+  const double silent = GetParam();
   const fs::path d = outDir("silent");
-  const Result r =
-      run("live --device 'sim://?silent_after=3' " + px4() + " --duration 10 --out " + d.string());
+  const Result r = run("live --device 'sim://?silent_after=" + std::to_string(silent) + "' " +
+                       px4() + " --duration 10 --out " + d.string());
   EXPECT_EQ(r.exit_code, 4) << r.output;
   EXPECT_NE(r.output.find("the autopilot went silent"), std::string::npos) << r.output;
   const auto sp = autopilotLog(d);
   ASSERT_FALSE(sp.empty());
-  // Silent from 3 s (of the simulated autopilot's clock); 1-1.5 s later the link is
+  // Silent from `silent` s (of the simulated autopilot's clock); 1-1.5 s later the link is
   // declared lost, zero velocity goes out for px4.stop_hold_s (0.5 s), then nothing.
-  EXPECT_LT(sp.back().t, 3.0 + 1.5 + 0.5 + 0.3);
-  EXPECT_GT(sp.back().t, 3.0 + 1.0 - 0.1);
-  // A link we cannot hear may still hear us: the last setpoints it heard are zero.
+  EXPECT_LT(sp.back().t, silent + 1.5 + 0.5 + 0.3);
+  EXPECT_GT(sp.back().t, silent + 1.0 - 0.1);
+  // A link we cannot hear may still hear us: the last setpoints it heard are zero, for
+  // the hold (0.5 s at 20 Hz: 10 setpoints; 5 with margin for a loaded machine).
   int zero_tail = 0;
   for (auto it = sp.rbegin(); it != sp.rend() && it->zero(); ++it) ++zero_tail;
   EXPECT_GE(zero_tail, 5) << "the stream did not end with zero velocity";
+  EXPECT_GT(zeroTail(sp), 0.4);
   const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
   EXPECT_FALSE(s["link"]["fault"].is_null());
 }
+
+INSTANTIATE_TEST_SUITE_P(Link, SilentAutopilot, ::testing::Values(1.5, 2.5, 3.0),
+                         [](const ::testing::TestParamInfo<double>& p) {
+                           return "after_" + std::to_string(static_cast<int>(p.param * 10)) +
+                                  "ds";
+                         });
 
 TEST(Live, ARefusedOffboardExits4WithTheAutopilotsAnswer) {
   const fs::path d = outDir("reject");
@@ -290,6 +304,55 @@ TEST(Live, SigintStreamsZeroVelocityForHalfASecondFlushesAndExits130) {
   EXPECT_TRUE(s["interrupted"].get<bool>());
 }
 
+// A second and a third Ctrl-C 50, 300 or 800 ms into the stop (an impatient pilot) are
+// ignored: the whole zero hold (1 s here) reaches the autopilot, every file is complete.
+struct RepeatedSigint {
+  int signals;   // 2 or 3 in all
+  int delay_ms;  // the later ones, this long after the first
+};
+
+class LiveRepeatedSigint : public ::testing::TestWithParam<RepeatedSigint> {};
+
+TEST_P(LiveRepeatedSigint, LaterSignalsNeitherCutTheZeroHoldNorTheFiles) {
+  const RepeatedSigint p = GetParam();
+  const fs::path d = outDir("sigints");
+  tcmpc::testing::Interruption how;
+  how.wait_for = d / "steps.csv";
+  how.min_bytes = 600 + 300 * 20;  // 20 frames flown (steps.csv is buffered)
+  how.at_ms = {0, p.delay_ms};
+  if (p.signals == 3) how.at_ms.push_back(p.delay_ms + 20);
+  const Result r = tcmpc::testing::interruptCli(
+      TCMPC_CLI,
+      {"live", "--device", "sim://", "--px4", "udp://127.0.0.1:" + std::to_string(freePort()),
+       "--arm", "--set", "px4.stop_hold_s=1", "-q", "--out", d.string()},
+      how);
+  ASSERT_EQ(r.exit_code, 130) << r.output;
+  EXPECT_NE(r.output.find("interrupted: commanded zero velocity"), std::string::npos) << r.output;
+  // The autopilot heard zero for the whole hold (its log: 1 s, less one setpoint period).
+  const auto sp = autopilotLog(d);
+  EXPECT_GT(zeroTail(sp), 1.0 - 0.1);
+  // steps.csv: whole lines, the last the interrupted hover; the summary counts them all.
+  const std::string csv = slurp(d / "steps.csv");
+  ASSERT_FALSE(csv.empty());
+  EXPECT_EQ(csv.back(), '\n');
+  const auto rows = readCsv(d / "steps.csv");
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows.back().at("fault"), "\"interrupted: hover\"");
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_TRUE(s["interrupted"].get<bool>());
+  EXPECT_EQ(s["frames"].get<size_t>(), rows.size());
+  EXPECT_FALSE(fs::exists(d / "summary.json.tmp"));
+}
+
+INSTANTIATE_TEST_SUITE_P(Stop, LiveRepeatedSigint,
+                         ::testing::Values(RepeatedSigint{2, 50}, RepeatedSigint{2, 300},
+                                           RepeatedSigint{2, 800}, RepeatedSigint{3, 50},
+                                           RepeatedSigint{3, 300}, RepeatedSigint{3, 800}),
+                         [](const ::testing::TestParamInfo<RepeatedSigint>& p) {
+                           return std::to_string(p.param.signals) + "x_" +
+                                  std::to_string(p.param.delay_ms) + "ms";
+                         });
+
 TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
   const fs::path d = outDir("rec"), rep = outDir("replay");
   // --arm: the vehicle flies, so it tilts and the levelling matters.
@@ -313,6 +376,42 @@ TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
     }
   }
   EXPECT_GT(levelled, 0);  // the recording carries the ATTITUDE the frames were levelled with
+}
+
+// A recording that cannot be written is a fault, not something to fly on with: --out on
+// a 200 KB tmpfs fills after a few images. The run is mounted in a private mount namespace
+// (unshare: no root needed), so the autopilot's log goes outside it (autopilot_log=).
+TEST(Live, AFullDiskDuringSaveImagesCommandsZeroAtOnceAndExits3NamingTheFile) {
+  const fs::path d = outDir("fulldisk"), out = d / "tmpfs", log = d / "autopilot.csv";
+  fs::create_directories(out);
+  if (std::system("unshare -rm true >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "no private mount namespace here (unshare -rm): cannot mount a small tmpfs";
+  const std::string live = std::string(TCMPC_CLI) + " live --device 'sim://?autopilot_log=" +
+                           log.string() + "' " + px4() + " --arm --duration 20 --save-images --out " +
+                           out.string();
+  const Result r = tcmpc::testing::runCli(
+      "unshare", "-rm sh -c \"mount -t tmpfs -o size=200k tmpfs " + out.string() + " && exec " +
+                     live + "\"");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  // The first write that failed, named with the reason, and what was done about it.
+  EXPECT_NE(r.output.find(out.string() + "/"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("write failed"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("commanded zero velocity"), std::string::npos) << r.output;
+  const auto sp = autopilotLog(d);
+  ASSERT_FALSE(sp.empty()) << r.output;
+  // It did not fly on: the stream ended long before --duration, with the zero hold.
+  EXPECT_LT(sp.back().t, 10.0);
+  EXPECT_GT(zeroTail(sp), 0.4);
+  // Within one frame of the failed write: when an image failed (img_NNNNNN.png, frame N),
+  // the autopilot heard at most frames 0..N's commands, each a new value at most once.
+  const size_t img = r.output.find("img_");
+  if (img != std::string::npos) {
+    const int failed_frame = std::stoi(r.output.substr(img + 4, 6));
+    int changes = 0;
+    for (size_t i = 1; i < sp.size(); ++i)
+      changes += !std::equal(sp[i].v, sp[i].v + 4, sp[i - 1].v) && !sp[i].zero();
+    EXPECT_LE(changes, failed_frame + 1) << r.output;
+  }
 }
 
 TEST(Live, UsageErrorsExit2) {

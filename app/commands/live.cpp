@@ -13,6 +13,7 @@
 #include "../printers.h"
 #include "../run_flags.h"
 #include "tcmpc/replay/v4l2.h"
+#include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/live.h"
 #include "tcmpc/sitl/sitl.h"
 
@@ -121,6 +122,7 @@ int liveExit(const runner::LiveResult& res, const config::AppConfig& cfg, const 
       std::cerr << "error: autopilot link: " << res.why << "\n";
       return common::exitCode(Exit::kLink);
     case LiveEnd::kCameraLost:
+    case LiveEnd::kRecordingFailed:
       std::cerr << "error: " << res.why << " (commanded zero velocity)\n";
       return common::exitCode(Exit::kInput);
   }
@@ -138,12 +140,14 @@ int runLiveCommand(const LiveArgs& a) {
   const config::AppConfig cfg = liveConfig(a, simulated);
   const runner::LiveOptions live = liveOptions(a, cfg, size);
   runner::RunOptions opt = a.run.runOptions();
-  opt.inputs.push_back(a.camera);
+  opt.inputs.insert(opt.inputs.end(), {a.camera, cfg.camera.calibration_file});
   opt.save_images = a.save_images;
   if (!a.run.quiet && isatty(fileno(stderr))) {
     opt.progress = [](double t, double) { std::fprintf(stderr, "\r  live %.0f s", t); };
   }
-  const runner::LiveResult res = runner::runLive(cfg, live, opt);
+  const runner::LiveResult res =
+      recordingFailure(opt, runner::runIdentity(cfg, simulated ? "live sim" : "live", "measured"),
+                       [&] { return runner::runLive(cfg, live, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");
   if (!a.run.quiet) {
     const std::string files = std::string("{config.yaml,steps.csv,summary.json,run.rawlog") +

@@ -10,6 +10,7 @@
 #include "../printers.h"
 #include "tcmpc/common/error.h"
 #include "../run_flags.h"
+#include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/replay.h"
 
 namespace tcmpc::cli {
@@ -48,14 +49,17 @@ int runReplayCommand(const ReplayArgs& a) {
   r.px4_url = a.px4;
   r.quiet = a.run.quiet;
   runner::RunOptions opt = a.run.runOptions();
-  opt.inputs.push_back(a.camera);
+  // Inputs are never outputs, also for the summary of a run that fails early.
+  opt.inputs.insert(opt.inputs.end(), {a.camera, a.input, cfg.camera.calibration_file});
   // Progress on a terminal only (scripts and tests read a clean stderr).
   if (!a.run.quiet && isatty(fileno(stderr))) {
     opt.progress = [](double t, double) {
       std::fprintf(stderr, "\r  replayed %.0f s of the sequence", t);
     };
   }
-  const runner::RunSummary s = runner::runReplay(cfg, r, opt);
+  const runner::RunSummary s = recordingFailure(
+      opt, runner::runIdentity(cfg, "replay", "measured"),
+      [&] { return runner::runReplay(cfg, r, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.run.quiet) printReplaySummary(s, a.input, a.run.out);
   if (s.interrupted) {

@@ -284,8 +284,10 @@ void RawlogWriter::write(const RawlogFrame& f) {
     const auto h = static_cast<unsigned>(f.image->getHeight());
     mrpt::img::CImage png(w, h, mrpt::img::CH_GRAY);
     for (unsigned y = 0; y < h; ++y) std::memcpy(png.ptrLine<uint8_t>(y), (*f.image)[y], w);
+    errno = 0;
     if (!png.saveToFile(file)) {
-      fail("rawlog image " + file + ": write failed");
+      fail("rawlog image " + file + ": write failed" +
+           (errno ? " (" + std::string(std::strerror(errno)) + ")" : std::string()));
       return;
     }
     mrpt::obs::CObservationImage cam;

@@ -159,6 +159,7 @@ void OffboardSession::onHeartbeat(const Frame& f, const Heartbeat& hb, double t)
     if (state_ == SessionState::kConnecting) enter(SessionState::kStreaming, t);
   }
   const bool offboard = isOffboard(hb.custom_mode);
+  if (offboard) ++counters_.heartbeats_offboard;
   if (!first && offboard != was_offboard)
     events_.push_back(offboard
                           ? "autopilot in OFFBOARD: our setpoints fly the vehicle"

@@ -398,6 +398,23 @@ TEST(OffboardSession, APilotTakingBackControlIsNotFought) {
   EXPECT_EQ(b.commands().size(), n);  // no new OFFBOARD request
 }
 
+TEST(OffboardSession, CountsTheAutopilotsHeartbeatsThatSayOffboardWhateverItsOwnState) {
+  Bench b(/*arm=*/false);
+  b.runUntil(3.0);  // POSCTL: three heartbeats, none OFFBOARD
+  EXPECT_EQ(b.session.counters().heartbeats_offboard, 0u);
+  b.mode = px4::kCustomModeOffboard;  // the pilot switches for two heartbeats...
+  b.runUntil(5.0);
+  b.mode = 3u << 16;  // ...and back: the session's state no longer says it
+  b.runUntil(7.0);
+  EXPECT_EQ(b.session.state(), SessionState::kStreaming);
+  EXPECT_EQ(b.session.counters().heartbeats_offboard, 2u);
+  b.mode = px4::kCustomModeOffboard;  // the heartbeat at 7.05 s, during the stop, counts
+  b.session.stop(b.t);
+  b.runUntil(7.5);
+  EXPECT_NE(b.session.state(), SessionState::kOffboard);
+  EXPECT_EQ(b.session.counters().heartbeats_offboard, 3u);
+}
+
 TEST(OffboardSession, ADryRunStreamsWithoutAnAutopilot) {
   Bench b(/*arm=*/true, /*dry=*/true);
   b.alive = false;

@@ -273,6 +273,7 @@ class Ros2Source : public FrameSource {
     return f;
   }
 
+  bool truncated() const override { return truncated_; }
   std::optional<features::CameraIntrinsics> intrinsics() const override {
     if (!lens_) return std::nullopt;
     return lens_->k;
@@ -321,6 +322,7 @@ class Ros2Source : public FrameSource {
       if (got == Ros2Storage::Next::kMessage) break;
       if (got == Ros2Storage::Next::kCut) {
         ended_ = true;  // one frame saying so, then the end
+        truncated_ = true;
         SourceFrame f;
         f.index = index_++;
         f.t = last_t_;
@@ -396,6 +398,7 @@ class Ros2Source : public FrameSource {
   std::optional<Lens> lens_;
   std::size_t file_{0};
   bool ended_{false};
+  bool truncated_{false};
   int index_{0};
   double last_t_{0.0};
   std::optional<std::int64_t> t0_;

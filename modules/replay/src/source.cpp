@@ -140,8 +140,10 @@ class FileListSource : public FrameSource {
         t_(std::move(t)),
         description_(std::move(description)),
         intrinsics_(std::move(intrinsics)),
-        cut_(std::move(cut)) {}
+        cut_(std::move(cut)),
+        truncated_(!cut_.empty()) {}
 
+  bool truncated() const override { return truncated_; }
   std::optional<SourceFrame> next() override {
     // Decoding (2-3 ms for a 640x480 PNG) is most of a replay's time: the next frames
     // decode on their own threads while this one is processed.
@@ -180,6 +182,7 @@ class FileListSource : public FrameSource {
   std::string description_;
   std::optional<features::CameraIntrinsics> intrinsics_;
   std::string cut_;
+  bool truncated_;
   size_t launched_{0};
   std::deque<std::future<SourceFrame>> ahead_;
 };
@@ -344,6 +347,7 @@ class RawlogSource : public FrameSource {
     kind_ = pending_->sensor_kind;
     flown_ = pending_->features_line;
   }
+  bool truncated() const override { return reader_->truncated(); }
   std::optional<SourceFrame> next() override {
     // The records are read in order here; their images decode ahead on their own threads.
     while (!ended_ && ahead_.size() < kDecodeAhead) {
@@ -486,6 +490,7 @@ class SizeChecked : public FrameSource {
   }
   std::string describe() const override { return inner_->describe(); }
   bool flownCommands() const override { return inner_->flownCommands(); }
+  bool truncated() const override { return inner_->truncated(); }
 
  private:
   std::unique_ptr<FrameSource> inner_;

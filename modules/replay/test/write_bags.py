@@ -209,6 +209,13 @@ def main(outdir):
         ('/cam/image_raw/compressed', compressed(4, png(w, h, 4, False)), received(4)),
     ])
 
+    # Nothing but malformed frames (data shorter than the image), with a camera_info.
+    w, h = 16, 12
+    write(outdir, 'all_malformed.bag',
+          [('/cam/camera_info', camera_info(w, h, 40.0, 40.0, 8.0, 6.0), received(0))] +
+          [('/cam/image_raw', image(k, w, h, 'mono8', data=bytes(w * h - 1)), received(k))
+           for k in range(3)])
+
     # Two image topics; an Image topic whose camera_info is elsewhere (the only one).
     write(outdir, 'two_topics.bag', [
         ('/left/image_raw', image(0, 8, 6, 'mono8'), received(0)),

@@ -33,7 +33,6 @@ LinkRow AutopilotLink::send(const Eigen::Vector4d& u, double capture_s, double p
     latency_ms_.push_back(row.latency_ms);
   }
   age_ms_.push_back(row.image_age_ms);
-  if (client_->state() == mavlink::SessionState::kOffboard) offboard_seen_ = true;
   return row;
 }
 
@@ -55,7 +54,7 @@ void AutopilotLink::fill(LinkSummary* s, bool timing) const {
   s->arm = arm_;
   s->state = common::enumName(client_->state());
   s->fault = client_->faultText();
-  s->offboard = offboard_seen_;
+  s->offboard = st.session.heartbeats_offboard > 0;  // what the autopilot said
   s->heartbeats_sent = st.session.heartbeats_sent;
   s->setpoints_sent = st.session.setpoints_sent;
   s->zero_setpoints_stale = st.session.zero_setpoints_stale;

@@ -87,9 +87,15 @@ LoopResult runFrames(const LoopParts& parts, RoiHint& hint, Runner& runner) {
     const LinkRow link = parts.plant.apply(r.u, f, obs.have_attitude);
     TruthRow truth;
     const std::optional<Eigen::Vector4d> e = parts.scorer.score(f, obs, r, &truth);
-    runner.record(r, parts.pipeline.controller(), truth.valid ? &truth : nullptr, e, det,
-                  sourceFrame(f, obs), link);
     ++result.frames;
+    try {
+      runner.record(r, parts.pipeline.controller(), truth.valid ? &truth : nullptr, e, det,
+                    sourceFrame(f, obs), link);
+    } catch (const RecordingFailed& failed) {
+      result.end = LoopEnd::kRecordFault;
+      result.why = failed.what();
+      break;
+    }
     if (stop) {
       result.end = LoopEnd::kInterrupted;
       break;
@@ -104,7 +110,8 @@ LoopResult runFrames(const LoopParts& parts, RoiHint& hint, Runner& runner) {
   }
   RunSummary& s = runner.summary();
   s.interrupted = result.end == LoopEnd::kInterrupted;
-  if (result.end == LoopEnd::kFeedFault || result.end == LoopEnd::kPlantFault)
+  if (result.end == LoopEnd::kFeedFault || result.end == LoopEnd::kPlantFault ||
+      result.end == LoopEnd::kRecordFault)
     s.abort_reason = result.why;
   return result;
 }

@@ -103,6 +103,7 @@ class LiveFeed final : public Feed {
 /// What `--device sim://` adds: the simulated vehicle, its autopilot on the --px4 address
 /// and its camera.
 struct SimRig {
+  std::string autopilot_log;  // sim://?autopilot_log=, "" for autopilot.csv in --out
   std::unique_ptr<sitl::SimWorld> world;
   std::unique_ptr<sitl::FakeAutopilot> autopilot;
   std::unique_ptr<sitl::SimCamera> camera;
@@ -116,6 +117,7 @@ SimRig makeSimRig(const config::AppConfig& cfg, const LiveOptions& live,
         "--device sim:// renders camera images: sim.camera_mode must be "
         "render, not geometric");
   SimRig rig;
+  rig.autopilot_log = b.autopilot_log;
   rig.world = std::make_unique<sitl::SimWorld>(makeSimulator(cfg, mount), now());
   if (!live.dry_run) {
     const mavlink::UdpEndpoint at = mavlink::parseUdpUrl(live.px4_url);
@@ -194,10 +196,11 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
     MeasuredScorer scorer;
     const LoopResult loop =
         runFrames({feed, plant, scorer, pipeline, &detector, nullptr}, hint, runner);
-    result.end = loop.end == LoopEnd::kInterrupted  ? LiveEnd::kInterrupted
-                 : loop.end == LoopEnd::kPlantFault ? LiveEnd::kLinkLost
-                 : loop.end == LoopEnd::kFeedFault  ? LiveEnd::kCameraLost
-                                                    : LiveEnd::kDone;
+    result.end = loop.end == LoopEnd::kInterrupted   ? LiveEnd::kInterrupted
+                 : loop.end == LoopEnd::kPlantFault  ? LiveEnd::kLinkLost
+                 : loop.end == LoopEnd::kFeedFault   ? LiveEnd::kCameraLost
+                 : loop.end == LoopEnd::kRecordFault ? LiveEnd::kRecordingFailed
+                                                     : LiveEnd::kDone;
     result.why = loop.why;
     read = feed.read;
     driver_dropped = feed.driver_dropped;
@@ -205,18 +208,33 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   }
   // Zero velocity for px4.stop_hold_s on every way out (unless the link itself failed).
   link.stop();
+  const bool recording_failed = result.end == LiveEnd::kRecordingFailed;
   if (rig.autopilot) {
     rig.autopilot->stop();
-    if (!options.out_dir.empty())
-      writeAutopilotLog((std::filesystem::path(options.out_dir) / "autopilot.csv").string(),
-                        *rig.autopilot, rig.world->t0());
+    std::string log = rig.autopilot_log;
+    if (log.empty() && !options.out_dir.empty())
+      log = (std::filesystem::path(options.out_dir) / "autopilot.csv").string();
+    try {
+      if (!log.empty()) writeAutopilotLog(log, *rig.autopilot, rig.world->t0());
+    } catch (const std::exception& e) {
+      if (!recording_failed) throw;  // else the first failure is the one to report
+      std::cerr << "warning: " << e.what() << "\n";
+    }
   }
   RunSummary& s = runner.summary();
   s.frames_read = read;
   s.kf_input = common::enumName(ps.kf_input);
   link.fill(&s.link, options.record_timing);
   s.link.frames_dropped_driver = driver_dropped;
-  result.summary = runner.finish();
+  if (!recording_failed) {
+    result.summary = runner.finish();
+    return result;
+  }
+  try {
+    result.summary = runner.finish();  // writes what it can, then throws the first error
+  } catch (const RecordingFailed&) {
+    result.summary = runner.summary();
+  }
   return result;
 }
 

@@ -209,7 +209,9 @@ void StepsCsvWriter::write(const pipeline::StepRecord& r, const TruthRow& truth,
     c.cell(row, &line_);
   }
   line_ += '\n';
-  std::fputs(line_.c_str(), f_);
+  errno = 0;
+  if (std::fputs(line_.c_str(), f_) == EOF && error_.empty())
+    error_ = path_ + ": write failed (" + (errno ? std::strerror(errno) : "unknown error") + ")";
 }
 
 void StepsCsvWriter::close() {

@@ -146,6 +146,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   RunSummary& s = runner.summary();
   s.frames_read = read;
   s.frames_skipped = skipped;
+  s.truncated = source->truncated();
   s.kf_input = common::enumName(ps.kf_input);
   const bool timing = options.record_timing;
   s.decode_us_median = timing ? percentile(decode_us, 0.5) : 0.0;

@@ -6,6 +6,8 @@
 
 #include <cstdio>
 #include <fstream>
+#include <mutex>
+#include <set>
 #include <system_error>
 
 namespace tcmpc::runner {
@@ -50,7 +52,15 @@ int lockFolder(const fs::path& dir) {
   return fd;
 }
 
+std::mutex opened_mutex;
+std::set<fs::path> opened_folders;  // resolved
+
 }  // namespace
+
+bool RunFolder::openedByThisProcess(const std::string& dir) {
+  std::lock_guard<std::mutex> lock(opened_mutex);
+  return opened_folders.count(resolved(dir)) > 0;
+}
 
 void checkNotAnInput(const std::string& output, const std::vector<std::string>& inputs,
                      const std::string& what) {
@@ -93,6 +103,8 @@ RunFolder::RunFolder(const std::string& dir, const std::vector<std::string>& inp
     throw std::runtime_error((dir_ / kImagesDir).string() +
                              ": cannot remove the images of an earlier run (" + ec.message() + ")");
   }
+  std::lock_guard<std::mutex> lock(opened_mutex);
+  opened_folders.insert(resolved(dir));
 }
 
 RunFolder::~RunFolder() {
@@ -100,8 +112,12 @@ RunFolder::~RunFolder() {
 }
 
 void RunFolder::writeAtomically(const char* name, const std::string& text) const {
-  const fs::path final_path = dir_ / name;
-  const fs::path tmp = dir_ / (std::string(name) + ".tmp");
+  writeFileAtomically(dir_, name, text);
+}
+
+void writeFileAtomically(const fs::path& dir, const char* name, const std::string& text) {
+  const fs::path final_path = dir / name;
+  const fs::path tmp = dir / (std::string(name) + ".tmp");
   {
     std::ofstream out(tmp, std::ios::binary);
     out << text;

@@ -1,9 +1,19 @@
 #include "tcmpc/runner/runner.h"
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 namespace tcmpc::runner {
+namespace {
+
+/// summary.json's text. JSON is UTF-8: a path that is not (a file system allows any
+/// bytes) is written with U+FFFD for its bad bytes.
+std::string summaryText(const RunSummary& s) {
+  return s.toJson().dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace
 
 Runner::Runner(const config::AppConfig& cfg, const RunOptions& options, RunSummary identity,
                int expected_frames)
@@ -94,8 +104,11 @@ void Runner::record(const pipeline::StepRecord& r, const control::Controller& co
     f.attitude = source.attitude;
     f.image = options_.save_images ? source.image : nullptr;
     rawlog_->write(f);
-    if (image_times_ && f.image) std::fprintf(image_times_, "%.9f\n", r.t);
+    if (image_times_ && f.image && std::fprintf(image_times_, "%.9f\n", r.t) < 0)
+      recording_error_ = (folder_->file(RunFolder::kImagesDir) / "timestamps.txt").string() +
+                         ": write failed";
   }
+  checkRecords();
   const double t_end = r.t + cfg_.control.ts;
   if (options_.progress && t_end >= next_progress_) {
     options_.progress(t_end, total_s_);
@@ -103,7 +116,27 @@ void Runner::record(const pipeline::StepRecord& r, const control::Controller& co
   }
 }
 
+void Runner::checkRecords() {
+  if (recording_error_.empty() && steps_) recording_error_ = steps_->error();
+  if (recording_error_.empty() && rawlog_) recording_error_ = rawlog_->error();
+  if (!recording_error_.empty()) throw RecordingFailed(recording_error_);
+}
+
 RunSummary Runner::finish() {
+  if (!recording_error_.empty()) {
+    // Whatever can still be written is (a summary that says why the run ended), but the
+    // run fails with its first error, not with the ones that follow from it.
+    summary_.abort_reason = recording_error_;
+    try {
+      finishRecords();
+    } catch (const std::exception&) {
+    }
+    throw RecordingFailed(recording_error_);
+  }
+  return finishRecords();
+}
+
+RunSummary Runner::finishRecords() {
   if (steps_) steps_->close();
   if (dump_) dump_->close();
   if (rawlog_) rawlog_->close();
@@ -114,8 +147,30 @@ RunSummary Runner::finish() {
   }
   stats_.fill(&summary_, cfg_.control.ts, options_.record_timing);
   summary_.deriveRates();
-  if (folder_) folder_->writeAtomically("summary.json", summary_.toJson().dump(2) + "\n");
+  if (folder_) folder_->writeAtomically("summary.json", summaryText(summary_));
   return summary_;
+}
+
+void recordFailedRun(const std::string& out_dir, const std::vector<std::string>& inputs,
+                     RunSummary identity, const std::string& why, bool usage_error) {
+  if (out_dir.empty()) return;
+  try {
+    identity.abort_reason = why;
+    identity.deriveRates();
+    const std::string text = summaryText(identity);
+    if (RunFolder::openedByThisProcess(out_dir)) {
+      // The folder holds this run's files: its own summary, when it got as far as writing
+      // one, stands; else one is added beside what the run wrote.
+      if (!std::filesystem::exists(std::filesystem::path(out_dir) / "summary.json"))
+        writeFileAtomically(out_dir, "summary.json", text);
+      return;
+    }
+    if (usage_error) return;
+    const RunFolder folder(out_dir, inputs);  // the lock; earlier runs' files go
+    folder.writeAtomically("summary.json", text);
+  } catch (const std::exception&) {
+    // The folder is busy, unwritable or an input: the error already said what failed.
+  }
 }
 
 }  // namespace tcmpc::runner

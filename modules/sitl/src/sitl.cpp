@@ -45,7 +45,7 @@ Behaviour parseSimDevice(const std::string& device) {
   if (rest[0] != '?')
     throw std::invalid_argument(device + ": expected sim:// or sim://?key=value&... (keys: " +
                                 "silent_after, reject_offboard, garbage, pilot_offboard, " +
-                                "camera_stall)");
+                                "camera_stall, autopilot_log)");
   std::istringstream is(rest.substr(1));
   std::string item;
   while (std::getline(is, item, '&')) {
@@ -68,10 +68,13 @@ Behaviour parseSimDevice(const std::string& device) {
       b.stall_to_s = number(key, value.substr(comma + 1));
       if (!(b.stall_to_s > b.stall_from_s))
         throw std::invalid_argument("sim:// camera_stall=" + value + ": needs FROM < TO");
+    } else if (key == "autopilot_log") {
+      if (value.empty()) throw std::invalid_argument("sim:// autopilot_log=: needs a file path");
+      b.autopilot_log = value;
     } else {
       throw std::invalid_argument("sim:// " + key +
                                   ": unknown key (silent_after, reject_offboard, garbage, "
-                                  "pilot_offboard, camera_stall)");
+                                  "pilot_offboard, camera_stall, autopilot_log)");
     }
   }
   return b;

@@ -105,8 +105,9 @@ class RawlogWriter {
   /// and its size differs from the intrinsics' width x height.
   void write(const RawlogFrame& f);
 
-  /// False once a write (rawlog or PNG) has failed.
+  /// False once a write (rawlog or PNG) has failed; error() then names the file and why.
   bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
 
   /// Closes the file. Idempotent.
   /// @throws std::runtime_error naming the file on the first write error of the run.

@@ -193,6 +193,7 @@ struct SessionCounters {
   uint64_t zero_setpoints_stale{0};  // zero velocity sent because the command went stale
   uint64_t zero_setpoints_no_attitude{0};  // zero: no ATTITUDE to rotate the command by
   uint64_t commands_sent{0};
+  uint64_t heartbeats_offboard{0};  // the autopilot's HEARTBEATs that said OFFBOARD
 };
 
 class OffboardSession {

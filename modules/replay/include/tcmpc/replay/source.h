@@ -69,6 +69,9 @@ class FrameSource {
   virtual std::optional<features::CameraIntrinsics> intrinsics() const { return std::nullopt; }
   /// True when every frame carries the command that was flown (SourceFrame::u_flown).
   virtual bool flownCommands() const { return false; }
+  /// True once the end was found cut short (the file ends inside a record): what followed
+  /// is lost. Asked after the last next().
+  virtual bool truncated() const { return false; }
   /// One line for the user: "folder runs/x/run_Images (215 images, timestamps.txt)".
   virtual std::string describe() const = 0;
 };

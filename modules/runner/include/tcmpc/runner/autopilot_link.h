@@ -44,7 +44,6 @@ class AutopilotLink {
   std::unique_ptr<mavlink::OffboardClient> client_;
   std::string url_;
   bool arm_, dry_run_;
-  bool offboard_seen_{false};
   std::vector<double> latency_ms_, age_ms_;
   int attitude_frames_{0};
   int dropped_{0};

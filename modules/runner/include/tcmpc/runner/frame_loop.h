@@ -99,6 +99,8 @@ enum class LoopEnd {
   kInterrupted,  ///< a stop request: the last row is the interrupted hover
   kFeedFault,    ///< the feed ended on a fault (LoopResult::why)
   kPlantFault,   ///< the plant failed (LoopResult::why)
+  kRecordFault,  ///< a record could not be written (LoopResult::why): the frame's command
+                 ///< was the last; Runner::finish() then throws RecordingFailed
 };
 
 struct LoopResult {

@@ -30,6 +30,7 @@ enum class LiveEnd {
   kInterrupted,  ///< SIGINT/SIGTERM: 130
   kLinkLost,     ///< the autopilot went silent or refused: 4
   kCameraLost,   ///< no frame for camera_lost_s, or the source ended: 3
+  kRecordingFailed,  ///< a record (steps.csv, run.rawlog, an image) could not be written: 3
 };
 
 struct LiveResult {

@@ -105,6 +105,8 @@ class StepsCsvWriter {
              const LinkRow& link = {});
   /// Flushes and closes. @throws std::runtime_error on a write error (disk full).
   void close();
+  /// "" while every row reached the file's buffer; else the path and why it failed.
+  const std::string& error() const { return error_; }
 
   /// The header line (with its newline).
   static std::string header();
@@ -114,6 +116,7 @@ class StepsCsvWriter {
   std::string path_;
   bool timing_{true};
   std::string line_;  // reused for every row
+  std::string error_;
 };
 
 }  // namespace tcmpc::runner

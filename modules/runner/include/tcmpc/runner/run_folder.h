@@ -50,10 +50,19 @@ class RunFolder {
   /// @throws std::runtime_error naming the file on a write error.
   void writeAtomically(const char* name, const std::string& text) const;
 
+  /// True once a RunFolder of this process has opened `dir` (and so removed what earlier
+  /// runs left there): what is in it now is this process's.
+  static bool openedByThisProcess(const std::string& dir);
+
  private:
   std::filesystem::path dir_;
   int lock_fd_{-1};
 };
+
+/// Writes `text` to dir/name.tmp, then renames it to dir/name (atomic on POSIX).
+/// @throws std::runtime_error naming the file on a write error.
+void writeFileAtomically(const std::filesystem::path& dir, const char* name,
+                         const std::string& text);
 
 /// @throws OutputOverlapsInput when `output` (a file or folder the run writes) is an
 /// input, holds one, or lies inside one, compared after resolving links.

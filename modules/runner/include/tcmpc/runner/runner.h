@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,13 @@ struct RunOptions {
   const std::atomic<bool>* stop{nullptr};
 };
 
+/// A run record (steps.csv, run.rawlog, an image, the QP dump) could not be written: a
+/// fault that ends the run at once (exit 3), since flying on would record nothing.
+class RecordingFailed : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class Runner {
  public:
   /// Opens every output before the first frame (folder, steps.csv, QP dump, config.yaml),
@@ -61,6 +69,7 @@ class Runner {
 
   /// One frame: its record, the controller that produced it (for the QP dump), the ground
   /// truth columns (simulation; nullptr elsewhere) and the error the metrics score.
+  /// @throws RecordingFailed naming the file at its first write error.
   void record(const pipeline::StepRecord& r, const control::Controller& controller,
               const TruthRow* truth, const std::optional<Eigen::Vector4d>& e_score,
               const DetectionRow& det = {}, const SourceFrame& source = {},
@@ -69,10 +78,15 @@ class Runner {
   RunSummary& summary() { return summary_; }
 
   /// Flushes and closes steps.csv and the dump, writes summary.json (atomically) and
-  /// returns the summary. @throws std::runtime_error on a write error.
+  /// returns the summary. @throws std::runtime_error on a write error; RecordingFailed
+  /// (the first error, after writing what still can be) when record() threw it.
   RunSummary finish();
 
  private:
+  /// @throws RecordingFailed once a record writer has failed.
+  void checkRecords();
+  RunSummary finishRecords();
+
   const config::AppConfig& cfg_;
   RunOptions options_;
   RunSummary summary_;
@@ -82,11 +96,22 @@ class Runner {
   std::unique_ptr<QpDumpWriter> dump_{};
   std::unique_ptr<io::RawlogWriter> rawlog_{};
   std::FILE* image_times_{nullptr};  // run_Images/timestamps.txt with --save-images
+  std::string recording_error_{};  // the first write error of the run's records
   qp::Problem qp_{};
   Eigen::VectorXd qp_x_{};
   qp::Info qp_info_{};
   double next_progress_{1.0};
   double total_s_{0.0};
 };
+
+/// For a run that ended on an error before writing its summary.json (a camera, dataset or
+/// autopilot that failed before the first frame, say): gives `out_dir` a summary.json
+/// that says so: `identity` with `why` as its abort_reason and no frames. A folder this
+/// process has not opened yet is opened first (taking its lock, removing what an earlier
+/// run left), unless `usage_error`: a run refused for its flags leaves the folder as it
+/// was. Never throws: when the folder cannot be had (another run holds it, it cannot be
+/// written, it is an input) nothing is written.
+void recordFailedRun(const std::string& out_dir, const std::vector<std::string>& inputs,
+                     RunSummary identity, const std::string& why, bool usage_error);
 
 }  // namespace tcmpc::runner

@@ -69,7 +69,7 @@ struct LinkSummary {
     v({"arm", "", "OFFBOARD and arming were requested (--arm)"}, s.arm);
     v({"state", "", "the offboard session's state at the end"}, s.state);
     v({"fault", "", "why the link ended early (null: it did not)"}, emptyIsNull(s.fault));
-    v({"offboard", "", "the autopilot reported OFFBOARD at some point"}, s.offboard);
+    v({"offboard", "", "a HEARTBEAT of the autopilot said OFFBOARD at some point"}, s.offboard);
     v({"heartbeats_sent", "", "HEARTBEAT messages sent"}, s.heartbeats_sent);
     v({"setpoints_sent", "", "velocity setpoints sent (commands, repeats and zeros)"},
       s.setpoints_sent);
@@ -147,6 +147,7 @@ struct RunSummary {
   int full_frame_detections{0};
   int frames_read{0};
   int frames_skipped{0};
+  bool truncated{false};
   std::optional<double> detection_rate{};  // derived: deriveRates()
   double decode_us_median{0.0};
   double pipeline_us_median{0.0};
@@ -276,6 +277,8 @@ struct RunSummary {
       s.frames_read);
     v({"frames_skipped", "", "replay: of them, unreadable (skipped with a warning)"},
       s.frames_skipped);
+    v({"truncated", "", "replay: the recording ends inside a record (cut short): what followed is lost"},
+      s.truncated);
     v({"detection_rate", "", "replay, live: detected_frames / frames (null elsewhere)"},
       s.detection_rate);
     v({"decode_us_median", "us", "replay: decoding time per frame, median (0: --no-timing)"},

@@ -39,6 +39,9 @@ struct Behaviour {
   double pilot_offboard_s{std::numeric_limits<double>::infinity()};
   double stall_from_s{std::numeric_limits<double>::infinity()};
   double stall_to_s{std::numeric_limits<double>::infinity()};
+  /// Where the autopilot's log of what it received goes ("": autopilot.csv in --out), for
+  /// runs whose --out cannot take it (a full disk).
+  std::string autopilot_log{};
 };
 
 /// True for "sim://..." device names.
