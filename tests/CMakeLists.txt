@@ -58,6 +58,11 @@ endif()
 tcmpc_add_test(compare_cli_test SOURCES compare_cli_test.cpp DEPS tcmpc::testing)
 target_compile_definitions(compare_cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(compare_cli_test tcmpc-ibvs)
+# compare keeps to --out and to one sweep: names and seeds that would leave or share a run
+# folder, foreign or missing shards in compare-merge, a rerun into the same --out (seconds).
+tcmpc_add_test(compare_safety_test SOURCES compare_safety_test.cpp DEPS tcmpc::testing)
+target_compile_definitions(compare_safety_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
+add_dependencies(compare_safety_test tcmpc-ibvs)
 # scripts/plot.py (Debian's python3-matplotlib, which scripts/setup.sh installs) on two short
 # geometric runs and a hand-written compare folder: every PNG written and a real picture, the
 # same bytes twice, missing inputs refused.

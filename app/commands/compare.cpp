@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <thread>
+#include <utility>
 
 #include "../commands.h"
 #include "../printers.h"
@@ -167,23 +168,35 @@ void reportSweep(const CompareArgs& a, const std::vector<cmp::Job>& all,
                 << j.dir << "/log.txt)\n";
 }
 
+/// Before the first run: what a previous compare left in --out goes (record.h,
+/// clearPreviousSweep: only run folders with compare's marker), then this sweep's
+/// compare.yaml, jobs.csv and sweep.json, which lists the folders it is about to write.
+void prepareOut(const CompareArgs& a, const cmp::CompareConfig& cfg,
+                const std::vector<cmp::Job>& all, const std::vector<cmp::Job>& mine,
+                std::pair<int, int> shard) {
+  std::filesystem::create_directories(a.out);
+  cmp::SweepRecord record{cmp::configHash(cfg, all, a.timing), shard.first, shard.second, {}};
+  for (const auto& j : mine) record.runs.push_back(j.dir);
+  for (const auto& d : cmp::clearPreviousSweep(a.out, record.runs))
+    std::cerr << "warning: left " << a.out << "/" << d << " of the previous sweep (no "
+              << cmp::kRunMarker << ")\n";
+  {
+    std::ofstream f(std::filesystem::path(a.out) / "compare.yaml", std::ios::binary);
+    f << cfg.text;
+  }
+  cmp::writeJobs((std::filesystem::path(a.out) / "jobs.csv").string(), all);
+  cmp::writeSweepRecord(a.out, record);
+}
+
 int runCompareCommand(const CompareArgs& a, const std::string& program) {
   cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
   const Gate g = loadGate(a);
   selectScenarios(cfg, a);
   checkEveryVariant(cfg);
   const std::vector<cmp::Job> all = cmp::expand(cfg, a.timing);
-  std::vector<cmp::Job> mine = all;
-  if (!a.shard.empty()) {
-    const auto [i, n] = cmp::parseShard(a.shard);
-    mine = cmp::shard(all, i, n);
-  }
-  std::filesystem::create_directories(a.out);
-  {
-    std::ofstream f(std::filesystem::path(a.out) / "compare.yaml", std::ios::binary);
-    f << cfg.text;
-  }
-  cmp::writeJobs((std::filesystem::path(a.out) / "jobs.csv").string(), all);
+  const std::pair<int, int> shard = a.shard.empty() ? std::pair{1, 1} : cmp::parseShard(a.shard);
+  const std::vector<cmp::Job> mine = cmp::shard(all, shard.first, shard.second);
+  prepareOut(a, cfg, all, mine, shard);
   const auto t0 = std::chrono::steady_clock::now();
   const cmp::SweepOptions o = sweepOptions(a, program, t0);
   const std::map<int, int> codes = cmp::runSweep(mine, o);

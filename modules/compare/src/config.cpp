@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include "tcmpc/common/enum_names.h"
@@ -80,9 +81,37 @@ std::vector<int> loadSeeds(const YAML::Node& root, int repeats, const std::strin
     for (int s = 1; s <= repeats; ++s) seeds.push_back(s);
   }
   if (seeds.empty()) throw CompareConfigError(path + ": seeds: at least one");
-  for (int s : seeds)
+  std::set<int> seen;
+  for (int s : seeds) {
     if (s < 0) throw CompareConfigError(path + ": seeds: must be >= 0");
+    // Each seed is a run folder (seed-N): two equal seeds would run at once in one folder.
+    if (!seen.insert(s).second)
+      throw CompareConfigError(path + ": seeds: " + std::to_string(s) +
+                               " is listed twice (each seed is its own run folder seed-" +
+                               std::to_string(s) + ")");
+  }
   return seeds;
+}
+
+/// The name of a variant or a scenario is a folder under --out (runs/<scenario>/<variant>/):
+/// it must be one plain path component, so that no run lands outside --out or in another
+/// name's folder. slug() replaces separators but keeps dots, so "." and ".." would still
+/// be path steps; separators and NUL are refused too rather than silently renamed.
+/// @throws CompareConfigError naming the entry and the name.
+std::string checkedFolderName(const YAML::Node& n, const std::string& where) {
+  const std::string name = n["name"].as<std::string>();
+  std::string why;
+  if (name.empty())
+    why = "is empty";
+  else if (name == "." || name == "..")
+    why = "is a path step";
+  else if (name.find_first_of(std::string("/\\\0", 3)) != std::string::npos)
+    why = "has a '/', '\\' or NUL";
+  if (why.empty()) return name;
+  std::string shown;
+  for (char c : name) shown += c == '\0' ? std::string("\\0") : std::string(1, c);
+  throw CompareConfigError(where + ".name = '" + shown + "': " + why +
+                           " (a name is a folder under --out: one plain path component)");
 }
 
 Variant loadVariant(const YAML::Node& n, const std::string& where) {
@@ -90,7 +119,7 @@ Variant loadVariant(const YAML::Node& n, const std::string& where) {
   if (!n["name"] || !n["controller"])
     throw CompareConfigError(where + ": needs name and controller");
   Variant v;
-  v.name = n["name"].as<std::string>();
+  v.name = checkedFolderName(n, where);
   v.controller = checkedName<control::ControllerKind>(n["controller"].as<std::string>(),
                                                       where + ".controller");
   if (n["kf"]) v.kf = n["kf"].as<bool>();
@@ -119,7 +148,7 @@ Scenario loadScenario(const YAML::Node& n, const fs::path& base, const std::stri
   checkKeys(n, {"name", "config", "set", "replay", "type", "starts", "ranges"}, where);
   Scenario s;
   if (!n["name"]) throw CompareConfigError(where + ": needs a name");
-  s.name = n["name"].as<std::string>();
+  s.name = checkedFolderName(n, where);
   if (n["config"]) s.config = resolve(n["config"].as<std::string>(), base);
   if (n["replay"]) s.replay = resolve(n["replay"].as<std::string>(), base);
   s.sets = stringList(n["set"], where + ".set");
@@ -142,12 +171,17 @@ std::vector<T> loadList(const YAML::Node& root, const char* key, const std::stri
   if (!list || !list.IsSequence() || list.size() == 0)
     throw CompareConfigError(path + ": " + key + ": a list of at least one");
   std::vector<T> out;
-  std::set<std::string> names;
+  std::map<std::string, std::string> folders;  // folder (slug) -> the name that has it
   for (size_t i = 0; i < list.size(); ++i) {
     const std::string where = path + ": " + key + "[" + std::to_string(i) + "]";
     T item = load(list[i], where);
-    if (!names.insert(detail::slug(item.name)).second)
-      throw CompareConfigError(where + ": name '" + item.name + "' is used twice");
+    const std::string folder = detail::slug(item.name);
+    const auto [it, fresh] = folders.emplace(folder, item.name);
+    if (!fresh && it->second == item.name)
+      throw CompareConfigError(where + ".name = '" + item.name + "': used twice");
+    if (!fresh)
+      throw CompareConfigError(where + ".name = '" + item.name + "': used twice as the folder '" +
+                               folder + "' (also '" + it->second + "')");
     out.push_back(std::move(item));
   }
   return out;

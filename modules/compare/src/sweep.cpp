@@ -10,6 +10,7 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "text.h"
@@ -94,7 +95,48 @@ std::vector<Job> expand(const CompareConfig& cfg, bool timing) {
       }
     }
   }
+  // Every job its own folder: two children writing one folder would mix their outputs.
+  std::set<std::string> dirs;
+  for (const Job& j : jobs)
+    if (!dirs.insert(j.dir).second || !isRunDir(j.dir))
+      throw CompareConfigError("compare: two runs or an unsafe name would write " + j.dir);
   return jobs;
+}
+
+namespace {
+
+/// One name as slug() makes it: not empty, no path step, nothing but slug's characters.
+bool plainComponent(const std::string& c) {
+  return !c.empty() && c != "." && c != ".." && detail::slug(c) == c;
+}
+
+/// "seed-<n>" or "start-<n>", n a plain decimal number.
+bool runLeaf(const std::string& c) {
+  for (const char* prefix : {"seed-", "start-"}) {
+    const std::string p = prefix;
+    if (c.size() > p.size() && c.compare(0, p.size(), p) == 0 &&
+        c.find_first_not_of("0123456789", p.size()) == std::string::npos)
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool isRunDir(const std::string& dir) {
+  std::vector<std::string> parts;
+  std::string cur;
+  for (char c : dir) {
+    if (c == '/') {
+      parts.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  parts.push_back(cur);
+  return parts.size() == 4 && parts[0] == "runs" && plainComponent(parts[1]) &&
+         plainComponent(parts[2]) && runLeaf(parts[3]);
 }
 
 std::pair<int, int> parseShard(const std::string& text) {
@@ -139,6 +181,7 @@ std::vector<Job> readJobs(const std::string& path) {
   std::string line;
   std::getline(in, line);
   std::vector<Job> jobs;
+  std::set<std::string> dirs;
   while (std::getline(in, line)) {
     const auto f = detail::csvSplit(line);
     if (f.size() < 12) throw CompareConfigError(path + ": malformed line: " + line);
@@ -155,6 +198,11 @@ std::vector<Job> readJobs(const std::string& path) {
     j.scenario = f[1];
     j.variant = f[2];
     j.dir = f[5];
+    // compare-merge copies into and removes OUT/<dir>: a folder of any other form could
+    // reach outside OUT.
+    if (!isRunDir(j.dir)) throw CompareConfigError(path + ": not a run folder: " + j.dir);
+    if (!dirs.insert(j.dir).second)
+      throw CompareConfigError(path + ": run folder named twice: " + j.dir);
     jobs.push_back(j);
   }
   return jobs;
@@ -171,6 +219,10 @@ std::optional<pid_t> spawnJob(const Job& j, const SweepOptions& o) {
   std::vector<std::string> argv_s = {o.program};
   argv_s.insert(argv_s.end(), j.args.begin(), j.args.end());
   argv_s.insert(argv_s.end(), {"--out", dir.string()});
+  // The marker first: a folder a child was started in is compare's, even if it fails.
+  std::string marker = "tcmpc-ibvs compare run " + std::to_string(j.index) + " (jobs.csv):";
+  for (const auto& a : argv_s) marker += " " + a;
+  std::ofstream(dir / kRunMarker) << marker << "\n";
   std::vector<char*> argv;
   for (auto& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -96,6 +96,36 @@ TEST(CompareConfig, EveryMistakeIsNamed) {
         "camera_mode = fisheye: must be one of geometric, render");
 }
 
+TEST(CompareConfig, ANameMustBeOnePlainFolderAndASeedListedOnce) {
+  const fs::path d = tmpDir("names");
+  const auto bad = [&](const std::string& seeds, const std::string& variant,
+                       const std::string& scenario, const std::string& says) {
+    const std::string text = "seeds: " + seeds + "\nvariants: [{name: " + variant +
+                             ", controller: ibvs}]\nscenarios: [{name: " + scenario + "}]\n";
+    try {
+      loadCompareConfig(writeText(d / "c.yaml", text).string());
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const CompareConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  bad("[1, 2, 1]", "a", "s", "seeds: 1 is listed twice");
+  bad("[1, 2]", "'..'", "s", "variants[0].name = '..': is a path step");
+  bad("[1, 2]", "'.'", "s", "variants[0].name = '.': is a path step");
+  bad("[1, 2]", "''", "s", "variants[0].name = '': is empty");
+  bad("[1, 2]", "'a/b'", "s", "variants[0].name = 'a/b': has a '/'");
+  bad("[1, 2]", "'/abs'", "s", "variants[0].name = '/abs': has a '/'");
+  bad("[1, 2]", "'a\\b'", "s", "variants[0].name = 'a\\b': has a '/'");
+  bad("[1, 2]", "\"a\\0b\"", "s", "variants[0].name = 'a\\0b': has a '/', '\\' or NUL");
+  bad("[1, 2]", "a", "'..'", "scenarios[0].name = '..': is a path step");
+  bad("[1, 2]", "a", "'x/../..'", "scenarios[0].name = 'x/../..': has a '/'");
+  // A name of dots that is no path step is a plain folder.
+  EXPECT_NO_THROW(loadCompareConfig(
+      writeText(d / "c.yaml", "variants: [{name: '...', controller: ibvs}]\nscenarios: "
+                              "[{name: s}]\n")
+          .string()));
+}
+
 TEST(CompareSweep, JobsAreScenarioMajorWithTheirOwnFoldersAndArguments) {
   const fs::path d = tmpDir("expand");
   const CompareConfig c = loadCompareConfig(writeText(d / "c.yaml", kConfig).string());
@@ -131,6 +161,79 @@ TEST(CompareSweep, JobsAreScenarioMajorWithTheirOwnFoldersAndArguments) {
   EXPECT_FALSE(jobs[0].start);  // not an envelope
   EXPECT_EQ(expand(c, false)[7].start->lateral, jobs[7].start->lateral);
   EXPECT_NE(jobs[6].start->lateral, jobs[7].start->lateral);
+}
+
+TEST(CompareSweep, TheJobListIsRefusedWhenItNamesAFolderOutsideTheRuns) {
+  const fs::path d = tmpDir("jobs");
+  const std::string head =
+      "index,scenario,variant,envelope,seed,dir,distance_m,lateral_m,vertical_m,yaw_deg,"
+      "pixel_noise_px,dropout_rate\n";
+  const auto refused = [&](const std::string& lines, const std::string& says) {
+    try {
+      readJobs(writeText(d / "jobs.csv", head + lines).string());
+      ADD_FAILURE() << "accepted: " << lines;
+    } catch (const CompareConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  refused("0,s,v,0,1,runs/s/../../../x/seed-1,,,,,,\n", "not a run folder: runs/s/../../../x");
+  refused("0,s,v,0,1,/tmp/x,,,,,,\n", "not a run folder: /tmp/x");
+  refused("0,s,v,0,1,runs/s/v/seed-1,,,,,,\n1,s,v,0,1,runs/s/v/seed-1,,,,,,\n",
+          "run folder named twice: runs/s/v/seed-1");
+  EXPECT_EQ(readJobs(writeText(d / "jobs.csv", head + "0,s,v,0,1,runs/s/v/seed-1,,,,,,\n")
+                         .string())
+                .size(),
+            1u);
+  EXPECT_TRUE(isRunDir("runs/nominal/TC-MPC+KF/start-12"));
+  EXPECT_FALSE(isRunDir("runs/nominal/../seed-1"));
+  EXPECT_FALSE(isRunDir("runs/nominal/IBVS/seed-"));
+}
+
+TEST(CompareRecord, TheConfigHashIsRepeatableAndChangesWithTheConfigAndTiming) {
+  const fs::path d = tmpDir("hash");
+  const CompareConfig c = loadCompareConfig(writeText(d / "c.yaml", kConfig).string());
+  const std::string h = configHash(c, expand(c, false), false);
+  EXPECT_EQ(h.rfind("fnv1a64:", 0), 0u);
+  EXPECT_EQ(h.size(), 8u + 16u);
+  EXPECT_EQ(h, configHash(loadCompareConfig((d / "c.yaml").string()), expand(c, false), false));
+  EXPECT_NE(h, configHash(c, expand(c, true), true));
+  CompareConfig other = c;
+  other.text += "# another file\n";
+  EXPECT_NE(h, configHash(other, expand(other, false), false));
+  const std::vector<Job> all = expand(c, false);
+  EXPECT_NE(h, configHash(c, shard(all, 1, 2), false));  // another job list
+}
+
+TEST(CompareRecord, ClearingRemovesOnlyTheMarkedRunFoldersOfThePreviousSweep) {
+  const fs::path out = tmpDir("clear");
+  const auto run_dir = [&](const std::string& dir, bool marked) {
+    writeText(out / dir / "summary.json", "{}");
+    if (marked) writeText(out / dir / kRunMarker, "compare\n");
+  };
+  run_dir("runs/s/v/seed-1", true);
+  run_dir("runs/s/v/seed-2", true);
+  run_dir("runs/s/w/seed-1", true);
+  run_dir("runs/s/v/seed-3", false);  // listed, but not marked: left
+  run_dir("runs/s/x/seed-1", true);   // marked, but neither listed nor needed: left
+  writeText(out / "plots/bars_s.png", "png");
+  writeText(out / "notes.txt", "mine");
+  writeSweepRecord(out.string(), SweepRecord{"fnv1a64:0", 1, 1,
+                                             {"runs/s/v/seed-1", "runs/s/v/seed-2",
+                                              "runs/s/w/seed-1", "runs/s/v/seed-3"}});
+  const auto left = clearPreviousSweep(out.string(), {"runs/s/v/seed-1"});
+  EXPECT_EQ(left, std::vector<std::string>{"runs/s/v/seed-3"});
+  EXPECT_FALSE(fs::exists(out / "runs/s/v/seed-1"));
+  EXPECT_FALSE(fs::exists(out / "runs/s/v/seed-2"));
+  EXPECT_FALSE(fs::exists(out / "runs/s/w"));  // its last run gone, the variant folder too
+  EXPECT_TRUE(fs::exists(out / "runs/s/v/seed-3/summary.json"));
+  EXPECT_TRUE(fs::exists(out / "runs/s/x/seed-1/summary.json"));
+  EXPECT_FALSE(fs::exists(out / "plots"));
+  EXPECT_TRUE(fs::exists(out / "notes.txt"));
+  // A folder the sweep needs that compare did not write stops it, and nothing goes.
+  run_dir("runs/s/v/seed-1", true);
+  EXPECT_THROW(clearPreviousSweep(out.string(), {"runs/s/v/seed-1", "runs/s/v/seed-3"}),
+               CompareConfigError);
+  EXPECT_TRUE(fs::exists(out / "runs/s/v/seed-1/summary.json"));
 }
 
 TEST(CompareSweep, ShardsPartitionTheSweep) {

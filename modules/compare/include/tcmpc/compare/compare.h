@@ -11,6 +11,7 @@
 //   metric_table.h  every table column: source, decimals, direction, unit, meaning
 //   table.h         runs.csv, table.csv and table.md from the run folders
 //   gate.h          the regression gate (baseline table.csv + tolerances)
+//   record.h        OUT/sweep.json: the sweep's hash, its shard, the run folders written
 //   merge.h         compare-merge of shard folders
 #pragma once
 
@@ -18,6 +19,7 @@
 #include "tcmpc/compare/gate.h"
 #include "tcmpc/compare/merge.h"
 #include "tcmpc/compare/metric_table.h"
+#include "tcmpc/compare/record.h"
 #include "tcmpc/compare/summary.h"
 #include "tcmpc/compare/sweep.h"
 #include "tcmpc/compare/table.h"

@@ -8,10 +8,12 @@
 
 namespace tcmpc::compare {
 
-/// compare-merge: the union of shard folders' runs into `out` (the jobs.csv of every
-/// folder must be the same), then writeResults over the whole sweep: the same bytes as
-/// the sweep run unsharded.
-/// @throws CompareConfigError when the folders are not shards of one sweep.
+/// compare-merge: the union of shard folders' runs into `out`, then writeResults over the
+/// whole sweep: the same bytes as the sweep run unsharded. Every folder must have the same
+/// config hash (sweep.json) and jobs.csv, the same shard count, and every shard 1..n must
+/// be there exactly once; all of it is checked before anything is written. `out`'s
+/// previous sweep goes first (clearPreviousSweep), unless `out` is one of the shards.
+/// @throws CompareConfigError naming the foreign, repeated or missing shard.
 std::vector<Row> merge(const std::vector<std::string>& dirs, const std::string& out);
 
 }  // namespace tcmpc::compare

@@ -35,7 +35,18 @@ struct Job {
 };
 
 /// Every run of the sweep, in its fixed order. @param timing false: --no-timing.
+/// @throws CompareConfigError when two jobs would share a run folder (a config built in
+/// code; loadCompareConfig refuses the names and seeds that would).
 std::vector<Job> expand(const CompareConfig& cfg, bool timing);
+
+/// `dir` has the form of a run folder expand writes, runs/<scenario>/<variant>/seed-<n> or
+/// start-<n>, each name one plain path component: strictly under OUT, whatever the file it
+/// was read from (jobs.csv, sweep.json) says.
+bool isRunDir(const std::string& dir);
+
+/// The file compare writes into each run folder before its child starts: what marks a
+/// folder as a compare run that a later compare into the same OUT may remove.
+inline constexpr const char* kRunMarker = "compare_job.txt";
 /// The i-th of n deterministic slices (1-based): jobs with index % n == i - 1.
 std::vector<Job> shard(const std::vector<Job>& jobs, int i, int n);
 /// Parses "i/n". @throws CompareConfigError.
@@ -43,7 +54,8 @@ std::pair<int, int> parseShard(const std::string& text);
 
 /// The sweep's job list (OUT/jobs.csv, the same in every shard) and back.
 void writeJobs(const std::string& path, const std::vector<Job>& jobs);
-/// @throws CompareConfigError when the file is missing or a line is malformed.
+/// @throws CompareConfigError when the file is missing, a line is malformed or names a
+/// folder that is not a run folder (isRunDir) or is named twice.
 std::vector<Job> readJobs(const std::string& path);
 
 /// A job's envelope start in the runs.csv / jobs.csv column order; NaN (an empty field)
@@ -60,7 +72,7 @@ struct SweepOptions {
 };
 
 /// Runs the jobs as child processes, at most `jobs` at a time, each writing its run
-/// folder (and log.txt there). A failed run is counted, never fatal.
+/// folder (kRunMarker, then the child's log.txt and outputs there). A failed run is counted, never fatal.
 /// @return the exit code of each job, by job index (-1: not run, interrupted).
 std::map<int, int> runSweep(const std::vector<Job>& jobs, const SweepOptions& options);
 
