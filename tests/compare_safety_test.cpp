@@ -23,7 +23,11 @@ using Result = tcmpc::testing::CliResult;
 Result run(const std::string& args) { return tcmpc::testing::runCli(TCMPC_CLI, args); }
 
 /// The test's own folder: its configs and its --out folders are inside.
-fs::path sandbox() { return tcmpc::testing::freshDir("tcmpc_cmp_safety", "root"); }
+fs::path sandbox() {
+  const fs::path root = tcmpc::testing::freshDir("tcmpc_cmp_safety", "root");
+  fs::create_directories(root);
+  return root;
+}
 
 /// Every file and folder under `root` (relative path -> its bytes, "" for a folder), so
 /// that one comparison says nothing was added, removed or changed.
