@@ -125,7 +125,8 @@ BENCHMARK(BM_IbvsStep);
 void mpcUpdate(benchmark::State& state, const std::string& input_set) {
   const Flight& fl = rawFlight(static_cast<int>(state.range(0)), input_set);
   const std::unique_ptr<control::Controller> mpc =
-      control::makeController(fl.cfg.control, control::ImageGeometry{}, fl.cfg.limiter);
+      control::makeController(fl.cfg.control, control::ImageGeometry{}, fl.cfg.limiter,
+                              control::VelocityLag{fl.cfg.kf.filter.velocity_lag_s});
   size_t i = 0;
   double qp_us = 0.0;
   int64_t softened = 0;

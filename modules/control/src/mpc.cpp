@@ -89,7 +89,8 @@ int MpcRowLayout::shiftedOneStage(int r) const {
 }
 
 MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant variant,
-                             const ImageGeometry& geometry, const LimiterSettings& limiter)
+                             const ImageGeometry& geometry, const LimiterSettings& limiter,
+                             const VelocityLag& lag)
     : s_(settings),
       ts_(ts),
       variant_(variant),
@@ -116,6 +117,7 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   llt_ = Eigen::LLT<Eigen::MatrixXd>(n_);
   if (m_ > 0) setConstantRows();
   if (ns_ > 0) setSoftProblem(geometry);
+  if (s_.model == PredictionModel::kVelocityLag) setLagModel(lag);
 }
 
 void MpcController::setStateRows(const ImageGeometry& geometry) {
@@ -241,6 +243,7 @@ void MpcController::reset() {
   last_soft_ = false;
   last_softened_ = false;
   u_prev_.setZero();
+  v0_.setZero();
   if (hard_) hard_->resetWarmStart();
   if (soft_) soft_->resetWarmStart();
 }
@@ -261,6 +264,10 @@ void MpcController::buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e
     H_.block<4, 4>(4 * j, 4 * j) += 2.0 * R_;
     f_.segment<4>(4 * j) = 2.0 * (static_cast<double>(N_ - 1 - j) * BtQe + BtPe);
   }
+  addRateCost();
+}
+
+void MpcController::addRateCost() {
   if (s_.r_delta.any()) {
     // sum_i (u_i - u_{i-1})' Rd (u_i - u_{i-1}) with u_{-1} the last command sent.
     for (int j = 0; j < N_; ++j) {
@@ -276,6 +283,10 @@ void MpcController::buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e
 
 void MpcController::buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e) {
   if (!rows_.hasState()) return;
+  if (lagged_) {
+    buildLagConstraints();
+    return;
+  }
   // e(k+i) = e + B sum_{j<i} u_j, i = 1..N, so C e(k+i) <= h is the row block
   // [CB .. CB 0 .. 0] (i blocks) U <= h - C e.
   const Eigen::Matrix4d CB_up = C_up_ * B, CB_lo = C_lo_ * B;
@@ -321,10 +332,17 @@ void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpS
 ControlOutput MpcController::update(const ControlInput& in) {
   ControlOutput out;
   const Eigen::Matrix4d B = ts_ * in.L_u;
-  setTerminalCost(B);
-  buildCost(B, in.e);
-  const double constant =
-      in.e.dot((static_cast<double>(N_) * Q_ + P_) * in.e) + u_prev_.dot(Rd_ * u_prev_);
+  double constant = 0.0;
+  if (lagged_) {
+    setInitialVelocity(in);
+    buildLagPrediction(in.L_u, in.e);
+    setLagTerminalCost(in.L_u);
+    constant = buildLagCost(in.L_u);
+  } else {
+    setTerminalCost(B);
+    buildCost(B, in.e);
+    constant = in.e.dot((static_cast<double>(N_) * Q_ + P_) * in.e) + u_prev_.dot(Rd_ * u_prev_);
+  }
   last_has_qp_ = false;
 
   if (variant_ == MpcVariant::kUnconstrained) {

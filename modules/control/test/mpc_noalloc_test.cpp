@@ -33,27 +33,32 @@ TEST(MpcNoAlloc, UpdateDoesNotAllocateOnAnyPath) {
   Eigen::Matrix4d L;
   L << 0.05, -1.0, 0.02, 0.3, 0.01, 0.03, -1.0, 0.0, -1.0, 0.02, 0.01, 0.0, 0.0, 0.0, 0.0, -1.0;
   const double ts = 1.0 / 30.0;
-  for (const InputSet set : {InputSet::kBox, InputSet::kSpeedPolytope}) {
-    for (MpcVariant v : {MpcVariant::kUnconstrained, MpcVariant::kInput, MpcVariant::kInputState,
-                         MpcVariant::kTerminal}) {
-      MpcSettings s;
-      s.r_delta = Eigen::Vector4d::Constant(0.1);  // exercise the Delta-u terms too
-      s.input_set = set;                           // and the speed rows and their projection
-      MpcController c(s, ts, v);
-      Eigen::Vector4d e(0.3, -0.4, 2.5, 0.5);  // far: terminal set out of reach (softened)
-      int softened = 0;
-      for (int k = 0; k < 150; ++k) {
-        const long before = tcmpc::testing::g_new_calls.load();
-        Eigen::internal::set_is_malloc_allowed(false);
-        const ControlOutput out = c.update({e, L});
-        Eigen::internal::set_is_malloc_allowed(true);
-        ASSERT_EQ(tcmpc::testing::g_new_calls.load(), before)
-            << common::enumName(set) << " variant " << static_cast<int>(v) << " step " << k;
-        softened += out.softened;
-        e += ts * L * out.u;
-      }
-      if (v == MpcVariant::kTerminal) {
-        EXPECT_GT(softened, 0);
+  for (const PredictionModel model :
+       {PredictionModel::kIntegrator, PredictionModel::kVelocityLag}) {
+    for (const InputSet set : {InputSet::kBox, InputSet::kSpeedPolytope}) {
+      for (MpcVariant v : {MpcVariant::kUnconstrained, MpcVariant::kInput, MpcVariant::kInputState,
+                           MpcVariant::kTerminal}) {
+        MpcSettings s;
+        s.r_delta = Eigen::Vector4d::Constant(0.1);  // exercise the Delta-u terms too
+        s.input_set = set;                           // and the speed rows and their projection
+        s.model = model;                             // and the augmented prediction
+        MpcController c(s, ts, v);
+        Eigen::Vector4d e(0.3, -0.4, 2.5, 0.5);  // far: terminal set out of reach (softened)
+        int softened = 0;
+        for (int k = 0; k < 150; ++k) {
+          const long before = tcmpc::testing::g_new_calls.load();
+          Eigen::internal::set_is_malloc_allowed(false);
+          const ControlOutput out = c.update({e, L});
+          Eigen::internal::set_is_malloc_allowed(true);
+          ASSERT_EQ(tcmpc::testing::g_new_calls.load(), before)
+              << common::enumName(model) << " " << common::enumName(set) << " variant "
+              << static_cast<int>(v) << " step " << k;
+          softened += out.softened;
+          e += ts * L * out.u;
+        }
+        if (v == MpcVariant::kTerminal) {
+          EXPECT_GT(softened, 0);
+        }
       }
     }
   }

@@ -34,8 +34,10 @@ estimation::KfSettings kfSettingsFor(const PipelineSettings& s) {
 Pipeline::Pipeline(const PipelineSettings& settings)
     : settings_(settings),
       model_(settings.features, settings.mount, settings.desired),
-      controller_(
-          control::makeController(settings.control, imageGeometry(settings), settings.limiter)),
+      // The MPC's velocity-lag model and the filter's vehicle model are one: kf.velocity_lag_s.
+      controller_(control::makeController(settings.control, imageGeometry(settings),
+                                          settings.limiter,
+                                          control::VelocityLag{settings.kf.velocity_lag_s})),
       kf_(kfSettingsFor(settings), settings.control.ts),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
@@ -44,7 +46,14 @@ StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eig
   r.q = q;
   r.e = model_.error(q);
   r.e_norm = r.e.norm();
-  r.control = controller_->update({r.e, L});
+  control::ControlInput in{r.e, L};
+  if (settings_.use_kf) {
+    // The filter's vehicle model: the velocity the commands actually sent have built up
+    // (after the limiter, hover and mission phases), which the controller cannot see.
+    in.has_velocity = true;
+    in.velocity = kf_.modelVelocity();
+  }
+  r.control = controller_->update(in);
   r.u_raw = r.control.u;
   if (r.control.status != control::ControlStatus::kOk) {
     forceHover(r, r.control.status == control::ControlStatus::kSingularInteraction

@@ -18,6 +18,11 @@ namespace tcmpc::control {
 struct ControlInput {
   Eigen::Vector4d e{Eigen::Vector4d::Zero()};        // q - q*, (m, m, m, rad)
   Eigen::Matrix4d L_u{Eigen::Matrix4d::Identity()};  // de/dt = L_u u for body inputs
+  /// The vehicle's velocity now (vx, vy, vz, wz; m/s, rad/s) when the caller knows it (the
+  /// pipeline passes the Kalman filter's vehicle model). Only control.mpc.model =
+  /// velocity_lag reads it; without it that model runs the lag on its own last commands.
+  bool has_velocity{false};
+  Eigen::Vector4d velocity{Eigen::Vector4d::Zero()};
 };
 
 /// How a control step ended. Anything but kOk is a fault of this frame: u is zero and the
@@ -89,10 +94,29 @@ enum class InputSet {
                    ///< as planned
 };
 
-/// MPC family (paper eq. 11-20): model e(k+1) = e(k) + Ts L_u u(k), horizon N, cost
-/// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N).
+/// What the MPC predicts the feature error with (config `control.mpc.model`,
+/// docs/control.md).
+enum class PredictionModel {
+  kIntegrator,   ///< e(k+1) = e(k) + Ts L_u u(k): the command is flown at once (the paper's)
+  kVelocityLag,  ///< the vehicle's velocity v joins the state and follows u through the
+                 ///< first-order lag of VelocityLag, v(k+1) = a v(k) + (1 - a) u(k) with
+                 ///< a = exp(-Ts / tau); e moves by L_u times the exact integral of v
+};
+
+/// The vehicle's closed-loop velocity time constants (vx, vy, vz, wz), s, each in [0, 10]
+/// (0: that input is flown at once). The pipeline passes kf.velocity_lag_s, the one
+/// number the Kalman filter predicts with too, so that the two models cannot disagree;
+/// the default is config/default.yaml's.
+struct VelocityLag {
+  Eigen::Vector4d tau_s{0.57, 0.54, 0.38, 0.15};
+};
+
+/// MPC family (paper eq. 11-20): model e(k+1) = e(k) + Ts L_u u(k) (or, model =
+/// velocity_lag, the lagged velocity of VelocityLag), horizon N, cost
+/// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N) (x(N)'P x(N), x = (e, v)).
 struct MpcSettings {
   int horizon{10};                                // steps, 1..60
+  PredictionModel model{PredictionModel::kIntegrator};  // integrator | velocity_lag
   Eigen::Vector4d q{10.0, 10.0, 10.0, 10.0};      // diag(Q), 1/(m^2) and 1/rad^2, >= 0
   Eigen::Vector4d r{1.0, 1.0, 1.0, 1.0};          // diag(R), s^2/m^2 and s^2/rad^2, > 0
   Eigen::Vector4d r_delta{0.0, 0.0, 0.0, 0.0};    // diag(R_delta), >= 0
@@ -128,6 +152,7 @@ struct MpcSettings {
   static void fields(S& s, V& v) {
     using common::Rule;
     v({"horizon", "steps", Rule::range(1, 60)}, s.horizon);
+    v({"model", "", Rule::any()}, s.model);
     v({"q", "1/m^2, 1/rad^2", Rule::ge(0)}, s.q);
     v({"r", "s^2/m^2, s^2/rad^2", Rule::gt(0)}, s.r);
     v({"r_delta", "s^2/m^2, s^2/rad^2", Rule::ge(0)}, s.r_delta);
@@ -230,12 +255,15 @@ struct VisibilityWindow {
 /// visibility use `geometry` (the default one is config/default.yaml's), and mpc1, mpc2 and
 /// tcmpc with input_set = speed_polytope take their speed bound from `limiter.max_speed`,
 /// the limiter the command goes through next, so that the two cannot disagree (the
-/// default is config/default.yaml's, 1 m/s).
-/// @throws std::invalid_argument if its settings break their rules, or if the visibility
-///   window is empty (margins wider than the image).
+/// default is config/default.yaml's, 1 m/s). The MPCs with model = velocity_lag predict
+/// with `lag` (the pipeline passes kf.velocity_lag_s).
+/// @throws std::invalid_argument if its settings break their rules, if the visibility
+///   window is empty (margins wider than the image), or (velocity_lag) if a time
+///   constant is outside [0, 10] s.
 std::unique_ptr<Controller> makeController(const ControlSettings& settings,
                                            const ImageGeometry& geometry = {},
-                                           const LimiterSettings& limiter = {});
+                                           const LimiterSettings& limiter = {},
+                                           const VelocityLag& lag = {});
 
 }  // namespace tcmpc::control
 
@@ -254,6 +282,12 @@ struct EnumTable<control::TerminalCost> {
   using K = control::TerminalCost;
   static constexpr std::array<EnumEntry<K>, 3> entries{
       {{K::kDare, "dare"}, {K::kQ, "q"}, {K::kNone, "none"}}};
+};
+template <>
+struct EnumTable<control::PredictionModel> {
+  using K = control::PredictionModel;
+  static constexpr std::array<EnumEntry<K>, 2> entries{
+      {{K::kIntegrator, "integrator"}, {K::kVelocityLag, "velocity_lag"}}};
 };
 template <>
 struct EnumTable<control::StateSet> {

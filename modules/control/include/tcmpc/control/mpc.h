@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "tcmpc/control/controller.h"
+#include "tcmpc/control/terminal.h"
 #include "tcmpc/qp/qp.h"
 
 namespace tcmpc::control {
@@ -105,6 +106,17 @@ struct MpcRowLayout {
 /// U = [u(k); ...; u(k+N-1)] (4N):
 ///   min 1/2 U'HU + f'U,  H = 2 (Gamma' Qbar Gamma + Rbar + D'R_d D), f = 2 (...)' e,
 /// so that J = 1/2 U'HU + f'U + e'(N Q + P) e.
+/// model = velocity_lag (docs/control.md) adds the vehicle's velocity to the state,
+/// x = (e, v): per axis v(k+1) = a v(k) + (1 - a) u(k), a = exp(-Ts / tau), and
+/// e(k+1) = e(k) + L_u [T_v v(k) + (Ts - T_v) u(k)], T_v = diag(tau (1 - a)), the exact
+/// integral of the lagged velocity over the step. Condensed:
+///   e(k+i) = e(k) + L_u diag(tau (1 - a^i)) v(k) + sum_{l<i} L_u D_{i-1-l} u(k+l),
+///   D_m = diag(Ts - tau (1 - a) a^m),
+/// still a QP in U alone (v(k) is a known parameter: ControlInput::velocity, else the
+/// lag run on the last commands). Stage cost e'Qe + u'Ru as above; the terminal weight
+/// is 8 x 8 on x(N) (tcmpc dare: the DARE solution of the augmented (A, B, diag(Q, 0),
+/// R); otherwise diag(P, 0)); the state and terminal rows are on the augmented model's
+/// e(k+i). tau = 0 gives D_m = Ts: the integrator's prediction.
 /// Constraint rows: see MpcRowLayout. A QP that fails (non-convex, invalid data) gives
 /// ControlStatus::kQpFailed and u = 0; one that hits the iteration cap returns its
 /// dual-feasible iterate clamped to the input bounds (qp_status says MaxIterations).
@@ -137,8 +149,12 @@ class MpcController final : public Controller {
   /// @throws std::invalid_argument if settings break their rules, (state_set =
   ///   visibility, mpc2/tcmpc) if the desired view q* itself lies outside the window, or
   ///   (input_set = speed_polytope) if limiter.max_speed is not > 0.
+  /// @param lag the vehicle's velocity time constants of model = velocity_lag (unused by
+  ///   the integrator).
+  /// @throws std::invalid_argument also (velocity_lag) for a time constant outside [0, 10] s.
   MpcController(const MpcSettings& settings, double ts, MpcVariant variant,
-                const ImageGeometry& geometry = {}, const LimiterSettings& limiter = {});
+                const ImageGeometry& geometry = {}, const LimiterSettings& limiter = {},
+                const VelocityLag& lag = {});
 
   ControlOutput update(const ControlInput& in) override;
   void reset() override;
@@ -147,8 +163,14 @@ class MpcController final : public Controller {
 
   /// U of the last update (4N): the planned command sequence.
   const Eigen::VectorXd& plan() const { return plan_; }
-  /// Terminal weight P of the last update.
+  /// Terminal weight P of the last update (model = velocity_lag: its error block).
   const Eigen::Matrix4d& terminalWeight() const { return P_; }
+  /// model = velocity_lag: the terminal weight of x(N) = (e(N), v(N)) of the last update
+  /// (8 x 8; the DARE solution of the augmented model for tcmpc with terminal_cost = dare).
+  const Matrix8d& augmentedTerminalWeight() const { return P8_; }
+  /// model = velocity_lag: the vehicle velocity v(k) the last update predicted from
+  /// (ControlInput::velocity, or the lag run on this controller's own commands).
+  const Eigen::Vector4d& initialVelocity() const { return v0_; }
   int horizon() const { return N_; }
   MpcVariant variant() const { return variant_; }
   const MpcRowLayout& rows() const { return rows_; }
@@ -174,6 +196,17 @@ class MpcController final : public Controller {
   void buildSoftProblem();
   void shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target);
   double speedExcess(const Eigen::Vector3d& v) const;  // max_j n_j'v - b_j, m/s
+  void addRateCost();  // the R_delta terms of H and f (both models)
+  // model = velocity_lag (mpc_velocity_lag.cpp, docs/control.md): the step-response
+  // constants of the lag at construction; per update the initial velocity, the condensed
+  // prediction (LD_, ef_), the augmented terminal weight, the cost and the state and
+  // terminal rows. lagCost returns the cost's constant term.
+  void setLagModel(const VelocityLag& lag);
+  void setInitialVelocity(const ControlInput& in);
+  void buildLagPrediction(const Eigen::Matrix4d& L, const Eigen::Vector4d& e);
+  void setLagTerminalCost(const Eigen::Matrix4d& L);
+  double buildLagCost(const Eigen::Matrix4d& L);
+  void buildLagConstraints();
 
   MpcSettings s_;
   double ts_;
@@ -207,6 +240,24 @@ class MpcController final : public Controller {
   Eigen::LLT<Eigen::MatrixXd> llt_;
   std::unique_ptr<qp::QpSolver> hard_;
   std::unique_ptr<qp::QpSolver> soft_;
+  // model = velocity_lag. Per axis a = exp(-Ts / tau); column m of lag_D_ (m = 0..N-1) is
+  // Ts - tau (1 - a) a^m, the distance flown in the (m+1)-th step after a unit step of the
+  // command; column m of lag_W_ is (1 - a) a^m, the velocity it adds m steps later;
+  // column i of lag_F_ (i = 0..N) is tau (1 - a^i), the distance an initial velocity flies
+  // in i steps.
+  bool lagged_{false};
+  Eigen::Vector4d lag_a_{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d lag_tau_{Eigen::Vector4d::Zero()};
+  Eigen::Matrix<double, 4, Eigen::Dynamic> lag_D_, lag_W_, lag_F_;
+  Eigen::Vector4d lag_aN_{Eigen::Vector4d::Zero()};  // a^N
+  Eigen::Vector4d v0_{Eigen::Vector4d::Zero()};      // v(k) of the last update
+  // This update's condensed prediction: block m of LD_ is L_u diag(lag_D_ col m) (the
+  // effect of u(k+l) on e(k+l+m+1)); column i of ef_ is the free response e(k+i), U = 0.
+  Eigen::Matrix<double, 4, Eigen::Dynamic> LD_, ef_;
+  Eigen::Matrix<double, 4, Eigen::Dynamic> lag_g_;           // column i: L_u'Q e_free(i)
+  Eigen::Matrix<double, 4, Eigen::Dynamic> CLD_up_, CLD_lo_;  // block m: C L_u D_m
+  Matrix8d P8_{Matrix8d::Zero()};
+  Eigen::Matrix<double, 8, Eigen::Dynamic> PGx_;  // block l: P8 times x(N)'s column of u(k+l)
   bool have_warm_{false};
   bool last_soft_{false};      // the last QP solved was the softened one
   bool last_softened_{false};  // ... and its slacks were active

@@ -20,4 +20,18 @@ bool solveDare(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::
 double dareResidual(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::Matrix4d& Q,
                     const Eigen::Matrix4d& R, const Eigen::Matrix4d& P);
 
+/// The augmented state x = (e, v) of control.mpc.model = velocity_lag: 8 states, 4 inputs.
+using Matrix8d = Eigen::Matrix<double, 8, 8>;
+using Matrix84d = Eigen::Matrix<double, 8, 4>;
+
+/// solveDare for the augmented model (A 8 x 8, B 8 x 4, Q 8 x 8 positive semidefinite),
+/// the same algorithm and stopping rule.
+bool solveDare(const Matrix8d& A, const Matrix84d& B, const Matrix8d& Q, const Eigen::Matrix4d& R,
+               Matrix8d* P, int* iterations = nullptr, int max_iterations = 60,
+               double tolerance = 1e-14);
+
+/// dareResidual for the augmented model.
+double dareResidual(const Matrix8d& A, const Matrix84d& B, const Matrix8d& Q,
+                    const Eigen::Matrix4d& R, const Matrix8d& P);
+
 }  // namespace tcmpc::control
