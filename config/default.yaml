@@ -40,6 +40,7 @@ control:
     lambda_slope: 10  # 1/s
   mpc:
     horizon: 10  # steps
+    model: integrator
     q: [10, 10, 10, 10]  # 1/m^2, 1/rad^2
     r: [1, 1, 1, 1]  # s^2/m^2, s^2/rad^2
     r_delta: [0, 0, 0, 0]  # s^2/m^2, s^2/rad^2
