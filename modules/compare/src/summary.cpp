@@ -20,6 +20,8 @@ const std::vector<RunField>& runFields() {
        [](S s) { return s.settling_time_s; }},
       {"rmse_error", &R::rmse_error, ReadAs::kNumber, [](S s) { return s.rmse_error; }},
       {"rmse_joint", &R::rmse_joint, ReadAs::kNumber, [](S s) { return s.rmse_joint; }},
+      {"rmse_joint_generated", &R::rmse_joint_generated, ReadAs::kNumber,
+       [](S s) { return s.rmse_joint_generated; }},
       {"oscillation_hz", &R::oscillation_hz, ReadAs::kMeanOfList,
        [](S s) { return std::optional<double>(s.oscillation_hz.mean()); }},
       {"input_violations", &R::input_violations, ReadAs::kNumber,

@@ -60,6 +60,7 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSe
   RunMetrics m;
   double sum_e2 = 0.0;
   double sum_v2 = 0.0;
+  double sum_g2 = 0.0;  // of the generated command
   double t0 = 0.0;
   double t_last = 0.0;
   Eigen::Vector4i last_sign = Eigen::Vector4i::Zero();  // last non-zero sign per component
@@ -73,6 +74,7 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSe
     const double speed = x.u.head<3>().norm();
     sum_e2 += e_norm * e_norm;
     sum_v2 += speed * speed;
+    sum_g2 += x.u_generated ? x.u_generated->head<3>().squaredNorm() : speed * speed;
     m.max_speed = std::max(m.max_speed, speed);
     if (!m.convergence_time_s && e_norm < s.convergence_threshold) m.convergence_time_s = x.t - t0;
     if (e_norm < s.convergence_threshold) {
@@ -89,12 +91,13 @@ RunMetrics computeRunMetrics(const std::vector<Sample>& samples, const MetricsSe
   }
   m.settling_time_s = below_since;
   if (m.samples == 0) {
-    m.rmse_error = m.rmse_joint = m.max_speed = kNaN;
+    m.rmse_error = m.rmse_joint = m.rmse_joint_generated = m.max_speed = kNaN;
     return m;
   }
   const double n = static_cast<double>(m.samples);
   m.rmse_error = std::sqrt(sum_e2 / n);
   m.rmse_joint = std::sqrt(sum_e2 / n + sum_v2 / n);
+  m.rmse_joint_generated = std::sqrt(sum_e2 / n + sum_g2 / n);
   m.duration_s = t_last - t0;
   if (m.duration_s > 0.0) m.oscillation_hz = m.sign_changes.cast<double>() / m.duration_s;
   return m;

@@ -54,6 +54,21 @@ TEST(RunMetrics, HandComputedSeries) {
   EXPECT_LT((m.oscillation_hz - Eigen::Vector4d(7.5, 0.0, 5.0, 5.0)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+// The limiter clipped the first command (generated (1.2, 1.6, 0, 0.1), |v| 2.0, flown
+// (0.6, 0.8, 0, 0.1)): rmse_joint scores the flown command, rmse_joint_generated the
+// generated one: sum |v_gen|^2 = 4 + 0.25 + 0.25 + 0 + 0.25 = 4.75, mean 0.95.
+TEST(RunMetrics, JointRmseOfTheGeneratedCommandScoresWhatTheControllerAskedFor) {
+  std::vector<Sample> s = handSeries();
+  s[1].u_generated = Eigen::Vector4d(1.2, 1.6, 0, 0.1);
+  const RunMetrics m = computeRunMetrics(s);
+  EXPECT_NEAR(m.rmse_joint, std::sqrt(0.4185), 1e-12);
+  EXPECT_NEAR(m.rmse_joint_generated, std::sqrt(0.0685 + 0.95), 1e-12);
+  EXPECT_NEAR(m.max_speed, 1.0, 1e-12);  // what was flown
+  // Without a generated command the two are the same.
+  EXPECT_EQ(computeRunMetrics(handSeries()).rmse_joint_generated,
+            computeRunMetrics(handSeries()).rmse_joint);
+}
+
 // Dead-band 0.35: vx 0.6 is +, +-0.3 are inside the band -> 0 changes; vz +-0.4 stay
 // outside -> + - + = 2; wz +-0.1 all inside -> 0; vy 0.
 TEST(RunMetrics, OscillationDeadBandIgnoresSmallComponents) {

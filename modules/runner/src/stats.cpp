@@ -107,7 +107,7 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   }
   if (r.control.has_qp) solve_us_.push_back(r.control.qp_solve_us);
   samples_.push_back({r.t, e_score.value_or(Eigen::Vector4d::Zero()), r.u,
-                      servoing_phase_ && e_score.has_value()});
+                      servoing_phase_ && e_score.has_value(), r.u_raw});
 }
 
 void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
@@ -121,6 +121,7 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   s->limited_steps = limited_;
   s->rmse_error = finiteOrNone(m.rmse_error);
   s->rmse_joint = finiteOrNone(m.rmse_joint);
+  s->rmse_joint_generated = finiteOrNone(m.rmse_joint_generated);
   s->max_speed = finiteOrNone(m.max_speed);
   s->final_error_norm = final_error_;
   s->oscillation_hz = m.oscillation_hz;

@@ -325,6 +325,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.convergence_time_s = 8.5;
   s.rmse_error = 9.5;
   s.rmse_joint = 10.5;
+  s.rmse_joint_generated = 10.75;
   s.max_speed = 11.5;
   s.error_source = "truth";
   s.final_error_norm = 12.5;
@@ -380,6 +381,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["convergence_time_s"], 8.5);
   EXPECT_EQ(j["rmse_error"], 9.5);
   EXPECT_EQ(j["rmse_joint"], 10.5);
+  EXPECT_EQ(j["rmse_joint_generated"], 10.75);
   EXPECT_EQ(j["max_speed"], 11.5);
   EXPECT_EQ(j["error_source"], "truth");
   EXPECT_EQ(j["final_error_norm"], 12.5);
@@ -425,12 +427,14 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["tag_out_of_view_frames"], 50);
   s.frames_read = 52;
   s.frames_skipped = 53;
+  s.truncated = true;
   s.decode_us_median = 54.5;
   s.pipeline_us_median = 55.5;
   s.replay_fps = 56.5;
   const nlohmann::json r = s.toJson();
   EXPECT_EQ(r["frames_read"], 52);
   EXPECT_EQ(r["frames_skipped"], 53);
+  EXPECT_EQ(r["truncated"], true);
   EXPECT_EQ(r["detection_rate"], 6.0 / 5.0);  // detected_frames / frames
   EXPECT_EQ(r["decode_us_median"], 54.5);
   EXPECT_EQ(r["pipeline_us_median"], 55.5);
@@ -479,7 +483,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(l["frames_with_attitude"], 73);
   EXPECT_EQ(l["frames_dropped_driver"], 74);
   EXPECT_EQ(l.size(), 20u);  // every link key checked
-  EXPECT_EQ(r.size(), 60u);  // every key checked
+  EXPECT_EQ(r.size(), 62u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

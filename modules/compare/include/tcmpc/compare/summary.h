@@ -19,6 +19,7 @@ struct RunValues {
   std::optional<double> settling_time_s;         // s
   std::optional<double> rmse_error;              // feature error RMSE
   std::optional<double> rmse_joint;              // feature error and input RMSE
+  std::optional<double> rmse_joint_generated;    // the same with the generated input
   std::optional<double> oscillation_hz;          // 1/s, mean over the four input axes
   std::optional<double> input_violations;        // steps
   std::optional<double> state_violations;        // steps

@@ -38,6 +38,9 @@ struct Sample {
   Eigen::Vector4d e{Eigen::Vector4d::Zero()};  // feature error q - q*, (m, m, m, rad)
   Eigen::Vector4d u{Eigen::Vector4d::Zero()};  // command sent (vx, vy, vz, wz), m/s, rad/s
   bool servoing{false};                        // the step belongs to the servoing phase
+  /// The controller's own command, before the safety limiter (the paper's v_e); nullopt:
+  /// the same as u.
+  std::optional<Eigen::Vector4d> u_generated{};
 };
 
 /// Metrics of one run, computed over the servoing samples only (in their order; the
@@ -46,6 +49,9 @@ struct Sample {
 /// v_e = (vx, vy, vz) the translational command:
 ///   rmse_error = sqrt( (1/N) sum |e_k|^2 )
 ///   rmse_joint = sqrt( (1/N) sum |e_k|^2 + (1/N) sum |v_e,k|^2 )   (paper Sec. 3)
+/// with v_e the command flown (after the limiter); rmse_joint_generated is the same sum with
+/// the command the controller generated (before it), the paper's own v_e: a controller
+/// whose plan the limiter clips scores its plan there, not the limiter's.
 struct RunMetrics {
   /// t of the first servoing sample with |e| < convergence_threshold, minus t of the first
   /// servoing sample (so 0 if it starts converged), s. nullopt if |e| never falls below.
@@ -58,6 +64,7 @@ struct RunMetrics {
   std::optional<double> settling_time_s{};
   double rmse_error{0.0};
   double rmse_joint{0.0};
+  double rmse_joint_generated{0.0};
   double max_speed{0.0};  // max |v_e| over the servoing samples, m/s
   /// Sign changes of each command component (vx, vy, vz, wz) between successive servoing
   /// samples (see MetricsSettings::oscillation_deadband).

@@ -110,6 +110,7 @@ struct RunSummary {
   std::optional<double> settling_time_s{};
   std::optional<double> rmse_error{};
   std::optional<double> rmse_joint{};
+  std::optional<double> rmse_joint_generated{};
   std::optional<double> max_speed{};
   std::optional<double> final_error_norm{};
   Eigen::Vector4d oscillation_hz{Eigen::Vector4d::Zero()};
@@ -205,8 +206,11 @@ struct RunSummary {
     v({"settling_time_s", "s", "time after which |e| stays below the threshold (null: never)"},
       s.settling_time_s);
     v({"rmse_error", "", "RMSE of |e| over the servo phase (the paper's RMSE_e)"}, s.rmse_error);
-    v({"rmse_joint", "", "RMSE of (e, u) over the servo phase (the paper's RMSE_joint)"},
+    v({"rmse_joint", "", "RMSE of (e, v) over the servo phase, v the translational command flown (after the limiter)"},
       s.rmse_joint);
+    v({"rmse_joint_generated", "",
+       "the same with the command the controller generated (before the limiter): the paper's RMSE_joint"},
+      s.rmse_joint_generated);
     v({"max_speed", "m/s", "largest translational speed commanded in the servo phase"},
       s.max_speed);
     v({"final_error_norm", "", "|e| at the last scored frame"}, s.final_error_norm);
