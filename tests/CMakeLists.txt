@@ -3,6 +3,14 @@ tcmpc_add_test(cli_test SOURCES cli_test.cpp
   DEPS nlohmann_json::nlohmann_json tcmpc::testing tcmpc::common)
 target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(cli_test tcmpc-ibvs)
+# Hostile inputs end to end (geometric camera, seconds): a recursive YAML alias, a huge
+# pattern width, limiter ceilings, replay's time flags, wild camera XML, an IPv6 autopilot
+# address and an image header claiming 60000x60000 px; exit 2 naming the culprit, or the
+# frame skipped, and no input file changed.
+tcmpc_add_test(hostile_inputs_test SOURCES hostile_inputs_test.cpp
+  DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+target_compile_definitions(hostile_inputs_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
+add_dependencies(hostile_inputs_test tcmpc-ibvs)
 tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config)
 tcmpc_add_test(interrupt_test SOURCES interrupt_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(interrupt_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")

@@ -1,6 +1,7 @@
 // tcmpc-ibvs replay: a recorded image sequence through the pipeline, open loop.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <limits>
@@ -9,6 +10,7 @@
 #include "../commands.h"
 #include "../printers.h"
 #include "tcmpc/common/error.h"
+#include "tcmpc/common/params.h"
 #include "../run_flags.h"
 #include "tcmpc/runner/replay.h"
 
@@ -29,10 +31,37 @@ struct ReplayArgs {
   std::string pace{"fast"};
   double start{0.0};
   double end{std::numeric_limits<double>::infinity()};
+  bool fps_given{false};  // set after parsing, from the options' counts
+  bool end_given{false};
   std::string px4;
 };
 
+// The frame rate a sequence without timestamps may claim: above 10 kHz is no camera,
+// and the frame times i / fps would be too close to tell apart.
+constexpr double kMaxReplayFps = 10000.0;
+
+std::string usage(const std::string& flag, double v, const std::string& rule) {
+  return flag + " " + common::formatValue(v) + ": " + rule;
+}
+
+/// The numeric flags' rules (CLI11 reads nan and inf as numbers and its range checks print
+/// the limits of a double). @throws common::Error (usage) naming the flag and the rule.
+void checkReplayFlags(const ReplayArgs& a) {
+  using common::ErrorKind;
+  if (a.fps_given && !(a.fps > 0.0 && a.fps <= kMaxReplayFps))
+    throw common::Error(ErrorKind::kUsage,
+                        usage("--fps", a.fps, "must be finite and positive, at most 10000 frames/s"));
+  if (!(a.start >= 0.0 && std::isfinite(a.start)))
+    throw common::Error(ErrorKind::kUsage,
+                        usage("--start", a.start, "must be finite and >= 0 s"));
+  if (a.end_given && !(std::isfinite(a.end) && a.end > a.start))
+    throw common::Error(ErrorKind::kUsage,
+                        usage("--end", a.end, "must be finite and > --start (" +
+                                                  common::formatValue(a.start) + " s)"));
+}
+
 int runReplayCommand(const ReplayArgs& a) {
+  checkReplayFlags(a);
   a.run.check();
   const config::AppConfig cfg = loadWithCamera(a.run.config_file, a.run.overrides(), a.camera);
   runner::ReplayOptions r;
@@ -93,22 +122,25 @@ Command addReplay(CLI::App& app) {
                   "MRPT rawlog: the image sensor's label (default: the only one)");
   rep->add_option("--stereo", a->stereo, "Stereo pairs: the left (default) or right image")
       ->check(CLI::IsMember({"left", "right"}));
-  rep->add_option("--fps", a->fps,
+  CLI::Option* fps = rep->add_option("--fps", a->fps,
                   "Frame rate for images without timestamps (no timestamps.txt beside them), "
-                  "frames/s")
-      ->check(CLI::PositiveNumber);
+                  "frames/s, in (0, 10000]");
   rep->add_option("--pace", a->pace,
                   "fast (default): as fast as the machine goes; realtime: follow the timestamps")
       ->check(CLI::IsMember({"fast", "realtime"}));
-  rep->add_option("--start", a->start, "Skip the frames before this time, s from the first");
-  rep->add_option("--end", a->end, "Stop after this time, s from the first");
+  rep->add_option("--start", a->start, "Skip the frames before this time, s from the first, >= 0");
+  CLI::Option* end = rep->add_option("--end", a->end, "Stop after this time, s from the first, > --start");
   a->run.add(*rep, "runs/replay");
   rep->add_option("--px4", a->px4,
                   "Stream each frame's command to a PX4 at udp://HOST:PORT (SITL, or a bench "
                   "autopilot with the propellers off) to check the link: HEARTBEAT 1 Hz, "
                   "SET_POSITION_TARGET_LOCAL_NED (BODY_NED, velocity + yaw rate); implies "
                   "--pace realtime; never requests OFFBOARD or arms");
-  return {rep, [a] { return runReplayCommand(*a); }};
+  return {rep, [a, fps, end] {
+            a->fps_given = fps->count() > 0;
+            a->end_given = end->count() > 0;
+            return runReplayCommand(*a);
+          }};
 }
 
 }  // namespace tcmpc::cli

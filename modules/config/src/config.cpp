@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -105,6 +106,80 @@ std::string kindOf(const YAML::Node& n) {
   return "the value " + describeNode(n, 40);
 }
 
+/// The collections of a walk, each known by where it starts in the text (an alias is its
+/// anchor's own node, so it has the anchor's mark) and told apart by identity, since two
+/// collections can start at one place (a flow key at the start of a block mapping).
+class NodeSet {
+ public:
+  bool has(const YAML::Node& n) const {
+    const auto range = nodes_.equal_range(n.Mark().pos);
+    for (auto it = range.first; it != range.second; ++it)
+      if (it->second.is(n)) return true;
+    return false;
+  }
+  void add(const YAML::Node& n) { nodes_.emplace(n.Mark().pos, n); }
+  void remove(const YAML::Node& n) {
+    const auto range = nodes_.equal_range(n.Mark().pos);
+    for (auto it = range.first; it != range.second; ++it)
+      if (it->second.is(n)) {
+        nodes_.erase(it);
+        return;
+      }
+  }
+
+ private:
+  std::multimap<int, YAML::Node> nodes_;
+};
+
+/// A node that holds itself: where (dotted path) and the line of the node it repeats.
+struct Cycle {
+  std::string path;  // "" = none
+  int line{-1};      // 0-based, as YAML::Mark
+};
+
+/// Where `n` holds itself through an alias. An anchor's own alias inside it
+/// (`sim: &s {self: *s}`) makes yaml-cpp build a cycle, which every walk over the tree
+/// (the key checks, the readers) would follow until the stack overflows. `open` holds the
+/// collections being walked, `done` those walked already, so an alias repeated many times
+/// (an alias bomb) is walked once. The depth is the text's nesting, which yaml-cpp's
+/// parser bounds.
+Cycle recursiveAlias(const YAML::Node& n, const std::string& path, NodeSet* open,
+                     NodeSet* done) {
+  if (!n.IsMap() && !n.IsSequence()) return {};
+  if (open->has(n)) return {path.empty() ? "(the top level)" : path, n.Mark().line};
+  if (done->has(n)) return {};
+  done->add(n);
+  open->add(n);
+  Cycle found;
+  int index = 0;
+  for (auto it = n.begin(); it != n.end() && found.path.empty(); ++it, ++index) {
+    if (n.IsSequence()) {
+      found = recursiveAlias(*it, path + "[" + std::to_string(index) + "]", open, done);
+      continue;
+    }
+    const std::string key = path.empty() ? keyName(it->first) : path + "." + keyName(it->first);
+    found = recursiveAlias(it->first, key, open, done);
+    if (found.path.empty()) found = recursiveAlias(it->second, key, open, done);
+  }
+  open->remove(n);
+  return found;
+}
+
+/// What is wrong when `n` (a whole document, or a --set value at `path`) holds itself;
+/// "" when it does not.
+std::string recursiveAliasError(const YAML::Node& n, const std::string& path,
+                                const std::string& where, bool with_lines) {
+  NodeSet open, done;
+  const Cycle c = recursiveAlias(n, path, &open, &done);
+  if (c.path.empty()) return {};
+  const std::string anchor = with_lines && c.line >= 0
+                                 ? " (anchored at line " + std::to_string(c.line + 1) + ")"
+                                 : std::string();
+  return where + ": '" + printable(c.path) +
+         "' is a recursive alias: it repeats a node that holds it" + anchor +
+         "; an alias may only repeat a node that is complete before it";
+}
+
 /// Every mapping reachable through mappings (the sections) must have string keys, each
 /// once: yaml-cpp reads `? [1, 2] : 3` and `{dt: 1, dt: 2}` without complaint, and would
 /// throw on the first or silently keep one of the second. `budget` bounds the walk, since
@@ -161,6 +236,8 @@ YAML::Node loadConfigFile(const std::string& file) {
   if (docs.size() > 1)
     throw ConfigError({where + ": holds " + std::to_string(docs.size()) +
                        " YAML documents (separated by '---'): a config is one document"});
+  const std::string cycle = docs.empty() ? "" : recursiveAliasError(docs[0], "", where, true);
+  if (!cycle.empty()) throw ConfigError({cycle});
   if (docs.empty() || docs[0].IsNull())
     throw ConfigError({where + ": holds no settings (the file is empty or only comments): " +
                        "give at least one section such as 'sim:', or leave --config out"});
@@ -205,6 +282,11 @@ void applyOverride(YAML::Node& root, const std::string& assignment,
     errors->push_back("--set " + printable(key) + ": cannot parse value '" + printable(text) + "'");
     return;
   }
+  const std::string cycle = recursiveAliasError(value, key, where, false);
+  if (!cycle.empty()) {
+    errors->push_back(cycle);
+    return;
+  }
   int budget = 100000;
   const size_t before = errors->size();
   checkKeys(value, key, where, false, &budget, errors);
@@ -229,9 +311,30 @@ void applyOverride(YAML::Node& root, const std::string& assignment,
   path.back()[parts.back()] = value;
 }
 
+/// The principal point must lie in the image: u0 in [0, width], v0 in [0, height] (px).
+/// Without this rule a wild u0 (1e308) would surface later as a desired view that "does
+/// not fit", blamed on target.desired_distance. `key` names the fields: "camera." for the
+/// config's keys, "" for a camera XML's, whose size fields are `size_keys`.
+std::vector<std::string> principalPointErrors(const features::CameraIntrinsics& k,
+                                              const std::string& key,
+                                              const std::string (&size_keys)[2]) {
+  std::vector<std::string> errors;
+  const auto check = [&](const char* name, double v, int size, const std::string& size_key) {
+    if (v >= 0.0 && v <= size) return;
+    errors.push_back(key + name + " = " + formatValue(v) + ": must be in [0, " + size_key +
+                     " = " + std::to_string(size) + "] (the principal point lies in the image)");
+  };
+  check("u0", k.u0, k.width, size_keys[0]);
+  check("v0", k.v0, k.height, size_keys[1]);
+  return errors;
+}
+
 /// Rules that span keys of several sections; run once every field holds its own rule.
 std::vector<std::string> crossKeyErrors(const AppConfig& cfg) {
   std::vector<std::string> errors;
+  if (cfg.camera.calibration_file.empty())  // else the file's u0, v0 replace these
+    errors = principalPointErrors(cfg.camera.intrinsics, "camera.",
+                                  {"camera.width", "camera.height"});
   const double ts = cfg.control.ts;
   if (cfg.kf.filter.max_coast_s > 0.0 && cfg.kf.filter.max_coast_s < ts) {
     errors.push_back("kf.max_coast_s = " + formatValue(cfg.kf.filter.max_coast_s) +
@@ -478,6 +581,55 @@ void addDistortionModel(const std::string& file, const std::string& name, int wi
   }
 }
 
+/// The line (1-based) of byte `at` of `text`.
+int lineOf(const std::string& text, size_t at) {
+  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+}
+
+/// Whether `v` is all of a number: a whole one of pixels (digits) or any (strtod's
+/// syntax, nan and inf included: the rules name those).
+bool isNumberText(const std::string& v, bool whole) {
+  if (v.empty()) return false;
+  if (whole) return v.find_first_not_of("0123456789") == std::string::npos && v.size() <= 9;
+  char* end = nullptr;
+  std::strtod(v.c_str(), &end);
+  return end == v.c_str() + v.size();
+}
+
+/// The numbers of a camera XML as text, checked before ViSP reads them: it takes "640x"
+/// as 640 and "abc" as 0 (atoi, atof), so a typo would pass unseen or be blamed on
+/// another field. Every <camera> of the file is checked, as ViSP reads them all.
+std::vector<std::string> xmlNumberErrors(const std::string& file, const std::string& where) {
+  std::ifstream in(file, std::ios::binary);
+  std::string text(kMaxConfigBytes, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<size_t>(in.gcount()));
+  struct Field {
+    const char* tag;
+    bool whole;  // a whole number of pixels
+  };
+  constexpr Field kFields[] = {{"image_width", true}, {"image_height", true}, {"px", false},
+                               {"py", false},         {"u0", false},          {"v0", false},
+                               {"kud", false},        {"kdu", false}};
+  std::vector<std::string> errors;
+  for (const Field& f : kFields) {
+    const std::string open = std::string("<") + f.tag + ">", close = std::string("</") + f.tag + ">";
+    for (size_t at = text.find(open); at != std::string::npos; at = text.find(open, at + 1)) {
+      const size_t begin = at + open.size(), end = text.find(close, begin);
+      if (end == std::string::npos) break;  // cut short: ViSP says the file is not XML
+      const size_t first = text.find_first_not_of(" \t\r\n", begin);
+      const size_t last = text.find_last_not_of(" \t\r\n", end - 1);
+      const std::string v =
+          first >= end || last < begin ? "" : text.substr(first, last - first + 1);
+      if (isNumberText(v, f.whole)) continue;
+      errors.push_back(where + ": line " + std::to_string(lineOf(text, at)) + ": " + f.tag +
+                       " = '" + printable(v.substr(0, 40)) + "': must be " +
+                       (f.whole ? "a whole number of pixels (digits only, at most 9)" : "a number"));
+    }
+  }
+  return errors;
+}
+
 }  // namespace
 
 features::CameraIntrinsics loadCameraXml(const std::string& file, const std::string& name,
@@ -494,6 +646,7 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
     if (probe.peek() == std::ifstream::traits_type::eof())
       throw InputFileError(where + ": the file is empty, not a camera XML file");
   }
+  if (const auto errors = xmlNumberErrors(file, where); !errors.empty()) throw ConfigError(errors);
   XmlParse r;
   try {
     r = parseQuietly(file, name, static_cast<unsigned>(width), static_cast<unsigned>(height));
@@ -520,6 +673,7 @@ features::CameraIntrinsics loadCameraXml(const std::string& file, const std::str
   addDistortionModel(file, name, width, height, &k);
   // The same rules as the camera.px..v0 keys, reported against the file.
   std::vector<std::string> errors = common::validate(k);
+  if (errors.empty()) errors = principalPointErrors(k, "", {"image_width", "image_height"});
   for (auto& e : errors) e = where + ": " + camera + ": " + e;
   if (!errors.empty()) throw ConfigError(errors);
   return k;

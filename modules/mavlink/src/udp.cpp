@@ -37,6 +37,12 @@ UdpEndpoint parseUdpUrl(const std::string& url) {
   if (colon == std::string::npos || colon == 0) throw bad("needs HOST:PORT");
   UdpEndpoint e;
   e.host = rest.substr(0, colon);
+  // The link is IPv4 throughout (sockaddr_in); an IPv6 literal would otherwise be
+  // reported as a name that "does not resolve".
+  if (e.host.find_first_of("[]:") != std::string::npos)
+    throw bad("host '" + e.host +
+              "' is an IPv6 address: IPv6 addresses are not supported; use an IPv4 address "
+              "or host name");
   const std::string port = rest.substr(colon + 1);
   if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos)
     throw bad("port '" + port + "' is not a number");

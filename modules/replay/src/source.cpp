@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <vector>
 
 #include "bag_source.h"
@@ -34,10 +35,18 @@ constexpr size_t kDecodeAhead = 2;
 SourceFrame decodeFile(const std::string& file, SourceFrame f) {
   const auto t0 = std::chrono::steady_clock::now();
   // IMREAD_UNCHANGED keeps 16-bit and alpha; toGrey applies the project's luma.
-  const cv::Mat m = cv::imread(file, cv::IMREAD_UNCHANGED);
-  if (m.empty())
+  cv::Mat m;
+  try {
+    m = cv::imread(file, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    // OpenCV throws (rather than returning an empty image) for a header whose size it
+    // refuses to allocate (over CV_IO_MAX_IMAGE_PIXELS, 2^30): a corrupt frame too.
+    f.error = "cannot decode the image " + file +
+              " (its header claims a size OpenCV refuses to allocate: corrupt or too large)";
+  }
+  if (m.empty() && f.error.empty())
     f.error = "cannot decode the image " + file + " (corrupt, truncated or missing)";
-  else
+  else if (!m.empty())
     f.ok = toGrey(m, &f.image, &f.error);
   f.decode_us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
@@ -207,10 +216,28 @@ bool isPattern(const std::string& path) {
   return p != std::string::npos && path.find('d', p) != std::string::npos;
 }
 
+// The widest %d a pattern may ask for: snprintf pads to any width it is given, and a
+// width of a billion makes each of the 10000 probes below write a gigabyte.
+constexpr int kMaxPatternWidth = 32;
+
+/// `pattern` (one %d of at most kMaxPatternWidth digits, checked by openPattern) with i.
 std::string expand(const std::string& pattern, int i) {
-  std::vector<char> buf(pattern.size() + 32);
+  std::vector<char> buf(pattern.size() + kMaxPatternWidth + 16);  // the digits of any int fit
   std::snprintf(buf.data(), buf.size(), pattern.c_str(), i);
   return buf.data();
+}
+
+/// The width of the pattern's %d (`digits`, between % and d, a leading 0 the zero-pad
+/// flag) must be at most kMaxPatternWidth. @throws std::invalid_argument naming the pattern.
+void checkPatternWidth(const std::string& pattern, const std::string& digits) {
+  const size_t first = digits.find_first_not_of('0');
+  if (first == std::string::npos) return;  // "%d" or "%0d": no width
+  const std::string width = digits.substr(first);
+  if (width.size() <= 2 && std::stoi(width) <= kMaxPatternWidth) return;
+  throw std::invalid_argument(pattern + ": the pattern's %" + digits +
+                              "d pads the number to " + width + " digits: the width must be at "
+                              "most " + std::to_string(kMaxPatternWidth) +
+                              " (e.g. img-%06d.png)");
 }
 
 std::unique_ptr<FrameSource> openPattern(const std::string& pattern, const SourceOptions& o) {
@@ -221,6 +248,7 @@ std::unique_ptr<FrameSource> openPattern(const std::string& pattern, const Sourc
   const size_t q = pattern.find_first_not_of("0123456789", p + 1);
   if (q == std::string::npos || pattern[q] != 'd')
     throw InputError(pattern + ": a pattern has one %d (e.g. img-%04d.png)");
+  checkPatternWidth(pattern, pattern.substr(p + 1, q - p - 1));
   // The first index is the first that exists in 0..9999 (vpVideoReader's convention is
   // the same idea); the sequence runs until a number is missing.
   int first = -1;

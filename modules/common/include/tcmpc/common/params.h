@@ -45,7 +45,7 @@ inline std::string formatValue(double v) { return roundTripText(v, 6); }
 
 /// The rule a field's value must satisfy. Vectors satisfy it element-wise.
 struct Rule {
-  enum class Kind { kAny, kGreater, kGreaterEq, kLess, kRange, kOneOf };
+  enum class Kind { kAny, kGreater, kGreaterEq, kLess, kRange, kAboveUpTo, kOneOf };
   Kind kind{Kind::kAny};
   double lo{0.0};
   double hi{0.0};
@@ -56,6 +56,8 @@ struct Rule {
   static Rule ge(double v) { return {Kind::kGreaterEq, v, 0.0, {}}; }
   static Rule lt(double v) { return {Kind::kLess, v, 0.0, {}}; }
   static Rule range(double lo, double hi) { return {Kind::kRange, lo, hi, {}}; }
+  /// lo < v <= hi: a positive quantity with a ceiling, e.g. a speed limit (0, 5].
+  static Rule aboveUpTo(double lo, double hi) { return {Kind::kAboveUpTo, lo, hi, {}}; }
   static Rule oneOf(std::initializer_list<const char*> c) {
     Rule r{Kind::kOneOf, 0.0, 0.0, {}};
     for (const char* s : c) r.choices.emplace_back(s);
@@ -80,6 +82,9 @@ struct Rule {
       case Kind::kRange:
         os << "must be in [" << lo << ", " << hi << "]";
         break;
+      case Kind::kAboveUpTo:
+        os << "must be in (" << lo << ", " << hi << "]";
+        break;
       case Kind::kOneOf:
         os << "must be one of";
         for (size_t i = 0; i < choices.size(); ++i) os << (i ? ", " : " ") << choices[i];
@@ -101,6 +106,8 @@ struct Rule {
         return v < lo;
       case Kind::kRange:
         return v >= lo && v <= hi;
+      case Kind::kAboveUpTo:
+        return v > lo && v <= hi;
       case Kind::kOneOf:
         return false;
     }

@@ -123,7 +123,9 @@ struct SimSettings {
   /// (forward, right, height above the tag).
   Eigen::Vector3d start_offset{2.5, 0.5, 0.3};
   double start_yaw_deg{-20.0};  // yaw relative to facing the tag, deg (negative: left)
-  double pixel_noise{0.3};      // corner pixel noise standard deviation, px, >= 0
+  /// Corner pixel noise standard deviation, px, [0, 100]. The geometric camera's filter
+  /// is told it as kf.pixel_noise_std, so it keeps that key's ceiling (100 px).
+  double pixel_noise{0.3};
   double min_tag_px{10.0};      // geometric mode: shortest tag edge a detector finds, px
   int latency_frames{0};        // camera latency in whole frames, [0, 30]
   QuadSettings quad{};
@@ -142,7 +144,7 @@ struct SimSettings {
     v({"tag_height", "m", Rule::ge(0)}, s.tag_height);
     v({"start_offset", "m", Rule::any()}, s.start_offset);
     v({"start_yaw_deg", "deg", Rule::range(-180, 180)}, s.start_yaw_deg);
-    v({"pixel_noise", "px", Rule::ge(0)}, s.pixel_noise);
+    v({"pixel_noise", "px", Rule::range(0, 100)}, s.pixel_noise);
     v({"min_tag_px", "px", Rule::ge(0)}, s.min_tag_px);
     v({"latency_frames", "", Rule::range(0, 30)}, s.latency_frames);
     v.section("quad", s.quad);
