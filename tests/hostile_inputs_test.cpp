@@ -45,11 +45,11 @@ std::string q(const std::string& s) {
   return out + "'";
 }
 
-// The CLI under `timeout`: a run that hangs (and ignores SIGTERM) is killed after 120 s
+// The CLI under `timeout`: a run that hangs (and ignores SIGTERM) is killed after 60 s
 // and fails the exit-code assertion instead of stalling the suite.
 Result run(const std::string& args) {
   const fs::path log = tempPath("output.txt");
-  const std::string cmd = "timeout -s KILL 120 " + std::string(TCMPC_CLI) + " " + args + " >" +
+  const std::string cmd = "timeout -s KILL 60 " + std::string(TCMPC_CLI) + " " + args + " >" +
                           q(log.string()) + " 2>&1";
   const int status = std::system(cmd.c_str());
   Result r;

@@ -118,5 +118,16 @@ TEST(FormatValue, ShowsTheValueThatBreaksTheRuleNotARoundedOne) {
     EXPECT_EQ(std::strtod(formatValue(v).c_str(), nullptr), v) << formatValue(v);
 }
 
+// A positive quantity with a ceiling: (lo, hi], lo itself and non-finite values out.
+TEST(Rule, AboveUpToExcludesItsFloorAndKeepsItsCeiling) {
+  const Rule r = Rule::aboveUpTo(0, 5);
+  EXPECT_EQ(r.describe(), "must be in (0, 5]");
+  EXPECT_TRUE(r.holds(5.0));
+  EXPECT_TRUE(r.holds(1e-300));
+  EXPECT_FALSE(r.holds(0.0));
+  EXPECT_FALSE(r.holds(std::nextafter(5.0, 6.0)));
+  EXPECT_FALSE(r.holds(std::nan("")));
+}
+
 }  // namespace
 }  // namespace tcmpc::common

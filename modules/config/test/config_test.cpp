@@ -516,7 +516,8 @@ TEST(CameraXml, ValuesAreCheckedWithTheRulesOfTheCameraKeysNamingFileFieldValueA
       {"zero_py.xml", cameraXml("Camera", "640", "480", "600", "0"),
        "a camera model has px or py = 0 (or not a number, which ViSP reads as 0): px, py must "
        "be in [10, 100000]"},
-      {"text_px.xml", cameraXml("Camera", "640", "480", "six hundred", "600"), "px or py = 0"},
+      {"text_px.xml", cameraXml("Camera", "640", "480", "six hundred", "600"),
+       "line 9: px = 'six hundred': must be a number"},
       {"zero_size.xml", cameraXml("Camera", "0", "0", "600", "600"),
        "camera 'Camera': image_width x image_height = 0x0: must be in [1, 100000]"},
       {"other_size.xml", cameraXml("Camera", "1280", "720", "600", "600"),
@@ -579,6 +580,86 @@ TEST(CameraXml, ViSPPrintsNothingOnSuccessOrFailure) {
   EXPECT_EQ(err, "");
   std::cout << "";  // the streams work again after the capture
   EXPECT_TRUE(std::cout.good());
+}
+
+// Hostile values found by feeding the CLI: each refused at its source, naming its key.
+
+// GIVEN an anchor whose alias is inside it, in a file, in a --set value, in a list,
+// WHEN loaded, THEN one error naming the alias path (no stack overflow); an alias of a
+// finished node is fine.
+TEST(Config, ARecursiveAliasIsRefusedNamingItsPath) {
+  const std::string file = writeTemp("recursive.yaml", "sim: &s {duration: 5, self: *s}\n");
+  EXPECT_EQ(errorsOf(file, {}),
+            std::vector<std::string>{
+                "--config " + file +
+                ": 'sim.self' is a recursive alias: it repeats a node that holds it (anchored at "
+                "line 1); an alias may only repeat a node that is complete before it"});
+  const auto set = errorsOf("", {"sim=&s {duration: 5, self: *s}"});
+  ASSERT_EQ(set.size(), 1u);
+  EXPECT_NE(set[0].find("--set sim=&s {duration: 5, self: *s}: 'sim.self' is a recursive alias"),
+            std::string::npos)
+      << set[0];
+  const auto list = errorsOf(writeTemp("recursive_list.yaml", "sim:\n  dt: &d [1, *d]\n"), {});
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_NE(list[0].find("'sim.dt[1]' is a recursive alias"), std::string::npos) << list[0];
+  const auto fine = errorsOf(
+      writeTemp("alias.yaml", "sim:\n  start_offset: &o [2, 0, 0]\n  quad: {}\n"
+                              "control:\n  ts: &t 0.05\nkf:\n  max_coast_s: *t\n"),
+      {});
+  EXPECT_TRUE(fine.empty()) << fine[0];
+}
+
+// GIVEN the limiter's ceilings (5 m/s, 2 rad/s), THEN they are accepted and one ulp above
+// is refused with the key, the value and the rule.
+TEST(Config, TheLimiterHasCeilingsAMulticopterCanFly) {
+  EXPECT_TRUE(errorsOf("", {"limiter.max_speed=5", "limiter.max_yaw_rate=2"}).empty());
+  EXPECT_EQ(errorsOf("", {"limiter.max_speed=5.000000000000001"}),
+            std::vector<std::string>{"limiter.max_speed = 5.000000000000001: must be in (0, 5]"});
+  EXPECT_EQ(errorsOf("", {"limiter.max_yaw_rate=1e9"}),
+            std::vector<std::string>{"limiter.max_yaw_rate = 1e+09: must be in (0, 2]"});
+  EXPECT_EQ(errorsOf("", {"limiter.max_speed=0"}),
+            std::vector<std::string>{"limiter.max_speed = 0: must be in (0, 5]"});
+}
+
+// GIVEN sim.pixel_noise beyond what the filter may be told (kf.pixel_noise_std <= 100),
+// THEN the key the user set is named.
+TEST(Config, PixelNoiseIsBoundedWhereItIsSet) {
+  EXPECT_TRUE(errorsOf("", {"sim.pixel_noise=100"}).empty());
+  EXPECT_EQ(errorsOf("", {"sim.pixel_noise=1e300"}),
+            std::vector<std::string>{"sim.pixel_noise = 1e+300: must be in [0, 100]"});
+}
+
+// GIVEN a principal point outside the image, in the config or a camera XML, THEN the
+// u0 or v0 named (not the desired view it breaks later).
+TEST(Config, ThePrincipalPointMustLieInTheImage) {
+  EXPECT_EQ(errorsOf("", {"camera.u0=1e308"}),
+            std::vector<std::string>{"camera.u0 = 1e+308: must be in [0, camera.width = 640] "
+                                     "(the principal point lies in the image)"});
+  EXPECT_EQ(errorsOf("", {"camera.height=200"}),
+            std::vector<std::string>{"camera.v0 = 240: must be in [0, camera.height = 200] "
+                                     "(the principal point lies in the image)"});
+  const std::string xml = writeTemp("cam_u0.xml", cameraXml("Camera", "640", "480", "600", "600",
+                                                            "-1"));
+  EXPECT_EQ(xmlErrors(xml), std::vector<std::string>{
+                                "camera.calibration_file = '" + xml +
+                                "': camera 'Camera': u0 = -1: must be in [0, image_width = 640] "
+                                "(the principal point lies in the image)"});
+}
+
+// GIVEN camera XML numbers that ViSP's atoi/atof would read in part or as 0, THEN each is
+// named with its line; plain numbers (and nan, which the rules name) pass this check.
+TEST(CameraXml, NumbersThatAreNotNumbersAreNamedWithTheirLine) {
+  const std::string w = writeTemp("cam_w.xml", cameraXml("Camera", "640x", "480", "600", "600"));
+  EXPECT_EQ(xmlErrors(w), std::vector<std::string>{
+                              "camera.calibration_file = '" + w +
+                              "': line 5: image_width = '640x': must be a whole number of pixels "
+                              "(digits only, at most 9)"});
+  const std::string px = writeTemp("cam_px.xml", cameraXml("Camera", "640", "480", "6OO", "600"));
+  EXPECT_EQ(xmlErrors(px), std::vector<std::string>{"camera.calibration_file = '" + px +
+                                                    "': line 9: px = '6OO': must be a number"});
+  const std::string ok =
+      writeTemp("cam_spaces.xml", cameraXml("Camera", " 640 ", "480", "600.5", "6e2"));
+  EXPECT_TRUE(xmlErrors(ok).empty()) << xmlErrors(ok)[0];
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // MAVLink v2 codec: the reference's known frames byte-exact, seeded random round trips,
 // and the stream parser under splits, garbage, corruption, v1 and signed frames, fuzz.
 #include "tcmpc/mavlink/mavlink.h"
+#include "tcmpc/mavlink/udp.h"
 
 #include <gtest/gtest.h>
 
@@ -578,6 +579,24 @@ TEST(Parser, FuzzedStreamNeverReportsABadFrame) {
   Bytes noise(100000);
   for (auto& b : noise) b = static_cast<uint8_t>(rng());
   for (const Frame& f : q.feed(noise.data(), noise.size())) EXPECT_TRUE(frameCrcHolds(f));
+}
+
+// GIVEN an IPv6 literal (the link is IPv4), THEN a bad address saying so, not a name
+// that "does not resolve"; an IPv4 address still parses.
+TEST(UdpUrl, AnIpv6AddressIsRefusedAsUnsupported) {
+  for (const std::string url : {"udp://[::1]:14580", "udp://::1:14580", "udp://fe80::1:14540"}) {
+    try {
+      parseUdpUrl(url);
+      ADD_FAILURE() << "accepted " << url;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(
+                    "is an IPv6 address: IPv6 addresses are not supported; use an IPv4 address "
+                    "or host name"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_EQ(parseUdpUrl("udp://127.0.0.1:14580").port, 14580);
 }
 
 }  // namespace

@@ -217,5 +217,60 @@ TEST(VideoSource, FramesInOrderAtTheContainersRate) {
             std::string::npos);
 }
 
+// GIVEN a pattern whose %d pads past 32 digits, WHEN opened, THEN it is refused as a bad
+// option naming the pattern, before any file is probed (each probe would write the pad).
+TEST(PatternSource, AWidthAbove32DigitsIsRefusedNamingThePattern) {
+  const fs::path d = freshDir("wide_pattern");
+  cv::imwrite((d / "img_0.png").string(), frameImage(0));
+  const std::string pattern = (d / "img_%999999999d.png").string();
+  try {
+    openSource(pattern, {});
+    FAIL() << "accepted " << pattern;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), pattern +
+                                         ": the pattern's %999999999d pads the number to "
+                                         "999999999 digits: the width must be at most 32 "
+                                         "(e.g. img-%06d.png)");
+  }
+  cv::imwrite((d / ("img_" + std::string(31, '0') + "0.png")).string(), frameImage(0));
+  SourceOptions o;  // the widest pattern allowed still reads
+  o.fps = 10.0;
+  EXPECT_EQ(readAll(*openSource((d / "img_%032d.png").string(), o)).size(), 1u);
+}
+
+// GIVEN a PNG whose header claims 60000x60000 px (OpenCV refuses to allocate it, by
+// throwing), THEN it is a skipped frame naming the file, and the next frame is read.
+TEST(FolderSource, AHeaderClaimingAHugeImageIsASkippedFrame) {
+  const fs::path d = freshDir("huge_header");
+  cv::imwrite((d / "img0.png").string(), frameImage(0));
+  cv::imwrite((d / "img2.png").string(), frameImage(2));
+  cv::Mat small(8, 8, CV_8UC1, cv::Scalar(0));
+  cv::imwrite((d / "img1.png").string(), small);
+  std::string png = testing::slurp(d / "img1.png");
+  // IHDR's width and height (bytes 16..23), then its CRC (bytes 29..32) recomputed.
+  const auto put32 = [&png](size_t at, uint32_t v) {
+    for (int k = 0; k < 4; ++k) png[at + k] = static_cast<char>(v >> (24 - 8 * k));
+  };
+  put32(16, 60000);
+  put32(20, 60000);
+  uint32_t c = 0xFFFFFFFFu;
+  for (size_t i = 12; i < 29; ++i) {
+    c ^= static_cast<unsigned char>(png[i]);
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  put32(29, c ^ 0xFFFFFFFFu);
+  std::ofstream(d / "img1.png", std::ios::binary) << png;
+  SourceOptions o;
+  o.fps = 10.0;
+  const auto frames = readAll(*openSource(d.string(), o));
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_TRUE(frames[0].ok);
+  EXPECT_FALSE(frames[1].ok);
+  EXPECT_NE(frames[1].error.find("cannot decode the image " + (d / "img1.png").string()),
+            std::string::npos)
+      << frames[1].error;
+  EXPECT_TRUE(frames[2].ok);
+}
+
 }  // namespace
 }  // namespace tcmpc::replay
