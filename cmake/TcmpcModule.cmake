@@ -15,18 +15,24 @@ function(tcmpc_add_module name)
   add_library(tcmpc::${name} ALIAS tcmpc_${name})
 endfunction()
 
-# tcmpc_add_test(<name> SOURCES ... [DEPS ...])
+# tcmpc_add_test(<name> SOURCES ... [DEPS ...] [COST seconds])
 # A GoogleTest executable registered with CTest, one CTest test per TEST().
 function(tcmpc_add_test name)
   if(NOT TCMPC_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(T "" "COST" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   target_compile_definitions(${name} PRIVATE TCMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+  # COST: ctest -j starts the costliest tests first (before it has timings of its own, as
+  # on a fresh build), so that a long test does not start last and hold up the end.
+  if(NOT T_COST)
+    set(T_COST 0)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+    PROPERTIES COST ${T_COST})
 endfunction()
 
 # tcmpc_add_bench(<name> SOURCES ... [DEPS ...]): a Google Benchmark program in build/bin.

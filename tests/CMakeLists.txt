@@ -11,7 +11,9 @@ tcmpc_add_test(hostile_inputs_test SOURCES hostile_inputs_test.cpp
   DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 target_compile_definitions(hostile_inputs_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(hostile_inputs_test tcmpc-ibvs)
-tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config)
+# COST (s, roughly, on 2 cores): the long ones start first under ctest -j.
+tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config
+  COST 100)
 # The run folder end to end: inputs are never outputs, one writer, one run's files, and a
 # summary for a run that fails early.
 tcmpc_add_test(run_folder_cli_test SOURCES run_folder_cli_test.cpp
@@ -24,7 +26,8 @@ target_compile_definitions(interrupt_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc
 add_dependencies(interrupt_test tcmpc-ibvs)
 tcmpc_add_test(render_loop_test SOURCES render_loop_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io tcmpc::render tcmpc::sim
-       tcmpc::testing)
+       tcmpc::testing
+  COST 40)
 tcmpc_add_test(visibility_test SOURCES visibility_test.cpp DEPS tcmpc::runner tcmpc::config)
 tcmpc_add_test(replay_photo_test SOURCES replay_photo_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io opencv_core opencv_imgcodecs
@@ -45,7 +48,7 @@ if(NODE)
             ${CMAKE_SOURCE_DIR}/datasets/sim_gate_approach)
   add_test(NAME node_mavlink_checker_selftest COMMAND bash ${NODE_MAVLINK_PEER}/check_selftest.sh)
   set_tests_properties(node_mavlink_peer node_mavlink_checker_selftest PROPERTIES
-    ENVIRONMENT "NODE=${NODE};PYTHON=${Python3_EXECUTABLE}" TIMEOUT 300)
+    ENVIRONMENT "NODE=${NODE};PYTHON=${Python3_EXECUTABLE}" TIMEOUT 300 COST 50)
 else()
   foreach(t node_mavlink_peer node_mavlink_checker_selftest)
     add_test(NAME ${t} COMMAND bash -c
@@ -70,7 +73,7 @@ if(TARGET v4l2_live_test)
 endif()
 # `compare` and `compare-merge` end to end (geometric, seconds): --jobs and --shard give the
 # same bytes, failures are counted, and the regression gate against tests/data's baseline.
-tcmpc_add_test(compare_cli_test SOURCES compare_cli_test.cpp DEPS tcmpc::testing)
+tcmpc_add_test(compare_cli_test SOURCES compare_cli_test.cpp DEPS tcmpc::testing COST 25)
 target_compile_definitions(compare_cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(compare_cli_test tcmpc-ibvs)
 # compare keeps to --out and to one sweep: names and seeds that would leave or share a run
@@ -83,7 +86,8 @@ add_dependencies(compare_safety_test tcmpc-ibvs)
 # same bytes twice, missing inputs refused.
 add_test(NAME plot_script
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:tcmpc-ibvs> ${CMAKE_SOURCE_DIR})
-set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120)
+set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120
+  COST 50)
 # The exit-code table: every exception the commands throw maps to its kind and code, and
 # docs/cli.md's and README.md's tables are the code's.
 tcmpc_add_test(exit_codes_test SOURCES exit_codes_test.cpp DEPS tcmpc_cli)
@@ -94,7 +98,7 @@ tcmpc_add_test(exit_codes_test SOURCES exit_codes_test.cpp DEPS tcmpc_cli)
 add_test(NAME readme_commands
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/readme_commands_test.sh ${CMAKE_BINARY_DIR}
           ${CMAKE_SOURCE_DIR})
-set_tests_properties(readme_commands PROPERTIES TIMEOUT 600)
+set_tests_properties(readme_commands PROPERTIES TIMEOUT 600 COST 35)
 # The softened MPC problem answers as the hard one wherever that is feasible (whole flights).
 tcmpc_add_test(soft_fallback_test SOURCES soft_fallback_test.cpp DEPS tcmpc::runner tcmpc::config)
 # Recovery from starts with the tag outside the visibility window: smooth and in view.
