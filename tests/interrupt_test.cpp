@@ -118,7 +118,7 @@ class RepeatedInterrupt : public ::testing::TestWithParam<Repeat> {};
 TEST_P(RepeatedInterrupt, LaterSignalsDuringTheStopAreIgnoredAndTheRunEndsCleanly) {
   const Repeat p = GetParam();
   std::vector<int> at{0, p.delay_ms};
-  if (p.signals == 3) at.push_back(p.delay_ms + 20);
+  if (p.signals == 3) at.push_back(p.delay_ms + (p.delay_ms < 20 ? 1 : 20));
   std::vector<std::string> args = kLongSimulation;
   if (std::string(p.front_end) == "replay")  // ~6 s at the recorded rate
     args = {"replay", "--input", std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach/run.rawlog",
@@ -128,7 +128,9 @@ TEST_P(RepeatedInterrupt, LaterSignalsDuringTheStopAreIgnoredAndTheRunEndsCleanl
 
 INSTANTIATE_TEST_SUITE_P(
     Stop, RepeatedInterrupt,
-    ::testing::Values(Repeat{"simulate", 2, 50}, Repeat{"simulate", 2, 300},
+    // simulate and replay usually finish their stop (a frame, then the files) within a
+    // few ms, so the later signals of 50-800 ms find them gone: 1 ms lands inside it.
+    ::testing::Values(Repeat{"simulate", 3, 1}, Repeat{"replay", 3, 1}, Repeat{"simulate", 2, 50}, Repeat{"simulate", 2, 300},
                       Repeat{"simulate", 2, 800}, Repeat{"simulate", 3, 50},
                       Repeat{"simulate", 3, 300}, Repeat{"simulate", 3, 800},
                       Repeat{"replay", 2, 50}, Repeat{"replay", 2, 300}, Repeat{"replay", 2, 800},
