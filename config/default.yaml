@@ -75,6 +75,7 @@ kf:
   measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   latency_s: 0  # s
+  latency: per_frame
   nis_gate: 13.28
   max_coast_s: 0.5  # s
 metrics:

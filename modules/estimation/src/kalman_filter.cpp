@@ -61,8 +61,13 @@ KalmanFilter::KalmanFilter(const KfSettings& settings, double frame_period_s)
   P_ = P0_;
   Qv_ = diagSquared(settings_.velocity_noise_std);
   Qw_ = diagSquared(settings_.process_noise_std);
-  // The commands of the last latency_s, plus the one being integrated and a margin.
-  capacity_ = static_cast<size_t>(std::ceil(settings_.latency_s / frame_period_s)) + 4;
+  // The commands of the last latency_s, plus the one being integrated and a margin; per
+  // frame, those of the oldest age covered and of the longest frame interval the pipeline
+  // predicts over (ten periods).
+  const double covered = settings_.latency == KfLatency::kPerFrame
+                             ? std::max(settings_.latency_s, kMaxFrameAge) + 10.0 * frame_period_s
+                             : settings_.latency_s;
+  capacity_ = static_cast<size_t>(std::ceil(covered / frame_period_s)) + 4;
   history_.resize(capacity_);
 }
 
@@ -138,6 +143,10 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
     dx = ts * rate_;
     Q = (ts * ts) * Eigen::Matrix4d(rate_var_.asDiagonal()) + ts * Qw_;
   }
+  return applyMotion(dx, Q, ts);
+}
+
+bool KalmanFilter::applyMotion(const Eigen::Vector4d& dx, const Eigen::Matrix4d& Q, double ts) {
   if (has_candidate_) {
     // The held measurement moves like the state would, so the next one can be compared.
     candidate_ += dx;
@@ -157,6 +166,75 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
   // With latency the interval moved over holds older commands than this call's: the
   // state moved if that motion did.
   return dx != Eigen::Vector4d::Zero();
+}
+
+const KalmanFilter::Segment* KalmanFilter::segmentAt(double t) const {
+  for (size_t n = 0; n < history_size_; ++n) {
+    const Segment& s = history_[(history_next_ + capacity_ - 1 - n) % capacity_];
+    if (s.t0 <= t) return &s;
+  }
+  return nullptr;
+}
+
+Eigen::Vector4d KalmanFilter::modelVelocityAt(double t) const {
+  const Segment* s = segmentAt(t);
+  if (!s) return v_model_;  // before the first command kept: the newest known velocity
+  const double since = std::min(t, s->t0 + s->dt) - s->t0;
+  Eigen::Vector4d v;
+  for (int i = 0; i < 4; ++i) {
+    const double tau = settings_.velocity_lag_s[i];
+    v[i] = tau > 0.0 ? s->u[i] + (s->v0[i] - s->u[i]) * std::exp(-since / tau) : s->u[i];
+  }
+  return v;
+}
+
+void KalmanFilter::commandSent(const Eigen::Vector4d& u, const Eigen::Matrix4d& L_u,
+                               double t_sent) {
+  if (!std::isfinite(t_sent)) t_sent = t_now_;  // unknown: it left with its frame
+  const bool finite = u.allFinite() && L_u.allFinite();
+  Eigen::Vector4d v0 = v_model_;
+  if (history_size_ > 0) {
+    // The last command is flown until this one leaves: close its segment there.
+    Segment& last = history_[(history_next_ + capacity_ - 1) % capacity_];
+    t_sent = std::max(t_sent, last.t0);
+    last.dt = t_sent - last.t0;
+    v0 = modelVelocityAt(t_sent);
+  }
+  Segment& seg = history_[history_next_];
+  seg.t0 = t_sent;
+  seg.dt = std::numeric_limits<double>::infinity();
+  seg.u = finite ? u : Eigen::Vector4d::Zero();
+  seg.v0 = v0;
+  seg.L = finite ? L_u : Eigen::Matrix4d::Zero();
+  history_next_ = (history_next_ + 1) % capacity_;
+  history_size_ = std::min(history_size_ + 1, capacity_);
+  v_model_ = v0;  // the velocity when the newest command left
+}
+
+bool KalmanFilter::predictCapture(double ts) {
+  if (!std::isfinite(ts) || ts <= 0.0) return false;
+  since_accept_s_ += ts;
+  const double t_prev = t_now_;
+  t_now_ += ts;
+  const Segment* newest =
+      history_size_ > 0 ? &history_[(history_next_ + capacity_ - 1) % capacity_] : nullptr;
+  Eigen::Vector4d dx = Eigen::Vector4d::Zero();
+  if (input_model_) dx = motion(t_prev, t_now_);
+  Eigen::Matrix4d Q = processNoise(newest ? newest->L : Eigen::Matrix4d::Zero(), ts);
+  if (rate_model_) {
+    dx = ts * rate_;
+    Q = (ts * ts) * Eigen::Matrix4d(rate_var_.asDiagonal()) + ts * Qw_;
+  }
+  return applyMotion(dx, Q, ts);
+}
+
+Eigen::Vector4d KalmanFilter::commandEstimateAt(double t) const {
+  Eigen::Vector4d x = x_;
+  if (!(t > t_now_)) return x;
+  if (input_model_) x += motion(t_now_, t);
+  if (rate_model_) x += (t - t_now_) * rate_;
+  x[3] = wrapAngle(x[3]);
+  return x;
 }
 
 void KalmanFilter::initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0) {

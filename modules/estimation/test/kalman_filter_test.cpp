@@ -636,6 +636,7 @@ TEST(KalmanFilterLatency, GivenMorePredictsThanTheHistoryHoldsThenOnlyRecentComm
   const double ts = 1.0 / 1024.0;
   constexpr int kLatencyFrames = 480, kFrames = 1300;
   KfSettings s = fixedNoise();
+  s.latency = KfLatency::kFixed;  // the ring sized for latency_s alone (per_frame: 0.5 s)
   s.velocity_lag_s << 0.2, 0.1, 0.05, 0.02;
   s.latency_s = kLatencyFrames * ts;
   KalmanFilter kf(s, ts);
@@ -669,6 +670,92 @@ TEST(KalmanFilterLatency, GivenMoreThan1kHzAndTheLargestLatencyThenTheStateStill
   for (int k = 1; k <= 2048; ++k) kf.predict(u, kI, ts);
   EXPECT_NEAR(kf.estimate()[0], 0.5, 1e-9);         // q at capture time, t = 0.5 s
   EXPECT_NEAR(kf.commandEstimate()[0], 1.0, 1e-9);  // q now, t = 1 s
+}
+
+// kf.latency per_frame: GIVEN every frame's age equal to latency_s (each command sent
+// latency_s after its frame's capture), THEN commandSent() + predictCapture() +
+// commandEstimateAt(send time) give the state, covariance, command estimate and model
+// velocity that predict() + commandEstimate() give with that constant latency, to 1e-12;
+// for the instant and the lagged vehicle, a latency shorter and longer than a frame, and
+// with measurements fused along the way.
+TEST(KalmanFilterFrameAge, AnAgeEqualToLatencySPredictsAsTheConstantLatency) {
+  const double ts = 1.0 / 30.0;
+  for (const Eigen::Vector4d& tau :
+       {Eigen::Vector4d(0.0, 0.0, 0.0, 0.0), Eigen::Vector4d(0.5, 0.3, 0.2, 0.1)}) {
+    for (const double latency : {0.02, 2.0 * ts, 0.0707}) {
+      KfSettings s = fixedNoise();
+      s.velocity_lag_s = tau;
+      s.latency_s = latency;
+      KalmanFilter constant(s), aged(s);
+      const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+      initialise(constant, z0);
+      initialise(aged, z0);
+      const CommandLog log(40, ts, tau);
+      for (int k = 1; k <= 40; ++k) {
+        constant.predict(log.u[k - 1], log.L[k - 1], ts);
+        aged.commandSent(log.u[k - 1], log.L[k - 1], aged.time() + latency);
+        aged.predictCapture(ts);
+        if (k % 3 == 0) {
+          const Eigen::Vector4d z = constant.estimate() + Eigen::Vector4d(0.004, -0.003, 0.002, 0.01);
+          ASSERT_EQ(constant.update(z).status, KfStatus::kAccepted);
+          ASSERT_EQ(aged.update(z).status, KfStatus::kAccepted);
+        }
+        const std::string at = "k = " + std::to_string(k) + ", latency " + std::to_string(latency);
+        ASSERT_LT(maxAbs(aged.estimate() - constant.estimate()), 1e-12) << at;
+        ASSERT_LT(maxAbs(aged.covariance() - constant.covariance()), 1e-12) << at;
+        const double t_send = aged.time() + latency;
+        ASSERT_LT(maxAbs(aged.commandEstimateAt(t_send) - constant.commandEstimate()), 1e-12) << at;
+        ASSERT_LT(maxAbs(aged.modelVelocityAt(t_send) - constant.modelVelocity()), 1e-12) << at;
+      }
+      EXPECT_GT((constant.commandEstimate() - z0).norm(), 0.2);  // the commands did move it
+    }
+  }
+}
+
+// GIVEN a command that leaves at t_s = 50 ms, after the next frame's capture at 33 ms
+// (an image older than a frame period), THEN neither that capture's state nor the
+// prediction to any time up to t_s moves with it; after t_s they move by L u (t - t_s).
+TEST(KalmanFilterFrameAge, ACommandSentAtTsMovesThePredictionOnlyAfterTs) {
+  const double ts = 1.0 / 30.0, t_s = 0.05;
+  KalmanFilter kf(fixedNoise(instantVehicle()));
+  const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+  initialise(kf, z0);
+  const Eigen::Vector4d u(0.3, -0.2, 0.1, 0.0);
+  kf.commandSent(u, kI, t_s);
+  EXPECT_EQ(kf.commandEstimateAt(0.5 * t_s), z0);
+  EXPECT_EQ(kf.commandEstimateAt(t_s), z0);
+  EXPECT_LT(maxAbs(kf.commandEstimateAt(t_s + 0.02) - (z0 + 0.02 * u)), 1e-12);
+  EXPECT_EQ(kf.modelVelocityAt(0.5 * t_s), kZeroU);
+  kf.predictCapture(ts);  // captured at 33 ms, before the command left
+  EXPECT_EQ(kf.estimate(), z0);
+  kf.predictCapture(ts);  // captured at 67 ms: 17 ms of the command
+  EXPECT_LT(maxAbs(kf.estimate() - (z0 + (2.0 * ts - t_s) * u)), 1e-12);
+}
+
+// Ages that differ per frame: GIVEN u1 sent at 10 ms and u2 at 40 ms, THEN u1 is flown
+// from 10 to 40 ms and u2 from 40 ms on, for the instant vehicle and, with the lag, from
+// the velocity u1 built up by 40 ms.
+TEST(KalmanFilterFrameAge, EachCommandIsFlownFromItsSendTimeUntilTheNext) {
+  const Eigen::Vector4d z0(0.1, -0.05, 2.0, 0.2);
+  const Eigen::Vector4d u1(0.3, 0.0, 0.1, 0.2), u2(-0.1, 0.2, 0.0, 0.0);
+  const Eigen::Vector4d tau(0.5, 0.3, 0.2, 0.1);
+  for (const bool lagged : {false, true}) {
+    KfSettings s = fixedNoise();
+    s.velocity_lag_s = lagged ? tau : Eigen::Vector4d::Zero();
+    KalmanFilter kf(s);
+    initialise(kf, z0);
+    kf.commandSent(u1, kI, 0.01);
+    kf.commandSent(u2, kI, 0.04);
+    Eigen::Vector4d expect = z0, v40;
+    for (int i = 0; i < 4; ++i) {
+      const double ti = s.velocity_lag_s[i];
+      v40[i] = lagVelocity(u1[i], 0.0, ti, 0.03);
+      expect[i] += lagIntegral(u1[i], 0.0, ti, 0.0, 0.03) + lagIntegral(u2[i], v40[i], ti, 0.0, 0.02);
+    }
+    EXPECT_LT(maxAbs(kf.commandEstimateAt(0.06) - expect), 1e-12) << "lagged " << lagged;
+    // The lagged vehicle's velocity is continuous: u2 starts from what u1 built up.
+    if (lagged) EXPECT_LT(maxAbs(kf.modelVelocityAt(0.04) - v40), 1e-12);
+  }
 }
 
 // reset() forgets the state (uninitialised, lost, the held measurement dropped) but not

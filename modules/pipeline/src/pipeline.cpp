@@ -51,7 +51,7 @@ StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eig
     // The filter's vehicle model: the velocity the commands actually sent have built up
     // (after the limiter, hover and mission phases), which the controller cannot see.
     in.has_velocity = true;
-    in.velocity = kf_.modelVelocity();
+    in.velocity = per_frame_ ? kf_.modelVelocityAt(t_send_) : kf_.modelVelocity();
   }
   r.control = controller_->update(in);
   r.u_raw = r.control.u;
@@ -128,6 +128,25 @@ double Pipeline::frameDt(const Observation& obs) {
   return dt;
 }
 
+void Pipeline::predictToFrame(const Observation& obs) {
+  // Per frame once a frame says when its command leaves (then for the rest of the run: the
+  // filter keeps one kind of command history); the other frames' age is kf.latency_s.
+  per_frame_ = per_frame_ || (settings_.kf.latency == estimation::KfLatency::kPerFrame &&
+                              obs.command_t && std::isfinite(*obs.command_t));
+  const double dt = frameDt(obs);
+  if (!per_frame_) {
+    kf_.predict(u_prev_, L_prev_, dt);
+    return;
+  }
+  // The last frame's command, after the mission and hover replaced it, left at t_send_.
+  if (have_sent_) kf_.commandSent(u_prev_, L_prev_, t_send_);
+  kf_.predictCapture(dt);
+  double age = settings_.kf.latency_s;
+  if (obs.command_t && std::isfinite(*obs.command_t)) age = *obs.command_t - obs.t;
+  t_send_ = kf_.time() + std::clamp(age, 0.0, estimation::KalmanFilter::kMaxFrameAge);
+  have_sent_ = true;
+}
+
 void Pipeline::measurementNoise(const Observation& obs, std::optional<features::Measurement>* m,
                                 StepRecord& r) const {
   if (*m && settings_.kf.measurement_noise == estimation::MeasurementNoise::kPixels) {
@@ -169,7 +188,7 @@ StepRecord Pipeline::decide(const Observation& obs) {
   // The time since the last frame: control.ts (simulate and replay step at exactly that
   // rate), or with frame_times the observations' own stamps, so that a frame a live camera
   // dropped is predicted over (bounded: a stamp going back or a long stall).
-  kf_.predict(u_prev_, L_prev_, frameDt(obs));
+  predictToFrame(obs);
   measurementNoise(obs, &m, r);
   const estimation::KfResult k = m ? kf_.update(m->q, r.R) : kf_.update(std::nullopt);
   r.kf_status = k.status;
@@ -194,7 +213,8 @@ StepRecord Pipeline::decide(const Observation& obs) {
   r.predicted = k.status == estimation::KfStatus::kNoMeasurement ||
                 k.status == estimation::KfStatus::kRejected;
   features::Measurement est;
-  est.q = kf_.commandEstimate();  // the features when this command leaves (kf.latency_s)
+  // The features when this command leaves (kf.latency_s, or this frame's age).
+  est.q = per_frame_ ? kf_.commandEstimateAt(t_send_) : kf_.commandEstimate();
   est.shape = shape_;
   // The tag plane held from the last measurement; the fallback is the parallel plane at
   // the estimate's own a_n, as it is for a measurement.

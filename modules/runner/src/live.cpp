@@ -69,6 +69,14 @@ class LiveFeed final : public Feed {
     return out;
   }
 
+  /// The frame is processed now, after detection: its command leaves at once (the link
+  /// sends it straight away), so its age for the filter is from its capture to now. The
+  /// pipeline's own step (filter and controller, median under 1 ms: docs/live.md) is the
+  /// part of the age this leaves out.
+  void adjust(pipeline::Observation& obs, bool /*found*/) override {
+    obs.command_t = now() - t_start_;
+  }
+
   int dropped() const { return reader_.dropped(); }
   int read{0};
   int driver_dropped{0};
@@ -129,8 +137,10 @@ SimRig makeSimRig(const config::AppConfig& cfg, const LiveOptions& live,
                                                           static_cast<uint64_t>(cfg.sim.seed));
     rig.autopilot->start();
   }
-  rig.camera = std::make_unique<sitl::SimCamera>(
-      *rig.world, cfg.control.ts, b, cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
+  rig.camera = std::make_unique<sitl::SimCamera>(*rig.world, cfg.control.ts, b,
+                                                 cfg.camera.intrinsics.width,
+                                                 cfg.camera.intrinsics.height,
+                                                 static_cast<uint64_t>(cfg.sim.seed));
   return rig;
 }
 

@@ -33,6 +33,25 @@ double number(const std::string& key, const std::string& v) {
   throw std::invalid_argument("sim:// " + key + "=" + v + ": must be a number >= 0 (seconds)");
 }
 
+/// camera_delay=A,B in ms into b (s); a single value A is A,A.
+void parseCameraDelay(const std::string& value, Behaviour* b) {
+  const size_t comma = value.find(',');
+  const auto ms = [&](const std::string& v) {
+    try {
+      size_t n = 0;
+      const double x = std::stod(v, &n);
+      if (n == v.size() && std::isfinite(x) && x >= 0.0 && x <= 1000.0) return x * 1e-3;
+    } catch (...) {
+    }
+    throw std::invalid_argument("sim:// camera_delay=" + value +
+                                ": expected MIN,MAX in ms, 0 <= MIN <= MAX <= 1000");
+  };
+  b->delay_min_s = ms(value.substr(0, comma));
+  b->delay_max_s = comma == std::string::npos ? b->delay_min_s : ms(value.substr(comma + 1));
+  if (b->delay_max_s < b->delay_min_s)
+    throw std::invalid_argument("sim:// camera_delay=" + value + ": needs MIN <= MAX");
+}
+
 }  // namespace
 
 bool isSimDevice(const std::string& device) { return device.rfind("sim://", 0) == 0; }
@@ -45,7 +64,7 @@ Behaviour parseSimDevice(const std::string& device) {
   if (rest[0] != '?')
     throw std::invalid_argument(device + ": expected sim:// or sim://?key=value&... (keys: " +
                                 "silent_after, reject_offboard, garbage, pilot_offboard, " +
-                                "camera_stall, autopilot_log)");
+                                "camera_stall, camera_delay, autopilot_log)");
   std::istringstream is(rest.substr(1));
   std::string item;
   while (std::getline(is, item, '&')) {
@@ -68,13 +87,15 @@ Behaviour parseSimDevice(const std::string& device) {
       b.stall_to_s = number(key, value.substr(comma + 1));
       if (!(b.stall_to_s > b.stall_from_s))
         throw std::invalid_argument("sim:// camera_stall=" + value + ": needs FROM < TO");
+    } else if (key == "camera_delay") {
+      parseCameraDelay(value, &b);
     } else if (key == "autopilot_log") {
       if (value.empty()) throw std::invalid_argument("sim:// autopilot_log=: needs a file path");
       b.autopilot_log = value;
     } else {
       throw std::invalid_argument("sim:// " + key +
                                   ": unknown key (silent_after, reject_offboard, garbage, "
-                                  "pilot_offboard, camera_stall, autopilot_log)");
+                                  "pilot_offboard, camera_stall, camera_delay, autopilot_log)");
     }
   }
   return b;
@@ -350,45 +371,69 @@ mavlink::ParserStats FakeAutopilot::parserStats() const {
   return parser_.stats();
 }
 
-SimCamera::SimCamera(SimWorld& world, double period_s, const Behaviour& b, int width, int height)
-    : world_(world), period_(period_s), b_(b), width_(width), height_(height) {
+SimCamera::SimCamera(SimWorld& world, double period_s, const Behaviour& b, int width, int height,
+                     uint64_t seed)
+    : world_(world), period_(period_s), b_(b), width_(width), height_(height), rng_(seed) {
   next_t_ = world_.t0() + period_;
 }
 
+double SimCamera::drawDelay() {
+  if (!(b_.delay_max_s > b_.delay_min_s)) return b_.delay_min_s;
+  return std::uniform_real_distribution<double>(b_.delay_min_s, b_.delay_max_s)(rng_);
+}
+
+replay::SourceFrame SimCamera::captureAt(double due) {
+  const double rel = due - world_.t0();
+  if (rel >= b_.stall_from_s && rel < b_.stall_to_s) {
+    // The camera stalls: no image, as a V4L2 source says when its timeout passes.
+    replay::SourceFrame none;
+    none.index = index_;
+    none.name = "frame " + std::to_string(index_);
+    none.error = "no frame (simulated camera stall)";
+    none.timeout = true;
+    return none;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  sim::SimFrame f = world_.capture(due);
+  replay::SourceFrame out;
+  out.index = index_++;
+  out.t = rel;
+  out.capture_s = due;
+  out.name = "frame " + std::to_string(out.index);
+  if (!f.image) {
+    out.ok = false;
+    out.error = "the simulator rendered no image (geometric camera mode)";
+    return out;
+  }
+  out.ok = true;
+  out.image = *f.image;
+  out.decode_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
 std::optional<replay::SourceFrame> SimCamera::next() {
+  const auto sleepUntil = [](double t) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, t - now())));
+  };
   for (;;) {
-    const double due = next_t_;
-    next_t_ += period_;
-    const double now_t = now();
-    if (due < now_t - period_) continue;  // fell behind: drop, as a real camera would
-    std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, due - now_t)));
-    const double rel = due - world_.t0();
-    if (rel >= b_.stall_from_s && rel < b_.stall_to_s) {
-      // The camera stalls: no image, as a V4L2 source says when its timeout passes.
-      replay::SourceFrame none;
-      none.index = index_;
-      none.name = "frame " + std::to_string(index_);
-      none.error = "no frame (simulated camera stall)";
-      none.timeout = true;
-      return none;
-    }
-    const auto t0 = std::chrono::steady_clock::now();
-    sim::SimFrame f = world_.capture(due);
-    replay::SourceFrame out;
-    out.index = index_++;
-    out.t = rel;
-    out.capture_s = due;
-    out.name = "frame " + std::to_string(out.index);
-    if (!f.image) {
-      out.ok = false;
-      out.error = "the simulator rendered no image (geometric camera mode)";
+    // Deliver the oldest frame in flight unless the next capture comes first: it must be
+    // rendered at its own instant (the world moves on).
+    if (!in_flight_.empty() && in_flight_.front().deliver_s <= next_t_) {
+      sleepUntil(in_flight_.front().deliver_s);
+      replay::SourceFrame out = std::move(in_flight_.front().frame);
+      in_flight_.pop_front();
       return out;
     }
-    out.ok = true;
-    out.image = *f.image;
-    out.decode_us =
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    return out;
+    const double due = next_t_;
+    next_t_ += period_;
+    if (due < now() - period_) continue;  // fell behind: drop, as a real camera would
+    sleepUntil(due);
+    replay::SourceFrame f = captureAt(due);
+    // A stall's timeout says nothing came: it is not delayed, only kept in order.
+    double deliver = f.timeout ? due : due + drawDelay();
+    if (!in_flight_.empty()) deliver = std::max(deliver, in_flight_.back().deliver_s);
+    in_flight_.push_back({deliver, std::move(f)});
   }
 }
 

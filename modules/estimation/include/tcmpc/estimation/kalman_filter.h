@@ -22,6 +22,13 @@ enum class KfModel {
                 ///< estimates (constant velocity in feature space, docs/filter.md)
 };
 
+/// How old an image is when its command leaves (config `kf.latency`).
+enum class KfLatency {
+  kFixed,     ///< always latency_s
+  kPerFrame,  ///< the frame's own age where its capture and send times are known (live);
+              ///< latency_s for a frame without them (simulate, replay)
+};
+
 /// Where the measurement covariance R comes from (config `kf.measurement_noise`).
 enum class MeasurementNoise {
   kPixels,  ///< R = sigma_px^2 J J', J = d q / d corner pixels at this frame (docs/filter.md)
@@ -77,6 +84,11 @@ struct KfSettings {
   /// filter's state is the features at capture time, and the controller is given them
   /// predicted forward over latency_s with the commands sent since (docs/design.md).
   double latency_s{0.0};
+  /// per_frame: a frame whose age is known (live: its capture stamp and the time its
+  /// command leaves) is predicted over that age, with the commands keyed by the times they
+  /// left, and latency_s is not used for it; fixed: latency_s for every frame
+  /// (docs/filter.md). Frames without a known age are the same under both.
+  KfLatency latency{KfLatency::kPerFrame};
   /// Chi-square gate on NIS = r' S^-1 r, 4 dof; 13.28 = 99 %. A measurement with
   /// NIS > nis_gate is rejected. > 0.
   double nis_gate{13.28};
@@ -103,6 +115,7 @@ struct KfSettings {
     v({"measurement_noise_std", "m, m, m, rad", std_rule}, s.measurement_noise_std);
     v({"initial_std", "m, m, m, rad", std_rule}, s.initial_std);
     v({"latency_s", "s", Rule::range(0, 0.5)}, s.latency_s);
+    v({"latency", "", Rule::any()}, s.latency);
     v({"nis_gate", "", Rule::gt(0)}, s.nis_gate);
     v({"max_coast_s", "s", Rule::ge(0)}, s.max_coast_s);
   }
@@ -150,6 +163,9 @@ struct KfResult {
 /// commands. predict() moves it over the frame period with the commands that were active
 /// then (kept in a short history, allocated at construction), and commandEstimate() is
 /// it predicted over the latency with the commands sent since: what the controller uses.
+/// With kf.latency per_frame and each frame's age known, commandSent(), predictCapture()
+/// and commandEstimateAt() do the same with each command keyed by the time it left and
+/// each frame predicted over its own age (use one set or the other in a filter's life).
 ///
 /// No single measurement ever (re)starts the filter, so that one outlier (a false corner)
 /// can neither initialise it nor throw it off: a measurement that cannot be fused (the
@@ -165,9 +181,14 @@ struct KfResult {
 /// noise) restarts the filter.
 class KalmanFilter {
  public:
+  /// The oldest frame age the per-frame history covers, s (the range of latency_s): the
+  /// commands of an older frame's interval that fell out of it move nothing.
+  static constexpr double kMaxFrameAge = 0.5;
+
   /// @param frame_period_s the shortest time between predict() calls the caller will make,
   /// s, > 0: the command history is sized to cover latency_s at that rate (the pipeline
-  /// passes control.ts). Calls closer together than that shorten the covered latency.
+  /// passes control.ts), or with kf.latency per_frame kMaxFrameAge plus ten frame periods.
+  /// Calls closer together than that shorten the covered latency.
   /// @throws std::invalid_argument naming every field of `settings` that breaks its rule
   /// (messages prefixed "kf."), or a frame_period_s that is not > 0.
   explicit KalmanFilter(const KfSettings& settings, double frame_period_s = 1e-3);
@@ -188,6 +209,27 @@ class KalmanFilter {
   /// The same with this measurement's covariance R (symmetric positive definite, e.g.
   /// sigma_px^2 J J'); a non-finite R rejects the measurement.
   KfResult update(const std::optional<Eigen::Vector4d>& z, const Eigen::Matrix4d& R);
+
+  /// Per-frame latency (docs/filter.md), the counterpart of predict() when each frame's
+  /// age is known. The clock is the filter's own, time(): the capture time of the state.
+  /// commandSent(): the command u, computed with L_u, left at t_sent (on that clock: the
+  /// capture time of its frame plus that frame's age); it is flown from t_sent until the
+  /// next one's t_sent. A t_sent before the last one's is taken as the last one's (the
+  /// commands left in order), a non-finite one as time(). Non-finite u or L_u: recorded as
+  /// a zero command.
+  void commandSent(const Eigen::Vector4d& u, const Eigen::Matrix4d& L_u, double t_sent);
+  /// Time update to the next frame's capture, ts after the last: the state moves with the
+  /// commands that were flown in between, by their send times (a command that left after
+  /// this capture does not move it). ts <= 0 or non-finite: nothing happens.
+  /// @return true if the state moved.
+  bool predictCapture(double ts);
+  /// The state predicted to t (>= time(): the send time of the next command) with the
+  /// commands sent before t; estimate() for t <= time().
+  Eigen::Vector4d commandEstimateAt(double t) const;
+  /// The vehicle model's velocity at t, from the commands sent before t.
+  Eigen::Vector4d modelVelocityAt(double t) const;
+  /// Capture time of the state on the filter's clock (the sum of the ts predicted), s.
+  double time() const { return t_now_; }
 
   /// predict(u_prev, L_u_prev, ts) then update(z).
   KfResult step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev, double ts,
@@ -224,7 +266,7 @@ class KalmanFilter {
 
  private:
   /// One command of the history: u sent at t0 for dt seconds, with L_u, while the vehicle
-  /// model's velocity was v0 at t0.
+  /// model's velocity was v0 at t0. commandSent()'s newest segment is open (dt infinite).
   struct Segment {
     double t0{0.0};
     double dt{0.0};
@@ -236,6 +278,10 @@ class KalmanFilter {
   /// [a, b] before the oldest kept segment moves nothing.
   Eigen::Vector4d motion(double a, double b) const;
   Eigen::Vector4d segmentIntegral(const Segment& s, double a, double b) const;
+  /// The newest kept segment that started at or before t (nullptr: none).
+  const Segment* segmentAt(double t) const;
+  /// Moves the state and the held candidates by dx with process noise Q over ts.
+  bool applyMotion(const Eigen::Vector4d& dx, const Eigen::Matrix4d& Q, double ts);
   void initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0);
   bool agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const;
   KfResult result(KfStatus status, double nis) const;
@@ -286,6 +332,12 @@ struct EnumTable<estimation::KfModel> {
       {{estimation::KfModel::kInput, "input"},
        {estimation::KfModel::kRandomWalk, "random_walk"},
        {estimation::KfModel::kFeatureRate, "feature_rate"}}};
+};
+template <>
+struct EnumTable<estimation::KfLatency> {
+  using L = estimation::KfLatency;
+  static constexpr std::array<EnumEntry<L>, 2> entries{
+      {{L::kFixed, "fixed"}, {L::kPerFrame, "per_frame"}}};
 };
 template <>
 struct EnumTable<estimation::MeasurementNoise> {

@@ -27,6 +27,10 @@ struct Observation {
   /// The command the recording says was sent at this frame (flown until the next one):
   /// our rawlogs carry it. (vx, vy, vz m/s, wz rad/s), yaw frame.
   std::optional<Eigen::Vector4d> u_flown;
+  /// When this frame's command leaves, s on the clock of t (live: the steady clock when the
+  /// frame is processed). With kf.latency per_frame the filter predicts the frame over its
+  /// own age, command_t - t; unset (simulate, replay): over kf.latency_s.
+  std::optional<double> command_t;
 };
 
 /// What the filter predicts the features' motion with (summary.json `kf_input`).
@@ -140,6 +144,11 @@ class Pipeline {
   int frame_{0};
   double t_prev_{0.0};  // stamp of the previous observation (frame_times)
   bool have_t_prev_{false};
+  // Per-frame latency (kf.latency per_frame and a frame with command_t): the filter keys
+  // the commands by their send times; t_send_ is this frame's, on the filter's clock.
+  bool per_frame_{false};
+  bool have_sent_{false};  // a command has left since the filter's clock started
+  double t_send_{0.0};
   Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};  // command sent at the last frame
   Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};  // interaction used at the last frame
   features::Shape shape_{};                          // shape of the last measurement
@@ -155,6 +164,9 @@ class Pipeline {
   std::optional<features::Measurement> measure(const Observation& obs, StepRecord& r);
   /// The filter's prediction interval to this frame, s (control.ts, or the stamps').
   double frameDt(const Observation& obs);
+  /// The filter's time update to this frame: predict() over kf.latency_s, or per frame
+  /// with the last command at its send time and this frame's age.
+  void predictToFrame(const Observation& obs);
   /// R of this frame's measurement into r.R; *m is dropped when R cannot be formed.
   void measurementNoise(const Observation& obs, std::optional<features::Measurement>* m,
                         StepRecord& r) const;

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
+#include <deque>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -32,6 +33,8 @@ namespace tcmpc::sitl {
 ///   garbage=1          junk bytes before every datagram, every 10th frame corrupted
 ///   pilot_offboard=S   the "pilot" switches to OFFBOARD S s after the first setpoint
 ///   camera_stall=A,B   the camera delivers no frame from A to B s after start
+///   camera_delay=A,B   each frame is delivered a delay after its capture, drawn uniformly
+///                      from [A, B] ms per frame (seeded by sim.seed; fixed when A = B)
 struct Behaviour {
   double silent_after_s{std::numeric_limits<double>::infinity()};
   bool reject_offboard{false};
@@ -39,6 +42,8 @@ struct Behaviour {
   double pilot_offboard_s{std::numeric_limits<double>::infinity()};
   double stall_from_s{std::numeric_limits<double>::infinity()};
   double stall_to_s{std::numeric_limits<double>::infinity()};
+  double delay_min_s{0.0};  // camera_delay, converted to s
+  double delay_max_s{0.0};
   /// Where the autopilot's log of what it received goes ("": autopilot.csv in --out), for
   /// runs whose --out cannot take it (a full disk).
   std::string autopilot_log{};
@@ -157,19 +162,33 @@ class FakeAutopilot {
 /// next() renders, so it must run on the thread that built the world's simulator (its
 /// OpenGL context is that thread's). During a camera_stall it returns, once a period, a
 /// frame that is not ok ("no frame ..."), as a V4L2 source does on its timeout.
+/// With camera_delay each frame is rendered at its capture time t and delivered at
+/// t + delay, stamped t (as a V4L2 driver stamps the capture); frames are delivered in
+/// capture order (a driver's queue), so one behind a slower frame waits for it.
 class SimCamera : public replay::FrameSource {
  public:
-  SimCamera(SimWorld& world, double period_s, const Behaviour& b, int width, int height);
+  SimCamera(SimWorld& world, double period_s, const Behaviour& b, int width, int height,
+            uint64_t seed = 1);
   std::optional<replay::SourceFrame> next() override;
   std::string describe() const override;
 
  private:
+  struct InFlight {
+    double deliver_s;
+    replay::SourceFrame frame;
+  };
+  /// The frame captured at `due` (rendered now), or the stall's timeout frame.
+  replay::SourceFrame captureAt(double due);
+  double drawDelay();
+
   SimWorld& world_;
   double period_;
   Behaviour b_;
   int width_, height_;
   int index_{0};
   double next_t_;
+  std::mt19937_64 rng_;
+  std::deque<InFlight> in_flight_;  // captured, not yet delivered (camera_delay)
 };
 
 }  // namespace tcmpc::sitl
