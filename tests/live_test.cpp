@@ -170,6 +170,31 @@ TEST(Live, FliesTheSimulatedVehicleToConvergenceAndTheAutopilotGetsExactlyStepsC
   EXPECT_GT(with_attitude, static_cast<int>(rows.size()) - 3);
 }
 
+// sim://?camera_delay=20,80: each frame reaches the loop 20-80 ms (seeded, uniform) after
+// its capture, stamped with the capture. Robust facts only (the settling times against a
+// fixed latency are measured by scripts/frame_latency_runs.sh: docs/realtime-tests.md):
+// every frame is at least 20 ms old when processed, the ages spread over the jitter, and
+// with each frame predicted over its own age (kf.latency per_frame, the default) the
+// flight converges.
+TEST(Live, WithAJitteredCameraDelayEveryFrameIsOlderThanItsDelayAndTheFlightConverges) {
+  const fs::path d = outDir("delay");
+  const Result r = run("live --device \"sim://?camera_delay=20,80\" " + px4() +
+                       " --arm --duration 8 -q --out " + d.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = readCsv(d / "steps.csv");
+  ASSERT_GT(rows.size(), 50u);
+  double youngest = 1e9, oldest = 0.0;
+  for (const auto& row : rows) {
+    const double age = std::stod(row.at("image_age_ms"));
+    youngest = std::min(youngest, age);
+    oldest = std::max(oldest, age);
+  }
+  EXPECT_GE(youngest, 20.0);
+  EXPECT_GE(oldest - youngest, 30.0);  // 60 ms of jitter: not a fixed delay
+  const nlohmann::json s = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_FALSE(s["convergence_time_s"].is_null()) << s.dump(2);
+}
+
 TEST(Live, WithBodyNedSetpointsTheSimulatedPx4RotatesByTheFullAttitudeAndTheFlightConverges) {
   const fs::path d = outDir("fly_body_ned");
   const Result r = run("live --device sim:// " + px4() +
@@ -355,9 +380,12 @@ INSTANTIATE_TEST_SUITE_P(Stop, LiveRepeatedSigint,
 
 TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
   const fs::path d = outDir("rec"), rep = outDir("replay");
-  // --arm: the vehicle flies, so it tilts and the levelling matters.
+  // --arm: the vehicle flies, so it tilts and the levelling matters. kf.latency fixed: the
+  // recording has the frames' capture stamps but not when their commands left, so replay
+  // predicts over kf.latency_s; live with per_frame would add each frame's own age.
   const Result r = run("live --device sim:// " + px4() +
-                       " --arm --duration 3.5 --save-images -q --out " + d.string());
+                       " --arm --duration 3.5 --save-images --set kf.latency=fixed -q --out " +
+                       d.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Result p =
       run("replay --input " + (d / "run.rawlog").string() + " -q --out " + rep.string());

@@ -4,6 +4,8 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <functional>
+#include <optional>
 #include <vector>
 
 #include "tcmpc/control/ibvs.h"
@@ -246,6 +248,65 @@ TEST(Pipeline, GivenFrameTimesThenTheFilterPredictsOverTheObservationsOwnInterva
     const double dt = frame_times ? 2.0 * ts : ts;
     EXPECT_LT((r.q - (sent.q + dt * L * sent.u)).cwiseAbs().maxCoeff(), 1e-12) << frame_times;
   }
+}
+
+// A live-like run: the tag drifting across the view, every fourth frame dropped by the
+// camera (frame_times predicts over the gap) and every seventh undetected. With
+// `command_t`, each frame's command leaves `age(k)` after its capture.
+std::vector<StepRecord> flyLive(PipelineSettings s, estimation::KfLatency latency,
+                                const std::function<std::optional<double>(int)>& age) {
+  s.use_kf = true;
+  s.frame_times = true;
+  s.kf.latency = latency;
+  Pipeline p(s);
+  std::vector<StepRecord> out;
+  for (int k = 0; k < 40; ++k) {
+    if (k % 4 == 3) continue;
+    Observation o = k % 7 == 6 ? Observation{}
+                               : seen(s, {0.3 - 0.01 * k, -0.1 + 0.004 * k, 3.0 - 0.02 * k});
+    o.t = k * s.control.ts;
+    if (const std::optional<double> a = age(k)) o.command_t = o.t + *a;
+    out.push_back(p.step(o));
+  }
+  return out;
+}
+
+// kf.latency per_frame: GIVEN each frame's command leaving exactly kf.latency_s after its
+// capture (command_t), THEN the features the controller gets and the commands are those
+// of kf.latency fixed with no command times, to 1e-9 (the filter agrees to 1e-12); and
+// without command times per_frame is fixed, bit for bit (simulate, replay).
+TEST(Pipeline, GivenCommandTimesAsOldAsLatencySThenPerFrameFliesAsTheFixedLatency) {
+  PipelineSettings s = ibvsSettings();
+  s.kf.latency_s = 0.05;
+  const auto none = [](int) { return std::optional<double>(); };
+  const auto latency = [&](int) { return std::optional<double>(s.kf.latency_s); };
+  const std::vector<StepRecord> fixed = flyLive(s, estimation::KfLatency::kFixed, none);
+  const std::vector<StepRecord> aged = flyLive(s, estimation::KfLatency::kPerFrame, latency);
+  const std::vector<StepRecord> unaged = flyLive(s, estimation::KfLatency::kPerFrame, none);
+  ASSERT_EQ(fixed.size(), aged.size());
+  int servoing = 0;
+  for (size_t i = 0; i < fixed.size(); ++i) {
+    servoing += fixed[i].servoing;
+    EXPECT_LT((aged[i].q - fixed[i].q).cwiseAbs().maxCoeff(), 1e-9) << "record " << i;
+    EXPECT_LT((aged[i].u - fixed[i].u).cwiseAbs().maxCoeff(), 1e-9) << "record " << i;
+    EXPECT_EQ(unaged[i].q, fixed[i].q) << "record " << i;
+    EXPECT_EQ(unaged[i].u, fixed[i].u) << "record " << i;
+  }
+  EXPECT_GT(servoing, 20);
+}
+
+// GIVEN ages that differ per frame (20 to 80 ms), THEN per_frame's commands differ from a
+// fixed latency_s at the mean age: each frame is predicted over its own age.
+TEST(Pipeline, GivenAgesThatDifferPerFrameThenTheCommandsDifferFromTheMeanLatency) {
+  PipelineSettings s = ibvsSettings();
+  s.kf.latency_s = 0.05;
+  const auto jitter = [](int k) { return std::optional<double>(0.02 + 0.06 * ((k * 7) % 11) / 10.0); };
+  const auto mean = [&](int) { return std::optional<double>(s.kf.latency_s); };
+  const std::vector<StepRecord> a = flyLive(s, estimation::KfLatency::kPerFrame, jitter);
+  const std::vector<StepRecord> b = flyLive(s, estimation::KfLatency::kPerFrame, mean);
+  double most = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) most = std::max(most, (a[i].u - b[i].u).norm());
+  EXPECT_GT(most, 1e-4);
 }
 
 // kf_input flown: the next prediction moves the features with the command the recording

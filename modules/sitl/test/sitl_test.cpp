@@ -281,5 +281,46 @@ TEST(SimDevice, ParsesItsBehaviourKeysAndRejectsUnknownOnes) {
   EXPECT_FALSE(isSimDevice("/dev/video0"));
 }
 
+TEST(SimDevice, CameraDelayIsMinMaxInMillisecondsAndOneValueIsFixed) {
+  const Behaviour b = parseSimDevice("sim://?camera_delay=20,80");
+  EXPECT_DOUBLE_EQ(b.delay_min_s, 0.020);
+  EXPECT_DOUBLE_EQ(b.delay_max_s, 0.080);
+  const Behaviour fixed = parseSimDevice("sim://?camera_delay=50");
+  EXPECT_DOUBLE_EQ(fixed.delay_min_s, 0.050);
+  EXPECT_DOUBLE_EQ(fixed.delay_max_s, 0.050);
+  EXPECT_EQ(parseSimDevice("sim://").delay_max_s, 0.0);
+  EXPECT_THROW(parseSimDevice("sim://?camera_delay=80,20"), std::invalid_argument);
+  EXPECT_THROW(parseSimDevice("sim://?camera_delay=-5,20"), std::invalid_argument);
+  EXPECT_THROW(parseSimDevice("sim://?camera_delay=20,x"), std::invalid_argument);
+  EXPECT_THROW(parseSimDevice("sim://?camera_delay="), std::invalid_argument);
+}
+
+// The geometric simulator renders no image, so its frames come back not ok, but with the
+// camera's timing: GIVEN camera_delay=40,40 at 30 Hz, THEN each frame is stamped with a
+// capture instant on the camera's period grid, in order, and handed over no earlier than
+// 40 ms after it (a sleep never ends early, so this holds on a loaded machine too).
+TEST(SimCameraDelay, AFrameIsStampedWithItsCaptureAndDeliveredTheDelayAfterIt) {
+  constexpr double kTs = 1.0 / 30.0;
+  sim::SimSettings s;
+  s.camera_mode = sim::CameraMode::kGeometric;
+  const features::CameraMount mount =
+      features::makeMount(features::MountKind::kForward, Eigen::Vector3d(0.1, 0, 0));
+  SimWorld world(sim::Simulator(s, features::TargetSettings{}, features::CameraIntrinsics{},
+                                mount, kTs),
+                 now());
+  SimCamera camera(world, kTs, parseSimDevice("sim://?camera_delay=40,40"), 640, 480, 7);
+  double last = -1.0;
+  for (int k = 0; k < 8; ++k) {
+    const std::optional<replay::SourceFrame> f = camera.next();
+    const double handed = now();
+    ASSERT_TRUE(f);
+    const double periods = (f->capture_s - world.t0()) / kTs;
+    EXPECT_NEAR(periods, std::round(periods), 1e-6) << "frame " << k;
+    EXPECT_GT(f->capture_s, last) << "frame " << k;
+    EXPECT_GE(handed - f->capture_s, 0.040) << "frame " << k;
+    last = f->capture_s;
+  }
+}
+
 }  // namespace
 }  // namespace tcmpc::sitl
