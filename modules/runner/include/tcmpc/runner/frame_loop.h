@@ -52,7 +52,8 @@ class Feed {
  public:
   virtual ~Feed() = default;
   virtual FeedFrame next() = 0;
-  /// After detection, before the pipeline (the simulator plants its outlier corners).
+  /// After detection, before the pipeline (the simulator plants its outlier corners; the
+  /// live feed stamps when the frame's command leaves, Observation::command_t).
   virtual void adjust(pipeline::Observation& /*obs*/, bool /*found*/) {}
 };
 

@@ -34,7 +34,8 @@ namespace tcmpc::sitl {
 ///   pilot_offboard=S   the "pilot" switches to OFFBOARD S s after the first setpoint
 ///   camera_stall=A,B   the camera delivers no frame from A to B s after start
 ///   camera_delay=A,B   each frame is delivered a delay after its capture, drawn uniformly
-///                      from [A, B] ms per frame (seeded by sim.seed; fixed when A = B)
+///                      from [A, B] ms per frame (seeded by sim.seed; fixed when A = B or
+///                      given one value A), 0 <= A <= B <= 1000
 struct Behaviour {
   double silent_after_s{std::numeric_limits<double>::infinity()};
   bool reject_offboard{false};
