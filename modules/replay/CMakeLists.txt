@@ -19,7 +19,7 @@ target_link_libraries(tcmpc_replay PRIVATE ${rosbag_storage_LIBRARIES}
   ${roscpp_serialization_LIBRARIES} ${sensor_msgs_LIBRARIES})
 tcmpc_add_test(replay_test
   SOURCES test/source_test.cpp
-  DEPS tcmpc::replay tcmpc::testing visp::core opencv_core opencv_imgcodecs opencv_videoio)
+  DEPS tcmpc::replay tcmpc::io tcmpc::testing visp::core opencv_core opencv_imgcodecs opencv_videoio)
 # The bag test writes its bags with Debian's python3-rosbag (test/write_bags.py), a writer
 # independent of rosbag_storage, and its PNGs with ViSP (visp::io, whose headers include
 # OpenCV's: opencv_core gives their folder).

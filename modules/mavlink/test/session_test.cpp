@@ -398,6 +398,16 @@ TEST(OffboardSession, APilotTakingBackControlIsNotFought) {
   EXPECT_EQ(b.commands().size(), n);  // no new OFFBOARD request
 }
 
+// Heartbeats keep a fixed 1 s grid from the start whatever the poll rate: polled every
+// 0.3 s, each second's heartbeat goes at the first poll of its second (not 1 s after the
+// previous one, which would make 0.83 Hz).
+TEST(OffboardSession, HeartbeatsKeepTheOneSecondGridWhenPolledEveryThreeTenths) {
+  OffboardSession s(SessionSettings{}, /*arm=*/false, /*dry_run=*/true, 0.0);
+  int heartbeats = 0;
+  for (int i = 0; i <= 100; ++i) heartbeats += s.poll(0.3 * i).heartbeat.has_value();  // 30 s
+  EXPECT_EQ(heartbeats, 31);  // at 0 s, then once in each of the 30 seconds that follow
+}
+
 TEST(OffboardSession, CountsTheAutopilotsHeartbeatsThatSayOffboardWhateverItsOwnState) {
   Bench b(/*arm=*/false);
   b.runUntil(3.0);  // POSCTL: three heartbeats, none OFFBOARD

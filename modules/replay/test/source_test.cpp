@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "tcmpc/common/luma.h"
+#include "tcmpc/io/rawlog.h"
 #include "tcmpc/testing/files.h"
 
 namespace tcmpc::replay {
@@ -147,6 +148,56 @@ TEST(FolderSource, AFrameOfAnotherSizeIsAnErrorNamingIt) {
   o.fps = 10.0;
   const std::string e = errorOf(d.string(), o);
   EXPECT_NE(e.find("a1.png (frame 1) is 80x60, the first frame 64x48"), std::string::npos) << e;
+}
+
+// Both dimensions count: a frame of the first's width but another height is refused.
+TEST(FolderSource, AFrameOfTheSameWidthButAnotherHeightIsAnErrorNamingIt) {
+  const fs::path d = freshDir("heights");
+  cv::imwrite((d / "a0.png").string(), frameImage(0));
+  cv::imwrite((d / "a1.png").string(), frameImage(1, 64, 60));
+  SourceOptions o;
+  o.fps = 10.0;
+  const std::string e = errorOf(d.string(), o);
+  EXPECT_NE(e.find("a1.png (frame 1) is 64x60, the first frame 64x48"), std::string::npos) << e;
+}
+
+// Our rawlog read back: every frame, the first included (it is read ahead for the
+// calibration), in order, with its own pixels and time.
+TEST(RawlogSource, EveryFrameComesBackTheFirstIncludedWithItsPixelsAndTime) {
+  const fs::path d = freshDir("rawlog_frames");
+  features::CameraIntrinsics k;
+  k.width = 64;
+  k.height = 48;
+  k.px = k.py = 80.0;
+  k.u0 = 32.0;
+  k.v0 = 24.0;
+  std::vector<cv::Mat> mats;
+  {
+    io::RawlogWriter w((d / "run.rawlog").string(), (d / "run_Images").string(), k);
+    w.writeConfig("sim: {}\n");
+    for (int i = 0; i < 3; ++i) {
+      mats.push_back(frameImage(i));
+      vpImage<unsigned char> img(48, 64);
+      for (int y = 0; y < 48; ++y)
+        for (int x = 0; x < 64; ++x) img[y][x] = mats.back().at<unsigned char>(y, x);
+      io::RawlogFrame f;
+      f.t = 0.25 * i;
+      f.frame = i;
+      f.image = &img;
+      w.write(f);
+    }
+    w.close();
+  }
+  auto s = openSource((d / "run.rawlog").string(), {});
+  const std::vector<SourceFrame> frames = readAll(*s);
+  ASSERT_EQ(frames.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(frames[i].ok) << frames[i].error;
+    EXPECT_EQ(frames[i].index, i);
+    EXPECT_NEAR(frames[i].t, 0.25 * i, 1e-6);
+    EXPECT_TRUE(sameAs(frames[i].image, mats[i])) << "frame " << i;
+  }
+  EXPECT_FALSE(s->truncated());
 }
 
 TEST(OpenSource, MissingPathEmptyFolderNoTimesAndNonSequencesAreClearErrors) {

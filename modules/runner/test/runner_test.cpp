@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/live.h"
 #include "tcmpc/replay/source.h"
@@ -755,6 +756,34 @@ TEST(FrameLoop, AStopGivesTheInterruptedHoverAsTheLastRowInSimulateReplayAndLive
     EXPECT_EQ(res.end, LiveEnd::kInterrupted);
     expectInterruptedHoverLast(d, res.summary);
   }
+}
+
+// A stop while no frame comes (a live camera that delivers nothing): the loop ends
+// without a frame, and the summary still says the run was interrupted.
+class NoFrameFeed final : public Feed {
+ public:
+  FeedFrame next() override {
+    FeedFrame f;
+    f.status = ReadStatus::kTimeout;
+    return f;
+  }
+};
+
+TEST(FrameLoop, AStopWhileNoFrameComesEndsTheLoopAndTheSummarySaysInterrupted) {
+  const config::AppConfig cfg = config::loadConfig("", {});
+  std::atomic<bool> stop{true};
+  RunOptions o;
+  o.stop = &stop;
+  Runner runner(cfg, o, RunSummary{}, 0);
+  pipeline::Pipeline pipeline(pipelineSettingsFor(cfg));
+  NoFrameFeed feed;
+  NoPlant plant;
+  MeasuredScorer scorer;
+  RoiHint hint(cfg.camera.intrinsics);
+  const LoopResult r = runFrames({feed, plant, scorer, pipeline, nullptr, nullptr}, hint, runner);
+  EXPECT_EQ(r.end, LoopEnd::kInterrupted);
+  EXPECT_EQ(r.frames, 0);
+  EXPECT_TRUE(runner.finish().interrupted);
 }
 
 // The frame-size check compares both dimensions: a frame of the calibration's width but
