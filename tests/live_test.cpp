@@ -399,8 +399,9 @@ TEST(Live, SaveImagesRecordsADatasetThatReplaysToTheSameFeaturesAndCommands) {
     // the first frame: the same intervals up to rounding.
     for (const char* c : {"z_xn", "z_yn", "z_an", "z_theta", "u_vx", "u_vy", "u_vz", "u_wz"}) {
       ASSERT_EQ(a[i].at(c).empty(), b[i].at(c).empty()) << "frame " << i << " " << c;
-      if (!a[i].at(c).empty())
+      if (!a[i].at(c).empty()) {
         EXPECT_NEAR(std::stod(a[i].at(c)), std::stod(b[i].at(c)), 1e-9) << "frame " << i << " " << c;
+      }
     }
   }
   EXPECT_GT(levelled, 0);  // the recording carries the ATTITUDE the frames were levelled with

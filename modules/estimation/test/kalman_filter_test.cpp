@@ -754,7 +754,9 @@ TEST(KalmanFilterFrameAge, EachCommandIsFlownFromItsSendTimeUntilTheNext) {
     }
     EXPECT_LT(maxAbs(kf.commandEstimateAt(0.06) - expect), 1e-12) << "lagged " << lagged;
     // The lagged vehicle's velocity is continuous: u2 starts from what u1 built up.
-    if (lagged) EXPECT_LT(maxAbs(kf.modelVelocityAt(0.04) - v40), 1e-12);
+    if (lagged) {
+      EXPECT_LT(maxAbs(kf.modelVelocityAt(0.04) - v40), 1e-12);
+    }
   }
 }
 
