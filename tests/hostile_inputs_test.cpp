@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
 namespace {
@@ -23,19 +24,11 @@ namespace {
 namespace fs = std::filesystem;
 using tcmpc::testing::slurp;
 
-struct Result {
-  int exit_code{-1};
-  std::string output;  // stdout and stderr
-};
-
-// Unique per test: ctest runs the tests of this file in parallel processes.
-std::string testName() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  return std::string(info->test_suite_name()) + "_" + info->name();
-}
+using Result = tcmpc::testing::CliResult;
+using tcmpc::testing::currentTestName;
 
 fs::path tempPath(const std::string& name) {
-  return fs::path(::testing::TempDir()) / ("tcmpc_hostile_" + testName() + "_" + name);
+  return fs::path(::testing::TempDir()) / ("tcmpc_hostile_" + currentTestName() + "_" + name);
 }
 
 // One shell word.
@@ -48,14 +41,7 @@ std::string q(const std::string& s) {
 // The CLI under `timeout`: a run that hangs (and ignores SIGTERM) is killed after 60 s
 // and fails the exit-code assertion instead of stalling the suite.
 Result run(const std::string& args) {
-  const fs::path log = tempPath("output.txt");
-  const std::string cmd = "timeout -s KILL 60 " + std::string(TCMPC_CLI) + " " + args + " >" +
-                          q(log.string()) + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  Result r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.output = slurp(log);
-  return r;
+  return tcmpc::testing::runCli("timeout -s KILL 60 " + std::string(TCMPC_CLI), args);
 }
 
 fs::path outDir(const std::string& name) {

@@ -39,18 +39,7 @@ Result run(const std::string& args) { return tcmpc::testing::runCli(TCMPC_CLI, a
 
 fs::path outDir(const std::string& name) { return tcmpc::testing::freshDir("tcmpc_live", name); }
 
-/// A UDP port nobody uses now (ctest runs these tests in parallel processes).
-int freePort() {
-  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
-}
+int freePort() { return tcmpc::testing::freeUdpPort(); }
 
 std::string px4() { return "--px4 udp://127.0.0.1:" + std::to_string(freePort()); }
 

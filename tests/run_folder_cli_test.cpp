@@ -35,18 +35,7 @@ fs::path outDir(const std::string& name) {
   return tcmpc::testing::freshDir("tcmpc_folder", name);
 }
 
-/// A UDP port nobody uses now (ctest runs tests in parallel processes).
-int freePort() {
-  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
-}
+int freePort() { return tcmpc::testing::freeUdpPort(); }
 
 const std::string kDataset = std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach";
 

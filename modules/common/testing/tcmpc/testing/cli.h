@@ -2,8 +2,11 @@
 // folders (ctest runs the tests of one file in parallel processes).
 #pragma once
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -111,6 +114,19 @@ inline CliResult interruptCli(const std::string& cli, const std::vector<std::str
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1000 - WTERMSIG(status);
   r.output = slurp(log);
   return r;
+}
+
+/// A loopback UDP port nobody uses now (ctest runs tests in parallel processes).
+inline int freeUdpPort() {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
 }
 
 /// An empty folder of the running test: TempDir/<prefix>_<test>_<name> (removed first).
