@@ -4,15 +4,18 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "bag_source.h"
@@ -32,8 +35,66 @@ namespace {
 constexpr size_t kDecodeAhead = 2;
 
 /// One image file to a frame (ok false with the reason when it cannot be read).
+/// More pixels than any camera frame has (8192 x 8192): a header that claims more is
+/// refused before decoding, which would take seconds and a gigabyte, deaf to Ctrl-C.
+constexpr uint64_t kMaxFramePixels = uint64_t{8192} * 8192;
+
+uint32_t bigEndian(const unsigned char* p, int bytes) {
+  uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
+  return v;
+}
+
+/// Width and height a JPEG's frame header (SOFn) claims, walking the segments from SOI.
+std::optional<std::pair<uint64_t, uint64_t>> jpegSize(std::ifstream& in) {
+  unsigned char seg[9];
+  in.seekg(2);
+  while (in.read(reinterpret_cast<char*>(seg), 4) && seg[0] == 0xFF) {
+    const int marker = seg[1];
+    const uint32_t length = bigEndian(seg + 2, 2);
+    const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
+                     marker != 0xCC;
+    if (sof) {
+      if (!in.read(reinterpret_cast<char*>(seg), 5)) return std::nullopt;
+      return std::make_pair(uint64_t{bigEndian(seg + 3, 2)}, uint64_t{bigEndian(seg + 1, 2)});
+    }
+    if (length < 2) return std::nullopt;
+    in.seekg(length - 2, std::ios::cur);
+  }
+  return std::nullopt;
+}
+
+/// Width and height the image's header claims (PNG, JPEG, binary PGM/PPM); nullopt when
+/// it is none of them or the header is unreadable (the decoder then says what is wrong).
+std::optional<std::pair<uint64_t, uint64_t>> claimedSize(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char h[24] = {};
+  if (!in.read(reinterpret_cast<char*>(h), 2)) return std::nullopt;
+  if (h[0] == 0xFF && h[1] == 0xD8) return jpegSize(in);
+  if (h[0] == 'P' && (h[1] == '5' || h[1] == '6')) {
+    uint64_t w = 0, hgt = 0;
+    if (in >> w >> hgt) return std::make_pair(w, hgt);  // comments are rare in frames
+    return std::nullopt;
+  }
+  if (!in.read(reinterpret_cast<char*>(h) + 2, 22) || h[0] != 0x89 || h[1] != 'P')
+    return std::nullopt;
+  return std::make_pair(uint64_t{bigEndian(h + 16, 4)}, uint64_t{bigEndian(h + 20, 4)});
+}
+
+/// True when a claimed size is more than a camera frame (overflow-safe).
+bool tooLarge(const std::pair<uint64_t, uint64_t>& s) {
+  return s.first > kMaxFramePixels || s.second > kMaxFramePixels ||
+         s.first * s.second > kMaxFramePixels;
+}
+
 SourceFrame decodeFile(const std::string& file, SourceFrame f) {
   const auto t0 = std::chrono::steady_clock::now();
+  if (const auto size = claimedSize(file); size && tooLarge(*size)) {
+    f.error = "cannot decode the image " + file + " (its header claims " +
+              std::to_string(size->first) + "x" + std::to_string(size->second) +
+              " pixels, more than a camera frame: corrupt, or not a frame)";
+    return f;
+  }
   // IMREAD_UNCHANGED keeps 16-bit and alpha; toGrey applies the project's luma.
   cv::Mat m;
   try {

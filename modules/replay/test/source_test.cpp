@@ -291,36 +291,73 @@ TEST(PatternSource, AWidthAbove32DigitsIsRefusedNamingThePattern) {
 
 // GIVEN a PNG whose header claims 60000x60000 px (OpenCV refuses to allocate it, by
 // throwing), THEN it is a skipped frame naming the file, and the next frame is read.
-TEST(FolderSource, AHeaderClaimingAHugeImageIsASkippedFrame) {
-  const fs::path d = freshDir("huge_header");
-  cv::imwrite((d / "img0.png").string(), frameImage(0));
-  cv::imwrite((d / "img2.png").string(), frameImage(2));
+/// A copy of an 8x8 PNG whose IHDR claims w x h (its CRC recomputed).
+std::string pngClaiming(const fs::path& dir, uint32_t w, uint32_t h) {
   cv::Mat small(8, 8, CV_8UC1, cv::Scalar(0));
-  cv::imwrite((d / "img1.png").string(), small);
-  std::string png = testing::slurp(d / "img1.png");
+  cv::imwrite((dir / "small.png").string(), small);
+  std::string png = testing::slurp(dir / "small.png");
+  fs::remove(dir / "small.png");
   // IHDR's width and height (bytes 16..23), then its CRC (bytes 29..32) recomputed.
   const auto put32 = [&png](size_t at, uint32_t v) {
     for (int k = 0; k < 4; ++k) png[at + k] = static_cast<char>(v >> (24 - 8 * k));
   };
-  put32(16, 60000);
-  put32(20, 60000);
+  put32(16, w);
+  put32(20, h);
   uint32_t c = 0xFFFFFFFFu;
   for (size_t i = 12; i < 29; ++i) {
     c ^= static_cast<unsigned char>(png[i]);
     for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
   }
   put32(29, c ^ 0xFFFFFFFFu);
-  std::ofstream(d / "img1.png", std::ios::binary) << png;
+  return png;
+}
+
+// A header claiming more pixels than OpenCV allocates (60000x60000), or fewer but still
+// more than a camera frame has (20000x20000: OpenCV would spend seconds and 400 MB on
+// it), is a skipped frame naming the file, refused before decoding.
+TEST(FolderSource, AHeaderClaimingAHugeImageIsASkippedFrame) {
+  for (const uint32_t side : {60000u, 20000u}) {
+    const fs::path d = freshDir("huge_header_" + std::to_string(side));
+    cv::imwrite((d / "img0.png").string(), frameImage(0));
+    cv::imwrite((d / "img2.png").string(), frameImage(2));
+    std::ofstream(d / "img1.png", std::ios::binary) << pngClaiming(d, side, side);
+    SourceOptions o;
+    o.fps = 10.0;
+    const auto frames = readAll(*openSource(d.string(), o));
+    ASSERT_EQ(frames.size(), 3u);
+    EXPECT_TRUE(frames[0].ok);
+    EXPECT_FALSE(frames[1].ok);
+    EXPECT_NE(frames[1].error.find("cannot decode the image " + (d / "img1.png").string() +
+                                   " (its header claims " + std::to_string(side) + "x" +
+                                   std::to_string(side)),
+              std::string::npos)
+        << frames[1].error;
+    EXPECT_TRUE(frames[2].ok);
+  }
+}
+
+// The same for a binary PGM and a JPEG whose frame header claims 20000x20000.
+TEST(FolderSource, PgmAndJpegHeadersClaimingAHugeImageAreSkippedFrames) {
+  const fs::path d = freshDir("huge_pgm_jpeg");
+  std::ofstream(d / "a.pgm", std::ios::binary) << "P5\n20000 20000\n255\n" << std::string(64, '\0');
+  cv::imwrite((d / "small.jpg").string(), frameImage(0));
+  std::string jpg = testing::slurp(d / "small.jpg");
+  fs::remove(d / "small.jpg");
+  const size_t sof = jpg.find("\xFF\xC0");
+  ASSERT_NE(sof, std::string::npos);
+  for (const size_t at : {sof + 5, sof + 7}) {  // height, then width: 20000 = 0x4E20
+    jpg[at] = '\x4E';
+    jpg[at + 1] = '\x20';
+  }
+  std::ofstream(d / "b.jpg", std::ios::binary) << jpg;
   SourceOptions o;
   o.fps = 10.0;
   const auto frames = readAll(*openSource(d.string(), o));
-  ASSERT_EQ(frames.size(), 3u);
-  EXPECT_TRUE(frames[0].ok);
-  EXPECT_FALSE(frames[1].ok);
-  EXPECT_NE(frames[1].error.find("cannot decode the image " + (d / "img1.png").string()),
-            std::string::npos)
-      << frames[1].error;
-  EXPECT_TRUE(frames[2].ok);
+  ASSERT_EQ(frames.size(), 2u);
+  for (const SourceFrame& f : frames) {
+    EXPECT_FALSE(f.ok);
+    EXPECT_NE(f.error.find("its header claims 20000x20000"), std::string::npos) << f.error;
+  }
 }
 
 }  // namespace
