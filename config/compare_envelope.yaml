@@ -16,7 +16,9 @@ scenarios:
   - name: envelope
     type: envelope
     starts: 40
-    set: [mission.enabled=false, sim.duration=12]
+    # Every variant searches when the tag is not in view (mission.search_yaw_rate): without
+    # it, 7 of these starts never show the tag and every variant fails them.
+    set: [mission.enabled=false, sim.duration=12, mission.search_yaw_rate=0.5]
     ranges:
       distance: [1.8, 3.5]      # m in front of the tag
       lateral: [-0.8, 0.8]      # m, right +

@@ -140,6 +140,8 @@ mission:
   traverse_speed: 0.5  # m/s
   traverse_distance: 0.7  # m
   done_hover_s: 1.5  # s
+  search_yaw_rate: 0  # rad/s
+  search_after_s: 0.5  # s
 px4:
   setpoint_frame: local_ned
   setpoint_rate_hz: 30  # Hz

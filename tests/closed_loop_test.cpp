@@ -231,5 +231,28 @@ TEST(KalmanFilter, GivenTwoFramesOfLatencyThenPredictingOverItSettlesSooner) {
   EXPECT_LT(rejected_on, rejected_off);
 }
 
+// Search (mission.search_yaw_rate): GIVEN a start of the robustness envelope from which
+// the tag is never in view (2.1 m ahead, 0.73 m right, 0.34 m high, yaw 13.6 deg: the
+// tag sits beyond the image's edge), WHEN the vehicle hovers THEN it never sees the tag;
+// WHEN it searches THEN it finds the tag, converges and settles, and the search command
+// never exceeds the yaw-rate limit.
+TEST(Search, GivenATagOutOfViewThenHoveringNeverFindsItAndSearchingConverges) {
+  const std::vector<std::string> start = {
+      "control.controller=tcmpc",         "kf.enabled=true",
+      "sim.start_offset=[2.1181,0.7313,-0.3393]", "sim.start_yaw_deg=13.5675",
+      "sim.pixel_noise=0.9159",           "sim.duration=12"};
+  const runner::RunSummary hover = fly(load("", start));
+  EXPECT_EQ(hover.detected_frames, 0);
+  EXPECT_FALSE(hover.convergence_time_s.has_value());
+  std::vector<std::string> searching = start;
+  searching.push_back("mission.search_yaw_rate=0.5");
+  const runner::RunSummary found = fly(load("", searching));
+  EXPECT_GT(found.detected_frames, 0);
+  EXPECT_TRUE(found.convergence_time_s.has_value()) << found.toJson().dump(2);
+  EXPECT_TRUE(found.settling_time_s.has_value());
+  EXPECT_LT(found.final_error_norm.value_or(1e9), 0.1);
+  EXPECT_EQ(found.input_violations, 0);
+}
+
 }  // namespace
 }  // namespace tcmpc

@@ -387,6 +387,11 @@ std::vector<std::string> crossKeyErrors(const AppConfig& cfg) {
                      ": must not exceed limiter.max_speed = " + formatValue(cfg.limiter.max_speed) +
                      " m/s");
   }
+  if (cfg.mission.search_yaw_rate > cfg.limiter.max_yaw_rate) {
+    errors.push_back("mission.search_yaw_rate = " + formatValue(cfg.mission.search_yaw_rate) +
+                     ": must not exceed limiter.max_yaw_rate = " +
+                     formatValue(cfg.limiter.max_yaw_rate) + " rad/s");
+  }
   return errors;
 }
 

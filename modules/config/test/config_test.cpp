@@ -621,6 +621,15 @@ TEST(Config, TheLimiterHasCeilingsAMulticopterCanFly) {
             std::vector<std::string>{"limiter.max_speed = 0: must be in (0, 5]"});
 }
 
+// The search turns through the same safety limit as the controller's commands.
+TEST(Config, TheSearchYawRateMayNotExceedTheLimiters) {
+  EXPECT_TRUE(errorsOf("", {"mission.search_yaw_rate=1"}).empty());
+  EXPECT_EQ(errorsOf("", {"mission.search_yaw_rate=1.5"}),
+            std::vector<std::string>{"mission.search_yaw_rate = 1.5: must not exceed "
+                                     "limiter.max_yaw_rate = 1 rad/s"});
+  EXPECT_TRUE(errorsOf("", {"mission.search_yaw_rate=1.5", "limiter.max_yaw_rate=2"}).empty());
+}
+
 // GIVEN sim.pixel_noise beyond what the filter may be told (kf.pixel_noise_std <= 100),
 // THEN the key the user set is named.
 TEST(Config, PixelNoiseIsBoundedWhereItIsSet) {

@@ -14,9 +14,22 @@ void Mission::enter(Phase p, double t) {
   starts_[static_cast<size_t>(p)] = t;
 }
 
+void Mission::search(StepRecord& r) {
+  r.u = Eigen::Vector4d(0.0, 0.0, 0.0, search_dir_ * settings_.search_yaw_rate);
+  r.hover = false;
+  search_yaw_ += search_dir_ * settings_.search_yaw_rate * ts_;
+  if (search_dir_ * search_yaw_ >= search_arc_ - 1e-12) {
+    search_dir_ = -search_dir_;
+    search_arc_ += kSearchArcStep;
+  }
+}
+
 void Mission::update(StepRecord& r) {
   if (!starts_[0]) starts_[0] = r.t;
   if (phase_ == Phase::kAcquire && r.servoing) enter(Phase::kServo, r.t);
+  if (phase_ == Phase::kAcquire && settings_.search_yaw_rate > 0.0 &&
+      r.t - *starts_[0] >= settings_.search_after_s - 1e-9)
+    search(r);
   if (phase_ == Phase::kServo && settings_.enabled) {
     // Converged by what the vehicle knows (the error the controller used); a coasted
     // frame counts, a hover (no error) resets the hold.

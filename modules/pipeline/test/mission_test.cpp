@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 namespace tcmpc::pipeline {
 namespace {
 
@@ -112,6 +115,57 @@ TEST(Mission, FinishedOnlyAfterHoveringDoneHoverSeconds) {
   const double done_at = *m.phaseStarts()[3];
   EXPECT_FALSE(m.finished(done_at + 0.4));
   EXPECT_TRUE(m.finished(done_at + 0.5));
+}
+
+// Search: with nothing in view, hover for search_after_s, then turn at search_yaw_rate in
+// widening arcs about the start heading (+30 deg, then to -60, then to +90 deg, ...);
+// the first frame the controller runs ends it and its command goes through untouched.
+TEST(Mission, WithNothingInViewItSearchesInWideningArcsUntilTheControllerRuns) {
+  MissionSettings ms = settings();
+  ms.search_yaw_rate = 0.5;  // rad/s: 0.05 rad a frame at kTs
+  ms.search_after_s = 0.2;
+  Mission m(ms, features::MountKind::kForward, kTs);
+  double yaw = 0.0, lowest = 0.0, highest = 0.0;
+  int reversals = 0;
+  double last_rate = 0.0;
+  int k = 0;
+  for (; k < 200; ++k) {
+    StepRecord r = frame(k, false, 0.0);
+    r.u.setZero();  // the pipeline's hover
+    m.update(r);
+    EXPECT_EQ(r.phase, Phase::kAcquire);
+    if (k * kTs < 0.2 - 1e-9) {
+      EXPECT_EQ(r.u, Eigen::Vector4d::Zero()) << "frame " << k;  // waits first
+      continue;
+    }
+    EXPECT_FALSE(r.hover);
+    EXPECT_EQ(r.u.head<3>(), Eigen::Vector3d::Zero());
+    EXPECT_DOUBLE_EQ(std::abs(r.u[3]), 0.5);
+    if (last_rate != 0.0 && r.u[3] != last_rate) ++reversals;
+    last_rate = r.u[3];
+    yaw += r.u[3] * kTs;
+    lowest = std::min(lowest, yaw);
+    highest = std::max(highest, yaw);
+  }
+  // 198 frames of 0.05 rad: the turn reverses at +30, -60, +90 and -120 deg (each within
+  // one frame's turn past the arc) and is on its way to +150 deg.
+  EXPECT_EQ(reversals, 4);
+  EXPECT_NEAR(highest, 3 * kSearchArcStep, 0.05);
+  EXPECT_NEAR(lowest, -4 * kSearchArcStep, 0.05);
+  StepRecord found = frame(k, true, 0.5);
+  m.update(found);
+  EXPECT_EQ(found.phase, Phase::kServo);
+  EXPECT_EQ(found.u, Eigen::Vector4d(0.1, 0.2, 0.3, 0.4));
+}
+
+TEST(Mission, WithoutASearchRateAcquiringHovers) {
+  Mission m(settings(), features::MountKind::kForward, kTs);
+  for (int k = 0; k < 50; ++k) {
+    StepRecord r = frame(k, false, 0.0);
+    r.u.setZero();
+    m.update(r);
+    EXPECT_EQ(r.u, Eigen::Vector4d::Zero());
+  }
 }
 
 }  // namespace

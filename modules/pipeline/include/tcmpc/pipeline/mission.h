@@ -1,5 +1,5 @@
 // The mission around the servoing (the paper's experiment): acquire (hover until
-// the tag is seen) -> servo -> traverse (once |e| < threshold has held for hold_s, fly
+// the tag is seen; with mission.search_yaw_rate, turn to look for it) -> servo -> traverse (once |e| < threshold has held for hold_s, fly
 // forward through the gate at a set speed, holding the alignment the servoing reached)
 // -> done (hover). With a downward camera there is no gate: done follows the hold.
 #pragma once
@@ -26,6 +26,12 @@ struct MissionSettings {
                                   // vehicle's size and stops 0.3 m before the tag board
   double done_hover_s{1.5};       // a simulation goes on hovering this long after done (the
                                   // vehicle coasts on after the last traverse command), s
+  /// Search: after search_after_s of acquiring with nothing in view, turn at this yaw
+  /// rate (rad/s; 0: hover and wait) in arcs that widen by kSearchArcStep each time the
+  /// turn reverses (+30 deg, then -60, +90, ... about the start heading), until the
+  /// controller runs.
+  double search_yaw_rate{0.0};
+  double search_after_s{0.5};
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -36,8 +42,13 @@ struct MissionSettings {
     v({"traverse_speed", "m/s", Rule::range(1e-3, 2)}, s.traverse_speed);
     v({"traverse_distance", "m", Rule::range(0, 100)}, s.traverse_distance);
     v({"done_hover_s", "s", Rule::range(0, 3600)}, s.done_hover_s);
+    v({"search_yaw_rate", "rad/s", Rule::range(0, 2)}, s.search_yaw_rate);
+    v({"search_after_s", "s", Rule::range(0, 3600)}, s.search_after_s);
   }
 };
+
+/// How much wider each arc of the search is than the one before, rad (30 deg).
+constexpr double kSearchArcStep = 0.5235987755982988;
 
 class Mission {
  public:
@@ -59,6 +70,8 @@ class Mission {
 
  private:
   void enter(Phase p, double t);
+  /// Acquire with nothing in view for search_after_s: this frame's search command.
+  void search(StepRecord& r);
 
   MissionSettings settings_;
   features::MountKind mount_;
@@ -67,6 +80,11 @@ class Mission {
   std::array<std::optional<double>, 4> starts_{};
   double held_s_{0.0};       // time |e| has stayed below the threshold
   double travelled_m_{0.0};  // commanded distance of the traverse so far
+  // The search: yaw turned from the start heading (commanded, rad), the direction of the
+  // turn (+1 / -1) and the arc at which it next reverses (rad).
+  double search_yaw_{0.0};
+  double search_dir_{1.0};
+  double search_arc_{kSearchArcStep};
 };
 
 }  // namespace tcmpc::pipeline
