@@ -1,4 +1,5 @@
 #include "tcmpc/control/mpc.h"
+#include "typical_plant.h"
 
 #include <gtest/gtest.h>
 
@@ -13,14 +14,8 @@
 namespace tcmpc::control {
 namespace {
 
-constexpr double kTs = 1.0 / 30.0;
-
-// A forward-camera-like interaction: translations about -1, small couplings.
-Eigen::Matrix4d typicalL() {
-  Eigen::Matrix4d L;
-  L << 0.05, -1.0, 0.02, 0.3, 0.01, 0.03, -1.0, 0.0, -1.0, 0.02, 0.01, 0.0, 0.0, 0.0, 0.0, -1.0;
-  return L;
-}
+using testing::kTs;
+using testing::typicalL;
 
 // Explicit (uncondensed) cost: J(U) = sum_{i<N} e_i'Qe_i + u_i'Ru_i + e_N'Pe_N.
 double explicitCost(const Eigen::VectorXd& U, const Eigen::Vector4d& e0, const Eigen::Matrix4d& B,
@@ -935,7 +930,9 @@ TEST(SpeedPolytope, GivenRandomProblemsThenEveryPlannedInputIsInsideTheLimitersB
         box_outside += outside;
       }
       EXPECT_GT(box_outside, 10) << common::enumName(kind) << " " << max_speed;
-      if (kind == ControllerKind::kTcmpc) EXPECT_GT(softened, 0) << max_speed;  // soft path
+      if (kind == ControllerKind::kTcmpc) {
+        EXPECT_GT(softened, 0) << max_speed;  // the soft path was exercised
+      }
     }
   }
 }

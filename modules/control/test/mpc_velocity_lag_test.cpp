@@ -11,17 +11,13 @@
 #include <vector>
 
 #include "tcmpc/control/mpc.h"
+#include "typical_plant.h"
 
 namespace tcmpc::control {
 namespace {
 
-constexpr double kTs = 1.0 / 30.0;
-
-Eigen::Matrix4d typicalL() {
-  Eigen::Matrix4d L;
-  L << 0.05, -1.0, 0.02, 0.3, 0.01, 0.03, -1.0, 0.0, -1.0, 0.02, 0.01, 0.0, 0.0, 0.0, 0.0, -1.0;
-  return L;
-}
+using testing::kTs;
+using testing::typicalL;
 
 MpcSettings lagSettings(int horizon) {
   MpcSettings s;
