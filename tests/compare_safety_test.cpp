@@ -175,4 +175,30 @@ TEST(CompareSafety, ARerunRemovesThePreviousSweepsRunFoldersAndNothingElse) {
   EXPECT_EQ(snapshot(root), held) << "a refused rerun changed a file";
 }
 
+// The regression gate's baseline (or the sweep's own config) inside --out would be
+// overwritten by the sweep's table.csv (compare.yaml): refused before anything runs.
+TEST(CompareSafety, ABaselineOrConfigInsideOutExits2NamingBothAndIsKept) {
+  const fs::path root = sandbox();
+  const fs::path cfg = writeConfig(root / "sweep.yaml", kScenario + "seeds: [1]\nvariants:\n" + kIbvs);
+  const fs::path out = root / "out";
+  ASSERT_EQ(run("compare --config " + cfg.string() + " --no-plots -q --out " + out.string())
+                .exit_code,
+            0);
+  const std::string tolerance = std::string(TCMPC_SOURCE_DIR) + "/tests/data/compare_tolerance.yaml";
+  const auto before = snapshot(root);
+  const Result r = run("compare --config " + cfg.string() + " --baseline " +
+                       (out / "table.csv").string() + " --tolerance " + tolerance +
+                       " --no-plots -q --out " + out.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--out " + out.string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find((out / "table.csv").string()), std::string::npos) << r.output;
+  EXPECT_EQ(snapshot(root), before);  // the baseline and the rest as they were
+  const fs::path inner = writeConfig(out / "again.yaml", kScenario + "seeds: [1]\nvariants:\n" + kIbvs);
+  const auto with_config = snapshot(root);
+  const Result c = run("compare --config " + inner.string() + " --no-plots -q --out " + out.string());
+  EXPECT_EQ(c.exit_code, 2) << c.output;
+  EXPECT_NE(c.output.find(inner.string()), std::string::npos) << c.output;
+  EXPECT_EQ(snapshot(root), with_config);
+}
+
 }  // namespace

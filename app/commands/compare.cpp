@@ -20,6 +20,7 @@
 #include "tcmpc/common/error.h"
 #include "tcmpc/compare/compare.h"
 #include "tcmpc/config/config.h"
+#include "tcmpc/runner/run_folder.h"
 #include "tcmpc/runner/stop.h"
 
 namespace tcmpc::cli {
@@ -189,6 +190,8 @@ void prepareOut(const CompareArgs& a, const cmp::CompareConfig& cfg,
 }
 
 int runCompareCommand(const CompareArgs& a, const std::string& program) {
+  // Inputs are never outputs: compare writes table.csv and compare.yaml into --out.
+  runner::checkNotAnInput(a.out, {a.config_file, a.baseline, a.tolerance}, "--out");
   cmp::CompareConfig cfg = cmp::loadCompareConfig(a.config_file, a.repeats);
   const Gate g = loadGate(a);
   selectScenarios(cfg, a);
@@ -213,6 +216,7 @@ int runCompareCommand(const CompareArgs& a, const std::string& program) {
 }
 
 int runMergeCommand(const CompareArgs& a) {
+  runner::checkNotAnInput(a.out, {a.baseline, a.tolerance}, "--out");
   const Gate g = loadGate(a);
   const auto rows = cmp::merge(a.merge_dirs, a.out);
   if (!a.quiet) {
