@@ -13,7 +13,6 @@
 #include "../printers.h"
 #include "../run_flags.h"
 #include "tcmpc/replay/v4l2.h"
-#include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/live.h"
 #include "tcmpc/sitl/sitl.h"
 
@@ -146,7 +145,7 @@ int runLiveCommand(const LiveArgs& a) {
     opt.progress = [](double t, double) { std::fprintf(stderr, "\r  live %.0f s", t); };
   }
   const runner::LiveResult res =
-      recordingFailure(opt, runner::runIdentity(cfg, simulated ? "live sim" : "live", "measured"),
+      recordingFailure(opt, runner::liveIdentity(cfg, live),
                        [&] { return runner::runLive(cfg, live, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");
   if (!a.run.quiet) {

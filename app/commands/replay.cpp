@@ -12,7 +12,6 @@
 #include "tcmpc/common/error.h"
 #include "tcmpc/common/params.h"
 #include "../run_flags.h"
-#include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/replay.h"
 
 namespace tcmpc::cli {
@@ -87,7 +86,7 @@ int runReplayCommand(const ReplayArgs& a) {
     };
   }
   const runner::RunSummary s = recordingFailure(
-      opt, runner::runIdentity(cfg, "replay", "measured"),
+      opt, runner::replayIdentity(cfg),
       [&] { return runner::runReplay(cfg, r, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.run.quiet) printReplaySummary(s, a.input, a.run.out);

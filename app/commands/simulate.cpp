@@ -11,7 +11,6 @@
 #include "../printers.h"
 #include "../run_flags.h"
 #include "tcmpc/common/enum_names.h"
-#include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/simulate.h"
 
 namespace tcmpc::cli {
@@ -60,11 +59,8 @@ int runSimulate(const SimulateArgs& a) {
     };
   }
   opt.inputs.push_back(cfg.camera.calibration_file);
-  runner::RunSummary identity =
-      runner::runIdentity(cfg, common::enumName(cfg.sim.scenario), "truth");
-  identity.camera_mode = common::enumName(cfg.sim.camera_mode);
-  const runner::RunSummary summary =
-      recordingFailure(opt, identity, [&] { return runner::runSimulation(cfg, opt); });
+  const runner::RunSummary summary = recordingFailure(
+      opt, runner::simulationIdentity(cfg), [&] { return runner::runSimulation(cfg, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.run.quiet) printSummary(summary, a.run.out, a.save_images);
   if (summary.interrupted) {

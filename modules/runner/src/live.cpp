@@ -162,6 +162,10 @@ void writeAutopilotLog(const std::string& path, const sitl::FakeAutopilot& ap, d
 
 }  // namespace
 
+RunSummary liveIdentity(const config::AppConfig& cfg, const LiveOptions& live) {
+  return runIdentity(cfg, sitl::isSimDevice(live.device) ? "live sim" : "live", "measured");
+}
+
 LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
                    const RunOptions& options) {
   checkTargetId(cfg_in);
@@ -195,7 +199,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   pipeline::Pipeline pipeline(ps);
   detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
   RoiHint hint(k);
-  Runner runner(cfg, options, runIdentity(cfg, simulated ? "live sim" : "live", "measured"), 0);
+  Runner runner(cfg, options, liveIdentity(cfg, live), 0);
 
   LiveResult result;
   int read = 0;
@@ -236,13 +240,11 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   s.kf_input = common::enumName(ps.kf_input);
   link.fill(&s.link, options.record_timing);
   s.link.frames_dropped_driver = driver_dropped;
-  if (!recording_failed) {
-    result.summary = runner.finish();
-    return result;
-  }
   try {
-    result.summary = runner.finish();  // writes what it can, then throws the first error
+    result.summary = runner.finish();
   } catch (const RecordingFailed&) {
+    // Only after the loop ended on it (recording_failed): finish() wrote what it could,
+    // and liveExit() reports the first error with the zero velocity commanded.
     result.summary = runner.summary();
   }
   return result;

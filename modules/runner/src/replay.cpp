@@ -95,6 +95,10 @@ features::CameraIntrinsics cameraFor(const config::AppConfig& cfg, const ReplayO
 
 }  // namespace
 
+RunSummary replayIdentity(const config::AppConfig& cfg) {
+  return runIdentity(cfg, "replay", "measured");
+}
+
 RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
                      const RunOptions& options) {
   checkTargetId(cfg_in);
@@ -112,7 +116,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
   RoiHint hint(k);
 
-  const RunSummary identity = runIdentity(cfg, "replay", "measured");
+  const RunSummary identity = replayIdentity(cfg);
   std::optional<AutopilotLink> link;
   if (!r.px4_url.empty()) {
     link.emplace(cfg.px4, r.px4_url, /*arm=*/false, /*dry_run=*/false, r.quiet);

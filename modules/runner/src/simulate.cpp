@@ -246,6 +246,12 @@ void fillSimulationSummary(const config::AppConfig& cfg, const pipeline::Pipelin
 
 }  // namespace
 
+RunSummary simulationIdentity(const config::AppConfig& cfg) {
+  RunSummary identity = runIdentity(cfg, common::enumName(cfg.sim.scenario), "truth");
+  identity.camera_mode = common::enumName(cfg.sim.camera_mode);
+  return identity;
+}
+
 RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options) {
   const double ts = cfg.control.ts;
   const long planned = std::lround(cfg.sim.duration / ts);
@@ -270,9 +276,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   if (rendered) detector.emplace(cfg.detection, cfg.target.tag_id);
   RoiHint hint(cfg.camera.intrinsics);
 
-  RunSummary identity = runIdentity(cfg, common::enumName(cfg.sim.scenario), "truth");
-  identity.camera_mode = common::enumName(cfg.sim.camera_mode);
-  Runner runner(cfg, options, identity, frames);
+  Runner runner(cfg, options, simulationIdentity(cfg), frames);
 
   SimFeed feed(simulator, frames, rendered, cfg.limiter.max_speed);
   SimPlant plant(simulator, ts);

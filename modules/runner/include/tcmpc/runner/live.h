@@ -42,6 +42,9 @@ struct LiveResult {
 /// @throws replay::InputError (exit 3) for a device that cannot be opened or frames that
 /// do not match the calibration; mavlink::LinkError (exit 4) when the autopilot is not
 /// heard at the start; std::invalid_argument (exit 2) for a bad URL or a sim:// option.
+/// The identity fields runLive's summary starts from (and a failed live run's).
+RunSummary liveIdentity(const config::AppConfig& cfg, const LiveOptions& live);
+
 LiveResult runLive(const config::AppConfig& cfg, const LiveOptions& live,
                    const RunOptions& options);
 

@@ -37,6 +37,9 @@ struct ReplayOptions {
 /// calibration, a frame size that is not the calibration's; config::ConfigError for a bad
 /// target id; mavlink::LinkError (exit 4) when the autopilot of px4_url is not heard.
 /// A link that fails during the replay ends it: summary.link.fault says why (exit 4).
+/// The identity fields runReplay's summary starts from (and a failed replay's).
+RunSummary replayIdentity(const config::AppConfig& cfg);
+
 RunSummary runReplay(const config::AppConfig& cfg, const ReplayOptions& replay,
                      const RunOptions& options);
 

@@ -30,4 +30,8 @@ pipeline::Observation observe(const sim::SimFrame& frame);
 ///         std::runtime_error when an output file cannot be written.
 RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options);
 
+/// The identity fields runSimulation's summary starts from (also the summary of a
+/// simulation that fails before it ends: the front end's recordFailedRun).
+RunSummary simulationIdentity(const config::AppConfig& cfg);
+
 }  // namespace tcmpc::runner
