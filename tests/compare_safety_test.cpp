@@ -18,6 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using tcmpc::testing::slurp;
+using tcmpc::testing::snapshot;
 using Result = tcmpc::testing::CliResult;
 
 Result run(const std::string& args) { return tcmpc::testing::runCli(TCMPC_CLI, args); }
@@ -27,16 +28,6 @@ fs::path sandbox() {
   const fs::path root = tcmpc::testing::freshDir("tcmpc_cmp_safety", "root");
   fs::create_directories(root);
   return root;
-}
-
-/// Every file and folder under `root` (relative path -> its bytes, "" for a folder), so
-/// that one comparison says nothing was added, removed or changed.
-std::map<std::string, std::string> snapshot(const fs::path& root) {
-  std::map<std::string, std::string> s;
-  if (!fs::exists(root)) return s;
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    s[fs::relative(e.path(), root).string()] = e.is_regular_file() ? slurp(e.path()) : "";
-  return s;
 }
 
 /// The snapshot of `root` without what is under its folder `inside`.

@@ -23,6 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using tcmpc::testing::slurp;
+using tcmpc::testing::snapshot;
 
 using Result = tcmpc::testing::CliResult;
 using tcmpc::testing::currentTestName;
@@ -54,26 +55,6 @@ fs::path writeFile(const std::string& name, const std::string& bytes) {
   const fs::path p = tempPath(name);
   std::ofstream(p, std::ios::binary) << bytes;
   return p;
-}
-
-// FNV-1a of a file's bytes, or of every file of a folder (names and bytes, in order).
-std::uint64_t checksum(const fs::path& p) {
-  std::uint64_t h = 14695981039346656037ull;
-  const auto add = [&h](const std::string& bytes) {
-    for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
-  };
-  if (!fs::is_directory(p)) {
-    add(slurp(p));
-    return h;
-  }
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(p)) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  for (const auto& f : files) {
-    add(f.filename().string());
-    add(slurp(f));
-  }
-  return h;
 }
 
 // What must never reach the user: a crash report, an uncaught exception, a library's words.
@@ -118,7 +99,7 @@ std::string cameraXml(const std::string& width, const std::string& u0) {
 // before). Exit 2 naming the file, the key and that the alias is recursive.
 TEST(HostileInputs, RecursiveYamlAliasExits2NamingTheFile) {
   const fs::path f = writeFile("recursive.yaml", "sim: &s {duration: 5, self: *s}\n");
-  const std::uint64_t before = checksum(f);
+  const auto before = snapshot(f);
   const Result r = run("simulate --camera-mode geometric --config " + q(f.string()) + " --out " +
                        outDir("x").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
@@ -126,14 +107,14 @@ TEST(HostileInputs, RecursiveYamlAliasExits2NamingTheFile) {
             std::string::npos)
       << r.output;
   expectOwnMessage(r);
-  EXPECT_EQ(checksum(f), before);
+  EXPECT_EQ(snapshot(f), before);
 }
 
 // 2. A pattern whose %d pads to a billion digits (a hang that ignored SIGTERM before).
 TEST(HostileInputs, PatternWithAHugeWidthExits2NamingIt) {
   const fs::path images = pgmFolder("images", 2);
   const fs::path camera = writeFile("camera.yaml", kBaseConfig);
-  const std::uint64_t before = checksum(images), camera_before = checksum(camera);
+  const auto before = snapshot(images), camera_before = snapshot(camera);
   const std::string pattern = (images / "img_%999999999d.png").string();
   const Result r = run("replay -q --fps 30 --camera " + q(camera.string()) + " --input " +
                        q(pattern) + " --out " + outDir("x").string());
@@ -142,14 +123,14 @@ TEST(HostileInputs, PatternWithAHugeWidthExits2NamingIt) {
       << r.output;
   EXPECT_NE(r.output.find("the width must be at most 32"), std::string::npos) << r.output;
   expectOwnMessage(r);
-  EXPECT_EQ(checksum(images), before);
-  EXPECT_EQ(checksum(camera), camera_before);
+  EXPECT_EQ(snapshot(images), before);
+  EXPECT_EQ(snapshot(camera), camera_before);
 }
 
 // 3. The limiter's ceilings: 5 m/s and 2 rad/s; beyond, the key, the value and the rule.
 TEST(HostileInputs, LimiterAboveItsCeilingsExits2NamingKeyValueAndRule) {
   const fs::path base = writeFile("base.yaml", kBaseConfig);
-  const std::uint64_t before = checksum(base);
+  const auto before = snapshot(base);
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"limiter.max_speed=1e9", "limiter.max_speed = 1e+09: must be in (0, 5]"},
       {"limiter.max_yaw_rate=2.5", "limiter.max_yaw_rate = 2.5: must be in (0, 2]"},
@@ -161,7 +142,7 @@ TEST(HostileInputs, LimiterAboveItsCeilingsExits2NamingKeyValueAndRule) {
     EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
     expectOwnMessage(r);
   }
-  EXPECT_EQ(checksum(base), before);
+  EXPECT_EQ(snapshot(base), before);
 }
 
 // 4. replay's --fps, --start and --end: each bad value named with a plain rule (--fps 0
@@ -170,7 +151,7 @@ TEST(HostileInputs, LimiterAboveItsCeilingsExits2NamingKeyValueAndRule) {
 TEST(HostileInputs, ReplayTimeFlagsOutOfRangeExit2NamingTheFlagAndAPlainRule) {
   const fs::path images = pgmFolder("images", 2);
   const fs::path camera = writeFile("camera.yaml", kBaseConfig);
-  const std::uint64_t before = checksum(images), camera_before = checksum(camera);
+  const auto before = snapshot(images), camera_before = snapshot(camera);
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"--fps nan", "--fps nan: must be finite and positive, at most 10000 frames/s"},
       {"--fps 1e300", "--fps 1e+300: must be finite and positive, at most 10000 frames/s"},
@@ -186,8 +167,8 @@ TEST(HostileInputs, ReplayTimeFlagsOutOfRangeExit2NamingTheFlagAndAPlainRule) {
     EXPECT_LT(r.output.size(), 200u) << flags << ": " << r.output;  // one plain line
     expectOwnMessage(r);
   }
-  EXPECT_EQ(checksum(images), before);
-  EXPECT_EQ(checksum(camera), camera_before);
+  EXPECT_EQ(snapshot(images), before);
+  EXPECT_EQ(snapshot(camera), camera_before);
 }
 
 // 5. Camera XML: a u0 far outside the image was blamed on target.desired_distance, and an
@@ -202,7 +183,7 @@ TEST(HostileInputs, CameraXmlWithAWildU0OrAWidthThatIsNotANumberExits2NamingFile
   int i = 0;
   for (const auto& [xml, says] : cases) {
     const fs::path f = writeFile("cam" + std::to_string(i++) + ".xml", xml);
-    const std::uint64_t before = checksum(f);
+    const auto before = snapshot(f);
     const Result r = run("simulate --config " + q(base.string()) +
                          " --set camera.calibration_file=" + q(f.string()) + " --out " +
                          outDir("x").string());
@@ -213,7 +194,7 @@ TEST(HostileInputs, CameraXmlWithAWildU0OrAWidthThatIsNotANumberExits2NamingFile
     EXPECT_NE(r.output.find(says), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("target.desired_distance"), std::string::npos) << r.output;
     expectOwnMessage(r);
-    EXPECT_EQ(checksum(f), before);
+    EXPECT_EQ(snapshot(f), before);
   }
 }
 
@@ -221,7 +202,7 @@ TEST(HostileInputs, CameraXmlWithAWildU0OrAWidthThatIsNotANumberExits2NamingFile
 // as kf.pixel_noise_std, a key the user never set.
 TEST(HostileInputs, HugePixelNoiseIsNamedAsTheKeyTheUserSet) {
   const fs::path base = writeFile("base.yaml", kBaseConfig);
-  const std::uint64_t before = checksum(base);
+  const auto before = snapshot(base);
   const Result r = run("simulate --config " + q(base.string()) +
                        " --set sim.pixel_noise=1e300 --out " + outDir("x").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
@@ -229,13 +210,13 @@ TEST(HostileInputs, HugePixelNoiseIsNamedAsTheKeyTheUserSet) {
       << r.output;
   EXPECT_EQ(r.output.find("kf.pixel_noise_std"), std::string::npos) << r.output;
   expectOwnMessage(r);
-  EXPECT_EQ(checksum(base), before);
+  EXPECT_EQ(snapshot(base), before);
 }
 
 // 7. An IPv6 literal for the autopilot: said "does not resolve" before.
 TEST(HostileInputs, AnIpv6AutopilotAddressExits2SayingIpv6IsNotSupported) {
   const fs::path base = writeFile("base.yaml", "sim:\n  duration: 1\n");  // sim:// renders
-  const std::uint64_t before = checksum(base);
+  const auto before = snapshot(base);
   const Result r = run("live --device sim:// --px4 'udp://[::1]:14580' --duration 1 --config " +
                        q(base.string()) + " --out " + outDir("x").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
@@ -245,7 +226,7 @@ TEST(HostileInputs, AnIpv6AutopilotAddressExits2SayingIpv6IsNotSupported) {
       << r.output;
   EXPECT_EQ(r.output.find("does not resolve"), std::string::npos) << r.output;
   expectOwnMessage(r);
-  EXPECT_EQ(checksum(base), before);
+  EXPECT_EQ(snapshot(base), before);
 }
 
 // A PNG of only a signature, an IHDR claiming width x height 8-bit grey, an IDAT of a few
@@ -282,7 +263,7 @@ TEST(HostileInputs, AFrameClaimingAHugeSizeIsSkippedNamingTheFile) {
   // Between two good frames, in name order (natural sort: img_000001 < img_000001b).
   std::ofstream(images / "img_000001b.png", std::ios::binary) << pngClaiming(60000, 60000);
   const fs::path camera = writeFile("camera.yaml", kBaseConfig);
-  const std::uint64_t before = checksum(images), camera_before = checksum(camera);
+  const auto before = snapshot(images), camera_before = snapshot(camera);
   const fs::path out = outDir("run");
   const Result r = run("replay --no-timing --fps 30 --camera " + q(camera.string()) +
                        " --input " + q(images.string()) + " --out " + out.string());
@@ -294,8 +275,8 @@ TEST(HostileInputs, AFrameClaimingAHugeSizeIsSkippedNamingTheFile) {
   EXPECT_EQ(s["frames_read"], 4);
   EXPECT_EQ(s["frames_skipped"], 1);
   expectOwnMessage(r);
-  EXPECT_EQ(checksum(images), before);
-  EXPECT_EQ(checksum(camera), camera_before);
+  EXPECT_EQ(snapshot(images), before);
+  EXPECT_EQ(snapshot(camera), camera_before);
 }
 
 }  // namespace

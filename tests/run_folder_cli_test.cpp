@@ -28,6 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 using tcmpc::testing::CliResult;
 using tcmpc::testing::slurp;
+using tcmpc::testing::snapshot;
 
 CliResult run(const std::string& args) { return tcmpc::testing::runCli(TCMPC_CLI, args); }
 
@@ -38,19 +39,6 @@ fs::path outDir(const std::string& name) {
 int freePort() { return tcmpc::testing::freeUdpPort(); }
 
 const std::string kDataset = std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach";
-
-/// Every file under `root` (relative path -> hash of its bytes).
-std::map<std::string, size_t> snapshot(const fs::path& root) {
-  std::map<std::string, size_t> out;
-  if (fs::is_regular_file(root)) {
-    out[root.filename().string()] = std::hash<std::string>{}(slurp(root));
-    return out;
-  }
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    if (e.is_regular_file())
-      out[fs::relative(e.path(), root).string()] = std::hash<std::string>{}(slurp(e.path()));
-  return out;
-}
 
 void write(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());

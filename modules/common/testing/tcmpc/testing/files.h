@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -33,6 +34,22 @@ inline std::vector<std::string> csvFields(const std::string& line) {
   for (std::string f; std::getline(ss, f, ',');) out.push_back(f);
   if (!line.empty() && line.back() == ',') out.emplace_back();
   return out;
+}
+
+/// Every file and folder under `root` (relative path -> its bytes, "" for a folder; a
+/// file as root: its name -> its bytes; nothing when root is missing), so that one
+/// comparison says an input was not added to, removed from or changed.
+inline std::map<std::string, std::string> snapshot(const std::filesystem::path& root) {
+  namespace fs = std::filesystem;
+  std::map<std::string, std::string> s;
+  if (fs::is_regular_file(root)) {
+    s[root.filename().string()] = slurp(root);
+    return s;
+  }
+  if (!fs::exists(root)) return s;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    s[fs::relative(e.path(), root).string()] = e.is_regular_file() ? slurp(e.path()) : "";
+  return s;
 }
 
 }  // namespace tcmpc::testing
