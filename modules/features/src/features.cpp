@@ -391,6 +391,33 @@ Corners levelCorners(const Corners& normalized, double roll, double pitch,
   return out;
 }
 
+std::optional<CornerInteraction> cornerInteraction(const Corners& level, const Plane& plane,
+                                                   const CameraMount& mount, double roll,
+                                                   double pitch) {
+  const bool tilted = roll != 0.0 || pitch != 0.0;
+  const common::Matrix6d cVe =
+      tilted ? levelCameraFromBodyTwist(mount, roll, pitch) : cameraFromBodyTwist(mount);
+  const Eigen::Matrix<double, 6, 4> cJ = cVe * common::multirotorJacobian();
+  // The rotation vector of the tilt in the camera frame, per unit roll and per unit pitch.
+  Eigen::Matrix<double, 3, 2> delta;
+  delta.col(0) = mount.b_R_c.transpose() * Eigen::Vector3d::UnitX();
+  delta.col(1) = mount.b_R_c.transpose() * Eigen::Vector3d::UnitY();
+  CornerInteraction out;
+  for (int i = 0; i < 4; ++i) {
+    const double x = level[i].x(), y = level[i].y();
+    const double inv_z = plane.A * x + plane.B * y + plane.C;
+    if (!std::isfinite(x) || !std::isfinite(y) || !(inv_z > 0.0) || !std::isfinite(inv_z))
+      return std::nullopt;
+    Eigen::Matrix<double, 2, 6> Lp;
+    Lp << -inv_z, 0.0, x * inv_z, x * y, -(1.0 + x * x), y,  //
+        0.0, -inv_z, y * inv_z, 1.0 + y * y, -x * y, -x;
+    out.p.segment<2>(2 * i) = level[i];
+    out.L_u.middleRows<2>(2 * i).noalias() = Lp * cJ;
+    out.tilt.middleRows<2>(2 * i).noalias() = Lp.rightCols<3>() * delta;
+  }
+  return out;
+}
+
 FeatureModel::FeatureModel(const FeatureSettings& settings, const CameraMount& mount,
                            const Desired& desired)
     : settings_(settings), model_(settings.model), mount_(mount), desired_(desired) {

@@ -205,6 +205,69 @@ TEST(Features, LevelledLeverArmMatchesFiniteDifferencesOfTheVirtualCameraAtAnyTi
   EXPECT_GT(worst_body, 1e-3);
 }
 
+// GIVEN a forward camera on a vehicle tilted by up to 15 deg looking at a tag yawed by up
+// to 20 deg, WHEN the level body moves along each input, THEN every corner of the levelled
+// virtual camera moves as cornerInteraction's L_u says (finite differences, 1e-5 of the
+// row); and WHEN the body tilts by a small roll or pitch, THEN the real camera sees the
+// level corners moved as its tilt rows say (levelCorners inverted, 1e-4 rad steps).
+TEST(Features, CornerInteractionMatchesFiniteDifferencesOfBodyMotionAndTilt) {
+  double worst_u = 0.0, worst_tilt = 0.0;
+  for (double dist : {0.8, 2.5})
+    for (double lat : {-0.3, 0.3})
+      for (double yaw : {-20.0, 10.0})
+        for (const auto& [roll, pitch] : {std::pair{0.0, 0.0}, {10.0, -15.0}, {-15.0, 5.0}}) {
+          const Scene s = forwardScene(dist, lat, 0.2, deg(yaw));
+          const Iso L_T_vc = makeIso(s.mount.b_R_c, common::rotationFromRpy(deg(roll), deg(pitch),
+                                                                            0.0) * s.mount.b_t_c);
+          const auto cTt = [&](const Iso& motion) {
+            return (s.w_T_b * motion * L_T_vc).inverse() * s.w_T_tag;
+          };
+          const auto corners = [&](const Iso& c) {
+            return projectTag(c.linear(), c.translation(), kTagSize);
+          };
+          const Iso c0 = cTt(Iso::Identity());
+          const Corners level = corners(c0);
+          const auto ci = cornerInteraction(level, planeOfTag(c0.linear(), c0.translation()),
+                                            s.mount, deg(roll), deg(pitch));
+          ASSERT_TRUE(ci.has_value());
+          const double h = 1e-6;
+          for (int j = 0; j < 4; ++j) {
+            const Eigen::Vector4d u = Eigen::Vector4d::Unit(j);
+            const Corners a = corners(cTt(bodyMotion(u, h))), b = corners(cTt(bodyMotion(u, -h)));
+            for (int i = 0; i < 4; ++i)
+              for (int c = 0; c < 2; ++c) {
+                const double fd = (a[i][c] - b[i][c]) / (2.0 * h);
+                const int row = 2 * i + c;
+                worst_u = std::max(worst_u, std::abs(fd - ci->L_u(row, j)) /
+                                                ci->L_u.row(row).cwiseAbs().maxCoeff());
+              }
+          }
+          // The real camera at a small tilt t sees what levelCorners(., t) maps to `level`.
+          const double dt = 1e-4;
+          for (int k = 0; k < 2; ++k) {
+            const auto realAt = [&](double t) {
+              // Invert levelCorners by fixed-point iteration (a pure rotation: converges fast).
+              Corners r = level;
+              for (int it = 0; it < 20; ++it) {
+                const Corners l = levelCorners(r, k == 0 ? t : 0.0, k == 1 ? t : 0.0, s.mount);
+                for (int i = 0; i < 4; ++i) r[i] -= l[i] - level[i];
+              }
+              return r;
+            };
+            const Corners a = realAt(dt), b = realAt(-dt);
+            for (int i = 0; i < 4; ++i)
+              for (int c = 0; c < 2; ++c) {
+                const double fd = (a[i][c] - b[i][c]) / (2.0 * dt);
+                worst_tilt = std::max(worst_tilt, std::abs(fd - ci->tilt(2 * i + c, k)));
+              }
+          }
+        }
+  std::cout << "corners: worst |FD - L_u| / row max = " << worst_u
+            << ", worst |FD - tilt| = " << worst_tilt << "\n";
+  EXPECT_LT(worst_u, 1e-5);
+  EXPECT_LT(worst_tilt, 1e-6);
+}
+
 TEST(Features, FeatureInteractionMatchesFiniteDifferencesOfCameraTwist) {
   // All six camera twist components on random tilted views (stronger than body inputs):
   // centroid, area and forward theta rows are exact, the downward theta row is first

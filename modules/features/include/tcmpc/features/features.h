@@ -334,6 +334,30 @@ Plane planeOfTag(const Eigen::Matrix3d& c_R_tag, const Eigen::Vector3d& c_t_tag)
 Corners levelCorners(const Corners& normalized, double roll, double pitch,
                      const CameraMount& mount);
 
+/// The tag's corners as point features, for the MPC's corner visibility rows
+/// (control.mpc.state_set = corners, docs/control.md). Eight rows: corner i's x then y.
+struct CornerInteraction {
+  Eigen::Matrix<double, 8, 1> p{Eigen::Matrix<double, 8, 1>::Zero()};  // normalised, (x0, y0, ..)
+  /// d p / dt = L_u u for the body inputs u = (vx, vy, vz, wz): each corner's point
+  /// interaction matrix at its own depth on the plane, through the camera's twist map.
+  Eigen::Matrix<double, 8, 4> L_u{Eigen::Matrix<double, 8, 4>::Zero()};
+  /// d (corners seen by the real camera) / d (roll, pitch) at zero tilt, rad: where a tilt
+  /// of the body moves each level-camera corner in the real, tilted image (first order).
+  Eigen::Matrix<double, 8, 2> tilt{Eigen::Matrix<double, 8, 2>::Zero()};
+};
+
+/// Corner i of `level` (normalised, in the camera the plane is given in) as a point
+/// feature: L_p(x, y, Z) = [-1/Z, 0, x/Z, xy, -(1 + x^2), y; 0, -1/Z, y/Z, 1 + y^2, -xy, -x]
+/// with 1/Z = A x + B y + C, times cVe (levelCameraFromBodyTwist for the virtual camera's
+/// tilt roll, pitch; cameraFromBodyTwist at zero tilt) and the multirotor's 6 x 4 input
+/// map. The tilt rows: the real camera is the level one turned by the rotation vector
+/// delta = c_R_b (roll, pitch, 0) (levelCorners to first order), which moves a point by
+/// the rotational columns of L_p times delta. std::nullopt if a corner is non-finite or
+/// at or behind the camera on the plane (1/Z <= 0).
+std::optional<CornerInteraction> cornerInteraction(const Corners& level, const Plane& plane,
+                                                   const CameraMount& mount, double roll = 0.0,
+                                                   double pitch = 0.0);
+
 /// Computes q and the interaction matrices. Constructed once per run.
 class FeatureModel {
  public:
