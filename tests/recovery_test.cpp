@@ -42,7 +42,7 @@ bool outsideWindow(const Eigen::Vector4d& q, const control::VisibilityWindow& w)
          q[1] - s < q[2] * w.y_lo;
 }
 
-Recovery fly(const config::AppConfig& cfg) {
+Recovery fly(const config::AppConfig& cfg, const control::VisibilityWindow& window) {
   Recovery out;
   bool first = true;
   Eigen::Vector4d u_last = Eigen::Vector4d::Zero();
@@ -52,8 +52,7 @@ Recovery fly(const config::AppConfig& cfg) {
   tf::fly(cfg, [&](const tf::FrameView& v) {
     const double t = v.index * ts;
     if (first && v.record.servoing) {
-      const auto& mpc = dynamic_cast<const control::MpcController&>(v.pipeline.controller());
-      out.outside_at_start = outsideWindow(v.record.q, mpc.window());
+      out.outside_at_start = outsideWindow(v.record.q, window);
       first = false;
     }
     if (t > 0.3 && !v.frame.truth.tag_in_fov) ++out.out_of_image;
@@ -109,9 +108,17 @@ std::vector<std::string> extraSets() {
 // onto its ball is a projection, so it cannot make a step longer), 0.3 rad/s on the yaw rate.
 const std::string kRateBound = "control.mpc.du_max=[0.115,0.115,0.115,0.3]";
 
-config::AppConfig flight(const tf::Start& s, const std::string& controller, bool rate_bound) {
+// The window the starts are chosen with: the default one (config/default.yaml's camera,
+// tag and margin), whatever the option flown, so that every option flies the same starts.
+control::VisibilityWindow defaultWindow() {
+  return control::VisibilityWindow::of(control::ImageGeometry{},
+                                       control::MpcSettings{}.visibility_margin_px);
+}
+
+config::AppConfig flight(const tf::Start& s, const std::string& controller,
+                         const std::vector<std::string>& option) {
   std::vector<std::string> sets = s.sets();
-  if (rate_bound) sets.push_back(kRateBound);
+  for (const std::string& e : option) sets.push_back(e);
   for (const std::string& e : extraSets()) sets.push_back(e);
   for (const char* k : {"sim.camera_mode=geometric", "mission.enabled=false", "sim.duration=5"})
     sets.push_back(k);
@@ -119,75 +126,98 @@ config::AppConfig flight(const tf::Start& s, const std::string& controller, bool
   return config::loadConfig("", sets);
 }
 
-// GIVEN 20 seeded starts with the tag outside the window, WHEN mpc2 and tcmpc fly them with
-// the rate bound, THEN in every flight that keeps the tag in view the command changes by at
-// most 0.2 m/s and 0.3 rad/s per frame and the yaw rate changes sign at most 3 times in the
-// first second; without the bound they jump by more (so the check can tell). Frames with the
-// tag out of the real image after 0.3 s are printed, not asserted: predicting the tilt's
-// image shift is what would bound them.
-TEST(Recovery, GivenStartsOutsideTheWindowWhenRateBoundedThenTheCommandMovesSmoothly) {
-  for (const char* c : {"mpc2", "tcmpc"})
-    for (const bool bound : {false, true}) {
-      int used = 0, out_of_image = 0, max_flips = 0, in_view = 0;
-      double max_dv = 0.0, max_dw = 0.0, in_view_dv = 0.0, in_view_dw = 0.0;
-      for (const tf::Start& s : candidateStarts(2102)) {
-        if (used == 20) break;
-        const Recovery r = fly(flight(s, c, bound));
-        if (!r.outside_at_start) continue;
-        ++used;
-        std::printf("%-6s %-5s start [%.2f %.2f %.2f] yaw %6.1f: out %3d  dv %.3f  dw %.3f  "
-                    "flips %d  softened %d\n",
-                    c, bound ? "bound" : "free", s.ahead, s.right, s.down, s.yaw_deg,
-                    r.out_of_image, r.max_dv, r.max_dw, r.flips, r.softened);
-        out_of_image += r.out_of_image;
-        max_dv = std::max(max_dv, r.max_dv);
-        max_dw = std::max(max_dw, r.max_dw);
-        max_flips = std::max(max_flips, r.flips);
-        if (r.out_of_image == 0) {
-          ++in_view;
-          in_view_dv = std::max(in_view_dv, r.max_dv);
-          in_view_dw = std::max(in_view_dw, r.max_dw);
-        }
-      }
-      std::printf("%-6s %-5s %d starts: out_of_image %d, max_dv %.3f m/s, max_dw %.3f rad/s, "
-                  "max_flips %d; %d flights in view: max_dv %.3f, max_dw %.3f\n",
-                  c, bound ? "bound" : "free", used, out_of_image, max_dv, max_dw, max_flips,
-                  in_view, in_view_dv, in_view_dw);
-      ASSERT_EQ(used, 20) << c << ": too few starts outside the window";
-      ASSERT_GT(in_view, 10) << c;
-      if (bound) {
-        EXPECT_LE(in_view_dv, 0.2) << c;
-        EXPECT_LE(in_view_dw, 0.3 + 1e-6) << c;  // the bound itself, to the QP's tolerance
-        EXPECT_LE(max_flips, 3) << c;
-      } else {
-        EXPECT_GT(in_view_dv, 0.2) << c;
-        EXPECT_GT(in_view_dw, 0.3) << c;
-      }
+// One option of the recovery table: the config overrides it adds to every flight.
+struct Option {
+  const char* name;
+  std::vector<std::string> sets;
+};
+
+// Today's rows (the paper's integrator, the fronto-parallel moment rows) and the corner rows
+// with the tilt the planned acceleration needs (velocity_lag, corners, tilt_prediction), each
+// without and with the rate bound.
+const std::string kLag = "control.mpc.model=velocity_lag";
+const std::string kCorners = "control.mpc.state_set=corners";
+const std::string kTilt = "control.mpc.tilt_prediction=true";
+
+struct Totals {
+  int used{0}, out_of_image{0}, max_flips{0};
+  double max_dv{0.0}, max_dw{0.0};
+};
+
+Totals flyStarts(const char* controller, const Option& o, const control::VisibilityWindow& w) {
+  Totals t;
+  for (const tf::Start& s : candidateStarts(2102)) {
+    if (t.used == 20) break;
+    std::vector<std::string> sets = o.sets;
+    const config::AppConfig cfg = flight(s, controller, sets);
+    const Recovery r = fly(cfg, w);
+    if (!r.outside_at_start) continue;
+    ++t.used;
+    std::printf("%-6s %-22s start [%.2f %.2f %.2f] yaw %6.1f: out %3d  dv %.3f  dw %.3f  "
+                "flips %d  softened %d\n",
+                controller, o.name, s.ahead, s.right, s.down, s.yaw_deg, r.out_of_image, r.max_dv,
+                r.max_dw, r.flips, r.softened);
+    t.out_of_image += r.out_of_image;
+    t.max_dv = std::max(t.max_dv, r.max_dv);
+    t.max_dw = std::max(t.max_dw, r.max_dw);
+    t.max_flips = std::max(t.max_flips, r.flips);
+  }
+  std::printf("%-6s %-22s %d starts: out_of_image %d, max_dv %.3f m/s, max_dw %.3f rad/s, "
+              "max_flips %d\n",
+              controller, o.name, t.used, t.out_of_image, t.max_dv, t.max_dw, t.max_flips);
+  return t;
+}
+
+// GIVEN 20 seeded starts with the tag outside the default window (close, yawed up to 40 deg,
+// up to 0.5 m above or below), WHEN mpc2 and tcmpc fly them with the corner rows, the
+// predicted tilt and the rate bound, THEN after the first 0.3 s the tag's four true corners
+// never leave the real image, the command changes by at most 0.2 m/s and 0.3 rad/s per
+// frame after the first, and the yaw rate changes sign at most twice in the first second;
+// with today's moment rows (bound or not) the tag leaves the image, so the check can tell.
+TEST(Recovery, GivenStartsOutsideTheWindowWhenTheCornersAndTheTiltArePredictedThenTheTagStaysInViewAndTheCommandMovesSmoothly) {
+  const control::VisibilityWindow w = defaultWindow();
+  const Option today{"moments", {}}, today_bound{"moments+bound", {kRateBound}};
+  const Option lag_corners{"lag+corners+bound", {kLag, kCorners, kRateBound}};
+  const Option tilt{"lag+corners+tilt", {kLag, kCorners, kTilt}};
+  const Option tilt_bound{"lag+corners+tilt+bound", {kLag, kCorners, kTilt, kRateBound}};
+  for (const char* c : {"mpc2", "tcmpc"}) {
+    for (const Option& o : {today, today_bound, lag_corners}) {
+      const Totals t = flyStarts(c, o, w);
+      ASSERT_EQ(t.used, 20) << c << " " << o.name << ": too few starts outside the window";
+      EXPECT_GT(t.out_of_image, 0) << c << " " << o.name;
     }
+    flyStarts(c, tilt, w);  // printed: what the bound adds
+    const Totals t = flyStarts(c, tilt_bound, w);
+    ASSERT_EQ(t.used, 20) << c << ": too few starts outside the window";
+    EXPECT_EQ(t.out_of_image, 0) << c;
+    EXPECT_LE(t.max_dv, 0.2) << c;
+    EXPECT_LE(t.max_dw, 0.3 + 1e-6) << c;  // the bound itself, to the QP's tolerance
+    EXPECT_LE(t.max_flips, 2) << c;
+  }
 }
 
 struct Times {
   double convergence{0.0}, settling{0.0};  // worst over the seeds, s
 };
 
-Times defaultFlights(bool rate_bound) {
+Times defaultFlights(const char* name, const std::vector<std::string>& option) {
   const char* cam = std::getenv("TCMPC_RECOVERY_CAMERA");
   Times worst;
   for (int seed = 1; seed <= 5; ++seed) {
     std::vector<std::string> sets = {"mission.enabled=false", "sim.duration=20",
                                      "sim.seed=" + std::to_string(seed),
                                      std::string("sim.camera_mode=") + (cam ? cam : "geometric")};
-    if (rate_bound) sets.push_back(kRateBound);
+    for (const std::string& e : option) sets.push_back(e);
     for (const std::string& e : extraSets()) sets.push_back(e);
     runner::RunOptions opt;
     opt.record_timing = false;
     const runner::RunSummary r = runner::runSimulation(config::loadConfig("", sets), opt);
     EXPECT_TRUE(r.convergence_time_s && r.settling_time_s) << "seed " << seed;
     if (!r.convergence_time_s || !r.settling_time_s) return {1e9, 1e9};
-    std::printf("default flight %-5s seed %d: convergence %.3f s, settling %.3f s, rmse_e %.4f, "
-                "softened %d\n",
-                rate_bound ? "bound" : "free", seed, *r.convergence_time_s, *r.settling_time_s,
-                r.rmse_error.value_or(-1.0), r.softened_steps);
+    std::printf("default flight %-22s seed %d: convergence %.3f s, settling %.3f s, "
+                "rmse_e %.4f, softened %d\n",
+                name, seed, *r.convergence_time_s, *r.settling_time_s, r.rmse_error.value_or(-1.0),
+                r.softened_steps);
     worst.convergence = std::max(worst.convergence, *r.convergence_time_s);
     worst.settling = std::max(worst.settling, *r.settling_time_s);
   }
@@ -195,16 +225,18 @@ Times defaultFlights(bool rate_bound) {
 }
 
 // GIVEN the default flight (tcmpc with the filter, mission off, 20 s, seeds 1-5; camera
-// mode from TCMPC_RECOVERY_CAMERA, geometric unless set), WHEN flown with and without the
-// rate bound, THEN its worst convergence and settling times with it are within 10 % of
-// those without: the bound does not cost the nominal flight its speed.
-TEST(Recovery, GivenTheDefaultFlightWhenRateBoundedThenItConvergesAndSettlesAsFast) {
-  const Times free = defaultFlights(false), bound = defaultFlights(true);
-  std::printf("default flight: worst convergence %.3f s free, %.3f s bound; settling %.3f s "
-              "free, %.3f s bound\n",
-              free.convergence, bound.convergence, free.settling, bound.settling);
-  EXPECT_LE(bound.convergence, 1.1 * free.convergence);
-  EXPECT_LE(bound.settling, 1.1 * free.settling);
+// mode from TCMPC_RECOVERY_CAMERA, geometric unless set), WHEN flown with the corner rows,
+// the predicted tilt and the rate bound, THEN its worst convergence and settling times are
+// within 10 % of the defaults' (the paper's integrator, moment rows): keeping the tag in
+// view from hard starts does not cost the nominal flight its speed.
+TEST(Recovery, GivenTheDefaultFlightWhenTheCornersAndTheTiltArePredictedThenItConvergesAndSettlesAsFast) {
+  const Times today = defaultFlights("defaults", {});
+  const Times held = defaultFlights("lag+corners+tilt+bound", {kLag, kCorners, kTilt, kRateBound});
+  std::printf("default flight: worst convergence %.3f s defaults, %.3f s held in view; settling "
+              "%.3f s defaults, %.3f s held in view\n",
+              today.convergence, held.convergence, today.settling, held.settling);
+  EXPECT_LE(held.convergence, 1.1 * today.convergence);
+  EXPECT_LE(held.settling, 1.1 * today.settling);
 }
 
 }  // namespace

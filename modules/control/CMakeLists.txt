@@ -1,6 +1,6 @@
 tcmpc_add_module(control
   SOURCES src/ibvs.cpp src/limiter.cpp src/factory.cpp src/mpc.cpp
-          src/mpc_velocity_lag.cpp src/terminal.cpp
+          src/mpc_velocity_lag.cpp src/mpc_corners.cpp src/terminal.cpp
   DEPS tcmpc::common tcmpc::qp Eigen3::Eigen)
 tcmpc_add_test(control_test
   SOURCES test/limiter_test.cpp test/ibvs_test.cpp test/mpc_test.cpp test/terminal_test.cpp
@@ -14,7 +14,8 @@ tcmpc_add_test(control_visp_test
 # compiled into this target with EIGEN_RUNTIME_NO_MALLOC (and assertions on, which Release
 # would compile out), as in qp_noalloc_test.
 tcmpc_add_test(mpc_noalloc_test
-  SOURCES test/mpc_noalloc_test.cpp src/mpc.cpp src/mpc_velocity_lag.cpp src/terminal.cpp
+  SOURCES test/mpc_noalloc_test.cpp src/mpc.cpp src/mpc_velocity_lag.cpp src/mpc_corners.cpp
+          src/terminal.cpp
           ${PROJECT_SOURCE_DIR}/modules/qp/src/qp.cpp
   DEPS Eigen3::Eigen tcmpc::common tcmpc::testing)
 if(TARGET mpc_noalloc_test)

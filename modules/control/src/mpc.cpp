@@ -51,7 +51,8 @@ SpeedPolytope SpeedPolytope::of(double max_speed) {
   return p;
 }
 
-MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_set, bool rate) {
+MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_set, bool rate,
+                              bool corners) {
   const int n = 4 * horizon;
   const bool input = variant != MpcVariant::kUnconstrained;
   const bool speed = input && input_set == InputSet::kSpeedPolytope;
@@ -66,7 +67,8 @@ MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_se
   l.rate_lower = l.rate_upper + (input && rate ? n : 0);
   l.state_upper = l.rate_lower + (input && rate ? n : 0);
   l.state_lower = l.state_upper + (state ? n : 0);
-  l.staged = l.state_lower + (state ? n : 0);
+  l.corners = l.state_lower + (state ? n : 0);
+  l.staged = l.corners + (state && corners ? 2 * n : 0);
   l.terminal_upper = l.staged;
   l.terminal_lower = l.terminal_upper + (terminal ? 4 : 0);
   l.rows = l.terminal_lower + (terminal ? 4 : 0);
@@ -75,10 +77,13 @@ MpcRowLayout MpcRowLayout::of(MpcVariant variant, int horizon, InputSet input_se
 
 int MpcRowLayout::shiftedOneStage(int r) const {
   if (r >= staged) return r;
-  // Every staged block is stage-major: 4 rows per stage (input, state), speed_faces (speed).
+  // Every staged block is stage-major: 4 rows per stage (input, state), speed_faces (speed),
+  // 8 (corners).
   const bool speed = r >= input_speed && r < rate_upper;
-  const int width = speed ? speed_faces : 4;
-  const int start = speed             ? input_speed
+  const bool corner = r >= corners;
+  const int width = speed ? speed_faces : corner ? 8 : 4;
+  const int start = corner            ? corners
+                    : speed           ? input_speed
                     : r < input_lower ? input_upper
                     : r < input_speed ? input_lower
                     : r < rate_lower  ? rate_upper
@@ -97,7 +102,8 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
       N_(settings.horizon),
       n_(4 * settings.horizon),
       rows_(MpcRowLayout::of(variant, settings.horizon, settings.input_set,
-                             settings.du_max.minCoeff() > 0.0)),
+                             settings.du_max.minCoeff() > 0.0,
+                             settings.state_set == StateSet::kCorners)),
       m_(rows_.rows),
       ns_(slackCount(variant)) {
   const auto errors = common::validate(s_, "control.mpc");
@@ -108,6 +114,7 @@ MpcController::MpcController(const MpcSettings& settings, double ts, MpcVariant 
   Rd_ = s_.r_delta.asDiagonal();
   P_ = Q_;
   window_ = VisibilityWindow::of(geometry, s_.visibility_margin_px);
+  corner_scale_ = {geometry.px, geometry.py};
   if (rows_.hasSpeed()) speed_ = SpeedPolytope::of(limiter.max_speed);
   setStateRows(geometry);
   H_.setZero(n_, n_);
@@ -124,7 +131,7 @@ void MpcController::setStateRows(const ImageGeometry& geometry) {
   // State rows C e <= h. Box: e <= e_max, -e <= -e_min.
   h_up_ = s_.e_max;
   h_lo_ = -s_.e_min;
-  if (rows_.hasState() && s_.state_set == StateSet::kVisibility) {
+  if (rows_.hasState() && s_.state_set != StateSet::kBox) {
     // With q = e + q*: c'q <= -S/2 becomes c'e <= -S/2 - c'q*, for
     //   x upper c = (1, 0, -x_hi, 0), x lower c = (-1, 0, x_lo, 0), y likewise.
     const VisibilityWindow& v = window_;
@@ -153,6 +160,13 @@ void MpcController::setStateRows(const ImageGeometry& geometry) {
           ", " + std::to_string(s_.visibility_margin_px.y()) +
           "]: the desired view (target.*) puts the tag outside the visibility window; reduce "
           "the margin or use control.mpc.state_set = box");
+    if (s_.state_set == StateSet::kCorners) {
+      // The corner rows replace the x_n, y_n rows, which become 0 <= 1 (never active).
+      C_up_.topRows<2>().setZero();
+      C_lo_.topRows<2>().setZero();
+      h_up_.head<2>().setOnes();
+      h_lo_.head<2>().setOnes();
+    }
   }
 }
 
@@ -205,13 +219,15 @@ void MpcController::setSoftProblem(const ImageGeometry& geometry) {
   // terminal set, above soft_l1 = 1000 (the softened answer was then not the hard one).
   const Eigen::Vector4d unit(geometry.px, geometry.py, std::sqrt(geometry.px * geometry.py),
                              std::sqrt(geometry.px * geometry.py));
-  const bool vis = rows_.hasState() && s_.state_set == StateSet::kVisibility;
+  const bool vis = rows_.hasState() && s_.state_set != StateSet::kBox;
   for (int j = 0; j < ns_; ++j)
     slack_unit_[j] = (j < 4 && vis && j < 2) ? 1.0 : unit[j % 4];
-  for (int r = rows_.state_upper; r < rows_.staged; ++r) {
+  for (int r = rows_.state_upper; r < rows_.corners; ++r) {
     const int j = (r - rows_.state_upper) % 4;
     Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
   }
+  // Corner rows, in pixels: x rows share s_0, y rows s_1.
+  for (int r = rows_.corners; r < rows_.staged; ++r) Gs_(r, n_ + (r - rows_.corners) % 2) = -1.0;
   for (int r = rows_.terminal_upper; r < rows_.rows; ++r) {
     const int j = 4 + (r - rows_.terminal_upper) % 4;
     Gs_(r, n_ + j) = -1.0 / slack_unit_[j];
@@ -350,7 +366,7 @@ ControlOutput MpcController::update(const ControlInput& in) {
     plan_ = -f_;
     llt_.solveInPlace(plan_);
   } else {
-    solveConstrained(B, in.e, &out);
+    solveConstrained(B, in, &out);
     clampPlan(&out);
   }
   out.u = plan_.head<4>();
@@ -373,10 +389,11 @@ void MpcController::setTerminalCost(const Eigen::Matrix4d& B) {
   }
 }
 
-void MpcController::solveConstrained(const Eigen::Matrix4d& B, const Eigen::Vector4d& e,
+void MpcController::solveConstrained(const Eigen::Matrix4d& B, const ControlInput& in,
                                      ControlOutput* out_ptr) {
   ControlOutput& out = *out_ptr;
-  buildHardConstraints(B, e);
+  buildHardConstraints(B, in.e);
+  buildCornerRows(in);
   if (rows_.hasRate()) {
     // u(k) within du_max of the last command (feasible: u(k+i) = u(k-1) is in the box).
     w_.segment<4>(rows_.rate_upper) = s_.du_max + u_prev_;

@@ -41,7 +41,26 @@ Pipeline::Pipeline(const PipelineSettings& settings)
       kf_(kfSettingsFor(settings), settings.control.ts),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
-StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L) {
+void Pipeline::addCorners(const Eigen::Vector4d& q, const features::Plane& plane,
+                          control::ControlInput* in) const {
+  if (!(q(2) > 0.0) || !(corners_q_(2) > 0.0)) return;
+  // The measured shape about its centroid (x_g = x_n / a_n), scaled by a_n / a_n(est) and
+  // placed at the estimate's centroid: exact for a measurement, the held shape while the
+  // filter predicts.
+  const Eigen::Vector2d g_meas = corners_q_.head<2>() / corners_q_(2), g = q.head<2>() / q(2);
+  const double scale = corners_q_(2) / q(2);
+  features::Corners c;
+  for (int i = 0; i < 4; ++i) c[i] = g + scale * (corners_[i] - g_meas);
+  const auto ci = features::cornerInteraction(c, plane, settings_.mount, roll_, pitch_);
+  if (!ci) return;
+  in->has_corners = true;
+  in->corners = ci->p;
+  in->L_corners = ci->L_u;
+  in->corner_tilt = ci->tilt;
+}
+
+StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L,
+                              const features::Plane& plane) {
   r.servoing = true;
   r.q = q;
   r.e = model_.error(q);
@@ -53,6 +72,7 @@ StepRecord& Pipeline::command(StepRecord& r, const Eigen::Vector4d& q, const Eig
     in.has_velocity = true;
     in.velocity = per_frame_ ? kf_.modelVelocityAt(t_send_) : kf_.modelVelocity();
   }
+  if (settings_.control.mpc.state_set == control::StateSet::kCorners) addCorners(q, plane, &in);
   r.control = controller_->update(in);
   r.u_raw = r.control.u;
   if (r.control.status != control::ControlStatus::kOk) {
@@ -108,6 +128,10 @@ std::optional<features::Measurement> Pipeline::measure(const Observation& obs, S
     }
     m = model_.measure(c);
     if (!m) r.fault = Fault::kDegenerateCorners;
+    if (m) {
+      corners_ = c;
+      corners_q_ = m->q;
+    }
     // The plane in the frame of the corners q is measured from (the virtual camera when
     // they were levelled), so that L_s and q describe the same camera.
     if (m) plane_ = model_.plane(c, *m, focal_px_);
@@ -233,7 +257,7 @@ StepRecord& Pipeline::commandOrHover(StepRecord& r, const features::Measurement&
   const features::Interaction L = model_.inputInteraction(m, plane.plane, roll_, pitch_);
   switch (L.status) {
     case features::InteractionStatus::kOk:
-      command(r, m.q, L.L_u);
+      command(r, m.q, L.L_u, plane.plane);
       if (r.servoing && !r.hover) r.plane = plane.source;
       return r;
     case features::InteractionStatus::kNoDepth:

@@ -23,6 +23,14 @@ struct ControlInput {
   /// velocity_lag reads it; without it that model runs the lag on its own last commands.
   bool has_velocity{false};
   Eigen::Vector4d velocity{Eigen::Vector4d::Zero()};
+  /// The tag's corners in the level camera as point features (features::cornerInteraction),
+  /// read by the visibility rows of control.mpc.state_set = corners; without them (has_corners
+  /// false) those rows are left out of this step's problem.
+  bool has_corners{false};
+  Eigen::Matrix<double, 8, 1> corners{Eigen::Matrix<double, 8, 1>::Zero()};  // (x0, y0, ..)
+  Eigen::Matrix<double, 8, 4> L_corners{Eigen::Matrix<double, 8, 4>::Zero()};  // d/dt = L u
+  /// d (corners in the real, tilted image) / d (roll, pitch), 1/rad
+  Eigen::Matrix<double, 8, 2> corner_tilt{Eigen::Matrix<double, 8, 2>::Zero()};
 };
 
 /// How a control step ended. Anything but kOk is a fault of this frame: u is zero and the
@@ -79,7 +87,12 @@ enum class TerminalCost { kDare, kQ, kNone };
 enum class StateSet {
   kBox,         ///< the paper's box e_min <= e <= e_max on all four errors
   kVisibility,  ///< the tag's four corners stay inside the image window (x_n, y_n rows,
-                ///< see VisibilityWindow); the box stays on a_n and theta
+                ///< written for a fronto-parallel square, see VisibilityWindow); the box stays
+                ///< on a_n and theta
+  kCorners,     ///< each of the four corners, with its own point interaction matrix
+                ///< (ControlInput::corners), inside the window: 8 rows per stage; with
+                ///< MpcSettings::tilt_prediction also the image shift of the predicted tilt;
+                ///< the box stays on a_n and theta
 };
 
 /// Input constraint of mpc1, mpc2 and tcmpc on u(k) .. u(k+N-1) (config
@@ -128,7 +141,12 @@ struct MpcSettings {
   Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};  // m/s, m/s, m/s, rad/s, < 0
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
-  StateSet state_set{StateSet::kVisibility};  // mpc2/tcmpc state rows: box | visibility
+  StateSet state_set{StateSet::kVisibility};  // mpc2/tcmpc: box | visibility | corners
+  /// state_set = corners with model = velocity_lag: each stage's corner rows add the shift
+  /// of the real image by the tilt the planned acceleration needs (a multirotor
+  /// accelerates by tilting: roll = a_y / g, pitch = -a_x / g, a the mean acceleration of
+  /// the lagged velocity over the step), so that the tilted camera keeps the tag in view.
+  bool tilt_prediction{false};
   /// mpc1/mpc2/tcmpc input rows: box | speed_polytope (the box and |v| <= limiter.max_speed
   /// through an inscribed dodecahedron; the speed comes from the limiter, see makeController).
   InputSet input_set{InputSet::kBox};
@@ -164,6 +182,12 @@ struct MpcSettings {
     v({"e_max", "m, m, m, rad", Rule::gt(0)}, s.e_max);
     v({"e_min", "m, m, m, rad", Rule::lt(0)}, s.e_min);
     v({"state_set", "", Rule::any()}, s.state_set);
+    v({"tilt_prediction", "", Rule::any()}, s.tilt_prediction);
+    v.require(!s.tilt_prediction || (s.state_set == StateSet::kCorners &&
+                                     s.model == PredictionModel::kVelocityLag),
+              "tilt_prediction",
+              "needs state_set = corners and model = velocity_lag (the tilt comes from the "
+              "planned acceleration of the lagged velocity, and shifts the corners)");
     v({"input_set", "", Rule::any()}, s.input_set);
     v({"visibility_margin_px", "px", Rule::ge(0)}, s.visibility_margin_px);
     v({"eps_term", "m, m, m, rad", Rule::gt(0)}, s.eps_term);
@@ -292,8 +316,8 @@ struct EnumTable<control::PredictionModel> {
 template <>
 struct EnumTable<control::StateSet> {
   using K = control::StateSet;
-  static constexpr std::array<EnumEntry<K>, 2> entries{
-      {{K::kBox, "box"}, {K::kVisibility, "visibility"}}};
+  static constexpr std::array<EnumEntry<K>, 3> entries{
+      {{K::kBox, "box"}, {K::kVisibility, "visibility"}, {K::kCorners, "corners"}}};
 };
 template <>
 struct EnumTable<control::InputSet> {

@@ -59,13 +59,16 @@ struct SpeedPolytope {
 /// row 4i + d of a block is dimension d of stage i), input speed rows (input_set =
 /// speed_polytope only: 12N, row 12i + j is face j of SpeedPolytope on (vx, vy, vz) of
 /// stage i), input rate upper and lower bounds (du_max > 0 only: 4N each, row 4i + d bounds
-/// u_d(k+i) - u_d(k+i-1), u(k-1) the last command), state upper and lower bounds on e(k+i+1) (4N each, mpc2 and tcmpc), terminal
-/// upper and lower bounds on e(k+N) (4 each, tcmpc). An absent block has size 0 and starts
+/// u_d(k+i) - u_d(k+i-1), u(k-1) the last command), state upper and lower bounds on
+/// e(k+i+1) (4N each, mpc2 and tcmpc), corner rows (state_set = corners only: 8N, row 8i +
+/// 2j + c is corner j's coordinate c (0: x, 1: y) at stage i + 1, on the side of the window
+/// it faces), terminal upper and lower bounds on e(k+N) (4 each, tcmpc). An absent block has size 0 and starts
 /// where the next would. State row 4i + d is, with state_set = box, e_d(k+i+1) <= e_max_d
 /// (upper block) or >= e_min_d (lower block); with state_set = visibility, rows d = 0, 1 are
 /// the visibility rows of x and y instead (upper: x_n <= a_n x_hi - S/2, lower: x_n >= a_n
 /// x_lo + S/2, see VisibilityWindow), multiplied by px (x) or py (y) so that they and their
-/// slacks are in pixels at a_n = 1 m, and d = 2, 3 keep the box on a_n and theta. Input,
+/// slacks are in pixels at a_n = 1 m, and d = 2, 3 keep the box on a_n and theta; with
+/// state_set = corners, rows d = 0, 1 are 0 <= 1 (the corner rows replace them). Input,
 /// speed and rate rows are hard in the softened problem too; state and terminal rows get
 /// slacks.
 struct MpcRowLayout {
@@ -76,6 +79,7 @@ struct MpcRowLayout {
   int rate_lower{0};  ///< u(k+i-1) - u(k+i) <= du_max
   int state_upper{0};
   int state_lower{0};
+  int corners{0};  ///< the corner rows (state_set = corners only), 8 per stage
   int terminal_upper{0};
   int terminal_lower{0};
   int staged{0};       ///< rows [0, staged) belong to a horizon stage (input, speed, state)
@@ -83,10 +87,11 @@ struct MpcRowLayout {
   int speed_faces{0};  ///< speed rows per stage (SpeedPolytope::kFaces, or 0: no speed rows)
 
   static MpcRowLayout of(MpcVariant variant, int horizon, InputSet input_set = InputSet::kBox,
-                         bool rate = false);
+                         bool rate = false, bool corners = false);
   bool hasSpeed() const { return rate_upper > input_speed; }
   bool hasRate() const { return state_upper > rate_upper; }
   bool hasState() const { return state_lower > state_upper; }
+  bool hasCorners() const { return staged > corners; }
   bool hasTerminal() const { return rows > staged; }
   /// The row of the next step's problem that is row r of this one moved one stage earlier
   /// (the warm start: stage i becomes stage i-1), -1 for a stage-0 row (consumed);
@@ -189,7 +194,7 @@ class MpcController final : public Controller {
   // or softened when the hard problem fails or the last step was softened), and the
   // clamp of the plan into the input bounds and the speed polytope.
   void setTerminalCost(const Eigen::Matrix4d& B);
-  void solveConstrained(const Eigen::Matrix4d& B, const Eigen::Vector4d& e, ControlOutput* out);
+  void solveConstrained(const Eigen::Matrix4d& B, const ControlInput& in, ControlOutput* out);
   void clampPlan(ControlOutput* out);
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
@@ -207,6 +212,9 @@ class MpcController final : public Controller {
   void setLagTerminalCost(const Eigen::Matrix4d& L);
   double buildLagCost(const Eigen::Matrix4d& L);
   void buildLagConstraints();
+  // state_set = corners: this step's corner rows from ControlInput's corners (both models;
+  // the tilt with model = velocity_lag and tilt_prediction).
+  void buildCornerRows(const ControlInput& in);
 
   MpcSettings s_;
   double ts_;
@@ -220,6 +228,7 @@ class MpcController final : public Controller {
   Eigen::Matrix<double, 8, 1> slack_unit_{Eigen::Matrix<double, 8, 1>::Ones()};
   Eigen::Matrix4d Q_, R_, Rd_, P_;
   VisibilityWindow window_{};
+  Eigen::Vector2d corner_scale_{Eigen::Vector2d::Ones()};  // px, py: the corner rows in pixels
   SpeedPolytope speed_{};
   // State rows of stage i: C_up e(k+i) <= h_up and C_lo e(k+i) <= h_lo (box: C = +-I;
   // visibility: rows 0, 1 from the window, written in e = q - q*).

@@ -154,11 +154,20 @@ class Pipeline {
   features::Shape shape_{};                          // shape of the last measurement
   bool have_shape_{false};
   features::PlaneEstimate plane_{};  // tag plane of the last measurement
+  // The last measured corners (level camera when levelled) and their q: the corner rows of
+  // control.mpc.state_set = corners place this shape at the features the controller gets.
+  features::Corners corners_{features::zeroCorners()};
+  Eigen::Vector4d corners_q_{Eigen::Vector4d::Zero()};
   double focal_px_{1.0};             // sqrt(px py), for the plane's minimum size in px
   double roll_{0.0}, pitch_{0.0};    // attitude the corners were last levelled with, rad
 
   StepRecord decide(const Observation& obs);
-  StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L);
+  StepRecord& command(StepRecord& r, const Eigen::Vector4d& q, const Eigen::Matrix4d& L,
+                      const features::Plane& plane);
+  // state_set = corners: the last measured corners moved to the features q (shifted with
+  // the centroid, scaled with a_n) as point features on `plane`.
+  void addCorners(const Eigen::Vector4d& q, const features::Plane& plane,
+                  control::ControlInput* in) const;
   /// This frame's measurement of q from its corners (levelled when the attitude is known),
   /// and the tag plane and shape it gives; a degenerate polygon is r's fault.
   std::optional<features::Measurement> measure(const Observation& obs, StepRecord& r);
