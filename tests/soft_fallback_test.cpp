@@ -71,7 +71,7 @@ config::AppConfig flight(const std::string& file, const std::string& controller,
 }
 
 // GIVEN the default, edge and dropout flights and 20 envelope starts, WHEN mpc2 and tcmpc
-// fly them (without and with the rate bound), THEN every softened QP whose hard problem is feasible has the hard answer.
+// fly them (without and with the rate bound, and with the corner rows and the tilt), THEN every softened QP whose hard problem is feasible has the hard answer.
 TEST(SoftFallback, GivenFlightsWhenTheHardProblemIsFeasibleThenTheSoftenedAnswerIsTheHardOne) {
   std::vector<std::pair<std::string, std::vector<std::string>>> flights = {
       {"", {}}, {kConfigDir + "sim_gate_edge.yaml", {}}, {kConfigDir + "sim_gate_dropout.yaml", {}}};
@@ -80,12 +80,19 @@ TEST(SoftFallback, GivenFlightsWhenTheHardProblemIsFeasibleThenTheSoftenedAnswer
     sets.push_back("sim.duration=12");
     flights.push_back({"", sets});
   }
-  // Also with the rate rows (control.mpc.du_max), which stay hard in the softened problem.
-  for (const char* rate : {"", "control.mpc.du_max=[0.115,0.115,0.115,0.3]"})
+  // Also with the rate rows (control.mpc.du_max), which stay hard in the softened problem,
+  // and with the corner rows and the predicted tilt (velocity_lag) on top of them.
+  const std::string rate = "control.mpc.du_max=[0.115,0.115,0.115,0.3]";
+  const std::vector<std::pair<const char*, std::vector<std::string>>> options = {
+      {"", {}},
+      {"rate-bound", {rate}},
+      {"corners", {rate, "control.mpc.model=velocity_lag", "control.mpc.state_set=corners",
+                   "control.mpc.tilt_prediction=true"}}};
+  for (const auto& [name, option] : options)
   for (const char* c : {"mpc2", "tcmpc"}) {
     Exactness total;
     for (auto [file, sets] : flights) {
-      if (*rate) sets.push_back(rate);
+      sets.insert(sets.end(), option.begin(), option.end());
       const Exactness e = check(flight(file, c, sets));
       total.qps += e.qps;
       total.softened_qps += e.softened_qps;
@@ -96,7 +103,7 @@ TEST(SoftFallback, GivenFlightsWhenTheHardProblemIsFeasibleThenTheSoftenedAnswer
     }
     std::printf("%-6s %-10s QPs %d, softened %d, hard-feasible among them %d, answered differently %d "
                 "(worst %.3g); largest multiplier sum / L1 price %.3g\n",
-                c, *rate ? "rate-bound" : "", total.qps, total.softened_qps, total.hard_feasible, total.differ, total.worst,
+                c, name, total.qps, total.softened_qps, total.hard_feasible, total.differ, total.worst,
                 total.price_fraction);
     EXPECT_GT(total.softened_qps, 0) << c << ": no softened QP, the test checks nothing";
     EXPECT_EQ(total.differ, 0) << c;

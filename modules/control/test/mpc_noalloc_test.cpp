@@ -35,20 +35,28 @@ TEST(MpcNoAlloc, UpdateDoesNotAllocateOnAnyPath) {
   const double ts = 1.0 / 30.0;
   for (const PredictionModel model :
        {PredictionModel::kIntegrator, PredictionModel::kVelocityLag}) {
-    for (const InputSet set : {InputSet::kBox, InputSet::kSpeedPolytope}) {
+    for (const InputSet set : {InputSet::kBox, InputSet::kSpeedPolytope})
+    for (const StateSet state : {StateSet::kVisibility, StateSet::kCorners}) {
       for (MpcVariant v : {MpcVariant::kUnconstrained, MpcVariant::kInput, MpcVariant::kInputState,
                            MpcVariant::kTerminal}) {
         MpcSettings s;
         s.r_delta = Eigen::Vector4d::Constant(0.1);  // exercise the Delta-u terms too
         s.input_set = set;                           // and the speed rows and their projection
         s.model = model;                             // and the augmented prediction
+        s.state_set = state;                         // and the corner rows, with the tilt
+        s.tilt_prediction = state == StateSet::kCorners && model == PredictionModel::kVelocityLag;
         MpcController c(s, ts, v);
         Eigen::Vector4d e(0.3, -0.4, 2.5, 0.5);  // far: terminal set out of reach (softened)
         int softened = 0;
         for (int k = 0; k < 150; ++k) {
           const long before = tcmpc::testing::g_new_calls.load();
           Eigen::internal::set_is_malloc_allowed(false);
-          const ControlOutput out = c.update({e, L});
+          ControlInput in{e, L};
+          in.has_corners = state == StateSet::kCorners;
+          in.corners << -0.2, -0.1, 0.1, -0.12, 0.12, 0.15, -0.18, 0.13;
+          in.L_corners.setConstant(-0.5);
+          in.corner_tilt.setConstant(0.3);
+          const ControlOutput out = c.update(in);
           Eigen::internal::set_is_malloc_allowed(true);
           ASSERT_EQ(tcmpc::testing::g_new_calls.load(), before)
               << common::enumName(model) << " " << common::enumName(set) << " variant "

@@ -253,5 +253,84 @@ TEST(MpcVelocityLag, RejectsATimeConstantOutsideZeroToTenSeconds) {
   EXPECT_NO_THROW(MpcController(integ, kTs, MpcVariant::kTerminal, {}, {}, lag));
 }
 
+// state_set = corners with tilt_prediction: corner row 8i + 2j + c of the hard problem is
+// side * scale * (p_jc(k+i+1) + shift_jc(k+i+1) - bound) with the corners moved by L_corners
+// times the distance the lagged vehicle flies and shifted by the tilt of its mean
+// acceleration over the step (roll = a_y / g, pitch = -a_x / g), simulated step by step.
+TEST(MpcVelocityLag, CornerRowsEqualTheStepByStepCornersAndTheirTiltShift) {
+  const VelocityLag lag;
+  MpcSettings s = lagSettings(12);
+  s.state_set = StateSet::kCorners;
+  s.tilt_prediction = true;
+  const ImageGeometry g;
+  MpcController c(s, kTs, MpcVariant::kInputState, g, {}, lag);
+  std::mt19937 gen(11);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  ControlInput in{Eigen::Vector4d(0.1, 0.05, 0.3, 0.05), typicalL()};
+  in.has_velocity = true;
+  in.velocity << 0.4, -0.3, 0.1, 0.2;
+  in.has_corners = true;
+  // Corners 1 and 2 have the larger x, 2 and 3 the larger y.
+  in.corners << -0.2, -0.1, 0.1, -0.12, 0.12, 0.15, -0.18, 0.13;
+  for (int r = 0; r < 8; ++r) {
+    for (int k = 0; k < 4; ++k) in.L_corners(r, k) = uni(gen);
+    for (int k = 0; k < 2; ++k) in.corner_tilt(r, k) = uni(gen);
+  }
+  (void)c.update(in);
+  const HardQp qp = lastHardQp(c);
+  const VisibilityWindow& win = c.window();
+  const double side[8] = {-1, -1, 1, -1, 1, 1, -1, 1};
+  const double lo[2] = {win.x_lo, win.y_lo}, hi[2] = {win.x_hi, win.y_hi};
+  const double scale[2] = {g.px, g.py};
+  double worst = 0.0;
+  for (int trial = 0; trial < 10; ++trial) {
+    Eigen::VectorXd U(4 * s.horizon);
+    for (int i = 0; i < U.size(); ++i) U[i] = uni(gen);
+    const Eigen::VectorXd GU = qp.G * U - qp.w;
+    Eigen::Vector4d v = in.velocity, flown = Eigen::Vector4d::Zero();
+    for (int i = 0; i < s.horizon; ++i) {
+      const Eigen::Vector4d v_before = v;
+      flown += flyStep(U.segment<4>(4 * i), lag.tau_s, &v);
+      const Eigen::Vector2d a = (v - v_before).head<2>() / kTs;
+      const Eigen::Vector2d tilt(a.y() / 9.80665, -a.x() / 9.80665);  // roll, pitch
+      const Eigen::Matrix<double, 8, 1> p = in.corners + in.L_corners * flown + in.corner_tilt * tilt;
+      for (int r = 0; r < 8; ++r) {
+        const int cc = r % 2;
+        const double expected =
+            side[r] * scale[cc] * (p[r] - (side[r] > 0 ? hi[cc] : lo[cc]));
+        worst = std::max(worst, std::abs(GU[c.rows().corners + 8 * i + r] - expected));
+      }
+    }
+  }
+  std::printf("corner rows: worst |G U - w - simulated| = %.3g px\n", worst);
+  EXPECT_LT(worst, 1e-9);
+}
+
+// Without corners in the input (a caller that has none), the corner rows are 0 <= 1: the
+// step is solved without them rather than with stale ones.
+TEST(MpcVelocityLag, WithoutCornersInTheInputTheCornerRowsAreOff) {
+  MpcSettings s = lagSettings(10);
+  s.state_set = StateSet::kCorners;
+  MpcController c(s, kTs, MpcVariant::kInputState, {}, {}, {});
+  ControlInput in{Eigen::Vector4d(0.1, 0.05, 0.3, 0.05), typicalL()};
+  (void)c.update(in);
+  const HardQp qp = lastHardQp(c);
+  const int base = c.rows().corners;
+  EXPECT_EQ(qp.G.middleRows(base, 80).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(qp.w.segment(base, 80), Eigen::VectorXd::Ones(80));
+}
+
+TEST(MpcVelocityLag, TiltPredictionNeedsTheCornerRowsAndTheLaggedModel) {
+  MpcSettings s = lagSettings(10);
+  s.tilt_prediction = true;
+  s.state_set = StateSet::kVisibility;
+  EXPECT_THROW(MpcController(s, kTs, MpcVariant::kInputState), std::invalid_argument);
+  s.state_set = StateSet::kCorners;
+  s.model = PredictionModel::kIntegrator;
+  EXPECT_THROW(MpcController(s, kTs, MpcVariant::kInputState), std::invalid_argument);
+  s.model = PredictionModel::kVelocityLag;
+  EXPECT_NO_THROW(MpcController(s, kTs, MpcVariant::kInputState));
+}
+
 }  // namespace
 }  // namespace tcmpc::control
