@@ -40,18 +40,19 @@ control:
     lambda_slope: 10  # 1/s
   mpc:
     horizon: 10  # steps
-    model: integrator
+    model: velocity_lag
     q: [10, 10, 10, 10]  # 1/m^2, 1/rad^2
     r: [1, 1, 1, 1]  # s^2/m^2, s^2/rad^2
     r_delta: [0, 0, 0, 0]  # s^2/m^2, s^2/rad^2
-    du_max: [0, 0, 0, 0]  # m/s, m/s, m/s, rad/s per step
+    du_max: [0.115, 0.115, 0.115, 0.3]  # m/s, m/s, m/s, rad/s per step
     u_max: [1, 1, 1, 1]  # m/s, m/s, m/s, rad/s
     u_min: [-1, -1, -1, -1]  # m/s, m/s, m/s, rad/s
     e_max: [0.8, 0.6, 3, 0.8]  # m, m, m, rad
     e_min: [-0.8, -0.6, -3, -0.8]  # m, m, m, rad
-    state_set: visibility
+    state_set: corners
+    tilt_prediction: true
     input_set: box
-    visibility_margin_px: [40, 110]  # px
+    visibility_margin_px: [40, 40]  # px
     eps_term: [0.5, 0.5, 1, 0.5]  # m, m, m, rad
     terminal_cost: dare
     soft_l1: 1000

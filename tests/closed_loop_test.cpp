@@ -24,6 +24,13 @@ config::AppConfig load(const std::string& file, std::vector<std::string> sets,
   return config::loadConfig(file, sets);
 }
 
+// The paper's formulation of the MPCs: the integrator prediction, the moment rows with
+// their 40 x 110 px margin, no rate bound (the defaults plan with the vehicle's lag, the
+// corners and the tilt, and a rate bound; docs/control.md).
+const std::vector<std::string> kPaperFormulation = {
+    "control.mpc.model=integrator", "control.mpc.state_set=visibility",
+    "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"};
+
 config::AppConfig configFor(const std::string& controller, bool kf,
                             std::vector<std::string> extra = {}) {
   extra.push_back("control.controller=" + controller);
@@ -53,14 +60,14 @@ TEST_P(EveryMpc, GivenTheDefaultStartWhenFlyingThenConvergesWithin15sInsideTheIn
 
 INSTANTIATE_TEST_SUITE_P(Controllers, EveryMpc, ::testing::Values("mpc", "mpc1", "mpc2", "tcmpc"));
 
-// The README's settling note: on the default start the MPC variants first cross
-// |e| = 0.1 on the way in and rise above it again, so they settle more than 0.5 s later
-// than they first cross (measured 2.2-2.4 s); IBVS approaches monotonically (equal).
-// The 1 m/s limiter rescales TC-MPC's command on some steps (the QP box allows
+// The settling metric: on the default start the MPC variants of the paper's formulation
+// first cross |e| = 0.1 on the way in and rise above it again, so they settle more than
+// 0.5 s later than they first cross (measured 1.0-2.3 s); IBVS approaches monotonically
+// (equal). The 1 m/s limiter rescales TC-MPC's command on some steps (the QP box allows
 // sqrt(3) m/s).
 TEST(Metrics, GivenTheDefaultStartThenMpcVariantsSettleLaterThanTheyFirstCross) {
   for (const char* c : {"ibvs", "mpc", "mpc1", "mpc2", "tcmpc"}) {
-    const runner::RunSummary s = fly(configFor(c, false));
+    const runner::RunSummary s = fly(configFor(c, false, kPaperFormulation));
     ASSERT_TRUE(s.convergence_time_s && s.settling_time_s) << c;
     EXPECT_GE(*s.settling_time_s, *s.convergence_time_s) << c;
     if (std::string(c) == "ibvs") {
@@ -206,18 +213,24 @@ TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheErrorAndDampsThe
   EXPECT_LT(with.osc, without.osc);  // README: 18 % lower
 }
 
-// Latency (docs/design.md): GIVEN images two frames old (sim.latency_frames
+// Latency (docs/filter.md): GIVEN images two frames old (sim.latency_frames
 // = 2), WHEN the filter predicts them forward to the command time (kf.latency_s = 2/30 s)
-// THEN TC-MPC settles clearly sooner than with the filter told there is none, and the
-// gate rejects fewer clean frames (measured over seeds 1-10: settling 4.50 s against
-// 5.75 s, 0.7 % of the detections rejected against 4.2 %).
+// THEN TC-MPC in the paper's formulation settles clearly sooner than with the filter told
+// there is none, and the gate rejects fewer clean frames (measured over seeds 1-10:
+// settling 4.50 s against 5.75 s, 0.7 % of the detections rejected against 4.2 %). The
+// default controller, which plans with the vehicle's lag, settles in 2.3 s either way
+// (seeds 1-5: 11.6 s summed told, 11.3 s untold) and is not asserted on.
 TEST(KalmanFilter, GivenTwoFramesOfLatencyThenPredictingOverItSettlesSooner) {
   double settle_on = 0.0, settle_off = 0.0;
   int rejected_on = 0, rejected_off = 0;
   for (int seed = 1; seed <= 5; ++seed) {
     const auto run = [&](const char* latency) {
-      return fly(load("", {"sim.seed=" + std::to_string(seed), "sim.latency_frames=2",
-                           std::string("kf.latency_s=") + latency}));
+      std::vector<std::string> sets = kPaperFormulation;
+      for (const std::string& k : {"sim.seed=" + std::to_string(seed),
+                                   std::string("sim.latency_frames=2"),
+                                   std::string("kf.latency_s=") + latency})
+        sets.push_back(k);
+      return fly(load("", sets));
     };
     const runner::RunSummary on = run("0.0666666666666667"), off = run("0");
     ASSERT_TRUE(on.settling_time_s.has_value()) << "seed " << seed;

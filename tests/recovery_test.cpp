@@ -108,11 +108,11 @@ std::vector<std::string> extraSets() {
 // onto its ball is a projection, so it cannot make a step longer), 0.3 rad/s on the yaw rate.
 const std::string kRateBound = "control.mpc.du_max=[0.115,0.115,0.115,0.3]";
 
-// The window the starts are chosen with: the default one (config/default.yaml's camera,
-// tag and margin), whatever the option flown, so that every option flies the same starts.
+// The window the starts are chosen with: the moment rows' (config/default.yaml's camera
+// and tag, the 40 x 110 px margin), whatever the option flown, so that every option flies
+// the same starts.
 control::VisibilityWindow defaultWindow() {
-  return control::VisibilityWindow::of(control::ImageGeometry{},
-                                       control::MpcSettings{}.visibility_margin_px);
+  return control::VisibilityWindow::of(control::ImageGeometry{}, Eigen::Vector2d(40.0, 110.0));
 }
 
 config::AppConfig flight(const tf::Start& s, const std::string& controller,
@@ -132,12 +132,21 @@ struct Option {
   std::vector<std::string> sets;
 };
 
-// Today's rows (the paper's integrator, the fronto-parallel moment rows) and the corner rows
-// with the tilt the planned acceleration needs (velocity_lag, corners, tilt_prediction), each
-// without and with the rate bound.
-const std::string kLag = "control.mpc.model=velocity_lag";
-const std::string kCorners = "control.mpc.state_set=corners";
-const std::string kTilt = "control.mpc.tilt_prediction=true";
+// The paper's formulation (the integrator, the fronto-parallel moment rows with their 40 x
+// 110 px margin, no rate bound) and the pieces of the default one (velocity_lag, the corner
+// rows, the tilt the planned acceleration needs, the rate bound, a 40 x 40 px margin).
+const std::vector<std::string> kPaper = {
+    "control.mpc.model=integrator", "control.mpc.state_set=visibility",
+    "control.mpc.tilt_prediction=false", "control.mpc.du_max=[0,0,0,0]",
+    "control.mpc.visibility_margin_px=[40,110]"};
+const std::string kNoTilt = "control.mpc.tilt_prediction=false";
+const std::string kNoBound = "control.mpc.du_max=[0,0,0,0]";
+
+std::vector<std::string> paperWith(const std::string& extra) {
+  std::vector<std::string> out = kPaper;
+  out.push_back(extra);
+  return out;
+}
 
 struct Totals {
   int used{0}, out_of_image{0}, max_flips{0};
@@ -168,18 +177,19 @@ Totals flyStarts(const char* controller, const Option& o, const control::Visibil
   return t;
 }
 
-// GIVEN 20 seeded starts with the tag outside the default window (close, yawed up to 40 deg,
-// up to 0.5 m above or below), WHEN mpc2 and tcmpc fly them with the corner rows, the
-// predicted tilt and the rate bound, THEN after the first 0.3 s the tag's four true corners
+// GIVEN 20 seeded starts with the tag outside the moment rows' window (close, yawed up to 40
+// deg, up to 0.5 m above or below), WHEN mpc2 and tcmpc fly them with the defaults (the
+// corner rows, the predicted tilt and the rate bound), THEN after the first 0.3 s the tag's four true corners
 // never leave the real image, the command changes by at most 0.2 m/s and 0.3 rad/s per
 // frame after the first, and the yaw rate changes sign at most twice in the first second;
-// with today's moment rows (bound or not) the tag leaves the image, so the check can tell.
+// with the paper's formulation (bound or not), or without the tilt, the tag leaves the
+// image, so the check can tell.
 TEST(Recovery, GivenStartsOutsideTheWindowWhenTheCornersAndTheTiltArePredictedThenTheTagStaysInViewAndTheCommandMovesSmoothly) {
   const control::VisibilityWindow w = defaultWindow();
-  const Option today{"moments", {}}, today_bound{"moments+bound", {kRateBound}};
-  const Option lag_corners{"lag+corners+bound", {kLag, kCorners, kRateBound}};
-  const Option tilt{"lag+corners+tilt", {kLag, kCorners, kTilt}};
-  const Option tilt_bound{"lag+corners+tilt+bound", {kLag, kCorners, kTilt, kRateBound}};
+  const Option today{"paper", kPaper}, today_bound{"paper+bound", paperWith(kRateBound)};
+  const Option lag_corners{"lag+corners+bound", {kNoTilt}};
+  const Option tilt{"lag+corners+tilt", {kNoBound}};
+  const Option tilt_bound{"default", {}};
   for (const char* c : {"mpc2", "tcmpc"}) {
     for (const Option& o : {today, today_bound, lag_corners}) {
       const Totals t = flyStarts(c, o, w);
@@ -225,15 +235,15 @@ Times defaultFlights(const char* name, const std::vector<std::string>& option) {
 }
 
 // GIVEN the default flight (tcmpc with the filter, mission off, 20 s, seeds 1-5; camera
-// mode from TCMPC_RECOVERY_CAMERA, geometric unless set), WHEN flown with the corner rows,
-// the predicted tilt and the rate bound, THEN its worst convergence and settling times are
-// within 10 % of the defaults' (the paper's integrator, moment rows): keeping the tag in
-// view from hard starts does not cost the nominal flight its speed.
+// mode from TCMPC_RECOVERY_CAMERA, geometric unless set), WHEN flown with the defaults (the
+// corner rows, the predicted tilt and the rate bound), THEN its worst convergence and
+// settling times are within 10 % of the paper's formulation's (integrator, moment rows, no
+// bound): keeping the tag in view from hard starts does not cost the nominal flight its speed.
 TEST(Recovery, GivenTheDefaultFlightWhenTheCornersAndTheTiltArePredictedThenItConvergesAndSettlesAsFast) {
-  const Times today = defaultFlights("defaults", {});
-  const Times held = defaultFlights("lag+corners+tilt+bound", {kLag, kCorners, kTilt, kRateBound});
-  std::printf("default flight: worst convergence %.3f s defaults, %.3f s held in view; settling "
-              "%.3f s defaults, %.3f s held in view\n",
+  const Times today = defaultFlights("paper", kPaper);
+  const Times held = defaultFlights("default", {});
+  std::printf("default flight: worst convergence %.3f s paper, %.3f s default; settling "
+              "%.3f s paper, %.3f s default\n",
               today.convergence, held.convergence, today.settling, held.settling);
   EXPECT_LE(held.convergence, 1.1 * today.convergence);
   EXPECT_LE(held.settling, 1.1 * today.settling);

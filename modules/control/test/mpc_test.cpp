@@ -16,6 +16,7 @@ namespace {
 
 using testing::kTs;
 using testing::typicalL;
+using testing::paperSettings;
 
 // Explicit (uncondensed) cost: J(U) = sum_{i<N} e_i'Qe_i + u_i'Ru_i + e_N'Pe_N.
 double explicitCost(const Eigen::VectorXd& U, const Eigen::Vector4d& e0, const Eigen::Matrix4d& B,
@@ -67,7 +68,7 @@ Eigen::VectorXd predictedErrors(const Eigen::VectorXd& U, const Eigen::Vector4d&
 }
 
 TEST(Mpc, UnconstrainedPlanMinimisesTheExplicitCost) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.horizon = 8;
   MpcController c(s, kTs, MpcVariant::kUnconstrained);
   const Eigen::Vector4d e(0.4, -0.3, 1.2, 0.2);
@@ -87,7 +88,7 @@ TEST(Mpc, UnconstrainedPlanMinimisesTheExplicitCost) {
 }
 
 TEST(Mpc, InputBoundsHoldForALargeError) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kInput);
   const ControlOutput out = c.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
   EXPECT_EQ(out.qp_status, qp::Status::kSolved);
@@ -107,7 +108,7 @@ TEST(Mpc, InputBoundsHoldForALargeError) {
 // largest excess, recomputed here from the recorded solution, and the command sent is
 // clamped inside the bounds.
 TEST(Mpc, BoundExcessIsTheCappedSolutionsExcessBeforeTheClamp) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.max_iterations = 1;
   MpcController c(s, kTs, MpcVariant::kInput);
   const ControlOutput out = c.update({Eigen::Vector4d(2.0, -2.0, 3.0, 1.0), typicalL()});
@@ -126,7 +127,7 @@ TEST(Mpc, BoundExcessIsTheCappedSolutionsExcessBeforeTheClamp) {
 }
 
 TEST(Mpc, InactiveBoundsGiveTheUnconstrainedPlan) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   const Eigen::Vector4d e(0.01, -0.01, 0.02, 0.01);
   MpcController free(s, kTs, MpcVariant::kUnconstrained), bounded(s, kTs, MpcVariant::kInput);
   free.update({e, typicalL()});
@@ -135,7 +136,7 @@ TEST(Mpc, InactiveBoundsGiveTheUnconstrainedPlan) {
 }
 
 TEST(Mpc, StateBoundsHoldOverTheHorizonWhenFeasible) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.state_set = StateSet::kBox;  // the paper's box on all four errors
   s.e_max = Eigen::Vector4d(0.5, 0.5, 3.0, 0.5);
   s.e_min = -s.e_max;
@@ -154,7 +155,7 @@ TEST(Mpc, StateBoundsHoldOverTheHorizonWhenFeasible) {
 // GIVEN a sluggish weighting (R >> Q) under which the plan would stop short of the
 // terminal set, WHEN the terminal constraint is present, THEN e(k+N) lands inside it.
 TEST(Mpc, TerminalConstraintPullsEOfKPlusNIntoEpsTermWhereTheCostAloneWouldNot) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.q = Eigen::Vector4d::Constant(1.0);
   s.r = Eigen::Vector4d::Constant(100.0);
   const Eigen::Vector4d e(0.6, -0.3, 1.1, 0.4);  // eps_term = (0.5, 0.5, 1.0, 0.5)
@@ -177,7 +178,7 @@ TEST(Mpc, TerminalConstraintPullsEOfKPlusNIntoEpsTermWhereTheCostAloneWouldNot) 
 }
 
 TEST(Mpc, GivenAnUnreachableTerminalSetWhenSolvingThenSoftenedWithinInputBoundsAndMoving) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const Eigen::Vector4d e(0.2, 0.1, 2.5, 0.1);  // a_n error far outside eps_term in N steps
   const ControlOutput out = c.update({e, typicalL()});
@@ -197,7 +198,7 @@ TEST_P(NominalModel,
        GivenAFeasibleStartInsideTheTerminalRegionWhenIteratingThenCostIsNonIncreasing) {
   // GIVEN the nominal linear model and a start inside the terminal set and the state
   // constraints (box, or the visibility window: the tag's corners inside it),
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.state_set = GetParam();
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const Eigen::Matrix4d L = typicalL();
@@ -220,7 +221,7 @@ INSTANTIATE_TEST_SUITE_P(StateSets, NominalModel,
                          ::testing::Values(StateSet::kBox, StateSet::kVisibility));
 
 TEST(Mpc, WarmStartGivesTheColdSolution) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController warm(s, kTs, MpcVariant::kTerminal);
   Eigen::Vector4d e(0.5, -0.4, 1.2, 0.45);
   for (int k = 0; k < 30; ++k) {
@@ -238,7 +239,7 @@ TEST(Mpc, WarmStartGivesTheColdSolution) {
 // from the previous optimal active set shifted here, THEN the controller takes exactly
 // the replay's iterations (an unshifted set gives the same optimum after more steps).
 TEST(Mpc, WarmStartIsThePreviousActiveSetShiftedOneStage) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kInput);
   const Eigen::Matrix4d L = -Eigen::Matrix4d::Identity();
   const int n = 4 * s.horizon;
@@ -277,7 +278,7 @@ TEST(Mpc, WarmStartIsThePreviousActiveSetShiftedOneStage) {
 }
 
 TEST(Mpc, LastQpIsTheProblemSolvedAndItsSolutionIsAKktPoint) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const ControlOutput out = c.update({Eigen::Vector4d(0.2, 0.1, 0.5, 0.1), typicalL()});
   qp::Problem qp;
@@ -303,7 +304,7 @@ TEST(Mpc, LastQpIsTheProblemSolvedAndItsSolutionIsAKktPoint) {
 }
 
 TEST(Mpc, TcMpcTerminalWeightIsTheDareSolutionOfTheCurrentModelNotQ) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kTerminal);
   c.update({Eigen::Vector4d(0.1, -0.1, 0.3, 0.1), typicalL()});
   const Eigen::Matrix4d Q = s.q.asDiagonal(), R = s.r.asDiagonal();
@@ -340,7 +341,7 @@ TEST(Mpc, TcMpcTerminalWeightIsTheDareSolutionOfTheCurrentModelNotQ) {
 // GIVEN a DARE iteration limit too small to converge, WHEN TC-MPC plans, THEN it falls
 // back to P = Q (the setting is honoured, not a fixed 60).
 TEST(Mpc, ADareIterationLimitTooSmallToConvergeFallsBackToQ) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.dare_max_iterations = 1;
   MpcController c(s, kTs, MpcVariant::kTerminal);
   c.update({Eigen::Vector4d(0.1, -0.1, 0.3, 0.1), typicalL()});
@@ -370,7 +371,7 @@ TEST(Mpc, RowLayoutNamesEachBlockOnce) {
   EXPECT_FALSE(i.hasTerminal());
   EXPECT_EQ(MpcRowLayout::of(MpcVariant::kUnconstrained, 10).rows, 0);
   // The controller's G has exactly these rows, and the terminal block bounds e(k+N).
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kTerminal);
   c.update({Eigen::Vector4d(0.01, 0.0, 0.02, 0.0), typicalL()});
   qp::Problem qp;
@@ -390,7 +391,7 @@ TEST(Mpc, RowLayoutNamesEachBlockOnce) {
 TEST(Mpc, GivenInactiveConstraintsThenTcMpcFirstMoveIsTheLqrMoveWhateverTheHorizon) {
   const Eigen::Vector4d e(0.03, -0.02, 0.05, 0.02);
   const Eigen::Matrix4d B = kTs * typicalL();
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   const Eigen::Matrix4d R = s.r.asDiagonal();
   Eigen::Vector4d first = Eigen::Vector4d::Zero();
   for (const int N : {1, 3, 10, 30}) {
@@ -412,7 +413,7 @@ TEST(Mpc, GivenInactiveConstraintsThenTcMpcFirstMoveIsTheLqrMoveWhateverTheHoriz
 // minimises J + sum (u_i - u_{i-1})' Rd (u_i - u_{i-1}) with u_{-1} = u_prev (zero
 // gradient of the explicit cost) and the reported objective is that cost.
 TEST(Mpc, WithADeltaUWeightThePlanMinimisesTheExplicitCostFromTheLastCommandSent) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.horizon = 6;
   s.r_delta = Eigen::Vector4d(2.0, 1.0, 3.0, 0.5);
   MpcController c(s, kTs, MpcVariant::kUnconstrained);
@@ -448,7 +449,7 @@ TEST(Mpc, WithADeltaUWeightThePlanMinimisesTheExplicitCostFromTheLastCommandSent
 // problem has per-group slacks, so softening the terminal set never loosens the state
 // bounds.
 TEST(Mpc, GivenASoftenedSolveThenEachSlackIsTheLargestViolationOfItsOwnRows) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.state_set = StateSet::kBox;  // the excess below is computed against the box
   MpcController c(s, kTs, MpcVariant::kTerminal);
   const Eigen::Vector4d e(0.2, 0.1, 2.5, 0.1);
@@ -500,7 +501,7 @@ TEST(Mpc, VisibilityWindowIsTheImageShrunkByTheMarginInNormalisedUnits) {
 // x_n(k+i) <= a_n(k+i) x_hi - S/2 for the predicted e(k+i) = e + B sum_{j<i} u_j. The
 // lower rows, and y, likewise.
 TEST(Mpc, VisibilityRowsAreTheFormulaAtEveryHorizonStep) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.horizon = 6;
   ASSERT_EQ(s.state_set, StateSet::kVisibility);  // the default
   MpcController c(s, kTs, MpcVariant::kInputState);
@@ -557,7 +558,7 @@ TEST(Mpc, VisibilityRowsAreTheFormulaAtEveryHorizonStep) {
 // mpc2 and tcmpc plan, THEN x_n(k+i) stays inside at every step i = 1..N, without
 // softening.
 TEST(Mpc, GivenTheTagAtTheWindowEdgeThenThePlannedXnStaysInside) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.q = Eigen::Vector4d(1.0, 1.0, 50.0, 1.0);
   const VisibilityWindow v = VisibilityWindow::of(ImageGeometry{}, s.visibility_margin_px);
   const double a_n = 2.0;
@@ -591,7 +592,7 @@ TEST(Mpc, GivenTheTagAtTheWindowEdgeThenThePlannedXnStaysInside) {
 // bring it back in one step), WHEN mpc2 plans, THEN the QP is softened, not infeasible:
 // a solved, bounded command that moves the tag back towards the centre.
 TEST(Mpc, GivenTheTagOutsideTheWindowThenSoftenedAndMovingBackIn) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   MpcController c(s, kTs, MpcVariant::kInputState);
   const VisibilityWindow& v = c.window();
   const Eigen::Vector4d e(1.0 * v.x_hi - v.half_extent + 0.2, 0.0, 0.0, 0.0);
@@ -608,7 +609,7 @@ TEST(Mpc, GivenTheTagOutsideTheWindowThenSoftenedAndMovingBackIn) {
 // names of both sets come from the one table; a negative margin is a config error that
 // names the key; a margin that hides the desired view is rejected at construction.
 TEST(Mpc, BoxAndVisibilityAreSelectableAndValidated) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.state_set = StateSet::kBox;
   MpcController box(s, kTs, MpcVariant::kInputState);
   const Eigen::Vector4d e(0.05, -0.04, 0.3, 0.02);
@@ -811,10 +812,10 @@ TEST(Mpc, GivenARateBoundThenEveryPlannedStepMovesByAtMostDuMax) {
   EXPECT_EQ(l.shiftedOneStage(l.rate_lower + 4 * 5 + 1), l.rate_lower + 4 * 4 + 1);
   EXPECT_EQ(l.shiftedOneStage(l.rate_upper + 2), -1);
   EXPECT_FALSE(MpcRowLayout::of(MpcVariant::kTerminal, 10).hasRate());
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.du_max = Eigen::Vector4d(0.1, 0.1, 0.1, 0.3);
   for (const MpcVariant var : {MpcVariant::kInputState, MpcVariant::kTerminal}) {
-    MpcController c(s, kTs, var), free(MpcSettings{}, kTs, var);
+    MpcController c(s, kTs, var), free(paperSettings(), kTs, var);
     const Eigen::Vector4d e0(0.05, 0.02, 0.4, 0.1), e1(0.6, -0.4, 1.5, 0.6);  // e1: softened
     Eigen::Vector4d u_prev = c.update({e0, typicalL()}).u;
     free.update({e0, typicalL()});
@@ -843,7 +844,7 @@ TEST(Mpc, GivenARateBoundThenEveryPlannedStepMovesByAtMostDuMax) {
 // with bound b_j; and in the softened problem these rows have no slack (they stay hard)
 // while the state and terminal rows do.
 TEST(SpeedPolytope, TheSpeedRowsAreTheFacesOnEveryStageAndStayHardWhenSoftened) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.input_set = InputSet::kSpeedPolytope;
   LimiterSettings lim;
   lim.max_speed = 0.8;
@@ -891,6 +892,7 @@ TEST(SpeedPolytope, GivenRandomProblemsThenEveryPlannedInputIsInsideTheLimitersB
     for (const double max_speed : {1.0, 0.7}) {
       ControlSettings cs;
       cs.controller = kind;
+      cs.mpc = paperSettings();  // random e and L: no rate bound to hold the plan back
       cs.mpc.input_set = InputSet::kSpeedPolytope;
       LimiterSettings lim;
       lim.max_speed = max_speed;
@@ -942,7 +944,7 @@ TEST(SpeedPolytope, GivenRandomProblemsThenEveryPlannedInputIsInsideTheLimitersB
 // every u(k+i) sent is first clamped to the box, then scaled towards zero onto the
 // polytope: on a face or inside, never outside the limiter's ball.
 TEST(SpeedPolytope, ACappedIterateOutsideThePolytopeIsScaledOntoItAndItsExcessReported) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.max_iterations = 1;
   s.input_set = InputSet::kSpeedPolytope;
   MpcController c(s, kTs, MpcVariant::kInput);
@@ -979,10 +981,10 @@ TEST(SpeedPolytope, ACappedIterateOutsideThePolytopeIsScaledOntoItAndItsExcessRe
 
 // GIVEN the plain `mpc` (no constraints, closed form), THEN input_set changes nothing.
 TEST(SpeedPolytope, TheUnconstrainedMpcIgnoresTheInputSet) {
-  MpcSettings s;
+  MpcSettings s = paperSettings();
   s.input_set = InputSet::kSpeedPolytope;
   MpcController a(s, kTs, MpcVariant::kUnconstrained),
-      b(MpcSettings{}, kTs, MpcVariant::kUnconstrained);
+      b(paperSettings(), kTs, MpcVariant::kUnconstrained);
   const Eigen::Vector4d e(2.0, -2.0, 3.0, 1.0);
   EXPECT_EQ(a.update({e, typicalL()}).u, b.update({e, typicalL()}).u);
   EXPECT_GT(a.plan().head<3>().norm(), 1.0);

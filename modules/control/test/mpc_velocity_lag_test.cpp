@@ -20,7 +20,7 @@ using testing::kTs;
 using testing::typicalL;
 
 MpcSettings lagSettings(int horizon) {
-  MpcSettings s;
+  MpcSettings s = testing::paperSettings();
   s.horizon = horizon;
   s.model = PredictionModel::kVelocityLag;
   s.state_set = StateSet::kBox;  // state rows e_d(k+i) <= e_max_d: e(k+i) can be read off
@@ -320,16 +320,36 @@ TEST(MpcVelocityLag, WithoutCornersInTheInputTheCornerRowsAreOff) {
   EXPECT_EQ(qp.w.segment(base, 80), Eigen::VectorXd::Ones(80));
 }
 
-TEST(MpcVelocityLag, TiltPredictionNeedsTheCornerRowsAndTheLaggedModel) {
-  MpcSettings s = lagSettings(10);
-  s.tilt_prediction = true;
-  s.state_set = StateSet::kVisibility;
-  EXPECT_THROW(MpcController(s, kTs, MpcVariant::kInputState), std::invalid_argument);
-  s.state_set = StateSet::kCorners;
-  s.model = PredictionModel::kIntegrator;
-  EXPECT_THROW(MpcController(s, kTs, MpcVariant::kInputState), std::invalid_argument);
-  s.model = PredictionModel::kVelocityLag;
-  EXPECT_NO_THROW(MpcController(s, kTs, MpcVariant::kInputState));
+// The integrator plans no acceleration: with it tilt_prediction changes no row.
+TEST(MpcVelocityLag, TiltPredictionChangesNothingWithTheIntegrator) {
+  ControlInput in{Eigen::Vector4d(0.1, 0.05, 0.3, 0.05), typicalL()};
+  in.has_corners = true;
+  in.corners << -0.2, -0.1, 0.1, -0.12, 0.12, 0.15, -0.18, 0.13;
+  in.L_corners.setConstant(-0.5);
+  in.corner_tilt.setConstant(0.3);
+  HardQp qp[2];
+  for (const bool tilt : {false, true}) {
+    MpcSettings s = lagSettings(10);
+    s.model = PredictionModel::kIntegrator;
+    s.state_set = StateSet::kCorners;
+    s.tilt_prediction = tilt;
+    MpcController c(s, kTs, MpcVariant::kInputState);
+    (void)c.update(in);
+    qp[tilt] = lastHardQp(c);
+  }
+  EXPECT_EQ(qp[0].G, qp[1].G);
+  EXPECT_EQ(qp[0].w, qp[1].w);
+  // ... while with the lag it does (the check can tell).
+  HardQp lag[2];
+  for (const bool tilt : {false, true}) {
+    MpcSettings s = lagSettings(10);
+    s.state_set = StateSet::kCorners;
+    s.tilt_prediction = tilt;
+    MpcController c(s, kTs, MpcVariant::kInputState);
+    (void)c.update(in);
+    lag[tilt] = lastHardQp(c);
+  }
+  EXPECT_NE(lag[0].G, lag[1].G);
 }
 
 }  // namespace

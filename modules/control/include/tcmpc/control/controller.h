@@ -129,33 +129,37 @@ struct VelocityLag {
 /// sum_{i=0}^{N-1} e'Qe + u'Ru (+ du'R_delta du) + e(N)'P e(N) (x(N)'P x(N), x = (e, v)).
 struct MpcSettings {
   int horizon{10};                                // steps, 1..60
-  PredictionModel model{PredictionModel::kIntegrator};  // integrator | velocity_lag
+  PredictionModel model{PredictionModel::kVelocityLag};  // velocity_lag | integrator (paper)
   Eigen::Vector4d q{10.0, 10.0, 10.0, 10.0};      // diag(Q), 1/(m^2) and 1/rad^2, >= 0
   Eigen::Vector4d r{1.0, 1.0, 1.0, 1.0};          // diag(R), s^2/m^2 and s^2/rad^2, > 0
   Eigen::Vector4d r_delta{0.0, 0.0, 0.0, 0.0};    // diag(R_delta), >= 0
   /// Rate bound |u_d(k+i) - u_d(k+i-1)| <= du_max_d on every stage, u(k-1) the last
   /// command (mpc1, mpc2, tcmpc; hard rows, also when softened): all four > 0, or all 0
-  /// for none. m/s, m/s, m/s, rad/s per control period.
-  Eigen::Vector4d du_max{0.0, 0.0, 0.0, 0.0};
+  /// for none. m/s, m/s, m/s, rad/s per control period. Default: sqrt(3) 0.115 < 0.2 m/s
+  /// and 0.3 rad/s per frame (about 6 m/s^2 and 9 rad/s^2 at 30 Hz; docs/control.md).
+  Eigen::Vector4d du_max{0.115, 0.115, 0.115, 0.3};
   Eigen::Vector4d u_max{1.0, 1.0, 1.0, 1.0};      // m/s, m/s, m/s, rad/s, > 0
   Eigen::Vector4d u_min{-1.0, -1.0, -1.0, -1.0};  // m/s, m/s, m/s, rad/s, < 0
   Eigen::Vector4d e_max{0.8, 0.6, 3.0, 0.8};      // visibility bound on e (m, m, m, rad)
   Eigen::Vector4d e_min{-0.8, -0.6, -3.0, -0.8};
-  StateSet state_set{StateSet::kVisibility};  // mpc2/tcmpc: box | visibility | corners
+  StateSet state_set{StateSet::kCorners};  // mpc2/tcmpc: corners | visibility | box (paper)
   /// state_set = corners with model = velocity_lag: each stage's corner rows add the shift
   /// of the real image by the tilt the planned acceleration needs (a multirotor
   /// accelerates by tilting: roll = a_y / g, pitch = -a_x / g, a the mean acceleration of
   /// the lagged velocity over the step), so that the tilted camera keeps the tag in view.
-  bool tilt_prediction{false};
+  /// It has no effect otherwise: the integrator plans no acceleration, and the moment rows
+  /// (state_set = visibility) have no corners to shift.
+  bool tilt_prediction{true};
   /// mpc1/mpc2/tcmpc input rows: box | speed_polytope (the box and |v| <= limiter.max_speed
   /// through an inscribed dodecahedron; the speed comes from the limiter, see makeController).
   InputSet input_set{InputSet::kBox};
   /// Visibility window: the image shrunk by this many pixels on each side (x: left and
-  /// right, y: top and bottom). It covers what the constraint, written for the level
-  /// virtual camera and a fronto-parallel square, does not see: the real camera's roll and
-  /// pitch while the vehicle accelerates, and the corners of a yawed tag reaching past
-  /// S/2 (see VisibilityWindow). Default from the measured worst case (README).
-  Eigen::Vector2d visibility_margin_px{40.0, 110.0};  // px, px, >= 0
+  /// right, y: top and bottom). With the corner rows and the predicted tilt it covers what
+  /// they do not model (the attitude's own lag, the detector's reach at the border); the
+  /// moment rows (state_set = visibility, written for the level virtual camera and a
+  /// fronto-parallel square) need 40 x 110 px for the tilt and the corners of a yawed
+  /// tag reaching past S/2 (docs/control.md).
+  Eigen::Vector2d visibility_margin_px{40.0, 40.0};  // px, px, >= 0
   Eigen::Vector4d eps_term{0.5, 0.5, 1.0, 0.5};       // |e(k+N)| <= eps_term (paper)
   TerminalCost terminal_cost{TerminalCost::kDare};    // tcmpc's P: dare | q | none
   double soft_l1{1000.0};   // exact L1 penalty on slacks of softened constraints, > 0
@@ -183,11 +187,6 @@ struct MpcSettings {
     v({"e_min", "m, m, m, rad", Rule::lt(0)}, s.e_min);
     v({"state_set", "", Rule::any()}, s.state_set);
     v({"tilt_prediction", "", Rule::any()}, s.tilt_prediction);
-    v.require(!s.tilt_prediction || (s.state_set == StateSet::kCorners &&
-                                     s.model == PredictionModel::kVelocityLag),
-              "tilt_prediction",
-              "needs state_set = corners and model = velocity_lag (the tilt comes from the "
-              "planned acceleration of the lagged velocity, and shifts the corners)");
     v({"input_set", "", Rule::any()}, s.input_set);
     v({"visibility_margin_px", "px", Rule::ge(0)}, s.visibility_margin_px);
     v({"eps_term", "m, m, m, rad", Rule::gt(0)}, s.eps_term);
