@@ -88,6 +88,11 @@ add_test(NAME plot_script
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:tcmpc-ibvs> ${CMAKE_SOURCE_DIR})
 set_tests_properties(plot_script PROPERTIES ENVIRONMENT "PYTHON=${Python3_EXECUTABLE}" TIMEOUT 120
   COST 50)
+# scripts/tune.py's rule (most settled starts, then settling time + 5 s x RMSE_joint
+# generated, then the point nearest the default gains), its reading of compare's runs.csv and
+# summary.json, its grid and the tuned config it writes, on small fixed tables (no runs).
+add_test(NAME tune_script
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/tune_test.py ${CMAKE_SOURCE_DIR})
 # The exit-code table: every exception the commands throw maps to its kind and code, and
 # docs/cli.md's and README.md's tables are the code's.
 tcmpc_add_test(exit_codes_test SOURCES exit_codes_test.cpp DEPS tcmpc_cli)

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
@@ -124,6 +125,54 @@ TEST(CompareCli, AVariantThatMakesNoValidConfigExits2BeforeAnyRun) {
   EXPECT_EQ(half.exit_code, 2) << half.output;
   EXPECT_NE(half.output.find("--baseline requires --tolerance"), std::string::npos) << half.output;
   EXPECT_FALSE(fs::exists(d / "runs"));
+}
+
+TEST(CompareCli, CheckValidatesTheConfigAndRunsAndWritesNothing) {
+  const fs::path d = outDir("check");
+  const Result ok = run("compare --config " + kSmall + " --check --out " + d.string());
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_NE(ok.output.find("runs, every configuration valid (nothing run)"), std::string::npos)
+      << ok.output;
+  EXPECT_FALSE(fs::exists(d)) << "--check wrote into --out";
+  const fs::path cfg = d.string() + ".yaml";
+  std::ofstream(cfg) << "variants:\n  - {name: X, controller: mpc, set: [\"control.mpc.q=[1,1]\"]}\n"
+                        "scenarios:\n  - {name: s}\n";
+  const Result bad = run("compare --config " + cfg.string() + " --check --out " + d.string());
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("variant X on s: control.mpc.q"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(d));
+}
+
+/// The `name:` of every variant line of a compare config, in order.
+std::vector<std::string> variantNames(const std::string& text) {
+  std::vector<std::string> names;
+  const std::string key = "  - {name: ";
+  for (size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1))
+    names.push_back(text.substr(at + key.size(), text.find(',', at) - at - key.size()));
+  return names;
+}
+
+// scripts/tune.py writes config/compare_tuned.yaml; the lead's and the user's compare would
+// refuse a set entry that makes no valid configuration only when the sweep starts.
+TEST(CompareCli, TheShippedCompareConfigsPassTheUpFrontCheck) {
+  for (const char* name : {"compare_paper.yaml", "compare_envelope.yaml", "compare_tuned.yaml"}) {
+    const std::string cfg = std::string(TCMPC_SOURCE_DIR) + "/config/" + name;
+    const Result r = run("compare --config " + cfg + " --check -q --out " +
+                         outDir(std::string("shipped_") + name).string());
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.output;
+  }
+}
+
+TEST(CompareCli, TheTunedConfigFliesThePapersVariantsOnThePapersScenarios) {
+  const std::string dir = std::string(TCMPC_SOURCE_DIR) + "/config/";
+  const std::string paper = slurp(dir + "compare_paper.yaml");
+  const std::string tuned = slurp(dir + "compare_tuned.yaml");
+  EXPECT_EQ(variantNames(tuned), variantNames(paper));
+  ASSERT_NE(paper.find("\nscenarios:\n"), std::string::npos);
+  ASSERT_NE(tuned.find("\nscenarios:\n"), std::string::npos);
+  EXPECT_EQ(tuned.substr(tuned.find("\nscenarios:\n")), paper.substr(paper.find("\nscenarios:\n")))
+      << "config/compare_tuned.yaml's scenarios are not config/compare_paper.yaml's: run "
+         "scripts/tune.py again";
 }
 
 }  // namespace

@@ -41,6 +41,7 @@ struct CompareArgs {
   std::string out{"runs/compare"};
   bool timing{false};
   bool no_plots{false};
+  bool check{false};
   bool quiet{false};
   std::vector<std::string> merge_dirs;
   std::vector<std::string> scenarios;
@@ -199,6 +200,14 @@ int runCompareCommand(const CompareArgs& a, const std::string& program) {
   const std::vector<cmp::Job> all = cmp::expand(cfg, a.timing);
   const std::pair<int, int> shard = a.shard.empty() ? std::pair{1, 1} : cmp::parseShard(a.shard);
   const std::vector<cmp::Job> mine = cmp::shard(all, shard.first, shard.second);
+  // Everything up to here is the up-front check; --check stops before --out is touched.
+  if (a.check) {
+    if (!a.quiet)
+      std::cout << "tcmpc-ibvs compare: " << a.config_file << ": " << cfg.variants.size()
+                << " variants x " << cfg.scenarios.size() << " scenarios, " << mine.size()
+                << " runs, every configuration valid (nothing run)\n";
+    return common::exitCode(Exit::kOk);
+  }
   prepareOut(a, cfg, all, mine, shard);
   const auto t0 = std::chrono::steady_clock::now();
   const cmp::SweepOptions o = sweepOptions(a, program, t0);
@@ -269,6 +278,9 @@ Command addCompare(CLI::App& app, const std::string& program) {
   cmpc->add_flag("--timing", a->timing,
                  "Record QP solve times (then tables of two sweeps differ in those columns)");
   cmpc->add_flag("--no-plots", a->no_plots, "Skip scripts/plot.py");
+  cmpc->add_flag("--check", a->check,
+                 "Only check the config (every variant's set entries on every scenario make a "
+                 "valid configuration) and count the runs; run and write nothing");
   cmpc->add_flag("--quiet,-q", a->quiet, "Print nothing on success");
   return {cmpc, [a, program] { return runCompareCommand(*a, selfPath(program)); }};
 }
