@@ -420,50 +420,77 @@ def cell(row, column):
     return float(v) if v not in ("", None) else None
 
 
-def side_by_side(untuned, tuned, scenario):
-    """Markdown: per variant, each column untuned | tuned."""
+def side_by_side(untuned, tuned, scenario, columns, gains):
+    """Markdown: per variant, each column untuned | tuned, and the tuned gains."""
     variants = [v for (s, v) in untuned if s == scenario]
-    head = ["method"] + [f"{h} {w}" for h, _, _ in TABLE_COLUMNS for w in ("untuned", "tuned")]
+    head = (["method"] + [f"{h} {w}" for h, _, _ in columns for w in ("untuned", "tuned")] +
+            ["tuned gains"])
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for v in variants:
         f = [v]
-        for _, col, dec in TABLE_COLUMNS:
+        for _, col, dec in columns:
             for t in (untuned, tuned):
                 x = cell(t.get((scenario, v)), col)
                 f.append("—" if x is None else f"{x:.{dec}f}")
+        f.append(gains.get(v, "—"))
         out.append("| " + " | ".join(f) + " |")
     return "\n".join(out)
 
 
+def tuned_gains(untuned_folder, tuned_folder):
+    """Per variant, the set entries the tuned sweep's config adds, shortened ('q 5, rd 3')."""
+    def sets(folder):
+        path = os.path.join(folder, "compare.yaml")
+        return {v.name: v.sets for v in read_variants(read_text(path), path)}
+    before, after = sets(untuned_folder), sets(tuned_folder)
+    gains = {}
+    for name, entries in after.items():
+        added = [e for e in entries if e not in before.get(name, ())]
+        gains[name] = ", ".join(
+            re.sub(r"^control\.\w+\.(\w+)=\[?([^,\]]*).*$", r"\1 \2", e).replace("r_delta", "rd")
+            for e in added) or "default"
+    return gains
+
+
 def ordering(table, scenario, names, column, direction):
-    """Whether names are strictly ordered by column (at the table's decimals), and the values."""
+    """The claimed order's neighbouring pairs: (a, b, holds) at the table's decimals, or
+    None when a value is missing."""
     xs = [cell(table.get((scenario, n)), column) for n in names]
     if any(x is None for x in xs):
-        return None, xs
-    pairs = list(zip(xs, xs[1:]))
-    holds = all(a > b for a, b in pairs) if direction == ">" else all(a < b for a, b in pairs)
-    return holds, xs
+        return None
+    better = (lambda a, b: a > b) if direction == ">" else (lambda a, b: a < b)
+    return [(f"{a} {x:.4g}", f"{b} {y:.4g}", better(x, y), x == y)
+            for a, b, x, y in zip(names, names[1:], xs, xs[1:])]
 
 
 def orderings_report(untuned, tuned, scenario):
+    """Each of the paper's orderings, with the paper's integrator MPC2 and with MPC2 (lag):
+    whether all of it holds, untuned and tuned, and which neighbouring pairs do."""
     lines = []
-    for label, column, names, direction in ORDERINGS:
-        for model, ns in (("integrator", names),
-                          ("MPC2 (lag)", tuple("MPC2 (lag)" if n == "MPC2" else n for n in names))):
+    for label, column, names, d in ORDERINGS:
+        for ns in (names, tuple("MPC2 (lag)" if n == "MPC2" else n for n in names)):
             parts = []
             for which, t in (("untuned", untuned), ("tuned", tuned)):
-                holds, xs = ordering(t, scenario, ns, column, direction)
-                vals = f" {direction} ".join("—" if x is None else f"{x:.4g}" for x in xs)
-                parts.append(f"{which} {'yes' if holds else 'no'} ({vals})")
-            lines.append(f"- {label} {f' {direction} '.join(ns)} [{model}]: " + "; ".join(parts))
+                pairs = ordering(t, scenario, ns, column, d)
+                if pairs is None:
+                    parts.append(f"{which}: —")
+                    continue
+                detail = ", ".join(f"{a} {d} {b} {'yes' if ok else ('no, equal' if eq else 'no')}"
+                                   for a, b, ok, eq in pairs)
+                parts.append(f"{which}: {'yes' if all(p[2] for p in pairs) else 'no'} ({detail})")
+            lines.append(f"- {label} {f' {d} '.join(ns)}: " + "; ".join(parts))
     return "\n".join(lines)
 
 
 def print_tables(args):
     untuned, tuned = read_table(args.untuned), read_table(args.tuned)
+    gains = tuned_gains(args.untuned, args.tuned)
+    columns = [c for c in TABLE_COLUMNS if not args.brief or c[1] != "settling_time_s_mean"]
     scenarios = args.scenario or sorted({s for s, _ in untuned}, key=lambda s: (s != "nominal", s))
     for s in scenarios:
-        print(f"### {s}\n\n{side_by_side(untuned, tuned, s)}\n\n{orderings_report(untuned, tuned, s)}\n")
+        print(f"### {s}\n\n{side_by_side(untuned, tuned, s, columns, gains)}\n")
+        if not args.brief:
+            print(orderings_report(untuned, tuned, s) + "\n")
 
 
 # --- the command -------------------------------------------------------------------------
@@ -484,6 +511,7 @@ def parse_args(argv):
     t.add_argument("untuned", help="compare folder of config/compare_paper.yaml")
     t.add_argument("tuned", help="compare folder of config/compare_tuned.yaml")
     t.add_argument("--scenario", action="append", help="only this scenario (repeatable)")
+    t.add_argument("--brief", action="store_true", help="no settling column, no orderings")
     p.add_argument("--source", default=".", help="the checkout (default: .)")
     p.add_argument("--cli", default="build/bin/tcmpc-ibvs", help="the tcmpc-ibvs binary")
     p.add_argument("--out", default="runs/tune", help="the training sweeps' folder")

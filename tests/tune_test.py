@@ -74,6 +74,19 @@ class ReadScores(unittest.TestCase):
         self.assertAlmostEqual(got[1].rmse_joint_generated_mean, 0.7)  # not (3.0 + 0.7) / 2
 
 
+class Orderings(unittest.TestCase):
+    def test_an_ordering_holds_only_when_every_neighbouring_pair_is_strictly_in_order(self):
+        table = {("s", n): {"rmse_error_mean": x} for n, x in
+                 (("IBVS", "0.5"), ("MPC", "0.4"), ("MPC1", "0.3"), ("MPC2", "0.3"))}
+        names = ("IBVS", "MPC", "MPC1", "MPC2")
+        pairs = tune.ordering(table, "s", names, "rmse_error_mean", ">")
+        self.assertEqual([p[2] for p in pairs], [True, True, False])  # MPC1 = MPC2: not below
+        self.assertEqual(pairs[2][3], True)
+        rising = tune.ordering(table, "s", names[:3], "rmse_error_mean", "<")
+        self.assertEqual([p[2] for p in rising], [False, False])
+        self.assertIsNone(tune.ordering(table, "s", ("IBVS", "TC-MPC"), "rmse_error_mean", ">"))
+
+
 def write_training_folder(folder, rows):
     """runs.csv and each run's summary.json, as compare writes them (the columns read)."""
     os.makedirs(folder)
