@@ -14,32 +14,11 @@ repeats: 5
 camera_mode: render
 variants:
   - {name: IBVS, controller: ibvs, kf: false}
-  - name: MPC
-    controller: mpc
-    kf: false
-    set: [control.mpc.model=integrator]
-  - name: MPC1
-    controller: mpc1
-    kf: false
-    set: [control.mpc.model=integrator, "control.mpc.du_max=[0,0,0,0]"]
-  - name: MPC2
-    controller: mpc2
-    kf: false
-    set: [control.mpc.model=integrator, control.mpc.state_set=visibility,
-          control.mpc.tilt_prediction=false, "control.mpc.du_max=[0,0,0,0]",
-          "control.mpc.visibility_margin_px=[40,110]"]
-  - name: TC-MPC
-    controller: tcmpc
-    kf: false
-    set: [control.mpc.model=integrator, control.mpc.state_set=visibility,
-          control.mpc.tilt_prediction=false, "control.mpc.du_max=[0,0,0,0]",
-          "control.mpc.visibility_margin_px=[40,110]"]
-  - name: TC-MPC+KF
-    controller: tcmpc
-    kf: true
-    set: [control.mpc.model=integrator, control.mpc.state_set=visibility,
-          control.mpc.tilt_prediction=false, "control.mpc.du_max=[0,0,0,0]",
-          "control.mpc.visibility_margin_px=[40,110]"]
+  - {name: MPC, controller: mpc, kf: false, set: ["control.mpc.model=integrator"]}
+  - {name: MPC1, controller: mpc1, kf: false, set: ["control.mpc.model=integrator", "control.mpc.du_max=[0,0,0,0]"]}
+  - {name: MPC2, controller: mpc2, kf: false, set: ["control.mpc.model=integrator", "control.mpc.state_set=visibility", "control.mpc.tilt_prediction=false", "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"]}
+  - {name: TC-MPC, controller: tcmpc, kf: false, set: ["control.mpc.model=integrator", "control.mpc.state_set=visibility", "control.mpc.tilt_prediction=false", "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"]}
+  - {name: TC-MPC+KF, controller: tcmpc, kf: true, set: ["control.mpc.model=integrator", "control.mpc.state_set=visibility", "control.mpc.tilt_prediction=false", "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"]}
   - {name: MPC2 (held), controller: mpc2, kf: false}
   - {name: TC-MPC+KF (held), controller: tcmpc, kf: true}
 scenarios:

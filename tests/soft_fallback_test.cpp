@@ -71,7 +71,8 @@ config::AppConfig flight(const std::string& file, const std::string& controller,
 }
 
 // GIVEN the default, edge and dropout flights and 20 envelope starts, WHEN mpc2 and tcmpc
-// fly them (without and with the rate bound, and with the corner rows and the tilt), THEN every softened QP whose hard problem is feasible has the hard answer.
+// fly them (the paper's formulation without and with the rate bound, and the defaults),
+// THEN every softened QP whose hard problem is feasible has the hard answer.
 TEST(SoftFallback, GivenFlightsWhenTheHardProblemIsFeasibleThenTheSoftenedAnswerIsTheHardOne) {
   std::vector<std::pair<std::string, std::vector<std::string>>> flights = {
       {"", {}}, {kConfigDir + "sim_gate_edge.yaml", {}}, {kConfigDir + "sim_gate_dropout.yaml", {}}};
@@ -80,14 +81,16 @@ TEST(SoftFallback, GivenFlightsWhenTheHardProblemIsFeasibleThenTheSoftenedAnswer
     sets.push_back("sim.duration=12");
     flights.push_back({"", sets});
   }
-  // Also with the rate rows (control.mpc.du_max), which stay hard in the softened problem,
-  // and with the corner rows and the predicted tilt (velocity_lag) on top of them.
-  const std::string rate = "control.mpc.du_max=[0.115,0.115,0.115,0.3]";
+  // The paper's formulation (integrator, moment rows, no rate bound), the same with the rate
+  // rows (control.mpc.du_max, hard in the softened problem too), and the defaults (the
+  // velocity lag, the corner rows with the predicted tilt, the rate bound).
+  const std::vector<std::string> paper = {
+      "control.mpc.model=integrator", "control.mpc.state_set=visibility",
+      "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"};
+  std::vector<std::string> paper_rate = paper;
+  paper_rate[2] = "control.mpc.du_max=[0.115,0.115,0.115,0.3]";
   const std::vector<std::pair<const char*, std::vector<std::string>>> options = {
-      {"", {}},
-      {"rate-bound", {rate}},
-      {"corners", {rate, "control.mpc.model=velocity_lag", "control.mpc.state_set=corners",
-                   "control.mpc.tilt_prediction=true"}}};
+      {"paper", paper}, {"paper+rate", paper_rate}, {"default", {}}};
   for (const auto& [name, option] : options)
   for (const char* c : {"mpc2", "tcmpc"}) {
     Exactness total;
