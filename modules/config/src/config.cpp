@@ -422,12 +422,16 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
         loadCameraXml(cfg.camera.calibration_file, cfg.camera.calibration_name,
                       cfg.camera.intrinsics.width, cfg.camera.intrinsics.height);
   }
-  // The goal must be a view the camera can have: the desired tag inside the image.
+  // The goal must be a view the camera can have: the desired target inside the image.
+  const bool gate = cfg.target.gate();
+  const std::string size_key = gate ? "target.gate_size" : "target.tag_size";
+  const std::string depth_key = gate ? "target.gate_distance" : "target.desired_distance";
+  const std::string what = gate ? "gate opening" : "tag";
   const auto target = [&] {
     std::ostringstream os;
-    os << "target.tag_size = " << formatValue(cfg.target.tag_size)
-       << ", target.desired_distance = " << formatValue(cfg.target.desired_distance)
-       << ", target.desired_offset = [" << formatValue(cfg.target.desired_offset.x()) << ", "
+    os << size_key << " = " << formatValue(cfg.target.squareSide()) << ", " << depth_key
+       << " = " << formatValue(cfg.target.desiredDepth()) << ", target.desired_offset = ["
+       << formatValue(cfg.target.desired_offset.x()) << ", "
        << formatValue(cfg.target.desired_offset.y()) << "]";
     return os.str();
   };
@@ -435,14 +439,15 @@ AppConfig loadConfig(const std::string& file, const std::vector<std::string>& ov
   try {
     desired = features::desiredFor(cfg.target, cfg.camera.mount);
   } catch (const std::invalid_argument& e) {
-    throw ConfigError({target() + ": the desired view of the tag is degenerate (" + e.what() +
-                       "): the tag must be large enough and near enough to have an image"});
+    throw ConfigError({target() + ": the desired view of the " + what + " is degenerate (" +
+                       e.what() + "): the " + what +
+                       " must be large enough and near enough to have an image"});
   }
   const features::Corners px = features::toPixels(desired.corners, cfg.camera.intrinsics);
   if (!features::insideImage(px, cfg.camera.intrinsics)) {
     std::ostringstream os;
-    os << "target.desired_distance = " << cfg.target.desired_distance
-       << ": the desired view of the " << cfg.target.tag_size << " m tag (offset "
+    os << depth_key << " = " << cfg.target.desiredDepth() << ": the desired view of the "
+       << cfg.target.squareSide() << " m " << what << " (offset "
        << cfg.target.desired_offset.x() << ", " << cfg.target.desired_offset.y()
        << " m) does not fit in the " << cfg.camera.intrinsics.width << "x"
        << cfg.camera.intrinsics.height << " image";

@@ -13,48 +13,12 @@
 #include <utility>
 #include <vector>
 
+#include "roi.h"
 #include "tcmpc/common/luma.h"
 
 namespace tcmpc::detection {
+namespace internal {
 namespace {
-
-vpDetectorAprilTag::vpAprilTagFamily vispFamily(const std::string& family) {
-  if (family == "tag36h11") return vpDetectorAprilTag::TAG_36h11;
-  if (family == "tag25h9") return vpDetectorAprilTag::TAG_25h9;
-  if (family == "tag16h5") return vpDetectorAprilTag::TAG_16h5;
-  if (family == "tagStandard41h12") return vpDetectorAprilTag::TAG_STANDARD41h12;
-  if (family == "tagStandard52h13") return vpDetectorAprilTag::TAG_STANDARD52h13;
-  throw std::invalid_argument("detection.family = '" + family + "': no ViSP detector for it");
-}
-
-std::unique_ptr<vpDetectorAprilTag> makeDetector(const DetectorSettings& s, double decimate) {
-  auto d = std::make_unique<vpDetectorAprilTag>(vispFamily(s.family));
-  d->setAprilTagQuadDecimate(static_cast<float>(decimate));
-  d->setAprilTagNbThreads(s.threads);
-  d->setAprilTagRefineEdges(s.refine_edges);
-  d->setAprilTagQuadSigma(static_cast<float>(s.quad_sigma));
-  return d;
-}
-
-/// ROI origin and size are multiples of this: apriltag thresholds on 4x4-pixel tiles of
-/// the decimated image, so an ROI on a 16 px grid sees the same tiles as the full frame at
-/// decimation 1, 2 and 4 (same corners), and ROI sizes change in steps, not every frame.
-constexpr int kRoiGrid = 16;
-
-/// |shoelace area| of a polygon, px^2.
-double polygonArea(const std::vector<vpImagePoint>& p) {
-  double a = 0.0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    const vpImagePoint& p0 = p[i];
-    const vpImagePoint& p1 = p[(i + 1) % p.size()];
-    a += p0.get_u() * p1.get_v() - p1.get_u() * p0.get_v();
-  }
-  return 0.5 * std::abs(a);
-}
-
-struct Roi {
-  int u0{0}, v0{0}, width{0}, height{0};
-};
 
 /// One side of the ROI: [lo, hi] (px) grown, at least min_side, snapped outward to the grid,
 /// then shifted (not cut) to fit in [0, extent), at most the extent.
@@ -72,6 +36,71 @@ void roiSide(double lo, double hi, double margin, int min_side, int extent, int&
   int b = static_cast<int>(std::ceil((hi + 1.0) / kRoiGrid)) * kRoiGrid;  // exclusive
   size = std::min(b - a, extent);
   start = std::clamp(a, 0, extent - size);
+}
+
+}  // namespace
+
+std::optional<Roi> roiFor(const DetectorSettings& s,
+                          const std::optional<features::Corners>& predicted, int W, int H) {
+  if (!s.roi || !predicted) return std::nullopt;
+  bool finite = true;
+  double umin = 0, umax = 0, vmin = 0, vmax = 0;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d& p = (*predicted)[k];
+    finite &= std::isfinite(p.x()) && std::isfinite(p.y());
+    if (!finite) break;
+    umin = k ? std::min(umin, p.x()) : p.x();
+    umax = k ? std::max(umax, p.x()) : p.x();
+    vmin = k ? std::min(vmin, p.y()) : p.y();
+    vmax = k ? std::max(vmax, p.y()) : p.y();
+  }
+  // Absurd: a box many images wide (also keeps the integer arithmetic below in range).
+  const bool sane = finite && umax - umin <= 10.0 * W && vmax - vmin <= 10.0 * H;
+  const bool overlaps = umax >= 0 && vmax >= 0 && umin <= W - 1 && vmin <= H - 1;
+  if (!sane || !overlaps) return std::nullopt;
+  Roi roi;
+  roi.shortest_edge = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 4; ++k)
+    roi.shortest_edge =
+        std::min(roi.shortest_edge, ((*predicted)[(k + 1) % 4] - (*predicted)[k]).norm());
+  roiSide(umin, umax, s.roi_margin, s.roi_min_px, W, roi.u0, roi.width);
+  roiSide(vmin, vmax, s.roi_margin, s.roi_min_px, H, roi.v0, roi.height);
+  if (roi.width >= W && roi.height >= H) return std::nullopt;  // the full frame is the ROI
+  return roi;
+}
+
+}  // namespace internal
+
+namespace {
+using internal::Roi;
+
+vpDetectorAprilTag::vpAprilTagFamily vispFamily(const std::string& family) {
+  if (family == "tag36h11") return vpDetectorAprilTag::TAG_36h11;
+  if (family == "tag25h9") return vpDetectorAprilTag::TAG_25h9;
+  if (family == "tag16h5") return vpDetectorAprilTag::TAG_16h5;
+  if (family == "tagStandard41h12") return vpDetectorAprilTag::TAG_STANDARD41h12;
+  if (family == "tagStandard52h13") return vpDetectorAprilTag::TAG_STANDARD52h13;
+  throw std::invalid_argument("detection.family = '" + family + "': no ViSP detector for it");
+}
+
+/// |shoelace area| of a polygon, px^2.
+double polygonArea(const std::vector<vpImagePoint>& p) {
+  double a = 0.0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const vpImagePoint& p0 = p[i];
+    const vpImagePoint& p1 = p[(i + 1) % p.size()];
+    a += p0.get_u() * p1.get_v() - p1.get_u() * p0.get_v();
+  }
+  return 0.5 * std::abs(a);
+}
+
+std::unique_ptr<vpDetectorAprilTag> makeDetector(const DetectorSettings& s, double decimate) {
+  auto d = std::make_unique<vpDetectorAprilTag>(vispFamily(s.family));
+  d->setAprilTagQuadDecimate(static_cast<float>(decimate));
+  d->setAprilTagNbThreads(s.threads);
+  d->setAprilTagRefineEdges(s.refine_edges);
+  d->setAprilTagQuadSigma(static_cast<float>(s.quad_sigma));
+  return d;
 }
 
 }  // namespace
@@ -171,34 +200,10 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
   };
   if (W == 0 || H == 0) return finish();
 
-  Roi roi;
-  bool use_roi = false;
-  double shortest_edge = 0.0;  // of the predicted quad, px
-  if (settings_.roi && predicted) {
-    bool finite = true;
-    double umin = 0, umax = 0, vmin = 0, vmax = 0;
-    for (int k = 0; k < 4; ++k) {
-      const Eigen::Vector2d& p = (*predicted)[k];
-      finite &= std::isfinite(p.x()) && std::isfinite(p.y());
-      if (!finite) break;
-      umin = k ? std::min(umin, p.x()) : p.x();
-      umax = k ? std::max(umax, p.x()) : p.x();
-      vmin = k ? std::min(vmin, p.y()) : p.y();
-      vmax = k ? std::max(vmax, p.y()) : p.y();
-    }
-    // Absurd: a box many images wide (also keeps the integer arithmetic below in range).
-    const bool sane = finite && umax - umin <= 10.0 * W && vmax - vmin <= 10.0 * H;
-    const bool overlaps = umax >= 0 && vmax >= 0 && umin <= W - 1 && vmin <= H - 1;
-    if (sane && overlaps) {
-      shortest_edge = std::numeric_limits<double>::infinity();
-      for (int k = 0; k < 4; ++k)
-        shortest_edge =
-            std::min(shortest_edge, ((*predicted)[(k + 1) % 4] - (*predicted)[k]).norm());
-      roiSide(umin, umax, settings_.roi_margin, settings_.roi_min_px, W, roi.u0, roi.width);
-      roiSide(vmin, vmax, settings_.roi_margin, settings_.roi_min_px, H, roi.v0, roi.height);
-      use_roi = roi.width < W || roi.height < H;  // else the full frame is the ROI
-    }
-  }
+  const std::optional<Roi> found_roi = internal::roiFor(settings_, predicted, W, H);
+  const bool use_roi = found_roi.has_value();
+  const Roi roi = found_roi.value_or(Roi{});
+  const double shortest_edge = roi.shortest_edge;
 
   if (use_roi) {
     out.roi_tried = true;

@@ -62,6 +62,20 @@ mrpt::img::CImage checkerTexture(int cells) {
   return img;
 }
 
+mrpt::opengl::CTexturedPlane::Ptr wallPlane(const Wall& w) {
+  mrpt::img::CImage img(w.texture_width, w.texture_height, mrpt::img::CH_GRAY);
+  for (int y = 0; y < w.texture_height; ++y)
+    for (int x = 0; x < w.texture_width; ++x)
+      *img(x, y) = w.texture[static_cast<size_t>(y * w.texture_width + x)];
+  auto plane = mrpt::opengl::CTexturedPlane::Create();
+  const float hw = static_cast<float>(0.5 * w.width), hh = static_cast<float>(0.5 * w.height);
+  plane->setPlaneCorners(-hw, hw, -hh, hh);
+  plane->assignImage(img);
+  plane->enableTextureLinearInterpolation(true);
+  plane->setPose(toPose(w.w_R, w.w_t));
+  return plane;
+}
+
 // The boxes as one unlit triangle set, each face shaded by a fixed factor of its
 // direction so that faces stay apart. MRPT's lit shader cost llvmpipe 1.5 ms a frame
 // (3.2 ms a frame with it, 1.7 ms without, measured on the default scene).
@@ -89,12 +103,18 @@ mrpt::opengl::CSetOfTriangles::Ptr boxTriangles(const std::vector<Box>& boxes) {
       set->insertTriangle(t1);
       set->insertTriangle(t2);
     };
+    // A flat box (zero extent along an axis) is drawn as its min-side face only: its two
+    // faces there would coincide, and their different shades fight in the depth test.
+    const bool flat_x = x[0] == x[1], flat_y = y[0] == y[1], flat_z = z[0] == z[1];
     quad(corner(0, 0, 0), corner(0, 1, 0), corner(0, 1, 1), corner(0, 0, 1), {-1, 0, 0});
-    quad(corner(1, 0, 0), corner(1, 0, 1), corner(1, 1, 1), corner(1, 1, 0), {1, 0, 0});
+    if (!flat_x)
+      quad(corner(1, 0, 0), corner(1, 0, 1), corner(1, 1, 1), corner(1, 1, 0), {1, 0, 0});
     quad(corner(0, 0, 0), corner(0, 0, 1), corner(1, 0, 1), corner(1, 0, 0), {0, -1, 0});
-    quad(corner(0, 1, 0), corner(1, 1, 0), corner(1, 1, 1), corner(0, 1, 1), {0, 1, 0});
+    if (!flat_y)
+      quad(corner(0, 1, 0), corner(1, 1, 0), corner(1, 1, 1), corner(0, 1, 1), {0, 1, 0});
     quad(corner(0, 0, 0), corner(1, 0, 0), corner(1, 1, 0), corner(0, 1, 0), {0, 0, -1});
-    quad(corner(0, 0, 1), corner(0, 1, 1), corner(1, 1, 1), corner(1, 0, 1), {0, 0, 1});
+    if (!flat_z)
+      quad(corner(0, 0, 1), corner(0, 1, 1), corner(1, 1, 1), corner(1, 0, 1), {0, 0, 1});
   }
   set->enableLight(false);
   return set;
@@ -112,8 +132,7 @@ std::string firstMessageLine(const std::string& what) {
   return text.substr(0, text.find('\n'));
 }
 
-void checkScene(const Scene& s) {
-  const Tag& t = s.tag;
+void checkTag(const Tag& t) {
   if (t.cells < 3 || t.border_cells < 1 || t.border_cells > t.cells ||
       (t.cells - t.border_cells) % 2 != 0) {
     throw std::invalid_argument("render: tag bitmap of " + std::to_string(t.cells) +
@@ -122,8 +141,18 @@ void checkScene(const Scene& s) {
   }
   if (t.pixels.size() != static_cast<size_t>(t.cells * t.cells))
     throw std::invalid_argument("render: tag bitmap has the wrong number of pixels");
-  if (!(t.size > 0.0) || !(s.ground_extent > 0.0) || !(s.ground_cell > 0.0))
+  if (!(t.size > 0.0)) throw std::invalid_argument("render: tag size and ground sizes must be > 0");
+}
+
+void checkScene(const Scene& s) {
+  if (s.draw_tag) checkTag(s.tag);
+  if (!(s.ground_extent > 0.0) || !(s.ground_cell > 0.0))
     throw std::invalid_argument("render: tag size and ground sizes must be > 0");
+  for (const Wall& w : s.walls) {
+    if (!(w.width > 0.0) || !(w.height > 0.0) || w.texture_width < 1 || w.texture_height < 1 ||
+        w.texture.size() != static_cast<size_t>(w.texture_width * w.texture_height))
+      throw std::invalid_argument("render: a wall needs sizes > 0 and a texture of its size");
+  }
 }
 
 }  // namespace
@@ -151,6 +180,7 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     ground->setLocation(0.0, 0.0, scene.ground_z);
     gl.insert(ground);
   }
+  for (const Wall& w : scene.walls) gl.insert(wallPlane(w));
   if (!scene.boxes.empty()) {
     gl.insert(boxTriangles(scene.boxes));
   }
@@ -161,13 +191,15 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
   // detector's edge fit needs to place it to a fraction of a pixel. Nearest sampling
   // quantises every edge to the pixel grid: 0.59 px corner error at 0.7 m, 0.44 px linear.
   const Tag& t = scene.tag;
-  auto tag = mrpt::opengl::CTexturedPlane::Create();
-  const float half = static_cast<float>(0.5 * t.size * t.cells / t.border_cells);
-  tag->setPlaneCorners(-half, half, -half, half);
-  tag->assignImage(tagTexture(t));
-  tag->enableTextureLinearInterpolation(true);
-  tag->setPose(toPose(t.w_R_tag, t.w_t_tag));
-  gl.insert(tag);
+  if (scene.draw_tag) {
+    auto tag = mrpt::opengl::CTexturedPlane::Create();
+    const float half = static_cast<float>(0.5 * t.size * t.cells / t.border_cells);
+    tag->setPlaneCorners(-half, half, -half, half);
+    tag->assignImage(tagTexture(t));
+    tag->enableTextureLinearInterpolation(true);
+    tag->setPose(toPose(t.w_R_tag, t.w_t_tag));
+    gl.insert(tag);
+  }
 
   mrpt::opengl::CFBORender::Parameters p(static_cast<unsigned>(k.width),
                                          static_cast<unsigned>(k.height));

@@ -12,10 +12,13 @@ namespace {
 using common::kDegToRad;
 constexpr double kMinDepth = 0.05;  // m: corners closer than this are not imaged
 
-QuadState initialState(const SimSettings& s) {
+QuadState initialState(const SimSettings& s, const features::TargetSettings& target) {
   QuadState x;
   if (s.scenario == Scenario::kGate) {
-    x.p = {-s.start_offset.x(), s.start_offset.y(), -s.tag_height + s.start_offset.z()};
+    // The start is relative to what the camera servos on: the tag, or the gate's opening
+    // (tag_behind nearer), so that a gate target starts as far from its goal as a tag does.
+    const double target_x = target.gate() ? -s.gate.tag_behind : 0.0;
+    x.p = {target_x - s.start_offset.x(), s.start_offset.y(), -s.tag_height + s.start_offset.z()};
   } else {
     x.p = {s.start_offset.x(), s.start_offset.y(), -s.start_offset.z()};
   }
@@ -59,7 +62,7 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
       target_(target),
       intrinsics_(intrinsics),
       mount_(mount),
-      quad_(sim.quad, initialState(sim)),
+      quad_(sim.quad, initialState(sim, target)),
       rng_(static_cast<std::uint64_t>(sim.seed)),
       frame_period_(frame_period),
       image_rng_(imageGenerator(sim.seed)) {
@@ -71,6 +74,13 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
     throw std::invalid_argument("sim.scenario = 'landing' needs camera.mount = downward");
   }
   tagPose(sim, &w_R_tag_, &w_t_tag_);
+  if (target.gate()) {
+    if (sim.scenario != Scenario::kGate)
+      throw std::invalid_argument("target.kind = 'gate' needs sim.scenario = gate");
+    target_corners_ = openingCorners(sim);
+    w_t_tag_ = 0.25 * (target_corners_[0] + target_corners_[1] + target_corners_[2] +
+                       target_corners_[3]);
+  }
   if (sim.camera_mode == CameraMode::kRender) {
     if (pattern == nullptr)
       throw std::invalid_argument("sim.camera_mode = 'render' needs the tag's bitmap");
@@ -86,6 +96,169 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
 Simulator::~Simulator() = default;
 Simulator::Simulator(Simulator&&) noexcept = default;
 
+std::vector<render::Box> Simulator::gateBoxes(const SimSettings& sim) {
+  const GateSettings& g = sim.gate;
+  const double x0 = -g.tag_behind - 0.5 * g.depth, x1 = -g.tag_behind + 0.5 * g.depth;
+  const double w = 0.5 * g.opening_width, f = g.frame;
+  const double top = -(sim.tag_height + 0.5 * g.opening_height);     // NED z of the top
+  const double bottom = -(sim.tag_height - 0.5 * g.opening_height);  // and the bottom
+  const std::array<float, 3> colour{{static_cast<float>(g.rgb.x()), static_cast<float>(g.rgb.y()),
+                                     static_cast<float>(g.rgb.z())}};
+  std::vector<render::Box> boxes;
+  boxes.push_back({{x0, -w - f, top - f}, {x1, -w, 0.0}, colour});     // left post
+  boxes.push_back({{x0, w, top - f}, {x1, w + f, 0.0}, colour});       // right post
+  boxes.push_back({{x0, -w - f, top - f}, {x1, w + f, top}, colour});  // top bar
+  if (bottom < -f)
+    boxes.push_back({{x0, -w, bottom}, {x1, w, bottom + f}, colour});  // bottom bar
+  return boxes;
+}
+
+std::array<Eigen::Vector3d, 4> Simulator::openingCorners(const SimSettings& sim) {
+  const GateSettings& g = sim.gate;
+  const double x = -g.tag_behind - 0.5 * g.depth;  // the front face, seen on the approach
+  const double w = 0.5 * g.opening_width;
+  const double top = -(sim.tag_height + 0.5 * g.opening_height);
+  const double bottom = -(sim.tag_height - 0.5 * g.opening_height);
+  // Seen from the south (the approach), west is on the left and NED z up is negative.
+  return {{{x, -w, top}, {x, w, top}, {x, w, bottom}, {x, -w, bottom}}};
+}
+
+namespace {
+
+/// A blotched grey texture: value noise on a coarse grid (cells of `cell` texels), linearly
+/// interpolated, plus a finer octave; mean `mean`, about +-`spread` grey levels.
+std::vector<std::uint8_t> blotches(std::mt19937_64& rng, int w, int h, int cell, double mean,
+                                   double spread) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto grid = [&](int c) {
+    const int gw = w / c + 2, gh = h / c + 2;
+    std::vector<double> g(static_cast<size_t>(gw * gh));
+    for (double& x : g) x = u(rng);
+    return std::make_pair(gw, g);
+  };
+  const auto sample = [&](const std::pair<int, std::vector<double>>& g, int c, int x, int y) {
+    const double fx = static_cast<double>(x) / c, fy = static_cast<double>(y) / c;
+    const int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
+    const double ax = fx - ix, ay = fy - iy;
+    const auto at = [&](int i, int j) { return g.second[static_cast<size_t>(j * g.first + i)]; };
+    return (1 - ay) * ((1 - ax) * at(ix, iy) + ax * at(ix + 1, iy)) +
+           ay * ((1 - ax) * at(ix, iy + 1) + ax * at(ix + 1, iy + 1));
+  };
+  const auto coarse = grid(cell), fine = grid(std::max(1, cell / 4));
+  std::vector<std::uint8_t> t(static_cast<size_t>(w * h));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double v = mean + spread * (0.7 * sample(coarse, cell, x, y) +
+                                         0.3 * sample(fine, std::max(1, cell / 4), x, y));
+      t[static_cast<size_t>(y * w + x)] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+    }
+  return t;
+}
+
+render::Wall wall(const Eigen::Matrix3d& R, const Eigen::Vector3d& centre, double width,
+                  double height, std::mt19937_64& rng, double mean) {
+  render::Wall w;
+  w.w_R = R;
+  w.w_t = centre;
+  w.width = width;
+  w.height = height;
+  w.texture_width = 256;
+  w.texture_height = 128;
+  w.texture = blotches(rng, w.texture_width, w.texture_height, 16, mean, 25.0);
+  return w;
+}
+
+/// An aspect ratio (width / height) at least 35 % away from a square's: the distractors are
+/// rectangles the gate detector must reject by their shape.
+double distractorAspect(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double a = 1.35 + 1.0 * u(rng);
+  return u(rng) < 0.5 ? a : 1.0 / a;
+}
+
+/// Luma (BT.601) of a colour, [0, 1].
+double luma(double r, double g, double b) { return 0.299 * r + 0.587 * g + 0.114 * b; }
+
+/// A random colour whose grey stays kCamouflageGap from the gate's: where a bar and what is
+/// behind it have one grey there is no edge to see in a grey image, and a detector can only
+/// say it is unsure; the distractors test the shape tests, not camouflage.
+constexpr double kCamouflageGap = 0.12;  // of full scale (30 grey levels)
+std::array<float, 3> distractorColour(std::mt19937_64& rng, const Eigen::Vector3d& gate) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double gate_grey = luma(gate.x(), gate.y(), gate.z());
+  for (;;) {
+    const double r = 0.1 + 0.85 * u(rng), g = 0.1 + 0.85 * u(rng), b = 0.1 + 0.85 * u(rng);
+    // Faces facing the camera are drawn at 0.65-0.95 of their colour (renderer's shading).
+    const double grey = luma(r, g, b);
+    if (std::abs(0.77 * grey - 0.77 * gate_grey) >= kCamouflageGap &&
+        std::abs(0.71 * grey - 0.77 * gate_grey) >= kCamouflageGap)
+      return {{static_cast<float>(r), static_cast<float>(g), static_cast<float>(b)}};
+  }
+}
+
+}  // namespace
+
+void Simulator::addRoom(const SimSettings& sim, render::Scene* scene) {
+  const SceneSettings& r = sim.scene;
+  std::mt19937_64 rng(static_cast<std::uint64_t>(r.seed));
+  const double gate_x = -sim.gate.tag_behind;
+  const double back = gate_x + r.room_depth, front = gate_x - 10.0, half = 0.5 * r.room_width;
+  Eigen::Matrix3d back_R, side_R, floor_R;
+  back_R << 0, 0, 1, 1, 0, 0, 0, 1, 0;   // x east, y down, facing south
+  side_R << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // x north, y down
+  floor_R.setIdentity();
+  if (r.walls) {
+    scene->walls.push_back(wall(back_R, {back, 0.0, -0.5 * r.room_height}, r.room_width,
+                                r.room_height, rng, 190.0));
+    for (double side : {-half, half})
+      scene->walls.push_back(wall(side_R, {0.5 * (front + back), side, -0.5 * r.room_height},
+                                  back - front, r.room_height, rng, 180.0));
+  }
+  if (r.textured_ground)
+    scene->walls.push_back(wall(floor_R, {0.5 * (front + back), 0.0, -0.002}, back - front,
+                                r.room_width, rng, 65.0));
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < r.distractors; ++i) {
+    const double aspect = distractorAspect(rng);
+    const double longest = 0.4 + 1.4 * u(rng);
+    const double w = aspect >= 1.0 ? longest : longest * aspect;
+    const double h = aspect >= 1.0 ? longest / aspect : longest;
+    const int where = static_cast<int>(3.0 * u(rng));  // back wall, west wall, east wall
+    const double along = u(rng), up = u(rng);
+    const bool window = u(rng) < 0.5;
+    const std::array<float, 3> colour = distractorColour(rng, sim.gate.rgb);
+    const double z_top = -(0.1 + h + up * std::max(0.0, r.room_height - h - 0.2));
+    const auto place = [&](double inset, double shrink, const std::array<float, 3>& rgb) {
+      render::Box b;
+      b.rgb = rgb;
+      b.min.z() = z_top + shrink;
+      b.max.z() = z_top + h - shrink;
+      if (where == 0) {
+        const double y0 = -half + 0.2 + along * std::max(0.0, r.room_width - w - 0.4);
+        b.min = {back - inset, y0 + shrink, b.min.z()};
+        b.max = {back - inset, y0 + w - shrink, b.max.z()};
+      } else {
+        const double x0 = front + 2.0 + along * std::max(0.0, back - front - w - 2.2);
+        const double y = where == 1 ? -half + inset : half - inset;
+        b.min = {x0 + shrink, y, b.min.z()};
+        b.max = {x0 + w - shrink, y, b.max.z()};
+      }
+      scene->boxes.push_back(b);
+    };
+    // Each 2 mm nearer the room than the one before: overlapping ones must not
+    // share a depth (they would fight in the depth test).
+    const double inset = 0.01 + 0.002 * i;
+    place(inset, 0.0, colour);
+    if (window) {
+      // A pane inside a frame a tenth of the shorter side wide: the pane has the outer
+      // rectangle's aspect pushed further from square.
+      const double f = 0.1 * std::min(w, h);
+      const std::array<float, 3> pane{{0.2f * colour[0], 0.2f * colour[1], 0.25f * colour[2]}};
+      place(inset + 0.001, f, pane);
+    }
+  }
+}
+
 render::Scene Simulator::sceneFor(const SimSettings& sim, const features::TargetSettings& target,
                                   const render::Tag& pattern) {
   render::Scene scene;
@@ -94,23 +267,17 @@ render::Scene Simulator::sceneFor(const SimSettings& sim, const features::Target
   const double tag_side = target.tag_size * pattern.cells / pattern.border_cells;
   tagPose(sim, &scene.tag.w_R_tag, &scene.tag.w_t_tag);
   if (sim.scenario == Scenario::kGate) {
-    const GateSettings& g = sim.gate;
-    const double x0 = -g.tag_behind - 0.5 * g.frame, x1 = -g.tag_behind + 0.5 * g.frame;
-    const double w = 0.5 * g.opening_width, f = g.frame;
-    const double top = -(sim.tag_height + 0.5 * g.opening_height);     // NED z of the top
-    const double bottom = -(sim.tag_height - 0.5 * g.opening_height);  // and the bottom
-    const std::array<float, 3> orange{{0.95f, 0.45f, 0.10f}};
-    scene.boxes.push_back({{x0, -w - f, top - f}, {x1, -w, 0.0}, orange});     // left post
-    scene.boxes.push_back({{x0, w, top - f}, {x1, w + f, 0.0}, orange});       // right post
-    scene.boxes.push_back({{x0, -w - f, top - f}, {x1, w + f, top}, orange});  // top bar
-    if (bottom < -f)
-      scene.boxes.push_back({{x0, -w, bottom}, {x1, w, bottom + f}, orange});  // bottom bar
-    // The tag's board (behind the tag plane) and its stand.
-    const double b = 0.5 * tag_side + 0.05;
-    const std::array<float, 3> board{{0.85f, 0.85f, 0.82f}}, stand{{0.35f, 0.35f, 0.38f}};
-    scene.boxes.push_back(
-        {{0.004, -b, -sim.tag_height - b}, {0.03, b, -sim.tag_height + b}, board});
-    scene.boxes.push_back({{0.03, -0.03, -sim.tag_height + b}, {0.06, 0.03, 0.0}, stand});
+    scene.boxes = gateBoxes(sim);
+    scene.draw_tag = sim.gate.tag;
+    if (sim.gate.tag) {
+      // The tag's board (behind the tag plane) and its stand.
+      const double b = 0.5 * tag_side + 0.05;
+      const std::array<float, 3> board{{0.85f, 0.85f, 0.82f}}, stand{{0.35f, 0.35f, 0.38f}};
+      scene.boxes.push_back(
+          {{0.004, -b, -sim.tag_height - b}, {0.03, b, -sim.tag_height + b}, board});
+      scene.boxes.push_back({{0.03, -0.03, -sim.tag_height + b}, {0.06, 0.03, 0.0}, stand});
+    }
+    addRoom(sim, &scene);
   } else {
     // A grey pad under the tag, 3 mm below it; the ground 1 cm below.
     const double b = 0.5 * tag_side + 0.25;
@@ -133,6 +300,16 @@ bool Simulator::projectCorners(const QuadState& s, features::Corners* normalized
   Eigen::Matrix3d w_R_c;
   Eigen::Vector3d w_p_c;
   cameraPose(s, &w_R_c, &w_p_c);
+  if (target_.gate()) {
+    features::Corners out;
+    for (int i = 0; i < 4; ++i) {
+      const Eigen::Vector3d c = w_R_c.transpose() * (target_corners_[i] - w_p_c);
+      if (c.z() < kMinDepth) return false;
+      out[i] = c.head<2>() / c.z();
+    }
+    *normalized = out;
+    return true;
+  }
   const Eigen::Matrix3d c_R_tag = w_R_c.transpose() * w_R_tag_;
   const Eigen::Vector3d c_t_tag = w_R_c.transpose() * (w_t_tag_ - w_p_c);
   const double h = 0.5 * target_.tag_size;

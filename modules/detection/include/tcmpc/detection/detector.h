@@ -78,6 +78,7 @@ struct Detection {
   int tags_seen{0};       // tags of the family detected in the last image searched (the ROI if
                           // it gave the result, else the full frame)
   double detect_us{0.0};  // wall-clock time of this call, us (steady_clock)
+  bool unsure{false};     // gate detector: more than one candidate passed, none reported
 };
 
 /// AprilTag detector for one tag (or the largest one) of one family.

@@ -24,6 +24,10 @@ struct MissionSettings {
                                   // default pose is 1 m before the tag, the default gate
                                   // 0.6 m before it, so 0.7 m clears the gate plane by the
                                   // vehicle's size and stops 0.3 m before the tag board
+  double gate_traverse_distance{2.9};  // the same with target.kind = gate, m: the default
+                                       // pose is target.gate_distance = 2.5 m before the
+                                       // opening (camera; the body 0.1 m further back), so
+                                       // 2.9 m passes the gate plane by 0.3 m
   double done_hover_s{1.5};       // a simulation goes on hovering this long after done (the
                                   // vehicle coasts on after the last traverse command), s
   /// Search: after search_after_s of acquiring with nothing in view, turn at this yaw
@@ -41,18 +45,27 @@ struct MissionSettings {
     v({"hold_s", "s", Rule::range(0, 3600)}, s.hold_s);
     v({"traverse_speed", "m/s", Rule::range(1e-3, 2)}, s.traverse_speed);
     v({"traverse_distance", "m", Rule::range(0, 100)}, s.traverse_distance);
+    v({"gate_traverse_distance", "m", Rule::range(0, 100)}, s.gate_traverse_distance);
     v({"done_hover_s", "s", Rule::range(0, 3600)}, s.done_hover_s);
     v({"search_yaw_rate", "rad/s", Rule::range(0, 2)}, s.search_yaw_rate);
     v({"search_after_s", "s", Rule::range(0, 3600)}, s.search_after_s);
   }
 };
 
+/// The mission settings for a target: with a gate, traverse_distance is
+/// gate_traverse_distance (the servoing stops farther from a gate than from a tag).
+inline MissionSettings missionFor(MissionSettings m, bool gate_target) {
+  if (gate_target) m.traverse_distance = m.gate_traverse_distance;
+  return m;
+}
+
 /// How much wider each arc of the search is than the one before, rad (30 deg).
 constexpr double kSearchArcStep = 0.5235987755982988;
 
 class Mission {
  public:
-  /// @param ts frame period, s (> 0)
+  /// @param ts frame period, s (> 0). The traverse flies settings.traverse_distance (the
+  /// caller passes gate_traverse_distance there for a gate target: missionFor()).
   Mission(const MissionSettings& settings, features::MountKind mount, double ts);
 
   /// Decides this frame's phase from the pipeline's record and, while traversing or done,

@@ -36,10 +36,22 @@ struct Tag {
   Eigen::Vector3d w_t_tag{Eigen::Vector3d::Zero()};
 };
 
+/// A textured rectangle (a wall, a floor): its grey texture stretched over width x height
+/// m of its own x-y plane, centred on its pose.
+struct Wall {
+  Eigen::Matrix3d w_R{Eigen::Matrix3d::Identity()};
+  Eigen::Vector3d w_t{Eigen::Vector3d::Zero()};
+  double width{1.0}, height{1.0};    // m, > 0
+  int texture_width{0}, texture_height{0};
+  std::vector<std::uint8_t> texture;  // texture_width x texture_height grey, row-major
+};
+
 /// What to draw. World frame NED (z down): the ground is the plane z = 0.
 struct Scene {
   Tag tag{};
-  std::vector<Box> boxes{};
+  bool draw_tag{true};  // false: the tag is left out (a scene without a marker)
+  std::vector<Box> boxes{};  // a box of zero extent along an axis is drawn as one face
+  std::vector<Wall> walls{};
   bool ground{true};           // a textured (checker) ground
   double ground_z{0.0};        // its height (NED z, so positive is below the origin), m
   double ground_extent{30.0};  // half side of the ground square, m

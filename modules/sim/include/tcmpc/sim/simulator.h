@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <deque>
@@ -61,10 +62,14 @@ struct LossSettings {
 struct GateSettings {
   double opening_width{1.0};   // m, > 0
   double opening_height{1.0};  // m, > 0
-  double frame{0.08};          // thickness of the posts and bars, m, > 0
+  double frame{0.08};          // width of the posts and bars (in the gate plane), m, > 0
+  double depth{0.08};          // their thickness along the gate's normal, m, [0, 1]: 0 draws
+                               // a flat gate (the front faces only)
   double tag_behind{0.6};      // distance of the tag board behind the gate plane, m, >= 0
   double clearance{0.15};      // the vehicle's half size: a crossing counts when the body
                                // centre passes at least this far inside the opening, m
+  bool tag{true};              // draw the tag and its board (false: the gate alone)
+  Eigen::Vector3d rgb{0.95, 0.45, 0.10};  // the gate's colour, [0, 1] each
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -72,8 +77,37 @@ struct GateSettings {
     v({"opening_width", "m", Rule::gt(0)}, s.opening_width);
     v({"opening_height", "m", Rule::gt(0)}, s.opening_height);
     v({"frame", "m", Rule::gt(0)}, s.frame);
+    v({"depth", "m", Rule::range(0, 1)}, s.depth);
     v({"tag_behind", "m", Rule::range(0, 100)}, s.tag_behind);
     v({"clearance", "m", Rule::ge(0)}, s.clearance);
+    v({"tag", "", Rule::any()}, s.tag);
+    v({"rgb", "", Rule::range(0, 1)}, s.rgb);
+  }
+};
+
+/// Config section `sim.scene`: what stands around the gate (render mode), drawn from the
+/// scene's own generator (seeded by `seed`, not sim.seed: the room stays the same across
+/// the seeds of a sweep).
+struct SceneSettings {
+  bool walls{false};         // a room: textured walls behind and beside the gate
+  double room_depth{5.0};    // back wall this far behind the gate plane, m, > 0
+  double room_width{8.0};    // side walls this far apart, m, > 0
+  double room_height{4.0};   // m, > 0
+  int distractors{0};        // rectangles on the walls and the ground (windows, doors,
+                             // posters: aspect ratios away from the opening's), [0, 200]
+  bool textured_ground{false};  // a blotched texture over the checker ground
+  int seed{7};               // >= 0
+
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    using common::Rule;
+    v({"walls", "", Rule::any()}, s.walls);
+    v({"room_depth", "m", Rule::gt(0)}, s.room_depth);
+    v({"room_width", "m", Rule::gt(0)}, s.room_width);
+    v({"room_height", "m", Rule::gt(0)}, s.room_height);
+    v({"distractors", "", Rule::range(0, 200)}, s.distractors);
+    v({"textured_ground", "", Rule::any()}, s.textured_ground);
+    v({"seed", "", Rule::ge(0)}, s.seed);
   }
 };
 
@@ -131,6 +165,7 @@ struct SimSettings {
   QuadSettings quad{};
   LossSettings loss{};
   GateSettings gate{};
+  SceneSettings scene{};
   RenderSettings render{};
 
   template <class S, class V>
@@ -150,6 +185,7 @@ struct SimSettings {
     v.section("quad", s.quad);
     v.section("loss", s.loss);
     v.section("gate", s.gate);
+    v.section("scene", s.scene);
     v.section("render", s.render);
   }
 
@@ -237,9 +273,17 @@ class Simulator {
   /// The first time the body centre passed the gate plane (gate scenario), if it has.
   const std::optional<GateCrossing>& gateCrossing() const { return crossing_; }
 
-  /// The scene the render mode draws (gate or landing pad, tag, ground), world NED.
+  /// The scene the render mode draws (gate or landing pad, tag, ground, sim.scene's room
+  /// and distractors), world NED.
   static render::Scene sceneFor(const SimSettings& sim, const features::TargetSettings& target,
                                 const render::Tag& pattern);
+  /// The gate's posts and bars (gate scenario), world NED.
+  static std::vector<render::Box> gateBoxes(const SimSettings& sim);
+  /// sim.scene's walls (textured planes) and distractors (boxes) into `scene`.
+  static void addRoom(const SimSettings& sim, render::Scene* scene);
+  /// The inner corners of the opening's front face in the target's order (top-left,
+  /// top-right, bottom-right, bottom-left seen from the approach), world NED, m.
+  static std::array<Eigen::Vector3d, 4> openingCorners(const SimSettings& sim);
 
  private:
   /// Normalised corners seen from body state s; false if a corner is not in front.
@@ -261,7 +305,8 @@ class Simulator {
   features::CameraIntrinsics intrinsics_;
   features::CameraMount mount_;
   Eigen::Matrix3d w_R_tag_{Eigen::Matrix3d::Identity()};
-  Eigen::Vector3d w_t_tag_{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d w_t_tag_{Eigen::Vector3d::Zero()};  // the target's centre (tag or opening)
+  std::array<Eigen::Vector3d, 4> target_corners_{};   // world NED, in the target's order
   Quadrotor quad_;
   std::mt19937_64 rng_;
   double t_{0.0};
