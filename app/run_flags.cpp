@@ -7,6 +7,7 @@
 #include "failure.h"
 #include "tcmpc/common/enum_names.h"
 #include "tcmpc/control/controller.h"
+#include "tcmpc/features/target.h"
 #include "tcmpc/runner/stop.h"
 
 namespace tcmpc::cli {
@@ -20,6 +21,10 @@ void RunFlags::add(CLI::App& cmd, const std::string& default_out) {
                  "and state bounds) | tcmpc (mpc2 + terminal constraint and cost). "
                  "Default: control.controller")
       ->check(CLI::IsMember(common::enumNames<control::ControllerKind>()));
+  cmd.add_option("--target", target,
+                 "What the camera servos on: apriltag (the tag's corners) | gate (the inner "
+                 "corners of the gate's opening, found without a marker). Default: target.kind")
+      ->check(CLI::IsMember(common::enumNames<features::TargetKind>()));
   CLI::Option* on = cmd.add_flag(
       "--kf", kf_on, "Run the Kalman filter on the features: coast through lost frames (default)");
   CLI::Option* off = cmd.add_flag(
@@ -44,6 +49,7 @@ void RunFlags::check() const {
 std::vector<std::string> RunFlags::overrides() const {
   std::vector<std::string> s = sets;
   if (!controller.empty()) s.push_back("control.controller=" + controller);
+  if (!target.empty()) s.push_back("target.kind=" + target);
   if (kf_on) s.push_back("kf.enabled=true");
   if (kf_off) s.push_back("kf.enabled=false");
   return s;

@@ -11,11 +11,13 @@
 
 namespace tcmpc::cli {
 
-/// --config, --set, --controller, --kf/--no-kf, --out, --no-timing and -q of a run command.
+/// --config, --set, --controller, --target, --kf/--no-kf, --out, --no-timing and -q of a run
+/// command.
 struct RunFlags {
   std::string config_file;
   std::vector<std::string> sets;  // --set key=value, in the order given
   std::string controller;
+  std::string target;
   bool kf_on{false};
   bool kf_off{false};
   std::string out;
@@ -31,8 +33,8 @@ struct RunFlags {
   /// must not silently run the defaults or write nowhere.
   void check() const;
 
-  /// The --set list followed by the keys the flags stand for (--controller, --kf,
-  /// --no-kf): flags win over the file and over --set.
+  /// The --set list followed by the keys the flags stand for (--controller, --target,
+  /// --kf, --no-kf): flags win over the file and over --set.
   std::vector<std::string> overrides() const;
 
   /// RunOptions with the run folder, --no-timing and the Ctrl-C handlers.

@@ -162,7 +162,7 @@ TEST(GateDetector, CornersWithinOnePixelMedianAndTwoWorstOverAtLeast50ClutteredP
   std::vector<double> sorted = errors;
   std::sort(sorted.begin(), sorted.end());
   const double median = sorted[sorted.size() / 2], worst = sorted.back();
-  std::cout << "gate corners over " << poses << " poses: median " << median << " px, worst "
+  std::cout << "gate corners over the " << found << " poses found: median " << median << " px, worst "
             << worst << " px\n";
   EXPECT_LE(median, 1.0);
   EXPECT_LE(worst, 2.0);

@@ -4,8 +4,6 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <random>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -54,6 +52,9 @@ constexpr double kInlierPx = 1.0;
 constexpr double kWidthTolerance = 0.15;
 constexpr double kWidthTolerancePx = 1.0;
 constexpr double kMinWidthFraction = 0.25;
+// Sides that must pass: a gate of some depth seen from above shows its bottom bar's top
+// face as part of the bar, so that bar looks wider than it is.
+constexpr int kMinWidthSides = 3;
 constexpr double kSameQuadPx = 4.0;  // two candidates with all corners this close: one
 
 using Quad = std::array<cv::Point2d, 4>;
@@ -119,7 +120,6 @@ bool robustLine(const std::vector<cv::Point2f>& pts, cv::Vec4d* line) {
       bd = u;
     }
   }
-  if (std::getenv("TCMPC_GATE_DEBUG")) std::fprintf(stderr, "  ransac %zu of %zu\n", best, pts.size());
   if (best < 8 || static_cast<double>(best) < kMinOutlineFraction * pts.size()) return false;
   std::vector<cv::Point2f> in;
   for (const auto& r : pts)
@@ -271,8 +271,6 @@ bool GateDetector::Impl::fitEdge(const cv::Point2d& a, const cv::Point2d& b,
     const cv::Point2d q = p + n * s;
     pts.emplace_back(static_cast<float>(q.x), static_cast<float>(q.y));
   }
-  static const bool dbg = std::getenv("TCMPC_GATE_DEBUG") != nullptr;
-  if (dbg) std::fprintf(stderr, "  edge %.0f,%.0f-%.0f,%.0f reach %.1f: %zu of %d maxima\n", a.x, a.y, b.x, b.y, reach, pts.size(), samples);
   if (pts.size() < static_cast<size_t>(kMinInlierFraction * samples)) return false;
   // The line through most maxima (others: an edge of something seen through the opening,
   // where the bar's own edge has no contrast), refit on those within kInlierPx.
@@ -283,7 +281,6 @@ bool GateDetector::Impl::fitEdge(const cv::Point2d& a, const cv::Point2d& b,
     const double r = (p.x - l[2]) * l[1] - (p.y - l[3]) * l[0];
     if (std::abs(r) <= kInlierPx) in.push_back(p);
   }
-  if (dbg) std::fprintf(stderr, "   inliers %zu\n", in.size());
   if (in.size() < static_cast<size_t>(kMinInlierFraction * samples) || in.size() < 2) return false;
   cv::Vec4f lf;
   cv::fitLine(in, lf, cv::DIST_L2, 0, 0.01, 0.01);
@@ -316,11 +313,15 @@ bool GateDetector::Impl::edgeSupport(const Quad& q) const {
   for (int i = 0; i < 4; ++i) shortest = std::min(shortest, cv::norm(q[(i + 1) % 4] - q[i]));
   const double bar_px = shortest * shape.frame / std::max(shape.width, shape.height);
   const double grey = barGrey(q, bar_px), probe = std::clamp(0.4 * bar_px, 1.0, 2.5);
-  constexpr int kHalf = 8;
+  constexpr int kHalf = 16;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d a = q[i], b = q[(i + 1) % 4];
     const cv::Point2d d = (b - a) / cv::norm(b - a);
     const cv::Point2d n(d.y, -d.x);
+    const auto grad = [&](const cv::Point2d& c) {
+      return std::abs(bilinear(blurred, c.x + 0.5 * n.x, c.y + 0.5 * n.y) -
+                      bilinear(blurred, c.x - 0.5 * n.x, c.y - 0.5 * n.y));
+    };
     std::array<int, 2> on{{0, 0}};
     std::array<std::vector<double>, kParts> offset;  // of the edge from the line, px
     for (int j = 0; j < 2 * kHalf; ++j) {
@@ -329,13 +330,17 @@ bool GateDetector::Impl::edgeSupport(const Quad& q) const {
       for (double s = -2.0; s <= 2.0 + 1e-9; s += 0.25) {
         const cv::Point2d c = p + n * s, o = c + n * probe;
         if (!(std::abs(bilinear(blurred, o.x, o.y) - grey) <= kBarMatch)) continue;
-        const double g = std::abs(bilinear(blurred, c.x + 0.5 * n.x, c.y + 0.5 * n.y) -
-                                  bilinear(blurred, c.x - 0.5 * n.x, c.y - 0.5 * n.y));
+        const double g = grad(c);
         if (std::isfinite(g) && g > best) {
           best = g;
           best_s = s;
         }
       }
+      // Sub-pixel: the parabola through the maximum and its neighbours.
+      const double g0 = grad(p + n * (best_s - 0.25)), g2 = grad(p + n * (best_s + 0.25));
+      const double den = g0 - 2.0 * best + g2;
+      if (std::isfinite(den) && den < 0.0)
+        best_s += 0.25 * std::clamp(0.5 * (g0 - g2) / den, -0.5, 0.5);
       on[j / kHalf] += best >= kMinGradient && std::abs(best_s) <= kOnEdgePx;
       if (best >= kMinGradient) offset[j * kParts / (2 * kHalf)].push_back(best_s);
     }
@@ -343,7 +348,7 @@ bool GateDetector::Impl::edgeSupport(const Quad& q) const {
     // Every quarter on the line: a line through the bar's edge along part of the side and
     // another edge (parallel, a few px off) along the rest leaves a quarter off it.
     for (const auto& o : offset)
-      if (o.size() < 2 || std::abs(median(o)) > kPartOffsetPx) return false;
+      if (o.size() < 3 || std::abs(median(o)) > kPartOffsetPx) return false;
   }
   return true;
 }
@@ -367,7 +372,8 @@ bool GateDetector::Impl::refine(Quad* q) const {
     Quad out;
     for (int i = 0; i < 4; ++i) {
       if (!crossing(lines[(i + 3) % 4], lines[i], &out[i])) return false;
-      if (cv::norm(out[i] - (*q)[i]) > std::max(4.0, 0.08 * shortest)) { if (std::getenv("TCMPC_GATE_DEBUG")) std::fprintf(stderr, "  wander %d %.1f\n", i, cv::norm(out[i] - (*q)[i])); return false; }  // the fit wandered off
+      // The fit wandered off (to another edge).
+      if (cv::norm(out[i] - (*q)[i]) > std::max(4.0, 0.08 * shortest)) return false;
     }
     *q = out;
   }
@@ -445,13 +451,14 @@ bool GateDetector::Impl::frameTest(const PlaneMap& m) const {
   return apart >= kMinContrastFraction * static_cast<double>(pairs.size());
 }
 
-/// The bars' far edges where a bar's width puts them: along each side, the strongest
-/// gradient near the far edge lies on it in enough places. A region of the bars' grey
+/// The bars' far edges where a bar's width puts them: along three sides or more, a
+/// gradient maximum on the far edge in enough places. A region of the bars' grey
 /// touching them from inside makes a bar look wider and the opening smaller: it fails here.
 bool GateDetector::Impl::widthTest(const PlaneMap& m) const {
   const double hw = 0.5 * shape.width, hh = 0.5 * shape.height, f = shape.frame;
   const std::array<cv::Point2d, 4> corner{{{-hw, -hh}, {hw, -hh}, {hw, hh}, {-hw, hh}}};
   constexpr int kPerSide = 16;
+  int sides_on = 0;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d a = corner[i], b = corner[(i + 1) % 4];
     const cv::Point2d d = (b - a) / cv::norm(b - a);
@@ -482,10 +489,9 @@ bool GateDetector::Impl::widthTest(const PlaneMap& m) const {
       on_edge[2 * j / kPerSide] +=
           best >= 1.5 * kMinGradient && best >= grad(best_s - 0.5) && best >= grad(best_s + 0.5);
     }
-    if (std::getenv("TCMPC_GATE_DEBUG")) std::fprintf(stderr, "  width side %d: %d\n", i, on_edge[0] + on_edge[1]);
-    if (on_edge[0] + on_edge[1] < kMinWidthFraction * kPerSide) return false;
+    sides_on += on_edge[0] + on_edge[1] >= kMinWidthFraction * kPerSide;
   }
-  return true;
+  return sides_on >= kMinWidthSides;
 }
 
 std::vector<Candidate> GateDetector::Impl::search(const cv::Mat& grey, int du, int dv) {
@@ -510,20 +516,14 @@ std::vector<Candidate> GateDetector::Impl::search(const cv::Mat& grey, int du, i
       cv::approxPolyDP(hull, poly, eps * perimeter, true);
       if (poly.size() <= 4) break;
     }
-    if (std::getenv("TCMPC_GATE_DEBUG") && perimeter > 300) std::fprintf(stderr, "hole perim %.0f poly %zu at %d,%d\n", perimeter, poly.size(), poly[0].x, poly[0].y);
     if (poly.size() != 4 || !cv::isContourConvex(poly)) continue;
     Quad q = ordered(poly);
     bool short_side = false;
     for (int j = 0; j < 4; ++j) short_side |= cv::norm(q[(j + 1) % 4] - q[j]) < kMinSidePx;
-    static const bool dbg = std::getenv("TCMPC_GATE_DEBUG") != nullptr;
     if (short_side) continue;
-    if (!outlineQuad(contours[i], &q)) { if (std::getenv("TCMPC_GATE_DEBUG")) std::fprintf(stderr, "outline fail\n"); continue; }
-    if (!refine(&q)) { if (dbg) std::fprintf(stderr, "refine fail %.0f,%.0f\n", q[0].x, q[0].y); continue; }
+    if (!outlineQuad(contours[i], &q) || !refine(&q)) continue;
     const std::optional<PlaneMap> m = shapeTest(q, du, dv);
-    if (!m) { if (dbg) std::fprintf(stderr, "shape fail %.0f,%.0f\n", q[0].x, q[0].y); continue; }
-    if (!frameTest(*m)) { if (dbg) std::fprintf(stderr, "frame fail %.0f,%.0f\n", q[0].x, q[0].y); continue; }
-    if (!edgeSupport(q)) { if (dbg) std::fprintf(stderr, "support fail %.0f,%.0f\n", q[0].x, q[0].y); continue; }
-    if (!widthTest(*m)) { if (dbg) std::fprintf(stderr, "width fail %.0f,%.0f\n", q[0].x, q[0].y); continue; }
+    if (!m || !frameTest(*m) || !edgeSupport(q) || !widthTest(*m)) continue;
     bool duplicate = false;
     for (const Candidate& c : found) {
       double far = 0.0;

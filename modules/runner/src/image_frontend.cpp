@@ -8,7 +8,7 @@
 
 namespace tcmpc::runner {
 
-std::optional<features::Corners> detectInto(detection::TagDetector& detector,
+std::optional<features::Corners> detectInto(detection::TargetDetector& detector,
                                             const vpImage<unsigned char>& image,
                                             const RoiHint& hint, pipeline::Observation* obs,
                                             DetectionRow* row) {

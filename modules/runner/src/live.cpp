@@ -7,7 +7,7 @@
 #include <iostream>
 
 #include "tcmpc/common/enum_names.h"
-#include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/target_detector.h"
 #include "tcmpc/mavlink/client.h"
 #include "tcmpc/runner/autopilot_link.h"
 #include "tcmpc/runner/frame_loop.h"
@@ -197,7 +197,7 @@ LiveResult runLive(const config::AppConfig& cfg_in, const LiveOptions& live,
   link.start();
 
   pipeline::Pipeline pipeline(ps);
-  detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
+  detection::TargetDetector detector(cfg.detection, cfg.target, cfg.camera.intrinsics);
   RoiHint hint(k);
   Runner runner(cfg, options, liveIdentity(cfg, live), 0);
 

@@ -5,7 +5,7 @@
 #include <thread>
 
 #include "tcmpc/common/enum_names.h"
-#include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/target_detector.h"
 #include "tcmpc/mavlink/client.h"
 #include "tcmpc/runner/autopilot_link.h"
 #include "tcmpc/runner/frame_loop.h"
@@ -113,7 +113,7 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   ps.kf_input = r.kf_input.value_or(source->flownCommands() ? pipeline::KfInput::kFlown
                                                              : pipeline::KfInput::kNone);
   pipeline::Pipeline pipeline(ps);
-  detection::TagDetector detector(cfg.detection, cfg.target.tag_id);
+  detection::TargetDetector detector(cfg.detection, cfg.target, cfg.camera.intrinsics);
   RoiHint hint(k);
 
   const RunSummary identity = replayIdentity(cfg);

@@ -10,7 +10,7 @@
 
 #include "tcmpc/common/angles.h"
 #include "tcmpc/common/enum_names.h"
-#include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/target_detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
 #include "tcmpc/pipeline/mission.h"
 #include "tcmpc/runner/frame_loop.h"
@@ -270,10 +270,11 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
     ps.kf.pixel_noise_std = std::max(1e-3, cfg.sim.pixel_noise);
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipeline(ps);
-  pipeline::Mission mission(cfg.mission, ps.mount.kind, ts);
+  pipeline::Mission mission(pipeline::missionFor(cfg.mission, cfg.target.gate()), ps.mount.kind,
+                            ts);
   const bool rendered = cfg.sim.camera_mode == sim::CameraMode::kRender;
-  std::optional<detection::TagDetector> detector;
-  if (rendered) detector.emplace(cfg.detection, cfg.target.tag_id);
+  std::optional<detection::TargetDetector> detector;
+  if (rendered) detector.emplace(cfg.detection, cfg.target, cfg.camera.intrinsics);
   RoiHint hint(cfg.camera.intrinsics);
 
   Runner runner(cfg, options, simulationIdentity(cfg), frames);

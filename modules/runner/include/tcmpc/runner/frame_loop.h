@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/target_detector.h"
 #include "tcmpc/pipeline/mission.h"
 #include "tcmpc/pipeline/pipeline.h"
 #include "tcmpc/runner/frame_reader.h"
@@ -117,7 +117,7 @@ struct LoopParts {
   Plant& plant;
   Scorer& scorer;
   pipeline::Pipeline& pipeline;
-  detection::TagDetector* detector{nullptr};
+  detection::TargetDetector* detector{nullptr};
   pipeline::Mission* mission{nullptr};
 };
 

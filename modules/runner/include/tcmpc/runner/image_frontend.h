@@ -10,7 +10,7 @@
 #include <string>
 
 #include "tcmpc/config/config.h"
-#include "tcmpc/detection/detector.h"
+#include "tcmpc/detection/target_detector.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/pipeline/pipeline.h"
 #include "tcmpc/runner/records.h"
@@ -66,7 +66,7 @@ class RoiHint {
 /// Runs the detector on `image` where `hint` predicts the tag, fills *row (what the
 /// detector did) and, when found, obs->detected and obs->pixels.
 /// @return the corners found, for the hint's next update (std::nullopt: not found).
-std::optional<features::Corners> detectInto(detection::TagDetector& detector,
+std::optional<features::Corners> detectInto(detection::TargetDetector& detector,
                                             const vpImage<unsigned char>& image,
                                             const RoiHint& hint, pipeline::Observation* obs,
                                             DetectionRow* row);
