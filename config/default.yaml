@@ -20,10 +20,14 @@ camera:
   mount: forward
   mount_offset: [0.1, 0, 0]  # m
 target:
+  kind: apriltag
   tag_size: 0.3  # m
   desired_distance: 1  # m
   desired_offset: [0, 0]  # m
   tag_id: -1
+  gate_size: 1  # m
+  gate_frame: 0.08  # m
+  gate_distance: 2.5  # m
 features:
   model: visp
   virtual_camera: true
@@ -115,8 +119,19 @@ sim:
     opening_width: 1  # m
     opening_height: 1  # m
     frame: 0.08  # m
+    depth: 0.08  # m
     tag_behind: 0.6  # m
     clearance: 0.15  # m
+    tag: true
+    rgb: [0.95, 0.45, 0.1]
+  scene:
+    walls: false
+    room_depth: 5  # m
+    room_width: 8  # m
+    room_height: 4  # m
+    distractors: 0
+    textured_ground: false
+    seed: 7
   render:
     noise_std: 2
     exposure_jitter: 0.03
@@ -139,6 +154,7 @@ mission:
   hold_s: 1  # s
   traverse_speed: 0.5  # m/s
   traverse_distance: 0.7  # m
+  gate_traverse_distance: 2.9  # m
   done_hover_s: 1.5  # s
   search_yaw_rate: 0  # rad/s
   search_after_s: 0.5  # s

@@ -39,6 +39,7 @@ constexpr double kMinContrastFraction = 0.5;
 // this fraction of its samples within kInlierPx of the line.
 constexpr double kMinGradient = 4.0;
 constexpr double kBarMatch = 15.0;  // grey levels: "the bar" just outside an edge
+constexpr double kOuterShare = 0.4;  // an edge at least this share of the strongest one
 // Support of the final edges: the gradient's maximum within kOnEdgePx of the line on this
 // fraction of the samples in each half of each side.
 constexpr double kOnEdgePx = 0.75;
@@ -208,6 +209,8 @@ struct GateDetector::Impl {
   };
   bool fitEdge(const cv::Point2d& a, const cv::Point2d& b, const EdgeSearch& e,
                cv::Vec4d* line) const;
+  std::optional<double> edgeAcross(const cv::Point2d& p, const cv::Point2d& n,
+                                   const EdgeSearch& e, double step) const;
   double barGrey(const Quad& q, double bar_px) const;
   bool edgeSupport(const Quad& q) const;
   std::optional<PlaneMap> shapeTest(const Quad& q, int du, int dv) const;
@@ -231,11 +234,50 @@ GateDetector::~GateDetector() = default;
 GateDetector::GateDetector(GateDetector&&) noexcept = default;
 GateDetector& GateDetector::operator=(GateDetector&&) noexcept = default;
 
+/// Where the bar's edge crosses the line p + s n (n outward, s in [-reach, reach]), px:
+/// the outermost local maximum of the gradient across it that has the bar's grey just
+/// outside and is strong enough (kMinGradient, and kOuterShare of the strongest), to a
+/// fraction of a pixel. The outermost: a gate with depth seen off axis shows the inner face
+/// of a bar inside its front face's edge, and the front face's edge is the opening's.
+std::optional<double> GateDetector::Impl::edgeAcross(const cv::Point2d& p, const cv::Point2d& n,
+                                                     const EdgeSearch& e, double step) const {
+  const auto grad = [&](double s) {
+    const cv::Point2d c = p + n * s;
+    return std::abs(bilinear(blurred, c.x + 0.5 * n.x, c.y + 0.5 * n.y) -
+                    bilinear(blurred, c.x - 0.5 * n.x, c.y - 0.5 * n.y));
+  };
+  const auto barOutside = [&](double s) {
+    const cv::Point2d o = p + n * (s + e.probe);
+    return std::abs(bilinear(blurred, o.x, o.y) - e.bar_grey) <= kBarMatch;
+  };
+  const int steps = static_cast<int>(std::floor(e.reach / step + 1e-9));
+  std::vector<double> g(static_cast<size_t>(2 * steps + 3));
+  for (int k = -steps - 1; k <= steps + 1; ++k) g[static_cast<size_t>(k + steps + 1)] = grad(k * step);
+  double strongest = 0.0;
+  for (int k = -steps; k <= steps; ++k) {
+    const double v = g[static_cast<size_t>(k + steps + 1)];
+    if (std::isfinite(v) && barOutside(k * step)) strongest = std::max(strongest, v);
+  }
+  const double floor = std::max(kMinGradient, kOuterShare * strongest);
+  for (int k = steps; k >= -steps; --k) {
+    const size_t i = static_cast<size_t>(k + steps + 1);
+    const double v = g[i];
+    if (!std::isfinite(v) || v < floor || !(v >= g[i - 1]) || !(v >= g[i + 1]) ||
+        !barOutside(k * step))
+      continue;
+    const double den = g[i - 1] - 2.0 * v + g[i + 1];
+    double s = k * step;
+    if (std::isfinite(den) && den < 0.0)
+      s += step * std::clamp(0.5 * (g[i - 1] - g[i + 1]) / den, -0.5, 0.5);
+    return s;
+  }
+  return std::nullopt;
+}
+
 /// Sub-pixel maxima of the gradient across the edge a -> b, `reach` px either side, fitted
 /// as a line (point, direction). False when too few maxima lie on one line.
 bool GateDetector::Impl::fitEdge(const cv::Point2d& a, const cv::Point2d& b,
                                  const EdgeSearch& e, cv::Vec4d* line) const {
-  const double reach = e.reach;
   const cv::Point2d d = (b - a) / cv::norm(b - a);
   const cv::Point2d n(d.y, -d.x);  // outward for the clockwise (on screen) order
   const double len = cv::norm(b - a);
@@ -243,32 +285,9 @@ bool GateDetector::Impl::fitEdge(const cv::Point2d& a, const cv::Point2d& b,
   std::vector<cv::Point2f> pts;
   for (int i = 0; i < samples; ++i) {
     const cv::Point2d p = a + (b - a) * (0.12 + 0.76 * i / (samples - 1));
-    double best = 0.0, best_s = 0.0;
-    std::array<double, 3> around{{0, 0, 0}};
-    for (double s = -reach; s <= reach + 1e-9; s += 0.5) {
-      const cv::Point2d q = p + n * s;
-      // The bar's edge has the bar just outside it: an edge of something seen through the
-      // opening, near and parallel, has not.
-      const cv::Point2d o = q + n * e.probe;
-      if (!(std::abs(bilinear(blurred, o.x, o.y) - e.bar_grey) <= kBarMatch)) continue;
-      const double g = std::abs(bilinear(blurred, q.x + 0.5 * n.x, q.y + 0.5 * n.y) -
-                                bilinear(blurred, q.x - 0.5 * n.x, q.y - 0.5 * n.y));
-      if (std::isfinite(g) && g > best) {
-        best = g;
-        best_s = s;
-      }
-    }
-    if (best < kMinGradient) continue;
-    for (int j = -1; j <= 1; ++j) {
-      const cv::Point2d q = p + n * (best_s + 0.5 * j);
-      around[j + 1] = std::abs(bilinear(blurred, q.x + 0.5 * n.x, q.y + 0.5 * n.y) -
-                               bilinear(blurred, q.x - 0.5 * n.x, q.y - 0.5 * n.y));
-    }
-    const double den = around[0] - 2.0 * around[1] + around[2];
-    double s = best_s;
-    if (std::isfinite(den) && den < 0.0)
-      s += 0.5 * std::clamp(0.5 * (around[0] - around[2]) / den, -0.5, 0.5);
-    const cv::Point2d q = p + n * s;
+    const std::optional<double> s = edgeAcross(p, n, e, 0.5);
+    if (!s) continue;
+    const cv::Point2d q = p + n * *s;
     pts.emplace_back(static_cast<float>(q.x), static_cast<float>(q.y));
   }
   if (pts.size() < static_cast<size_t>(kMinInlierFraction * samples)) return false;
@@ -312,37 +331,22 @@ bool GateDetector::Impl::edgeSupport(const Quad& q) const {
   double shortest = 1e9;
   for (int i = 0; i < 4; ++i) shortest = std::min(shortest, cv::norm(q[(i + 1) % 4] - q[i]));
   const double bar_px = shortest * shape.frame / std::max(shape.width, shape.height);
-  const double grey = barGrey(q, bar_px), probe = std::clamp(0.4 * bar_px, 1.0, 2.5);
+  EdgeSearch e;
+  e.reach = 2.0;
+  e.bar_grey = barGrey(q, bar_px);
+  e.probe = std::clamp(0.4 * bar_px, 1.0, 2.5);
   constexpr int kHalf = 16;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d a = q[i], b = q[(i + 1) % 4];
     const cv::Point2d d = (b - a) / cv::norm(b - a);
     const cv::Point2d n(d.y, -d.x);
-    const auto grad = [&](const cv::Point2d& c) {
-      return std::abs(bilinear(blurred, c.x + 0.5 * n.x, c.y + 0.5 * n.y) -
-                      bilinear(blurred, c.x - 0.5 * n.x, c.y - 0.5 * n.y));
-    };
     std::array<int, 2> on{{0, 0}};
     std::array<std::vector<double>, kParts> offset;  // of the edge from the line, px
     for (int j = 0; j < 2 * kHalf; ++j) {
       const cv::Point2d p = a + (b - a) * (0.08 + 0.84 * j / (2 * kHalf - 1));
-      double best = 0.0, best_s = 0.0;
-      for (double s = -2.0; s <= 2.0 + 1e-9; s += 0.25) {
-        const cv::Point2d c = p + n * s, o = c + n * probe;
-        if (!(std::abs(bilinear(blurred, o.x, o.y) - grey) <= kBarMatch)) continue;
-        const double g = grad(c);
-        if (std::isfinite(g) && g > best) {
-          best = g;
-          best_s = s;
-        }
-      }
-      // Sub-pixel: the parabola through the maximum and its neighbours.
-      const double g0 = grad(p + n * (best_s - 0.25)), g2 = grad(p + n * (best_s + 0.25));
-      const double den = g0 - 2.0 * best + g2;
-      if (std::isfinite(den) && den < 0.0)
-        best_s += 0.25 * std::clamp(0.5 * (g0 - g2) / den, -0.5, 0.5);
-      on[j / kHalf] += best >= kMinGradient && std::abs(best_s) <= kOnEdgePx;
-      if (best >= kMinGradient) offset[j * kParts / (2 * kHalf)].push_back(best_s);
+      const std::optional<double> s = edgeAcross(p, n, e, 0.25);
+      on[j / kHalf] += s && std::abs(*s) <= kOnEdgePx;
+      if (s) offset[j * kParts / (2 * kHalf)].push_back(*s);
     }
     if (on[0] < kMinSupport * kHalf || on[1] < kMinSupport * kHalf) return false;
     // Every quarter on the line: a line through the bar's edge along part of the side and
