@@ -29,8 +29,9 @@ tcmpc_add_test(render_loop_test SOURCES render_loop_test.cpp
        tcmpc::testing
   COST 40)
 tcmpc_add_test(gate_detection_test SOURCES gate_detection_test.cpp
-  DEPS tcmpc::config tcmpc::detection tcmpc::render tcmpc::sim opencv_core opencv_imgcodecs
-  COST 30)
+  DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::render tcmpc::sim opencv_core
+       opencv_imgcodecs
+  COST 120)
 tcmpc_add_test(visibility_test SOURCES visibility_test.cpp DEPS tcmpc::runner tcmpc::config)
 tcmpc_add_test(replay_photo_test SOURCES replay_photo_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::detection tcmpc::io opencv_core opencv_imgcodecs

@@ -21,6 +21,7 @@
 #include "tcmpc/detection/gate_detector.h"
 #include "tcmpc/features/features.h"
 #include "tcmpc/render/renderer.h"
+#include "tcmpc/runner/simulate.h"
 #include "tcmpc/sim/simulator.h"
 
 namespace tcmpc {
@@ -206,6 +207,26 @@ TEST(GateDetector, ReportsNoGateIn300FramesOfARoomWithoutOne) {
     }
   }
   EXPECT_EQ(reported, 0);
+}
+
+// The default flight with the gate detector and no tag in the scene (`simulate --target
+// gate --set sim.gate.tag=false`), rendered: converged and through the gate in >= 9 of 10
+// seeds (measured: 10 of 10, the gate found in 26-40 % of the servo frames, the filter
+// coasting between).
+TEST(GateFlight, TenRenderedFlightsWithoutTheTagConvergeAndCrossTheGate) {
+  int crossed = 0;
+  for (int seed = 1; seed <= 10; ++seed) {
+    const config::AppConfig cfg = config::loadConfig(
+        "", {"target.kind=gate", "sim.gate.tag=false", "sim.seed=" + std::to_string(seed)});
+    runner::RunOptions opt;
+    opt.record_timing = false;
+    const runner::RunSummary s = runner::runSimulation(cfg, opt);
+    EXPECT_EQ(s.camera_mode, "render");
+    EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;
+    ASSERT_TRUE(s.gate_crossed.has_value());
+    crossed += *s.gate_crossed && s.convergence_time_s.has_value();
+  }
+  EXPECT_GE(crossed, 9);
 }
 
 }  // namespace

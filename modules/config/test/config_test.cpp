@@ -420,6 +420,20 @@ TEST(CrossKeyRules, TheStabilityBoundSeparatesSettlingFromDivergingPhysics) {
   EXPECT_GE(peak, 1e6);
 }
 
+// With target.kind = gate the desired view is the opening (target.gate_size) at
+// target.gate_distance, and a gate too near to fit is refused naming that key.
+TEST(CrossKeyRules, AGateTargetsDesiredViewIsTheOpeningAndMustFit) {
+  const AppConfig cfg = loadConfig("", {"target.kind=gate"});
+  const features::Desired d = features::desiredFor(cfg.target, cfg.camera.mount);
+  EXPECT_NEAR(d.tag_size, 1.0, 1e-12);
+  EXPECT_NEAR(d.corners[1].x() - d.corners[0].x(), 1.0 / 2.5, 1e-12);
+  const auto e = errorsOf("", {"target.kind=gate", "target.gate_distance=0.5"});
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("target.gate_distance = 0.5: the desired view of the 1 m gate opening"),
+            std::string::npos)
+      << e[0];
+}
+
 TEST(CrossKeyRules, DegenerateDesiredViewNamesTheTargetKeys) {
   const auto e = errorsOf("", {"target.tag_size=1e-300"});
   ASSERT_EQ(e.size(), 1u);

@@ -159,3 +159,48 @@ TEST(SimGate, HoveringNeverCrosses) {
 
 }  // namespace
 }  // namespace tcmpc::sim
+
+namespace tcmpc::sim {
+namespace {
+
+// target.kind = gate: the geometric camera reports the opening's inner corners (front
+// face), from a start taken 2.5 m before the opening, not before the tag: straight
+// ahead at 2.4 m (camera 0.1 m ahead of the body), a 1 m square spans 615 / 2.4 px.
+TEST(SimCamera, AGateTargetProjectsTheOpeningsInnerCornersFromAStartBeforeTheOpening) {
+  SimSettings s = geometric();
+  s.pixel_noise = 0.0;
+  s.gate.depth = 0.0;
+  features::TargetSettings target;
+  target.kind = features::TargetKind::kGate;
+  const features::CameraIntrinsics k;
+  Simulator sim(s, target, k, forward(), kTs);
+  const SimFrame f = sim.capture();
+  ASSERT_TRUE(f.detected);
+  const double half = 0.5 * k.px * 1.0 / 2.4;
+  const double want[4][2] = {{-half, -half}, {half, -half}, {half, half}, {-half, half}};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(f.pixels[i].x(), k.u0 + want[i][0], 1e-9) << "corner " << i;
+    EXPECT_NEAR(f.pixels[i].y(), k.v0 + want[i][1], 1e-9) << "corner " << i;
+  }
+}
+
+// sim.gate.tag = false leaves the tag and its board out of the rendered scene; the gate's
+// colour is sim.gate.rgb.
+TEST(SimScene, TagFalseLeavesTheTagAndItsBoardOutAndTheGateTakesItsColour) {
+  SimSettings s = geometric();
+  s.gate.tag = false;
+  s.gate.rgb = {0.2, 0.4, 0.6};
+  const render::Scene scene = Simulator::sceneFor(s, features::TargetSettings{}, pattern());
+  EXPECT_FALSE(scene.draw_tag);
+  ASSERT_EQ(scene.boxes.size(), Simulator::gateBoxes(s).size());
+  for (const render::Box& b : scene.boxes) {
+    EXPECT_FLOAT_EQ(b.rgb[0], 0.2f);
+    EXPECT_FLOAT_EQ(b.rgb[2], 0.6f);
+  }
+  s.gate.tag = true;
+  EXPECT_EQ(Simulator::sceneFor(s, features::TargetSettings{}, pattern()).boxes.size(),
+            Simulator::gateBoxes(s).size() + 2);  // board and stand
+}
+
+}  // namespace
+}  // namespace tcmpc::sim
