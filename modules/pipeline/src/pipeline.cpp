@@ -194,6 +194,7 @@ StepRecord Pipeline::decide(const Observation& obs) {
   r.kf_status = k.status;
   r.kf_trace = k.trace_p;
   r.nis = std::isfinite(k.nis) ? k.nis : 0.0;
+  r.innovation = k.innovation;
   r.rejected = k.status == estimation::KfStatus::kRejected;
   r.detected = m.has_value();
   if (m) r.z = m->q;

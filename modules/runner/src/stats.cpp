@@ -52,10 +52,12 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   const bool mission_servo =
       r.phase == pipeline::Phase::kAcquire || r.phase == pipeline::Phase::kServo;
   servoing_phase_ = (servoing_phase_ || r.servoing) && mission_servo;
-  if (flying && r.kf_status == estimation::KfStatus::kAccepted) {
+  const bool fused_update = flying && r.kf_status == estimation::KfStatus::kAccepted;
+  if (fused_update) {
     ++kf_updates_;
     nis_sum_ += r.nis;
   }
+  addInnovation(fused_update && r.innovation.allFinite() ? &r.innovation : nullptr);
   if (truth && truth->valid && flying && r.detected) {
     const bool fused = r.kf_status == estimation::KfStatus::kAccepted ||
                        r.kf_status == estimation::KfStatus::kInitialized ||
@@ -110,6 +112,21 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
                       servoing_phase_ && e_score.has_value(), r.u_raw});
 }
 
+void RunStats::addInnovation(const Eigen::Vector4d* nu) {
+  if (!nu) {
+    have_nu_prev_ = false;  // the next update's predecessor was not an update
+    return;
+  }
+  nu_sq_ += nu->cwiseAbs2();
+  if (have_nu_prev_) {
+    nu_lag_ += nu->cwiseProduct(nu_prev_);
+    nu_prev_sq_ += nu_prev_.cwiseAbs2();
+    nu_next_sq_ += nu->cwiseAbs2();
+  }
+  nu_prev_ = *nu;
+  have_nu_prev_ = true;
+}
+
 void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   const metrics::RunMetrics m = metrics::computeRunMetrics(samples_, metrics_);
   s->frames = frames_;
@@ -144,6 +161,11 @@ void RunStats::fill(RunSummary* s, double ts, bool record_timing) const {
   s->rejected_measurements = rejected_;
   s->kf_updates = kf_updates_;
   if (kf_updates_ > 0) s->nis_mean = nis_sum_ / kf_updates_;
+  if (kf_updates_ > 0) s->innovation_var = nu_sq_ / kf_updates_;
+  for (int i = 0; i < 4; ++i) {
+    const double den = std::sqrt(nu_prev_sq_[i] * nu_next_sq_[i]);
+    s->innovation_lag1[i] = den > 0.0 ? nu_lag_[i] / den : 0.0;
+  }
   s->outliers_planted = outliers_planted_;
   s->outliers_fused = outliers_fused_;
   s->clean_rejected = clean_rejected_;

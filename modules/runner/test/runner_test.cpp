@@ -96,6 +96,26 @@ TEST(RunStats, AQpSolutionOutsideTheInputBoundsCountsAsAnInputViolation) {
   EXPECT_EQ(s.input_violations, 1);
 }
 
+// GIVEN fused updates with normalised innovations nu = 1, -1, (a frame without one), 2,
+// 2 in x_n THEN innovation_var is their mean square (10 / 4) and innovation_lag1 pairs
+// only consecutive updates: (1)(-1) + (2)(2) over sqrt((1 + 4)(1 + 4)) = 3 / 5.
+TEST(RunStats, InnovationStatisticsPairOnlyConsecutiveFusedUpdates) {
+  RunStats stats(control::MpcSettings{}, metrics::MetricsSettings{});
+  int frame = 0;
+  for (const double nu : {1.0, -1.0, 0.0, 2.0, 2.0}) {
+    pipeline::StepRecord r = servoingStep(frame++ / 30.0);
+    r.kf_status = nu == 0.0 ? estimation::KfStatus::kNoMeasurement : estimation::KfStatus::kAccepted;
+    if (nu != 0.0) r.innovation = Eigen::Vector4d(nu, 0.0, 0.0, 0.0);
+    stats.add(r, std::nullopt);
+  }
+  RunSummary s;
+  stats.fill(&s, 1.0 / 30.0, true);
+  EXPECT_EQ(s.kf_updates, 4);
+  EXPECT_DOUBLE_EQ(s.innovation_var[0], 2.5);
+  EXPECT_DOUBLE_EQ(s.innovation_lag1[0], 0.6);
+  EXPECT_EQ(s.innovation_lag1[1], 0.0);  // no variance: 0, not NaN
+}
+
 TEST(RunStats, ARawCommandOutsideTheBoundsCountsForControllersWithoutAQp) {
   const control::MpcSettings bounds;  // u in [-1, 1]
   RunStats stats(bounds, metrics::MetricsSettings{});
@@ -233,6 +253,7 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
   r.control.softened = true;
   r.kf_trace = 0.51;
   r.nis = 0.52;
+  r.innovation = Eigen::Vector4d(0.53, 0.54, 0.55, 0.56);
   r.z = Eigen::Vector4d(0.71, 0.72, 0.73, 0.74);
   r.kf_status = estimation::KfStatus::kReinitialized;
   r.fault = pipeline::Fault::kQpFailed;
@@ -296,7 +317,9 @@ TEST(StepsCsv, EveryColumnHoldsTheFieldItsHeaderNames) {
       {"true_vz", 0.9},      {"true_wz", -0.35},     {"outlier", 1},
       {"meas_nees", 4.25},   {"z_xn", 0.71},         {"z_yn", 0.72},
       {"z_an", 0.73},        {"z_theta", 0.74},      {"image_age_ms", 4.25},
-      {"latency_ms", 5.75},  {"setpoint_sent", 1},   {"attitude", 1}};
+      {"latency_ms", 5.75},  {"setpoint_sent", 1},   {"attitude", 1},
+      {"nu_xn", 0.53},       {"nu_yn", 0.54},        {"nu_an", 0.55},
+      {"nu_theta", 0.56}};
   for (const auto& [name, want] : numbers) {
     ASSERT_EQ(row.count(name), 1u) << "no column " << name;
     EXPECT_NEAR(std::stod(row[name]), want, 1e-6) << name;
@@ -362,6 +385,8 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   s.kf_pixel_noise_std = 41.5;
   s.kf_updates = 42;
   s.nis_mean = 43.5;
+  s.innovation_var = Eigen::Vector4d(43.1, 43.2, 43.3, 43.4);
+  s.innovation_lag1 = Eigen::Vector4d(43.6, 43.7, 43.8, 43.9);
   s.outliers_planted = 44;
   s.outliers_fused = 45;
   s.clean_rejected = 46;
@@ -419,6 +444,8 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(j["kf_pixel_noise_std"], 41.5);
   EXPECT_EQ(j["kf_updates"], 42);
   EXPECT_EQ(j["nis_mean"], 43.5);
+  EXPECT_EQ(j["innovation_var"], nlohmann::json({43.1, 43.2, 43.3, 43.4}));
+  EXPECT_EQ(j["innovation_lag1"], nlohmann::json({43.6, 43.7, 43.8, 43.9}));
   EXPECT_EQ(j["outliers_planted"], 44);
   EXPECT_EQ(j["outliers_fused"], 45);
   EXPECT_EQ(j["clean_rejected"], 46);
@@ -484,7 +511,7 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(l["frames_with_attitude"], 73);
   EXPECT_EQ(l["frames_dropped_driver"], 74);
   EXPECT_EQ(l.size(), 20u);  // every link key checked
-  EXPECT_EQ(r.size(), 62u);  // every key checked
+  EXPECT_EQ(r.size(), 64u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

@@ -81,6 +81,8 @@ struct StepRecord {
   estimation::KfStatus kf_status{estimation::KfStatus::kNoMeasurement};
   double kf_trace{0.0};  // trace of the estimator covariance (0 without estimator)
   double nis{0.0};       // normalised innovation squared of this frame's measurement (0: none)
+  // Its components over their predicted std, r_i / sqrt(S_ii) (NaN: no innovation).
+  Eigen::Vector4d innovation{Eigen::Vector4d::Constant(std::numeric_limits<double>::quiet_NaN())};
   bool rejected{false};  // the estimator's gate rejected this frame's measurement
   bool lost{false};      // the estimator has declared the target lost: command is hover
   features::PlaneSource plane{features::PlaneSource::kNone};  // tag plane under the L_u the

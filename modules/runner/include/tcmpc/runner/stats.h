@@ -39,6 +39,10 @@ class RunStats {
   int frames() const { return frames_; }
 
  private:
+  /// A fused update's normalised innovation, or nullptr for any other frame (which breaks
+  /// the run of consecutive updates the autocorrelation pairs).
+  void addInnovation(const Eigen::Vector4d* nu);
+
   control::MpcSettings bounds_;
   metrics::MetricsSettings metrics_;
   std::vector<metrics::Sample> samples_;
@@ -61,6 +65,14 @@ class RunStats {
   int rejected_{0};
   int kf_updates_{0};
   double nis_sum_{0.0};
+  // The fused updates' normalised innovations: sum nu^2, and over consecutive pairs
+  // sum nu(k) nu(k-1), nu(k-1)^2 and nu(k)^2 (lag-1 autocorrelation).
+  Eigen::Vector4d nu_sq_{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d nu_lag_{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d nu_prev_sq_{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d nu_next_sq_{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d nu_prev_{Eigen::Vector4d::Zero()};
+  bool have_nu_prev_{false};
   int outliers_planted_{0};
   int outliers_fused_{0};
   int clean_rejected_{0};

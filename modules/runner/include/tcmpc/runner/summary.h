@@ -129,6 +129,8 @@ struct RunSummary {
   double kf_pixel_noise_std{0.0};
   int kf_updates{0};
   std::optional<double> nis_mean{};
+  Eigen::Vector4d innovation_var{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d innovation_lag1{Eigen::Vector4d::Zero()};
   int outliers_planted{0};
   int outliers_fused{0};
   int clean_rejected{0};
@@ -240,6 +242,10 @@ struct RunSummary {
       s.kf_pixel_noise_std);
     v({"kf_updates", "", "measurements the filter fused"}, s.kf_updates);
     v({"nis_mean", "", "their mean NIS (4 when the noise models are right)"}, s.nis_mean);
+    v({"innovation_var", "", "their normalised innovations' mean square per feature (1: right; 0: none)"},
+      s.innovation_var);
+    v({"innovation_lag1", "", "their lag-1 autocorrelation over consecutive updates (0: white)"},
+      s.innovation_lag1);
     v({"outliers_planted", "", "simulation: detections with a corner displaced by sim.loss"},
       s.outliers_planted);
     v({"outliers_fused", "", "simulation: of them, fused by the filter"}, s.outliers_fused);
