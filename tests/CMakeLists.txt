@@ -14,6 +14,9 @@ add_dependencies(hostile_inputs_test tcmpc-ibvs)
 # COST (s, roughly, on 2 cores): the long ones start first under ctest -j.
 tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config
   COST 100)
+# The filter's innovations unit and white on geometric flights (seconds).
+tcmpc_add_test(innovation_test SOURCES innovation_test.cpp DEPS tcmpc::runner tcmpc::config
+  COST 15)
 # The run folder end to end: inputs are never outputs, one writer, one run's files, and a
 # summary for a run that fails early.
 tcmpc_add_test(run_folder_cli_test SOURCES run_folder_cli_test.cpp

@@ -61,6 +61,9 @@ KalmanFilter::KalmanFilter(const KfSettings& settings, double frame_period_s)
   P_ = P0_;
   Qv_ = diagSquared(settings_.velocity_noise_std);
   Qw_ = diagSquared(settings_.process_noise_std);
+  markov_ = input_model_ && settings_.tracking_error == TrackingError::kGaussMarkov;
+  if (markov_) Pbb0_ = diagSquared(settings_.tracking_error_std);
+  Pbb_ = Pbb0_;
   // The commands of the last latency_s, plus the one being integrated and a margin; per
   // frame, those of the oldest age covered and of the longest frame interval the pipeline
   // predicts over (ten periods).
@@ -104,6 +107,8 @@ Eigen::Vector4d KalmanFilter::motion(double a, double b) const {
 Eigen::Vector4d KalmanFilter::commandEstimate() const {
   Eigen::Vector4d x = x_;
   if (input_model_ && settings_.latency_s > 0.0) x += motion(t_now_ - settings_.latency_s, t_now_);
+  if (markov_ && history_size_ > 0)
+    x += trackingGain(history_[(history_next_ + capacity_ - 1) % capacity_].L, settings_.latency_s) * b_;
   if (rate_model_) x += settings_.latency_s * rate_;
   x[3] = wrapAngle(x[3]);
   return x;
@@ -143,22 +148,60 @@ bool KalmanFilter::predict(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d&
     dx = ts * rate_;
     Q = (ts * ts) * Eigen::Matrix4d(rate_var_.asDiagonal()) + ts * Qw_;
   }
-  return applyMotion(dx, Q, ts);
+  return applyMotion(dx, Q, ts, seg.L, seg.u - seg.v0);
 }
 
-bool KalmanFilter::applyMotion(const Eigen::Vector4d& dx, const Eigen::Matrix4d& Q, double ts) {
+Eigen::Matrix4d KalmanFilter::trackingGain(const Eigen::Matrix4d& L, double dt) const {
+  if (!markov_ || !(dt > 0.0)) return Eigen::Matrix4d::Zero();
+  // int_0^dt exp(-t / T) dt = T (1 - exp(-dt / T)) per input.
+  Eigen::Vector4d w;
+  for (int i = 0; i < 4; ++i) {
+    const double T = settings_.tracking_error_time_s[i];
+    w[i] = T * -std::expm1(-dt / T);
+  }
+  return L * w.asDiagonal();
+}
+
+void KalmanFilter::predictTrackingError(const Eigen::Matrix4d& G, double ts,
+                                        const Eigen::Vector4d& lead) {
+  // [q; b] <- [I G; 0 Phi] [q; b]; b's driving noise keeps its stationary variance.
+  Eigen::Vector4d phi;
+  for (int i = 0; i < 4; ++i) phi[i] = std::exp(-ts / settings_.tracking_error_time_s[i]);
+  const auto Phi = phi.asDiagonal();
+  if (initialized_) {
+    const Eigen::Matrix4d GPbq = G * Pqb_.transpose();
+    const Eigen::Matrix4d D = GPbq + GPbq.transpose() + G * Pbb_ * G.transpose();
+    P_ += 0.5 * (D + D.transpose());  // G Pbb G' is symmetric only to rounding
+    Pqb_ = (Pqb_ + G * Pbb_) * Phi;
+  }
+  b_ = Phi * b_;
+  const Eigen::Vector4d level =
+      Pbb0_.diagonal() + settings_.tracking_error_gain.cwiseProduct(lead).cwiseAbs2();
+  const Eigen::Vector4d q_b = level.cwiseProduct(Eigen::Vector4d::Ones() - phi.cwiseAbs2());
+  Pbb_ = Phi * Pbb_ * Phi;
+  Pbb_ += q_b.asDiagonal();
+}
+
+bool KalmanFilter::applyMotion(const Eigen::Vector4d& dx_model, const Eigen::Matrix4d& Q,
+                               double ts, const Eigen::Matrix4d& L,
+                               const Eigen::Vector4d& lead) {
+  // gauss_markov: the estimated tracking error moves q too (G b), and its uncertainty.
+  const Eigen::Matrix4d G = trackingGain(L, ts);
+  const Eigen::Vector4d dx = markov_ ? Eigen::Vector4d(dx_model + G * b_) : dx_model;
   if (has_candidate_) {
     // The held measurement moves like the state would, so the next one can be compared.
+    const Eigen::Matrix4d Qc = markov_ ? Eigen::Matrix4d(Q + G * Pbb_ * G.transpose()) : Q;
     candidate_ += dx;
     candidate_[3] = wrapAngle(candidate_[3]);
-    candidate_P_ += Q;
+    candidate_P_ += Qc;
     since_candidate_s_ += ts;
     if (has_prev_candidate_) {
       prev_candidate_ += dx;
       prev_candidate_[3] = wrapAngle(prev_candidate_[3]);
-      prev_candidate_P_ += Q;
+      prev_candidate_P_ += Qc;
     }
   }
+  if (markov_) predictTrackingError(G, ts, lead.allFinite() ? lead : Eigen::Vector4d::Zero());
   if (!initialized_) return false;
   x_ += dx;
   x_[3] = wrapAngle(x_[3]);
@@ -225,13 +268,17 @@ bool KalmanFilter::predictCapture(double ts) {
     dx = ts * rate_;
     Q = (ts * ts) * Eigen::Matrix4d(rate_var_.asDiagonal()) + ts * Qw_;
   }
-  return applyMotion(dx, Q, ts);
+  const Eigen::Vector4d lead = newest ? Eigen::Vector4d(newest->u - modelVelocityAt(t_prev))
+                                      : Eigen::Vector4d::Zero();
+  return applyMotion(dx, Q, ts, newest ? newest->L : Eigen::Matrix4d::Zero(), lead);
 }
 
 Eigen::Vector4d KalmanFilter::commandEstimateAt(double t) const {
   Eigen::Vector4d x = x_;
   if (!(t > t_now_)) return x;
   if (input_model_) x += motion(t_now_, t);
+  if (markov_ && history_size_ > 0)
+    x += trackingGain(history_[(history_next_ + capacity_ - 1) % capacity_].L, t - t_now_) * b_;
   if (rate_model_) x += (t - t_now_) * rate_;
   x[3] = wrapAngle(x[3]);
   return x;
@@ -241,6 +288,7 @@ void KalmanFilter::initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P
   x_ = z;
   x_[3] = wrapAngle(x_[3]);
   P_ = P0;
+  Pqb_.setZero();  // q from a measurement alone says nothing about b (b is kept)
   initialized_ = true;
   since_accept_s_ = 0.0;
   has_candidate_ = false;
@@ -292,6 +340,12 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
 
   const bool tracking = initialized_ && !lost();
   double nis = kNaN;
+  Eigen::Vector4d innovation = Eigen::Vector4d::Constant(kNaN);
+  const auto finished = [&](KfStatus status) {
+    KfResult out = result(status, nis);
+    out.innovation = innovation;
+    return out;
+  };
   if (tracking) {
     Eigen::Vector4d r = *z - x_;
     r[3] = wrapAngle(r[3]);
@@ -299,9 +353,11 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
     // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
     if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
     nis = r.dot(llt.solve(r));
+    innovation = r.cwiseQuotient((P_ + R).diagonal().cwiseSqrt());
     if (nis <= settings_.nis_gate) {
       // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
       const Eigen::Matrix4d K = llt.solve(P_).transpose();
+      if (markov_) updateTrackingError(llt.solve(Pqb_), llt.solve(r), K, R);
       const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
       x_.noalias() += K * r;
       x_[3] = wrapAngle(x_[3]);
@@ -310,7 +366,7 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
       since_accept_s_ = 0.0;
       has_candidate_ = false;
       learnRate(false);
-      return result(KfStatus::kAccepted, nis);
+      return finished(KfStatus::kAccepted);
     }
   }
   // Not fused. Two consecutive unfused measurements that agree (re)start the filter; a
@@ -329,7 +385,7 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
     initialize(*z, P0);
     learnRate(true);
     rate_var_ = rate_var_.cwiseMax(rate_spread);
-    return result(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized, nis);
+    return finished(tracking ? KfStatus::kReinitialized : KfStatus::kInitialized);
   }
   has_prev_candidate_ =
       has_candidate_ && since_candidate_s_ > 0.0 && since_candidate_s_ <= kMaxCandidateGap;
@@ -350,7 +406,7 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
   candidate_[3] = wrapAngle(candidate_[3]);
   candidate_P_ = R;
   since_candidate_s_ = 0.0;
-  return result(tracking ? KfStatus::kRejected : KfStatus::kPending, nis);
+  return finished(tracking ? KfStatus::kRejected : KfStatus::kPending);
 }
 
 KfResult KalmanFilter::step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev,
@@ -375,7 +431,27 @@ void KalmanFilter::learnRate(bool restarted) {
   have_anchor_ = true;
 }
 
+void KalmanFilter::updateTrackingError(const Eigen::Matrix4d& S_inv_Pqb,
+                                       const Eigen::Vector4d& S_inv_r, const Eigen::Matrix4d& K,
+                                       const Eigen::Matrix4d& R) {
+  // Joseph form of the joint covariance with H = [I 0] and gains K (q) and Kb = Pbq S^-1
+  // (b); the q block is the 4-state update's, done by the caller. Called before it, on
+  // the prior P_.
+  const Eigen::Matrix4d Kb = S_inv_Pqb.transpose();
+  const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
+  const Eigen::Matrix4d Pqb = IK * (Pqb_ - P_ * Kb.transpose()) + K * R * Kb.transpose();
+  const Eigen::Matrix4d KbPqb = Kb * Pqb_;
+  const Eigen::Matrix4d Pbb =
+      Pbb_ - KbPqb - KbPqb.transpose() + Kb * (P_ + R) * Kb.transpose();
+  b_.noalias() += Pqb_.transpose() * S_inv_r;
+  Pqb_ = Pqb;
+  Pbb_ = 0.5 * (Pbb + Pbb.transpose());
+}
+
 void KalmanFilter::reset() {
+  b_.setZero();
+  Pqb_.setZero();
+  Pbb_ = Pbb0_;
   x_.setZero();
   P_ = P0_;
   initialized_ = false;

@@ -43,6 +43,13 @@ KfSettings instantVehicle(KfSettings s = KfSettings{}) {
   return s;
 }
 
+// The tracking error as white noise (no state b): Q = ts^2 L Qv L' + ts Qw exactly, the
+// arithmetic the tests below check by hand.
+KfSettings whiteTrackingError(KfSettings s = KfSettings{}) {
+  s.tracking_error = TrackingError::kWhite;
+  return s;
+}
+
 // A level, centred view at ~2 m: the paper's L (docs/paper.md), good enough for a model.
 Eigen::Matrix4d paperL(const Eigen::Vector4d& q, double Z) {
   Eigen::Matrix4d L;
@@ -204,7 +211,7 @@ TEST(KalmanFilter, HandDerivedScalarCaseMatchesTo1e12) {
 // independent scalar recursion x += ts L_ii u_i, p += ts^2 L_ii^2 sv_i^2 + ts sw_i^2,
 // x += K r, P = (1 - K) P (a diagonal L keeps Q, and so P, diagonal).
 TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
-  KfSettings s = fixedNoise(instantVehicle());  // input model, x += ts L u
+  KfSettings s = whiteTrackingError(fixedNoise(instantVehicle()));  // x += ts L u
   s.initial_std << 0.1, 0.2, 0.3, 0.4;
   s.velocity_noise_std << 0.2, 0.1, 0.3, 0.05;
   s.process_noise_std << 0.3, 0.2, 0.1, 0.5;
@@ -247,7 +254,7 @@ TEST(KalmanFilter, DiagonalCaseEqualsFourScalarFiltersOverManySteps) {
 }
 
 TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
-  KfSettings s;
+  KfSettings s = whiteTrackingError();
   s.velocity_noise_std << 0.2, 0.1, 0.05, 0.3;
   s.process_noise_std << 0.01, 0.02, 0.03, 0.04;
   KalmanFilter kf(s);
@@ -316,7 +323,7 @@ TEST(KalmanFilter, InputModelMovesByTsLuAndRandomWalkDoesNot) {
   // L u = (0.25 - 0.03, -0.1 - 0.015, 0.05, -0.3) = (0.22, -0.115, 0.05, -0.3)
   const Eigen::Vector4d moved = z + ts * Eigen::Vector4d(0.22, -0.115, 0.05, -0.3);
 
-  KalmanFilter input(instantVehicle());
+  KalmanFilter input(whiteTrackingError(instantVehicle()));
   initialise(input, z);
   EXPECT_TRUE(input.predict(u, L, ts));
   EXPECT_LT((input.estimate() - moved).cwiseAbs().maxCoeff(), 1e-15);
@@ -683,7 +690,9 @@ TEST(KalmanFilterFrameAge, AnAgeEqualToLatencySPredictsAsTheConstantLatency) {
   for (const Eigen::Vector4d& tau :
        {Eigen::Vector4d(0.0, 0.0, 0.0, 0.0), Eigen::Vector4d(0.5, 0.3, 0.2, 0.1)}) {
     for (const double latency : {0.02, 2.0 * ts, 0.0707}) {
-      KfSettings s = fixedNoise();
+      // White: with the gauss_markov state the tracking error's level is taken from the
+      // command of the clock's interval in one and of the capture's in the other.
+      KfSettings s = whiteTrackingError(fixedNoise());
       s.velocity_lag_s = tau;
       s.latency_s = latency;
       KalmanFilter constant(s), aged(s);
@@ -1178,6 +1187,52 @@ TEST(KalmanFilter, FeatureRateModelTracksAConstantRateWithoutCommandsAndSmoothsT
   std::cout << "feature_rate: " << r.rejected << " rejected, " << r.restarts << " restarts, RMS "
             << r.rms_est << " vs raw " << r.rms_raw << "; input model with unrelated commands: "
             << wrong.rejected << " rejected, " << wrong.restarts << " restarts\n";
+}
+
+}  // namespace
+}  // namespace tcmpc::estimation
+
+namespace tcmpc::estimation {
+namespace {
+
+// GIVEN a vehicle that flies every command with a constant error b (0.05 m/s forward,
+// -0.03 m/s right: a velocity loop's offset), measured exactly, WHEN the gauss_markov
+// filter (correlation time 100 s: near constant) runs 5 s THEN it learns b to 2 mm/s and
+// its last second's innovations are under a fifth of the white model's, which predicts
+// with the command alone and meets the same offset in every frame.
+TEST(KalmanFilterTrackingError, AConstantVelocityErrorIsLearntAndTheInnovationsVanish) {
+  const double ts = 1.0 / 30.0;
+  const Eigen::Vector4d u(0.2, 0.1, 0.0, 0.0), b(0.05, -0.03, 0.0, 0.0);
+  KfSettings s = fixedNoise(instantVehicle());
+  s.measurement_noise_std.setConstant(1e-4);
+  s.initial_std.setConstant(1e-4);
+  s.tracking_error_time_s.setConstant(100.0);
+  s.tracking_error_std << 0.1, 0.1, 0.01, 0.01;
+  s.tracking_error_gain.setZero();
+  s.process_noise_std.setConstant(1e-5);
+  KfSettings white = whiteTrackingError(s);
+  white.velocity_noise_std << 0.1, 0.1, 0.01, 0.01;
+  KalmanFilter markov(s), plain(white);
+  Eigen::Vector4d q(0.1, -0.05, 2.0, 0.1);
+  initialise(markov, q);
+  initialise(plain, q);
+  double late_markov = 0.0, late_plain = 0.0;
+  for (int k = 0; k < 150; ++k) {
+    const Eigen::Matrix4d L = paperL(q, 2.0);
+    q += ts * L * (u + b);
+    markov.predict(u, L, ts);
+    plain.predict(u, L, ts);
+    const KfResult rm = markov.update(q), rp = plain.update(q);
+    ASSERT_EQ(rm.status, KfStatus::kAccepted) << "k = " << k;
+    ASSERT_EQ(rp.status, KfStatus::kAccepted) << "k = " << k;
+    if (k >= 120) {
+      late_markov += rm.innovation.head<2>().cwiseAbs().sum();
+      late_plain += rp.innovation.head<2>().cwiseAbs().sum();
+    }
+  }
+  EXPECT_LT((markov.trackingError() - b).cwiseAbs().maxCoeff(), 0.002) << markov.trackingError().transpose();
+  EXPECT_EQ(plain.trackingError(), Eigen::Vector4d::Zero());
+  EXPECT_LT(late_markov, 0.2 * late_plain);
 }
 
 }  // namespace

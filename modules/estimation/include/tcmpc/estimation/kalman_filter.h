@@ -35,6 +35,12 @@ enum class MeasurementNoise {
   kFixed,   ///< R = diag(measurement_noise_std^2), the same at every frame
 };
 
+/// How the filter models the velocity-tracking error (config `kf.tracking_error`).
+enum class TrackingError {
+  kWhite,        ///< white, frame to frame: Q = ts^2 L_u diag(velocity_noise_std^2) L_u'
+  kGaussMarkov,  ///< a state: first-order Gauss-Markov per input (docs/filter.md)
+};
+
 /// Settings of the feature Kalman filter, config section `kf`. Units of q are
 /// (m, m, m, rad) as elsewhere (x_n, y_n, a_n are normalised moments scaled by Z*).
 ///
@@ -60,12 +66,28 @@ struct KfSettings {
   Eigen::Vector4d rate_std{0.05, 0.05, 0.05, 0.1};
   /// Closed-loop velocity time constants of the vehicle (vx, vy, vz, wz), s, [0, 10].
   Eigen::Vector4d velocity_lag_s{0.57, 0.54, 0.38, 0.15};
-  /// Std of the velocity-tracking error the lag model leaves, (m/s, m/s, m/s, rad/s),
-  /// [0, 1e3].
-  Eigen::Vector4d velocity_noise_std{0.077, 0.061, 0.015, 0.001};
+  /// Std of the white velocity-tracking error, (m/s, m/s, m/s, rad/s), [0, 1e3]: with
+  /// tracking_error gauss_markov what is white besides the state b (0: none); with white,
+  /// all of it (the fit of the lag model: 0.077, 0.061, 0.015, 0.001, docs/filter.md).
+  Eigen::Vector4d velocity_noise_std{0.0, 0.0, 0.0, 0.0};
+  /// gauss_markov (default, model input only): the velocity-tracking error b is part of the
+  /// state, b' = -b / T + white noise, and q moves by L_u int (v_model + b) dt. The error
+  /// grows with what the lag model has still to follow (the vehicle accelerating), so b's
+  /// level is sigma_i^2 = tracking_error_std_i^2 + (tracking_error_gain_i (u_i - v_i))^2,
+  /// v the model's velocity; velocity_noise_std is then what is white besides it.
+  /// white: the error is white noise of std velocity_noise_std (the model before).
+  TrackingError tracking_error{TrackingError::kGaussMarkov};
+  /// Correlation time T of the tracking error per input (vx, vy, vz, wz), s, [1e-3, 100].
+  Eigen::Vector4d tracking_error_time_s{1.0, 1.0, 1.0, 0.5};
+  /// Its std per input at rest (the command followed), (m/s, m/s, m/s, rad/s), [0, 1e3].
+  Eigen::Vector4d tracking_error_std{0.015, 0.015, 0.005, 0.0005};
+  /// Its growth with the command not yet followed, |u_i - v_i|, per input, [0, 100].
+  Eigen::Vector4d tracking_error_gain{0.25, 0.25, 0.15, 0.0};
   /// Random-walk density of the features, std accumulated over 1 s,
   /// (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see fields()).
-  Eigen::Vector4d process_noise_std{0.003, 0.003, 0.003, 0.01};
+  /// 0.0003 with gauss_markov (calibrated on the innovations, docs/filter.md); the white
+  /// model's was 0.003, 0.003, 0.003, 0.01.
+  Eigen::Vector4d process_noise_std{0.0003, 0.0003, 0.0003, 0.01};
   /// pixels (default): R from the corner noise at each frame; fixed: measurement_noise_std.
   MeasurementNoise measurement_noise{MeasurementNoise::kPixels};
   /// Corner noise std per pixel axis the pixels model assumes, px, [1e-3, 100].
@@ -108,6 +130,10 @@ struct KfSettings {
     v({"rate_std", "m/s, m/s, m/s, rad/s", std_rule}, s.rate_std);
     v({"velocity_lag_s", "s, s, s, s", Rule::range(0, 10)}, s.velocity_lag_s);
     v({"velocity_noise_std", "m/s, m/s, m/s, rad/s", Rule::range(0, 1e3)}, s.velocity_noise_std);
+    v({"tracking_error", "", Rule::any()}, s.tracking_error);
+    v({"tracking_error_time_s", "s, s, s, s", Rule::range(1e-3, 100)}, s.tracking_error_time_s);
+    v({"tracking_error_std", "m/s, m/s, m/s, rad/s", Rule::range(0, 1e3)}, s.tracking_error_std);
+    v({"tracking_error_gain", "", Rule::range(0, 100)}, s.tracking_error_gain);
     v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", std_rule},
       s.process_noise_std);
     v({"measurement_noise", "", Rule::any()}, s.measurement_noise);
@@ -143,6 +169,10 @@ struct KfResult {
   /// Normalised innovation squared r' S^-1 r against the prediction; NaN when no
   /// innovation was formed (no measurement, not yet initialised, non-finite z).
   double nis{std::numeric_limits<double>::quiet_NaN()};
+  /// The innovation's components each over their predicted std, r_i / sqrt(S_ii)
+  /// (whitened per component: variance 1 and no correlation from frame to frame when the
+  /// models are right); NaN when NIS is.
+  Eigen::Vector4d innovation{Eigen::Vector4d::Constant(std::numeric_limits<double>::quiet_NaN())};
   double trace_p{0.0};                                // trace of P after the step
   Eigen::Vector4d estimate{Eigen::Vector4d::Zero()};  // x after the step, (m, m, m, rad)
   bool coasting{false};                               // see KalmanFilter::coasting()
@@ -251,6 +281,9 @@ class KalmanFilter {
   Eigen::Vector4d commandEstimate() const;
   /// The vehicle model's velocity now (m/s, m/s, m/s, rad/s).
   const Eigen::Vector4d& modelVelocity() const { return v_model_; }
+  /// gauss_markov: the estimated velocity-tracking error, true minus modelled velocity
+  /// (m/s, m/s, m/s, rad/s); zero otherwise.
+  const Eigen::Vector4d& trackingError() const { return b_; }
   /// feature_rate model: the features' estimated rate dq/dt, (m, m, m, rad)/s.
   const Eigen::Vector4d& featureRate() const { return rate_; }
   const Eigen::Matrix4d& covariance() const { return P_; }
@@ -281,7 +314,17 @@ class KalmanFilter {
   /// The newest kept segment that started at or before t (nullptr: none).
   const Segment* segmentAt(double t) const;
   /// Moves the state and the held candidates by dx with process noise Q over ts.
-  bool applyMotion(const Eigen::Vector4d& dx, const Eigen::Matrix4d& Q, double ts);
+  /// (gauss_markov: L the interaction and lead = u - v_model of the interval.)
+  bool applyMotion(const Eigen::Vector4d& dx, const Eigen::Matrix4d& Q, double ts,
+                   const Eigen::Matrix4d& L, const Eigen::Vector4d& lead);
+  /// gauss_markov: L_u int_0^dt b(t) dt for the tracking error decaying from b_ (zero
+  /// otherwise), and its Jacobian G = d(motion) / d b.
+  Eigen::Matrix4d trackingGain(const Eigen::Matrix4d& L, double dt) const;
+  /// gauss_markov: moves b and the joint covariance over ts (q by G b with G of L).
+  void predictTrackingError(const Eigen::Matrix4d& G, double ts, const Eigen::Vector4d& lead);
+  /// gauss_markov: the measurement update of b and its covariances with gain on S^-1 r.
+  void updateTrackingError(const Eigen::Matrix4d& S_inv_P, const Eigen::Vector4d& S_inv_r,
+                           const Eigen::Matrix4d& K, const Eigen::Matrix4d& R);
   void initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0);
   bool agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const;
   KfResult result(KfStatus status, double nis) const;
@@ -302,6 +345,12 @@ class KalmanFilter {
   Eigen::Matrix4d Qw_{Eigen::Matrix4d::Zero()};  // diag(process_noise_std^2)
   Eigen::Vector4d x_{Eigen::Vector4d::Zero()};
   Eigen::Matrix4d P_{Eigen::Matrix4d::Identity()};
+  // gauss_markov: the tracking error b, cov(q, b) and cov(b) (P_ is cov(q)).
+  bool markov_{false};
+  Eigen::Vector4d b_{Eigen::Vector4d::Zero()};
+  Eigen::Matrix4d Pqb_{Eigen::Matrix4d::Zero()};
+  Eigen::Matrix4d Pbb_{Eigen::Matrix4d::Zero()};
+  Eigen::Matrix4d Pbb0_{Eigen::Matrix4d::Zero()};  // stationary: diag(tracking_error_std^2)
   bool initialized_{false};
   bool has_candidate_{false};  // a measurement that could not be fused is held
   Eigen::Vector4d candidate_{Eigen::Vector4d::Zero()};
@@ -332,6 +381,12 @@ struct EnumTable<estimation::KfModel> {
       {{estimation::KfModel::kInput, "input"},
        {estimation::KfModel::kRandomWalk, "random_walk"},
        {estimation::KfModel::kFeatureRate, "feature_rate"}}};
+};
+template <>
+struct EnumTable<estimation::TrackingError> {
+  using T = estimation::TrackingError;
+  static constexpr std::array<EnumEntry<T>, 2> entries{
+      {{T::kWhite, "white"}, {T::kGaussMarkov, "gauss_markov"}}};
 };
 template <>
 struct EnumTable<estimation::KfLatency> {
