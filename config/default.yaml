@@ -68,12 +68,12 @@ kf:
   rate_time_s: 0.3  # s
   rate_std: [0.05, 0.05, 0.05, 0.1]  # m/s, m/s, m/s, rad/s
   velocity_lag_s: [0.57, 0.54, 0.38, 0.15]  # s, s, s, s
-  velocity_noise_std: [0, 0, 0, 0]  # m/s, m/s, m/s, rad/s
-  tracking_error: gauss_markov
+  velocity_noise_std: [0.077, 0.061, 0.015, 0.001]  # m/s, m/s, m/s, rad/s
+  tracking_error: white
   tracking_error_time_s: [1, 1, 1, 0.5]  # s, s, s, s
   tracking_error_std: [0.015, 0.015, 0.005, 0.0005]  # m/s, m/s, m/s, rad/s
   tracking_error_gain: [0.25, 0.25, 0.15, 0]
-  process_noise_std: [0.0003, 0.0003, 0.0003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
+  process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
   measurement_noise: pixels
   pixel_noise_std: 0.075  # px
   measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad

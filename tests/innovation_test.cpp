@@ -28,7 +28,10 @@ struct InnovationSums {
 void flyAndSum(const std::string& config_file, int seed, InnovationSums* s) {
   const config::AppConfig cfg = config::loadConfig(
       config_file, {"sim.camera_mode=geometric", "mission.enabled=false", "sim.duration=10",
-                    "control.controller=tcmpc", "kf.enabled=true", "sim.seed=" + std::to_string(seed)});
+                    "control.controller=tcmpc", "kf.enabled=true", "sim.seed=" + std::to_string(seed),
+                    // The tracking error as a state, with its calibrated white parts.
+                    "kf.tracking_error=gauss_markov", "kf.velocity_noise_std=[0, 0, 0, 0]",
+                    "kf.process_noise_std=[0.0003, 0.0003, 0.0003, 0.01]"});
   bool have_prev = false;
   Eigen::Vector4d prev = Eigen::Vector4d::Zero();
   // runSimulation's loop (flight_harness.h) with its geometric-mode rule: the filter is
@@ -58,9 +61,10 @@ void flyAndSum(const std::string& config_file, int seed, InnovationSums* s) {
 }
 
 // GIVEN the nominal and the dropout scenario, ten seeds each, geometric camera, WHEN
-// TC-MPC flies them with the filter's defaults THEN, pooled over the fused updates, the
-// mean NIS is in [3.5, 4.5], each component's normalised innovation variance in
-// [0.7, 1.4] and its lag-1 autocorrelation at most 0.3 (the white-error model before:
+// TC-MPC flies them with the tracking error as a state (kf.tracking_error gauss_markov,
+// velocity_noise_std 0, process_noise_std 0.0003, 0.0003, 0.0003, 0.01) THEN, pooled
+// over the fused updates, the mean NIS is in [3.5, 4.5], each component's normalised innovation variance in
+// [0.7, 1.4] and its lag-1 autocorrelation at most 0.3 (the white model, the default:
 // NIS 3.25-3.75, x_n variance 0.60-0.65, x_n autocorrelation 0.74-0.87).
 TEST(KalmanFilterInnovations, GivenGeometricNominalAndDropoutFlightsThenTheyAreUnitAndWhite) {
   InnovationSums s;

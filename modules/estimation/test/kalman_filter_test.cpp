@@ -1204,6 +1204,7 @@ TEST(KalmanFilterTrackingError, AConstantVelocityErrorIsLearntAndTheInnovationsV
   const double ts = 1.0 / 30.0;
   const Eigen::Vector4d u(0.2, 0.1, 0.0, 0.0), b(0.05, -0.03, 0.0, 0.0);
   KfSettings s = fixedNoise(instantVehicle());
+  s.tracking_error = TrackingError::kGaussMarkov;
   s.measurement_noise_std.setConstant(1e-4);
   s.initial_std.setConstant(1e-4);
   s.tracking_error_time_s.setConstant(100.0);

@@ -154,6 +154,7 @@ TEST(Pipeline, GivenTheKalmanFilterWhenHoveringAfterLossThenItPredictsWithTheZer
   s.use_kf = true;
   s.kf.max_coast_s = 0.2;
   s.kf.velocity_lag_s.setZero();
+  s.kf.tracking_error = estimation::TrackingError::kWhite;  // Q exactly processNoise()
   Pipeline p(s);
   const double ts = s.control.ts;
   Observation o = seen(s, {0.2, 0.1, 2.0});
@@ -198,6 +199,7 @@ TEST(Pipeline, GivenALimitedCommandThenTheFilterPredictsWithTheCommandSentNotThe
   s.use_kf = true;
   s.control.ibvs.lambda = 1.5;
   s.kf.velocity_lag_s.setZero();
+  s.kf.tracking_error = estimation::TrackingError::kWhite;  // Q exactly processNoise()
   Pipeline p(s);
   const double ts = s.control.ts;
   Observation o = seen(s, {0.1, -0.05, 3.0});

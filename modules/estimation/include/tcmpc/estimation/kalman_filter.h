@@ -67,16 +67,18 @@ struct KfSettings {
   /// Closed-loop velocity time constants of the vehicle (vx, vy, vz, wz), s, [0, 10].
   Eigen::Vector4d velocity_lag_s{0.57, 0.54, 0.38, 0.15};
   /// Std of the white velocity-tracking error, (m/s, m/s, m/s, rad/s), [0, 1e3]: with
-  /// tracking_error gauss_markov what is white besides the state b (0: none); with white,
-  /// all of it (the fit of the lag model: 0.077, 0.061, 0.015, 0.001, docs/filter.md).
-  Eigen::Vector4d velocity_noise_std{0.0, 0.0, 0.0, 0.0};
-  /// gauss_markov (default, model input only): the velocity-tracking error b is part of the
+  /// tracking_error white all of it (the fit of the lag model); with gauss_markov what is
+  /// white besides the state b (calibrated there: 0, docs/filter.md).
+  Eigen::Vector4d velocity_noise_std{0.077, 0.061, 0.015, 0.001};
+  /// gauss_markov (model input only): the velocity-tracking error b is part of the
   /// state, b' = -b / T + white noise, and q moves by L_u int (v_model + b) dt. The error
   /// grows with what the lag model has still to follow (the vehicle accelerating), so b's
   /// level is sigma_i^2 = tracking_error_std_i^2 + (tracking_error_gain_i (u_i - v_i))^2,
   /// v the model's velocity; velocity_noise_std is then what is white besides it.
-  /// white: the error is white noise of std velocity_noise_std (the model before).
-  TrackingError tracking_error{TrackingError::kGaussMarkov};
+  /// white (default): the error is white noise of std velocity_noise_std. gauss_markov
+  /// meets its innovation targets on the geometric camera but not yet on the rendered one,
+  /// whose clean detections its tighter gate rejects more often (docs/filter.md).
+  TrackingError tracking_error{TrackingError::kWhite};
   /// Correlation time T of the tracking error per input (vx, vy, vz, wz), s, [1e-3, 100].
   Eigen::Vector4d tracking_error_time_s{1.0, 1.0, 1.0, 0.5};
   /// Its std per input at rest (the command followed), (m/s, m/s, m/s, rad/s), [0, 1e3].
@@ -85,9 +87,9 @@ struct KfSettings {
   Eigen::Vector4d tracking_error_gain{0.25, 0.25, 0.15, 0.0};
   /// Random-walk density of the features, std accumulated over 1 s,
   /// (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see fields()).
-  /// 0.0003 with gauss_markov (calibrated on the innovations, docs/filter.md); the white
-  /// model's was 0.003, 0.003, 0.003, 0.01.
-  Eigen::Vector4d process_noise_std{0.0003, 0.0003, 0.0003, 0.01};
+  /// With gauss_markov calibrated on the innovations at 0.0003, 0.0003, 0.0003, 0.01
+  /// (docs/filter.md).
+  Eigen::Vector4d process_noise_std{0.003, 0.003, 0.003, 0.01};
   /// pixels (default): R from the corner noise at each frame; fixed: measurement_noise_std.
   MeasurementNoise measurement_noise{MeasurementNoise::kPixels};
   /// Corner noise std per pixel axis the pixels model assumes, px, [1e-3, 100].
