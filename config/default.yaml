@@ -61,7 +61,7 @@ control:
     terminal_cost: dare
     soft_l1: 1000
     soft_l2: 1
-    max_iterations: 200
+    max_iterations: 500
     dare_max_iterations: 60
     dare_tolerance: 1e-14
 limiter:

@@ -464,11 +464,12 @@ def ordering(table, scenario, names, column, direction):
 
 
 def orderings_report(untuned, tuned, scenario):
-    """Each of the paper's orderings, with the paper's integrator MPC2 and with MPC2 (lag):
-    whether all of it holds, untuned and tuned, and which neighbouring pairs do."""
+    """Each of the paper's orderings, with the paper's MPC2 and with MPC2 (held), the
+    default formulation: whether all of it holds, untuned and tuned, and which
+    neighbouring pairs do."""
     lines = []
     for label, column, names, d in ORDERINGS:
-        for ns in (names, tuple("MPC2 (lag)" if n == "MPC2" else n for n in names)):
+        for ns in (names, tuple("MPC2 (held)" if n == "MPC2" else n for n in names)):
             parts = []
             for which, t in (("untuned", untuned), ("tuned", tuned)):
                 pairs = ordering(t, scenario, ns, column, d)

@@ -164,7 +164,9 @@ struct MpcSettings {
   TerminalCost terminal_cost{TerminalCost::kDare};    // tcmpc's P: dare | q | none
   double soft_l1{1000.0};   // exact L1 penalty on slacks of softened constraints, > 0
   double soft_l2{1.0};      // small quadratic slack penalty, > 0
-  int max_iterations{200};  // QP active-set iteration cap, >= 1
+  /// QP active-set iteration cap, >= 1: above what the cold softened problems of the first
+  /// frames need with the corner and rate rows (docs/control.md, "Cost").
+  int max_iterations{500};
   /// DARE (terminal cost) doubling iterations before giving up (P = Q is then used), and
   /// the relative change of P at which the iteration stops.
   int dare_max_iterations{60};
