@@ -327,29 +327,22 @@ TEST(MpcVelocityLag, TiltPredictionChangesNothingWithTheIntegrator) {
   in.corners << -0.2, -0.1, 0.1, -0.12, 0.12, 0.15, -0.18, 0.13;
   in.L_corners.setConstant(-0.5);
   in.corner_tilt.setConstant(0.3);
-  HardQp qp[2];
-  for (const bool tilt : {false, true}) {
+  const auto rowsWith = [&](PredictionModel model, bool tilt) {
     MpcSettings s = lagSettings(10);
-    s.model = PredictionModel::kIntegrator;
+    s.model = model;
     s.state_set = StateSet::kCorners;
     s.tilt_prediction = tilt;
     MpcController c(s, kTs, MpcVariant::kInputState);
     (void)c.update(in);
-    qp[tilt] = lastHardQp(c);
-  }
-  EXPECT_EQ(qp[0].G, qp[1].G);
-  EXPECT_EQ(qp[0].w, qp[1].w);
+    return lastHardQp(c);
+  };
+  const HardQp integ = rowsWith(PredictionModel::kIntegrator, false),
+               integ_tilt = rowsWith(PredictionModel::kIntegrator, true);
+  EXPECT_EQ(integ.G, integ_tilt.G);
+  EXPECT_EQ(integ.w, integ_tilt.w);
   // ... while with the lag it does (the check can tell).
-  HardQp lag[2];
-  for (const bool tilt : {false, true}) {
-    MpcSettings s = lagSettings(10);
-    s.state_set = StateSet::kCorners;
-    s.tilt_prediction = tilt;
-    MpcController c(s, kTs, MpcVariant::kInputState);
-    (void)c.update(in);
-    lag[tilt] = lastHardQp(c);
-  }
-  EXPECT_NE(lag[0].G, lag[1].G);
+  EXPECT_NE(rowsWith(PredictionModel::kVelocityLag, false).G,
+            rowsWith(PredictionModel::kVelocityLag, true).G);
 }
 
 }  // namespace
