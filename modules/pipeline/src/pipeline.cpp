@@ -41,6 +41,11 @@ Pipeline::Pipeline(const PipelineSettings& settings)
       kf_(kfSettingsFor(settings), settings.control.ts),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
+void Pipeline::holdCorners(const features::Measurement& m) {
+  corners_ = measured_corners_;
+  corners_q_ = m.q;
+}
+
 void Pipeline::addCorners(const Eigen::Vector4d& q, const features::Plane& plane,
                           control::ControlInput* in) const {
   if (!(q(2) > 0.0) || !(corners_q_(2) > 0.0)) return;
@@ -128,10 +133,7 @@ std::optional<features::Measurement> Pipeline::measure(const Observation& obs, S
     }
     m = model_.measure(c);
     if (!m) r.fault = Fault::kDegenerateCorners;
-    if (m) {
-      corners_ = c;
-      corners_q_ = m->q;
-    }
+    if (m) measured_corners_ = c;
     // The plane in the frame of the corners q is measured from (the virtual camera when
     // they were levelled), so that L_s and q describe the same camera.
     if (m) plane_ = model_.plane(c, *m, focal_px_);
@@ -204,6 +206,7 @@ StepRecord Pipeline::decide(const Observation& obs) {
     }
     r.detected = true;
     r.z = m->q;
+    holdCorners(*m);
     return commandOrHover(r, *m, plane_);
   }
 
@@ -220,6 +223,12 @@ StepRecord Pipeline::decide(const Observation& obs) {
   r.nis = std::isfinite(k.nis) ? k.nis : 0.0;
   r.innovation = k.innovation;
   r.rejected = k.status == estimation::KfStatus::kRejected;
+  // Only a fused measurement's corners shape the corner rows: an outlier's are gated out
+  // with it.
+  if (m && (k.status == estimation::KfStatus::kAccepted ||
+            k.status == estimation::KfStatus::kInitialized ||
+            k.status == estimation::KfStatus::kReinitialized))
+    holdCorners(*m);
   r.detected = m.has_value();
   if (m) r.z = m->q;
   if (k.lost || !have_shape_) {

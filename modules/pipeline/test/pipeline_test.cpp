@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "tcmpc/control/ibvs.h"
+#include "tcmpc/control/mpc.h"
 #include "tcmpc/features/target.h"
 
 namespace tcmpc::pipeline {
@@ -412,6 +413,46 @@ TEST(Pipeline, GivenTheKalmanFilterAnOutlierIsRejectedAndTheEstimateIsUsed) {
   EXPECT_TRUE(r.rejected);
   EXPECT_TRUE(r.predicted);
   EXPECT_GT(r.nis, s.kf.nis_gate);
+}
+
+// GIVEN tcmpc with the corner rows and the filter (the parallel plane, so that only the
+// corners can differ), the tag past the window's right edge, WHEN a frame's detection is an
+// outlier the filter gates out, THEN the corner rows are those of a frame without a
+// detection: the outlier's corners do not shape them.
+TEST(Pipeline, GivenTheKalmanFilterAGatedOutlierDoesNotShapeTheCornerRows) {
+  PipelineSettings s = ibvsSettings();
+  s.control.controller = control::ControllerKind::kTcmpc;
+  ASSERT_EQ(s.control.mpc.state_set, control::StateSet::kCorners);  // the default
+  s.features.plane = features::PlaneKind::kParallel;
+  s.use_kf = true;
+  Pipeline with_outlier(s), without(s);
+  const Observation o = seen(s, {0.55, 0.1, 1.5});
+  for (int k = 0; k < 10; ++k) {
+    with_outlier.step(o);
+    without.step(o);
+  }
+  Observation bad = o;
+  bad.pixels[1] += Eigen::Vector2d(60.0, -40.0);  // one corner displaced
+  Observation none = o;
+  none.detected = false;
+  const StepRecord a = with_outlier.step(bad), b = without.step(none);
+  ASSERT_TRUE(a.rejected);
+  ASSERT_TRUE(a.servoing && b.servoing);
+  const auto cornerRows = [](const Pipeline& p) {
+    const auto& mpc = dynamic_cast<const control::MpcController&>(p.controller());
+    qp::Problem qp;
+    Eigen::VectorXd x;
+    qp::Info info;
+    EXPECT_TRUE(mpc.lastQp(&qp, &x, &info));
+    const control::MpcRowLayout& l = mpc.rows();
+    const int n = 4 * mpc.horizon(), rows = l.staged - l.corners;
+    Eigen::MatrixXd out(rows, n + 1);
+    out << qp.G.block(l.corners, 0, rows, n), qp.w.segment(l.corners, rows);
+    return out;
+  };
+  const Eigen::MatrixXd ra = cornerRows(with_outlier), rb = cornerRows(without);
+  EXPECT_GT(rb.cwiseAbs().maxCoeff(), 0.0);  // the rows are on
+  EXPECT_LT((ra - rb).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST(Pipeline, APredictionWithoutAValidInteractionIsAFaultAndHovers) {

@@ -160,6 +160,7 @@ class Pipeline {
   // control.mpc.state_set = corners place this shape at the features the controller gets.
   features::Corners corners_{features::zeroCorners()};
   Eigen::Vector4d corners_q_{Eigen::Vector4d::Zero()};
+  features::Corners measured_corners_{features::zeroCorners()};  // this frame's, if measured
   double focal_px_{1.0};             // sqrt(px py), for the plane's minimum size in px
   double roll_{0.0}, pitch_{0.0};    // attitude the corners were last levelled with, rad
 
@@ -170,6 +171,9 @@ class Pipeline {
   // the centroid, scaled with a_n) as point features on `plane`.
   void addCorners(const Eigen::Vector4d& q, const features::Plane& plane,
                   control::ControlInput* in) const;
+  // Keeps this frame's measured corners and m's q as the shape addCorners places (the
+  // filter fused m, or there is no filter).
+  void holdCorners(const features::Measurement& m);
   /// This frame's measurement of q from its corners (levelled when the attitude is known),
   /// and the tag plane and shape it gives; a degenerate polygon is r's fault.
   std::optional<features::Measurement> measure(const Observation& obs, StepRecord& r);
