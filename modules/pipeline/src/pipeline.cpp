@@ -225,10 +225,7 @@ StepRecord Pipeline::decide(const Observation& obs) {
   r.rejected = k.status == estimation::KfStatus::kRejected;
   // Only a fused measurement's corners shape the corner rows: an outlier's are gated out
   // with it.
-  if (m && (k.status == estimation::KfStatus::kAccepted ||
-            k.status == estimation::KfStatus::kInitialized ||
-            k.status == estimation::KfStatus::kReinitialized))
-    holdCorners(*m);
+  if (m && estimation::fusedMeasurement(k.status)) holdCorners(*m);
   r.detected = m.has_value();
   if (m) r.z = m->q;
   if (k.lost || !have_shape_) {

@@ -59,9 +59,7 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
   }
   addInnovation(fused_update && r.innovation.allFinite() ? &r.innovation : nullptr);
   if (truth && truth->valid && flying && r.detected) {
-    const bool fused = r.kf_status == estimation::KfStatus::kAccepted ||
-                       r.kf_status == estimation::KfStatus::kInitialized ||
-                       r.kf_status == estimation::KfStatus::kReinitialized;
+    const bool fused = estimation::fusedMeasurement(r.kf_status);
     if (truth->outlier) {
       ++outliers_planted_;
       outliers_fused_ += fused;

@@ -165,6 +165,12 @@ enum class KfStatus {
 /// "no_measurement", "accepted", "rejected", "pending", "initialized", "reinitialized".
 const char* toString(KfStatus s);
 
+/// The step's measurement went into the state: fused (accepted) or (re)started it.
+inline bool fusedMeasurement(KfStatus s) {
+  return s == KfStatus::kAccepted || s == KfStatus::kInitialized ||
+         s == KfStatus::kReinitialized;
+}
+
 /// Result of one `update()` (or `step()`).
 struct KfResult {
   KfStatus status{KfStatus::kNoMeasurement};
