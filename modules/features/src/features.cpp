@@ -394,10 +394,9 @@ Corners levelCorners(const Corners& normalized, double roll, double pitch,
 std::optional<CornerInteraction> cornerInteraction(const Corners& level, const Plane& plane,
                                                    const CameraMount& mount, double roll,
                                                    double pitch) {
-  const bool tilted = roll != 0.0 || pitch != 0.0;
-  const common::Matrix6d cVe =
-      tilted ? levelCameraFromBodyTwist(mount, roll, pitch) : cameraFromBodyTwist(mount);
-  const Eigen::Matrix<double, 6, 4> cJ = cVe * common::multirotorJacobian();
+  // At zero tilt the levelled map is cameraFromBodyTwist(mount).
+  const Eigen::Matrix<double, 6, 4> cJ =
+      levelCameraFromBodyTwist(mount, roll, pitch) * common::multirotorJacobian();
   // The rotation vector of the tilt in the camera frame, per unit roll and per unit pitch.
   Eigen::Matrix<double, 3, 2> delta;
   delta.col(0) = mount.b_R_c.transpose() * Eigen::Vector3d::UnitX();
