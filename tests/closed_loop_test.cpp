@@ -8,6 +8,7 @@
 #include <random>
 #include <string>
 
+#include "flight_harness.h"
 #include "tcmpc/common/angles.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/runner/simulate.h"
@@ -24,12 +25,7 @@ config::AppConfig load(const std::string& file, std::vector<std::string> sets,
   return config::loadConfig(file, sets);
 }
 
-// The paper's formulation of the MPCs: the integrator prediction, the moment rows with
-// their 40 x 110 px margin, no rate bound (the defaults plan with the vehicle's lag, the
-// corners and the tilt, and a rate bound; docs/control.md).
-const std::vector<std::string> kPaperFormulation = {
-    "control.mpc.model=integrator", "control.mpc.state_set=visibility",
-    "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"};
+const std::vector<std::string> kPaperFormulation = testing_flights::paperFormulation();
 
 config::AppConfig configFor(const std::string& controller, bool kf,
                             std::vector<std::string> extra = {}) {

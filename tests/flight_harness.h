@@ -63,4 +63,17 @@ inline std::vector<Start> envelopeStarts(int count, unsigned seed) {
   return out;
 }
 
+/// The paper's formulation of the MPCs as config overrides, `extra` after them (later ones
+/// win): the integrator prediction, the moment visibility rows with their 40 x 110 px
+/// margin, no tilt, no rate bound, as config/compare_paper.yaml flies it (the defaults plan
+/// with the vehicle's lag, the corners and the tilt, and a rate bound; docs/control.md).
+inline std::vector<std::string> paperFormulation(const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> out = {
+      "control.mpc.model=integrator", "control.mpc.state_set=visibility",
+      "control.mpc.tilt_prediction=false", "control.mpc.du_max=[0,0,0,0]",
+      "control.mpc.visibility_margin_px=[40,110]"};
+  out.insert(out.end(), extra.begin(), extra.end());
+  return out;
+}
+
 }  // namespace tcmpc::testing_flights

@@ -132,21 +132,9 @@ struct Option {
   std::vector<std::string> sets;
 };
 
-// The paper's formulation (the integrator, the fronto-parallel moment rows with their 40 x
-// 110 px margin, no rate bound) and the pieces of the default one (velocity_lag, the corner
-// rows, the tilt the planned acceleration needs, the rate bound, a 40 x 40 px margin).
-const std::vector<std::string> kPaper = {
-    "control.mpc.model=integrator", "control.mpc.state_set=visibility",
-    "control.mpc.tilt_prediction=false", "control.mpc.du_max=[0,0,0,0]",
-    "control.mpc.visibility_margin_px=[40,110]"};
+// The default formulation without one of its pieces (the paper's is tf::paperFormulation).
 const std::string kNoTilt = "control.mpc.tilt_prediction=false";
 const std::string kNoBound = "control.mpc.du_max=[0,0,0,0]";
-
-std::vector<std::string> paperWith(const std::string& extra) {
-  std::vector<std::string> out = kPaper;
-  out.push_back(extra);
-  return out;
-}
 
 struct Totals {
   int used{0}, out_of_image{0}, max_flips{0};
@@ -186,7 +174,8 @@ Totals flyStarts(const char* controller, const Option& o, const control::Visibil
 // image, so the check can tell.
 TEST(Recovery, GivenStartsOutsideTheWindowWhenTheCornersAndTheTiltArePredictedThenTheTagStaysInViewAndTheCommandMovesSmoothly) {
   const control::VisibilityWindow w = defaultWindow();
-  const Option today{"paper", kPaper}, today_bound{"paper+bound", paperWith(kRateBound)};
+  const Option today{"paper", tf::paperFormulation()},
+      today_bound{"paper+bound", tf::paperFormulation({kRateBound})};
   const Option lag_corners{"lag+corners+bound", {kNoTilt}};
   const Option tilt{"lag+corners+tilt", {kNoBound}};
   const Option tilt_bound{"default", {}};
@@ -240,7 +229,7 @@ Times defaultFlights(const char* name, const std::vector<std::string>& option) {
 // settling times are within 10 % of the paper's formulation's (integrator, moment rows, no
 // bound): keeping the tag in view from hard starts does not cost the nominal flight its speed.
 TEST(Recovery, GivenTheDefaultFlightWhenTheCornersAndTheTiltArePredictedThenItConvergesAndSettlesAsFast) {
-  const Times today = defaultFlights("paper", kPaper);
+  const Times today = defaultFlights("paper", tf::paperFormulation());
   const Times held = defaultFlights("default", {});
   std::printf("default flight: worst convergence %.3f s paper, %.3f s default; settling "
               "%.3f s paper, %.3f s default\n",

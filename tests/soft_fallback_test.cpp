@@ -84,13 +84,10 @@ TEST(SoftFallback, GivenFlightsWhenTheHardProblemIsFeasibleThenTheSoftenedAnswer
   // The paper's formulation (integrator, moment rows, no rate bound), the same with the rate
   // rows (control.mpc.du_max, hard in the softened problem too), and the defaults (the
   // velocity lag, the corner rows with the predicted tilt, the rate bound).
-  const std::vector<std::string> paper = {
-      "control.mpc.model=integrator", "control.mpc.state_set=visibility",
-      "control.mpc.du_max=[0,0,0,0]", "control.mpc.visibility_margin_px=[40,110]"};
-  std::vector<std::string> paper_rate = paper;
-  paper_rate[2] = "control.mpc.du_max=[0.115,0.115,0.115,0.3]";
   const std::vector<std::pair<const char*, std::vector<std::string>>> options = {
-      {"paper", paper}, {"paper+rate", paper_rate}, {"default", {}}};
+      {"paper", tf::paperFormulation()},
+      {"paper+rate", tf::paperFormulation({"control.mpc.du_max=[0.115,0.115,0.115,0.3]"})},
+      {"default", {}}};
   for (const auto& [name, option] : options)
   for (const char* c : {"mpc2", "tcmpc"}) {
     Exactness total;
