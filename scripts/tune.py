@@ -529,6 +529,9 @@ def parse_args(argv):
 
 
 def tune(args):
+    if not args.select_only and not (os.path.isfile(args.cli) and os.access(args.cli, os.X_OK)):
+        raise TuneError(f"--cli {args.cli}: not an executable (build it first, or pass the "
+                        "tcmpc-ibvs binary)")
     paper_path = os.path.join(args.source, PAPER_CONFIG)
     paper = read_text(paper_path)
     variants = read_variants(paper, paper_path)

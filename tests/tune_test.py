@@ -129,5 +129,15 @@ class Grid(unittest.TestCase):
         self.assertEqual(text.split("\nscenarios:\n", 1)[1], paper.split("\nscenarios:\n", 1)[1])
 
 
+class HostileArguments(unittest.TestCase):
+    def test_a_cli_that_is_not_an_executable_is_a_clear_error_before_anything_runs(self):
+        with tempfile.TemporaryDirectory() as d:
+            out = os.path.join(d, "tune")
+            rc = tune.main(["--source", SOURCE, "--cli", os.path.join(d, "no-such-binary"),
+                            "--out", out, "--write", os.path.join(d, "tuned.yaml")])
+            self.assertEqual(rc, 2)
+            self.assertFalse(os.path.exists(out))
+
+
 if __name__ == "__main__":
     unittest.main()
