@@ -111,12 +111,24 @@ std::unique_ptr<vpDetectorAprilTag> makeDetector(const DetectorSettings& s, doub
 constexpr double kAutoDecimateEdgePx = 24.0;
 constexpr int kMaxAutoDecimate = 4;
 
+/// One ViSP detector for every search: each vpDetectorAprilTag builds the tag family's
+/// error-correcting decode table when it is made (most of a rendered run's start-up after
+/// the dynamic loading), while the decimation is a plain setting of apriltag's detector,
+/// read at each detect. So the full frame and the ROI share the detector and each search
+/// sets its own decimation first.
 struct TagDetector::Impl {
-  std::unique_ptr<vpDetectorAprilTag> full;
-  std::unique_ptr<vpDetectorAprilTag> roi;                                     // fixed roi_decimate
-  std::array<std::unique_ptr<vpDetectorAprilTag>, kMaxAutoDecimate> roi_auto;  // 1, 2, ...
+  std::unique_ptr<vpDetectorAprilTag> detector;
+  double decimate{0.0};  // the decimation the detector was last set to
   vpImage<unsigned char> roi_image;
   vpImage<unsigned char> grey;  // colour input, converted
+
+  vpDetectorAprilTag& at(double d) {
+    if (d != decimate) {
+      detector->setAprilTagQuadDecimate(static_cast<float>(d));
+      decimate = d;
+    }
+    return *detector;
+  }
 };
 
 TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
@@ -132,11 +144,8 @@ TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
     throw std::invalid_argument("target.tag_id = " + std::to_string(tag_id) +
                                 ": must be -1 (largest tag) or an id of " + s.family + " (0.." +
                                 std::to_string(codes - 1) + ")");
-  impl_->full = makeDetector(s, s.quad_decimate);
-  // The region-of-interest detectors are made when first needed: each one builds the tag
-  // family's error-correcting decode table (tag36h11: the start-up of a rendered run was
-  // 1.34 s with all four made up front, 1.0 s now), and a run uses one or two of the four.
-  if (s.roi_decimate > 0.0) impl_->roi = makeDetector(s, s.roi_decimate);
+  impl_->detector = makeDetector(s, s.quad_decimate);
+  impl_->decimate = s.quad_decimate;
 }
 
 TagDetector::~TagDetector() = default;
@@ -216,9 +225,9 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
     const size_t level = static_cast<size_t>(
         std::clamp(static_cast<int>(shortest_edge / kAutoDecimateEdgePx), 1, kMaxAutoDecimate) -
         1);
-    if (!impl_->roi && !impl_->roi_auto[level])
-      impl_->roi_auto[level] = makeDetector(settings_, static_cast<double>(level + 1));
-    vpDetectorAprilTag& d = impl_->roi ? *impl_->roi : *impl_->roi_auto[level];
+    const double decimate =
+        settings_.roi_decimate > 0.0 ? settings_.roi_decimate : static_cast<double>(level + 1);
+    vpDetectorAprilTag& d = impl_->at(decimate);
     d.detect(sub);
     const int i = pick(d, tag_id_);
     if (i >= 0) {
@@ -231,7 +240,7 @@ Detection TagDetector::detect(const vpImage<unsigned char>& image,
     }
   }
 
-  vpDetectorAprilTag& d = *impl_->full;
+  vpDetectorAprilTag& d = impl_->at(settings_.quad_decimate);
   d.detect(image);
   out.tags_seen = static_cast<int>(d.getNbObjects());
   const int i = pick(d, tag_id_);

@@ -88,8 +88,8 @@ struct Detection {
 /// grid so that the ROI sees the same pixel tiles as the full frame) first, and the full
 /// frame when the wanted tag is not in it. A prediction with a non-finite corner, a box
 /// entirely outside the image, or an ROI that would cover the whole image goes straight to
-/// the full frame. Two ViSP detectors (full frame, ROI: different decimations) and the ROI
-/// buffer are created once; the ROI buffer is re-allocated only when the ROI size changes.
+/// the full frame. One ViSP detector serves both searches (each sets its decimation) and is
+/// created once with the ROI buffer, which is re-allocated only when the ROI size changes.
 class TagDetector {
  public:
   /// tag_id -1: the largest tag of the family by image area; else only that id.
