@@ -5,6 +5,10 @@
 #include <functional>
 #include <string>
 
+namespace tcmpc::runner {
+class RunResources;
+}
+
 namespace tcmpc::cli {
 
 /// A subcommand: its CLI11 node and what runs it after a successful parse. `run` returns
@@ -14,11 +18,14 @@ struct Command {
   std::function<int()> run;
 };
 
-Command addSimulate(CLI::App& app);
-Command addReplay(CLI::App& app);
+/// @param resources what the run takes from outside (runner/resources.h); may be null.
+Command addSimulate(CLI::App& app, runner::RunResources* resources);
+Command addReplay(CLI::App& app, runner::RunResources* resources);
 Command addLive(CLI::App& app);
 /// @param program this executable, which runs each of the sweep's runs.
 Command addCompare(CLI::App& app, const std::string& program);
 Command addCompareMerge(CLI::App& app);
+/// The hidden worker subcommand compare starts (cli.h, runWorker).
+Command addCompareWorker(CLI::App& app);
 
 }  // namespace tcmpc::cli

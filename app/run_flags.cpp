@@ -60,6 +60,7 @@ runner::RunOptions RunFlags::runOptions() const {
   opt.out_dir = out;
   opt.record_timing = !no_timing;
   opt.stop = &runner::installStopHandlers();
+  opt.resources = resources;
   opt.inputs.push_back(config_file);  // the run's outputs may never overwrite it
   return opt;
 }

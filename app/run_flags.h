@@ -25,6 +25,7 @@ struct RunFlags {
   bool quiet{false};
   CLI::Option* config_option{nullptr};
   CLI::Option* out_option{nullptr};
+  runner::RunResources* resources{nullptr};  // passed on in runOptions(); may be null
 
   /// Declares the flags on `cmd`; --out defaults to `default_out`.
   void add(CLI::App& cmd, const std::string& default_out);

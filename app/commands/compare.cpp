@@ -15,10 +15,12 @@
 #include <thread>
 #include <utility>
 
+#include "../cli.h"
 #include "../commands.h"
 #include "../printers.h"
 #include "tcmpc/common/error.h"
 #include "tcmpc/compare/compare.h"
+#include "tcmpc/compare/worker.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/runner/run_folder.h"
 #include "tcmpc/runner/stop.h"
@@ -297,6 +299,14 @@ Command addCompareMerge(CLI::App& app) {
   mrg->add_flag("--no-plots", a->no_plots, "Skip scripts/plot.py");
   mrg->add_flag("--quiet,-q", a->quiet, "Print nothing on success");
   return {mrg, [a] { return runMergeCommand(*a); }};
+}
+
+Command addCompareWorker(CLI::App& app) {
+  CLI::App* w = app.add_subcommand(
+      cmp::kWorkerCommand,
+      "Run compare's jobs from stdin, one at a time, answering on stdout (started by compare)");
+  w->group("");  // not in --help: compare starts it
+  return {w, [] { return runWorker(); }};
 }
 
 }  // namespace tcmpc::cli

@@ -104,8 +104,9 @@ int runReplayCommand(const ReplayArgs& a) {
 
 }  // namespace
 
-Command addReplay(CLI::App& app) {
+Command addReplay(CLI::App& app, runner::RunResources* resources) {
   auto a = std::make_shared<ReplayArgs>();
+  a->run.resources = resources;
   CLI::App* rep = app.add_subcommand(
       "replay",
       "Run a recorded image sequence through the pipeline (open loop: detection, features, "

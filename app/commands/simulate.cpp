@@ -78,8 +78,9 @@ int runSimulate(const SimulateArgs& a) {
 
 }  // namespace
 
-Command addSimulate(CLI::App& app) {
+Command addSimulate(CLI::App& app, runner::RunResources* resources) {
   auto a = std::make_shared<SimulateArgs>();
+  a->run.resources = resources;
   CLI::App* sim = app.add_subcommand(
       "simulate",
       "Fly the simulated quadrotor to the AprilTag and write config.yaml, steps.csv and "

@@ -1,11 +1,14 @@
 #include "tcmpc/compare/sweep.h"
 
 #include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -13,6 +16,7 @@
 #include <set>
 #include <sstream>
 
+#include "tcmpc/compare/worker.h"
 #include "text.h"
 
 extern char** environ;
@@ -210,82 +214,233 @@ std::vector<Job> readJobs(const std::string& path) {
 
 namespace {
 
-/// Starts one child writing into its run folder (stdout and stderr to log.txt there).
-/// @return its pid, or nullopt when it could not be started.
-std::optional<pid_t> spawnJob(const Job& j, const SweepOptions& o) {
+/// Writes the marker into the job's run folder (created): a folder a run was started in is
+/// compare's, even if the run fails. @return the run's command line (argv[0] the program).
+std::vector<std::string> prepareJob(const Job& j, const SweepOptions& o) {
   const fs::path dir = fs::path(o.out) / j.dir;
   std::error_code ec;
   fs::create_directories(dir, ec);
-  std::vector<std::string> argv_s = {o.program};
-  argv_s.insert(argv_s.end(), j.args.begin(), j.args.end());
-  argv_s.insert(argv_s.end(), {"--out", dir.string()});
-  // The marker first: a folder a child was started in is compare's, even if it fails.
+  std::vector<std::string> argv = {o.program};
+  argv.insert(argv.end(), j.args.begin(), j.args.end());
+  argv.insert(argv.end(), {"--out", dir.string()});
   std::string marker = "tcmpc-ibvs compare run " + std::to_string(j.index) + " (jobs.csv):";
-  for (const auto& a : argv_s) marker += " " + a;
+  for (const auto& a : argv) marker += " " + a;
   std::ofstream(dir / kRunMarker) << marker << "\n";
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  const std::string log = (dir / "log.txt").string();
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, o.program.c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) return std::nullopt;
-  return pid;
+  return argv;
 }
 
-/// The pool's bookkeeping: which child runs which job, and the codes so far.
-struct Pool {
-  const std::vector<Job>& jobs;
-  const SweepOptions& o;
-  std::map<int, int> codes{};
-  std::map<pid_t, int> running{};  // pid -> job index
-  int done{0}, failed{0};
+/// One worker process: its pid, the pipe ends to its stdin and from its stdout, the job it
+/// runs (-1: idle) and what it has answered of a line so far.
+struct Worker {
+  pid_t pid{-1};
+  int to{-1}, from{-1};
+  int job{-1};
+  std::string answer{};
+};
 
+/// Starts `program compare-worker` with pipes on its stdin and stdout (stderr shared).
+/// SIGPIPE is back at its default in the worker (the sweep ignores it). @return nullopt
+/// when it could not be started.
+std::optional<Worker> startWorker(const std::string& program) {
+  int in[2], out[2];
+  if (::pipe2(in, O_CLOEXEC) != 0) return std::nullopt;
+  if (::pipe2(out, O_CLOEXEC) != 0) {
+    ::close(in[0]);
+    ::close(in[1]);
+    return std::nullopt;
+  }
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, in[0], 0);
+  posix_spawn_file_actions_adddup2(&fa, out[1], 1);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t dflt;
+  sigemptyset(&dflt);
+  sigaddset(&dflt, SIGPIPE);
+  posix_spawnattr_setsigdefault(&attr, &dflt);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
+  std::string cmd = kWorkerCommand, prog = program;
+  char* argv[] = {prog.data(), cmd.data(), nullptr};
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, program.c_str(), &fa, &attr, argv, environ);
+  posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
+  ::close(in[0]);
+  ::close(out[1]);
+  if (rc != 0) {
+    ::close(in[1]);
+    ::close(out[0]);
+    return std::nullopt;
+  }
+  Worker w;
+  w.pid = pid;
+  w.to = in[1];
+  w.from = out[0];
+  return w;
+}
+
+/// Writes all of `bytes` to fd. @return false when the reader is gone.
+bool writeAll(int fd, const std::string& bytes) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    done += static_cast<size_t>(n);
+  }
+  return true;
+}
+
+/// The exit code of a process that ended: its status, or 128 + the signal that ended it.
+int endCode(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return 127;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+/// The pool: up to o.jobs workers, each fed one job at a time; a worker that dies is
+/// replaced while jobs remain and its job counts failed with the worker's end code.
+class Pool {
+ public:
+  Pool(const std::vector<Job>& jobs, const SweepOptions& o) : jobs_(jobs), o_(o) {}
+  ~Pool() {
+    for (Worker& w : workers_) retire(w);
+  }
+
+  std::map<int, int> run() {
+    while (true) {
+      const bool stopping = o_.stop && *o_.stop;
+      if (stopping) forwardStop();
+      if (!stopping) feed();
+      if (busy() == 0) break;
+      wait();
+    }
+    for (const Job& j : jobs_)
+      if (!codes_.count(j.index)) codes_[j.index] = -1;  // not run (interrupted)
+    return codes_;
+  }
+
+ private:
+  int busy() const {
+    int n = 0;
+    for (const Worker& w : workers_) n += w.job >= 0;
+    return n;
+  }
   void finished(int index, int code) {
-    codes[index] = code;
-    failed += code != 0;
-    ++done;
-    if (o.progress) o.progress(done, static_cast<int>(jobs.size()), failed);
+    codes_[index] = code;
+    failed_ += code != 0;
+    ++done_;
+    if (o_.progress) o_.progress(done_, static_cast<int>(jobs_.size()), failed_);
   }
-  /// Waits for one child to end (blocking). @return false when there was none.
-  bool reap() {
-    int status = 0;
-    const pid_t pid = waitpid(-1, &status, 0);
-    if (pid <= 0) return false;
-    const auto it = running.find(pid);
-    if (it == running.end()) return true;  // not one of ours
-    const int index = it->second;
-    running.erase(it);
-    finished(index, WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status));
-    return true;
+  /// Hands the next jobs to idle workers, starting workers up to o.jobs.
+  void feed() {
+    const size_t limit = static_cast<size_t>(std::max(1, o_.jobs));
+    while (next_ < jobs_.size()) {
+      Worker* idle = nullptr;
+      for (Worker& w : workers_)
+        if (w.job < 0) idle = &w;
+      if (!idle && workers_.size() < limit) {
+        if (const auto w = startWorker(o_.program)) {
+          workers_.push_back(*w);
+          idle = &workers_.back();
+        } else if (workers_.empty()) {
+          finished(jobs_[next_++].index, 127);  // no worker can start: every job fails
+          continue;
+        }
+      }
+      if (!idle) return;
+      const Job& j = jobs_[next_++];
+      const WorkerRequest r{j.index, (fs::path(o_.out) / j.dir / "log.txt").string(),
+                            prepareJob(j, o_)};
+      idle->job = j.index;
+      if (!writeAll(idle->to, encodeRequest(r))) {
+        died(*idle);
+        dropDead();
+      }
+    }
   }
+  /// Waits (at most 0.2 s, so that a stop is seen) for answers and reads them.
+  void wait() {
+    std::vector<pollfd> fds;
+    for (const Worker& w : workers_)
+      if (w.job >= 0) fds.push_back({w.from, POLLIN, 0});
+    if (::poll(fds.data(), fds.size(), 200) <= 0) return;  // timeout, or a signal
+    for (const pollfd& p : fds) {
+      if (!(p.revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      const auto it = std::find_if(workers_.begin(), workers_.end(),
+                                   [&](const Worker& w) { return w.from == p.fd; });
+      char buf[256];
+      const ssize_t n = ::read(p.fd, buf, sizeof buf);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        died(*it);
+        continue;
+      }
+      it->answer.append(buf, static_cast<size_t>(n));
+      for (const auto& [index, code] : takeResults(it->answer)) {
+        if (index == it->job) it->job = -1;
+        finished(index, code);
+      }
+    }
+    dropDead();
+  }
+  void dropDead() {
+    workers_.erase(std::remove_if(workers_.begin(), workers_.end(),
+                                  [](const Worker& w) { return w.pid < 0; }),
+                   workers_.end());
+  }
+  /// A worker's output ended: it is gone, and so is the job it was running.
+  void died(Worker& w) {
+    const int job = w.job;
+    ::close(w.to);
+    ::close(w.from);
+    const int code = endCode(w.pid);
+    w = Worker{};
+    if (job >= 0) finished(job, code == 0 ? 70 : code);  // ended without answering: a bug
+  }
+  /// Ctrl-C reaches the workers from the terminal; a signal sent to compare alone is passed
+  /// on, so that every run ends after its current frame.
+  void forwardStop() {
+    if (stop_forwarded_) return;
+    stop_forwarded_ = true;
+    for (const Worker& w : workers_)
+      if (w.pid > 0) ::kill(w.pid, SIGINT);
+  }
+  /// Closes an idle worker's input (it exits at the end of its input) and reaps it.
+  void retire(Worker& w) {
+    if (w.pid < 0) return;
+    ::close(w.to);
+    ::close(w.from);
+    endCode(w.pid);
+    w = Worker{};
+  }
+
+  const std::vector<Job>& jobs_;
+  const SweepOptions& o_;
+  std::vector<Worker> workers_{};
+  std::map<int, int> codes_{};
+  size_t next_{0};
+  int done_{0}, failed_{0};
+  bool stop_forwarded_{false};
 };
 
 }  // namespace
 
 std::map<int, int> runSweep(const std::vector<Job>& jobs, const SweepOptions& o) {
-  Pool pool{jobs, o};
-  size_t next = 0;
-  while (next < jobs.size() || !pool.running.empty()) {
-    while (next < jobs.size() && static_cast<int>(pool.running.size()) < std::max(1, o.jobs) &&
-           !(o.stop && *o.stop)) {
-      const Job& j = jobs[next++];
-      if (const auto pid = spawnJob(j, o))
-        pool.running[*pid] = j.index;
-      else
-        pool.finished(j.index, 127);
-    }
-    if (pool.running.empty()) break;  // stopped
-    pool.reap();
+  // A worker that dies while its request is written must not end compare with SIGPIPE.
+  struct sigaction ignore {}, previous{};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  ::sigaction(SIGPIPE, &ignore, &previous);
+  std::map<int, int> codes;
+  {
+    Pool pool(jobs, o);
+    codes = pool.run();
   }
-  for (const Job& j : jobs)
-    if (!pool.codes.count(j.index)) pool.codes[j.index] = -1;  // not run (interrupted)
-  return pool.codes;
+  ::sigaction(SIGPIPE, &previous, nullptr);
+  return codes;
 }
 
 }  // namespace tcmpc::compare

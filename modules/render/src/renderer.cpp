@@ -157,15 +157,45 @@ void checkScene(const Scene& s) {
 
 }  // namespace
 
-struct Renderer::Impl {
-  mrpt::opengl::COpenGLScene scene;
+struct OffscreenContext::Impl {
   std::unique_ptr<mrpt::opengl::CFBORender> fbo;
-  mrpt::img::CImage rgb;
 };
 
-Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
+OffscreenContext::OffscreenContext(int width, int height)
+    : width_(width), height_(height), impl_(std::make_unique<Impl>()) {
+  if (width < 1 || height < 1)
+    throw std::invalid_argument("render: the image size must be at least 1 x 1 px");
+  mrpt::opengl::CFBORender::Parameters p(static_cast<unsigned>(width),
+                                         static_cast<unsigned>(height));
+  try {
+    impl_->fbo = std::make_unique<mrpt::opengl::CFBORender>(p);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(
+        "render: no offscreen OpenGL context: no usable EGL device was found. Install Mesa's "
+        "EGL (scripts/setup.sh: libegl1 libegl-mesa0 libgl1-mesa-dri) or use --camera-mode "
+        "geometric. (MRPT: " +
+        firstMessageLine(e.what()) + ")");
+  }
+}
+
+OffscreenContext::~OffscreenContext() = default;
+
+struct Renderer::Impl {
+  mrpt::opengl::COpenGLScene scene;
+  std::shared_ptr<OffscreenContext> context;
+  mrpt::img::CImage rgb;
+  mrpt::opengl::CFBORender& fbo() { return *context->impl_->fbo; }
+};
+
+Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k,
+                   std::shared_ptr<OffscreenContext> context)
     : impl_(std::make_unique<Impl>()) {
   checkScene(scene);
+  if (context && (context->width() != k.width || context->height() != k.height))
+    throw std::invalid_argument("render: the offscreen context is " +
+                                std::to_string(context->width()) + " x " +
+                                std::to_string(context->height()) + " px, the camera " +
+                                std::to_string(k.width) + " x " + std::to_string(k.height));
   auto& gl = impl_->scene;
   auto vp = gl.getViewport();
   vp->setCustomBackgroundColor({scene.background[0], scene.background[1], scene.background[2]});
@@ -201,17 +231,8 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     gl.insert(tag);
   }
 
-  mrpt::opengl::CFBORender::Parameters p(static_cast<unsigned>(k.width),
-                                         static_cast<unsigned>(k.height));
-  try {
-    impl_->fbo = std::make_unique<mrpt::opengl::CFBORender>(p);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(
-        "render: no offscreen OpenGL context: no usable EGL device was found. Install Mesa's "
-        "EGL (scripts/setup.sh: libegl1 libegl-mesa0 libgl1-mesa-dri) or use --camera-mode "
-        "geometric. (MRPT: " +
-        firstMessageLine(e.what()) + ")");
-  }
+  impl_->context = context ? std::move(context)
+                            : std::make_shared<OffscreenContext>(k.width, k.height);
   mrpt::img::TCamera cam;
   cam.ncols = static_cast<uint32_t>(k.width);
   cam.nrows = static_cast<uint32_t>(k.height);
@@ -219,7 +240,7 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
   cam.fy(k.py);
   cam.cx(k.u0 + kPixelCentre);
   cam.cy(k.v0 + kPixelCentre);
-  mrpt::opengl::CCamera& c = impl_->fbo->getCamera(gl);
+  mrpt::opengl::CCamera& c = impl_->fbo().getCamera(gl);
   c.setProjectiveFromPinhole(cam);
   c.set6DOFMode(true);
 }
@@ -228,9 +249,9 @@ Renderer::~Renderer() = default;
 
 void Renderer::render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c,
                       vpImage<unsigned char>* out) {
-  mrpt::opengl::CCamera& c = impl_->fbo->getCamera(impl_->scene);
+  mrpt::opengl::CCamera& c = impl_->fbo().getCamera(impl_->scene);
   c.setPose(toPose(w_R_c, w_p_c));
-  impl_->fbo->render_RGB(impl_->scene, impl_->rgb);
+  impl_->fbo().render_RGB(impl_->scene, impl_->rgb);
   const mrpt::img::CImage& rgb = impl_->rgb;
   const unsigned w = static_cast<unsigned>(rgb.getWidth()),
                  h = static_cast<unsigned>(rgb.getHeight());

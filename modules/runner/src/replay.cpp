@@ -10,6 +10,7 @@
 #include "tcmpc/runner/autopilot_link.h"
 #include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
+#include "tcmpc/runner/resources.h"
 #include "tcmpc/runner/simulate.h"
 
 namespace tcmpc::runner {
@@ -113,7 +114,8 @@ RunSummary runReplay(const config::AppConfig& cfg_in, const ReplayOptions& r,
   ps.kf_input = r.kf_input.value_or(source->flownCommands() ? pipeline::KfInput::kFlown
                                                              : pipeline::KfInput::kNone);
   pipeline::Pipeline pipeline(ps);
-  detection::TargetDetector detector(cfg.detection, cfg.target, cfg.camera.intrinsics);
+  std::optional<detection::TargetDetector> own_detector;
+  detection::TargetDetector& detector = detectorFor(cfg, options.resources, own_detector);
   RoiHint hint(k);
 
   const RunSummary identity = replayIdentity(cfg);

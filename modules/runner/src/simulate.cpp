@@ -15,6 +15,7 @@
 #include "tcmpc/pipeline/mission.h"
 #include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
+#include "tcmpc/runner/resources.h"
 
 namespace tcmpc::runner {
 namespace {
@@ -123,12 +124,14 @@ pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg) {
   return ps;
 }
 
-sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount) {
+sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount,
+                             RunResources* resources) {
   if (cfg.sim.camera_mode != sim::CameraMode::kRender)
     return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts);
   const render::Tag pattern = tagPattern(cfg);
-  return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts,
-                        &pattern);
+  const features::CameraIntrinsics& k = cfg.camera.intrinsics;
+  return sim::Simulator(cfg.sim, cfg.target, k, mount, cfg.control.ts, &pattern,
+                        resources ? resources->renderContext(k.width, k.height) : nullptr);
 }
 
 pipeline::Observation observe(const sim::SimFrame& f) {
@@ -268,13 +271,14 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   // detector's, kf.pixel_noise_std, measured: corner_jitter_px.)
   if (cfg.sim.camera_mode == sim::CameraMode::kGeometric)
     ps.kf.pixel_noise_std = std::max(1e-3, cfg.sim.pixel_noise);
-  sim::Simulator simulator = makeSimulator(cfg, ps.mount);
+  sim::Simulator simulator = makeSimulator(cfg, ps.mount, options.resources);
   pipeline::Pipeline pipeline(ps);
   pipeline::Mission mission(pipeline::missionFor(cfg.mission, cfg.target.gate()), ps.mount.kind,
                             ts);
   const bool rendered = cfg.sim.camera_mode == sim::CameraMode::kRender;
-  std::optional<detection::TargetDetector> detector;
-  if (rendered) detector.emplace(cfg.detection, cfg.target, cfg.camera.intrinsics);
+  std::optional<detection::TargetDetector> own_detector;
+  detection::TargetDetector* detector =
+      rendered ? &detectorFor(cfg, options.resources, own_detector) : nullptr;
   RoiHint hint(cfg.camera.intrinsics);
 
   Runner runner(cfg, options, simulationIdentity(cfg), frames);
@@ -282,7 +286,7 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   SimFeed feed(simulator, frames, rendered, cfg.limiter.max_speed);
   SimPlant plant(simulator, ts);
   TruthScorer scorer(feed, pipeline, ps, cfg.features.virtual_camera);
-  const LoopParts parts{feed, plant, scorer, pipeline, detector ? &*detector : nullptr, &mission};
+  const LoopParts parts{feed, plant, scorer, pipeline, detector, &mission};
   const LoopResult loop = runFrames(parts, hint, runner);
   fillSimulationSummary(cfg, ps, mission, simulator, &runner.summary());
   runner.summary().pipeline_us_median =

@@ -57,7 +57,8 @@ constexpr size_t kNoiseSlack = 1u << 16;
 Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& target,
                      const features::CameraIntrinsics& intrinsics,
                      const features::CameraMount& mount, double frame_period,
-                     const render::Tag* pattern)
+                     const render::Tag* pattern,
+                     std::shared_ptr<render::OffscreenContext> context)
     : sim_(sim),
       target_(target),
       intrinsics_(intrinsics),
@@ -84,7 +85,8 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
   if (sim.camera_mode == CameraMode::kRender) {
     if (pattern == nullptr)
       throw std::invalid_argument("sim.camera_mode = 'render' needs the tag's bitmap");
-    renderer_ = std::make_unique<render::Renderer>(sceneFor(sim, target, *pattern), intrinsics);
+    renderer_ = std::make_unique<render::Renderer>(sceneFor(sim, target, *pattern), intrinsics,
+                                                   std::move(context));
     const size_t n = static_cast<size_t>(intrinsics.width) * static_cast<size_t>(intrinsics.height);
     noise_table_.resize(n + kNoiseSlack);
     std::normal_distribution<float> unit(0.0f, 1.0f);

@@ -1,5 +1,5 @@
 // The sweep: every run of a compare config as a job (a child command line and a run
-// folder), its deterministic shards, the job list file and the pool of child processes.
+// folder), its deterministic shards, the job list file and the pool of worker processes.
 #pragma once
 
 #include <array>
@@ -63,16 +63,20 @@ std::vector<Job> readJobs(const std::string& path);
 std::array<double, 6> startValues(const Job& j);
 
 struct SweepOptions {
-  std::string program;  // the tcmpc-ibvs executable the children run
+  std::string program;  // the tcmpc-ibvs executable the workers run
   std::string out;      // OUT folder
-  int jobs{1};          // parallel children
+  int jobs{1};          // worker processes, each running one run at a time
   /// Called after each finished run with (done, total, failed); may be empty.
   std::function<void(int, int, int)> progress{};
-  const std::atomic<bool>* stop{nullptr};  // raised: no new run starts
+  /// Raised: no new run starts, and the workers are sent SIGINT so that the runs in
+  /// progress end after their current frame (exit 130, marked interrupted).
+  const std::atomic<bool>* stop{nullptr};
 };
 
-/// Runs the jobs as child processes, at most `jobs` at a time, each writing its run
-/// folder (kRunMarker, then the child's log.txt and outputs there). A failed run is counted, never fatal.
+/// Runs the jobs in up to `jobs` worker processes (`program compare-worker`, worker.h),
+/// each writing its run folder (kRunMarker, then the run's log.txt and outputs there). A
+/// failed run is counted, never fatal; a worker that dies (a crash, a kill) loses only the
+/// run it was running, whose code is the worker's (128 + the signal), and is replaced.
 /// @return the exit code of each job, by job index (-1: not run, interrupted).
 std::map<int, int> runSweep(const std::vector<Job>& jobs, const SweepOptions& options);
 

@@ -59,12 +59,36 @@ struct Scene {
   std::array<float, 3> background{{0.55f, 0.62f, 0.70f}};  // sky / walls, [0, 1]
 };
 
+/// An offscreen OpenGL context and framebuffer of one image size (EGL, Mesa's llvmpipe):
+/// what a Renderer draws into. Opening one loads and starts the software rasteriser, a
+/// good part of a rendered run's start-up, so a process that renders many scenes of the
+/// same size (a compare worker) opens one and hands it to each Renderer. One thread at a
+/// time may render into it.
+class OffscreenContext {
+ public:
+  /// @throws std::runtime_error when no EGL display can be opened (with what to install).
+  OffscreenContext(int width, int height);
+  ~OffscreenContext();
+  OffscreenContext(const OffscreenContext&) = delete;
+  OffscreenContext& operator=(const OffscreenContext&) = delete;
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  friend class Renderer;
+  struct Impl;
+  int width_, height_;
+  std::unique_ptr<Impl> impl_;
+};
+
 class Renderer {
  public:
-  /// Opens the EGL context (about 0.1-0.3 s once). @throws std::runtime_error when no
-  /// EGL display can be opened (with what to install), std::invalid_argument for a
-  /// malformed scene (tag bitmap size, non-positive sizes).
-  Renderer(const Scene& scene, const features::CameraIntrinsics& intrinsics);
+  /// @param context where to draw, of the intrinsics' image size; null: the renderer opens
+  /// its own. @throws std::runtime_error when no EGL display can be opened (with what to
+  /// install), std::invalid_argument for a malformed scene (tag bitmap size, non-positive
+  /// sizes) or a context of another size.
+  Renderer(const Scene& scene, const features::CameraIntrinsics& intrinsics,
+           std::shared_ptr<OffscreenContext> context = nullptr);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;

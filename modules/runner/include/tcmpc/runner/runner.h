@@ -24,6 +24,8 @@
 
 namespace tcmpc::runner {
 
+class RunResources;  // resources.h
+
 struct RunOptions {
   std::string out_dir{};     // created if missing; empty: write nothing
   bool record_timing{true};  // false: qp_solve_us columns are written as 0, so the run's
@@ -41,6 +43,9 @@ struct RunOptions {
   /// When it becomes true (installStopHandlers(), or a test) the run ends after the
   /// current frame, whose command becomes hover. May be null.
   const std::atomic<bool>* stop{nullptr};
+  /// The detector and offscreen context to use (a compare worker's, kept across its
+  /// runs); null: the run builds its own.
+  RunResources* resources{nullptr};
 };
 
 /// A run record (steps.csv, run.rawlog, an image, the QP dump) could not be written: a

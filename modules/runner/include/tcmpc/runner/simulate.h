@@ -17,7 +17,8 @@ pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg);
 render::Tag tagPattern(const config::AppConfig& cfg);
 
 /// The simulator of a configuration, on the pipeline's camera mount.
-sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount);
+sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount,
+                             RunResources* resources = nullptr);
 
 /// What the pipeline sees of one simulated frame (corners, detection, IMU roll and pitch).
 pipeline::Observation observe(const sim::SimFrame& frame);

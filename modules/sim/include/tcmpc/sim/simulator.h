@@ -251,9 +251,12 @@ class Simulator {
   /// loss chain.
   /// @param pattern render mode: the tag's printed bitmap (cells, border, pixels; its
   /// size and pose are the simulator's)
+  /// @param context render mode: the offscreen context to draw into (of the intrinsics'
+  /// size); null: the renderer opens its own
   Simulator(const SimSettings& sim, const features::TargetSettings& target,
             const features::CameraIntrinsics& intrinsics, const features::CameraMount& mount,
-            double frame_period, const render::Tag* pattern = nullptr);
+            double frame_period, const render::Tag* pattern = nullptr,
+            std::shared_ptr<render::OffscreenContext> context = nullptr);
   ~Simulator();
   Simulator(Simulator&&) noexcept;
 
