@@ -83,6 +83,12 @@ endif()
 tcmpc_add_test(compare_cli_test SOURCES compare_cli_test.cpp DEPS tcmpc::testing COST 25)
 target_compile_definitions(compare_cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(compare_cli_test tcmpc-ibvs)
+# compare's worker processes: a worker's run folders are the bytes of separate processes
+# (rendered), a killed worker loses only its run, SIGINT to compare ends the runs (~15 s).
+tcmpc_add_test(compare_worker_test SOURCES compare_worker_test.cpp
+  DEPS tcmpc::testing nlohmann_json::nlohmann_json)
+target_compile_definitions(compare_worker_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
+add_dependencies(compare_worker_test tcmpc-ibvs)
 # compare keeps to --out and to one sweep: names and seeds that would leave or share a run
 # folder, foreign or missing shards in compare-merge, a rerun into the same --out (seconds).
 tcmpc_add_test(compare_safety_test SOURCES compare_safety_test.cpp DEPS tcmpc::testing)

@@ -155,13 +155,18 @@ cmp::SweepOptions sweepOptions(const CompareArgs& a, const std::string& program,
 void reportSweep(const CompareArgs& a, const std::vector<cmp::Job>& all,
                  const std::vector<cmp::Job>& mine, const std::map<int, int>& codes, int jobs,
                  double elapsed_s) {
-  int failed = 0;
-  for (const auto& [i, c] : codes) failed += c != 0;
+  int failed = 0, not_run = 0;
+  for (const auto& [i, c] : codes) {
+    failed += c != 0 && c != -1;
+    not_run += c == -1;
+  }
   if (!a.quiet) {
     std::cout << "tcmpc-ibvs compare: " << codes.size() << " runs";
     if (!a.shard.empty()) std::cout << " (shard " << a.shard << " of " << all.size() << ")";
-    std::cout << " in " << fmt(elapsed_s, "%.1f") << " s with " << jobs << " jobs, " << failed
-              << " failed\n  wrote " << a.out
+    std::cout << " in " << fmt(elapsed_s, "%.1f") << " s with " << jobs << " workers, " << failed
+              << " failed";
+    if (not_run > 0) std::cout << ", " << not_run << " not run (interrupted)";
+    std::cout << "\n  wrote " << a.out
               << "/{table.md,table.csv,runs.csv,jobs.csv,compare.yaml,runs/}\n";
     std::ifstream md(std::filesystem::path(a.out) / "table.md");
     std::cout << md.rdbuf();

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -56,7 +57,16 @@ struct Interruption {
   size_t min_bytes{0};
   int sig{SIGINT};
   std::vector<int> at_ms{0};
+  bool children{false};  // send it to the process's children (compare's workers) instead
 };
+
+/// The pids of a process's children (Linux: /proc/PID/task/PID/children).
+inline std::vector<pid_t> childrenOf(pid_t pid) {
+  std::vector<pid_t> out;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/task/" + std::to_string(pid) + "/children");
+  for (pid_t c = 0; in >> c;) out.push_back(c);
+  return out;
+}
 
 /// Starts `cli args...` (no shell), interrupts it as `how` says and waits for its end.
 /// Bounded: a run that never writes `wait_for` is killed after 120 s (exit_code -1).
@@ -108,7 +118,11 @@ inline CliResult interruptCli(const std::string& cli, const std::vector<std::str
   const auto t0 = Clock::now();
   for (const int ms : how.at_ms) {
     std::this_thread::sleep_until(t0 + std::chrono::milliseconds(ms));
-    kill(pid, how.sig);  // after the end, the unreaped process ignores it
+    if (how.children) {
+      for (const pid_t c : childrenOf(pid)) kill(c, how.sig);
+    } else {
+      kill(pid, how.sig);  // after the end, the unreaped process ignores it
+    }
   }
   waitpid(pid, &status, 0);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1000 - WTERMSIG(status);
