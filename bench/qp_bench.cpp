@@ -86,7 +86,20 @@ struct FrameQp {
   int iterations{0};
   bool softened{false};
   qp::Status status{qp::Status::kNotRun};
+  // The QP finally used (Controller::lastQp): its size says hard or softened; what the
+  // frame spent before it (iterations, us) was a failed hard attempt.
+  bool used_soft{false};
+  int used_iterations{0};
+  double used_us{0.0};
+  bool used_warm{false};
+  int used_active{0};
 };
+
+// "hard", "soft" (softened one solved first) or "hard>soft" (a failed hard attempt first).
+const char* pathOf(const FrameQp& q) {
+  if (!q.used_soft) return "hard";
+  return q.solve_us > q.used_us ? "hard>soft" : "soft";
+}
 
 // One closed-loop flight, as runSimulation() wires it. on_qp(controller) is called after
 // every frame that solved a QP (outside the controller, so it never affects the flight).
@@ -98,14 +111,26 @@ std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
 
   const double ts = cfg.control.ts;
   const int frames = static_cast<int>(std::lround(cfg.sim.duration / ts));
+  const int hard_vars = 4 * cfg.control.mpc.horizon;
   std::vector<FrameQp> out;
   out.reserve(frames);
+  qp::Problem used;
+  Eigen::VectorXd x;
+  qp::Info info;
   for (int k = 0; k < frames; ++k) {
     const pipeline::StepRecord r = pipe.step(runner::observe(simulator.capture()));
     simulator.apply(r.u, ts);
     if (r.control.has_qp) {
-      out.push_back({r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,
-                     r.control.qp_status});
+      FrameQp q{r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,
+                r.control.qp_status};
+      if (pipe.controller().lastQp(&used, &x, &info)) {
+        q.used_soft = used.H.rows() > hard_vars;
+        q.used_iterations = info.iterations;
+        q.used_us = info.solve_time_us;
+        q.used_warm = info.warm_started;
+        q.used_active = info.active_constraints;
+      }
+      out.push_back(q);
       on_qp(pipe.controller());
     }
   }
@@ -355,11 +380,27 @@ int main(int argc, char** argv) {
     std::vector<size_t> order(nq);
     for (size_t k = 0; k < nq; ++k) order[k] = k;
     std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
-    std::printf("# N=%d: slowest QPs (index: us, iterations, softened):", N);
-    for (size_t i = 0; i < std::min<size_t>(8, nq); ++i)
-      std::printf(" %zu: %.1f %d %s;", order[i], best[order[i]], runs.front()[order[i]].iterations,
-                  runs.front()[order[i]].softened ? "y" : "n");
+    // What the tail is: the slowest QPs with the path the controller took, the iterations of
+    // the QP used (and of a failed hard attempt before it), warm or cold, active rows.
+    std::printf(
+        "# N=%d: slowest QPs (index: us, path, iterations [of the failed hard attempt +] of the "
+        "QP used, warm/cold, active rows at exit):",
+        N);
+    for (size_t i = 0; i < std::min<size_t>(12, nq); ++i) {
+      const FrameQp& q = runs.front()[order[i]];
+      std::printf(" %zu: %.1f %s %d%s%d %s %d;", order[i], best[order[i]], pathOf(q),
+                  q.iterations - q.used_iterations, q.used_soft ? "+" : "=", q.used_iterations,
+                  q.used_warm ? "warm" : "cold", q.used_active);
+    }
     std::printf("\n");
+    int above50 = 0, path_count[3] = {0, 0, 0};
+    for (size_t k = 0; k < nq; ++k) {
+      above50 += best[k] > 50.0;
+      const FrameQp& q = runs.front()[k];
+      ++path_count[!q.used_soft ? 0 : q.solve_us > q.used_us ? 1 : 2];
+    }
+    std::printf("# N=%d: paths: hard %d, hard>soft %d, soft first %d; QPs above 50 us: %d\n", N,
+                path_count[0], path_count[1], path_count[2], above50);
     std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
