@@ -11,6 +11,10 @@ namespace tcmpc::control {
 namespace {
 
 constexpr double kSlackTol = 1e-9;  // a slack above this means a constraint was softened
+// terminalSetOutOfReach: a row's least value over the input box must exceed its bound by
+// this much, relative to the size of the terms summed, to count as out of reach (rounding
+// cannot then make a feasible row look unreachable).
+constexpr double kReachTol = 1e-9;
 
 int slackCount(MpcVariant v) {
   return v == MpcVariant::kTerminal ? 8 : (v == MpcVariant::kInputState ? 4 : 0);
@@ -408,13 +412,20 @@ void MpcController::solveConstrained(const Eigen::Matrix4d& B, const ControlInpu
   // step: go straight to the softened one. It is exact: with slacks at zero its solution
   // is the hard one (the L1 penalty exceeds the multipliers), so "softened" is decided
   // by the slacks, exactly as by a failed hard solve.
-  if (soft_ && last_softened_) {
+  // A terminal set out of reach of the bounded inputs makes the hard problem infeasible
+  // for certain: its attempt (tens of iterations before it proves that) is skipped, and
+  // the softened solve is the very one that would have followed it.
+  const bool out_of_reach = soft_ && !last_softened_ && terminalSetOutOfReach();
+  if (soft_ && (last_softened_ || out_of_reach)) {
     buildSoftProblem();
     st = soft_->solve(Hs_, fs_, Gs_, ws_, warm);
     out.qp_iterations = soft_->info().iterations;
     out.qp_solve_us = soft_->info().solve_time_us;
     used = soft_.get();
-    out.softened = st == qp::Status::kSolved && soft_->x().tail(ns_).maxCoeff() > kSlackTol;
+    const bool slacks = soft_->x().tail(ns_).maxCoeff() > kSlackTol;
+    // Out of reach, "softened" is what it was after a failed hard attempt.
+    out.softened = out_of_reach ? st != qp::Status::kSolved || slacks
+                                : st == qp::Status::kSolved && slacks;
   } else {
     st = hard_->solve(H_, f_, G_, w_, warm);
     out.qp_iterations = hard_->info().iterations;
@@ -449,6 +460,31 @@ void MpcController::solveConstrained(const Eigen::Matrix4d& B, const ControlInpu
     have_warm_ = false;
     if (!plan_.allFinite()) plan_.setZero();
   }
+}
+
+bool MpcController::terminalSetOutOfReach() const {
+  if (!rows_.hasTerminal()) return false;
+  for (int r = rows_.terminal_upper; r < rows_.rows; ++r) {
+    // min over the box of g'U: each term at the bound that makes it smallest.
+    double lowest = 0.0;
+    double size = std::abs(w_[r]);
+    for (int i = 0; i < n_; ++i) {
+      const double g = G_(r, i);
+      if (g == 0.0) continue;
+      const int d = i % 4;
+      double lo = s_.u_min[d], hi = s_.u_max[d];
+      if (rows_.hasRate()) {
+        const double reach = (i / 4 + 1) * s_.du_max[d];
+        lo = std::max(lo, u_prev_[d] - reach);
+        hi = std::min(hi, u_prev_[d] + reach);
+      }
+      const double term = g * (g > 0.0 ? lo : hi);
+      lowest += term;
+      size += std::abs(term);
+    }
+    if (lowest > w_[r] + kReachTol * (1.0 + size)) return true;
+  }
+  return false;
 }
 
 void MpcController::clampPlan(ControlOutput* out_ptr) {

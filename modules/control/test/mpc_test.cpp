@@ -192,6 +192,54 @@ TEST(Mpc, GivenAnUnreachableTerminalSetWhenSolvingThenSoftenedWithinInputBoundsA
   EXPECT_GT(out.u[0], 0.5);
 }
 
+// The controller's QP time and iterations are those of the softened solve alone when the
+// hard problem was not attempted (a failed attempt adds its own).
+bool solvedSoftenedOnly(const MpcController& c, const ControlOutput& out) {
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  if (!c.lastQp(&qp, &x, &info)) return false;
+  return qp.H.rows() > 4 * c.horizon() && out.qp_iterations == info.iterations &&
+         out.qp_solve_us == info.solve_time_us;
+}
+
+TEST(Mpc, GivenATerminalRowNoInputInTheBoxCanMeetThenTheSoftenedProblemIsSolvedWithoutAHardAttempt) {
+  MpcSettings s = paperSettings();
+  MpcController c(s, kTs, MpcVariant::kTerminal);
+  // a_n 1.5 outside eps_term; |u| <= 1 moves it by at most 1.03 N Ts = 0.34 in N steps.
+  const ControlOutput out = c.update({Eigen::Vector4d(0.2, 0.1, 2.5, 0.1), typicalL()});
+  EXPECT_EQ(out.qp_status, qp::Status::kSolved);
+  EXPECT_TRUE(out.softened);
+  EXPECT_TRUE(solvedSoftenedOnly(c, out));
+}
+
+TEST(Mpc, GivenATerminalRowOutOfReachOnlyThroughTheRateBoundThenNoHardAttemptEither) {
+  MpcSettings s = paperSettings();
+  s.du_max.setConstant(0.05);  // from u(k-1) = 0: 0.05 (i + 1) at stage i
+  MpcController c(s, kTs, MpcVariant::kTerminal);
+  // a_n 0.2 outside eps_term: within the box's 0.34, beyond the rate bound's 1.03 * 55 *
+  // 0.05 Ts = 0.094.
+  const ControlOutput out = c.update({Eigen::Vector4d(0.2, 0.1, 1.2, 0.1), typicalL()});
+  EXPECT_EQ(out.qp_status, qp::Status::kSolved);
+  EXPECT_TRUE(out.softened);
+  EXPECT_TRUE(solvedSoftenedOnly(c, out));
+}
+
+TEST(Mpc, GivenATerminalSetWithinReachThenTheHardProblemIsSolved) {
+  MpcSettings s = paperSettings();
+  MpcController c(s, kTs, MpcVariant::kTerminal);
+  // a_n 0.9: the terminal rows want 0.9 +- 1, reachable (the inputs could even push the
+  // upper row past its bound), and so is the rest.
+  const ControlOutput out = c.update({Eigen::Vector4d(0.2, 0.1, 0.9, 0.1), typicalL()});
+  EXPECT_EQ(out.qp_status, qp::Status::kSolved);
+  EXPECT_FALSE(out.softened);
+  qp::Problem qp;
+  Eigen::VectorXd x;
+  qp::Info info;
+  ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+  EXPECT_EQ(qp.H.rows(), 4 * s.horizon);
+}
+
 class NominalModel : public ::testing::TestWithParam<StateSet> {};
 
 TEST_P(NominalModel,

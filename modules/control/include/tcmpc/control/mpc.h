@@ -137,7 +137,9 @@ struct MpcRowLayout {
 /// speed polytope, nor du_max of the last command). After a
 /// softened step the softened problem is solved first (one solve instead of a failed hard
 /// one plus the soft one); zero slacks then mean the hard problem was feasible and its
-/// solution is the one returned.
+/// solution is the one returned. So is it when a terminal row is out of reach of every
+/// input within the bounds (the box narrowed by the rate rows from the last command): the
+/// hard attempt would only end Infeasible.
 ///
 /// input_set = speed_polytope (mpc1, mpc2, tcmpc; `mpc` has no constraints and ignores it)
 /// adds the SpeedPolytope rows of limiter.max_speed on every u(k+i), so that every planned
@@ -200,6 +202,10 @@ class MpcController final : public Controller {
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildSoftProblem();
   void shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target);
+  // True if a terminal row of this step's G U <= w holds for no U in the input box narrowed
+  // by the rate rows (u(k+i) within (i+1) du_max of u(k-1)): a relaxation of the hard
+  // problem's input rows, so the hard problem is then certainly infeasible.
+  bool terminalSetOutOfReach() const;
   double speedExcess(const Eigen::Vector3d& v) const;  // max_j n_j'v - b_j, m/s
   void addRateCost();  // the R_delta terms of H and f (both models)
   // model = velocity_lag (mpc_velocity_lag.cpp, docs/control.md): the step-response
