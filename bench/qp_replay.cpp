@@ -7,7 +7,8 @@
 //       build/bin/qp_replay FILE
 // Warm start as MpcController does it: one solver per problem size (hard, softened), and
 // after a Solved QP both are given its active set shifted by one stage
-// (MpcRowLayout::shiftedOneStage, tcmpc layout with a box input set). The controller's
+// (MpcRowLayout::shiftedOneStage, on the tcmpc row layout whose row count and rate rows
+// match the record's hard QPs: box or speed polytope, with or without rate and corner rows). The controller's
 // failed hard attempts before a softened solve are not in the record, so a replayed
 // softened QP can start from a different warm set than in flight; the minimiser is unique
 // (H positive definite), so the comparison holds whatever the start.
@@ -83,8 +84,12 @@ struct Pass {
 
 // One pass over the record; warm: as the controller, else every QP cold.
 Pass replay(const std::vector<bench::RecordedQp>& qps, const control::MpcRowLayout& layout,
-            bool warm) {
+            int horizon, bool warm) {
+  // Both sizes from the start, as the controller has them: a hard QP after softened ones
+  // starts from their shifted active set.
   std::map<Eigen::Index, qp::QpSolver> solvers;
+  for (const int slacks : {0, 8})
+    solvers.emplace(4 * horizon + slacks, qp::QpSolver(4 * horizon + slacks, layout.rows + slacks));
   Pass out;
   Eigen::VectorXi shifted(layout.rows + 8);
   bool have_warm = false;
@@ -124,6 +129,32 @@ Pass replay(const std::vector<bench::RecordedQp>& qps, const control::MpcRowLayo
   return out;
 }
 
+// The tcmpc layout of the record: the first whose row count is the hard QPs' (or the
+// softened ones' less their slack rows) and, with rate rows, whose rate row 0 is u_0 <= ..
+// and rate row 4 is u_1 - u_0 <= .. (the corner layout of the same size has state rows
+// there). False if none fits.
+bool layoutOf(const std::vector<bench::RecordedQp>& qps, int horizon,
+              control::MpcRowLayout* out) {
+  const int n = 4 * horizon;
+  for (const bench::RecordedQp& r : qps) {
+    const Eigen::MatrixXd& G = r.problem.G;
+    const int extra = r.problem.H.rows() == n ? 0 : r.problem.H.rows() == n + 8 ? 8 : -1;
+    if (extra < 0) continue;
+    for (const control::InputSet set : {control::InputSet::kBox, control::InputSet::kSpeedPolytope})
+      for (const bool rate : {true, false})
+        for (const bool corners : {true, false}) {
+          const control::MpcRowLayout l =
+              control::MpcRowLayout::of(control::MpcVariant::kTerminal, horizon, set, rate, corners);
+          if (l.rows + extra != G.rows()) continue;
+          if (rate && !(G(l.rate_upper, 0) == 1.0 && G(l.rate_upper + 4, 0) == -1.0)) continue;
+          *out = l;
+          return true;
+        }
+    return false;
+  }
+  return false;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -146,13 +177,20 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "qp_replay: %s: %s\n", opt.file.c_str(), error);
     return 2;
   }
-  const control::MpcRowLayout layout = control::MpcRowLayout::of(
-      control::MpcVariant::kTerminal, opt.horizon, control::InputSet::kBox);
+  control::MpcRowLayout layout;
+  if (!layoutOf(qps, opt.horizon, &layout)) {
+    std::fprintf(stderr, "qp_replay: %s: no tcmpc row layout of horizon %d fits its QPs\n",
+                 opt.file.c_str(), opt.horizon);
+    return 2;
+  }
   Pass warm;
-  for (int rep = 0; rep < opt.reps; ++rep) warm = replay(qps, layout, true);
-  const Pass cold = opt.cold ? replay(qps, layout, false) : Pass{};
-  std::printf("# %s: %zu QPs, horizon %d; worst warm QP #%d, worst cold QP #%d\n",
-              opt.file.c_str(), qps.size(), opt.horizon, warm.worst, cold.worst);
+  for (int rep = 0; rep < opt.reps; ++rep) warm = replay(qps, layout, opt.horizon, true);
+  const Pass cold = opt.cold ? replay(qps, layout, opt.horizon, false) : Pass{};
+  std::printf("# %s: %zu QPs, horizon %d, %d hard rows (rate rows: %s, corner rows: %s); worst "
+              "warm QP #%d, worst cold QP #%d\n",
+              opt.file.c_str(), qps.size(), opt.horizon, layout.rows,
+              layout.hasRate() ? "yes" : "no", layout.hasCorners() ? "yes" : "no", warm.worst,
+              cold.worst);
   for (const auto* hist : {&warm.by_active, &warm.by_iterations}) {
     std::printf(hist == &warm.by_active ? "# QPs by active rows at exit:" : "# QPs by iterations:");
     for (const auto& [value, count] : *hist) std::printf(" %d:%d", value, count);
