@@ -20,6 +20,8 @@
 //    has no active set yet is cold (a simplex phase 1, seconds) and is reported apart, not
 //    in the median. vpQuadProg is limited to the first --vp-max QPs of each flight and to
 //    --vp-budget-s seconds per horizon, to keep the run short; '#' lines say how many.
+//    --vp-from K starts it at QP K (the softened first QPs of the default flight take it
+//    seconds each); tcmpc's median over the same QPs is printed for that subset.
 //  * Agreement: every vpQuadProg solution is compared with the controller's (max-norm of
 //    the difference, objective difference, vpQuadProg's constraint violation).
 //
@@ -27,7 +29,7 @@
 //   tcmpc-qp N=<n> median_us=<x> p99_us=<y> max_us=<z> vpquadprog_median_us=<w> speedup=<w/x>
 // preceded by '#' lines with the details.
 //
-// Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
+// Usage: qp_bench [--reps R] [--vp-max K] [--vp-from K] [--vp-budget-s S] [--horizons 10,20,30]
 //                 [--set key=value]...   (config overrides, e.g. control.mpc.input_set=...)
 //                 [--record FILE]        (the first horizon's QPs and solutions, for qp_replay)
 
@@ -171,6 +173,7 @@ struct VpResult {
 struct Options {
   int reps{5};
   int vp_max{600};
+  int vp_from{0};  // first QP vpQuadProg solves
   double vp_budget_s{60.0};
   std::vector<int> horizons{10, 20, 30};
   std::vector<std::string> sets{};  // --set key=value, after the bench's own
@@ -189,6 +192,8 @@ Options parse(int argc, char** argv) {
       o.reps = std::stoi(next());
     } else if (a == "--vp-max") {
       o.vp_max = std::stoi(next());
+    } else if (a == "--vp-from") {
+      o.vp_from = std::stoi(next());
     } else if (a == "--vp-budget-s") {
       o.vp_budget_s = std::stod(next());
     } else if (a == "--horizons") {
@@ -202,11 +207,12 @@ Options parse(int argc, char** argv) {
     } else {
       throw std::invalid_argument(
           "unknown argument " + a +
-          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value, --record FILE)");
+          " (use --reps R, --vp-max K, --vp-from K, --vp-budget-s S, --horizons a,b, --set "
+          "key=value, --record FILE)");
     }
   }
-  if (o.reps < 1 || o.vp_max < 0 || o.horizons.empty())
-    throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --horizons non-empty");
+  if (o.reps < 1 || o.vp_max < 0 || o.vp_from < 0 || o.horizons.empty())
+    throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --vp-from >= 0, --horizons non-empty");
   return o;
 }
 
@@ -235,7 +241,7 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
   qp::Info rec_info;
   double spent_us = 0.0;
   fly(cfg, [&](const control::Controller& c) {
-    ++res.total_qps;
+    if (++res.total_qps <= opt.vp_from) return;
     if (res.attempted >= opt.vp_max) return;
     if (spent_us > opt.vp_budget_s * 1e6) {
       res.budget_hit = true;
@@ -368,8 +374,10 @@ int main(int argc, char** argv) {
     const VpResult vp = runVpQuadProg(cfg, opt);
     const double vp_med = percentile(vp.warm_us, 0.5);
     // Our median over the same QPs vpQuadProg timed (warm ones: skip the cold first solves).
-    std::vector<double> best_subset(best.begin(),
-                                    best.begin() + std::min<size_t>(vp.attempted, best.size()));
+    const size_t vp_first = std::min<size_t>(opt.vp_from, best.size());
+    std::vector<double> best_subset(
+        best.begin() + vp_first,
+        best.begin() + std::min<size_t>(vp_first + vp.attempted, best.size()));
 
     std::printf(
         "# N=%d: %zu QPs (%d softened: a failed hard solve then the softened one, or the softened "
@@ -405,11 +413,11 @@ int main(int argc, char** argv) {
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
     std::printf(
-        "# N=%d: vpQuadProg solveQPi on the first %d of %d QPs%s (1 pass, active set "
+        "# N=%d: vpQuadProg solveQPi on %d of %d QPs from QP %d%s (1 pass, active set "
         "kept per problem size): %zu warm solves median_us=%.1f p99_us=%.1f max_us=%.1f;"
         " %zu cold solves max_us=%.0f; %d returned false; fromCanonicalCost (untimed) "
         "median_us=%.1f%s%s\n",
-        N, vp.attempted, vp.total_qps, vp.budget_hit ? " (time budget reached)" : "",
+        N, vp.attempted, vp.total_qps, opt.vp_from, vp.budget_hit ? " (time budget reached)" : "",
         vp.warm_us.size(), vp_med, percentile(vp.warm_us, 0.99),
         vp.warm_us.empty() ? 0.0 : *std::max_element(vp.warm_us.begin(), vp.warm_us.end()),
         vp.cold_us.size(),
