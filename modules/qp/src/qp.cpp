@@ -218,6 +218,9 @@ struct QpSolver::Workspace {
                            const Eigen::Ref<const Eigen::VectorXd>& w,
                            const Eigen::Ref<const Eigen::VectorXd>& b);
   void clipMultipliers();
+  // y <- R^-1 y and y <- R^-T y on the leading q x q triangle of R_.
+  void upperSolveInPlace(int q, double* y) const;
+  void upperTransposeSolveInPlace(int q, double* y) const;
   // d_ = J' np_, from the rows of J at np_'s non-zeros when loadNormal() found few.
   void formD();
   void loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
@@ -558,11 +561,8 @@ double QpSolver::Workspace::computeStep() {
     z_.setZero();
   }
   // r = R^-1 d1 by back substitution.
-  for (int i = q_ - 1; i >= 0; --i) {
-    double acc = d_[i];
-    for (int k = i + 1; k < q_; ++k) acc -= R_(i, k) * r_[k];
-    r_[i] = acc / R_(i, i);
-  }
+  r_.head(q_) = d_.head(q_);
+  upperSolveInPlace(q_, r_.data());
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
@@ -639,10 +639,9 @@ void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::Vect
   //   x = J1 R^-T b_A - J2 J2' f,   u = R^-1 (R^-T b_A + J1' f).
   for (int i = 0; i < q_; ++i) {  // tmp = R^-T b_A (forward substitution)
     const int code = active_[i];
-    double acc = code >= 0 ? -w[code] : -b[-1 - code];
-    for (int k = 0; k < i; ++k) acc -= R_(k, i) * tmp_[k];
-    tmp_[i] = acc / R_(i, i);
+    tmp_[i] = code >= 0 ? -w[code] : -b[-1 - code];
   }
+  upperTransposeSolveInPlace(q_, tmp_.data());
   const int free = n_ - q_;
   if (q_ > 0) {
     x_.noalias() = J_.leftCols(q_) * tmp_.head(q_);
@@ -655,12 +654,43 @@ void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::Vect
   }
   if (q_ > 0) {
     tmp2_.head(q_).noalias() = J_.leftCols(q_).transpose() * f;
-    tmp2_.head(q_) += tmp_.head(q_);
-    for (int i = q_ - 1; i >= 0; --i) {
-      double acc = tmp2_[i];
-      for (int k = i + 1; k < q_; ++k) acc -= R_(i, k) * u_[k];
-      u_[i] = acc / R_(i, i);
+    u_.head(q_) = tmp2_.head(q_) + tmp_.head(q_);
+    upperSolveInPlace(q_, u_.data());
+  }
+}
+
+TCMPC_QP_KERNEL void QpSolver::Workspace::upperSolveInPlace(int q, double* y) const {
+  // Column (axpy) form: y_i is final once the columns right of it are subtracted, and each
+  // subtraction is a contiguous column of R, with no chain of dependent additions (the dot
+  // form, along R's rows, is one long chain of them per entry).
+  const Eigen::Index ld = R_.outerStride();
+  const double* const r = R_.data();
+  for (int i = q - 1; i >= 0; --i) {
+    const double* __restrict ci = r + i * ld;
+    const double yi = y[i] / ci[i];
+    y[i] = yi;
+    double* __restrict out = y;
+    for (int k = 0; k < i; ++k) out[k] -= yi * ci[k];
+  }
+}
+
+TCMPC_QP_KERNEL void QpSolver::Workspace::upperTransposeSolveInPlace(int q, double* y) const {
+  // R' is lower triangular with R's columns as its rows: entry i is a dot of column i with
+  // y(0..i-1), summed in four independent partial sums (a chain a quarter as long).
+  const Eigen::Index ld = R_.outerStride();
+  const double* const r = R_.data();
+  for (int i = 0; i < q; ++i) {
+    const double* __restrict ci = r + i * ld;
+    double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+    int k = 0;
+    for (; k + 4 <= i; k += 4) {
+      a0 += ci[k] * y[k];
+      a1 += ci[k + 1] * y[k + 1];
+      a2 += ci[k + 2] * y[k + 2];
+      a3 += ci[k + 3] * y[k + 3];
     }
+    for (; k < i; ++k) a0 += ci[k] * y[k];
+    y[i] = (y[i] - ((a0 + a1) + (a2 + a3))) / ci[i];
   }
 }
 
