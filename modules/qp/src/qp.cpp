@@ -520,10 +520,19 @@ TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<
     for (int r = i + 1; r < n_; ++r) y[r] -= yi * ci[r];
   }
   for (int i = n_ - 1; i >= 0; --i) {
-    const double* const ci = l + i * ld;
-    double acc = y[i];
-    for (int r = i + 1; r < n_; ++r) acc -= ci[r] * y[r];
-    y[i] = acc / ci[i];
+    // Four partial sums: a quarter of the chain of dependent additions, which bounds the
+    // time of a solve that ends at the unconstrained minimum (most MPC steps).
+    const double* __restrict ci = l + i * ld;
+    double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+    int r = i + 1;
+    for (; r + 4 <= n_; r += 4) {
+      a0 += ci[r] * y[r];
+      a1 += ci[r + 1] * y[r + 1];
+      a2 += ci[r + 2] * y[r + 2];
+      a3 += ci[r + 3] * y[r + 3];
+    }
+    for (; r < n_; ++r) a0 += ci[r] * y[r];
+    y[i] = (y[i] - ((a0 + a1) + (a2 + a3))) / ci[i];
   }
   q_ = 0;
 }
