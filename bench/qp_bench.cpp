@@ -306,6 +306,35 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
   return res;
 }
 
+// What the tail is: the slowest QPs with the path the controller took, the iterations of
+// the QP used (and of a failed hard attempt before it), warm or cold, active rows; then the
+// paths' counts and the QPs above 50 us.
+void printTail(int N, const std::vector<FrameQp>& run, const std::vector<double>& best) {
+  const size_t nq = best.size();
+  std::vector<size_t> order(nq);
+  for (size_t k = 0; k < nq; ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
+  std::printf(
+      "# N=%d: slowest QPs (index: us, path, iterations [of the failed hard attempt +] of the "
+      "QP used, warm/cold, active rows at exit):",
+      N);
+  for (size_t i = 0; i < std::min<size_t>(12, nq); ++i) {
+    const FrameQp& q = run[order[i]];
+    std::printf(" %zu: %.1f %s %d%s%d %s %d;", order[i], best[order[i]], pathOf(q),
+                q.iterations - q.used_iterations, q.used_soft ? "+" : "=", q.used_iterations,
+                q.used_warm ? "warm" : "cold", q.used_active);
+  }
+  std::printf("\n");
+  int above50 = 0, path_count[3] = {0, 0, 0};
+  for (size_t k = 0; k < nq; ++k) {
+    above50 += best[k] > 50.0;
+    const FrameQp& q = run[k];
+    ++path_count[!q.used_soft ? 0 : q.solve_us > q.used_us ? 1 : 2];
+  }
+  std::printf("# N=%d: paths: hard %d, hard>soft %d, soft first %d; QPs above 50 us: %d\n", N,
+              path_count[0], path_count[1], path_count[2], above50);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -385,30 +414,7 @@ int main(int argc, char** argv) {
         "iterations median %.0f max %d, deterministic over reps: %s\n",
         N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
         deterministic ? "yes" : "NO");
-    std::vector<size_t> order(nq);
-    for (size_t k = 0; k < nq; ++k) order[k] = k;
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
-    // What the tail is: the slowest QPs with the path the controller took, the iterations of
-    // the QP used (and of a failed hard attempt before it), warm or cold, active rows.
-    std::printf(
-        "# N=%d: slowest QPs (index: us, path, iterations [of the failed hard attempt +] of the "
-        "QP used, warm/cold, active rows at exit):",
-        N);
-    for (size_t i = 0; i < std::min<size_t>(12, nq); ++i) {
-      const FrameQp& q = runs.front()[order[i]];
-      std::printf(" %zu: %.1f %s %d%s%d %s %d;", order[i], best[order[i]], pathOf(q),
-                  q.iterations - q.used_iterations, q.used_soft ? "+" : "=", q.used_iterations,
-                  q.used_warm ? "warm" : "cold", q.used_active);
-    }
-    std::printf("\n");
-    int above50 = 0, path_count[3] = {0, 0, 0};
-    for (size_t k = 0; k < nq; ++k) {
-      above50 += best[k] > 50.0;
-      const FrameQp& q = runs.front()[k];
-      ++path_count[!q.used_soft ? 0 : q.solve_us > q.used_us ? 1 : 2];
-    }
-    std::printf("# N=%d: paths: hard %d, hard>soft %d, soft first %d; QPs above 50 us: %d\n", N,
-                path_count[0], path_count[1], path_count[2], above50);
+    printTail(N, runs.front(), best);
     std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
