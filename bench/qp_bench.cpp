@@ -20,6 +20,8 @@
 //    has no active set yet is cold (a simplex phase 1, seconds) and is reported apart, not
 //    in the median. vpQuadProg is limited to the first --vp-max QPs of each flight and to
 //    --vp-budget-s seconds per horizon, to keep the run short; '#' lines say how many.
+//    --vp-from K starts it at QP K (the softened first QPs of the default flight take it
+//    seconds each); tcmpc's median over the same QPs is printed for that subset.
 //  * Agreement: every vpQuadProg solution is compared with the controller's (max-norm of
 //    the difference, objective difference, vpQuadProg's constraint violation).
 //
@@ -27,7 +29,7 @@
 //   tcmpc-qp N=<n> median_us=<x> p99_us=<y> max_us=<z> vpquadprog_median_us=<w> speedup=<w/x>
 // preceded by '#' lines with the details.
 //
-// Usage: qp_bench [--reps R] [--vp-max K] [--vp-budget-s S] [--horizons 10,20,30]
+// Usage: qp_bench [--reps R] [--vp-max K] [--vp-from K] [--vp-budget-s S] [--horizons 10,20,30]
 //                 [--set key=value]...   (config overrides, e.g. control.mpc.input_set=...)
 //                 [--record FILE]        (the first horizon's QPs and solutions, for qp_replay)
 
@@ -86,7 +88,20 @@ struct FrameQp {
   int iterations{0};
   bool softened{false};
   qp::Status status{qp::Status::kNotRun};
+  // The QP finally used (Controller::lastQp): its size says hard or softened; what the
+  // frame spent before it (iterations, us) was a failed hard attempt.
+  bool used_soft{false};
+  int used_iterations{0};
+  double used_us{0.0};
+  bool used_warm{false};
+  int used_active{0};
 };
+
+// "hard", "soft" (softened one solved first) or "hard>soft" (a failed hard attempt first).
+const char* pathOf(const FrameQp& q) {
+  if (!q.used_soft) return "hard";
+  return q.solve_us > q.used_us ? "hard>soft" : "soft";
+}
 
 // One closed-loop flight, as runSimulation() wires it. on_qp(controller) is called after
 // every frame that solved a QP (outside the controller, so it never affects the flight).
@@ -98,14 +113,26 @@ std::vector<FrameQp> fly(const config::AppConfig& cfg, OnQp&& on_qp) {
 
   const double ts = cfg.control.ts;
   const int frames = static_cast<int>(std::lround(cfg.sim.duration / ts));
+  const int hard_vars = 4 * cfg.control.mpc.horizon;
   std::vector<FrameQp> out;
   out.reserve(frames);
+  qp::Problem used;
+  Eigen::VectorXd x;
+  qp::Info info;
   for (int k = 0; k < frames; ++k) {
     const pipeline::StepRecord r = pipe.step(runner::observe(simulator.capture()));
     simulator.apply(r.u, ts);
     if (r.control.has_qp) {
-      out.push_back({r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,
-                     r.control.qp_status});
+      FrameQp q{r.control.qp_solve_us, r.control.qp_iterations, r.control.softened,
+                r.control.qp_status};
+      if (pipe.controller().lastQp(&used, &x, &info)) {
+        q.used_soft = used.H.rows() > hard_vars;
+        q.used_iterations = info.iterations;
+        q.used_us = info.solve_time_us;
+        q.used_warm = info.warm_started;
+        q.used_active = info.active_constraints;
+      }
+      out.push_back(q);
       on_qp(pipe.controller());
     }
   }
@@ -146,6 +173,7 @@ struct VpResult {
 struct Options {
   int reps{5};
   int vp_max{600};
+  int vp_from{0};  // first QP vpQuadProg solves
   double vp_budget_s{60.0};
   std::vector<int> horizons{10, 20, 30};
   std::vector<std::string> sets{};  // --set key=value, after the bench's own
@@ -164,6 +192,8 @@ Options parse(int argc, char** argv) {
       o.reps = std::stoi(next());
     } else if (a == "--vp-max") {
       o.vp_max = std::stoi(next());
+    } else if (a == "--vp-from") {
+      o.vp_from = std::stoi(next());
     } else if (a == "--vp-budget-s") {
       o.vp_budget_s = std::stod(next());
     } else if (a == "--horizons") {
@@ -177,11 +207,12 @@ Options parse(int argc, char** argv) {
     } else {
       throw std::invalid_argument(
           "unknown argument " + a +
-          " (use --reps R, --vp-max K, --vp-budget-s S, --horizons a,b, --set key=value, --record FILE)");
+          " (use --reps R, --vp-max K, --vp-from K, --vp-budget-s S, --horizons a,b, --set "
+          "key=value, --record FILE)");
     }
   }
-  if (o.reps < 1 || o.vp_max < 0 || o.horizons.empty())
-    throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --horizons non-empty");
+  if (o.reps < 1 || o.vp_max < 0 || o.vp_from < 0 || o.horizons.empty())
+    throw std::invalid_argument("--reps >= 1, --vp-max >= 0, --vp-from >= 0, --horizons non-empty");
   return o;
 }
 
@@ -210,7 +241,7 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
   qp::Info rec_info;
   double spent_us = 0.0;
   fly(cfg, [&](const control::Controller& c) {
-    ++res.total_qps;
+    if (++res.total_qps <= opt.vp_from) return;
     if (res.attempted >= opt.vp_max) return;
     if (spent_us > opt.vp_budget_s * 1e6) {
       res.budget_hit = true;
@@ -273,6 +304,35 @@ VpResult runVpQuadProg(const config::AppConfig& cfg, const Options& opt) {
     if (dx / scale > 1e-6) ++res.differ_1e6;
   });
   return res;
+}
+
+// What the tail is: the slowest QPs with the path the controller took, the iterations of
+// the QP used (and of a failed hard attempt before it), warm or cold, active rows; then the
+// paths' counts and the QPs above 50 us.
+void printTail(int N, const std::vector<FrameQp>& run, const std::vector<double>& best) {
+  const size_t nq = best.size();
+  std::vector<size_t> order(nq);
+  for (size_t k = 0; k < nq; ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
+  std::printf(
+      "# N=%d: slowest QPs (index: us, path, iterations [of the failed hard attempt +] of the "
+      "QP used, warm/cold, active rows at exit):",
+      N);
+  for (size_t i = 0; i < std::min<size_t>(12, nq); ++i) {
+    const FrameQp& q = run[order[i]];
+    std::printf(" %zu: %.1f %s %d%s%d %s %d;", order[i], best[order[i]], pathOf(q),
+                q.iterations - q.used_iterations, q.used_soft ? "+" : "=", q.used_iterations,
+                q.used_warm ? "warm" : "cold", q.used_active);
+  }
+  std::printf("\n");
+  int above50 = 0, path_count[3] = {0, 0, 0};
+  for (size_t k = 0; k < nq; ++k) {
+    above50 += best[k] > 50.0;
+    const FrameQp& q = run[k];
+    ++path_count[!q.used_soft ? 0 : q.solve_us > q.used_us ? 1 : 2];
+  }
+  std::printf("# N=%d: paths: hard %d, hard>soft %d, soft first %d; QPs above 50 us: %d\n", N,
+              path_count[0], path_count[1], path_count[2], above50);
 }
 
 }  // namespace
@@ -343,8 +403,10 @@ int main(int argc, char** argv) {
     const VpResult vp = runVpQuadProg(cfg, opt);
     const double vp_med = percentile(vp.warm_us, 0.5);
     // Our median over the same QPs vpQuadProg timed (warm ones: skip the cold first solves).
-    std::vector<double> best_subset(best.begin(),
-                                    best.begin() + std::min<size_t>(vp.attempted, best.size()));
+    const size_t vp_first = std::min<size_t>(opt.vp_from, best.size());
+    std::vector<double> best_subset(
+        best.begin() + vp_first,
+        best.begin() + std::min<size_t>(vp_first + vp.attempted, best.size()));
 
     std::printf(
         "# N=%d: %zu QPs (%d softened: a failed hard solve then the softened one, or the softened "
@@ -352,23 +414,16 @@ int main(int argc, char** argv) {
         "iterations median %.0f max %d, deterministic over reps: %s\n",
         N, nq, softened, not_solved, percentile(iters, 0.5), max_iter,
         deterministic ? "yes" : "NO");
-    std::vector<size_t> order(nq);
-    for (size_t k = 0; k < nq; ++k) order[k] = k;
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
-    std::printf("# N=%d: slowest QPs (index: us, iterations, softened):", N);
-    for (size_t i = 0; i < std::min<size_t>(8, nq); ++i)
-      std::printf(" %zu: %.1f %d %s;", order[i], best[order[i]], runs.front()[order[i]].iterations,
-                  runs.front()[order[i]].softened ? "y" : "n");
-    std::printf("\n");
+    printTail(N, runs.front(), best);
     std::printf("# N=%d: tcmpc all %zu samples: median_us=%.2f p99_us=%.2f max_us=%.2f\n", N,
                 all.size(), percentile(all, 0.5), percentile(all, 0.99),
                 all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
     std::printf(
-        "# N=%d: vpQuadProg solveQPi on the first %d of %d QPs%s (1 pass, active set "
+        "# N=%d: vpQuadProg solveQPi on %d of %d QPs from QP %d%s (1 pass, active set "
         "kept per problem size): %zu warm solves median_us=%.1f p99_us=%.1f max_us=%.1f;"
         " %zu cold solves max_us=%.0f; %d returned false; fromCanonicalCost (untimed) "
         "median_us=%.1f%s%s\n",
-        N, vp.attempted, vp.total_qps, vp.budget_hit ? " (time budget reached)" : "",
+        N, vp.attempted, vp.total_qps, opt.vp_from, vp.budget_hit ? " (time budget reached)" : "",
         vp.warm_us.size(), vp_med, percentile(vp.warm_us, 0.99),
         vp.warm_us.empty() ? 0.0 : *std::max_element(vp.warm_us.begin(), vp.warm_us.end()),
         vp.cold_us.size(),
