@@ -36,6 +36,7 @@ config::AppConfig configFor(const std::string& controller, bool kf,
 
 runner::RunSummary fly(const config::AppConfig& cfg, runner::RunOptions opt = {}) {
   opt.record_timing = false;
+  opt.resources = &testing_flights::sharedResources();
   return runner::runSimulation(cfg, opt);
 }
 

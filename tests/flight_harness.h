@@ -10,9 +10,28 @@
 #include <vector>
 
 #include "tcmpc/config/config.h"
+#include "tcmpc/runner/resources.h"
 #include "tcmpc/runner/simulate.h"
 
 namespace tcmpc::testing_flights {
+
+/// The detector and offscreen context every in-process flight of a test binary shares, as
+/// a compare worker's runs do (the same bytes as a run that builds its own, which
+/// compare_worker_test checks; the set-up they save is about 0.3 s of CPU a rendered run).
+/// Never destroyed: the EGL context must not be torn down after Mesa's own exit handlers.
+inline runner::RunResources& sharedResources() {
+  static auto* r = new runner::RunResources;
+  return *r;
+}
+
+/// RunOptions for a test flight: no timing columns (byte-identical records), the shared
+/// resources.
+inline runner::RunOptions flightOptions() {
+  runner::RunOptions o;
+  o.record_timing = false;
+  o.resources = &sharedResources();
+  return o;
+}
 
 /// Everything a per-frame check sees.
 struct FrameView {

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "flight_harness.h"
 #include "tcmpc/common/angles.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/detection/gate_detector.h"
@@ -218,9 +219,7 @@ TEST(GateFlight, TenRenderedFlightsWithoutTheTagConvergeAndCrossTheGate) {
   for (int seed = 1; seed <= 10; ++seed) {
     const config::AppConfig cfg = config::loadConfig(
         "", {"target.kind=gate", "sim.gate.tag=false", "sim.seed=" + std::to_string(seed)});
-    runner::RunOptions opt;
-    opt.record_timing = false;
-    const runner::RunSummary s = runner::runSimulation(cfg, opt);
+    const runner::RunSummary s = runner::runSimulation(cfg, testing_flights::flightOptions());
     EXPECT_EQ(s.camera_mode, "render");
     EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;
     ASSERT_TRUE(s.gate_crossed.has_value());

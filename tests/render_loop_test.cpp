@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "flight_harness.h"
 #include "tcmpc/common/angles.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/detection/detector.h"
@@ -75,6 +76,7 @@ TEST(RenderedCamera, DetectedCornersMatchTheProjectionWithinHalfAPixel) {
 runner::RunSummary fly(const std::string& file, int seed, runner::RunOptions opt = {}) {
   const config::AppConfig cfg = config::loadConfig(file, {"sim.seed=" + std::to_string(seed)});
   opt.record_timing = false;
+  opt.resources = &testing_flights::sharedResources();
   return runner::runSimulation(cfg, opt);
 }
 
@@ -122,8 +124,7 @@ TEST(RenderedFlight, TheDropoutScenarioFusesNoPlantedOutlierOf20PxOrMore) {
   for (int seed = 1; seed <= 10; ++seed) {
     const config::AppConfig cfg =
         config::loadConfig(dropout, {"sim.seed=" + std::to_string(seed), "sim.loss.outlier_px=20"});
-    runner::RunOptions opt;
-    opt.record_timing = false;
+    runner::RunOptions opt = testing_flights::flightOptions();
     const runner::RunSummary s = runner::runSimulation(cfg, opt);
     planted += s.outliers_planted;
     EXPECT_EQ(s.outliers_fused, 0) << "seed " << seed;
@@ -148,8 +149,7 @@ TEST(RenderedFlight, OutliersAndDropoutsReachTheDetectedCorners) {
   const auto run = [](const std::string& loss) {
     const config::AppConfig cfg =
         config::loadConfig("", {"sim.duration=5", "mission.enabled=false", loss});
-    runner::RunOptions opt;
-    opt.record_timing = false;
+    runner::RunOptions opt = testing_flights::flightOptions();
     return runner::runSimulation(cfg, opt);
   };
   const runner::RunSummary clean = run("sim.loss.outlier_rate=0");
