@@ -81,6 +81,9 @@ kf:
   process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
   measurement_noise: pixels
   pixel_noise_std: 0.075  # px
+  pixel_noise_scale: [1, 1, 1, 1]
+  detector_error_std: 0  # px
+  detector_error_time_s: 0.3  # s
   measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   latency_s: 0  # s

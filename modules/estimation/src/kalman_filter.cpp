@@ -409,6 +409,14 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
   return finished(tracking ? KfStatus::kRejected : KfStatus::kPending);
 }
 
+void KalmanFilter::addMeasurementDrift(const Eigen::Matrix4d& Q) {
+  if (!Q.allFinite()) return;
+  const Eigen::Matrix4d Qs = 0.5 * (Q + Q.transpose());
+  if (initialized_) P_ += Qs;
+  if (has_candidate_) candidate_P_ += Qs;
+  if (has_prev_candidate_) prev_candidate_P_ += Qs;
+}
+
 KfResult KalmanFilter::step(const Eigen::Vector4d& u_prev, const Eigen::Matrix4d& L_u_prev,
                             double ts, const std::optional<Eigen::Vector4d>& z) {
   predict(u_prev, L_u_prev, ts);

@@ -1238,3 +1238,40 @@ TEST(KalmanFilterTrackingError, AConstantVelocityErrorIsLearntAndTheInnovationsV
 
 }  // namespace
 }  // namespace tcmpc::estimation
+
+namespace tcmpc::estimation {
+namespace {
+
+// GIVEN an initialised filter and a held (gated-out) candidate WHEN the detector's slow
+// error since the last measurement is added (addMeasurementDrift) THEN the state's
+// covariance grows by exactly that Q and the next measurement is judged against it: a
+// difference the narrower S gates out is accepted after the drift.
+TEST(KalmanFilterDetectorError, AddMeasurementDriftWidensThePredictionByQ) {
+  KfSettings s;
+  s.measurement_noise = MeasurementNoise::kFixed;
+  s.measurement_noise_std = Eigen::Vector4d::Constant(0.001);
+  s.initial_std = Eigen::Vector4d::Constant(0.001);
+  KalmanFilter kf(s, 1.0 / 30.0);
+  const Eigen::Vector4d z0(0.1, -0.1, 1.0, 0.2);
+  kf.update(z0);
+  kf.update(z0);  // two that agree initialise
+  ASSERT_TRUE(kf.initialized());
+  const Eigen::Matrix4d before = kf.covariance();
+  const Eigen::Matrix4d Q = Eigen::Vector4d(4e-6, 1e-6, 9e-6, 2e-6).asDiagonal();
+  kf.addMeasurementDrift(Q);
+  EXPECT_LT(maxAbs(kf.covariance() - before - Q), 1e-15);
+  // A non-finite Q changes nothing.
+  Eigen::Matrix4d bad = Q;
+  bad(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  kf.addMeasurementDrift(bad);
+  EXPECT_LT(maxAbs(kf.covariance() - before - Q), 1e-15);
+  // 0.006 in x_n: NIS 0.006^2 / (P + R) = 18 without the drift's 4e-6 (gated out at 13.28),
+  // 0.006^2 / (2e-6 + 4e-6) = 6 with it.
+  Eigen::Vector4d z = z0;
+  z[0] += 0.006;
+  const KfResult r = kf.update(z);
+  EXPECT_EQ(r.status, KfStatus::kAccepted) << "NIS " << r.nis;
+}
+
+}  // namespace
+}  // namespace tcmpc::estimation

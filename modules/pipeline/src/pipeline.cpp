@@ -174,15 +174,27 @@ void Pipeline::predictToFrame(const Observation& obs) {
 }
 
 void Pipeline::measurementNoise(const Observation& obs, std::optional<features::Measurement>* m,
-                                StepRecord& r) const {
+                                StepRecord& r) {
   if (*m && settings_.kf.measurement_noise == estimation::MeasurementNoise::kPixels) {
     // R = sigma^2 J J': the corner noise through this frame's feature Jacobian.
     const bool level = settings_.features.virtual_camera && obs.have_attitude;
     const auto J =
         model_.pixelJacobian(obs.pixels, settings_.intrinsics, level, obs.roll, obs.pitch);
     if (J) {
-      const double var = settings_.kf.pixel_noise_std * settings_.kf.pixel_noise_std;
-      r.R.noalias() = var * (*J) * J->transpose();
+      // R = sigma^2 D J J' D: D the detector's per-feature factor (ones: independent
+      // corner errors).
+      const estimation::KfSettings& kf = settings_.kf;
+      const Eigen::Matrix<double, 4, 8> DJ = kf.pixel_noise_scale.asDiagonal() * (*J);
+      const Eigen::Matrix4d JJ = DJ * DJ.transpose();
+      r.R.noalias() = (kf.pixel_noise_std * kf.pixel_noise_std) * JJ;
+      if (kf.detector_error_std > 0.0) {
+        // The slow error moved by what a Gauss-Markov process of its time decorrelates
+        // over the gap since the last measurement (all of its variance after a long one).
+        const double gap = kf_.time() - t_last_measurement_;
+        const double moved = -std::expm1(-2.0 * gap / kf.detector_error_time_s);
+        kf_.addMeasurementDrift((kf.detector_error_std * kf.detector_error_std * moved) * JJ);
+      }
+      t_last_measurement_ = kf_.time();
     } else {
       m->reset();  // at the edge of degeneracy: no covariance, so no measurement
       r.fault = Fault::kDegenerateCorners;

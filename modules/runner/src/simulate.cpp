@@ -266,8 +266,12 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   // The geometric camera's corner noise is sim.pixel_noise, known exactly: the filter is
   // told it, as it would be told a calibrated camera's. (The rendered camera's is the
   // detector's, kf.pixel_noise_std, measured: corner_jitter_px.)
-  if (cfg.sim.camera_mode == sim::CameraMode::kGeometric)
+  // Its corners' errors are independent: no per-feature factor either.
+  if (cfg.sim.camera_mode == sim::CameraMode::kGeometric) {
     ps.kf.pixel_noise_std = std::max(1e-3, cfg.sim.pixel_noise);
+    ps.kf.pixel_noise_scale.setOnes();
+    ps.kf.detector_error_std = 0.0;
+  }
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipeline(ps);
   pipeline::Mission mission(pipeline::missionFor(cfg.mission, cfg.target.gate()), ps.mount.kind,

@@ -98,6 +98,22 @@ struct KfSettings {
   /// over seeds 1-10, rounded up); a real camera's is larger, so calibrate it. The
   /// simulator's geometric mode replaces it with sim.pixel_noise (known exactly).
   double pixel_noise_std{0.075};
+  /// Per-feature factor of the pixels model's R, (x_n, y_n, a_n, theta), [1e-3, 100]:
+  /// R = sigma_px^2 D J J' D, D = diag(pixel_noise_scale). Ones are independent corner
+  /// errors (the geometric camera, which replaces it with ones). The rendered detector's
+  /// corner errors are not independent (its edges move together with the blur, which
+  /// shifts the area more than the centroid and the angle): its factors are calibrated on
+  /// the innovations of rendered flights (docs/filter.md, scripts/kf_calibrate.py).
+  Eigen::Vector4d pixel_noise_scale{1.0, 1.0, 1.0, 1.0};
+  /// The detector's slow corner error, px, [0, 100]: a first-order Gauss-Markov process
+  /// per corner of this std and correlation time detector_error_time_s, on top of the
+  /// white pixel_noise_std. The filter estimates the measured features q + d, so d's
+  /// change since the last measurement, var (1 - exp(-2 gap / T)) through the same
+  /// D J J' D, is process noise of the update (docs/filter.md). 0: the corner error is
+  /// white (the geometric camera, which sets it to 0).
+  double detector_error_std{0.0};
+  /// Its correlation time, s, [1e-3, 100].
+  double detector_error_time_s{0.3};
   /// Measurement noise std of the fixed model, R = diag(r_i^2), (m, m, m, rad), [1e-9, 1e3].
   Eigen::Vector4d measurement_noise_std{0.01, 0.01, 0.02, 0.03};
   /// Fixed model only: std of the estimate right after (re-)initialisation,
@@ -140,6 +156,9 @@ struct KfSettings {
       s.process_noise_std);
     v({"measurement_noise", "", Rule::any()}, s.measurement_noise);
     v({"pixel_noise_std", "px", Rule::range(1e-3, 100)}, s.pixel_noise_std);
+    v({"pixel_noise_scale", "", Rule::range(1e-3, 100)}, s.pixel_noise_scale);
+    v({"detector_error_std", "px", Rule::range(0, 100)}, s.detector_error_std);
+    v({"detector_error_time_s", "s", Rule::range(1e-3, 100)}, s.detector_error_time_s);
     v({"measurement_noise_std", "m, m, m, rad", std_rule}, s.measurement_noise_std);
     v({"initial_std", "m, m, m, rad", std_rule}, s.initial_std);
     v({"latency_s", "s", Rule::range(0, 0.5)}, s.latency_s);
@@ -276,6 +295,12 @@ class KalmanFilter {
   /// Forgets the state: uninitialised, lost() true. The vehicle model and the command
   /// history are kept (the vehicle did not stop).
   void reset();
+
+  /// Widens the prediction by Q (symmetric, positive semi-definite): noise that moves
+  /// what is measured but not the vehicle's features, the detector's slow error since the
+  /// last measurement (KfSettings::detector_error_std). Before update(); the held
+  /// candidates widen too. A non-finite Q is ignored.
+  void addMeasurementDrift(const Eigen::Matrix4d& Q);
 
   /// Q(ts) of KfSettings for the interaction matrix L_u.
   Eigen::Matrix4d processNoise(const Eigen::Matrix4d& L_u, double ts) const;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -151,6 +152,8 @@ class Pipeline {
   bool per_frame_{false};
   bool have_sent_{false};  // a command has left since the filter's clock started
   double t_send_{0.0};
+  // The filter's clock at the last frame with a measurement (kf.detector_error_std).
+  double t_last_measurement_{-std::numeric_limits<double>::infinity()};
   Eigen::Vector4d u_prev_{Eigen::Vector4d::Zero()};  // command sent at the last frame
   Eigen::Matrix4d L_prev_{Eigen::Matrix4d::Zero()};  // interaction used at the last frame
   features::Shape shape_{};                          // shape of the last measurement
@@ -183,8 +186,10 @@ class Pipeline {
   /// with the last command at its send time and this frame's age.
   void predictToFrame(const Observation& obs);
   /// R of this frame's measurement into r.R; *m is dropped when R cannot be formed.
+  /// With kf.detector_error_std, also widens the filter by the detector's slow error's
+  /// change since the last measurement.
   void measurementNoise(const Observation& obs, std::optional<features::Measurement>* m,
-                        StepRecord& r) const;
+                        StepRecord& r);
   StepRecord& commandOrHover(StepRecord& r, const features::Measurement& m,
                              const features::PlaneEstimate& plane);
   void hover(StepRecord& r);
