@@ -78,6 +78,7 @@ kf:
   tracking_error_time_s: [1, 1, 1, 0.5]  # s, s, s, s
   tracking_error_std: [0.015, 0.015, 0.005, 0.0005]  # m/s, m/s, m/s, rad/s
   tracking_error_gain: [0.25, 0.25, 0.15, 0]
+  motion_noise_fraction: 0
   process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
   measurement_noise: pixels
   pixel_noise_std: 0.075  # px

@@ -188,9 +188,13 @@ bool KalmanFilter::applyMotion(const Eigen::Vector4d& dx_model, const Eigen::Mat
   // gauss_markov: the estimated tracking error moves q too (G b), and its uncertainty.
   const Eigen::Matrix4d G = trackingGain(L, ts);
   const Eigen::Vector4d dx = markov_ ? Eigen::Vector4d(dx_model + G * b_) : dx_model;
+  // The predicted motion's own relative error (input model; 0 by default).
+  const Eigen::Vector4d rel = input_model_ ? Eigen::Vector4d(settings_.motion_noise_fraction * dx)
+                                           : Eigen::Vector4d::Zero();
+  const Eigen::Matrix4d Qm = Q + Eigen::Matrix4d(rel.cwiseAbs2().asDiagonal());
   if (has_candidate_) {
     // The held measurement moves like the state would, so the next one can be compared.
-    const Eigen::Matrix4d Qc = markov_ ? Eigen::Matrix4d(Q + G * Pbb_ * G.transpose()) : Q;
+    const Eigen::Matrix4d Qc = markov_ ? Eigen::Matrix4d(Qm + G * Pbb_ * G.transpose()) : Qm;
     candidate_ += dx;
     candidate_[3] = wrapAngle(candidate_[3]);
     candidate_P_ += Qc;
@@ -205,7 +209,7 @@ bool KalmanFilter::applyMotion(const Eigen::Vector4d& dx_model, const Eigen::Mat
   if (!initialized_) return false;
   x_ += dx;
   x_[3] = wrapAngle(x_[3]);
-  P_ += Q;
+  P_ += Qm;
   // With latency the interval moved over holds older commands than this call's: the
   // state moved if that motion did.
   return dx != Eigen::Vector4d::Zero();

@@ -1275,3 +1275,35 @@ TEST(KalmanFilterDetectorError, AddMeasurementDriftWidensThePredictionByQ) {
 
 }  // namespace
 }  // namespace tcmpc::estimation
+
+namespace tcmpc::estimation {
+namespace {
+
+// GIVEN the input model with kf.motion_noise_fraction f WHEN a frame's predicted motion is
+// dx THEN the prediction's covariance grows by Q(ts) plus diag((f dx)^2): the filter with
+// f = 0.2 and the one with f = 0 differ by exactly that after the same predict().
+TEST(KalmanFilterMotionNoise, ThePredictionWidensInProportionToThePredictedMotion) {
+  KfSettings s;
+  s.velocity_lag_s.setZero();  // dx = ts L u exactly
+  s.measurement_noise = MeasurementNoise::kFixed;
+  KalmanFilter plain(s, 0.1);
+  s.motion_noise_fraction = 0.2;
+  KalmanFilter scaled(s, 0.1);
+  const Eigen::Vector4d z0(0.0, 0.0, 1.0, 0.0);
+  for (KalmanFilter* kf : {&plain, &scaled}) {
+    kf->update(z0);
+    kf->update(z0);
+    ASSERT_TRUE(kf->initialized());
+  }
+  const Eigen::Vector4d u(0.5, -0.2, 0.1, 0.3);
+  const double ts = 0.1;
+  plain.predict(u, kI, ts);
+  scaled.predict(u, kI, ts);
+  const Eigen::Vector4d dx = ts * u;
+  const Eigen::Matrix4d expected = (0.2 * dx).cwiseAbs2().asDiagonal();
+  EXPECT_LT(maxAbs(scaled.covariance() - plain.covariance() - expected), 1e-15);
+  EXPECT_LT(maxAbs(scaled.estimate() - plain.estimate()), 1e-15);
+}
+
+}  // namespace
+}  // namespace tcmpc::estimation

@@ -85,6 +85,11 @@ struct KfSettings {
   Eigen::Vector4d tracking_error_std{0.015, 0.015, 0.005, 0.0005};
   /// Its growth with the command not yet followed, |u_i - v_i|, per input, [0, 100].
   Eigen::Vector4d tracking_error_gain{0.25, 0.25, 0.15, 0.0};
+  /// Model input: std of the predicted motion's relative error, [0, 10]: the prediction
+  /// L_u int v dt is off in proportion to itself (L_u's depth, the lever arm, the image's
+  /// exposure instant), so each component's process noise gains (motion_noise_fraction
+  /// dx_i)^2. 0 (default): none.
+  double motion_noise_fraction{0.0};
   /// Random-walk density of the features, std accumulated over 1 s,
   /// (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see fields()).
   /// With gauss_markov calibrated on the innovations at 0.0003, 0.0003, 0.0003, 0.01
@@ -152,6 +157,7 @@ struct KfSettings {
     v({"tracking_error_time_s", "s, s, s, s", Rule::range(1e-3, 100)}, s.tracking_error_time_s);
     v({"tracking_error_std", "m/s, m/s, m/s, rad/s", Rule::range(0, 1e3)}, s.tracking_error_std);
     v({"tracking_error_gain", "", Rule::range(0, 100)}, s.tracking_error_gain);
+    v({"motion_noise_fraction", "", Rule::range(0, 10)}, s.motion_noise_fraction);
     v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", std_rule},
       s.process_noise_std);
     v({"measurement_noise", "", Rule::any()}, s.measurement_noise);
