@@ -64,4 +64,23 @@ for case in sorted(p for p in root.iterdir() if p.is_dir()):
         print(f"{case.name:20} {run.name[4:]:>5} {fmt(st):>10} {fmt(cv):>11} "
               f"{statistics.median(ages):10.1f} {fps:5.1f}")
     print(f"{case.name:20} {'mean':>5} {statistics.mean(settle):10.2f}")
+    if len(settle) > 1:
+        print(f"{case.name:20} {'med':>5} {statistics.median(settle):10.2f}  sd {statistics.stdev(settle):.3f}")
+# Paired by seed against fixed50_told: settling is quantised to a frame (33 ms) and varies
+# by several frames from seed to seed, so a difference is real only when it is well
+# outside its standard error.
+def settling(case):
+    out = {}
+    for run in (root / case).iterdir() if (root / case).is_dir() else []:
+        st = json.loads((run / "summary.json").read_text()).get("settling_time_s")
+        out[run.name] = st if st is not None else float("inf")
+    return out
+ref = settling("fixed50_told")
+for case in ("jitter_per_frame", "jitter_untold", "jitter_fixed50", "fixed50_per_frame"):
+    cur = settling(case)
+    d = [cur[k] - ref[k] for k in sorted(cur) if k in ref]
+    if len(d) > 1:
+        se = statistics.stdev(d) / len(d) ** 0.5
+        print(f"{case} - fixed50_told, paired over {len(d)} seeds: mean {statistics.mean(d):+.3f} s "
+              f"(standard error {se:.3f}), median {statistics.median(d):+.3f} s")
 EOF
