@@ -484,6 +484,44 @@ TEST(Pipeline, APredictionWithoutAValidInteractionIsAFaultAndHovers) {
   EXPECT_TRUE(faulted);  // the predicted a_n did cross zero: the guarded path ran
 }
 
+// GIVEN the detector's slow error (kf.detector_error_std 0.5 px, 0.3 s) on a still tag
+// WHEN the tag then appears shifted, once right after a detection and once after ten
+// frames without one THEN the shift's NIS after the gap is less than half of it after one
+// frame: the error decorrelates with the time since the last measurement,
+// 1 - exp(-2 gap / T), 0.91 against 0.20 of its variance; without the slow error the two
+// NIS agree within 10 % (only the tiny process noise grew).
+TEST(Pipeline, GivenTheDetectorErrorThenTheShiftAfterAGapIsLessSurprising) {
+  const auto nisOfShift = [](double detector_px, int gap_frames) {
+    PipelineSettings s = ibvsSettings();
+    s.use_kf = true;
+    s.kf.model = estimation::KfModel::kRandomWalk;
+    s.kf.process_noise_std = Eigen::Vector4d::Constant(1e-6);
+    s.kf.velocity_noise_std.setZero();
+    s.kf.pixel_noise_std = 0.05;
+    s.kf.detector_error_std = detector_px;
+    s.kf.detector_error_time_s = 0.3;
+    s.kf.max_coast_s = 1.0;
+    Pipeline p(s);
+    Observation o = seen(s, {0.2, 0.1, 2.0});
+    const Observation gone;
+    double t = 0.0;
+    for (int k = 0; k < 30; ++k, t += s.control.ts) {
+      Observation f = k < 30 - gap_frames ? o : gone;
+      f.t = t;
+      p.step(f);
+    }
+    Observation shifted = seen(s, {0.2005, 0.1, 2.0});
+    shifted.t = t;
+    return p.step(shifted).nis;
+  };
+  const double slow_1 = nisOfShift(0.5, 0), slow_gap = nisOfShift(0.5, 10);
+  const double white_1 = nisOfShift(0.0, 0), white_gap = nisOfShift(0.0, 10);
+  ASSERT_GT(slow_1, 0.0);
+  ASSERT_GT(white_1, 0.0);
+  EXPECT_LT(slow_gap, 0.5 * slow_1);
+  EXPECT_NEAR(white_gap / white_1, 1.0, 0.1);
+}
+
 TEST(Pipeline, FramesAreNumberedInOrder) {
   Pipeline p(ibvsSettings());
   Observation o;
