@@ -176,14 +176,14 @@ struct Pair {
   int converged{0};
 };
 
-// The README's KF tables: rendered camera, mission off (both settings scored on 20 s).
+// The README's KF tables: rendered camera, mission off, 10 s runs as in its comparison.
 Pair flySeeds(const std::string& config_file, bool kf) {
   Pair p;
   for (int seed = 1; seed <= 10; ++seed) {
     config::AppConfig cfg =
         load(config_file,
              {"control.controller=tcmpc", std::string("kf.enabled=") + (kf ? "true" : "false"),
-              "sim.seed=" + std::to_string(seed)},
+              "sim.seed=" + std::to_string(seed), "sim.duration=10"},
              "render");
     const runner::RunSummary s = fly(cfg);
     EXPECT_EQ(s.input_violations, 0) << "seed " << seed;
@@ -199,7 +199,7 @@ TEST(KalmanFilter, GivenBurstyDropoutsThenTcMpcWithKfConvergesAndBeatsNoKf) {
   const std::string scenario = std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml";
   const Pair with = flySeeds(scenario, true), without = flySeeds(scenario, false);
   EXPECT_GE(with.converged, 9);
-  EXPECT_LT(with.osc, 0.5 * without.osc);  // README: 64 % lower
+  EXPECT_LT(with.osc, 0.5 * without.osc);
   EXPECT_LT(with.rmse_error, without.rmse_error);
   EXPECT_LT(with.rmse_joint, without.rmse_joint);
 }
@@ -207,7 +207,7 @@ TEST(KalmanFilter, GivenBurstyDropoutsThenTcMpcWithKfConvergesAndBeatsNoKf) {
 TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheErrorAndDampsTheCommands) {
   const Pair with = flySeeds("", true), without = flySeeds("", false);
   EXPECT_LE(with.rmse_error, 1.05 * without.rmse_error);
-  EXPECT_LT(with.osc, without.osc);  // README: 18 % lower
+  EXPECT_LT(with.osc, without.osc);
 }
 
 // Latency (docs/filter.md): GIVEN images two frames old (sim.latency_frames
