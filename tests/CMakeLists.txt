@@ -14,6 +14,8 @@ add_dependencies(hostile_inputs_test tcmpc-ibvs)
 # COST (s, roughly, on 2 cores): the long ones start first under ctest -j.
 tcmpc_add_test(closed_loop_test SOURCES closed_loop_test.cpp DEPS tcmpc::runner tcmpc::config
   COST 100)
+# A course of three gates crossed in order, tag and gate targets (geometric, seconds).
+tcmpc_add_test(course_test SOURCES course_test.cpp DEPS tcmpc::runner tcmpc::config COST 10)
 # The filter's innovations unit and white on geometric flights (seconds).
 tcmpc_add_test(innovation_test SOURCES innovation_test.cpp DEPS tcmpc::runner tcmpc::config
   COST 15)

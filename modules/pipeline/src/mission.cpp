@@ -4,14 +4,29 @@
 
 namespace tcmpc::pipeline {
 
-Mission::Mission(const MissionSettings& settings, features::MountKind mount, double ts)
-    : settings_(settings), mount_(mount), ts_(ts) {
+Mission::Mission(const MissionSettings& settings, features::MountKind mount, double ts,
+                 int gates)
+    : settings_(settings), mount_(mount), ts_(ts), gates_(gates) {
   if (!(ts > 0.0)) throw std::invalid_argument("mission: the frame period must be > 0");
+  if (gates < 1) throw std::invalid_argument("mission: a course needs at least one gate");
 }
 
 void Mission::enter(Phase p, double t) {
   phase_ = p;
-  starts_[static_cast<size_t>(p)] = t;
+  // The first gate's phase times: the later gates' acquire, servo and traverse follow.
+  if (!starts_[static_cast<size_t>(p)]) starts_[static_cast<size_t>(p)] = t;
+}
+
+void Mission::nextGate(double t) {
+  ++gate_;
+  gate_changed_ = true;
+  enter(Phase::kAcquire, t);
+  acquire_t_ = t;
+  held_s_ = 0.0;
+  travelled_m_ = 0.0;
+  search_yaw_ = 0.0;
+  search_dir_ = 1.0;
+  search_arc_ = kSearchArcStep;
 }
 
 void Mission::search(StepRecord& r) {
@@ -25,10 +40,13 @@ void Mission::search(StepRecord& r) {
 }
 
 void Mission::update(StepRecord& r) {
-  if (!starts_[0]) starts_[0] = r.t;
+  if (!starts_[0]) {
+    starts_[0] = r.t;
+    acquire_t_ = r.t;
+  }
   if (phase_ == Phase::kAcquire && r.servoing) enter(Phase::kServo, r.t);
   if (phase_ == Phase::kAcquire && settings_.search_yaw_rate > 0.0 &&
-      r.t - *starts_[0] >= settings_.search_after_s - 1e-9)
+      r.t - acquire_t_ >= settings_.search_after_s - 1e-9)
     search(r);
   if (phase_ == Phase::kServo && settings_.enabled) {
     // Converged by what the vehicle knows (the error the controller used); a coasted
@@ -43,7 +61,11 @@ void Mission::update(StepRecord& r) {
   }
   if (phase_ == Phase::kTraverse) {
     if (travelled_m_ >= settings_.traverse_distance - 1e-9) {
-      enter(Phase::kDone, r.t);
+      if (gate_ + 1 < gates_) {
+        nextGate(r.t);
+      } else {
+        enter(Phase::kDone, r.t);
+      }
     } else {
       // Straight ahead along the optical axis (body x for the forward camera): the
       // lateral and vertical velocity loops hold the alignment the servoing reached.

@@ -41,6 +41,12 @@ Pipeline::Pipeline(const PipelineSettings& settings)
       kf_(kfSettingsFor(settings), settings.control.ts),
       focal_px_(std::sqrt(settings.intrinsics.px * settings.intrinsics.py)) {}
 
+void Pipeline::restart() {
+  const int frame = frame_;  // the records keep counting frames
+  *this = Pipeline(settings_);
+  frame_ = frame;
+}
+
 void Pipeline::holdCorners(const features::Measurement& m) {
   corners_ = measured_corners_;
   corners_q_ = m.q;

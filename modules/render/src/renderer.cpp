@@ -87,9 +87,20 @@ mrpt::opengl::CSetOfTriangles::Ptr boxTriangles(const std::vector<Box>& boxes) {
     const float x[2] = {static_cast<float>(b.min.x()), static_cast<float>(b.max.x())};
     const float y[2] = {static_cast<float>(b.min.y()), static_cast<float>(b.max.y())};
     const float z[2] = {static_cast<float>(b.min.z()), static_cast<float>(b.max.z())};
-    const auto corner = [&](int i, int j, int k) { return P(x[i], y[j], z[k]); };
+    const bool placed = !b.w_R.isIdentity(0.0) || !b.w_t.isZero(0.0);
+    const auto toWorld = [&](const P& p) {
+      if (!placed) return p;  // the world-aligned boxes stay exactly as they were
+      const Eigen::Vector3d w = b.w_R * Eigen::Vector3d(p.x, p.y, p.z) + b.w_t;
+      return P(static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z()));
+    };
+    const auto corner = [&](int i, int j, int k) { return toWorld(P(x[i], y[j], z[k])); };
     const auto quad = [&](const P& a, const P& b2, const P& c, const P& d,
-                          const mrpt::math::TVector3Df& n) {
+                          const mrpt::math::TVector3Df& n_box) {
+      mrpt::math::TVector3Df n = n_box;
+      if (placed) {
+        const Eigen::Vector3d w = b.w_R * Eigen::Vector3d(n_box.x, n_box.y, n_box.z);
+        n = {static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z())};
+      }
       // Light from above (-z, NED) and a little from the south-west.
       const float shade = 0.65f + 0.3f * std::max(0.0f, -n.z) + 0.12f * (n.x < 0 ? 1.0f : 0.0f) +
                           0.06f * (n.y < 0 ? 1.0f : 0.0f);
@@ -146,6 +157,8 @@ void checkTag(const Tag& t) {
 
 void checkScene(const Scene& s) {
   if (s.draw_tag) checkTag(s.tag);
+  for (const Tag& t : s.more_tags)
+    if (s.draw_tag) checkTag(t);
   if (!(s.ground_extent > 0.0) || !(s.ground_cell > 0.0))
     throw std::invalid_argument("render: tag size and ground sizes must be > 0");
   for (const Wall& w : s.walls) {
@@ -199,6 +212,15 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k)
     tag->enableTextureLinearInterpolation(true);
     tag->setPose(toPose(t.w_R_tag, t.w_t_tag));
     gl.insert(tag);
+    for (const Tag& more : scene.more_tags) {
+      auto copy = mrpt::opengl::CTexturedPlane::Create();
+      const float h = static_cast<float>(0.5 * more.size * more.cells / more.border_cells);
+      copy->setPlaneCorners(-h, h, -h, h);
+      copy->assignImage(tagTexture(more));
+      copy->enableTextureLinearInterpolation(true);
+      copy->setPose(toPose(more.w_R_tag, more.w_t_tag));
+      gl.insert(copy);
+    }
   }
 
   mrpt::opengl::CFBORender::Parameters p(static_cast<unsigned>(k.width),

@@ -82,6 +82,7 @@ LoopResult runFrames(const LoopParts& parts, RoiHint& hint, Runner& runner) {
     hint.update(r, found);
     if (parts.mission) parts.mission->update(r);
     parts.pipeline.commandSent(r.u);
+    const bool next_gate = parts.mission && parts.mission->takeGateChange();
     const bool stop = runner.stopRequested();
     if (stop) parts.pipeline.forceHover(r, pipeline::Fault::kInterrupted);
     const LinkRow link = parts.plant.apply(r.u, f, obs.have_attitude);
@@ -101,6 +102,11 @@ LoopResult runFrames(const LoopParts& parts, RoiHint& hint, Runner& runner) {
       break;
     }
     if (parts.mission && parts.mission->finished(r.t)) break;
+    if (next_gate) {
+      parts.pipeline.restart();
+      hint.forget();
+      if (parts.next_gate) parts.next_gate(parts.mission->gate());
+    }
   }
   if (result.end == LoopEnd::kDone) {  // a link that failed with the last frame
     if (std::string why = parts.plant.fault(); !why.empty()) {

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -98,10 +99,13 @@ std::optional<std::string> divergence(const sim::SimFrame& f, double max_command
 
 }  // namespace
 
-render::Tag tagPattern(const config::AppConfig& cfg) {
+int courseTagId(const config::AppConfig& cfg, int gate) {
+  return std::max(0, cfg.target.tag_id) + gate;
+}
+
+render::Tag tagPattern(const config::AppConfig& cfg, int gate) {
   // tag_id -1 servos on whichever tag is largest: the scene shows id 0.
-  const detection::TagBitmap b =
-      detection::tagBitmap(cfg.detection.family, std::max(0, cfg.target.tag_id));
+  const detection::TagBitmap b = detection::tagBitmap(cfg.detection.family, courseTagId(cfg, gate));
   render::Tag t;
   t.cells = b.size;
   t.border_cells = b.quadCells();
@@ -127,8 +131,11 @@ sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::Camer
   if (cfg.sim.camera_mode != sim::CameraMode::kRender)
     return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts);
   const render::Tag pattern = tagPattern(cfg);
+  std::vector<render::Tag> more;
+  for (size_t i = 1; i < sim::Simulator::gatePoses(cfg.sim).size(); ++i)
+    more.push_back(tagPattern(cfg, static_cast<int>(i)));
   return sim::Simulator(cfg.sim, cfg.target, cfg.camera.intrinsics, mount, cfg.control.ts,
-                        &pattern);
+                        &pattern, more);
 }
 
 pipeline::Observation observe(const sim::SimFrame& f) {
@@ -224,6 +231,40 @@ class TruthScorer final : public Scorer {
   bool virtual_camera_;
 };
 
+/// The course's fields; gate_crossed says whether every gate was crossed, and
+/// gate_lateral_m / gate_vertical_m are of the gate missed by the most laterally.
+void fillCourseSummary(const sim::Simulator& simulator, RunSummary* s) {
+  CourseSummary& c = s->course;
+  const auto& crossings = simulator.gateCrossings();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  c.used = true;
+  c.gates = static_cast<int>(crossings.size());
+  for (const auto& x : crossings) {
+    c.crossed.push_back(x && x->inside);
+    c.time_s.push_back(x ? x->t : nan);
+    c.lateral_m.push_back(x ? x->lateral : nan);
+    c.vertical_m.push_back(x ? x->vertical : nan);
+    c.gates_crossed += x && x->inside;
+    if (x && (!c.worst_lateral_m || std::abs(x->lateral) > *c.worst_lateral_m)) {
+      c.worst_lateral_m = std::abs(x->lateral);
+      s->gate_lateral_m = x->lateral;
+      s->gate_vertical_m = x->vertical;
+    }
+  }
+  s->gate_crossed = c.gates_crossed == c.gates;
+  if (*s->gate_crossed) c.lap_time_s = crossings.back()->t;
+}
+
+/// The bearing (rad, + right) of gate i seen from gate i - 1's centre, from the direction
+/// flown through gate i - 1: where the mission's search turns first. The course is the map
+/// the vehicle flies by; its position is not used.
+double bearingOfGate(const sim::Simulator& simulator, int i) {
+  const auto& gates = simulator.gates();
+  const sim::GatePose& from = gates[static_cast<size_t>(i - 1)];
+  const Eigen::Vector3d d = gates[static_cast<size_t>(i)].centre - from.centre;
+  return std::atan2(d.dot(from.w_R.col(1)), d.dot(from.forward()));
+}
+
 /// The summary's simulation fields: the filter's noise, the mission's phases, the gate.
 void fillSimulationSummary(const config::AppConfig& cfg, const pipeline::PipelineSettings& ps,
                            const pipeline::Mission& mission, const sim::Simulator& simulator,
@@ -235,7 +276,9 @@ void fillSimulationSummary(const config::AppConfig& cfg, const pipeline::Pipelin
   s->phase_times.servo = starts[1];
   s->phase_times.traverse = starts[2];
   s->phase_times.done = starts[3];
-  if (const auto& c = simulator.gateCrossing()) {
+  if (!cfg.sim.course.empty()) {
+    fillCourseSummary(simulator, s);
+  } else if (const auto& c = simulator.gateCrossing()) {
     s->gate_crossed = c->inside;
     s->gate_lateral_m = c->lateral;
     s->gate_vertical_m = c->vertical;
@@ -271,10 +314,14 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   sim::Simulator simulator = makeSimulator(cfg, ps.mount);
   pipeline::Pipeline pipeline(ps);
   pipeline::Mission mission(pipeline::missionFor(cfg.mission, cfg.target.gate()), ps.mount.kind,
-                            ts);
+                            ts, static_cast<int>(simulator.gates().size()));
   const bool rendered = cfg.sim.camera_mode == sim::CameraMode::kRender;
   std::optional<detection::TargetDetector> detector;
   if (rendered) detector.emplace(cfg.detection, cfg.target, cfg.camera.intrinsics);
+  // A course's gates carry tags tag_id, tag_id + 1, ...: each gate's own, or the camera
+  // would turn back to the tag of the gate just flown through, still the largest in view.
+  const bool course = !cfg.sim.course.empty();
+  if (detector && course) detector->setTagId(courseTagId(cfg, 0));
   RoiHint hint(cfg.camera.intrinsics);
 
   Runner runner(cfg, options, simulationIdentity(cfg), frames);
@@ -282,7 +329,12 @@ RunSummary runSimulation(const config::AppConfig& cfg, const RunOptions& options
   SimFeed feed(simulator, frames, rendered, cfg.limiter.max_speed);
   SimPlant plant(simulator, ts);
   TruthScorer scorer(feed, pipeline, ps, cfg.features.virtual_camera);
-  const LoopParts parts{feed, plant, scorer, pipeline, detector ? &*detector : nullptr, &mission};
+  LoopParts parts{feed, plant, scorer, pipeline, detector ? &*detector : nullptr, &mission};
+  parts.next_gate = [&](int gate) {
+    simulator.setActiveGate(static_cast<size_t>(gate));
+    if (detector) detector->setTagId(courseTagId(cfg, gate));
+    mission.setSearchBearing(bearingOfGate(simulator, gate));
+  };
   const LoopResult loop = runFrames(parts, hint, runner);
   fillSimulationSummary(cfg, ps, mission, simulator, &runner.summary());
   runner.summary().pipeline_us_median =

@@ -50,6 +50,16 @@ class JsonWriter {
   static json value(const std::optional<double>& v) { return orNull(v); }
   static json value(const std::optional<bool>& v) { return v ? json(*v) : json(nullptr); }
   static json value(const Eigen::Vector4d& v) { return {v[0], v[1], v[2], v[3]}; }
+  static json value(const std::vector<double>& v) {
+    json a = json::array();
+    for (double x : v) a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
+    return a;
+  }
+  static json value(const std::vector<bool>& v) {
+    json a = json::array();
+    for (bool x : v) a.push_back(x);
+    return a;
+  }
 
   json* out_;
 };
@@ -142,6 +152,22 @@ class JsonReader {
     }
     if (!j.is_boolean()) fail(key, "true, false or null");
     v = j.get<bool>();
+  }
+  void read(const char* key, const json& j, std::vector<bool>& v) const {
+    if (!j.is_array()) fail(key, "an array of true and false");
+    v.clear();
+    for (const json& x : j) {
+      if (!x.is_boolean()) fail(key, "an array of true and false");
+      v.push_back(x.get<bool>());
+    }
+  }
+  void read(const char* key, const json& j, std::vector<double>& v) const {
+    if (!j.is_array()) fail(key, "an array of numbers");
+    v.clear();
+    for (const json& x : j) {
+      if (!x.is_null() && !x.is_number()) fail(key, "an array of numbers or null");
+      v.push_back(x.is_null() ? std::numeric_limits<double>::quiet_NaN() : x.get<double>());
+    }
   }
   void read(const char* key, const json& j, Eigen::Vector4d& v) const {
     if (!j.is_array() || j.size() != 4) fail(key, "an array of 4 numbers");

@@ -627,6 +627,8 @@ class DistinctFiller {
   void operator()(const RecordField&, Eigen::Vector4d& v) {
     for (int i = 0; i < 4; ++i) v[i] = ++n_ + 0.125;
   }
+  void operator()(const RecordField&, std::vector<bool>& v) { v = {true, (++n_ % 2) == 0}; }
+  void operator()(const RecordField&, std::vector<double>& v) { v = {++n_ + 0.75, ++n_ + 0.5}; }
   template <class S, class P>
   void section(const RecordField&, S& sub, P&& present) {
     if constexpr (std::is_same_v<P, bool&>) present = true;

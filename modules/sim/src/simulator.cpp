@@ -14,26 +14,42 @@ constexpr double kMinDepth = 0.05;  // m: corners closer than this are not image
 
 QuadState initialState(const SimSettings& s, const features::TargetSettings& target) {
   QuadState x;
+  x.yaw = s.start_yaw_deg * kDegToRad;
   if (s.scenario == Scenario::kGate) {
-    // The start is relative to what the camera servos on: the tag, or the gate's opening
-    // (tag_behind nearer), so that a gate target starts as far from its goal as a tag does.
-    const double target_x = target.gate() ? -s.gate.tag_behind : 0.0;
-    x.p = {target_x - s.start_offset.x(), s.start_offset.y(), -s.tag_height + s.start_offset.z()};
+    // The start is relative to what the camera servos on at the first gate: the tag, or the
+    // gate's opening (tag_behind nearer), so that a gate target starts as far from its goal
+    // as a tag does; the offset is along that gate's axes (ahead, right, down).
+    const GatePose g = Simulator::gatePoses(s).front();
+    const Eigen::Vector3d aim =
+        target.gate() ? g.centre : Eigen::Vector3d(g.centre + s.gate.tag_behind * g.forward());
+    if (g.yaw == 0.0) {
+      x.p = {aim.x() - s.start_offset.x(), aim.y() + s.start_offset.y(),
+             aim.z() + s.start_offset.z()};
+    } else {
+      const Eigen::Vector3d o(-s.start_offset.x(), s.start_offset.y(), s.start_offset.z());
+      x.p = aim + g.w_R * o;
+      x.yaw += g.yaw;
+    }
   } else {
     x.p = {s.start_offset.x(), s.start_offset.y(), -s.start_offset.z()};
   }
-  x.yaw = s.start_yaw_deg * kDegToRad;
   return x;
+}
+
+/// The tag axes (x right, y down, z into the tag) in a gate's axes (forward, right, down).
+Eigen::Matrix3d tagInGate() {
+  Eigen::Matrix3d m;
+  m << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  return m;
 }
 
 /// The tag's pose in the world (NED) for the scenario: the one place both the projection
 /// and the rendered scene take it from.
 void tagPose(const SimSettings& s, Eigen::Matrix3d* w_R_tag, Eigen::Vector3d* w_t_tag) {
   if (s.scenario == Scenario::kGate) {
-    // On a vertical gate facing the approaching drone (-x): tag x = east, y = down,
-    // z = north (into the tag).
-    *w_R_tag << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-    *w_t_tag = {0.0, 0.0, -s.tag_height};
+    // On the first gate, facing the approaching drone: for the default gate tag x = east,
+    // y = down, z = north (into the tag).
+    Simulator::tagPoseOn(Simulator::gatePoses(s).front(), s.gate.tag_behind, w_R_tag, w_t_tag);
   } else {
     // On the ground: tag x = east, y = south, z = down (into the ground).
     *w_R_tag << 0, -1, 0, 1, 0, 0, 0, 0, 1;
@@ -57,7 +73,7 @@ constexpr size_t kNoiseSlack = 1u << 16;
 Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& target,
                      const features::CameraIntrinsics& intrinsics,
                      const features::CameraMount& mount, double frame_period,
-                     const render::Tag* pattern)
+                     const render::Tag* pattern, const std::vector<render::Tag>& more_patterns)
     : sim_(sim),
       target_(target),
       intrinsics_(intrinsics),
@@ -73,18 +89,22 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
   } else if (mount.kind != features::MountKind::kDownward) {
     throw std::invalid_argument("sim.scenario = 'landing' needs camera.mount = downward");
   }
-  tagPose(sim, &w_R_tag_, &w_t_tag_);
-  if (target.gate()) {
-    if (sim.scenario != Scenario::kGate)
-      throw std::invalid_argument("target.kind = 'gate' needs sim.scenario = gate");
-    target_corners_ = openingCorners(sim);
-    w_t_tag_ = 0.25 * (target_corners_[0] + target_corners_[1] + target_corners_[2] +
-                       target_corners_[3]);
+  if (target.gate() && sim.scenario != Scenario::kGate)
+    throw std::invalid_argument("target.kind = 'gate' needs sim.scenario = gate");
+  if (!sim.course.empty() && sim.scenario != Scenario::kGate)
+    throw std::invalid_argument("sim.course needs sim.scenario = gate");
+  gates_ = gatePoses(sim);
+  crossings_.assign(gates_.size(), std::nullopt);
+  if (sim.scenario == Scenario::kGate) {
+    setActiveGate(0);
+  } else {
+    tagPose(sim, &w_R_tag_, &w_t_tag_);
   }
   if (sim.camera_mode == CameraMode::kRender) {
     if (pattern == nullptr)
       throw std::invalid_argument("sim.camera_mode = 'render' needs the tag's bitmap");
-    renderer_ = std::make_unique<render::Renderer>(sceneFor(sim, target, *pattern), intrinsics);
+    renderer_ = std::make_unique<render::Renderer>(sceneFor(sim, target, *pattern, more_patterns),
+                                                   intrinsics);
     const size_t n = static_cast<size_t>(intrinsics.width) * static_cast<size_t>(intrinsics.height);
     noise_table_.resize(n + kNoiseSlack);
     std::normal_distribution<float> unit(0.0f, 1.0f);
@@ -96,31 +116,96 @@ Simulator::Simulator(const SimSettings& sim, const features::TargetSettings& tar
 Simulator::~Simulator() = default;
 Simulator::Simulator(Simulator&&) noexcept = default;
 
+std::vector<GatePose> Simulator::gatePoses(const SimSettings& sim) {
+  std::vector<GatePose> gates;
+  if (sim.course.empty()) {
+    GatePose g;
+    g.centre = {-sim.gate.tag_behind, 0.0, -sim.tag_height};
+    g.width = sim.gate.opening_width;
+    g.height = sim.gate.opening_height;
+    gates.push_back(g);
+    return gates;
+  }
+  for (size_t i = 0; i + kCourseFields <= sim.course.size(); i += kCourseFields) {
+    const double* c = &sim.course[i];
+    GatePose g;
+    g.centre = {c[0], c[1], -c[2]};
+    g.yaw = c[3] * kDegToRad;
+    g.w_R = common::rotationFromRpy(0.0, 0.0, g.yaw);
+    g.width = g.height = c[4];
+    gates.push_back(g);
+  }
+  return gates;
+}
+
+void Simulator::tagPoseOn(const GatePose& g, double tag_behind, Eigen::Matrix3d* w_R_tag,
+                          Eigen::Vector3d* w_t_tag) {
+  *w_R_tag = g.w_R * tagInGate();
+  *w_t_tag = g.centre + tag_behind * g.forward();
+}
+
+void Simulator::setActiveGate(size_t i) {
+  if (i >= gates_.size())
+    throw std::out_of_range("sim: gate " + std::to_string(i) + " of a course of " +
+                            std::to_string(gates_.size()));
+  active_ = i;
+  tagPoseOn(gates_[i], sim_.gate.tag_behind, &w_R_tag_, &w_t_tag_);
+  if (target_.gate()) {
+    target_corners_ = openingCorners(gates_[i], sim_.gate.depth);
+    w_t_tag_ = 0.25 * (target_corners_[0] + target_corners_[1] + target_corners_[2] +
+                       target_corners_[3]);
+  }
+}
+
+namespace {
+
+/// Boxes built axis-aligned about a gate's centre, turned with the gate about it (a gate of
+/// yaw 0 keeps its world-aligned boxes exactly).
+void turnWithGate(const GatePose& g, std::vector<render::Box>::iterator first,
+                  std::vector<render::Box>::iterator last) {
+  if (g.yaw == 0.0) return;
+  for (auto b = first; b != last; ++b) {
+    b->w_R = g.w_R;
+    b->w_t = g.centre - g.w_R * g.centre;
+  }
+}
+
+}  // namespace
+
 std::vector<render::Box> Simulator::gateBoxes(const SimSettings& sim) {
-  const GateSettings& g = sim.gate;
-  const double x0 = -g.tag_behind - 0.5 * g.depth, x1 = -g.tag_behind + 0.5 * g.depth;
-  const double w = 0.5 * g.opening_width, f = g.frame;
-  const double top = -(sim.tag_height + 0.5 * g.opening_height);     // NED z of the top
-  const double bottom = -(sim.tag_height - 0.5 * g.opening_height);  // and the bottom
-  const std::array<float, 3> colour{{static_cast<float>(g.rgb.x()), static_cast<float>(g.rgb.y()),
-                                     static_cast<float>(g.rgb.z())}};
+  const GateSettings& s = sim.gate;
+  const std::array<float, 3> colour{{static_cast<float>(s.rgb.x()), static_cast<float>(s.rgb.y()),
+                                     static_cast<float>(s.rgb.z())}};
   std::vector<render::Box> boxes;
-  boxes.push_back({{x0, -w - f, top - f}, {x1, -w, 0.0}, colour});     // left post
-  boxes.push_back({{x0, w, top - f}, {x1, w + f, 0.0}, colour});       // right post
-  boxes.push_back({{x0, -w - f, top - f}, {x1, w + f, top}, colour});  // top bar
-  if (bottom < -f)
-    boxes.push_back({{x0, -w, bottom}, {x1, w, bottom + f}, colour});  // bottom bar
+  for (const GatePose& g : gatePoses(sim)) {
+    const size_t first = boxes.size();
+    const double x0 = g.centre.x() - 0.5 * s.depth, x1 = g.centre.x() + 0.5 * s.depth;
+    const double y = g.centre.y(), w = 0.5 * g.width, f = s.frame;
+    const double top = g.centre.z() - 0.5 * g.height;     // NED z of the top
+    const double bottom = g.centre.z() + 0.5 * g.height;  // and the bottom
+    boxes.push_back({{x0, y - w - f, top - f}, {x1, y - w, 0.0}, colour});     // left post
+    boxes.push_back({{x0, y + w, top - f}, {x1, y + w + f, 0.0}, colour});     // right post
+    boxes.push_back({{x0, y - w - f, top - f}, {x1, y + w + f, top}, colour});  // top bar
+    if (bottom < -f)
+      boxes.push_back({{x0, y - w, bottom}, {x1, y + w, bottom + f}, colour});  // bottom bar
+    turnWithGate(g, boxes.begin() + static_cast<long>(first), boxes.end());
+  }
   return boxes;
 }
 
 std::array<Eigen::Vector3d, 4> Simulator::openingCorners(const SimSettings& sim) {
-  const GateSettings& g = sim.gate;
-  const double x = -g.tag_behind - 0.5 * g.depth;  // the front face, seen on the approach
-  const double w = 0.5 * g.opening_width;
-  const double top = -(sim.tag_height + 0.5 * g.opening_height);
-  const double bottom = -(sim.tag_height - 0.5 * g.opening_height);
-  // Seen from the south (the approach), west is on the left and NED z up is negative.
-  return {{{x, -w, top}, {x, w, top}, {x, w, bottom}, {x, -w, bottom}}};
+  return openingCorners(gatePoses(sim).front(), sim.gate.depth);
+}
+
+std::array<Eigen::Vector3d, 4> Simulator::openingCorners(const GatePose& g, double depth) {
+  const double x = -0.5 * depth;  // the front face, seen on the approach
+  const double w = 0.5 * g.width, h = 0.5 * g.height;
+  // Seen from the approach, left is on the left and NED z up is negative.
+  const std::array<Eigen::Vector3d, 4> local{
+      {{x, -w, -h}, {x, w, -h}, {x, w, h}, {x, -w, h}}};
+  std::array<Eigen::Vector3d, 4> out;
+  for (int i = 0; i < 4; ++i) out[i] = g.centre + g.w_R * local[i];
+  return out;
 }
 
 namespace {
@@ -260,7 +345,8 @@ void Simulator::addRoom(const SimSettings& sim, render::Scene* scene) {
 }
 
 render::Scene Simulator::sceneFor(const SimSettings& sim, const features::TargetSettings& target,
-                                  const render::Tag& pattern) {
+                                  const render::Tag& pattern,
+                                  const std::vector<render::Tag>& more_patterns) {
   render::Scene scene;
   scene.tag = pattern;
   scene.tag.size = target.tag_size;
@@ -269,13 +355,30 @@ render::Scene Simulator::sceneFor(const SimSettings& sim, const features::Target
   if (sim.scenario == Scenario::kGate) {
     scene.boxes = gateBoxes(sim);
     scene.draw_tag = sim.gate.tag;
-    if (sim.gate.tag) {
-      // The tag's board (behind the tag plane) and its stand.
+    const std::vector<GatePose> gates = gatePoses(sim);
+    for (size_t i = 0; sim.gate.tag && i < gates.size(); ++i) {
+      // Each gate's tag, its board (behind the tag plane) and its stand.
+      const GatePose& g = gates[i];
+      Eigen::Matrix3d w_R_tag;
+      Eigen::Vector3d t;
+      tagPoseOn(g, sim.gate.tag_behind, &w_R_tag, &t);
+      if (i > 0) {
+        render::Tag more = i - 1 < more_patterns.size() ? more_patterns[i - 1] : pattern;
+        more.size = target.tag_size;
+        more.w_R_tag = w_R_tag;
+        more.w_t_tag = t;
+        scene.more_tags.push_back(std::move(more));
+      }
       const double b = 0.5 * tag_side + 0.05;
       const std::array<float, 3> board{{0.85f, 0.85f, 0.82f}}, stand{{0.35f, 0.35f, 0.38f}};
+      const size_t first = scene.boxes.size();
+      // In the gate's axes about its centre: t.x() is the tag's distance along them.
+      const double tx = g.centre.x() + sim.gate.tag_behind, ty = g.centre.y();
       scene.boxes.push_back(
-          {{0.004, -b, -sim.tag_height - b}, {0.03, b, -sim.tag_height + b}, board});
-      scene.boxes.push_back({{0.03, -0.03, -sim.tag_height + b}, {0.06, 0.03, 0.0}, stand});
+          {{tx + 0.004, ty - b, t.z() - b}, {tx + 0.03, ty + b, t.z() + b}, board});
+      scene.boxes.push_back(
+          {{tx + 0.03, ty - 0.03, t.z() + b}, {tx + 0.06, ty + 0.03, 0.0}, stand});
+      turnWithGate(g, scene.boxes.begin() + static_cast<long>(first), scene.boxes.end());
     }
     addRoom(sim, &scene);
   } else {
@@ -416,6 +519,24 @@ SimFrame Simulator::delivered(SimFrame f) {
   return out;
 }
 
+void Simulator::watchCrossing(size_t gate, const Eigen::Vector3d& before,
+                              const Eigen::Vector3d& after, double t, double dt) {
+  // The gate's plane, in its axes: ahead of it along the direction flown through.
+  const GatePose& g = gates_[gate];
+  const double s0 = (before - g.centre).dot(g.forward()), s1 = (after - g.centre).dot(g.forward());
+  if (!(s0 < 0.0 && s1 >= 0.0)) return;
+  const double a = -s0 / (s1 - s0);
+  const Eigen::Vector3d d = before + a * (after - before) - g.centre;
+  GateCrossing c;
+  c.t = t + a * dt;
+  c.lateral = d.dot(g.w_R.col(1));
+  c.vertical = d.dot(g.w_R.col(2));
+  const double clearance = sim_.gate.clearance;
+  c.inside = std::abs(c.lateral) <= 0.5 * g.width - clearance &&
+             std::abs(c.vertical) <= 0.5 * g.height - clearance;
+  crossings_[gate] = c;
+}
+
 QuadState Simulator::movedBack(const QuadState& s, double tau) {
   // Along the velocity and the yaw rate; roll and pitch held (a few ms of exposure).
   QuadState back = s;
@@ -480,24 +601,14 @@ void Simulator::renderInto(SimFrame* f) {
 void Simulator::apply(const Eigen::Vector4d& u, double duration) {
   const int steps = sim_.physicsSteps(duration);
   const double dt = duration / steps;
-  const double gate_x = -sim_.gate.tag_behind;  // the gate plane, world north, m
   for (int i = 0; i < steps; ++i) {
     const Eigen::Vector3d before = quad_.state().p;
     quad_.step(u, dt);
     const Eigen::Vector3d after = quad_.state().p;
-    if (sim_.scenario == Scenario::kGate && !crossing_ && before.x() < gate_x &&
-        after.x() >= gate_x) {
-      const double a = (gate_x - before.x()) / (after.x() - before.x());
-      const Eigen::Vector3d p = before + a * (after - before);
-      GateCrossing c;
-      c.t = t_ + (i + a) * dt;
-      c.lateral = p.y();
-      c.vertical = p.z() + sim_.tag_height;
-      const GateSettings& g = sim_.gate;
-      c.inside = std::abs(c.lateral) <= 0.5 * g.opening_width - g.clearance &&
-                 std::abs(c.vertical) <= 0.5 * g.opening_height - g.clearance;
-      crossing_ = c;
-    }
+    // The gates up to the active one: the mission moves on when the traverse command has
+    // flown its distance, and the vehicle, lagging its command, may pass the plane after.
+    for (size_t g = 0; sim_.scenario == Scenario::kGate && g <= active_; ++g)
+      if (!crossings_[g]) watchCrossing(g, before, after, t_ + i * dt, dt);
   }
   t_ += duration;
 }

@@ -113,6 +113,8 @@ class TagDetector {
 
   const DetectorSettings& settings() const { return settings_; }
   int tagId() const { return tag_id_; }
+  /// Servo on another tag from the next detection on (a course: the next gate's).
+  void setTagId(int id) { tag_id_ = id; }
 
  private:
   struct Impl;

@@ -17,6 +17,11 @@ class TargetDetector {
   TargetDetector(const DetectorSettings& s, const features::TargetSettings& target,
                  const features::CameraIntrinsics& intrinsics);
 
+  /// The AprilTag detector: servo on tag `id` from now on (a gate detector ignores it).
+  void setTagId(int id) {
+    if (tag_) tag_->setTagId(id);
+  }
+
   Detection detect(const vpImage<unsigned char>& image,
                    const std::optional<features::Corners>& predicted = std::nullopt) {
     return tag_ ? tag_->detect(image, predicted) : gate_->detect(image, predicted);

@@ -1,10 +1,12 @@
 // The mission around the servoing (the paper's experiment): acquire (hover until
 // the tag is seen; with mission.search_yaw_rate, turn to look for it) -> servo -> traverse (once |e| < threshold has held for hold_s, fly
 // forward through the gate at a set speed, holding the alignment the servoing reached)
-// -> done (hover). With a downward camera there is no gate: done follows the hold.
+// -> done (hover). With a downward camera there is no gate: done follows the hold. A course
+// of several gates repeats acquire -> servo -> traverse for each gate in turn.
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <optional>
 
 #include "tcmpc/common/enum_names.h"
@@ -66,7 +68,9 @@ class Mission {
  public:
   /// @param ts frame period, s (> 0). The traverse flies settings.traverse_distance (the
   /// caller passes gate_traverse_distance there for a gate target: missionFor()).
-  Mission(const MissionSettings& settings, features::MountKind mount, double ts);
+  /// @param gates gates of the course (>= 1): after each traverse but the last the mission
+  /// acquires the next gate (gate() moves on) instead of being done.
+  Mission(const MissionSettings& settings, features::MountKind mount, double ts, int gates = 1);
 
   /// Decides this frame's phase from the pipeline's record and, while traversing or done,
   /// replaces its command (the traverse speed forward; hover). Sets r.phase.
@@ -78,11 +82,29 @@ class Mission {
   bool finished(double t) const {
     return done() && t >= *starts_[3] + settings_.done_hover_s - 1e-9;
   }
-  /// When each phase began (s), in Phase order; empty for phases not reached.
+  /// When each phase first began (s), in Phase order; empty for phases not reached.
   const std::array<std::optional<double>, 4>& phaseStarts() const { return starts_; }
+  /// The gate of the course the mission is on (0 first).
+  int gate() const { return gate_; }
+  /// True once after update() moved on to the next gate: the caller retargets the camera
+  /// (and forgets the old gate's estimate) before the next frame.
+  bool takeGateChange() {
+    const bool changed = gate_changed_;
+    gate_changed_ = false;
+    return changed;
+  }
+  /// Where the course says the current gate is, as a yaw from the heading the last gate
+  /// was flown through (rad, + right): the search turns that way first, up to
+  /// kSearchArcStep past it, before it reverses and widens as usual.
+  void setSearchBearing(double bearing) {
+    search_dir_ = bearing < 0.0 ? -1.0 : 1.0;
+    search_arc_ = std::abs(bearing) + kSearchArcStep;
+  }
 
  private:
   void enter(Phase p, double t);
+  /// The traverse of a gate that is not the last one ended: acquire the next.
+  void nextGate(double t);
   /// Acquire with nothing in view for search_after_s: this frame's search command.
   void search(StepRecord& r);
 
@@ -91,6 +113,10 @@ class Mission {
   double ts_;
   Phase phase_{Phase::kAcquire};
   std::array<std::optional<double>, 4> starts_{};
+  int gates_{1};
+  int gate_{0};
+  bool gate_changed_{false};
+  double acquire_t_{0.0};    // when the acquire of the current gate began
   double held_s_{0.0};       // time |e| has stayed below the threshold
   double travelled_m_{0.0};  // commanded distance of the traverse so far
   // The search: yaw turned from the start heading (commanded, rad), the direction of the

@@ -128,6 +128,11 @@ class Pipeline {
   /// the traverse pushed the NIS past 400 and rejected every frame of it).
   void commandSent(const Eigen::Vector4d& u);
 
+  /// Forgets everything learnt from the frames so far (the filter's estimate, the held
+  /// plane and shape, the controller's warm start), as a new pipeline of the same settings:
+  /// the target changed (a course's next gate), and the old one's features would be wrong.
+  void restart();
+
   const features::FeatureModel& featureModel() const { return model_; }
   /// L_u the controller was given at the last frame that produced a command (zero before).
   const Eigen::Matrix4d& lastInteraction() const { return L_prev_; }

@@ -16,11 +16,15 @@
 
 namespace tcmpc::render {
 
-/// An axis-aligned box in the world frame (gate posts, top bar, a landing pad), m.
+/// A box, axis-aligned in its own frame (gate posts, top bar, a landing pad), m, placed in
+/// the world by (w_R, w_t): a point x of the box is w_R x + w_t in the world (identity: the
+/// box is axis-aligned in the world; a course's yawed gates turn theirs).
 struct Box {
   Eigen::Vector3d min{Eigen::Vector3d::Zero()};
   Eigen::Vector3d max{Eigen::Vector3d::Zero()};
   std::array<float, 3> rgb{{0.8f, 0.8f, 0.8f}};  // [0, 1]
+  Eigen::Matrix3d w_R{Eigen::Matrix3d::Identity()};
+  Eigen::Vector3d w_t{Eigen::Vector3d::Zero()};
 };
 
 /// A square fiducial: its printed bitmap and its pose. The tag frame has x to the right
@@ -50,6 +54,9 @@ struct Wall {
 struct Scene {
   Tag tag{};
   bool draw_tag{true};  // false: the tag is left out (a scene without a marker)
+  /// More tags, each with its own bitmap and pose (a course: one tag per gate); drawn when
+  /// draw_tag is.
+  std::vector<Tag> more_tags{};
   std::vector<Box> boxes{};  // a box of zero extent along an axis is drawn as one face
   std::vector<Wall> walls{};
   bool ground{true};           // a textured (checker) ground

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -119,6 +120,10 @@ struct LoopParts {
   pipeline::Pipeline& pipeline;
   detection::TargetDetector* detector{nullptr};
   pipeline::Mission* mission{nullptr};
+  /// Called once the mission moved on to the next gate of a course, before the next frame
+  /// (the simulation retargets its camera); the loop itself restarts the pipeline and the
+  /// detector's hint, whose old target is gone.
+  std::function<void(int gate)> next_gate{};
 };
 
 /// Runs frames until the feed ends, the mission finishes, a stop request (the frame in

@@ -38,6 +38,14 @@ class RoiHint {
     }
   }
 
+  /// Forgets the corners seen so far (the target changed: a course's next gate).
+  void forget() {
+    corners_.reset();
+    centre_at_detection_.reset();
+    centre_now_.reset();
+    missed_ = 0;
+  }
+
   std::optional<features::Corners> predict() const {
     if (!corners_ || missed_ > kMaxMissed) return std::nullopt;
     features::Corners c = *corners_;

@@ -12,9 +12,13 @@ namespace tcmpc::runner {
 /// The pipeline wiring of a configuration (what every front end builds).
 pipeline::PipelineSettings pipelineSettingsFor(const config::AppConfig& cfg);
 
-/// The tag the rendered camera draws (detection.family, target.tag_id, 0 for -1).
+/// The tag the rendered camera draws (detection.family, target.tag_id, 0 for -1) on gate
+/// `gate` of a course (courseTagId).
 /// @throws std::invalid_argument for an id outside the family.
-render::Tag tagPattern(const config::AppConfig& cfg);
+render::Tag tagPattern(const config::AppConfig& cfg, int gate = 0);
+/// The tag id on gate `gate` of a course (target.tag_id on the first, -1 counting as 0; then
+/// one more per gate).
+int courseTagId(const config::AppConfig& cfg, int gate);
 
 /// The simulator of a configuration, on the pipeline's camera mount.
 sim::Simulator makeSimulator(const config::AppConfig& cfg, const features::CameraMount& mount);

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 namespace tcmpc::runner {
 
@@ -41,6 +42,35 @@ struct PhaseTimes {
     v({"servo", "s", "start of the servo phase (the controller runs)"}, s.servo);
     v({"traverse", "s", "start of the traverse (flying through the gate)"}, s.traverse);
     v({"done", "s", "start of the final hover"}, s.done);
+  }
+};
+
+/// A course of gates (sim.course); `used` false without one (JSON null). The per-gate
+/// lists are in the course's order; a gate not reached has crossed false and null values.
+struct CourseSummary {
+  bool used{false};
+  int gates{0};
+  int gates_crossed{0};
+  std::optional<double> lap_time_s{};
+  std::optional<double> worst_lateral_m{};
+  std::vector<bool> crossed{};
+  std::vector<double> time_s{};     // NaN (null): the gate's plane was not reached
+  std::vector<double> lateral_m{};
+  std::vector<double> vertical_m{};
+  template <class S, class V>
+  static void fields(S& s, V& v) {
+    v({"gates", "", "gates in the course"}, s.gates);
+    v({"gates_crossed", "", "gates crossed inside their opening"}, s.gates_crossed);
+    v({"lap_time_s", "s", "time of the last gate's crossing (null: not every gate was crossed)"},
+      s.lap_time_s);
+    v({"worst_lateral_m", "m", "largest |lateral miss| over the gates reached (null: none)"},
+      s.worst_lateral_m);
+    v({"crossed", "", "per gate: crossed its plane inside the opening"}, s.crossed);
+    v({"time_s", "s", "per gate: time of the crossing (null: its plane not reached)"}, s.time_s);
+    v({"lateral_m", "m", "per gate: body centre right of the opening centre at the crossing"},
+      s.lateral_m);
+    v({"vertical_m", "m", "per gate: body centre below the opening centre at the crossing"},
+      s.vertical_m);
   }
 };
 
@@ -140,6 +170,7 @@ struct RunSummary {
   PhaseTimes phase_times{};
   std::optional<bool> gate_crossed{};
   std::optional<double> gate_lateral_m{}, gate_vertical_m{};
+  CourseSummary course{};
   int servo_frames{0};
   int servo_detected_frames{0};
   std::optional<double> servo_detection_rate{};  // derived: deriveRates()
@@ -262,12 +293,14 @@ struct RunSummary {
   static void mission(S& s, V& v) {
     v.section({"phase_times", "s", "when each mission phase began (null: not reached)"},
               s.phase_times, true);
-    v({"gate_crossed", "", "crossed the gate plane inside the opening (null: no gate or not reached)"},
+    v({"gate_crossed", "", "crossed the gate plane inside the opening (null: no gate or not reached; a course: every gate)"},
       s.gate_crossed);
-    v({"gate_lateral_m", "m", "body centre right of the opening centre at the crossing"},
+    v({"gate_lateral_m", "m", "body centre right of the opening centre at the crossing (a course: the worst gate's)"},
       s.gate_lateral_m);
-    v({"gate_vertical_m", "m", "body centre below the opening centre at the crossing"},
+    v({"gate_vertical_m", "m", "body centre below the opening centre at the crossing (a course: that gate's)"},
       s.gate_vertical_m);
+    v.section({"course", "", "the course of gates (sim.course; null without one)"}, s.course,
+              s.course.used);
     v({"servo_frames", "", "frames in the servo phase"}, s.servo_frames);
     v({"servo_detected_frames", "", "of them, with a detection"}, s.servo_detected_frames);
     v({"servo_detection_rate", "", "servo_detected_frames / servo_frames (null: none)"},

@@ -144,6 +144,9 @@ enum class CameraMode {
   kRender,     ///< draw images (MRPT, offscreen) for the real detector
 };
 
+/// Numbers per gate in sim.course: north, east, height, yaw_deg, size.
+constexpr size_t kCourseFields = 5;
+
 /// Config section `sim`.
 struct SimSettings {
   Scenario scenario{Scenario::kGate};
@@ -162,6 +165,14 @@ struct SimSettings {
   double pixel_noise{0.3};
   double min_tag_px{10.0};      // geometric mode: shortest tag edge a detector finds, px
   int latency_frames{0};        // camera latency in whole frames, [0, 30]
+  /// A course of gates (gate scenario; empty: the one gate of sim.gate, in front of the
+  /// tag at tag_height), flown in the order listed: five numbers per gate,
+  /// [north, east, height, yaw_deg, size, ...]: the opening's centre (m north and east of
+  /// the origin, m above the ground), the direction flown through it (deg from north,
+  /// clockwise seen from above) and the side of its square opening (m). Every gate has
+  /// sim.gate's bars and, when sim.gate.tag, a tag tag_behind m behind its plane;
+  /// start_offset and start_yaw_deg are taken from the first gate.
+  std::vector<double> course{};
   QuadSettings quad{};
   LossSettings loss{};
   GateSettings gate{};
@@ -182,6 +193,15 @@ struct SimSettings {
     v({"pixel_noise", "px", Rule::range(0, 100)}, s.pixel_noise);
     v({"min_tag_px", "px", Rule::ge(0)}, s.min_tag_px);
     v({"latency_frames", "", Rule::range(0, 30)}, s.latency_frames);
+    v({"course", "", Rule::any()}, s.course);
+    v.require(s.course.size() % kCourseFields == 0, "course",
+              "must hold five numbers per gate: north, east, height, yaw_deg, size");
+    bool course_sizes = true;
+    for (size_t i = 0; i + kCourseFields <= s.course.size(); i += kCourseFields)
+      course_sizes &= s.course[i + 2] > 0.0 && s.course[i + 4] > 0.0 &&
+                      std::abs(s.course[i + 3]) <= 180.0;
+    v.require(course_sizes, "course",
+              "each gate needs height > 0, size > 0 and yaw_deg in [-180, 180]");
     v.section("quad", s.quad);
     v.section("loss", s.loss);
     v.section("gate", s.gate);
@@ -234,6 +254,16 @@ struct SimFrame {
   features::Corners capture_corners{features::zeroCorners()};
 };
 
+/// One gate of the scene in the world: the frame of its opening (columns: the direction
+/// flown through, right, down; NED) and the opening's centre and size.
+struct GatePose {
+  Eigen::Matrix3d w_R{Eigen::Matrix3d::Identity()};
+  Eigen::Vector3d centre{Eigen::Vector3d::Zero()};  // m, NED
+  double yaw{0.0};                                  // rad
+  double width{1.0}, height{1.0};                   // opening, m
+  Eigen::Vector3d forward() const { return w_R.col(0); }
+};
+
 /// Where the vehicle passed the gate plane (gate scenario).
 struct GateCrossing {
   double t{0.0};         // s
@@ -251,9 +281,12 @@ class Simulator {
   /// loss chain.
   /// @param pattern render mode: the tag's printed bitmap (cells, border, pixels; its
   /// size and pose are the simulator's)
+  /// @param more_patterns render mode, a course: the bitmaps of the tags on the second,
+  /// third, ... gate (missing ones: `pattern` again)
   Simulator(const SimSettings& sim, const features::TargetSettings& target,
             const features::CameraIntrinsics& intrinsics, const features::CameraMount& mount,
-            double frame_period, const render::Tag* pattern = nullptr);
+            double frame_period, const render::Tag* pattern = nullptr,
+            const std::vector<render::Tag>& more_patterns = {});
   ~Simulator();
   Simulator(Simulator&&) noexcept;
 
@@ -270,20 +303,37 @@ class Simulator {
   Eigen::Vector3d bodyVelocity() const { return quad_.bodyVelocity(); }
   double time() const { return t_; }
 
-  /// The first time the body centre passed the gate plane (gate scenario), if it has.
-  const std::optional<GateCrossing>& gateCrossing() const { return crossing_; }
+  /// The first time the body centre passed the (first) gate's plane, if it has.
+  const std::optional<GateCrossing>& gateCrossing() const { return crossings_.front(); }
+  /// The same for every gate of the course, in its order (one entry without a course).
+  const std::vector<std::optional<GateCrossing>>& gateCrossings() const { return crossings_; }
+  /// The gates of the scene (sim.course, or the one gate), world NED.
+  const std::vector<GatePose>& gates() const { return gates_; }
+  /// The gate whose target the camera servos on (its tag or its opening): 0 at the start;
+  /// the mission moves it on. Crossings are watched for it and the gates before it.
+  size_t activeGate() const { return active_; }
+  /// @throws std::out_of_range for an index past the course.
+  void setActiveGate(size_t i);
+  /// The gates of a configuration: sim.course's, or the one of sim.gate.
+  static std::vector<GatePose> gatePoses(const SimSettings& sim);
 
   /// The scene the render mode draws (gate or landing pad, tag, ground, sim.scene's room
   /// and distractors), world NED.
   static render::Scene sceneFor(const SimSettings& sim, const features::TargetSettings& target,
-                                const render::Tag& pattern);
-  /// The gate's posts and bars (gate scenario), world NED.
+                                const render::Tag& pattern,
+                                const std::vector<render::Tag>& more_patterns = {});
+  /// The gates' posts and bars (gate scenario), world NED.
   static std::vector<render::Box> gateBoxes(const SimSettings& sim);
   /// sim.scene's walls (textured planes) and distractors (boxes) into `scene`.
   static void addRoom(const SimSettings& sim, render::Scene* scene);
-  /// The inner corners of the opening's front face in the target's order (top-left,
-  /// top-right, bottom-right, bottom-left seen from the approach), world NED, m.
+  /// The inner corners of the (first) opening's front face in the target's order
+  /// (top-left, top-right, bottom-right, bottom-left seen from the approach), world NED, m.
   static std::array<Eigen::Vector3d, 4> openingCorners(const SimSettings& sim);
+  /// The same for gate g (depth: sim.gate.depth).
+  static std::array<Eigen::Vector3d, 4> openingCorners(const GatePose& g, double depth);
+  /// The tag's pose on gate g: tag_behind m behind its plane, facing the approach.
+  static void tagPoseOn(const GatePose& g, double tag_behind, Eigen::Matrix3d* w_R_tag,
+                        Eigen::Vector3d* w_t_tag);
 
  private:
   /// Normalised corners seen from body state s; false if a corner is not in front.
@@ -297,6 +347,10 @@ class Simulator {
   bool lostThisFrame(double u_chain);
   /// The frame the camera delivers now: `f` itself, or the one sim.latency_frames ago.
   SimFrame delivered(SimFrame f);
+  /// Records gate `gate`'s crossing when the body centre passed its plane between
+  /// `before` and `after` (one physics step of dt from time t).
+  void watchCrossing(size_t gate, const Eigen::Vector3d& before, const Eigen::Vector3d& after,
+                     double t, double dt);
   /// The state tau seconds earlier along the velocity and yaw rate (exposure sub-frames).
   static QuadState movedBack(const QuadState& s, double tau);
 
@@ -314,7 +368,9 @@ class Simulator {
   bool burst_{false};             // Gilbert-Elliott state: in a dropout burst
   double burst_len_{0.0};         // s spent in the current burst
   std::deque<SimFrame> delayed_;  // frames captured but not yet delivered (latency)
-  std::optional<GateCrossing> crossing_;
+  std::vector<GatePose> gates_;
+  size_t active_{0};
+  std::vector<std::optional<GateCrossing>> crossings_;  // one per gate
   // render mode
   std::unique_ptr<render::Renderer> renderer_;
   std::mt19937_64 image_rng_;
