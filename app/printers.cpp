@@ -14,6 +14,18 @@ std::string fmt(const std::optional<double>& v, const char* format) {
 
 namespace {
 
+/// What was detected, as the lines below name it: "tag" or "gate".
+const char* targetNoun(const runner::RunSummary& s) { return s.target == "gate" ? "gate" : "tag"; }
+
+/// A course's line: gates crossed, lap time, worst lateral miss.
+void printCourse(const runner::RunSummary& s) {
+  const runner::CourseSummary& c = s.course;
+  if (!c.used) return;
+  std::cout << "  course             " << c.gates_crossed << " of " << c.gates
+            << " gates crossed, lap " << fmt(c.lap_time_s, "%.2f") << " s, worst lateral miss "
+            << fmt(c.worst_lateral_m, "%.3f") << " m\n";
+}
+
 /// The Kalman filter's lines (runs with the filter on).
 void printFilter(const runner::RunSummary& s) {
   if (!s.kf) return;
@@ -39,7 +51,8 @@ void printOutcome(const runner::RunSummary& s) {
   std::cout << "  phases (start, s)  acquire " << fmt(s.phase_times.acquire, "%.2f") << ", servo "
             << fmt(s.phase_times.servo, "%.2f") << ", traverse " << fmt(s.phase_times.traverse, "%.2f")
             << ", done " << fmt(s.phase_times.done, "%.2f") << "\n";
-  if (s.gate_crossed) {
+  printCourse(s);
+  if (s.gate_crossed && !s.course.used) {
     std::cout << "  gate crossed       " << (*s.gate_crossed ? "yes" : "no");
     if (s.gate_lateral_m) {
       std::cout << " (" << fmt(s.gate_lateral_m, "%+.3f") << " m right, "
@@ -49,10 +62,13 @@ void printOutcome(const runner::RunSummary& s) {
   }
   if (s.faults > 0) std::cout << "  faults             " << s.faults << " frames (see steps.csv)\n";
   if (s.detected_frames == 0) {
-    std::cout << "  warning: the tag was never detected (out of view or too small in the "
-                 "image): check sim.start_offset, sim.start_yaw_deg, target.tag_size\n";
+    std::cout << "  warning: the " << targetNoun(s)
+              << " was never detected (out of view or too small in the image): check "
+                 "sim.start_offset, sim.start_yaw_deg, "
+              << (s.target == "gate" ? "target.gate_size" : "target.tag_size") << "\n";
   } else if (s.servoing_frames == 0) {
-    std::cout << "  warning: the tag was detected but servoing never started (no two "
+    std::cout << "  warning: the " << targetNoun(s)
+              << " was detected but servoing never started (no two "
                  "consecutive detections agreed, or every frame was a fault): see steps.csv\n";
   }
 }
@@ -63,7 +79,7 @@ void printSummary(const runner::RunSummary& s, const std::string& out, bool imag
   std::cout << "tcmpc-ibvs simulate: controller " << s.controller << ", kf "
             << (s.kf ? "on" : "off") << ", seed " << s.seed << ", " << fmt(s.duration_s, "%.1f")
             << " s (" << s.frames << " frames, " << s.detected_frames
-            << " with the tag detected)\n";
+            << " with the " << targetNoun(s) << " detected)\n";
   if (s.convergence_time_s) {
     std::cout << "  convergence time   " << fmt(s.convergence_time_s, "%.3f") << " s (|e| < 0.1)\n";
   } else {
@@ -96,7 +112,8 @@ void printSummary(const runner::RunSummary& s, const std::string& out, bool imag
               << fmt(s.detect_us_p99 / 1000.0, "%.2f") << " ms\n";
   }
   if (s.servo_frames > 0) {
-    std::cout << "  servo phase        " << s.servo_frames << " frames, tag detected in "
+    std::cout << "  servo phase        " << s.servo_frames << " frames, " << targetNoun(s)
+              << " detected in "
               << fmt(100.0 * s.servo_detected_frames / s.servo_frames, "%.1f") << " %\n";
   }
   printOutcome(s);
@@ -128,7 +145,8 @@ void printReplaySummary(const runner::RunSummary& s, const std::string& input,
   std::cout << "tcmpc-ibvs replay: " << input << ", controller " << s.controller << ", kf "
             << (s.kf ? "on" : "off") << "\n"
             << "  frames             " << s.frames_read << " read, " << s.frames_skipped
-            << " unreadable (skipped), tag detected in " << s.detected_frames << " of "
+            << " unreadable (skipped), " << targetNoun(s) << " detected in "
+            << s.detected_frames << " of "
             << s.frames << "\n"
             << "  convergence time   " << fmt(s.convergence_time_s, "%.3f")
             << " s (|e| < 0.1, measured error)\n"
@@ -146,7 +164,8 @@ void printLiveSummary(const runner::RunSummary& s, const std::string& device,
                       const std::string& out, const std::string& files) {
   std::cout << "tcmpc-ibvs live: " << device << ", controller " << s.controller << ", kf "
             << (s.kf ? "on" : "off") << "\n"
-            << "  frames             " << s.frames << " processed, tag detected in "
+            << "  frames             " << s.frames << " processed, " << targetNoun(s)
+            << " detected in "
             << s.detected_frames << "\n"
             << "  convergence time   " << fmt(s.convergence_time_s, "%.3f")
             << " s (|e| < 0.1, measured error)\n"

@@ -49,6 +49,7 @@ RunSummary runIdentity(const config::AppConfig& cfg, const std::string& scenario
   s.kf = cfg.kf.enabled;
   s.seed = cfg.sim.seed;
   s.scenario = scenario;
+  s.target = common::enumName(cfg.target.kind);
   s.error_source = error_source;
   return s;
 }

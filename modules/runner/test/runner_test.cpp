@@ -2,6 +2,7 @@
 // described once (steps.csv, summary.json, docs/outputs.md), and a clean stop.
 #include "tcmpc/runner/runner.h"
 
+#include <limits>
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -511,7 +512,29 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(l["frames_with_attitude"], 73);
   EXPECT_EQ(l["frames_dropped_driver"], 74);
   EXPECT_EQ(l.size(), 20u);  // every link key checked
-  EXPECT_EQ(r.size(), 64u);  // every key checked
+  s.target = "gate";
+  s.course.used = true;
+  s.course.gates = 2;
+  s.course.gates_crossed = 1;
+  s.course.lap_time_s = 75.5;
+  s.course.worst_lateral_m = 76.5;
+  s.course.crossed = {true, false};
+  s.course.time_s = {77.5, std::numeric_limits<double>::quiet_NaN()};
+  s.course.lateral_m = {78.5, std::numeric_limits<double>::quiet_NaN()};
+  s.course.vertical_m = {79.5, std::numeric_limits<double>::quiet_NaN()};
+  const nlohmann::json t = s.toJson();
+  EXPECT_EQ(t["target"], "gate");
+  const nlohmann::json c = t["course"];
+  EXPECT_EQ(c["gates"], 2);
+  EXPECT_EQ(c["gates_crossed"], 1);
+  EXPECT_EQ(c["lap_time_s"], 75.5);
+  EXPECT_EQ(c["worst_lateral_m"], 76.5);
+  EXPECT_EQ(c["crossed"], nlohmann::json({true, false}));
+  EXPECT_EQ(c["time_s"], nlohmann::json({77.5, nullptr}));  // not reached: null
+  EXPECT_EQ(c["lateral_m"], nlohmann::json({78.5, nullptr}));
+  EXPECT_EQ(c["vertical_m"], nlohmann::json({79.5, nullptr}));
+  EXPECT_EQ(c.size(), 8u);   // every course key checked
+  EXPECT_EQ(r.size(), 66u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {

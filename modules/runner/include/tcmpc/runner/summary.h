@@ -131,6 +131,7 @@ struct RunSummary {
   int seed{0};
   std::string scenario{};
   std::string camera_mode{};
+  std::string target{"apriltag"};
   std::string error_source{};
   double duration_s{0.0};
   int frames{0};
@@ -225,6 +226,8 @@ struct RunSummary {
     v({"seed", "", "sim.seed"}, s.seed);
     v({"scenario", "", "sim.scenario (simulate), replay, live or live sim"}, s.scenario);
     v({"camera_mode", "", "sim.camera_mode (\"\" outside simulation)"}, s.camera_mode);
+    v({"target", "", "target.kind: apriltag or gate (what was detected and servoed on)"},
+      s.target);
     v({"error_source", "", "truth: metrics on the true feature error; measured: on the filter's"},
       s.error_source);
     v({"duration_s", "s", "frames x control.ts"}, s.duration_s);
