@@ -2,7 +2,7 @@
 # TC-MPC with the Kalman filter, on the three-gate course (config/sim_course.yaml) and on
 # the paper's gate scene with the mission flying through the gate. Results: docs/course.md.
 #   tcmpc-ibvs compare --config config/compare_course.yaml --jobs 2 --out runs/compare_course
-repeats: 5
+repeats: 3
 camera_mode: render
 variants:
   - {name: tag TC-MPC+KF, controller: tcmpc, kf: true}

@@ -53,6 +53,18 @@ def top_view(ax, cfg, rows):
     ax.set_title("top view", fontsize=9)
 
 
+def level_to_real(x, y, roll, pitch):
+    """A normalised point of the level virtual camera in the real (tilted) forward camera:
+    the ray turned back by the pitch about the camera's x axis, then by the roll about its
+    optical axis (checked by eye on a rendered gate: the square lands on the opening)."""
+    pitch, roll = -pitch, -roll
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    y1, z1 = cp * y - sp, sp * y + cp
+    x, y = x / z1, y1 / z1
+    cr, sr = math.cos(roll), math.sin(roll)
+    return cr * x + sr * y, -sr * x + cr * y
+
+
 def camera_view(ax, cfg, rows, run, frame):
     img = mpimg.imread("%s/run_Images/img_%06d.png" % (run, frame))
     ax.imshow(img, cmap="gray", vmin=0, vmax=1)
@@ -69,8 +81,13 @@ def camera_view(ax, cfg, rows, run, frame):
         s = side / depth * depth / an  # side in normalised units: sqrt(a*) Z* / a_n
         corners = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5)]
         ct, st = math.cos(th), math.sin(th)
-        us = [u0 + px * (xg + s * (ct * a - st * b)) for a, b in corners]
-        vs = [v0 + py * (yg + s * (st * a + ct * b)) for a, b in corners]
+        roll, pitch = float(r["true_roll"]), float(r["true_pitch"])
+        us, vs = [], []
+        for a, b in corners:
+            x, y = xg + s * (ct * a - st * b), yg + s * (st * a + ct * b)
+            x, y = level_to_real(x, y, roll, pitch)
+            us.append(u0 + px * x)
+            vs.append(v0 + py * y)
         ax.plot(us, vs, color="lime", lw=1.5, label="measured opening")
         ax.legend(fontsize=8, loc="lower right")
     ax.set_title("camera, t = %s s (%s detector)" % (r["t"][:5], tgt["kind"]), fontsize=9)

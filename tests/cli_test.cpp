@@ -696,6 +696,26 @@ TEST(Replay, ARecordedSimulationReplaysToTheSameFeaturesAndCommands) {
   expectSameZAndU(sim2, folder);
 }
 
+// The same round trip with the gate detector (no tag in the scene): replay --target gate
+// finds the same openings in the recorded images as the flight did, so the features and
+// the commands agree frame by frame.
+TEST(Replay, ARecordedGateFlightReplaysWithTheGateDetectorToTheSameFeatures) {
+  const fs::path sim = outDir("sim_gate"), rl = outDir("rawlog_gate");
+  ASSERT_EQ(run("simulate -q --no-timing --duration 3 --save-images --set mission.enabled=false "
+                "--target gate --set sim.gate.tag=false --out " +
+                sim.string())
+                .exit_code,
+            0);
+  const Result r = run("replay -q --no-timing --target gate --input " +
+                       (sim / "run.rawlog").string() + " --out " + rl.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json flown = summaryOf(sim), replayed = summaryOf(rl);
+  ASSERT_GT(flown["detected_frames"].get<int>(), 0);  // the comparison has openings in it
+  EXPECT_EQ(replayed["detected_frames"], flown["detected_frames"]);
+  EXPECT_EQ(replayed["target"], "gate");
+  expectSameZAndU(sim, rl);
+}
+
 // Bad input: each a clear message and exit 3 (or 2 for a bad option), never a crash.
 TEST(Replay, BadInputExits3WithWhatIsWrong) {
   const fs::path d = outDir("bad");
