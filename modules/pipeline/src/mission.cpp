@@ -39,6 +39,21 @@ void Mission::search(StepRecord& r) {
   }
 }
 
+void Mission::searchIfLost(StepRecord& r) {
+  if (r.servoing && r.q[2] > 0.0) last_target_x_ = r.q[0] / r.q[2];
+  if (!r.lost || !(settings_.search_yaw_rate > 0.0)) {
+    lost_search_ = false;
+    return;
+  }
+  if (!lost_search_) {  // a new search, toward where the target was last estimated
+    lost_search_ = true;
+    search_yaw_ = 0.0;
+    search_dir_ = last_target_x_ < 0.0 ? -1.0 : 1.0;
+    search_arc_ = kSearchArcStep;
+  }
+  search(r);
+}
+
 void Mission::update(StepRecord& r) {
   if (!starts_[0]) {
     starts_[0] = r.t;
@@ -48,6 +63,7 @@ void Mission::update(StepRecord& r) {
   if (phase_ == Phase::kAcquire && settings_.search_yaw_rate > 0.0 &&
       r.t - acquire_t_ >= settings_.search_after_s - 1e-9)
     search(r);
+  if (phase_ == Phase::kServo) searchIfLost(r);
   if (phase_ == Phase::kServo && settings_.enabled) {
     // Converged by what the vehicle knows (the error the controller used); a coasted
     // frame counts, a hover (no error) resets the hold.

@@ -158,6 +158,27 @@ TEST(Mission, WithNothingInViewItSearchesInWideningArcsUntilTheControllerRuns) {
   EXPECT_EQ(found.u, Eigen::Vector4d(0.1, 0.2, 0.3, 0.4));
 }
 
+// A target lost while servoing is searched for toward the side of the image where the last
+// estimate had it: right (positive yaw rate) for a target right of centre, left for left.
+TEST(Mission, ATargetLostWhileServoingIsSearchedTowardTheSideItWasLastEstimatedOn) {
+  for (const double side : {1.0, -1.0}) {
+    MissionSettings s = settings();
+    s.search_yaw_rate = 0.4;
+    Mission m(s, features::MountKind::kForward, kTs);
+    StepRecord r = frame(0, true, 0.5);
+    r.q = Eigen::Vector4d(side * 0.3, 0.0, 1.0, 0.0);  // target centre at x = +-0.3
+    m.update(r);
+    ASSERT_EQ(r.phase, Phase::kServo);
+    r = frame(1, false, 0.0);
+    r.lost = true;  // the filter gave up: the pipeline's command is hover
+    m.update(r);
+    EXPECT_EQ(r.phase, Phase::kServo);
+    EXPECT_FALSE(r.hover);
+    EXPECT_DOUBLE_EQ(r.u[3], side * 0.4) << "side " << side;
+    EXPECT_DOUBLE_EQ(r.u.head<3>().norm(), 0.0);
+  }
+}
+
 TEST(Mission, WithoutASearchRateAcquiringHovers) {
   Mission m(settings(), features::MountKind::kForward, kTs);
   for (int k = 0; k < 50; ++k) {

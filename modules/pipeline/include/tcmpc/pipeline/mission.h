@@ -36,6 +36,9 @@ struct MissionSettings {
   /// rate (rad/s; 0: hover and wait) in arcs that widen by kSearchArcStep each time the
   /// turn reverses (+30 deg, then -60, +90, ... about the start heading), until the
   /// controller runs.
+  /// The same search, in the servo phase, once the filter has declared the target lost
+  /// (kf.max_coast_s without an accepted detection): it turns first toward the side of
+  /// the image where the last estimate had the target.
   double search_yaw_rate{0.0};
   double search_after_s{0.5};
 
@@ -105,6 +108,9 @@ class Mission {
   void enter(Phase p, double t);
   /// The traverse of a gate that is not the last one ended: acquire the next.
   void nextGate(double t);
+  /// Servo: remembers where the estimate has the target and, once it is declared lost,
+  /// replaces the hover with the search, toward that side first.
+  void searchIfLost(StepRecord& r);
   /// Acquire with nothing in view for search_after_s: this frame's search command.
   void search(StepRecord& r);
 
@@ -124,6 +130,8 @@ class Mission {
   double search_yaw_{0.0};
   double search_dir_{1.0};
   double search_arc_{kSearchArcStep};
+  double last_target_x_{0.0};  // image x of the target centre (x_n / a_n) last servoed on
+  bool lost_search_{false};    // the servo phase's search is on
 };
 
 }  // namespace tcmpc::pipeline
