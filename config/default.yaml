@@ -102,6 +102,7 @@ sim:
   pixel_noise: 0.3  # px
   min_tag_px: 10  # px
   latency_frames: 0
+  course: []
   quad:
     vel_gain_xy: 1.8  # 1/s
     vel_gain_z: 2.5  # 1/s
@@ -163,6 +164,7 @@ mission:
   done_hover_s: 1.5  # s
   search_yaw_rate: 0  # rad/s
   search_after_s: 0.5  # s
+  search_when_lost: false
 px4:
   setpoint_frame: local_ned
   setpoint_rate_hz: 30  # Hz

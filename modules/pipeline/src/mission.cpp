@@ -41,7 +41,7 @@ void Mission::search(StepRecord& r) {
 
 void Mission::searchIfLost(StepRecord& r) {
   if (r.servoing && r.q[2] > 0.0) last_target_x_ = r.q[0] / r.q[2];
-  if (!r.lost || !(settings_.search_yaw_rate > 0.0)) {
+  if (!r.lost || !settings_.search_when_lost || !(settings_.search_yaw_rate > 0.0)) {
     lost_search_ = false;
     return;
   }

@@ -164,6 +164,7 @@ TEST(Mission, ATargetLostWhileServoingIsSearchedTowardTheSideItWasLastEstimatedO
   for (const double side : {1.0, -1.0}) {
     MissionSettings s = settings();
     s.search_yaw_rate = 0.4;
+    s.search_when_lost = true;
     Mission m(s, features::MountKind::kForward, kTs);
     StepRecord r = frame(0, true, 0.5);
     r.q = Eigen::Vector4d(side * 0.3, 0.0, 1.0, 0.0);  // target centre at x = +-0.3

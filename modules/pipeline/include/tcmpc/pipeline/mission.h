@@ -36,11 +36,13 @@ struct MissionSettings {
   /// rate (rad/s; 0: hover and wait) in arcs that widen by kSearchArcStep each time the
   /// turn reverses (+30 deg, then -60, +90, ... about the start heading), until the
   /// controller runs.
-  /// The same search, in the servo phase, once the filter has declared the target lost
-  /// (kf.max_coast_s without an accepted detection): it turns first toward the side of
-  /// the image where the last estimate had the target.
   double search_yaw_rate{0.0};
   double search_after_s{0.5};
+  /// true: the same search in the servo phase, once the filter has declared the target
+  /// lost (kf.max_coast_s without an accepted detection), turning first toward the side of
+  /// the image where the last estimate had it. Off by default: on sim_course.yaml it made
+  /// the gate detector's runs worse (docs/course.md).
+  bool search_when_lost{false};
 
   template <class S, class V>
   static void fields(S& s, V& v) {
@@ -54,6 +56,7 @@ struct MissionSettings {
     v({"done_hover_s", "s", Rule::range(0, 3600)}, s.done_hover_s);
     v({"search_yaw_rate", "rad/s", Rule::range(0, 2)}, s.search_yaw_rate);
     v({"search_after_s", "s", Rule::range(0, 3600)}, s.search_after_s);
+    v({"search_when_lost", "", Rule::any()}, s.search_when_lost);
   }
 };
 
