@@ -4,14 +4,29 @@
 
 namespace tcmpc::pipeline {
 
-Mission::Mission(const MissionSettings& settings, features::MountKind mount, double ts)
-    : settings_(settings), mount_(mount), ts_(ts) {
+Mission::Mission(const MissionSettings& settings, features::MountKind mount, double ts,
+                 int gates)
+    : settings_(settings), mount_(mount), ts_(ts), gates_(gates) {
   if (!(ts > 0.0)) throw std::invalid_argument("mission: the frame period must be > 0");
+  if (gates < 1) throw std::invalid_argument("mission: a course needs at least one gate");
 }
 
 void Mission::enter(Phase p, double t) {
   phase_ = p;
-  starts_[static_cast<size_t>(p)] = t;
+  // The first gate's phase times: the later gates' acquire, servo and traverse follow.
+  if (!starts_[static_cast<size_t>(p)]) starts_[static_cast<size_t>(p)] = t;
+}
+
+void Mission::nextGate(double t) {
+  ++gate_;
+  gate_changed_ = true;
+  enter(Phase::kAcquire, t);
+  acquire_t_ = t;
+  held_s_ = 0.0;
+  travelled_m_ = 0.0;
+  search_yaw_ = 0.0;
+  search_dir_ = 1.0;
+  search_arc_ = kSearchArcStep;
 }
 
 void Mission::search(StepRecord& r) {
@@ -24,12 +39,31 @@ void Mission::search(StepRecord& r) {
   }
 }
 
+void Mission::searchIfLost(StepRecord& r) {
+  if (r.servoing && r.q[2] > 0.0) last_target_x_ = r.q[0] / r.q[2];
+  if (!r.lost || !settings_.search_when_lost || !(settings_.search_yaw_rate > 0.0)) {
+    lost_search_ = false;
+    return;
+  }
+  if (!lost_search_) {  // a new search, toward where the target was last estimated
+    lost_search_ = true;
+    search_yaw_ = 0.0;
+    search_dir_ = last_target_x_ < 0.0 ? -1.0 : 1.0;
+    search_arc_ = kSearchArcStep;
+  }
+  search(r);
+}
+
 void Mission::update(StepRecord& r) {
-  if (!starts_[0]) starts_[0] = r.t;
+  if (!starts_[0]) {
+    starts_[0] = r.t;
+    acquire_t_ = r.t;
+  }
   if (phase_ == Phase::kAcquire && r.servoing) enter(Phase::kServo, r.t);
   if (phase_ == Phase::kAcquire && settings_.search_yaw_rate > 0.0 &&
-      r.t - *starts_[0] >= settings_.search_after_s - 1e-9)
+      r.t - acquire_t_ >= settings_.search_after_s - 1e-9)
     search(r);
+  if (phase_ == Phase::kServo) searchIfLost(r);
   if (phase_ == Phase::kServo && settings_.enabled) {
     // Converged by what the vehicle knows (the error the controller used); a coasted
     // frame counts, a hover (no error) resets the hold.
@@ -43,7 +77,11 @@ void Mission::update(StepRecord& r) {
   }
   if (phase_ == Phase::kTraverse) {
     if (travelled_m_ >= settings_.traverse_distance - 1e-9) {
-      enter(Phase::kDone, r.t);
+      if (gate_ + 1 < gates_) {
+        nextGate(r.t);
+      } else {
+        enter(Phase::kDone, r.t);
+      }
     } else {
       // Straight ahead along the optical axis (body x for the forward camera): the
       // lateral and vertical velocity loops hold the alignment the servoing reached.

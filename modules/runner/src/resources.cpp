@@ -25,6 +25,9 @@ detection::TargetDetector& RunResources::detector(const config::AppConfig& cfg) 
              .emplace(key, std::make_unique<detection::TargetDetector>(cfg.detection, cfg.target,
                                                                        cfg.camera.intrinsics))
              .first;
+  // A run may have switched the tag it follows (a course's next gate): each run starts on
+  // its configuration's.
+  it->second->setTagId(cfg.target.tag_id);
   return *it->second;
 }
 

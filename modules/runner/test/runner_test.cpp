@@ -2,6 +2,7 @@
 // described once (steps.csv, summary.json, docs/outputs.md), and a clean stop.
 #include "tcmpc/runner/runner.h"
 
+#include <limits>
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -18,6 +19,7 @@
 #include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/live.h"
+#include "tcmpc/runner/resources.h"
 #include "tcmpc/replay/source.h"
 #include "tcmpc/runner/replay.h"
 #include "tcmpc/runner/simulate.h"
@@ -511,7 +513,29 @@ TEST(RunSummary, EveryKeyHoldsItsOwnField) {
   EXPECT_EQ(l["frames_with_attitude"], 73);
   EXPECT_EQ(l["frames_dropped_driver"], 74);
   EXPECT_EQ(l.size(), 20u);  // every link key checked
-  EXPECT_EQ(r.size(), 64u);  // every key checked
+  s.target = "gate";
+  s.course.used = true;
+  s.course.gates = 2;
+  s.course.gates_crossed = 1;
+  s.course.lap_time_s = 75.5;
+  s.course.worst_lateral_m = 76.5;
+  s.course.crossed = {true, false};
+  s.course.time_s = {77.5, std::numeric_limits<double>::quiet_NaN()};
+  s.course.lateral_m = {78.5, std::numeric_limits<double>::quiet_NaN()};
+  s.course.vertical_m = {79.5, std::numeric_limits<double>::quiet_NaN()};
+  const nlohmann::json t = s.toJson();
+  EXPECT_EQ(t["target"], "gate");
+  const nlohmann::json c = t["course"];
+  EXPECT_EQ(c["gates"], 2);
+  EXPECT_EQ(c["gates_crossed"], 1);
+  EXPECT_EQ(c["lap_time_s"], 75.5);
+  EXPECT_EQ(c["worst_lateral_m"], 76.5);
+  EXPECT_EQ(c["crossed"], nlohmann::json({true, false}));
+  EXPECT_EQ(c["time_s"], nlohmann::json({77.5, nullptr}));  // not reached: null
+  EXPECT_EQ(c["lateral_m"], nlohmann::json({78.5, nullptr}));
+  EXPECT_EQ(c["vertical_m"], nlohmann::json({79.5, nullptr}));
+  EXPECT_EQ(c.size(), 8u);   // every course key checked
+  EXPECT_EQ(r.size(), 66u);  // every key checked
 }
 
 TEST(RunSummary, UndefinedMetricsAreNullNeverNaN) {
@@ -627,6 +651,8 @@ class DistinctFiller {
   void operator()(const RecordField&, Eigen::Vector4d& v) {
     for (int i = 0; i < 4; ++i) v[i] = ++n_ + 0.125;
   }
+  void operator()(const RecordField&, std::vector<bool>& v) { v = {true, (++n_ % 2) == 0}; }
+  void operator()(const RecordField&, std::vector<double>& v) { v = {++n_ + 0.75, ++n_ + 0.5}; }
   template <class S, class P>
   void section(const RecordField&, S& sub, P&& present) {
     if constexpr (std::is_same_v<P, bool&>) present = true;
@@ -937,6 +963,21 @@ TEST(RunReplay, AFolderOfOnlyUndecodableImagesIsAnInputErrorWithASummary) {
   const nlohmann::json j = nlohmann::json::parse(slurp(d / "out" / "summary.json"));
   EXPECT_NE(j["abort_reason"].get<std::string>().find("none of its 3 frames"), std::string::npos)
       << j["abort_reason"];
+}
+
+// A compare worker hands one detector to run after run: a course run switches the tag it
+// follows gate by gate, and the next run must start on its own configuration's tag.
+TEST(RunResources, ADetectorIsHandedOutOnItsConfigurationsTagWhateverTheLastRunSwitchedItTo) {
+  RunResources resources;
+  config::AppConfig cfg = config::loadConfig("", {"target.tag_id=3"});
+  detection::TargetDetector& first = resources.detector(cfg);
+  EXPECT_EQ(first.tagId(), 3);
+  first.setTagId(5);  // the course's third gate
+  detection::TargetDetector& again = resources.detector(cfg);
+  EXPECT_EQ(&again, &first);  // the same settings: the same detector, not a new one
+  EXPECT_EQ(again.tagId(), 3);
+  cfg.detection.quad_decimate = 1.0;
+  EXPECT_NE(&resources.detector(cfg), &first);  // another setting: another detector
 }
 
 }  // namespace
