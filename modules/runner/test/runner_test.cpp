@@ -786,14 +786,18 @@ TEST(FrameLoop, AStopGivesTheInterruptedHoverAsTheLastRowInSimulateReplayAndLive
 }
 
 // A stop while no frame comes (a live camera that delivers nothing): the loop ends
-// without a frame, and the summary still says the run was interrupted.
+// without a frame, and the summary still says the run was interrupted. The feed ends
+// after 100 timeouts, so that a loop ignoring the stop ends as done instead of hanging.
 class NoFrameFeed final : public Feed {
  public:
   FeedFrame next() override {
     FeedFrame f;
-    f.status = ReadStatus::kTimeout;
+    f.status = ++timeouts_ > 100 ? ReadStatus::kEnd : ReadStatus::kTimeout;
     return f;
   }
+
+ private:
+  int timeouts_{0};
 };
 
 TEST(FrameLoop, AStopWhileNoFrameComesEndsTheLoopAndTheSummarySaysInterrupted) {
