@@ -6,4 +6,5 @@ tcmpc_add_module(compare
   DEPS tcmpc::runner
   PRIVATE_DEPS tcmpc::control tcmpc::sim yaml-cpp nlohmann_json::nlohmann_json)
 tcmpc_add_test(compare_test SOURCES test/compare_test.cpp test/metric_table_test.cpp
+  test/worker_test.cpp
   DEPS tcmpc::compare tcmpc::testing nlohmann_json::nlohmann_json)
