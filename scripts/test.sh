@@ -4,4 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh --tests
-ctest --test-dir build --output-on-failure -j"${JOBS:-$(nproc)}" --timeout 600
+# One slot more than the cores: the real-time tests (live, the PX4 link, Ctrl-C) spend most
+# of their time waiting on the clock, and the extra slot overlaps them with the CPU-bound
+# ones (docs/testing.md). They judge behaviour, not a schedule, so the load does not fail them.
+ctest --test-dir build --output-on-failure -j"${JOBS:-$(($(nproc) + 1))}" --timeout 600
