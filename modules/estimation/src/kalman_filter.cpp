@@ -8,6 +8,10 @@
 #include "tcmpc/common/angles.h"
 
 namespace tcmpc::estimation {
+
+double gaussMarkovDrift(double std_dev, double time_s, double gap) {
+  return -std_dev * std_dev * std::expm1(-2.0 * gap / time_s);
+}
 using common::wrapAngle;
 
 namespace {

@@ -1305,5 +1305,14 @@ TEST(KalmanFilterMotionNoise, ThePredictionWidensInProportionToThePredictedMotio
   EXPECT_LT(maxAbs(scaled.estimate() - plain.estimate()), 1e-15);
 }
 
+// The detector's slow error over a gap: none over no gap, (1 - 1/e) of its variance over
+// half its time constant (the variance of a Gauss-Markov process decorrelates at twice
+// its rate), all of it after many time constants.
+TEST(KalmanFilterDetectorError, TheDriftOverAGapIsWhatAGaussMarkovErrorDecorrelates) {
+  EXPECT_EQ(gaussMarkovDrift(0.5, 0.3, 0.0), 0.0);
+  EXPECT_NEAR(gaussMarkovDrift(0.5, 0.3, 0.15), 0.25 * (1.0 - std::exp(-1.0)), 1e-15);
+  EXPECT_NEAR(gaussMarkovDrift(0.5, 0.3, 30.0), 0.25, 1e-15);
+}
+
 }  // namespace
 }  // namespace tcmpc::estimation

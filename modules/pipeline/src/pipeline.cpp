@@ -197,8 +197,9 @@ void Pipeline::measurementNoise(const Observation& obs, std::optional<features::
         // The slow error moved by what a Gauss-Markov process of its time decorrelates
         // over the gap since the last measurement (all of its variance after a long one).
         const double gap = kf_.time() - t_last_measurement_;
-        const double moved = -std::expm1(-2.0 * gap / kf.detector_error_time_s);
-        kf_.addMeasurementDrift((kf.detector_error_std * kf.detector_error_std * moved) * JJ);
+        kf_.addMeasurementDrift(
+            estimation::gaussMarkovDrift(kf.detector_error_std, kf.detector_error_time_s, gap) *
+            JJ);
       }
       t_last_measurement_ = kf_.time();
     } else {

@@ -212,6 +212,11 @@ struct KfResult {
   bool lost{true};                                    // see KalmanFilter::lost()
 };
 
+/// The variance a Gauss-Markov error of stationary standard deviation `std_dev` and time
+/// constant `time_s` gains over `gap` seconds, what it decorrelates in that time:
+/// std_dev^2 (1 - exp(-2 gap / time_s)); 0 over no gap, all of std_dev^2 after a long one.
+double gaussMarkovDrift(double std_dev, double time_s, double gap);
+
 /// Kalman filter with A = I, C = I on q (paper Sec. 2.3, docs/filter.md):
 ///   predict:  x(k|k-1) = x(k-1|k-1) + L_u int v dt   (model "input", v the vehicle model
 ///             of KfSettings; 0 for "random_walk"),  P(k|k-1) = P(k-1|k-1) + Q(ts)
