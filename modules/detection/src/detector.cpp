@@ -118,15 +118,12 @@ constexpr int kMaxAutoDecimate = 4;
 /// sets its own decimation first.
 struct TagDetector::Impl {
   std::unique_ptr<vpDetectorAprilTag> detector;
-  double decimate{0.0};  // the decimation the detector was last set to
   vpImage<unsigned char> roi_image;
   vpImage<unsigned char> grey;  // colour input, converted
 
+  /// The detector set to decimate by d (an assignment in apriltag's settings).
   vpDetectorAprilTag& at(double d) {
-    if (d != decimate) {
-      detector->setAprilTagQuadDecimate(static_cast<float>(d));
-      decimate = d;
-    }
+    detector->setAprilTagQuadDecimate(static_cast<float>(d));
     return *detector;
   }
 };
@@ -145,7 +142,6 @@ TagDetector::TagDetector(const DetectorSettings& s, int tag_id)
                                 ": must be -1 (largest tag) or an id of " + s.family + " (0.." +
                                 std::to_string(codes - 1) + ")");
   impl_->detector = makeDetector(s, s.quad_decimate);
-  impl_->decimate = s.quad_decimate;
 }
 
 TagDetector::~TagDetector() = default;
