@@ -306,7 +306,8 @@ class Pool {
  public:
   Pool(const std::vector<Job>& jobs, const SweepOptions& o) : jobs_(jobs), o_(o) {}
   ~Pool() {
-    for (Worker& w : workers_) retire(w);
+    for (Worker& w : workers_)
+      if (w.pid > 0) release(w);
   }
 
   std::map<int, int> run() {
@@ -394,10 +395,7 @@ class Pool {
   /// A worker's output ended: it is gone, and so is the job it was running.
   void died(Worker& w) {
     const int job = w.job;
-    ::close(w.to);
-    ::close(w.from);
-    const int code = endCode(w.pid);
-    w = Worker{};
+    const int code = release(w);
     if (job >= 0) finished(job, code == 0 ? 70 : code);  // ended without answering: a bug
   }
   /// Ctrl-C reaches the workers from the terminal; a signal sent to compare alone is passed
@@ -408,13 +406,14 @@ class Pool {
     for (const Worker& w : workers_)
       if (w.pid > 0) ::kill(w.pid, SIGINT);
   }
-  /// Closes an idle worker's input (it exits at the end of its input) and reaps it.
-  void retire(Worker& w) {
-    if (w.pid < 0) return;
+  /// Closes a worker's pipes (an idle one exits at the end of its input), reaps it and
+  /// marks it gone (pid -1). @return its end code.
+  static int release(Worker& w) {
     ::close(w.to);
     ::close(w.from);
-    endCode(w.pid);
+    const int code = endCode(w.pid);
     w = Worker{};
+    return code;
   }
 
   const std::vector<Job>& jobs_;
