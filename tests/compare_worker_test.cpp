@@ -81,29 +81,35 @@ TEST(CompareWorkers, EveryRenderedRunFolderIsTheBytesOfTheRunAsItsOwnProcess) {
   EXPECT_EQ(runs, 4);
 }
 
-/// A geometric sweep whose first run (scenario "long") lasts an hour of simulated time and
-/// whose other runs are short; `variants` lines as in a compare config.
-fs::path longFirstSweep(const fs::path& d, const std::string& variants) {
-  return writeConfig(
-      d, "seeds: [1]\ncamera_mode: geometric\nvariants:\n" + variants +
+/// A geometric sweep of one variant (`name`, `controller`, no filter) whose first run
+/// (scenario "long") lasts an hour of simulated time and whose two others are short, run
+/// into `d` by compare with one worker and `sig` sent, once the long run is under way, to
+/// compare (children false) or to its worker (true).
+tcmpc::testing::CliResult interruptLongFirstSweep(const fs::path& d, const std::string& name,
+                                                  const std::string& controller, int sig,
+                                                  bool children) {
+  const fs::path cfg = writeConfig(
+      d, "seeds: [1]\ncamera_mode: geometric\nvariants:\n  - {name: " + name +
+             ", controller: " + controller + ", kf: false}\n"
              "scenarios:\n"
              "  - {name: long, set: [mission.enabled=false, sim.duration=3600]}\n"
              "  - {name: short, set: [mission.enabled=false, sim.duration=2]}\n"
              "  - {name: other, set: [mission.enabled=false, sim.duration=2, sim.seed=5]}\n");
+  tcmpc::testing::Interruption how;
+  how.wait_for = d / "runs/long" / name / "seed-1/steps.csv";
+  how.min_bytes = 20000;  // the long run is under way
+  how.sig = sig;
+  how.children = children;
+  return tcmpc::testing::interruptCli(
+      TCMPC_CLI,
+      {"compare", "--config", cfg.string(), "--jobs", "1", "--no-plots", "--out", d.string()},
+      how);
 }
 
 TEST(CompareWorkers, AWorkerKilledMidRunLosesThatRunOnlyAndTheSweepGoesOn) {
   const fs::path d = outDir("kill");
-  const fs::path cfg = longFirstSweep(d, "  - {name: IBVS, controller: ibvs, kf: false}\n");
-  tcmpc::testing::Interruption how;
-  how.wait_for = d / "runs/long/IBVS/seed-1/steps.csv";
-  how.min_bytes = 20000;  // the long run is under way
-  how.sig = SIGKILL;
-  how.children = true;  // the one worker (--jobs 1), not compare
-  const auto r = tcmpc::testing::interruptCli(
-      TCMPC_CLI,
-      {"compare", "--config", cfg.string(), "--jobs", "1", "--no-plots", "--out", d.string()},
-      how);
+  // To the one worker (--jobs 1), not compare.
+  const auto r = interruptLongFirstSweep(d, "IBVS", "ibvs", SIGKILL, true);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("failed: runs/long/IBVS/seed-1 (exit 137"), std::string::npos)
       << r.output;
@@ -122,15 +128,8 @@ TEST(CompareWorkers, AWorkerKilledMidRunLosesThatRunOnlyAndTheSweepGoesOn) {
 
 TEST(CompareWorkers, SigintToCompareAloneEndsTheRunInProgressAndExits130) {
   const fs::path d = outDir("stop");
-  const fs::path cfg = longFirstSweep(d, "  - {name: MPC2, controller: mpc2, kf: false}\n");
-  tcmpc::testing::Interruption how;
-  how.wait_for = d / "runs/long/MPC2/seed-1/steps.csv";
-  how.min_bytes = 20000;  // the long run is under way
-  how.sig = SIGINT;       // to compare's pid only, as `kill -INT` does
-  const auto r = tcmpc::testing::interruptCli(
-      TCMPC_CLI,
-      {"compare", "--config", cfg.string(), "--jobs", "1", "--no-plots", "--out", d.string()},
-      how);
+  // To compare's pid only, as `kill -INT` does.
+  const auto r = interruptLongFirstSweep(d, "MPC2", "mpc2", SIGINT, false);
   EXPECT_EQ(r.exit_code, 130) << r.output;
   EXPECT_NE(r.output.find("interrupted: wrote the table"), std::string::npos) << r.output;
   const nlohmann::json j = summaryOf(d / "runs/long/MPC2/seed-1");
