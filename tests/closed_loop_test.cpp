@@ -176,15 +176,21 @@ struct Pair {
   int converged{0};
 };
 
-// The README's KF tables: rendered camera, mission off, 10 s runs as in its comparison.
+// The README's KF comparison's runs (mission off, 10 s, seeds 1-10) with the geometric
+// camera: what is asserted is the filter's effect on the closed loop (coasting through the
+// lost frames, smoothing the noisy ones), which the geometric camera's corner noise and
+// losses exercise in a tenth of the time; the rendered camera's own flights are
+// render_loop_test's, and the README's rendered table is compare's. Measured over these
+// seeds (compare, geometric): oscillation per input 0.46 / 3.69 1/s (nominal, with /
+// without the filter) and 0.51 / 3.10 1/s (dropout); rmse_error 0.517 / 0.518 and
+// 0.525 / 0.586.
 Pair flySeeds(const std::string& config_file, bool kf) {
   Pair p;
   for (int seed = 1; seed <= 10; ++seed) {
     config::AppConfig cfg =
         load(config_file,
              {"control.controller=tcmpc", std::string("kf.enabled=") + (kf ? "true" : "false"),
-              "sim.seed=" + std::to_string(seed), "sim.duration=10"},
-             "render");
+              "sim.seed=" + std::to_string(seed), "sim.duration=10"});
     const runner::RunSummary s = fly(cfg);
     EXPECT_EQ(s.input_violations, 0) << "seed " << seed;
     p.osc += s.oscillation_hz.sum() / 10.0;
