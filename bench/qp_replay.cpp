@@ -6,14 +6,16 @@
 //   valgrind --tool=callgrind --toggle-collect='tcmpc::qp::QpSolver::Workspace::solve*' 
 //       build/bin/qp_replay FILE
 // Warm start as MpcController does it: one solver per problem size (hard, softened), and
-// after a Solved QP both are given its active set shifted by one stage
-// (MpcRowLayout::shiftedOneStage, on the tcmpc row layout whose row count and rate rows
-// match the record's hard QPs: box or speed polytope, with or without rate and corner rows). The controller's
+// after a Solved QP both are given its active set, shifted by one stage after a hard QP
+// and in place after a softened one (MpcRowLayout::shiftedOneStage, on the tcmpc row
+// layout whose row count and rate rows match the record's hard QPs: box or speed polytope,
+// with or without rate and corner rows). The controller's
 // failed hard attempts before a softened solve are not in the record, so a replayed
 // softened QP can start from a different warm set than in flight; the minimiser is unique
 // (H positive definite), so the comparison holds whatever the start.
 //
-// Output: '#' lines, then exactly
+// Output: '#' lines (among them the warm times: median, p99, max and the QPs above 50 us,
+// per QP the fastest of --reps passes), then exactly
 //   qp-replay qps=<k> solved=<s> iterations=<total> max_dx=<max |x - x_rec|_inf>
 //             median_us=<wall median> cold_max_dx=<same, every QP solved cold>
 // Exit status 1 when a QP is not Solved or max_dx exceeds --tol (default 1e-9).
@@ -113,9 +115,11 @@ Pass replay(const std::vector<bench::RecordedQp>& qps, const control::MpcRowLayo
     have_warm = st == qp::Status::kSolved;
     if (!have_warm) continue;
     ++out.solved;
+    // As MpcController: shifted one stage after a hard QP, in place after a softened one.
+    const bool shift = p.H.rows() == 4 * horizon;
     int count = 0;
     for (const int row : s.activeSet()) {
-      const int r = layout.shiftedOneStage(row);
+      const int r = shift ? layout.shiftedOneStage(row) : row;
       if (r >= 0) shifted[count++] = r;
     }
     for (auto& [size, other] : solvers) {
@@ -161,6 +165,19 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Median, p99 (the ceil(0.99 k)-th smallest, as qp_bench), max and the count above 50 us of
+// each QP's fastest warm solve over the repetitions.
+void printWarmTimes(std::vector<double> us, int reps) {
+  if (us.empty()) return;
+  std::sort(us.begin(), us.end());
+  const size_t k = us.size();
+  const size_t i99 = std::min(k - 1, static_cast<size_t>(std::ceil(0.99 * k)) - 1);
+  const long above = std::count_if(us.begin(), us.end(), [](double t) { return t > 50.0; });
+  std::printf("# warm, per QP the minimum over %d reps: median_us=%.2f p99_us=%.2f max_us=%.2f "
+              "above_50us=%ld\n",
+              reps, us[k / 2], us[i99], us.back(), above);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -184,7 +201,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   Pass warm;
-  for (int rep = 0; rep < opt.reps; ++rep) warm = replay(qps, layout, opt.horizon, true);
+  std::vector<double> best;
+  for (int rep = 0; rep < opt.reps; ++rep) {
+    warm = replay(qps, layout, opt.horizon, true);
+    if (best.empty()) best = warm.us;
+    for (size_t k = 0; k < best.size(); ++k) best[k] = std::min(best[k], warm.us[k]);
+  }
+  printWarmTimes(best, opt.reps);
   const Pass cold = opt.cold ? replay(qps, layout, opt.horizon, false) : Pass{};
   std::printf("# %s: %zu QPs, horizon %d, %d hard rows (rate rows: %s, corner rows: %s); worst "
               "warm QP #%d, worst cold QP #%d\n",

@@ -338,13 +338,15 @@ void MpcController::buildSoftProblem() {
   ws_.head(m_) = w_;
 }
 
-void MpcController::shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target) {
-  // Rows of stage i move to stage i-1 (stage 0 is consumed); terminal and slack rows stay.
+void MpcController::setWarmStart(const qp::QpSolver& solver, int rows, bool shift,
+                                 qp::QpSolver* target) {
+  // Shifted: rows of stage i move to stage i-1 (stage 0 is consumed); terminal and slack
+  // rows stay. Unshifted: every row stays where it is.
   const auto active = solver.activeSet();
   int count = 0;
   for (Eigen::Index a = 0; a < active.size(); ++a) {
-    const int shifted = rows_.shiftedOneStage(active[a]);
-    if (shifted >= 0 && shifted < rows) warm_[count++] = shifted;
+    const int row = shift ? rows_.shiftedOneStage(active[a]) : active[a];
+    if (row >= 0 && row < rows) warm_[count++] = row;
   }
   target->setWarmStart(warm_.head(count));
 }
@@ -453,8 +455,14 @@ void MpcController::solveConstrained(const Eigen::Matrix4d& B, const ControlInpu
     plan_.setZero();
   }
   if (st == qp::Status::kSolved) {
-    shiftWarmStart(*used, m_, hard_.get());
-    if (soft_) shiftWarmStart(*used, m_ + ns_, soft_.get());
+    // After a softened solve the active set is kept in place, not shifted: softened plans
+    // are bang-bang over the whole horizon (the same box or rate row active at every
+    // stage), so the shift would only lose the last stage's rows, which then re-enter
+    // (docs/qp.md, "The warm start after a softened solve"). Either way the optimum is the
+    // same; only the solver's path differs.
+    const bool shift = used != soft_.get();
+    setWarmStart(*used, m_, shift, hard_.get());
+    if (soft_) setWarmStart(*used, m_ + ns_, shift, soft_.get());
     have_warm_ = true;
   } else {
     have_warm_ = false;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -323,6 +324,45 @@ TEST(Mpc, WarmStartIsThePreviousActiveSetShiftedOneStage) {
     e += kTs * L * out.u;
   }
   EXPECT_EQ(checked, 11);
+}
+
+// After a softened solve the warm start is its active set in place, not shifted (softened
+// plans are bang-bang over the whole horizon). GIVEN tcmpc with rate rows and a terminal
+// set out of reach for several steps, WHEN the softened QPs are replayed in order on one
+// independent solver, each warm-started from its own previous active set unshifted (the
+// first one cold, as the controller's), THEN the controller takes exactly the replay's
+// iterations on every step and reaches the same solution.
+TEST(Mpc, AfterASoftenedSolveTheWarmStartIsItsActiveSetUnshifted) {
+  MpcSettings s = paperSettings();
+  s.du_max.setConstant(0.2);
+  MpcController c(s, kTs, MpcVariant::kTerminal);
+  const int n = 4 * s.horizon;
+  Eigen::Vector4d e(0.4, -0.3, 2.5, 0.3);  // a_n far outside eps_term: softened
+  std::unique_ptr<qp::QpSolver> replay;
+  int warm_steps = 0;
+  for (int k = 0; k < 10; ++k) {
+    const ControlOutput out = c.update({e, typicalL()});
+    ASSERT_EQ(out.qp_status, qp::Status::kSolved);
+    ASSERT_TRUE(out.softened) << "step " << k;
+    qp::Problem qp;
+    Eigen::VectorXd x;
+    qp::Info info;
+    ASSERT_TRUE(c.lastQp(&qp, &x, &info));
+    ASSERT_EQ(qp.H.rows(), n + 8) << "step " << k;  // the softened QP, with no hard attempt
+    if (!replay) {
+      replay = std::make_unique<qp::QpSolver>(n + 8, static_cast<int>(qp.G.rows()));
+      ASSERT_EQ(replay->solve(qp, qp::WarmStart::kCold), qp::Status::kSolved);
+    } else {
+      const Eigen::VectorXi previous = replay->activeSet();
+      replay->setWarmStart(previous);
+      ASSERT_EQ(replay->solve(qp, qp::WarmStart::kActiveSet), qp::Status::kSolved);
+      warm_steps += info.warm_started ? 1 : 0;
+    }
+    EXPECT_EQ(out.qp_iterations, replay->info().iterations) << "step " << k;
+    EXPECT_LT((replay->x() - x).cwiseAbs().maxCoeff(), 1e-9) << "step " << k;
+    e += kTs * typicalL() * out.u;
+  }
+  EXPECT_EQ(warm_steps, 9);
 }
 
 TEST(Mpc, LastQpIsTheProblemSolvedAndItsSolutionIsAKktPoint) {

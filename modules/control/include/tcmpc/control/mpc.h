@@ -94,7 +94,8 @@ struct MpcRowLayout {
   bool hasCorners() const { return staged > corners; }
   bool hasTerminal() const { return rows > staged; }
   /// The row of the next step's problem that is row r of this one moved one stage earlier
-  /// (the warm start: stage i becomes stage i-1), -1 for a stage-0 row (consumed);
+  /// (the warm start after a hard solve: stage i becomes stage i-1), -1 for a stage-0 row
+  /// (consumed);
   /// terminal and any later rows (slacks) stay where they are.
   int shiftedOneStage(int r) const;
 };
@@ -201,7 +202,9 @@ class MpcController final : public Controller {
   void buildCost(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildHardConstraints(const Eigen::Matrix4d& B, const Eigen::Vector4d& e);
   void buildSoftProblem();
-  void shiftWarmStart(const qp::QpSolver& solver, int rows, qp::QpSolver* target);
+  // The warm set of `target` (rows below `rows` only): the active set of `solver`, moved
+  // one stage earlier (MpcRowLayout::shiftedOneStage) when `shift`, else as it is.
+  void setWarmStart(const qp::QpSolver& solver, int rows, bool shift, qp::QpSolver* target);
   // True if a terminal row of this step's G U <= w holds for no U in the input box narrowed
   // by the rate rows (u(k+i) within (i+1) du_max of u(k-1)): a relaxation of the hard
   // problem's input rows, so the hard problem is then certainly infeasible.
