@@ -21,6 +21,7 @@
 // Exit status 1 when a QP is not Solved or max_dx exceeds --tol (default 1e-9).
 //
 // Usage: qp_replay FILE [--horizon N (10)] [--reps R (1)] [--tol T (1e-9)] [--no-cold]
+//                  [--first K (replay only the first K QPs, e.g. the softened tail)]
 
 #include <algorithm>
 #include <cmath>
@@ -45,6 +46,7 @@ struct Options {
   int reps{1};
   double tol{1e-9};
   bool cold{true};
+  long first{-1};  // replay only the first QPs of the record (-1: all)
 };
 
 Options parse(int argc, char** argv) {
@@ -61,6 +63,8 @@ Options parse(int argc, char** argv) {
       o.reps = std::stoi(next());
     } else if (a == "--tol") {
       o.tol = std::stod(next());
+    } else if (a == "--first") {
+      o.first = std::stol(next());
     } else if (a == "--no-cold") {
       o.cold = false;
     } else if (!a.empty() && a[0] != '-' && o.file.empty()) {
@@ -70,7 +74,7 @@ Options parse(int argc, char** argv) {
     }
   }
   if (o.file.empty() || o.horizon < 1 || o.reps < 1)
-    throw std::invalid_argument("usage: qp_replay FILE [--horizon N] [--reps R] [--tol T]");
+    throw std::invalid_argument("usage: qp_replay FILE [--horizon N] [--reps R] [--tol T] [--no-cold] [--first K]");
   return o;
 }
 
@@ -194,6 +198,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "qp_replay: %s: %s\n", opt.file.c_str(), error);
     return 2;
   }
+  if (opt.first >= 0 && static_cast<size_t>(opt.first) < qps.size()) qps.resize(opt.first);
   control::MpcRowLayout layout;
   if (!layoutOf(qps, opt.horizon, &layout)) {
     std::fprintf(stderr, "qp_replay: %s: no tcmpc row layout of horizon %d fits its QPs\n",
