@@ -211,6 +211,14 @@ struct QpSolver::Workspace {
   // d_current: d_ = J' np_ already (computeStep() ran for this J and np_).
   bool addToFactorization(int code, double dependence_tol, bool d_current = false);
   void dropFromFactorization(int k);
+  // The rotation (c, s) of J's columns (j, j + 1) applied to jtf_ = J' f, if formed.
+  void rotateJtf(int j, double c, double s) {
+    if (!jtf_ready_) return;
+    const double a = jtf_[j];
+    const double b = jtf_[j + 1];
+    jtf_[j] = c * a + s * b;
+    jtf_[j + 1] = -s * a + c * b;
+  }
   // d_ = J' np_, z_ = J2 d2, r_ = R^-1 d1; returns ||d2||.
   double computeStep();
   // x_ and u_ from J, R for the current active set.
@@ -235,6 +243,11 @@ struct QpSolver::Workspace {
   Eigen::MatrixXd J_{};
   Eigen::MatrixXd R_{};
   Eigen::VectorXi ext_{};     // per column of J: its last row that may be non-zero
+  // J' f for the current J, formed by the first recomputePrimalDual() after J = L^-T and
+  // then rotated and permuted with J's columns (f is fixed during a solve): the minimum on
+  // the active set needs no product with J' after that.
+  Eigen::VectorXd jtf_{};
+  bool jtf_ready_{false};
   bool j_ready_{false};       // J_ = L^-T Q for the current L (else not formed yet)
   int q_{0};                  // active constraints (equalities first, then inequalities)
   int num_eq_active_{0};      // equalities in the factorisation (the first slots)
@@ -248,7 +261,6 @@ struct QpSolver::Workspace {
   Eigen::VectorXd z_{};       // primal step direction (n)
   Eigen::VectorXd r_{};       // dual step direction (n)
   Eigen::VectorXd tmp_{};     // scratch (n)
-  Eigen::VectorXd tmp2_{};    // scratch (n)
   Eigen::VectorXd x_{};       // primal iterate (n)
   // Slack of the inequalities, slack_ = w - G x (m): >= 0 on a satisfied row, its negative
   // part is the violation. Set by mostViolatedRow() for the iterate of that scan; finish()
@@ -279,12 +291,12 @@ QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
   u_.setZero(n);
   np_.setZero(n);
   ext_.setZero(n);
+  jtf_.setZero(n);
   nz_.setZero(n / 4 + 1);
   d_.setZero(n);
   z_.setZero(n);
   r_.setZero(n);
   tmp_.setZero(n);
-  tmp2_.setZero(n);
   x_.setZero(n);
   slack_.setZero(m);
   row_norm_.setZero(m);
@@ -500,6 +512,7 @@ TCMPC_QP_KERNEL void QpSolver::Workspace::resetFactorization() {
   for (int c = 0; c < n_; ++c) ext_[c] = c;
   q_ = 0;
   j_ready_ = true;
+  jtf_ready_ = false;
 }
 
 void QpSolver::Workspace::ensureFactorization() {
@@ -596,6 +609,7 @@ bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bo
     d_[j] = 0.0;
     const int last = std::max(ext_[j], ext_[j + 1]);
     rotateColumns(J_, j, j + 1, c, -s, last + 1);
+    rotateJtf(j, c, -s);
     ext_[j] = ext_[j + 1] = last;
   }
   if (free > 1) {
@@ -608,6 +622,11 @@ bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bo
     ext_[q_] = last;
     d_[q_] = d_[n_ - 1];
     d_[n_ - 1] = 0.0;
+    if (jtf_ready_) {
+      const double moved = jtf_[n_ - 1];
+      for (int c = n_ - 1; c > q_; --c) jtf_[c] = jtf_[c - 1];
+      jtf_[q_] = moved;
+    }
   }
   R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
   ++q_;
@@ -635,6 +654,7 @@ void QpSolver::Workspace::dropFromFactorization(int k) {
     }
     const int last = std::max(ext_[j], ext_[j + 1]);
     rotateColumns(J_, j, j + 1, c, s, last + 1);
+    rotateJtf(j, c, s);
     ext_[j] = ext_[j + 1] = last;
   }
   --q_;
@@ -652,18 +672,18 @@ void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::Vect
   }
   upperTransposeSolveInPlace(q_, tmp_.data());
   const int free = n_ - q_;
+  if (!jtf_ready_) {  // once per factorisation; the rotations of J keep it current after
+    jtf_.noalias() = J_.transpose() * f;
+    jtf_ready_ = true;
+  }
   if (q_ > 0) {
     x_.noalias() = J_.leftCols(q_) * tmp_.head(q_);
   } else {
     x_.setZero();
   }
-  if (free > 0) {
-    tmp2_.head(free).noalias() = J_.rightCols(free).transpose() * f;
-    x_.noalias() -= J_.rightCols(free) * tmp2_.head(free);
-  }
+  if (free > 0) x_.noalias() -= J_.rightCols(free) * jtf_.tail(free);
   if (q_ > 0) {
-    tmp2_.head(q_).noalias() = J_.leftCols(q_).transpose() * f;
-    u_.head(q_) = tmp2_.head(q_) + tmp_.head(q_);
+    u_.head(q_) = jtf_.head(q_) + tmp_.head(q_);
     upperSolveInPlace(q_, u_.data());
   }
 }
