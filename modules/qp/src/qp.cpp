@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <optional>
@@ -95,6 +96,20 @@ TCMPC_QP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n,
     double* __restrict out = y;
     for (int i = 0; i < m; ++i) out[i] -= xj * c[i];
   }
+}
+
+// True if none of y[0..m) is a NaN or Inf: an all-ones exponent marks both. Integer
+// operations only, which the compiler vectorises (std::isfinite in the scan's loop, with
+// its branches, it does not).
+TCMPC_QP_KERNEL bool allFinite(const double* y, int m) {
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
+  std::uint64_t non_finite = 0;
+  for (int i = 0; i < m; ++i) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, y + i, sizeof bits);
+    non_finite |= static_cast<std::uint64_t>((bits & kExponent) == kExponent);
+  }
+  return non_finite == 0;
 }
 
 }  // namespace
@@ -844,12 +859,11 @@ int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>
                                          const Eigen::Ref<const Eigen::VectorXd>& w,
                                          double primal_tol) {
   slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
+  if (!allFinite(slack_.data(), m_)) return kNonFiniteRow;
   int p = -1;
   double best = primal_tol;
-  bool finite = true;
   for (int i = 0; i < m_; ++i) {
     const double si = slack_[i];
-    finite = finite && std::isfinite(si);
     // Only a row with negative slack can be violated: its norm is needed there alone.
     if (!(si < 0.0) || active_flag_[i] != 0) continue;
     if (row_norm_[i] < 0.0) row_norm_[i] = G.row(i).norm();
@@ -863,7 +877,7 @@ int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>
       p = i;
     }
   }
-  return finite ? p : kNonFiniteRow;
+  return p;
 }
 
 std::optional<Status> QpSolver::Workspace::takeStep(
