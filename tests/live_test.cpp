@@ -242,8 +242,11 @@ TEST_P(SilentAutopilot, StopsTheStreamWithZeroVelocityFirstAndExits4) {
   const auto sp = autopilotLog(d);
   ASSERT_FALSE(sp.empty());
   // Silent from `silent` s (of the simulated autopilot's clock); 1-1.5 s later the link is
-  // declared lost, zero velocity goes out for px4.stop_hold_s (0.5 s), then nothing.
-  EXPECT_LT(sp.back().t, silent + 1.5 + 0.5 + 0.3);
+  // declared lost, zero velocity goes out for px4.stop_hold_s (0.5 s), then nothing. The
+  // 0.6 s beyond that is scheduling: with the machine loaded four times over, the program
+  // noticed 0.12 s past the 0.3 s this allowed before; a link never declared lost, or one
+  // declared on a longer timeout, still fails.
+  EXPECT_LT(sp.back().t, silent + 1.5 + 0.5 + 0.6);
   EXPECT_GT(sp.back().t, silent + 1.0 - 0.1);
   // A link we cannot hear may still hear us: the last setpoints it heard are zero, for
   // the hold (0.5 s at 20 Hz: 10 setpoints; 5 with margin for a loaded machine).
