@@ -569,17 +569,22 @@ void Simulator::renderInto(SimFrame* f) {
   } else {
     // Sub-frame renders over the exposure, the vehicle moved back along its velocity
     // and yaw rate (roll and pitch held), averaged.
-    std::fill(accumulator_.begin(), accumulator_.end(), 0.0f);
+    // The pixel loops take their count and pointers as locals: a store through an
+    // unsigned char pointer may alias anything, so with members in the loop the compiler
+    // reloads them every pixel and cannot vectorise (the same arithmetic, so the same bytes).
+    const size_t count = accumulator_.size();
+    float* const acc = accumulator_.data();
+    std::fill(acc, acc + count, 0.0f);
     for (int j = 0; j < renders; ++j) {
       cameraPose(movedBack(s, rs.exposure_s * j / (renders - 1)), &w_R_c, &w_p_c);
       renderer_->render(w_R_c, w_p_c, &scratch_);
-      const unsigned char* src = scratch_.bitmap;
-      for (size_t i = 0; i < accumulator_.size(); ++i) accumulator_[i] += src[i];
+      const unsigned char* const src = scratch_.bitmap;
+      for (size_t i = 0; i < count; ++i) acc[i] += src[i];
     }
     image->resize(scratch_.getHeight(), scratch_.getWidth());
     const float inv = 1.0f / static_cast<float>(renders);
-    for (size_t i = 0; i < accumulator_.size(); ++i)
-      image->bitmap[i] = static_cast<unsigned char>(accumulator_[i] * inv + 0.5f);
+    unsigned char* const dst = image->bitmap;
+    for (size_t i = 0; i < count; ++i) dst[i] = static_cast<unsigned char>(acc[i] * inv + 0.5f);
     f->blur_renders = renders;
   }
   // Exposure change and sensor noise, two draws per frame whatever the settings.
@@ -589,11 +594,12 @@ void Simulator::renderInto(SimFrame* f) {
   const size_t o = offset(image_rng_);
   if (gain != 1.0 || rs.noise_std > 0.0) {
     const float g = static_cast<float>(gain), sd = static_cast<float>(rs.noise_std);
-    unsigned char* px = image->bitmap;
-    const float* n = noise_table_.data() + o;
-    for (size_t i = 0; i < accumulator_.size(); ++i) {
-      const float v = g * px[i] + sd * n[i];
-      px[i] = static_cast<unsigned char>(std::clamp(v + 0.5f, 0.0f, 255.0f));
+    const size_t count = accumulator_.size();
+    unsigned char* const px = image->bitmap;
+    const float* const n = noise_table_.data() + o;
+    for (size_t i = 0; i < count; ++i) {
+      const float v = g * px[i] + sd * n[i] + 0.5f;
+      px[i] = static_cast<unsigned char>(std::min(std::max(v, 0.0f), 255.0f));
     }
   }
   f->image = std::move(image);
