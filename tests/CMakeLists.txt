@@ -1,6 +1,6 @@
 # End-to-end tests: drive the built CLI as a user would and check its files and exit codes.
 tcmpc_add_test(cli_test SOURCES cli_test.cpp
-  DEPS nlohmann_json::nlohmann_json tcmpc::testing tcmpc::common)
+  DEPS nlohmann_json::nlohmann_json tcmpc::testing tcmpc::common tcmpc::compare)
 target_compile_definitions(cli_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(cli_test tcmpc-ibvs)
 # Hostile inputs end to end (geometric camera, seconds): a recursive YAML alias, a huge
@@ -65,7 +65,8 @@ else()
   endforeach()
 endif()
 # `live` against the simulated PX4 at real time (sim://): the closed loop and every failsafe.
-tcmpc_add_test(live_test SOURCES live_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+tcmpc_add_test(live_test SOURCES live_test.cpp DEPS nlohmann_json::nlohmann_json tcmpc::testing
+  tcmpc::compare)
 target_compile_definitions(live_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(live_test tcmpc-ibvs)
 # `live --device` on a V4L2 node that tests/fake_v4l2 (preloaded) plays at the libc

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_jobs.h"
 #include "tcmpc/common/error.h"
 #include "tcmpc/testing/files.h"
 
@@ -47,6 +48,15 @@ Result runWithEnv(const std::string& env, const std::string& args) {
 }
 
 Result run(const std::string& args) { return runWithEnv("", args); }
+
+// Each line's run, all in one tcmpc-ibvs process (cli_jobs.h): for the tests that check a
+// list of bad inputs, each of which would otherwise pay a process start.
+std::vector<Result> runEach(const std::vector<std::string>& lines) {
+  std::vector<Result> out;
+  for (const auto& r : tcmpc::testing::runEachInOneProcess(TCMPC_CLI, lines))
+    out.push_back({r.exit_code, r.output});
+  return out;
+}
 
 fs::path outDir(const std::string& name) {
   const fs::path d = fs::path(::testing::TempDir()) / ("tcmpc_cli_" + testName() + "_" + name);
@@ -300,27 +310,38 @@ TEST(Cli, MalformedConfigFilesExit2NamingTheFileAndWhatIsWrong) {
       {"deep.yaml", "sim:\n  dt: " + std::string(3000, '[') + std::string(3000, ']') + "\n",
        "nested too deeply"},
   };
-  for (const auto& c : cases) {
-    const fs::path f = writeFile(c.name, c.text);
-    const Result r = run("simulate --config " + q(f.string()) + " --out " + outDir("x").string());
-    EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.output;
-    EXPECT_NE(r.output.find("--config " + f.string() + ": "), std::string::npos) << r.output;
-    EXPECT_NE(r.output.find(c.says), std::string::npos) << c.name << ": " << r.output;
-    expectOwnMessage(r, c.name);
-  }
-  const std::string dir = ::testing::TempDir();
-  for (const std::string& f : {dir, std::string("/dev/zero")}) {
-    const Result r = run("simulate --config " + q(f) + " --out " + outDir("x").string());
+  std::vector<std::string> files;
+  for (const auto& c : cases) files.push_back(writeFile(c.name, c.text).string());
+  files.push_back(::testing::TempDir());  // a folder
+  files.push_back("/dev/zero");
+  std::vector<std::string> lines;
+  for (const std::string& f : files)
+    lines.push_back("simulate --config " + q(f) + " --out " + outDir("x").string());
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < files.size(); ++i) {
+    const Result& r = results[i];
+    const std::string& f = files[i];
     EXPECT_EQ(r.exit_code, 2) << f << ": " << r.output;
     EXPECT_NE(r.output.find("--config " + f + ": "), std::string::npos) << r.output;
+    if (i < cases.size()) {
+      EXPECT_NE(r.output.find(cases[i].says), std::string::npos) << f << ": " << r.output;
+    }
     expectOwnMessage(r, f);
   }
 }
 
 TEST(Cli, NestedSectionThatIsNotAMappingExits2NamingIt) {
-  for (const char* text : {"control: 5\n", "control: [1, 2]\n", "sim:\n  quad: fast\n"}) {
-    const Result r = run("simulate --config " + q(writeFile("sec.yaml", text).string()) +
-                         " --out " + outDir("x").string());
+  const std::vector<std::string> texts = {"control: 5\n", "control: [1, 2]\n",
+                                          "sim:\n  quad: fast\n"};
+  std::vector<std::string> lines;
+  for (size_t i = 0; i < texts.size(); ++i)
+    lines.push_back("simulate --config " +
+                    q(writeFile("sec" + std::to_string(i) + ".yaml", texts[i]).string()) +
+                    " --out " + outDir("x").string());
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < texts.size(); ++i) {
+    const Result& r = results[i];
+    const std::string& text = texts[i];
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("must be a mapping of keys to values (a section)"), std::string::npos)
         << r.output;
@@ -357,11 +378,17 @@ TEST(Cli, HostileSetValuesExit2NamingTheKey) {
       {"sim={dt: 1, dt: 2}", "'sim.dt' is given twice"},
       {"sim.\x01=1", "unknown key 'sim.\\x01'"},
   };
+  std::vector<std::string> lines;
   for (const auto& [set, says] : cases) {
     const size_t flag = set.find(" --");  // a flag after the value, as the user wrote it
     const std::string args =
         flag == std::string::npos ? q(set) : q(set.substr(0, flag)) + set.substr(flag);
-    const Result r = run("simulate --set " + args + " --out " + outDir("x").string());
+    lines.push_back("simulate --set " + args + " --out " + outDir("x").string());
+  }
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& [set, says] = cases[i];
+    const Result& r = results[i];
     EXPECT_EQ(r.exit_code, 2) << set << ": " << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
     expectOwnMessage(r, set);
@@ -369,9 +396,14 @@ TEST(Cli, HostileSetValuesExit2NamingTheKey) {
 }
 
 TEST(Cli, NonFiniteFlagValuesAreNamedWithTheRule) {
-  for (const char* v : {"nan", "inf", "-inf"}) {
-    const Result r =
-        run(std::string("simulate --duration ") + v + " --out " + outDir("x").string());
+  const std::vector<std::string> values = {"nan", "inf", "-inf"};
+  std::vector<std::string> lines;
+  for (const std::string& v : values)
+    lines.push_back("simulate --duration " + v + " --out " + outDir("x").string());
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < values.size(); ++i) {
+    const Result& r = results[i];
+    const std::string& v = values[i];
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find(std::string("sim.duration = ") + v + ": must be in [0.001, 86400]"),
               std::string::npos)
@@ -397,11 +429,18 @@ TEST(Cli, CameraXmlWithAValueBreakingARuleExits2NamingFileFieldValueAndRule) {
       {cameraXml("640", "0", "600"), "px or py = 0"},
       {cameraXml("0", "600", "600"), "image_width x image_height = 0x480: must be in [1, 100000]"},
   };
-  int i = 0;
-  for (const auto& [xml, says] : cases) {
-    const fs::path f = writeFile("cam" + std::to_string(i++) + ".xml", xml);
-    const Result r = run("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
-                         outDir("x").string());
+  std::vector<fs::path> files;
+  std::vector<std::string> lines;
+  for (size_t i = 0; i < cases.size(); ++i) {
+    files.push_back(writeFile("cam" + std::to_string(i) + ".xml", cases[i].first));
+    lines.push_back("simulate --set camera.calibration_file=" + q(files[i].string()) +
+                    " --out " + outDir("x").string());
+  }
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const fs::path& f = files[i];
+    const std::string& says = cases[i].second;
+    const Result& r = results[i];
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("camera.calibration_file = '" + f.string() + "': "), std::string::npos)
         << r.output;
@@ -418,9 +457,14 @@ TEST(Cli, CameraXmlThatCannotBeReadExits3NamingIt) {
       writeFile("text.xml", "fx = 600\n"),
       writeFile("cut.xml", cameraXml("640", "600", "600").substr(0, 90)),
   };
-  for (const auto& f : files) {
-    const Result r = run("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
-                         outDir("x").string());
+  std::vector<std::string> lines;
+  for (const auto& f : files)
+    lines.push_back("simulate --set camera.calibration_file=" + q(f.string()) + " --out " +
+                    outDir("x").string());
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < files.size(); ++i) {
+    const fs::path& f = files[i];
+    const Result& r = results[i];
     EXPECT_EQ(r.exit_code, 3) << f << ": " << r.output;
     EXPECT_NE(r.output.find("camera.calibration_file = '" + f.string() + "': "), std::string::npos)
         << r.output;

@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_jobs.h"
 #include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
@@ -438,22 +439,25 @@ TEST(Live, AFullDiskDuringSaveImagesCommandsZeroAtOnceAndExits3NamingTheFile) {
 
 TEST(Live, UsageErrorsExit2) {
   const std::string cam = " --camera " + std::string(TCMPC_SOURCE_DIR) + "/config/default.yaml";
-  Result r = run("live --device /dev/video0" + cam);
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("--px4 udp://HOST:PORT to fly"), std::string::npos) << r.output;
-  r = run("live --device sim:// --dry-run --arm");
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  r = run("live --device sim:// --px4 tcp://127.0.0.1:1");
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("not a udp:// address"), std::string::npos) << r.output;
-  r = run("live --device sim:// --px4 udp://10.1.2.3:14540 --duration 1");
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("loopback"), std::string::npos) << r.output;
-  r = run("live --device 'sim://?silence=1' --dry-run");
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  r = run("live --device /dev/video0 --dry-run");  // no calibration
-  EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("--camera F is required"), std::string::npos) << r.output;
+  // (command line, what the message must say: "" for the exit code alone), all in one
+  // process of the program (cli_jobs.h).
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"live --device /dev/video0" + cam, "--px4 udp://HOST:PORT to fly"},
+      {"live --device sim:// --dry-run --arm", ""},
+      {"live --device sim:// --px4 tcp://127.0.0.1:1", "not a udp:// address"},
+      {"live --device sim:// --px4 udp://10.1.2.3:14540 --duration 1", "loopback"},
+      {"live --device 'sim://?silence=1' --dry-run", ""},
+      {"live --device /dev/video0 --dry-run", "--camera F is required"},  // no calibration
+  };
+  std::vector<std::string> lines;
+  for (const auto& c : cases) lines.push_back(c.first);
+  const std::vector<tcmpc::testing::CliResult> results =
+      tcmpc::testing::runEachInOneProcess(TCMPC_CLI, lines);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    EXPECT_EQ(results[i].exit_code, 2) << cases[i].first << ": " << results[i].output;
+    EXPECT_NE(results[i].output.find(cases[i].second), std::string::npos)
+        << cases[i].first << ": " << results[i].output;
+  }
 }
 
 TEST(Live, AMissingCameraExits3NamingTheDevice) {
