@@ -20,6 +20,13 @@ namespace {
 // gradients below the low threshold, a bar against the ground (about 20 levels) above it.
 constexpr double kBlurSigma = 1.0;
 constexpr double kCannyLow = 20.0, kCannyHigh = 45.0;  // L2 gradient of the 3x3 Sobel
+// The edges across a side are located on the image blurred with this smaller sigma (px): a
+// gate with depth seen at 4-5 m shows a bar's inner face 1-2 px wide inside the front
+// face's edge, and blurred with kBlurSigma the front edge (the bar against its own inner
+// face, 10-20 grey levels) is a shoulder of the inner face's edge against the background,
+// not a maximum of its own, so the edge found moves by the inner face's width wherever the
+// background changes (sky, light or dark ground) and the support test fails.
+constexpr double kEdgeSigma = 0.5;
 constexpr double kMinSidePx = 20.0;                    // shortest edge of an opening, px
 constexpr std::array<double, 3> kApproxEps{{0.02, 0.04, 0.06}};  // approxPolyDP / perimeter
 // Shape: the homography's plane axes orthogonal and of equal scale within this fraction;
@@ -39,13 +46,20 @@ constexpr double kMinContrastFraction = 0.5;
 // this fraction of its samples within kInlierPx of the line.
 constexpr double kMinGradient = 4.0;
 constexpr double kBarMatch = 15.0;  // grey levels: "the bar" just outside an edge
-constexpr double kOuterShare = 0.4;  // an edge at least this share of the strongest one
+// An edge at least this share of the strongest one: a bar's inner face a few px wide, of
+// nearly the bar's grey (8-17 levels off, the faces are shaded by their direction) against
+// the sky (60 levels), leaves the front edge a sixth of the inner face's far edge or less,
+// and that front edge is the opening's.
+constexpr double kOuterShare = 0.1;
 // Support of the final edges: the gradient's maximum within kOnEdgePx of the line on this
 // fraction of the samples in each half of each side.
 constexpr double kOnEdgePx = 0.75;
 constexpr double kMinSupport = 0.5;
 constexpr int kParts = 4;
-constexpr double kPartOffsetPx = 0.5;  // the median offset of each quarter from the line
+// The median offset of each quarter from the line: an edge a few px off fails, a bar's
+// inner face of about a pixel, seen along one quarter and not along the next (what is behind
+// it changes), does not.
+constexpr double kPartOffsetPx = 0.8;
 constexpr double kMinInlierFraction = 0.4;
 constexpr double kInlierPx = 1.0;
 // Bar width: a gradient maximum within kWidthTolerance of the bar's width (at least
@@ -199,6 +213,7 @@ struct GateDetector::Impl {
   GateShape shape;
   features::CameraIntrinsics k;
   cv::Mat blurred8, blurred, edges;  // reused buffers
+  cv::Mat grey32, sharp;             // the image as floats, and lightly blurred (kEdgeSigma)
 
   std::vector<Candidate> search(const cv::Mat& grey, int du, int dv);
   bool refine(Quad* q) const;
@@ -243,8 +258,8 @@ std::optional<double> GateDetector::Impl::edgeAcross(const cv::Point2d& p, const
                                                      const EdgeSearch& e, double step) const {
   const auto grad = [&](double s) {
     const cv::Point2d c = p + n * s;
-    return std::abs(bilinear(blurred, c.x + 0.5 * n.x, c.y + 0.5 * n.y) -
-                    bilinear(blurred, c.x - 0.5 * n.x, c.y - 0.5 * n.y));
+    return std::abs(bilinear(sharp, c.x + 0.5 * n.x, c.y + 0.5 * n.y) -
+                    bilinear(sharp, c.x - 0.5 * n.x, c.y - 0.5 * n.y));
   };
   const auto barOutside = [&](double s) {
     const cv::Point2d o = p + n * (s + e.probe);
@@ -501,6 +516,8 @@ bool GateDetector::Impl::widthTest(const PlaneMap& m) const {
 std::vector<Candidate> GateDetector::Impl::search(const cv::Mat& grey, int du, int dv) {
   cv::GaussianBlur(grey, blurred8, cv::Size(5, 5), kBlurSigma);
   blurred8.convertTo(blurred, CV_32F);
+  grey.convertTo(grey32, CV_32F);
+  cv::GaussianBlur(grey32, sharp, cv::Size(0, 0), kEdgeSigma);
   cv::Canny(blurred8, edges, kCannyLow, kCannyHigh, 3, true);
   cv::dilate(edges, edges, cv::Mat());
   cv::bitwise_not(edges, edges);  // the edge-free regions
