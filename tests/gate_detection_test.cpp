@@ -170,6 +170,60 @@ TEST(GateDetector, CornersWithinOnePixelMedianAndTwoWorstOverAtLeast50ClutteredP
   EXPECT_LE(worst, 2.0);
 }
 
+// config/sim_course.yaml's third gate (1.3 m up, turned 120 deg, its front face the darkest
+// of the three, its bars' inner faces 8-34 grey levels off it), rendered as the flight sees
+// it: from where the search for it starts (0.2 m past the second gate, 1.9 m up, 4.7 m
+// away, looking down on it) and from its servo distance (2.6 m on its axis, level), the
+// camera turned -8 to +8 deg about its bearing, sensor noise 2 levels. The detector finds
+// it in at least 8 of the 9 views from each, corners within 1.5 px of the projection (the
+// detector that took the inner faces for the bars found it in none of the far views).
+TEST(GateDetector, TheCoursesThirdGateIsFoundFromWhereItIsSearchedForAndFromItsServoDistance) {
+  const config::AppConfig cfg = config::loadConfig(
+      std::string(TCMPC_SOURCE_DIR) + "/config/sim_course.yaml", {"sim.gate.tag=false"});
+  const features::CameraIntrinsics& k = cfg.camera.intrinsics;
+  const std::vector<sim::GatePose> gates = sim::Simulator::gatePoses(cfg.sim);
+  ASSERT_EQ(gates.size(), 3u);
+  render::Scene scene;
+  scene.draw_tag = false;
+  scene.boxes = sim::Simulator::gateBoxes(cfg.sim);
+  render::Renderer renderer(scene, k);
+  detection::DetectorSettings ds = cfg.detection;
+  ds.roi = false;
+  detection::GateDetector detector(ds, {1.0, 1.0, cfg.sim.gate.frame}, k);
+  const std::array<Eigen::Vector3d, 4> corners =
+      sim::Simulator::openingCorners(gates[2], cfg.sim.gate.depth);
+  Eigen::Matrix3d b_R_c;
+  b_R_c << 0, 0, 1, 1, 0, 0, 0, 1, 0;  // camera x right, y down, z forward in the body
+  std::mt19937_64 rng(3);
+  const auto foundFrom = [&](const Eigen::Vector3d& w_p_c) {
+    const Eigen::Vector3d to = gates[2].centre - w_p_c;
+    const double bearing = std::atan2(to.y(), to.x());
+    int found = 0;
+    for (int j = -4; j <= 4; ++j) {
+      const Eigen::Matrix3d w_R_c =
+          Eigen::AngleAxisd(bearing + 2.0 * j * kDegToRad, Eigen::Vector3d::UnitZ())
+              .toRotationMatrix() *
+          b_R_c;
+      vpImage<unsigned char> image;
+      renderer.render(w_R_c, w_p_c, &image);
+      addNoise(&image, rng, 2.0);
+      const detection::Detection d = detector.detect(image);
+      if (!d.found) continue;
+      double worst = 0.0;
+      for (int i = 0; i < 4; ++i) {
+        const Eigen::Vector3d c = w_R_c.transpose() * (corners[i] - w_p_c);
+        const Eigen::Vector2d want(k.px * c.x() / c.z() + k.u0, k.py * c.y() / c.z() + k.v0);
+        worst = std::max(worst, (d.pixels[i] - want).norm());
+      }
+      found += worst <= 1.5;
+    }
+    return found;
+  };
+  const Eigen::Vector3d past_second = gates[1].centre + 0.2 * gates[1].forward();
+  EXPECT_GE(foundFrom(past_second), 8) << "from where the search starts";
+  EXPECT_GE(foundFrom(gates[2].centre - 2.6 * gates[2].forward()), 8) << "from the servo distance";
+}
+
 // 300 frames of a room with its windows, doors and posters but no gate, from seeded poses
 // all over it, looking anywhere (roll and pitch +-15 deg), with noise: nothing reported.
 TEST(GateDetector, ReportsNoGateIn300FramesOfARoomWithoutOne) {
