@@ -107,6 +107,7 @@ sim:
   min_tag_px: 10  # px
   latency_frames: 0
   course: []
+  light: []
   quad:
     vel_gain_xy: 1.8  # 1/s
     vel_gain_z: 2.5  # 1/s

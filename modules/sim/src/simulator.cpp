@@ -209,6 +209,27 @@ std::array<Eigen::Vector3d, 4> Simulator::openingCorners(const GatePose& g, doub
   return out;
 }
 
+double Simulator::lightLevel(const std::vector<GatePose>& gates, const std::vector<double>& light,
+                             const Eigen::Vector3d& p) {
+  if (light.empty()) return 1.0;
+  if (light.size() != gates.size())
+    throw std::invalid_argument("sim.light: one level per gate of the course");
+  if (gates.size() == 1) return light.front();
+  // The nearest point of the legs from gate to gate; before the first gate's centre and
+  // past the last one's the end's level.
+  double best = std::numeric_limits<double>::infinity(), level = light.front();
+  for (size_t i = 0; i + 1 < gates.size(); ++i) {
+    const Eigen::Vector3d a = gates[i].centre, ab = gates[i + 1].centre - a;
+    const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    const double d = (p - (a + t * ab)).norm();
+    if (d < best) {
+      best = d;
+      level = light[i] + t * (light[i + 1] - light[i]);
+    }
+  }
+  return level;
+}
+
 namespace {
 
 /// A blotched grey texture: value noise on a coarse grid (cells of `cell` texels), linearly
@@ -585,7 +606,9 @@ void Simulator::renderInto(SimFrame* f) {
   // Exposure change and sensor noise, two draws per frame whatever the settings.
   std::normal_distribution<double> unit(0.0, 1.0);
   std::uniform_int_distribution<size_t> offset(0, kNoiseSlack - 1);
-  const double gain = std::clamp(1.0 + rs.exposure_jitter * unit(image_rng_), 0.5, 1.5);
+  // sim.light: the level where the vehicle is along the course scales what it sees.
+  const double gain = std::clamp(1.0 + rs.exposure_jitter * unit(image_rng_), 0.5, 1.5) *
+                      lightLevel(gates_, sim_.light, s.p);
   const size_t o = offset(image_rng_);
   if (gain != 1.0 || rs.noise_std > 0.0) {
     const float g = static_cast<float>(gain), sd = static_cast<float>(rs.noise_std);

@@ -2,6 +2,7 @@
 // rendered images (seeded noise and exposure, motion blur) and the gate crossing.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <stdexcept>
 #include <vector>
 
@@ -200,6 +201,62 @@ TEST(SimScene, TagFalseLeavesTheTagAndItsBoardOutAndTheGateTakesItsColour) {
   s.gate.tag = true;
   EXPECT_EQ(Simulator::sceneFor(s, features::TargetSettings{}, pattern()).boxes.size(),
             Simulator::gateBoxes(s).size() + 2);  // board and stand
+}
+
+
+// sim.light: the gate's own level at its centre, linear along the leg to the next gate,
+// the first gate's before it and the last one's past it.
+TEST(SimLight, TheLevelIsEachGatesAtItsCentreLinearBetweenAndTheEndsBeyond) {
+  std::vector<GatePose> gates(3);
+  gates[0].centre = {0.0, 0.0, -1.5};
+  gates[1].centre = {4.0, 0.0, -1.5};
+  gates[2].centre = {4.0, 4.0, -1.5};
+  const std::vector<double> light{1.0, 0.5, 1.5};
+  EXPECT_DOUBLE_EQ(Simulator::lightLevel(gates, light, gates[1].centre), 0.5);
+  EXPECT_DOUBLE_EQ(Simulator::lightLevel(gates, light, {1.0, 0.3, -1.5}), 0.875);
+  EXPECT_DOUBLE_EQ(Simulator::lightLevel(gates, light, {4.2, 3.0, -1.0}), 1.25);
+  EXPECT_DOUBLE_EQ(Simulator::lightLevel(gates, light, {-3.0, 0.0, -1.5}), 1.0);
+  EXPECT_DOUBLE_EQ(Simulator::lightLevel(gates, light, {4.0, 7.0, -1.5}), 1.5);
+  EXPECT_DOUBLE_EQ(Simulator::lightLevel(gates, {}, gates[1].centre), 1.0);
+}
+
+// The same view of a gate (yaw 0, 2.5 m ahead, the next gate 10 m on) rendered as the first
+// gate of a course and as the second: with light [0.5, 1] the first one's top bar is half
+// as bright as the second's (within 3 %), without sim.light the two are the same grey.
+TEST(SimLight, AGateUnderHalfTheLightOfTheNextIsRenderedHalfAsBright) {
+  const auto topBarGrey = [](const std::vector<double>& course, const std::vector<double>& light) {
+    SimSettings s = geometric();
+    s.camera_mode = CameraMode::kRender;
+    s.render.noise_std = 0.0;
+    s.render.exposure_jitter = 0.0;
+    s.gate.tag = false;
+    s.course = course;
+    s.light = light;
+    features::TargetSettings target;
+    target.kind = features::TargetKind::kGate;
+    const render::Tag tag = pattern();
+    const features::CameraIntrinsics k;
+    Simulator sim(s, target, k, forward(), kTs, &tag);
+    const SimFrame f = sim.capture();
+    EXPECT_TRUE(f.capture_corners_valid);
+    const features::Corners px = features::toPixels(f.capture_corners, k);
+    // Along the top bar, half a bar (0.08 of the 1 m opening) above the opening's top edge.
+    const double bar = 0.08 * (px[1].x() - px[0].x());
+    double sum = 0.0;
+    int n = 0;
+    for (double a = 0.1; a <= 0.9; a += 0.02, ++n) {
+      const Eigen::Vector2d p = px[0] + a * (px[1] - px[0]) - Eigen::Vector2d(0.0, 0.5 * bar);
+      sum += (*f.image)[static_cast<unsigned>(std::lround(p.y()))][static_cast<unsigned>(std::lround(p.x()))];
+    }
+    return sum / n;
+  };
+  const std::vector<double> near_first{0, 0, 1.5, 0, 1, 0, 10, 1.5, 0, 1};
+  const std::vector<double> near_second{0, 10, 1.5, 0, 1, 0, 0, 1.5, 0, 1};
+  const double dim = topBarGrey(near_first, {0.5, 1.0});
+  const double bright = topBarGrey(near_second, {1.0, 0.5});
+  EXPECT_GT(bright, 60.0);
+  EXPECT_NEAR(dim / bright, 0.5, 0.015);
+  EXPECT_NEAR(topBarGrey(near_first, {}), topBarGrey(near_second, {}), 1.0);
 }
 
 }  // namespace

@@ -173,6 +173,11 @@ struct SimSettings {
   /// sim.gate's bars and, when sim.gate.tag, a tag tag_behind m behind its plane;
   /// start_offset and start_yaw_deg are taken from the first gate.
   std::vector<double> course{};
+  /// The light level at each gate of sim.course, in its order (empty: 1 everywhere): the
+  /// rendered image's grey scaled by the level where the vehicle is along the course,
+  /// linear between two gates' centres, the first gate's before it, the last's after it.
+  /// Each in [0.2, 2]; one per gate.
+  std::vector<double> light{};
   QuadSettings quad{};
   LossSettings loss{};
   GateSettings gate{};
@@ -202,6 +207,12 @@ struct SimSettings {
                       std::abs(s.course[i + 3]) <= 180.0;
     v.require(course_sizes, "course",
               "each gate needs height > 0, size > 0 and yaw_deg in [-180, 180]");
+    v({"light", "", Rule::any()}, s.light);
+    v.require(s.light.empty() || s.light.size() * kCourseFields == s.course.size(), "light",
+              "must be empty or hold one level per gate of sim.course");
+    bool light_levels = true;
+    for (double l : s.light) light_levels &= l >= 0.2 && l <= 2.0;
+    v.require(light_levels, "light", "each level must be in [0.2, 2]");
     v.section("quad", s.quad);
     v.section("loss", s.loss);
     v.section("gate", s.gate);
@@ -332,6 +343,11 @@ class Simulator {
   /// The inner corners of the (first) opening's front face in the target's order
   /// (top-left, top-right, bottom-right, bottom-left seen from the approach), world NED, m.
   static std::array<Eigen::Vector3d, 4> openingCorners(const SimSettings& sim);
+  /// The light level at `p` (world NED, m) along the gates' centres (sim.light; 1 when
+  /// empty): the level of the nearest point of the path from gate to gate, linear along
+  /// each leg.
+  static double lightLevel(const std::vector<GatePose>& gates, const std::vector<double>& light,
+                           const Eigen::Vector3d& p);
   /// The same for gate g (depth: sim.gate.depth).
   static std::array<Eigen::Vector3d, 4> openingCorners(const GatePose& g, double depth);
   /// The tag's pose on gate g: tag_behind m behind its plane, facing the approach.
