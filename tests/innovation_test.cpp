@@ -1,7 +1,9 @@
-// The filter's innovations as its design target (docs/filter.md): on geometric flights of
-// the nominal and the dropout scenario (seeds 1-10, mission off, 10 s), the fused updates'
-// normalised innovations are unit and white. The projected corners carry exactly the
-// noise the filter assumes (sim.pixel_noise), so what is left is the process model.
+// The filter's innovations as its design target (docs/filter.md): on flights of the
+// nominal and the dropout scenario (mission off, 10 s), the fused updates' normalised
+// innovations are unit and white with the filter's defaults. Geometric (seeds 1-10): the
+// projected corners carry exactly the noise the filter assumes (sim.pixel_noise), so what
+// is left is the process model. Rendered (seeds 1-3, each flight ~1.5 s): the detector's
+// error too.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -28,10 +30,7 @@ struct InnovationSums {
 void flyAndSum(const std::string& config_file, int seed, InnovationSums* s) {
   const config::AppConfig cfg = config::loadConfig(
       config_file, {"sim.camera_mode=geometric", "mission.enabled=false", "sim.duration=10",
-                    "control.controller=tcmpc", "kf.enabled=true", "sim.seed=" + std::to_string(seed),
-                    // The tracking error as a state, with its calibrated white parts.
-                    "kf.tracking_error=gauss_markov", "kf.velocity_noise_std=[0, 0, 0, 0]",
-                    "kf.process_noise_std=[0.0003, 0.0003, 0.0003, 0.01]"});
+                    "control.controller=tcmpc", "kf.enabled=true", "sim.seed=" + std::to_string(seed)});
   bool have_prev = false;
   Eigen::Vector4d prev = Eigen::Vector4d::Zero();
   // runSimulation's loop (flight_harness.h) with its geometric-mode rule: the filter is
@@ -61,14 +60,13 @@ void flyAndSum(const std::string& config_file, int seed, InnovationSums* s) {
 }
 
 // GIVEN the nominal and the dropout scenario, ten seeds each, geometric camera, WHEN
-// TC-MPC flies them with the tracking error as a state (kf.tracking_error gauss_markov,
-// velocity_noise_std 0, process_noise_std 0.0003, 0.0003, 0.0003, 0.01) THEN, pooled
-// over the fused updates, the mean NIS is in [3.5, 4.5], each component's normalised innovation variance in
-// [0.7, 1.4] and its lag-1 autocorrelation at most 0.3 (the white model, the default:
-// NIS 3.25-3.75, x_n variance 0.60-0.65, x_n autocorrelation 0.74-0.87).
+// TC-MPC flies them with the filter's defaults THEN, pooled over the fused updates, the
+// mean NIS is in [3.5, 4.5], each component's normalised innovation variance in
+// [0.7, 1.4] and its lag-1 autocorrelation at most 0.3 (the white model, the default
+// before: NIS 3.25-3.75, x_n variance 0.60-0.65, x_n autocorrelation 0.74-0.87).
 TEST(KalmanFilterInnovations, GivenGeometricNominalAndDropoutFlightsThenTheyAreUnitAndWhite) {
   InnovationSums s;
-  for (const std::string file : {std::string(), std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml"})
+  for (const std::string& file : {std::string(), std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml"})
     for (int seed = 1; seed <= 10; ++seed) flyAndSum(file, seed, &s);
   ASSERT_GT(s.updates, 3000);
   const double nis = s.nis / s.updates;
@@ -83,6 +81,44 @@ TEST(KalmanFilterInnovations, GivenGeometricNominalAndDropoutFlightsThenTheyAreU
     EXPECT_GE(var, 0.7) << names[i];
     EXPECT_LE(var, 1.4) << names[i];
     EXPECT_LE(ac, 0.3) << names[i];
+  }
+}
+
+// GIVEN the nominal and the dropout scenario, seeds 1-3 each, the rendered camera (the
+// default), WHEN TC-MPC flies them with the filter's defaults THEN, pooled over the fused
+// updates (each run's statistics weighted by its updates), NIS is in [3.5, 4.5], each
+// variance in [0.7, 1.4] and each lag-1 autocorrelation at most 0.3, and no planted
+// outlier is fused (the white model, the default before: NIS 1.7-1.8, variances
+// 0.25-0.66, x_n autocorrelation 0.98-0.99).
+TEST(KalmanFilterInnovations, GivenRenderedNominalAndDropoutFlightsThenTheyAreUnitAndWhite) {
+  int updates = 0, outliers_fused = 0;
+  double nis = 0.0;
+  Eigen::Vector4d var = Eigen::Vector4d::Zero(), lag = Eigen::Vector4d::Zero();
+  for (const std::string& file : {std::string(), std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml"})
+    for (int seed = 1; seed <= 3; ++seed) {
+      const config::AppConfig cfg = config::loadConfig(
+          file, {"mission.enabled=false", "sim.duration=10", "control.controller=tcmpc",
+                 "kf.enabled=true", "sim.seed=" + std::to_string(seed)});
+      const runner::RunSummary r = runner::runSimulation(cfg, runner::RunOptions{});
+      ASSERT_TRUE(r.nis_mean.has_value());
+      updates += r.kf_updates;
+      nis += r.kf_updates * *r.nis_mean;
+      var += r.kf_updates * r.innovation_var;
+      lag += r.kf_updates * r.innovation_lag1;
+      outliers_fused += r.outliers_fused;
+    }
+  ASSERT_GT(updates, 1200);
+  std::printf("%d updates, NIS %.2f\n", updates, nis / updates);
+  EXPECT_GE(nis / updates, 3.5);
+  EXPECT_LE(nis / updates, 4.5);
+  EXPECT_EQ(outliers_fused, 0);
+  const char* names[] = {"x_n", "y_n", "a_n", "theta"};
+  for (int i = 0; i < 4; ++i) {
+    std::printf("%s: variance %.2f, lag-1 autocorrelation %.2f\n", names[i], var[i] / updates,
+                lag[i] / updates);
+    EXPECT_GE(var[i] / updates, 0.7) << names[i];
+    EXPECT_LE(var[i] / updates, 1.4) << names[i];
+    EXPECT_LE(lag[i] / updates, 0.3) << names[i];
   }
 }
 

@@ -21,6 +21,9 @@ constexpr double kTimeTolerance = 1e-9;
 // Two held measurements further apart than this (s) say nothing about a rate: a third is
 // not extrapolated from them.
 constexpr double kMaxCandidateGap = 0.2;
+// The adaptive noise's bound on one normalised innovation squared (3 sigma): a chi-square(1)
+// value exceeds it 0.27 % of the time, so its mean square is still 1 when S is right.
+constexpr double kMaxScaleStep = 9.0;
 
 Eigen::Matrix4d diagSquared(const Eigen::Vector4d& std_dev) {
   return std_dev.array().square().matrix().asDiagonal();
@@ -76,6 +79,7 @@ KalmanFilter::KalmanFilter(const KfSettings& settings, double frame_period_s)
                              : settings_.latency_s;
   capacity_ = static_cast<size_t>(std::ceil(covered / frame_period_s)) + 4;
   history_.resize(capacity_);
+  scale_gain_ = -std::expm1(-frame_period_s / std::max(settings_.adaptive_noise_time_s, 1e-9));
 }
 
 Eigen::Matrix4d KalmanFilter::processNoise(const Eigen::Matrix4d& L_u, double ts) const {
@@ -357,23 +361,25 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
   if (tracking) {
     Eigen::Vector4d r = *z - x_;
     r[3] = wrapAngle(r[3]);
-    const Eigen::LLT<Eigen::Matrix4d> llt(P_ + R);
+    const Eigen::Matrix4d Ra = adaptNoise(R);  // R itself unless adaptive_noise_time_s
+    const Eigen::LLT<Eigen::Matrix4d> llt(P_ + Ra);
     // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
     if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
     nis = r.dot(llt.solve(r));
-    innovation = r.cwiseQuotient((P_ + R).diagonal().cwiseSqrt());
+    innovation = r.cwiseQuotient((P_ + Ra).diagonal().cwiseSqrt());
     if (nis <= settings_.nis_gate) {
       // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
       const Eigen::Matrix4d K = llt.solve(P_).transpose();
-      if (markov_) updateTrackingError(llt.solve(Pqb_), llt.solve(r), K, R);
+      if (markov_) updateTrackingError(llt.solve(Pqb_), llt.solve(r), K, Ra);
       const Eigen::Matrix4d IK = Eigen::Matrix4d::Identity() - K;
       x_.noalias() += K * r;
       x_[3] = wrapAngle(x_[3]);
-      const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * R * K.transpose();
+      const Eigen::Matrix4d P = IK * P_ * IK.transpose() + K * Ra * K.transpose();
       P_ = 0.5 * (P + P.transpose());
       since_accept_s_ = 0.0;
       has_candidate_ = false;
       learnRate(false);
+      learnInnovation(innovation);
       return finished(KfStatus::kAccepted);
     }
   }
@@ -464,7 +470,32 @@ void KalmanFilter::updateTrackingError(const Eigen::Matrix4d& S_inv_Pqb,
   Pbb_ = 0.5 * (Pbb + Pbb.transpose());
 }
 
+Eigen::Matrix4d KalmanFilter::adaptNoise(const Eigen::Matrix4d& R) {
+  if (!(settings_.adaptive_noise_time_s > 0.0)) return R;
+  // lambda_i > 1: S_ii = lambda_i (P_ii + R_ii), the difference process noise the model
+  // lacked (a manoeuvre), added to P_ii. lambda_i < 1: the detector's error is smaller
+  // than R says (the hover's near-still image), R scaled by D = diag(sqrt(lambda)) on
+  // both sides, so that it stays positive definite.
+  const Eigen::Array4d lambda = log_scale_.array().exp();
+  const Eigen::Vector4d S = P_.diagonal() + R.diagonal();
+  const Eigen::Vector4d added = (lambda - 1.0).max(0.0).matrix().cwiseProduct(S);
+  P_ += Eigen::Matrix4d(added.asDiagonal());
+  const Eigen::Vector4d d = lambda.min(1.0).sqrt().matrix();
+  return d.asDiagonal() * R * d.asDiagonal();
+}
+
+void KalmanFilter::learnInnovation(const Eigen::Vector4d& nu) {
+  if (!(settings_.adaptive_noise_time_s > 0.0)) return;
+  // Stochastic approximation of E[nu_i^2] = 1: up when the innovations are wider than S,
+  // down when narrower, within [adaptive_noise_min, adaptive_noise_max].
+  const Eigen::Vector4d step = nu.cwiseAbs2().cwiseMin(kMaxScaleStep) - Eigen::Vector4d::Ones();
+  log_scale_ = (log_scale_ + scale_gain_ * step)
+                   .cwiseMax(std::log(settings_.adaptive_noise_min))
+                   .cwiseMin(std::log(settings_.adaptive_noise_max));
+}
+
 void KalmanFilter::reset() {
+  log_scale_.setZero();
   b_.setZero();
   Pqb_.setZero();
   Pbb_ = Pbb0_;

@@ -1314,5 +1314,106 @@ TEST(KalmanFilterDetectorError, TheDriftOverAGapIsWhatAGaussMarkovErrorDecorrela
   EXPECT_NEAR(gaussMarkovDrift(0.5, 0.3, 30.0), 0.25, 1e-15);
 }
 
+
+// The adaptive noise (kf.adaptive_noise_time_s) on a still target: a random-walk filter
+// with a fixed R of std 0.01 per component, measured with noise of std `noise_std`, at
+// 30 frames per second. Returns the mean normalised innovation squared per component over
+// the updates after the first `settle` frames.
+struct AdaptiveRun {
+  Eigen::Vector4d mean_nu2{Eigen::Vector4d::Zero()};
+  Eigen::Vector4d scale{Eigen::Vector4d::Ones()};
+};
+KfSettings adaptiveSettings() {
+  KfSettings s;
+  s.model = KfModel::kRandomWalk;
+  s.measurement_noise = MeasurementNoise::kFixed;
+  s.measurement_noise_std = Eigen::Vector4d::Constant(0.01);
+  s.initial_std = Eigen::Vector4d::Constant(0.01);
+  s.process_noise_std = Eigen::Vector4d::Constant(1e-4);
+  s.adaptive_noise_time_s = 0.3;
+  s.adaptive_noise_min = 0.01;
+  return s;
+}
+AdaptiveRun flyStill(double noise_std, int frames, int settle) {
+  KalmanFilter kf(adaptiveSettings(), 1.0 / 30.0);
+  std::mt19937 gen(11);
+  std::normal_distribution<double> n(0.0, noise_std);
+  const Eigen::Vector4d q(0.1, -0.2, 1.0, 0.3);
+  AdaptiveRun out;
+  int count = 0;
+  for (int k = 0; k < frames; ++k) {
+    const Eigen::Vector4d z = q + Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen));
+    const KfResult r = kf.step(Eigen::Vector4d::Zero(), kI, 1.0 / 30.0, z);
+    if (k >= settle && r.status == KfStatus::kAccepted) {
+      out.mean_nu2 += r.innovation.cwiseAbs2();
+      ++count;
+    }
+  }
+  out.mean_nu2 /= std::max(count, 1);
+  out.scale = kf.noiseScale();
+  return out;
+}
+
+// GIVEN measurements three times noisier than R says WHEN the adaptive noise is on THEN
+// S widens (the scale above 3) until the accepted innovations' mean square is 1 (without
+// it they would be about 9 and most gated out).
+TEST(KalmanFilterAdaptiveNoise, GivenInnovationsWiderThanSThenTheScaleGrowsUntilTheyAreUnit) {
+  const AdaptiveRun run = flyStill(0.03, 3000, 600);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(run.scale[i], 3.0) << i;
+    EXPECT_GT(run.mean_nu2[i], 0.8) << i;
+    EXPECT_LT(run.mean_nu2[i], 1.25) << i;
+  }
+}
+
+// GIVEN measurements three times quieter than R says THEN S narrows (the scale below
+// 0.5, both P and R scaled) until the innovations' mean square is 1 again.
+TEST(KalmanFilterAdaptiveNoise, GivenInnovationsNarrowerThanSThenTheScaleFallsUntilTheyAreUnit) {
+  const AdaptiveRun run = flyStill(0.0033, 3000, 600);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LT(run.scale[i], 0.5) << i;
+    EXPECT_GT(run.mean_nu2[i], 0.8) << i;
+    EXPECT_LT(run.mean_nu2[i], 1.25) << i;
+  }
+}
+
+// GIVEN a filter whose noise matches its data WHEN one outlier (1 m, 100 sigma) arrives
+// THEN it is rejected and leaves the scale as it was (only accepted innovations steer it);
+// the next clean measurement is fused.
+TEST(KalmanFilterAdaptiveNoise, GivenOneOutlierThenItIsRejectedAndTheScaleIsUnchanged) {
+  const KfSettings s = adaptiveSettings();
+  const double ts = 1.0 / 30.0;
+  KalmanFilter kf(s, ts);
+  std::mt19937 gen(5);
+  std::normal_distribution<double> n(0.0, 0.01);
+  const Eigen::Vector4d q(0.1, -0.2, 1.0, 0.3);
+  const auto noisy = [&] { return Eigen::Vector4d(q + Eigen::Vector4d(n(gen), n(gen), n(gen), n(gen))); };
+  for (int k = 0; k < 300; ++k) kf.step(Eigen::Vector4d::Zero(), kI, ts, noisy());
+  const Eigen::Vector4d before = kf.noiseScale();
+  const KfResult r = kf.step(Eigen::Vector4d::Zero(), kI, ts, Eigen::Vector4d(q.array() + 1.0));
+  EXPECT_EQ(r.status, KfStatus::kRejected);
+  EXPECT_EQ(kf.noiseScale(), before);
+  EXPECT_EQ(kf.step(Eigen::Vector4d::Zero(), kI, ts, noisy()).status, KfStatus::kAccepted);
+}
+
+// GIVEN innovations of 100 sigma that pass a wide gate WHEN they are fused THEN each
+// widens S by at most exp(8 g): a normalised innovation counts as 3 sigma, no more.
+TEST(KalmanFilterAdaptiveNoise, GivenAHugeAcceptedInnovationThenTheScaleRisesByAtMostTheBound) {
+  KfSettings s = adaptiveSettings();
+  s.nis_gate = 1e9;
+  const double ts = 1.0 / 30.0;
+  KalmanFilter kf(s, ts);
+  const Eigen::Vector4d q(0.1, -0.2, 1.0, 0.3);
+  for (int k = 0; k < 3; ++k) kf.step(Eigen::Vector4d::Zero(), kI, ts, q);
+  const Eigen::Vector4d before = kf.noiseScale();
+  const KfResult r = kf.step(Eigen::Vector4d::Zero(), kI, ts, Eigen::Vector4d(q.array() + 1.0));
+  ASSERT_EQ(r.status, KfStatus::kAccepted);
+  const double bound = std::exp(8.0 * -std::expm1(-ts / s.adaptive_noise_time_s));
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(kf.noiseScale()[i], before[i]) << i;
+    EXPECT_LE(kf.noiseScale()[i], before[i] * bound * (1.0 + 1e-12)) << i;
+  }
+}
+
 }  // namespace
 }  // namespace tcmpc::estimation

@@ -68,55 +68,73 @@ struct KfSettings {
   Eigen::Vector4d velocity_lag_s{0.57, 0.54, 0.38, 0.15};
   /// Std of the white velocity-tracking error, (m/s, m/s, m/s, rad/s), [0, 1e3]: with
   /// tracking_error white all of it (the fit of the lag model); with gauss_markov what is
-  /// white besides the state b (calibrated there: 0, docs/filter.md).
-  Eigen::Vector4d velocity_noise_std{0.077, 0.061, 0.015, 0.001};
+  /// white besides the state b (the default: 0, nothing; the white model's fit is 0.077,
+  /// 0.061, 0.015, 0.001, docs/filter.md).
+  Eigen::Vector4d velocity_noise_std{0.0, 0.0, 0.0, 0.0};
   /// gauss_markov (model input only): the velocity-tracking error b is part of the
   /// state, b' = -b / T + white noise, and q moves by L_u int (v_model + b) dt. The error
   /// grows with what the lag model has still to follow (the vehicle accelerating), so b's
   /// level is sigma_i^2 = tracking_error_std_i^2 + (tracking_error_gain_i (u_i - v_i))^2,
   /// v the model's velocity; velocity_noise_std is then what is white besides it.
-  /// white (default): the error is white noise of std velocity_noise_std. gauss_markov
-  /// meets its innovation targets on the geometric camera but not yet on the rendered one,
-  /// whose clean detections its tighter gate rejects more often (docs/filter.md).
-  TrackingError tracking_error{TrackingError::kWhite};
+  /// gauss_markov is the default (with the detector's slow error, the adaptive noise and
+  /// the gate below it meets the innovation targets on both cameras, docs/filter.md);
+  /// white: the error is white noise of std velocity_noise_std.
+  TrackingError tracking_error{TrackingError::kGaussMarkov};
   /// Correlation time T of the tracking error per input (vx, vy, vz, wz), s, [1e-3, 100].
   Eigen::Vector4d tracking_error_time_s{1.0, 1.0, 1.0, 0.5};
   /// Its std per input at rest (the command followed), (m/s, m/s, m/s, rad/s), [0, 1e3].
-  Eigen::Vector4d tracking_error_std{0.015, 0.015, 0.005, 0.0005};
+  /// Default calibrated on the innovations of rendered flights (docs/filter.md).
+  Eigen::Vector4d tracking_error_std{0.002, 0.002, 0.001, 0.0002};
   /// Its growth with the command not yet followed, |u_i - v_i|, per input, [0, 100].
-  Eigen::Vector4d tracking_error_gain{0.25, 0.25, 0.15, 0.0};
+  Eigen::Vector4d tracking_error_gain{0.6, 0.5, 0.6, 0.05};
   /// Model input: std of the predicted motion's relative error, [0, 10]: the prediction
   /// L_u int v dt is off in proportion to itself (L_u's depth, the lever arm, the image's
   /// exposure instant), so each component's process noise gains (motion_noise_fraction
-  /// dx_i)^2. 0 (default): none.
-  double motion_noise_fraction{0.0};
+  /// dx_i)^2. 0: none; default 0.15 (calibrated on the innovations, docs/filter.md).
+  double motion_noise_fraction{0.15};
+  /// Innovation-based adaptive noise (docs/filter.md), s, [0, 100]; 0: off (default 0.3).
+  /// Each component's S_ii is scaled by a factor lambda_i that the accepted updates'
+  /// normalised innovations steer so that their mean square is 1 (a stochastic
+  /// approximation): log lambda_i += g (min(nu_i^2, 9) - 1) per accepted update,
+  /// g = 1 - exp(-frame period / adaptive_noise_time_s). lambda_i > 1 adds
+  /// (lambda_i - 1) S_ii to P_ii (process noise the model lacked: a manoeuvre),
+  /// lambda_i < 1 scales R's component by it (the detector's error smaller than modelled:
+  /// the hover). A rejected measurement does not steer it, so an outlier cannot widen the
+  /// gate.
+  double adaptive_noise_time_s{0.3};
+  /// The most the adaptation widens S, as a factor of the model's, [1, 1e3].
+  double adaptive_noise_max{30.0};
+  /// The most it narrows S, as a factor of the model's, [1e-3, 1].
+  double adaptive_noise_min{0.01};
   /// Random-walk density of the features, std accumulated over 1 s,
   /// (m, m, m, rad)/sqrt(s), [1e-9, 1e3] (see fields()).
-  /// With gauss_markov calibrated on the innovations at 0.0003, 0.0003, 0.0003, 0.01
-  /// (docs/filter.md).
-  Eigen::Vector4d process_noise_std{0.003, 0.003, 0.003, 0.01};
+  /// Calibrated on the innovations with the tracking error as a state (docs/filter.md;
+  /// the white model's was 0.003, 0.003, 0.003, 0.01).
+  Eigen::Vector4d process_noise_std{0.0001, 0.0001, 0.0001, 0.003};
   /// pixels (default): R from the corner noise at each frame; fixed: measurement_noise_std.
   MeasurementNoise measurement_noise{MeasurementNoise::kPixels};
   /// Corner noise std per pixel axis the pixels model assumes, px, [1e-3, 100].
-  /// Default: the rendered camera's detector, calibrated against the truth so that the
-  /// median measurement NEES is chi-square(4)'s 3.36 (scripts/kf_calibrate.py: 0.072 px
-  /// over seeds 1-10, rounded up); a real camera's is larger, so calibrate it. The
-  /// simulator's geometric mode replaces it with sim.pixel_noise (known exactly).
-  double pixel_noise_std{0.075};
+  /// Default: the white part of the rendered camera's detector error, calibrated on the
+  /// innovations of rendered flights beside its slow part detector_error_std
+  /// (docs/filter.md; the median measurement NEES against the truth gives 0.072 px for
+  /// both together, mostly the image's exposure instant); a real camera's is larger, so
+  /// calibrate it. The simulator's geometric mode replaces it with sim.pixel_noise.
+  double pixel_noise_std{0.025};
   /// Per-feature factor of the pixels model's R, (x_n, y_n, a_n, theta), [1e-3, 100]:
   /// R = sigma_px^2 D J J' D, D = diag(pixel_noise_scale). Ones are independent corner
   /// errors (the geometric camera, which replaces it with ones). The rendered detector's
   /// corner errors are not independent (its edges move together with the blur, which
   /// shifts the area more than the centroid and the angle): its factors are calibrated on
   /// the innovations of rendered flights (docs/filter.md, scripts/kf_calibrate.py).
-  Eigen::Vector4d pixel_noise_scale{1.0, 1.0, 1.0, 1.0};
+  Eigen::Vector4d pixel_noise_scale{0.5, 0.9, 1.1, 1.0};
   /// The detector's slow corner error, px, [0, 100]: a first-order Gauss-Markov process
   /// per corner of this std and correlation time detector_error_time_s, on top of the
   /// white pixel_noise_std. The filter estimates the measured features q + d, so d's
   /// change since the last measurement, var (1 - exp(-2 gap / T)) through the same
   /// D J J' D, is process noise of the update (docs/filter.md). 0: the corner error is
-  /// white (the geometric camera, which sets it to 0).
-  double detector_error_std{0.0};
+  /// white (the geometric camera, which sets it to 0). Default: the rendered detector's,
+  /// calibrated on its innovations (docs/filter.md).
+  double detector_error_std{0.045};
   /// Its correlation time, s, [1e-3, 100].
   double detector_error_time_s{0.3};
   /// Measurement noise std of the fixed model, R = diag(r_i^2), (m, m, m, rad), [1e-9, 1e3].
@@ -134,9 +152,12 @@ struct KfSettings {
   /// left, and latency_s is not used for it; fixed: latency_s for every frame
   /// (docs/filter.md). Frames without a known age are the same under both.
   KfLatency latency{KfLatency::kPerFrame};
-  /// Chi-square gate on NIS = r' S^-1 r, 4 dof; 13.28 = 99 %. A measurement with
-  /// NIS > nis_gate is rejected. > 0.
-  double nis_gate{13.28};
+  /// Gate on NIS = r' S^-1 r: a measurement with NIS > nis_gate is rejected. > 0.
+  /// 13.28 is chi-square(4)'s 99 %; the rendered detector's clean errors are heavier
+  /// tailed (their rejected NIS had a median of 20, the planted outliers' smallest was
+  /// 300-700), so the default 40 admits the tails and keeps the outliers out
+  /// (docs/filter.md).
+  double nis_gate{40.0};
   /// Coasting time (no accepted measurement) after which lost() is true, s, >= 0.
   /// 0 = lost on the first frame without an accepted measurement.
   double max_coast_s{0.5};
@@ -158,6 +179,9 @@ struct KfSettings {
     v({"tracking_error_std", "m/s, m/s, m/s, rad/s", Rule::range(0, 1e3)}, s.tracking_error_std);
     v({"tracking_error_gain", "", Rule::range(0, 100)}, s.tracking_error_gain);
     v({"motion_noise_fraction", "", Rule::range(0, 10)}, s.motion_noise_fraction);
+    v({"adaptive_noise_time_s", "s", Rule::range(0, 100)}, s.adaptive_noise_time_s);
+    v({"adaptive_noise_max", "", Rule::range(1, 1e3)}, s.adaptive_noise_max);
+    v({"adaptive_noise_min", "", Rule::range(1e-3, 1)}, s.adaptive_noise_min);
     v({"process_noise_std", "m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)", std_rule},
       s.process_noise_std);
     v({"measurement_noise", "", Rule::any()}, s.measurement_noise);
@@ -331,6 +355,8 @@ class KalmanFilter {
   /// feature_rate model: the features' estimated rate dq/dt, (m, m, m, rad)/s.
   const Eigen::Vector4d& featureRate() const { return rate_; }
   const Eigen::Matrix4d& covariance() const { return P_; }
+  /// adaptive_noise_time_s: the factor lambda_i each S_ii is widened by (ones when off).
+  Eigen::Vector4d noiseScale() const { return log_scale_.array().exp(); }
   bool initialized() const { return initialized_; }
   /// Initialised and no measurement accepted since the last predict() with ts > 0.
   bool coasting() const { return initialized_ && since_accept_s_ > 0.0; }
@@ -369,6 +395,11 @@ class KalmanFilter {
   /// gauss_markov: the measurement update of b and its covariances with gain on S^-1 r.
   void updateTrackingError(const Eigen::Matrix4d& S_inv_P, const Eigen::Vector4d& S_inv_r,
                            const Eigen::Matrix4d& K, const Eigen::Matrix4d& R);
+  /// adaptive_noise_time_s: scales P_ so that S_ii = lambda_i (P_ii + R_ii), before the
+  /// gate; returns the R to use (R itself when off).
+  Eigen::Matrix4d adaptNoise(const Eigen::Matrix4d& R);
+  /// adaptive_noise_time_s: a normalised innovation (accepted or rejected) steers lambda.
+  void learnInnovation(const Eigen::Vector4d& nu);
   void initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0);
   bool agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const;
   KfResult result(KfStatus status, double nis) const;
@@ -395,6 +426,9 @@ class KalmanFilter {
   Eigen::Matrix4d Pqb_{Eigen::Matrix4d::Zero()};
   Eigen::Matrix4d Pbb_{Eigen::Matrix4d::Zero()};
   Eigen::Matrix4d Pbb0_{Eigen::Matrix4d::Zero()};  // stationary: diag(tracking_error_std^2)
+  // adaptive_noise_time_s: log lambda per component and the gain of one update.
+  Eigen::Vector4d log_scale_{Eigen::Vector4d::Zero()};
+  double scale_gain_{0.0};
   bool initialized_{false};
   bool has_candidate_{false};  // a measurement that could not be fused is held
   Eigen::Vector4d candidate_{Eigen::Vector4d::Zero()};
