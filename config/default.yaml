@@ -73,23 +73,26 @@ kf:
   rate_time_s: 0.3  # s
   rate_std: [0.05, 0.05, 0.05, 0.1]  # m/s, m/s, m/s, rad/s
   velocity_lag_s: [0.57, 0.54, 0.38, 0.15]  # s, s, s, s
-  velocity_noise_std: [0.077, 0.061, 0.015, 0.001]  # m/s, m/s, m/s, rad/s
-  tracking_error: white
+  velocity_noise_std: [0, 0, 0, 0]  # m/s, m/s, m/s, rad/s
+  tracking_error: gauss_markov
   tracking_error_time_s: [1, 1, 1, 0.5]  # s, s, s, s
-  tracking_error_std: [0.015, 0.015, 0.005, 0.0005]  # m/s, m/s, m/s, rad/s
-  tracking_error_gain: [0.25, 0.25, 0.15, 0]
-  motion_noise_fraction: 0
-  process_noise_std: [0.003, 0.003, 0.003, 0.01]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
+  tracking_error_std: [0.002, 0.002, 0.001, 0.0002]  # m/s, m/s, m/s, rad/s
+  tracking_error_gain: [0.6, 0.5, 0.6, 0.05]
+  motion_noise_fraction: 0.15
+  adaptive_noise_time_s: 0.3  # s
+  adaptive_noise_max: 30
+  adaptive_noise_min: 0.01
+  process_noise_std: [0.0001, 0.0001, 0.0001, 0.003]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
   measurement_noise: pixels
-  pixel_noise_std: 0.075  # px
-  pixel_noise_scale: [1, 1, 1, 1]
-  detector_error_std: 0  # px
+  pixel_noise_std: 0.025  # px
+  pixel_noise_scale: [0.5, 0.9, 1.1, 1]
+  detector_error_std: 0.045  # px
   detector_error_time_s: 0.3  # s
   measurement_noise_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   initial_std: [0.01, 0.01, 0.02, 0.03]  # m, m, m, rad
   latency_s: 0  # s
   latency: per_frame
-  nis_gate: 13.28
+  nis_gate: 80
   max_coast_s: 0.5  # s
 metrics:
   convergence_threshold: 0.1

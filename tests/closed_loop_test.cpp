@@ -216,7 +216,9 @@ TEST(KalmanFilter, GivenTheNominalScenarioThenKfDoesNotWorsenTheErrorAndDampsThe
 // there is none, and the gate rejects fewer clean frames (measured over seeds 1-10:
 // settling 4.50 s against 5.75 s, 0.7 % of the detections rejected against 4.2 %). The
 // default controller, which plans with the vehicle's lag, settles in 2.3 s either way
-// (seeds 1-5: 11.6 s summed told, 11.3 s untold) and is not asserted on.
+// (seeds 1-5: 11.6 s summed told, 11.3 s untold) and is not asserted on. The gate is the
+// chi-square 99 % one (kf.nis_gate 13.28): the default's 80, over the rendered detector's
+// heavy tails, rejects no clean frame told or untold here.
 TEST(KalmanFilter, GivenTwoFramesOfLatencyThenPredictingOverItSettlesSooner) {
   double settle_on = 0.0, settle_off = 0.0;
   int rejected_on = 0, rejected_off = 0;
@@ -225,6 +227,7 @@ TEST(KalmanFilter, GivenTwoFramesOfLatencyThenPredictingOverItSettlesSooner) {
       std::vector<std::string> sets = kPaperFormulation;
       for (const std::string& k : {"sim.seed=" + std::to_string(seed),
                                    std::string("sim.latency_frames=2"),
+                                   std::string("kf.nis_gate=13.28"),
                                    std::string("kf.latency_s=") + latency})
         sets.push_back(k);
       return fly(load("", sets));

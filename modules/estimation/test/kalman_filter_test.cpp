@@ -25,27 +25,48 @@ double maxAbs(const Eigen::MatrixBase<M>& m) {
   return m.cwiseAbs().maxCoeff();
 }
 
-KfSettings randomWalk() {
+// The filter's defaults before the tracking error became a state (white tracking error,
+// no motion noise, no adaptive noise, the chi-square 99 % gate): the settings the hand
+// derivations and the behaviour tests below are written for; tests of the newer models
+// switch them on themselves.
+KfSettings whiteModelDefaults() {
   KfSettings s;
+  s.tracking_error = TrackingError::kWhite;
+  s.velocity_noise_std << 0.077, 0.061, 0.015, 0.001;
+  s.tracking_error_std << 0.015, 0.015, 0.005, 0.0005;
+  s.tracking_error_gain << 0.25, 0.25, 0.15, 0.0;
+  s.process_noise_std << 0.003, 0.003, 0.003, 0.01;
+  s.motion_noise_fraction = 0.0;
+  s.adaptive_noise_time_s = 0.0;
+  s.adaptive_noise_min = 1.0;
+  s.pixel_noise_std = 0.075;
+  s.pixel_noise_scale.setOnes();
+  s.detector_error_std = 0.0;
+  s.nis_gate = 13.28;
+  return s;
+}
+
+KfSettings randomWalk() {
+  KfSettings s = whiteModelDefaults();
   s.model = KfModel::kRandomWalk;
   return s;
 }
 
 // R = diag(measurement_noise_std^2) at every frame and P0 = diag(initial_std^2).
-KfSettings fixedNoise(KfSettings s = KfSettings{}) {
+KfSettings fixedNoise(KfSettings s = whiteModelDefaults()) {
   s.measurement_noise = MeasurementNoise::kFixed;
   return s;
 }
 
 // The input model with a vehicle that flies the command at once (tau = 0): q += ts L_u u.
-KfSettings instantVehicle(KfSettings s = KfSettings{}) {
+KfSettings instantVehicle(KfSettings s = whiteModelDefaults()) {
   s.velocity_lag_s.setZero();
   return s;
 }
 
 // The tracking error as white noise (no state b): Q = ts^2 L Qv L' + ts Qw exactly, the
 // arithmetic the tests below check by hand.
-KfSettings whiteTrackingError(KfSettings s = KfSettings{}) {
+KfSettings whiteTrackingError(KfSettings s = whiteModelDefaults()) {
   s.tracking_error = TrackingError::kWhite;
   return s;
 }
@@ -295,7 +316,7 @@ TEST(KalmanFilter, CovarianceGrowsByExactlyQPerCoastedStep) {
 //   Q11 = 0.01 (0.04 + 0.25) + 0.1 16e-4 = 0.00306  Q13 = 0.01 0.25 = 0.0025
 //   Q22 = 0.01 0.09 + 0.1 9e-4 = 0.00099            Q33 = 0.01 0.25 + 0.1 4e-4 = 0.00254
 TEST(KalmanFilter, ProcessNoiseIsTheVelocityErrorThroughLuPlusARandomWalk) {
-  KfSettings s;
+  KfSettings s = whiteModelDefaults();
   s.velocity_noise_std << 0.1, 0.2, 0.3, 0.5;
   s.process_noise_std << 0.05, 0.04, 0.03, 0.02;
   const KalmanFilter kf(s);
@@ -494,7 +515,7 @@ TEST(KalmanFilter, TheUpdateUsesThePassedCovarianceInTheGateTheGainAndTheJosephF
 // A non-finite R (a degenerate Jacobian) rejects its measurement: it is neither fused nor
 // held, so it can neither start the filter nor move it.
 TEST(KalmanFilter, ANonFiniteMeasurementCovarianceRejectsAndNeverStartsTheFilter) {
-  KalmanFilter kf{KfSettings{}};
+  KalmanFilter kf{whiteModelDefaults()};
   const Eigen::Vector4d z(0.0, 0.0, 2.0, 0.0);
   Eigen::Matrix4d R_nan = 1e-4 * kI, R_inf = 1e-4 * kI;
   R_nan(1, 2) = R_nan(2, 1) = std::nan("");
@@ -851,7 +872,7 @@ TEST(KalmanFilter, GivenTwoDifferentOutliersInARowThenNeitherMovesTheFilter) {
 }
 
 TEST(KalmanFilter, LostAfterMaxCoastAndClearedByNextMeasurement) {
-  KalmanFilter kf{KfSettings{}};  // max_coast_s = 0.5
+  KalmanFilter kf{whiteModelDefaults()};  // max_coast_s = 0.5
   const double ts = 1.0 / 30.0;
   const Eigen::Vector4d q(0.1, 0.0, 2.0, 0.0);
   initialise(kf, q);
@@ -962,7 +983,7 @@ TEST(KalmanFilter, MeasurementsMovingAtARateTheCommandsDoNotExplainStartItOnTheT
   // A recording made in flight replayed open loop: the features drift 10 sigma a frame
   // while the commands (zero) say they should stand still. No two agree; the third on
   // their line starts the filter, where it is.
-  KalmanFilter kf{KfSettings{}};
+  KalmanFilter kf{whiteModelDefaults()};
   const double ts = 1.0 / 30.0;
   const double sigma = std::sqrt(kf.measurementNoise()(0, 0));
   const Eigen::Vector4d q0(0.0, 0.0, 2.0, 0.0), rate(10.0 * sigma, -6.0 * sigma, 0.0, 0.0);
@@ -971,14 +992,14 @@ TEST(KalmanFilter, MeasurementsMovingAtARateTheCommandsDoNotExplainStartItOnTheT
   EXPECT_EQ(kf.step(kZeroU, kI, ts, q0 + 2.0 * rate).status, KfStatus::kInitialized);
   EXPECT_EQ(kf.estimate(), q0 + 2.0 * rate);
   // Off the line by as much as the step, it does not.
-  KalmanFilter other{KfSettings{}};
+  KalmanFilter other{whiteModelDefaults()};
   other.step(kZeroU, kI, ts, q0);
   other.step(kZeroU, kI, ts, q0 + rate);
   EXPECT_EQ(
       other.step(kZeroU, kI, ts, q0 + 2.0 * rate + Eigen::Vector4d(0, 10.0 * sigma, 0, 0)).status,
       KfStatus::kPending);
   // Nor when the two held measurements are too far apart in time to give a rate.
-  KalmanFilter gap{KfSettings{}};
+  KalmanFilter gap{whiteModelDefaults()};
   gap.step(kZeroU, kI, ts, q0);
   for (int k = 0; k < 8; ++k) gap.step(kZeroU, kI, ts, std::nullopt);  // 0.27 s later
   gap.step(kZeroU, kI, ts, q0 + rate);
@@ -986,7 +1007,7 @@ TEST(KalmanFilter, MeasurementsMovingAtARateTheCommandsDoNotExplainStartItOnTheT
 }
 
 TEST(KalmanFilter, ZeroMaxCoastIsLostOnFirstMissedFrame) {
-  KfSettings s;
+  KfSettings s = whiteModelDefaults();
   s.max_coast_s = 0.0;
   KalmanFilter kf(s);
   initialise(kf, Eigen::Vector4d(0.0, 0.0, 2.0, 0.0));
@@ -995,7 +1016,7 @@ TEST(KalmanFilter, ZeroMaxCoastIsLostOnFirstMissedFrame) {
 }
 
 TEST(KalmanFilter, NonFiniteMeasurementIsRejectedNeverInitialises) {
-  KalmanFilter kf{KfSettings{}};
+  KalmanFilter kf{whiteModelDefaults()};
   const Eigen::Vector4d nan_z(0.0, std::nan(""), 2.0, 0.0);
   EXPECT_EQ(kf.update(nan_z).status, KfStatus::kRejected);
   EXPECT_FALSE(kf.initialized());
@@ -1247,7 +1268,7 @@ namespace {
 // covariance grows by exactly that Q and the next measurement is judged against it: a
 // difference the narrower S gates out is accepted after the drift.
 TEST(KalmanFilterDetectorError, AddMeasurementDriftWidensThePredictionByQ) {
-  KfSettings s;
+  KfSettings s = whiteModelDefaults();
   s.measurement_noise = MeasurementNoise::kFixed;
   s.measurement_noise_std = Eigen::Vector4d::Constant(0.001);
   s.initial_std = Eigen::Vector4d::Constant(0.001);
@@ -1283,7 +1304,7 @@ namespace {
 // dx THEN the prediction's covariance grows by Q(ts) plus diag((f dx)^2): the filter with
 // f = 0.2 and the one with f = 0 differ by exactly that after the same predict().
 TEST(KalmanFilterMotionNoise, ThePredictionWidensInProportionToThePredictedMotion) {
-  KfSettings s;
+  KfSettings s = whiteModelDefaults();
   s.velocity_lag_s.setZero();  // dx = ts L u exactly
   s.measurement_noise = MeasurementNoise::kFixed;
   KalmanFilter plain(s, 0.1);

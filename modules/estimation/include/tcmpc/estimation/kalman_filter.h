@@ -154,10 +154,10 @@ struct KfSettings {
   KfLatency latency{KfLatency::kPerFrame};
   /// Gate on NIS = r' S^-1 r: a measurement with NIS > nis_gate is rejected. > 0.
   /// 13.28 is chi-square(4)'s 99 %; the rendered detector's clean errors are heavier
-  /// tailed (their rejected NIS had a median of 20, the planted outliers' smallest was
-  /// 300-700), so the default 40 admits the tails and keeps the outliers out
-  /// (docs/filter.md).
-  double nis_gate{40.0};
+  /// tailed (with the adaptive noise, the clean detections a gate of 40 rejected had NIS
+  /// 40-122; the planted 40 px outliers' smallest was 3383), so the default 80 admits
+  /// most of the tails and keeps the outliers out (docs/filter.md).
+  double nis_gate{80.0};
   /// Coasting time (no accepted measurement) after which lost() is true, s, >= 0.
   /// 0 = lost on the first frame without an accepted measurement.
   double max_coast_s{0.5};
