@@ -21,6 +21,18 @@ PipelineSettings ibvsSettings() {
   s.desired = features::desiredFor(features::TargetSettings{}, s.mount.kind);
   s.control.controller = control::ControllerKind::kIbvs;
   s.use_kf = false;  // raw measurements unless a test turns the filter on
+  // The filter these tests derive by hand: the white tracking error, no motion noise, no
+  // adaptive noise, no slow detector error, independent corner errors, the 99 % gate (the
+  // defaults before the tracking error became a state); tests of those turn them on.
+  s.kf.tracking_error = estimation::TrackingError::kWhite;
+  s.kf.velocity_noise_std << 0.077, 0.061, 0.015, 0.001;
+  s.kf.process_noise_std << 0.003, 0.003, 0.003, 0.01;
+  s.kf.motion_noise_fraction = 0.0;
+  s.kf.adaptive_noise_time_s = 0.0;
+  s.kf.pixel_noise_std = 0.075;
+  s.kf.pixel_noise_scale.setOnes();
+  s.kf.detector_error_std = 0.0;
+  s.kf.nis_gate = 13.28;
   return s;
 }
 
