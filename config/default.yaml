@@ -80,7 +80,7 @@ kf:
   tracking_error_gain: [0.6, 0.5, 0.6, 0.05]
   motion_noise_fraction: 0.15
   adaptive_noise_time_s: 0.3  # s
-  adaptive_noise_max: 30
+  adaptive_noise_max: 5
   adaptive_noise_min: 0.01
   process_noise_std: [0.0001, 0.0001, 0.0001, 0.003]  # m/sqrt(s), m/sqrt(s), m/sqrt(s), rad/sqrt(s)
   measurement_noise: pixels

@@ -1353,6 +1353,7 @@ KfSettings adaptiveSettings() {
   s.process_noise_std = Eigen::Vector4d::Constant(1e-4);
   s.adaptive_noise_time_s = 0.3;
   s.adaptive_noise_min = 0.01;
+  s.adaptive_noise_max = 30.0;  // room for the first test's noise, nine times R's variance (the default is 5)
   return s;
 }
 AdaptiveRun flyStill(double noise_std, int frames, int settle) {

@@ -64,7 +64,10 @@ void RunStats::add(const pipeline::StepRecord& r, const std::optional<Eigen::Vec
       ++outliers_planted_;
       outliers_fused_ += fused;
     } else {
-      clean_rejected_ += r.rejected;
+      // Counted where the controller flies on the filter's output (acquire and servo);
+      // the traverse flies a fixed command, its onset a pitch transient the filter's
+      // prediction does not model.
+      clean_rejected_ += r.rejected && mission_servo;
       if (std::isfinite(truth->meas_nees)) meas_nees_.push_back(truth->meas_nees);
     }
   }

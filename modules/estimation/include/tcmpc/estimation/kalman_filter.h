@@ -103,7 +103,7 @@ struct KfSettings {
   /// gate.
   double adaptive_noise_time_s{0.3};
   /// The most the adaptation widens S, as a factor of the model's, [1, 1e3].
-  double adaptive_noise_max{30.0};
+  double adaptive_noise_max{5.0};
   /// The most it narrows S, as a factor of the model's, [1e-3, 1].
   double adaptive_noise_min{0.01};
   /// Random-walk density of the features, std accumulated over 1 s,

@@ -283,7 +283,7 @@ struct RunSummary {
     v({"outliers_planted", "", "simulation: detections with a corner displaced by sim.loss"},
       s.outliers_planted);
     v({"outliers_fused", "", "simulation: of them, fused by the filter"}, s.outliers_fused);
-    v({"clean_rejected", "", "simulation: clean detections the gate rejected"},
+    v({"clean_rejected", "", "simulation: clean detections the gate rejected while acquiring or servoing"},
       s.clean_rejected);
     v({"meas_nees_median", "", "simulation: median (z - q_true)' R^-1 (z - q_true) (3.36 when R is right)"},
       s.meas_nees_median);
