@@ -21,7 +21,9 @@
 //    in the median. vpQuadProg is limited to the first --vp-max QPs of each flight and to
 //    --vp-budget-s seconds per horizon, to keep the run short; '#' lines say how many.
 //    --vp-from K starts it at QP K (the softened first QPs of the default flight take it
-//    seconds each); tcmpc's median over the same QPs is printed for that subset.
+//    seconds each; ViSP 3.5's solveQPi can crash in vpMatrix::qrPivot on a QP of a warm
+//    sequence: start after it); tcmpc's median over the same QPs is printed for that
+//    subset.
 //  * Agreement: every vpQuadProg solution is compared with the controller's (max-norm of
 //    the difference, objective difference, vpQuadProg's constraint violation).
 //
