@@ -155,7 +155,7 @@ TEST(RenderedFlight, OutliersAndDropoutsReachTheDetectedCorners) {
     return runner::runSimulation(cfg, opt);
   };
   const runner::RunSummary clean = run("sim.loss.outlier_rate=0");
-  // A consistent 99 % gate rejects about 1 % of clean frames (2 of 150 here).
+  // The gate rejects few of the clean frames (at most 2 %; the planted ones below it rejects).
   EXPECT_LE(clean.rejected_measurements, 3);
   EXPECT_EQ(clean.outliers_planted, 0);
   EXPECT_EQ(clean.detected_frames, clean.frames);
