@@ -62,6 +62,22 @@ mrpt::img::CImage checkerTexture(int cells) {
   return img;
 }
 
+// The tag plane spans the whole bitmap (white border included); its texture is the
+// bitmap upscaled kTexelsPerCell times (blocks of equal texels), upright in the tag frame
+// (x right, y down), sampled linearly: the cells stay sharp (the blend spans one texel,
+// 1/16 cell) and an edge that falls inside a pixel gets a partial grey, which the
+// detector's edge fit needs to place it to a fraction of a pixel. Nearest sampling
+// quantises every edge to the pixel grid: 0.59 px corner error at 0.7 m, 0.44 px linear.
+mrpt::opengl::CTexturedPlane::Ptr tagPlane(const Tag& t) {
+  auto plane = mrpt::opengl::CTexturedPlane::Create();
+  const float half = static_cast<float>(0.5 * t.size * t.cells / t.border_cells);
+  plane->setPlaneCorners(-half, half, -half, half);
+  plane->assignImage(tagTexture(t));
+  plane->enableTextureLinearInterpolation(true);
+  plane->setPose(toPose(t.w_R_tag, t.w_t_tag));
+  return plane;
+}
+
 mrpt::opengl::CTexturedPlane::Ptr wallPlane(const Wall& w) {
   mrpt::img::CImage img(w.texture_width, w.texture_height, mrpt::img::CH_GRAY);
   for (int y = 0; y < w.texture_height; ++y)
@@ -227,30 +243,9 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k,
   if (!scene.boxes.empty()) {
     gl.insert(boxTriangles(scene.boxes));
   }
-  // The tag plane spans the whole bitmap (white border included); its texture is the
-  // bitmap upscaled kTexelsPerCell times (blocks of equal texels), upright in the tag frame
-  // (x right, y down), sampled linearly: the cells stay sharp (the blend spans one texel,
-  // 1/16 cell) and an edge that falls inside a pixel gets a partial grey, which the
-  // detector's edge fit needs to place it to a fraction of a pixel. Nearest sampling
-  // quantises every edge to the pixel grid: 0.59 px corner error at 0.7 m, 0.44 px linear.
-  const Tag& t = scene.tag;
   if (scene.draw_tag) {
-    auto tag = mrpt::opengl::CTexturedPlane::Create();
-    const float half = static_cast<float>(0.5 * t.size * t.cells / t.border_cells);
-    tag->setPlaneCorners(-half, half, -half, half);
-    tag->assignImage(tagTexture(t));
-    tag->enableTextureLinearInterpolation(true);
-    tag->setPose(toPose(t.w_R_tag, t.w_t_tag));
-    gl.insert(tag);
-    for (const Tag& more : scene.more_tags) {
-      auto copy = mrpt::opengl::CTexturedPlane::Create();
-      const float h = static_cast<float>(0.5 * more.size * more.cells / more.border_cells);
-      copy->setPlaneCorners(-h, h, -h, h);
-      copy->assignImage(tagTexture(more));
-      copy->enableTextureLinearInterpolation(true);
-      copy->setPose(toPose(more.w_R_tag, more.w_t_tag));
-      gl.insert(copy);
-    }
+    gl.insert(tagPlane(scene.tag));
+    for (const Tag& more : scene.more_tags) gl.insert(tagPlane(more));
   }
 
   impl_->context = context ? std::move(context)
