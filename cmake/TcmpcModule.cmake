@@ -15,13 +15,15 @@ function(tcmpc_add_module name)
   add_library(tcmpc::${name} ALIAS tcmpc_${name})
 endfunction()
 
-# tcmpc_add_test(<name> SOURCES ... [DEPS ...] [COST seconds])
-# A GoogleTest executable registered with CTest, one CTest test per TEST().
+# tcmpc_add_test(<name> SOURCES ... [DEPS ...] [COST seconds] [PROPERTIES key value ...])
+# A GoogleTest executable registered with CTest, one CTest test per TEST(); PROPERTIES are
+# set on every one of them (e.g. FIXTURES_REQUIRED and the ENVIRONMENT that names the
+# fixture's files).
 function(tcmpc_add_test name)
   if(NOT TCMPC_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(T "" "COST" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(T "" "COST" "SOURCES;DEPS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
@@ -32,7 +34,7 @@ function(tcmpc_add_test name)
     set(T_COST 0)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
-    PROPERTIES COST ${T_COST})
+    PROPERTIES COST ${T_COST} ${T_PROPERTIES})
 endfunction()
 
 # tcmpc_add_bench(<name> SOURCES ... [DEPS ...]): a Google Benchmark program in build/bin.

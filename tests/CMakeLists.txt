@@ -94,7 +94,7 @@ target_compile_definitions(compare_worker_test PRIVATE TCMPC_CLI="$<TARGET_FILE:
 add_dependencies(compare_worker_test tcmpc-ibvs)
 # compare keeps to --out and to one sweep: names and seeds that would leave or share a run
 # folder, foreign or missing shards in compare-merge, a rerun into the same --out (seconds).
-tcmpc_add_test(compare_safety_test SOURCES compare_safety_test.cpp DEPS tcmpc::testing)
+tcmpc_add_test(compare_safety_test SOURCES compare_safety_test.cpp DEPS tcmpc::testing tcmpc::compare)
 target_compile_definitions(compare_safety_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(compare_safety_test tcmpc-ibvs)
 # scripts/plot.py (Debian's python3-matplotlib, which scripts/setup.sh installs) on two short

@@ -10,7 +10,9 @@
 #include <map>
 #include <set>
 #include <string>
+#include <vector>
 
+#include "cli_jobs.h"
 #include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
@@ -74,17 +76,24 @@ TEST(CompareSafety, ANameOrSeedThatWouldLeaveOrShareARunFolderExits2NamingItAndW
       {"seeds: [1]\n" + ok_variant + "scenarios: [{name: a b}, {name: a_b}]\n",
        "scenarios[1].name = 'a_b': used twice as the folder 'a_b' (also 'a b')"},
   };
-  int k = 0;
+  // All configs written first, then refused one after another in one process (cli_jobs.h):
+  // nothing outside --out may change and --out stays empty over the whole list.
+  std::vector<std::string> lines;
   for (const auto& [text, says] : cases) {
-    const fs::path cfg = writeConfig(root / ("c" + std::to_string(k++) + ".yaml"), text);
-    const auto before = outside(root, "out");
-    const Result r = run("compare --config " + cfg.string() + " --no-plots -q --jobs 2 --out " +
-                         (root / "out").string());
+    const fs::path cfg = writeConfig(root / ("c" + std::to_string(lines.size()) + ".yaml"), text);
+    lines.push_back("compare --config " + cfg.string() + " --no-plots -q --jobs 2 --out " +
+                    (root / "out").string());
+  }
+  const auto before = outside(root, "out");
+  const std::vector<Result> results = tcmpc::testing::runEachInOneProcess(TCMPC_CLI, lines);
+  size_t k = 0;
+  for (const auto& [text, says] : cases) {
+    const Result& r = results[k++];
     EXPECT_EQ(r.exit_code, 2) << text << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << text << r.output;
-    EXPECT_EQ(outside(root, "out"), before) << text << ": something outside --out changed";
-    EXPECT_TRUE(fs::is_empty(root / "out")) << text << ": a refused config wrote into --out";
   }
+  EXPECT_EQ(outside(root, "out"), before) << "a refused config changed something outside --out";
+  EXPECT_TRUE(fs::is_empty(root / "out")) << "a refused config wrote into --out";
 }
 
 TEST(CompareSafety, MergeRefusesAShardOfAnotherConfigARepeatedOneAndAMissingOneNamingIt) {
@@ -95,17 +104,20 @@ TEST(CompareSafety, MergeRefusesAShardOfAnotherConfigARepeatedOneAndAMissingOneN
   std::string other = kScenario;
   other.replace(other.find("sim.duration=2"), 14, "sim.duration=3");
   const fs::path b = writeConfig(root / "b.yaml", variants + other);
+  // The four shards in one process, then the refused merges in another (cli_jobs.h).
   const auto shard = [&](const fs::path& cfg, const std::string& k, const std::string& name) {
-    const Result r = run("compare --config " + cfg.string() + " --shard " + k +
-                         " --no-plots -q --out " + (root / name).string());
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return (root / name).string();
+    return "compare --config " + cfg.string() + " --shard " + k + " --no-plots -q --out " +
+           (root / name).string();
   };
-  const std::string a1 = shard(a, "1/2", "a1"), a2 = shard(a, "2/2", "a2"),
-                    b2 = shard(b, "2/2", "b2"), a3of3 = shard(a, "3/3", "a3of3");
+  const std::string a1 = (root / "a1").string(), a2 = (root / "a2").string(),
+                    b2 = (root / "b2").string(), a3of3 = (root / "a3of3").string();
+  for (const Result& r : tcmpc::testing::runEachInOneProcess(
+           TCMPC_CLI, {shard(a, "1/2", "a1"), shard(a, "2/2", "a2"), shard(b, "2/2", "b2"),
+                       shard(a, "3/3", "a3of3")}))
+    EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(slurp(fs::path(a2) / "jobs.csv"), slurp(fs::path(b2) / "jobs.csv"));
   const auto merge = [&](const std::string& dirs) {
-    return run("compare-merge " + dirs + " --no-plots -q --out " + (root / "m").string());
+    return "compare-merge " + dirs + " --no-plots -q --out " + (root / "m").string();
   };
   // shards -> what the message must say (the foreign, repeated or missing shard).
   const std::map<std::string, std::string> cases = {
@@ -114,15 +126,19 @@ TEST(CompareSafety, MergeRefusesAShardOfAnotherConfigARepeatedOneAndAMissingOneN
       {a1 + " " + a1, a1 + ": shard 1/2 again"},
       {a1 + " " + a3of3, a3of3 + ": shard 3/3, but " + a1 + " is shard 1/2"},
   };
+  std::vector<std::string> lines;
+  for (const auto& [dirs, says] : cases) lines.push_back(merge(dirs));
+  const auto before = outside(root, "m");
+  const std::vector<Result> refused = tcmpc::testing::runEachInOneProcess(TCMPC_CLI, lines);
+  size_t k = 0;
   for (const auto& [dirs, says] : cases) {
-    const auto before = outside(root, "m");
-    const Result r = merge(dirs);
+    const Result& r = refused[k++];
     EXPECT_EQ(r.exit_code, 2) << dirs << "\n" << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << dirs << "\n" << r.output;
-    EXPECT_EQ(outside(root, "m"), before) << dirs << ": an input or a folder outside --out changed";
-    EXPECT_FALSE(fs::exists(root / "m" / "table.csv")) << dirs << ": a refused merge wrote a table";
   }
-  const Result whole = merge(a2 + " " + a1);
+  EXPECT_EQ(outside(root, "m"), before) << "a refused merge changed an input or a folder outside --out";
+  EXPECT_FALSE(fs::exists(root / "m" / "table.csv")) << "a refused merge wrote a table";
+  const Result whole = run(merge(a2 + " " + a1));
   EXPECT_EQ(whole.exit_code, 0) << whole.output;
   EXPECT_NE(slurp(root / "m" / "table.csv").find("nominal,IBVS,2,0,"), std::string::npos);
 }

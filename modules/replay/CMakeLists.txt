@@ -23,9 +23,18 @@ tcmpc_add_test(replay_test
 # The bag test writes its bags with Debian's python3-rosbag (test/write_bags.py), a writer
 # independent of rosbag_storage, and its PNGs with ViSP (visp::io, whose headers include
 # OpenCV's: opencv_core gives their folder).
+# Under ctest the bags are written once, by the fixture test replay_bags_written, for every
+# test of the program (each runs in its own process); run by hand, the program writes them.
+set(TCMPC_ROS1_BAGS ${CMAKE_BINARY_DIR}/test_data/ros1_bags)
 tcmpc_add_test(replay_bag_test
   SOURCES test/bag_test.cpp
-  DEPS tcmpc::replay tcmpc::testing visp::core visp::io opencv_core)
+  DEPS tcmpc::replay tcmpc::testing visp::core visp::io opencv_core
+  PROPERTIES FIXTURES_REQUIRED ros1_bags ENVIRONMENT TCMPC_ROS1_BAGS=${TCMPC_ROS1_BAGS})
+if(TARGET replay_bag_test)
+  add_test(NAME replay_bags_written
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/write_bags.py ${TCMPC_ROS1_BAGS})
+  set_tests_properties(replay_bags_written PROPERTIES FIXTURES_SETUP ros1_bags)
+endif()
 if(TARGET replay_bag_test)
   target_include_directories(replay_bag_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_compile_definitions(replay_bag_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}")

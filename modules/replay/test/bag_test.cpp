@@ -88,14 +88,24 @@ void writeBytes(const fs::path& p, const std::string& bytes) {
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-// Writes every bag once per test program into a fresh folder; a missing python3-rosbag
-// fails each test with what to do (it never skips).
+// The bags: under ctest the fixture test replay_bags_written has written them once for every
+// test (TCMPC_ROS1_BAGS names the folder); otherwise the program writes them into a fresh
+// folder of its own. A missing python3-rosbag fails each test with what to do (it never
+// skips).
 class BagTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = fs::temp_directory_path() / ("tcmpc_bag_test_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
+    if (const char* written = std::getenv("TCMPC_ROS1_BAGS"); written && *written) {
+      bags_ = written;
+      if (!fs::is_directory(bags_))
+        error_ = "TCMPC_ROS1_BAGS names " + bags_.string() +
+                 ", which is no folder: the fixture test replay_bags_written did not run";
+      return;
+    }
+    bags_ = dir_ / "bags";
     const fs::path script = fs::path(TCMPC_SOURCE_DIR) / "modules/replay/test/write_bags.py";
     if (!fs::exists(script)) {
       error_ = "missing " + script.string();
@@ -103,7 +113,7 @@ class BagTest : public ::testing::Test {
     }
     const fs::path log = dir_ / "write_bags.log";
     const std::string cmd = std::string("\"") + TCMPC_PYTHON3 + "\" \"" + script.string() +
-                            "\" \"" + (dir_ / "bags").string() + "\" >\"" + log.string() +
+                            "\" \"" + bags_.string() + "\" >\"" + log.string() +
                             "\" 2>&1";
     const int status = std::system(cmd.c_str());
     if (status != 0)
@@ -114,7 +124,7 @@ class BagTest : public ::testing::Test {
   static void TearDownTestSuite() { fs::remove_all(dir_); }
   void SetUp() override { ASSERT_TRUE(error_.empty()) << error_; }
 
-  static std::string bag(const std::string& name) { return (dir_ / "bags" / name).string(); }
+  static std::string bag(const std::string& name) { return (bags_ / name).string(); }
   static fs::path scratch(const std::string& name) {
     const fs::path d = dir_ / name;
     fs::remove_all(d);
@@ -122,7 +132,8 @@ class BagTest : public ::testing::Test {
     return d;
   }
 
-  static inline fs::path dir_;
+  static inline fs::path dir_;   // this process's scratch folders
+  static inline fs::path bags_;  // the bags, read only
   static inline std::string error_;
 };
 
