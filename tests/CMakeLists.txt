@@ -8,7 +8,7 @@ add_dependencies(cli_test tcmpc-ibvs)
 # address and an image header claiming 60000x60000 px; exit 2 naming the culprit, or the
 # frame skipped, and no input file changed.
 tcmpc_add_test(hostile_inputs_test SOURCES hostile_inputs_test.cpp
-  DEPS nlohmann_json::nlohmann_json tcmpc::testing)
+  DEPS nlohmann_json::nlohmann_json tcmpc::testing tcmpc::compare)
 target_compile_definitions(hostile_inputs_test PRIVATE TCMPC_CLI="$<TARGET_FILE:tcmpc-ibvs>")
 add_dependencies(hostile_inputs_test tcmpc-ibvs)
 # COST (s, roughly, on 2 cores): the long ones start first under ctest -j.

@@ -38,10 +38,12 @@ inline std::vector<std::string> shellWords(const std::string& args) {
 
 /// Runs `cli` once per entry of `arg_lines` (shell words, as runCli takes them), all in one
 /// worker process, one after another. The worker's protocol has no empty argument (an empty
-/// field ends a job): a line with '' needs runCli. @return each line's exit code and output, in order;
-/// a job the worker never answered has exit_code -1 (and fails the test).
+/// field ends a job): a line with '' needs runCli. `launcher` (e.g. "timeout -s KILL 60")
+/// runs the worker. @return each line's exit code and output, in order; a job the worker
+/// never answered has exit_code -1 (and fails the test).
 inline std::vector<CliResult> runEachInOneProcess(const std::string& cli,
-                                                  const std::vector<std::string>& arg_lines) {
+                                                  const std::vector<std::string>& arg_lines,
+                                                  const std::string& launcher = "") {
   namespace fs = std::filesystem;
   std::string input;
   std::vector<fs::path> logs;
@@ -63,8 +65,8 @@ inline std::vector<CliResult> runEachInOneProcess(const std::string& cli,
     EXPECT_TRUE(f != nullptr && std::fwrite(input.data(), 1, input.size(), f) == input.size());
     if (f) std::fclose(f);
   }
-  const std::string cmd = cli + " " + compare::kWorkerCommand + " <" + in.string() + " >" +
-                          answers.string();
+  const std::string cmd = (launcher.empty() ? "" : launcher + " ") + cli + " " +
+                          compare::kWorkerCommand + " <" + in.string() + " >" + answers.string();
   const int status = std::system(cmd.c_str());
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
       << "the worker ended with status " << status;

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_jobs.h"
 #include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
@@ -41,8 +42,15 @@ std::string q(const std::string& s) {
 
 // The CLI under `timeout`: a run that hangs (and ignores SIGTERM) is killed after 60 s
 // and fails the exit-code assertion instead of stalling the suite.
+constexpr const char* kNoHang = "timeout -s KILL 60";
+
+/// Each line in turn in one process of the program (cli_jobs.h), under the same timeout.
+std::vector<Result> runEach(const std::vector<std::string>& lines) {
+  return tcmpc::testing::runEachInOneProcess(TCMPC_CLI, lines, kNoHang);
+}
+
 Result run(const std::string& args) {
-  return tcmpc::testing::runCli("timeout -s KILL 60 " + std::string(TCMPC_CLI), args);
+  return tcmpc::testing::runCli(std::string(kNoHang) + " " + TCMPC_CLI, args);
 }
 
 fs::path outDir(const std::string& name) {
@@ -135,9 +143,14 @@ TEST(HostileInputs, LimiterAboveItsCeilingsExits2NamingKeyValueAndRule) {
       {"limiter.max_speed=1e9", "limiter.max_speed = 1e+09: must be in (0, 5]"},
       {"limiter.max_yaw_rate=2.5", "limiter.max_yaw_rate = 2.5: must be in (0, 2]"},
   };
-  for (const auto& [set, says] : cases) {
-    const Result r = run("simulate --config " + q(base.string()) + " --set " + q(set) +
-                         " --out " + outDir("x").string());
+  std::vector<std::string> lines;
+  for (const auto& [set, says] : cases)
+    lines.push_back("simulate --config " + q(base.string()) + " --set " + q(set) + " --out " +
+                    outDir("x").string());
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& [set, says] = cases[i];
+    const Result& r = results[i];
     EXPECT_EQ(r.exit_code, 2) << set << ": " << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << set << ": " << r.output;
     expectOwnMessage(r);
@@ -159,9 +172,14 @@ TEST(HostileInputs, ReplayTimeFlagsOutOfRangeExit2NamingTheFlagAndAPlainRule) {
       {"--fps 30 --start -5 --end nan", "--start -5: must be finite and >= 0 s"},
       {"--fps 30 --end nan", "--end nan: must be finite and > --start (0 s)"},
   };
-  for (const auto& [flags, says] : cases) {
-    const Result r = run("replay -q " + flags + " --camera " + q(camera.string()) + " --input " +
-                         q(images.string()) + " --out " + outDir("x").string());
+  std::vector<std::string> lines;
+  for (const auto& [flags, says] : cases)
+    lines.push_back("replay -q " + flags + " --camera " + q(camera.string()) + " --input " +
+                    q(images.string()) + " --out " + outDir("x").string());
+  const std::vector<Result> results = runEach(lines);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& [flags, says] = cases[i];
+    const Result& r = results[i];
     EXPECT_EQ(r.exit_code, 2) << flags << ": " << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << flags << ": " << r.output;
     EXPECT_LT(r.output.size(), 200u) << flags << ": " << r.output;  // one plain line
