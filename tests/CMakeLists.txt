@@ -129,8 +129,19 @@ tcmpc_add_test(recovery_test SOURCES recovery_test.cpp DEPS tcmpc::runner tcmpc:
 # replay like the folder of the same PNGs.
 # The ROS 2 bags are written by tests/peers/ros2-bag-writer (node, npm packages installed by
 # scripts/setup.sh --tests; python3 for the sqlite3 one).
+# The folder they are compared with is replayed once per ctest run, by the fixture test
+# datasets_folder_replayed (run by hand, each test program replays it itself).
 find_program(DATASETS_NODE node)
+set(TCMPC_FOLDER_REFERENCE ${CMAKE_BINARY_DIR}/test_data/sim_gate_approach_folder.txt)
 tcmpc_add_test(datasets_test SOURCES datasets_test.cpp
-  DEPS tcmpc::runner tcmpc::config tcmpc::replay tcmpc::io mrpt::obs opencv_core opencv_calib3d)
+  DEPS tcmpc::runner tcmpc::config tcmpc::replay tcmpc::io mrpt::obs opencv_core opencv_calib3d
+  PROPERTIES FIXTURES_REQUIRED folder_reference
+             ENVIRONMENT TCMPC_FOLDER_REFERENCE=${TCMPC_FOLDER_REFERENCE})
+if(TARGET datasets_test)
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test_data)
+  add_test(NAME datasets_folder_replayed
+    COMMAND datasets_test --write-folder-reference ${TCMPC_FOLDER_REFERENCE})
+  set_tests_properties(datasets_folder_replayed PROPERTIES FIXTURES_SETUP folder_reference)
+endif()
 target_compile_definitions(datasets_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}"
   TCMPC_NODE="$<IF:$<BOOL:${DATASETS_NODE}>,${DATASETS_NODE},node>")

@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <opencv2/calib3d.hpp>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +26,7 @@
 #include <memory>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -104,8 +106,38 @@ std::vector<pipeline::StepRecord> fly(const std::string& input, bool camera_give
   return steps;
 }
 
+/// The folder's replay as the reference file keeps it: per frame t, detected, z (%.17g).
+void writeReference(const std::vector<pipeline::StepRecord>& steps, const fs::path& file) {
+  std::FILE* f = std::fopen(file.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + file.string());
+  for (const pipeline::StepRecord& s : steps)
+    std::fprintf(f, "%.17g %d %.17g %.17g %.17g %.17g\n", s.t, s.detected ? 1 : 0, s.z[0],
+                 s.z[1], s.z[2], s.z[3]);
+  if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + file.string());
+}
+
+std::vector<pipeline::StepRecord> readReference(const fs::path& file) {
+  std::ifstream in(file);
+  std::vector<pipeline::StepRecord> steps;
+  pipeline::StepRecord s;
+  int detected = 0;
+  while (in >> s.t >> detected >> s.z[0] >> s.z[1] >> s.z[2] >> s.z[3]) {
+    s.detected = detected != 0;
+    steps.push_back(s);
+  }
+  EXPECT_TRUE(in.eof()) << file << " is not a reference the fixture wrote";
+  return steps;
+}
+
+/// The folder replayed with the shipped calibration: under ctest the fixture test
+/// datasets_folder_replayed has replayed it once for every test (TCMPC_FOLDER_REFERENCE
+/// names its file, written by `datasets_test --write-folder-reference FILE`); otherwise
+/// this process replays it.
 const std::vector<pipeline::StepRecord>& fromFolder() {
-  static const std::vector<pipeline::StepRecord> steps = fly(kDataset + "/run_Images", true);
+  static const std::vector<pipeline::StepRecord> steps = [] {
+    const char* file = std::getenv("TCMPC_FOLDER_REFERENCE");
+    return file && *file ? readReference(file) : fly(kDataset + "/run_Images", true);
+  }();
   return steps;
 }
 
@@ -782,3 +814,19 @@ TEST(Hostile, RandomlyDamagedMcapNeverCrashes) {
 
 }  // namespace
 }  // namespace tcmpc
+
+// gtest's main, and `--write-folder-reference FILE`: the ctest fixture that replays the
+// folder once for the tests.
+int main(int argc, char** argv) {
+  if (argc == 3 && std::string(argv[1]) == "--write-folder-reference") {
+    try {
+      tcmpc::writeReference(tcmpc::fly(tcmpc::kDataset + "/run_Images", true), argv[2]);
+      return 0;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "datasets_test --write-folder-reference: %s\n", e.what());
+      return 1;
+    }
+  }
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
