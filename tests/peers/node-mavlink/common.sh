@@ -19,14 +19,29 @@ require_node() {
 start_peer() {
   local out=$1 log=$2
   shift 2
+  start_peers 1 "$log" --out "$out" "$@"
+  PEER_PORT=${PEER_PORTS[0]}
+}
+
+# start_peers N LOG [peer options with N --out...]: starts one peer.mjs hosting N listeners,
+# each on its own ephemeral port, in the background; sets PEER_PID and PEER_PORTS (in the
+# order of the --out options).
+start_peers() {
+  local n=$1 log=$2
+  shift 2
   : >"$log"
-  "$NODE" "$PEER_DIR/peer.mjs" --port 0 --out "$out" "$@" >"$log" 2>&1 &
+  # A young generation of at most 1 MB: a long-lived peer's grows to 16 MB, and a scavenge of
+  # that, run in slices on a starved CPU, held every datagram up to 0.17 s (the arrival times
+  # gap and the heartbeat criteria judge); small ones kept that to a few hundredths.
+  "$NODE" --max-semi-space-size=1 "$PEER_DIR/peer.mjs" --port 0 "$@" >"$log" 2>&1 &
   PEER_PID=$!
-  PEER_PORT=
-  local i
+  local i word port
   for ((i = 0; i < 400; i++)); do  # up to 20 s (a cold start on a busy machine)
-    PEER_PORT=$(awk '/^listening /{print $2; exit}' "$log" || true)
-    [[ -n $PEER_PORT ]] && return 0
+    PEER_PORTS=()
+    while read -r word port; do
+      if [[ $word == listening ]]; then PEER_PORTS+=("$port"); fi
+    done <"$log"
+    ((${#PEER_PORTS[@]} >= n)) && return 0
     kill -0 "$PEER_PID" 2>/dev/null || break
     sleep 0.05
   done

@@ -10,10 +10,17 @@ node-mavlink; --selftest checks it against the known frames of the reference.
 
 Exit status: 0 done, 3 the autopilot's HEARTBEAT was not heard within --wait-hb seconds, 4 it
 was heard and then lost for more than --loss seconds (as tcmpc-ibvs).
+
+--cases FILE runs several such streams at once in this one process, each from its own socket to
+its own --port: every line of FILE holds one stream's options (NAME --port P --steps F [fault
+options]); one event loop serves them all, at most --jobs at a time (the next starts as one
+ends), and `NAME STATUS` is printed per stream as it ends (STATUS as the exit status above; the
+process exits 0 once all have ended).
 """
 import argparse
 import math
 import select
+import shlex
 import socket
 import struct
 import sys
@@ -104,7 +111,7 @@ def commands(n):
     return rows
 
 
-def main():
+def parser():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--host', default='127.0.0.1')
     p.add_argument('--port', type=int)
@@ -148,12 +155,14 @@ def main():
     p.add_argument('--no-failsafe', action='store_true',
                    help='the timer repeats the latest command however old it is')
     p.add_argument('--selftest', action='store_true')
-    a = p.parse_args()
-    if a.selftest:
-        return 0 if selftest() else 1
-    if a.port is None or a.steps is None:
-        p.error('--port and --steps are required')
+    p.add_argument('--cases', help='run the streams listed in this file at once (see above)')
+    p.add_argument('--jobs', type=int, default=1000, help='with --cases: at most this many streams at once')
+    return p
 
+
+def planned_rows(a):
+    """The commands as steps.csv prints them (doubles), as they go on the wire (float32, with a
+    planted one-ulp slip), and the order the frames send them in (a planted swap)."""
     rows = commands(a.frames)
     if a.speed_row is not None:
         v = rows[a.speed_row][:3]
@@ -167,110 +176,197 @@ def main():
     if a.swap_rows is not None:
         k = a.swap_rows
         order[k], order[k + 1] = order[k + 1], order[k]
+    return rows, wire, order
 
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(('127.0.0.1', 0))
-    dest = (a.host, a.port)
-    target = (1, 1) if a.target_system is None else (a.target_system, 1)
-    state = {'seq': 0, 'sp': 0, 'msgs': 0}
-    t0 = time.monotonic()
 
-    def send(msgid, payload, bad_crc=False):
-        if a.seq_gap_at is not None and state['msgs'] == a.seq_gap_at:
-            state['seq'] += 1
-        state['msgs'] += 1
-        sock.sendto(frame(msgid, payload, state['seq'], 255, 190, a.pad, bad_crc),
-                    dest)
-        state['seq'] += 1
+ZERO = (0.0, 0.0, 0.0, 0.0)
 
-    def send_setpoint(v):
-        if time.monotonic() < state.get('mute_until', 0.0):
+
+class Stream:
+    """One stand-in session: its own socket, clock, sequence counter and steps.csv. step() does
+    what is due at a time and says when the session ended; the caller waits for the socket or
+    next_event()."""
+
+    def __init__(self, a, name='fake_sender'):
+        self.a = a
+        self.name = name
+        self.rows, self.wire, self.order = planned_rows(a)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(('127.0.0.1', 0))
+        self.dest = (a.host, a.port)
+        self.target = (1, 1) if a.target_system is None else (a.target_system, 1)
+        self.seq = 0
+        self.sp = 0  # setpoints sent
+        self.msgs = 0  # messages sent
+        self.mute_until = 0.0
+        self.t0 = time.monotonic()
+        self.heard = None  # monotonic time of the autopilot's last HEARTBEAT
+        self.next_hb = self.t0
+        self.latest = ZERO
+        self.latest_t = None  # when the latest command was sent
+        self.start = None  # time of frame 0
+        self.next_sp = None
+        self.frame_i = 0
+        self.extra_sent = False
+        self.csv = open(a.steps, 'w')
+        self.csv.write('t,frame,hover,u_vx,u_vy,u_vz,u_wz,limited\n')
+        self.g = f'%.{a.csv_digits}g'
+
+    def send(self, msgid, payload, bad_crc=False):
+        a = self.a
+        if a.seq_gap_at is not None and self.msgs == a.seq_gap_at:
+            self.seq += 1
+        self.msgs += 1
+        self.sock.sendto(frame(msgid, payload, self.seq, 255, 190, a.pad, bad_crc), self.dest)
+        self.seq += 1
+
+    def send_setpoint(self, v):
+        a = self.a
+        if time.monotonic() < self.mute_until:
             return
-        ms = int((time.monotonic() - t0) * 1000)
-        bad = a.bad_crc_at is not None and state['sp'] == a.bad_crc_at
-        state['sp'] += 1
-        send(84, setpoint_payload(ms, v, a.mask, a.frame, target, a.unused_x), bad)
+        ms = int((time.monotonic() - self.t0) * 1000)
+        bad = a.bad_crc_at is not None and self.sp == a.bad_crc_at
+        self.sp += 1
+        self.send(84, setpoint_payload(ms, v, a.mask, a.frame, self.target, a.unused_x), bad)
 
-    def send_heartbeat():
-        send(0, heartbeat_payload(type_=a.hb_type))
-
-    heard = None  # monotonic time of the autopilot's last HEARTBEAT
-    next_hb = time.monotonic()
-    zero = (0.0, 0.0, 0.0, 0.0)
-    latest = zero
-    latest_t = None  # when the latest command was sent
-    start = None  # time of frame 0
-
-    def delay(i):
+    def delay(self, i):
+        a = self.a
         d = a.stall if a.stall_row is not None and i > a.stall_row else 0.0
         return d + (0.6 if a.pause_row is not None and i > a.pause_row else 0.0)
-    next_sp = None
-    frame_i = 0
-    csv = open(a.steps, 'w')
-    csv.write('t,frame,hover,u_vx,u_vy,u_vz,u_wz,limited\n')
-    g = f'%.{a.csv_digits}g'
-    extra_sent = False
-    while True:
-        now = time.monotonic()
-        if now >= next_hb:
-            send_heartbeat()
-            next_hb += 1.0 / a.hb_rate
-        if heard is None and now - t0 > a.wait_hb:
-            print('fake_sender: no HEARTBEAT from the autopilot', file=sys.stderr)
+
+    def frame_due(self, i):
+        return self.start + i / self.a.fps + self.delay(i)
+
+    def send_frame(self, now):
+        """The camera frame self.frame_i: its steps.csv row and its setpoint (or the planted
+        fault in their place)."""
+        a = self.a
+        i = self.frame_i
+        k = self.order[i]
+        r = self.rows[i]
+        self.csv.write(f'{i / a.fps:.6f},{i},{int(r == ZERO)},' + ','.join(self.g % c for c in r) + ',0\n')
+        if k != a.drop_row:
+            prev = self.latest
+            self.latest = self.wire[k]
+            self.latest_t = now
+            self.send_setpoint(self.latest)
+            if a.stale_row is not None and k == a.stale_row:
+                self.send_setpoint(prev)
+            if a.zero_row is not None and k == a.zero_row:
+                self.send_setpoint(ZERO)
+            if a.pause_row is not None and k == a.pause_row:
+                self.mute_until = now + 0.6
+        if a.extra_msgid is not None and not self.extra_sent:
+            self.send(a.extra_msgid, bytes(28))
+            self.extra_sent = True
+        self.frame_i += 1
+
+    def step(self, now):
+        """Does what is due at `now`; returns None while running, else the exit status."""
+        a = self.a
+        if now >= self.next_hb:
+            self.send(0, heartbeat_payload(type_=a.hb_type))
+            self.next_hb += 1.0 / a.hb_rate
+        if self.heard is None and now - self.t0 > a.wait_hb:
+            print(f'{self.name}: no HEARTBEAT from the autopilot', file=sys.stderr)
             return 3
-        if heard is not None and now - heard > a.loss:
-            print('fake_sender: autopilot lost', file=sys.stderr)
+        if self.heard is not None and now - self.heard > a.loss:
+            print(f'{self.name}: autopilot lost', file=sys.stderr)
             return 4
-        if heard is not None and start is None:
-            start = now + a.pre
-            next_sp = now
-        if start is not None:
-            while frame_i < a.frames and now >= start + frame_i / a.fps + delay(frame_i):
-                k = order[frame_i]
-                r = rows[frame_i]
-                csv.write(f'{frame_i / a.fps:.6f},{frame_i},{int(r == zero)},'
-                          + ','.join(g % c for c in r) + ',0\n')
-                if k != a.drop_row:
-                    prev = latest
-                    latest = wire[k]
-                    latest_t = now
-                    send_setpoint(latest)
-                    if a.stale_row is not None and k == a.stale_row:
-                        send_setpoint(prev)
-                    if a.zero_row is not None and k == a.zero_row:
-                        send_setpoint(zero)
-                    if a.pause_row is not None and k == a.pause_row:
-                        state['mute_until'] = now + 0.6
-                if a.extra_msgid is not None and not extra_sent:
-                    send(a.extra_msgid, bytes(28))
-                    extra_sent = True
-                frame_i += 1
-            end = start + a.frames / a.fps + delay(a.frames)
-            if frame_i == a.frames and now >= end:
-                latest = zero
-                # the zero is held for --post after the last command actually went out (a
-                # starved stand-in sends it late), as the program holds it on its own clock
-                if now >= max(end, latest_t or end) + a.post:
-                    break
-            if now >= next_sp:
-                stale = latest_t is not None and now - latest_t > a.stale and not a.no_failsafe
-                send_setpoint(zero if stale and frame_i < a.frames else latest)
-                next_sp += 1.0 / a.rate
-        # wait for the next event or a reply
-        events = [next_hb]
-        if next_sp is not None:
-            events.append(next_sp)
-            if frame_i < a.frames:
-                events.append(start + frame_i / a.fps + delay(frame_i))
-        timeout = max(0.0, min(events) - time.monotonic())
-        r, _, _ = select.select([sock], [], [], timeout)
-        if r:
-            data = sock.recv(2048)
-            # the autopilot's HEARTBEAT: msgid 0 at bytes 7..9 of a MAVLink 2 frame
-            if len(data) >= 12 and data[0] == 0xFD and data[7:10] == b'\0\0\0':
-                heard = time.monotonic()
-    csv.close()
+        if self.heard is not None and self.start is None:
+            self.start = now + a.pre
+            self.next_sp = now
+        if self.start is None:
+            return None
+        while self.frame_i < a.frames and now >= self.frame_due(self.frame_i):
+            self.send_frame(now)
+        end = self.frame_due(a.frames)
+        if self.frame_i == a.frames and now >= end:
+            self.latest = ZERO
+            # the zero is held for --post after the last command actually went out (a
+            # starved stand-in sends it late), as the program holds it on its own clock
+            if now >= max(end, self.latest_t or end) + a.post:
+                return 0
+        if now >= self.next_sp:
+            stale = self.latest_t is not None and now - self.latest_t > a.stale and not a.no_failsafe
+            self.send_setpoint(ZERO if stale and self.frame_i < a.frames else self.latest)
+            self.next_sp += 1.0 / a.rate
+        return None
+
+    def next_event(self):
+        events = [self.next_hb]
+        if self.next_sp is not None:
+            events.append(self.next_sp)
+            if self.frame_i < self.a.frames:
+                events.append(self.frame_due(self.frame_i))
+        return min(events)
+
+    def on_readable(self):
+        data = self.sock.recv(2048)
+        # the autopilot's HEARTBEAT: msgid 0 at bytes 7..9 of a MAVLink 2 frame
+        if len(data) >= 12 and data[0] == 0xFD and data[7:10] == b'\0\0\0':
+            self.heard = time.monotonic()
+
+    def close(self):
+        self.csv.close()
+        self.sock.close()
+
+
+def run(pending, jobs, on_end):
+    """One event loop for the streams: pending is a list of (name, options); at most `jobs` run
+    at once, the next starting as one ends. Each does what is due, then the loop sleeps until
+    the earliest next event of any or a datagram to any. on_end(stream, status) as each ends."""
+    pending = list(pending)
+    active = {}
+    while active or pending:
+        while pending and len(active) < jobs:
+            s = Stream(pending[0][1], pending[0][0])
+            pending.pop(0)
+            active[s.sock] = s
+        for s in list(active.values()):
+            status = s.step(time.monotonic())
+            if status is not None:
+                del active[s.sock]
+                s.close()
+                on_end(s, status)
+        if not active:  # all ended at once: start the next ones, if any
+            continue
+        timeout = max(0.0, min(s.next_event() for s in active.values()) - time.monotonic())
+        readable, _, _ = select.select(list(active), [], [], timeout)
+        for sock in readable:
+            active[sock].on_readable()
+
+
+def run_cases(p, path, jobs):
+    pending = []
+    with open(path) as f:
+        for line in f:
+            words = shlex.split(line)
+            if not words:
+                continue
+            a = p.parse_args(words[1:])
+            if a.port is None or a.steps is None:
+                p.error(f'{path}: case {words[0]}: --port and --steps are required')
+            pending.append((words[0], a))
+
+    def report(s, status):
+        print(f'{s.name} {status}', flush=True)
+    run(pending, jobs, report)
     return 0
+
+
+def main():
+    p = parser()
+    a = p.parse_args()
+    if a.selftest:
+        return 0 if selftest() else 1
+    if a.cases:
+        return run_cases(p, a.cases, a.jobs)
+    if a.port is None or a.steps is None:
+        p.error('--port and --steps are required')
+    ended = []
+    run([('fake_sender', a)], 1, lambda s, status: ended.append(status))
+    return ended[0]
 
 
 if __name__ == '__main__':
