@@ -491,15 +491,13 @@ function checkCommands({ rows, digits, ambiguous, ambiguousExamples, o, check })
 
 // Limits: speed, yaw-rate.
 function checkLimits({ sps, o, check }) {
-  {
-    const tol = 1e-6;
-    const bad = sps.map((s, j) => [Math.hypot(s.vx, s.vy, s.vz), j]).filter(([n]) => !(n <= o.maxSpeed + tol));
-    const maxN = Math.max(0, ...sps.map((s) => Math.hypot(s.vx, s.vy, s.vz)));
-    check('speed', bad.length === 0, `speed norm <= ${o.maxSpeed} m/s + 1e-6 (max ${maxN.toPrecision(9)}; ${bad.length} over)`,
-      bad.slice(0, 2).map(([n, j]) => `setpoint #${j} (seq ${sps[j].seq}): ${n.toPrecision(9)} m/s`));
-    const badW = sps.filter((s) => !(Math.abs(s.yaw_rate) <= o.maxYawRate + tol));
-    check('yaw-rate', badW.length === 0, `|yaw_rate| <= ${o.maxYawRate} rad/s + 1e-6 (${badW.length} over)`);
-  }
+  const tol = 1e-6;
+  const bad = sps.map((s, j) => [Math.hypot(s.vx, s.vy, s.vz), j]).filter(([n]) => !(n <= o.maxSpeed + tol));
+  const maxN = Math.max(0, ...sps.map((s) => Math.hypot(s.vx, s.vy, s.vz)));
+  check('speed', bad.length === 0, `speed norm <= ${o.maxSpeed} m/s + 1e-6 (max ${maxN.toPrecision(9)}; ${bad.length} over)`,
+    bad.slice(0, 2).map(([n, j]) => `setpoint #${j} (seq ${sps[j].seq}): ${n.toPrecision(9)} m/s`));
+  const badW = sps.filter((s) => !(Math.abs(s.yaw_rate) <= o.maxYawRate + tol));
+  check('yaw-rate', badW.length === 0, `|yaw_rate| <= ${o.maxYawRate} rad/s + 1e-6 (${badW.length} over)`);
 }
 
 // Every criterion on one peer report and steps.csv; returns {results, text, status}: text is
