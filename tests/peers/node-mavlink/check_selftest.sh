@@ -92,10 +92,10 @@ while read -r n s; do sender_status[$n]=$s; done <"$tmp/sender.out"
 "$NODE" "$PEER_DIR/check.mjs" --frame 8 --dir "$cases" >"$tmp/check.out" || die "check.mjs --dir failed"
 while read -r n s; do check_status[$n]=$s; done <"$tmp/check.out"
 
-# verdict NAME: prints "ok ..." (status 0) or "FAIL ..." with the evidence (status 1). A planted fault must fail its
-# criteria and no other, except the scheduling ones (gap, rate-tail, heartbeat-interval,
-# heartbeat-coverage) when this Python stand-in was starved of CPU on a loaded machine: those
-# are noted, and the clean cases get no such allowance.
+# verdict NAME: prints "ok ..." (status 0) or "FAIL ..." with the evidence (status 1). A
+# planted fault must fail its criteria and no other, except the scheduling ones (gap,
+# rate-tail, heartbeat-interval, heartbeat-coverage) when this Python stand-in was starved of
+# CPU on a loaded machine: those are noted, and the clean cases get no such allowance.
 verdict() {
   local name=$1 want=${expected[$1]} line c
   local sent=${sender_status[$1]:-none} rc=${check_status[$1]:-none} d=$cases/$1
