@@ -98,6 +98,30 @@ TCMPC_QP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n,
   }
 }
 
+// y = sum_c coef[c] * column c of a column-major matrix m (rows x cols, column stride ld):
+// four columns per pass (a quarter of the loads and stores of y). Eigen's matrix-vector
+// product costs more in set-up than in arithmetic at these sizes (a few columns of 48).
+TCMPC_QP_KERNEL void combineColumns(const double* m, Eigen::Index ld, int rows, int cols,
+                                    const double* coef, double* y) {
+  for (int i = 0; i < rows; ++i) y[i] = 0.0;
+  int c = 0;
+  for (; c + 4 <= cols; c += 4) {
+    const double* __restrict c0 = m + c * ld;
+    const double* __restrict c1 = c0 + ld;
+    const double* __restrict c2 = c1 + ld;
+    const double* __restrict c3 = c2 + ld;
+    const double a0 = coef[c], a1 = coef[c + 1], a2 = coef[c + 2], a3 = coef[c + 3];
+    double* __restrict out = y;
+    for (int i = 0; i < rows; ++i) out[i] += a0 * c0[i] + a1 * c1[i] + a2 * c2[i] + a3 * c3[i];
+  }
+  for (; c < cols; ++c) {
+    const double* __restrict col = m + c * ld;
+    const double a = coef[c];
+    double* __restrict out = y;
+    for (int i = 0; i < rows; ++i) out[i] += a * col[i];
+  }
+}
+
 // True if none of y[0..m) is a NaN or Inf: an all-ones exponent marks both. Integer
 // operations only, which the compiler vectorises (std::isfinite in the scan's loop, with
 // its branches, it does not).
@@ -592,11 +616,7 @@ void QpSolver::Workspace::formD() {
 double QpSolver::Workspace::computeStep() {
   formD();
   const int free = n_ - q_;
-  if (free > 0) {
-    z_.noalias() = J_.rightCols(free) * d_.tail(free);
-  } else {
-    z_.setZero();
-  }
+  combineColumns(J_.col(q_).data(), J_.outerStride(), n_, free, d_.data() + q_, z_.data());
   // r = R^-1 d1 by back substitution.
   r_.head(q_) = d_.head(q_);
   upperSolveInPlace(q_, r_.data());
@@ -691,30 +711,44 @@ void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::Vect
     jtf_.noalias() = J_.transpose() * f;
     jtf_ready_ = true;
   }
-  if (q_ > 0) {
-    x_.noalias() = J_.leftCols(q_) * tmp_.head(q_);
-  } else {
-    x_.setZero();
-  }
-  if (free > 0) x_.noalias() -= J_.rightCols(free) * jtf_.tail(free);
-  if (q_ > 0) {
-    u_.head(q_) = jtf_.head(q_) + tmp_.head(q_);
-    upperSolveInPlace(q_, u_.data());
-  }
+  if (q_ > 0) u_.head(q_) = jtf_.head(q_) + tmp_.head(q_);
+  // x = J [R^-T b_A; -J2' f], one pass over J.
+  if (free > 0) tmp_.tail(free) = -jtf_.tail(free);
+  combineColumns(J_.data(), J_.outerStride(), n_, n_, tmp_.data(), x_.data());
+  if (q_ > 0) upperSolveInPlace(q_, u_.data());
 }
 
 TCMPC_QP_KERNEL void QpSolver::Workspace::upperSolveInPlace(int q, double* y) const {
   // Column (axpy) form: y_i is final once the columns right of it are subtracted, and each
   // subtraction is a contiguous column of R, with no chain of dependent additions (the dot
-  // form, along R's rows, is one long chain of them per entry).
+  // form, along R's rows, is one long chain of them per entry). Four columns per pass
+  // above the diagonal block: a quarter of the loads and stores of y.
   const Eigen::Index ld = R_.outerStride();
   const double* const r = R_.data();
-  for (int i = q - 1; i >= 0; --i) {
+  int i = q - 1;
+  for (; i >= 0 && (i + 1) % 4 != 0; --i) {  // single columns until i + 1 is a multiple of 4
     const double* __restrict ci = r + i * ld;
     const double yi = y[i] / ci[i];
     y[i] = yi;
     double* __restrict out = y;
     for (int k = 0; k < i; ++k) out[k] -= yi * ci[k];
+  }
+  for (; i >= 3; i -= 4) {  // columns i-3 .. i: their 4 x 4 triangle, then one pass above it
+    const int b = i - 3;
+    const double* __restrict c0 = r + b * ld;
+    const double* __restrict c1 = c0 + ld;
+    const double* __restrict c2 = c1 + ld;
+    const double* __restrict c3 = c2 + ld;
+    const double y3 = y[b + 3] / c3[b + 3];
+    const double y2 = (y[b + 2] - y3 * c3[b + 2]) / c2[b + 2];
+    const double y1 = (y[b + 1] - y3 * c3[b + 1] - y2 * c2[b + 1]) / c1[b + 1];
+    const double y0 = (y[b] - y3 * c3[b] - y2 * c2[b] - y1 * c1[b]) / c0[b];
+    y[b] = y0;
+    y[b + 1] = y1;
+    y[b + 2] = y2;
+    y[b + 3] = y3;
+    double* __restrict out = y;
+    for (int k = 0; k < b; ++k) out[k] -= y0 * c0[k] + y1 * c1[k] + y2 * c2[k] + y3 * c3[k];
   }
 }
 
