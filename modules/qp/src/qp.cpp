@@ -616,7 +616,9 @@ void QpSolver::Workspace::formD() {
 double QpSolver::Workspace::computeStep() {
   formD();
   const int free = n_ - q_;
-  combineColumns(J_.col(q_).data(), J_.outerStride(), n_, free, d_.data() + q_, z_.data());
+  // z = J2 d2 (zero at a vertex, free = 0).
+  combineColumns(J_.data() + q_ * J_.outerStride(), J_.outerStride(), n_, free, d_.data() + q_,
+                 z_.data());
   // r = R^-1 d1 by back substitution.
   r_.head(q_) = d_.head(q_);
   upperSolveInPlace(q_, r_.data());
