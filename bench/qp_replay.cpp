@@ -22,6 +22,7 @@
 //
 // Usage: qp_replay FILE [--horizon N (10)] [--reps R (1)] [--tol T (1e-9)] [--no-cold]
 //                  [--first K (replay only the first K QPs, e.g. the softened tail)]
+//                  [--slowest K (list the K slowest warm QPs: index, us, iterations)]
 
 #include <algorithm>
 #include <cmath>
@@ -47,6 +48,7 @@ struct Options {
   double tol{1e-9};
   bool cold{true};
   long first{-1};  // replay only the first QPs of the record (-1: all)
+  int slowest{0};   // list this many slowest warm QPs (their fastest time over the reps)
 };
 
 Options parse(int argc, char** argv) {
@@ -65,6 +67,8 @@ Options parse(int argc, char** argv) {
       o.tol = std::stod(next());
     } else if (a == "--first") {
       o.first = std::stol(next());
+    } else if (a == "--slowest") {
+      o.slowest = std::stoi(next());
     } else if (a == "--no-cold") {
       o.cold = false;
     } else if (!a.empty() && a[0] != '-' && o.file.empty()) {
@@ -74,7 +78,7 @@ Options parse(int argc, char** argv) {
     }
   }
   if (o.file.empty() || o.horizon < 1 || o.reps < 1)
-    throw std::invalid_argument("usage: qp_replay FILE [--horizon N] [--reps R] [--tol T] [--no-cold] [--first K]");
+    throw std::invalid_argument("usage: qp_replay FILE [--horizon N] [--reps R] [--tol T] [--no-cold] [--first K] [--slowest K]");
   return o;
 }
 
@@ -84,6 +88,7 @@ struct Pass {
   double max_dx{0.0};
   int worst{-1};
   std::vector<double> us{};
+  std::vector<int> iterations_per_qp{};
   std::map<int, int> by_active{};      // QPs by the size of their active set at exit
   std::map<int, int> by_iterations{};  // QPs by their iteration count
 };
@@ -109,6 +114,7 @@ Pass replay(const std::vector<bench::RecordedQp>& qps, const control::MpcRowLayo
         s.solve(p, warm && have_warm ? qp::WarmStart::kActiveSet : qp::WarmStart::kCold);
     out.us.push_back(s.info().solve_time_us);
     out.iterations += s.info().iterations;
+    out.iterations_per_qp.push_back(s.info().iterations);
     ++out.by_active[s.info().active_constraints];
     ++out.by_iterations[s.info().iterations];
     const double dx = (s.x() - qps[k].x).lpNorm<Eigen::Infinity>();
@@ -213,6 +219,15 @@ int main(int argc, char** argv) {
     for (size_t k = 0; k < best.size(); ++k) best[k] = std::min(best[k], warm.us[k]);
   }
   printWarmTimes(best, opt.reps);
+  if (opt.slowest > 0) {
+    std::vector<size_t> order(best.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return best[a] > best[b]; });
+    std::printf("# slowest warm QPs (index: us, iterations):");
+    for (size_t k = 0; k < order.size() && k < static_cast<size_t>(opt.slowest); ++k)
+      std::printf(" %zu: %.1f %d;", order[k], best[order[k]], warm.iterations_per_qp[order[k]]);
+    std::printf("\n");
+  }
   const Pass cold = opt.cold ? replay(qps, layout, opt.horizon, false) : Pass{};
   std::printf("# %s: %zu QPs, horizon %d, %d hard rows (rate rows: %s, corner rows: %s); worst "
               "warm QP #%d, worst cold QP #%d\n",

@@ -203,7 +203,8 @@ struct QpSolver::Workspace {
                      const Eigen::Ref<const Eigen::VectorXd>& b, double primal_tol,
                      double dependence_tol);
   // Factorises the warm rows as if they were equalities (dependent rows skipped), then drops
-  // rows with negative multipliers until (x, u) is dual feasible. False on breakdown.
+  // rows with negative multipliers (all of them, in rounds) until (x, u) is dual feasible.
+  // False on breakdown.
   bool loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G,
                    const Eigen::Ref<const Eigen::MatrixXd>& A,
                    const Eigen::Ref<const Eigen::VectorXd>& f,
@@ -874,19 +875,21 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
     loadNormal(G, A, row);
     if (addToFactorization(row, dependence_tol)) active_flag_[row] = 1;
   }
+  // Rounds: every row with a negative multiplier leaves at once (from the last slot down,
+  // so the slots still to be visited keep their index), then the minimum on the smaller
+  // set is formed again, until no multiplier is negative. On the softened MPC's warm sets
+  // this ends with fewer rows that re-enter than dropping the most negative one per round
+  // (the tail of the recorded flight: 997 -> 903 iterations).
   for (;;) {
     recomputePrimalDual(f, w, b);
-    int worst = -1;
-    double worst_value = 0.0;
-    for (int i = num_eq_active_; i < q_; ++i) {
-      if (u_[i] < worst_value) {
-        worst_value = u_[i];
-        worst = i;
-      }
+    bool dropped = false;
+    for (int i = q_ - 1; i >= num_eq_active_; --i) {
+      if (!(u_[i] < 0.0)) continue;
+      active_flag_[active_[i]] = 0;
+      dropFromFactorization(i);
+      dropped = true;
     }
-    if (worst < 0) break;
-    active_flag_[active_[worst]] = 0;
-    dropFromFactorization(worst);
+    if (!dropped) break;
   }
   return x_.allFinite();
 }
