@@ -321,6 +321,9 @@ struct QpSolver::Workspace {
   Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
   int num_active_out_{0};
   int iterations_{0};
+  // Additions since x_ and u_ were last formed by recomputePrimalDual().
+  static constexpr int kRecomputeEvery = 8;
+  int adds_since_recompute_{0};
 };
 
 QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
@@ -796,6 +799,7 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     return Status::kInvalid;
   }
   q_ = 0;
+  adds_since_recompute_ = 0;
   j_ready_ = false;  // a retry after a rejected warm set starts from J = L^-T again
   if (me_ > 0 || warm) ensureFactorization();
   if (!addEqualities(G, A, f, w, b, settings.primal_tol, settings.dependence_tol)) {
@@ -819,6 +823,14 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
       return Status::kInvalid;
     }
     if (p == kZeroRowInfeasible) return Status::kInfeasible;
+    if (p < 0 && adds_since_recompute_ > 0) {
+      // x and u were updated along the steps since the last recomputation: form them
+      // exactly on the final active set, then scan again.
+      recomputePrimalDual(f, w, b);
+      clipMultipliers();
+      adds_since_recompute_ = 0;
+      continue;
+    }
     if (p < 0) {
       slack_current_ = true;  // slack_ = w - G x for the x returned: finish() reuses it
       return x_.allFinite() ? Status::kSolved : Status::kInvalid;
@@ -961,7 +973,14 @@ std::optional<Status> QpSolver::Workspace::takeStep(
       if (!addToFactorization(p, settings.dependence_tol, true)) return Status::kInvalid;
       u_[q_ - 1] = up;
       active_flag_[p] = 1;
-      recomputePrimalDual(f, w, b);
+      // x and u are the Goldfarb-Idnani updates along the path; the exact minimum on the
+      // active set (recomputePrimalDual(), about a seventh of a softened solve's time) is
+      // formed every kRecomputeEvery additions, which bounds their drift, and always before
+      // the solve ends (run()).
+      if (++adds_since_recompute_ >= kRecomputeEvery) {
+        recomputePrimalDual(f, w, b);
+        adds_since_recompute_ = 0;
+      }
       clipMultipliers();
       return std::nullopt;
     }
