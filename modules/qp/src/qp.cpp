@@ -18,10 +18,12 @@
 #include <string>
 
 // The dense kernels (Cholesky, L^-T, rotations, triangular solves) are plain loops that the
-// compiler vectorises; on x86-64 GCC also builds them for AVX2 and picks at load time
-// (4 doubles per instruction instead of SSE2's 2), with the generic build as fallback.
+// compiler vectorises; on x86-64 GCC also builds them for x86-64-v3 (AVX2 with fused
+// multiply-add: a x + b y is one multiply and one fused multiply-add) and for AVX2 alone,
+// and picks at load time (4 doubles per instruction instead of SSE2's 2), with the generic
+// build as fallback.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define TCMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
+#define TCMPC_QP_KERNEL __attribute__((target_clones("arch=x86-64-v3", "avx2", "default")))
 #else
 #define TCMPC_QP_KERNEL
 #endif
