@@ -595,7 +595,7 @@ TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<
   q_ = 0;
 }
 
-void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
+TCMPC_QP_KERNEL void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
                                      const Eigen::Ref<const Eigen::MatrixXd>& A, int code) {
   if (code >= 0) {
     np_ = -G.row(code).transpose();
@@ -610,7 +610,7 @@ void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
   }
 }
 
-void QpSolver::Workspace::formD() {
+TCMPC_QP_KERNEL void QpSolver::Workspace::formD() {
   if (num_nz_ > n_ / 4) {
     d_.noalias() = J_.transpose() * np_;
     return;
@@ -619,7 +619,7 @@ void QpSolver::Workspace::formD() {
   for (int k = 0; k < num_nz_; ++k) d_.noalias() += np_[nz_[k]] * J_.row(nz_[k]).transpose();
 }
 
-double QpSolver::Workspace::computeStep() {
+TCMPC_QP_KERNEL double QpSolver::Workspace::computeStep() {
   formD();
   const int free = n_ - q_;
   // z = J2 d2 (zero at a vertex, free = 0).
@@ -631,7 +631,7 @@ double QpSolver::Workspace::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
+TCMPC_QP_KERNEL bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
   // d = J' np for the current J (unless computeStep() just formed it for this J and np).
   // Rotations of the free columns (j, j+1), j = q .. n-2, carry d(q..n-1) into d(n-1);
   // then that column moves to slot q and the others one to the right (a permutation of
@@ -676,7 +676,7 @@ bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bo
   return true;
 }
 
-void QpSolver::Workspace::dropFromFactorization(int k) {
+TCMPC_QP_KERNEL void QpSolver::Workspace::dropFromFactorization(int k) {
   // Remove slot k: shift R's columns left, then restore the triangle with rotations of
   // rows (j, j+1), applied to the columns (j, j+1) of J as well.
   for (int c = k; c < q_ - 1; ++c) {
@@ -908,7 +908,7 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
   return x_.allFinite();
 }
 
-int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
+TCMPC_QP_KERNEL int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
                                          const Eigen::Ref<const Eigen::VectorXd>& w,
                                          double primal_tol) {
   slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
