@@ -106,8 +106,10 @@ struct Problem {
 /// and detects primal infeasibility exactly (the violated row lies in the span of active
 /// rows and no multiplier can decrease). The active-set factorisation
 /// L^-1 N_A = Q [R; 0] (H = L L') is kept in the form J = L^-T Q and R, updated by Givens
-/// rotations; after every addition x and the multipliers are recomputed from J and R,
-/// which keeps the iterates free of accumulated drift. Cost per step O(m n + n^2); the
+/// rotations; x and the multipliers follow the method's updates and are recomputed from J
+/// and R every few additions and before the solve returns, which bounds their drift and
+/// makes the returned iterate the exact minimum on its active set. Cost per step
+/// O(m n + n^2); the
 /// Cholesky of H (n^3/3) is redone on every call because H changes every MPC step.
 ///
 /// Sizes are fixed at construction and every workspace is allocated there: solve() does not
