@@ -210,7 +210,8 @@ struct QpSolver::Workspace {
                      const Eigen::Ref<const Eigen::VectorXd>& b, double primal_tol,
                      double dependence_tol);
   // Factorises the warm rows as if they were equalities (dependent rows skipped), then drops
-  // rows with negative multipliers (all of them, in rounds) until (x, u) is dual feasible.
+  // rows with negative multipliers (near a vertex all of them per round) until (x, u) is
+  // dual feasible.
   // False on breakdown.
   bool loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G,
                    const Eigen::Ref<const Eigen::MatrixXd>& A,
@@ -328,6 +329,9 @@ struct QpSolver::Workspace {
   Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
   int num_active_out_{0};
   int iterations_{0};
+  // loadWarmSet(): with at most this many free directions after the load, all negative
+  // multipliers leave per round.
+  static constexpr int kNearVertexFree = 8;
   // Additions since x_ and u_ were last formed by recomputePrimalDual().
   static constexpr int kRecomputeEvery = 8;
   int adds_since_recompute_{0};
@@ -894,21 +898,37 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
     loadNormal(G, A, row);
     if (addToFactorization(row, dependence_tol)) active_flag_[row] = 1;
   }
-  // Rounds: every row with a negative multiplier leaves at once (from the last slot down,
-  // so the slots still to be visited keep their index), then the minimum on the smaller
-  // set is formed again, until no multiplier is negative. On the softened MPC's warm sets
-  // this ends with fewer rows that re-enter than dropping the most negative one per round
-  // (the tail of the recorded flight: 997 -> 903 iterations).
+  // Rounds until no multiplier is negative: drop, then form the minimum on the smaller set
+  // again. Near a vertex (at most kNearVertexFree free directions after the load) every
+  // row with a negative multiplier leaves in the same round (from the last slot down, so
+  // the slots still to be visited keep their index); elsewhere the most negative one. The
+  // softened MPC's warm sets (40-48 rows of 48, bang-bang plans that reverse) end with
+  // fewer rows to re-enter with the former (the softened tail of the recorded flight: 997
+  // -> 903 iterations); the shifted warm sets of the hard problem, further from a vertex,
+  // with the latter (all at once, a run of hard frames of the rendered flight took 6-13
+  // iterations instead of 3-5).
+  const bool near_vertex = n_ - q_ <= kNearVertexFree;
   for (;;) {
     recomputePrimalDual(f, w, b);
-    bool dropped = false;
+    int worst = -1;
+    double worst_value = 0.0;
+    for (int i = num_eq_active_; i < q_; ++i) {
+      if (u_[i] < worst_value) {
+        worst_value = u_[i];
+        worst = i;
+      }
+    }
+    if (worst < 0) break;
+    if (!near_vertex) {
+      active_flag_[active_[worst]] = 0;
+      dropFromFactorization(worst);
+      continue;
+    }
     for (int i = q_ - 1; i >= num_eq_active_; --i) {
       if (!(u_[i] < 0.0)) continue;
       active_flag_[active_[i]] = 0;
       dropFromFactorization(i);
-      dropped = true;
     }
-    if (!dropped) break;
   }
   return x_.allFinite();
 }
