@@ -78,7 +78,9 @@ Options parse(int argc, char** argv) {
     }
   }
   if (o.file.empty() || o.horizon < 1 || o.reps < 1)
-    throw std::invalid_argument("usage: qp_replay FILE [--horizon N] [--reps R] [--tol T] [--no-cold] [--first K] [--slowest K]");
+    throw std::invalid_argument(
+        "usage: qp_replay FILE [--horizon N] [--reps R] [--tol T] [--no-cold] [--first K] "
+        "[--slowest K]");
   return o;
 }
 

@@ -72,7 +72,7 @@ inline double givens(double a, double b, double* c, double* s) {
 // (x, y) <- (c x + s y, -s x + c y) on the first `rows` rows of two columns of a
 // column-major matrix (the rows below are zero in both).
 TCMPC_QP_STEP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
-                                   int rows) {
+                                        int rows) {
   double* __restrict x = m.col(i).data();
   double* __restrict y = m.col(j).data();
   for (int k = 0; k < rows; ++k) {
@@ -84,8 +84,8 @@ TCMPC_QP_STEP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double
 }
 
 // y = w - G x for column-major G (m x n, column stride ld): four columns per pass of axpy.
-TCMPC_QP_STEP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n, const double* x,
-                                 const double* w, double* y) {
+TCMPC_QP_STEP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n,
+                                      const double* x, const double* w, double* y) {
   for (int i = 0; i < m; ++i) y[i] = w[i];
   int j = 0;
   for (; j + 4 <= n; j += 4) {
@@ -109,7 +109,7 @@ TCMPC_QP_STEP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, i
 // four columns per pass (a quarter of the loads and stores of y). Eigen's matrix-vector
 // product costs more in set-up than in arithmetic at these sizes (a few columns of 48).
 TCMPC_QP_STEP_KERNEL void combineColumns(const double* m, Eigen::Index ld, int rows, int cols,
-                                    const double* coef, double* y) {
+                                         const double* coef, double* y) {
   for (int i = 0; i < rows; ++i) y[i] = 0.0;
   int c = 0;
   for (; c + 4 <= cols; c += 4) {
@@ -211,8 +211,7 @@ struct QpSolver::Workspace {
                      double dependence_tol);
   // Factorises the warm rows as if they were equalities (dependent rows skipped), then drops
   // rows with negative multipliers (near a vertex all of them per round) until (x, u) is
-  // dual feasible.
-  // False on breakdown.
+  // dual feasible. False on breakdown.
   bool loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G,
                    const Eigen::Ref<const Eigen::MatrixXd>& A,
                    const Eigen::Ref<const Eigen::VectorXd>& f,
@@ -604,8 +603,9 @@ TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<
   q_ = 0;
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                                     const Eigen::Ref<const Eigen::MatrixXd>& A, int code) {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::loadNormal(
+    const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::MatrixXd>& A,
+    int code) {
   if (code >= 0) {
     np_ = -G.row(code).transpose();
   } else {
@@ -640,7 +640,8 @@ TCMPC_QP_STEP_KERNEL double QpSolver::Workspace::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-TCMPC_QP_STEP_KERNEL bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
+TCMPC_QP_STEP_KERNEL bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol,
+                                                                  bool d_current) {
   // d = J' np for the current J (unless computeStep() just formed it for this J and np).
   // Rotations of the free columns (j, j+1), j = q .. n-2, carry d(q..n-1) into d(n-1);
   // then that column moves to slot q and the others one to the right (a permutation of
@@ -933,9 +934,9 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
   return x_.allFinite();
 }
 
-TCMPC_QP_STEP_KERNEL int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                                         const Eigen::Ref<const Eigen::VectorXd>& w,
-                                         double primal_tol) {
+TCMPC_QP_STEP_KERNEL int QpSolver::Workspace::mostViolatedRow(
+    const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
+    double primal_tol) {
   slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
   if (!allFinite(slack_.data(), m_)) return kNonFiniteRow;
   int p = -1;
