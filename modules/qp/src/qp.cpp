@@ -20,10 +20,17 @@
 // The dense kernels (Cholesky, L^-T, rotations, triangular solves) are plain loops that the
 // compiler vectorises; on x86-64 GCC also builds them for AVX2 and picks at load time
 // (4 doubles per instruction instead of SSE2's 2), with the generic build as fallback.
+// The kernels of the steps and of the scan (TCMPC_QP_STEP_KERNEL: w - G x, factor updates,
+// step) are also built for x86-64-v3, AVX2 with fused multiply-add (a x + b y is one
+// multiply and one fused multiply-add): 9 % fewer instructions on the softened solves. The
+// Cholesky and the unconstrained minimum, on the path of every solve, stay on AVX2 alone:
+// with fused chains the median QP (no step) took 2-3 % longer.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define TCMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
+#define TCMPC_QP_STEP_KERNEL __attribute__((target_clones("arch=x86-64-v3", "avx2", "default")))
 #else
 #define TCMPC_QP_KERNEL
+#define TCMPC_QP_STEP_KERNEL
 #endif
 
 namespace tcmpc::qp {
@@ -64,8 +71,8 @@ inline double givens(double a, double b, double* c, double* s) {
 
 // (x, y) <- (c x + s y, -s x + c y) on the first `rows` rows of two columns of a
 // column-major matrix (the rows below are zero in both).
-TCMPC_QP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
-                                   int rows) {
+TCMPC_QP_STEP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
+                                        int rows) {
   double* __restrict x = m.col(i).data();
   double* __restrict y = m.col(j).data();
   for (int k = 0; k < rows; ++k) {
@@ -77,8 +84,8 @@ TCMPC_QP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, d
 }
 
 // y = w - G x for column-major G (m x n, column stride ld): four columns per pass of axpy.
-TCMPC_QP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n, const double* x,
-                                 const double* w, double* y) {
+TCMPC_QP_STEP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n,
+                                      const double* x, const double* w, double* y) {
   for (int i = 0; i < m; ++i) y[i] = w[i];
   int j = 0;
   for (; j + 4 <= n; j += 4) {
@@ -95,6 +102,30 @@ TCMPC_QP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n,
     const double xj = x[j];
     double* __restrict out = y;
     for (int i = 0; i < m; ++i) out[i] -= xj * c[i];
+  }
+}
+
+// y = sum_c coef[c] * column c of a column-major matrix m (rows x cols, column stride ld):
+// four columns per pass (a quarter of the loads and stores of y). Eigen's matrix-vector
+// product costs more in set-up than in arithmetic at these sizes (a few columns of 48).
+TCMPC_QP_STEP_KERNEL void combineColumns(const double* m, Eigen::Index ld, int rows, int cols,
+                                         const double* coef, double* y) {
+  for (int i = 0; i < rows; ++i) y[i] = 0.0;
+  int c = 0;
+  for (; c + 4 <= cols; c += 4) {
+    const double* __restrict c0 = m + c * ld;
+    const double* __restrict c1 = c0 + ld;
+    const double* __restrict c2 = c1 + ld;
+    const double* __restrict c3 = c2 + ld;
+    const double a0 = coef[c], a1 = coef[c + 1], a2 = coef[c + 2], a3 = coef[c + 3];
+    double* __restrict out = y;
+    for (int i = 0; i < rows; ++i) out[i] += a0 * c0[i] + a1 * c1[i] + a2 * c2[i] + a3 * c3[i];
+  }
+  for (; c < cols; ++c) {
+    const double* __restrict col = m + c * ld;
+    const double a = coef[c];
+    double* __restrict out = y;
+    for (int i = 0; i < rows; ++i) out[i] += a * col[i];
   }
 }
 
@@ -179,7 +210,8 @@ struct QpSolver::Workspace {
                      const Eigen::Ref<const Eigen::VectorXd>& b, double primal_tol,
                      double dependence_tol);
   // Factorises the warm rows as if they were equalities (dependent rows skipped), then drops
-  // rows with negative multipliers until (x, u) is dual feasible. False on breakdown.
+  // rows with negative multipliers (near a vertex all of them per round) until (x, u) is
+  // dual feasible. False on breakdown.
   bool loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G,
                    const Eigen::Ref<const Eigen::MatrixXd>& A,
                    const Eigen::Ref<const Eigen::VectorXd>& f,
@@ -296,6 +328,12 @@ struct QpSolver::Workspace {
   Eigen::VectorXi active_out_{};  // active inequality rows at exit (n)
   int num_active_out_{0};
   int iterations_{0};
+  // loadWarmSet(): with at most this many free directions after the load, all negative
+  // multipliers leave per round.
+  static constexpr int kNearVertexFree = 8;
+  // Additions since x_ and u_ were last formed by recomputePrimalDual().
+  static constexpr int kRecomputeEvery = 8;
+  int adds_since_recompute_{0};
 };
 
 QpSolver::Workspace::Workspace(int n, int m, int me) : n_(n), m_(m), me_(me) {
@@ -492,7 +530,7 @@ TCMPC_QP_KERNEL bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen
   return true;
 }
 
-TCMPC_QP_KERNEL void QpSolver::Workspace::resetFactorization() {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::resetFactorization() {
   // J = L^-T (upper triangular). From L (L^-1) = I, column r of J (row r of L^-1) is
   //   J_r = (e_r - sum_{i<r} L_ri J_i) / L_rr,
   // whose terms J_i are zero below row i: the left-looking loop of factorize(), four
@@ -565,8 +603,9 @@ TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<
   q_ = 0;
 }
 
-void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                                     const Eigen::Ref<const Eigen::MatrixXd>& A, int code) {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::loadNormal(
+    const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::MatrixXd>& A,
+    int code) {
   if (code >= 0) {
     np_ = -G.row(code).transpose();
   } else {
@@ -580,7 +619,7 @@ void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
   }
 }
 
-void QpSolver::Workspace::formD() {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::formD() {
   if (num_nz_ > n_ / 4) {
     d_.noalias() = J_.transpose() * np_;
     return;
@@ -589,21 +628,20 @@ void QpSolver::Workspace::formD() {
   for (int k = 0; k < num_nz_; ++k) d_.noalias() += np_[nz_[k]] * J_.row(nz_[k]).transpose();
 }
 
-double QpSolver::Workspace::computeStep() {
+TCMPC_QP_STEP_KERNEL double QpSolver::Workspace::computeStep() {
   formD();
   const int free = n_ - q_;
-  if (free > 0) {
-    z_.noalias() = J_.rightCols(free) * d_.tail(free);
-  } else {
-    z_.setZero();
-  }
+  // z = J2 d2 (zero at a vertex, free = 0).
+  combineColumns(J_.data() + q_ * J_.outerStride(), J_.outerStride(), n_, free, d_.data() + q_,
+                 z_.data());
   // r = R^-1 d1 by back substitution.
   r_.head(q_) = d_.head(q_);
   upperSolveInPlace(q_, r_.data());
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bool d_current) {
+TCMPC_QP_STEP_KERNEL bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol,
+                                                                  bool d_current) {
   // d = J' np for the current J (unless computeStep() just formed it for this J and np).
   // Rotations of the free columns (j, j+1), j = q .. n-2, carry d(q..n-1) into d(n-1);
   // then that column moves to slot q and the others one to the right (a permutation of
@@ -648,7 +686,7 @@ bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol, bo
   return true;
 }
 
-void QpSolver::Workspace::dropFromFactorization(int k) {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::dropFromFactorization(int k) {
   // Remove slot k: shift R's columns left, then restore the triangle with rotations of
   // rows (j, j+1), applied to the columns (j, j+1) of J as well.
   for (int c = k; c < q_ - 1; ++c) {
@@ -691,34 +729,48 @@ void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::Vect
     jtf_.noalias() = J_.transpose() * f;
     jtf_ready_ = true;
   }
-  if (q_ > 0) {
-    x_.noalias() = J_.leftCols(q_) * tmp_.head(q_);
-  } else {
-    x_.setZero();
-  }
-  if (free > 0) x_.noalias() -= J_.rightCols(free) * jtf_.tail(free);
-  if (q_ > 0) {
-    u_.head(q_) = jtf_.head(q_) + tmp_.head(q_);
-    upperSolveInPlace(q_, u_.data());
-  }
+  if (q_ > 0) u_.head(q_) = jtf_.head(q_) + tmp_.head(q_);
+  // x = J [R^-T b_A; -J2' f], one pass over J.
+  if (free > 0) tmp_.tail(free) = -jtf_.tail(free);
+  combineColumns(J_.data(), J_.outerStride(), n_, n_, tmp_.data(), x_.data());
+  if (q_ > 0) upperSolveInPlace(q_, u_.data());
 }
 
-TCMPC_QP_KERNEL void QpSolver::Workspace::upperSolveInPlace(int q, double* y) const {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::upperSolveInPlace(int q, double* y) const {
   // Column (axpy) form: y_i is final once the columns right of it are subtracted, and each
   // subtraction is a contiguous column of R, with no chain of dependent additions (the dot
-  // form, along R's rows, is one long chain of them per entry).
+  // form, along R's rows, is one long chain of them per entry). Four columns per pass
+  // above the diagonal block: a quarter of the loads and stores of y.
   const Eigen::Index ld = R_.outerStride();
   const double* const r = R_.data();
-  for (int i = q - 1; i >= 0; --i) {
+  int i = q - 1;
+  for (; i >= 0 && (i + 1) % 4 != 0; --i) {  // single columns until i + 1 is a multiple of 4
     const double* __restrict ci = r + i * ld;
     const double yi = y[i] / ci[i];
     y[i] = yi;
     double* __restrict out = y;
     for (int k = 0; k < i; ++k) out[k] -= yi * ci[k];
   }
+  for (; i >= 3; i -= 4) {  // columns i-3 .. i: their 4 x 4 triangle, then one pass above it
+    const int b = i - 3;
+    const double* __restrict c0 = r + b * ld;
+    const double* __restrict c1 = c0 + ld;
+    const double* __restrict c2 = c1 + ld;
+    const double* __restrict c3 = c2 + ld;
+    const double y3 = y[b + 3] / c3[b + 3];
+    const double y2 = (y[b + 2] - y3 * c3[b + 2]) / c2[b + 2];
+    const double y1 = (y[b + 1] - y3 * c3[b + 1] - y2 * c2[b + 1]) / c1[b + 1];
+    const double y0 = (y[b] - y3 * c3[b] - y2 * c2[b] - y1 * c1[b]) / c0[b];
+    y[b] = y0;
+    y[b + 1] = y1;
+    y[b + 2] = y2;
+    y[b + 3] = y3;
+    double* __restrict out = y;
+    for (int k = 0; k < b; ++k) out[k] -= y0 * c0[k] + y1 * c1[k] + y2 * c2[k] + y3 * c3[k];
+  }
 }
 
-TCMPC_QP_KERNEL void QpSolver::Workspace::upperTransposeSolveInPlace(int q, double* y) const {
+TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::upperTransposeSolveInPlace(int q, double* y) const {
   // R' is lower triangular with R's columns as its rows: entry i is a dot of column i with
   // y(0..i-1), summed in four independent partial sums (a chain a quarter as long).
   const Eigen::Index ld = R_.outerStride();
@@ -759,6 +811,7 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
     return Status::kInvalid;
   }
   q_ = 0;
+  adds_since_recompute_ = 0;
   j_ready_ = false;  // a retry after a rejected warm set starts from J = L^-T again
   if (me_ > 0 || warm) ensureFactorization();
   if (!addEqualities(G, A, f, w, b, settings.primal_tol, settings.dependence_tol)) {
@@ -782,6 +835,14 @@ Status QpSolver::Workspace::run(const Eigen::Ref<const Eigen::MatrixXd>& G,
       return Status::kInvalid;
     }
     if (p == kZeroRowInfeasible) return Status::kInfeasible;
+    if (p < 0 && adds_since_recompute_ > 0) {
+      // x and u were updated along the steps since the last recomputation: form them
+      // exactly on the final active set, then scan again.
+      recomputePrimalDual(f, w, b);
+      clipMultipliers();
+      adds_since_recompute_ = 0;
+      continue;
+    }
     if (p < 0) {
       slack_current_ = true;  // slack_ = w - G x for the x returned: finish() reuses it
       return x_.allFinite() ? Status::kSolved : Status::kInvalid;
@@ -838,6 +899,16 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
     loadNormal(G, A, row);
     if (addToFactorization(row, dependence_tol)) active_flag_[row] = 1;
   }
+  // Rounds until no multiplier is negative: drop, then form the minimum on the smaller set
+  // again. Near a vertex (at most kNearVertexFree free directions after the load) every
+  // row with a negative multiplier leaves in the same round (from the last slot down, so
+  // the slots still to be visited keep their index); elsewhere the most negative one. The
+  // softened MPC's warm sets (40-48 rows of 48, bang-bang plans that reverse) end with
+  // fewer rows to re-enter with the former (the softened tail of the recorded flight: 997
+  // -> 903 iterations); the shifted warm sets of the hard problem, further from a vertex,
+  // with the latter (all at once, a run of hard frames of the rendered flight took 6-13
+  // iterations instead of 3-5).
+  const bool near_vertex = n_ - q_ <= kNearVertexFree;
   for (;;) {
     recomputePrimalDual(f, w, b);
     int worst = -1;
@@ -849,15 +920,23 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
       }
     }
     if (worst < 0) break;
-    active_flag_[active_[worst]] = 0;
-    dropFromFactorization(worst);
+    if (!near_vertex) {
+      active_flag_[active_[worst]] = 0;
+      dropFromFactorization(worst);
+      continue;
+    }
+    for (int i = q_ - 1; i >= num_eq_active_; --i) {
+      if (!(u_[i] < 0.0)) continue;
+      active_flag_[active_[i]] = 0;
+      dropFromFactorization(i);
+    }
   }
   return x_.allFinite();
 }
 
-int QpSolver::Workspace::mostViolatedRow(const Eigen::Ref<const Eigen::MatrixXd>& G,
-                                         const Eigen::Ref<const Eigen::VectorXd>& w,
-                                         double primal_tol) {
+TCMPC_QP_STEP_KERNEL int QpSolver::Workspace::mostViolatedRow(
+    const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
+    double primal_tol) {
   slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());
   if (!allFinite(slack_.data(), m_)) return kNonFiniteRow;
   int p = -1;
@@ -922,7 +1001,14 @@ std::optional<Status> QpSolver::Workspace::takeStep(
       if (!addToFactorization(p, settings.dependence_tol, true)) return Status::kInvalid;
       u_[q_ - 1] = up;
       active_flag_[p] = 1;
-      recomputePrimalDual(f, w, b);
+      // x and u are the Goldfarb-Idnani updates along the path; the exact minimum on the
+      // active set (recomputePrimalDual(), about a seventh of a softened solve's time) is
+      // formed every kRecomputeEvery additions, which bounds their drift, and always before
+      // the solve ends (run()).
+      if (++adds_since_recompute_ >= kRecomputeEvery) {
+        recomputePrimalDual(f, w, b);
+        adds_since_recompute_ = 0;
+      }
       clipMultipliers();
       return std::nullopt;
     }
