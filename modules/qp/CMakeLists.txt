@@ -1,6 +1,9 @@
 tcmpc_add_module(qp SOURCES src/qp.cpp DEPS Eigen3::Eigen tcmpc::common)
 
-tcmpc_add_test(qp_test SOURCES test/qp_test.cpp DEPS tcmpc::qp tcmpc::testing visp::core)
+# qp_reference_test.cpp reads the cvxopt-checked set (tests/data/qp_reference) and warm-starts
+# the flight's QPs with the controller's row layout (tcmpc::control, for the test only).
+tcmpc_add_test(qp_test SOURCES test/qp_test.cpp test/qp_reference_test.cpp
+  DEPS tcmpc::qp tcmpc::control tcmpc::testing visp::core nlohmann_json::nlohmann_json)
 
 # The no-allocation proof needs every translation unit that runs Eigen code inside
 # solve() compiled with EIGEN_RUNTIME_NO_MALLOC (the check lives in Eigen's inline
