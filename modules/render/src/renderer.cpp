@@ -15,6 +15,7 @@
 #include <string>
 
 #include "tcmpc/common/luma.h"
+#include "tcmpc/common/pixel_loops.h"
 
 namespace tcmpc::render {
 namespace {
@@ -264,6 +265,16 @@ Renderer::Renderer(const Scene& scene, const features::CameraIntrinsics& k,
 
 Renderer::~Renderer() = default;
 
+namespace {
+
+// The grey of a BGR row (CImage keeps BGR). Plain x86-64 keeps this loop scalar, 0.3 ms a
+// frame (15 % of a render); the AVX2 build 0.07 ms. Integer arithmetic: the same bytes.
+TCMPC_PIXEL_LOOP void lumaRow(const uint8_t* src, unsigned char* dst, unsigned width) {
+  for (unsigned x = 0; x < width; ++x, src += 3) dst[x] = common::luma601(src[2], src[1], src[0]);
+}
+
+}  // namespace
+
 void Renderer::render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c,
                       vpImage<unsigned char>* out) {
   mrpt::opengl::CCamera& c = impl_->fbo().getCamera(impl_->scene);
@@ -273,13 +284,7 @@ void Renderer::render(const Eigen::Matrix3d& w_R_c, const Eigen::Vector3d& w_p_c
   const unsigned w = static_cast<unsigned>(rgb.getWidth()),
                  h = static_cast<unsigned>(rgb.getHeight());
   out->resize(h, w);
-  for (unsigned y = 0; y < h; ++y) {
-    const uint8_t* src = rgb.ptrLine<uint8_t>(y);
-    unsigned char* dst = (*out)[y];
-    for (unsigned x = 0; x < w; ++x, src += 3) {
-      dst[x] = common::luma601(src[2], src[1], src[0]);  // CImage keeps BGR
-    }
-  }
+  for (unsigned y = 0; y < h; ++y) lumaRow(rgb.ptrLine<uint8_t>(y), (*out)[y], w);
 }
 
 }  // namespace tcmpc::render

@@ -6,6 +6,7 @@
 
 #include "tcmpc/common/angles.h"
 #include "tcmpc/common/geometry.h"
+#include "tcmpc/common/pixel_loops.h"
 
 namespace tcmpc::sim {
 namespace {
@@ -67,6 +68,26 @@ std::mt19937_64 imageGenerator(int seed) {
 // Noise table: unit normals read through a window at a random offset each frame (a
 // fresh normal per pixel per frame would cost more than the render).
 constexpr size_t kNoiseSlack = 1u << 16;
+
+// The image's pixel loops, apart so that each is built for AVX2 too (pixel_loops.h). Counts
+// and pointers are arguments: a store through an unsigned char pointer may alias anything,
+// so with members in the loop the compiler reloads them every pixel and cannot vectorise.
+TCMPC_PIXEL_LOOP void accumulate(const unsigned char* src, float* acc, size_t count) {
+  for (size_t i = 0; i < count; ++i) acc[i] += src[i];
+}
+
+TCMPC_PIXEL_LOOP void averageInto(const float* acc, float inv, unsigned char* dst, size_t count) {
+  for (size_t i = 0; i < count; ++i) dst[i] = static_cast<unsigned char>(acc[i] * inv + 0.5f);
+}
+
+/// Each pixel times the gain plus sd times its noise draw, rounded and clamped to 0-255.
+TCMPC_PIXEL_LOOP void exposeWithNoise(float gain, float sd, const float* noise, unsigned char* px,
+                                      size_t count) {
+  for (size_t i = 0; i < count; ++i) {
+    const float v = gain * px[i] + sd * noise[i] + 0.5f;
+    px[i] = static_cast<unsigned char>(std::min(std::max(v, 0.0f), 255.0f));
+  }
+}
 
 }  // namespace
 
@@ -590,22 +611,16 @@ void Simulator::renderInto(SimFrame* f) {
   } else {
     // Sub-frame renders over the exposure, the vehicle moved back along its velocity
     // and yaw rate (roll and pitch held), averaged.
-    // The pixel loops take their count and pointers as locals: a store through an
-    // unsigned char pointer may alias anything, so with members in the loop the compiler
-    // reloads them every pixel and cannot vectorise (the same arithmetic, so the same bytes).
     const size_t count = accumulator_.size();
     float* const acc = accumulator_.data();
     std::fill(acc, acc + count, 0.0f);
     for (int j = 0; j < renders; ++j) {
       cameraPose(movedBack(s, rs.exposure_s * j / (renders - 1)), &w_R_c, &w_p_c);
       renderer_->render(w_R_c, w_p_c, &scratch_);
-      const unsigned char* const src = scratch_.bitmap;
-      for (size_t i = 0; i < count; ++i) acc[i] += src[i];
+      accumulate(scratch_.bitmap, acc, count);
     }
     image->resize(scratch_.getHeight(), scratch_.getWidth());
-    const float inv = 1.0f / static_cast<float>(renders);
-    unsigned char* const dst = image->bitmap;
-    for (size_t i = 0; i < count; ++i) dst[i] = static_cast<unsigned char>(acc[i] * inv + 0.5f);
+    averageInto(acc, 1.0f / static_cast<float>(renders), image->bitmap, count);
     f->blur_renders = renders;
   }
   // Exposure change and sensor noise, two draws per frame whatever the settings.
@@ -615,16 +630,9 @@ void Simulator::renderInto(SimFrame* f) {
   const double gain = std::clamp(1.0 + rs.exposure_jitter * unit(image_rng_), 0.5, 1.5) *
                       lightLevel(gates_, sim_.light, s.p);
   const size_t o = offset(image_rng_);
-  if (gain != 1.0 || rs.noise_std > 0.0) {
-    const float g = static_cast<float>(gain), sd = static_cast<float>(rs.noise_std);
-    const size_t count = accumulator_.size();
-    unsigned char* const px = image->bitmap;
-    const float* const n = noise_table_.data() + o;
-    for (size_t i = 0; i < count; ++i) {
-      const float v = g * px[i] + sd * n[i] + 0.5f;
-      px[i] = static_cast<unsigned char>(std::min(std::max(v, 0.0f), 255.0f));
-    }
-  }
+  if (gain != 1.0 || rs.noise_std > 0.0)
+    exposeWithNoise(static_cast<float>(gain), static_cast<float>(rs.noise_std),
+                    noise_table_.data() + o, image->bitmap, accumulator_.size());
   f->image = std::move(image);
 }
 
