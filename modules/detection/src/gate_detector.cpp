@@ -214,6 +214,9 @@ struct GateDetector::Impl {
   features::CameraIntrinsics k;
   cv::Mat blurred8, blurred, edges;  // reused buffers
   cv::Mat grey32, sharp;             // the image as floats, and lightly blurred (kEdgeSigma)
+  bool have_floats{false};           // blurred and sharp are of the image searched now
+
+  void makeFloats(const cv::Mat& grey);
 
   std::vector<Candidate> search(const cv::Mat& grey, int du, int dv);
   bool refine(Quad* q) const;
@@ -513,11 +516,20 @@ bool GateDetector::Impl::widthTest(const PlaneMap& m) const {
   return sides_on >= kMinWidthSides;
 }
 
-std::vector<Candidate> GateDetector::Impl::search(const cv::Mat& grey, int du, int dv) {
-  cv::GaussianBlur(grey, blurred8, cv::Size(5, 5), kBlurSigma);
+/// The float images the edge fits and tests sample (blurred, sharp), made only for an image
+/// with a candidate that gets that far: in a frame without the gate (the traverse past it,
+/// a room without one) most searches end at the outlines, and these were a fifth of them.
+void GateDetector::Impl::makeFloats(const cv::Mat& grey) {
+  if (have_floats) return;
   blurred8.convertTo(blurred, CV_32F);
   grey.convertTo(grey32, CV_32F);
   cv::GaussianBlur(grey32, sharp, cv::Size(0, 0), kEdgeSigma);
+  have_floats = true;
+}
+
+std::vector<Candidate> GateDetector::Impl::search(const cv::Mat& grey, int du, int dv) {
+  cv::GaussianBlur(grey, blurred8, cv::Size(5, 5), kBlurSigma);
+  have_floats = false;
   cv::Canny(blurred8, edges, kCannyLow, kCannyHigh, 3, true);
   cv::dilate(edges, edges, cv::Mat());
   cv::bitwise_not(edges, edges);  // the edge-free regions
@@ -542,7 +554,9 @@ std::vector<Candidate> GateDetector::Impl::search(const cv::Mat& grey, int du, i
     bool short_side = false;
     for (int j = 0; j < 4; ++j) short_side |= cv::norm(q[(j + 1) % 4] - q[j]) < kMinSidePx;
     if (short_side) continue;
-    if (!outlineQuad(contours[i], &q) || !refine(&q)) continue;
+    if (!outlineQuad(contours[i], &q)) continue;
+    makeFloats(grey);
+    if (!refine(&q)) continue;
     const std::optional<PlaneMap> m = shapeTest(q, du, dv);
     if (!m || !frameTest(*m) || !edgeSupport(q) || !widthTest(*m)) continue;
     bool duplicate = false;
