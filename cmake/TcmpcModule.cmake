@@ -31,8 +31,11 @@ function(tcmpc_add_test name)
   if(NOT T_COST)
     set(T_COST 0)
   endif()
+  # LP_NUM_THREADS=0: Mesa's llvmpipe rasterises in the rendering thread. ctest -j keeps
+  # every core busy with a test of its own, so its worker threads bought no time, only
+  # hand-offs (the same images either way).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
-    PROPERTIES COST ${T_COST})
+    PROPERTIES COST ${T_COST} ENVIRONMENT LP_NUM_THREADS=0)
 endfunction()
 
 # tcmpc_add_bench(<name> SOURCES ... [DEPS ...]): a Google Benchmark program in build/bin.

@@ -267,12 +267,15 @@ TEST(GateDetector, ReportsNoGateIn300FramesOfARoomWithoutOne) {
 // The default flight with the gate detector and no tag in the scene (`simulate --target
 // gate --set sim.gate.tag=false`), rendered: converged and through the gate in >= 9 of 10
 // seeds (measured: 10 of 10, the gate found in 26-40 % of the servo frames, the filter
-// coasting between).
+// coasting between). The flights end at the mission's done, without the 1.5 s hover after
+// it (a sixth of each flight; the frames up to done are the same): the traverse has passed
+// the gate plane by then (seeds 1-10), and a crossing only in the hover would not count.
 TEST(GateFlight, TenRenderedFlightsWithoutTheTagConvergeAndCrossTheGate) {
   int crossed = 0;
   for (int seed = 1; seed <= 10; ++seed) {
-    const config::AppConfig cfg = config::loadConfig(
-        "", {"target.kind=gate", "sim.gate.tag=false", "sim.seed=" + std::to_string(seed)});
+    const config::AppConfig cfg =
+        config::loadConfig("", {"target.kind=gate", "sim.gate.tag=false", "mission.done_hover_s=0",
+                                "sim.seed=" + std::to_string(seed)});
     const runner::RunSummary s = runner::runSimulation(cfg, testing_flights::flightOptions());
     EXPECT_EQ(s.camera_mode, "render");
     EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "flight_harness.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/runner/simulate.h"
 
@@ -99,7 +100,7 @@ TEST(KalmanFilterInnovations, GivenRenderedNominalAndDropoutFlightsThenTheyAreUn
       const config::AppConfig cfg = config::loadConfig(
           file, {"mission.enabled=false", "sim.duration=10", "control.controller=tcmpc",
                  "kf.enabled=true", "sim.seed=" + std::to_string(seed)});
-      const runner::RunSummary r = runner::runSimulation(cfg, runner::RunOptions{});
+      const runner::RunSummary r = runner::runSimulation(cfg, testing_flights::flightOptions());
       ASSERT_TRUE(r.nis_mean.has_value());
       updates += r.kf_updates;
       nis += r.kf_updates * *r.nis_mean;

@@ -73,8 +73,10 @@ TEST(RenderedCamera, DetectedCornersMatchTheProjectionWithinHalfAPixel) {
   std::cout << "largest corner error " << worst << " px over " << poses.size() << " poses\n";
 }
 
-runner::RunSummary fly(const std::string& file, int seed, runner::RunOptions opt = {}) {
-  const config::AppConfig cfg = config::loadConfig(file, {"sim.seed=" + std::to_string(seed)});
+runner::RunSummary fly(const std::string& file, int seed, runner::RunOptions opt = {},
+                       std::vector<std::string> sets = {}) {
+  sets.push_back("sim.seed=" + std::to_string(seed));
+  const config::AppConfig cfg = config::loadConfig(file, sets);
   opt.record_timing = false;
   opt.resources = &testing_flights::sharedResources();
   return runner::runSimulation(cfg, opt);
@@ -134,10 +136,12 @@ TEST(RenderedFlight, TheDropoutScenarioFusesNoPlantedOutlierOf20PxOrMore) {
   EXPECT_GE(planted, 30);  // 45 over the ten seeds
 }
 
+// The flights end at the mission's done, without the 1.5 s hover after it (a third of
+// each flight; the frames up to done are the same): done is what it asserts.
 TEST(RenderedFlight, LandingConvergesOverTenSeeds) {
   const std::string landing = std::string(TCMPC_SOURCE_DIR) + "/config/sim_landing.yaml";
   for (int seed = 1; seed <= 10; ++seed) {
-    const runner::RunSummary s = fly(landing, seed);
+    const runner::RunSummary s = fly(landing, seed, {}, {"mission.done_hover_s=0"});
     EXPECT_TRUE(s.convergence_time_s.has_value()) << "seed " << seed;
     EXPECT_TRUE(s.phase_times.done.has_value()) << "seed " << seed;
     EXPECT_FALSE(s.gate_crossed.has_value());  // no gate over a landing pad
