@@ -17,8 +17,8 @@ endfunction()
 
 # tcmpc_add_test(<name> SOURCES ... [DEPS ...] [COST seconds] [PROPERTIES key value ...])
 # A GoogleTest executable registered with CTest, one CTest test per TEST(); PROPERTIES are
-# set on every one of them (e.g. FIXTURES_REQUIRED and the ENVIRONMENT that names the
-# fixture's files).
+# set on every one of them (e.g. FIXTURES_REQUIRED, and ENVIRONMENT_MODIFICATION
+# "VAR=set:value" for the variable that names the fixture's files: ENVIRONMENT is taken).
 function(tcmpc_add_test name)
   if(NOT TCMPC_BUILD_TESTS)
     return()
@@ -33,8 +33,11 @@ function(tcmpc_add_test name)
   if(NOT T_COST)
     set(T_COST 0)
   endif()
+  # LP_NUM_THREADS=0: Mesa's llvmpipe rasterises in the rendering thread. ctest -j keeps
+  # every core busy with a test of its own, so its worker threads bought no time, only
+  # hand-offs (the same images either way).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
-    PROPERTIES COST ${T_COST} ${T_PROPERTIES})
+    PROPERTIES COST ${T_COST} ENVIRONMENT LP_NUM_THREADS=0 ${T_PROPERTIES})
 endfunction()
 
 # tcmpc_add_bench(<name> SOURCES ... [DEPS ...]): a Google Benchmark program in build/bin.

@@ -136,7 +136,7 @@ set(TCMPC_FOLDER_REFERENCE ${CMAKE_BINARY_DIR}/test_data/sim_gate_approach_folde
 tcmpc_add_test(datasets_test SOURCES datasets_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::replay tcmpc::io mrpt::obs opencv_core opencv_calib3d
   PROPERTIES FIXTURES_REQUIRED folder_reference
-             ENVIRONMENT TCMPC_FOLDER_REFERENCE=${TCMPC_FOLDER_REFERENCE})
+             ENVIRONMENT_MODIFICATION TCMPC_FOLDER_REFERENCE=set:${TCMPC_FOLDER_REFERENCE})
 if(TARGET datasets_test)
   file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test_data)
   add_test(NAME datasets_folder_replayed

@@ -29,7 +29,8 @@ set(TCMPC_ROS1_BAGS ${CMAKE_BINARY_DIR}/test_data/ros1_bags)
 tcmpc_add_test(replay_bag_test
   SOURCES test/bag_test.cpp
   DEPS tcmpc::replay tcmpc::testing visp::core visp::io opencv_core
-  PROPERTIES FIXTURES_REQUIRED ros1_bags ENVIRONMENT TCMPC_ROS1_BAGS=${TCMPC_ROS1_BAGS})
+  PROPERTIES FIXTURES_REQUIRED ros1_bags
+             ENVIRONMENT_MODIFICATION TCMPC_ROS1_BAGS=set:${TCMPC_ROS1_BAGS})
 if(TARGET replay_bag_test)
   add_test(NAME replay_bags_written
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/write_bags.py ${TCMPC_ROS1_BAGS})
