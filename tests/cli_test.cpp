@@ -21,6 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using tcmpc::testing::slurp;
+using tcmpc::testing::runEachInOneProcess;
 
 struct Result {
   int exit_code{-1};
@@ -764,30 +765,36 @@ TEST(Replay, ARecordedGateFlightReplaysWithTheGateDetectorToTheSameFeatures) {
 TEST(Replay, BadInputExits3WithWhatIsWrong) {
   const fs::path d = outDir("bad");
   fs::create_directories(d / "empty");
-  const auto expect3 = [&](const std::string& args, const std::string& says) {
-    const Result r = run("replay -q --out " + (d / "out").string() + " " + args);
-    EXPECT_EQ(r.exit_code, 3) << args << "\n" << r.output;
-    EXPECT_NE(r.output.find(says), std::string::npos) << args << "\n" << r.output;
-  };
-  expect3("--input " + (d / "missing").string(), "missing: no such file or folder");
-  expect3("--input " + (d / "empty").string(), "no images (png, jpg, jpeg, pgm, ppm)");
-  // Images without a calibration: say how to give one.
   const fs::path sim = outDir("sim");
   ASSERT_EQ(
       run("simulate -q --no-timing --duration 1 --save-images --out " + sim.string()).exit_code, 0);
-  expect3("--fps 30 --input " + (sim / "run_Images").string(), "no calibration: give --camera F");
+  // Each list of command lines in one process (cli_jobs.h): args -> what the message says.
+  const auto expect3 = [&](const std::vector<std::pair<std::string, std::string>>& cases) {
+    std::vector<std::string> lines;
+    for (const auto& [args, says] : cases) lines.push_back("replay -q --out " + (d / "out").string() + " " + args);
+    const std::vector<tcmpc::testing::CliResult> results = runEachInOneProcess(TCMPC_CLI, lines);
+    for (size_t i = 0; i < cases.size(); ++i) {
+      EXPECT_EQ(results[i].exit_code, 3) << cases[i].first << "\n" << results[i].output;
+      EXPECT_NE(results[i].output.find(cases[i].second), std::string::npos)
+          << cases[i].first << "\n" << results[i].output;
+    }
+  };
+  expect3({{"--input " + (d / "missing").string(), "missing: no such file or folder"},
+           {"--input " + (d / "empty").string(), "no images (png, jpg, jpeg, pgm, ppm)"},
+           // Images without a calibration: say how to give one.
+           {"--fps 30 --input " + (sim / "run_Images").string(), "no calibration: give --camera F"}});
   // --save-images writes run_Images/timestamps.txt; without it, the times must be given.
   ASSERT_TRUE(fs::remove(sim / "run_Images" / "timestamps.txt"));
-  expect3(
-      "--input " + (sim / "run_Images").string() + " --camera " + (sim / "config.yaml").string(),
-      "no timestamps: give --fps F");
-  expect3("--fps 30 --input " + (sim / "run_Images").string() + " --camera " +
-              (d / "nope.xml").string(),
-          "nope.xml");
   std::ofstream(d / "junk.rawlog") << "definitely not an MRPT rawlog";
-  expect3("--input " + (d / "junk.rawlog").string(), "junk.rawlog");
-  EXPECT_EQ(run("replay --out " + (d / "out").string()).exit_code, 2);  // no --input
-  EXPECT_EQ(run("replay --input x --pace slow").exit_code, 2);
+  expect3({{"--input " + (sim / "run_Images").string() + " --camera " + (sim / "config.yaml").string(),
+            "no timestamps: give --fps F"},
+           {"--fps 30 --input " + (sim / "run_Images").string() + " --camera " + (d / "nope.xml").string(),
+            "nope.xml"},
+           {"--input " + (d / "junk.rawlog").string(), "junk.rawlog"}});
+  const std::vector<tcmpc::testing::CliResult> usage = runEachInOneProcess(
+      TCMPC_CLI, {"replay --out " + (d / "out").string(), "replay --input x --pace slow"});
+  EXPECT_EQ(usage[0].exit_code, 2) << usage[0].output;  // no --input
+  EXPECT_EQ(usage[1].exit_code, 2) << usage[1].output;
 }
 
 // A corrupt frame in the middle is skipped with a warning and counted; the run goes on.
