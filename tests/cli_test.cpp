@@ -20,8 +20,8 @@
 namespace {
 
 namespace fs = std::filesystem;
-using tcmpc::testing::slurp;
 using tcmpc::testing::runEachInOneProcess;
+using tcmpc::testing::slurp;
 
 struct Result {
   int exit_code{-1};
@@ -771,26 +771,31 @@ TEST(Replay, BadInputExits3WithWhatIsWrong) {
   // Each list of command lines in one process (cli_jobs.h): args -> what the message says.
   const auto expect3 = [&](const std::vector<std::pair<std::string, std::string>>& cases) {
     std::vector<std::string> lines;
-    for (const auto& [args, says] : cases) lines.push_back("replay -q --out " + (d / "out").string() + " " + args);
+    for (const auto& [args, says] : cases)
+      lines.push_back("replay -q --out " + (d / "out").string() + " " + args);
     const std::vector<tcmpc::testing::CliResult> results = runEachInOneProcess(TCMPC_CLI, lines);
     for (size_t i = 0; i < cases.size(); ++i) {
       EXPECT_EQ(results[i].exit_code, 3) << cases[i].first << "\n" << results[i].output;
       EXPECT_NE(results[i].output.find(cases[i].second), std::string::npos)
-          << cases[i].first << "\n" << results[i].output;
+          << cases[i].first << "\n"
+          << results[i].output;
     }
   };
-  expect3({{"--input " + (d / "missing").string(), "missing: no such file or folder"},
-           {"--input " + (d / "empty").string(), "no images (png, jpg, jpeg, pgm, ppm)"},
-           // Images without a calibration: say how to give one.
-           {"--fps 30 --input " + (sim / "run_Images").string(), "no calibration: give --camera F"}});
+  expect3(
+      {{"--input " + (d / "missing").string(), "missing: no such file or folder"},
+       {"--input " + (d / "empty").string(), "no images (png, jpg, jpeg, pgm, ppm)"},
+       // Images without a calibration: say how to give one.
+       {"--fps 30 --input " + (sim / "run_Images").string(), "no calibration: give --camera F"}});
   // --save-images writes run_Images/timestamps.txt; without it, the times must be given.
   ASSERT_TRUE(fs::remove(sim / "run_Images" / "timestamps.txt"));
   std::ofstream(d / "junk.rawlog") << "definitely not an MRPT rawlog";
-  expect3({{"--input " + (sim / "run_Images").string() + " --camera " + (sim / "config.yaml").string(),
-            "no timestamps: give --fps F"},
-           {"--fps 30 --input " + (sim / "run_Images").string() + " --camera " + (d / "nope.xml").string(),
-            "nope.xml"},
-           {"--input " + (d / "junk.rawlog").string(), "junk.rawlog"}});
+  expect3(
+      {{"--input " + (sim / "run_Images").string() + " --camera " + (sim / "config.yaml").string(),
+        "no timestamps: give --fps F"},
+       {"--fps 30 --input " + (sim / "run_Images").string() + " --camera " +
+            (d / "nope.xml").string(),
+        "nope.xml"},
+       {"--input " + (d / "junk.rawlog").string(), "junk.rawlog"}});
   const std::vector<tcmpc::testing::CliResult> usage = runEachInOneProcess(
       TCMPC_CLI, {"replay --out " + (d / "out").string(), "replay --input x --pace slow"});
   EXPECT_EQ(usage[0].exit_code, 2) << usage[0].output;  // no --input

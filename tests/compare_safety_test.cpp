@@ -136,7 +136,8 @@ TEST(CompareSafety, MergeRefusesAShardOfAnotherConfigARepeatedOneAndAMissingOneN
     EXPECT_EQ(r.exit_code, 2) << dirs << "\n" << r.output;
     EXPECT_NE(r.output.find(says), std::string::npos) << dirs << "\n" << r.output;
   }
-  EXPECT_EQ(outside(root, "m"), before) << "a refused merge changed an input or a folder outside --out";
+  EXPECT_EQ(outside(root, "m"), before)
+      << "a refused merge changed an input or a folder outside --out";
   EXPECT_FALSE(fs::exists(root / "m" / "table.csv")) << "a refused merge wrote a table";
   const Result whole = run(merge(a2 + " " + a1));
   EXPECT_EQ(whole.exit_code, 0) << whole.output;

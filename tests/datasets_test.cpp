@@ -4,8 +4,6 @@
 // and its timestamps, replayed without --camera, and its features compared with the
 // folder's replayed with the shipped calibration.
 #include <gtest/gtest.h>
-#include <unistd.h>
-
 #include <mrpt/core/Clock.h>
 #include <mrpt/img/CImage.h>
 #include <mrpt/io/CFileOutputStream.h>
@@ -15,15 +13,16 @@
 #include <mrpt/obs/CObservationStereoImages.h>
 #include <mrpt/obs/CSensoryFrame.h>
 #include <mrpt/serialization/CArchive.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <opencv2/calib3d.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <memory>
+#include <opencv2/calib3d.hpp>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -111,8 +110,8 @@ void writeReference(const std::vector<pipeline::StepRecord>& steps, const fs::pa
   std::FILE* f = std::fopen(file.c_str(), "w");
   if (!f) throw std::runtime_error("cannot write " + file.string());
   for (const pipeline::StepRecord& s : steps)
-    std::fprintf(f, "%.17g %d %.17g %.17g %.17g %.17g\n", s.t, s.detected ? 1 : 0, s.z[0],
-                 s.z[1], s.z[2], s.z[3]);
+    std::fprintf(f, "%.17g %d %.17g %.17g %.17g %.17g\n", s.t, s.detected ? 1 : 0, s.z[0], s.z[1],
+                 s.z[2], s.z[3]);
   if (std::fclose(f) != 0) throw std::runtime_error("cannot write " + file.string());
 }
 

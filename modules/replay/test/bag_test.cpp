@@ -113,8 +113,7 @@ class BagTest : public ::testing::Test {
     }
     const fs::path log = dir_ / "write_bags.log";
     const std::string cmd = std::string("\"") + TCMPC_PYTHON3 + "\" \"" + script.string() +
-                            "\" \"" + bags_.string() + "\" >\"" + log.string() +
-                            "\" 2>&1";
+                            "\" \"" + bags_.string() + "\" >\"" + log.string() + "\" 2>&1";
     const int status = std::system(cmd.c_str());
     if (status != 0)
       error_ = cmd + " failed (status " + std::to_string(status) + "):\n" + testing::slurp(log) +

@@ -2,8 +2,9 @@
 // every front end shares, steps.csv and summary.json field by field, and the fields' doc
 // (docs/outputs.md). A program of its own, without the detection, rendering and replay
 // stack: it starts in milliseconds, where runner_test's 300 shared libraries take 0.26 s.
-#include <gtest/gtest.h>
+#include "tcmpc/runner/records.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -16,7 +17,6 @@
 #include <string>
 #include <vector>
 
-#include "tcmpc/runner/records.h"
 #include "tcmpc/runner/run_folder.h"
 #include "tcmpc/runner/stats.h"
 #include "tcmpc/runner/summary.h"
@@ -103,7 +103,8 @@ TEST(RunStats, InnovationStatisticsPairOnlyConsecutiveFusedUpdates) {
   int frame = 0;
   for (const double nu : {1.0, -1.0, 0.0, 2.0, 2.0}) {
     pipeline::StepRecord r = servoingStep(frame++ / 30.0);
-    r.kf_status = nu == 0.0 ? estimation::KfStatus::kNoMeasurement : estimation::KfStatus::kAccepted;
+    r.kf_status =
+        nu == 0.0 ? estimation::KfStatus::kNoMeasurement : estimation::KfStatus::kAccepted;
     if (nu != 0.0) r.innovation = Eigen::Vector4d(nu, 0.0, 0.0, 0.0);
     stats.add(r, std::nullopt);
   }

@@ -41,7 +41,6 @@ fs::path freshDir(const std::string& name) {
 
 void touch(const fs::path& p, const std::string& text = "old\n") { std::ofstream(p) << text; }
 
-
 config::AppConfig shortFlight() { return config::loadConfig("", {"sim.duration=1"}); }
 
 TEST(RunSimulation, AStopRequestEndsTheRunWithAHoverRowAndAnInterruptedSummary) {
