@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh --tests
-# One slot more than the cores: the real-time tests (live, the PX4 link, Ctrl-C) spend most
-# of their time waiting on the clock, and the extra slot overlaps them with the CPU-bound
-# ones (docs/testing.md). They judge behaviour, not a schedule, so the load does not fail them.
-ctest --test-dir build --output-on-failure -j"${JOBS:-$(($(nproc) + 1))}" --timeout 600
+# Two slots per core and one more: the real-time tests (live, the PX4 link, Ctrl-C) spend
+# most of their time waiting on the clock, and the extra slots overlap them with the
+# CPU-bound ones, so both cores stay busy to the end (docs/testing.md). They judge
+# behaviour, not a schedule, so the load does not fail them.
+ctest --test-dir build --output-on-failure -j"${JOBS:-$((2 * $(nproc) + 1))}" --timeout 600
