@@ -35,8 +35,6 @@ if(TARGET replay_bag_test)
   add_test(NAME replay_bags_written
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/write_bags.py ${TCMPC_ROS1_BAGS})
   set_tests_properties(replay_bags_written PROPERTIES FIXTURES_SETUP ros1_bags)
-endif()
-if(TARGET replay_bag_test)
   target_include_directories(replay_bag_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_compile_definitions(replay_bag_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}")
 endif()
