@@ -362,11 +362,12 @@ KfResult KalmanFilter::update(const std::optional<Eigen::Vector4d>& z, const Eig
     Eigen::Vector4d r = *z - x_;
     r[3] = wrapAngle(r[3]);
     const Eigen::Matrix4d Ra = adaptNoise(R);  // R itself unless adaptive_noise_time_s
-    const Eigen::LLT<Eigen::Matrix4d> llt(P_ + Ra);
+    const Eigen::Matrix4d S = P_ + Ra;
+    const Eigen::LLT<Eigen::Matrix4d> llt(S);
     // S = P + R with R > 0 is positive definite unless P was corrupted; refuse the update.
     if (llt.info() != Eigen::Success) return result(KfStatus::kRejected, kNaN);
     nis = r.dot(llt.solve(r));
-    innovation = r.cwiseQuotient((P_ + Ra).diagonal().cwiseSqrt());
+    innovation = r.cwiseQuotient(S.diagonal().cwiseSqrt());
     if (nis <= settings_.nis_gate) {
       // K = P S^-1 = (S^-1 P)' since P and S are symmetric.
       const Eigen::Matrix4d K = llt.solve(P_).transpose();
@@ -476,7 +477,7 @@ Eigen::Matrix4d KalmanFilter::adaptNoise(const Eigen::Matrix4d& R) {
   // lacked (a manoeuvre), added to P_ii. lambda_i < 1: the detector's error is smaller
   // than R says (the hover's near-still image), R scaled by D = diag(sqrt(lambda)) on
   // both sides, so that it stays positive definite.
-  const Eigen::Array4d lambda = log_scale_.array().exp();
+  const Eigen::Array4d lambda = noiseScale().array();
   const Eigen::Vector4d S = P_.diagonal() + R.diagonal();
   const Eigen::Vector4d added = (lambda - 1.0).max(0.0).matrix().cwiseProduct(S);
   P_ += Eigen::Matrix4d(added.asDiagonal());

@@ -398,7 +398,8 @@ class KalmanFilter {
   /// adaptive_noise_time_s: scales P_ so that S_ii = lambda_i (P_ii + R_ii), before the
   /// gate; returns the R to use (R itself when off).
   Eigen::Matrix4d adaptNoise(const Eigen::Matrix4d& R);
-  /// adaptive_noise_time_s: a normalised innovation (accepted or rejected) steers lambda.
+  /// adaptive_noise_time_s: an accepted update's normalised innovation steers lambda
+  /// (a rejected one never does).
   void learnInnovation(const Eigen::Vector4d& nu);
   void initialize(const Eigen::Vector4d& z, const Eigen::Matrix4d& P0);
   bool agreesWithCandidate(const Eigen::Vector4d& z, const Eigen::Matrix4d& R) const;
