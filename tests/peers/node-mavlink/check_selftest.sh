@@ -19,13 +19,7 @@ if [[ -z ${PYTHON:-} ]]; then
   if [[ -x /usr/bin/python3 ]]; then PYTHON=/usr/bin/python3; else PYTHON=python3; fi
 fi
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/node-mavlink-selftest.XXXXXX")
-keep=1
-cleanup() {
-  kill_peer
-  if ((keep)); then echo "node-mavlink test: work folder kept: $tmp" >&2; else rm -rf "$tmp"; fi
-}
-trap cleanup EXIT
+work_folder node-mavlink-selftest
 
 "$NODE" "$PEER_DIR/known_frames.mjs" >"$tmp/known.txt" || { cat "$tmp/known.txt"; die "known frames failed"; }
 "$PYTHON" "$PEER_DIR/fake_sender.py" --selftest || die "fake_sender.py encodes the known frames wrongly"

@@ -67,3 +67,15 @@ kill_peer() {
     PEER_PID=
   fi
 }
+
+# work_folder NAME: a fresh folder in $TMPDIR (sets tmp), removed at exit only once the
+# script has set keep=0 (a failure keeps it, and says where); the peer is stopped either way.
+work_folder() {
+  tmp=$(mktemp -d "${TMPDIR:-/tmp}/$1.XXXXXX")
+  keep=1
+  trap cleanup_work_folder EXIT
+}
+cleanup_work_folder() {
+  kill_peer
+  if ((keep)); then echo "node-mavlink test: work folder kept: $tmp" >&2; else rm -rf "$tmp"; fi
+}

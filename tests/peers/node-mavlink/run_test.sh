@@ -21,13 +21,7 @@ shift 2
 [[ -f $DATA/run.rawlog ]] || die "$DATA/run.rawlog: missing"
 require_node
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/node-mavlink-test.XXXXXX")
-keep=1
-cleanup() {
-  kill_peer
-  if ((keep)); then echo "node-mavlink test: work folder kept: $tmp" >&2; else rm -rf "$tmp"; fi
-}
-trap cleanup EXIT
+work_folder node-mavlink-test
 
 "$NODE" "$PEER_DIR/known_frames.mjs" >"$tmp/known.txt" ||
   { cat "$tmp/known.txt"; die "node-mavlink fails the reference's known frames"; }
