@@ -60,6 +60,23 @@ void flyAndSum(const std::string& config_file, int seed, InnovationSums* s) {
   }
 }
 
+// The design target, pooled over `updates` fused updates: mean NIS in [3.5, 4.5], each
+// component's normalised innovation variance in [0.7, 1.4] and lag-1 autocorrelation at
+// most 0.3 (printed, so that a run shows its figures).
+void expectUnitAndWhite(int updates, double nis, const Eigen::Vector4d& var,
+                        const Eigen::Vector4d& lag1) {
+  std::printf("%d updates, NIS %.2f\n", updates, nis);
+  EXPECT_GE(nis, 3.5);
+  EXPECT_LE(nis, 4.5);
+  const char* names[] = {"x_n", "y_n", "a_n", "theta"};
+  for (int i = 0; i < 4; ++i) {
+    std::printf("%s: variance %.2f, lag-1 autocorrelation %.2f\n", names[i], var[i], lag1[i]);
+    EXPECT_GE(var[i], 0.7) << names[i];
+    EXPECT_LE(var[i], 1.4) << names[i];
+    EXPECT_LE(lag1[i], 0.3) << names[i];
+  }
+}
+
 // GIVEN the nominal and the dropout scenario, ten seeds each, geometric camera, WHEN
 // TC-MPC flies them with the filter's defaults THEN, pooled over the fused updates, the
 // mean NIS is in [3.5, 4.5], each component's normalised innovation variance in
@@ -70,19 +87,8 @@ TEST(KalmanFilterInnovations, GivenGeometricNominalAndDropoutFlightsThenTheyAreU
   for (const std::string& file : {std::string(), std::string(TCMPC_SOURCE_DIR) + "/config/sim_gate_dropout.yaml"})
     for (int seed = 1; seed <= 10; ++seed) flyAndSum(file, seed, &s);
   ASSERT_GT(s.updates, 3000);
-  const double nis = s.nis / s.updates;
-  std::printf("%d updates, NIS %.2f\n", s.updates, nis);
-  EXPECT_GE(nis, 3.5);
-  EXPECT_LE(nis, 4.5);
-  const char* names[] = {"x_n", "y_n", "a_n", "theta"};
-  for (int i = 0; i < 4; ++i) {
-    const double var = s.sq[i] / s.updates;
-    const double ac = s.lag[i] / std::sqrt(s.lag_a[i] * s.lag_b[i]);
-    std::printf("%s: variance %.2f, lag-1 autocorrelation %.2f\n", names[i], var, ac);
-    EXPECT_GE(var, 0.7) << names[i];
-    EXPECT_LE(var, 1.4) << names[i];
-    EXPECT_LE(ac, 0.3) << names[i];
-  }
+  const Eigen::Vector4d lag1 = s.lag.array() / (s.lag_a.array() * s.lag_b.array()).sqrt();
+  expectUnitAndWhite(s.updates, s.nis / s.updates, s.sq / s.updates, lag1);
 }
 
 // GIVEN the nominal and the dropout scenario, seeds 1-3 each, the rendered camera (the
@@ -109,18 +115,8 @@ TEST(KalmanFilterInnovations, GivenRenderedNominalAndDropoutFlightsThenTheyAreUn
       outliers_fused += r.outliers_fused;
     }
   ASSERT_GT(updates, 1200);
-  std::printf("%d updates, NIS %.2f\n", updates, nis / updates);
-  EXPECT_GE(nis / updates, 3.5);
-  EXPECT_LE(nis / updates, 4.5);
   EXPECT_EQ(outliers_fused, 0);
-  const char* names[] = {"x_n", "y_n", "a_n", "theta"};
-  for (int i = 0; i < 4; ++i) {
-    std::printf("%s: variance %.2f, lag-1 autocorrelation %.2f\n", names[i], var[i] / updates,
-                lag[i] / updates);
-    EXPECT_GE(var[i] / updates, 0.7) << names[i];
-    EXPECT_LE(var[i] / updates, 1.4) << names[i];
-    EXPECT_LE(lag[i] / updates, 0.3) << names[i];
-  }
+  expectUnitAndWhite(updates, nis / updates, var / updates, lag / updates);
 }
 
 }  // namespace
