@@ -20,7 +20,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-using tcmpc::testing::runEachInOneProcess;
 using tcmpc::testing::slurp;
 
 struct Result {
@@ -773,7 +772,7 @@ TEST(Replay, BadInputExits3WithWhatIsWrong) {
     std::vector<std::string> lines;
     for (const auto& [args, says] : cases)
       lines.push_back("replay -q --out " + (d / "out").string() + " " + args);
-    const std::vector<tcmpc::testing::CliResult> results = runEachInOneProcess(TCMPC_CLI, lines);
+    const std::vector<Result> results = runEach(lines);
     for (size_t i = 0; i < cases.size(); ++i) {
       EXPECT_EQ(results[i].exit_code, 3) << cases[i].first << "\n" << results[i].output;
       EXPECT_NE(results[i].output.find(cases[i].second), std::string::npos)
@@ -796,8 +795,8 @@ TEST(Replay, BadInputExits3WithWhatIsWrong) {
             (d / "nope.xml").string(),
         "nope.xml"},
        {"--input " + (d / "junk.rawlog").string(), "junk.rawlog"}});
-  const std::vector<tcmpc::testing::CliResult> usage = runEachInOneProcess(
-      TCMPC_CLI, {"replay --out " + (d / "out").string(), "replay --input x --pace slow"});
+  const std::vector<Result> usage =
+      runEach({"replay --out " + (d / "out").string(), "replay --input x --pace slow"});
   EXPECT_EQ(usage[0].exit_code, 2) << usage[0].output;  // no --input
   EXPECT_EQ(usage[1].exit_code, 2) << usage[1].output;
 }
