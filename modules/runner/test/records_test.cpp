@@ -20,6 +20,7 @@
 #include "tcmpc/runner/run_folder.h"
 #include "tcmpc/runner/stats.h"
 #include "tcmpc/runner/summary.h"
+#include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
 namespace tcmpc::runner {
@@ -29,10 +30,9 @@ namespace fs = std::filesystem;
 using tcmpc::testing::csvFields;
 using tcmpc::testing::slurp;
 
+// The test's own scratch folder: TempDir/tcmpc_records_test_<test>_<name>, removed first.
 fs::path freshDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("tcmpc_records_test_" + name);
-  fs::remove_all(d);
-  return d;
+  return tcmpc::testing::freshDir("tcmpc_records_test", name);
 }
 
 void touch(const fs::path& p, const std::string& text = "old\n") { std::ofstream(p) << text; }

@@ -3,27 +3,27 @@
 // (statistics, steps.csv, summary.json, the run folder's lock) are records_test's.
 #include "tcmpc/runner/runner.h"
 
-#include <limits>
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "tcmpc/replay/source.h"
 #include "tcmpc/runner/frame_loop.h"
 #include "tcmpc/runner/image_frontend.h"
 #include "tcmpc/runner/live.h"
-#include "tcmpc/runner/resources.h"
-#include "tcmpc/replay/source.h"
 #include "tcmpc/runner/replay.h"
+#include "tcmpc/runner/resources.h"
 #include "tcmpc/runner/simulate.h"
+#include "tcmpc/testing/cli.h"
 #include "tcmpc/testing/files.h"
 
 namespace tcmpc::runner {
@@ -33,10 +33,9 @@ namespace fs = std::filesystem;
 using tcmpc::testing::csvFields;
 using tcmpc::testing::slurp;
 
+// The test's own scratch folder: TempDir/tcmpc_runner_test_<test>_<name>, removed first.
 fs::path freshDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("tcmpc_runner_test_" + name);
-  fs::remove_all(d);
-  return d;
+  return tcmpc::testing::freshDir("tcmpc_runner_test", name);
 }
 
 void touch(const fs::path& p, const std::string& text = "old\n") { std::ofstream(p) << text; }
