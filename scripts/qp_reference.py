@@ -74,13 +74,23 @@ DEFAULT_FLIGHT = [0, 1, 2, 9, 10, 11, 21, 22, 23, 24, 25, 26, 39, 40, 41, 43, 44
 
 def read_record(path):
     """The QPs of a qp_bench --record file (bench/qp_record.h): (H, f, G, w, x) tuples."""
-    data = open(path, "rb").read()
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise SystemExit(f"{path}: cannot read ({e.strerror})")
     if data[:8] != b"TCQPREC1":
         raise SystemExit(f"{path}: not a qp_bench --record file")
     offset, out = 8, []
     while offset < len(data):
+        if len(data) - offset < 8:
+            raise SystemExit(f"{path}: truncated after {len(out)} QPs")
         n, m = struct.unpack_from("<ii", data, offset)
         offset += 8
+        if not (0 < n <= 10000 and 0 <= m <= 100000) or \
+                len(data) - offset < 8 * (n * n + 2 * n + m * n + m):
+            raise SystemExit(f"{path}: QP {len(out)}: size {n} x {m} does not fit the file "
+                             "(truncated or not a record)")
 
         def take(count):
             nonlocal offset

@@ -556,8 +556,10 @@ function judgeFiles(peerPath, stepsPath) {
 }
 
 if (o.dir) {
+  if (!fs.statSync(o.dir, { throwIfNoEntry: false })?.isDirectory()) usage(`--dir ${o.dir}: no such folder`);
   const names = fs.readdirSync(o.dir, { withFileTypes: true })
     .filter((d) => d.isDirectory() && fs.existsSync(`${o.dir}/${d.name}/peer.json`)).map((d) => d.name).sort();
+  if (names.length === 0) usage(`--dir ${o.dir}: no case folder with a peer.json in it`);
   let lines = '';
   for (const name of names) {
     const d = `${o.dir}/${name}`;
