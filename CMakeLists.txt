@@ -10,6 +10,12 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# The flight engine (app/engine.h) is a shared library made of the modules' static
+# libraries, so they are position-independent. Hidden visibility: the engine exports its
+# one entry point, and within it the compiler calls and inlines as in an executable.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 
 option(TCMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TCMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)

@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "commands.h"
+#include "engine.h"
 #include "failure.h"
 #include "tcmpc/common/error.h"
 #include "tcmpc/compare/worker.h"
-#include "tcmpc/runner/resources.h"
 #include "tcmpc/runner/stop.h"
 
 namespace tcmpc::cli {
@@ -21,7 +21,7 @@ namespace tcmpc::cli {
 using common::Exit;
 using common::exitCode;
 
-int runCommandLine(int argc, char** argv, runner::RunResources* resources) {
+int runCommandLine(int argc, char** argv, EngineResources* resources) {
   CLI::App app{
       "tcmpc-ibvs: image-moment visual servoing of a quadrotor with terminal-constraint MPC "
       "and a Kalman filter for moment loss."};
@@ -56,7 +56,7 @@ void flushAll() {
 }
 
 /// Runs one job with fds 1 and 2 on its log file. @return its exit code.
-int runJob(const compare::WorkerRequest& r, runner::RunResources& resources, int quiet_fd,
+int runJob(const compare::WorkerRequest& r, EngineResources& resources, int quiet_fd,
            int stderr_fd) {
   const int log = ::open(r.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (log < 0) return exitCode(Exit::kInput);  // the run folder cannot be written
@@ -89,7 +89,7 @@ int runWorker() {
     return exitCode(Exit::kInternal);
   }
   ::dup2(quiet, 1);
-  runner::RunResources resources;
+  EngineResources resources;  // the engine loads with the first job that runs
   while (!stop) {
     const std::optional<compare::WorkerRequest> r = compare::readRequest(0);
     if (!r) break;

@@ -5,11 +5,9 @@
 #include <functional>
 #include <string>
 
-namespace tcmpc::runner {
-class RunResources;
-}
-
 namespace tcmpc::cli {
+
+class EngineResources;  // engine.h
 
 /// A subcommand: its CLI11 node and what runs it after a successful parse. `run` returns
 /// the exit code (common::exitCode) or throws (failure.h maps what it throws).
@@ -18,9 +16,10 @@ struct Command {
   std::function<int()> run;
 };
 
-/// @param resources what the run takes from outside (runner/resources.h); may be null.
-Command addSimulate(CLI::App& app, runner::RunResources* resources);
-Command addReplay(CLI::App& app, runner::RunResources* resources);
+/// @param resources what the run takes from outside (a compare worker's; engine.h); may be
+/// null.
+Command addSimulate(CLI::App& app, EngineResources* resources);
+Command addReplay(CLI::App& app, EngineResources* resources);
 Command addLive(CLI::App& app);
 /// @param program this executable, which runs each of the sweep's runs.
 Command addCompare(CLI::App& app, const std::string& program);

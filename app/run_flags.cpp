@@ -60,7 +60,7 @@ runner::RunOptions RunFlags::runOptions() const {
   opt.out_dir = out;
   opt.record_timing = !no_timing;
   opt.stop = &runner::installStopHandlers();
-  opt.resources = resources;
+  opt.resources = resources ? resources->get() : nullptr;
   opt.inputs.push_back(config_file);  // the run's outputs may never overwrite it
   return opt;
 }
@@ -73,8 +73,8 @@ void noteFailedRun(const runner::RunOptions& options, const runner::RunSummary& 
     if (!why.empty()) why += "; ";
     why += line;
   }
-  runner::recordFailedRun(options.out_dir, options.inputs, identity, why,
-                          f.exit == common::Exit::kUsage);
+  engine().record_failed_run(options.out_dir, options.inputs, identity, why,
+                             f.exit == common::Exit::kUsage);
 }
 
 std::string exact(double v) {

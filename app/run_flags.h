@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "engine.h"
 #include "tcmpc/config/config.h"
 #include "tcmpc/runner/runner.h"
 
@@ -25,7 +26,8 @@ struct RunFlags {
   bool quiet{false};
   CLI::Option* config_option{nullptr};
   CLI::Option* out_option{nullptr};
-  runner::RunResources* resources{nullptr};  // passed on in runOptions(); may be null
+  EngineResources* resources{
+      nullptr};  // a compare worker's, passed on in runOptions(); may be null
 
   /// Declares the flags on `cmd`; --out defaults to `default_out`.
   void add(CLI::App& cmd, const std::string& default_out);

@@ -73,7 +73,10 @@ add_dependencies(live_test tcmpc-ibvs)
 # boundary: mmap streaming, sequence gaps, driver timestamps, EAGAIN, EIO, a stall.
 add_library(fake_v4l2 MODULE fake_v4l2/fake_v4l2.cpp)
 target_link_libraries(fake_v4l2 PRIVATE ${CMAKE_DL_LIBS})
-set_target_properties(fake_v4l2 PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+# Default visibility: its libc functions must interpose on the program's (the build's
+# preset is hidden).
+set_target_properties(fake_v4l2 PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests
+  CXX_VISIBILITY_PRESET default)
 tcmpc_add_test(v4l2_live_test SOURCES v4l2_live_test.cpp
   DEPS nlohmann_json::nlohmann_json tcmpc::testing)
 if(TARGET v4l2_live_test)

@@ -665,6 +665,56 @@ TEST(Cli, SaveImagesWithTheGeometricCameraIsAUsageError) {
   EXPECT_FALSE(fs::exists(d / "run_Images"));
 }
 
+// The program checks its command line and configuration before it loads the flight engine
+// (app/engine.h), and a run without an engine it can load stops with the internal-error
+// code naming the library. Here the program is copied alone into a folder, then beside a
+// library that is not an engine.
+TEST(Cli, WithoutItsEngineHelpUsageAndConfigErrorsStillAnswerAndARunExits70NamingTheLibrary) {
+  const fs::path dir = outDir("no_engine");
+  fs::create_directories(dir);
+  const fs::path program = dir / "tcmpc-ibvs";
+  fs::copy_file(TCMPC_CLI, program);
+  const auto runCopy = [&](const std::string& args) {
+    const fs::path log = dir / "output.txt";
+    const int status =
+        std::system((program.string() + " " + args + " >" + log.string() + " 2>&1").c_str());
+    return Result{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(log)};
+  };
+  EXPECT_EQ(runCopy("--help").exit_code, 0);
+  EXPECT_EQ(runCopy("simulate --no-such-flag").exit_code, 2);
+  const Result config = runCopy("simulate --set sim.dt=-1");
+  EXPECT_EQ(config.exit_code, 2) << config.output;
+  EXPECT_NE(config.output.find("config error: sim.dt"), std::string::npos) << config.output;
+
+  const std::string run = "simulate --camera-mode geometric -q --out " + (dir / "run").string();
+  const Result missing = runCopy(run);
+  EXPECT_EQ(missing.exit_code, 70) << missing.output;
+  EXPECT_NE(missing.output.find("cannot load the flight engine " +
+                                (dir / "libtcmpc-ibvs-engine.so").string()),
+            std::string::npos)
+      << missing.output;
+
+  // A shared library of the right name without the entry point: the same exit, and why.
+  fs::copy_file(fs::path(TCMPC_CLI).parent_path() / "libtcmpc-ibvs-engine.so",
+                dir / "libtcmpc-ibvs-engine.so.real");
+  fs::path other;  // this test's own libstdc++, from its memory map
+  std::istringstream maps(slurp("/proc/self/maps"));
+  for (std::string line; other.empty() && std::getline(maps, line);)
+    if (line.find("/libstdc++.so") != std::string::npos) other = line.substr(line.find('/'));
+  ASSERT_FALSE(other.empty()) << "no libstdc++ in /proc/self/maps to stand in for the engine";
+  fs::copy_file(other, dir / "libtcmpc-ibvs-engine.so");
+  const Result wrong = runCopy(run);
+  EXPECT_EQ(wrong.exit_code, 70) << wrong.output;
+  EXPECT_NE(wrong.output.find("no entry point tcmpc_ibvs_engine"), std::string::npos)
+      << wrong.output;
+
+  // With the real engine beside it, the copy flies.
+  fs::rename(dir / "libtcmpc-ibvs-engine.so.real", dir / "libtcmpc-ibvs-engine.so");
+  const Result flies = runCopy(run);
+  EXPECT_EQ(flies.exit_code, 0) << flies.output;
+  EXPECT_TRUE(fs::exists(dir / "run" / "summary.json"));
+}
+
 // ---- replay ----
 
 // The steps.csv columns `z_*` (measured features) and `u_*` (commands) of a run folder.

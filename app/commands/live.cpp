@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "../commands.h"
+#include "../engine.h"
 #include "../failure.h"
 #include "../printers.h"
 #include "../run_flags.h"
@@ -130,7 +131,7 @@ int liveExit(const runner::LiveResult& res, const config::AppConfig& cfg, const 
 
 int runLiveCommand(const LiveArgs& a) {
   if (a.list_devices) {
-    std::cout << replay::describeDevices(replay::listV4l2Devices());
+    std::cout << engine().describe_cameras();
     return common::exitCode(Exit::kOk);
   }
   checkLiveFlags(a);
@@ -144,9 +145,8 @@ int runLiveCommand(const LiveArgs& a) {
   if (!a.run.quiet && isatty(fileno(stderr))) {
     opt.progress = [](double t, double) { std::fprintf(stderr, "\r  live %.0f s", t); };
   }
-  const runner::LiveResult res =
-      recordingFailure(opt, runner::liveIdentity(cfg, live),
-                       [&] { return runner::runLive(cfg, live, opt); });
+  const runner::LiveResult res = recordingFailure(
+      opt, engine().live_identity(cfg, live), [&] { return engine().run_live(cfg, live, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");
   if (!a.run.quiet) {
     const std::string files = std::string("{config.yaml,steps.csv,summary.json,run.rawlog") +

@@ -8,10 +8,11 @@
 #include <memory>
 
 #include "../commands.h"
+#include "../engine.h"
 #include "../printers.h"
+#include "../run_flags.h"
 #include "tcmpc/common/error.h"
 #include "tcmpc/common/params.h"
-#include "../run_flags.h"
 #include "tcmpc/runner/replay.h"
 
 namespace tcmpc::cli {
@@ -85,9 +86,8 @@ int runReplayCommand(const ReplayArgs& a) {
       std::fprintf(stderr, "\r  replayed %.0f s of the sequence", t);
     };
   }
-  const runner::RunSummary s = recordingFailure(
-      opt, runner::replayIdentity(cfg),
-      [&] { return runner::runReplay(cfg, r, opt); });
+  const runner::RunSummary s = recordingFailure(opt, engine().replay_identity(cfg),
+                                                [&] { return engine().run_replay(cfg, r, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.run.quiet) printReplaySummary(s, a.input, a.run.out);
   if (s.interrupted) {
@@ -104,7 +104,7 @@ int runReplayCommand(const ReplayArgs& a) {
 
 }  // namespace
 
-Command addReplay(CLI::App& app, runner::RunResources* resources) {
+Command addReplay(CLI::App& app, EngineResources* resources) {
   auto a = std::make_shared<ReplayArgs>();
   a->run.resources = resources;
   CLI::App* rep = app.add_subcommand(

@@ -1,4 +1,6 @@
 // tcmpc-ibvs simulate: fly the simulated quadrotor and write the run folder.
+#include "tcmpc/runner/simulate.h"
+
 #include <unistd.h>
 
 #include <cstdio>
@@ -7,11 +9,11 @@
 #include <optional>
 
 #include "../commands.h"
+#include "../engine.h"
 #include "../failure.h"
 #include "../printers.h"
 #include "../run_flags.h"
 #include "tcmpc/common/enum_names.h"
-#include "tcmpc/runner/simulate.h"
 
 namespace tcmpc::cli {
 
@@ -60,7 +62,7 @@ int runSimulate(const SimulateArgs& a) {
   }
   opt.inputs.push_back(cfg.camera.calibration_file);
   const runner::RunSummary summary = recordingFailure(
-      opt, runner::simulationIdentity(cfg), [&] { return runner::runSimulation(cfg, opt); });
+      opt, engine().simulation_identity(cfg), [&] { return engine().run_simulation(cfg, opt); });
   if (opt.progress) std::fprintf(stderr, "\r\033[K");  // clear the progress line
   if (!a.run.quiet) printSummary(summary, a.run.out, a.save_images);
   if (summary.interrupted) {
@@ -78,7 +80,7 @@ int runSimulate(const SimulateArgs& a) {
 
 }  // namespace
 
-Command addSimulate(CLI::App& app, runner::RunResources* resources) {
+Command addSimulate(CLI::App& app, EngineResources* resources) {
   auto a = std::make_shared<SimulateArgs>();
   a->run.resources = resources;
   CLI::App* sim = app.add_subcommand(

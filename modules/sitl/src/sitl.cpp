@@ -54,8 +54,6 @@ void parseCameraDelay(const std::string& value, Behaviour* b) {
 
 }  // namespace
 
-bool isSimDevice(const std::string& device) { return device.rfind("sim://", 0) == 0; }
-
 Behaviour parseSimDevice(const std::string& device) {
   if (!isSimDevice(device)) throw std::invalid_argument(device + ": not a sim:// device");
   Behaviour b;

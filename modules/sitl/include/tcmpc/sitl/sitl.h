@@ -50,8 +50,8 @@ struct Behaviour {
   std::string autopilot_log{};
 };
 
-/// True for "sim://..." device names.
-bool isSimDevice(const std::string& device);
+/// True for "sim://..." device names (inline: the command line asks before the engine loads).
+inline bool isSimDevice(const std::string& device) { return device.rfind("sim://", 0) == 0; }
 /// @throws std::invalid_argument (usage, exit 2) naming the key or value that is wrong.
 Behaviour parseSimDevice(const std::string& device);
 
