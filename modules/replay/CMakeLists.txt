@@ -1,7 +1,7 @@
 tcmpc_add_module(replay
   SOURCES src/source.cpp src/grey.cpp src/image_msg.cpp src/bag_source.cpp
     src/ros2_source.cpp src/mcap_storage.cpp src/db3_storage.cpp src/euroc_source.cpp
-    src/v4l2_convert.cpp
+    src/v4l2_convert.cpp src/v4l2_grey.cpp
     src/v4l2_source.cpp
   DEPS tcmpc::common tcmpc::features visp::core
   PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio yaml-cpp)
