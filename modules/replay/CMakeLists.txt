@@ -46,3 +46,9 @@ tcmpc_add_test(v4l2_test
 if(TARGET v4l2_test)
   target_include_directories(v4l2_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 endif()
+# The V4L2 rules that need no buffer or node on their own: only v4l2_convert.cpp's object is
+# pulled in, not the MJPEG decoder's (v4l2_grey.cpp), so no OpenCV codecs or GDAL to load.
+tcmpc_add_test(v4l2_rules_test SOURCES test/v4l2_rules_test.cpp DEPS tcmpc::replay visp::core)
+if(TARGET v4l2_rules_test)
+  target_include_directories(v4l2_rules_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+endif()

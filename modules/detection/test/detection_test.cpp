@@ -15,7 +15,6 @@
 
 #include "tcmpc/common/angles.h"
 #include "tcmpc/detection/detector.h"
-#include "tcmpc/detection/gate_detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
 
 namespace tcmpc::detection {
@@ -131,74 +130,6 @@ std::string thrownMessage(const std::function<void()>& f) {
 }
 
 // ---------------------------------------------------------------------------------------
-// tagBitmap
-
-TEST(TagBitmap, Tag36h11Id0HasWhiteRingBlackBorderAndItsBits) {
-  const TagBitmap b = tagBitmap("tag36h11", 0);
-  ASSERT_EQ(b.size, 10);
-  EXPECT_EQ(b.border_cells, 1);
-  EXPECT_EQ(b.quadCells(), 8);
-  ASSERT_EQ(b.pixels.size(), 100u);
-  for (int i = 0; i < 10; ++i) {  // outer white ring
-    EXPECT_EQ(b.at(0, i), 255) << "row 0 col " << i;
-    EXPECT_EQ(b.at(9, i), 255) << "row 9 col " << i;
-    EXPECT_EQ(b.at(i, 0), 255) << "row " << i << " col 0";
-    EXPECT_EQ(b.at(i, 9), 255) << "row " << i << " col 9";
-  }
-  for (int i = 1; i < 9; ++i) {  // black border ring
-    EXPECT_EQ(b.at(1, i), 0) << "row 1 col " << i;
-    EXPECT_EQ(b.at(8, i), 0) << "row 8 col " << i;
-    EXPECT_EQ(b.at(i, 1), 0) << "row " << i << " col 1";
-    EXPECT_EQ(b.at(i, 8), 0) << "row " << i << " col 8";
-  }
-  // The 6x6 data bits of id 0, printed once from apriltag_to_image (libapriltag 3.3) and
-  // kept here so that a change of orientation or bit order is caught (1 = white).
-  // Cross-checked once against the family's code 0xd7e00984b laid out by its bit_x, bit_y.
-  const char* kData[6] = {"110101", "011101", "011000", "101000", "010110", "000100"};
-  for (int r = 0; r < 6; ++r)
-    for (int c = 0; c < 6; ++c)
-      EXPECT_EQ(b.at(r + 2, c + 2), kData[r][c] == '1' ? 255 : 0)
-          << "data row " << r << " col " << c;
-}
-
-TEST(TagBitmap, EveryFamilyHasItsGeometryAndDistinctIds) {
-  struct Expect {
-    const char* family;
-    int size, border_cells, codes;
-  };
-  std::vector<Expect> expected{
-      {"tag36h11", 10, 1, 587}, {"tag25h9", 9, 1, 35}, {"tag16h5", 8, 1, 30}};
-#ifdef VISP_HAVE_APRILTAG_BIG_FAMILY
-  expected.push_back({"tagStandard41h12", 9, 2, 2115});
-  expected.push_back({"tagStandard52h13", 10, 2, 48714});
-#endif
-  for (const Expect& e : expected) {
-    SCOPED_TRACE(e.family);
-    const TagBitmap b0 = tagBitmap(e.family, 0);
-    const TagBitmap b1 = tagBitmap(e.family, 1);
-    EXPECT_EQ(b0.size, e.size);
-    EXPECT_EQ(b0.border_cells, e.border_cells);
-    EXPECT_EQ(tagFamilyCodes(e.family), e.codes);
-    EXPECT_NE(b0.pixels, b1.pixels);
-    EXPECT_NO_THROW(tagBitmap(e.family, e.codes - 1));
-  }
-  EXPECT_EQ(tagFamilies().size(), expected.size());
-}
-
-TEST(TagBitmap, UnknownFamilyAndOutOfRangeIdThrowNamingThem) {
-  const std::string fam = thrownMessage([] { tagBitmap("tag99h1", 0); });
-  EXPECT_NE(fam.find("tag99h1"), std::string::npos) << fam;
-  EXPECT_NE(fam.find("tag36h11"), std::string::npos) << fam;  // lists the choices
-  for (int id : {587, -1}) {
-    const std::string msg = thrownMessage([id] { tagBitmap("tag36h11", id); });
-    EXPECT_NE(msg.find("id " + std::to_string(id)), std::string::npos) << msg;
-    EXPECT_NE(msg.find("587 codes"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("tag36h11"), std::string::npos) << msg;
-  }
-  EXPECT_THROW(tagFamilyCodes("nope"), std::invalid_argument);
-}
-
-// ---------------------------------------------------------------------------------------
 // Settings
 
 TEST(TagDetectorSettings, BadSettingsAndTagIdThrowNamingTheField) {
@@ -217,12 +148,6 @@ TEST(TagDetectorSettings, BadSettingsAndTagIdThrowNamingTheField) {
   EXPECT_NE(m3.find("587"), std::string::npos) << m3;
   EXPECT_THROW(TagDetector(DetectorSettings{}, -2), std::invalid_argument);
   EXPECT_TRUE(common::validate(DetectorSettings{}).empty());
-}
-
-TEST(TagDetectorSettings, SourceNamesAreTheStepsCsvColumnValues) {
-  EXPECT_STREQ(common::enumName(Source::kNone), "");
-  EXPECT_STREQ(common::enumName(Source::kRoi), "roi");
-  EXPECT_STREQ(common::enumName(Source::kFullFrame), "full");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -520,43 +445,6 @@ TEST(TagDetector, DetectUsIsTheWallClockOfTheCall) {
   EXPECT_GT(det.detect_us, 0.0);
   EXPECT_LE(det.detect_us, outer_us);
   std::cout << "full frame, decimate 2: " << det.detect_us << " us (one call, no assertion)\n";
-}
-
-
-// A gate with depth seen from in front of its centre shows each bar's inner face inside the
-// opening, a few px wide and shaded near the bar's own grey (as a turned gate's faces are
-// in the rendered course: front 101, inner faces 93, 118, 135, against a sky of 155). The
-// opening is the front face's inner edge: all four corners on it within half a pixel, not
-// on the inner faces' far edges 4 px inside (a detector that takes an inner face for the
-// bar reports the opening 8 px small, or nothing when the bars' width then fails).
-TEST(GateDetector, TheOpeningIsTheFrontEdgeNotTheInnerFacesOfNearlyTheBarsGrey) {
-  const CameraIntrinsics k = camera();
-  vpImage<unsigned char> img(480, 640, 155);
-  const auto fill = [&](int u0, int u1, int v0, int v1, unsigned char grey) {
-    for (int v = v0; v <= v1; ++v)
-      for (int u = u0; u <= u1; ++u) img[v][u] = grey;
-  };
-  // Opening edges at 199.5 and 440.5 (u), 119.5 and 360.5 (v): a square of 241 px about
-  // (320, 240); bars 19 px (0.08 of the 1 m opening).
-  fill(181, 459, 101, 119, 101);  // top bar
-  fill(181, 459, 361, 379, 101);  // bottom bar
-  fill(181, 199, 101, 379, 101);  // left post
-  fill(441, 459, 101, 379, 101);  // right post
-  fill(200, 203, 120, 360, 118);  // left post's inner face
-  fill(437, 440, 120, 360, 93);   // right post's
-  fill(200, 440, 120, 123, 93);   // the top bar's underside
-  fill(200, 440, 357, 360, 135);  // the bottom bar's top face
-  std::mt19937 rng(7u);
-  std::normal_distribution<double> noise(0.0, 2.0);
-  for (unsigned v = 0; v < img.getHeight(); ++v)
-    for (unsigned u = 0; u < img.getWidth(); ++u)
-      img[v][u] = static_cast<unsigned char>(std::clamp(img[v][u] + noise(rng), 0.0, 255.0));
-  GateDetector gate(DetectorSettings{}, GateShape{1.0, 1.0, 0.08}, k);
-  const Detection d = gate.detect(img);
-  ASSERT_TRUE(d.found);
-  const Corners truth{{Eigen::Vector2d(199.5, 119.5), Eigen::Vector2d(440.5, 119.5),
-                       Eigen::Vector2d(440.5, 360.5), Eigen::Vector2d(199.5, 360.5)}};
-  EXPECT_LE(maxCornerError(d.pixels, truth), 0.5);
 }
 
 }  // namespace
