@@ -1,7 +1,7 @@
 tcmpc_add_module(replay
   SOURCES src/source.cpp src/grey.cpp src/image_msg.cpp src/bag_source.cpp
     src/ros2_source.cpp src/mcap_storage.cpp src/db3_storage.cpp src/euroc_source.cpp
-    src/v4l2_convert.cpp
+    src/v4l2_convert.cpp src/v4l2_grey.cpp
     src/v4l2_source.cpp
   DEPS tcmpc::common tcmpc::features visp::core
   PRIVATE_DEPS tcmpc::io opencv_core opencv_imgcodecs opencv_videoio yaml-cpp)
@@ -45,4 +45,10 @@ tcmpc_add_test(v4l2_test
   DEPS tcmpc::replay tcmpc::testing visp::core opencv_core opencv_imgcodecs)
 if(TARGET v4l2_test)
   target_include_directories(v4l2_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+endif()
+# The V4L2 rules that need no buffer or node on their own: only v4l2_convert.cpp's object is
+# pulled in, not the MJPEG decoder's (v4l2_grey.cpp), so no OpenCV codecs or GDAL to load.
+tcmpc_add_test(v4l2_rules_test SOURCES test/v4l2_rules_test.cpp DEPS tcmpc::replay visp::core)
+if(TARGET v4l2_rules_test)
+  target_include_directories(v4l2_rules_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 endif()
