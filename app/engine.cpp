@@ -33,8 +33,9 @@ std::string libraryPath() {
 
 const Engine& load() {
   const std::string path = libraryPath();
-  // RTLD_LOCAL: the engine's libraries stay its own; it exports only its entry point.
-  void* library = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  // RTLD_LAZY as for a program (binding all of its calls up front costs 30 ms);
+  // RTLD_LOCAL: its libraries stay its own, and it exports only its entry point.
+  void* library = ::dlopen(path.c_str(), RTLD_LAZY | RTLD_LOCAL);
   if (!library) fail(path, ::dlerror());
   const auto entry = reinterpret_cast<EntryPoint>(::dlsym(library, "tcmpc_ibvs_engine"));
   if (!entry) fail(path, "no entry point tcmpc_ibvs_engine");
