@@ -50,8 +50,10 @@ Interrupted interrupt(std::vector<std::string> args, const std::string& name, in
   return r;
 }
 
-/// A long run: 108000 frames at 30 Hz, far more than the test waits for.
-const std::vector<std::string> kLongSimulation{"simulate", "--duration", "3600"};
+/// A long run: 108000 frames at 30 Hz, far more than the test waits for (no mission, which
+/// would end the flight at its done, a few seconds in).
+const std::vector<std::string> kLongSimulation{"simulate", "--duration", "3600", "--set",
+                                               "mission.enabled=false"};
 
 Interrupted interruptRun(int sig, const std::string& name) {
   return interrupt(kLongSimulation, name, sig);
@@ -120,6 +122,11 @@ TEST_P(RepeatedInterrupt, LaterSignalsDuringTheStopAreIgnoredAndTheRunEndsCleanl
   std::vector<int> at{0, p.delay_ms};
   if (p.signals == 3) at.push_back(p.delay_ms + (p.delay_ms < 20 ? 1 : 20));
   std::vector<std::string> args = kLongSimulation;
+  // The later signals of 50 ms and more find a simulation that has stopped, whatever its
+  // camera: those runs project the corners (no renderer and detector to start, 0.4 s of
+  // CPU each). 1 ms lands inside the stop, where a rendered frame is the longest.
+  if (std::string(p.front_end) == "simulate" && p.delay_ms >= 50)
+    args.insert(args.end(), {"--camera-mode", "geometric"});
   if (std::string(p.front_end) == "replay")  // ~6 s at the recorded rate
     args = {"replay", "--input", std::string(TCMPC_SOURCE_DIR) + "/datasets/sim_gate_approach/run.rawlog",
             "--pace", "realtime", "-q"};
