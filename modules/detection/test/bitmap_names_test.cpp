@@ -11,18 +11,12 @@
 
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
+#include "test_helpers.h"
 
 namespace tcmpc::detection {
 namespace {
 
-std::string thrownMessage(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "<nothing thrown>";
-}
+using testing::thrownMessage;
 
 // ---------------------------------------------------------------------------------------
 // tagBitmap

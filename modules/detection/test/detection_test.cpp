@@ -16,9 +16,13 @@
 #include "tcmpc/common/angles.h"
 #include "tcmpc/detection/detector.h"
 #include "tcmpc/detection/tag_bitmap.h"
+#include "test_helpers.h"
 
 namespace tcmpc::detection {
 namespace {
+
+using testing::camera;
+using testing::thrownMessage;
 
 using common::kDegToRad;
 using features::CameraIntrinsics;
@@ -40,16 +44,6 @@ Eigen::Matrix3d Ry(double deg) {
 }
 Eigen::Matrix3d Rz(double deg) {
   return Eigen::AngleAxisd(deg * kDegToRad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-}
-
-CameraIntrinsics camera(int width = 640, int height = 480) {
-  CameraIntrinsics k;
-  k.px = k.py = 615.0;
-  k.u0 = 0.5 * (width - 1) + 0.5;  // 320, 240 for 640x480
-  k.v0 = 0.5 * (height - 1) + 0.5;
-  k.width = width;
-  k.height = height;
-  return k;
 }
 
 /// Expected corners (px) of a placed tag, in the project's order.
@@ -118,15 +112,6 @@ DetectorSettings fullFrameOnly(double decimate) {
   s.quad_decimate = decimate;
   s.roi = false;
   return s;
-}
-
-std::string thrownMessage(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "<nothing thrown>";
 }
 
 // ---------------------------------------------------------------------------------------

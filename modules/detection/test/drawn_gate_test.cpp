@@ -8,22 +8,15 @@
 #include <random>
 
 #include "tcmpc/detection/gate_detector.h"
+#include "test_helpers.h"
 
 namespace tcmpc::detection {
 namespace {
 
+using testing::camera;
+
 using features::CameraIntrinsics;
 using features::Corners;
-
-CameraIntrinsics camera(int width = 640, int height = 480) {
-  CameraIntrinsics k;
-  k.px = k.py = 615.0;
-  k.u0 = 0.5 * (width - 1) + 0.5;  // 320, 240 for 640x480
-  k.v0 = 0.5 * (height - 1) + 0.5;
-  k.width = width;
-  k.height = height;
-  return k;
-}
 
 double maxCornerError(const Corners& a, const Corners& b) {
   double e = 0.0;
