@@ -131,20 +131,26 @@ tcmpc_add_test(recovery_test SOURCES recovery_test.cpp DEPS tcmpc::runner tcmpc:
 # Other programs' datasets (MRPT rawlogs written through MRPT's API, ROS 2 bags, EuRoC)
 # replay like the folder of the same PNGs.
 # The ROS 2 bags are written by tests/peers/ros2-bag-writer (node, npm packages installed by
-# scripts/setup.sh --tests; python3 for the sqlite3 one).
-# The folder they are compared with is replayed once per ctest run, by the fixture test
-# datasets_folder_replayed (run by hand, each test program replays it itself).
+# scripts/setup.sh --tests; python3 for the sqlite3 ones).
+# What the tests read is made once per ctest run, into one folder, by two fixture tests:
+# datasets_folder_replayed replays the folder they are compared with, ros2_bags_written
+# writes every ROS 2 bag (one node and one python process for all). Run by hand, the
+# program makes its own. (One fixture and one variable: gtest_discover_tests passes no
+# list-valued property, and tcmpc_add_test already sets ENVIRONMENT.)
 find_program(DATASETS_NODE node)
-set(TCMPC_FOLDER_REFERENCE ${CMAKE_BINARY_DIR}/test_data/sim_gate_approach_folder.txt)
+set(TCMPC_DATASETS_FIXTURES ${CMAKE_BINARY_DIR}/test_data/datasets)
 tcmpc_add_test(datasets_test SOURCES datasets_test.cpp
   DEPS tcmpc::runner tcmpc::config tcmpc::replay tcmpc::io mrpt::obs opencv_core opencv_calib3d
-  PROPERTIES FIXTURES_REQUIRED folder_reference
-             ENVIRONMENT_MODIFICATION TCMPC_FOLDER_REFERENCE=set:${TCMPC_FOLDER_REFERENCE})
+  PROPERTIES FIXTURES_REQUIRED datasets_fixtures
+             ENVIRONMENT_MODIFICATION TCMPC_DATASETS_FIXTURES=set:${TCMPC_DATASETS_FIXTURES})
 if(TARGET datasets_test)
-  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test_data)
+  file(MAKE_DIRECTORY ${TCMPC_DATASETS_FIXTURES})
   add_test(NAME datasets_folder_replayed
-    COMMAND datasets_test --write-folder-reference ${TCMPC_FOLDER_REFERENCE})
-  set_tests_properties(datasets_folder_replayed PROPERTIES FIXTURES_SETUP folder_reference)
+    COMMAND datasets_test --write-folder-reference ${TCMPC_DATASETS_FIXTURES}/folder_reference.txt)
+  add_test(NAME ros2_bags_written
+    COMMAND datasets_test --write-ros2-bags ${TCMPC_DATASETS_FIXTURES}/ros2_bags)
+  set_tests_properties(datasets_folder_replayed ros2_bags_written PROPERTIES
+    FIXTURES_SETUP datasets_fixtures)
 endif()
 target_compile_definitions(datasets_test PRIVATE TCMPC_PYTHON3="${Python3_EXECUTABLE}"
   TCMPC_NODE="$<IF:$<BOOL:${DATASETS_NODE}>,${DATASETS_NODE},node>")

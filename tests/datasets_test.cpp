@@ -15,6 +15,7 @@
 #include <mrpt/serialization/CArchive.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -27,6 +28,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tcmpc/config/config.h"
@@ -128,14 +130,22 @@ std::vector<pipeline::StepRecord> readReference(const fs::path& file) {
   return steps;
 }
 
+/// The folder of what the fixture tests wrote once for every test of a ctest run
+/// (TCMPC_DATASETS_FIXTURES): folder_reference.txt and ros2_bags/; empty when the program
+/// runs by hand, and then makes its own.
+fs::path fixturesDir() {
+  const char* dir = std::getenv("TCMPC_DATASETS_FIXTURES");
+  return dir && *dir ? fs::path(dir) : fs::path();
+}
+
 /// The folder replayed with the shipped calibration: under ctest the fixture test
-/// datasets_folder_replayed has replayed it once for every test (TCMPC_FOLDER_REFERENCE
-/// names its file, written by `datasets_test --write-folder-reference FILE`); otherwise
-/// this process replays it.
+/// datasets_folder_replayed has replayed it once for every test (written by
+/// `datasets_test --write-folder-reference FILE`); otherwise this process replays it.
 const std::vector<pipeline::StepRecord>& fromFolder() {
   static const std::vector<pipeline::StepRecord> steps = [] {
-    const char* file = std::getenv("TCMPC_FOLDER_REFERENCE");
-    return file && *file ? readReference(file) : fly(kDataset + "/run_Images", true);
+    const fs::path dir = fixturesDir();
+    return !dir.empty() ? readReference(dir / "folder_reference.txt")
+                        : fly(kDataset + "/run_Images", true);
   }();
   return steps;
 }
@@ -390,14 +400,14 @@ int run(const std::string& cmd, const fs::path& log) {
   return std::system((cmd + " >\"" + log.string() + "\" 2>&1").c_str());
 }
 
-/// Writes `out` (.mcap) with write_bag.mjs; "" or what went wrong.
-std::string writeMcap(const fs::path& out, const BagJob& j) {
-  if (!fs::exists(kPeer / "node_modules/@mcap/core"))
-    return "the npm packages of " + kPeer.string() + " are missing: run scripts/setup.sh --tests";
+/// `j` as a job of write_bag.mjs writing `out` from the frames in `frames` (and dumping its
+/// CDR messages to `dump`, when not empty).
+std::string jobJson(const BagJob& j, const fs::path& frames, const fs::path& out,
+                    const fs::path& dump) {
   const features::CameraIntrinsics& k = shippedConfig().camera.intrinsics;
   std::ostringstream js;
   js.precision(17);
-  js << "{\"frames\": \"" << framesDir().string() << "\", \"width\": " << k.width
+  js << "{\"frames\": \"" << frames.string() << "\", \"width\": " << k.width
      << ", \"height\": " << k.height << ", \"encoding\": \"" << j.encoding << "\", \"out\": \""
      << out.string() << "\", \"compression\": \"" << j.compression
      << "\", \"summary\": " << (j.summary ? "true" : "false") << ", \"chunk_size\": " << j.chunk_size;
@@ -407,35 +417,121 @@ std::string writeMcap(const fs::path& out, const BagJob& j) {
     for (size_t i = 0; i < j.d.size(); ++i) js << (i ? ", " : "") << j.d[i];
     js << "]}";
   }
-  if (!j.dump.empty()) js << ", \"dump\": \"" << j.dump << "\"";
+  if (!dump.empty()) js << ", \"dump\": \"" << dump.string() << "\"";
   js << "}";
-  const fs::path job = out.string() + ".job.json";
-  std::ofstream(job) << js.str();
-  const fs::path log = out.string() + ".log";
+  return js.str();
+}
+
+/// Runs write_bag.mjs on `jobs` (one node process for all), its job file and log beside
+/// `base`; "" or what went wrong.
+std::string runBagWriter(const std::vector<std::string>& jobs, const fs::path& base) {
+  if (!fs::exists(kPeer / "node_modules/@mcap/core"))
+    return "the npm packages of " + kPeer.string() + " are missing: run scripts/setup.sh --tests";
+  const fs::path file = base.string() + ".job.json";
+  {
+    std::ofstream out(file);
+    out << (jobs.size() == 1 ? "" : "[");
+    for (size_t i = 0; i < jobs.size(); ++i) out << (i ? ",\n" : "") << jobs[i];
+    out << (jobs.size() == 1 ? "" : "]");
+  }
+  const fs::path log = base.string() + ".log";
   const std::string cmd = std::string("\"") + TCMPC_NODE + "\" \"" +
-                          (kPeer / "write_bag.mjs").string() + "\" \"" + job.string() + "\"";
+                          (kPeer / "write_bag.mjs").string() + "\" \"" + file.string() + "\"";
   if (run(cmd, log) != 0) return cmd + " failed:\n" + slurp(log);
   return "";
 }
 
-/// Writes `out` (.db3) with write_db3.py from the messages write_bag.mjs dumps.
-std::string writeDb3(const fs::path& out, BagJob j) {
-  j.dump = out.string() + ".cdr";
-  const std::string e = writeMcap(out.string() + ".mcap", j);
-  if (!e.empty()) return e;
-  const fs::path log = out.string() + ".log";
-  const std::string cmd = std::string("\"") + TCMPC_PYTHON3 + "\" \"" +
-                          (kPeer / "write_db3.py").string() + "\" \"" + j.dump + "\" \"" +
-                          out.string() + "\"";
+/// Runs write_db3.py on (dump folder, .db3) pairs (one python process for all); "" or what
+/// went wrong.
+std::string runDb3Writer(const std::vector<std::pair<fs::path, fs::path>>& bags,
+                         const fs::path& log) {
+  std::string cmd =
+      std::string("\"") + TCMPC_PYTHON3 + "\" \"" + (kPeer / "write_db3.py").string() + "\"";
+  for (const auto& [dump, out] : bags) cmd += " \"" + dump.string() + "\" \"" + out.string() + "\"";
   if (run(cmd, log) != 0) return cmd + " failed:\n" + slurp(log);
   return "";
+}
+
+/// The file name (no extension) of `j`'s bag in the fixture's folder: every field that
+/// changes its bytes.
+std::string bagName(const BagJob& j) {
+  std::ostringstream n;
+  n.precision(17);
+  n << j.encoding << "_" << (j.compression.empty() ? "none" : j.compression) << "_"
+    << (j.summary ? "summary" : "nosummary") << "_chunk" << j.chunk_size;
+  if (j.camera_info) {
+    n << "_" << j.model;
+    for (double v : j.d) n << "_" << v;
+  }
+  return n.str();
+}
+
+/// A bag to read: its path, and what went wrong writing or finding it ("" when nothing did).
+struct Bag {
+  fs::path path;
+  std::string error;
+};
+
+/// The string value of `key` in the flat JSON object `js` ("" when absent).
+std::string stringField(const std::string& js, const std::string& key) {
+  const std::string open = "\"" + key + "\": \"";
+  const size_t at = js.find(open);
+  if (at == std::string::npos) return "";
+  const size_t from = at + open.size();
+  return js.substr(from, js.find('"', from) - from);
+}
+
+/// Under ctest, the fixture's bag of `j` (`extension` .mcap or .db3), read in place;
+/// `path` empty when run by hand. The job the fixture gave the writer for it (kept beside
+/// it) must be this test's `j`, field for field: a test reads no other bag than the one it
+/// would have written.
+Bag fixtureBag(const BagJob& j, const std::string& extension) {
+  const fs::path dir = fixturesDir();
+  if (dir.empty()) return {};
+  const fs::path bags = dir / "ros2_bags";
+  const fs::path p = bags / (bagName(j) + extension);
+  if (!fs::exists(p))
+    return {p, p.string() +
+                   ": the fixture ros2_bags_written wrote no such bag (is the job in "
+                   "ros2FixtureJobs()?)"};
+  const std::string written = slurp(bags / (bagName(j) + ".job.json"));
+  const std::string wanted = jobJson(j, stringField(written, "frames"),
+                                     bags / (bagName(j) + ".mcap"), stringField(written, "dump"));
+  if (written != wanted)
+    return {p, p.string() + " was written from the job\n" + written + "\nnot from this test's\n" +
+                   wanted};
+  return {p, ""};
+}
+
+/// The MCAP bag of `j`: the fixture's, or (run by hand) written to `out` with write_bag.mjs.
+Bag mcapBag(const BagJob& j, const fs::path& out) {
+  if (Bag b = fixtureBag(j, ".mcap"); !b.path.empty()) return b;
+  return {out, runBagWriter({jobJson(j, framesDir(), out, "")}, out)};
+}
+
+/// The .db3 bag of `j`: the fixture's, or (run by hand) written to `out` with write_db3.py
+/// from the messages write_bag.mjs dumps.
+Bag db3Bag(const BagJob& j, const fs::path& out) {
+  if (Bag b = fixtureBag(j, ".db3"); !b.path.empty()) return b;
+  const fs::path dump = out.string() + ".cdr";
+  std::string e =
+      runBagWriter({jobJson(j, framesDir(), out.string() + ".mcap", dump)}, out.string() + ".mcap");
+  if (e.empty()) e = runDb3Writer({{dump, out}}, out.string() + ".log");
+  return {out, e};
+}
+
+/// `j`'s MCAP bag at `out` (a copy of the fixture's under ctest); "" or what went wrong.
+std::string writeMcap(const fs::path& out, const BagJob& j) {
+  const Bag b = mcapBag(j, out);
+  if (b.error.empty() && b.path != out)
+    fs::copy_file(b.path, out, fs::copy_options::overwrite_existing);
+  return b.error;
 }
 
 void expectMcapLikeTheFolder(const std::string& name, const BagJob& j) {
-  const fs::path p = freshDir("mcap_" + name) / (name + ".mcap");
-  const std::string e = writeMcap(p, j);
-  ASSERT_EQ(e, "");
-  expectLikeTheFolder(fly(p.string(), false));
+  const Bag b = mcapBag(j, freshDir("mcap_" + name) / (name + ".mcap"));
+  ASSERT_EQ(b.error, "");
+  expectLikeTheFolder(fly(b.path.string(), false));
 }
 
 // GIVEN MCAP bags of the shipped frames with their calibration as CameraInfo, chunks
@@ -494,8 +590,9 @@ TEST(Ros2Mcap, BagFolderWithMetadataReplaysLikeTheFolder) {
 // GIVEN a bag WHEN --topic names a topic that is not there, or one that is no image THEN
 // the error lists the image topics with their types and counts.
 TEST(Ros2Mcap, ATopicThatIsNoImageGivesAnErrorListingTheImageTopics) {
-  const fs::path p = freshDir("mcap_topics") / "t.mcap";
-  ASSERT_EQ(writeMcap(p, {}), "");
+  const Bag b = mcapBag({}, freshDir("mcap_topics") / "t.mcap");
+  ASSERT_EQ(b.error, "");
+  const fs::path& p = b.path;
   replay::SourceOptions o;
   o.topic = "/imu";
   EXPECT_EQ(errorOf(p.string(), o),
@@ -512,11 +609,11 @@ TEST(Ros2Mcap, ATopicThatIsNoImageGivesAnErrorListingTheImageTopics) {
 TEST(Ros2Db3, Mono8AndCompressedImageReplayLikeTheFolder) {
   for (const char* enc : {"mono8", "png"}) {
     SCOPED_TRACE(enc);
-    const fs::path p = freshDir(std::string("db3_") + enc) / "bag.db3";
     BagJob j;
     j.encoding = enc;
-    ASSERT_EQ(writeDb3(p, j), "");
-    expectLikeTheFolder(fly(p.string(), false));
+    const Bag b = db3Bag(j, freshDir(std::string("db3_") + enc) / "bag.db3");
+    ASSERT_EQ(b.error, "");
+    expectLikeTheFolder(fly(b.path.string(), false));
   }
 }
 
@@ -606,11 +703,11 @@ const std::vector<double> kPlumbBob{-0.21, 0.07, 0.0011, -0.0007, 0.01};
 // are those of the detected corners undistorted by OpenCV's undistortPoints (not the
 // folder's), and the model is in config.yaml's camera section.
 TEST(Distortion, BagCameraInfoPlumbBobGivesTheFeaturesOfOpenCvsUndistortedCorners) {
-  const fs::path p = freshDir("distorted_bag") / "d.mcap";
   BagJob j;
   j.d = kPlumbBob;
-  ASSERT_EQ(writeMcap(p, j), "");
-  const auto steps = fly(p.string(), false);
+  const Bag b = mcapBag(j, freshDir("distorted_bag") / "d.mcap");
+  ASSERT_EQ(b.error, "");
+  const auto steps = fly(b.path.string(), false);
   expectFeatures(steps, featuresUndistortedByOpenCv(kPlumbBob), 1e-9);
   // Not the undistorted folder's: the distortion changes the features by far more.
   EXPECT_GT((steps[0].z - fromFolder()[0].z).cwiseAbs().maxCoeff(), 1e-4);
@@ -720,8 +817,9 @@ TEST(Truncated, McapCutInsideAChunkReplaysTheFramesBeforeIt) {
     BagJob j;
     j.compression = c;
     j.chunk_size = 4 << 20;  // one chunk holds every frame: the cut is inside it
-    ASSERT_EQ(writeMcap(dir / "full.mcap", j), "");
-    cutCopy(dir / "full.mcap", dir / "cut.mcap", 0.5);
+    const Bag full = mcapBag(j, dir / "full.mcap");
+    ASSERT_EQ(full.error, "");
+    cutCopy(full.path, dir / "cut.mcap", 0.5);
     const int ok = expectCutReplay((dir / "cut.mcap").string(), "cut short");
     EXPECT_GE(ok, 20);
     EXPECT_LT(ok, 40);
@@ -740,8 +838,9 @@ TEST(Truncated, McapCutInsideAChunkReplaysTheFramesBeforeIt) {
 TEST(Truncated, Db3EurocAndRawlogCutShortReplayTheFramesBeforeTheCut) {
   {
     const fs::path dir = freshDir("cut_db3");
-    ASSERT_EQ(writeDb3(dir / "full.db3", {}), "");
-    cutCopy(dir / "full.db3", dir / "cut.db3", 0.5);
+    const Bag full = db3Bag({}, dir / "full.db3");
+    ASSERT_EQ(full.error, "");
+    cutCopy(full.path, dir / "cut.db3", 0.5);
     EXPECT_GE(expectCutReplay((dir / "cut.db3").string(), "cannot be read further"), 1);
   }
   {
@@ -793,8 +892,9 @@ TEST(Hostile, RandomlyDamagedMcapNeverCrashes) {
     j.compression = summary ? "zstd" : "lz4";
     j.summary = summary;
     j.chunk_size = 200000;
-    ASSERT_EQ(writeMcap(dir / "good.mcap", j), "");
-    const std::string good = slurp(dir / "good.mcap");
+    const Bag b = mcapBag(j, dir / "good.mcap");
+    ASSERT_EQ(b.error, "");
+    const std::string good = slurp(b.path);
     for (int trial = 0; trial < 40; ++trial) {
       std::string bad = good;
       std::uniform_int_distribution<size_t> at(0, bad.size() - 1);
@@ -811,18 +911,97 @@ TEST(Hostile, RandomlyDamagedMcapNeverCrashes) {
   }
 }
 
+// ---------------------------------------------------------------------------------------
+// The ctest fixture ros2_bags_written: every bag the tests above read, written once.
+
+/// The jobs of the tests' MCAP bags and of their .db3 bags, as the tests make them (a test
+/// whose job is missing here fails naming its bag).
+struct FixtureJobs {
+  std::vector<BagJob> mcap, db3;
+};
+
+FixtureJobs ros2FixtureJobs() {
+  FixtureJobs f;
+  const auto job = [](const char* encoding, const char* compression, bool summary = true) {
+    BagJob j;
+    j.encoding = encoding;
+    j.compression = compression;
+    j.summary = summary;
+    return j;
+  };
+  // Ros2Mcap.*: one per test, the bag folder's (zstd mono8), the topics' (the default).
+  f.mcap = {job("mono8", ""), job("rgb8", "zstd"), job("bgr8", "lz4"), job("png", "zstd"),
+            job("mono8", "zstd")};
+  for (const char* c : {"", "zstd", "lz4"}) f.mcap.push_back(job("mono8", c, false));
+  // Distortion.BagCameraInfoPlumbBob...
+  BagJob distorted;
+  distorted.d = kPlumbBob;
+  f.mcap.push_back(distorted);
+  // Truncated.McapCutInsideAChunk...: one chunk holds every frame.
+  for (const char* c : {"", "zstd", "lz4"}) {
+    BagJob j = job("mono8", c);
+    j.chunk_size = 4 << 20;
+    f.mcap.push_back(j);
+  }
+  // Hostile.RandomlyDamagedMcapNeverCrashes.
+  for (const bool summary : {true, false}) {
+    BagJob j = job("mono8", summary ? "zstd" : "lz4", summary);
+    j.chunk_size = 200000;
+    f.mcap.push_back(j);
+  }
+  // Ros2Db3.* and Truncated.Db3...
+  f.db3 = {job("mono8", ""), job("png", "")};
+  return f;
+}
+
+/// Writes every bag of ros2FixtureJobs() into `dir` as <bagName>.mcap / .db3: one node
+/// process for every MCAP bag and the .db3 bags' messages, one python process for the .db3
+/// bags. Throws what went wrong.
+void writeFixtureBags(const fs::path& dir) {
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const FixtureJobs f = ros2FixtureJobs();
+  std::vector<std::string> names, jobs;
+  std::vector<std::pair<fs::path, fs::path>> db3s;
+  const auto add = [&](const BagJob& j, const fs::path& dump) {
+    const std::string name = bagName(j);
+    for (const std::string& n : names)
+      if (n == name) throw std::logic_error("two jobs write " + name);
+    names.push_back(name);
+    jobs.push_back(jobJson(j, framesDir(), dir / (name + ".mcap"), dump));
+    std::ofstream(dir / (name + ".job.json")) << jobs.back();
+  };
+  for (const BagJob& j : f.db3) {
+    const fs::path dump = dir / (bagName(j) + ".cdr");
+    db3s.emplace_back(dump, dir / (bagName(j) + ".db3"));
+    add(j, dump);  // its MCAP bag too, if a test reads it
+  }
+  for (const BagJob& j : f.mcap)
+    if (std::find(names.begin(), names.end(), bagName(j)) == names.end()) add(j, "");
+  std::string e = runBagWriter(jobs, dir / "write_bag");
+  if (e.empty()) e = runDb3Writer(db3s, dir / "write_db3.log");
+  for (const auto& d : db3s) fs::remove_all(d.first);
+  fs::remove_all(framesDir());
+  if (!e.empty()) throw std::runtime_error(e);
+}
+
 }  // namespace
 }  // namespace tcmpc
 
-// gtest's main, and `--write-folder-reference FILE`: the ctest fixture that replays the
-// folder once for the tests.
+// gtest's main, and the ctest fixtures that make once what the tests read:
+// `--write-folder-reference FILE` replays the folder, `--write-ros2-bags DIR` writes the
+// ROS 2 bags.
 int main(int argc, char** argv) {
-  if (argc == 3 && std::string(argv[1]) == "--write-folder-reference") {
+  if (argc == 3 && (std::string(argv[1]) == "--write-folder-reference" ||
+                    std::string(argv[1]) == "--write-ros2-bags")) {
     try {
-      tcmpc::writeReference(tcmpc::fly(tcmpc::kDataset + "/run_Images", true), argv[2]);
+      if (std::string(argv[1]) == "--write-ros2-bags")
+        tcmpc::writeFixtureBags(argv[2]);
+      else
+        tcmpc::writeReference(tcmpc::fly(tcmpc::kDataset + "/run_Images", true), argv[2]);
       return 0;
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "datasets_test --write-folder-reference: %s\n", e.what());
+      std::fprintf(stderr, "datasets_test %s: %s\n", argv[1], e.what());
       return 1;
     }
   }
