@@ -110,6 +110,13 @@ struct Repeat {
   int delay_ms;           // the later ones, this long into the stop
 };
 
+// What gtest prints for the parameter (and ctest's test names carry): the case, not the
+// struct's bytes, of which the front end's pointer changes from build to build.
+void PrintTo(const Repeat& r, std::ostream* os) {
+  *os << r.front_end << ", " << r.signals << " signals, the later ones " << r.delay_ms
+      << " ms into the stop";
+}
+
 std::string repeatName(const ::testing::TestParamInfo<Repeat>& p) {
   return std::string(p.param.front_end) + "_" + std::to_string(p.param.signals) + "x_" +
          std::to_string(p.param.delay_ms) + "ms";

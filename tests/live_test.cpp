@@ -330,6 +330,11 @@ struct RepeatedSigint {
   int delay_ms;  // the later ones, this long after the first
 };
 
+// What gtest prints for the parameter (and ctest's test names carry): the case, not bytes.
+void PrintTo(const RepeatedSigint& r, std::ostream* os) {
+  *os << r.signals << " signals, the later ones " << r.delay_ms << " ms after the first";
+}
+
 class LiveRepeatedSigint : public ::testing::TestWithParam<RepeatedSigint> {};
 
 TEST_P(LiveRepeatedSigint, LaterSignalsNeitherCutTheZeroHoldNorTheFiles) {

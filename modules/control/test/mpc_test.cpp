@@ -1,5 +1,4 @@
 #include "tcmpc/control/mpc.h"
-#include "typical_plant.h"
 
 #include <gtest/gtest.h>
 
@@ -9,10 +8,17 @@
 #include <limits>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "typical_plant.h"
+
 namespace tcmpc::control {
+
+// What gtest prints for a StateSet parameter (and ctest's test names carry): its name.
+void PrintTo(StateSet s, std::ostream* os) { *os << (s == StateSet::kBox ? "box" : "visibility"); }
+
 namespace {
 
 using testing::kTs;
@@ -267,7 +273,12 @@ TEST_P(NominalModel,
 }
 
 INSTANTIATE_TEST_SUITE_P(StateSets, NominalModel,
-                         ::testing::Values(StateSet::kBox, StateSet::kVisibility));
+                         ::testing::Values(StateSet::kBox, StateSet::kVisibility),
+                         [](const ::testing::TestParamInfo<StateSet>& p) {
+                           std::ostringstream name;
+                           PrintTo(p.param, &name);
+                           return name.str();
+                         });
 
 TEST(Mpc, WarmStartGivesTheColdSolution) {
   MpcSettings s = paperSettings();
