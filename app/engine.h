@@ -1,9 +1,9 @@
-// The flight engine: what runs a simulation, a replay, a live flight or a compare worker's
-// resources. It is a library of its own, libtcmpc-ibvs-engine.so beside the program, that
-// the front end loads only when a command has parsed and its configuration has loaded. The
-// engine brings ViSP, MRPT, OpenCV and some 300 shared libraries, which take the dynamic
-// loader about 0.25 s of CPU; the front end needs about 40 of them, so that --help, a
-// mistyped flag or a bad config value is answered in about 20 ms (docs/cli.md).
+// The flight engine: what runs a simulation, a replay or a live flight, and makes a compare
+// worker's resources. It is a library of its own, libtcmpc-ibvs-engine.so beside the
+// program, which the front end loads only when a command has parsed and its configuration
+// has loaded. The engine brings ViSP, MRPT, OpenCV and some 300 shared libraries, which take
+// the dynamic loader about 0.25 s of CPU; the front end needs 37 of them, so that --help, a
+// mistyped flag or a bad config value is answered in 10-20 ms (docs/cli.md).
 #pragma once
 
 #include <string>
