@@ -694,6 +694,15 @@ TEST(Cli, WithoutItsEngineHelpUsageAndConfigErrorsStillAnswerAndARunExits70Namin
             std::string::npos)
       << missing.output;
 
+  // A compare worker loads the engine with its first job that runs: its usage and config
+  // errors answer without one, the run after them is the one that needs it.
+  const auto jobs = tcmpc::testing::runEachInOneProcess(
+      program.string(), {"simulate --no-such-flag", "simulate --set sim.dt=-1", run});
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs[0].exit_code, 2) << jobs[0].output;
+  EXPECT_EQ(jobs[1].exit_code, 2) << jobs[1].output;
+  EXPECT_EQ(jobs[2].exit_code, 70) << jobs[2].output;
+
   // A shared library of the right name without the entry point: the same exit, and why.
   fs::copy_file(fs::path(TCMPC_CLI).parent_path() / "libtcmpc-ibvs-engine.so",
                 dir / "libtcmpc-ibvs-engine.so.real");
