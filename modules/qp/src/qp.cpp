@@ -17,21 +17,15 @@
 #include <stdexcept>
 #include <string>
 
+#include "tcmpc/common/cpu_clones.h"
+
 // The dense kernels (Cholesky, L^-T, rotations, triangular solves) are plain loops that the
-// compiler vectorises; on x86-64 GCC also builds them for AVX2 and picks at load time
-// (4 doubles per instruction instead of SSE2's 2), with the generic build as fallback.
-// The kernels of the steps and of the scan (TCMPC_QP_STEP_KERNEL: w - G x, factor updates,
-// step) are also built for x86-64-v3, AVX2 with fused multiply-add (a x + b y is one
-// multiply and one fused multiply-add): 9 % fewer instructions on the softened solves. The
-// Cholesky and the unconstrained minimum, on the path of every solve, stay on AVX2 alone:
-// with fused chains the median QP (no step) took 2-3 % longer.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define TCMPC_QP_KERNEL __attribute__((target_clones("avx2", "default")))
-#define TCMPC_QP_STEP_KERNEL __attribute__((target_clones("arch=x86-64-v3", "avx2", "default")))
-#else
-#define TCMPC_QP_KERNEL
-#define TCMPC_QP_STEP_KERNEL
-#endif
+// compiler vectorises, built for AVX2 too (TCMPC_AVX2_CLONES: 4 doubles per instruction
+// instead of SSE2's 2). The kernels of the steps and of the scan (w - G x, factor updates,
+// step) are also built with fused multiply-add (TCMPC_FMA_CLONES: a x + b y is one multiply
+// and one fused multiply-add), which makes the softened solves faster. The Cholesky and the
+// unconstrained minimum, on the path of every solve, are not: with it the median QP (no
+// step) was slower (docs/qp.md, "third pass").
 
 namespace tcmpc::qp {
 namespace {
@@ -71,8 +65,8 @@ inline double givens(double a, double b, double* c, double* s) {
 
 // (x, y) <- (c x + s y, -s x + c y) on the first `rows` rows of two columns of a
 // column-major matrix (the rows below are zero in both).
-TCMPC_QP_STEP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
-                                        int rows) {
+TCMPC_FMA_CLONES void rotateColumns(Eigen::MatrixXd& m, int i, int j, double c, double s,
+                                    int rows) {
   double* __restrict x = m.col(i).data();
   double* __restrict y = m.col(j).data();
   for (int k = 0; k < rows; ++k) {
@@ -84,8 +78,8 @@ TCMPC_QP_STEP_KERNEL void rotateColumns(Eigen::MatrixXd& m, int i, int j, double
 }
 
 // y = w - G x for column-major G (m x n, column stride ld): four columns per pass of axpy.
-TCMPC_QP_STEP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, int n,
-                                      const double* x, const double* w, double* y) {
+TCMPC_FMA_CLONES void slackKernel(const double* g, Eigen::Index ld, int m, int n, const double* x,
+                                  const double* w, double* y) {
   for (int i = 0; i < m; ++i) y[i] = w[i];
   int j = 0;
   for (; j + 4 <= n; j += 4) {
@@ -108,8 +102,8 @@ TCMPC_QP_STEP_KERNEL void slackKernel(const double* g, Eigen::Index ld, int m, i
 // y = sum_c coef[c] * column c of a column-major matrix m (rows x cols, column stride ld):
 // four columns per pass (a quarter of the loads and stores of y). Eigen's matrix-vector
 // product costs more in set-up than in arithmetic at these sizes (a few columns of 48).
-TCMPC_QP_STEP_KERNEL void combineColumns(const double* m, Eigen::Index ld, int rows, int cols,
-                                         const double* coef, double* y) {
+TCMPC_FMA_CLONES void combineColumns(const double* m, Eigen::Index ld, int rows, int cols,
+                                     const double* coef, double* y) {
   for (int i = 0; i < rows; ++i) y[i] = 0.0;
   int c = 0;
   for (; c + 4 <= cols; c += 4) {
@@ -132,7 +126,7 @@ TCMPC_QP_STEP_KERNEL void combineColumns(const double* m, Eigen::Index ld, int r
 // True if none of y[0..m) is a NaN or Inf: an all-ones exponent marks both. Integer
 // operations only, which the compiler vectorises (std::isfinite in the scan's loop, with
 // its branches, it does not).
-TCMPC_QP_KERNEL bool allFinite(const double* y, int m) {
+TCMPC_AVX2_CLONES bool allFinite(const double* y, int m) {
   constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
   std::uint64_t non_finite = 0;
   for (int i = 0; i < m; ++i) {
@@ -488,7 +482,8 @@ Status QpSolver::Workspace::solve(const Eigen::Ref<const Eigen::MatrixXd>& H,
   return status;
 }
 
-TCMPC_QP_KERNEL bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H, double pd_tol) {
+TCMPC_AVX2_CLONES bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                                                      double pd_tol) {
   // Left-looking Cholesky on the lower triangle, in place in L_: column j is H's minus an
   // axpy of every earlier column, on contiguous memory (the compiler vectorises the loops;
   // Eigen block products of these small sizes cost several times more in set-up).
@@ -530,7 +525,7 @@ TCMPC_QP_KERNEL bool QpSolver::Workspace::factorize(const Eigen::Ref<const Eigen
   return true;
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::resetFactorization() {
+TCMPC_FMA_CLONES void QpSolver::Workspace::resetFactorization() {
   // J = L^-T (upper triangular). From L (L^-1) = I, column r of J (row r of L^-1) is
   //   J_r = (e_r - sum_{i<r} L_ri J_i) / L_rr,
   // whose terms J_i are zero below row i: the left-looking loop of factorize(), four
@@ -572,7 +567,8 @@ void QpSolver::Workspace::ensureFactorization() {
   if (!j_ready_) resetFactorization();
 }
 
-TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<const Eigen::VectorXd>& f) {
+TCMPC_AVX2_CLONES void QpSolver::Workspace::unconstrainedMinimum(
+    const Eigen::Ref<const Eigen::VectorXd>& f) {
   // x = -H^-1 f = -L^-T (L^-1 f): forward substitution in axpy form, then back substitution
   // in dot form, both on contiguous columns of L.
   const Eigen::Index ld = L_.outerStride();
@@ -603,9 +599,9 @@ TCMPC_QP_KERNEL void QpSolver::Workspace::unconstrainedMinimum(const Eigen::Ref<
   q_ = 0;
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::loadNormal(
-    const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::MatrixXd>& A,
-    int code) {
+TCMPC_FMA_CLONES void QpSolver::Workspace::loadNormal(const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                                      const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                                      int code) {
   if (code >= 0) {
     np_ = -G.row(code).transpose();
   } else {
@@ -619,7 +615,7 @@ TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::loadNormal(
   }
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::formD() {
+TCMPC_FMA_CLONES void QpSolver::Workspace::formD() {
   if (num_nz_ > n_ / 4) {
     d_.noalias() = J_.transpose() * np_;
     return;
@@ -628,7 +624,7 @@ TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::formD() {
   for (int k = 0; k < num_nz_; ++k) d_.noalias() += np_[nz_[k]] * J_.row(nz_[k]).transpose();
 }
 
-TCMPC_QP_STEP_KERNEL double QpSolver::Workspace::computeStep() {
+TCMPC_FMA_CLONES double QpSolver::Workspace::computeStep() {
   formD();
   const int free = n_ - q_;
   // z = J2 d2 (zero at a vertex, free = 0).
@@ -640,8 +636,8 @@ TCMPC_QP_STEP_KERNEL double QpSolver::Workspace::computeStep() {
   return free > 0 ? d_.tail(free).norm() : 0.0;
 }
 
-TCMPC_QP_STEP_KERNEL bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol,
-                                                                  bool d_current) {
+TCMPC_FMA_CLONES bool QpSolver::Workspace::addToFactorization(int code, double dependence_tol,
+                                                              bool d_current) {
   // d = J' np for the current J (unless computeStep() just formed it for this J and np).
   // Rotations of the free columns (j, j+1), j = q .. n-2, carry d(q..n-1) into d(n-1);
   // then that column moves to slot q and the others one to the right (a permutation of
@@ -686,7 +682,7 @@ TCMPC_QP_STEP_KERNEL bool QpSolver::Workspace::addToFactorization(int code, doub
   return true;
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::dropFromFactorization(int k) {
+TCMPC_FMA_CLONES void QpSolver::Workspace::dropFromFactorization(int k) {
   // Remove slot k: shift R's columns left, then restore the triangle with rotations of
   // rows (j, j+1), applied to the columns (j, j+1) of J as well.
   for (int c = k; c < q_ - 1; ++c) {
@@ -736,7 +732,7 @@ void QpSolver::Workspace::recomputePrimalDual(const Eigen::Ref<const Eigen::Vect
   if (q_ > 0) upperSolveInPlace(q_, u_.data());
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::upperSolveInPlace(int q, double* y) const {
+TCMPC_FMA_CLONES void QpSolver::Workspace::upperSolveInPlace(int q, double* y) const {
   // Column (axpy) form: y_i is final once the columns right of it are subtracted, and each
   // subtraction is a contiguous column of R, with no chain of dependent additions (the dot
   // form, along R's rows, is one long chain of them per entry). Four columns per pass
@@ -770,7 +766,7 @@ TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::upperSolveInPlace(int q, double* 
   }
 }
 
-TCMPC_QP_STEP_KERNEL void QpSolver::Workspace::upperTransposeSolveInPlace(int q, double* y) const {
+TCMPC_FMA_CLONES void QpSolver::Workspace::upperTransposeSolveInPlace(int q, double* y) const {
   // R' is lower triangular with R's columns as its rows: entry i is a dot of column i with
   // y(0..i-1), summed in four independent partial sums (a chain a quarter as long).
   const Eigen::Index ld = R_.outerStride();
@@ -934,7 +930,7 @@ bool QpSolver::Workspace::loadWarmSet(const Eigen::Ref<const Eigen::MatrixXd>& G
   return x_.allFinite();
 }
 
-TCMPC_QP_STEP_KERNEL int QpSolver::Workspace::mostViolatedRow(
+TCMPC_FMA_CLONES int QpSolver::Workspace::mostViolatedRow(
     const Eigen::Ref<const Eigen::MatrixXd>& G, const Eigen::Ref<const Eigen::VectorXd>& w,
     double primal_tol) {
   slackKernel(G.data(), G.outerStride(), m_, n_, x_.data(), w.data(), slack_.data());

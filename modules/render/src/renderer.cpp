@@ -14,8 +14,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "tcmpc/common/cpu_clones.h"
 #include "tcmpc/common/luma.h"
-#include "tcmpc/common/pixel_loops.h"
 
 namespace tcmpc::render {
 namespace {
@@ -269,7 +269,7 @@ namespace {
 
 // The grey of a BGR row (CImage keeps BGR). Plain x86-64 keeps this loop scalar, 0.3 ms a
 // frame (15 % of a render); the AVX2 build 0.07 ms. Integer arithmetic: the same bytes.
-TCMPC_PIXEL_LOOP void lumaRow(const uint8_t* src, unsigned char* dst, unsigned width) {
+TCMPC_AVX2_CLONES void lumaRow(const uint8_t* src, unsigned char* dst, unsigned width) {
   for (unsigned x = 0; x < width; ++x, src += 3) dst[x] = common::luma601(src[2], src[1], src[0]);
 }
 

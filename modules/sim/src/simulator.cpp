@@ -5,8 +5,8 @@
 #include <stdexcept>
 
 #include "tcmpc/common/angles.h"
+#include "tcmpc/common/cpu_clones.h"
 #include "tcmpc/common/geometry.h"
-#include "tcmpc/common/pixel_loops.h"
 
 namespace tcmpc::sim {
 namespace {
@@ -69,20 +69,20 @@ std::mt19937_64 imageGenerator(int seed) {
 // fresh normal per pixel per frame would cost more than the render).
 constexpr size_t kNoiseSlack = 1u << 16;
 
-// The image's pixel loops, apart so that each is built for AVX2 too (pixel_loops.h). Counts
+// The image's pixel loops, apart so that each is built for AVX2 too (cpu_clones.h). Counts
 // and pointers are arguments: a store through an unsigned char pointer may alias anything,
 // so with members in the loop the compiler reloads them every pixel and cannot vectorise.
-TCMPC_PIXEL_LOOP void accumulate(const unsigned char* src, float* acc, size_t count) {
+TCMPC_AVX2_CLONES void accumulate(const unsigned char* src, float* acc, size_t count) {
   for (size_t i = 0; i < count; ++i) acc[i] += src[i];
 }
 
-TCMPC_PIXEL_LOOP void averageInto(const float* acc, float inv, unsigned char* dst, size_t count) {
+TCMPC_AVX2_CLONES void averageInto(const float* acc, float inv, unsigned char* dst, size_t count) {
   for (size_t i = 0; i < count; ++i) dst[i] = static_cast<unsigned char>(acc[i] * inv + 0.5f);
 }
 
 /// Each pixel times the gain plus sd times its noise draw, rounded and clamped to 0-255.
-TCMPC_PIXEL_LOOP void exposeWithNoise(float gain, float sd, const float* noise, unsigned char* px,
-                                      size_t count) {
+TCMPC_AVX2_CLONES void exposeWithNoise(float gain, float sd, const float* noise, unsigned char* px,
+                                       size_t count) {
   for (size_t i = 0; i < count; ++i) {
     const float v = gain * px[i] + sd * noise[i] + 0.5f;
     px[i] = static_cast<unsigned char>(std::min(std::max(v, 0.0f), 255.0f));
