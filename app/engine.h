@@ -1,9 +1,10 @@
 // The flight engine: what runs a simulation, a replay or a live flight, and makes a compare
 // worker's resources. It is a library of its own, libtcmpc-ibvs-engine.so beside the
 // program, which the front end loads only when a command has parsed and its configuration
-// has loaded. The engine brings ViSP, MRPT, OpenCV and some 300 shared libraries, which take
-// the dynamic loader about 0.25 s of CPU; the front end needs 37 of them, so that --help, a
-// mistyped flag or a bad config value is answered in 10-20 ms (docs/cli.md).
+// has loaded. The engine brings ViSP, MRPT, OpenCV and the hundreds of shared libraries
+// behind them, which the dynamic loader takes a noticeable time over; the front end needs a
+// few dozen of them, so that --help, a mistyped flag or a bad config value is answered at
+// once (docs/cli.md has the figures).
 #pragma once
 
 #include <string>
