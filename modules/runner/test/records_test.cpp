@@ -29,13 +29,12 @@ namespace {
 namespace fs = std::filesystem;
 using tcmpc::testing::csvFields;
 using tcmpc::testing::slurp;
+using tcmpc::testing::touch;
 
 // The test's own scratch folder: TempDir/tcmpc_records_test_<test>_<name>, removed first.
 fs::path freshDir(const std::string& name) {
   return tcmpc::testing::freshDir("tcmpc_records_test", name);
 }
-
-void touch(const fs::path& p, const std::string& text = "old\n") { std::ofstream(p) << text; }
 
 TEST(RunFolder, OpeningRemovesTheRunFilesOfAnEarlierRunAndKeepsOtherFiles) {
   const fs::path d = freshDir("clear");

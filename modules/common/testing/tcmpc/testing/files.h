@@ -18,6 +18,11 @@ inline std::string slurp(const std::filesystem::path& p) {
   return ss.str();
 }
 
+/// Writes `text` to `p`, replacing it (by default the stand-in for an earlier run's file).
+inline void touch(const std::filesystem::path& p, const std::string& text = "old\n") {
+  std::ofstream(p) << text;
+}
+
 /// The lines of a text, without their newlines.
 inline std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> out;
