@@ -992,8 +992,12 @@ void writeFixtureBags(const fs::path& dir) {
 // `--write-folder-reference FILE` replays the folder, `--write-ros2-bags DIR` writes the
 // ROS 2 bags.
 int main(int argc, char** argv) {
-  if (argc == 3 && (std::string(argv[1]) == "--write-folder-reference" ||
+  if (argc >= 2 && (std::string(argv[1]) == "--write-folder-reference" ||
                     std::string(argv[1]) == "--write-ros2-bags")) {
+    if (argc != 3) {  // without its path the flag would fall through to the tests
+      std::fprintf(stderr, "usage: datasets_test %s PATH\n", argv[1]);
+      return 2;
+    }
     try {
       if (std::string(argv[1]) == "--write-ros2-bags")
         tcmpc::writeFixtureBags(argv[2]);
